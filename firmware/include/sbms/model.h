@@ -1,0 +1,100 @@
+/**
+ * @file model.h
+ * @brief The const model of a free-floating manipulator: base, links, joints, limits.
+ *
+ * Conventions (DESIGN.md §2): body 0 is the base, bodies 1..n are the links; joint j
+ * (array index j = 0..n-1) is revolute and connects body j to body j+1. Every body frame
+ * has its origin at the body's centre of mass, is fixed to the body, and is parallel to
+ * the base frame at q = 0. Vectors are in the frame of the body they belong to. SI units.
+ *
+ * A model is filled by a loader (host) or compiled in (target), then passed once through
+ * sbms_model_prepare(), which validates it and normalizes the joint axes. After that it is
+ * used only through const pointers.
+ */
+#ifndef SBMS_MODEL_H
+#define SBMS_MODEL_H
+
+#include "sbms/config.h"
+#include "sbms/status.h"
+
+/** Maximum length of a model name, including the terminating NUL. */
+#define SBMS_MODEL_NAME_MAX 32
+
+/** A free-floating serial manipulator (base + n links). */
+typedef struct {
+    char name[SBMS_MODEL_NAME_MAX];                /**< NUL-terminated model name */
+    int n;                                         /**< number of joints = links, 1..SBMS_MAX_DOF */
+
+    sbms_real body_mass[SBMS_MAX_BODIES];          /**< mass m_i (kg), (n+1) */
+    sbms_real body_inertia[SBMS_MAX_BODIES][9];    /**< inertia I_i about CoM, body frame, row-major (kg m^2), (n+1 x 9) */
+    sbms_real body_a[SBMS_MAX_BODIES][3];          /**< a_i: joint i -> CoM i, body-i frame (m); row 0 unused (zero), (n+1 x 3) */
+    sbms_real body_b[SBMS_MAX_BODIES][3];          /**< b_i: CoM i -> next joint (last link: -> end effector), body-i frame (m), (n+1 x 3) */
+
+    sbms_real joint_axis[SBMS_MAX_DOF][3];         /**< unit axis k of joint j in body j+1 (= body j) frame, (n x 3) */
+    int joint_limited[SBMS_MAX_DOF];               /**< 1 if the limits below are given for joint j, else 0 */
+    sbms_real joint_q_min_rad[SBMS_MAX_DOF];       /**< lower position limit (rad), if limited */
+    sbms_real joint_q_max_rad[SBMS_MAX_DOF];       /**< upper position limit (rad), if limited */
+    sbms_real joint_qd_max_rad_s[SBMS_MAX_DOF];    /**< speed limit |qd| (rad/s), if limited */
+    sbms_real joint_tau_max_Nm[SBMS_MAX_DOF];      /**< torque limit |tau| (N m), if limited */
+
+    sbms_real mass_total_kg;                       /**< sum of all body masses (set by sbms_model_prepare) */
+} sbms_model_t;
+
+/** Which part of a model failed validation. */
+typedef enum {
+    SBMS_FIELD_NONE = 0,      /**< no defect */
+    SBMS_FIELD_N,             /**< the number of links */
+    SBMS_FIELD_MASS,          /**< body_mass[body] */
+    SBMS_FIELD_INERTIA,       /**< body_inertia[body] */
+    SBMS_FIELD_A,             /**< body_a[body] */
+    SBMS_FIELD_B,             /**< body_b[body] */
+    SBMS_FIELD_AXIS,          /**< joint_axis[joint] */
+    SBMS_FIELD_LIMIT_Q,       /**< joint_q_min/max[joint] */
+    SBMS_FIELD_LIMIT_QD,      /**< joint_qd_max[joint] */
+    SBMS_FIELD_LIMIT_TAU      /**< joint_tau_max[joint] */
+} sbms_model_field_t;
+
+/** Why a model failed validation. */
+typedef enum {
+    SBMS_DEFECT_NONE = 0,
+    SBMS_DEFECT_RANGE,        /**< n outside 1..SBMS_MAX_DOF */
+    SBMS_DEFECT_NONFINITE,    /**< a NaN or infinite entry */
+    SBMS_DEFECT_NONPOSITIVE,  /**< a mass or limit that must be > 0 is not */
+    SBMS_DEFECT_ASYMMETRIC,   /**< an inertia that is not symmetric */
+    SBMS_DEFECT_NOT_PD,       /**< an inertia that is not positive definite */
+    SBMS_DEFECT_TRIANGLE,     /**< principal moments violate the triangle inequality */
+    SBMS_DEFECT_ZERO_AXIS,    /**< a joint axis of (near) zero length */
+    SBMS_DEFECT_ORDER         /**< q_min >= q_max */
+} sbms_model_defect_t;
+
+/** Where and why validation failed (all zero when it passed). */
+typedef struct {
+    sbms_model_field_t field;    /**< the field at fault */
+    sbms_model_defect_t defect;  /**< the kind of defect */
+    int index;                   /**< body index (mass, inertia, a, b) or joint index (axis, limits); -1 for n */
+} sbms_model_issue_t;
+
+/**
+ * Validates a model and prepares it for use: normalizes the joint axes and sets
+ * mass_total_kg.
+ *
+ * Checks n in 1..SBMS_MAX_DOF; every used entry finite; masses > 0; inertias symmetric
+ * (to 1e-9 relative), positive definite and with principal moments obeying the triangle
+ * inequality (to 1e-9 relative); axes of length > 1e-9; limits, where given, with
+ * q_min < q_max and qd_max, tau_max > 0. Entries beyond n are ignored.
+ *
+ * @param[in,out] model  the model (axes rewritten as unit vectors on success)
+ * @param[out]    issue  where validation failed; may be NULL
+ * @return SBMS_OK; SBMS_E_ARG if model is NULL; SBMS_E_SIZE if n is out of range;
+ *         SBMS_E_MODEL for any other defect (then *model is unchanged and *issue says where).
+ * Cost: O(n), no allocation.
+ */
+sbms_status_t sbms_model_prepare(sbms_model_t *model, sbms_model_issue_t *issue);
+
+/** Returns a static name of a model field ("mass", "inertia", ...); never NULL. */
+const char *sbms_model_field_str(sbms_model_field_t field);
+
+/** Returns a static description of a defect ("not positive definite", ...); never NULL. */
+const char *sbms_model_defect_str(sbms_model_defect_t defect);
+
+#endif /* SBMS_MODEL_H */
