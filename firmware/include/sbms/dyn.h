@@ -30,6 +30,9 @@ typedef struct {
     sbms_real Hstar[SBMS_MAX_DOF][SBMS_MAX_DOF]; /**< H*_q: generalized inertia, eq. (4) (kg m^2), (n x n) */
 
     /* intermediates shared with the bias, Jacobian and momentum routines */
+    sbms_real body_h[SBMS_MAX_BODIES][3];      /**< first moment m_i r_i of each body about the base CoM (kg m), (n+1 x 3) */
+    sbms_real body_Io[SBMS_MAX_BODIES][9];     /**< rotational inertia of each body about the base CoM, base frame (kg m^2), (n+1 x 9) */
+    sbms_real joint_v[SBMS_MAX_DOF][3];        /**< p_j x z_j: linear part of joint j's unit twist at the base CoM (m), (n x 3) */
     sbms_real Ig_L[9];                         /**< Cholesky factor (lower) of the system inertia about the system CoM */
     sbms_real Lg[3][SBMS_MAX_DOF];             /**< angular momentum about the system CoM per unit qd, (3 x n) */
 

@@ -11,7 +11,13 @@
 #ifndef SBMS_MANIP_H
 #define SBMS_MANIP_H
 
-#include "sbms/dyn.h"
+#include "sbms/jac.h"
+
+/** Which Jacobian the ellipsoid uses. */
+typedef enum {
+    SBMS_MANIP_FREE_BASE = 0,   /**< the generalized Jacobian J* (base free, zero momentum) */
+    SBMS_MANIP_BASE_HELD = 1    /**< the base-held Jacobian J (the paper's literal eq. 7) */
+} sbms_manip_jacobian_t;
 
 /** A translational acceleration ellipsoid (written by sbms_manip_ellipsoid). */
 typedef struct {
@@ -20,14 +26,16 @@ typedef struct {
 } sbms_ellipsoid_t;
 
 /**
- * Computes the ellipsoid of A = J_T H*_q^-1 for the translational rows (0..2) of J.
- * @param[in] mass  with H*_q factored (sbms_dyn_factor)
- * @param[in] J     a 6 x n Jacobian (jac->J or jac->Jstar)
- * @return SBMS_OK; SBMS_E_ARG for NULL or an unfactored mass; SBMS_E_NONFINITE for a
- *         non-finite J; SBMS_E_NOT_CONVERGED if the 3x3 eigen-solve did not converge.
+ * Computes the ellipsoid of A = J_T H*_q^-1, J_T the translational rows of J* or J.
+ * @param[in] mass   with H*_q factored (sbms_dyn_factor)
+ * @param[in] jac    Jacobians from sbms_jac_ee for the same configuration
+ * @param[in] which  SBMS_MANIP_FREE_BASE (J*) or SBMS_MANIP_BASE_HELD (J)
+ * @return SBMS_OK; SBMS_E_ARG for NULL, an unfactored mass, mismatched sizes or a bad
+ *         selector; SBMS_E_NONFINITE for a non-finite Jacobian; SBMS_E_NOT_CONVERGED if
+ *         the 3x3 eigen-solve did not converge.
  * Cost: 3 n^2 + O(n), no allocation.
  */
-sbms_status_t sbms_manip_ellipsoid(const sbms_mass_t *mass, const sbms_real J[6][SBMS_MAX_DOF],
-                                   sbms_ellipsoid_t *ellipsoid);
+sbms_status_t sbms_manip_ellipsoid(const sbms_mass_t *mass, const sbms_jac_t *jac,
+                                   sbms_manip_jacobian_t which, sbms_ellipsoid_t *ellipsoid);
 
 #endif /* SBMS_MANIP_H */

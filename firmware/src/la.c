@@ -1,0 +1,251 @@
+/*
+ * la.c - small fixed-size linear algebra (row-major, caller-owned storage).
+ */
+#include "sbms/la.h"
+#include "real_math.h"
+
+/* largest system factored here: the full (6+n) floating-base matrix */
+#define LA_MAX_N (SBMS_MAX_DOF + 6)
+
+int sbms_la_all_finite(const sbms_real *x, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!isfinite(x[i])) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+void sbms_la_cross(sbms_real res[3], const sbms_real a[3], const sbms_real b[3])
+{
+    res[0] = a[1] * b[2] - a[2] * b[1];
+    res[1] = a[2] * b[0] - a[0] * b[2];
+    res[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+sbms_real sbms_la_dot3(const sbms_real a[3], const sbms_real b[3])
+{
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+void sbms_la_mat3_vec(sbms_real res[3], const sbms_real A[9], const sbms_real v[3])
+{
+    res[0] = A[0] * v[0] + A[1] * v[1] + A[2] * v[2];
+    res[1] = A[3] * v[0] + A[4] * v[1] + A[5] * v[2];
+    res[2] = A[6] * v[0] + A[7] * v[1] + A[8] * v[2];
+}
+
+void sbms_la_mat3t_vec(sbms_real res[3], const sbms_real A[9], const sbms_real v[3])
+{
+    res[0] = A[0] * v[0] + A[3] * v[1] + A[6] * v[2];
+    res[1] = A[1] * v[0] + A[4] * v[1] + A[7] * v[2];
+    res[2] = A[2] * v[0] + A[5] * v[1] + A[8] * v[2];
+}
+
+void sbms_la_mat3_mul(sbms_real res[9], const sbms_real A[9], const sbms_real B[9])
+{
+    int i, j;
+    for (i = 0; i < 3; ++i) {
+        for (j = 0; j < 3; ++j) {
+            res[3 * i + j] = A[3 * i] * B[j] + A[3 * i + 1] * B[3 + j] + A[3 * i + 2] * B[6 + j];
+        }
+    }
+}
+
+void sbms_la_mat3_rotate_sym(sbms_real res[9], const sbms_real R[9], const sbms_real I[9])
+{
+    sbms_real RI[9];
+    int i, j;
+    sbms_la_mat3_mul(RI, R, I);
+    /* res = (R I) R^T, symmetric: compute the upper triangle and mirror it */
+    for (i = 0; i < 3; ++i) {
+        for (j = i; j < 3; ++j) {
+            sbms_real s = RI[3 * i] * R[3 * j] + RI[3 * i + 1] * R[3 * j + 1] + RI[3 * i + 2] * R[3 * j + 2];
+            res[3 * i + j] = s;
+            res[3 * j + i] = s;
+        }
+    }
+}
+
+void sbms_la_rot_axis_angle(sbms_real R[9], const sbms_real k[3], sbms_real angle_rad)
+{
+    /* Rodrigues: R = E + sin(t) K + (1 - cos(t)) K^2, K = [k]x */
+    const sbms_real s = SBMS_SIN(angle_rad);
+    const sbms_real c = SBMS_COS(angle_rad);
+    const sbms_real v = SBMS_ONE - c;
+    const sbms_real x = k[0], y = k[1], z = k[2];
+    R[0] = c + v * x * x;     R[1] = v * x * y - s * z; R[2] = v * x * z + s * y;
+    R[3] = v * x * y + s * z; R[4] = c + v * y * y;     R[5] = v * y * z - s * x;
+    R[6] = v * x * z - s * y; R[7] = v * y * z + s * x; R[8] = c + v * z * z;
+}
+
+sbms_status_t sbms_la_chol(sbms_real *L, int ldl, const sbms_real *A, int lda, int n)
+{
+    int i, j, k;
+    if (n < 1 || n > LA_MAX_N) {
+        return SBMS_E_SIZE;
+    }
+    for (j = 0; j < n; ++j) {
+        /* diagonal pivot d = A_jj - sum_k L_jk^2 */
+        sbms_real d = A[j * lda + j];
+        for (k = 0; k < j; ++k) {
+            d -= L[j * ldl + k] * L[j * ldl + k];
+        }
+        if (!(d > SBMS_ZERO) || !isfinite(d)) {
+            return SBMS_E_NOT_PD;
+        }
+        d = SBMS_SQRT(d);
+        L[j * ldl + j] = d;
+        /* column below the pivot */
+        for (i = j + 1; i < n; ++i) {
+            sbms_real s = A[i * lda + j];
+            for (k = 0; k < j; ++k) {
+                s -= L[i * ldl + k] * L[j * ldl + k];
+            }
+            L[i * ldl + j] = s / d;
+        }
+    }
+    /* zero the strict upper triangle (after the loop: L may alias A) */
+    for (i = 0; i < n; ++i) {
+        for (j = i + 1; j < n; ++j) {
+            L[i * ldl + j] = SBMS_ZERO;
+        }
+    }
+    return SBMS_OK;
+}
+
+void sbms_la_solve_lower(sbms_real *y, const sbms_real *L, int ldl, const sbms_real *b, int n)
+{
+    int i, k;
+    for (i = 0; i < n; ++i) {
+        sbms_real s = b[i];
+        for (k = 0; k < i; ++k) {
+            s -= L[i * ldl + k] * y[k];
+        }
+        y[i] = s / L[i * ldl + i];
+    }
+}
+
+void sbms_la_solve_lower_t(sbms_real *x, const sbms_real *L, int ldl, const sbms_real *y, int n)
+{
+    int i, k;
+    for (i = n - 1; i >= 0; --i) {
+        sbms_real s = y[i];
+        for (k = i + 1; k < n; ++k) {
+            s -= L[k * ldl + i] * x[k];
+        }
+        x[i] = s / L[i * ldl + i];
+    }
+}
+
+void sbms_la_chol_solve(sbms_real *x, const sbms_real *L, int ldl, const sbms_real *b, int n)
+{
+    sbms_la_solve_lower(x, L, ldl, b, n);
+    sbms_la_solve_lower_t(x, L, ldl, x, n);
+}
+
+sbms_status_t sbms_la_sym_eig(sbms_real *w, sbms_real *V, int ldv,
+                              const sbms_real *A, int lda, int n)
+{
+    sbms_real a[SBMS_MAX_DOF][SBMS_MAX_DOF];
+    sbms_real v[SBMS_MAX_DOF][SBMS_MAX_DOF];
+    sbms_real scale = SBMS_ZERO;
+    int i, j, k, sweep;
+    int converged = 0;
+
+    if (n < 1 || n > SBMS_MAX_DOF) {
+        return SBMS_E_SIZE;
+    }
+    for (i = 0; i < n; ++i) {
+        for (j = 0; j < n; ++j) {
+            a[i][j] = SBMS_HALF * (A[i * lda + j] + A[j * lda + i]);
+            v[i][j] = (i == j) ? SBMS_ONE : SBMS_ZERO;
+            if (!isfinite(a[i][j])) {
+                return SBMS_E_NONFINITE;
+            }
+            if (SBMS_FABS(a[i][j]) > scale) {
+                scale = SBMS_FABS(a[i][j]);
+            }
+        }
+    }
+
+    /* cyclic Jacobi: annihilate each off-diagonal pair with a plane rotation */
+    for (sweep = 0; sweep < 50 && !converged; ++sweep) {
+        sbms_real off = SBMS_ZERO;
+        sbms_real tol;
+        for (i = 0; i < n; ++i) {
+            for (j = i + 1; j < n; ++j) {
+                off += a[i][j] * a[i][j];
+            }
+        }
+        /* each off-diagonal entry at rounding level of the largest entry */
+        tol = (sbms_real)n * SBMS_EPS * scale;
+        if (off <= tol * tol) {
+            converged = 1;
+            break;
+        }
+        for (i = 0; i < n - 1; ++i) {
+            for (j = i + 1; j < n; ++j) {
+                sbms_real apq = a[i][j];
+                sbms_real theta, t, c, s;
+                if (apq == SBMS_ZERO) {
+                    continue;
+                }
+                /* rotation angle from Rutishauser's stable formulas */
+                theta = (a[j][j] - a[i][i]) / (SBMS_R(2.0) * apq);
+                t = SBMS_ONE / (SBMS_FABS(theta) + SBMS_SQRT(theta * theta + SBMS_ONE));
+                if (theta < SBMS_ZERO) {
+                    t = -t;
+                }
+                c = SBMS_ONE / SBMS_SQRT(t * t + SBMS_ONE);
+                s = t * c;
+                for (k = 0; k < n; ++k) {
+                    sbms_real aki = a[k][i], akj = a[k][j];
+                    a[k][i] = c * aki - s * akj;
+                    a[k][j] = s * aki + c * akj;
+                }
+                for (k = 0; k < n; ++k) {
+                    sbms_real aik = a[i][k], ajk = a[j][k];
+                    a[i][k] = c * aik - s * ajk;
+                    a[j][k] = s * aik + c * ajk;
+                }
+                for (k = 0; k < n; ++k) {
+                    sbms_real vki = v[k][i], vkj = v[k][j];
+                    v[k][i] = c * vki - s * vkj;
+                    v[k][j] = s * vki + c * vkj;
+                }
+            }
+        }
+    }
+
+    /* sort ascending (selection sort on the diagonal, columns of v follow) */
+    for (i = 0; i < n; ++i) {
+        w[i] = a[i][i];
+    }
+    for (i = 0; i < n - 1; ++i) {
+        int m = i;
+        for (j = i + 1; j < n; ++j) {
+            if (w[j] < w[m]) {
+                m = j;
+            }
+        }
+        if (m != i) {
+            sbms_real tmp = w[i];
+            w[i] = w[m];
+            w[m] = tmp;
+            for (k = 0; k < n; ++k) {
+                tmp = v[k][i];
+                v[k][i] = v[k][m];
+                v[k][m] = tmp;
+            }
+        }
+    }
+    for (i = 0; i < n; ++i) {
+        for (j = 0; j < n; ++j) {
+            V[i * ldv + j] = v[i][j];
+        }
+    }
+    return converged ? SBMS_OK : SBMS_E_NOT_CONVERGED;
+}
