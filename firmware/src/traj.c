@@ -1,0 +1,95 @@
+/*
+ * traj.c - quintic point-to-point joint trajectory.
+ */
+#include "sbms/traj.h"
+#include "sbms/la.h"
+#include "real_math.h"
+
+sbms_status_t sbms_traj_plan(sbms_traj_t *traj, int n, const sbms_real q_start_rad[],
+                             const sbms_real q_goal_rad[], sbms_real duration_s)
+{
+    int j;
+    if (traj == 0 || q_start_rad == 0 || q_goal_rad == 0) {
+        return SBMS_E_ARG;
+    }
+    if (n < 1 || n > SBMS_MAX_DOF) {
+        return SBMS_E_SIZE;
+    }
+    if (!isfinite(duration_s) || !sbms_la_all_finite(q_start_rad, n) || !sbms_la_all_finite(q_goal_rad, n)) {
+        return SBMS_E_NONFINITE;
+    }
+    if (!(duration_s > SBMS_ZERO)) {
+        return SBMS_E_ARG;
+    }
+    traj->n = n;
+    traj->duration_s = duration_s;
+    for (j = 0; j < n; ++j) {
+        traj->q_start_rad[j] = q_start_rad[j];
+        traj->q_goal_rad[j] = q_goal_rad[j];
+    }
+    return SBMS_OK;
+}
+
+sbms_status_t sbms_traj_check_limits(const sbms_traj_t *traj, const sbms_model_t *model, int *joint)
+{
+    int j;
+    if (joint != 0) {
+        *joint = -1;
+    }
+    if (traj == 0 || model == 0 || traj->n != model->n) {
+        return SBMS_E_ARG;
+    }
+    for (j = 0; j < traj->n; ++j) {
+        sbms_real peak;
+        if (!model->joint_limited[j]) {
+            continue;
+        }
+        peak = SBMS_FABS(traj->q_goal_rad[j] - traj->q_start_rad[j]) * SBMS_TRAJ_PEAK_SPEED_FACTOR / traj->duration_s;
+        if (traj->q_goal_rad[j] < model->joint_q_min_rad[j] || traj->q_goal_rad[j] > model->joint_q_max_rad[j]
+            || traj->q_start_rad[j] < model->joint_q_min_rad[j] || traj->q_start_rad[j] > model->joint_q_max_rad[j]
+            || peak > model->joint_qd_max_rad_s[j]) {
+            if (joint != 0) {
+                *joint = j;
+            }
+            return SBMS_E_MODEL;
+        }
+    }
+    return SBMS_OK;
+}
+
+sbms_status_t sbms_traj_eval(const sbms_traj_t *traj, sbms_real t_s, sbms_real q_rad[],
+                             sbms_real qd_rad_s[], sbms_real qdd_rad_s2[])
+{
+    sbms_real x, s, ds, dds;
+    int j;
+    if (traj == 0 || q_rad == 0 || qd_rad_s == 0 || qdd_rad_s2 == 0) {
+        return SBMS_E_ARG;
+    }
+    if (!isfinite(t_s)) {
+        return SBMS_E_NONFINITE;
+    }
+    x = t_s / traj->duration_s;
+    if (x <= SBMS_ZERO) {
+        s = SBMS_ZERO;
+        ds = SBMS_ZERO;
+        dds = SBMS_ZERO;
+    } else if (x >= SBMS_ONE) {
+        s = SBMS_ONE;
+        ds = SBMS_ZERO;
+        dds = SBMS_ZERO;
+    } else {
+        /* s = 10x^3 - 15x^4 + 6x^5, ds/dx = 30x^2(1-x)^2, d2s/dx2 = 60x(1-x)(1-2x) */
+        const sbms_real x2 = x * x;
+        const sbms_real u = SBMS_ONE - x;
+        s = x2 * x * (SBMS_R(10.0) + x * (SBMS_R(-15.0) + SBMS_R(6.0) * x));
+        ds = SBMS_R(30.0) * x2 * u * u / traj->duration_s;
+        dds = SBMS_R(60.0) * x * u * (SBMS_ONE - SBMS_R(2.0) * x) / (traj->duration_s * traj->duration_s);
+    }
+    for (j = 0; j < traj->n; ++j) {
+        const sbms_real dq = traj->q_goal_rad[j] - traj->q_start_rad[j];
+        q_rad[j] = traj->q_start_rad[j] + dq * s;
+        qd_rad_s[j] = dq * ds;
+        qdd_rad_s2[j] = dq * dds;
+    }
+    return SBMS_OK;
+}
