@@ -249,3 +249,99 @@ sbms_status_t sbms_la_sym_eig(sbms_real *w, sbms_real *V, int ldv,
     }
     return converged ? SBMS_OK : SBMS_E_NOT_CONVERGED;
 }
+
+sbms_status_t sbms_la_svd_left(sbms_real *s, sbms_real *U, int ldu,
+                               const sbms_real *A, int lda, int m, int n)
+{
+    sbms_real a[6][SBMS_MAX_DOF];  /* rows being orthogonalized */
+    sbms_real g[6][6];              /* accumulated rotation G: G A = a */
+    sbms_real norm2[6];
+    int i, j, k, sweep;
+    int converged = 0;
+
+    if (m < 1 || m > 6 || n < 1 || n > SBMS_MAX_DOF) {
+        return SBMS_E_SIZE;
+    }
+    for (i = 0; i < m; ++i) {
+        if (!sbms_la_all_finite(A + i * lda, n)) {
+            return SBMS_E_NONFINITE;
+        }
+        for (k = 0; k < n; ++k) {
+            a[i][k] = A[i * lda + k];
+        }
+        for (j = 0; j < m; ++j) {
+            g[i][j] = (i == j) ? SBMS_ONE : SBMS_ZERO;
+        }
+    }
+
+    /* Hestenes: rotate pairs of rows until all are mutually orthogonal */
+    for (sweep = 0; sweep < 60 && !converged; ++sweep) {
+        converged = 1;
+        for (i = 0; i < m - 1; ++i) {
+            for (j = i + 1; j < m; ++j) {
+                sbms_real alpha = SBMS_ZERO, beta = SBMS_ZERO, gamma = SBMS_ZERO;
+                sbms_real zeta, t, c, sn;
+                for (k = 0; k < n; ++k) {
+                    alpha += a[i][k] * a[i][k];
+                    beta += a[j][k] * a[j][k];
+                    gamma += a[i][k] * a[j][k];
+                }
+                if (gamma == SBMS_ZERO || SBMS_FABS(gamma) <= SBMS_EPS * SBMS_SQRT(alpha * beta)) {
+                    continue;
+                }
+                converged = 0;
+                zeta = (beta - alpha) / (SBMS_R(2.0) * gamma);
+                t = SBMS_ONE / (SBMS_FABS(zeta) + SBMS_SQRT(SBMS_ONE + zeta * zeta));
+                if (zeta < SBMS_ZERO) {
+                    t = -t;
+                }
+                c = SBMS_ONE / SBMS_SQRT(SBMS_ONE + t * t);
+                sn = c * t;
+                for (k = 0; k < n; ++k) {
+                    const sbms_real ai = a[i][k], aj = a[j][k];
+                    a[i][k] = c * ai - sn * aj;
+                    a[j][k] = sn * ai + c * aj;
+                }
+                for (k = 0; k < m; ++k) {
+                    const sbms_real gi = g[i][k], gj = g[j][k];
+                    g[i][k] = c * gi - sn * gj;
+                    g[j][k] = sn * gi + c * gj;
+                }
+            }
+        }
+    }
+
+    /* singular values are the row norms; A = G^T a, so U = G^T, column i for row i */
+    for (i = 0; i < m; ++i) {
+        norm2[i] = SBMS_ZERO;
+        for (k = 0; k < n; ++k) {
+            norm2[i] += a[i][k] * a[i][k];
+        }
+        s[i] = SBMS_SQRT(norm2[i]);
+    }
+    for (i = 0; i < m; ++i) {
+        for (j = 0; j < m; ++j) {
+            U[i * ldu + j] = g[j][i];
+        }
+    }
+    /* sort ascending, columns of U follow */
+    for (i = 0; i < m - 1; ++i) {
+        int mi = i;
+        for (j = i + 1; j < m; ++j) {
+            if (s[j] < s[mi]) {
+                mi = j;
+            }
+        }
+        if (mi != i) {
+            sbms_real tmp = s[i];
+            s[i] = s[mi];
+            s[mi] = tmp;
+            for (k = 0; k < m; ++k) {
+                tmp = U[k * ldu + i];
+                U[k * ldu + i] = U[k * ldu + mi];
+                U[k * ldu + mi] = tmp;
+            }
+        }
+    }
+    return converged ? SBMS_OK : SBMS_E_NOT_CONVERGED;
+}

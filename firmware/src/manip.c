@@ -10,9 +10,7 @@ sbms_status_t sbms_manip_ellipsoid(const sbms_mass_t *mass, const sbms_jac_t *ja
 {
     const sbms_real(*J)[SBMS_MAX_DOF];
     sbms_real Y[3][SBMS_MAX_DOF];  /* rows: H*^-1 J_T^T columns, i.e. A = J_T H*^-1 row by row */
-    sbms_real AAt[9];
-    sbms_real w[3];
-    int n, r, c, j;
+    int n, r;
     sbms_status_t st;
 
     if (mass == 0 || jac == 0 || ellipsoid == 0 || !mass->Hstar_factored || jac->n != mass->n) {
@@ -33,23 +31,10 @@ sbms_status_t sbms_manip_ellipsoid(const sbms_mass_t *mass, const sbms_jac_t *ja
         /* H* symmetric: row r of A = (H*^-1 J_T^T)^T row r */
         sbms_la_chol_solve(Y[r], &mass->Hstar_L[0][0], SBMS_MAX_DOF, J[r], n);
     }
-    /* A A^T = J_T H*^-2 J_T^T = Y Y^T */
-    for (r = 0; r < 3; ++r) {
-        for (c = r; c < 3; ++c) {
-            sbms_real s = SBMS_ZERO;
-            for (j = 0; j < n; ++j) {
-                s += Y[r][j] * Y[c][j];
-            }
-            AAt[3 * r + c] = s;
-            AAt[3 * c + r] = s;
-        }
-    }
-    st = sbms_la_sym_eig(w, ellipsoid->axes, 3, AAt, 3, 3);
+    /* radii and axes: singular values and left singular vectors of A (3 x n) */
+    st = sbms_la_svd_left(ellipsoid->radii, ellipsoid->axes, 3, &Y[0][0], SBMS_MAX_DOF, 3, n);
     if (st != SBMS_OK) {
         return st;
-    }
-    for (r = 0; r < 3; ++r) {
-        ellipsoid->radii[r] = (w[r] > SBMS_ZERO) ? SBMS_SQRT(w[r]) : SBMS_ZERO;
     }
     return SBMS_OK;
 }

@@ -62,4 +62,16 @@ void sbms_la_chol_solve(sbms_real *x, const sbms_real *L, int ldl, const sbms_re
 sbms_status_t sbms_la_sym_eig(sbms_real *w, sbms_real *V, int ldv,
                               const sbms_real *A, int lda, int n);
 
+/**
+ * Singular values and left singular vectors of a wide m x n matrix (m <= 6) by one-sided
+ * Jacobi rotations of its rows: A = U diag(s) V^T, s ascending, U (m x m, ld ldu) with
+ * the singular vectors in its columns. Small singular values are accurate to rounding of
+ * the largest (no squaring of A), so a rank-deficient A gives zeros to ~1e-16 relative.
+ * @return SBMS_OK; SBMS_E_SIZE if m is outside 1..6 or n outside 1..SBMS_MAX_DOF;
+ *         SBMS_E_NONFINITE for a non-finite entry; SBMS_E_NOT_CONVERGED after 60 sweeps.
+ * Cost: a few sweeps of 3 m^2 n flops, stack O(6 SBMS_MAX_DOF), no allocation.
+ */
+sbms_status_t sbms_la_svd_left(sbms_real *s, sbms_real *U, int ldu,
+                               const sbms_real *A, int lda, int m, int n);
+
 #endif /* SBMS_LA_H */

@@ -1,0 +1,473 @@
+/**
+ * @file model_json.c
+ * @brief Model loader: models/*.json -> sbms_model_t (see sbms_model_json.h).
+ *
+ * Two stages. This file checks the structure (presence, JSON types, array sizes, finite
+ * numbers) and fills a local model; sbms_model_prepare() then checks the physics, and
+ * its issue (field and body or joint index) is turned into the same "field path: reason"
+ * message. The caller's model is written only when both stages pass.
+ */
+#include "sbms_model_json.h"
+
+#include <cjson/cJSON.h>
+#include <errno.h>
+#include <float.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* the bound that stands for "no limit" when one entry of "limits" is omitted */
+#ifdef SBMS_REAL_FLOAT
+#define UNBOUNDED FLT_MAX
+#else
+#define UNBOUNDED DBL_MAX
+#endif
+
+/* room for the longest field path, "links[11].limits.tau" */
+#define PATH_MAX_LEN 48
+
+/* Where messages go: the caller's buffer (may be NULL or of size 0). */
+typedef struct {
+    char *buf;
+    size_t len;
+} errbuf_t;
+
+/* Writes "<path>: <reason>" into the error buffer and returns -1. */
+static int fail(errbuf_t *e, const char *path, const char *fmt, ...)
+{
+    if (e->buf != NULL && e->len > 0) {
+        int k = snprintf(e->buf, e->len, "%s: ", path);
+        if (k >= 0 && (size_t)k < e->len) {
+            va_list ap;
+            va_start(ap, fmt);
+            vsnprintf(e->buf + k, e->len - (size_t)k, fmt, ap);
+            va_end(ap);
+        }
+    }
+    return -1;
+}
+
+/* path = "<parent>.<key>", truncated to fit (paths here are at most 20 characters) */
+static void join_path(char path[PATH_MAX_LEN], const char *parent, const char *key)
+{
+    size_t np = strlen(parent), nk = strlen(key);
+    if (np > PATH_MAX_LEN - 1) {
+        np = PATH_MAX_LEN - 1;
+    }
+    memcpy(path, parent, np);
+    if (np + 1 + nk > PATH_MAX_LEN - 1) {
+        nk = np + 1 < PATH_MAX_LEN - 1 ? PATH_MAX_LEN - 2 - np : 0;
+    }
+    if (np + 1 < PATH_MAX_LEN) {
+        path[np++] = '.';
+    }
+    memcpy(path + np, key, nk);
+    path[np + nk] = '\0';
+}
+
+/*
+ * Looks up key in obj (an object). Sets *item to NULL when absent. A key given twice is
+ * an error: which one counts would depend on the parser.
+ */
+static int member(errbuf_t *e, const cJSON *obj, const char *key, const char *path,
+                  const cJSON **item)
+{
+    const cJSON *it;
+    *item = NULL;
+    for (it = obj->child; it != NULL; it = it->next) {
+        if (it->string != NULL && strcmp(it->string, key) == 0) {
+            if (*item != NULL) {
+                return fail(e, path, "duplicate key");
+            }
+            *item = it;
+        }
+    }
+    return 0;
+}
+
+/* Like member(), but absence is an error ("missing"). */
+static int required(errbuf_t *e, const cJSON *obj, const char *key, const char *path,
+                    const cJSON **item)
+{
+    if (member(e, obj, key, path, item) != 0) {
+        return -1;
+    }
+    if (*item == NULL) {
+        return fail(e, path, "missing");
+    }
+    return 0;
+}
+
+/* A JSON number that is finite (cJSON reads 1e999 as infinity). */
+static int number(errbuf_t *e, const cJSON *item, const char *path, sbms_real *out)
+{
+    if (!cJSON_IsNumber(item)) {
+        return fail(e, path, "not a finite number");
+    }
+    if (!isfinite(item->valuedouble)) {
+        return fail(e, path, "not a finite number (%g)", item->valuedouble);
+    }
+    *out = (sbms_real)item->valuedouble;
+    return 0;
+}
+
+/* An array of exactly n finite numbers. */
+static int vector(errbuf_t *e, const cJSON *item, int n, const char *path, sbms_real *out)
+{
+    const cJSON *el;
+    int i = 0;
+    if (!cJSON_IsArray(item)) {
+        return fail(e, path, "wrong size (expected %d numbers, not an array)", n);
+    }
+    if (cJSON_GetArraySize(item) != n) {
+        return fail(e, path, "wrong size (expected %d numbers, got %d)", n,
+                    cJSON_GetArraySize(item));
+    }
+    for (el = item->child; el != NULL; el = el->next, i++) {
+        if (cJSON_IsArray(el)) {
+            return fail(e, path, "wrong size (expected %d numbers, element %d is an array)",
+                        n, i);
+        }
+        if (!cJSON_IsNumber(el) || !isfinite(el->valuedouble)) {
+            return fail(e, path, "element %d is not a finite number", i);
+        }
+        out[i] = (sbms_real)el->valuedouble;
+    }
+    return 0;
+}
+
+/* A 3x3 array of finite numbers, into a row-major 9-vector. */
+static int matrix3(errbuf_t *e, const cJSON *item, const char *path, sbms_real out[9])
+{
+    const cJSON *row;
+    int i = 0;
+    if (!cJSON_IsArray(item) || cJSON_GetArraySize(item) != 3) {
+        return fail(e, path, "wrong size (expected 3x3 numbers)");
+    }
+    for (row = item->child; row != NULL; row = row->next, i++) {
+        const cJSON *el;
+        int j = 0;
+        if (!cJSON_IsArray(row) || cJSON_GetArraySize(row) != 3) {
+            return fail(e, path, "wrong size (expected 3x3 numbers, row %d is not 3 numbers)", i);
+        }
+        for (el = row->child; el != NULL; el = el->next, j++) {
+            if (!cJSON_IsNumber(el) || !isfinite(el->valuedouble)) {
+                return fail(e, path, "element [%d][%d] is not a finite number", i, j);
+            }
+            out[3 * i + j] = (sbms_real)el->valuedouble;
+        }
+    }
+    return 0;
+}
+
+/* Reads required vector field key of obj (at parent) into out[n]. */
+static int field_vector(errbuf_t *e, const cJSON *obj, const char *parent, const char *key,
+                        int n, sbms_real *out)
+{
+    char path[PATH_MAX_LEN];
+    const cJSON *item;
+    join_path(path, parent, key);
+    if (required(e, obj, key, path, &item) != 0) {
+        return -1;
+    }
+    return vector(e, item, n, path, out);
+}
+
+/* Reads the mass, inertia and b shared by the base and the links (body index b). */
+static int body(errbuf_t *e, const cJSON *obj, const char *parent, int b, sbms_model_t *m)
+{
+    char path[PATH_MAX_LEN];
+    const cJSON *item;
+
+    if (!cJSON_IsObject(obj)) {
+        return fail(e, parent, "must be an object");
+    }
+    join_path(path, parent, "mass");
+    if (required(e, obj, "mass", path, &item) != 0 ||
+        number(e, item, path, &m->body_mass[b]) != 0) {
+        return -1;
+    }
+    join_path(path, parent, "inertia");
+    if (required(e, obj, "inertia", path, &item) != 0 ||
+        matrix3(e, item, path, m->body_inertia[b]) != 0) {
+        return -1;
+    }
+    return field_vector(e, obj, parent, "b", 3, m->body_b[b]);
+}
+
+/* Reads the optional "limits" object of joint j. */
+static int limits(errbuf_t *e, const cJSON *link, const char *parent, int j, sbms_model_t *m)
+{
+    char lpath[PATH_MAX_LEN], path[PATH_MAX_LEN];
+    const cJSON *lim, *item;
+    sbms_real q[2];
+
+    join_path(lpath, parent, "limits");
+    if (member(e, link, "limits", lpath, &lim) != 0) {
+        return -1;
+    }
+    if (lim == NULL) {
+        m->joint_limited[j] = 0;
+        return 0;
+    }
+    if (!cJSON_IsObject(lim)) {
+        return fail(e, lpath, "must be an object");
+    }
+    m->joint_limited[j] = 1;
+    m->joint_q_min_rad[j] = -UNBOUNDED;
+    m->joint_q_max_rad[j] = UNBOUNDED;
+    m->joint_qd_max_rad_s[j] = UNBOUNDED;
+    m->joint_tau_max_Nm[j] = UNBOUNDED;
+
+    join_path(path, lpath, "q");
+    if (member(e, lim, "q", path, &item) != 0) {
+        return -1;
+    }
+    if (item != NULL) {
+        if (vector(e, item, 2, path, q) != 0) {
+            return -1;
+        }
+        m->joint_q_min_rad[j] = q[0];
+        m->joint_q_max_rad[j] = q[1];
+    }
+    join_path(path, lpath, "qd");
+    if (member(e, lim, "qd", path, &item) != 0 ||
+        (item != NULL && number(e, item, path, &m->joint_qd_max_rad_s[j]) != 0)) {
+        return -1;
+    }
+    join_path(path, lpath, "tau");
+    if (member(e, lim, "tau", path, &item) != 0 ||
+        (item != NULL && number(e, item, path, &m->joint_tau_max_Nm[j]) != 0)) {
+        return -1;
+    }
+    return 0;
+}
+
+/* Structural stage: the JSON tree into m (all checks except the physics). */
+static int from_tree(errbuf_t *e, const cJSON *root, sbms_model_t *m)
+{
+    const cJSON *item, *base, *links, *link;
+    int n, j = 0;
+
+    if (!cJSON_IsObject(root)) {
+        return fail(e, "-", "parse error: the top level is not a JSON object");
+    }
+
+    if (required(e, root, "name", "name", &item) != 0) {
+        return -1;
+    }
+    if (!cJSON_IsString(item)) {
+        return fail(e, "name", "must be a string");
+    }
+    if (strlen(item->valuestring) >= sizeof m->name) {
+        return fail(e, "name", "too long (size at most %d characters)",
+                    (int)sizeof m->name - 1);
+    }
+    strcpy(m->name, item->valuestring);
+
+    if (required(e, root, "base", "base", &base) != 0 || body(e, base, "base", 0, m) != 0) {
+        return -1;
+    }
+
+    if (required(e, root, "links", "links", &links) != 0) {
+        return -1;
+    }
+    if (!cJSON_IsArray(links)) {
+        return fail(e, "links", "must be an array");
+    }
+    n = cJSON_GetArraySize(links);
+    if (n == 0) {
+        return fail(e, "links", "empty (need at least 1 link)");
+    }
+    if (n > SBMS_MAX_DOF) {
+        return fail(e, "links", "too many links (%d links, at most %d)", n, SBMS_MAX_DOF);
+    }
+    m->n = n;
+
+    for (link = links->child; link != NULL; link = link->next, j++) {
+        char path[PATH_MAX_LEN];
+        snprintf(path, sizeof path, "links[%d]", j);
+        if (body(e, link, path, j + 1, m) != 0 ||
+            field_vector(e, link, path, "axis", 3, m->joint_axis[j]) != 0 ||
+            field_vector(e, link, path, "a", 3, m->body_a[j + 1]) != 0 ||
+            limits(e, link, path, j, m) != 0) {
+            return -1;
+        }
+    }
+    return 0;
+}
+
+/* Physics stage: the core's verdict, with its issue as a field path. */
+static int prepare(errbuf_t *e, sbms_model_t *m)
+{
+    sbms_model_issue_t issue;
+    sbms_status_t st = sbms_model_prepare(m, &issue);
+    char path[PATH_MAX_LEN];
+    const char *reason;
+
+    if (st == SBMS_OK) {
+        return 0;
+    }
+    if (st != SBMS_E_MODEL && st != SBMS_E_SIZE) {
+        return fail(e, "model", "rejected by sbms_model_prepare: %s", sbms_status_str(st));
+    }
+
+    switch (issue.field) {
+    case SBMS_FIELD_N:
+        snprintf(path, sizeof path, "links");
+        break;
+    case SBMS_FIELD_MASS:
+    case SBMS_FIELD_INERTIA:
+    case SBMS_FIELD_A:
+    case SBMS_FIELD_B:
+        /* body index: 0 is the base, b >= 1 is links[b-1] */
+        if (issue.index <= 0) {
+            snprintf(path, sizeof path, "base.%s", sbms_model_field_str(issue.field));
+        } else {
+            snprintf(path, sizeof path, "links[%d].%s", issue.index - 1,
+                     sbms_model_field_str(issue.field));
+        }
+        break;
+    case SBMS_FIELD_AXIS:
+    case SBMS_FIELD_LIMIT_Q:
+    case SBMS_FIELD_LIMIT_QD:
+    case SBMS_FIELD_LIMIT_TAU:
+        /* joint index j is links[j] */
+        snprintf(path, sizeof path, "links[%d].%s", issue.index,
+                 sbms_model_field_str(issue.field));
+        break;
+    default:
+        snprintf(path, sizeof path, "model");
+        break;
+    }
+
+    if (issue.defect == SBMS_DEFECT_RANGE) {
+        reason = "number of links out of range (size must be 1..SBMS_MAX_DOF)";
+    } else {
+        reason = sbms_model_defect_str(issue.defect);
+    }
+    return fail(e, path, "%s", reason);
+}
+
+/* 1-based line and column of offset pos in text. */
+static void line_col(const char *text, size_t pos, int *line, int *col)
+{
+    size_t i;
+    *line = 1;
+    *col = 1;
+    for (i = 0; i < pos && text[i] != '\0'; i++) {
+        if (text[i] == '\n') {
+            (*line)++;
+            *col = 1;
+        } else {
+            (*col)++;
+        }
+    }
+}
+
+/* The parse stage, shared by _parse and _load (len: bytes of text, for NUL detection). */
+static int parse(const char *text, size_t len, sbms_model_t *model, errbuf_t *e)
+{
+    const char *end = NULL;
+    cJSON *root;
+    sbms_model_t m;
+    int rc;
+
+    if (text == NULL || model == NULL) {
+        return fail(e, "-", "parse error: no text or no model given");
+    }
+    if (strlen(text) != len) {
+        int line, col;
+        line_col(text, strlen(text), &line, &col);
+        return fail(e, "-", "parse error at line %d, column %d: NUL byte in the text", line, col);
+    }
+
+    root = cJSON_ParseWithOpts(text, &end, 1);
+    if (root == NULL) {
+        int line, col;
+        size_t pos = (end != NULL && end >= text) ? (size_t)(end - text) : 0;
+        line_col(text, pos, &line, &col);
+        if (text[pos] == '\0') {
+            return fail(e, "-", "parse error at line %d, column %d: unexpected end of input",
+                        line, col);
+        }
+        return fail(e, "-", "parse error at line %d, column %d: unexpected '%c'", line, col,
+                    (text[pos] > ' ' && text[pos] < 127) ? text[pos] : '?');
+    }
+
+    /* fill a local copy, zeroed so unused entries are defined; publish only on success */
+    memset(&m, 0, sizeof m);
+    rc = from_tree(e, root, &m);
+    cJSON_Delete(root);
+    if (rc == 0) {
+        rc = prepare(e, &m);
+    }
+    if (rc == 0) {
+        *model = m;
+        if (e->buf != NULL && e->len > 0) {
+            e->buf[0] = '\0';
+        }
+    }
+    return rc;
+}
+
+int sbms_model_json_parse(const char *text, sbms_model_t *model, char *err, size_t err_len)
+{
+    errbuf_t e;
+    e.buf = err;
+    e.len = err_len;
+    return parse(text, text != NULL ? strlen(text) : 0, model, &e);
+}
+
+int sbms_model_json_load(const char *path, sbms_model_t *model, char *err, size_t err_len)
+{
+    errbuf_t e;
+    FILE *f;
+    char *text = NULL;
+    size_t len = 0, cap = 0;
+    int rc;
+
+    e.buf = err;
+    e.len = err_len;
+    if (path == NULL) {
+        return fail(&e, "-", "no file given");
+    }
+    f = fopen(path, "rb");
+    if (f == NULL) {
+        return fail(&e, path, "cannot open: %s", strerror(errno));
+    }
+    /* read it all, growing the buffer (no size limit beyond memory) */
+    for (;;) {
+        size_t got;
+        if (cap - len < 4096) {
+            char *grown;
+            cap = cap == 0 ? 65536 : 2 * cap;
+            grown = realloc(text, cap + 1);
+            if (grown == NULL) {
+                free(text);
+                fclose(f);
+                return fail(&e, path, "out of memory");
+            }
+            text = grown;
+        }
+        got = fread(text + len, 1, cap - len, f);
+        len += got;
+        if (got == 0) {
+            break;
+        }
+    }
+    if (ferror(f)) {
+        int saved = errno;
+        free(text);
+        fclose(f);
+        return fail(&e, path, "cannot read: %s", strerror(saved));
+    }
+    fclose(f);
+    text[len] = '\0';
+
+    rc = parse(text, len, model, &e);
+    free(text);
+    return rc;
+}

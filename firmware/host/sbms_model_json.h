@@ -1,0 +1,58 @@
+/**
+ * @file sbms_model_json.h
+ * @brief Host-only loader of a model description (models/*.json, DESIGN.md section 3)
+ *        into an sbms_model_t, with messages that name the faulty field.
+ *
+ * Format:
+ *   { "name": "table1",
+ *     "base":  { "mass": kg, "inertia": [[3x3]] kg m^2, "b": [3] m },
+ *     "links": [ { "mass": kg, "inertia": [[3x3]], "axis": [3], "a": [3] m, "b": [3] m,
+ *                  "limits": { "q": [min, max] rad, "qd": rad/s, "tau": N m } }, ... ] }
+ *
+ * Body 0 is the base; links[j] is body j+1 and carries joint j (its axis and limits).
+ * "limits" is optional (joint_limited = 0 without it); inside it each of "q", "qd", "tau"
+ * is optional and an omitted one means unbounded (the largest finite sbms_real). Keys not
+ * named here are ignored, as the reference loader (tools/sbms_tools/model.py) does.
+ *
+ * The loader checks presence, types, sizes and finiteness itself, then passes the model to
+ * sbms_model_prepare(), which checks the physics (positive masses, symmetric positive
+ * definite inertias obeying the triangle inequality, non-zero axes, ordered limits) and
+ * normalizes the axes. Every message has the form "<field path>: <reason>", with paths
+ * "name", "base.mass", "base.inertia", "base.b", "links", "links[j].mass",
+ * "links[j].inertia", "links[j].axis", "links[j].a", "links[j].b", "links[j].limits.q",
+ * "links[j].limits.qd", "links[j].limits.tau" (j 0-based), and reasons that contain one of
+ * the words: missing, size, finite, positive, symmetric, definite, triangle, zero,
+ * too many, empty, order, parse. A JSON syntax error reads
+ * "parse error at line L, column C: ...".
+ *
+ * Not for the target: uses the heap (cJSON) and stdio.
+ */
+#ifndef SBMS_MODEL_JSON_H
+#define SBMS_MODEL_JSON_H
+
+#include <stddef.h>
+
+#include "sbms/model.h"
+
+/**
+ * Parses model JSON text, validates it and prepares the model.
+ *
+ * @param[in]  text     NUL-terminated JSON text
+ * @param[out] model    the prepared model; written only on success
+ * @param[out] err      message buffer ("<field path>: <reason>"), always NUL-terminated
+ *                      when err_len > 0; may be NULL
+ * @param[in]  err_len  size of err in bytes (messages are truncated to fit)
+ * @return 0 on success; -1 if the text is not valid JSON or not a valid model (then
+ *         *model is unchanged and err says why).
+ */
+int sbms_model_json_parse(const char *text, sbms_model_t *model, char *err, size_t err_len);
+
+/**
+ * Reads the file at path and parses it as with sbms_model_json_parse().
+ *
+ * @return 0 on success; -1 if the file cannot be read (err then names the file and the
+ *         system's reason) or its content is not a valid model (*model is then unchanged).
+ */
+int sbms_model_json_load(const char *path, sbms_model_t *model, char *err, size_t err_len);
+
+#endif /* SBMS_MODEL_JSON_H */
