@@ -1,0 +1,19 @@
+"""sbms_tools: the numpy reference model of the free-floating manipulator and its tools.
+
+Modules:
+  model      load and validate a models/*.json file (DESIGN.md section 3)
+  reference  the independent reference model that follows the seed paper's eqs. (1)-(7)
+  refeval    the reference as a line-oriented command with the sbms-eval protocol
+  compare    the C core (sbms-eval) against the reference on random samples
+"""
+
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+"""The repository root: tools/sbms_tools/ is two levels below it."""
+
+MODELS_DIR = REPO_ROOT / "models"
+"""Where the model files live."""
+
+DEFAULT_EVAL = REPO_ROOT / "build" / "host" / "bin" / "sbms-eval"
+"""Where the host build puts the core's evaluation command."""

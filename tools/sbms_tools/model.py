@@ -1,0 +1,209 @@
+"""Load and validate a model file (DESIGN.md section 3) into numpy arrays.
+
+Arrays are indexed by body: body 0 is the base, bodies 1..n are the links, joint i
+connects body i-1 to body i. Every rejection raises ModelError with a message that starts
+with the field path (``base.inertia``, ``links[2].mass``, ``links``; link index 0-based)
+and names the defect with one of the keywords listed in models/README.md.
+"""
+
+import json
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+MAX_DOF = 12
+"""Largest number of links (SBMS_MAX_DOF of the core)."""
+
+SYM_TOL = 1e-9
+"""Relative tolerance of the inertia symmetry and triangle-inequality checks."""
+
+
+class ModelError(ValueError):
+    """A model file that must not be used; the message names the field."""
+
+    def __init__(self, path, reason):
+        super().__init__(f"{path}: {reason}")
+        self.path = path
+        self.reason = reason
+
+
+@dataclass
+class Model:
+    """A validated model; all arrays are float64, indexed by body 0..n.
+
+    mass (n+1,) kg; inertia (n+1, 3, 3) kg m^2 about the body CoM, body frame;
+    axis (n+1, 3) unit joint axes k_i in the body frame (row 0 unused, zero);
+    a (n+1, 3) joint i -> CoM i (row 0 zero); b (n+1, 3) CoM i -> joint i+1
+    (row 0: base CoM -> joint 1; row n: CoM n -> end-effector point), in m.
+    q_min, q_max (n,) rad, qd_max (n,) rad/s, tau_max (n,) N m (inf when not given).
+    """
+
+    name: str
+    n: int
+    mass: np.ndarray
+    inertia: np.ndarray
+    axis: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+    q_min: np.ndarray
+    q_max: np.ndarray
+    qd_max: np.ndarray
+    tau_max: np.ndarray
+    source: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def total_mass(self):
+        """Total mass M of the system in kg."""
+        return float(np.sum(self.mass))
+
+
+def _is_number(x):
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _get(obj, key, path):
+    if not isinstance(obj, dict) or key not in obj:
+        raise ModelError(path, "missing")
+    return obj[key]
+
+
+def _scalar(x, path):
+    if not _is_number(x) or not math.isfinite(x):
+        raise ModelError(path, "not a finite number")
+    return float(x)
+
+
+def _vector(x, size, path):
+    if not isinstance(x, list) or len(x) != size:
+        raise ModelError(path, f"wrong size (expected {size} numbers)")
+    out = np.empty(size)
+    for i, v in enumerate(x):
+        if isinstance(v, list):
+            raise ModelError(path, f"wrong size (expected {size} numbers)")
+        if not _is_number(v) or not math.isfinite(v):
+            raise ModelError(path, f"element {i} is not a finite number")
+        out[i] = float(v)
+    return out
+
+
+def _matrix3(x, path):
+    if not isinstance(x, list) or len(x) != 3 or not all(
+            isinstance(r, list) and len(r) == 3 for r in x):
+        raise ModelError(path, "wrong size (expected 3x3)")
+    out = np.empty((3, 3))
+    for i, row in enumerate(x):
+        for j, v in enumerate(row):
+            if not _is_number(v) or not math.isfinite(v):
+                raise ModelError(path, f"element [{i}][{j}] is not a finite number")
+            out[i, j] = float(v)
+    return out
+
+
+def _positive(x, path):
+    if not x > 0.0:
+        raise ModelError(path, f"must be positive (got {x:g})")
+    return x
+
+
+def _inertia(x, path):
+    """Checks, in this order: size, finite, symmetric, definite, triangle."""
+    inertia = _matrix3(x, path)
+    scale = max(float(np.max(np.abs(inertia))), 1e-300)
+    if np.max(np.abs(inertia - inertia.T)) > SYM_TOL * scale:
+        raise ModelError(path, "not symmetric")
+    try:
+        np.linalg.cholesky(inertia)
+    except np.linalg.LinAlgError:
+        raise ModelError(path, "not positive definite") from None
+    ev = np.linalg.eigvalsh(inertia)
+    for i in range(3):
+        j, k = (i + 1) % 3, (i + 2) % 3
+        if ev[j] + ev[k] < ev[i] * (1.0 - SYM_TOL):
+            raise ModelError(path, "violates the triangle inequality of principal moments")
+    return inertia
+
+
+def _axis(x, path):
+    k = _vector(x, 3, path)
+    norm = math.sqrt(float(k @ k))
+    if not norm > 1e-12:
+        raise ModelError(path, "zero axis")
+    return k / norm
+
+
+def validate(src):
+    """Validate a parsed model (a dict) and return a Model; raises ModelError."""
+    if not isinstance(src, dict):
+        raise ModelError("-", "parse error: top level is not an object")
+    name = _get(src, "name", "name")
+    if not isinstance(name, str):
+        raise ModelError("name", "must be a string")
+    base = _get(src, "base", "base")
+    links = _get(src, "links", "links")
+    if not isinstance(links, list):
+        raise ModelError("links", "must be a list")
+    n = len(links)
+    if n == 0:
+        raise ModelError("links", "empty (need at least 1 link)")
+    if n > MAX_DOF:
+        raise ModelError("links", f"too many links ({n} > {MAX_DOF})")
+
+    mass = np.empty(n + 1)
+    inertia = np.empty((n + 1, 3, 3))
+    axis = np.zeros((n + 1, 3))
+    a = np.zeros((n + 1, 3))
+    b = np.empty((n + 1, 3))
+    q_min = np.full(n, -np.inf)
+    q_max = np.full(n, np.inf)
+    qd_max = np.full(n, np.inf)
+    tau_max = np.full(n, np.inf)
+
+    if not isinstance(base, dict):
+        raise ModelError("base", "must be an object")
+    mass[0] = _positive(_scalar(_get(base, "mass", "base.mass"), "base.mass"), "base.mass")
+    inertia[0] = _inertia(_get(base, "inertia", "base.inertia"), "base.inertia")
+    b[0] = _vector(_get(base, "b", "base.b"), 3, "base.b")
+
+    for i, link in enumerate(links):
+        p = f"links[{i}]"
+        if not isinstance(link, dict):
+            raise ModelError(p, "must be an object")
+        mass[i + 1] = _positive(_scalar(_get(link, "mass", p + ".mass"), p + ".mass"),
+                                p + ".mass")
+        inertia[i + 1] = _inertia(_get(link, "inertia", p + ".inertia"), p + ".inertia")
+        axis[i + 1] = _axis(_get(link, "axis", p + ".axis"), p + ".axis")
+        a[i + 1] = _vector(_get(link, "a", p + ".a"), 3, p + ".a")
+        b[i + 1] = _vector(_get(link, "b", p + ".b"), 3, p + ".b")
+        lim = link.get("limits")
+        if lim is None:
+            continue
+        if not isinstance(lim, dict):
+            raise ModelError(p + ".limits", "must be an object")
+        if "q" in lim:
+            ql = _vector(lim["q"], 2, p + ".limits.q")
+            if not ql[0] < ql[1]:
+                raise ModelError(p + ".limits.q", "wrong order (need min < max)")
+            q_min[i], q_max[i] = ql
+        for key, dest in (("qd", qd_max), ("tau", tau_max)):
+            if key in lim:
+                lp = f"{p}.limits.{key}"
+                dest[i] = _positive(_scalar(lim[key], lp), lp)
+
+    return Model(name=name, n=n, mass=mass, inertia=inertia, axis=axis, a=a, b=b,
+                 q_min=q_min, q_max=q_max, qd_max=qd_max, tau_max=tau_max, source=src)
+
+
+def loads(text):
+    """Parse and validate model JSON text; raises ModelError (path "-" for parse errors)."""
+    try:
+        src = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ModelError("-", f"parse error: {exc}") from None
+    return validate(src)
+
+
+def load(path):
+    """Load and validate a model file; raises ModelError or OSError."""
+    with open(path, encoding="utf-8") as f:
+        return loads(f.read())

@@ -1,0 +1,83 @@
+"""The reference model behind the sbms-eval line protocol (DESIGN.md section 5).
+
+  python3 -m sbms_tools.refeval --model models/table1.json < in.jsonl > out.jsonl
+
+One JSON object per input line, {"q":[n], "qd":[n] (optional), "base_twist":[6]
+(optional)}, gives one output line with the keys of DESIGN.md section 5 (17 significant
+digits), or {"error": "..."} for a bad line. Exit status 1 if any line failed, 2 for a bad
+model or bad arguments. Useful to exercise the comparison tool and to hand-check numbers.
+"""
+
+import argparse
+import json
+import math
+import sys
+
+import numpy as np
+
+from . import reference
+from .model import ModelError, load
+
+
+def _fmt(x):
+    """Nested lists of floats printed with 17 significant digits."""
+    if isinstance(x, np.ndarray):
+        return "[" + ",".join(_fmt(v) for v in x) + "]"
+    return format(float(x), ".17g")
+
+
+def format_output(result):
+    """One output line for an evaluate() result: the section-5 keys in order."""
+    return "{" + ",".join(f'"{k}":{_fmt(np.asarray(result[k]))}'
+                          for k in reference.EVAL_KEYS) + "}"
+
+
+def _vec(obj, key, size):
+    v = obj[key]
+    if not isinstance(v, list) or len(v) != size:
+        raise ValueError(f"{key}: expected {size} numbers")
+    if not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+               for x in v):
+        raise ValueError(f"{key}: not finite numbers")
+    return np.array(v, dtype=np.float64)
+
+
+def eval_line(model, line):
+    """Evaluate one input line; returns the output line (an error object for a bad line)."""
+    try:
+        obj = json.loads(line)
+        if not isinstance(obj, dict) or "q" not in obj:
+            raise ValueError("q: missing")
+        q = _vec(obj, "q", model.n)
+        qd = _vec(obj, "qd", model.n) if "qd" in obj else None
+        tw = _vec(obj, "base_twist", 6) if "base_twist" in obj else None
+        return format_output(reference.evaluate(model, q, qd, tw)), True
+    except (ValueError, TypeError, np.linalg.LinAlgError) as exc:
+        return json.dumps({"error": str(exc)}), False
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--model", required=True, help="model JSON file")
+    try:
+        args = ap.parse_args(argv)
+    except SystemExit as exc:
+        return 2 if exc.code else 0
+    try:
+        model = load(args.model)
+    except (ModelError, OSError) as exc:
+        print(f"refeval: {args.model}: {exc}", file=sys.stderr)
+        return 2
+    status = 0
+    for line in sys.stdin:
+        if not line.strip():
+            continue
+        out, ok = eval_line(model, line)
+        status = status if ok else 1
+        sys.stdout.write(out + "\n")
+    sys.stdout.flush()
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())
