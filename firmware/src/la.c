@@ -256,6 +256,8 @@ sbms_status_t sbms_la_svd_left(sbms_real *s, sbms_real *U, int ldu,
     sbms_real a[6][SBMS_MAX_DOF];  /* rows being orthogonalized */
     sbms_real g[6][6];              /* accumulated rotation G: G A = a */
     sbms_real norm2[6];
+    sbms_real frob2 = SBMS_ZERO;
+    sbms_real negligible;
     int i, j, k, sweep;
     int converged = 0;
 
@@ -268,11 +270,14 @@ sbms_status_t sbms_la_svd_left(sbms_real *s, sbms_real *U, int ldu,
         }
         for (k = 0; k < n; ++k) {
             a[i][k] = A[i * lda + k];
+            frob2 += a[i][k] * a[i][k];
         }
         for (j = 0; j < m; ++j) {
             g[i][j] = (i == j) ? SBMS_ONE : SBMS_ZERO;
         }
     }
+    /* a row this small is zero to rounding (rank < m): it need not be orthogonalized */
+    negligible = (sbms_real)(m * n) * SBMS_EPS * SBMS_EPS * frob2;
 
     /* Hestenes: rotate pairs of rows until all are mutually orthogonal */
     for (sweep = 0; sweep < 60 && !converged; ++sweep) {
@@ -286,7 +291,8 @@ sbms_status_t sbms_la_svd_left(sbms_real *s, sbms_real *U, int ldu,
                     beta += a[j][k] * a[j][k];
                     gamma += a[i][k] * a[j][k];
                 }
-                if (gamma == SBMS_ZERO || SBMS_FABS(gamma) <= SBMS_EPS * SBMS_SQRT(alpha * beta)) {
+                if (gamma == SBMS_ZERO || SBMS_FABS(gamma) <= SBMS_EPS * SBMS_SQRT(alpha * beta)
+                    || alpha <= negligible || beta <= negligible) {
                     continue;
                 }
                 converged = 0;

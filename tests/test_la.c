@@ -1,0 +1,254 @@
+/*
+ * test_la.c - the core's small linear algebra against hand-derived cases and identities.
+ */
+#include <stdarg.h>
+#include <stddef.h>
+#include <setjmp.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include <math.h>
+
+#include "sbms/la.h"
+#include "support/fixtures.h"
+
+#define N_BIG (SBMS_MAX_DOF + 6)
+
+/* random SPD matrix A = B B^T + n E */
+static void random_spd(fx_rng_t *rng, double *A, int n)
+{
+    double B[N_BIG * N_BIG];
+    int i, j, k;
+    fx_uniform_vec(rng, B, n * n, -1.0, 1.0);
+    for (i = 0; i < n; ++i) {
+        for (j = 0; j < n; ++j) {
+            double s = (i == j) ? (double)n : 0.0;
+            for (k = 0; k < n; ++k) {
+                s += B[i * n + k] * B[j * n + k];
+            }
+            A[i * n + j] = s;
+        }
+    }
+}
+
+static void test_la_chol_hand_case(void **state)
+{
+    /* A = L L^T with L = [2 0 0; 1 3 0; -1 1 sqrt(3)] */
+    const double A[9] = {4, 2, -2, 2, 10, 2, -2, 2, 5};
+    const double L_expected[9] = {2, 0, 0, 1, 3, 0, -1, 1, sqrt(3.0)};
+    double L[9];
+    int i;
+    (void)state;
+    fx_junk(L, sizeof L);
+
+    assert_int_equal(sbms_la_chol(L, 3, A, 3, 3), SBMS_OK);
+
+    for (i = 0; i < 9; ++i) {
+        fx_assert_close(L[i], L_expected[i], 1e-15, 1e-15, "L", i);
+    }
+}
+
+static void test_la_chol_rejects_indefinite_and_bad_size(void **state)
+{
+    const double A[4] = {1, 2, 2, 1}; /* eigenvalues 3, -1 */
+    const double Z[4] = {0, 0, 0, 0};
+    const double N[4] = {NAN, 0, 0, 1};
+    double L[4];
+    (void)state;
+
+    assert_int_equal(sbms_la_chol(L, 2, A, 2, 2), SBMS_E_NOT_PD);
+    assert_int_equal(sbms_la_chol(L, 2, Z, 2, 2), SBMS_E_NOT_PD);
+    assert_int_equal(sbms_la_chol(L, 2, N, 2, 2), SBMS_E_NOT_PD);
+    assert_int_equal(sbms_la_chol(L, 2, A, 2, 0), SBMS_E_SIZE);
+    assert_int_equal(sbms_la_chol(L, 2, A, 2, N_BIG + 1), SBMS_E_SIZE);
+}
+
+static void test_la_chol_solve_residual(void **state)
+{
+    double A[N_BIG * N_BIG], L[N_BIG * N_BIG], b[N_BIG], x[N_BIG];
+    fx_rng_t rng;
+    int n, i, k;
+    (void)state;
+    fx_rng_seed(&rng, 11);
+    for (n = 1; n <= N_BIG; ++n) {
+        random_spd(&rng, A, n);
+        fx_uniform_vec(&rng, b, n, -1.0, 1.0);
+
+        assert_int_equal(sbms_la_chol(L, n, A, n, n), SBMS_OK);
+        sbms_la_chol_solve(x, L, n, b, n);
+
+        for (i = 0; i < n; ++i) {
+            double r = 0.0;
+            for (k = 0; k < n; ++k) {
+                r += A[i * n + k] * x[k];
+            }
+            fx_assert_close(r, b[i], 1e-12, 1e-12, "A x", i);
+        }
+    }
+}
+
+static void test_la_sym_eig_reconstructs_and_is_orthonormal(void **state)
+{
+    double A[SBMS_MAX_DOF * SBMS_MAX_DOF], V[SBMS_MAX_DOF * SBMS_MAX_DOF], w[SBMS_MAX_DOF];
+    fx_rng_t rng;
+    int n, i, j, k;
+    (void)state;
+    fx_rng_seed(&rng, 12);
+    for (n = 1; n <= SBMS_MAX_DOF; ++n) {
+        fx_uniform_vec(&rng, A, n * n, -1.0, 1.0);
+        for (i = 0; i < n; ++i) {
+            for (j = 0; j < i; ++j) {
+                A[i * n + j] = A[j * n + i];
+            }
+        }
+        fx_junk(V, sizeof V);
+
+        assert_int_equal(sbms_la_sym_eig(w, V, n, A, n, n), SBMS_OK);
+
+        for (i = 0; i + 1 < n; ++i) {
+            assert_true(w[i] <= w[i + 1]);
+        }
+        for (i = 0; i < n; ++i) {
+            for (j = 0; j < n; ++j) {
+                double rec = 0.0, dot = 0.0;
+                for (k = 0; k < n; ++k) {
+                    rec += V[i * n + k] * w[k] * V[j * n + k];
+                    dot += V[k * n + i] * V[k * n + j];
+                }
+                fx_assert_close(rec, A[i * n + j], 0.0, 1e-13, "V w V^T", i * n + j);
+                fx_assert_close(dot, (i == j) ? 1.0 : 0.0, 0.0, 1e-13, "V^T V", i * n + j);
+            }
+        }
+    }
+}
+
+static void test_la_sym_eig_known_spectrum(void **state)
+{
+    /* [2 1; 1 2] has eigenvalues 1 and 3 with vectors (1,-1)/sqrt2 and (1,1)/sqrt2 */
+    const double A[4] = {2, 1, 1, 2};
+    double w[2], V[4];
+    (void)state;
+
+    assert_int_equal(sbms_la_sym_eig(w, V, 2, A, 2, 2), SBMS_OK);
+
+    fx_assert_close(w[0], 1.0, 1e-15, 0.0, "w", 0);
+    fx_assert_close(w[1], 3.0, 1e-15, 0.0, "w", 1);
+    fx_assert_close(fabs(V[0 * 2 + 1]), sqrt(0.5), 1e-15, 0.0, "V", 1);
+    fx_assert_close(V[0 * 2 + 0] * V[1 * 2 + 0], -0.5, 1e-15, 0.0, "V0 sign", 0);
+}
+
+static void test_la_svd_left_matches_hand_cases(void **state)
+{
+    /* rows e1*3, e2*1 in R^4 plus a zero row: singular values 0, 1, 3 */
+    const double A[12] = {3, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0};
+    /* rank one: every row a multiple of (1, 2, 2) -> one value 3 |(1,1,1)| */
+    const double R1[9] = {1, 2, 2, 1, 2, 2, 1, 2, 2};
+    double s[3], U[9];
+    (void)state;
+
+    assert_int_equal(sbms_la_svd_left(s, U, 3, A, 4, 3, 4), SBMS_OK);
+    fx_assert_close(s[0], 0.0, 0.0, 1e-16, "s", 0);
+    fx_assert_close(s[1], 1.0, 1e-15, 0.0, "s", 1);
+    fx_assert_close(s[2], 3.0, 1e-15, 0.0, "s", 2);
+    fx_assert_close(fabs(U[0 * 3 + 2]), 1.0, 1e-15, 0.0, "U axis of 3", 0);
+
+    assert_int_equal(sbms_la_svd_left(s, U, 3, R1, 3, 3, 3), SBMS_OK);
+    fx_assert_close(s[0], 0.0, 0.0, 1e-15, "rank-1 s", 0);
+    fx_assert_close(s[1], 0.0, 0.0, 1e-15, "rank-1 s", 1);
+    fx_assert_close(s[2], 3.0 * sqrt(3.0), 1e-15, 0.0, "rank-1 s", 2);
+    fx_assert_close(fabs(U[0 * 3 + 2]), 1.0 / sqrt(3.0), 1e-15, 0.0, "rank-1 U", 0);
+}
+
+static void test_la_svd_left_agrees_with_eig_of_gram(void **state)
+{
+    double A[3 * SBMS_MAX_DOF], G[9], w[3], V[9], s[3], U[9];
+    fx_rng_t rng;
+    int n, i, j, k;
+    (void)state;
+    fx_rng_seed(&rng, 13);
+    for (n = 3; n <= SBMS_MAX_DOF; ++n) {
+        fx_uniform_vec(&rng, A, 3 * n, -1.0, 1.0);
+        for (i = 0; i < 3; ++i) {
+            for (j = 0; j < 3; ++j) {
+                G[3 * i + j] = 0.0;
+                for (k = 0; k < n; ++k) {
+                    G[3 * i + j] += A[i * n + k] * A[j * n + k];
+                }
+            }
+        }
+
+        assert_int_equal(sbms_la_svd_left(s, U, 3, A, n, 3, n), SBMS_OK);
+        assert_int_equal(sbms_la_sym_eig(w, V, 3, G, 3, 3), SBMS_OK);
+
+        for (i = 0; i < 3; ++i) {
+            double gu[3];
+            fx_assert_close(s[i] * s[i], w[i], 1e-12, 1e-14, "s^2 vs eig(A A^T)", i);
+            /* U column i is an eigenvector of A A^T for s_i^2 */
+            for (j = 0; j < 3; ++j) {
+                gu[j] = G[3 * j] * U[i] + G[3 * j + 1] * U[3 + i] + G[3 * j + 2] * U[6 + i];
+                fx_assert_close(gu[j], s[i] * s[i] * U[3 * j + i], 1e-11, 1e-13, "A A^T u", j);
+            }
+        }
+    }
+}
+
+static void test_la_rotation_is_proper_and_keeps_axis(void **state)
+{
+    double k[3] = {1.0, -2.0, 0.5};
+    double R[9], Rk[3], RRt[9];
+    const double nk = sqrt(1.0 + 4.0 + 0.25);
+    double det;
+    int i, j;
+    (void)state;
+    for (i = 0; i < 3; ++i) {
+        k[i] /= nk;
+    }
+
+    sbms_la_rot_axis_angle(R, k, 0.7);
+
+    sbms_la_mat3_vec(Rk, R, k);
+    for (i = 0; i < 3; ++i) {
+        fx_assert_close(Rk[i], k[i], 0.0, 1e-15, "R k", i);
+    }
+    for (i = 0; i < 3; ++i) {
+        for (j = 0; j < 3; ++j) {
+            RRt[3 * i + j] = R[3 * i] * R[3 * j] + R[3 * i + 1] * R[3 * j + 1] + R[3 * i + 2] * R[3 * j + 2];
+            fx_assert_close(RRt[3 * i + j], (i == j) ? 1.0 : 0.0, 0.0, 1e-15, "R R^T", 3 * i + j);
+        }
+    }
+    det = R[0] * (R[4] * R[8] - R[5] * R[7]) - R[1] * (R[3] * R[8] - R[5] * R[6]) + R[2] * (R[3] * R[7] - R[4] * R[6]);
+    fx_assert_close(det, 1.0, 0.0, 1e-15, "det R", 0);
+    /* trace = 1 + 2 cos(angle) */
+    fx_assert_close(R[0] + R[4] + R[8], 1.0 + 2.0 * cos(0.7), 0.0, 1e-15, "trace R", 0);
+}
+
+static void test_la_rotation_quarter_turn_about_z(void **state)
+{
+    const double z[3] = {0, 0, 1};
+    const double x[3] = {1, 0, 0};
+    double R[9], Rx[3];
+    (void)state;
+
+    sbms_la_rot_axis_angle(R, z, FX_PI / 2.0);
+    sbms_la_mat3_vec(Rx, R, x);
+
+    fx_assert_close(Rx[0], 0.0, 0.0, 1e-16, "Rx", 0);
+    fx_assert_close(Rx[1], 1.0, 0.0, 1e-16, "Rx", 1);
+    fx_assert_close(Rx[2], 0.0, 0.0, 1e-16, "Rx", 2);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_la_chol_hand_case),
+        cmocka_unit_test(test_la_chol_rejects_indefinite_and_bad_size),
+        cmocka_unit_test(test_la_chol_solve_residual),
+        cmocka_unit_test(test_la_sym_eig_reconstructs_and_is_orthonormal),
+        cmocka_unit_test(test_la_sym_eig_known_spectrum),
+        cmocka_unit_test(test_la_svd_left_matches_hand_cases),
+        cmocka_unit_test(test_la_svd_left_agrees_with_eig_of_gram),
+        cmocka_unit_test(test_la_rotation_is_proper_and_keeps_axis),
+        cmocka_unit_test(test_la_rotation_quarter_turn_about_z),
+    };
+    return cmocka_run_group_tests_name("la", tests, NULL, NULL);
+}
