@@ -1,0 +1,143 @@
+/*
+ * test_model.c - the core's model validation: every defect is reported with its field and
+ * index, and a rejected model is left unchanged.
+ */
+#include <stdarg.h>
+#include <stddef.h>
+#include <setjmp.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include <math.h>
+#include <string.h>
+
+#include "sbms/model.h"
+#include "support/fixtures.h"
+
+/* a valid 2-link model built by hand */
+static void two_links(sbms_model_t *m)
+{
+    int i;
+    memset(m, 0, sizeof *m);
+    m->n = 2;
+    for (i = 0; i <= 2; ++i) {
+        m->body_mass[i] = 3.0 + i;
+        m->body_inertia[i][0] = 1.0;
+        m->body_inertia[i][4] = 1.2;
+        m->body_inertia[i][8] = 0.5;
+        m->body_inertia[i][1] = m->body_inertia[i][3] = 0.1;
+        m->body_a[i][2] = (i > 0) ? 0.3 : 0.0;
+        m->body_b[i][2] = 0.3;
+    }
+    m->joint_axis[0][2] = 2.0;   /* not unit: normalized by prepare */
+    m->joint_axis[1][0] = 1.0;
+    m->joint_axis[1][1] = 1.0;
+    m->joint_limited[1] = 1;
+    m->joint_q_min_rad[1] = -1.0;
+    m->joint_q_max_rad[1] = 1.0;
+    m->joint_qd_max_rad_s[1] = 1.0;
+    m->joint_tau_max_Nm[1] = 5.0;
+}
+
+static void expect_defect(sbms_model_t *m, sbms_status_t status, sbms_model_field_t field,
+                          sbms_model_defect_t defect, int index)
+{
+    sbms_model_t before = *m;
+    sbms_model_issue_t issue;
+    fx_junk(&issue, sizeof issue);
+
+    assert_int_equal(sbms_model_prepare(m, &issue), status);
+
+    assert_int_equal(issue.field, field);
+    assert_int_equal(issue.defect, defect);
+    assert_int_equal(issue.index, index);
+    assert_memory_equal(&before, m, sizeof before); /* nothing lost, nothing half-done */
+}
+
+static void test_model_prepare_normalizes_axes_and_sums_mass(void **state)
+{
+    sbms_model_t m;
+    sbms_model_issue_t issue;
+    (void)state;
+    two_links(&m);
+
+    assert_int_equal(sbms_model_prepare(&m, &issue), SBMS_OK);
+
+    assert_int_equal(issue.field, SBMS_FIELD_NONE);
+    fx_assert_close(m.joint_axis[0][2], 1.0, 0.0, 0.0, "axis 0", 2);
+    fx_assert_close(m.joint_axis[1][0], sqrt(0.5), 1e-15, 0.0, "axis 1", 0);
+    fx_assert_close(m.mass_total_kg, 3.0 + 4.0 + 5.0, 0.0, 0.0, "total mass", 0);
+}
+
+static void test_model_prepare_rejects_each_defect_with_its_field(void **state)
+{
+    sbms_model_t m;
+    (void)state;
+
+    two_links(&m); m.n = 0;
+    expect_defect(&m, SBMS_E_SIZE, SBMS_FIELD_N, SBMS_DEFECT_RANGE, -1);
+    two_links(&m); m.n = SBMS_MAX_DOF + 1;
+    expect_defect(&m, SBMS_E_SIZE, SBMS_FIELD_N, SBMS_DEFECT_RANGE, -1);
+    two_links(&m); m.body_mass[2] = -1.0;
+    expect_defect(&m, SBMS_E_MODEL, SBMS_FIELD_MASS, SBMS_DEFECT_NONPOSITIVE, 2);
+    two_links(&m); m.body_mass[0] = 0.0;
+    expect_defect(&m, SBMS_E_MODEL, SBMS_FIELD_MASS, SBMS_DEFECT_NONPOSITIVE, 0);
+    two_links(&m); m.body_mass[1] = NAN;
+    expect_defect(&m, SBMS_E_MODEL, SBMS_FIELD_MASS, SBMS_DEFECT_NONFINITE, 1);
+    two_links(&m); m.body_inertia[1][1] = 0.3;
+    expect_defect(&m, SBMS_E_MODEL, SBMS_FIELD_INERTIA, SBMS_DEFECT_ASYMMETRIC, 1);
+    two_links(&m); m.body_inertia[2][8] = -0.5;
+    expect_defect(&m, SBMS_E_MODEL, SBMS_FIELD_INERTIA, SBMS_DEFECT_NOT_PD, 2);
+    two_links(&m); m.body_inertia[0][8] = 3.0; /* 3 > 1.0 + 1.2 (nearly) */
+    expect_defect(&m, SBMS_E_MODEL, SBMS_FIELD_INERTIA, SBMS_DEFECT_TRIANGLE, 0);
+    two_links(&m); m.body_inertia[0][4] = INFINITY;
+    expect_defect(&m, SBMS_E_MODEL, SBMS_FIELD_INERTIA, SBMS_DEFECT_NONFINITE, 0);
+    two_links(&m); m.body_a[2][0] = NAN;
+    expect_defect(&m, SBMS_E_MODEL, SBMS_FIELD_A, SBMS_DEFECT_NONFINITE, 2);
+    two_links(&m); m.body_b[0][1] = INFINITY;
+    expect_defect(&m, SBMS_E_MODEL, SBMS_FIELD_B, SBMS_DEFECT_NONFINITE, 0);
+    two_links(&m); m.joint_axis[1][0] = m.joint_axis[1][1] = 0.0;
+    expect_defect(&m, SBMS_E_MODEL, SBMS_FIELD_AXIS, SBMS_DEFECT_ZERO_AXIS, 1);
+    two_links(&m); m.joint_q_min_rad[1] = 2.0;
+    expect_defect(&m, SBMS_E_MODEL, SBMS_FIELD_LIMIT_Q, SBMS_DEFECT_ORDER, 1);
+    two_links(&m); m.joint_qd_max_rad_s[1] = 0.0;
+    expect_defect(&m, SBMS_E_MODEL, SBMS_FIELD_LIMIT_QD, SBMS_DEFECT_NONPOSITIVE, 1);
+    two_links(&m); m.joint_tau_max_Nm[1] = NAN;
+    expect_defect(&m, SBMS_E_MODEL, SBMS_FIELD_LIMIT_TAU, SBMS_DEFECT_NONFINITE, 1);
+}
+
+static void test_model_prepare_ignores_entries_beyond_n(void **state)
+{
+    sbms_model_t m;
+    (void)state;
+    two_links(&m);
+    m.body_mass[3] = NAN;
+    m.joint_axis[2][0] = NAN;
+
+    assert_int_equal(sbms_model_prepare(&m, NULL), SBMS_OK);
+    assert_int_equal(sbms_model_prepare(NULL, NULL), SBMS_E_ARG);
+}
+
+static void test_model_strings_name_every_field_and_defect(void **state)
+{
+    int i;
+    (void)state;
+    for (i = SBMS_FIELD_NONE; i <= SBMS_FIELD_LIMIT_TAU; ++i) {
+        assert_string_not_equal(sbms_model_field_str((sbms_model_field_t)i), "unknown");
+    }
+    for (i = SBMS_DEFECT_NONE; i <= SBMS_DEFECT_ORDER; ++i) {
+        assert_string_not_equal(sbms_model_defect_str((sbms_model_defect_t)i), "unknown defect");
+    }
+    assert_string_equal(sbms_status_str(SBMS_E_NOT_PD), "matrix not positive definite");
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_model_prepare_normalizes_axes_and_sums_mass),
+        cmocka_unit_test(test_model_prepare_rejects_each_defect_with_its_field),
+        cmocka_unit_test(test_model_prepare_ignores_entries_beyond_n),
+        cmocka_unit_test(test_model_strings_name_every_field_and_defect),
+    };
+    return cmocka_run_group_tests_name("model", tests, NULL, NULL);
+}
