@@ -1,0 +1,90 @@
+# firmware/app/app.mk: the controller (library part and LCM node), the in-process SIL
+# runner, the LCM ping-pong benchmark, their tests, and `make sil`.
+#
+#   $(APP_LIB)          libsbms_app.a: controller.c and sil_lcm.c (no main)
+#   $(SBMS_CONTROLLER)  bin/sbms-controller   the controller node (controller_node.c)
+#   $(SBMS_SIL)         bin/sbms-sil          plant + controller in one process (sil_inproc.c)
+#   $(SBMS_PINGPONG)    bin/sbms-lcm-pingpong bare LCM round trips of the SIL message sizes
+#
+#   make sil [SIL_NAME=..] [SIL_MODE=lockstep|realtime|inproc] [SIL_DURATION=12]
+#            [SIL_WN=20 | SIL_GAINS=kp,kv] [SIL_MODEL=..] [SIL_PLANT_MODEL=..]
+#            [SIL_GOAL=a,b,..] [SIL_TRAJ_DURATION=10] [SIL_RATE=1000] [SIL_ARGS=..]
+#   writes runs/$(SIL_NAME)/ (see tools/sbms_tools/sil.py).
+#
+# Needs lcm_types/lcm.mk and sim/sim.mk included before it.
+
+APP_PROG_SRCS := firmware/app/controller_node.c firmware/app/sil_inproc.c \
+                 firmware/app/lcm_pingpong.c
+APP_LIB_SRCS  := $(filter-out $(APP_PROG_SRCS),$(sort $(wildcard firmware/app/*.c)))
+APP_LIB_OBJS  := $(APP_LIB_SRCS:%.c=$(OBJ)/%.o)
+APP_LIB       := $(LIB)/libsbms_app.a
+
+TEST_APP_LIB_OBJS := $(APP_LIB_SRCS:%.c=$(TOBJ)/%.o)
+TEST_APP_LIB      := $(TLIB)/libsbms_app.a
+
+SBMS_CONTROLLER := $(BIN)/sbms-controller
+SBMS_SIL        := $(BIN)/sbms-sil
+SBMS_PINGPONG   := $(BIN)/sbms-lcm-pingpong
+
+# host C with the core's warning list (no -Wconversion: LCM's int/double fields), POSIX
+# for the clocks, and the generated LCM headers
+APP_CFLAGS := $(HOST_CFLAGS) -pedantic -Wshadow -Wvla -Wcast-qual -Wstrict-prototypes \
+              -Wmissing-prototypes -Wdouble-promotion -Ifirmware/app -Isim -I$(LCM_C_DIR)
+APP_LDLIBS := $(LCM_LIBS) $(HOST_LDLIBS)
+
+$(eval $(call compile-rules,firmware/app,APP_CFLAGS))
+
+# the generated headers must exist before anything here compiles
+$(APP_LIB_OBJS) $(TEST_APP_LIB_OBJS) $(APP_PROG_SRCS:%.c=$(OBJ)/%.o): $(LCM_C_HDRS)
+
+$(APP_LIB): $(APP_LIB_OBJS)
+	$(archive)
+
+$(TEST_APP_LIB): $(TEST_APP_LIB_OBJS)
+	$(archive)
+
+$(SBMS_CONTROLLER): $(OBJ)/firmware/app/controller_node.o $(APP_LIB) $(LCM_LIB) $(HOST_LIB) $(CORE_LIB)
+	$(call link,,$(APP_LDLIBS))
+
+$(SBMS_SIL): $(OBJ)/firmware/app/sil_inproc.o $(APP_LIB) $(SIM_LIB) $(LCM_LIB) $(HOST_LIB) $(CORE_LIB)
+	$(call link,,$(APP_LDLIBS))
+
+$(SBMS_PINGPONG): $(OBJ)/firmware/app/lcm_pingpong.o $(LCM_LIB)
+	$(call link,,$(LCM_LIBS))
+
+# unit tests of this area: the supervisor links the controller; the law's test uses the
+# plant's independent dynamics as a reference
+$(TOBJ)/tests/test_controller.o $(TOBJ)/tests/test_ctrl.o: HOST_CFLAGS += -Ifirmware/app -Isim -I$(LCM_C_DIR)
+$(TOBJ)/tests/test_controller.o $(TOBJ)/tests/test_ctrl.o: $(LCM_C_HDRS)
+TEST_EXTRA_test_controller := $(TEST_APP_LIB)
+TEST_EXTRA_test_ctrl       := $(TEST_SIM_LIB)
+
+APP_BINS := $(SBMS_CONTROLLER) $(SBMS_SIL) $(SBMS_PINGPONG)
+ALL_TARGETS += $(APP_LIB) $(foreach s,$(wildcard $(APP_PROG_SRCS)),$(BIN)/$(patsubst sil_inproc,sbms-sil,$(patsubst controller_node,sbms-controller,$(patsubst lcm_pingpong,sbms-lcm-pingpong,$(basename $(notdir $(s)))))))
+ALL_OBJS    += $(APP_LIB_OBJS) $(TEST_APP_LIB_OBJS) $(APP_PROG_SRCS:%.c=$(OBJ)/%.o)
+
+# --- make sil ----------------------------------------------------------------------------
+SIL_NAME          ?= paper
+SIL_MODE          ?= lockstep
+SIL_DURATION      ?= 12
+SIL_TRAJ_DURATION ?= 10
+SIL_RATE          ?= 1000
+SIL_WN            ?= 20
+SIL_GAINS         ?=
+SIL_MODEL         ?= models/table1.json
+SIL_PLANT_MODEL   ?= $(SIL_MODEL)
+SIL_GOAL          ?= 0.3,0.2,0.1,0.6,0.5,0.4
+SIL_ARGS          ?=
+
+SIL_PY = PYTHONPATH=tools:$(LCM_PY_DIR) $(PYTHON) -m sbms_tools.sil
+
+.PHONY: sil sil-bins
+sil-bins: $(APP_BINS) $(SBMS_PLANT) $(LCM_PY_STAMP)
+
+sil: deps
+	$(Q)$(MAKE) --no-print-directory sil-bins
+	$(Q)$(SIL_PY) --name '$(SIL_NAME)' --mode '$(SIL_MODE)' --duration '$(SIL_DURATION)' \
+	    --traj-duration '$(SIL_TRAJ_DURATION)' --rate '$(SIL_RATE)' \
+	    $(if $(strip $(SIL_GAINS)),--gains '$(SIL_GAINS)',--wn '$(SIL_WN)') \
+	    --model '$(SIL_MODEL)' --plant-model '$(SIL_PLANT_MODEL)' --goal '$(SIL_GOAL)' \
+	    --bin-dir '$(BIN)' --gen-py '$(LCM_PY_DIR)' $(SIL_ARGS)
