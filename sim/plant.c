@@ -1,0 +1,657 @@
+/**
+ * @file plant.c
+ * @brief Free-floating plant: floating-base articulated-body algorithm, fixed-step
+ *        integrators, momentum and energy diagnostics.
+ *
+ * Internal spatial-vector order: [angular; linear] (Featherstone), every body's quantities
+ * in its own body frame with the origin at its CoM (see spatial.h). The public interface
+ * (plant.h) uses [linear; angular]; conversions happen only in sbms_plant_aba's entry and
+ * exit and in the diagnostics.
+ *
+ * Kinematics of joint j (body j -> body j+1), in body-j coordinates:
+ *   E_j = Rot(k_j, q_j)             rotation body j+1 -> body j
+ *   d_j = b_j + E_j a_{j+1}         CoM j+1 relative to CoM j
+ * so ^{j+1}X_j = (E_j, d_j) and the joint's motion subspace in body j+1 at its CoM is
+ * S_j = [k_j; k_j x a_{j+1}] (the axis passes through the joint point, a_{j+1} behind the
+ * CoM). S_j is constant in body coordinates, so the velocity-product term is v x S qd.
+ */
+#include "plant.h"
+
+#include <math.h>
+#include <string.h>
+
+/* offsets in the flat state vector */
+#define Y_P 0
+#define Y_QUAT 3
+#define Y_V 7
+#define Y_W 10
+#define Y_WORK 13
+#define Y_Q 14
+#define Y_QD(n) (14 + (n))
+
+static int all_finite(const double *x, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!isfinite(x[i])) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+/* The transform ^{j+1}X_j of joint j at angle qj. */
+static void joint_xform(const sbms_plant_params_t *pp, int j, double qj, sbms_sp_xform_t *X)
+{
+    double t[3];
+    sbms_sp_rot_axis_angle(X->E, pp->joint_axis[j], qj);
+    sbms_sp_mat3_vec(t, X->E, pp->body_a[j + 1]);
+    X->r[0] = pp->body_b[j][0] + t[0];
+    X->r[1] = pp->body_b[j][1] + t[1];
+    X->r[2] = pp->body_b[j][2] + t[2];
+}
+
+sbms_status_t sbms_plant_init(sbms_plant_t *plant, const sbms_model_t *model,
+                              const sbms_plant_config_t *config)
+{
+    sbms_plant_params_t *pp;
+    sbms_plant_state_t rest;
+    int i, j, n;
+
+    if (plant == NULL || model == NULL) {
+        return SBMS_E_ARG;
+    }
+    if (config != NULL) {
+        if (!(config->dt_s > 0.0) || !isfinite(config->dt_s)) {
+            return SBMS_E_ARG;
+        }
+        if (config->integrator != SBMS_PLANT_RK4 && config->integrator != SBMS_PLANT_SEMI_EULER
+            && config->integrator != SBMS_PLANT_EULER) {
+            return SBMS_E_ARG;
+        }
+    }
+    n = model->n;
+    if (n < 1 || n > SBMS_MAX_DOF) {
+        return SBMS_E_SIZE;
+    }
+
+    memset(plant, 0, sizeof *plant);
+    pp = &plant->params;
+    pp->n = n;
+
+    /* bodies: mass, inertia (finite, positive definite), a, b */
+    pp->mass_total_kg = 0.0;
+    for (i = 0; i <= n; ++i) {
+        double L[9];
+        pp->body_mass_kg[i] = (double)model->body_mass[i];
+        for (j = 0; j < 9; ++j) {
+            pp->body_inertia[i][j] = (double)model->body_inertia[i][j];
+        }
+        for (j = 0; j < 3; ++j) {
+            pp->body_a[i][j] = (i == 0) ? 0.0 : (double)model->body_a[i][j];
+            pp->body_b[i][j] = (double)model->body_b[i][j];
+        }
+        if (!isfinite(pp->body_mass_kg[i]) || !(pp->body_mass_kg[i] > 0.0)
+            || !all_finite(pp->body_inertia[i], 9) || !all_finite(pp->body_a[i], 3)
+            || !all_finite(pp->body_b[i], 3) || !sbms_sp_chol(L, pp->body_inertia[i], 3)) {
+            return SBMS_E_MODEL;
+        }
+        sbms_sp_inertia_com(pp->body_spatial[i], pp->body_mass_kg[i], pp->body_inertia[i]);
+        pp->mass_total_kg += pp->body_mass_kg[i];
+    }
+
+    /* joints: unit axis and motion subspace [k; k x a_{j+1}] */
+    for (j = 0; j < n; ++j) {
+        double k[3], norm;
+        for (i = 0; i < 3; ++i) {
+            k[i] = (double)model->joint_axis[j][i];
+        }
+        norm = sqrt(sbms_sp_dot3(k, k));
+        if (!isfinite(norm) || !(norm > 1e-9)) {
+            return SBMS_E_MODEL;
+        }
+        for (i = 0; i < 3; ++i) {
+            pp->joint_axis[j][i] = k[i] / norm;
+            pp->joint_S[j][i] = pp->joint_axis[j][i];
+        }
+        sbms_sp_cross3(&pp->joint_S[j][3], pp->joint_axis[j], pp->body_a[j + 1]);
+    }
+
+    if (config != NULL) {
+        plant->config = *config;
+    } else {
+        plant->config.dt_s = 1e-3;
+        plant->config.integrator = SBMS_PLANT_RK4;
+    }
+
+    sbms_plant_state_rest(&rest);
+    return sbms_plant_set_state(plant, &rest);
+}
+
+void sbms_plant_state_rest(sbms_plant_state_t *state)
+{
+    memset(state, 0, sizeof *state);
+    state->quat_I_b[0] = 1.0;
+}
+
+sbms_status_t sbms_plant_set_state(sbms_plant_t *plant, const sbms_plant_state_t *state)
+{
+    double nq;
+    int n, i;
+
+    if (plant == NULL || state == NULL) {
+        return SBMS_E_ARG;
+    }
+    n = plant->params.n;
+    if (!all_finite(state->p_I_b, 3) || !all_finite(state->quat_I_b, 4)
+        || !all_finite(state->v_b, 3) || !all_finite(state->w_b, 3)
+        || !all_finite(state->q, n) || !all_finite(state->qd, n) || !isfinite(state->work_J)) {
+        return SBMS_E_NONFINITE;
+    }
+    nq = sqrt(state->quat_I_b[0] * state->quat_I_b[0] + state->quat_I_b[1] * state->quat_I_b[1]
+              + state->quat_I_b[2] * state->quat_I_b[2] + state->quat_I_b[3] * state->quat_I_b[3]);
+    if (!(nq > 0.0)) {
+        return SBMS_E_ARG;
+    }
+
+    memset(plant->y, 0, sizeof plant->y);
+    for (i = 0; i < 3; ++i) {
+        plant->y[Y_P + i] = state->p_I_b[i];
+        plant->y[Y_V + i] = state->v_b[i];
+        plant->y[Y_W + i] = state->w_b[i];
+    }
+    for (i = 0; i < 4; ++i) {
+        plant->y[Y_QUAT + i] = state->quat_I_b[i] / nq;
+    }
+    plant->y[Y_WORK] = state->work_J;
+    for (i = 0; i < n; ++i) {
+        plant->y[Y_Q + i] = state->q[i];
+        plant->y[Y_QD(n) + i] = state->qd[i];
+    }
+    plant->steps = 0;
+    plant->flags = 0u;
+    return SBMS_OK;
+}
+
+void sbms_plant_get_state(const sbms_plant_t *plant, sbms_plant_state_t *state)
+{
+    const int n = plant->params.n;
+    int i;
+
+    memset(state, 0, sizeof *state);
+    for (i = 0; i < 3; ++i) {
+        state->p_I_b[i] = plant->y[Y_P + i];
+        state->v_b[i] = plant->y[Y_V + i];
+        state->w_b[i] = plant->y[Y_W + i];
+    }
+    for (i = 0; i < 4; ++i) {
+        state->quat_I_b[i] = plant->y[Y_QUAT + i];
+    }
+    state->work_J = plant->y[Y_WORK];
+    for (i = 0; i < n; ++i) {
+        state->q[i] = plant->y[Y_Q + i];
+        state->qd[i] = plant->y[Y_QD(n) + i];
+    }
+}
+
+double sbms_plant_time_s(const sbms_plant_t *plant)
+{
+    return (double)plant->steps * plant->config.dt_s;
+}
+
+sbms_status_t sbms_plant_zero_momentum_twist(const sbms_plant_params_t *params,
+                                             const double q[], const double qd[],
+                                             double base_twist[6])
+{
+    sbms_sp_xform_t X[SBMS_MAX_BODIES];
+    double v[SBMS_MAX_BODIES][6];
+    double Ic[SBMS_MAX_BODIES][36];
+    double h[SBMS_MAX_BODIES][6];
+    double L[36], t36[36], t6[6], nu[6];
+    int n, i, k;
+
+    if (params == NULL || q == NULL || qd == NULL || base_twist == NULL) {
+        return SBMS_E_ARG;
+    }
+    n = params->n;
+    if (!all_finite(q, n) || !all_finite(qd, n)) {
+        return SBMS_E_NONFINITE;
+    }
+
+    /* outward: body velocities caused by qd alone (base at rest), body momenta I v */
+    memset(v[0], 0, sizeof v[0]);
+    for (i = 0; i <= n; ++i) {
+        if (i > 0) {
+            joint_xform(params, i - 1, q[i - 1], &X[i]);
+            sbms_sp_xform_motion(v[i], &X[i], v[i - 1]);
+            for (k = 0; k < 6; ++k) {
+                v[i][k] += params->joint_S[i - 1][k] * qd[i - 1];
+            }
+        }
+        memcpy(Ic[i], params->body_spatial[i], sizeof Ic[i]);
+        sbms_sp_mat6_vec(h[i], params->body_spatial[i], v[i]);
+    }
+    /* inward: composite inertias and momenta, expressed at the base */
+    for (i = n; i >= 1; --i) {
+        sbms_sp_xform_inertia_t(t36, &X[i], Ic[i]);
+        sbms_sp_xform_force_t(t6, &X[i], h[i]);
+        for (k = 0; k < 36; ++k) {
+            Ic[i - 1][k] += t36[k];
+        }
+        for (k = 0; k < 6; ++k) {
+            h[i - 1][k] += t6[k];
+        }
+    }
+    /* total momentum Ic_0 nu + h_0 = 0 */
+    if (!sbms_sp_chol(L, Ic[0], 6)) {
+        return SBMS_E_NOT_PD;
+    }
+    for (k = 0; k < 6; ++k) {
+        t6[k] = -h[0][k];
+    }
+    sbms_sp_chol_solve(nu, L, t6, 6);
+    /* [w; v] -> [v; w] */
+    for (k = 0; k < 3; ++k) {
+        base_twist[k] = nu[3 + k];
+        base_twist[3 + k] = nu[k];
+    }
+    return SBMS_OK;
+}
+
+sbms_status_t sbms_plant_aba(const sbms_plant_params_t *params, const double q[],
+                             const double qd[], const double base_twist[6],
+                             const double tau[], sbms_plant_aba_t *aba)
+{
+    double t6[6], t36[36], Ia[36], pa[6], a0[6];
+    int n, i, j, k, l;
+
+    if (params == NULL || q == NULL || qd == NULL || base_twist == NULL || tau == NULL
+        || aba == NULL) {
+        return SBMS_E_ARG;
+    }
+    n = params->n;
+    if (!all_finite(q, n) || !all_finite(qd, n) || !all_finite(base_twist, 6)
+        || !all_finite(tau, n)) {
+        return SBMS_E_NONFINITE;
+    }
+
+    /* pass 1 (outward): velocities, velocity-product accelerations, rigid-body bias forces */
+    for (k = 0; k < 3; ++k) {
+        aba->v[0][k] = base_twist[3 + k];
+        aba->v[0][3 + k] = base_twist[k];
+    }
+    memset(aba->c[0], 0, sizeof aba->c[0]);
+    for (i = 0; i <= n; ++i) {
+        if (i > 0) {
+            double vJ[6];
+            j = i - 1;
+            joint_xform(params, j, q[j], &aba->X[i]);
+            sbms_sp_xform_motion(aba->v[i], &aba->X[i], aba->v[i - 1]);
+            for (k = 0; k < 6; ++k) {
+                vJ[k] = params->joint_S[j][k] * qd[j];
+                aba->v[i][k] += vJ[k];
+            }
+            sbms_sp_cross_motion(aba->c[i], aba->v[i], vJ);
+        }
+        memcpy(aba->IA[i], params->body_spatial[i], sizeof aba->IA[i]);
+        sbms_sp_mat6_vec(t6, params->body_spatial[i], aba->v[i]);
+        sbms_sp_cross_force(aba->pA[i], aba->v[i], t6);
+    }
+
+    /* pass 2 (inward): articulated inertias and bias forces, each joint eliminated in turn */
+    for (i = n; i >= 1; --i) {
+        const double *S = params->joint_S[i - 1];
+        double *U = aba->U[i];
+        double Dinv;
+        sbms_sp_mat6_vec(U, aba->IA[i], S);
+        aba->D[i] = sbms_sp_dot6(S, U);
+        if (!(aba->D[i] > 0.0) || !isfinite(aba->D[i])) {
+            return SBMS_E_NOT_PD;
+        }
+        Dinv = 1.0 / aba->D[i];
+        aba->u[i] = tau[i - 1] - sbms_sp_dot6(S, aba->pA[i]);
+        /* I^a = I^A - U D^-1 U^T */
+        for (k = 0; k < 6; ++k) {
+            for (l = 0; l < 6; ++l) {
+                Ia[6 * k + l] = aba->IA[i][6 * k + l] - U[k] * U[l] * Dinv;
+            }
+        }
+        /* p^a = p^A + I^a c + U D^-1 u */
+        sbms_sp_mat6_vec(pa, Ia, aba->c[i]);
+        for (k = 0; k < 6; ++k) {
+            pa[k] += aba->pA[i][k] + U[k] * Dinv * aba->u[i];
+        }
+        /* into the parent: I^A_{i-1} += X^T I^a X, p^A_{i-1} += X^T p^a */
+        sbms_sp_xform_inertia_t(t36, &aba->X[i], Ia);
+        sbms_sp_xform_force_t(t6, &aba->X[i], pa);
+        for (k = 0; k < 36; ++k) {
+            aba->IA[i - 1][k] += t36[k];
+        }
+        for (k = 0; k < 6; ++k) {
+            aba->pA[i - 1][k] += t6[k];
+        }
+    }
+
+    /* floating base: I^A_0 a_0 + p^A_0 = 0 (no external force) */
+    if (!sbms_sp_chol(aba->L0, aba->IA[0], 6)) {
+        return SBMS_E_NOT_PD;
+    }
+    for (k = 0; k < 6; ++k) {
+        t6[k] = -aba->pA[0][k];
+    }
+    sbms_sp_chol_solve(a0, aba->L0, t6, 6);
+    memcpy(aba->a[0], a0, sizeof a0);
+
+    /* pass 3 (outward): joint accelerations and body accelerations */
+    for (i = 1; i <= n; ++i) {
+        const double *S = params->joint_S[i - 1];
+        double ap[6];
+        double qdd;
+        sbms_sp_xform_motion(ap, &aba->X[i], aba->a[i - 1]);
+        for (k = 0; k < 6; ++k) {
+            ap[k] += aba->c[i][k];
+        }
+        qdd = (aba->u[i] - sbms_sp_dot6(aba->U[i], ap)) / aba->D[i];
+        aba->qdd[i - 1] = qdd;
+        for (k = 0; k < 6; ++k) {
+            aba->a[i][k] = ap[k] + S[k] * qdd;
+        }
+    }
+
+    /* the spatial acceleration of the base in base coordinates is the time derivative of
+       its body-frame twist components: [w_dot; v_dot] -> [v_dot; w_dot] */
+    for (k = 0; k < 3; ++k) {
+        aba->base_accel[k] = a0[3 + k];
+        aba->base_accel[3 + k] = a0[k];
+    }
+    return SBMS_OK;
+}
+
+/* Time derivative of the flat state y under joint torques tau held constant. */
+static sbms_status_t state_deriv(const sbms_plant_params_t *pp, const double *y,
+                                 const double tau[], double *ydot, sbms_plant_aba_t *aba)
+{
+    const int n = pp->n;
+    const double *quat = y + Y_QUAT;
+    double R[9], w_quat[4], qdot[4], twist[6];
+    sbms_status_t st;
+    int k;
+
+    /* base pose: p_dot = R v_b, quat_dot = 1/2 quat (x) (0, w_b) */
+    sbms_sp_quat_to_rot(R, quat);
+    sbms_sp_mat3_vec(ydot + Y_P, R, y + Y_V);
+    w_quat[0] = 0.0;
+    w_quat[1] = y[Y_W];
+    w_quat[2] = y[Y_W + 1];
+    w_quat[3] = y[Y_W + 2];
+    sbms_sp_quat_mul(qdot, quat, w_quat);
+    for (k = 0; k < 4; ++k) {
+        ydot[Y_QUAT + k] = 0.5 * qdot[k];
+    }
+
+    /* twist and joint rates: the articulated-body algorithm */
+    for (k = 0; k < 3; ++k) {
+        twist[k] = y[Y_V + k];
+        twist[3 + k] = y[Y_W + k];
+    }
+    st = sbms_plant_aba(pp, y + Y_Q, y + Y_QD(n), twist, tau, aba);
+    if (st != SBMS_OK) {
+        return st;
+    }
+    for (k = 0; k < 3; ++k) {
+        ydot[Y_V + k] = aba->base_accel[k];
+        ydot[Y_W + k] = aba->base_accel[3 + k];
+    }
+
+    /* work: power of the joint torques */
+    ydot[Y_WORK] = 0.0;
+    for (k = 0; k < n; ++k) {
+        ydot[Y_WORK] += tau[k] * y[Y_QD(n) + k];
+        ydot[Y_Q + k] = y[Y_QD(n) + k];
+        ydot[Y_QD(n) + k] = aba->qdd[k];
+    }
+    return SBMS_OK;
+}
+
+static sbms_status_t step_rk4(sbms_plant_t *plant, const double tau[])
+{
+    const sbms_plant_params_t *pp = &plant->params;
+    const int ny = SBMS_PLANT_NY(pp->n);
+    const double h = plant->config.dt_s;
+    double k1[SBMS_PLANT_NY_MAX], k2[SBMS_PLANT_NY_MAX], k3[SBMS_PLANT_NY_MAX];
+    double k4[SBMS_PLANT_NY_MAX], yt[SBMS_PLANT_NY_MAX];
+    double *y = plant->y;
+    sbms_status_t st;
+    int i;
+
+    st = state_deriv(pp, y, tau, k1, &plant->aba);
+    if (st != SBMS_OK) {
+        return st;
+    }
+    for (i = 0; i < ny; ++i) {
+        yt[i] = y[i] + 0.5 * h * k1[i];
+    }
+    st = state_deriv(pp, yt, tau, k2, &plant->aba);
+    if (st != SBMS_OK) {
+        return st;
+    }
+    for (i = 0; i < ny; ++i) {
+        yt[i] = y[i] + 0.5 * h * k2[i];
+    }
+    st = state_deriv(pp, yt, tau, k3, &plant->aba);
+    if (st != SBMS_OK) {
+        return st;
+    }
+    for (i = 0; i < ny; ++i) {
+        yt[i] = y[i] + h * k3[i];
+    }
+    st = state_deriv(pp, yt, tau, k4, &plant->aba);
+    if (st != SBMS_OK) {
+        return st;
+    }
+    for (i = 0; i < ny; ++i) {
+        y[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    }
+    return SBMS_OK;
+}
+
+static sbms_status_t step_euler(sbms_plant_t *plant, const double tau[], int semi_implicit)
+{
+    const sbms_plant_params_t *pp = &plant->params;
+    const int n = pp->n;
+    const int ny = SBMS_PLANT_NY(n);
+    const double h = plant->config.dt_s;
+    double f[SBMS_PLANT_NY_MAX];
+    double *y = plant->y;
+    sbms_status_t st;
+    int i;
+
+    st = state_deriv(pp, y, tau, f, &plant->aba);
+    if (st != SBMS_OK) {
+        return st;
+    }
+    if (!semi_implicit) {
+        for (i = 0; i < ny; ++i) {
+            y[i] += h * f[i];
+        }
+        return SBMS_OK;
+    }
+
+    /* semi-implicit: velocities first (v_b, w_b, qd), then positions and work from the new
+       velocities, at the old attitude */
+    {
+        double R[9], dp[3], w_quat[4], qdot[4], power = 0.0;
+        for (i = 0; i < 6; ++i) {
+            y[Y_V + i] += h * f[Y_V + i];
+        }
+        for (i = 0; i < n; ++i) {
+            y[Y_QD(n) + i] += h * f[Y_QD(n) + i];
+        }
+        sbms_sp_quat_to_rot(R, y + Y_QUAT);
+        sbms_sp_mat3_vec(dp, R, y + Y_V);
+        w_quat[0] = 0.0;
+        w_quat[1] = y[Y_W];
+        w_quat[2] = y[Y_W + 1];
+        w_quat[3] = y[Y_W + 2];
+        sbms_sp_quat_mul(qdot, y + Y_QUAT, w_quat);
+        for (i = 0; i < 3; ++i) {
+            y[Y_P + i] += h * dp[i];
+        }
+        for (i = 0; i < 4; ++i) {
+            y[Y_QUAT + i] += 0.5 * h * qdot[i];
+        }
+        for (i = 0; i < n; ++i) {
+            y[Y_Q + i] += h * y[Y_QD(n) + i];
+            power += tau[i] * y[Y_QD(n) + i];
+        }
+        y[Y_WORK] += h * power;
+    }
+    return SBMS_OK;
+}
+
+sbms_status_t sbms_plant_step(sbms_plant_t *plant, const double tau[])
+{
+    double y_saved[SBMS_PLANT_NY_MAX];
+    double nq;
+    sbms_status_t st;
+    int ny, i;
+
+    if (plant == NULL || tau == NULL) {
+        return SBMS_E_ARG;
+    }
+    plant->flags = 0u;
+    if (!all_finite(tau, plant->params.n)) {
+        plant->flags |= SBMS_PLANT_FLAG_TAU_REJECTED;
+        plant->tau_rejected++;
+        return SBMS_E_NONFINITE;
+    }
+    ny = SBMS_PLANT_NY(plant->params.n);
+    memcpy(y_saved, plant->y, (size_t)ny * sizeof y_saved[0]);
+
+    switch (plant->config.integrator) {
+    case SBMS_PLANT_SEMI_EULER:
+        st = step_euler(plant, tau, 1);
+        break;
+    case SBMS_PLANT_EULER:
+        st = step_euler(plant, tau, 0);
+        break;
+    case SBMS_PLANT_RK4:
+    default:
+        st = step_rk4(plant, tau);
+        break;
+    }
+
+    /* renormalize the attitude; undo the step if anything became non-finite */
+    nq = sqrt(plant->y[Y_QUAT] * plant->y[Y_QUAT] + plant->y[Y_QUAT + 1] * plant->y[Y_QUAT + 1]
+              + plant->y[Y_QUAT + 2] * plant->y[Y_QUAT + 2]
+              + plant->y[Y_QUAT + 3] * plant->y[Y_QUAT + 3]);
+    if (st == SBMS_OK && (!(nq > 0.0) || !isfinite(nq))) {
+        st = SBMS_E_NONFINITE;
+    }
+    if (st == SBMS_OK) {
+        for (i = 0; i < 4; ++i) {
+            plant->y[Y_QUAT + i] /= nq;
+        }
+        if (!all_finite(plant->y, ny)) {
+            st = SBMS_E_NONFINITE;
+        }
+    }
+    if (st != SBMS_OK) {
+        memcpy(plant->y, y_saved, (size_t)ny * sizeof y_saved[0]);
+        plant->flags |= SBMS_PLANT_FLAG_DIVERGED;
+        plant->diverged++;
+        return st;
+    }
+    plant->steps++;
+    return SBMS_OK;
+}
+
+sbms_status_t sbms_plant_diagnose(const sbms_plant_t *plant, sbms_plant_diag_t *diag)
+{
+    const sbms_plant_params_t *pp;
+    const double *y;
+    double R_I_b[9], R_I_i[9], R_b_i[SBMS_MAX_BODIES][9], r_b_i[SBMS_MAX_BODIES][3];
+    double v[SBMS_MAX_BODIES][6];
+    int n, i, k;
+
+    if (plant == NULL || diag == NULL) {
+        return SBMS_E_ARG;
+    }
+    pp = &plant->params;
+    y = plant->y;
+    n = pp->n;
+    memset(diag, 0, sizeof *diag);
+
+    /* kinematics and body velocities (body coordinates), base frame as reference */
+    memset(R_b_i[0], 0, sizeof R_b_i[0]);
+    R_b_i[0][0] = R_b_i[0][4] = R_b_i[0][8] = 1.0;
+    memset(r_b_i[0], 0, sizeof r_b_i[0]);
+    for (k = 0; k < 3; ++k) {
+        v[0][k] = y[Y_W + k];
+        v[0][3 + k] = y[Y_V + k];
+    }
+    for (i = 1; i <= n; ++i) {
+        sbms_sp_xform_t X;
+        double d[3];
+        joint_xform(pp, i - 1, y[Y_Q + i - 1], &X);
+        sbms_sp_mat3_mul(R_b_i[i], R_b_i[i - 1], X.E);
+        sbms_sp_mat3_vec(d, R_b_i[i - 1], X.r);
+        for (k = 0; k < 3; ++k) {
+            r_b_i[i][k] = r_b_i[i - 1][k] + d[k];
+        }
+        sbms_sp_xform_motion(v[i], &X, v[i - 1]);
+        for (k = 0; k < 6; ++k) {
+            v[i][k] += pp->joint_S[i - 1][k] * y[Y_QD(n) + i - 1];
+        }
+    }
+
+    /* momenta in the inertial frame, energy */
+    sbms_sp_quat_to_rot(R_I_b, y + Y_QUAT);
+    for (i = 0; i <= n; ++i) {
+        double r_I[3], rdot_I[3], Iw[3], L_I[3], P_I[3], rxP[3], t[3];
+        double Lnorm, Pnorm;
+        sbms_sp_mat3_mul(R_I_i, R_I_b, R_b_i[i]);
+        sbms_sp_mat3_vec(t, R_I_b, r_b_i[i]);
+        for (k = 0; k < 3; ++k) {
+            r_I[k] = y[Y_P + k] + t[k];
+        }
+        sbms_sp_mat3_vec(rdot_I, R_I_i, v[i] + 3);
+        sbms_sp_mat3_vec(Iw, pp->body_inertia[i], v[i]);
+        sbms_sp_mat3_vec(L_I, R_I_i, Iw);
+        for (k = 0; k < 3; ++k) {
+            P_I[k] = pp->body_mass_kg[i] * rdot_I[k];
+        }
+        sbms_sp_cross3(rxP, r_I, P_I);
+        for (k = 0; k < 3; ++k) {
+            L_I[k] += rxP[k];
+            diag->momentum_I[k] += P_I[k];
+            diag->momentum_I[3 + k] += L_I[k];
+        }
+        Pnorm = sqrt(sbms_sp_dot3(P_I, P_I));
+        Lnorm = sqrt(sbms_sp_dot3(L_I, L_I));
+        if (Pnorm > diag->body_lin_max) {
+            diag->body_lin_max = Pnorm;
+        }
+        if (Lnorm > diag->body_ang_max) {
+            diag->body_ang_max = Lnorm;
+        }
+        diag->energy_J += 0.5 * (sbms_sp_dot3(v[i], Iw)
+                                 + pp->body_mass_kg[i] * sbms_sp_dot3(v[i] + 3, v[i] + 3));
+    }
+    diag->work_J = y[Y_WORK];
+    return SBMS_OK;
+}
+
+const char *sbms_plant_integrator_str(sbms_plant_integrator_t integrator)
+{
+    switch (integrator) {
+    case SBMS_PLANT_RK4:
+        return "rk4";
+    case SBMS_PLANT_SEMI_EULER:
+        return "semi-euler";
+    case SBMS_PLANT_EULER:
+        return "euler";
+    default:
+        return "?";
+    }
+}

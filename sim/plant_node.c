@@ -1,0 +1,567 @@
+/**
+ * @file plant_node.c
+ * @brief The plant node's pieces: state messages, command handling, stepping and the
+ *        lockstep and realtime loops over LCM (see plant_node.h).
+ */
+#include "plant_node.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+#include <time.h>
+
+#define FNV64_OFFSET 0xcbf29ce484222325ULL
+#define FNV64_PRIME 0x100000001b3ULL
+
+double sbms_plant_node_now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+void sbms_plant_node_config_default(sbms_plant_node_config_t *config)
+{
+    memset(config, 0, sizeof *config);
+    config->prefix[0] = '\0';
+    config->mode = SBMS_PLANT_NODE_LOCKSTEP;
+    config->dt_s = 1e-3;
+    config->substeps = 1;
+    config->duration_s = 10.0;
+    config->cmd_timeout_s = 2.0;
+    config->stale_s = 0.1;
+    config->integrator = SBMS_PLANT_RK4;
+}
+
+static void set_error(sbms_plant_node_t *node, const char *what, const char *detail)
+{
+    snprintf(node->error, sizeof node->error, "%s%s%s", what, detail ? ": " : "",
+             detail ? detail : "");
+}
+
+/* lcm_subscribe takes a regular expression: escape the prefix's metacharacters */
+static int channel_regex(char *out, size_t len, const char *channel)
+{
+    size_t k = 0;
+    const char *c;
+    for (c = channel; *c != '\0'; ++c) {
+        if (strchr(".^$|()[]{}*+?\\", *c) != NULL) {
+            if (k + 1 >= len) {
+                return -1;
+            }
+            out[k++] = '\\';
+        }
+        if (k + 1 >= len) {
+            return -1;
+        }
+        out[k++] = *c;
+    }
+    out[k] = '\0';
+    return 0;
+}
+
+static void on_command(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    sbms_plant_node_t *node = (sbms_plant_node_t *)user;
+    (void)channel;
+    memset(&node->cmd_msg, 0, sizeof node->cmd_msg);
+    if (sbms_command_t_decode(rbuf->data, 0, (int)rbuf->data_size, &node->cmd_msg) < 0) {
+        node->count.commands_undecodable++;
+        return;
+    }
+    (void)sbms_plant_node_handle_command(node, &node->cmd_msg, sbms_plant_node_now_s());
+}
+
+int sbms_plant_node_init(sbms_plant_node_t *node, const sbms_model_t *model,
+                         const sbms_plant_node_config_t *config,
+                         const sbms_plant_state_t *initial, lcm_t *lcm)
+{
+    sbms_plant_config_t pc;
+    sbms_plant_state_t x0;
+    sbms_status_t st;
+    char pattern[2 * sizeof node->channel_command];
+    double exchanges;
+
+    if (node == NULL) {
+        return -1;
+    }
+    memset(node, 0, sizeof *node);
+    if (config != NULL) {
+        node->config = *config;
+    } else {
+        sbms_plant_node_config_default(&node->config);
+    }
+    node->config.prefix[sizeof node->config.prefix - 1] = '\0';
+    if (model == NULL) {
+        set_error(node, "no model", NULL);
+        return -1;
+    }
+    if (!(node->config.dt_s > 0.0) || !isfinite(node->config.dt_s)) {
+        set_error(node, "dt must be positive and finite", NULL);
+        return -1;
+    }
+    if (node->config.substeps < 1) {
+        set_error(node, "substeps must be >= 1", NULL);
+        return -1;
+    }
+    if (node->config.mode != SBMS_PLANT_NODE_LOCKSTEP
+        && node->config.mode != SBMS_PLANT_NODE_REALTIME) {
+        set_error(node, "unknown mode", NULL);
+        return -1;
+    }
+    if (!(node->config.cmd_timeout_s > 0.0) || !(node->config.stale_s > 0.0)
+        || !isfinite(node->config.duration_s)) {
+        set_error(node, "timeouts must be positive and the duration finite", NULL);
+        return -1;
+    }
+
+    pc.dt_s = node->config.dt_s;
+    pc.integrator = node->config.integrator;
+    st = sbms_plant_init(&node->plant, model, &pc);
+    if (st != SBMS_OK) {
+        set_error(node, "plant model rejected", sbms_status_str(st));
+        return -1;
+    }
+    if (initial != NULL) {
+        x0 = *initial;
+    } else {
+        sbms_plant_state_rest(&x0);
+    }
+    x0.work_J = 0.0;
+    st = sbms_plant_set_state(&node->plant, &x0);
+    if (st != SBMS_OK) {
+        set_error(node, "initial state rejected", sbms_status_str(st));
+        return -1;
+    }
+    (void)sbms_plant_diagnose(&node->plant, &node->diag0);
+    node->diag = node->diag0;
+
+    /* exchanges until the duration: the last one may end past it by less than one */
+    node->exchanges_total = 0;
+    if (node->config.duration_s > 0.0) {
+        exchanges = ceil(node->config.duration_s
+                         / (node->config.dt_s * (double)node->config.substeps) - 1e-9);
+        node->exchanges_total = (long long)(exchanges < 1.0 ? 1.0 : exchanges);
+    }
+    node->next_seq = 0;
+    node->awaited_seq = -1;
+    node->held_cmd_seq = -1;
+    node->state_hash = FNV64_OFFSET;
+
+    snprintf(node->channel_state, sizeof node->channel_state, "%sSBMS_STATE",
+             node->config.prefix);
+    snprintf(node->channel_command, sizeof node->channel_command, "%sSBMS_COMMAND",
+             node->config.prefix);
+
+    node->lcm = lcm;
+    if (lcm != NULL) {
+        if (channel_regex(pattern, sizeof pattern, node->channel_command) != 0) {
+            set_error(node, "channel prefix too long", NULL);
+            return -1;
+        }
+        node->sub = lcm_subscribe(lcm, pattern, on_command, node);
+        if (node->sub == NULL) {
+            set_error(node, "cannot subscribe", node->channel_command);
+            return -1;
+        }
+        /* lockstep never has more than a few commands in flight; realtime may burst */
+        (void)lcm_subscription_set_queue_capacity(node->sub, 1000);
+    }
+    return 0;
+}
+
+void sbms_plant_node_close(sbms_plant_node_t *node)
+{
+    if (node != NULL && node->lcm != NULL && node->sub != NULL) {
+        (void)lcm_unsubscribe(node->lcm, node->sub);
+        node->sub = NULL;
+    }
+}
+
+static double norm3_diff(const double a[3], const double b[3])
+{
+    const double d0 = a[0] - b[0], d1 = a[1] - b[1], d2 = a[2] - b[2];
+    return sqrt(d0 * d0 + d1 * d1 + d2 * d2);
+}
+
+int sbms_plant_node_make_state(sbms_plant_node_t *node, int final_state, sbms_state_t *msg)
+{
+    sbms_state_t m;
+    sbms_plant_state_t x;
+    double t_s, e;
+    int n, i, len;
+
+    memset(&m, 0, sizeof m);
+    n = node->plant.params.n;
+    sbms_plant_get_state(&node->plant, &x);
+    (void)sbms_plant_diagnose(&node->plant, &node->diag);
+
+    t_s = sbms_plant_time_s(&node->plant);
+    m.utime = (int64_t)llround(t_s * 1e6);
+    m.seq = node->next_seq;
+    m.n = n;
+    for (i = 0; i < n; ++i) {
+        m.q[i] = x.q[i];
+        m.qd[i] = x.qd[i];
+    }
+    for (i = 0; i < 3; ++i) {
+        m.p_I_b[i] = x.p_I_b[i];
+        m.v_b[i] = x.v_b[i];
+        m.w_b[i] = x.w_b[i];
+    }
+    for (i = 0; i < 4; ++i) {
+        m.quat_I_b[i] = x.quat_I_b[i];
+    }
+    for (i = 0; i < 6; ++i) {
+        m.momentum_I[i] = node->diag.momentum_I[i];
+    }
+    m.energy_J = node->diag.energy_J;
+    m.work_J = node->diag.work_J;
+    m.flags = node->interval_flags | (final_state ? SBMS_PLANT_NODE_FLAG_FINAL : 0);
+    node->interval_flags = 0;
+
+    /* conservation statistics against the initial state */
+    e = norm3_diff(node->diag.momentum_I, node->diag0.momentum_I);
+    if (e > node->drift_lin_Ns) {
+        node->drift_lin_Ns = e;
+    }
+    e = norm3_diff(node->diag.momentum_I + 3, node->diag0.momentum_I + 3);
+    if (e > node->drift_ang_Nms) {
+        node->drift_ang_Nms = e;
+    }
+    e = fabs(node->diag.energy_J - node->diag0.energy_J - node->diag.work_J);
+    if (e > node->energy_err_J) {
+        node->energy_err_J = e;
+    }
+    if (node->diag.body_lin_max > node->body_lin_max) {
+        node->body_lin_max = node->diag.body_lin_max;
+    }
+    if (node->diag.body_ang_max > node->body_ang_max) {
+        node->body_ang_max = node->diag.body_ang_max;
+    }
+
+    /* encode into the node's own buffer; hash the bytes (determinism check) */
+    len = sbms_state_t_encode(node->buf, 0, (int)sizeof node->buf, &m);
+    if (len < 0) {
+        node->buf_len = 0;
+        set_error(node, "state encoding failed", NULL);
+        return -1;
+    }
+    node->buf_len = len;
+    for (i = 0; i < len; ++i) {
+        node->state_hash = (node->state_hash ^ node->buf[i]) * FNV64_PRIME;
+    }
+
+    node->count.states_sent++;
+    node->next_seq++;
+    node->awaited_seq = final_state ? -1 : m.seq;
+    node->answered = 0;
+    if (msg != NULL) {
+        *msg = m;
+    }
+    return 0;
+}
+
+int sbms_plant_node_publish_state(sbms_plant_node_t *node, int final_state)
+{
+    if (node->lcm == NULL) {
+        set_error(node, "no LCM instance", NULL);
+        return -1;
+    }
+    if (sbms_plant_node_make_state(node, final_state, NULL) != 0) {
+        node->count.publish_errors++;
+        return -1;
+    }
+    if (lcm_publish(node->lcm, node->channel_state, node->buf, (unsigned int)node->buf_len)
+        != 0) {
+        node->count.publish_errors++;
+        set_error(node, "lcm_publish failed", node->channel_state);
+        return -1;
+    }
+    return 0;
+}
+
+static int command_valid(const sbms_plant_node_t *node, const sbms_command_t *cmd)
+{
+    int i;
+    if (cmd->n != node->plant.params.n) {
+        return 0;
+    }
+    for (i = 0; i < cmd->n; ++i) {
+        if (!isfinite(cmd->tau[i])) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+sbms_plant_node_cmd_result_t sbms_plant_node_handle_command(sbms_plant_node_t *node,
+                                                            const sbms_command_t *cmd,
+                                                            double rx_time_s)
+{
+    const int n = node->plant.params.n;
+    const int valid = command_valid(node, cmd);
+    int i;
+
+    node->count.commands_received++;
+
+    if (node->config.mode == SBMS_PLANT_NODE_LOCKSTEP) {
+        /* only the first answer to the awaited state counts */
+        if (node->awaited_seq < 0 || cmd->state_seq != node->awaited_seq || node->answered) {
+            node->count.commands_ignored++;
+            return SBMS_PLANT_NODE_CMD_IGNORED;
+        }
+        node->answered = 1;
+        if (!valid) {
+            memset(node->tau_Nm, 0, sizeof node->tau_Nm);
+            node->interval_flags |= SBMS_PLANT_NODE_FLAG_REJECTED;
+            node->count.commands_rejected++;
+            return SBMS_PLANT_NODE_CMD_REJECTED;
+        }
+        for (i = 0; i < n; ++i) {
+            node->tau_Nm[i] = cmd->tau[i];
+        }
+        node->count.commands_applied++;
+        return SBMS_PLANT_NODE_CMD_APPLIED;
+    }
+
+    /* realtime: the newest command wins; older or repeated ones are dropped */
+    if (node->have_command && cmd->seq <= node->held_cmd_seq) {
+        node->count.commands_ignored++;
+        return SBMS_PLANT_NODE_CMD_IGNORED;
+    }
+    node->have_command = 1;
+    node->held_cmd_seq = cmd->seq;
+    node->held_cmd_rx_s = rx_time_s;
+    if (!valid) {
+        memset(node->tau_Nm, 0, sizeof node->tau_Nm);
+        node->held_rejected = 1;
+        node->interval_flags |= SBMS_PLANT_NODE_FLAG_REJECTED;
+        node->count.commands_rejected++;
+        return SBMS_PLANT_NODE_CMD_REJECTED;
+    }
+    node->held_rejected = 0;
+    for (i = 0; i < n; ++i) {
+        node->tau_Nm[i] = cmd->tau[i];
+    }
+    node->count.commands_applied++;
+    return SBMS_PLANT_NODE_CMD_APPLIED;
+}
+
+int sbms_plant_node_hold(sbms_plant_node_t *node, double now_s)
+{
+    if (!node->have_command || now_s - node->held_cmd_rx_s > node->config.stale_s) {
+        memset(node->tau_Nm, 0, sizeof node->tau_Nm);
+        node->have_command = 0;
+        node->held_rejected = 0;
+        node->interval_flags |= SBMS_PLANT_NODE_FLAG_STALE;
+        node->count.stale_steps++;
+        return 1;
+    }
+    if (node->held_rejected) {
+        node->interval_flags |= SBMS_PLANT_NODE_FLAG_REJECTED;
+    }
+    return 0;
+}
+
+/* one plant step with the held torque */
+static int step_once(sbms_plant_node_t *node)
+{
+    const sbms_status_t st = sbms_plant_step(&node->plant, node->tau_Nm);
+    if (st != SBMS_OK) {
+        set_error(node, "plant step failed", sbms_status_str(st));
+        return -1;
+    }
+    node->count.steps++;
+    return 0;
+}
+
+int sbms_plant_node_advance(sbms_plant_node_t *node)
+{
+    int k;
+    for (k = 0; k < node->config.substeps; ++k) {
+        if (step_once(node) != 0) {
+            return -1;
+        }
+    }
+    return 0;
+}
+
+int sbms_plant_node_done(const sbms_plant_node_t *node)
+{
+    if (node->exchanges_total <= 0) {
+        return 0;
+    }
+    return node->count.steps >= node->exchanges_total * (long long)node->config.substeps;
+}
+
+static int stop_requested(const sbms_plant_node_t *node)
+{
+    return node->stop != NULL && *node->stop != 0;
+}
+
+/* handles incoming messages for at most timeout_ms; 0 ok, -1 on an LCM error */
+static int pump(sbms_plant_node_t *node, int timeout_ms)
+{
+    const int r = lcm_handle_timeout(node->lcm, timeout_ms);
+    if (r < 0 && errno != EINTR) {
+        set_error(node, "lcm_handle_timeout failed", strerror(errno));
+        return -1;
+    }
+    return r > 0 ? 1 : 0;
+}
+
+static sbms_plant_node_run_t run_lockstep(sbms_plant_node_t *node)
+{
+    if (sbms_plant_node_publish_state(node, sbms_plant_node_done(node)) != 0) {
+        return SBMS_PLANT_NODE_RUN_ERROR;
+    }
+    while (!sbms_plant_node_done(node)) {
+        /* wait for the answer to the state just published */
+        const double deadline = sbms_plant_node_now_s() + node->config.cmd_timeout_s;
+        while (!node->answered) {
+            double remaining;
+            if (stop_requested(node)) {
+                (void)sbms_plant_node_publish_state(node, 1);
+                return SBMS_PLANT_NODE_RUN_STOPPED;
+            }
+            remaining = deadline - sbms_plant_node_now_s();
+            if (remaining <= 0.0) {
+                snprintf(node->error, sizeof node->error,
+                         "no command for state seq %lld within %.3f s", node->awaited_seq,
+                         node->config.cmd_timeout_s);
+                (void)sbms_plant_node_publish_state(node, 1);
+                return SBMS_PLANT_NODE_RUN_TIMEOUT;
+            }
+            if (pump(node, (int)ceil(remaining * 1e3)) < 0) {
+                return SBMS_PLANT_NODE_RUN_ERROR;
+            }
+        }
+        if (sbms_plant_node_advance(node) != 0) {
+            (void)sbms_plant_node_publish_state(node, 1);
+            return SBMS_PLANT_NODE_RUN_ERROR;
+        }
+        if (sbms_plant_node_done(node) || stop_requested(node)) {
+            if (sbms_plant_node_publish_state(node, 1) != 0) {
+                return SBMS_PLANT_NODE_RUN_ERROR;
+            }
+            return sbms_plant_node_done(node) ? SBMS_PLANT_NODE_RUN_DONE
+                                              : SBMS_PLANT_NODE_RUN_STOPPED;
+        }
+        if (sbms_plant_node_publish_state(node, 0) != 0) {
+            return SBMS_PLANT_NODE_RUN_ERROR;
+        }
+    }
+    return SBMS_PLANT_NODE_RUN_DONE;
+}
+
+static void timespec_add_ns(struct timespec *t, long long ns)
+{
+    long long total = (long long)t->tv_nsec + ns;
+    t->tv_sec += (time_t)(total / 1000000000LL);
+    t->tv_nsec = (long)(total % 1000000000LL);
+}
+
+static sbms_plant_node_run_t run_realtime(sbms_plant_node_t *node)
+{
+    const long long dt_ns = llround(node->config.dt_s * 1e9);
+    struct timespec next;
+    int in_exchange = 0;
+
+    if (dt_ns < 1) {
+        set_error(node, "dt below 1 ns", NULL);
+        return SBMS_PLANT_NODE_RUN_ERROR;
+    }
+    if (sbms_plant_node_publish_state(node, 0) != 0) {
+        return SBMS_PLANT_NODE_RUN_ERROR;
+    }
+    clock_gettime(CLOCK_MONOTONIC, &next);
+    while (!sbms_plant_node_done(node)) {
+        struct timespec now;
+        int r;
+
+        if (stop_requested(node)) {
+            (void)sbms_plant_node_publish_state(node, 1);
+            return SBMS_PLANT_NODE_RUN_STOPPED;
+        }
+        /* acquire: every command that has arrived, then the hold rule */
+        do {
+            r = pump(node, 0);
+        } while (r > 0);
+        if (r < 0) {
+            return SBMS_PLANT_NODE_RUN_ERROR;
+        }
+        (void)sbms_plant_node_hold(node, sbms_plant_node_now_s());
+
+        /* step; a state after every substeps steps */
+        if (step_once(node) != 0) {
+            (void)sbms_plant_node_publish_state(node, 1);
+            return SBMS_PLANT_NODE_RUN_ERROR;
+        }
+        if (++in_exchange == node->config.substeps) {
+            in_exchange = 0;
+            if (sbms_plant_node_publish_state(node, sbms_plant_node_done(node)) != 0) {
+                return SBMS_PLANT_NODE_RUN_ERROR;
+            }
+            if (sbms_plant_node_done(node)) {
+                return SBMS_PLANT_NODE_RUN_DONE;
+            }
+        }
+
+        /* wait for the next absolute deadline; a late step counts as an overrun */
+        timespec_add_ns(&next, dt_ns);
+        clock_gettime(CLOCK_MONOTONIC, &now);
+        if (now.tv_sec > next.tv_sec || (now.tv_sec == next.tv_sec && now.tv_nsec > next.tv_nsec)) {
+            node->count.overruns++;
+        } else {
+            while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, NULL) == EINTR) {
+                if (stop_requested(node)) {
+                    break;
+                }
+            }
+        }
+    }
+    (void)sbms_plant_node_publish_state(node, 1);
+    return SBMS_PLANT_NODE_RUN_DONE;
+}
+
+sbms_plant_node_run_t sbms_plant_node_run(sbms_plant_node_t *node)
+{
+    if (node->lcm == NULL) {
+        set_error(node, "no LCM instance", NULL);
+        return SBMS_PLANT_NODE_RUN_ERROR;
+    }
+    if (node->config.mode == SBMS_PLANT_NODE_REALTIME) {
+        return run_realtime(node);
+    }
+    return run_lockstep(node);
+}
+
+int sbms_plant_node_summary_json(const sbms_plant_node_t *node, const char *stop_reason,
+                                 char *buf, size_t len)
+{
+    const sbms_plant_node_counters_t *c = &node->count;
+    const double lin_scale = node->body_lin_max > 0.0 ? node->body_lin_max : 1.0;
+    const double ang_scale = node->body_ang_max > 0.0 ? node->body_ang_max : 1.0;
+    return snprintf(
+        buf, len,
+        "{\"mode\":\"%s\",\"stop\":\"%s\",\"integrator\":\"%s\",\"dt_s\":%.17g,\"substeps\":%d,"
+        "\"n\":%d,\"steps\":%lld,\"sim_time_s\":%.17g,\"states_sent\":%lld,"
+        "\"commands_received\":%lld,\"commands_applied\":%lld,\"commands_ignored\":%lld,"
+        "\"commands_rejected\":%lld,\"commands_undecodable\":%lld,\"stale_steps\":%lld,"
+        "\"overruns\":%lld,\"publish_errors\":%lld,"
+        "\"momentum_drift_linear_Ns\":%.17g,\"momentum_drift_angular_Nms\":%.17g,"
+        "\"momentum_drift_linear_rel\":%.17g,\"momentum_drift_angular_rel\":%.17g,"
+        "\"energy_J\":%.17g,\"energy0_J\":%.17g,\"work_J\":%.17g,"
+        "\"energy_balance_error_J\":%.17g,\"state_hash\":\"%016llx\"}",
+        node->config.mode == SBMS_PLANT_NODE_REALTIME ? "realtime" : "lockstep",
+        stop_reason != NULL ? stop_reason : "", sbms_plant_integrator_str(node->config.integrator),
+        node->config.dt_s, node->config.substeps, node->plant.params.n, c->steps,
+        sbms_plant_time_s(&node->plant), c->states_sent, c->commands_received,
+        c->commands_applied, c->commands_ignored, c->commands_rejected, c->commands_undecodable,
+        c->stale_steps, c->overruns, c->publish_errors, node->drift_lin_Ns, node->drift_ang_Nms,
+        node->drift_lin_Ns / lin_scale, node->drift_ang_Nms / ang_scale, node->diag.energy_J,
+        node->diag0.energy_J, node->diag.work_J, node->energy_err_J,
+        (unsigned long long)node->state_hash);
+}

@@ -1,0 +1,229 @@
+/**
+ * @file plant_node.h
+ * @brief The plant node: the simulated plant behind the LCM interface (DESIGN.md section 6).
+ *
+ * The node publishes sbms.state_t on <prefix>SBMS_STATE and takes sbms.command_t from
+ * <prefix>SBMS_COMMAND. One exchange is: state k out, its command in, `substeps` plant
+ * steps of dt with that command's torque held (zero-order hold), state k+1 out.
+ *
+ *   lockstep  waits (up to cmd_timeout_s of wall time) for the command whose state_seq is
+ *             k, ignoring (and counting) all others; deterministic: the same inputs give
+ *             bit-identical states.
+ *   realtime  steps on the wall clock (absolute deadlines on CLOCK_MONOTONIC) with the
+ *             latest command held; a command older than stale_s (or none yet) gives zero
+ *             torque and the stale flag.
+ *
+ * The pieces are separate functions so that a runner can drive plant and controller in
+ * one process, either over an in-process LCM (memq://) with sbms_plant_node_run, or by
+ * direct calls without any LCM:
+ *
+ *     sbms_plant_node_init(&node, &model, &config, &x0, NULL);
+ *     while (!sbms_plant_node_done(&node)) {
+ *         sbms_plant_node_make_state(&node, 0, &state);   // state k
+ *         ... controller: state -> command (command.state_seq = state.seq) ...
+ *         sbms_plant_node_handle_command(&node, &command, 0.0);
+ *         sbms_plant_node_advance(&node);                  // substeps plant steps
+ *     }
+ *     sbms_plant_node_make_state(&node, 1, &state);       // the final state
+ *
+ * Time: state k is at simulated time k * substeps * dt; utime is that time in microseconds
+ * (rounded). Flags of a state describe the torque applied over the interval that ended in
+ * it (SBMS_PLANT_NODE_FLAG_*, the bits of state_t.flags).
+ *
+ * Host only (LCM, stdio for the summary). No allocation after init; a step is O(n).
+ */
+#ifndef SBMS_SIM_PLANT_NODE_H
+#define SBMS_SIM_PLANT_NODE_H
+
+#include <signal.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include <lcm/lcm.h>
+
+#include "sbms_command_t.h"
+#include "sbms_state_t.h"
+
+#include "plant.h"
+
+/** Bits of sbms_state_t.flags. */
+enum {
+    SBMS_PLANT_NODE_FLAG_STALE = 1 << 0,     /**< no fresh command: zero torque was applied (realtime) */
+    SBMS_PLANT_NODE_FLAG_REJECTED = 1 << 1,  /**< the command was rejected (wrong n or non-finite tau): zero torque applied */
+    SBMS_PLANT_NODE_FLAG_FINAL = 1 << 2      /**< the last state of the run; no command is awaited */
+};
+
+/** Stepping modes. */
+typedef enum {
+    SBMS_PLANT_NODE_LOCKSTEP = 0,   /**< one exchange per command, no wall clock in the physics */
+    SBMS_PLANT_NODE_REALTIME = 1    /**< plant steps paced by the wall clock */
+} sbms_plant_node_mode_t;
+
+/** What sbms_plant_node_handle_command did with a command. */
+typedef enum {
+    SBMS_PLANT_NODE_CMD_APPLIED = 0,   /**< accepted; its torque is held from now on */
+    SBMS_PLANT_NODE_CMD_IGNORED = 1,   /**< not an answer to the awaited state (lockstep) or older than the held one (realtime) */
+    SBMS_PLANT_NODE_CMD_REJECTED = 2   /**< wrong n or non-finite tau: zero torque and the rejected flag */
+} sbms_plant_node_cmd_result_t;
+
+/** Result of sbms_plant_node_run (main() maps it to the exit status). */
+typedef enum {
+    SBMS_PLANT_NODE_RUN_DONE = 0,       /**< the duration was reached */
+    SBMS_PLANT_NODE_RUN_STOPPED = 1,    /**< a stop was requested (signal) */
+    SBMS_PLANT_NODE_RUN_TIMEOUT = 3,    /**< lockstep: no answer within cmd_timeout_s */
+    SBMS_PLANT_NODE_RUN_ERROR = 4       /**< LCM or plant failure (message in the node's error text) */
+} sbms_plant_node_run_t;
+
+/** Node configuration (sbms_plant_node_config_default gives the defaults in brackets). */
+typedef struct {
+    char prefix[64];                   /**< channel prefix [""] */
+    sbms_plant_node_mode_t mode;       /**< [lockstep] */
+    double dt_s;                       /**< plant step (s) [1e-3] */
+    int substeps;                      /**< plant steps per exchange, >= 1 [1] */
+    double duration_s;                 /**< simulated duration (s); <= 0 runs until stopped [10] */
+    double cmd_timeout_s;              /**< lockstep: wall time to wait for an answer (s) [2] */
+    double stale_s;                    /**< realtime: largest command age before zero torque (s) [0.1] */
+    sbms_plant_integrator_t integrator;/**< [rk4] */
+} sbms_plant_node_config_t;
+
+/** Monotonic counters of a node. */
+typedef struct {
+    long long steps;                   /**< plant steps taken */
+    long long states_sent;             /**< states made (and published, with LCM) */
+    long long commands_received;       /**< command messages handled */
+    long long commands_applied;        /**< commands whose torque was used */
+    long long commands_ignored;        /**< not the awaited answer / out of order */
+    long long commands_rejected;       /**< wrong n or non-finite tau */
+    long long commands_undecodable;    /**< messages on the command channel that did not decode */
+    long long stale_steps;             /**< realtime: plant steps run with zero torque for lack of a fresh command */
+    long long overruns;                /**< realtime: steps that started after their deadline */
+    long long publish_errors;          /**< lcm_publish failures */
+} sbms_plant_node_counters_t;
+
+/** The plant node. Caller-owned; all buffers inside. */
+typedef struct {
+    sbms_plant_node_config_t config;
+    sbms_plant_node_counters_t count;           /**< monotonic counters */
+    sbms_plant_t plant;                         /**< the simulated system */
+    lcm_t *lcm;                                 /**< transport, not owned; NULL for direct calls */
+    lcm_subscription_t *sub;                    /**< command subscription */
+    char channel_state[96];                     /**< <prefix>SBMS_STATE */
+    char channel_command[96];                   /**< <prefix>SBMS_COMMAND */
+    const volatile sig_atomic_t *stop;          /**< stop request (set by a signal handler); may be NULL */
+
+    long long exchanges_total;                  /**< exchanges until the duration (0: unlimited) */
+    long long next_seq;                         /**< seq of the next state made */
+    long long awaited_seq;                      /**< lockstep: seq of the last state made, whose answer is awaited (-1: none) */
+    int answered;                               /**< lockstep: the awaited answer has arrived */
+    double tau_Nm[SBMS_MAX_DOF];                /**< torque held over the next steps (N m), (n) */
+    int32_t interval_flags;                     /**< flags collected over the current interval, for the next state made */
+    int have_command;                           /**< realtime: a command is held */
+    int held_rejected;                          /**< realtime: the held command was rejected (zero torque) */
+    long long held_cmd_seq;                     /**< realtime: seq of the held command */
+    double held_cmd_rx_s;                       /**< realtime: wall time the held command arrived (s, monotonic) */
+
+    sbms_plant_diag_t diag0;                    /**< diagnostics of the initial state */
+    sbms_plant_diag_t diag;                     /**< diagnostics of the last state made */
+    double drift_lin_Ns;                        /**< max |P(t) - P(0)| over the states made (N s) */
+    double drift_ang_Nms;                       /**< max |L(t) - L(0)| (N m s) */
+    double energy_err_J;                        /**< max |T(t) - T(0) - W(t)| (J) */
+    double body_lin_max;                        /**< max linear momentum a single body carried (N s) */
+    double body_ang_max;                        /**< max angular momentum a single body carried (N m s) */
+    uint64_t state_hash;                        /**< FNV-1a over every encoded state made */
+    char error[160];                            /**< reason of the last failure */
+
+    sbms_command_t cmd_msg;                     /**< decode buffer of the command handler */
+    uint8_t buf[1024];                          /**< encode buffer of the last state made */
+    int buf_len;                                /**< encoded length of the last state made (bytes) */
+} sbms_plant_node_t;
+
+/** Fills a configuration with the defaults. */
+void sbms_plant_node_config_default(sbms_plant_node_config_t *config);
+
+/**
+ * Initializes a node: the plant from model (any model, not necessarily the controller's),
+ * the initial state, the channel names and, when lcm is not NULL, the command subscription.
+ *
+ * @param[out] node     the node
+ * @param[in]  model    the plant's model
+ * @param[in]  config   configuration (NULL: defaults)
+ * @param[in]  initial  initial plant state (NULL: at rest); its work is reset to zero
+ * @param[in]  lcm      an LCM instance the node uses but does not own, or NULL
+ * @return 0 on success; -1 with node->error set (bad configuration, model or state, or a
+ *         failed subscription).
+ */
+int sbms_plant_node_init(sbms_plant_node_t *node, const sbms_model_t *model,
+                         const sbms_plant_node_config_t *config,
+                         const sbms_plant_state_t *initial, lcm_t *lcm);
+
+/** Unsubscribes from LCM (the lcm_t itself stays the caller's). Safe to call twice. */
+void sbms_plant_node_close(sbms_plant_node_t *node);
+
+/**
+ * Makes the next state message from the current plant state: seq, utime, state,
+ * momentum, energy, work and the flags of the interval that ended (then cleared), plus
+ * FINAL if final_state; encodes it into the node's buffer, updates the drift statistics
+ * and the state hash, counts it as sent and, in lockstep, awaits its answer.
+ * Does not publish. O(n), no allocation.
+ * @param[out] msg  the message; may be NULL
+ * @return 0; -1 if encoding failed (cannot happen with the generated type).
+ */
+int sbms_plant_node_make_state(sbms_plant_node_t *node, int final_state, sbms_state_t *msg);
+
+/**
+ * Makes the next state (as sbms_plant_node_make_state) and publishes the encoded bytes on
+ * <prefix>SBMS_STATE. No allocation.
+ * @return 0 on success; -1 if there is no LCM instance or publishing failed (counted in
+ *         publish_errors).
+ */
+int sbms_plant_node_publish_state(sbms_plant_node_t *node, int final_state);
+
+/**
+ * Takes a command: in lockstep, only the answer to the awaited state counts (others are
+ * ignored); in realtime, a command newer than the held one. A command with n different
+ * from the plant's or a non-finite tau is rejected: zero torque, the rejected flag on the
+ * next state, counted. An accepted or rejected answer completes the lockstep exchange.
+ * @param rx_time_s  arrival time (s, CLOCK_MONOTONIC) for the realtime staleness check
+ * @return what was done with it.
+ */
+sbms_plant_node_cmd_result_t sbms_plant_node_handle_command(sbms_plant_node_t *node,
+                                                            const sbms_command_t *cmd,
+                                                            double rx_time_s);
+
+/**
+ * Realtime hold rule at wall time now_s: if no command is held or it is older than
+ * stale_s, the torque becomes zero and the next state carries the stale flag.
+ * @return 1 if the command was stale, 0 otherwise.
+ */
+int sbms_plant_node_hold(sbms_plant_node_t *node, double now_s);
+
+/**
+ * Advances the plant by one exchange: substeps plant steps of dt with the held torque.
+ * @return 0; -1 if the plant failed (node->error says why; the state is that before the
+ *         failed step).
+ */
+int sbms_plant_node_advance(sbms_plant_node_t *node);
+
+/** Returns 1 once the simulated time has reached the duration (never if unlimited). */
+int sbms_plant_node_done(const sbms_plant_node_t *node);
+
+/**
+ * Runs the node over its LCM instance in its mode until the duration, a stop request, a
+ * lockstep timeout or an error; publishes a final state (flag FINAL) unless LCM failed.
+ * @return the reason it returned.
+ */
+sbms_plant_node_run_t sbms_plant_node_run(sbms_plant_node_t *node);
+
+/**
+ * Writes the one-line JSON summary (no newline): steps, simulated time, states sent,
+ * commands received / applied / ignored / rejected, stale steps, overruns, momentum and
+ * energy drift, the state hash.
+ * @return the length written (truncated to len - 1), as snprintf.
+ */
+int sbms_plant_node_summary_json(const sbms_plant_node_t *node, const char *stop_reason,
+                                 char *buf, size_t len);
+
+/** Monotonic wall time (s) from CLOCK_MONOTONIC. */
+double sbms_plant_node_now_s(void);
+
+#endif /* SBMS_SIM_PLANT_NODE_H */

@@ -1,0 +1,45 @@
+# sim/sim.mk: the simulated plant (sim/*.c).
+#
+#   $(SIM_LIB)      libsbms_sim.a: the plant (spatial.c, plant.c) and the node pieces
+#                   (plant_node.c, which needs $(LCM_LIB) $(LCM_LIBS) when linked)
+#   $(SBMS_PLANT)   bin/sbms-plant, the plant node (plant_node_main.c)
+#   tests/test_plant.c links the sanitized $(TEST_SIM_LIB); it finds models/ from the
+#   repository root (or $SBMS_MODELS_DIR).
+#
+# Needs lcm_types/lcm.mk (LCM_C_DIR, LCM_C_HDRS, LCM_LIB) included before it.
+
+SIM_PROG_SRCS := sim/plant_node_main.c
+SIM_LIB_SRCS  := $(filter-out $(SIM_PROG_SRCS),$(sort $(wildcard sim/*.c)))
+SIM_LIB_OBJS  := $(SIM_LIB_SRCS:%.c=$(OBJ)/%.o)
+SIM_LIB       := $(LIB)/libsbms_sim.a
+SBMS_PLANT    := $(BIN)/sbms-plant
+
+TEST_SIM_LIB_OBJS := $(SIM_LIB_SRCS:%.c=$(TOBJ)/%.o)
+TEST_SIM_LIB      := $(TLIB)/libsbms_sim.a
+
+# host code with the core's warning list; it also sees the generated LCM headers
+SIM_CFLAGS := $(HOST_CFLAGS) -pedantic -Wconversion -Wdouble-promotion -Wshadow -Wvla -Wcast-qual \
+              -Wstrict-prototypes -Wmissing-prototypes -Isim -I$(LCM_C_DIR)
+
+$(eval $(call compile-rules,sim,SIM_CFLAGS))
+
+# the generated headers must exist before anything in sim/ compiles
+$(SIM_LIB_OBJS) $(TEST_SIM_LIB_OBJS) $(SIM_PROG_SRCS:%.c=$(OBJ)/%.o): $(LCM_C_HDRS)
+
+$(SIM_LIB): $(SIM_LIB_OBJS)
+	$(archive)
+
+$(TEST_SIM_LIB): $(TEST_SIM_LIB_OBJS)
+	$(archive)
+
+$(SBMS_PLANT): $(OBJ)/sim/plant_node_main.o $(SIM_LIB) $(LCM_LIB) $(HOST_LIB) $(CORE_LIB)
+	$(call link,,$(LCM_LIBS) $(HOST_LDLIBS))
+
+# tests/test_plant.c: the plant, its node pieces (driven by direct calls and memq://)
+$(TOBJ)/tests/test_plant.o: HOST_CFLAGS += -Isim -I$(LCM_C_DIR)
+$(TOBJ)/tests/test_plant.o: $(LCM_C_HDRS)
+TEST_EXTRA_test_plant  := $(TEST_SIM_LIB) $(LCM_LIB)
+TEST_LDLIBS_test_plant := $(LCM_LIBS)
+
+ALL_TARGETS += $(SIM_LIB) $(SBMS_PLANT)
+ALL_OBJS    += $(SIM_LIB_OBJS) $(TEST_SIM_LIB_OBJS) $(SIM_PROG_SRCS:%.c=$(OBJ)/%.o)
