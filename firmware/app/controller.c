@@ -195,8 +195,9 @@ static int acquire(sbms_controller_t *self, const sbms_controller_meas_t *meas, 
         self->counters.states_out_of_order++;
         return 0;
     }
-    /* a new message: checked once, whatever it holds */
+    /* a new message: checked once, whatever it holds; the cycle answers it either way */
     self->last_seq = meas->seq;
+    self->last_utime = meas->utime;
     if (meas->n != n) {
         *flags |= SBMS_FAULT_SIZE;
         self->counters.states_invalid++;
@@ -291,8 +292,10 @@ void sbms_controller_update(sbms_controller_t *self, const sbms_controller_meas_
         if (age_us > self->config.no_state_limit_us) {
             danger |= SBMS_FAULT_NO_STATE;
         }
-        out->state_seq = self->meas.seq;
-        out->state_utime = self->meas.utime;
+    }
+    if (self->last_seq != INT64_MIN) {
+        out->state_seq = self->last_seq;          /* the latest message, used or rejected */
+        out->state_utime = self->last_utime;
     }
     flags |= danger;
 

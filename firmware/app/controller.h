@@ -101,7 +101,7 @@ typedef struct {
 typedef struct {
     int64_t utime;                          /**< time of the cycle, caller's clock (us) */
     int64_t seq;                            /**< command sequence number (+1 per cycle, from 0) */
-    int64_t state_seq;                      /**< seq of the state used (-1: none) */
+    int64_t state_seq;                      /**< seq of the latest state message, the one this cycle answers (used, or rejected as invalid); -1: none yet */
     int64_t state_utime;                    /**< utime of that state (us; 0 if none) */
     int n;                                  /**< number of joints */
     sbms_real tau_Nm[SBMS_MAX_DOF];         /**< torque command (N m), finite, |tau_j| <= tau_max_j */
@@ -146,6 +146,7 @@ typedef struct {
     unsigned latched;                   /**< flags kept until cleared (BAD_GOAL) */
     int have_state;                     /**< 1 once a state was received (watchdog armed) */
     int64_t last_seq;                   /**< seq of the latest state message seen (INT64_MIN: none) */
+    int64_t last_utime;                 /**< utime of that message (us) */
     int good_streak;                    /**< consecutive fresh valid states (in FAULT) */
     int goal_pending;                   /**< 1 if `goal` waits for the next cycle */
     sbms_controller_goal_t goal;        /**< the queued goal */

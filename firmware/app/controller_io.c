@@ -1,0 +1,394 @@
+/*
+ * controller_io.c - the controller on LCM: conversions, one cycle with static buffers,
+ * timing statistics. See controller_io.h.
+ */
+#include "controller_io.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+#include <time.h>
+
+#define FNV64_OFFSET 0xcbf29ce484222325ull
+#define FNV64_PRIME 0x100000001b3ull
+
+/* the plant's FINAL bit of state_t.flags (sim/plant_node.h): no command is awaited */
+#define STATE_FLAG_FINAL (1 << 2)
+
+/* ---- timing statistics -------------------------------------------------------------- */
+
+/* bin k holds values in [LO * R^k, LO * R^(k+1)), R = 1.01 */
+#define STATS_LO 0.01
+#define STATS_LOG_R 0.00995033085316808   /* log(1.01) */
+
+void sbms_stats_reset(sbms_stats_t *s)
+{
+    memset(s, 0, sizeof *s);
+}
+
+void sbms_stats_add(sbms_stats_t *s, double value_us)
+{
+    int k;
+    if (isnan(value_us)) {
+        return;
+    }
+    if (value_us < 0.0) {
+        value_us = 0.0;
+    }
+    s->count++;
+    s->sum += value_us;
+    if (value_us > s->max) {
+        s->max = value_us;
+    }
+    if (value_us <= STATS_LO) {
+        s->zeros++;
+        return;
+    }
+    k = (int)(log(value_us / STATS_LO) / STATS_LOG_R);
+    if (k >= SBMS_STATS_BINS) {
+        k = SBMS_STATS_BINS - 1;
+    }
+    s->bins[k]++;
+}
+
+double sbms_stats_quantile(const sbms_stats_t *s, double p)
+{
+    int64_t rank, seen;
+    int k;
+    if (s->count == 0) {
+        return 0.0;
+    }
+    if (p < 0.0) {
+        p = 0.0;
+    }
+    if (p > 1.0) {
+        p = 1.0;
+    }
+    /* the smallest value with at least ceil(p * count) samples at or below it */
+    rank = (int64_t)ceil(p * (double)s->count);
+    if (rank < 1) {
+        rank = 1;
+    }
+    seen = s->zeros;
+    if (seen >= rank) {
+        return 0.0;
+    }
+    for (k = 0; k < SBMS_STATS_BINS; ++k) {
+        seen += s->bins[k];
+        if (seen >= rank) {
+            const double upper = STATS_LO * exp((k + 1) * STATS_LOG_R);
+            return upper < s->max ? upper : s->max;
+        }
+    }
+    return s->max;
+}
+
+int sbms_stats_json(const sbms_stats_t *s, char *buf, size_t len)
+{
+    return snprintf(buf, len, "{\"p50\":%.4g,\"p99\":%.4g,\"max\":%.4g,\"mean\":%.4g,\"n\":%lld}",
+                    sbms_stats_quantile(s, 0.5), sbms_stats_quantile(s, 0.99), s->max,
+                    s->count > 0 ? s->sum / (double)s->count : 0.0, (long long)s->count);
+}
+
+/* ---- conversions -------------------------------------------------------------------- */
+
+void sbms_ctlio_meas_from_state(const sbms_state_t *msg, int64_t rx_utime, sbms_controller_meas_t *meas)
+{
+    int j, n;
+    memset(meas, 0, sizeof *meas);
+    meas->seq = msg->seq;
+    meas->utime = msg->utime;
+    meas->rx_utime = rx_utime;
+    meas->n = msg->n;
+    n = msg->n < 0 ? 0 : (msg->n > SBMS_MAX_DOF ? SBMS_MAX_DOF : msg->n);
+    for (j = 0; j < n; ++j) {
+        meas->q_rad[j] = (sbms_real)msg->q[j];
+        meas->qd_rad_s[j] = (sbms_real)msg->qd[j];
+    }
+    for (j = 0; j < 3; ++j) {
+        meas->base_twist[j] = (sbms_real)msg->v_b[j];
+        meas->base_twist[3 + j] = (sbms_real)msg->w_b[j];
+    }
+}
+
+void sbms_ctlio_goal_from_msg(const sbms_goal_t *msg, sbms_controller_goal_t *goal)
+{
+    int j, n;
+    memset(goal, 0, sizeof *goal);
+    goal->seq = msg->seq;
+    goal->n = msg->n;
+    n = msg->n < 0 ? 0 : (msg->n > SBMS_MAX_DOF ? SBMS_MAX_DOF : msg->n);
+    for (j = 0; j < n; ++j) {
+        goal->q_goal_rad[j] = (sbms_real)msg->q_goal[j];
+    }
+    goal->duration_s = (sbms_real)msg->duration_s;
+}
+
+void sbms_ctlio_command_from_output(const sbms_controller_output_t *out, unsigned extra_faults,
+                                    sbms_command_t *msg)
+{
+    int j;
+    memset(msg, 0, sizeof *msg);
+    msg->utime = out->utime;
+    msg->seq = out->seq;
+    msg->state_seq = out->state_seq;
+    msg->state_utime = out->state_utime;
+    msg->n = out->n;
+    for (j = 0; j < out->n; ++j) {
+        msg->tau[j] = (double)out->tau_Nm[j];
+    }
+    msg->mode = (int8_t)out->mode;
+    msg->faults = (int32_t)(out->faults | extra_faults);
+    msg->saturated = (int32_t)out->saturated;
+}
+
+/* the telemetry of one cycle */
+static void telemetry_from_output(const sbms_ctlio_t *io, unsigned extra_faults, double compute_us,
+                                  double lateness_us, sbms_telemetry_t *msg)
+{
+    const sbms_controller_output_t *out = &io->out;
+    int j;
+    memset(msg, 0, sizeof *msg);
+    msg->utime = out->utime;
+    msg->seq = out->seq;
+    msg->state_seq = out->state_seq;
+    msg->n = out->n;
+    for (j = 0; j < out->n; ++j) {
+        msg->q_des[j] = (double)out->q_des_rad[j];
+        msg->qd_des[j] = (double)out->qd_des_rad_s[j];
+        msg->qdd_des[j] = (double)out->qdd_des_rad_s2[j];
+        msg->q_err[j] = (double)out->q_err_rad[j];
+        msg->qd_err[j] = (double)out->qd_err_rad_s[j];
+        msg->tau[j] = (double)out->tau_Nm[j];
+    }
+    for (j = 0; j < 6; ++j) {
+        msg->base_twist_pred[j] = (double)out->base_twist_pred[j];
+    }
+    msg->compute_us = compute_us;
+    msg->lateness_us = lateness_us;
+    msg->overruns = io->overruns;
+    msg->states_received = io->states_received;
+    msg->states_stale = io->ctl->counters.states_stale;
+    msg->mode = (int8_t)out->mode;
+    msg->faults = (int32_t)(out->faults | extra_faults);
+}
+
+/* ---- one controller over LCM -------------------------------------------------------- */
+
+int64_t sbms_ctlio_mono_us(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (int64_t)t.tv_sec * 1000000 + (int64_t)(t.tv_nsec / 1000);
+}
+
+static double mono_us_f(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec * 1e6 + (double)t.tv_nsec * 1e-3;
+}
+
+static int set_channel(char *dst, size_t len, const char *prefix, const char *name)
+{
+    const int k = snprintf(dst, len, "%s%s", prefix, name);
+    return (k < 0 || (size_t)k >= len) ? -1 : 0;
+}
+
+int sbms_ctlio_init(sbms_ctlio_t *io, sbms_controller_t *ctl, lcm_t *lcm, const char *prefix)
+{
+    memset(io, 0, sizeof *io);
+    io->lcm = lcm;
+    io->ctl = ctl;
+    io->cmd_hash = FNV64_OFFSET;
+    if (prefix == NULL) {
+        prefix = "";
+    }
+    if (set_channel(io->ch_state, sizeof io->ch_state, prefix, "SBMS_STATE") != 0
+        || set_channel(io->ch_command, sizeof io->ch_command, prefix, "SBMS_COMMAND") != 0
+        || set_channel(io->ch_goal, sizeof io->ch_goal, prefix, "SBMS_GOAL") != 0
+        || set_channel(io->ch_telemetry, sizeof io->ch_telemetry, prefix, "SBMS_TELEMETRY") != 0) {
+        return -1;
+    }
+    sbms_stats_reset(&io->compute_stats);
+    sbms_stats_reset(&io->lateness_stats);
+    return 0;
+}
+
+void sbms_ctlio_take_state(sbms_ctlio_t *io, const sbms_state_t *msg, int64_t rx_utime)
+{
+    if (io->have_state && msg->seq <= io->state_msg.seq) {
+        return;                                  /* older or repeated: keep the newer one */
+    }
+    if (io->state_unused) {
+        io->states_superseded++;                 /* the previous one was never used */
+    }
+    if (io->have_state && msg->seq > io->state_msg.seq + 1) {
+        io->states_lost += msg->seq - io->state_msg.seq - 1;
+    }
+    if (&io->state_msg != msg) {
+        io->state_msg = *msg;
+    }
+    io->have_state = 1;
+    io->state_unused = 1;
+    io->state_rx_utime = rx_utime;
+    if (msg->flags & STATE_FLAG_FINAL) {
+        io->plant_done = 1;
+    }
+}
+
+int sbms_ctlio_cycle(sbms_ctlio_t *io, int64_t now_us, unsigned extra_faults, double lateness_us)
+{
+    sbms_controller_meas_t meas;
+    double t0, compute_us;
+    int k;
+
+    /* acquire + supervisor + law + output, then the command encode (timed together) */
+    t0 = mono_us_f();
+    if (io->have_state) {
+        sbms_ctlio_meas_from_state(&io->state_msg, io->state_rx_utime, &meas);
+        io->state_unused = 0;
+    }
+    sbms_controller_update(io->ctl, io->have_state ? &meas : NULL, now_us, &io->out);
+    sbms_ctlio_command_from_output(&io->out, extra_faults, &io->cmd_msg);
+    io->cmd_len = sbms_command_t_encode(io->cmd_buf, 0, (int)sizeof io->cmd_buf, &io->cmd_msg);
+    compute_us = mono_us_f() - t0;
+    if (io->cmd_len < 0) {
+        io->publish_errors++;
+        return -1;
+    }
+    for (k = 0; k < io->cmd_len; ++k) {
+        io->cmd_hash = (io->cmd_hash ^ io->cmd_buf[k]) * FNV64_PRIME;
+    }
+    io->faults_seen |= (unsigned)io->cmd_msg.faults;
+    sbms_stats_add(&io->compute_stats, compute_us);
+    sbms_stats_add(&io->lateness_stats, lateness_us);
+
+    /* the command first (the plant waits for it), then the telemetry */
+    if (io->lcm != NULL && lcm_publish(io->lcm, io->ch_command, io->cmd_buf, (unsigned)io->cmd_len) != 0) {
+        io->publish_errors++;
+        return -1;
+    }
+    io->commands_sent++;
+    telemetry_from_output(io, extra_faults, compute_us, lateness_us, &io->tel_msg);
+    io->tel_len = sbms_telemetry_t_encode(io->tel_buf, 0, (int)sizeof io->tel_buf, &io->tel_msg);
+    if (io->tel_len < 0) {
+        io->publish_errors++;
+        return -1;
+    }
+    if (io->lcm != NULL && lcm_publish(io->lcm, io->ch_telemetry, io->tel_buf, (unsigned)io->tel_len) != 0) {
+        io->publish_errors++;
+        return -1;
+    }
+    io->telemetry_sent++;
+    return 0;
+}
+
+/* subscription handlers: decode into the io's own buffers (no allocation) */
+static void on_state_store(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    sbms_ctlio_t *io = (sbms_ctlio_t *)user;
+    const int64_t rx = sbms_ctlio_mono_us();
+    (void)channel;
+    if (sbms_state_t_decode(rbuf->data, 0, (int)rbuf->data_size, &io->state_rx) < 0) {
+        io->states_undecodable++;
+        return;
+    }
+    io->states_received++;
+    sbms_ctlio_take_state(io, &io->state_rx, rx);
+}
+
+static void on_state_answer(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    sbms_ctlio_t *io = (sbms_ctlio_t *)user;
+    (void)channel;
+    if (sbms_state_t_decode(rbuf->data, 0, (int)rbuf->data_size, &io->state_rx) < 0) {
+        io->states_undecodable++;
+        return;
+    }
+    io->states_received++;
+    if (io->have_state && io->state_rx.seq > io->state_msg.seq + 1) {
+        io->states_lost += io->state_rx.seq - io->state_msg.seq - 1;
+    }
+    io->state_msg = io->state_rx;
+    /* lockstep: the controller's time is the state's simulation time */
+    io->have_state = 1;
+    io->state_rx_utime = io->state_msg.utime;
+    if (io->state_msg.flags & STATE_FLAG_FINAL) {
+        io->plant_done = 1;                      /* no answer awaited */
+        return;
+    }
+    (void)sbms_ctlio_cycle(io, io->state_msg.utime, 0u, 0.0);
+}
+
+static void on_goal(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    sbms_ctlio_t *io = (sbms_ctlio_t *)user;
+    sbms_controller_goal_t goal;
+    (void)channel;
+    if (sbms_goal_t_decode(rbuf->data, 0, (int)rbuf->data_size, &io->goal_msg) < 0) {
+        io->goals_undecodable++;
+        return;
+    }
+    io->goals_received++;
+    sbms_ctlio_goal_from_msg(&io->goal_msg, &goal);
+    (void)sbms_controller_set_goal(io->ctl, &goal);   /* a rejection is latched as BAD_GOAL */
+}
+
+int sbms_ctlio_subscribe(sbms_ctlio_t *io, sbms_ctlio_on_state_t on_state)
+{
+    if (io->lcm == NULL) {
+        return -1;
+    }
+    io->sub_state = lcm_subscribe(io->lcm, io->ch_state,
+                                  on_state == SBMS_CTLIO_ANSWER ? on_state_answer : on_state_store, io);
+    io->sub_goal = lcm_subscribe(io->lcm, io->ch_goal, on_goal, io);
+    if (io->sub_state == NULL || io->sub_goal == NULL) {
+        sbms_ctlio_close(io);
+        return -1;
+    }
+    return 0;
+}
+
+void sbms_ctlio_close(sbms_ctlio_t *io)
+{
+    if (io->lcm != NULL && io->sub_state != NULL) {
+        lcm_unsubscribe(io->lcm, io->sub_state);
+    }
+    if (io->lcm != NULL && io->sub_goal != NULL) {
+        lcm_unsubscribe(io->lcm, io->sub_goal);
+    }
+    io->sub_state = NULL;
+    io->sub_goal = NULL;
+}
+
+int sbms_ctlio_summary_json(const sbms_ctlio_t *io, const char *extra, char *buf, size_t len)
+{
+    const sbms_controller_counters_t *c = &io->ctl->counters;
+    char compute[160], late[160];
+    (void)sbms_stats_json(&io->compute_stats, compute, sizeof compute);
+    (void)sbms_stats_json(&io->lateness_stats, late, sizeof late);
+    return snprintf(
+        buf, len,
+        "{%s%s\"cycles\":%lld,\"compute_us\":%s,\"lateness_us\":%s,\"overruns\":%lld,"
+        "\"cycles_skipped\":%lld,\"states_received\":%lld,\"states_undecodable\":%lld,"
+        "\"states_superseded\":%lld,\"states_lost\":%lld,"
+        "\"goals_received\":%lld,\"commands_sent\":%lld,\"telemetry_sent\":%lld,"
+        "\"publish_errors\":%lld,\"final_mode\":\"%s\",\"faults_seen\":%u,"
+        "\"command_hash\":\"%016llx\",\"controller\":{\"states_fresh\":%lld,\"states_stale\":%lld,"
+        "\"states_out_of_order\":%lld,\"states_invalid\":%lld,\"goals_accepted\":%lld,"
+        "\"goals_rejected\":%lld,\"fault_entries\":%lld,\"recoveries\":%lld,"
+        "\"saturated_cycles\":%lld,\"law_failures\":%lld,\"guard_trips\":%lld}}",
+        extra != NULL ? extra : "", (extra != NULL && extra[0] != '\0') ? "," : "",
+        (long long)c->cycles, compute, late, (long long)io->overruns,
+        (long long)io->cycles_skipped, (long long)io->states_received,
+        (long long)io->states_undecodable, (long long)io->states_superseded,
+        (long long)io->states_lost, (long long)io->goals_received,
+        (long long)io->commands_sent, (long long)io->telemetry_sent, (long long)io->publish_errors,
+        sbms_controller_mode_str(io->ctl->mode), io->faults_seen,
+        (unsigned long long)io->cmd_hash, (long long)c->states_fresh, (long long)c->states_stale,
+        (long long)c->states_out_of_order, (long long)c->states_invalid,
+        (long long)c->goals_accepted, (long long)c->goals_rejected, (long long)c->fault_entries,
+        (long long)c->recoveries, (long long)c->saturated_cycles, (long long)c->law_failures,
+        (long long)c->guard_trips);
+}

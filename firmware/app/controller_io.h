@@ -1,0 +1,167 @@
+/**
+ * @file controller_io.h
+ * @brief The controller's side of the LCM interface, shared by the controller node and
+ *        the in-process SIL runner: message <-> controller conversions, one controller
+ *        cycle over LCM messages with static encode buffers, and loop timing statistics.
+ *
+ * Host only. Nothing here allocates: messages are decoded into and encoded from buffers
+ * inside sbms_ctlio_t, which the caller owns (normally a static object).
+ */
+#ifndef SBMS_APP_CONTROLLER_IO_H
+#define SBMS_APP_CONTROLLER_IO_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include <lcm/lcm.h>
+
+#include "sbms_command_t.h"
+#include "sbms_goal_t.h"
+#include "sbms_state_t.h"
+#include "sbms_telemetry_t.h"
+
+#include "controller.h"
+
+/* ---- timing statistics -------------------------------------------------------------- */
+
+/** Bins of the log-spaced histogram: 1 % wide, from 0.01 us to about 10 s. */
+#define SBMS_STATS_BINS 2100
+
+/**
+ * Fixed-size statistics of a non-negative quantity (a time in microseconds): count, sum,
+ * exact max, and percentiles from a histogram with 1 % relative resolution.
+ */
+typedef struct {
+    int64_t count;                      /**< samples added */
+    double sum;                         /**< their sum (us) */
+    double max;                         /**< the largest (us), exact */
+    int64_t zeros;                      /**< samples below the first bin (<= 0.01 us) */
+    uint32_t bins[SBMS_STATS_BINS];     /**< counts per log bin */
+} sbms_stats_t;
+
+/** Empties a statistics object. */
+void sbms_stats_reset(sbms_stats_t *s);
+
+/** Adds one sample (us); negative values count as zero, NaN is ignored. O(1). */
+void sbms_stats_add(sbms_stats_t *s, double value_us);
+
+/**
+ * Returns the p-quantile (0 <= p <= 1) to within 1 % (the upper edge of its bin, never
+ * above the max); 0 for no samples. O(bins).
+ */
+double sbms_stats_quantile(const sbms_stats_t *s, double p);
+
+/** Writes {"p50":..,"p99":..,"max":..,"mean":..} (no newline); returns as snprintf. */
+int sbms_stats_json(const sbms_stats_t *s, char *buf, size_t len);
+
+/* ---- conversions -------------------------------------------------------------------- */
+
+/** Fills a controller measurement from a state message received at rx_utime (us). O(n). */
+void sbms_ctlio_meas_from_state(const sbms_state_t *msg, int64_t rx_utime, sbms_controller_meas_t *meas);
+
+/** Fills a controller goal from a goal message. O(n). */
+void sbms_ctlio_goal_from_msg(const sbms_goal_t *msg, sbms_controller_goal_t *goal);
+
+/** Fills a command message from a cycle's output; extra_faults are ORed in. O(n). */
+void sbms_ctlio_command_from_output(const sbms_controller_output_t *out, unsigned extra_faults,
+                                    sbms_command_t *msg);
+
+/* ---- one controller over LCM -------------------------------------------------------- */
+
+/** Channel names, decode/encode buffers and counters of one controller on LCM. */
+typedef struct {
+    lcm_t *lcm;                          /**< transport, not owned; NULL: encode only (no publish) */
+    sbms_controller_t *ctl;              /**< the controller, not owned */
+    char ch_state[96];                   /**< <prefix>SBMS_STATE */
+    char ch_command[96];                 /**< <prefix>SBMS_COMMAND */
+    char ch_goal[96];                    /**< <prefix>SBMS_GOAL */
+    char ch_telemetry[96];               /**< <prefix>SBMS_TELEMETRY */
+    lcm_subscription_t *sub_state;       /**< state subscription (NULL if not subscribed) */
+    lcm_subscription_t *sub_goal;        /**< goal subscription */
+
+    /* latest inputs */
+    sbms_state_t state_rx;               /**< decode buffer of the state handler */
+    sbms_state_t state_msg;              /**< the latest state */
+    int state_unused;                    /**< 1 while the latest state has not been used by a cycle */
+    sbms_goal_t goal_msg;                /**< decode buffer of the latest goal */
+    int have_state;                      /**< 1 once a state was decoded */
+    int64_t state_rx_utime;              /**< when the latest state arrived (us, caller's clock) */
+    int plant_done;                      /**< 1 once a state with the plant's FINAL flag arrived */
+
+    /* outputs of the last cycle */
+    sbms_controller_output_t out;        /**< the controller's output */
+    sbms_command_t cmd_msg;              /**< the command message */
+    sbms_telemetry_t tel_msg;            /**< the telemetry message */
+    uint8_t cmd_buf[512];                /**< encoded command */
+    uint8_t tel_buf[2048];               /**< encoded telemetry */
+    int cmd_len;                         /**< bytes in cmd_buf */
+    int tel_len;                         /**< bytes in tel_buf */
+
+    /* counters (monotonic) */
+    int64_t states_received;             /**< state messages decoded */
+    int64_t states_undecodable;          /**< state messages that failed to decode */
+    int64_t states_superseded;           /**< realtime: states overwritten before a cycle used them */
+    int64_t states_lost;                 /**< gaps in the received state seq (lost in transport) */
+    int64_t goals_received;              /**< goal messages decoded */
+    int64_t goals_undecodable;           /**< goal messages that failed to decode */
+    int64_t commands_sent;               /**< commands published (or encoded, without LCM) */
+    int64_t telemetry_sent;              /**< telemetry published */
+    int64_t publish_errors;              /**< lcm_publish or encode failures */
+    int64_t overruns;                    /**< cycles that started more than half a period late (set by the loop) */
+    int64_t cycles_skipped;              /**< deadlines missed entirely and skipped (set by the loop) */
+    unsigned faults_seen;                /**< OR of the faults of every command */
+    uint64_t cmd_hash;                   /**< FNV-1a over every encoded command (determinism) */
+
+    /* timing of the cycles run through sbms_ctlio_cycle */
+    sbms_stats_t compute_stats;          /**< compute time: update + command encode (us) */
+    sbms_stats_t lateness_stats;         /**< wake-up lateness against the deadline (us) */
+} sbms_ctlio_t;
+
+/** What to do when a state message arrives (sbms_ctlio_subscribe). */
+typedef enum {
+    SBMS_CTLIO_STORE = 0,    /**< keep it as the latest (realtime: the loop runs the cycles) */
+    SBMS_CTLIO_ANSWER = 1    /**< run a cycle at once and publish its command (lockstep) */
+} sbms_ctlio_on_state_t;
+
+/**
+ * Initializes the I/O of a controller: channel names from prefix, counters zero.
+ * @return 0; -1 if the prefix is too long.
+ */
+int sbms_ctlio_init(sbms_ctlio_t *io, sbms_controller_t *ctl, lcm_t *lcm, const char *prefix);
+
+/**
+ * Subscribes to state and goal. With SBMS_CTLIO_ANSWER each state (except the plant's
+ * final one) is answered at once: time = the state's utime (simulation time), exactly one
+ * command per state, state_seq = its seq.
+ * @return 0; -1 if there is no LCM instance or a subscription failed.
+ */
+int sbms_ctlio_subscribe(sbms_ctlio_t *io, sbms_ctlio_on_state_t on_state);
+
+/** Unsubscribes (safe to call twice). */
+void sbms_ctlio_close(sbms_ctlio_t *io);
+
+/** Takes a decoded state (as the subscription does): stores it, flags the plant's end. */
+void sbms_ctlio_take_state(sbms_ctlio_t *io, const sbms_state_t *msg, int64_t rx_utime);
+
+/**
+ * Runs one controller cycle at now_us on the latest state, then encodes the command and
+ * the telemetry and publishes both when there is an LCM instance. The compute time
+ * (update + command encode) is measured here with CLOCK_MONOTONIC; lateness_us is the
+ * caller's (0 in lockstep). Both go into the telemetry and the statistics. extra_faults
+ * (e.g. OVERRUN) are ORed into both messages.
+ * @return 0; -1 if encoding or publishing failed (counted).
+ */
+int sbms_ctlio_cycle(sbms_ctlio_t *io, int64_t now_us, unsigned extra_faults, double lateness_us);
+
+/** Monotonic clock in microseconds (CLOCK_MONOTONIC). */
+int64_t sbms_ctlio_mono_us(void);
+
+/**
+ * Writes the controller's JSON summary object (no newline): cycles, timing, overruns,
+ * message counters, final mode, faults seen and the controller counters; `extra` (may be
+ * NULL or "") is inserted verbatim as further members ("\"k\":v,...").
+ * @return as snprintf.
+ */
+int sbms_ctlio_summary_json(const sbms_ctlio_t *io, const char *extra, char *buf, size_t len);
+
+#endif /* SBMS_APP_CONTROLLER_IO_H */

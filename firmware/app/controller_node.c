@@ -1,0 +1,451 @@
+/**
+ * @file controller_node.c
+ * @brief sbms-controller: the joint controller (controller.h) as an LCM node.
+ *
+ *   sbms-controller --model FILE [--lcm-url URL] [--prefix P] [--mode lockstep|realtime]
+ *                   [--rate HZ] [--wn W | --kp A[,..] [--kv B[,..]]] [--tau-default NM]
+ *                   [--goal a,b,.. [--duration S]] [--exit-after S] [--exit-on-plant-done]
+ *                   [--sched-fifo] [--fifo-prio P] [--zero-momentum] [--idle-hold]
+ *                   [--stale-cycles K] [--no-state-ms MS] [--recover K]
+ *
+ * Subscribes <prefix>SBMS_STATE and <prefix>SBMS_GOAL; publishes <prefix>SBMS_COMMAND and
+ * <prefix>SBMS_TELEMETRY.
+ *
+ *   lockstep  answers each state at once: one command per state, state_seq = its seq; the
+ *             controller's clock is the state's simulation time, so a run is deterministic.
+ *   realtime  a fixed-rate loop on clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME): wake,
+ *             take every message waiting (non-blocking), run one cycle on the latest state,
+ *             publish. Lateness = wake-up time - deadline; a cycle more than half a period
+ *             late is an overrun and its command carries SBMS_FAULT_OVERRUN (the supervisor
+ *             flags a state that was not fresh with STALE_STATE, so a late or repeated
+ *             answer is never unmarked); deadlines missed entirely are skipped, not caught
+ *             up in a burst.
+ *
+ * After start-up the loop does not allocate: messages are decoded into and encoded from
+ * static buffers (controller_io.h) and sent with lcm_publish. (LCM's own receive path is
+ * LCM's.) On SIGINT/SIGTERM, at --exit-after seconds of wall time, or (with
+ * --exit-on-plant-done) when the plant's final state arrives, the node prints one JSON
+ * summary line on stdout and exits 0. Exit status 2: bad arguments or model; 1: LCM or
+ * self-test failure.
+ */
+#include <errno.h>
+#include <math.h>
+#include <poll.h>
+#include <sched.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/mman.h>
+#include <time.h>
+
+#include "sbms_model_json.h"
+
+#include "controller.h"
+#include "controller_io.h"
+
+static volatile sig_atomic_t g_stop = 0;
+
+static void on_signal(int sig)
+{
+    (void)sig;
+    g_stop = 1;
+}
+
+static void usage(FILE *f)
+{
+    fprintf(f,
+            "usage: sbms-controller --model FILE [--lcm-url URL] [--prefix P]\n"
+            "         [--mode lockstep|realtime] [--rate HZ] [--wn W | --kp A[,..] [--kv B[,..]]]\n"
+            "         [--tau-default NM] [--goal a,b,.. [--duration S]] [--exit-after S]\n"
+            "         [--exit-on-plant-done] [--sched-fifo] [--fifo-prio P] [--zero-momentum]\n"
+            "         [--idle-hold] [--stale-cycles K] [--no-state-ms MS] [--recover K]\n"
+            "  --rate HZ          control rate (Hz), default 1000\n"
+            "  --wn W             critically damped gains Kp = W^2, Kv = 2 W (rad/s), default 20\n"
+            "  --kp, --kv         per-joint gains (1/s^2, 1/s): one value or n values;\n"
+            "                     --kp alone sets Kv = 2 sqrt(Kp)\n"
+            "  --tau-default NM   torque limit of joints the model gives none, default 100\n"
+            "  --goal, --duration a goal at start (rad) and its motion time (s, default 10)\n"
+            "  --exit-after S     exit after S s of wall time (0: never), default 0\n"
+            "  --exit-on-plant-done  exit when the plant's final state arrives\n"
+            "  --sched-fifo       try SCHED_FIFO (priority --fifo-prio, default 80) and mlockall\n"
+            "  --zero-momentum    c* with the zero-momentum base twist (the paper) instead of\n"
+            "                     the measured one\n"
+            "  --idle-hold        without a goal, hold the first measured q (default: zero torque)\n"
+            "  --stale-cycles K   state older than K periods: FAULT, default 3\n"
+            "  --no-state-ms MS   no state for MS ms: NO_STATE, default 50\n"
+            "  --recover K        fresh valid states to leave FAULT, default 10\n");
+}
+
+static int parse_double(const char *s, double *out)
+{
+    char *end;
+    errno = 0;
+    *out = strtod(s, &end);
+    return (errno == 0 && end != s && *end == '\0' && isfinite(*out)) ? 0 : -1;
+}
+
+/* a comma-separated list of up to max finite numbers */
+static int parse_list(const char *s, double *out, int max, int *count)
+{
+    int k = 0;
+    const char *p = s;
+    while (*p != '\0') {
+        char *end;
+        if (k >= max) {
+            return -1;
+        }
+        errno = 0;
+        out[k] = strtod(p, &end);
+        if (errno != 0 || end == p || !isfinite(out[k])) {
+            return -1;
+        }
+        ++k;
+        if (*end == ',') {
+            p = end + 1;
+            if (*p == '\0') {
+                return -1;
+            }
+        } else if (*end == '\0') {
+            p = end;
+        } else {
+            return -1;
+        }
+    }
+    *count = k;
+    return k > 0 ? 0 : -1;
+}
+
+static void timespec_add_ns(struct timespec *t, long long ns)
+{
+    long long total = (long long)t->tv_nsec + ns;
+    t->tv_sec += (time_t)(total / 1000000000LL);
+    t->tv_nsec = (long)(total % 1000000000LL);
+}
+
+static double timespec_us(const struct timespec *t)
+{
+    return (double)t->tv_sec * 1e6 + (double)t->tv_nsec * 1e-3;
+}
+
+static double mono_us(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return timespec_us(&t);
+}
+
+/* SCHED_FIFO and locked memory if permitted; the result as a word for the summary */
+static const char *try_sched_fifo(int prio)
+{
+    struct sched_param sp;
+    memset(&sp, 0, sizeof sp);
+    sp.sched_priority = prio;
+    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+        fprintf(stderr, "sbms-controller: SCHED_FIFO not permitted (%s); running with SCHED_OTHER\n",
+                strerror(errno));
+        return "other";
+    }
+    if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
+        fprintf(stderr, "sbms-controller: mlockall failed (%s); memory not locked\n", strerror(errno));
+    }
+    return "fifo";
+}
+
+/* handles every message already waiting (at most max), without blocking */
+static int drain(lcm_t *lcm, int fd, int max)
+{
+    struct pollfd pfd;
+    int k;
+    for (k = 0; k < max; ++k) {
+        pfd.fd = fd;
+        pfd.events = POLLIN;
+        pfd.revents = 0;
+        if (poll(&pfd, 1, 0) <= 0 || (pfd.revents & POLLIN) == 0) {
+            break;
+        }
+        if (lcm_handle(lcm) != 0) {
+            return -1;
+        }
+    }
+    return k;
+}
+
+int main(int argc, char **argv)
+{
+    /* large objects live in static storage; nothing is allocated after start-up */
+    static sbms_model_t model;
+    static sbms_controller_t ctl;
+    static sbms_ctlio_t io;
+    static char summary[8192];
+    sbms_ctrl_gains_t gains;
+    sbms_controller_config_t cfg;
+    sbms_controller_goal_t goal;
+    struct sigaction sa;
+    char err[256], extra[512];
+    const char *model_path = NULL, *url = NULL, *prefix = "", *mode = "lockstep";
+    const char *sched = "other", *reason = "signal";
+    double rate_hz = 1000.0, wn = 20.0, tau_default = 100.0, duration = 10.0, exit_after = 0.0;
+    double kp[SBMS_MAX_DOF], kv[SBMS_MAX_DOF], goal_q[SBMS_MAX_DOF];
+    double stale_cycles = 3.0, no_state_ms = 50.0, recover = 10.0, fifo_prio = 80.0;
+    int nkp = 0, nkv = 0, ngoal = 0, exit_on_done = 0, want_fifo = 0, zero_momentum = 0;
+    int idle_hold = 0, realtime, i, j, fd, status = 0;
+    lcm_t *lcm;
+    double t_start_us;
+
+    for (i = 1; i < argc; ++i) {
+        const char *a = argv[i];
+        const char *v = (i + 1 < argc) ? argv[i + 1] : NULL;
+        int bad = 0, flag = 1;
+        if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
+            usage(stdout);
+            return 0;
+        } else if (strcmp(a, "--exit-on-plant-done") == 0) {
+            exit_on_done = 1;
+        } else if (strcmp(a, "--sched-fifo") == 0) {
+            want_fifo = 1;
+        } else if (strcmp(a, "--zero-momentum") == 0) {
+            zero_momentum = 1;
+        } else if (strcmp(a, "--idle-hold") == 0) {
+            idle_hold = 1;
+        } else {
+            flag = 0;
+        }
+        if (flag) {
+            continue;
+        }
+        if (v == NULL) {
+            fprintf(stderr, "sbms-controller: %s needs a value (or is unknown)\n", a);
+            usage(stderr);
+            return 2;
+        }
+        if (strcmp(a, "--model") == 0) {
+            model_path = v;
+        } else if (strcmp(a, "--lcm-url") == 0) {
+            url = v;
+        } else if (strcmp(a, "--prefix") == 0) {
+            prefix = v;
+        } else if (strcmp(a, "--mode") == 0) {
+            mode = v;
+            bad = strcmp(v, "lockstep") != 0 && strcmp(v, "realtime") != 0;
+        } else if (strcmp(a, "--rate") == 0) {
+            bad = parse_double(v, &rate_hz) != 0 || !(rate_hz >= 1.0 && rate_hz <= 100000.0);
+        } else if (strcmp(a, "--wn") == 0) {
+            bad = parse_double(v, &wn) != 0 || !(wn > 0.0);
+        } else if (strcmp(a, "--kp") == 0) {
+            bad = parse_list(v, kp, SBMS_MAX_DOF, &nkp) != 0;
+        } else if (strcmp(a, "--kv") == 0) {
+            bad = parse_list(v, kv, SBMS_MAX_DOF, &nkv) != 0;
+        } else if (strcmp(a, "--tau-default") == 0) {
+            bad = parse_double(v, &tau_default) != 0 || !(tau_default > 0.0);
+        } else if (strcmp(a, "--goal") == 0) {
+            bad = parse_list(v, goal_q, SBMS_MAX_DOF, &ngoal) != 0;
+        } else if (strcmp(a, "--duration") == 0) {
+            bad = parse_double(v, &duration) != 0 || !(duration > 0.0);
+        } else if (strcmp(a, "--exit-after") == 0) {
+            bad = parse_double(v, &exit_after) != 0 || exit_after < 0.0;
+        } else if (strcmp(a, "--fifo-prio") == 0) {
+            bad = parse_double(v, &fifo_prio) != 0 || fifo_prio < 1.0 || fifo_prio > 99.0;
+        } else if (strcmp(a, "--stale-cycles") == 0) {
+            bad = parse_double(v, &stale_cycles) != 0 || stale_cycles < 1.0;
+        } else if (strcmp(a, "--no-state-ms") == 0) {
+            bad = parse_double(v, &no_state_ms) != 0 || !(no_state_ms > 0.0);
+        } else if (strcmp(a, "--recover") == 0) {
+            bad = parse_double(v, &recover) != 0 || recover < 1.0 || recover != floor(recover);
+        } else {
+            fprintf(stderr, "sbms-controller: unknown option %s\n", a);
+            usage(stderr);
+            return 2;
+        }
+        if (bad) {
+            fprintf(stderr, "sbms-controller: bad value for %s: '%s'\n", a, v);
+            return 2;
+        }
+        ++i;
+    }
+    if (model_path == NULL) {
+        fprintf(stderr, "sbms-controller: --model FILE is required\n");
+        usage(stderr);
+        return 2;
+    }
+    if (sbms_model_json_load(model_path, &model, err, sizeof err) != 0) {
+        fprintf(stderr, "sbms-controller: %s: %s\n", model_path, err);
+        return 2;
+    }
+    realtime = strcmp(mode, "realtime") == 0;
+
+    /* gains: critically damped from wn, or explicit per joint */
+    if (sbms_ctrl_gains_default(&gains, &model, wn, tau_default) != SBMS_OK) {
+        fprintf(stderr, "sbms-controller: cannot make gains\n");
+        return 2;
+    }
+    if ((nkp != 0 && nkp != 1 && nkp != model.n) || (nkv != 0 && nkv != 1 && nkv != model.n)
+        || (nkv != 0 && nkp == 0)) {
+        fprintf(stderr, "sbms-controller: --kp/--kv take 1 or %d values (and --kv needs --kp)\n", model.n);
+        return 2;
+    }
+    for (j = 0; j < model.n && nkp > 0; ++j) {
+        gains.kp_1_s2[j] = kp[nkp == 1 ? 0 : j];
+        gains.kv_1_s[j] = nkv > 0 ? kv[nkv == 1 ? 0 : j] : 2.0 * sqrt(gains.kp_1_s2[j]);
+    }
+    if (sbms_ctrl_gains_check(&gains, &model) != SBMS_OK) {
+        fprintf(stderr, "sbms-controller: gains must be finite and >= 0\n");
+        return 2;
+    }
+
+    /* supervisor configuration */
+    (void)sbms_controller_config_default(&cfg, (int64_t)llround(1e6 / rate_hz));
+    cfg.stale_limit_us = (int64_t)llround(stale_cycles * (double)cfg.period_us);
+    cfg.no_state_limit_us = (int64_t)llround(no_state_ms * 1e3);
+    if (cfg.no_state_limit_us < cfg.stale_limit_us) {
+        cfg.no_state_limit_us = cfg.stale_limit_us;
+    }
+    cfg.recover_count = (int)recover;
+    cfg.assume_zero_momentum = zero_momentum;
+    cfg.idle_hold = idle_hold;
+    if (sbms_controller_init(&ctl, &model, &gains, &cfg) != SBMS_OK) {
+        fprintf(stderr, "sbms-controller: bad controller configuration\n");
+        return 2;
+    }
+    if (sbms_controller_self_test(&ctl) != SBMS_OK) {
+        fprintf(stderr, "sbms-controller: self-test failed\n");
+        return 1;
+    }
+    if (ngoal > 0) {
+        if (ngoal != model.n) {
+            fprintf(stderr, "sbms-controller: --goal needs %d numbers (the model's n)\n", model.n);
+            return 2;
+        }
+        memset(&goal, 0, sizeof goal);
+        goal.n = model.n;
+        for (j = 0; j < model.n; ++j) {
+            goal.q_goal_rad[j] = goal_q[j];
+        }
+        goal.duration_s = duration;
+        if (sbms_controller_set_goal(&ctl, &goal) != SBMS_OK) {
+            fprintf(stderr, "sbms-controller: the --goal is malformed\n");
+            return 2;
+        }
+    }
+
+    /* transport */
+    lcm = lcm_create(url);
+    if (lcm == NULL) {
+        fprintf(stderr, "sbms-controller: cannot create LCM for '%s'\n", url != NULL ? url : "(default)");
+        return 1;
+    }
+    if (sbms_ctlio_init(&io, &ctl, lcm, prefix) != 0
+        || sbms_ctlio_subscribe(&io, realtime ? SBMS_CTLIO_STORE : SBMS_CTLIO_ANSWER) != 0) {
+        fprintf(stderr, "sbms-controller: cannot subscribe (prefix too long?)\n");
+        lcm_destroy(lcm);
+        return 1;
+    }
+    fd = lcm_get_fileno(lcm);
+
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+
+    if (want_fifo) {
+        sched = try_sched_fifo((int)fifo_prio);
+    }
+
+    t_start_us = mono_us();
+    if (!realtime) {
+        /* ---- lockstep: every state is answered inside its handler ---------------------- */
+        while (!g_stop) {
+            struct pollfd pfd;
+            int timeout_ms = 100, r;
+            if (exit_on_done && io.plant_done) {
+                reason = "plant-done";
+                break;
+            }
+            if (exit_after > 0.0) {
+                const double left_ms = (t_start_us + exit_after * 1e6 - mono_us()) * 1e-3;
+                if (left_ms <= 0.0) {
+                    reason = "exit-after";
+                    break;
+                }
+                if (left_ms < timeout_ms) {
+                    timeout_ms = (int)ceil(left_ms);
+                }
+            }
+            pfd.fd = fd;
+            pfd.events = POLLIN;
+            pfd.revents = 0;
+            r = poll(&pfd, 1, timeout_ms);
+            if (r < 0 && errno != EINTR) {
+                fprintf(stderr, "sbms-controller: poll: %s\n", strerror(errno));
+                status = 1;
+                reason = "error";
+                break;
+            }
+            if (r > 0 && (pfd.revents & POLLIN) && lcm_handle(lcm) != 0) {
+                fprintf(stderr, "sbms-controller: lcm_handle failed\n");
+                status = 1;
+                reason = "error";
+                break;
+            }
+        }
+    } else {
+        /* ---- realtime: fixed rate on absolute deadlines -------------------------------- */
+        const long long period_ns = (long long)cfg.period_us * 1000LL;
+        const double period_us = (double)cfg.period_us;
+        struct timespec next;
+        clock_gettime(CLOCK_MONOTONIC, &next);
+        timespec_add_ns(&next, period_ns);
+        while (!g_stop) {
+            double wake_us, late_us, end_us;
+            unsigned extra_faults = 0u;
+            int r;
+            if (exit_on_done && io.plant_done) {
+                reason = "plant-done";
+                break;
+            }
+            if (exit_after > 0.0 && mono_us() - t_start_us >= exit_after * 1e6) {
+                reason = "exit-after";
+                break;
+            }
+            r = clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, NULL);
+            if (r == EINTR) {
+                continue;                        /* a signal: the loop head decides */
+            }
+            wake_us = mono_us();
+            late_us = wake_us - timespec_us(&next);
+
+            /* acquire: everything that arrived since the last cycle */
+            if (drain(lcm, fd, 64) < 0) {
+                fprintf(stderr, "sbms-controller: lcm_handle failed\n");
+                status = 1;
+                reason = "error";
+                break;
+            }
+            if (late_us > 0.5 * period_us) {
+                io.overruns++;
+                extra_faults |= SBMS_FAULT_OVERRUN;
+            }
+            (void)sbms_ctlio_cycle(&io, (int64_t)llround(wake_us - t_start_us), extra_faults, late_us);
+
+            /* next deadline; deadlines already passed are skipped, not run in a burst */
+            timespec_add_ns(&next, period_ns);
+            end_us = mono_us();
+            while (timespec_us(&next) < end_us) {
+                timespec_add_ns(&next, period_ns);
+                io.cycles_skipped++;
+            }
+        }
+    }
+
+    snprintf(extra, sizeof extra,
+             "\"node\":\"sbms-controller\",\"mode\":\"%s\",\"exit\":\"%s\",\"rate_hz\":%.17g,"
+             "\"sched\":\"%s\",\"wall_s\":%.6f,\"n\":%d",
+             mode, reason, rate_hz, sched, (mono_us() - t_start_us) * 1e-6, model.n);
+    (void)sbms_ctlio_summary_json(&io, extra, summary, sizeof summary);
+    printf("%s\n", summary);
+    fflush(stdout);
+    sbms_ctlio_close(&io);
+    lcm_destroy(lcm);
+    return status;
+}
