@@ -1,6 +1,6 @@
 /**
  * @file model_json.c
- * @brief Model loader: models/*.json -> sbms_model_t (see sbms_model_json.h).
+ * @brief Model loader: models/<name>.json -> sbms_model_t (see sbms_model_json.h).
  *
  * Two stages. This file checks the structure (presence, JSON types, array sizes, finite
  * numbers) and fills a local model; sbms_model_prepare() then checks the physics, and
@@ -53,18 +53,16 @@ static int fail(errbuf_t *e, const char *path, const char *fmt, ...)
 static void join_path(char path[PATH_MAX_LEN], const char *parent, const char *key)
 {
     size_t np = strlen(parent), nk = strlen(key);
-    if (np > PATH_MAX_LEN - 1) {
-        np = PATH_MAX_LEN - 1;
+    if (np > PATH_MAX_LEN - 2) {
+        np = PATH_MAX_LEN - 2;
+    }
+    if (nk > PATH_MAX_LEN - 2 - np) {
+        nk = PATH_MAX_LEN - 2 - np;
     }
     memcpy(path, parent, np);
-    if (np + 1 + nk > PATH_MAX_LEN - 1) {
-        nk = np + 1 < PATH_MAX_LEN - 1 ? PATH_MAX_LEN - 2 - np : 0;
-    }
-    if (np + 1 < PATH_MAX_LEN) {
-        path[np++] = '.';
-    }
-    memcpy(path + np, key, nk);
-    path[np + nk] = '\0';
+    path[np] = '.';
+    memcpy(path + np + 1, key, nk);
+    path[np + 1 + nk] = '\0';
 }
 
 /*

@@ -38,7 +38,7 @@ static void usage(FILE *out)
     fprintf(out,
             "usage: " PROG " --model FILE\n"
             "\n"
-            "Evaluates the sbms firmware core for the model in FILE (models/*.json) on every\n"
+            "Evaluates the sbms firmware core for the model in FILE (models/NAME.json) on every\n"
             "line of standard input and writes one JSON line per input line to standard\n"
             "output, flushed at once, so it can be driven line by line.\n"
             "\n"
@@ -222,8 +222,8 @@ static int get_vec(const cJSON *obj, const char *key, int n, sbms_real *out, int
 static void safe_key(char out[40], const char *key)
 {
     size_t i;
-    for (i = 0; key[i] != '\0' && i < 32; i++) {
-        out[i] = (key[i] > ' ' && key[i] < 127) ? key[i] : '?';
+    for (i = 0; i < 32 && key[i] != '\0'; i++) {
+        out[i] = (key[i] >= ' ' && key[i] < 127) ? key[i] : '?';
     }
     if (key[i] != '\0') {
         out[i++] = '.';
@@ -340,13 +340,11 @@ static int evaluate(const sbms_model_t *model, const request_t *req, result_t *r
     }
     if (st == SBMS_OK) {
         step = "sbms_manip_ellipsoid(Jstar)";
-        st = sbms_manip_ellipsoid(&r->mass, (const sbms_real(*)[SBMS_MAX_DOF])r->jac.Jstar,
-                                  &r->ell);
+        st = sbms_manip_ellipsoid(&r->mass, &r->jac, SBMS_MANIP_FREE_BASE, &r->ell);
     }
     if (st == SBMS_OK) {
         step = "sbms_manip_ellipsoid(J)";
-        st = sbms_manip_ellipsoid(&r->mass, (const sbms_real(*)[SBMS_MAX_DOF])r->jac.J,
-                                  &r->ell_fixed);
+        st = sbms_manip_ellipsoid(&r->mass, &r->jac, SBMS_MANIP_BASE_HELD, &r->ell_fixed);
     }
     if (st != SBMS_OK) {
         snprintf(err, ERR_MAX, "%s: %s (status %d)", step, sbms_status_str(st), (int)st);

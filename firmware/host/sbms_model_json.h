@@ -1,6 +1,6 @@
 /**
  * @file sbms_model_json.h
- * @brief Host-only loader of a model description (models/*.json, DESIGN.md section 3)
+ * @brief Host-only loader of a model description (models/<name>.json, DESIGN.md section 3)
  *        into an sbms_model_t, with messages that name the faulty field.
  *
  * Format:

@@ -1,0 +1,46 @@
+# sbms: top-level build (GNU make >= 4).
+#
+#   make deps      Debian packages and the Python venv (.venv/); a no-op when present
+#   make           libsbms and the host programs, in build/host/
+#   make test      deps + build + every test (CMocka programs, then pytest in tools/)
+#   make check     build + every test, without the deps step (make tests: build only)
+#   make install   library, headers and sbms-eval into $(DESTDIR)$(PREFIX)
+#   make clean     remove build/
+#   make V=1       show the full commands (make help: this list)
+#
+# Layout of a build tree ($(BUILD_DIR), build/host by default):
+#   obj/<source path>.o     objects (+ .d dependency files), one tree per source dir
+#   lib/libsbms.a           the firmware core (firmware/src/*.c), libm only
+#   lib/libsbms_host.a      host-only support (firmware/host/*.c except programs)
+#   bin/                    host programs (sbms-eval)
+#   tests/                  test programs, built with the sanitizers, and their own
+#                           objects (tests/obj/) and libraries (tests/lib/)
+#
+# The rules live in mk/*.mk, one fragment per concern; see mk/README.md for how to add a
+# source directory, a program, a test, or a whole new target.
+
+.DEFAULT_GOAL := all
+
+include mk/config.mk
+include mk/core.mk
+include mk/host.mk
+# fragments kept beside the code they build, in dependency order (LCM types first);
+# one that is not there yet is skipped
+include $(wildcard lcm_types/lcm.mk sim/sim.mk firmware/app/app.mk)
+include mk/tests.mk
+include mk/deps.mk
+include mk/install.mk
+
+.PHONY: all clean help
+
+all: $(ALL_TARGETS)
+
+clean:
+	$(call msg,CLEAN,build)
+	$(Q)rm -rf build
+
+help:
+	@sed -n '3,9s/^#   //p' Makefile
+
+# compiler-generated header dependencies of every object built above
+-include $(ALL_OBJS:.o=.d)

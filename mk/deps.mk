@@ -1,0 +1,62 @@
+# mk/deps.mk: `make deps`, the Debian packages and the project's Python venv.
+#
+# Idempotent: each package is checked with dpkg-query and only missing ones are installed
+# (as root; otherwise the target fails and names them). The venv .venv/ uses Debian's
+# python3 with --system-site-packages, so numpy, matplotlib and pytest come from Debian;
+# PyPI supplies only what tools/requirements.txt pins. A stamp file makes a second run a
+# no-op; editing the requirements (or this file) makes it run again.
+
+DEB_PACKAGES := gcc make pkg-config libcmocka-dev libcjson-dev liblcm-dev liblcm-bin \
+                python3-numpy python3-matplotlib python3-pytest python3-venv python3-pip \
+                clang cppcheck iproute2 gcc-aarch64-linux-gnu qemu-user \
+                gcc-arm-none-eabi libnewlib-arm-none-eabi
+
+VENV          := .venv
+VENV_PYTHON   := $(VENV)/bin/python
+SYSTEM_PYTHON := /usr/bin/python3
+REQUIREMENTS  := tools/requirements.txt
+DEPS_STAMP    := $(VENV)/.sbms-deps.stamp
+
+# the Python that runs the project's tools and tests
+PYTHON := $(VENV_PYTHON)
+
+.PHONY: deps deps-debian
+
+deps: $(DEPS_STAMP)
+	@:
+
+$(DEPS_STAMP): $(REQUIREMENTS) mk/deps.mk
+	$(Q)$(MAKE) --no-print-directory deps-debian
+	$(call msg,VENV,$(VENV))
+	$(Q)if ! $(VENV_PYTHON) -c 'import sys' >/dev/null 2>&1 || \
+	       ! grep -q '^include-system-site-packages = true' $(VENV)/pyvenv.cfg; then \
+	    rm -rf $(VENV) && $(SYSTEM_PYTHON) -m venv --system-site-packages $(VENV); \
+	fi
+	$(call msg,PIP,$(REQUIREMENTS))
+	$(Q)$(VENV_PYTHON) -m pip install --disable-pip-version-check --no-input -q \
+	    -r $(REQUIREMENTS)
+	$(Q)$(VENV_PYTHON) -c 'import lcm, numpy, matplotlib' || { \
+	    echo "make deps: the venv cannot import lcm, numpy and matplotlib" >&2; exit 1; }
+	@touch $@
+
+# checks every package; installs the missing ones
+deps-debian:
+	$(call msg,DPKG,$(words $(DEB_PACKAGES)) Debian packages)
+	$(Q)command -v dpkg-query >/dev/null || { \
+	    echo "make deps: dpkg-query not found; this needs Debian 12 (or install by hand:" \
+	         "$(DEB_PACKAGES))" >&2; exit 1; }; \
+	missing=; \
+	for p in $(DEB_PACKAGES); do \
+	    dpkg-query -W -f='$${Status}' "$$p" 2>/dev/null | grep -q 'install ok installed' \
+	        || missing="$$missing $$p"; \
+	done; \
+	if [ -n "$$missing" ]; then \
+	    if [ "$$(id -u)" -ne 0 ]; then \
+	        echo "make deps: missing Debian packages:$$missing" >&2; \
+	        echo "make deps: run it as root (sudo make deps) or install them by hand" >&2; \
+	        exit 1; \
+	    fi; \
+	    echo "make deps: installing:$$missing"; \
+	    apt-get update && \
+	    DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends $$missing; \
+	fi

@@ -1,0 +1,51 @@
+# mk/tests.mk: CMocka test programs and the `check` / `test` targets.
+#
+# Every tests/test_<unit>.c is one program, $(TST)/test_<unit>, built with the sanitizers
+# and linked with: its own object, $(TEST_EXTRA_test_<unit>) (extra objects or libraries,
+# e.g. TEST_EXTRA_test_plant := $(TOBJ)/sim/plant.o), the shared helpers tests/support/*.c,
+# the host support library, the core, CMocka, cJSON, libm, and $(TEST_LDLIBS_test_<unit>).
+# Programs run from the repository root with $(TEST_ENV) (VAR=value words, no spaces in
+# values) in their environment; add to TEST_RUN_DEPS whatever they need at run time.
+
+TESTS     := $(patsubst tests/%.c,%,$(sort $(wildcard tests/test_*.c)))
+TEST_BINS := $(TESTS:%=$(TST)/%)
+
+TEST_SUPPORT_SRCS := $(sort $(wildcard tests/support/*.c))
+TEST_SUPPORT_OBJS := $(TEST_SUPPORT_SRCS:%.c=$(TOBJ)/%.o)
+TEST_LDLIBS       := $(CMOCKA_LIBS) $(CJSON_LIBS) $(CORE_LDLIBS)
+
+# sbms-eval built with the sanitizers, driven by tests/test_sbms_eval.c
+TEST_SBMS_EVAL := $(TST)/sbms-eval
+
+TEST_RUN_DEPS += $(TEST_SBMS_EVAL)
+TEST_ENV      += SBMS_EVAL=$(abspath $(TEST_SBMS_EVAL)) UBSAN_OPTIONS=print_stacktrace=1
+
+$(eval $(call compile-rules,tests,HOST_CFLAGS))
+
+.SECONDEXPANSION:
+$(TEST_BINS): $(TST)/%: $(TOBJ)/tests/%.o $$(TEST_EXTRA_$$*) $(TEST_SUPPORT_OBJS) \
+                        $(TEST_HOST_LIB) $(TEST_CORE_LIB)
+	$(call link,$(SAN_FLAGS),$(TEST_LDLIBS_$*) $(TEST_LDLIBS))
+
+$(TEST_SBMS_EVAL): $(TOBJ)/firmware/host/sbms_eval.o $(TEST_HOST_LIB) $(TEST_CORE_LIB)
+	$(call link,$(SAN_FLAGS),$(HOST_LDLIBS))
+
+ALL_OBJS += $(TESTS:%=$(TOBJ)/tests/%.o) $(TEST_SUPPORT_OBJS) $(TOBJ)/firmware/host/sbms_eval.o
+
+# Python tests of tools/, run with the project venv's $(PYTHON) (mk/deps.mk)
+PYTEST_DIR := tools/tests
+
+.PHONY: check test tests
+
+# the test programs only, without running them
+tests: $(TEST_BINS) $(TEST_RUN_DEPS)
+
+# build and run everything, assuming `make deps` has been done
+check: all tests
+	$(Q)bash mk/run-tests.sh --env '$(TEST_ENV)' --pytest '$(PYTHON)' '$(PYTEST_DIR)' \
+	    -- $(TEST_BINS)
+
+# what CI runs: deps first (in its own make, so that nothing compiles before the
+# packages are there), then the whole suite
+test: deps
+	$(Q)$(MAKE) --no-print-directory check

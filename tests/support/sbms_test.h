@@ -1,0 +1,39 @@
+/**
+ * @file sbms_test.h
+ * @brief Test helpers for files, paths, strings and untouched outputs, shared by the
+ *        CMocka tests of the host code (the loader, sbms-eval). The core's tests use
+ *        fixtures.h for models, random states and the tolerance check.
+ *
+ * Tests run from the repository root (make test does this); set SBMS_ROOT to run a test
+ * program from elsewhere.
+ */
+#ifndef SBMS_TEST_H
+#define SBMS_TEST_H
+
+#include <stddef.h>
+
+/**
+ * Fills size bytes at p with 0xFF before a test, so that a read of memory the code under
+ * test should have written shows: as NaN for doubles and floats, -1 for ints.
+ */
+void sbms_test_junk(void *p, size_t size);
+
+/** Returns 1 if the size bytes at p are all 0xFF (untouched since sbms_test_junk), else 0. */
+int sbms_test_is_junk(const void *p, size_t size);
+
+/**
+ * Writes "<root>/<rel>" into buf and returns buf, root being $SBMS_ROOT or "." (the
+ * repository root when run by make). Fails the test if it does not fit.
+ */
+const char *sbms_test_path(char *buf, size_t size, const char *rel);
+
+/**
+ * Reads a whole file into a NUL-terminated heap buffer (caller frees); *len (may be NULL)
+ * gets its size in bytes. Returns NULL if it cannot be read.
+ */
+char *sbms_test_read_file(const char *path, size_t *len);
+
+/** Returns 1 if haystack contains needle, else 0 (a NULL argument gives 0). */
+int sbms_test_contains(const char *haystack, const char *needle);
+
+#endif /* SBMS_TEST_H */
