@@ -49,8 +49,8 @@ $(SBMS_CONTROLLER): $(OBJ)/firmware/app/controller_node.o $(APP_LIB) $(LCM_LIB) 
 $(SBMS_SIL): $(OBJ)/firmware/app/sil_inproc.o $(APP_LIB) $(SIM_LIB) $(LCM_LIB) $(HOST_LIB) $(CORE_LIB)
 	$(call link,,$(APP_LDLIBS))
 
-$(SBMS_PINGPONG): $(OBJ)/firmware/app/lcm_pingpong.o $(LCM_LIB)
-	$(call link,,$(LCM_LIBS))
+$(SBMS_PINGPONG): $(OBJ)/firmware/app/lcm_pingpong.o $(APP_LIB) $(LCM_LIB) $(CORE_LIB)
+	$(call link,,$(LCM_LIBS) $(CORE_LDLIBS))
 
 # unit tests of this area: the supervisor links the controller; the law's test uses the
 # plant's independent dynamics as a reference
@@ -60,7 +60,7 @@ TEST_EXTRA_test_controller := $(TEST_APP_LIB)
 TEST_EXTRA_test_ctrl       := $(TEST_SIM_LIB)
 
 APP_BINS := $(SBMS_CONTROLLER) $(SBMS_SIL) $(SBMS_PINGPONG)
-ALL_TARGETS += $(APP_LIB) $(foreach s,$(wildcard $(APP_PROG_SRCS)),$(BIN)/$(patsubst sil_inproc,sbms-sil,$(patsubst controller_node,sbms-controller,$(patsubst lcm_pingpong,sbms-lcm-pingpong,$(basename $(notdir $(s)))))))
+ALL_TARGETS += $(APP_LIB) $(APP_BINS)
 ALL_OBJS    += $(APP_LIB_OBJS) $(TEST_APP_LIB_OBJS) $(APP_PROG_SRCS:%.c=$(OBJ)/%.o)
 
 # --- make sil ----------------------------------------------------------------------------

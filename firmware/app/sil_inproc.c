@@ -1,0 +1,421 @@
+/**
+ * @file sil_inproc.c
+ * @brief sbms-sil: plant and controller in one process, in lockstep, for batch runs.
+ *
+ *   sbms-sil --model FILE [--plant-model FILE] [--duration S] [--rate HZ] [--substeps K]
+ *            [--wn W | --kp A[,..] [--kv B[,..]]] [--tau-default NM]
+ *            [--goal a,b,.. [--traj-duration S]] [--q0 a,b,..] [--zero-momentum]
+ *            [--integrator rk4|semi-euler|euler] [--transport direct|memq]
+ *            [--log FILE.lcmlog] [--prefix P]
+ *
+ * One exchange is the same as over UDP: the plant makes state k, the controller answers it
+ * (time = the state's simulation time), the plant holds that torque for `substeps` steps of
+ * dt = 1 / (rate * substeps). Two transports:
+ *
+ *   direct  direct calls (sbms_plant_node_make_state / handle_command / advance), but
+ *           every message still goes through its encoded bytes: the state is decoded by
+ *           the controller side from the plant's buffer, the command by the plant side from
+ *           the controller's buffer, exactly as on the wire.
+ *   memq    both nodes on one in-process LCM (memq://): the plant node's own lockstep loop
+ *           (sbms_plant_node_run) publishes, the controller answers in its handler.
+ *
+ * With --log every message (state, command, telemetry, in order) goes into an LCM event
+ * log, channel names as on the wire (with the prefix), so the tools read it like the log
+ * of a multi-process run. Prints one JSON line: wall time, simulated time, the real-time
+ * factor, then the plant's and the controller's summaries. Exit status 0 on success, 2 for
+ * bad arguments or models, 1 for a failure.
+ */
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include <lcm/eventlog.h>
+#include <lcm/lcm.h>
+
+#include "sbms_model_json.h"
+
+#include "controller.h"
+#include "controller_io.h"
+#include "plant_node.h"
+
+static void usage(FILE *f)
+{
+    fprintf(f,
+            "usage: sbms-sil --model FILE [--plant-model FILE] [--duration S] [--rate HZ]\n"
+            "         [--substeps K] [--wn W | --kp A[,..] [--kv B[,..]]] [--tau-default NM]\n"
+            "         [--goal a,b,.. [--traj-duration S]] [--q0 a,b,..] [--zero-momentum]\n"
+            "         [--integrator rk4|semi-euler|euler] [--transport direct|memq]\n"
+            "         [--log FILE.lcmlog] [--prefix P]\n"
+            "  --duration S       simulated time (s), default 12\n"
+            "  --rate HZ          control rate (Hz), default 1000\n"
+            "  --substeps K       plant steps per control period, default 1\n"
+            "  --traj-duration S  motion time of the goal (s), default 10\n");
+}
+
+static int parse_double(const char *s, double *out)
+{
+    char *end;
+    errno = 0;
+    *out = strtod(s, &end);
+    return (errno == 0 && end != s && *end == '\0' && isfinite(*out)) ? 0 : -1;
+}
+
+static int parse_list(const char *s, double *out, int max, int *count)
+{
+    int k = 0;
+    const char *p = s;
+    while (*p != '\0') {
+        char *end;
+        if (k >= max) {
+            return -1;
+        }
+        errno = 0;
+        out[k] = strtod(p, &end);
+        if (errno != 0 || end == p || !isfinite(out[k])) {
+            return -1;
+        }
+        ++k;
+        if (*end == ',') {
+            p = end + 1;
+            if (*p == '\0') {
+                return -1;
+            }
+        } else if (*end == '\0') {
+            p = end;
+        } else {
+            return -1;
+        }
+    }
+    *count = k;
+    return k > 0 ? 0 : -1;
+}
+
+static double wall_s(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + (double)t.tv_nsec * 1e-9;
+}
+
+static int64_t epoch_us(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_REALTIME, &t);
+    return (int64_t)t.tv_sec * 1000000 + (int64_t)(t.tv_nsec / 1000);
+}
+
+/* ---- the log -------------------------------------------------------------------------- */
+
+typedef struct {
+    lcm_eventlog_t *log;        /* NULL: no log */
+    long long events;           /* events written */
+    long long errors;           /* failed writes */
+} sil_log_t;
+
+static void log_event(sil_log_t *lg, const char *channel, const void *data, int len)
+{
+    lcm_eventlog_event_t ev;
+    if (lg->log == NULL || len < 0) {
+        return;
+    }
+    memset(&ev, 0, sizeof ev);
+    ev.timestamp = epoch_us();
+    ev.channellen = (int32_t)strlen(channel);
+    ev.datalen = len;
+    ev.channel = (char *)(uintptr_t)channel;   /* the API takes non-const pointers; it only reads */
+    ev.data = (void *)(uintptr_t)data;
+    if (lcm_eventlog_write_event(lg->log, &ev) != 0) {
+        lg->errors++;
+    } else {
+        lg->events++;
+    }
+}
+
+/* memq: every message on the in-process LCM goes into the log, as lcm-logger would */
+static void on_any(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    log_event((sil_log_t *)user, channel, rbuf->data, (int)rbuf->data_size);
+}
+
+/* ---- direct calls ----------------------------------------------------------------------- */
+
+static int run_direct(sbms_plant_node_t *node, sbms_ctlio_t *io, sil_log_t *lg)
+{
+    static sbms_command_t cmd;
+    static sbms_state_t st;
+
+    for (;;) {
+        const int final_state = sbms_plant_node_done(node);
+
+        /* plant: state k, encoded into its buffer */
+        if (sbms_plant_node_make_state(node, final_state, NULL) != 0) {
+            fprintf(stderr, "sbms-sil: %s\n", node->error);
+            return -1;
+        }
+        log_event(lg, node->channel_state, node->buf, node->buf_len);
+
+        /* controller: decode the bytes, answer at the state's simulation time */
+        if (sbms_state_t_decode(node->buf, 0, node->buf_len, &st) < 0) {
+            fprintf(stderr, "sbms-sil: state does not decode\n");
+            return -1;
+        }
+        io->states_received++;
+        sbms_ctlio_take_state(io, &st, st.utime);
+        if (final_state) {
+            return 0;
+        }
+        if (sbms_ctlio_cycle(io, st.utime, 0u, 0.0) != 0) {
+            fprintf(stderr, "sbms-sil: command encoding failed\n");
+            return -1;
+        }
+        log_event(lg, io->ch_command, io->cmd_buf, io->cmd_len);
+        log_event(lg, io->ch_telemetry, io->tel_buf, io->tel_len);
+
+        /* plant: decode the command bytes, hold the torque over the exchange */
+        if (sbms_command_t_decode(io->cmd_buf, 0, io->cmd_len, &cmd) < 0) {
+            fprintf(stderr, "sbms-sil: command does not decode\n");
+            return -1;
+        }
+        node->count.commands_received++;
+        (void)sbms_plant_node_handle_command(node, &cmd, 0.0);
+        if (sbms_plant_node_advance(node) != 0) {
+            fprintf(stderr, "sbms-sil: %s\n", node->error);
+            return -1;
+        }
+    }
+}
+
+int main(int argc, char **argv)
+{
+    static sbms_model_t model, plant_model;
+    static sbms_controller_t ctl;
+    static sbms_ctlio_t io;
+    static sbms_plant_node_t node;
+    static char plant_json[4096], ctl_json[8192];
+    sbms_plant_node_config_t pcfg;
+    sbms_plant_state_t x0;
+    sbms_ctrl_gains_t gains;
+    sbms_controller_config_t cfg;
+    sbms_controller_goal_t goal;
+    sil_log_t lg;
+    char err[256], extra[256];
+    const char *model_path = NULL, *plant_path = NULL, *log_path = NULL, *prefix = "";
+    const char *transport = "direct";
+    double duration = 12.0, rate_hz = 1000.0, substeps = 1.0, wn = 20.0, tau_default = 100.0;
+    double traj_duration = 10.0, kp[SBMS_MAX_DOF], kv[SBMS_MAX_DOF], goal_q[SBMS_MAX_DOF];
+    double q0[SBMS_MAX_DOF], t0, t1, sim_s;
+    int nkp = 0, nkv = 0, ngoal = 0, nq0 = 0, zero_momentum = 0, i, j, status = 0;
+    sbms_plant_integrator_t integrator = SBMS_PLANT_RK4;
+    lcm_t *lcm = NULL;
+
+    for (i = 1; i < argc; ++i) {
+        const char *a = argv[i];
+        const char *v = (i + 1 < argc) ? argv[i + 1] : NULL;
+        int bad = 0;
+        if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
+            usage(stdout);
+            return 0;
+        }
+        if (strcmp(a, "--zero-momentum") == 0) {
+            zero_momentum = 1;
+            continue;
+        }
+        if (v == NULL) {
+            fprintf(stderr, "sbms-sil: %s needs a value (or is unknown)\n", a);
+            usage(stderr);
+            return 2;
+        }
+        if (strcmp(a, "--model") == 0) {
+            model_path = v;
+        } else if (strcmp(a, "--plant-model") == 0) {
+            plant_path = v;
+        } else if (strcmp(a, "--log") == 0) {
+            log_path = v;
+        } else if (strcmp(a, "--prefix") == 0) {
+            prefix = v;
+        } else if (strcmp(a, "--transport") == 0) {
+            transport = v;
+            bad = strcmp(v, "direct") != 0 && strcmp(v, "memq") != 0;
+        } else if (strcmp(a, "--integrator") == 0) {
+            if (strcmp(v, "rk4") == 0) {
+                integrator = SBMS_PLANT_RK4;
+            } else if (strcmp(v, "semi-euler") == 0) {
+                integrator = SBMS_PLANT_SEMI_EULER;
+            } else if (strcmp(v, "euler") == 0) {
+                integrator = SBMS_PLANT_EULER;
+            } else {
+                bad = 1;
+            }
+        } else if (strcmp(a, "--duration") == 0) {
+            bad = parse_double(v, &duration) != 0 || !(duration > 0.0);
+        } else if (strcmp(a, "--rate") == 0) {
+            bad = parse_double(v, &rate_hz) != 0 || !(rate_hz >= 1.0 && rate_hz <= 1e6);
+        } else if (strcmp(a, "--substeps") == 0) {
+            bad = parse_double(v, &substeps) != 0 || substeps < 1.0 || substeps > 1e4
+                  || substeps != floor(substeps);
+        } else if (strcmp(a, "--wn") == 0) {
+            bad = parse_double(v, &wn) != 0 || !(wn > 0.0);
+        } else if (strcmp(a, "--kp") == 0) {
+            bad = parse_list(v, kp, SBMS_MAX_DOF, &nkp) != 0;
+        } else if (strcmp(a, "--kv") == 0) {
+            bad = parse_list(v, kv, SBMS_MAX_DOF, &nkv) != 0;
+        } else if (strcmp(a, "--tau-default") == 0) {
+            bad = parse_double(v, &tau_default) != 0 || !(tau_default > 0.0);
+        } else if (strcmp(a, "--goal") == 0) {
+            bad = parse_list(v, goal_q, SBMS_MAX_DOF, &ngoal) != 0;
+        } else if (strcmp(a, "--traj-duration") == 0) {
+            bad = parse_double(v, &traj_duration) != 0 || !(traj_duration > 0.0);
+        } else if (strcmp(a, "--q0") == 0) {
+            bad = parse_list(v, q0, SBMS_MAX_DOF, &nq0) != 0;
+        } else {
+            fprintf(stderr, "sbms-sil: unknown option %s\n", a);
+            usage(stderr);
+            return 2;
+        }
+        if (bad) {
+            fprintf(stderr, "sbms-sil: bad value for %s: '%s'\n", a, v);
+            return 2;
+        }
+        ++i;
+    }
+    if (model_path == NULL) {
+        fprintf(stderr, "sbms-sil: --model FILE is required\n");
+        usage(stderr);
+        return 2;
+    }
+    if (plant_path == NULL) {
+        plant_path = model_path;
+    }
+    if (sbms_model_json_load(model_path, &model, err, sizeof err) != 0) {
+        fprintf(stderr, "sbms-sil: %s: %s\n", model_path, err);
+        return 2;
+    }
+    if (sbms_model_json_load(plant_path, &plant_model, err, sizeof err) != 0) {
+        fprintf(stderr, "sbms-sil: %s: %s\n", plant_path, err);
+        return 2;
+    }
+    if (plant_model.n != model.n || (ngoal != 0 && ngoal != model.n) || (nq0 != 0 && nq0 != model.n)) {
+        fprintf(stderr, "sbms-sil: plant model, --goal and --q0 need n = %d\n", model.n);
+        return 2;
+    }
+
+    /* controller: gains, supervisor, goal */
+    if (sbms_ctrl_gains_default(&gains, &model, wn, tau_default) != SBMS_OK) {
+        fprintf(stderr, "sbms-sil: cannot make gains\n");
+        return 2;
+    }
+    if ((nkp != 0 && nkp != 1 && nkp != model.n) || (nkv != 0 && nkv != 1 && nkv != model.n)
+        || (nkv != 0 && nkp == 0)) {
+        fprintf(stderr, "sbms-sil: --kp/--kv take 1 or %d values (and --kv needs --kp)\n", model.n);
+        return 2;
+    }
+    for (j = 0; j < model.n && nkp > 0; ++j) {
+        gains.kp_1_s2[j] = kp[nkp == 1 ? 0 : j];
+        gains.kv_1_s[j] = nkv > 0 ? kv[nkv == 1 ? 0 : j] : 2.0 * sqrt(gains.kp_1_s2[j]);
+    }
+    (void)sbms_controller_config_default(&cfg, (int64_t)llround(1e6 / rate_hz));
+    cfg.assume_zero_momentum = zero_momentum;
+    if (sbms_controller_init(&ctl, &model, &gains, &cfg) != SBMS_OK
+        || sbms_controller_self_test(&ctl) != SBMS_OK) {
+        fprintf(stderr, "sbms-sil: controller init or self-test failed\n");
+        return 1;
+    }
+    if (ngoal > 0) {
+        memset(&goal, 0, sizeof goal);
+        goal.n = model.n;
+        for (j = 0; j < model.n; ++j) {
+            goal.q_goal_rad[j] = goal_q[j];
+        }
+        goal.duration_s = traj_duration;
+        if (sbms_controller_set_goal(&ctl, &goal) != SBMS_OK) {
+            fprintf(stderr, "sbms-sil: the --goal is malformed\n");
+            return 2;
+        }
+    }
+
+    /* plant: dt = period / substeps, lockstep */
+    sbms_plant_node_config_default(&pcfg);
+    if (strlen(prefix) >= sizeof pcfg.prefix) {
+        fprintf(stderr, "sbms-sil: prefix too long\n");
+        return 2;
+    }
+    strcpy(pcfg.prefix, prefix);
+    pcfg.mode = SBMS_PLANT_NODE_LOCKSTEP;
+    pcfg.substeps = (int)substeps;
+    pcfg.dt_s = 1.0 / (rate_hz * substeps);
+    pcfg.duration_s = duration;
+    pcfg.integrator = integrator;
+    sbms_plant_state_rest(&x0);
+    for (j = 0; j < nq0; ++j) {
+        x0.q[j] = q0[j];
+    }
+
+    memset(&lg, 0, sizeof lg);
+    if (log_path != NULL) {
+        lg.log = lcm_eventlog_create(log_path, "w");
+        if (lg.log == NULL) {
+            fprintf(stderr, "sbms-sil: cannot write %s: %s\n", log_path, strerror(errno));
+            return 1;
+        }
+    }
+    if (strcmp(transport, "memq") == 0) {
+        lcm = lcm_create("memq://");
+        if (lcm == NULL) {
+            fprintf(stderr, "sbms-sil: cannot create memq:// LCM\n");
+            return 1;
+        }
+    }
+    if (sbms_plant_node_init(&node, &plant_model, &pcfg, &x0, lcm) != 0) {
+        fprintf(stderr, "sbms-sil: plant: %s\n", node.error);
+        return 2;
+    }
+    if (sbms_ctlio_init(&io, &ctl, lcm, prefix) != 0) {
+        fprintf(stderr, "sbms-sil: prefix too long\n");
+        return 2;
+    }
+
+    t0 = wall_s();
+    if (lcm == NULL) {
+        status = run_direct(&node, &io, &lg) == 0 ? 0 : 1;
+    } else {
+        sbms_plant_node_run_t rr;
+        if (sbms_ctlio_subscribe(&io, SBMS_CTLIO_ANSWER) != 0
+            || (lg.log != NULL && lcm_subscribe(lcm, ".*", on_any, &lg) == NULL)) {
+            fprintf(stderr, "sbms-sil: memq subscriptions failed\n");
+            return 1;
+        }
+        rr = sbms_plant_node_run(&node);
+        /* the final state is still queued: deliver it (and log it) */
+        while (lcm_handle_timeout(lcm, 0) > 0) {
+        }
+        if (rr != SBMS_PLANT_NODE_RUN_DONE) {
+            fprintf(stderr, "sbms-sil: plant node stopped (%d): %s\n", (int)rr, node.error);
+            status = 1;
+        }
+    }
+    t1 = wall_s();
+    sim_s = sbms_plant_time_s(&node.plant);
+
+    (void)sbms_plant_node_summary_json(&node, status == 0 ? "duration" : "error", plant_json, sizeof plant_json);
+    snprintf(extra, sizeof extra, "\"node\":\"sbms-controller\",\"mode\":\"inproc\",\"rate_hz\":%.17g,\"n\":%d",
+             rate_hz, model.n);
+    (void)sbms_ctlio_summary_json(&io, extra, ctl_json, sizeof ctl_json);
+    printf("{\"runner\":\"sbms-sil\",\"transport\":\"%s\",\"wall_s\":%.6f,\"sim_s\":%.6f,"
+           "\"realtime_factor\":%.2f,\"log_events\":%lld,\"log_errors\":%lld,\"plant\":%s,\"controller\":%s}\n",
+           transport, t1 - t0, sim_s, (t1 > t0) ? sim_s / (t1 - t0) : 0.0, lg.events, lg.errors,
+           plant_json, ctl_json);
+    fflush(stdout);
+
+    sbms_ctlio_close(&io);
+    sbms_plant_node_close(&node);
+    if (lg.log != NULL) {
+        lcm_eventlog_destroy(lg.log);
+    }
+    if (lcm != NULL) {
+        lcm_destroy(lcm);
+    }
+    return status != 0 ? status : (lg.errors != 0 ? 1 : 0);
+}
