@@ -30,6 +30,8 @@ include $(wildcard lcm_types/lcm.mk sim/sim.mk firmware/app/app.mk)
 include mk/tests.mk
 include mk/deps.mk
 include mk/install.mk
+# platform and proof targets (make proofs, cross, test-cross, mcu)
+include mk/proofs.mk
 
 .PHONY: all clean help
 

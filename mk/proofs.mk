@@ -1,0 +1,128 @@
+# mk/proofs.mk: `make proofs`, machine-checked properties of the firmware core
+# (firmware/src/*.c), each failing the build when it stops holding. `make check` (and so
+# `make test`) runs them too.
+#
+#   proof-strict    the core compiles with the strict C99 warning list and -Werror on gcc
+#                   and clang, in double and in float (-DSBMS_REAL_FLOAT)
+#   proof-heap      nm on those objects: no allocation function anywhere, and nothing
+#                   undefined beyond tests/proofs/allowed_undefined.txt (libm + mem*)
+#   proof-stack     no VLA or alloca (every frame static), no indirect call, no recursion
+#                   (the call graph from gcc -fcallgraph-info=su is acyclic), and the
+#                   worst-case stack of every public sbms_* function within PROOF_STACK_BOUND
+#   proof-cppcheck  cppcheck clean on firmware/src, double and float
+#   proof-sanitize  the core's CMocka programs are built with ASan and UBSan, UB fatal
+#
+# Objects go to $(PROOF_DIR)/<compiler>-<precision>/, reports to $(PROOF_DIR)/*.txt.
+# Needs mk/config.mk, mk/core.mk and mk/tests.mk included before it.
+
+PYTHON3 ?= /usr/bin/python3
+PROOF_GCC   ?= gcc
+PROOF_CLANG ?= clang
+CPPCHECK    ?= cppcheck
+PROOF_DIR   := $(BUILD_DIR)/proofs
+
+# the strict list itself, spelled out here rather than taken from CORE_CFLAGS, so that
+# loosening the everyday flags cannot loosen the proof
+PROOF_STRICT := -std=c99 -pedantic -Wall -Wextra -Wconversion -Wdouble-promotion -Wshadow \
+                -Wvla -Wcast-qual -Wstrict-prototypes -Werror
+PROOF_CFLAGS := $(PROOF_STRICT) -Wmissing-prototypes -O2 -Ifirmware/include
+
+PROOF_COMPILERS  := gcc clang
+PROOF_PRECISIONS := double float
+PROOF_CC_gcc     := $(PROOF_GCC)
+PROOF_CC_clang   := $(PROOF_CLANG)
+PROOF_DEF_double :=
+PROOF_DEF_float  := -DSBMS_REAL_FLOAT
+
+# gcc also writes the call graph with frame sizes (.ci) and the stack-usage list (.su).
+# Two x86 details would make the sizes lie: gcc pushes some outgoing arguments and then
+# calls the frame "dynamic,bounded" (-maccumulate-outgoing-args reserves them in the
+# frame instead, so every frame of a correct core is "static" and anything else, alloca or
+# a VLA, fails proof-stack), and leaf functions use the 128-byte red zone below the stack
+# pointer, which the frame size leaves out (-mno-red-zone counts it in).
+PROOF_X86 := $(filter x86_64% i%86%,$(shell $(PROOF_GCC) -dumpmachine))
+PROOF_EXTRA_gcc   := -fcallgraph-info=su -fstack-usage \
+                     $(if $(PROOF_X86),-maccumulate-outgoing-args -mno-red-zone)
+PROOF_EXTRA_clang :=
+
+# worst-case stack per public function, bytes, for the configured SBMS_MAX_DOF (12)
+PROOF_STACK_BOUND ?= 4096
+# what a call into libm (or mem*) is charged: the leaf routines are not in the graph
+PROOF_EXTERN_FRAME ?= 256
+PROOF_ALLOW := tests/proofs/allowed_undefined.txt
+
+# $(call proof-config,COMPILER,PRECISION): objects and their pattern rule
+define proof-config
+PROOF_OBJS_$(1)_$(2) := $$(CORE_SRCS:firmware/src/%.c=$$(PROOF_DIR)/$(1)-$(2)/%.o)
+$$(PROOF_DIR)/$(1)-$(2)/%.o: firmware/src/%.c mk/proofs.mk
+	$$(call msg,CC,$$@)
+	@mkdir -p $$(@D)
+	$$(Q)$$(PROOF_CC_$(1)) $$(PROOF_CFLAGS) $$(PROOF_DEF_$(2)) $$(PROOF_EXTRA_$(1)) -MMD -MP -c -o $$@ $$<
+ALL_OBJS += $$(PROOF_OBJS_$(1)_$(2))
+endef
+$(foreach c,$(PROOF_COMPILERS),$(foreach p,$(PROOF_PRECISIONS),$(eval $(call proof-config,$(c),$(p)))))
+
+PROOF_ALL_OBJS := $(foreach c,$(PROOF_COMPILERS),$(foreach p,$(PROOF_PRECISIONS),$(PROOF_OBJS_$(c)_$(p))))
+
+# the core's own CMocka programs (not the app's or the plant's)
+PROOF_SAN_TESTS := $(filter $(addprefix $(TST)/,test_la test_model test_kin test_dyn test_jac test_manip test_float),$(TEST_BINS))
+
+.PHONY: proofs proof-strict proof-heap proof-stack proof-cppcheck proof-sanitize
+
+proofs: proof-strict proof-heap proof-stack proof-cppcheck proof-sanitize
+	@echo 'proofs: all passed (strict C99 gcc+clang double+float, no heap, no VLA/recursion, stack bound, cppcheck, sanitizers)'
+
+# compiling every object is the proof
+proof-strict: $(PROOF_ALL_OBJS)
+	@echo 'proof-strict: $(words $(CORE_SRCS)) core sources clean with $(PROOF_STRICT) on $(PROOF_COMPILERS), $(PROOF_PRECISIONS)'
+
+proof-heap: $(PROOF_ALL_OBJS) tests/proofs/check_symbols.py $(PROOF_ALLOW)
+	$(Q)$(foreach c,$(PROOF_COMPILERS),$(foreach p,$(PROOF_PRECISIONS), \
+	    $(PYTHON3) tests/proofs/check_symbols.py --allow $(PROOF_ALLOW) --label 'proof-heap $(c)-$(p)' \
+	        $(PROOF_OBJS_$(c)_$(p)) &&)) true
+
+# the graph of the gcc objects, one report per precision
+proof-stack: $(PROOF_OBJS_gcc_double) $(PROOF_OBJS_gcc_float) tests/proofs/stack_check.py
+	$(Q)for p in $(PROOF_PRECISIONS); do \
+	    $(PYTHON3) tests/proofs/stack_check.py --bound $(PROOF_STACK_BOUND) \
+	        --extern-file $(PROOF_ALLOW) --extern-frame $(PROOF_EXTERN_FRAME) \
+	        --title "worst-case stack, host gcc -O2, $$p, SBMS_MAX_DOF=12 (bytes)" \
+	        $(PROOF_DIR)/gcc-$$p/*.ci > $(PROOF_DIR)/stack-$$p.txt \
+	        || { cat $(PROOF_DIR)/stack-$$p.txt; exit 1; }; \
+	    cat $(PROOF_DIR)/stack-$$p.txt; \
+	done
+
+# Checks: warning, style, performance, portability (not "information", which is only
+# about include paths, nor "unusedFunction", which cannot see the callers of a library).
+# One explicit configuration per precision: without -D/-U cppcheck mixes the float and
+# double configurations in its whole-program pass and reports float[3] buffers read as
+# double[3] (a false ctuArrayIndex). tests/proofs/cppcheck-suppressions.xml lists and
+# justifies each suppression.
+PROOF_CPPCHECK_FLAGS := --enable=warning,style,performance,portability --std=c99 \
+                        --error-exitcode=1 --inline-suppr -q \
+                        --suppress-xml=tests/proofs/cppcheck-suppressions.xml -Ifirmware/include
+
+proof-cppcheck: $(CORE_SRCS) tests/proofs/cppcheck-suppressions.xml
+	$(call msg,CPPCHK,firmware/src)
+	$(Q)$(CPPCHECK) $(PROOF_CPPCHECK_FLAGS) -USBMS_REAL_FLOAT firmware/src
+	$(Q)$(CPPCHECK) $(PROOF_CPPCHECK_FLAGS) -DSBMS_REAL_FLOAT firmware/src
+	@echo 'proof-cppcheck: firmware/src clean (double and float)'
+
+# ASan's and UBSan's run-time entry points are in every core test program, and UBSan's
+# are the _abort forms that -fno-sanitize-recover=all selects (UB ends the test).
+proof-sanitize: $(PROOF_SAN_TESTS)
+ifeq ($(findstring address,$(SANITIZE))$(findstring undefined,$(SANITIZE)),addressundefined)
+	$(Q)for t in $(PROOF_SAN_TESTS); do \
+	    syms=$$(nm $$t) || exit 1; \
+	    echo "$$syms" | grep -q '__asan_init' \
+	        || { echo "proof-sanitize: FAIL: $$t is not built with ASan" >&2; exit 1; }; \
+	    echo "$$syms" | grep -q '__ubsan_handle_.*_abort' \
+	        || { echo "proof-sanitize: FAIL: $$t is not built with fatal UBSan" >&2; exit 1; }; \
+	done
+	@echo 'proof-sanitize: $(notdir $(PROOF_SAN_TESTS)) built with -fsanitize=$(SANITIZE) -fno-sanitize-recover=all'
+else
+	@echo 'proof-sanitize: skipped (SANITIZE=$(SANITIZE), not address,undefined)'
+endif
+
+# `make check` runs the proofs too
+check: proofs
