@@ -32,6 +32,7 @@ include mk/deps.mk
 include mk/install.mk
 # platform and proof targets (make proofs, cross, test-cross, mcu)
 include mk/proofs.mk
+include mk/cross.mk
 
 .PHONY: all clean help
 
