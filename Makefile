@@ -30,11 +30,12 @@ include $(wildcard lcm_types/lcm.mk sim/sim.mk firmware/app/app.mk)
 include mk/tests.mk
 include mk/deps.mk
 include mk/install.mk
+include mk/report.mk
 # platform and proof targets (make proofs, cross, test-cross, mcu)
 include mk/proofs.mk
 include mk/cross.mk
 
-.PHONY: all clean help
+.PHONY: all clean help report
 
 all: $(ALL_TARGETS)
 
