@@ -23,7 +23,7 @@
  *
  * After start-up the loop does not allocate: messages are decoded into and encoded from
  * static buffers (controller_io.h) and sent with lcm_publish. (LCM's own receive path is
- * LCM's.) On SIGINT/SIGTERM, at --exit-after seconds of wall time, or (with
+ * LCM's.) Once subscribed it writes "sbms-controller: ready ..." on stderr. On SIGINT/SIGTERM, at --exit-after seconds of wall time, or (with
  * --exit-on-plant-done) when the plant's final state arrives, the node prints one JSON
  * summary line on stdout and exits 0. Exit status 2: bad arguments or model; 1: LCM or
  * self-test failure.
@@ -351,6 +351,10 @@ int main(int argc, char **argv)
     if (want_fifo) {
         sched = try_sched_fifo((int)fifo_prio);
     }
+
+    /* subscribed: tell a supervising script that states can come now */
+    fprintf(stderr, "sbms-controller: ready (%s, %s%s)\n", mode, prefix, "SBMS_STATE");
+    fflush(stderr);
 
     t_start_us = mono_us();
     if (!realtime) {

@@ -1,0 +1,453 @@
+"""A software-in-the-loop run of the paper's scenario: plant, controller and logger as
+separate processes over LCM inside a private network namespace, then summary and plots.
+
+    python -m sbms_tools.sil --name paper [--mode lockstep|realtime|inproc] [--duration 12]
+        [--traj-duration 10] [--rate 1000] [--wn 20 | --gains KP,KV] [--model M]
+        [--plant-model M] [--goal a,b,..] [--substeps 1] [--sched-fifo] [--no-pingpong]
+        [--no-plots] [--runs-dir runs] [--bin-dir build/host/bin] [--gen-py build/host/gen/py]
+
+What it does (lockstep and realtime):
+  1. re-runs itself under `unshare --net` (as root; otherwise with --map-root-user); inside,
+     `ip link set lo up` and `ip route add 224.0.0.0/4 dev lo`, so multicast stays on this
+     namespace's loopback and nothing leaves the machine; the LCM URL is
+     udpm://239.255.76.67:<random port>?ttl=0 and the channel prefix is unique per run;
+  2. starts lcm-logger (only this run's channels) and waits until it writes, starts
+     sbms-controller and waits for its "ready" line, then starts sbms-plant;
+  3. waits for the plant (it stops at the duration), then the controller (it exits on the
+     plant's final state), then stops the logger with SIGTERM; a process that does not
+     stop in time gets SIGTERM, then SIGKILL, and is reported;
+  4. lockstep only: runs the bare LCM ping-pong (sbms-lcm-pingpong) with the same message
+     sizes in the same namespace, for the transport ceiling;
+  5. back outside, reads the log and writes runs/<name>/: <name>.lcmlog, processes.json
+     (command lines, exit codes, each node's JSON summary), summary.json (summary.py) and
+     the PNG plots (plots.py).
+inproc runs sbms-sil (plant and controller in one process, same log format) instead.
+
+Exit status: 0 if every process exited 0 on its own; 1 if a process failed or had to be
+killed; 3 if a private network namespace cannot be made (the message says why).
+"""
+
+import argparse
+import json
+import os
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+REPO_DIR = Path(__file__).resolve().parents[2]
+
+PAPER_GOAL = "0.3,0.2,0.1,0.6,0.5,0.4"
+"""q_d of the paper's Section III (rad); the motion starts at q0 = 0."""
+
+MCAST_GROUP = "239.255.76.67"
+
+EXIT_NO_NAMESPACE = 3
+
+
+class NamespaceError(RuntimeError):
+    """A private network namespace cannot be made here."""
+
+
+# ---- namespaces -------------------------------------------------------------------------
+
+def unshare_prefix():
+    """The command prefix that enters a new network namespace, or NamespaceError why not."""
+    exe = shutil.which("unshare")
+    if exe is None:
+        raise NamespaceError("`unshare` (util-linux) is not installed")
+    if shutil.which("ip") is None:
+        raise NamespaceError("`ip` (iproute2) is not installed")
+    tried = []
+    for extra in ([], ["--map-root-user"]):
+        cmd = [exe, "--net"] + extra + ["--", shutil.which("ip"), "link", "set", "lo", "up"]
+        try:
+            r = subprocess.run(cmd, capture_output=True, text=True, timeout=20)
+        except (OSError, subprocess.TimeoutExpired) as exc:
+            tried.append(f"{' '.join(cmd[:3 + len(extra)])}: {exc}")
+            continue
+        if r.returncode == 0:
+            return [exe, "--net"] + extra + ["--"]
+        tried.append(f"{' '.join(['unshare', '--net'] + extra)}: {r.stderr.strip() or r.returncode}")
+    raise NamespaceError("cannot create a private network namespace (" + "; ".join(tried) + ")")
+
+
+def namespace_available():
+    """(True, "") if unshare --net works here, else (False, reason)."""
+    try:
+        unshare_prefix()
+        return True, ""
+    except NamespaceError as exc:
+        return False, str(exc)
+
+
+def setup_loopback():
+    """Inside the namespace: loopback up and multicast routed to it."""
+    for cmd in (["ip", "link", "set", "lo", "up"], ["ip", "route", "add", "224.0.0.0/4", "dev", "lo"]):
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        if r.returncode != 0 and "File exists" not in r.stderr:
+            raise NamespaceError(f"{' '.join(cmd)} failed: {r.stderr.strip()}")
+
+
+# ---- processes --------------------------------------------------------------------------
+
+class Proc:
+    """A child process with its stdout/stderr collected by threads."""
+
+    def __init__(self, name, argv, env=None):
+        self.name = name
+        self.argv = [str(a) for a in argv]
+        self.t_start = time.monotonic()
+        self.p = subprocess.Popen(self.argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                  text=True, env=env)
+        self.stdout, self.stderr = [], []
+        self.ready = threading.Event()
+        self.killed = None
+        self.t_end = None
+        self._threads = [threading.Thread(target=self._read, args=(self.p.stdout, self.stdout), daemon=True),
+                         threading.Thread(target=self._read, args=(self.p.stderr, self.stderr), daemon=True)]
+        for t in self._threads:
+            t.start()
+
+    def _read(self, stream, sink):
+        for line in stream:
+            sink.append(line.rstrip("\n"))
+            if "ready" in line:
+                self.ready.set()
+
+    def wait(self, timeout):
+        try:
+            self.p.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            return None
+        if self.t_end is None:
+            self.t_end = time.monotonic()
+        return self.p.returncode
+
+    def stop(self, grace_s=3.0):
+        """SIGTERM, wait, then SIGKILL; records what it took."""
+        if self.p.poll() is None:
+            self.p.send_signal(signal.SIGTERM)
+            if self.wait(grace_s) is None:
+                self.p.kill()
+                self.killed = "SIGKILL"
+                self.wait(5.0)
+            elif self.killed is None:
+                self.killed = "SIGTERM"
+        if self.t_end is None:
+            self.t_end = time.monotonic()
+
+    def report(self):
+        for t in self._threads:
+            t.join(timeout=2.0)
+        summary = None
+        for line in reversed(self.stdout):
+            if line.startswith("{"):
+                try:
+                    summary = json.loads(line)
+                    break
+                except json.JSONDecodeError:
+                    pass
+        return {"argv": self.argv, "exit_code": self.p.returncode, "stopped_by": self.killed,
+                "wall_s": (self.t_end or time.monotonic()) - self.t_start,
+                "summary": summary, "stderr_tail": self.stderr[-10:]}
+
+
+# ---- the run inside the namespace -------------------------------------------------------
+
+def controller_argv(a, bindir, url, prefix):
+    argv = [bindir / "sbms-controller", "--model", a.model, "--lcm-url", url, "--prefix", prefix,
+            "--mode", a.mode, "--rate", a.rate, "--goal", a.goal, "--duration", a.traj_duration,
+            "--exit-on-plant-done", "--exit-after", float(a.duration) * 20 + 60]
+    if a.gains:
+        kp, kv = a.gains.split(",")[:2] if "," in a.gains else (a.gains, None)
+        argv += ["--kp", kp] + (["--kv", kv] if kv else [])
+    else:
+        argv += ["--wn", a.wn]
+    if a.sched_fifo:
+        argv += ["--sched-fifo"]
+    if a.zero_momentum:
+        argv += ["--zero-momentum"]
+    return argv
+
+
+def plant_argv(a, bindir, url, prefix):
+    dt = 1.0 / (float(a.rate) * int(a.substeps))
+    argv = [bindir / "sbms-plant", "--model", a.plant_model, "--lcm-url", url, "--prefix", prefix,
+            "--mode", a.mode, "--dt", repr(dt), "--substeps", a.substeps, "--duration", a.duration]
+    return argv
+
+
+def wait_logger_ready(url, prefix, log_path, timeout_s=10.0):
+    """Publishes probe messages until lcm-logger has written something to its file."""
+    import lcm
+    lc = lcm.LCM(url)
+    t_end = time.monotonic() + timeout_s
+    while time.monotonic() < t_end:
+        lc.publish(prefix + "SIL_PROBE", b"probe")
+        time.sleep(0.02)
+        if log_path.exists() and log_path.stat().st_size > 0:
+            return True
+    return False
+
+
+def run_inside(a):
+    """The part that runs in the namespace: returns the processes.json dict."""
+    setup_loopback()
+    bindir = Path(a.bin_dir)
+    run_dir = Path(a.run_dir)
+    log_path = run_dir / f"{a.name}.lcmlog"
+    url, prefix = a.url, a.prefix
+    procs = {"url": url, "prefix": prefix, "mode": a.mode}
+    started = []
+    ok = True
+    try:
+        logger = Proc("logger", ["lcm-logger", f"--lcm-url={url}", f"--channel={prefix}.*",
+                                 "--flush-interval=20", "-f", "-q", log_path])
+        started.append(logger)
+        if not wait_logger_ready(url, prefix, log_path):
+            raise RuntimeError("lcm-logger did not start writing")
+        ctl = Proc("controller", controller_argv(a, bindir, url, prefix))
+        started.append(ctl)
+        if not ctl.ready.wait(10.0):
+            raise RuntimeError("sbms-controller did not report ready: " + " | ".join(ctl.stderr[-3:]))
+        t0 = time.monotonic()
+        plant = Proc("plant", plant_argv(a, bindir, url, prefix))
+        started.append(plant)
+        limit = float(a.duration) * (1.5 if a.mode == "realtime" else 20.0) + 30.0
+        if plant.wait(limit) is None:
+            plant.stop()
+            ok = False
+        procs["wall_s"] = time.monotonic() - t0
+        if ctl.wait(10.0) is None:
+            ctl.stop()
+            ok = False
+        time.sleep(0.3)                     # the logger's last flush
+        logger.stop(grace_s=5.0)
+        if logger.killed == "SIGTERM":
+            logger.killed = None            # the normal way to end lcm-logger
+    except Exception as exc:                # noqa: BLE001 - reported, and everything stopped
+        procs["error"] = str(exc)
+        ok = False
+    finally:
+        for p in started:
+            p.stop()
+    for p in started:
+        procs[p.name] = p.report()
+    if a.pingpong and a.mode == "lockstep":
+        procs["pingpong"] = run_pingpong(bindir, url, prefix + "PP_", int(float(a.duration) * float(a.rate)))
+    procs["ok"] = ok and all(procs[k]["exit_code"] == 0 and procs[k]["stopped_by"] is None
+                             for k in ("plant", "controller") if k in procs)
+    return procs
+
+
+def run_pingpong(bindir, url, prefix, count):
+    pong = Proc("pong", [bindir / "sbms-lcm-pingpong", "--role", "pong", "--lcm-url", url, "--prefix", prefix])
+    time.sleep(0.1)
+    ping = Proc("ping", [bindir / "sbms-lcm-pingpong", "--role", "ping", "--lcm-url", url, "--prefix", prefix,
+                         "--count", max(count, 1000)])
+    if ping.wait(120.0) is None:
+        ping.stop()
+    if pong.wait(5.0) is None:
+        pong.stop()
+    return {"ping": ping.report(), "pong": pong.report()}
+
+
+# ---- the outer part ---------------------------------------------------------------------
+
+def scenario_of(a):
+    return {"name": a.name, "paper": "seed paper Sec. III: q0 = 0 -> q_d, quintic, computed torque (eq. 8)",
+            "mode": a.mode, "model": a.model, "plant_model": a.plant_model,
+            "goal_rad": [float(x) for x in a.goal.split(",")], "q0_rad": "zero",
+            "traj_duration_s": float(a.traj_duration), "duration_s": float(a.duration),
+            "rate_hz": float(a.rate), "plant_dt_s": 1.0 / (float(a.rate) * int(a.substeps)),
+            "plant_substeps": int(a.substeps),
+            "gains": ({"kp_kv": a.gains} if a.gains else {"wn_rad_s": float(a.wn), "kp": float(a.wn) ** 2,
+                                                          "kv": 2 * float(a.wn)}),
+            "base_twist_for_cstar": "zero momentum" if a.zero_momentum else "measured"}
+
+
+def run_inproc(a, run_dir):
+    bindir = Path(a.bin_dir)
+    argv = [bindir / "sbms-sil", "--model", a.model, "--plant-model", a.plant_model, "--duration", a.duration,
+            "--rate", a.rate, "--substeps", a.substeps, "--goal", a.goal, "--traj-duration", a.traj_duration,
+            "--log", run_dir / f"{a.name}.lcmlog", "--prefix", "SIL_"]
+    if a.gains:
+        kp, kv = a.gains.split(",")[:2] if "," in a.gains else (a.gains, None)
+        argv += ["--kp", kp] + (["--kv", kv] if kv else [])
+    else:
+        argv += ["--wn", a.wn]
+    if a.zero_momentum:
+        argv += ["--zero-momentum"]
+    p = Proc("inproc", argv)
+    if p.wait(float(a.duration) * 20 + 60) is None:
+        p.stop()
+    rep = p.report()
+    return {"mode": "inproc", "inproc": rep, "ok": rep["exit_code"] == 0 and rep["stopped_by"] is None,
+            "plant": {"summary": (rep["summary"] or {}).get("plant")},
+            "controller": {"summary": (rep["summary"] or {}).get("controller")}}
+
+
+def transport_comparison(log, procs):
+    """Lockstep exchange rate from the logger's receive times vs the bare ping-pong."""
+    ts = log.log_timestamps.get("SBMS_STATE")
+    out = {}
+    if ts is not None and ts.size > 2:
+        span = (ts[-1] - ts[0]) * 1e-6
+        out["sil_exchanges_per_s"] = float((ts.size - 1) / span) if span > 0 else None
+    pp = ((procs.get("pingpong") or {}).get("ping") or {}).get("summary")
+    if pp:
+        out["pingpong_round_trips_per_s"] = pp.get("rate_hz")
+        out["pingpong_rtt_us"] = pp.get("rtt_us")
+        out["pingpong_bytes"] = [pp.get("ping_bytes"), pp.get("pong_bytes")]
+        if out.get("sil_exchanges_per_s") and pp.get("rate_hz"):
+            out["sil_over_pingpong"] = out["sil_exchanges_per_s"] / pp["rate_hz"]
+    return out
+
+
+def parse_args(argv):
+    ap = argparse.ArgumentParser(prog="python -m sbms_tools.sil", description=__doc__.split("\n")[0])
+    ap.add_argument("--name", default="paper")
+    ap.add_argument("--mode", choices=("lockstep", "realtime", "inproc"), default="lockstep")
+    ap.add_argument("--duration", default="12", help="simulated time (s)")
+    ap.add_argument("--traj-duration", default="10", help="motion time of the goal (s)")
+    ap.add_argument("--rate", default="1000", help="control rate (Hz)")
+    ap.add_argument("--substeps", default="1", help="plant steps per control period")
+    ap.add_argument("--wn", default="20", help="gains Kp = wn^2, Kv = 2 wn (rad/s)")
+    ap.add_argument("--gains", default="", help="KP[,KV] instead of --wn")
+    ap.add_argument("--model", default=str(REPO_DIR / "models" / "table1.json"))
+    ap.add_argument("--plant-model", default=None, help="default: --model")
+    ap.add_argument("--goal", default=PAPER_GOAL)
+    ap.add_argument("--zero-momentum", action="store_true", help="controller assumes zero momentum")
+    ap.add_argument("--sched-fifo", action="store_true", help="controller tries SCHED_FIFO")
+    ap.add_argument("--no-pingpong", dest="pingpong", action="store_false")
+    ap.add_argument("--no-plots", dest="plots", action="store_false")
+    ap.add_argument("--runs-dir", default=str(REPO_DIR / "runs"))
+    ap.add_argument("--bin-dir", default=str(REPO_DIR / "build" / "host" / "bin"))
+    ap.add_argument("--gen-py", default=str(REPO_DIR / "build" / "host" / "gen" / "py"))
+    ap.add_argument("--quiet", action="store_true")
+    # internal: the part inside the namespace
+    ap.add_argument("--inside", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--url", help=argparse.SUPPRESS)
+    ap.add_argument("--prefix", help=argparse.SUPPRESS)
+    ap.add_argument("--run-dir", help=argparse.SUPPRESS)
+    a = ap.parse_args(argv)
+    if a.plant_model is None:
+        a.plant_model = a.model
+    for k in ("model", "plant_model", "bin_dir", "gen_py", "runs_dir"):
+        setattr(a, k, str(Path(getattr(a, k)).resolve()))
+    return a
+
+
+def run(argv=None):
+    """Runs one SIL; returns (exit status, run directory, summary dict or None)."""
+    a = parse_args(argv)
+    if a.inside:
+        procs = run_inside(a)
+        with open(Path(a.run_dir) / "processes.json", "w") as f:
+            json.dump(procs, f, indent=2, default=str)
+        return (0 if procs["ok"] else 1), Path(a.run_dir), None
+
+    run_dir = Path(a.runs_dir) / a.name
+    run_dir.mkdir(parents=True, exist_ok=True)
+    for old in list(run_dir.glob("*.lcmlog")) + list(run_dir.glob("*.png")) + \
+            [run_dir / "summary.json", run_dir / "processes.json"]:
+        if old.exists():
+            old.unlink()
+
+    if a.mode == "inproc":
+        procs = run_inproc(a, run_dir)
+    else:
+        try:
+            prefix_cmd = unshare_prefix()
+        except NamespaceError as exc:
+            print(f"sil: {exc}; multi-process SIL runs need one (try --mode inproc)", file=sys.stderr)
+            return EXIT_NO_NAMESPACE, run_dir, None
+        port = random.SystemRandom().randint(20000, 60999)
+        prefix = f"SIL{os.getpid()}_{random.SystemRandom().randrange(16 ** 6):06x}_"
+        url = f"udpm://{MCAST_GROUP}:{port}?ttl=0"
+        inner = [sys.executable, "-m", "sbms_tools.sil", "--inside", "--url", url, "--prefix", prefix,
+                 "--run-dir", str(run_dir)] + [x for x in (argv if argv is not None else sys.argv[1:])]
+        env = dict(os.environ)
+        env["PYTHONPATH"] = os.pathsep.join([str(REPO_DIR / "tools")] +
+                                            [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
+        limit = float(a.duration) * 30 + 300
+        try:
+            r = subprocess.run(prefix_cmd + inner, env=env, timeout=limit)
+        except subprocess.TimeoutExpired:
+            print("sil: the namespaced run did not finish in time", file=sys.stderr)
+            return 1, run_dir, None
+        if not (run_dir / "processes.json").exists():
+            print(f"sil: the namespaced run failed (status {r.returncode})", file=sys.stderr)
+            return 1, run_dir, None
+        with open(run_dir / "processes.json") as f:
+            procs = json.load(f)
+
+    # analysis, outside the namespace
+    from .lcmlog import read_log
+    from .model import load as load_model
+    from .plots import make_plots
+    from .summary import summarize
+
+    log_path = run_dir / f"{a.name}.lcmlog"
+    if not log_path.exists():
+        print(f"sil: no log was written ({procs.get('error', 'see processes.json')})", file=sys.stderr)
+        return 1, run_dir, None
+    log = read_log(log_path, prefix=None, gen_py=a.gen_py)
+    model = load_model(a.model)
+    summary, series = summarize(log, model, scenario_of(a), procs, details=True)
+    if a.mode != "inproc":
+        summary["transport"] = transport_comparison(log, procs)
+    summary["clean_shutdown"] = {k: {"exit_code": procs[k].get("exit_code"), "stopped_by": procs[k].get("stopped_by")}
+                                 for k in ("plant", "controller", "logger", "inproc") if isinstance(procs.get(k), dict)
+                                 and "exit_code" in procs[k]}
+    summary["ok"] = bool(procs.get("ok"))
+    with open(run_dir / "summary.json", "w") as f:
+        json.dump(summary, f, indent=2)
+    if a.plots:
+        make_plots(log, model, series, run_dir)
+    if not a.quiet:
+        print_report(run_dir, summary)
+    return (0 if procs.get("ok") else 1), run_dir, summary
+
+
+def print_report(run_dir, s):
+    tr = s.get("tracking") or {}
+    mom, en, tim = s["momentum"], s["energy"], s["timing"]
+    lines = [f"sil: {run_dir}/ ({s['scenario']['mode']}, {s['duration_s']:.3f} s simulated, ok={s['ok']})",
+             f"  tracking: max along trajectory {tr.get('max_along_trajectory_all_rad', float('nan')):.3g} rad, "
+             f"final {tr.get('final_all_rad', float('nan')):.3g} rad",
+             f"  base: attitude change {s['base']['attitude_change_final_rad']:.4f} rad, "
+             f"position change {s['base']['position_change_final_m']:.4f} m",
+             f"  momentum drift (rel. to largest link): linear {mom['linear_drift_rel']:.3g}, "
+             f"angular {mom['angular_drift_rel']:.3g}; energy balance {en['balance_error_max_J']:.3g} J",
+             f"  controller compute p50/p99/max {_fmt(tim.get('compute_us'))} us, "
+             f"lateness {_fmt(tim.get('lateness_us'))} us, overruns {tim.get('overruns')}"]
+    rates = s.get("rates", {})
+    if rates.get("realtime_factor"):
+        lines.append(f"  real-time factor {rates['realtime_factor']:.1f}x")
+    t = s.get("transport") or {}
+    if t.get("sil_exchanges_per_s"):
+        lines.append(f"  lockstep exchanges {t['sil_exchanges_per_s']:.0f}/s"
+                     + (f", bare ping-pong {t['pingpong_round_trips_per_s']:.0f}/s "
+                        f"({100 * t['sil_over_pingpong']:.0f} %)" if t.get("sil_over_pingpong") else ""))
+    print("\n".join(lines))
+
+
+def _fmt(st):
+    if not st:
+        return "-"
+    return f"{st['p50']:.3g}/{st['p99']:.3g}/{st['max']:.3g}"
+
+
+def main(argv=None):
+    status, _, _ = run(argv)
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())
