@@ -34,6 +34,7 @@ include mk/report.mk
 # platform and proof targets (make proofs, cross, test-cross, mcu)
 include mk/proofs.mk
 include mk/cross.mk
+include mk/mcu.mk
 
 .PHONY: all clean help report
 

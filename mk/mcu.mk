@@ -1,0 +1,74 @@
+# mk/mcu.mk: the core as static libraries for bare-metal Cortex-M, with a size and stack
+# report and a link test.
+#
+#   make mcu   build/mcu/<mcu>-<opt>/lib/libsbms.a for
+#                m7   Cortex-M7, double-precision FPU, double (the default sbms_real)
+#                m4f  Cortex-M4F, single-precision FPU, float (-DSBMS_REAL_FLOAT)
+#              at -O2 and -Os; then per build: the allow-list check of the objects' undefined
+#              symbols (as proof-heap), the link test bin/mcu-link.elf (a main calling
+#              sbms_dyn_eval and sbms_ctrl_step on the compiled-in table1 model, linked
+#              with newlib-nano and nosys) checked to hold no malloc, and finally
+#              build/mcu/report.md (sizes per module, worst-case stack per public
+#              function), which is also printed.
+#
+#   MCU_CROSS_COMPILE  toolchain prefix (default arm-none-eabi-)
+#
+# Each build is this makefile again (as mk/README.md describes for another platform) with
+# BUILD_DIR=build/mcu/<mcu>-<opt>, the MCU's flags in CFLAGS (appended last, so -Os wins
+# over the core's -O2) and the goal mcu-inner. The core's own rules and flags build it.
+
+MCU_DIR           := build/mcu
+MCU_CROSS_COMPILE ?= arm-none-eabi-
+MCU_NAMES         := m7 m4f
+MCU_OPTS          := O2 Os
+MCU_ARCH_m7       := -mcpu=cortex-m7 -mfpu=fpv5-d16 -mfloat-abi=hard -mthumb
+MCU_ARCH_m4f      := -mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard -mthumb -DSBMS_REAL_FLOAT
+# sections per function for --gc-sections; the call graph and frames for the stack report
+MCU_CFLAGS        := -ffunction-sections -fdata-sections -fcallgraph-info=su -fstack-usage
+MCU_LINK_FLAGS    := --specs=nano.specs --specs=nosys.specs -Wl,--gc-sections
+MCU_BUILDS        := $(foreach m,$(MCU_NAMES),$(foreach o,$(MCU_OPTS),$(m)-$(o)))
+MCU_REPORT        := $(MCU_DIR)/report.md
+comma             := ,
+
+.PHONY: mcu mcu-inner $(MCU_BUILDS:%=mcu-%)
+
+mcu: $(MCU_BUILDS:%=mcu-%)
+	$(Q)$(PYTHON3) tests/proofs/mcu_report.py --size $(MCU_CROSS_COMPILE)size --cc $(MCU_CROSS_COMPILE)gcc \
+	    --bound $(PROOF_STACK_BOUND) --extern-file $(PROOF_ALLOW) --extern-frame $(PROOF_EXTERN_FRAME) \
+	    $(foreach b,$(MCU_BUILDS),'$(b)=$(MCU_DIR)/$(b)') \
+	    $(foreach m,$(MCU_NAMES),'--flags=$(m)-O2$(comma) $(m)-Os=$(MCU_ARCH_$(m)) -O2 or -Os $(MCU_CFLAGS)') -o $(MCU_REPORT)
+	@echo 'mcu: $(MCU_REPORT)'
+
+# one inner make per MCU and optimization level
+$(MCU_BUILDS:%=mcu-%): mcu-%:
+	+$(Q)$(MAKE) --no-print-directory BUILD_DIR=$(MCU_DIR)/$* CROSS_COMPILE=$(MCU_CROSS_COMPILE) \
+	    SANITIZE= CFLAGS='$(MCU_ARCH_$(firstword $(subst -, ,$*))) -$(lastword $(subst -, ,$*)) $(MCU_CFLAGS) $(CFLAGS)' \
+	    mcu-inner
+
+# --- the inner make (BUILD_DIR = build/mcu/<mcu>-<opt>) ----------------------------------
+MCU_MODEL_C   := $(BUILD_DIR)/gen/mcu_model.c
+MCU_LINK_OBJS := $(OBJ)/mcu/mcu_main.o $(OBJ)/mcu/mcu_model.o
+MCU_ELF       := $(BIN)/mcu-link.elf
+
+# the compiled-in model, generated from models/table1.json
+$(MCU_MODEL_C): models/table1.json tests/proofs/model_to_c.py
+	$(call msg,GEN,$@)
+	@mkdir -p $(@D)
+	$(Q)$(PYTHON3) tests/proofs/model_to_c.py $< sbms_mcu_model > $@
+
+# the link test is compiled like the core (strict flags)
+$(OBJ)/mcu/mcu_main.o: tests/proofs/mcu_main.c
+	$(call compile,$(CORE_CFLAGS))
+$(OBJ)/mcu/mcu_model.o: $(MCU_MODEL_C)
+	$(call compile,$(CORE_CFLAGS))
+
+$(MCU_ELF): $(MCU_LINK_OBJS) $(CORE_LIB)
+	$(call link,$(CFLAGS) $(MCU_LINK_FLAGS) -Wl$(comma)-Map=$(@:.elf=.map),$(CORE_LDLIBS))
+
+mcu-inner: $(CORE_LIB) $(MCU_ELF)
+	$(Q)$(PYTHON3) tests/proofs/check_symbols.py --nm $(CROSS_COMPILE)nm --allow $(PROOF_ALLOW) \
+	    --label '$(BUILD_DIR) core objects' $(CORE_OBJS)
+	$(Q)$(PYTHON3) tests/proofs/check_symbols.py --nm $(CROSS_COMPILE)nm --deny-only \
+	    --label '$(MCU_ELF)' $(MCU_ELF)
+
+ALL_OBJS += $(MCU_LINK_OBJS)
