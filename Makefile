@@ -31,6 +31,7 @@ include mk/tests.mk
 include mk/deps.mk
 include mk/install.mk
 include mk/report.mk
+include mk/bench.mk
 # platform and proof targets (make proofs, cross, test-cross, mcu)
 include mk/proofs.mk
 include mk/cross.mk

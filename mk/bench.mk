@@ -1,0 +1,107 @@
+# mk/bench.mk: `make bench`, the benchmarks of tests/bench/ (see tests/bench/README.md).
+#
+#   make bench                    sbms-bench: the core's time per evaluation (median, p10, p90
+#                                 ns over batches) for $(BENCH_MODELS), then its instruction
+#                                 counts under callgrind; writes $(BENCH_OUT)/core.json and
+#                                 $(BENCH_OUT)/bench.json and prints Markdown tables
+#   make bench BENCH_PINOCCHIO=1  also the reference: Pinocchio (pin==$(PIN_VERSION)) in its own
+#                                 venv, pinocchio-bench checked against sbms, both programs
+#                                 alternated $(BENCH_ROUNDS) times (medians of medians), the
+#                                 side-by-side table with the ratio in bench.json
+#
+# Both sides are compiled with $(BENCH_OPT) (no -march=native): the core is compiled a
+# second time for the bench, into $(OBJ)/bench/, so the shipped -O2 build is untouched.
+# Knobs: BENCH_MODELS, BENCH_OPT, BENCH_ROUNDS, BENCH_COUNT (evaluations per figure under
+# callgrind), BENCH_ARGS (e.g. --batches 101 --batch-ms 5), CXX.
+
+BENCH_OUT      := build/bench
+BENCH_MODELS   ?= models/table1.json models/arm7.json
+BENCH_OPT      ?= -O3 -DNDEBUG
+BENCH_ROUNDS   ?= 5
+BENCH_COUNT    ?= 2000
+BENCH_ARGS     ?=
+BENCH_PINOCCHIO ?= 0
+
+ifeq ($(origin CXX),default)
+CXX := $(CROSS_COMPILE)g++
+endif
+
+# what `make bench` needs beyond the build (valgrind also provides <valgrind/callgrind.h>)
+BENCH_DEB_PACKAGES := gcc make libcjson-dev python3 valgrind
+PIN_DEB_PACKAGES   := g++ libeigen3-dev python3-venv
+
+# --- sbms-bench -------------------------------------------------------------------------
+BENCH_CORE_OBJS := $(CORE_SRCS:%.c=$(OBJ)/bench/%.o)
+BENCH_MAIN_OBJ  := $(OBJ)/bench/tests/bench/bench_core.o
+SBMS_BENCH      := $(BIN)/sbms-bench
+
+# objects are rebuilt when the bench flags change
+BENCH_FLAGS_STAMP := $(OBJ)/bench/flags.txt
+BENCH_FLAGS_TEXT  := $(BENCH_OPT) | $(CPPFLAGS) | $(CFLAGS) | $(CXX) | $(CXXFLAGS)
+
+$(BENCH_FLAGS_STAMP): FORCE
+	@mkdir -p $(@D)
+	@echo '$(BENCH_FLAGS_TEXT)' | cmp -s - $@ 2>/dev/null || echo '$(BENCH_FLAGS_TEXT)' > $@
+
+$(OBJ)/bench/firmware/src/%.o: firmware/src/%.c $(BENCH_FLAGS_STAMP)
+	$(call compile,$(CORE_CFLAGS) $(BENCH_OPT))
+
+$(BENCH_MAIN_OBJ): tests/bench/bench_core.c $(BENCH_FLAGS_STAMP)
+	$(call compile,$(HOST_CFLAGS) $(BENCH_OPT) '-DBENCH_CFLAGS="$(strip $(BENCH_OPT))"')
+
+$(SBMS_BENCH): $(BENCH_MAIN_OBJ) $(HOST_LIB) $(BENCH_CORE_OBJS)
+	$(call link,,$(HOST_LDLIBS))
+
+# --- pinocchio-bench (only with BENCH_PINOCCHIO=1) --------------------------------------
+PIN_VERSION := 4.1.0
+PIN_VENV    := $(BENCH_OUT)/pin-venv
+PIN_PREFIX  := $(BENCH_OUT)/pin-prefix
+PIN_STAMP   := $(PIN_VENV)/.sbms-pin-$(PIN_VERSION).stamp
+PIN_MAIN_OBJ := $(OBJ)/bench/tests/bench/pinocchio_bench.o
+PIN_BENCH   := $(BIN)/pinocchio-bench
+
+# Pinocchio used header-only (its algorithms compiled here, with BENCH_OPT, like the
+# core), with the definitions its CMake package exports for that (pinocchio_headers)
+PIN_CXXFLAGS := -std=c++17 -Wall -Wextra -Werror \
+                -isystem $(PIN_PREFIX)/include -isystem /usr/include/eigen3 \
+                -DBOOST_MPL_LIMIT_LIST_SIZE=30 -DBOOST_MPL_LIMIT_VECTOR_SIZE=30 \
+                -DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS -DBOOST_FUSION_INVOKE_MAX_ARITY=12 \
+                -Ifirmware/include -Ifirmware/host
+
+$(PIN_STAMP): tests/bench/pinocchio.sh
+	$(Q)bash tests/bench/pinocchio.sh $(PIN_VENV) $(PIN_VERSION) $(PIN_PREFIX)
+	@touch $@
+
+$(PIN_MAIN_OBJ): tests/bench/pinocchio_bench.cpp $(PIN_STAMP) $(BENCH_FLAGS_STAMP)
+	$(call msg,CXX,$@ (takes a minute or two))
+	@mkdir -p $(@D)
+	$(Q)$(CXX) $(PIN_CXXFLAGS) $(BENCH_OPT) '-DBENCH_CXXFLAGS="$(strip $(BENCH_OPT))"' \
+	    $(CPPFLAGS) $(CXXFLAGS) -MMD -MP -c -o $@ $<
+
+$(PIN_BENCH): $(PIN_MAIN_OBJ) $(HOST_LIB) $(BENCH_CORE_OBJS)
+	$(call msg,LD,$@)
+	@mkdir -p $(@D)
+	$(Q)$(CXX) $(LDFLAGS) -o $@ $(filter %.o %.a,$^) $(HOST_LDLIBS) $(LDLIBS)
+
+# --- the target -------------------------------------------------------------------------
+BENCH_BINS := $(SBMS_BENCH) $(if $(filter 1,$(BENCH_PINOCCHIO)),$(PIN_BENCH))
+BENCH_ALL_DEB := $(BENCH_DEB_PACKAGES) $(if $(filter 1,$(BENCH_PINOCCHIO)),$(PIN_DEB_PACKAGES))
+
+.PHONY: bench bench-deps bench-run FORCE
+
+# the packages first, in their own make, so that nothing compiles before they are there
+bench: bench-deps
+	$(Q)$(MAKE) --no-print-directory bench-run
+
+bench-deps:
+	$(Q)$(MAKE) --no-print-directory deps-debian DEB_PACKAGES='$(BENCH_ALL_DEB)'
+
+bench-run: $(BENCH_BINS)
+	$(Q)BENCH_OUT='$(BENCH_OUT)' BENCH_MODELS='$(BENCH_MODELS)' BENCH_ROUNDS='$(BENCH_ROUNDS)' \
+	    BENCH_COUNT='$(BENCH_COUNT)' BENCH_ARGS='$(BENCH_ARGS)' SBMS_BENCH='$(SBMS_BENCH)' \
+	    PIN_BENCH='$(if $(filter 1,$(BENCH_PINOCCHIO)),$(PIN_BENCH))' \
+	    bash tests/bench/run.sh
+
+FORCE:
+
+ALL_OBJS += $(BENCH_CORE_OBJS) $(BENCH_MAIN_OBJ) $(PIN_MAIN_OBJ)
