@@ -63,7 +63,9 @@ def copy_docs(out, fig, docs):
     docs = Path(docs)
     docs.mkdir(parents=True, exist_ok=True)
     names = [fig[k] for k in DOCS_FIGURES]
-    names += [v for k, v in fig.items() if k.startswith("sil_") and "fig9" in k.lower()][:1]
+    # the SIL run's desired-vs-actual joint angles (the paper's Fig. 9)
+    names += [v for k, v in fig.items()
+              if k.startswith("sil_") and ("fig9" in k.lower() or k == "sil_joints")][:1]
     for name in names:
         shutil.copyfile(Path(out) / name, docs / name)
     return names
@@ -148,7 +150,8 @@ def section_paper(pa, fig):
     n = len(cs["core"])
     rows_c = [["core (`cstar`)"] + [fixed(v, 6) for v in cs["core"]],
               ["reference, Newton-Euler/Kane"] + [fixed(v, 6) for v in cs["ref"]],
-              ["reference, Christoffel symbols of H*_q"] + [fixed(v, 6) for v in cs["christoffel"]]]
+              ["reference, Christoffel symbols of H*_q"] + [fixed(v, 6) for v in cs["christoffel"]],
+              ["reference, base fixed (C(q, q̇) q̇ of H_q)"] + [fixed(v, 6) for v in cs["fixed_base"]]]
     return f"""## 1. The paper's analyses, evaluated with the C core
 
 All values in this section come from the firmware core through `sbms-eval` on
@@ -212,11 +215,12 @@ eq. (7) is the fixed-base Jacobian (as written) or the generalized Jacobian J*.
 {sci(cs['rel_err'])}. The paper prints "C coriolis = {vec(cs['paper'], fmt=lambda v: f'{v:g}')}":
 four numbers for a six-joint arm, after a q and q̇ with five entries each, so the line is
 garbled in the source and cannot be matched to joints. Its values are all multiples of
-0.125 and positive, whereas our c* has both signs; no comparison beyond this is possible.
+0.125 and positive, whereas our c* has both signs, with or without the base fixed; no
+comparison beyond this is possible.
 """
 
 
-def section_free_vs_fixed(pa, hv, es, br, fig):
+def section_free_vs_fixed(pa, hv, es, br, fig, sil=None):
     """Section 2: free-floating against fixed base."""
     f5 = pa["fig5"]
     n = len(hv["ratio_q0"])
@@ -225,6 +229,15 @@ def section_free_vs_fixed(pa, hv, es, br, fig):
             ["median"] + [fixed(v, 4) for v in hv["ratio_median"]],
             ["max"] + [fixed(v, 4) for v in hv["ratio_max"]]]
     ax = br["final_axis"]
+    sil_rad = (report_sil.get(sil["summary"], "base.attitude_change_final_rad")
+               if sil and sil.get("available") else None)
+    if isinstance(sil_rad, (int, float)) and not isinstance(sil_rad, bool):
+        sil_deg = float(np.degrees(sil_rad))
+        sil_txt = (f" The SIL run of section 4, whose plant integrates the full floating-base "
+                   f"dynamics under the closed-loop controller, ends at {fixed(sil_deg, 6)} deg: "
+                   f"{sci(abs(sil_deg - br['final_angle_deg']))} deg from this prediction.")
+    else:
+        sil_txt = ""
     lo, hi = int(np.argmin(hv["ratio_median"])), int(np.argmax(hv["ratio_median"]))
     if np.max(hv["ratio_max"]) <= 1.0:
         below = ("Every ratio is at most 1: a joint of the floating arm sees less inertia, "
@@ -269,11 +282,13 @@ Over {es['samples']} random configurations the median ratio of ellipsoid volumes
 (free-floating / fixed base) is {num(es['vol_ratio_free_median'], 3)} with J* and
 {num(es['vol_ratio_literal_median'], 3)} with the literal eq. 7; of the largest radius,
 {num(es['max_ratio_free_median'], 3)} and {num(es['max_ratio_literal_median'], 3)}. The literal
-form pairs the fixed-base Jacobian with the free-floating inertia: it credits the arm with
-the lower inertia of a floating base but not with the end-effector motion the base's recoil
-costs, so it overstates the reachable accelerations. J* accounts for both; in
-{fixed(100 * es['free_larger_frac'], 1)} % of the samples its ellipsoid is larger than the
-fixed-base one.
+form pairs the fixed-base Jacobian with the free-floating inertia: (H*_q)^-1 τ is the joint
+acceleration of the floating arm, but J q̈ is then the end-effector acceleration relative to
+the base. The inertial acceleration J* q̈ adds the base's own acceleration, which the
+momentum balance (eq. 3) sets against the arm's, so the literal form overstates what the
+end effector can do in inertial space. J* accounts for both effects (less inertia, base
+recoil); in {fixed(100 * es['free_larger_frac'], 1)} % of the samples its ellipsoid is larger
+than the fixed-base one.
 
 ### How far the base turns during the paper's joint motion
 
@@ -300,7 +315,7 @@ A fixed-base arm would leave the base where it is; here the free base turns by
 {fixed(br['final_angle_deg'], 1)} deg for a joint motion of at most 0.6 rad, and does not turn
 back when the joints stop (angular momentum is zero, but the attitude is not a function of q:
 the constraint is non-holonomic). The paper's controller (eq. 8) tracks joint angles only, so
-this base rotation is what its Fig. 9 scenario leaves behind.
+this base rotation is what its Fig. 9 scenario leaves behind.{sil_txt}
 """
 
 
@@ -350,6 +365,8 @@ in `sbms_tools.compare`; for c* the denominator is at least ‖H*_q‖∞ ‖q̇
 is quadratic in the velocities and may vanish while its rounding does not.
 
 ![Error histograms]({fig['hist']})
+
+(Errors of 10⁻¹⁸ or less, exact agreement included, are drawn in the leftmost bin.)
 
 {table(["model", "n", "quantity", "max", "median", "99th percentile"], rows)}
 
@@ -533,9 +550,11 @@ The paper's joint axes are unknown (section 5), so agreement with its printed nu
 expected; what is checked is that the C core reproduces the paper's analyses exactly as the
 independent reference model computes them.
 """
-    parts = [head, section_paper(pa, fig), section_free_vs_fixed(pa, hv, es, br, fig),
+    parts = [head, section_paper(pa, fig), section_free_vs_fixed(pa, hv, es, br, fig, sil),
              section_core_vs_ref(results, args.samples, args.seed, fig),
-             report_sil.section(sil, fmt_num=num, fmt_table=table),
+             report_sil.section(sil, fmt_num=num, fmt_table=table, ours={
+                 "angle_deg": br["final_angle_deg"], "pos_mm": 1e3 * br["final_pos"],
+                 "rotvec": np.radians(br["final_angle_deg"]) * br["final_axis"]}),
              section_model(table1, readme, geo_q0, geo_goal, fig)]
     md = "\n".join(p.rstrip() + "\n" for p in parts)
     (out / "report.md").write_text(md, encoding="utf-8")
@@ -553,7 +572,8 @@ independent reference model computes them.
                   "rel_err_vs_ref_31": f34["rel_err_vs_ref_31"]},
         "fig5": {k: f5[k] for k in ("radii", "radii_ref", "radii_fixed",
                                     "radii_fixed_base_ref", "paper", "rel_err_radii")},
-        "cstar": {k: pa["cstar"][k] for k in ("core", "ref", "christoffel", "paper", "rel_err")},
+        "cstar": {k: pa["cstar"][k] for k in ("core", "ref", "christoffel", "fixed_base",
+                                              "paper", "rel_err")},
         "hstar_vs_hq": {k: hv[k] for k in ("ratio_q0", "ratio_min", "ratio_median",
                                            "ratio_max", "gap_min_eig")},
         "ellipsoids": es,

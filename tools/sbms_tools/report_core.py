@@ -195,6 +195,8 @@ def paper_analyses(eval_spec, model_path, model, grid):
     ref5 = reference.evaluate(model, PAPER_Q_FIG5)
     qd_c = np.full(n, PAPER_QD_CSTAR)
     ref_c = reference.evaluate(model, np.zeros(n), qd_c)
+    # the same arm with the base welded: joint rows of the full bias at zero base twist
+    c_fixed = reference.bias_full(model, np.zeros(n), qd_c, np.zeros(6))[6:]
     radii5 = batch.get("radii", s_fig5)[0]
     cstar = batch.get("cstar", s_cstar)[0]
     return {
@@ -223,7 +225,7 @@ def paper_analyses(eval_spec, model_path, model, grid):
                                                / ref5["radii"])),
                  "paper": PAPER_RADII},
         "cstar": {"qd": qd_c, "core": cstar, "ref": ref_c["cstar"],
-                  "christoffel": ref_c["cstar_christoffel"],
+                  "christoffel": ref_c["cstar_christoffel"], "fixed_base": c_fixed,
                   "rel_err": float(np.max(np.abs(cstar - ref_c["cstar"]))
                                    / max(np.max(np.abs(ref_c["cstar"])), 1e-300)),
                   "paper": PAPER_CSTAR},

@@ -43,16 +43,18 @@ def surface(q2, q3, H, label, title, path):
     """A coupling inertia over the (q2, q3) grid as a 3-D surface (the paper's Figs. 3-4)."""
     fig = plt.figure(figsize=(6.4, 5.0))
     ax = fig.add_subplot(projection="3d")
+    # every grid point is a vertex; the facets are not antialiased (smaller PNG, no seams)
     surf = ax.plot_surface(np.degrees(q2), np.degrees(q3), H, cmap="viridis",
-                           rstride=1, cstride=1, linewidth=0, antialiased=True)
+                           rstride=1, cstride=1, linewidth=0, antialiased=False)
     ax.set_xlabel("q2 (deg)")
     ax.set_ylabel("q3 (deg)")
-    ax.set_zlabel(label + " (kg m²)")
+    ax.set_zlabel(label + " (kg m²)", labelpad=2)
     ax.set_xticks(np.arange(-180, 181, 90))
     ax.set_yticks(np.arange(-180, 181, 90))
     ax.set_title(title)
     ax.view_init(elev=28, azim=-130)
-    fig.colorbar(surf, ax=ax, shrink=0.6, pad=0.12)
+    ax.set_box_aspect(None, zoom=0.9)   # room for the z label
+    fig.colorbar(surf, ax=ax, shrink=0.6, pad=0.1, label=label + " (kg m²)")
     return _save(fig, path)
 
 

@@ -63,16 +63,28 @@ def test_report_writes_every_figure_and_fills_every_number(tmp_path):
 def test_report_includes_a_sil_run(tmp_path):
     run = tmp_path / "runs" / "lockstep"
     run.mkdir(parents=True)
-    summary = {"scenario": "paper", "n": 6, "duration_s": 12.0,
-               "tracking": {"rms_rad": [1e-4] * 6, "max_rad": [3e-4] * 6},
-               "base": {"attitude_change_deg": 24.3}}
+    summary = {  # the layout of summary.json (DESIGN.md section 8), abridged
+        "scenario": {"goal_rad": [0.3, 0.2, 0.1, 0.6, 0.5, 0.4], "traj_duration_s": 10.0,
+                     "gains": {"kp": 400.0, "kv": 40.0}, "q0_rad": "zero"},
+        "model": "table1", "n": 6, "duration_s": 12.0,
+        "tracking": {"rms_rad": [1e-8] * 6, "max_along_trajectory_rad": [3e-8] * 6,
+                     "final_rad": [1e-15] * 6, "max_after_trajectory_rad": None,
+                     "max_along_trajectory_all_rad": 3e-8, "final_all_rad": 1e-15},
+        "base": {"attitude_change_final_rad": 0.4247, "position_delta_final_m": [0, -0.07, -0.05],
+                 "attitude_vs_core": {"attitude_change_core_rad": 0.4247}},
+        "momentum": {"linear_drift_rel": 1e-14, "angular_drift_rel": 1e-14},
+        "timing": {"compute_us": {"p50": 1.5, "p99": 1.8, "max": 150.0}, "overruns": 0},
+        "faults": {"command_faults_seen": [], "commands_with_flag": {}, "final_mode": "hold"}}
     (run / "summary.json").write_text(json.dumps(summary))
-    _write_png(run / "fig9_tracking.png")
+    _write_png(run / "joints.png")
 
-    out, md = build(tmp_path, "--sil-run", str(run))
-    assert_png(out / "sil_fig9_tracking.png")
-    assert "(sil_fig9_tracking.png)" in md
-    assert "`tracking.max_rad`" in md and "`base.attitude_change_deg`" in md
+    out, md = build(tmp_path, "--sil-run", str(run), "--docs", str(tmp_path / "docs"))
+    assert_png(out / "sil_joints.png")
+    docs = sorted(p.name for p in (tmp_path / "docs").iterdir())
+    assert docs == sorted([report.FIGURES[k] for k in report.DOCS_FIGURES] + ["sil_joints.png"])
+    assert "(sil_joints.png)" in md
+    assert "| base rotation angle, final (deg) | 24.33" in md
+    assert "`tracking.final_all_rad`" in md and "max error along the path 3.00e-08 rad" in md
     assert "The SIL section is not available" not in md
     assert_slots_filled(md)
 
