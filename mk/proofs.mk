@@ -126,3 +126,45 @@ endif
 
 # `make check` runs the proofs too
 check: proofs
+
+# --- single precision: tests/test_float.c ------------------------------------------------
+# The float build of the core and of the model loader (sanitized, like every library a
+# test links), libsbms_float.a. test_float is compiled with -DSBMS_REAL_FLOAT and gets this
+# library first on its link line, so every sbms_* symbol it uses comes from the float
+# build; the double libraries that mk/tests.mk appends then contribute nothing (the test
+# also checks that the library's model layout is the float one).
+FLOAT_TOBJ      := $(TST)/float/obj
+FLOAT_LIB_OBJS  := $(CORE_SRCS:%.c=$(FLOAT_TOBJ)/%.o) $(HOST_LIB_SRCS:%.c=$(FLOAT_TOBJ)/%.o)
+FLOAT_LIB       := $(TST)/float/lib/libsbms_float.a
+
+$(FLOAT_TOBJ)/firmware/src/%.o: firmware/src/%.c
+	$(call compile,$(CORE_CFLAGS) -DSBMS_REAL_FLOAT $(SAN_FLAGS) -g)
+$(FLOAT_TOBJ)/firmware/host/%.o: firmware/host/%.c
+	$(call compile,$(HOST_CFLAGS) -DSBMS_REAL_FLOAT $(SAN_FLAGS) -g)
+
+$(FLOAT_LIB): $(FLOAT_LIB_OBJS)
+	$(archive)
+
+# The double reference: float-ref runs the double core on FLOAT_REF_COUNT random states
+# of each model and writes FLOAT_REF_DATA, which test_float reads (path compiled in).
+# TARGET_RUN runs a program of the build's target (qemu under `make test-cross`).
+TARGET_RUN      ?=
+FLOAT_REF_BIN   := $(TST)/float-ref
+FLOAT_REF_DATA  := $(TST)/float_ref.txt
+FLOAT_REF_COUNT ?= 2000
+FLOAT_REF_SEED  := 20240601
+FLOAT_MODELS    := table1 arm7 skew3 onelink twolink
+
+$(FLOAT_REF_BIN): $(TOBJ)/tests/proofs/float_ref.o $(TEST_HOST_LIB) $(TEST_CORE_LIB)
+	$(call link,$(SAN_FLAGS),$(HOST_LDLIBS))
+
+$(FLOAT_REF_DATA): $(FLOAT_REF_BIN) $(FLOAT_MODELS:%=models/%.json)
+	$(call msg,RUN,$@)
+	$(Q)$(TARGET_RUN) $(FLOAT_REF_BIN) $@ $(FLOAT_REF_COUNT) $(FLOAT_REF_SEED) $(FLOAT_MODELS:%=models/%.json)
+
+$(TOBJ)/tests/test_float.o: HOST_CFLAGS += -DSBMS_REAL_FLOAT -DSBMS_FLOAT_REF_DEFAULT='"$(FLOAT_REF_DATA)"'
+TEST_EXTRA_test_float := $(FLOAT_LIB)
+TEST_RUN_DEPS         += $(FLOAT_REF_DATA)
+TEST_RUN_DEPS_CROSS   += $(FLOAT_REF_DATA)
+
+ALL_OBJS += $(FLOAT_LIB_OBJS) $(TOBJ)/tests/proofs/float_ref.o
