@@ -151,7 +151,8 @@ def section_paper(pa, fig):
     rows_c = [["core (`cstar`)"] + [fixed(v, 6) for v in cs["core"]],
               ["reference, Newton-Euler/Kane"] + [fixed(v, 6) for v in cs["ref"]],
               ["reference, Christoffel symbols of H*_q"] + [fixed(v, 6) for v in cs["christoffel"]],
-              ["reference, base fixed (C(q, q̇) q̇ of H_q)"] + [fixed(v, 6) for v in cs["fixed_base"]]]
+              ["reference, base fixed (C(q, q̇) q̇ of H_q)"]
+              + [fixed(v, 6) for v in cs["fixed_base"]]]
     return f"""## 1. The paper's analyses, evaluated with the C core
 
 All values in this section come from the firmware core through `sbms-eval` on
@@ -202,8 +203,8 @@ The core's radii equal the reference's to {sci(f5['rel_err_radii'])} (largest re
 difference). `sbms-eval` outputs the radii only, so the drawing uses the core's radii along
 the principal axes of the reference model (its left singular vectors of J* (H*_q)^-1).
 No variant of ours reproduces the paper's radii: the paper's ellipsoid is much more
-elongated (ratio {num(paper_r[2] / paper_r[0], 3)}) than ours ({num(f5['radii'][2] / f5['radii'][0], 3)}
-with J*, {num(f5['radii_fixed'][2] / f5['radii_fixed'][0], 3)} with the literal eq. 7). With the
+elongated (ratio {num(paper_r[2] / paper_r[0], 3)}) than ours
+({num(f5['radii'][2] / f5['radii'][0], 3)} with J*, {num(f5['radii_fixed'][2] / f5['radii_fixed'][0], 3)} with the literal eq. 7). With the
 joint axes unknown this cannot be settled; the paper also does not say whether its J in
 eq. (7) is the fixed-base Jacobian (as written) or the generalized Jacobian J*.
 
@@ -268,6 +269,9 @@ affected is joint {lo + 1} (median ratio {fixed(hv['ratio_median'][lo], 3)}), le
 
 ![Ellipsoids]({fig['ellipsoids']})
 
+Left: free-floating (J*) and fixed base at their own scale; right: with the literal eq. (7)
+added. Axes from the reference model (its left singular vectors), radii as in the table.
+
 At q = [0 π/2 0 0 π/2 0] (m/s², ascending):
 
 {table(["ellipsoid", "radii (m/s²)", "volume ∝ product"], [
@@ -306,7 +310,8 @@ trapezoid rule.
         ["rotation axis (base frame at t = 0)", vec(ax, fmt=fixed, decimals=3)],
         ["largest rotation angle along the way", f"{fixed(br['max_angle_deg'], 3)} deg"],
         ["peak base angular rate", f"{num(br['peak_rate_deg_s'])} deg/s"],
-        ["base CoM displacement (inertial)", f"{vec(1e3 * br['final_pos'], fmt=fixed, decimals=2)} mm, "
+        ["base CoM displacement (inertial)",
+         f"{vec(1e3 * br['final_pos'], fmt=fixed, decimals=2)} mm, "
          f"|Δr| = {fixed(1e3 * br['final_pos_norm'], 2)} mm"],
         ["integration error (vs half the samples)", f"{sci(br['integration_err_deg'])} deg"],
         ["core vs reference base twist (mid path)", sci(br['twist_rel_err_mid'])]])}
@@ -406,7 +411,8 @@ def section_model(model, readme, geo_q0, geo_goal, fig):
 CoM → joint 1) have the table's lengths, 0.5 m, along each link's slender axis (its small
 principal moment). Body frames at the CoM, parallel to the base frame at q = 0.
 
-{table(["body", "mass (kg)", "a_i (m)", "b_i (m)", "Ixx", "Iyy", "Izz (kg m²)", "joint axis k_i"], rows)}
+{table(["body", "mass (kg)", "a_i (m)", "b_i (m)", "Ixx", "Iyy", "Izz (kg m²)",
+        "joint axis k_i"], rows)}
 
 The joint axes are not in the paper (its Fig. 6 is missing from the text). The choice, from
 `models/README.md`:
@@ -501,8 +507,8 @@ def build(args):
     plots.diag_ratios(hv["ratios"], hv["ratio_q0"], out / fig["diag"])
     plots.ellipsoids_compared([
         ("J* (H*)⁻¹ free-floating", f5["radii"], f5["axes_ref"]),
-        ("J (H*)⁻¹ literal eq. 7", f5["radii_fixed"], f5["axes_fixed_ref"]),
-        ("J (H_q)⁻¹ base fixed", f5["radii_fixed_base_ref"], f5["axes_fixed_base_ref"])],
+        ("J (H_q)⁻¹ base fixed", f5["radii_fixed_base_ref"], f5["axes_fixed_base_ref"]),
+        ("J (H*)⁻¹ literal eq. 7", f5["radii_fixed"], f5["axes_fixed_ref"])],
         out / fig["ellipsoids"])
     br = core.base_rotation(args.eval, table1_path, table1, args.path_points)
     plots.base_rotation(br["t"], br["angles_deg"], br["twist"], br["pos"], out / fig["base"])

@@ -101,24 +101,27 @@ def fig5(radii, axes, path, paper=None):
     return _save(fig, path)
 
 
-def ellipsoids_compared(sets, path):
-    """Several ellipsoids (label, radii, axes) drawn together at one configuration."""
-    fig = plt.figure(figsize=(6.8, 5.4))
-    ax = fig.add_subplot(projection="3d")
-    pts = []
-    for k, (label, radii, axes) in enumerate(sets):
-        X, Y, Z = _ellipsoid_mesh(radii, axes, np.zeros(3), k=32)
-        ax.plot_wireframe(X, Y, Z, color=f"C{k}", linewidth=0.4, alpha=0.7,
-                          label=f"{label}: " + ", ".join(f"{r:.3f}" for r in radii))
-        pts.append(np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1))
-    _equal_box(ax, np.vstack(pts))
-    ax.set_xlabel("ẍ (m/s²)")
-    ax.set_ylabel("ÿ (m/s²)")
-    ax.set_zlabel("z̈ (m/s²)")
-    ax.set_title("Translational ellipsoids at q = [0 π/2 0 0 π/2 0] (radii in m/s²)",
+def ellipsoids_compared(sets, path, zoom_first=2):
+    """Several ellipsoids (label, radii, axes) at one configuration: on the left the first
+    `zoom_first` of them at their own scale, on the right all of them."""
+    fig = plt.figure(figsize=(10.0, 5.0))
+    for panel, subset in enumerate((sets[:zoom_first], sets)):
+        ax = fig.add_subplot(1, 2, panel + 1, projection="3d")
+        pts = []
+        for k, (label, radii, axes) in enumerate(subset):
+            X, Y, Z = _ellipsoid_mesh(radii, axes, np.zeros(3), k=32)
+            ax.plot_wireframe(X, Y, Z, color=f"C{k}", linewidth=0.5, alpha=0.8,
+                              label=f"{label}: " + ", ".join(f"{r:.3f}" for r in radii))
+            pts.append(np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1))
+        _equal_box(ax, np.vstack(pts))
+        ax.set_xlabel("ẍ (m/s²)")
+        ax.set_ylabel("ÿ (m/s²)")
+        ax.set_zlabel("z̈ (m/s²)")
+        ax.legend(loc="upper left", fontsize=7)
+        ax.view_init(elev=22, azim=-60)
+        ax.set_box_aspect(None, zoom=0.9)
+    fig.suptitle("Translational ellipsoids at q = [0 π/2 0 0 π/2 0] (radii in m/s²)",
                  fontsize=10)
-    ax.legend(loc="upper left", fontsize=7)
-    ax.view_init(elev=22, azim=-60)
     return _save(fig, path)
 
 
@@ -142,7 +145,8 @@ def base_rotation(t, angles_deg, twist, pos, path):
     fig, axs = plt.subplots(3, 1, figsize=(6.4, 6.4), sharex=True)
     axs[0].plot(t, angles_deg, color="C0")
     axs[0].set_ylabel("rotation (deg)")
-    axs[0].set_title("Base motion caused by the joint motion q = 0 → q_d (quintic, core twist)")
+    axs[0].set_title("Base motion caused by the joint motion q = 0 → q_d (core twist)",
+                     fontsize=10)
     for k, name in enumerate("xyz"):
         axs[1].plot(t, np.degrees(twist[:, 3 + k]), label=f"ω0{name}")
         axs[2].plot(t, 1e3 * pos[:, k], label=f"r0{name}")

@@ -192,6 +192,9 @@ def key_rows(summary, ours, fmt_num):
     return rows
 
 
+NO_KEYS = "(none of the expected keys are in summary.json)"
+
+
 def section(sil, fmt_num, fmt_table, ours=None):
     """Section 4 of the report (markdown). ours: the report's own base-motion prediction
     (angle_deg, rotvec, pos_mm) from the core along the desired path, to compare with."""
@@ -220,7 +223,7 @@ integrating the full floating-base dynamics (DESIGN.md section 8). Scenario: {sc
 Headline numbers (from its `summary.json`; the last column is this report's own prediction
 of section 2, integrated from the core's zero-momentum twist along the desired path):
 
-{fmt_table(["quantity", "SIL run", "section 2"], keys) if keys else "(none of the expected keys are in summary.json)"}
+{fmt_table(["quantity", "SIL run", "section 2"], keys) if keys else NO_KEYS}
 
 All of `summary.json`:
 

@@ -33,7 +33,8 @@ def assert_slots_filled(md):
     for bad in (r"\b[Nn]a[Nn]\b", r"\b[Ii]nf\b", r"\bNone\b", r"\{", r"\}", r"TODO", r"XXX",
                 r"\?\?\?", r"\[\s*\]", r"\|[ \t]*\|"):
         hit = re.search(bad, md)
-        assert hit is None, f"report.md holds {hit.group(0)!r}: ...{md[hit.start() - 80:hit.end() + 40]}..."
+        where = md[hit.start() - 80:hit.end() + 40] if hit else ""
+        assert hit is None, f"report.md holds {hit.group(0)!r}: ...{where}..."
 
 
 @needs_eval
