@@ -5,6 +5,7 @@
 #   $(SBMS_CONTROLLER)  bin/sbms-controller   the controller node (controller_node.c)
 #   $(SBMS_SIL)         bin/sbms-sil          plant + controller in one process (sil_inproc.c)
 #   $(SBMS_PINGPONG)    bin/sbms-lcm-pingpong bare LCM round trips of the SIL message sizes
+#   $(SBMS_LCM_LOG)     bin/sbms-lcm-log      an lcm-logger that does not drop at lockstep rates
 #
 #   make sil [SIL_NAME=..] [SIL_MODE=lockstep|realtime|inproc] [SIL_DURATION=12]
 #            [SIL_WN=20 | SIL_GAINS=kp,kv] [SIL_MODEL=..] [SIL_PLANT_MODEL=..]
@@ -14,7 +15,7 @@
 # Needs lcm_types/lcm.mk and sim/sim.mk included before it.
 
 APP_PROG_SRCS := firmware/app/controller_node.c firmware/app/sil_inproc.c \
-                 firmware/app/lcm_pingpong.c
+                 firmware/app/lcm_pingpong.c firmware/app/lcm_log.c
 APP_LIB_SRCS  := $(filter-out $(APP_PROG_SRCS),$(sort $(wildcard firmware/app/*.c)))
 APP_LIB_OBJS  := $(APP_LIB_SRCS:%.c=$(OBJ)/%.o)
 APP_LIB       := $(LIB)/libsbms_app.a
@@ -25,6 +26,7 @@ TEST_APP_LIB      := $(TLIB)/libsbms_app.a
 SBMS_CONTROLLER := $(BIN)/sbms-controller
 SBMS_SIL        := $(BIN)/sbms-sil
 SBMS_PINGPONG   := $(BIN)/sbms-lcm-pingpong
+SBMS_LCM_LOG    := $(BIN)/sbms-lcm-log
 
 # host C with the core's warning list (no -Wconversion: LCM's int/double fields), POSIX
 # for the clocks, and the generated LCM headers
@@ -59,7 +61,10 @@ $(TOBJ)/tests/test_controller.o $(TOBJ)/tests/test_ctrl.o: $(LCM_C_HDRS)
 TEST_EXTRA_test_controller := $(TEST_APP_LIB)
 TEST_EXTRA_test_ctrl       := $(TEST_SIM_LIB)
 
-APP_BINS := $(SBMS_CONTROLLER) $(SBMS_SIL) $(SBMS_PINGPONG)
+$(SBMS_LCM_LOG): $(OBJ)/firmware/app/lcm_log.o
+	$(call link,,$(LCM_LIBS))
+
+APP_BINS := $(SBMS_CONTROLLER) $(SBMS_SIL) $(SBMS_PINGPONG) $(SBMS_LCM_LOG)
 ALL_TARGETS += $(APP_LIB) $(APP_BINS)
 ALL_OBJS    += $(APP_LIB_OBJS) $(TEST_APP_LIB_OBJS) $(APP_PROG_SRCS:%.c=$(OBJ)/%.o)
 

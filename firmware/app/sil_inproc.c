@@ -348,9 +348,23 @@ int main(int argc, char **argv)
     pcfg.dt_s = 1.0 / (rate_hz * substeps);
     pcfg.duration_s = duration;
     pcfg.integrator = integrator;
+    /* initial state as sbms-plant makes it: q0 at rest, the base twist of zero momentum */
     sbms_plant_state_rest(&x0);
     for (j = 0; j < nq0; ++j) {
         x0.q[j] = q0[j];
+    }
+    {
+        static sbms_plant_t probe;  /* only for its parameters */
+        double tw0[6];
+        if (sbms_plant_init(&probe, &plant_model, NULL) != SBMS_OK
+            || sbms_plant_zero_momentum_twist(&probe.params, x0.q, x0.qd, tw0) != SBMS_OK) {
+            fprintf(stderr, "sbms-sil: %s: the plant cannot use this model\n", plant_path);
+            return 2;
+        }
+        for (j = 0; j < 3; ++j) {
+            x0.v_b[j] = tw0[j];
+            x0.w_b[j] = tw0[3 + j];
+        }
     }
 
     memset(&lg, 0, sizeof lg);

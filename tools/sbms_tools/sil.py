@@ -3,16 +3,20 @@ separate processes over LCM inside a private network namespace, then summary and
 
     python -m sbms_tools.sil --name paper [--mode lockstep|realtime|inproc] [--duration 12]
         [--traj-duration 10] [--rate 1000] [--wn 20 | --gains KP,KV] [--model M]
-        [--plant-model M] [--goal a,b,..] [--substeps 1] [--sched-fifo] [--no-pingpong]
-        [--no-plots] [--runs-dir runs] [--bin-dir build/host/bin] [--gen-py build/host/gen/py]
+        [--plant-model M] [--goal a,b,..] [--substeps 1] [--sched-fifo] [--zero-momentum]
+        [--logger sbms-lcm-log|lcm-logger] [--no-pingpong] [--no-plots] [--runs-dir runs]
+        [--bin-dir build/host/bin] [--gen-py build/host/gen/py]
 
 What it does (lockstep and realtime):
   1. re-runs itself under `unshare --net` (as root; otherwise with --map-root-user); inside,
      `ip link set lo up` and `ip route add 224.0.0.0/4 dev lo`, so multicast stays on this
      namespace's loopback and nothing leaves the machine; the LCM URL is
      udpm://239.255.76.67:<random port>?ttl=0 and the channel prefix is unique per run;
-  2. starts lcm-logger (only this run's channels) and waits until it writes, starts
-     sbms-controller and waits for its "ready" line, then starts sbms-plant;
+  2. starts the logger (only this run's channels) and waits until it is ready, starts
+     sbms-controller and waits for its "ready" line, then starts sbms-plant. The logger is
+     sbms-lcm-log by default: the stock lcm-logger (LCM 1.3, --logger lcm-logger) keeps
+     LCM's default 30-message subscription queue and drops messages from the log whenever
+     it falls a few milliseconds behind a lockstep run; both write the same event-log format;
   3. waits for the plant (it stops at the duration), then the controller (it exits on the
      plant's final state), then stops the logger with SIGTERM; a process that does not
      stop in time gets SIGTERM, then SIGKILL, and is reported;
@@ -45,6 +49,9 @@ PAPER_GOAL = "0.3,0.2,0.1,0.6,0.5,0.4"
 """q_d of the paper's Section III (rad); the motion starts at q0 = 0."""
 
 MCAST_GROUP = "239.255.76.67"
+
+RECV_BUF_BYTES = 4 * 1024 * 1024
+"""Socket receive buffer asked for in the LCM URL (the kernel caps it at net.core.rmem_max)."""
 
 EXIT_NO_NAMESPACE = 3
 
@@ -182,6 +189,24 @@ def plant_argv(a, bindir, url, prefix):
     return argv
 
 
+def logger_argv(a, bindir, url, prefix, log_path):
+    """The logger process: sbms-lcm-log (default) or the stock lcm-logger."""
+    if a.logger == "lcm-logger":
+        return logger_priority() + ["lcm-logger", f"--lcm-url={url}", f"--channel={prefix}.*",
+                                    "--flush-interval=20", "-f", "-q", log_path]
+    return [bindir / "sbms-lcm-log", "--lcm-url", url, "--channel", f"{prefix}.*", log_path]
+
+
+def logger_priority():
+    """A higher CPU priority for lcm-logger where permitted (root): its LCM subscription
+    queue is short, so a logger that waits for the CPU while plant and controller exchange
+    tens of thousands of messages a second drops messages from the log."""
+    nice = shutil.which("nice")
+    if nice and os.geteuid() == 0:
+        return [nice, "-n", "-10"]
+    return []
+
+
 def wait_logger_ready(url, prefix, log_path, timeout_s=10.0):
     """Publishes probe messages until lcm-logger has written something to its file."""
     import lcm
@@ -206,11 +231,13 @@ def run_inside(a):
     started = []
     ok = True
     try:
-        logger = Proc("logger", ["lcm-logger", f"--lcm-url={url}", f"--channel={prefix}.*",
-                                 "--flush-interval=20", "-f", "-q", log_path])
+        logger = Proc("logger", logger_argv(a, bindir, url, prefix, log_path))
         started.append(logger)
-        if not wait_logger_ready(url, prefix, log_path):
-            raise RuntimeError("lcm-logger did not start writing")
+        if a.logger == "lcm-logger":
+            if not wait_logger_ready(url, prefix, log_path):
+                raise RuntimeError("lcm-logger did not start writing")
+        elif not logger.ready.wait(10.0):
+            raise RuntimeError("sbms-lcm-log did not report ready: " + " | ".join(logger.stderr[-3:]))
         ctl = Proc("controller", controller_argv(a, bindir, url, prefix))
         started.append(ctl)
         if not ctl.ready.wait(10.0):
@@ -324,6 +351,8 @@ def parse_args(argv):
     ap.add_argument("--goal", default=PAPER_GOAL)
     ap.add_argument("--zero-momentum", action="store_true", help="controller assumes zero momentum")
     ap.add_argument("--sched-fifo", action="store_true", help="controller tries SCHED_FIFO")
+    ap.add_argument("--logger", choices=("sbms-lcm-log", "lcm-logger"), default="sbms-lcm-log",
+                    help="the logger process (lcm-logger drops messages at lockstep rates)")
     ap.add_argument("--no-pingpong", dest="pingpong", action="store_false")
     ap.add_argument("--no-plots", dest="plots", action="store_false")
     ap.add_argument("--runs-dir", default=str(REPO_DIR / "runs"))
@@ -361,6 +390,8 @@ def run(argv=None):
 
     if a.mode == "inproc":
         procs = run_inproc(a, run_dir)
+        with open(run_dir / "processes.json", "w") as f:
+            json.dump(procs, f, indent=2, default=str)
     else:
         try:
             prefix_cmd = unshare_prefix()
@@ -369,7 +400,9 @@ def run(argv=None):
             return EXIT_NO_NAMESPACE, run_dir, None
         port = random.SystemRandom().randint(20000, 60999)
         prefix = f"SIL{os.getpid()}_{random.SystemRandom().randrange(16 ** 6):06x}_"
-        url = f"udpm://{MCAST_GROUP}:{port}?ttl=0"
+        # ttl=0: never beyond this host; a 4 MB receive buffer so that a logger that loses
+        # the CPU for a while (lockstep runs at tens of kHz) does not drop messages
+        url = f"udpm://{MCAST_GROUP}:{port}?ttl=0&recv_buf_size={RECV_BUF_BYTES}"
         inner = [sys.executable, "-m", "sbms_tools.sil", "--inside", "--url", url, "--prefix", prefix,
                  "--run-dir", str(run_dir)] + [x for x in (argv if argv is not None else sys.argv[1:])]
         env = dict(os.environ)

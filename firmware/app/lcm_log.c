@@ -1,0 +1,157 @@
+/**
+ * @file lcm_log.c
+ * @brief sbms-lcm-log: records LCM traffic into an LCM event log, like lcm-logger, but
+ *        without dropping messages when it falls behind for a while.
+ *
+ *   sbms-lcm-log [--lcm-url URL] [--channel REGEX] [--queue N] FILE
+ *
+ * Why not lcm-logger: a lockstep SIL exchanges tens of thousands of messages a second,
+ * and lcm-logger (LCM 1.3) keeps LCM's default subscription queue of 30 messages, so a few
+ * milliseconds without the CPU make it drop messages from the log. Here the subscription
+ * queue holds --queue messages (default 1 000 000), events are written in the handler
+ * with the LCM event-log API (lcm_eventlog_write_event, buffered stdio), one thread.
+ * Timestamps are the receive times LCM reports (us since the epoch), as lcm-logger's.
+ *
+ * Stops on SIGINT/SIGTERM after handling what is already queued, flushes, prints one JSON
+ * line (events, bytes) on stdout; exit status 0, 1 on an LCM or write failure, 2 for bad
+ * arguments.
+ */
+#include <errno.h>
+#include <poll.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <lcm/eventlog.h>
+#include <lcm/lcm.h>
+
+static volatile sig_atomic_t g_stop = 0;
+
+static void on_signal(int sig)
+{
+    (void)sig;
+    g_stop = 1;
+}
+
+typedef struct {
+    lcm_eventlog_t *log;
+    long long events;
+    long long bytes;
+    long long errors;
+} logger_t;
+
+static void on_message(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    logger_t *lg = (logger_t *)user;
+    lcm_eventlog_event_t ev;
+    memset(&ev, 0, sizeof ev);
+    ev.timestamp = rbuf->recv_utime;
+    ev.channellen = (int32_t)strlen(channel);
+    ev.datalen = (int32_t)rbuf->data_size;
+    ev.channel = (char *)(uintptr_t)channel;   /* the API takes non-const pointers; it only reads */
+    ev.data = rbuf->data;
+    if (lcm_eventlog_write_event(lg->log, &ev) != 0) {
+        lg->errors++;
+        return;
+    }
+    lg->events++;
+    lg->bytes += ev.datalen;
+}
+
+int main(int argc, char **argv)
+{
+    static logger_t lg;
+    struct sigaction sa;
+    const char *url = NULL, *regex = ".*", *path = NULL;
+    long queue = 1000000;
+    lcm_subscription_t *sub;
+    lcm_t *lcm;
+    int i, fd, status = 0;
+
+    for (i = 1; i < argc; ++i) {
+        const char *a = argv[i];
+        const char *v = (i + 1 < argc) ? argv[i + 1] : NULL;
+        if (strcmp(a, "--lcm-url") == 0 && v != NULL) {
+            url = v;
+            ++i;
+        } else if (strcmp(a, "--channel") == 0 && v != NULL) {
+            regex = v;
+            ++i;
+        } else if (strcmp(a, "--queue") == 0 && v != NULL) {
+            char *end;
+            queue = strtol(v, &end, 10);
+            if (*end != '\0' || queue < 1) {
+                fprintf(stderr, "sbms-lcm-log: bad --queue '%s'\n", v);
+                return 2;
+            }
+            ++i;
+        } else if (a[0] != '-' && path == NULL) {
+            path = a;
+        } else {
+            fprintf(stderr, "usage: sbms-lcm-log [--lcm-url URL] [--channel REGEX] [--queue N] FILE\n");
+            return 2;
+        }
+    }
+    if (path == NULL) {
+        fprintf(stderr, "usage: sbms-lcm-log [--lcm-url URL] [--channel REGEX] [--queue N] FILE\n");
+        return 2;
+    }
+
+    lg.log = lcm_eventlog_create(path, "w");
+    if (lg.log == NULL) {
+        fprintf(stderr, "sbms-lcm-log: cannot write %s: %s\n", path, strerror(errno));
+        return 1;
+    }
+    lcm = lcm_create(url);
+    if (lcm == NULL) {
+        fprintf(stderr, "sbms-lcm-log: cannot create LCM\n");
+        lcm_eventlog_destroy(lg.log);
+        return 1;
+    }
+    sub = lcm_subscribe(lcm, regex, on_message, &lg);
+    if (sub == NULL || lcm_subscription_set_queue_capacity(sub, (int)queue) != 0) {
+        fprintf(stderr, "sbms-lcm-log: cannot subscribe to '%s'\n", regex);
+        lcm_destroy(lcm);
+        lcm_eventlog_destroy(lg.log);
+        return 1;
+    }
+
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+    fprintf(stderr, "sbms-lcm-log: ready (%s)\n", path);
+
+    fd = lcm_get_fileno(lcm);
+    for (;;) {
+        struct pollfd pfd;
+        int r;
+        pfd.fd = fd;
+        pfd.events = POLLIN;
+        pfd.revents = 0;
+        /* after a stop request: drain what is queued, then leave */
+        r = poll(&pfd, 1, g_stop ? 0 : 100);
+        if (r < 0 && errno != EINTR) {
+            status = 1;
+            break;
+        }
+        if (r > 0 && (pfd.revents & POLLIN)) {
+            if (lcm_handle(lcm) != 0) {
+                status = 1;
+                break;
+            }
+            continue;
+        }
+        if (g_stop) {
+            break;
+        }
+        fflush(lg.log->f);       /* idle: make what we have visible */
+    }
+    printf("{\"events\":%lld,\"bytes\":%lld,\"write_errors\":%lld}\n", lg.events, lg.bytes, lg.errors);
+    lcm_unsubscribe(lcm, sub);
+    lcm_destroy(lcm);
+    lcm_eventlog_destroy(lg.log);
+    return (status != 0 || lg.errors != 0) ? 1 : 0;
+}
