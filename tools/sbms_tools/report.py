@@ -312,7 +312,7 @@ trapezoid rule.
         ["peak base angular rate", f"{num(br['peak_rate_deg_s'])} deg/s"],
         ["base CoM displacement (inertial)",
          f"{vec(1e3 * br['final_pos'], fmt=fixed, decimals=2)} mm, "
-         f"|Δr| = {fixed(1e3 * br['final_pos_norm'], 2)} mm"],
+         f"‖Δr‖ = {fixed(1e3 * br['final_pos_norm'], 2)} mm"],
         ["integration error (vs half the samples)", f"{sci(br['integration_err_deg'])} deg"],
         ["core vs reference base twist (mid path)", sci(br['twist_rel_err_mid'])]])}
 

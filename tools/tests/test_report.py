@@ -37,6 +37,17 @@ def assert_slots_filled(md):
         assert hit is None, f"report.md holds {hit.group(0)!r}: ...{where}..."
 
 
+def assert_tables_well_formed(md):
+    """Every row of every markdown table has as many cells as its header."""
+    lines = md.splitlines()
+    for i, line in enumerate(lines):
+        if line.startswith("|") and (i == 0 or not lines[i - 1].startswith("|")):
+            j = i
+            while j < len(lines) and lines[j].startswith("|"):
+                assert lines[j].count("|") == line.count("|"), f"ragged row: {lines[j]}"
+                j += 1
+
+
 @needs_eval
 def test_report_writes_every_figure_and_fills_every_number(tmp_path):
     empty_runs = tmp_path / "runs"
@@ -48,6 +59,7 @@ def test_report_writes_every_figure_and_fills_every_number(tmp_path):
     linked = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
     assert sorted(set(linked)) == sorted(report.FIGURES.values())
     assert_slots_filled(md)
+    assert_tables_well_formed(md)
     for section in ("## 1.", "## 2.", "## 3.", "## 4.", "## 5."):
         assert section in md
     assert "The SIL section is not available" in md
@@ -88,6 +100,7 @@ def test_report_includes_a_sil_run(tmp_path):
     assert "`tracking.final_all_rad`" in md and "max error along the path 3.00e-08 rad" in md
     assert "The SIL section is not available" not in md
     assert_slots_filled(md)
+    assert_tables_well_formed(md)
 
 
 def _write_png(path):
