@@ -12,6 +12,9 @@
 #   proof-cppcheck  cppcheck clean on firmware/src, double and float
 #   proof-sanitize  the core's CMocka programs are built with ASan and UBSan, UB fatal
 #
+# Also here (end of file): the float build of the core and tests/test_float.c, which
+# mk/tests.mk runs with the other CMocka programs.
+#
 # Objects go to $(PROOF_DIR)/<compiler>-<precision>/, reports to $(PROOF_DIR)/*.txt.
 # Needs mk/config.mk, mk/core.mk and mk/tests.mk included before it.
 
@@ -40,8 +43,8 @@ PROOF_DEF_float  := -DSBMS_REAL_FLOAT
 # frame instead, so every frame of a correct core is "static" and anything else, alloca or
 # a VLA, fails proof-stack), and leaf functions use the 128-byte red zone below the stack
 # pointer, which the frame size leaves out (-mno-red-zone counts it in).
-PROOF_X86 := $(filter x86_64% i%86%,$(shell $(PROOF_GCC) -dumpmachine))
-PROOF_EXTRA_gcc   := -fcallgraph-info=su -fstack-usage \
+PROOF_X86 = $(filter x86_64% i%86%,$(shell $(PROOF_GCC) -dumpmachine))
+PROOF_EXTRA_gcc    = -fcallgraph-info=su -fstack-usage \
                      $(if $(PROOF_X86),-maccumulate-outgoing-args -mno-red-zone)
 PROOF_EXTRA_clang :=
 
