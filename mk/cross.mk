@@ -115,3 +115,9 @@ endif
 
 # run in the inner make: whatever the test programs read at run time
 test-cross-inner: $(TEST_RUN_DEPS_CROSS)
+
+# `make test` (through check) covers the aarch64 suite wherever the cross toolchain and
+# qemu are installed, as `make deps` does
+ifneq ($(and $(shell command -v $(AARCH64_CROSS)gcc 2>/dev/null),$(shell command -v $(QEMU_AARCH64) 2>/dev/null)),)
+check: test-cross
+endif

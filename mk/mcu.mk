@@ -72,3 +72,9 @@ mcu-inner: $(CORE_LIB) $(MCU_ELF)
 	    --label '$(MCU_ELF)' $(MCU_ELF)
 
 ALL_OBJS += $(MCU_LINK_OBJS)
+
+# `make test` (through check) builds and checks the MCU libraries wherever the bare-metal
+# toolchain is installed, as `make deps` does
+ifneq ($(shell command -v $(MCU_CROSS_COMPILE)gcc 2>/dev/null),)
+check: mcu
+endif
