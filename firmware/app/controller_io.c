@@ -284,12 +284,22 @@ int sbms_ctlio_cycle(sbms_ctlio_t *io, int64_t now_us, unsigned extra_faults, do
     return 0;
 }
 
+/* wall time of the first and latest state message (for the exchange rate) */
+static void note_arrival(sbms_ctlio_t *io, int64_t mono_us)
+{
+    if (io->first_rx_mono_us == 0) {
+        io->first_rx_mono_us = mono_us;
+    }
+    io->last_rx_mono_us = mono_us;
+}
+
 /* subscription handlers: decode into the io's own buffers (no allocation) */
 static void on_state_store(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 {
     sbms_ctlio_t *io = (sbms_ctlio_t *)user;
     const int64_t rx = sbms_ctlio_mono_us();
     (void)channel;
+    note_arrival(io, rx);
     if (sbms_state_t_decode(rbuf->data, 0, (int)rbuf->data_size, &io->state_rx) < 0) {
         io->states_undecodable++;
         return;
@@ -302,6 +312,7 @@ static void on_state_answer(const lcm_recv_buf_t *rbuf, const char *channel, voi
 {
     sbms_ctlio_t *io = (sbms_ctlio_t *)user;
     (void)channel;
+    note_arrival(io, sbms_ctlio_mono_us());
     if (sbms_state_t_decode(rbuf->data, 0, (int)rbuf->data_size, &io->state_rx) < 0) {
         io->states_undecodable++;
         return;
@@ -374,7 +385,7 @@ int sbms_ctlio_summary_json(const sbms_ctlio_t *io, const char *extra, char *buf
         "\"cycles_skipped\":%lld,\"states_received\":%lld,\"states_undecodable\":%lld,"
         "\"states_superseded\":%lld,\"states_lost\":%lld,"
         "\"goals_received\":%lld,\"commands_sent\":%lld,\"telemetry_sent\":%lld,"
-        "\"publish_errors\":%lld,\"final_mode\":\"%s\",\"faults_seen\":%u,"
+        "\"publish_errors\":%lld,\"state_span_s\":%.6f,\"final_mode\":\"%s\",\"faults_seen\":%u,"
         "\"command_hash\":\"%016llx\",\"controller\":{\"states_fresh\":%lld,\"states_stale\":%lld,"
         "\"states_out_of_order\":%lld,\"states_invalid\":%lld,\"goals_accepted\":%lld,"
         "\"goals_rejected\":%lld,\"fault_entries\":%lld,\"recoveries\":%lld,"
@@ -385,7 +396,7 @@ int sbms_ctlio_summary_json(const sbms_ctlio_t *io, const char *extra, char *buf
         (long long)io->states_undecodable, (long long)io->states_superseded,
         (long long)io->states_lost, (long long)io->goals_received,
         (long long)io->commands_sent, (long long)io->telemetry_sent, (long long)io->publish_errors,
-        sbms_controller_mode_str(io->ctl->mode), io->faults_seen,
+        (double)(io->last_rx_mono_us - io->first_rx_mono_us) * 1e-6, sbms_controller_mode_str(io->ctl->mode), io->faults_seen,
         (unsigned long long)io->cmd_hash, (long long)c->states_fresh, (long long)c->states_stale,
         (long long)c->states_out_of_order, (long long)c->states_invalid,
         (long long)c->goals_accepted, (long long)c->goals_rejected, (long long)c->fault_entries,

@@ -87,6 +87,8 @@ typedef struct {
     int have_state;                      /**< 1 once a state was decoded */
     int64_t state_rx_utime;              /**< when the latest state arrived (us, caller's clock) */
     int plant_done;                      /**< 1 once a state with the plant's FINAL flag arrived */
+    int64_t first_rx_mono_us;            /**< CLOCK_MONOTONIC time the first state arrived (us; 0: none) */
+    int64_t last_rx_mono_us;             /**< ... and the latest one (exchange rate = states / span) */
 
     /* outputs of the last cycle */
     sbms_controller_output_t out;        /**< the controller's output */

@@ -12,7 +12,7 @@
  * with the LCM event-log API (lcm_eventlog_write_event, buffered stdio), one thread.
  * Timestamps are the receive times LCM reports (us since the epoch), as lcm-logger's.
  *
- * Stops on SIGINT/SIGTERM after handling what is already queued, flushes, prints one JSON
+ * Stops on SIGINT/SIGTERM once 200 ms pass without a message, flushes, prints one JSON
  * line (events, bytes) on stdout; exit status 0, 1 on an LCM or write failure, 2 for bad
  * arguments.
  */
@@ -131,8 +131,9 @@ int main(int argc, char **argv)
         pfd.fd = fd;
         pfd.events = POLLIN;
         pfd.revents = 0;
-        /* after a stop request: drain what is queued, then leave */
-        r = poll(&pfd, 1, g_stop ? 0 : 100);
+        /* after a stop request: keep draining until 200 ms pass without a message (LCM's
+         * receive thread may still be working through the socket buffer), then leave */
+        r = poll(&pfd, 1, g_stop ? 200 : 100);
         if (r < 0 && errno != EINTR) {
             status = 1;
             break;

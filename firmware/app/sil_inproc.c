@@ -21,9 +21,10 @@
  *
  * With --log every message (state, command, telemetry, in order) goes into an LCM event
  * log, channel names as on the wire (with the prefix), so the tools read it like the log
- * of a multi-process run. Prints one JSON line: wall time, simulated time, the real-time
- * factor, then the plant's and the controller's summaries. Exit status 0 on success, 2 for
- * bad arguments or models, 1 for a failure.
+ * of a multi-process run. Prints one JSON line: wall and CPU time, simulated time, the
+ * real-time factors (simulated / wall time, and simulated / CPU time, which does not
+ * depend on what else the machine runs), then the plant's and the controller's summaries.
+ * Exit status 0 on success, 2 for bad arguments or models, 1 for a failure.
  */
 #include <errno.h>
 #include <math.h>
@@ -97,6 +98,13 @@ static double wall_s(void)
 {
     struct timespec t;
     clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + (double)t.tv_nsec * 1e-9;
+}
+
+static double cpu_s(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
     return (double)t.tv_sec + (double)t.tv_nsec * 1e-9;
 }
 
@@ -206,7 +214,7 @@ int main(int argc, char **argv)
     const char *transport = "direct";
     double duration = 12.0, rate_hz = 1000.0, substeps = 1.0, wn = 20.0, tau_default = 100.0;
     double traj_duration = 10.0, kp[SBMS_MAX_DOF], kv[SBMS_MAX_DOF], goal_q[SBMS_MAX_DOF];
-    double q0[SBMS_MAX_DOF], t0, t1, sim_s;
+    double q0[SBMS_MAX_DOF], t0, t1, c0, c1, sim_s;
     int nkp = 0, nkv = 0, ngoal = 0, nq0 = 0, zero_momentum = 0, i, j, status = 0;
     sbms_plant_integrator_t integrator = SBMS_PLANT_RK4;
     lcm_t *lcm = NULL;
@@ -392,6 +400,7 @@ int main(int argc, char **argv)
     }
 
     t0 = wall_s();
+    c0 = cpu_s();
     if (lcm == NULL) {
         status = run_direct(&node, &io, &lg) == 0 ? 0 : 1;
     } else {
@@ -411,15 +420,18 @@ int main(int argc, char **argv)
         }
     }
     t1 = wall_s();
+    c1 = cpu_s();
     sim_s = sbms_plant_time_s(&node.plant);
 
     (void)sbms_plant_node_summary_json(&node, status == 0 ? "duration" : "error", plant_json, sizeof plant_json);
     snprintf(extra, sizeof extra, "\"node\":\"sbms-controller\",\"mode\":\"inproc\",\"rate_hz\":%.17g,\"n\":%d",
              rate_hz, model.n);
     (void)sbms_ctlio_summary_json(&io, extra, ctl_json, sizeof ctl_json);
-    printf("{\"runner\":\"sbms-sil\",\"transport\":\"%s\",\"wall_s\":%.6f,\"sim_s\":%.6f,"
-           "\"realtime_factor\":%.2f,\"log_events\":%lld,\"log_errors\":%lld,\"plant\":%s,\"controller\":%s}\n",
-           transport, t1 - t0, sim_s, (t1 > t0) ? sim_s / (t1 - t0) : 0.0, lg.events, lg.errors,
+    printf("{\"runner\":\"sbms-sil\",\"transport\":\"%s\",\"wall_s\":%.6f,\"cpu_s\":%.6f,\"sim_s\":%.6f,"
+           "\"realtime_factor\":%.2f,\"cpu_realtime_factor\":%.2f,\"exchanges\":%lld,"
+           "\"log_events\":%lld,\"log_errors\":%lld,\"plant\":%s,\"controller\":%s}\n",
+           transport, t1 - t0, c1 - c0, sim_s, (t1 > t0) ? sim_s / (t1 - t0) : 0.0,
+           (c1 > c0) ? sim_s / (c1 - c0) : 0.0, (long long)ctl.counters.cycles, lg.events, lg.errors,
            plant_json, ctl_json);
     fflush(stdout);
 

@@ -267,9 +267,35 @@ def run_inside(a):
         procs[p.name] = p.report()
     if a.pingpong and a.mode == "lockstep":
         procs["pingpong"] = run_pingpong(bindir, url, prefix + "PP_", int(float(a.duration) * float(a.rate)))
+        procs["compute_reference"] = run_compute_reference(a, bindir)
     procs["ok"] = ok and all(procs[k]["exit_code"] == 0 and procs[k]["stopped_by"] is None
                              for k in ("plant", "controller") if k in procs)
     return procs
+
+
+def inproc_argv(a, bindir, log_path=None):
+    """sbms-sil for the same scenario (plant and controller in one process)."""
+    argv = [bindir / "sbms-sil", "--model", a.model, "--plant-model", a.plant_model, "--duration", a.duration,
+            "--rate", a.rate, "--substeps", a.substeps, "--goal", a.goal, "--traj-duration", a.traj_duration]
+    if log_path is not None:
+        argv += ["--log", log_path, "--prefix", "SIL_"]
+    if a.gains:
+        kp, kv = a.gains.split(",")[:2] if "," in a.gains else (a.gains, None)
+        argv += ["--kp", kp] + (["--kv", kv] if kv else [])
+    else:
+        argv += ["--wn", a.wn]
+    if a.zero_momentum:
+        argv += ["--zero-momentum"]
+    return argv
+
+
+def run_compute_reference(a, bindir):
+    """The same exchanges without any transport (sbms-sil, no log): the compute per
+    exchange that a lockstep run over LCM adds to the bare round trip."""
+    p = Proc("compute", inproc_argv(a, bindir))
+    if p.wait(float(a.duration) * 20 + 60) is None:
+        p.stop()
+    return p.report()
 
 
 def run_pingpong(bindir, url, prefix, count):
@@ -299,18 +325,7 @@ def scenario_of(a):
 
 
 def run_inproc(a, run_dir):
-    bindir = Path(a.bin_dir)
-    argv = [bindir / "sbms-sil", "--model", a.model, "--plant-model", a.plant_model, "--duration", a.duration,
-            "--rate", a.rate, "--substeps", a.substeps, "--goal", a.goal, "--traj-duration", a.traj_duration,
-            "--log", run_dir / f"{a.name}.lcmlog", "--prefix", "SIL_"]
-    if a.gains:
-        kp, kv = a.gains.split(",")[:2] if "," in a.gains else (a.gains, None)
-        argv += ["--kp", kp] + (["--kv", kv] if kv else [])
-    else:
-        argv += ["--wn", a.wn]
-    if a.zero_momentum:
-        argv += ["--zero-momentum"]
-    p = Proc("inproc", argv)
+    p = Proc("inproc", inproc_argv(a, Path(a.bin_dir), run_dir / f"{a.name}.lcmlog"))
     if p.wait(float(a.duration) * 20 + 60) is None:
         p.stop()
     rep = p.report()
@@ -320,12 +335,18 @@ def run_inproc(a, run_dir):
 
 
 def transport_comparison(log, procs):
-    """Lockstep exchange rate from the logger's receive times vs the bare ping-pong."""
-    ts = log.log_timestamps.get("SBMS_STATE")
+    """Lockstep exchange rate vs the bare ping-pong measured right after it.
+
+    sil_exchanges_per_s: states the controller answered / the wall time between the first
+    and the last state it received (its own CLOCK_MONOTONIC); sil_over_pingpong: that rate
+    over the ping-pong's round trips per second. Each exchange also computes (plant step,
+    control law, encode/decode): compute_us_per_exchange is that cost without transport
+    (sbms-sil in the same namespace, same scenario), and sil_transport_over_pingpong =
+    ping-pong round trip / (SIL exchange period - compute), the transport's share."""
     out = {}
-    if ts is not None and ts.size > 2:
-        span = (ts[-1] - ts[0]) * 1e-6
-        out["sil_exchanges_per_s"] = float((ts.size - 1) / span) if span > 0 else None
+    ctl = (procs.get("controller") or {}).get("summary") or {}
+    if ctl.get("state_span_s") and ctl.get("states_received", 0) > 1:
+        out["sil_exchanges_per_s"] = (ctl["states_received"] - 1) / ctl["state_span_s"]
     pp = ((procs.get("pingpong") or {}).get("ping") or {}).get("summary")
     if pp:
         out["pingpong_round_trips_per_s"] = pp.get("rate_hz")
@@ -333,6 +354,14 @@ def transport_comparison(log, procs):
         out["pingpong_bytes"] = [pp.get("ping_bytes"), pp.get("pong_bytes")]
         if out.get("sil_exchanges_per_s") and pp.get("rate_hz"):
             out["sil_over_pingpong"] = out["sil_exchanges_per_s"] / pp["rate_hz"]
+    ref = ((procs.get("compute_reference") or {}).get("summary")) or {}
+    if ref.get("exchanges") and ref.get("wall_s") and out.get("sil_over_pingpong"):
+        c_us = ref["wall_s"] / ref["exchanges"] * 1e6
+        period_us = 1e6 / out["sil_exchanges_per_s"]
+        out["compute_us_per_exchange"] = c_us
+        out["inproc_realtime_factor"] = ref.get("realtime_factor")
+        if period_us > c_us:
+            out["sil_transport_over_pingpong"] = (1e6 / pp["rate_hz"]) / (period_us - c_us)
     return out
 
 
@@ -468,6 +497,10 @@ def print_report(run_dir, s):
         lines.append(f"  lockstep exchanges {t['sil_exchanges_per_s']:.0f}/s"
                      + (f", bare ping-pong {t['pingpong_round_trips_per_s']:.0f}/s "
                         f"({100 * t['sil_over_pingpong']:.0f} %)" if t.get("sil_over_pingpong") else ""))
+        if t.get("compute_us_per_exchange"):
+            lines.append(f"  compute per exchange {t['compute_us_per_exchange']:.1f} us (in-process "
+                         f"{t.get('inproc_realtime_factor', 0):.0f}x real time); transport alone "
+                         f"{100 * t.get('sil_transport_over_pingpong', float('nan')):.0f} % of the ping-pong")
     print("\n".join(lines))
 
 

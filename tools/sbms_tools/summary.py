@@ -400,10 +400,12 @@ def summarize(log, model, scenario=None, processes=None, details=False):
              "control_rate_hz": scenario.get("rate_hz"),
              "plant_dt_s": (processes or {}).get("plant", {}).get("summary", {}).get("dt_s"),
              "plant_substeps": (processes or {}).get("plant", {}).get("summary", {}).get("substeps")}
-    wall = (processes or {}).get("wall_s")
+    ctl = ((processes or {}).get("controller") or {}).get("summary") or {}
+    wall = ctl.get("state_span_s") or (processes or {}).get("wall_s")
     if wall:
+        # simulated time over the wall time between the first and the last state
         rates["wall_s"] = wall
-        rates["realtime_factor"] = float(st["t"][-1] / wall) if wall > 0 else None
+        rates["realtime_factor"] = float((st["t"][-1] - st["t"][0]) / wall) if wall > 0 else None
     if (processes or {}).get("inproc"):
         rates["realtime_factor"] = processes["inproc"]["summary"].get("realtime_factor")
         rates["wall_s"] = processes["inproc"]["summary"].get("wall_s")
