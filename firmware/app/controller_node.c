@@ -38,6 +38,9 @@
 #include <string.h>
 #include <sys/mman.h>
 #include <time.h>
+#ifdef __linux__
+#include <sys/prctl.h>
+#endif
 
 #include "sbms_model_json.h"
 
@@ -398,6 +401,10 @@ int main(int argc, char **argv)
         const long long period_ns = (long long)cfg.period_us * 1000LL;
         const double period_us = (double)cfg.period_us;
         struct timespec next;
+#ifdef PR_SET_TIMERSLACK
+        /* SCHED_OTHER sleeps may be stretched by the timer slack (50 us by default) */
+        (void)prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
+#endif
         clock_gettime(CLOCK_MONOTONIC, &next);
         timespec_add_ns(&next, period_ns);
         while (!g_stop) {

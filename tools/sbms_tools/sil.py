@@ -493,7 +493,7 @@ def print_report(run_dir, s):
     if rates.get("realtime_factor"):
         lines.append(f"  real-time factor {rates['realtime_factor']:.1f}x")
     t = s.get("transport") or {}
-    if t.get("sil_exchanges_per_s"):
+    if t.get("sil_exchanges_per_s") and s["scenario"]["mode"] == "lockstep":
         lines.append(f"  lockstep exchanges {t['sil_exchanges_per_s']:.0f}/s"
                      + (f", bare ping-pong {t['pingpong_round_trips_per_s']:.0f}/s "
                         f"({100 * t['sil_over_pingpong']:.0f} %)" if t.get("sil_over_pingpong") else ""))

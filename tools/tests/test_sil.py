@@ -192,6 +192,26 @@ def test_sil_lockstep_is_bit_identical_across_runs_and_transports(short_runs):
         assert np.array_equal(a.telemetry[k], c.telemetry[k])
 
 
+def test_sil_inproc_memq_transport_matches_direct_calls(tmp_path):
+    """sbms-sil over an in-process LCM (memq://, the nodes' own handlers and encode/decode)
+    gives the same bytes as its direct-call path."""
+    args = ["--model", str(MODEL), "--duration", "1.5", "--goal", "0.3,0.2,0.1,0.6,0.5,0.4",
+            "--traj-duration", "1.2", "--prefix", "SIL_"]
+    logs = {}
+    for transport in ("direct", "memq"):
+        path = tmp_path / f"{transport}.lcmlog"
+        r = subprocess.run([str(BIN / "sbms-sil"), *args, "--transport", transport, "--log", str(path)],
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 0, r.stderr
+        out = json.loads(r.stdout)
+        assert out["log_errors"] == 0 and out["exchanges"] == 1500
+        assert out["controller"]["controller"]["goals_accepted"] == 1
+        logs[transport] = read_log(path, keep_raw=True)
+    for ch in ("SBMS_STATE", "SBMS_COMMAND"):
+        assert len(logs["memq"].raw[ch]) >= 1500
+        assert logs["direct"].raw[ch] == logs["memq"].raw[ch], ch
+
+
 @needs_namespace
 def test_sil_short_runs_exit_cleanly(short_runs):
     for name in ("udp_a", "udp_b"):
