@@ -168,6 +168,8 @@ $(FLOAT_REF_DATA): $(FLOAT_REF_BIN) $(FLOAT_MODELS:%=models/%.json)
 $(TOBJ)/tests/test_float.o: HOST_CFLAGS += -DSBMS_REAL_FLOAT -DSBMS_FLOAT_REF_DEFAULT='"$(FLOAT_REF_DATA)"'
 TEST_EXTRA_test_float := $(FLOAT_LIB)
 TEST_RUN_DEPS         += $(FLOAT_REF_DATA)
+# tests.mk expanded TEST_RUN_DEPS in its rule before this fragment: name the data here too
+tests: $(FLOAT_REF_DATA)
 TEST_RUN_DEPS_CROSS   += $(FLOAT_REF_DATA)
 
 ALL_OBJS += $(FLOAT_LIB_OBJS) $(TOBJ)/tests/proofs/float_ref.o
