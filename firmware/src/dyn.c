@@ -25,11 +25,12 @@
 #include "sbms/dyn.h"
 #include "sbms/la.h"
 #include "real_math.h"
+#include "vec3.h"
 
 /* res = (|c|^2 E - c c^T) scaled by m, added to I (parallel-axis term) */
 static void add_parallel_axis(sbms_real res[9], const sbms_real I[9], sbms_real m, const sbms_real c[3])
 {
-    const sbms_real cc = sbms_la_dot3(c, c);
+    const sbms_real cc = v3_dot(c, c);
     int r, k;
     for (r = 0; r < 3; ++r) {
         for (k = 0; k < 3; ++k) {
@@ -44,9 +45,9 @@ static void inertia_times_twist(sbms_real n[3], sbms_real f[3], sbms_real m, con
 {
     sbms_real hv[3], hw[3];
     int k;
-    sbms_la_mat3_vec(n, Io, w);
-    sbms_la_cross(hv, h, v);
-    sbms_la_cross(hw, h, w);
+    m3_vec(n, Io, w);
+    v3_cross(hv, h, v);
+    v3_cross(hw, h, w);
     for (k = 0; k < 3; ++k) {
         n[k] += hv[k];
         f[k] = m * v[k] - hw[k];
@@ -61,13 +62,13 @@ static void base_block_solve(const sbms_mass_t *mass, const sbms_real n[3], cons
     const sbms_real inv_m = SBMS_ONE / mass->mass_total_kg;
     int k;
     /* moment about the system CoM, then the rotational part */
-    sbms_la_cross(gf, mass->r0g, f);
+    v3_cross(gf, mass->r0g, f);
     for (k = 0; k < 3; ++k) {
         rhs[k] = n[k] - gf[k];
     }
     sbms_la_chol_solve(x_w, mass->Ig_L, 3, rhs, 3);
     /* translational part: velocity of the base CoM */
-    sbms_la_cross(gx, mass->r0g, x_w);
+    v3_cross(gx, mass->r0g, x_w);
     for (k = 0; k < 3; ++k) {
         x_v[k] = f[k] * inv_m + gx[k];
     }
@@ -75,7 +76,6 @@ static void base_block_solve(const sbms_mass_t *mass, const sbms_real n[3], cons
 
 sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sbms_mass_t *mass)
 {
-    sbms_real Ic[SBMS_MAX_BODIES][9];   /* body inertias about their CoMs, base frame */
     sbms_real cm = SBMS_ZERO;            /* composite mass, first moment and inertia of the */
     sbms_real ch[3] = {0, 0, 0};         /* bodies beyond the current joint */
     sbms_real cI[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
@@ -98,14 +98,15 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
     /* per-body spatial inertias about the base CoM */
     for (i = 0; i <= n; ++i) {
         const sbms_real mi = model->body_mass[i];
-        sbms_la_mat3_rotate_sym(Ic[i], kin->R_b_body[i], model->body_inertia[i]);
+        sbms_real Ic[9]; /* inertia about the body CoM, base frame */
+        m3_rotate_sym(Ic, kin->R_b_body[i], model->body_inertia[i]);
         for (k = 0; k < 3; ++k) {
             mass->body_h[i][k] = mi * kin->r_b_com[i][k];
         }
-        add_parallel_axis(mass->body_Io[i], Ic[i], mi, kin->r_b_com[i]);
+        add_parallel_axis(mass->body_Io[i], Ic, mi, kin->r_b_com[i]);
     }
     for (j = 0; j < n; ++j) {
-        sbms_la_cross(mass->joint_v[j], kin->p_b_joint[j], kin->z_b_joint[j]);
+        v3_cross(mass->joint_v[j], kin->p_b_joint[j], kin->z_b_joint[j]);
     }
 
     /* composite-rigid-body pass from the tip: F_j = IC_(j+1) s_j */
@@ -126,7 +127,7 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
         }
         /* row j of H_q: s_i^T F_j for the joints i <= j that also move this subtree */
         for (i = 0; i <= j; ++i) {
-            const sbms_real hij = sbms_la_dot3(kin->z_b_joint[i], nj) + sbms_la_dot3(mass->joint_v[i], fj);
+            const sbms_real hij = v3_dot(kin->z_b_joint[i], nj) + v3_dot(mass->joint_v[i], fj);
             mass->Hq[i][j] = hij;
             mass->Hq[j][i] = hij;
         }
@@ -143,20 +144,8 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
         mass->r0g[k] = ch[k] * inv_m; /* body 0 has zero first moment about its own CoM */
     }
 
-    /* rotational inertia about the system CoM, summed directly for accuracy */
-    for (k = 0; k < 9; ++k) {
-        Ig[k] = SBMS_ZERO;
-    }
-    for (i = 0; i <= n; ++i) {
-        sbms_real d[3], Ii[9];
-        for (k = 0; k < 3; ++k) {
-            d[k] = kin->r_b_com[i][k] - mass->r0g[k];
-        }
-        add_parallel_axis(Ii, Ic[i], model->body_mass[i], d);
-        for (k = 0; k < 9; ++k) {
-            Ig[k] += Ii[k];
-        }
-    }
+    /* rotational inertia about the system CoM: H_b shifted back by the parallel-axis term */
+    add_parallel_axis(Ig, mass->Hb, -cm, mass->r0g);
     st = sbms_la_chol(mass->Ig_L, 3, Ig, 3, 3);
     if (st != SBMS_OK) {
         return SBMS_E_NOT_PD;
@@ -168,7 +157,7 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
         for (k = 0; k < 3; ++k) {
             f[k] = mass->JTb[k][j];
         }
-        sbms_la_cross(gf, mass->r0g, f);
+        v3_cross(gf, mass->r0g, f);
         for (k = 0; k < 3; ++k) {
             lg[k] = mass->Hbq[k][j] - gf[k];
             mass->Lg[k][j] = lg[k];
@@ -181,7 +170,7 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
         for (j = 0; j <= i; ++j) {
             const sbms_real ff = mass->JTb[0][i] * mass->JTb[0][j] + mass->JTb[1][i] * mass->JTb[1][j]
                                  + mass->JTb[2][i] * mass->JTb[2][j];
-            const sbms_real h = mass->Hq[i][j] - sbms_la_dot3(U[i], U[j]) - ff * inv_m;
+            const sbms_real h = mass->Hq[i][j] - v3_dot(U[i], U[j]) - ff * inv_m;
             mass->Hstar[i][j] = h;
             mass->Hstar[j][i] = h;
         }
@@ -258,9 +247,9 @@ sbms_status_t sbms_dyn_momentum(const sbms_mass_t *mass, const sbms_real base_tw
         h[k] = mass->mass_total_kg * mass->r0g[k];
     }
     joint_momentum(mass, qd, n, f);
-    sbms_la_cross(wh, w0, h);
-    sbms_la_cross(hv, h, v0);
-    sbms_la_mat3_vec(Hw, mass->Hb, w0);
+    v3_cross(wh, w0, h);
+    v3_cross(hv, h, v0);
+    m3_vec(Hw, mass->Hb, w0);
     for (k = 0; k < 3; ++k) {
         momentum[k] = mass->mass_total_kg * v0[k] + wh[k] + f[k];
         momentum[3 + k] = hv[k] + Hw[k] + n[k];
@@ -354,12 +343,12 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
                 w[k] += sw[k];
                 v[k] += sv[k];
             }
-            sbms_la_cross(t1, w, sw);
+            v3_cross(t1, w, sw);
             for (k = 0; k < 3; ++k) {
                 aw[k] += t1[k];
             }
-            sbms_la_cross(t1, w, sv);
-            sbms_la_cross(t2, v, sw);
+            v3_cross(t1, w, sv);
+            v3_cross(t2, v, sw);
             for (k = 0; k < 3; ++k) {
                 av[k] += t1[k] + t2[k];
             }
@@ -367,12 +356,12 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
         /* f = I A + V x* (I V) */
         inertia_times_twist(pn, pf, model->body_mass[i], mass->body_h[i], mass->body_Io[i], w, v);
         inertia_times_twist(an, af, model->body_mass[i], mass->body_h[i], mass->body_Io[i], aw, av);
-        sbms_la_cross(t1, w, pn);
-        sbms_la_cross(t2, v, pf);
+        v3_cross(t1, w, pn);
+        v3_cross(t2, v, pf);
         for (k = 0; k < 3; ++k) {
             fb[i][k] = an[k] + t1[k] + t2[k];
         }
-        sbms_la_cross(t1, w, pf);
+        v3_cross(t1, w, pf);
         for (k = 0; k < 3; ++k) {
             fb[i][3 + k] = af[k] + t1[k];
         }
@@ -385,7 +374,7 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
             acc_n[k] += fb[i][k];
             acc_f[k] += fb[i][3 + k];
         }
-        bias->b_q[j] = sbms_la_dot3(kin->z_b_joint[j], acc_n) + sbms_la_dot3(mass->joint_v[j], acc_f);
+        bias->b_q[j] = v3_dot(kin->z_b_joint[j], acc_n) + v3_dot(mass->joint_v[j], acc_f);
     }
     for (k = 0; k < 3; ++k) {
         acc_n[k] += fb[0][k];
@@ -401,7 +390,7 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
     {
         /* F_j^T M_bb^-1 b_b = L_g,j . I_g^-1 (n_b - g x f_b) + f_j . f_b / M */
         sbms_real gf[3], rhs[3], z[3];
-        sbms_la_cross(gf, mass->r0g, acc_f);
+        v3_cross(gf, mass->r0g, acc_f);
         for (k = 0; k < 3; ++k) {
             rhs[k] = acc_n[k] - gf[k];
         }

@@ -4,6 +4,7 @@
 #include "sbms/jac.h"
 #include "sbms/la.h"
 #include "real_math.h"
+#include "vec3.h"
 
 sbms_status_t sbms_jac_ee(const sbms_kin_t *kin, const sbms_mass_t *mass, sbms_jac_t *jac)
 {
@@ -22,19 +23,19 @@ sbms_status_t sbms_jac_ee(const sbms_kin_t *kin, const sbms_mass_t *mass, sbms_j
         for (k = 0; k < 3; ++k) {
             d[k] = kin->p_b_ee[k] - kin->p_b_joint[j][k];
         }
-        sbms_la_cross(lin, kin->z_b_joint[j], d);
+        v3_cross(lin, kin->z_b_joint[j], d);
 
         /* base twist per unit qd_j under zero momentum: -(x_v, x_w), x = M_bb^-1 F_j */
         for (k = 0; k < 3; ++k) {
             lg[k] = mass->Lg[k][j];
         }
         sbms_la_chol_solve(x_w, mass->Ig_L, 3, lg, 3);
-        sbms_la_cross(gx, mass->r0g, x_w);
+        v3_cross(gx, mass->r0g, x_w);
         for (k = 0; k < 3; ++k) {
             x_v[k] = mass->JTb[k][j] * inv_m + gx[k];
         }
         /* the base twist moves the end effector by v0 + w0 x p_ee */
-        sbms_la_cross(xp, x_w, kin->p_b_ee);
+        v3_cross(xp, x_w, kin->p_b_ee);
         for (k = 0; k < 3; ++k) {
             jac->J[k][j] = lin[k];
             jac->J[3 + k][j] = kin->z_b_joint[j][k];

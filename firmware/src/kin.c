@@ -4,6 +4,7 @@
 #include "sbms/kin.h"
 #include "sbms/la.h"
 #include "real_math.h"
+#include "vec3.h"
 
 sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], sbms_kin_t *kin)
 {
@@ -35,26 +36,26 @@ sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], s
         R_prev = kin->R_b_body[parent];
 
         /* joint position: parent CoM + R_parent b_parent */
-        sbms_la_mat3_vec(tmp, R_prev, model->body_b[parent]);
+        m3_vec(tmp, R_prev, model->body_b[parent]);
         for (i = 0; i < 3; ++i) {
             kin->p_b_joint[j][i] = kin->r_b_com[parent][i] + tmp[i];
         }
         /* joint axis: the same in parent and child frames */
-        sbms_la_mat3_vec(kin->z_b_joint[j], R_prev, model->joint_axis[j]);
+        m3_vec(kin->z_b_joint[j], R_prev, model->joint_axis[j]);
 
         /* child orientation R_child = R_parent Rot(k, q) */
         sbms_la_rot_axis_angle(R_joint, model->joint_axis[j], q[j]);
-        sbms_la_mat3_mul(kin->R_b_body[child], R_prev, R_joint);
+        m3_mul(kin->R_b_body[child], R_prev, R_joint);
 
         /* child CoM: joint + R_child a_child */
-        sbms_la_mat3_vec(tmp, kin->R_b_body[child], model->body_a[child]);
+        m3_vec(tmp, kin->R_b_body[child], model->body_a[child]);
         for (i = 0; i < 3; ++i) {
             kin->r_b_com[child][i] = kin->p_b_joint[j][i] + tmp[i];
         }
     }
 
     /* end effector: last CoM + R_n b_n */
-    sbms_la_mat3_vec(tmp, kin->R_b_body[model->n], model->body_b[model->n]);
+    m3_vec(tmp, kin->R_b_body[model->n], model->body_b[model->n]);
     for (i = 0; i < 3; ++i) {
         kin->p_b_ee[i] = kin->r_b_com[model->n][i] + tmp[i];
     }

@@ -3,6 +3,7 @@
  */
 #include "sbms/la.h"
 #include "real_math.h"
+#include "vec3.h"
 
 /* largest system factored here: the full (6+n) floating-base matrix */
 #define LA_MAX_N (SBMS_MAX_DOF + 6)
@@ -20,53 +21,32 @@ int sbms_la_all_finite(const sbms_real *x, int n)
 
 void sbms_la_cross(sbms_real res[3], const sbms_real a[3], const sbms_real b[3])
 {
-    res[0] = a[1] * b[2] - a[2] * b[1];
-    res[1] = a[2] * b[0] - a[0] * b[2];
-    res[2] = a[0] * b[1] - a[1] * b[0];
+    v3_cross(res, a, b);
 }
 
 sbms_real sbms_la_dot3(const sbms_real a[3], const sbms_real b[3])
 {
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    return v3_dot(a, b);
 }
 
 void sbms_la_mat3_vec(sbms_real res[3], const sbms_real A[9], const sbms_real v[3])
 {
-    res[0] = A[0] * v[0] + A[1] * v[1] + A[2] * v[2];
-    res[1] = A[3] * v[0] + A[4] * v[1] + A[5] * v[2];
-    res[2] = A[6] * v[0] + A[7] * v[1] + A[8] * v[2];
+    m3_vec(res, A, v);
 }
 
 void sbms_la_mat3t_vec(sbms_real res[3], const sbms_real A[9], const sbms_real v[3])
 {
-    res[0] = A[0] * v[0] + A[3] * v[1] + A[6] * v[2];
-    res[1] = A[1] * v[0] + A[4] * v[1] + A[7] * v[2];
-    res[2] = A[2] * v[0] + A[5] * v[1] + A[8] * v[2];
+    m3t_vec(res, A, v);
 }
 
 void sbms_la_mat3_mul(sbms_real res[9], const sbms_real A[9], const sbms_real B[9])
 {
-    int i, j;
-    for (i = 0; i < 3; ++i) {
-        for (j = 0; j < 3; ++j) {
-            res[3 * i + j] = A[3 * i] * B[j] + A[3 * i + 1] * B[3 + j] + A[3 * i + 2] * B[6 + j];
-        }
-    }
+    m3_mul(res, A, B);
 }
 
 void sbms_la_mat3_rotate_sym(sbms_real res[9], const sbms_real R[9], const sbms_real I[9])
 {
-    sbms_real RI[9];
-    int i, j;
-    sbms_la_mat3_mul(RI, R, I);
-    /* res = (R I) R^T, symmetric: compute the upper triangle and mirror it */
-    for (i = 0; i < 3; ++i) {
-        for (j = i; j < 3; ++j) {
-            sbms_real s = RI[3 * i] * R[3 * j] + RI[3 * i + 1] * R[3 * j + 1] + RI[3 * i + 2] * R[3 * j + 2];
-            res[3 * i + j] = s;
-            res[3 * j + i] = s;
-        }
-    }
+    m3_rotate_sym(res, R, I);
 }
 
 void sbms_la_rot_axis_angle(sbms_real R[9], const sbms_real k[3], sbms_real angle_rad)

@@ -4,6 +4,7 @@
 #include "sbms/model.h"
 #include "sbms/la.h"
 #include "real_math.h"
+#include "vec3.h"
 
 /* relative tolerance for symmetry and the triangle inequality: loose enough for the
  * rounding of a file's decimal numbers in either precision */
@@ -102,7 +103,7 @@ sbms_status_t sbms_model_prepare(sbms_model_t *model, sbms_model_issue_t *issue)
         if (!sbms_la_all_finite(k, 3)) {
             return fail(issue, SBMS_FIELD_AXIS, SBMS_DEFECT_NONFINITE, j);
         }
-        if (!(SBMS_SQRT(sbms_la_dot3(k, k)) > MODEL_MIN_AXIS)) {
+        if (!(SBMS_SQRT(v3_dot(k, k)) > MODEL_MIN_AXIS)) {
             return fail(issue, SBMS_FIELD_AXIS, SBMS_DEFECT_ZERO_AXIS, j);
         }
         if (model->joint_limited[j]) {
@@ -130,7 +131,7 @@ sbms_status_t sbms_model_prepare(sbms_model_t *model, sbms_model_issue_t *issue)
     /* all checks passed: only now modify the model */
     for (j = 0; j < model->n; ++j) {
         sbms_real *k = model->joint_axis[j];
-        const sbms_real inv = SBMS_ONE / SBMS_SQRT(sbms_la_dot3(k, k));
+        const sbms_real inv = SBMS_ONE / SBMS_SQRT(v3_dot(k, k));
         k[0] *= inv;
         k[1] *= inv;
         k[2] *= inv;
