@@ -199,6 +199,7 @@ int sbms_ctlio_init(sbms_ctlio_t *io, sbms_controller_t *ctl, lcm_t *lcm, const 
 {
     memset(io, 0, sizeof *io);
     io->lcm = lcm;
+    io->lcm_telemetry = lcm;
     io->ctl = ctl;
     io->cmd_hash = FNV64_OFFSET;
     if (prefix == NULL) {
@@ -276,7 +277,8 @@ int sbms_ctlio_cycle(sbms_ctlio_t *io, int64_t now_us, unsigned extra_faults, do
         io->publish_errors++;
         return -1;
     }
-    if (io->lcm != NULL && lcm_publish(io->lcm, io->ch_telemetry, io->tel_buf, (unsigned)io->tel_len) != 0) {
+    if (io->lcm_telemetry != NULL
+        && lcm_publish(io->lcm_telemetry, io->ch_telemetry, io->tel_buf, (unsigned)io->tel_len) != 0) {
         io->publish_errors++;
         return -1;
     }
@@ -344,6 +346,11 @@ static void on_goal(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
     io->goals_received++;
     sbms_ctlio_goal_from_msg(&io->goal_msg, &goal);
     (void)sbms_controller_set_goal(io->ctl, &goal);   /* a rejection is latched as BAD_GOAL */
+}
+
+void sbms_ctlio_set_telemetry_lcm(sbms_ctlio_t *io, lcm_t *lcm_telemetry)
+{
+    io->lcm_telemetry = lcm_telemetry != NULL ? lcm_telemetry : io->lcm;
 }
 
 int sbms_ctlio_subscribe(sbms_ctlio_t *io, sbms_ctlio_on_state_t on_state)

@@ -71,6 +71,7 @@ void sbms_ctlio_command_from_output(const sbms_controller_output_t *out, unsigne
 /** Channel names, decode/encode buffers and counters of one controller on LCM. */
 typedef struct {
     lcm_t *lcm;                          /**< transport, not owned; NULL: encode only (no publish) */
+    lcm_t *lcm_telemetry;                /**< where telemetry goes (not owned; default: lcm), see sbms_ctlio_set_telemetry_lcm */
     sbms_controller_t *ctl;              /**< the controller, not owned */
     char ch_state[96];                   /**< <prefix>SBMS_STATE */
     char ch_command[96];                 /**< <prefix>SBMS_COMMAND */
@@ -130,6 +131,12 @@ typedef enum {
  * @return 0; -1 if the prefix is too long.
  */
 int sbms_ctlio_init(sbms_ctlio_t *io, sbms_controller_t *ctl, lcm_t *lcm, const char *prefix);
+
+/**
+ * Sends telemetry through another LCM instance (e.g. another multicast port that only the
+ * logger listens to, so that the plant's receive path never sees it); NULL: back to lcm.
+ */
+void sbms_ctlio_set_telemetry_lcm(sbms_ctlio_t *io, lcm_t *lcm_telemetry);
 
 /**
  * Subscribes to state and goal. With SBMS_CTLIO_ANSWER each state (except the plant's

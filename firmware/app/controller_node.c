@@ -2,14 +2,16 @@
  * @file controller_node.c
  * @brief sbms-controller: the joint controller (controller.h) as an LCM node.
  *
- *   sbms-controller --model FILE [--lcm-url URL] [--prefix P] [--mode lockstep|realtime]
+ *   sbms-controller --model FILE [--lcm-url URL] [--telemetry-url URL] [--prefix P]
+ *                   [--mode lockstep|realtime]
  *                   [--rate HZ] [--wn W | --kp A[,..] [--kv B[,..]]] [--tau-default NM]
  *                   [--goal a,b,.. [--duration S]] [--exit-after S] [--exit-on-plant-done]
  *                   [--sched-fifo] [--fifo-prio P] [--zero-momentum] [--idle-hold]
  *                   [--stale-cycles K] [--no-state-ms MS] [--recover K]
  *
  * Subscribes <prefix>SBMS_STATE and <prefix>SBMS_GOAL; publishes <prefix>SBMS_COMMAND and
- * <prefix>SBMS_TELEMETRY.
+ * <prefix>SBMS_TELEMETRY (on --telemetry-url if given: a multicast port only the logger
+ * listens to keeps telemetry out of the plant's receive path).
  *
  *   lockstep  answers each state at once: one command per state, state_seq = its seq; the
  *             controller's clock is the state's simulation time, so a run is deterministic.
@@ -58,11 +60,12 @@ static void on_signal(int sig)
 static void usage(FILE *f)
 {
     fprintf(f,
-            "usage: sbms-controller --model FILE [--lcm-url URL] [--prefix P]\n"
+            "usage: sbms-controller --model FILE [--lcm-url URL] [--telemetry-url URL] [--prefix P]\n"
             "         [--mode lockstep|realtime] [--rate HZ] [--wn W | --kp A[,..] [--kv B[,..]]]\n"
             "         [--tau-default NM] [--goal a,b,.. [--duration S]] [--exit-after S]\n"
             "         [--exit-on-plant-done] [--sched-fifo] [--fifo-prio P] [--zero-momentum]\n"
             "         [--idle-hold] [--stale-cycles K] [--no-state-ms MS] [--recover K]\n"
+            "  --telemetry-url U  publish telemetry on this LCM URL (default: --lcm-url)\n"
             "  --rate HZ          control rate (Hz), default 1000\n"
             "  --wn W             critically damped gains Kp = W^2, Kv = 2 W (rad/s), default 20\n"
             "  --kp, --kv         per-joint gains (1/s^2, 1/s): one value or n values;\n"
@@ -186,14 +189,14 @@ int main(int argc, char **argv)
     sbms_controller_goal_t goal;
     struct sigaction sa;
     char err[256], extra[512];
-    const char *model_path = NULL, *url = NULL, *prefix = "", *mode = "lockstep";
+    const char *model_path = NULL, *url = NULL, *tel_url = NULL, *prefix = "", *mode = "lockstep";
     const char *sched = "other", *reason = "signal";
     double rate_hz = 1000.0, wn = 20.0, tau_default = 100.0, duration = 10.0, exit_after = 0.0;
     double kp[SBMS_MAX_DOF], kv[SBMS_MAX_DOF], goal_q[SBMS_MAX_DOF];
     double stale_cycles = 3.0, no_state_ms = 50.0, recover = 10.0, fifo_prio = 80.0;
     int nkp = 0, nkv = 0, ngoal = 0, exit_on_done = 0, want_fifo = 0, zero_momentum = 0;
     int idle_hold = 0, realtime, i, j, fd, status = 0;
-    lcm_t *lcm;
+    lcm_t *lcm, *lcm_tel = NULL;
     double t_start_us;
 
     for (i = 1; i < argc; ++i) {
@@ -226,6 +229,8 @@ int main(int argc, char **argv)
             model_path = v;
         } else if (strcmp(a, "--lcm-url") == 0) {
             url = v;
+        } else if (strcmp(a, "--telemetry-url") == 0) {
+            tel_url = v;
         } else if (strcmp(a, "--prefix") == 0) {
             prefix = v;
         } else if (strcmp(a, "--mode") == 0) {
@@ -343,6 +348,15 @@ int main(int argc, char **argv)
         lcm_destroy(lcm);
         return 1;
     }
+    if (tel_url != NULL) {
+        lcm_tel = lcm_create(tel_url);   /* publish only: it never opens a receive socket */
+        if (lcm_tel == NULL) {
+            fprintf(stderr, "sbms-controller: cannot create LCM for '%s'\n", tel_url);
+            lcm_destroy(lcm);
+            return 1;
+        }
+        sbms_ctlio_set_telemetry_lcm(&io, lcm_tel);
+    }
     fd = lcm_get_fileno(lcm);
 
     memset(&sa, 0, sizeof sa);
@@ -457,6 +471,9 @@ int main(int argc, char **argv)
     printf("%s\n", summary);
     fflush(stdout);
     sbms_ctlio_close(&io);
+    if (lcm_tel != NULL) {
+        lcm_destroy(lcm_tel);
+    }
     lcm_destroy(lcm);
     return status;
 }

@@ -3,8 +3,10 @@
  * @brief sbms-lcm-log: records LCM traffic into an LCM event log, like lcm-logger, but
  *        without dropping messages when it falls behind for a while.
  *
- *   sbms-lcm-log [--lcm-url URL] [--channel REGEX] [--queue N] FILE
+ *   sbms-lcm-log [--lcm-url URL]... [--channel REGEX] [--queue N] FILE
  *
+ * Up to four --lcm-url: the traffic of all of them goes into the one log (e.g. the SIL's
+ * state/command port and its telemetry port).
  * Why not lcm-logger: a lockstep SIL exchanges tens of thousands of messages a second,
  * and lcm-logger (LCM 1.3) keeps LCM's default subscription queue of 30 messages, so a few
  * milliseconds without the CPU make it drop messages from the log. Here the subscription
@@ -59,21 +61,24 @@ static void on_message(const lcm_recv_buf_t *rbuf, const char *channel, void *us
     lg->bytes += ev.datalen;
 }
 
+#define MAX_URLS 4
+
 int main(int argc, char **argv)
 {
     static logger_t lg;
     struct sigaction sa;
-    const char *url = NULL, *regex = ".*", *path = NULL;
+    const char *urls[MAX_URLS], *regex = ".*", *path = NULL;
     long queue = 1000000;
-    lcm_subscription_t *sub;
-    lcm_t *lcm;
-    int i, fd, status = 0;
+    lcm_subscription_t *sub[MAX_URLS];
+    lcm_t *lcm[MAX_URLS];
+    struct pollfd pfd[MAX_URLS];
+    int nurl = 0, i, k, status = 0;
 
     for (i = 1; i < argc; ++i) {
         const char *a = argv[i];
         const char *v = (i + 1 < argc) ? argv[i + 1] : NULL;
-        if (strcmp(a, "--lcm-url") == 0 && v != NULL) {
-            url = v;
+        if (strcmp(a, "--lcm-url") == 0 && v != NULL && nurl < MAX_URLS) {
+            urls[nurl++] = v;
             ++i;
         } else if (strcmp(a, "--channel") == 0 && v != NULL) {
             regex = v;
@@ -89,7 +94,7 @@ int main(int argc, char **argv)
         } else if (a[0] != '-' && path == NULL) {
             path = a;
         } else {
-            fprintf(stderr, "usage: sbms-lcm-log [--lcm-url URL] [--channel REGEX] [--queue N] FILE\n");
+            fprintf(stderr, "usage: sbms-lcm-log [--lcm-url URL]... [--channel REGEX] [--queue N] FILE\n");
             return 2;
         }
     }
@@ -103,18 +108,19 @@ int main(int argc, char **argv)
         fprintf(stderr, "sbms-lcm-log: cannot write %s: %s\n", path, strerror(errno));
         return 1;
     }
-    lcm = lcm_create(url);
-    if (lcm == NULL) {
-        fprintf(stderr, "sbms-lcm-log: cannot create LCM\n");
-        lcm_eventlog_destroy(lg.log);
-        return 1;
+    if (nurl == 0) {
+        urls[nurl++] = NULL;                    /* LCM's default */
     }
-    sub = lcm_subscribe(lcm, regex, on_message, &lg);
-    if (sub == NULL || lcm_subscription_set_queue_capacity(sub, (int)queue) != 0) {
-        fprintf(stderr, "sbms-lcm-log: cannot subscribe to '%s'\n", regex);
-        lcm_destroy(lcm);
-        lcm_eventlog_destroy(lg.log);
-        return 1;
+    for (k = 0; k < nurl; ++k) {
+        lcm[k] = lcm_create(urls[k]);
+        sub[k] = lcm[k] != NULL ? lcm_subscribe(lcm[k], regex, on_message, &lg) : NULL;
+        if (sub[k] == NULL || lcm_subscription_set_queue_capacity(sub[k], (int)queue) != 0) {
+            fprintf(stderr, "sbms-lcm-log: cannot listen to '%s' on %s\n", regex,
+                    urls[k] != NULL ? urls[k] : "(default)");
+            return 1;
+        }
+        pfd[k].fd = lcm_get_fileno(lcm[k]);
+        pfd[k].events = POLLIN;
     }
 
     memset(&sa, 0, sizeof sa);
@@ -124,23 +130,25 @@ int main(int argc, char **argv)
     sigaction(SIGTERM, &sa, NULL);
     fprintf(stderr, "sbms-lcm-log: ready (%s)\n", path);
 
-    fd = lcm_get_fileno(lcm);
     for (;;) {
-        struct pollfd pfd;
         int r;
-        pfd.fd = fd;
-        pfd.events = POLLIN;
-        pfd.revents = 0;
+        for (k = 0; k < nurl; ++k) {
+            pfd[k].revents = 0;
+        }
         /* after a stop request: keep draining until 200 ms pass without a message (LCM's
          * receive thread may still be working through the socket buffer), then leave */
-        r = poll(&pfd, 1, g_stop ? 200 : 100);
+        r = poll(pfd, (nfds_t)nurl, g_stop ? 200 : 100);
         if (r < 0 && errno != EINTR) {
             status = 1;
             break;
         }
-        if (r > 0 && (pfd.revents & POLLIN)) {
-            if (lcm_handle(lcm) != 0) {
-                status = 1;
+        if (r > 0) {
+            for (k = 0; k < nurl; ++k) {
+                if ((pfd[k].revents & POLLIN) && lcm_handle(lcm[k]) != 0) {
+                    status = 1;
+                }
+            }
+            if (status != 0) {
                 break;
             }
             continue;
@@ -151,8 +159,10 @@ int main(int argc, char **argv)
         fflush(lg.log->f);       /* idle: make what we have visible */
     }
     printf("{\"events\":%lld,\"bytes\":%lld,\"write_errors\":%lld}\n", lg.events, lg.bytes, lg.errors);
-    lcm_unsubscribe(lcm, sub);
-    lcm_destroy(lcm);
+    for (k = 0; k < nurl; ++k) {
+        lcm_unsubscribe(lcm[k], sub[k]);
+        lcm_destroy(lcm[k]);
+    }
     lcm_eventlog_destroy(lg.log);
     return (status != 0 || lg.errors != 0) ? 1 : 0;
 }

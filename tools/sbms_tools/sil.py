@@ -4,14 +4,18 @@ separate processes over LCM inside a private network namespace, then summary and
     python -m sbms_tools.sil --name paper [--mode lockstep|realtime|inproc] [--duration 12]
         [--traj-duration 10] [--rate 1000] [--wn 20 | --gains KP,KV] [--model M]
         [--plant-model M] [--goal a,b,..] [--substeps 1] [--sched-fifo] [--zero-momentum]
-        [--logger sbms-lcm-log|lcm-logger] [--no-pingpong] [--no-plots] [--runs-dir runs]
+        [--logger sbms-lcm-log|lcm-logger] [--telemetry-port separate|shared] [--no-pingpong]
+        [--no-plots] [--runs-dir runs]
         [--bin-dir build/host/bin] [--gen-py build/host/gen/py]
 
 What it does (lockstep and realtime):
   1. re-runs itself under `unshare --net` (as root; otherwise with --map-root-user); inside,
      `ip link set lo up` and `ip route add 224.0.0.0/4 dev lo`, so multicast stays on this
      namespace's loopback and nothing leaves the machine; the LCM URL is
-     udpm://239.255.76.67:<random port>?ttl=0 and the channel prefix is unique per run;
+     udpm://239.255.76.67:<random port>?ttl=0 and the channel prefix is unique per run.
+     --telemetry-port separate sends telemetry to the next port, where only the logger
+     listens; on a 2-vCPU VM that made lockstep exchanges slower, not faster (0.53-0.62 of
+     the ping-pong against 0.63-0.77 shared), so telemetry shares the port by default;
   2. starts the logger (only this run's channels) and waits until it is ready, starts
      sbms-controller and waits for its "ready" line, then starts sbms-plant. The logger is
      sbms-lcm-log by default: the stock lcm-logger (LCM 1.3, --logger lcm-logger) keeps
@@ -166,6 +170,15 @@ class Proc:
 
 # ---- the run inside the namespace -------------------------------------------------------
 
+def telemetry_url(a, url):
+    """The telemetry's own multicast port (the next one), or None to share the URL."""
+    if a.telemetry_port != "separate" or a.logger == "lcm-logger":
+        return None
+    head, rest = url.rsplit(":", 1)
+    port, query = rest.split("?", 1)
+    return f"{head}:{int(port) + 1}?{query}"
+
+
 def controller_argv(a, bindir, url, prefix):
     argv = [bindir / "sbms-controller", "--model", a.model, "--lcm-url", url, "--prefix", prefix,
             "--mode", a.mode, "--rate", a.rate, "--goal", a.goal, "--duration", a.traj_duration,
@@ -179,6 +192,8 @@ def controller_argv(a, bindir, url, prefix):
         argv += ["--sched-fifo"]
     if a.zero_momentum:
         argv += ["--zero-momentum"]
+    if telemetry_url(a, url):
+        argv += ["--telemetry-url", telemetry_url(a, url)]
     return argv
 
 
@@ -194,7 +209,8 @@ def logger_argv(a, bindir, url, prefix, log_path):
     if a.logger == "lcm-logger":
         return logger_priority() + ["lcm-logger", f"--lcm-url={url}", f"--channel={prefix}.*",
                                     "--flush-interval=20", "-f", "-q", log_path]
-    return [bindir / "sbms-lcm-log", "--lcm-url", url, "--channel", f"{prefix}.*", log_path]
+    urls = ["--lcm-url", url] + (["--lcm-url", telemetry_url(a, url)] if telemetry_url(a, url) else [])
+    return [bindir / "sbms-lcm-log", *urls, "--channel", f"{prefix}.*", log_path]
 
 
 def logger_priority():
@@ -227,7 +243,7 @@ def run_inside(a):
     run_dir = Path(a.run_dir)
     log_path = run_dir / f"{a.name}.lcmlog"
     url, prefix = a.url, a.prefix
-    procs = {"url": url, "prefix": prefix, "mode": a.mode}
+    procs = {"url": url, "telemetry_url": telemetry_url(a, url), "prefix": prefix, "mode": a.mode}
     started = []
     ok = True
     try:
@@ -382,6 +398,9 @@ def parse_args(argv):
     ap.add_argument("--sched-fifo", action="store_true", help="controller tries SCHED_FIFO")
     ap.add_argument("--logger", choices=("sbms-lcm-log", "lcm-logger"), default="sbms-lcm-log",
                     help="the logger process (lcm-logger drops messages at lockstep rates)")
+    ap.add_argument("--telemetry-port", choices=("shared", "separate"), default="shared",
+                    help="telemetry on the state/command port (default) or on its own port that only "
+                         "the logger hears (measured slower here, see the module doc)")
     ap.add_argument("--no-pingpong", dest="pingpong", action="store_false")
     ap.add_argument("--no-plots", dest="plots", action="store_false")
     ap.add_argument("--runs-dir", default=str(REPO_DIR / "runs"))
