@@ -508,6 +508,9 @@ def print_report(run_dir, s):
              f"angular {mom['angular_drift_rel']:.3g}; energy balance {en['balance_error_max_J']:.3g} J",
              f"  controller compute p50/p99/max {_fmt(tim.get('compute_us'))} us, "
              f"lateness {_fmt(tim.get('lateness_us'))} us, overruns {tim.get('overruns')}"]
+    f = s.get("faults") or {}
+    lines.append(f"  modes {f.get('commands_per_mode')}, faults seen {f.get('command_faults_seen')}, "
+                 f"saturated commands {f.get('saturated_commands')}")
     rates = s.get("rates", {})
     if rates.get("realtime_factor"):
         lines.append(f"  real-time factor {rates['realtime_factor']:.1f}x")
