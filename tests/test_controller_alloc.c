@@ -1,0 +1,122 @@
+/*
+ * test_controller_alloc.c - the controller's steady-state loop makes no heap allocation.
+ *
+ * Runs the lockstep exchange of the SIL (plant state encoded to bytes, decoded, one
+ * controller cycle with its command and telemetry encoded into the static buffers, the
+ * command decoded by the plant) and counts every malloc/calloc/realloc/free of the whole
+ * process through the sanitizer allocator's hooks, after a warm-up. The transport itself
+ * (lcm_publish / lcm_handle, inside liblcm) is outside this count.
+ */
+#include <stdarg.h>
+#include <stddef.h>
+#include <setjmp.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include <math.h>
+#include <string.h>
+
+#include "controller.h"
+#include "controller_io.h"
+#include "plant_node.h"
+#include "support/fixtures.h"
+
+/* the sanitizer runtime's hook API (sanitizer/allocator_interface.h); weak, so that a build
+ * without sanitizers links and the test says it cannot count */
+extern int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void *, size_t),
+                                                     void (*free_hook)(const volatile void *))
+    __attribute__((weak));
+
+static volatile int counting;
+static volatile long allocations;
+static volatile long frees;
+
+static void on_malloc(const volatile void *p, size_t size)
+{
+    (void)p;
+    (void)size;
+    if (counting) {
+        allocations++;
+    }
+}
+
+static void on_free(const volatile void *p)
+{
+    (void)p;
+    if (counting) {
+        frees++;
+    }
+}
+
+static void test_controller_loop_makes_no_allocation_after_start(void **state)
+{
+    static sbms_model_t model;
+    static sbms_controller_t ctl;
+    static sbms_ctlio_t io;
+    static sbms_plant_node_t node;
+    static sbms_state_t st;
+    static sbms_command_t cmd;
+    static const double goal_q[6] = {0.3, 0.2, 0.1, 0.6, 0.5, 0.4};
+    sbms_ctrl_gains_t gains;
+    sbms_controller_goal_t goal;
+    sbms_plant_node_config_t pcfg;
+    sbms_plant_state_t x0;
+    int k, j, exchanges = 0;
+    (void)state;
+    if (__sanitizer_install_malloc_and_free_hooks == NULL) {
+        skip(); /* built without the sanitizers: no allocator hooks to count with */
+    }
+
+    /* start-up: everything that may allocate happens here */
+    fx_load_model("table1", &model);
+    assert_int_equal(sbms_ctrl_gains_default(&gains, &model, 20.0, 20.0), SBMS_OK);
+    assert_int_equal(sbms_controller_init(&ctl, &model, &gains, NULL), SBMS_OK);
+    assert_int_equal(sbms_controller_self_test(&ctl), SBMS_OK);
+    memset(&goal, 0, sizeof goal);
+    goal.n = 6;
+    for (j = 0; j < 6; ++j) {
+        goal.q_goal_rad[j] = goal_q[j];
+    }
+    goal.duration_s = 4.0; /* no saturation at table1's 20 N m */
+    assert_int_equal(sbms_controller_set_goal(&ctl, &goal), SBMS_OK);
+    sbms_plant_node_config_default(&pcfg);
+    pcfg.mode = SBMS_PLANT_NODE_LOCKSTEP;
+    pcfg.dt_s = 1e-3;
+    pcfg.duration_s = 5.0;
+    sbms_plant_state_rest(&x0);
+    assert_int_equal(sbms_plant_node_init(&node, &model, &pcfg, &x0, NULL), 0);
+    assert_int_equal(sbms_ctlio_init(&io, &ctl, NULL, ""), 0);
+    assert_int_equal(__sanitizer_install_malloc_and_free_hooks(on_malloc, on_free), 1);
+
+    /* the loop: warm-up, then count over tracking and hold */
+    for (k = 0; !sbms_plant_node_done(&node); ++k) {
+        counting = (k >= 20);
+        assert_int_equal(sbms_plant_node_make_state(&node, 0, NULL), 0);
+        assert_true(sbms_state_t_decode(node.buf, 0, node.buf_len, &st) >= 0);
+        sbms_ctlio_take_state(&io, &st, st.utime);
+        assert_int_equal(sbms_ctlio_cycle(&io, st.utime, 0u, 0.0), 0);
+        assert_true(sbms_command_t_decode(io.cmd_buf, 0, io.cmd_len, &cmd) >= 0);
+        (void)sbms_plant_node_handle_command(&node, &cmd, 0.0);
+        assert_int_equal(sbms_plant_node_advance(&node), 0);
+        exchanges++;
+    }
+    counting = 0;
+
+    assert_int_equal(allocations, 0);
+    assert_int_equal(frees, 0);
+    /* the loop really flew the motion: ended in HOLD at the goal */
+    assert_true(exchanges >= 4900);
+    assert_int_equal(ctl.mode, SBMS_CONTROLLER_HOLD);
+    for (j = 0; j < 6; ++j) {
+        fx_assert_close(st.q[j], goal_q[j], 0.0, 1e-5, "final q", j);
+    }
+    sbms_plant_node_close(&node);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_controller_loop_makes_no_allocation_after_start),
+    };
+    return cmocka_run_group_tests_name("controller_alloc", tests, NULL, NULL);
+}
