@@ -18,6 +18,7 @@
 #include <unistd.h>
 
 #include "sbms_model_json.h"
+#include "support/fixtures.h"
 #include "support/sbms_test.h"
 
 #define ERR_LEN 256
@@ -116,7 +117,7 @@ static int rejected_as(const char *label, const char *text, const char *path,
     char err[ERR_LEN];
     int rc;
 
-    sbms_test_junk(&model, sizeof model);
+    fx_junk(&model, sizeof model);
     rc = sbms_model_json_parse(text, &model, err, sizeof err);
     if (rc == 0) {
         print_error("%s: accepted, expected \"%s: ... %s\"\n", label, path, keyword);
@@ -171,7 +172,7 @@ static void test_model_json_rejects_every_listed_bad_file(void **state)
         {
             sbms_model_t model;
             char err[ERR_LEN];
-            sbms_test_junk(&model, sizeof model);
+            fx_junk(&model, sizeof model);
             if (sbms_model_json_load(file, &model, err, sizeof err) == 0 ||
                 !sbms_test_contains(err, keyword) || !sbms_test_is_junk(&model, sizeof model)) {
                 print_error("%s: sbms_model_json_load did not reject it as \"%s\"\n", name,
@@ -240,7 +241,7 @@ static void test_model_json_loads_every_good_model(void **state)
         }
         files++;
         snprintf(file, sizeof file, "%s/%s", path, de->d_name);
-        sbms_test_junk(&model, sizeof model);
+        fx_junk(&model, sizeof model);
 
         if (sbms_model_json_load(file, &model, err, sizeof err) != 0) {
             print_error("%s: %s\n", file, err);
@@ -272,7 +273,7 @@ static void test_model_json_table1_holds_the_paper_values(void **state)
     int j;
     (void)state;
 
-    sbms_test_junk(&m, sizeof m);
+    fx_junk(&m, sizeof m);
     load_model("table1", &m);
 
     assert_string_equal(m.name, "table1");
@@ -464,7 +465,7 @@ static void test_model_json_load_reports_unreadable_and_nul_files(void **state)
     (void)state;
 
     /* a file that is not there: the message names it */
-    sbms_test_junk(&m, sizeof m);
+    fx_junk(&m, sizeof m);
     assert_int_not_equal(sbms_model_json_load("/nonexistent/model.json", &m, err, sizeof err), 0);
     assert_true(sbms_test_contains(err, "/nonexistent/model.json"));
     assert_true(sbms_test_is_junk(&m, sizeof m));

@@ -14,11 +14,6 @@
 
 #include "sbms_test.h"
 
-void sbms_test_junk(void *p, size_t size)
-{
-    memset(p, 0xFF, size);
-}
-
 int sbms_test_is_junk(const void *p, size_t size)
 {
     const unsigned char *b = p;

@@ -12,13 +12,7 @@
 
 #include <stddef.h>
 
-/**
- * Fills size bytes at p with 0xFF before a test, so that a read of memory the code under
- * test should have written shows: as NaN for doubles and floats, -1 for ints.
- */
-void sbms_test_junk(void *p, size_t size);
-
-/** Returns 1 if the size bytes at p are all 0xFF (untouched since sbms_test_junk), else 0. */
+/** Returns 1 if the size bytes at p are all 0xFF (untouched since fx_junk), else 0. */
 int sbms_test_is_junk(const void *p, size_t size);
 
 /**
