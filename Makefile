@@ -27,6 +27,8 @@ include mk/host.mk
 # fragments kept beside the code they build, in dependency order (LCM types first);
 # one that is not there yet is skipped
 include $(wildcard lcm_types/lcm.mk sim/sim.mk firmware/app/app.mk)
+# the controller node in single precision (bin/sbms-controller-float)
+include mk/float_app.mk
 include mk/tests.mk
 include mk/deps.mk
 include mk/install.mk

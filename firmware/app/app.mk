@@ -10,6 +10,7 @@
 #   make sil [SIL_NAME=..] [SIL_MODE=lockstep|realtime|inproc] [SIL_DURATION=12]
 #            [SIL_WN=20 | SIL_GAINS=kp,kv] [SIL_MODEL=..] [SIL_PLANT_MODEL=..]
 #            [SIL_GOAL=a,b,..] [SIL_TRAJ_DURATION=10] [SIL_RATE=1000] [SIL_ARGS=..]
+#            [SIL_CONTROLLER=double|float]  (float: bin/sbms-controller-float, mk/float_app.mk)
 #   writes runs/$(SIL_NAME)/ (see tools/sbms_tools/sil.py).
 #
 # Needs lcm_types/lcm.mk and sim/sim.mk included before it.
@@ -85,6 +86,7 @@ SIL_MODEL         ?= models/table1.json
 SIL_PLANT_MODEL   ?= $(SIL_MODEL)
 SIL_GOAL          ?= 0.3,0.2,0.1,0.6,0.5,0.4
 SIL_ARGS          ?=
+SIL_CONTROLLER    ?=
 
 SIL_PY = PYTHONPATH=tools:$(LCM_PY_DIR) $(PYTHON) -m sbms_tools.sil
 
@@ -97,4 +99,5 @@ sil: deps
 	    --traj-duration '$(SIL_TRAJ_DURATION)' --rate '$(SIL_RATE)' \
 	    $(if $(strip $(SIL_GAINS)),--gains '$(SIL_GAINS)',--wn '$(SIL_WN)') \
 	    --model '$(SIL_MODEL)' --plant-model '$(SIL_PLANT_MODEL)' --goal '$(SIL_GOAL)' \
-	    --bin-dir '$(BIN)' --gen-py '$(LCM_PY_DIR)' $(SIL_ARGS)
+	    --bin-dir '$(BIN)' --gen-py '$(LCM_PY_DIR)' \
+	    $(if $(filter-out double,$(strip $(SIL_CONTROLLER))),--controller-bin '$(BIN)/sbms-controller-$(strip $(SIL_CONTROLLER))') $(SIL_ARGS)

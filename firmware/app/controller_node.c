@@ -283,7 +283,7 @@ int main(int argc, char **argv)
     realtime = strcmp(mode, "realtime") == 0;
 
     /* gains: critically damped from wn, or explicit per joint */
-    if (sbms_ctrl_gains_default(&gains, &model, wn, tau_default) != SBMS_OK) {
+    if (sbms_ctrl_gains_default(&gains, &model, (sbms_real)wn, (sbms_real)tau_default) != SBMS_OK) {
         fprintf(stderr, "sbms-controller: cannot make gains\n");
         return 2;
     }
@@ -293,8 +293,8 @@ int main(int argc, char **argv)
         return 2;
     }
     for (j = 0; j < model.n && nkp > 0; ++j) {
-        gains.kp_1_s2[j] = kp[nkp == 1 ? 0 : j];
-        gains.kv_1_s[j] = nkv > 0 ? kv[nkv == 1 ? 0 : j] : 2.0 * sqrt(gains.kp_1_s2[j]);
+        gains.kp_1_s2[j] = (sbms_real)kp[nkp == 1 ? 0 : j];
+        gains.kv_1_s[j] = (sbms_real)(nkv > 0 ? kv[nkv == 1 ? 0 : j] : 2.0 * sqrt((double)gains.kp_1_s2[j]));
     }
     if (sbms_ctrl_gains_check(&gains, &model) != SBMS_OK) {
         fprintf(stderr, "sbms-controller: gains must be finite and >= 0\n");
@@ -327,9 +327,9 @@ int main(int argc, char **argv)
         memset(&goal, 0, sizeof goal);
         goal.n = model.n;
         for (j = 0; j < model.n; ++j) {
-            goal.q_goal_rad[j] = goal_q[j];
+            goal.q_goal_rad[j] = (sbms_real)goal_q[j];
         }
-        goal.duration_s = duration;
+        goal.duration_s = (sbms_real)duration;
         if (sbms_controller_set_goal(&ctl, &goal) != SBMS_OK) {
             fprintf(stderr, "sbms-controller: the --goal is malformed\n");
             return 2;
@@ -465,8 +465,9 @@ int main(int argc, char **argv)
 
     snprintf(extra, sizeof extra,
              "\"node\":\"sbms-controller\",\"mode\":\"%s\",\"exit\":\"%s\",\"rate_hz\":%.17g,"
-             "\"sched\":\"%s\",\"wall_s\":%.6f,\"n\":%d",
-             mode, reason, rate_hz, sched, (mono_us() - t_start_us) * 1e-6, model.n);
+             "\"sched\":\"%s\",\"wall_s\":%.6f,\"n\":%d,\"real\":\"%s\"",
+             mode, reason, rate_hz, sched, (mono_us() - t_start_us) * 1e-6, model.n,
+             sizeof(sbms_real) == sizeof(float) ? "float" : "double");
     (void)sbms_ctlio_summary_json(&io, extra, summary, sizeof summary);
     printf("%s\n", summary);
     fflush(stdout);

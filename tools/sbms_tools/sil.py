@@ -6,7 +6,13 @@ separate processes over LCM inside a private network namespace, then summary and
         [--plant-model M] [--goal a,b,..] [--substeps 1] [--sched-fifo] [--zero-momentum]
         [--logger sbms-lcm-log|lcm-logger] [--telemetry-port separate|shared] [--no-pingpong]
         [--no-plots] [--runs-dir runs]
-        [--bin-dir build/host/bin] [--gen-py build/host/gen/py]
+        [--bin-dir build/host/bin] [--gen-py build/host/gen/py] [--controller-bin PATH]
+
+--controller-bin runs another build of the controller node with the same options, e.g.
+build/host/bin/sbms-controller-float (sbms_real = float; `make sil SIL_CONTROLLER=float`)
+against the double plant; default <bin-dir>/sbms-controller. Lockstep and realtime only
+(inproc runs sbms-sil, which links the double controller); the ping-pong and the compute
+reference of a lockstep run are the same double programs either way.
 
 What it does (lockstep and realtime):
   1. re-runs itself under `unshare --net` (as root; otherwise with --map-root-user); inside,
@@ -180,7 +186,7 @@ def telemetry_url(a, url):
 
 
 def controller_argv(a, bindir, url, prefix):
-    argv = [bindir / "sbms-controller", "--model", a.model, "--lcm-url", url, "--prefix", prefix,
+    argv = [a.controller_bin, "--model", a.model, "--lcm-url", url, "--prefix", prefix,
             "--mode", a.mode, "--rate", a.rate, "--goal", a.goal, "--duration", a.traj_duration,
             "--exit-on-plant-done", "--exit-after", float(a.duration) * 20 + 60]
     if a.gains:
@@ -337,7 +343,8 @@ def scenario_of(a):
             "plant_substeps": int(a.substeps),
             "gains": ({"kp_kv": a.gains} if a.gains else {"wn_rad_s": float(a.wn), "kp": float(a.wn) ** 2,
                                                           "kv": 2 * float(a.wn)}),
-            "base_twist_for_cstar": "zero momentum" if a.zero_momentum else "measured"}
+            "base_twist_for_cstar": "zero momentum" if a.zero_momentum else "measured",
+            "controller_bin": a.controller_bin if a.mode != "inproc" else None}
 
 
 def run_inproc(a, run_dir):
@@ -406,6 +413,9 @@ def parse_args(argv):
     ap.add_argument("--runs-dir", default=str(REPO_DIR / "runs"))
     ap.add_argument("--bin-dir", default=str(REPO_DIR / "build" / "host" / "bin"))
     ap.add_argument("--gen-py", default=str(REPO_DIR / "build" / "host" / "gen" / "py"))
+    ap.add_argument("--controller-bin", default=None,
+                    help="the controller node to run (default: <bin-dir>/sbms-controller), e.g. "
+                         "sbms-controller-float; lockstep and realtime only")
     ap.add_argument("--quiet", action="store_true")
     # internal: the part inside the namespace
     ap.add_argument("--inside", action="store_true", help=argparse.SUPPRESS)
@@ -415,7 +425,13 @@ def parse_args(argv):
     a = ap.parse_args(argv)
     if a.plant_model is None:
         a.plant_model = a.model
-    for k in ("model", "plant_model", "bin_dir", "gen_py", "runs_dir"):
+    if a.controller_bin is not None and a.mode == "inproc":
+        ap.error("--controller-bin needs --mode lockstep or realtime (inproc runs sbms-sil's own controller)")
+    if a.controller_bin is None:
+        a.controller_bin = str(Path(a.bin_dir) / "sbms-controller")
+    elif not os.access(a.controller_bin, os.X_OK):
+        ap.error(f"--controller-bin {a.controller_bin}: not an executable (not built?)")
+    for k in ("model", "plant_model", "bin_dir", "gen_py", "runs_dir", "controller_bin"):
         setattr(a, k, str(Path(getattr(a, k)).resolve()))
     return a
 
