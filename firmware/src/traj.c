@@ -60,7 +60,7 @@ sbms_status_t sbms_traj_check_limits(const sbms_traj_t *traj, const sbms_model_t
 sbms_status_t sbms_traj_eval(const sbms_traj_t *traj, sbms_real t_s, sbms_real q_rad[],
                              sbms_real qd_rad_s[], sbms_real qdd_rad_s2[])
 {
-    sbms_real x, s, ds, dds;
+    sbms_real x, ds, dds;
     int j;
     if (traj == 0 || q_rad == 0 || qd_rad_s == 0 || qdd_rad_s2 == 0) {
         return SBMS_E_ARG;
@@ -70,26 +70,27 @@ sbms_status_t sbms_traj_eval(const sbms_traj_t *traj, sbms_real t_s, sbms_real q
     }
     x = t_s / traj->duration_s;
     if (x <= SBMS_ZERO) {
-        s = SBMS_ZERO;
-        ds = SBMS_ZERO;
-        dds = SBMS_ZERO;
+        x = SBMS_ZERO;
     } else if (x >= SBMS_ONE) {
-        s = SBMS_ONE;
-        ds = SBMS_ZERO;
-        dds = SBMS_ZERO;
-    } else {
-        /* s = 10x^3 - 15x^4 + 6x^5, ds/dx = 30x^2(1-x)^2, d2s/dx2 = 60x(1-x)(1-2x) */
-        const sbms_real x2 = x * x;
-        const sbms_real u = SBMS_ONE - x;
-        s = x2 * x * (SBMS_R(10.0) + x * (SBMS_R(-15.0) + SBMS_R(6.0) * x));
-        ds = SBMS_R(30.0) * x2 * u * u / traj->duration_s;
-        dds = SBMS_R(60.0) * x * u * (SBMS_ONE - SBMS_R(2.0) * x) / (traj->duration_s * traj->duration_s);
+        x = SBMS_ONE;
     }
-    for (j = 0; j < traj->n; ++j) {
-        const sbms_real dq = traj->q_goal_rad[j] - traj->q_start_rad[j];
-        q_rad[j] = traj->q_start_rad[j] + dq * s;
-        qd_rad_s[j] = dq * ds;
-        qdd_rad_s2[j] = dq * dds;
+    {
+        /* s(x) = 10x^3 - 15x^4 + 6x^5 is point-symmetric about (1/2, 1/2): 1 - s(x) = s(1-x).
+         * Evaluating the half nearer its end from that end keeps q_d accurate to rounding
+         * of the goal (no cancellation of 1 - s in float near the end). */
+        const sbms_real u = SBMS_ONE - x;
+        const int from_goal = (x > SBMS_HALF);
+        const sbms_real y = from_goal ? u : x;
+        const sbms_real sy = y * y * y * (SBMS_R(10.0) + y * (SBMS_R(-15.0) + SBMS_R(6.0) * y));
+        /* ds/dx = 30x^2(1-x)^2, d2s/dx2 = 60x(1-x)(1-2x) */
+        ds = SBMS_R(30.0) * x * x * u * u / traj->duration_s;
+        dds = SBMS_R(60.0) * x * u * (SBMS_ONE - SBMS_R(2.0) * x) / (traj->duration_s * traj->duration_s);
+        for (j = 0; j < traj->n; ++j) {
+            const sbms_real dq = traj->q_goal_rad[j] - traj->q_start_rad[j];
+            q_rad[j] = from_goal ? traj->q_goal_rad[j] - dq * sy : traj->q_start_rad[j] + dq * sy;
+            qd_rad_s[j] = dq * ds;
+            qdd_rad_s2[j] = dq * dds;
+        }
     }
     return SBMS_OK;
 }
