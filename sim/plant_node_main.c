@@ -19,6 +19,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "sbms_cli.h"
 #include "sbms_model_json.h"
 
 #include "plant_node.h"
@@ -46,45 +47,6 @@ static void usage(FILE *f)
             "  --stale S        realtime: command age giving zero torque, default 0.1\n"
             "  --base-twist0    base twist [v (m/s); w (rad/s)], base frame; default: the\n"
             "                   twist of zero total momentum\n");
-}
-
-static int parse_double(const char *s, double *out)
-{
-    char *end;
-    errno = 0;
-    *out = strtod(s, &end);
-    return (errno == 0 && end != s && *end == '\0' && isfinite(*out)) ? 0 : -1;
-}
-
-/* a comma-separated list of exactly want numbers (want < 0: any count up to max) */
-static int parse_list(const char *s, double *out, int max, int *count)
-{
-    int k = 0;
-    const char *p = s;
-    while (*p != '\0') {
-        char *end;
-        if (k >= max) {
-            return -1;
-        }
-        errno = 0;
-        out[k] = strtod(p, &end);
-        if (errno != 0 || end == p || !isfinite(out[k])) {
-            return -1;
-        }
-        ++k;
-        if (*end == ',') {
-            p = end + 1;
-            if (*p == '\0') {
-                return -1;
-            }
-        } else if (*end == '\0') {
-            p = end;
-        } else {
-            return -1;
-        }
-    }
-    *count = k;
-    return 0;
 }
 
 int main(int argc, char **argv)
@@ -147,26 +109,26 @@ int main(int argc, char **argv)
                 bad = 1;
             }
         } else if (strcmp(a, "--dt") == 0) {
-            bad = parse_double(v, &cfg.dt_s) != 0 || !(cfg.dt_s > 0.0);
+            bad = sbms_cli_parse_double(v, &cfg.dt_s) != 0 || !(cfg.dt_s > 0.0);
         } else if (strcmp(a, "--substeps") == 0) {
             double k;
-            bad = parse_double(v, &k) != 0 || k < 1.0 || k > 1e6 || k != floor(k);
+            bad = sbms_cli_parse_double(v, &k) != 0 || k < 1.0 || k > 1e6 || k != floor(k);
             cfg.substeps = bad ? 1 : (int)k;
         } else if (strcmp(a, "--duration") == 0) {
-            bad = parse_double(v, &cfg.duration_s) != 0 || cfg.duration_s < 0.0;
+            bad = sbms_cli_parse_double(v, &cfg.duration_s) != 0 || cfg.duration_s < 0.0;
         } else if (strcmp(a, "--cmd-timeout") == 0) {
-            bad = parse_double(v, &cfg.cmd_timeout_s) != 0 || !(cfg.cmd_timeout_s > 0.0);
+            bad = sbms_cli_parse_double(v, &cfg.cmd_timeout_s) != 0 || !(cfg.cmd_timeout_s > 0.0);
         } else if (strcmp(a, "--stale") == 0) {
-            bad = parse_double(v, &cfg.stale_s) != 0 || !(cfg.stale_s > 0.0);
+            bad = sbms_cli_parse_double(v, &cfg.stale_s) != 0 || !(cfg.stale_s > 0.0);
         } else if (strcmp(a, "--q0") == 0) {
             q0_s = v;
-            bad = parse_list(v, q0, SBMS_MAX_DOF, &nq0) != 0;
+            bad = sbms_cli_parse_list(v, q0, SBMS_MAX_DOF, &nq0) != 0;
         } else if (strcmp(a, "--qd0") == 0) {
             qd0_s = v;
-            bad = parse_list(v, qd0, SBMS_MAX_DOF, &nqd0) != 0;
+            bad = sbms_cli_parse_list(v, qd0, SBMS_MAX_DOF, &nqd0) != 0;
         } else if (strcmp(a, "--base-twist0") == 0) {
             tw0_s = v;
-            bad = parse_list(v, tw0, 6, &ntw0) != 0 || ntw0 != 6;
+            bad = sbms_cli_parse_list(v, tw0, 6, &ntw0) != 0 || ntw0 != 6;
         } else {
             fprintf(stderr, "sbms-plant: unknown option %s\n", a);
             usage(stderr);

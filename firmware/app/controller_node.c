@@ -44,6 +44,7 @@
 #include <sys/prctl.h>
 #endif
 
+#include "sbms_cli.h"
 #include "sbms_model_json.h"
 
 #include "controller.h"
@@ -81,45 +82,6 @@ static void usage(FILE *f)
             "  --stale-cycles K   state older than K periods: FAULT, default 3\n"
             "  --no-state-ms MS   no state for MS ms: NO_STATE, default 50\n"
             "  --recover K        fresh valid states to leave FAULT, default 10\n");
-}
-
-static int parse_double(const char *s, double *out)
-{
-    char *end;
-    errno = 0;
-    *out = strtod(s, &end);
-    return (errno == 0 && end != s && *end == '\0' && isfinite(*out)) ? 0 : -1;
-}
-
-/* a comma-separated list of up to max finite numbers */
-static int parse_list(const char *s, double *out, int max, int *count)
-{
-    int k = 0;
-    const char *p = s;
-    while (*p != '\0') {
-        char *end;
-        if (k >= max) {
-            return -1;
-        }
-        errno = 0;
-        out[k] = strtod(p, &end);
-        if (errno != 0 || end == p || !isfinite(out[k])) {
-            return -1;
-        }
-        ++k;
-        if (*end == ',') {
-            p = end + 1;
-            if (*p == '\0') {
-                return -1;
-            }
-        } else if (*end == '\0') {
-            p = end;
-        } else {
-            return -1;
-        }
-    }
-    *count = k;
-    return k > 0 ? 0 : -1;
 }
 
 static void timespec_add_ns(struct timespec *t, long long ns)
@@ -237,29 +199,29 @@ int main(int argc, char **argv)
             mode = v;
             bad = strcmp(v, "lockstep") != 0 && strcmp(v, "realtime") != 0;
         } else if (strcmp(a, "--rate") == 0) {
-            bad = parse_double(v, &rate_hz) != 0 || !(rate_hz >= 1.0 && rate_hz <= 100000.0);
+            bad = sbms_cli_parse_double(v, &rate_hz) != 0 || !(rate_hz >= 1.0 && rate_hz <= 100000.0);
         } else if (strcmp(a, "--wn") == 0) {
-            bad = parse_double(v, &wn) != 0 || !(wn > 0.0);
+            bad = sbms_cli_parse_double(v, &wn) != 0 || !(wn > 0.0);
         } else if (strcmp(a, "--kp") == 0) {
-            bad = parse_list(v, kp, SBMS_MAX_DOF, &nkp) != 0;
+            bad = sbms_cli_parse_list(v, kp, SBMS_MAX_DOF, &nkp) != 0;
         } else if (strcmp(a, "--kv") == 0) {
-            bad = parse_list(v, kv, SBMS_MAX_DOF, &nkv) != 0;
+            bad = sbms_cli_parse_list(v, kv, SBMS_MAX_DOF, &nkv) != 0;
         } else if (strcmp(a, "--tau-default") == 0) {
-            bad = parse_double(v, &tau_default) != 0 || !(tau_default > 0.0);
+            bad = sbms_cli_parse_double(v, &tau_default) != 0 || !(tau_default > 0.0);
         } else if (strcmp(a, "--goal") == 0) {
-            bad = parse_list(v, goal_q, SBMS_MAX_DOF, &ngoal) != 0;
+            bad = sbms_cli_parse_list(v, goal_q, SBMS_MAX_DOF, &ngoal) != 0;
         } else if (strcmp(a, "--duration") == 0) {
-            bad = parse_double(v, &duration) != 0 || !(duration > 0.0);
+            bad = sbms_cli_parse_double(v, &duration) != 0 || !(duration > 0.0);
         } else if (strcmp(a, "--exit-after") == 0) {
-            bad = parse_double(v, &exit_after) != 0 || exit_after < 0.0;
+            bad = sbms_cli_parse_double(v, &exit_after) != 0 || exit_after < 0.0;
         } else if (strcmp(a, "--fifo-prio") == 0) {
-            bad = parse_double(v, &fifo_prio) != 0 || fifo_prio < 1.0 || fifo_prio > 99.0;
+            bad = sbms_cli_parse_double(v, &fifo_prio) != 0 || fifo_prio < 1.0 || fifo_prio > 99.0;
         } else if (strcmp(a, "--stale-cycles") == 0) {
-            bad = parse_double(v, &stale_cycles) != 0 || stale_cycles < 1.0;
+            bad = sbms_cli_parse_double(v, &stale_cycles) != 0 || stale_cycles < 1.0;
         } else if (strcmp(a, "--no-state-ms") == 0) {
-            bad = parse_double(v, &no_state_ms) != 0 || !(no_state_ms > 0.0);
+            bad = sbms_cli_parse_double(v, &no_state_ms) != 0 || !(no_state_ms > 0.0);
         } else if (strcmp(a, "--recover") == 0) {
-            bad = parse_double(v, &recover) != 0 || recover < 1.0 || recover != floor(recover);
+            bad = sbms_cli_parse_double(v, &recover) != 0 || recover < 1.0 || recover != floor(recover);
         } else {
             fprintf(stderr, "sbms-controller: unknown option %s\n", a);
             usage(stderr);

@@ -36,6 +36,7 @@
 #include <lcm/eventlog.h>
 #include <lcm/lcm.h>
 
+#include "sbms_cli.h"
 #include "sbms_model_json.h"
 
 #include "controller.h"
@@ -54,44 +55,6 @@ static void usage(FILE *f)
             "  --rate HZ          control rate (Hz), default 1000\n"
             "  --substeps K       plant steps per control period, default 1\n"
             "  --traj-duration S  motion time of the goal (s), default 10\n");
-}
-
-static int parse_double(const char *s, double *out)
-{
-    char *end;
-    errno = 0;
-    *out = strtod(s, &end);
-    return (errno == 0 && end != s && *end == '\0' && isfinite(*out)) ? 0 : -1;
-}
-
-static int parse_list(const char *s, double *out, int max, int *count)
-{
-    int k = 0;
-    const char *p = s;
-    while (*p != '\0') {
-        char *end;
-        if (k >= max) {
-            return -1;
-        }
-        errno = 0;
-        out[k] = strtod(p, &end);
-        if (errno != 0 || end == p || !isfinite(out[k])) {
-            return -1;
-        }
-        ++k;
-        if (*end == ',') {
-            p = end + 1;
-            if (*p == '\0') {
-                return -1;
-            }
-        } else if (*end == '\0') {
-            p = end;
-        } else {
-            return -1;
-        }
-    }
-    *count = k;
-    return k > 0 ? 0 : -1;
 }
 
 static double wall_s(void)
@@ -258,26 +221,26 @@ int main(int argc, char **argv)
                 bad = 1;
             }
         } else if (strcmp(a, "--duration") == 0) {
-            bad = parse_double(v, &duration) != 0 || !(duration > 0.0);
+            bad = sbms_cli_parse_double(v, &duration) != 0 || !(duration > 0.0);
         } else if (strcmp(a, "--rate") == 0) {
-            bad = parse_double(v, &rate_hz) != 0 || !(rate_hz >= 1.0 && rate_hz <= 1e6);
+            bad = sbms_cli_parse_double(v, &rate_hz) != 0 || !(rate_hz >= 1.0 && rate_hz <= 1e6);
         } else if (strcmp(a, "--substeps") == 0) {
-            bad = parse_double(v, &substeps) != 0 || substeps < 1.0 || substeps > 1e4
+            bad = sbms_cli_parse_double(v, &substeps) != 0 || substeps < 1.0 || substeps > 1e4
                   || substeps != floor(substeps);
         } else if (strcmp(a, "--wn") == 0) {
-            bad = parse_double(v, &wn) != 0 || !(wn > 0.0);
+            bad = sbms_cli_parse_double(v, &wn) != 0 || !(wn > 0.0);
         } else if (strcmp(a, "--kp") == 0) {
-            bad = parse_list(v, kp, SBMS_MAX_DOF, &nkp) != 0;
+            bad = sbms_cli_parse_list(v, kp, SBMS_MAX_DOF, &nkp) != 0;
         } else if (strcmp(a, "--kv") == 0) {
-            bad = parse_list(v, kv, SBMS_MAX_DOF, &nkv) != 0;
+            bad = sbms_cli_parse_list(v, kv, SBMS_MAX_DOF, &nkv) != 0;
         } else if (strcmp(a, "--tau-default") == 0) {
-            bad = parse_double(v, &tau_default) != 0 || !(tau_default > 0.0);
+            bad = sbms_cli_parse_double(v, &tau_default) != 0 || !(tau_default > 0.0);
         } else if (strcmp(a, "--goal") == 0) {
-            bad = parse_list(v, goal_q, SBMS_MAX_DOF, &ngoal) != 0;
+            bad = sbms_cli_parse_list(v, goal_q, SBMS_MAX_DOF, &ngoal) != 0;
         } else if (strcmp(a, "--traj-duration") == 0) {
-            bad = parse_double(v, &traj_duration) != 0 || !(traj_duration > 0.0);
+            bad = sbms_cli_parse_double(v, &traj_duration) != 0 || !(traj_duration > 0.0);
         } else if (strcmp(a, "--q0") == 0) {
-            bad = parse_list(v, q0, SBMS_MAX_DOF, &nq0) != 0;
+            bad = sbms_cli_parse_list(v, q0, SBMS_MAX_DOF, &nq0) != 0;
         } else {
             fprintf(stderr, "sbms-sil: unknown option %s\n", a);
             usage(stderr);
