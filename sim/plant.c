@@ -207,7 +207,7 @@ sbms_status_t sbms_plant_zero_momentum_twist(const sbms_plant_params_t *params,
     double v[SBMS_MAX_BODIES][6];
     double Ic[SBMS_MAX_BODIES][36];
     double h[SBMS_MAX_BODIES][6];
-    double L[36], t36[36], t6[6], nu[6];
+    double L[36], t6[6], nu[6];
     int n, i, k;
 
     if (params == NULL || q == NULL || qd == NULL || base_twist == NULL) {
@@ -229,15 +229,12 @@ sbms_status_t sbms_plant_zero_momentum_twist(const sbms_plant_params_t *params,
             }
         }
         memcpy(Ic[i], params->body_spatial[i], sizeof Ic[i]);
-        sbms_sp_mat6_vec(h[i], params->body_spatial[i], v[i]);
+        sbms_sp_inertia_com_vec(h[i], params->body_mass_kg[i], params->body_inertia[i], v[i]);
     }
     /* inward: composite inertias and momenta, expressed at the base */
     for (i = n; i >= 1; --i) {
-        sbms_sp_xform_inertia_t(t36, &X[i], Ic[i]);
+        sbms_sp_xform_inertia_t_add(Ic[i - 1], &X[i], Ic[i]);
         sbms_sp_xform_force_t(t6, &X[i], h[i]);
-        for (k = 0; k < 36; ++k) {
-            Ic[i - 1][k] += t36[k];
-        }
         for (k = 0; k < 6; ++k) {
             h[i - 1][k] += t6[k];
         }
@@ -262,8 +259,8 @@ sbms_status_t sbms_plant_aba(const sbms_plant_params_t *params, const double q[]
                              const double qd[], const double base_twist[6],
                              const double tau[], sbms_plant_aba_t *aba)
 {
-    double t6[6], t36[36], Ia[36], pa[6], a0[6];
-    int n, i, j, k, l;
+    double t6[6], pa[6], a0[6];
+    int n, i, j, k;
 
     if (params == NULL || q == NULL || qd == NULL || base_twist == NULL || tau == NULL
         || aba == NULL) {
@@ -293,40 +290,36 @@ sbms_status_t sbms_plant_aba(const sbms_plant_params_t *params, const double q[]
             }
             sbms_sp_cross_motion(aba->c[i], aba->v[i], vJ);
         }
+        /* I^A starts as the body's own inertia; p^A = v x* (I v) */
         memcpy(aba->IA[i], params->body_spatial[i], sizeof aba->IA[i]);
-        sbms_sp_mat6_vec(t6, params->body_spatial[i], aba->v[i]);
+        sbms_sp_inertia_com_vec(t6, params->body_mass_kg[i], params->body_inertia[i], aba->v[i]);
         sbms_sp_cross_force(aba->pA[i], aba->v[i], t6);
     }
 
     /* pass 2 (inward): articulated inertias and bias forces, each joint eliminated in turn */
     for (i = n; i >= 1; --i) {
         const double *S = params->joint_S[i - 1];
+        const double *c = aba->c[i];
+        double *IA = aba->IA[i];
         double *U = aba->U[i];
-        double Dinv;
-        sbms_sp_mat6_vec(U, aba->IA[i], S);
+        double IAc[6], Dinv, uc;
+        sbms_sp_mat6_vec(U, IA, S);
+        sbms_sp_mat6_vec(IAc, IA, c);
         aba->D[i] = sbms_sp_dot6(S, U);
         if (!(aba->D[i] > 0.0) || !isfinite(aba->D[i])) {
             return SBMS_E_NOT_PD;
         }
         Dinv = 1.0 / aba->D[i];
         aba->u[i] = tau[i - 1] - sbms_sp_dot6(S, aba->pA[i]);
-        /* I^a = I^A - U D^-1 U^T */
+        /* p^a = p^A + I^a c + U D^-1 u with I^a = I^A - U D^-1 U^T:
+               p^a = p^A + I^A c + U D^-1 (u - U^T c) */
+        uc = (aba->u[i] - sbms_sp_dot6(U, c)) * Dinv;
         for (k = 0; k < 6; ++k) {
-            for (l = 0; l < 6; ++l) {
-                Ia[6 * k + l] = aba->IA[i][6 * k + l] - U[k] * U[l] * Dinv;
-            }
-        }
-        /* p^a = p^A + I^a c + U D^-1 u */
-        sbms_sp_mat6_vec(pa, Ia, aba->c[i]);
-        for (k = 0; k < 6; ++k) {
-            pa[k] += aba->pA[i][k] + U[k] * Dinv * aba->u[i];
+            pa[k] = aba->pA[i][k] + IAc[k] + U[k] * uc;
         }
         /* into the parent: I^A_{i-1} += X^T I^a X, p^A_{i-1} += X^T p^a */
-        sbms_sp_xform_inertia_t(t36, &aba->X[i], Ia);
+        sbms_sp_xform_artic_add(aba->IA[i - 1], &aba->X[i], IA, U, Dinv);
         sbms_sp_xform_force_t(t6, &aba->X[i], pa);
-        for (k = 0; k < 36; ++k) {
-            aba->IA[i - 1][k] += t36[k];
-        }
         for (k = 0; k < 6; ++k) {
             aba->pA[i - 1][k] += t6[k];
         }

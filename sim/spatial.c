@@ -1,17 +1,56 @@
 /**
  * @file spatial.c
  * @brief Spatial algebra of the plant; order [angular; linear] (see spatial.h).
+ *
+ * Transforms are applied as rotations and cross products on 3-vectors and 3x3 blocks,
+ * never as dense 6x6 matrices; symmetric 6x6 inertias are handled through the lower
+ * triangle of their block form (Featherstone, RBDA sec. 2.8 and Table A.2).
  */
 #include "spatial.h"
 
 #include <math.h>
 #include <string.h>
 
-void sbms_sp_cross3(double res[3], const double a[3], const double b[3])
+/* ---- private 3-vector and 3x3 helpers (inlined; the public ones below wrap them) ---- */
+
+/* res = a x b */
+static inline void cross3(double res[3], const double a[3], const double b[3])
 {
     res[0] = a[1] * b[2] - a[2] * b[1];
     res[1] = a[2] * b[0] - a[0] * b[2];
     res[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+/* res = A v */
+static inline void mat3_vec(double res[3], const double A[9], const double v[3])
+{
+    res[0] = A[0] * v[0] + A[1] * v[1] + A[2] * v[2];
+    res[1] = A[3] * v[0] + A[4] * v[1] + A[5] * v[2];
+    res[2] = A[6] * v[0] + A[7] * v[1] + A[8] * v[2];
+}
+
+/* res = A^T v */
+static inline void mat3t_vec(double res[3], const double A[9], const double v[3])
+{
+    res[0] = A[0] * v[0] + A[3] * v[1] + A[6] * v[2];
+    res[1] = A[1] * v[0] + A[4] * v[1] + A[7] * v[2];
+    res[2] = A[2] * v[0] + A[5] * v[1] + A[8] * v[2];
+}
+
+/* res = A B */
+static inline void mat3_mul(double res[9], const double A[9], const double B[9])
+{
+    int i, j;
+    for (i = 0; i < 3; ++i) {
+        for (j = 0; j < 3; ++j) {
+            res[3 * i + j] = A[3 * i] * B[j] + A[3 * i + 1] * B[3 + j] + A[3 * i + 2] * B[6 + j];
+        }
+    }
+}
+
+void sbms_sp_cross3(double res[3], const double a[3], const double b[3])
+{
+    cross3(res, a, b);
 }
 
 double sbms_sp_dot3(const double a[3], const double b[3])
@@ -21,28 +60,17 @@ double sbms_sp_dot3(const double a[3], const double b[3])
 
 void sbms_sp_mat3_vec(double res[3], const double A[9], const double v[3])
 {
-    int i;
-    for (i = 0; i < 3; ++i) {
-        res[i] = A[3 * i] * v[0] + A[3 * i + 1] * v[1] + A[3 * i + 2] * v[2];
-    }
+    mat3_vec(res, A, v);
 }
 
 void sbms_sp_mat3t_vec(double res[3], const double A[9], const double v[3])
 {
-    int i;
-    for (i = 0; i < 3; ++i) {
-        res[i] = A[i] * v[0] + A[3 + i] * v[1] + A[6 + i] * v[2];
-    }
+    mat3t_vec(res, A, v);
 }
 
 void sbms_sp_mat3_mul(double res[9], const double A[9], const double B[9])
 {
-    int i, j;
-    for (i = 0; i < 3; ++i) {
-        for (j = 0; j < 3; ++j) {
-            res[3 * i + j] = A[3 * i] * B[j] + A[3 * i + 1] * B[3 + j] + A[3 * i + 2] * B[6 + j];
-        }
-    }
+    mat3_mul(res, A, B);
 }
 
 void sbms_sp_rot_axis_angle(double R[9], const double k[3], double angle_rad)
@@ -106,9 +134,9 @@ void sbms_sp_cross_motion(double res[6], const double v[6], const double m[6])
 {
     /* [w x m_w; w x m_v + v_lin x m_w] */
     double t[3];
-    sbms_sp_cross3(res, v, m);
-    sbms_sp_cross3(res + 3, v, m + 3);
-    sbms_sp_cross3(t, v + 3, m);
+    cross3(res, v, m);
+    cross3(res + 3, v, m + 3);
+    cross3(t, v + 3, m);
     res[3] += t[0];
     res[4] += t[1];
     res[5] += t[2];
@@ -118,23 +146,21 @@ void sbms_sp_cross_force(double res[6], const double v[6], const double f[6])
 {
     /* [w x f_n + v_lin x f_f; w x f_f] */
     double t[3];
-    sbms_sp_cross3(res, v, f);
-    sbms_sp_cross3(t, v + 3, f + 3);
+    cross3(res, v, f);
+    cross3(t, v + 3, f + 3);
     res[0] += t[0];
     res[1] += t[1];
     res[2] += t[2];
-    sbms_sp_cross3(res + 3, v, f + 3);
+    cross3(res + 3, v, f + 3);
 }
 
 void sbms_sp_mat6_vec(double res[6], const double A[36], const double x[6])
 {
-    int i, j;
+    int i;
     for (i = 0; i < 6; ++i) {
-        double s = 0.0;
-        for (j = 0; j < 6; ++j) {
-            s += A[6 * i + j] * x[j];
-        }
-        res[i] = s;
+        const double *a = A + 6 * i;
+        res[i] = a[0] * x[0] + a[1] * x[1] + a[2] * x[2] + a[3] * x[3] + a[4] * x[4]
+                 + a[5] * x[5];
     }
 }
 
@@ -150,25 +176,34 @@ void sbms_sp_inertia_com(double I[36], double mass_kg, const double Ic[9])
     }
 }
 
+void sbms_sp_inertia_com_vec(double res[6], double mass_kg, const double Ic[9], const double m[6])
+{
+    /* [Ic w; m v] */
+    mat3_vec(res, Ic, m);
+    res[3] = mass_kg * m[3];
+    res[4] = mass_kg * m[4];
+    res[5] = mass_kg * m[5];
+}
+
 void sbms_sp_xform_motion(double res[6], const sbms_sp_xform_t *X, const double m[6])
 {
     double t[3], u[3];
     /* [E^T w; E^T (v - r x w)] */
-    sbms_sp_mat3t_vec(res, X->E, m);
-    sbms_sp_cross3(t, X->r, m);
+    mat3t_vec(res, X->E, m);
+    cross3(t, X->r, m);
     u[0] = m[3] - t[0];
     u[1] = m[4] - t[1];
     u[2] = m[5] - t[2];
-    sbms_sp_mat3t_vec(res + 3, X->E, u);
+    mat3t_vec(res + 3, X->E, u);
 }
 
 void sbms_sp_xform_motion_inv(double res[6], const sbms_sp_xform_t *X, const double m[6])
 {
     double t[3];
     /* [E w; E v + r x (E w)] */
-    sbms_sp_mat3_vec(res, X->E, m);
-    sbms_sp_mat3_vec(res + 3, X->E, m + 3);
-    sbms_sp_cross3(t, X->r, res);
+    mat3_vec(res, X->E, m);
+    mat3_vec(res + 3, X->E, m + 3);
+    cross3(t, X->r, res);
     res[3] += t[0];
     res[4] += t[1];
     res[5] += t[2];
@@ -178,68 +213,171 @@ void sbms_sp_xform_force_t(double res[6], const sbms_sp_xform_t *X, const double
 {
     double t[3];
     /* [E n + r x (E f); E f] */
-    sbms_sp_mat3_vec(res, X->E, f);
-    sbms_sp_mat3_vec(res + 3, X->E, f + 3);
-    sbms_sp_cross3(t, X->r, res + 3);
+    mat3_vec(res, X->E, f);
+    mat3_vec(res + 3, X->E, f + 3);
+    cross3(t, X->r, res + 3);
     res[0] += t[0];
     res[1] += t[1];
     res[2] += t[2];
 }
 
+/* ---- 3x3 blocks of a 6x6 inertia: block row i starts at B + ld * i ---- */
+
+/* out_j = a . B_j for the three rows B_j of a block: one row of (a^T B^T) */
+static inline void dot_rows3(double out[3], const double a[3], const double *B, int ld)
+{
+    out[0] = a[0] * B[0] + a[1] * B[1] + a[2] * B[2];
+    out[1] = a[0] * B[ld] + a[1] * B[ld + 1] + a[2] * B[ld + 2];
+    out[2] = a[0] * B[2 * ld] + a[1] * B[2 * ld + 1] + a[2] * B[2 * ld + 2];
+}
+
+/* res = E B E^T (54 products): T = E B^T (T_ij = E_i . B_j), then res_ij = E_i . T_j */
+static inline void rot_block3(double res[9], const double E[9], const double *B, int ld)
+{
+    double T[9];
+    dot_rows3(T, E, B, ld);
+    dot_rows3(T + 3, E + 3, B, ld);
+    dot_rows3(T + 6, E + 6, B, ld);
+    dot_rows3(res, E, T, 3);
+    dot_rows3(res + 3, E + 3, T, 3);
+    dot_rows3(res + 6, E + 6, T, 3);
+}
+
+/* res = E S E^T for a symmetric S, lower triangle only (45 products): T = E S
+   (T_ij = E_i . S_j, S_j = row j = column j), then res_ij = E_i . T_j for j <= i */
+static inline void rot_sym_block3(double res[9], const double E[9], const double *S, int ld)
+{
+    double T[9];
+    dot_rows3(T, E, S, ld);
+    dot_rows3(T + 3, E + 3, S, ld);
+    dot_rows3(T + 6, E + 6, S, ld);
+    res[0] = E[0] * T[0] + E[1] * T[1] + E[2] * T[2];
+    res[3] = E[3] * T[0] + E[4] * T[1] + E[5] * T[2];
+    res[4] = E[3] * T[3] + E[4] * T[4] + E[5] * T[5];
+    res[6] = E[6] * T[0] + E[7] * T[1] + E[8] * T[2];
+    res[7] = E[6] * T[3] + E[7] * T[4] + E[8] * T[5];
+    res[8] = E[6] * T[6] + E[7] * T[7] + E[8] * T[8];
+}
+
+/* dst_k += src[stride * k], k = 0..2 */
+static inline void add3(double *dst, const double *src, int stride)
+{
+    dst[0] += src[0];
+    dst[1] += src[stride];
+    dst[2] += src[2 * stride];
+}
+
+/* res = [r]x B: r crossed with each column of B (18 products) */
+static inline void rx_mul(double res[9], const double r[3], const double B[9])
+{
+    res[0] = r[1] * B[6] - r[2] * B[3];
+    res[1] = r[1] * B[7] - r[2] * B[4];
+    res[2] = r[1] * B[8] - r[2] * B[5];
+    res[3] = r[2] * B[0] - r[0] * B[6];
+    res[4] = r[2] * B[1] - r[0] * B[7];
+    res[5] = r[2] * B[2] - r[0] * B[8];
+    res[6] = r[0] * B[3] - r[1] * B[0];
+    res[7] = r[0] * B[4] - r[1] * B[1];
+    res[8] = r[0] * B[5] - r[1] * B[2];
+}
+
+/* res += X^T (I - U dinv U^T) X (U = NULL: res += X^T I X).
+   I = [A L^T; L M] in [angular; linear] blocks (A, M symmetric, L the lower-left block).
+   X^T = [E  rx E; 0  E] with rx = [r]x, so X^T I X = T (R I R^T) T^T with R = diag(E, E)
+   and T = [1 rx; 0 1]:
+     rotate     A' = E A E^T,  L' = E L E^T,  M' = E M E^T
+     rank 1     R (U U^T) R^T = e e^T with e = R U = [ea; el]; with w = e dinv:
+                A' -= ea wa^T,  L' -= el wa^T,  M' -= el wl^T
+     translate  M'' = M',  L'' = L' - M' rx,  A'' = A' + rx L'' + (rx L')^T
+   A' and M' are symmetric: only their lower triangles are formed and then mirrored, and
+   each value of A'' and M'' is added to both of its places in res. */
+static void xform_inertia_add(double res[36], const sbms_sp_xform_t *X, const double I[36],
+                              const double U[6], double dinv)
+{
+    const double *E = X->E;
+    const double *r = X->r;
+    double Ar[9], Lr[9], Mr[9], Lt[9], C[9], Cr[9];
+    int i;
+
+    rot_sym_block3(Ar, E, I, 6);
+    rot_block3(Lr, E, I + 18, 6);
+    rot_sym_block3(Mr, E, I + 21, 6);
+
+    if (U != NULL) {
+        double ea[3], el[3], wa[3], wl[3];
+        mat3_vec(ea, E, U);
+        mat3_vec(el, E, U + 3);
+        for (i = 0; i < 3; ++i) {
+            wa[i] = ea[i] * dinv;
+            wl[i] = el[i] * dinv;
+        }
+        Ar[0] -= ea[0] * wa[0];
+        Ar[3] -= ea[1] * wa[0];
+        Ar[4] -= ea[1] * wa[1];
+        Ar[6] -= ea[2] * wa[0];
+        Ar[7] -= ea[2] * wa[1];
+        Ar[8] -= ea[2] * wa[2];
+        for (i = 0; i < 3; ++i) {
+            Lr[3 * i] -= el[i] * wa[0];
+            Lr[3 * i + 1] -= el[i] * wa[1];
+            Lr[3 * i + 2] -= el[i] * wa[2];
+        }
+        Mr[0] -= el[0] * wl[0];
+        Mr[3] -= el[1] * wl[0];
+        Mr[4] -= el[1] * wl[1];
+        Mr[6] -= el[2] * wl[0];
+        Mr[7] -= el[2] * wl[1];
+        Mr[8] -= el[2] * wl[2];
+    }
+    Mr[1] = Mr[3];
+    Mr[2] = Mr[6];
+    Mr[5] = Mr[7];
+
+    /* L'' = L' - M' rx: row i of M' rx is (row i of M') x r */
+    for (i = 0; i < 3; ++i) {
+        double g[3];
+        cross3(g, Mr + 3 * i, r);
+        Lt[3 * i] = Lr[3 * i] - g[0];
+        Lt[3 * i + 1] = Lr[3 * i + 1] - g[1];
+        Lt[3 * i + 2] = Lr[3 * i + 2] - g[2];
+    }
+    /* A'' = A' + rx L'' + (rx L')^T, lower triangle, then mirrored (into Ar) */
+    rx_mul(C, r, Lt);
+    rx_mul(Cr, r, Lr);
+    Ar[0] += C[0] + Cr[0];
+    Ar[3] += C[3] + Cr[1];
+    Ar[4] += C[4] + Cr[4];
+    Ar[6] += C[6] + Cr[2];
+    Ar[7] += C[7] + Cr[5];
+    Ar[8] += C[8] + Cr[8];
+    Ar[1] = Ar[3];
+    Ar[2] = Ar[6];
+    Ar[5] = Ar[7];
+
+    /* res += [A'' L''^T; L'' M''] */
+    for (i = 0; i < 3; ++i) {
+        add3(res + 6 * i, Ar + 3 * i, 1);
+        add3(res + 6 * i + 3, Lt + i, 3);
+        add3(res + 6 * (i + 3), Lt + 3 * i, 1);
+        add3(res + 6 * (i + 3) + 3, Mr + 3 * i, 1);
+    }
+}
+
+void sbms_sp_xform_inertia_t_add(double res[36], const sbms_sp_xform_t *X, const double I[36])
+{
+    xform_inertia_add(res, X, I, NULL, 0.0);
+}
+
 void sbms_sp_xform_inertia_t(double res[36], const sbms_sp_xform_t *X, const double I[36])
 {
-    /* the 6x6 matrix X = [E^T 0; -E^T [r]x E^T], then res = X^T (I X) */
-    double Xm[36];
-    double IX[36];
-    double Et_rx[9];
-    double rx[9];
-    double Et[9];
-    int i, j, k;
+    memset(res, 0, 36 * sizeof res[0]);
+    xform_inertia_add(res, X, I, NULL, 0.0);
+}
 
-    for (i = 0; i < 3; ++i) {
-        for (j = 0; j < 3; ++j) {
-            Et[3 * i + j] = X->E[3 * j + i];
-        }
-    }
-    rx[0] = 0.0;       rx[1] = -X->r[2]; rx[2] = X->r[1];
-    rx[3] = X->r[2];   rx[4] = 0.0;      rx[5] = -X->r[0];
-    rx[6] = -X->r[1];  rx[7] = X->r[0];  rx[8] = 0.0;
-    sbms_sp_mat3_mul(Et_rx, Et, rx);
-
-    memset(Xm, 0, sizeof Xm);
-    for (i = 0; i < 3; ++i) {
-        for (j = 0; j < 3; ++j) {
-            Xm[6 * i + j] = Et[3 * i + j];
-            Xm[6 * (i + 3) + j] = -Et_rx[3 * i + j];
-            Xm[6 * (i + 3) + (j + 3)] = Et[3 * i + j];
-        }
-    }
-    for (i = 0; i < 6; ++i) {
-        for (j = 0; j < 6; ++j) {
-            double s = 0.0;
-            for (k = 0; k < 6; ++k) {
-                s += I[6 * i + k] * Xm[6 * k + j];
-            }
-            IX[6 * i + j] = s;
-        }
-    }
-    for (i = 0; i < 6; ++i) {
-        for (j = 0; j < 6; ++j) {
-            double s = 0.0;
-            for (k = 0; k < 6; ++k) {
-                s += Xm[6 * k + i] * IX[6 * k + j];
-            }
-            res[6 * i + j] = s;
-        }
-    }
-    /* symmetrize: the exact result is symmetric; keep rounding from breaking that */
-    for (i = 0; i < 6; ++i) {
-        for (j = i + 1; j < 6; ++j) {
-            const double s = 0.5 * (res[6 * i + j] + res[6 * j + i]);
-            res[6 * i + j] = s;
-            res[6 * j + i] = s;
-        }
-    }
+void sbms_sp_xform_artic_add(double res[36], const sbms_sp_xform_t *X, const double IA[36],
+                             const double U[6], double Dinv)
+{
+    xform_inertia_add(res, X, IA, U, Dinv);
 }
 
 int sbms_sp_chol(double *L, const double *A, int n)

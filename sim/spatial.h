@@ -60,6 +60,8 @@ void sbms_sp_cross_force(double res[6], const double v[6], const double f[6]);
 void sbms_sp_mat6_vec(double res[6], const double A[36], const double x[6]);
 /** Spatial inertia at the CoM, body frame: I = [Ic 0; 0 m E] (kg m^2, kg). */
 void sbms_sp_inertia_com(double I[36], double mass_kg, const double Ic[9]);
+/** res = I m for the CoM inertia I = [Ic 0; 0 m E]: [Ic w; m v] (res may not alias m). */
+void sbms_sp_inertia_com_vec(double res[6], double mass_kg, const double Ic[9], const double m[6]);
 
 /* ---- transforms ---- */
 
@@ -69,8 +71,26 @@ void sbms_sp_xform_motion(double res[6], const sbms_sp_xform_t *X, const double 
 void sbms_sp_xform_motion_inv(double res[6], const sbms_sp_xform_t *X, const double m[6]);
 /** res = X^T f (force from B to A coordinates; res may not alias f). */
 void sbms_sp_xform_force_t(double res[6], const sbms_sp_xform_t *X, const double f[6]);
-/** res = X^T I X (a B-frame inertia expressed in A; res may not alias I). Cost 432 flops. */
+/*
+ * Inertias (symmetric 6x6, row-major in full) are transformed on their 3x3 blocks, a
+ * rotation by E and then a translation by r: about 200 products (245 with the rank-1 term
+ * of sbms_sp_xform_artic_add) instead of the 432 of two dense 6x6 products, plus 36 adds.
+ * They read the diagonal blocks and the lower-left block of the input; one triangle of
+ * each symmetric block is formed and stored on both sides, so a symmetric res stays
+ * exactly symmetric. res may not alias the input inertia.
+ */
+/** res += X^T I X: a symmetric B-frame inertia I expressed in A, added to res. */
+void sbms_sp_xform_inertia_t_add(double res[36], const sbms_sp_xform_t *X, const double I[36]);
+/** res = X^T I X for a symmetric B-frame inertia I. */
 void sbms_sp_xform_inertia_t(double res[36], const sbms_sp_xform_t *X, const double I[36]);
+/**
+ * res += X^T (I^A - U D^-1 U^T) X: the articulated inertia of a body with its joint
+ * eliminated (U = I^A S, D = S^T U > 0, Dinv = 1/D), expressed in the parent frame A and
+ * added to res. The rank-1 term is subtracted after the rotation, as (E u)(E u)^T / D on
+ * one triangle of each block.
+ */
+void sbms_sp_xform_artic_add(double res[36], const sbms_sp_xform_t *X, const double IA[36],
+                             const double U[6], double Dinv);
 
 /* ---- a small symmetric positive-definite solve ---- */
 
