@@ -175,7 +175,7 @@ sbms_status_t sbms_plant_zero_momentum_twist(const sbms_plant_params_t *params,
  * @param[out] aba         intermediates and outputs
  * @return SBMS_OK; SBMS_E_ARG for NULL; SBMS_E_NONFINITE if an input is not finite;
  *         SBMS_E_NOT_PD if an articulated inertia lost positive definiteness (bad model).
- * Cost: O(n), about 1500 flops per joint, no allocation.
+ * Cost: O(n), about 900 flops per joint, no allocation.
  */
 sbms_status_t sbms_plant_aba(const sbms_plant_params_t *params, const double q[],
                              const double qd[], const double base_twist[6],
