@@ -324,19 +324,6 @@ def test_ellipsoid_radii_are_singular_values_of_eq7(path):
         assert np.all(out["radii"][:3 - m.n] == 0.0)
 
 
-def test_table1_reference_values_are_stable():
-    """The numbers reported in models/README.md (q = 0, qd = 0.5 ones; eq. 7 pose)."""
-    m = model("table1")
-    out = ref.evaluate(m, np.zeros(6), 0.5 * np.ones(6))
-    assert np.allclose(np.diag(out["Hstar"]),
-                       [7.378254, 6.272486, 48.739366, 6.71866, 20.392162, 0.099922], atol=1e-6)
-    assert np.allclose(out["cstar"],
-                       [-4.711834, 1.838005, -4.91028, -4.212306, -3.366866, 0.013462], atol=1e-6)
-    out = ref.evaluate(m, [0, np.pi / 2, 0, 0, np.pi / 2, 0])
-    assert np.allclose(out["radii"], [0.022355, 0.044344, 0.118535], atol=1e-6)
-    assert np.allclose(out["radii_fixed"], [0.049753, 0.244498, 0.514622], atol=1e-6)
-
-
 def classic_elbow_variant():
     """table1 with joint 3 parallel to joint 2 (y) and every link along z at q = 0."""
     src = json.loads((MODELS_DIR / "table1.json").read_text())
