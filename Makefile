@@ -11,7 +11,7 @@
 # Layout of a build tree ($(BUILD_DIR), build/host by default):
 #   obj/<source path>.o     objects (+ .d dependency files), one tree per source dir
 #   lib/libsbms.a           the firmware core (firmware/src/*.c), libm only
-#   lib/libsbms_host.a      host-only support (firmware/host/*.c except programs)
+#   lib/libsbms_host.a      host-only support (tools/host/*.c except programs)
 #   bin/                    host programs (sbms-eval)
 #   tests/                  test programs, built with the sanitizers, and their own
 #                           objects (tests/obj/) and libraries (tests/lib/)

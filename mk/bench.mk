@@ -66,7 +66,7 @@ PIN_CXXFLAGS := -std=c++17 -Wall -Wextra -Werror \
                 -isystem $(PIN_PREFIX)/include -isystem /usr/include/eigen3 \
                 -DBOOST_MPL_LIMIT_LIST_SIZE=30 -DBOOST_MPL_LIMIT_VECTOR_SIZE=30 \
                 -DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS -DBOOST_FUSION_INVOKE_MAX_ARITY=12 \
-                -Ifirmware/include -Ifirmware/host
+                -Ifirmware/include -Itools/host
 
 $(PIN_STAMP): tests/bench/pinocchio.sh
 	$(Q)bash tests/bench/pinocchio.sh $(PIN_VENV) $(PIN_VERSION) $(PIN_PREFIX)

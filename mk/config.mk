@@ -34,9 +34,9 @@ CORE_CFLAGS := -std=c99 -pedantic -Wall -Wextra -Wconversion -Wdouble-promotion 
                -Ifirmware/include
 CORE_LDLIBS := -lm
 
-# host-only code (firmware/host, tests, and later sim, firmware/app)
+# host-only code (tools/host, tests, and later sim, firmware/app)
 HOST_CFLAGS := -std=c99 -D_POSIX_C_SOURCE=200809L -Wall -Wextra -Werror -O2 -g \
-               -Ifirmware/include -Ifirmware/host
+               -Ifirmware/include -Itools/host
 CJSON_LIBS  ?= -lcjson
 CMOCKA_LIBS ?= -lcmocka
 

@@ -4,7 +4,7 @@
 #                             library sources (controller.c, controller_io.c) compiled with
 #                             -DSBMS_REAL_FLOAT, linked with $(FLOAT_APP_LIB)
 #   $(FLOAT_APP_LIB)          lib/libsbms_float.a: the core (firmware/src) and the model
-#                             loader (firmware/host) in float, without the sanitizers (the
+#                             loader (tools/host) in float, without the sanitizers (the
 #                             sanitized float library of tests/test_float.c is mk/proofs.mk's)
 #
 # Same options, messages and summary as sbms-controller; only sbms_real differs (the summary
@@ -27,7 +27,7 @@ FLOAT_FLAGS := -DSBMS_REAL_FLOAT -Wdouble-promotion -Wfloat-conversion
 
 $(FLOAT_APP_OBJ)/firmware/src/%.o: firmware/src/%.c
 	$(call compile,$(CORE_CFLAGS) $(FLOAT_FLAGS))
-$(FLOAT_APP_OBJ)/firmware/host/%.o: firmware/host/%.c
+$(FLOAT_APP_OBJ)/tools/host/%.o: tools/host/%.c
 	$(call compile,$(HOST_CFLAGS) $(FLOAT_FLAGS))
 $(FLOAT_APP_OBJ)/firmware/app/%.o: firmware/app/%.c
 	$(call compile,$(APP_CFLAGS) $(FLOAT_FLAGS))

@@ -1,11 +1,11 @@
-# mk/host.mk: host-only C in firmware/host/: the support library (the model loader) and
-# the programs. A program is one firmware/host/<name>.c with main(); list it in HOST_PROGS
+# mk/host.mk: host-only C in tools/host/: the support library (the model loader) and
+# the programs. A program is one tools/host/<name>.c with main(); list it in HOST_PROGS
 # as <name> and it becomes $(BIN)/<name with - for _>, linked with both libraries.
 
 HOST_PROGS := sbms_eval
 
-HOST_PROG_SRCS := $(HOST_PROGS:%=firmware/host/%.c)
-HOST_LIB_SRCS  := $(filter-out $(HOST_PROG_SRCS),$(sort $(wildcard firmware/host/*.c)))
+HOST_PROG_SRCS := $(HOST_PROGS:%=tools/host/%.c)
+HOST_LIB_SRCS  := $(filter-out $(HOST_PROG_SRCS),$(sort $(wildcard tools/host/*.c)))
 HOST_LIB_OBJS  := $(HOST_LIB_SRCS:%.c=$(OBJ)/%.o)
 HOST_LIB       := $(LIB)/libsbms_host.a
 HOST_BINS      := $(foreach p,$(HOST_PROGS),$(BIN)/$(subst _,-,$(p)))
@@ -16,7 +16,7 @@ TEST_HOST_LIB      := $(TLIB)/libsbms_host.a
 
 SBMS_EVAL := $(BIN)/sbms-eval
 
-$(eval $(call compile-rules,firmware/host,HOST_CFLAGS))
+$(eval $(call compile-rules,tools/host,HOST_CFLAGS))
 
 $(HOST_LIB): $(HOST_LIB_OBJS)
 	$(archive)
@@ -24,9 +24,9 @@ $(HOST_LIB): $(HOST_LIB_OBJS)
 $(TEST_HOST_LIB): $(TEST_HOST_LIB_OBJS)
 	$(archive)
 
-# $(BIN)/sbms-eval from firmware/host/sbms_eval.c, and so on
+# $(BIN)/sbms-eval from tools/host/sbms_eval.c, and so on
 .SECONDEXPANSION:
-$(HOST_BINS): $(BIN)/%: $(OBJ)/firmware/host/$$(subst -,_,$$*).o $(HOST_LIB) $(CORE_LIB)
+$(HOST_BINS): $(BIN)/%: $(OBJ)/tools/host/$$(subst -,_,$$*).o $(HOST_LIB) $(CORE_LIB)
 	$(call link,,$(HOST_LDLIBS))
 
 ALL_TARGETS += $(HOST_LIB) $(HOST_BINS)

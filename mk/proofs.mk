@@ -142,7 +142,7 @@ FLOAT_LIB       := $(TST)/float/lib/libsbms_float.a
 
 $(FLOAT_TOBJ)/firmware/src/%.o: firmware/src/%.c
 	$(call compile,$(CORE_CFLAGS) -DSBMS_REAL_FLOAT $(SAN_FLAGS) -g)
-$(FLOAT_TOBJ)/firmware/host/%.o: firmware/host/%.c
+$(FLOAT_TOBJ)/tools/host/%.o: tools/host/%.c
 	$(call compile,$(HOST_CFLAGS) -DSBMS_REAL_FLOAT $(SAN_FLAGS) -g)
 
 $(FLOAT_LIB): $(FLOAT_LIB_OBJS)

@@ -27,10 +27,10 @@ $(TEST_BINS): $(TST)/%: $(TOBJ)/tests/%.o $$(TEST_EXTRA_$$*) $(TEST_SUPPORT_OBJS
                         $(TEST_HOST_LIB) $(TEST_CORE_LIB)
 	$(call link,$(SAN_FLAGS),$(TEST_LDLIBS_$*) $(TEST_LDLIBS))
 
-$(TEST_SBMS_EVAL): $(TOBJ)/firmware/host/sbms_eval.o $(TEST_HOST_LIB) $(TEST_CORE_LIB)
+$(TEST_SBMS_EVAL): $(TOBJ)/tools/host/sbms_eval.o $(TEST_HOST_LIB) $(TEST_CORE_LIB)
 	$(call link,$(SAN_FLAGS),$(HOST_LDLIBS))
 
-ALL_OBJS += $(TESTS:%=$(TOBJ)/tests/%.o) $(TEST_SUPPORT_OBJS) $(TOBJ)/firmware/host/sbms_eval.o
+ALL_OBJS += $(TESTS:%=$(TOBJ)/tests/%.o) $(TEST_SUPPORT_OBJS) $(TOBJ)/tools/host/sbms_eval.o
 
 # Python tests of tools/, run with the project venv's $(PYTHON) (mk/deps.mk)
 PYTEST_DIR := tools/tests

@@ -1,5 +1,5 @@
 /*
- * jac.c - end-effector Jacobians with the base held (J) and free (J*).
+ * jac.c - end-effector Jacobians: base held (J) and free-floating generalized (J*).
  */
 #include "sbms/jac.h"
 #include "sbms/la.h"
