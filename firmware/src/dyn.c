@@ -28,7 +28,7 @@
 #include "vec3.h"
 
 /* res = (|c|^2 E - c c^T) scaled by m, added to I (parallel-axis term) */
-static void add_parallel_axis(sbms_real res[9], const sbms_real I[9], sbms_real m, const sbms_real c[3])
+static inline void add_parallel_axis(sbms_real res[9], const sbms_real I[9], sbms_real m, const sbms_real c[3])
 {
     const sbms_real cc = v3_dot(c, c);
     int r, k;
@@ -40,7 +40,7 @@ static void add_parallel_axis(sbms_real res[9], const sbms_real I[9], sbms_real 
 }
 
 /* momentum of a spatial inertia (m, h, Io) moving with twist (w, v): n = Io w + h x v, f = m v - h x w */
-static void inertia_times_twist(sbms_real n[3], sbms_real f[3], sbms_real m, const sbms_real h[3],
+static inline void inertia_times_twist(sbms_real n[3], sbms_real f[3], sbms_real m, const sbms_real h[3],
                                 const sbms_real Io[9], const sbms_real w[3], const sbms_real v[3])
 {
     sbms_real hv[3], hw[3];
@@ -66,7 +66,7 @@ static void base_block_solve(const sbms_mass_t *mass, const sbms_real n[3], cons
     for (k = 0; k < 3; ++k) {
         rhs[k] = n[k] - gf[k];
     }
-    sbms_la_chol_solve(x_w, mass->Ig_L, 3, rhs, 3);
+    l3_chol_solve(x_w, mass->Ig_L, rhs);
     /* translational part: velocity of the base CoM */
     v3_cross(gx, mass->r0g, x_w);
     for (k = 0; k < 3; ++k) {
@@ -162,7 +162,7 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
             lg[k] = mass->Hbq[k][j] - gf[k];
             mass->Lg[k][j] = lg[k];
         }
-        sbms_la_solve_lower(U[j], mass->Ig_L, 3, lg, 3);
+        l3_solve_lower(U[j], mass->Ig_L, lg);
     }
 
     /* eq. (4): H*_q = H_q - [J_Tb; H_bq]^T M_bb^-1 [J_Tb; H_bq] */
@@ -394,7 +394,7 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
         for (k = 0; k < 3; ++k) {
             rhs[k] = acc_n[k] - gf[k];
         }
-        sbms_la_chol_solve(z, mass->Ig_L, 3, rhs, 3);
+        l3_chol_solve(z, mass->Ig_L, rhs);
         for (j = 0; j < n; ++j) {
             sbms_real corr = SBMS_ZERO;
             for (k = 0; k < 3; ++k) {

@@ -29,7 +29,7 @@ sbms_status_t sbms_jac_ee(const sbms_kin_t *kin, const sbms_mass_t *mass, sbms_j
         for (k = 0; k < 3; ++k) {
             lg[k] = mass->Lg[k][j];
         }
-        sbms_la_chol_solve(x_w, mass->Ig_L, 3, lg, 3);
+        l3_chol_solve(x_w, mass->Ig_L, lg);
         v3_cross(gx, mass->r0g, x_w);
         for (k = 0; k < 3; ++k) {
             x_v[k] = mass->JTb[k][j] * inv_m + gx[k];

@@ -64,4 +64,27 @@ static inline void m3_rotate_sym(sbms_real res[9], const sbms_real R[9], const s
     }
 }
 
+/* solves L y = b for a lower-triangular 3x3 L (row-major); y may alias b */
+static inline void l3_solve_lower(sbms_real y[3], const sbms_real L[9], const sbms_real b[3])
+{
+    y[0] = b[0] / L[0];
+    y[1] = (b[1] - L[3] * y[0]) / L[4];
+    y[2] = (b[2] - L[6] * y[0] - L[7] * y[1]) / L[8];
+}
+
+/* solves L^T x = y for a lower-triangular 3x3 L (row-major); x may alias y */
+static inline void l3_solve_lower_t(sbms_real x[3], const sbms_real L[9], const sbms_real y[3])
+{
+    x[2] = y[2] / L[8];
+    x[1] = (y[1] - L[7] * x[2]) / L[4];
+    x[0] = (y[0] - L[3] * x[1] - L[6] * x[2]) / L[0];
+}
+
+/* solves (L L^T) x = b with the 3x3 Cholesky factor L; x may alias b */
+static inline void l3_chol_solve(sbms_real x[3], const sbms_real L[9], const sbms_real b[3])
+{
+    l3_solve_lower(x, L, b);
+    l3_solve_lower_t(x, L, x);
+}
+
 #endif /* SBMS_VEC3_H */
