@@ -146,12 +146,7 @@ int main(int argc, char **argv)
         return 2;
     }
     if (sbms_model_json_load(model_path, &model, err, sizeof err) != 0) {
-        /* the loader names the file when it cannot read it, not for a bad field */
-        if (strstr(err, model_path) != NULL) {
-            fprintf(stderr, "sbms-plant: %s\n", err);
-        } else {
-            fprintf(stderr, "sbms-plant: %s: %s\n", model_path, err);
-        }
+        fprintf(stderr, "sbms-plant: %s: %s\n", model_path, err);
         return 2;
     }
     if ((q0_s != NULL && nq0 != model.n) || (qd0_s != NULL && nqd0 != model.n)) {

@@ -19,6 +19,7 @@
 
 #include "sbms_model_json.h"
 #include "support/fixtures.h"
+#include "sbms_file.h"
 #include "support/sbms_test.h"
 
 #define ERR_LEN 256
@@ -142,7 +143,7 @@ static void test_model_json_rejects_every_listed_bad_file(void **state)
     (void)state;
 
     /* arrange */
-    tsv = sbms_test_read_file(sbms_test_path(path, sizeof path, "models/bad/EXPECTED.tsv"),
+    tsv = sbms_file_read(sbms_test_path(path, sizeof path, "models/bad/EXPECTED.tsv"),
                               NULL);
     assert_non_null(tsv);
 
@@ -159,7 +160,7 @@ static void test_model_json_rejects_every_listed_bad_file(void **state)
         assert_non_null(keyword);
         snprintf(rel, sizeof rel, "models/bad/%s", name);
         sbms_test_path(file, sizeof file, rel);
-        text = sbms_test_read_file(file, NULL);
+        text = sbms_file_read(file, NULL);
         if (text == NULL) {
             print_error("%s: listed in EXPECTED.tsv but cannot be read\n", name);
             bad++;
@@ -196,7 +197,7 @@ static void test_model_json_every_bad_file_is_listed(void **state)
     int files = 0;
     (void)state;
 
-    tsv = sbms_test_read_file(sbms_test_path(path, sizeof path, "models/bad/EXPECTED.tsv"),
+    tsv = sbms_file_read(sbms_test_path(path, sizeof path, "models/bad/EXPECTED.tsv"),
                               NULL);
     assert_non_null(tsv);
     dir = opendir(sbms_test_path(path, sizeof path, "models/bad"));
@@ -464,10 +465,10 @@ static void test_model_json_load_reports_unreadable_and_nul_files(void **state)
     int fd;
     (void)state;
 
-    /* a file that is not there: the message names it */
+    /* a file that is not there: the system's reason (the caller names the file) */
     fx_junk(&m, sizeof m);
     assert_int_not_equal(sbms_model_json_load("/nonexistent/model.json", &m, err, sizeof err), 0);
-    assert_true(sbms_test_contains(err, "/nonexistent/model.json"));
+    assert_string_equal(err, "cannot read: No such file or directory");
     assert_true(sbms_test_is_junk(&m, sizeof m));
 
     /* a NUL byte inside the text is a parse error, not a shorter text */

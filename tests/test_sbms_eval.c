@@ -19,6 +19,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "sbms_file.h"
 #include "support/sbms_test.h"
 
 #define N_TABLE1 6
@@ -75,8 +76,8 @@ static void run(run_t *r, const char *args, const char *input, size_t input_len)
     st = system(cmd);
     assert_true(st != -1);
     r->status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-    r->out = sbms_test_read_file(out, NULL);
-    r->err = sbms_test_read_file(err, NULL);
+    r->out = sbms_file_read(out, NULL);
+    r->err = sbms_file_read(err, NULL);
     assert_non_null(r->out);
     assert_non_null(r->err);
 

@@ -36,46 +36,6 @@ const char *sbms_test_path(char *buf, size_t size, const char *rel)
     return buf;
 }
 
-char *sbms_test_read_file(const char *path, size_t *len)
-{
-    FILE *f = fopen(path, "rb");
-    char *buf = NULL;
-    size_t n = 0, cap = 0;
-    if (f == NULL) {
-        return NULL;
-    }
-    for (;;) {
-        size_t got;
-        if (cap - n < 1024) {
-            char *grown;
-            cap = cap == 0 ? 8192 : 2 * cap;
-            grown = realloc(buf, cap + 1);
-            if (grown == NULL) {
-                free(buf);
-                fclose(f);
-                return NULL;
-            }
-            buf = grown;
-        }
-        got = fread(buf + n, 1, cap - n, f);
-        n += got;
-        if (got == 0) {
-            break;
-        }
-    }
-    if (ferror(f)) {
-        free(buf);
-        fclose(f);
-        return NULL;
-    }
-    fclose(f);
-    buf[n] = '\0';
-    if (len != NULL) {
-        *len = n;
-    }
-    return buf;
-}
-
 int sbms_test_contains(const char *haystack, const char *needle)
 {
     return haystack != NULL && needle != NULL && strstr(haystack, needle) != NULL;

@@ -21,12 +21,6 @@ int sbms_test_is_junk(const void *p, size_t size);
  */
 const char *sbms_test_path(char *buf, size_t size, const char *rel);
 
-/**
- * Reads a whole file into a NUL-terminated heap buffer (caller frees); *len (may be NULL)
- * gets its size in bytes. Returns NULL if it cannot be read.
- */
-char *sbms_test_read_file(const char *path, size_t *len);
-
 /** Returns 1 if haystack contains needle, else 0 (a NULL argument gives 0). */
 int sbms_test_contains(const char *haystack, const char *needle);
 

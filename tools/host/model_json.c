@@ -8,6 +8,7 @@
  * message. The caller's model is written only when both stages pass.
  */
 #include "sbms_model_json.h"
+#include "sbms_file.h"
 
 #include <cjson/cJSON.h>
 #include <errno.h>
@@ -422,9 +423,8 @@ int sbms_model_json_parse(const char *text, sbms_model_t *model, char *err, size
 int sbms_model_json_load(const char *path, sbms_model_t *model, char *err, size_t err_len)
 {
     errbuf_t e;
-    FILE *f;
-    char *text = NULL;
-    size_t len = 0, cap = 0;
+    char *text;
+    size_t len = 0;
     int rc;
 
     e.buf = err;
@@ -432,38 +432,14 @@ int sbms_model_json_load(const char *path, sbms_model_t *model, char *err, size_
     if (path == NULL) {
         return fail(&e, "-", "no file given");
     }
-    f = fopen(path, "rb");
-    if (f == NULL) {
-        return fail(&e, path, "cannot open: %s", strerror(errno));
-    }
-    /* read it all, growing the buffer (no size limit beyond memory) */
-    for (;;) {
-        size_t got;
-        if (cap - len < 4096) {
-            char *grown;
-            cap = cap == 0 ? 65536 : 2 * cap;
-            grown = realloc(text, cap + 1);
-            if (grown == NULL) {
-                free(text);
-                fclose(f);
-                return fail(&e, path, "out of memory");
-            }
-            text = grown;
+    text = sbms_file_read(path, &len);
+    if (text == NULL) {
+        /* the caller names the file; the reason is the system's */
+        if (err != NULL && err_len > 0) {
+            snprintf(err, err_len, "cannot read: %s", strerror(errno));
         }
-        got = fread(text + len, 1, cap - len, f);
-        len += got;
-        if (got == 0) {
-            break;
-        }
+        return -1;
     }
-    if (ferror(f)) {
-        int saved = errno;
-        free(text);
-        fclose(f);
-        return fail(&e, path, "cannot read: %s", strerror(saved));
-    }
-    fclose(f);
-    text[len] = '\0';
 
     rc = parse(text, len, model, &e);
     free(text);

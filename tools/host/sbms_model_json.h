@@ -50,8 +50,9 @@ int sbms_model_json_parse(const char *text, sbms_model_t *model, char *err, size
 /**
  * Reads the file at path and parses it as with sbms_model_json_parse().
  *
- * @return 0 on success; -1 if the file cannot be read (err then names the file and the
- *         system's reason) or its content is not a valid model (*model is then unchanged).
+ * @return 0 on success; -1 if the file cannot be read (err is "cannot read: <system's
+ *         reason>"; the caller names the file) or its content is not a valid model
+ *         (*model is then unchanged).
  */
 int sbms_model_json_load(const char *path, sbms_model_t *model, char *err, size_t err_len);
 
