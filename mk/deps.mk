@@ -8,7 +8,7 @@
 
 DEB_PACKAGES := gcc make pkg-config libcmocka-dev libcjson-dev liblcm-dev liblcm-bin \
                 python3-numpy python3-matplotlib python3-pytest python3-venv python3-pip \
-                clang cppcheck iproute2 gcc-aarch64-linux-gnu qemu-user \
+                clang cppcheck iproute2 gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user \
                 gcc-arm-none-eabi libnewlib-arm-none-eabi
 
 VENV          := .venv
