@@ -1,0 +1,246 @@
+"""A node-level test rig: the nodes as `make sil` starts them, driven over LCM by a script.
+
+A scenario is a plain function `case(rig, **kwargs) -> dict` (JSON-serialisable result). It
+runs inside a private network namespace of its own (`unshare --net`, loopback up,
+multicast routed to it), so no packet leaves the host and parallel runs do not hear each
+other:
+
+    from sbms_tools import rig
+    result = rig.run_case("tests_mod_path.py", "case_name", duration=1.0)
+
+`run_case` re-executes this module inside the namespace (`python -m sbms_tools.rig FILE
+FUNC JSON`), which imports FILE, builds a Rig and calls FUNC(rig, **kwargs); the result
+comes back as the last line of stdout. Inside, the Rig gives:
+
+  - url / prefix        a random multicast port (ttl=0) and a channel prefix for this run
+  - start(name, argv)   a node (sil.Proc), waited for its "ready" line when asked
+  - states/commands/telemetry/goals   every message seen on the run's channels, decoded
+    with the lcm-gen Python types, each as (receive time on CLOCK_MONOTONIC in s, msg)
+  - publish_state / publish_goal / publish_command / publish_raw   messages as another
+    process on the same host would send them
+
+Nothing here is a mock: the nodes are the built programs, the transport is LCM over UDP.
+"""
+
+import importlib.util
+import json
+import os
+import random
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+from sbms_tools import REPO_ROOT, sil
+
+BIN_DIR = REPO_ROOT / "build" / "host" / "bin"
+GEN_PY = REPO_ROOT / "build" / "host" / "gen" / "py"
+MODEL = REPO_ROOT / "models" / "table1.json"
+
+N_MAX = 12
+"""Fixed array size of the LCM types."""
+
+
+class CaseError(RuntimeError):
+    """The scenario failed inside the namespace (its traceback is in the message)."""
+
+
+def run_case(path, func, timeout_s=120.0, **kwargs):
+    """Runs FUNC of the file PATH in a new network namespace; returns its result dict."""
+    prefix = sil.unshare_prefix()
+    cmd = prefix + [sys.executable, "-m", "sbms_tools.rig", str(path), func, json.dumps(kwargs)]
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(REPO_ROOT / "tools"), str(GEN_PY)]
+                                        + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s, env=env)
+    lines = [ln for ln in r.stdout.splitlines() if ln.startswith("{")]
+    if r.returncode != 0 or not lines:
+        raise CaseError(f"{func} failed (exit {r.returncode}):\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}")
+    return json.loads(lines[-1])
+
+
+def mono_s():
+    """CLOCK_MONOTONIC in seconds (the nodes' clock)."""
+    return time.clock_gettime(time.CLOCK_MONOTONIC)
+
+
+def _pad(values, fill=0.0):
+    v = [float(x) for x in values]
+    return v + [fill] * (N_MAX - len(v))
+
+
+class Rig:
+    """The namespace's LCM, the run's channels, the nodes started, every message seen."""
+
+    def __init__(self):
+        import lcm
+        from sbms import command_t, goal_t, state_t, telemetry_t
+        self.types = {"SBMS_STATE": state_t, "SBMS_COMMAND": command_t,
+                      "SBMS_GOAL": goal_t, "SBMS_TELEMETRY": telemetry_t}
+        self.state_t, self.command_t, self.goal_t = state_t, command_t, goal_t
+        port = random.randint(20000, 60000)
+        self.url = f"udpm://239.255.76.67:{port}?ttl=0&recv_buf_size=4194304"
+        self.prefix = f"R{port}_"
+        self.lc = lcm.LCM(self.url)
+        self.messages = {k: [] for k in self.types}
+        self.undecodable = {k: 0 for k in self.types}
+        self.procs = []
+        self._lock = threading.Lock()
+        for name in self.types:
+            self.lc.subscribe(self.prefix + name, self._handler(name))
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    # ---- receiving ------------------------------------------------------------------
+
+    def _handler(self, name):
+        def handle(channel, data):
+            t = mono_s()
+            try:
+                msg = self.types[name].decode(data)
+            except (ValueError, Exception):  # noqa: BLE001 - counted, a test may send junk
+                self.undecodable[name] += 1
+                return
+            with self._lock:
+                self.messages[name].append((t, msg))
+        return handle
+
+    def _spin(self):
+        while not self._stop.is_set():
+            self.lc.handle_timeout(20)
+
+    def seen(self, name):
+        """A copy of the (t, msg) list of a channel."""
+        with self._lock:
+            return list(self.messages[name])
+
+    @property
+    def commands(self):
+        return self.seen("SBMS_COMMAND")
+
+    @property
+    def telemetry(self):
+        return self.seen("SBMS_TELEMETRY")
+
+    @property
+    def states(self):
+        return self.seen("SBMS_STATE")
+
+    def wait_for(self, name, pred, timeout_s):
+        """Waits until some message of the channel satisfies pred; returns (t, msg) or None."""
+        t_end = mono_s() + timeout_s
+        k = 0
+        while mono_s() < t_end:
+            msgs = self.seen(name)
+            for item in msgs[k:]:
+                if pred(item[1]):
+                    return item
+            k = len(msgs)
+            time.sleep(0.002)
+        return None
+
+    # ---- publishing -----------------------------------------------------------------
+
+    def make_state(self, seq, utime, q, qd=None, twist=(0.0,) * 6, flags=0):
+        m = self.state_t()
+        m.utime, m.seq, m.n = int(utime), int(seq), len(q)
+        m.q = _pad(q)
+        m.qd = _pad(qd if qd is not None else [0.0] * len(q))
+        m.p_I_b = [0.0, 0.0, 0.0]
+        m.quat_I_b = [1.0, 0.0, 0.0, 0.0]
+        m.v_b = [float(x) for x in twist[:3]]
+        m.w_b = [float(x) for x in twist[3:]]
+        m.momentum_I = [0.0] * 6
+        m.flags = int(flags)
+        return m
+
+    def publish_state(self, seq, utime, q, qd=None, **kw):
+        self.lc.publish(self.prefix + "SBMS_STATE", self.make_state(seq, utime, q, qd, **kw).encode())
+
+    def publish_goal(self, q_goal, duration_s, seq=1, utime=0):
+        m = self.goal_t()
+        m.utime, m.seq, m.n = int(utime), int(seq), len(q_goal)
+        m.q_goal = _pad(q_goal)
+        m.duration_s = float(duration_s)
+        self.lc.publish(self.prefix + "SBMS_GOAL", m.encode())
+
+    def publish_command(self, tau, seq, state_seq, utime=0, mode=1):
+        m = self.command_t()
+        m.utime, m.seq, m.state_seq, m.state_utime = int(utime), int(seq), int(state_seq), 0
+        m.n = len(tau)
+        m.tau = _pad(tau)
+        m.mode, m.faults, m.saturated = int(mode), 0, 0
+        self.lc.publish(self.prefix + "SBMS_COMMAND", m.encode())
+
+    def publish_raw(self, name, data):
+        self.lc.publish(self.prefix + name, bytes(data))
+
+    # ---- nodes ----------------------------------------------------------------------
+
+    def start(self, name, argv, wait_ready=True, timeout_s=10.0):
+        """Starts a node; with wait_ready, waits for its "ready" line on stderr."""
+        p = sil.Proc(name, argv)
+        self.procs.append(p)
+        if wait_ready and not p.ready.wait(timeout_s):
+            raise RuntimeError(f"{name} not ready: {' | '.join(p.stderr[-5:])}")
+        return p
+
+    def controller(self, *extra, mode="realtime", model=MODEL, wait_ready=True, binary="sbms-controller"):
+        argv = [BIN_DIR / binary, "--model", model, "--lcm-url", self.url, "--prefix", self.prefix,
+                "--mode", mode, *extra]
+        return self.start("controller", argv, wait_ready=wait_ready)
+
+    def plant(self, *extra, mode="realtime", model=MODEL, wait_ready=False):
+        argv = [BIN_DIR / "sbms-plant", "--model", model, "--lcm-url", self.url, "--prefix", self.prefix,
+                "--mode", mode, *extra]
+        return self.start("plant", argv, wait_ready=wait_ready)
+
+    def close(self):
+        for p in self.procs:
+            p.stop()
+        self._stop.set()
+        self._thread.join(timeout=1.0)
+        return {p.name: p.report() for p in self.procs}
+
+
+def stream_states(rig, q, count, period_s=1e-3, seq0=0, utime0=0, qd=None, stop=None):
+    """Publishes count states at a fixed rate on absolute deadlines (as a 1 kHz plant does,
+    utime advancing with the wall clock); returns the monotonic time of the last one."""
+    t0 = mono_s()
+    t_last = t0
+    for k in range(count):
+        if stop is not None and stop():
+            break
+        deadline = t0 + k * period_s
+        while True:
+            now = mono_s()
+            if now >= deadline:
+                break
+            if deadline - now > 5e-4:
+                time.sleep(deadline - now - 4e-4)
+        rig.publish_state(seq0 + k, utime0 + int(round(k * period_s * 1e6)), q, qd)
+        t_last = mono_s()
+    return t_last
+
+
+def _main(argv):
+    path, func, kwargs = argv[0], argv[1], json.loads(argv[2])
+    sil.setup_loopback()
+    spec = importlib.util.spec_from_file_location("rig_case_module", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    r = Rig()
+    try:
+        result = getattr(mod, func)(r, **kwargs)
+    finally:
+        reports = r.close()
+    if isinstance(result, dict):
+        result.setdefault("processes", reports)
+    print(json.dumps(result, default=float))
+    sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    _main(sys.argv[1:])
