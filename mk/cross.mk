@@ -53,7 +53,7 @@ AARCH64_APPS  := $(if $(wildcard firmware/app/controller_node.c),sbms-controller
 
 # the end-to-end run: the paper's goal on table1, 3 s at 1 kHz, both nodes on memq://;
 # the same run on the host gives the hashes to compare with
-AARCH64_SIL_ARGS := --model models/table1.json --duration 3 --traj-duration 2 \
+AARCH64_SIL_ARGS := --model models/table1.json --duration 3.5 --traj-duration 3 \
                     --goal 0.3,0.2,0.1,0.6,0.5,0.4 --transport memq
 
 # variables of the inner make

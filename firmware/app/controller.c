@@ -17,6 +17,27 @@
 #define DEFAULT_STALE_PERIODS 3
 #define DEFAULT_NO_STATE_US 50000
 #define DEFAULT_RECOVER_COUNT 10
+/* the stream and the goals (controller.h) */
+#define DEFAULT_MAX_SEQ_GAP 1000
+#define DEFAULT_WARP_PERIODS 10
+#define DEFAULT_GOAL_TAU_MARGIN ((sbms_real)0.8)
+#define DEFAULT_GOAL_SAMPLES 64
+#define DEFAULT_ABORT_SATURATED_US 50000
+#define DEFAULT_ABORT_Q_MARGIN_RAD ((sbms_real)0.05)
+#define DEFAULT_STOP_QD_RAD_S ((sbms_real)0.05)
+#define DEFAULT_GOAL_MAX_AGE_US 10000000
+
+/* a - b without signed overflow: saturates at the int64 range */
+static int64_t sub_sat(int64_t a, int64_t b)
+{
+    if (b < 0 && a > INT64_MAX + b) {
+        return INT64_MAX;
+    }
+    if (b > 0 && a < INT64_MIN + b) {
+        return INT64_MIN;
+    }
+    return a - b;
+}
 
 static void vec_copy(sbms_real *dst, const sbms_real *src, int n)
 {
@@ -60,6 +81,21 @@ sbms_status_t sbms_controller_config_default(sbms_controller_config_t *config, i
     config->recover_count = DEFAULT_RECOVER_COUNT;
     config->assume_zero_momentum = 0;
     config->idle_hold = 0;
+    config->lockstep = 0;
+    config->max_seq_gap = DEFAULT_MAX_SEQ_GAP;
+    config->warp_tolerance_us = DEFAULT_WARP_PERIODS * period_us;
+    if (config->warp_tolerance_us < config->no_state_limit_us) {
+        config->warp_tolerance_us = config->no_state_limit_us;
+    }
+    config->goal_tau_margin = DEFAULT_GOAL_TAU_MARGIN;
+    config->goal_samples = DEFAULT_GOAL_SAMPLES;
+    config->abort_saturated_cycles = (int)(DEFAULT_ABORT_SATURATED_US / period_us);
+    if (config->abort_saturated_cycles < 1) {
+        config->abort_saturated_cycles = 1;
+    }
+    config->abort_q_margin_rad = DEFAULT_ABORT_Q_MARGIN_RAD;
+    config->stop_qd_rad_s = DEFAULT_STOP_QD_RAD_S;
+    config->goal_max_age_us = DEFAULT_GOAL_MAX_AGE_US;
     return SBMS_OK;
 }
 
@@ -80,7 +116,13 @@ sbms_status_t sbms_controller_init(sbms_controller_t *self, const sbms_model_t *
         (void)sbms_controller_config_default(&cfg, 1000);
     }
     if (cfg.period_us <= 0 || cfg.stale_limit_us < cfg.period_us
-        || cfg.no_state_limit_us < cfg.stale_limit_us || cfg.recover_count < 1) {
+        || cfg.no_state_limit_us < cfg.stale_limit_us || cfg.recover_count < 1
+        || cfg.max_seq_gap < 1 || cfg.warp_tolerance_us < cfg.period_us
+        || !(cfg.goal_tau_margin > ZERO && cfg.goal_tau_margin <= (sbms_real)1)
+        || cfg.goal_samples < 2 || cfg.goal_samples > SBMS_CTRL_PLAN_SAMPLES_MAX
+        || cfg.abort_saturated_cycles < 1 || !(cfg.abort_q_margin_rad >= ZERO)
+        || !isfinite(cfg.abort_q_margin_rad) || !(cfg.stop_qd_rad_s > ZERO) || !isfinite(cfg.stop_qd_rad_s)
+        || cfg.goal_max_age_us < 0) {
         return SBMS_E_ARG;
     }
 
@@ -89,7 +131,9 @@ sbms_status_t sbms_controller_init(sbms_controller_t *self, const sbms_model_t *
     self->gains = *gains;
     self->config = cfg;
     self->mode = SBMS_CONTROLLER_IDLE;
-    self->last_seq = INT64_MIN;             /* any first seq is new */
+    self->last_seq = INT64_MIN;
+    self->verdict.joint = -1;
+    self->taken = SBMS_CONTROLLER_STATE_NONE;
     return SBMS_OK;
 }
 
@@ -134,11 +178,39 @@ sbms_status_t sbms_controller_self_test(sbms_controller_t *self)
     return SBMS_OK;
 }
 
-/* latches BAD_GOAL and counts a rejected goal */
-static void reject_goal(sbms_controller_t *self)
+const char *sbms_controller_goal_status_str(sbms_controller_goal_status_t status)
+{
+    switch (status) {
+    case SBMS_CONTROLLER_GOAL_NONE: return "none";
+    case SBMS_CONTROLLER_GOAL_ACCEPTED: return "accepted";
+    case SBMS_CONTROLLER_GOAL_REPEATED: return "repeated";
+    case SBMS_CONTROLLER_GOAL_STALE: return "stale";
+    case SBMS_CONTROLLER_GOAL_MALFORMED: return "malformed";
+    case SBMS_CONTROLLER_GOAL_IN_FAULT: return "in-fault";
+    case SBMS_CONTROLLER_GOAL_LIMITS: return "limits";
+    case SBMS_CONTROLLER_GOAL_INFEASIBLE: return "infeasible";
+    case SBMS_CONTROLLER_GOAL_PLAN_FAILED: return "plan-failed";
+    default: return "?";
+    }
+}
+
+/* writes the verdict on a goal */
+static void set_verdict(sbms_controller_t *self, int64_t seq, sbms_controller_goal_status_t status, int joint)
+{
+    const int64_t count = self->verdict.count;
+    memset(&self->verdict, 0, sizeof self->verdict);
+    self->verdict.seq = seq;
+    self->verdict.status = status;
+    self->verdict.joint = joint;
+    self->verdict.count = count + 1;
+}
+
+/* latches BAD_GOAL, counts a rejected goal and gives the verdict */
+static void reject_goal(sbms_controller_t *self, int64_t seq, sbms_controller_goal_status_t status, int joint)
 {
     self->latched |= SBMS_FAULT_BAD_GOAL;
     self->counters.goals_rejected++;
+    set_verdict(self, seq, status, joint);
 }
 
 sbms_status_t sbms_controller_set_goal(sbms_controller_t *self, const sbms_controller_goal_t *goal)
@@ -149,22 +221,37 @@ sbms_status_t sbms_controller_set_goal(sbms_controller_t *self, const sbms_contr
     }
     self->counters.goals_received++;
     if (goal == NULL) {
-        reject_goal(self);
+        reject_goal(self, -1, SBMS_CONTROLLER_GOAL_MALFORMED, -1);
+        return SBMS_E_ARG;
+    }
+    /* idempotent per seq: a repeat is acknowledged, an older seq is stale */
+    if (self->have_goal_seq && goal->seq == self->last_goal_seq) {
+        self->counters.goals_repeated++;
+        set_verdict(self, goal->seq, SBMS_CONTROLLER_GOAL_REPEATED, -1);
+        return SBMS_OK;
+    }
+    if ((self->have_goal_seq && goal->seq < self->last_goal_seq)
+        || (self->config.goal_max_age_us > 0
+            && (goal->age_us > self->config.goal_max_age_us || goal->age_us < -self->config.goal_max_age_us))) {
+        self->counters.goals_stale++;
+        reject_goal(self, goal->seq, SBMS_CONTROLLER_GOAL_STALE, -1);
         return SBMS_E_ARG;
     }
     n = self->model->n;
     if (goal->n != n) {
-        reject_goal(self);
+        reject_goal(self, goal->seq, SBMS_CONTROLLER_GOAL_MALFORMED, -1);
         return SBMS_E_SIZE;
     }
     if (!sbms_la_all_finite(goal->q_goal_rad, n) || !isfinite(goal->duration_s)) {
-        reject_goal(self);
+        reject_goal(self, goal->seq, SBMS_CONTROLLER_GOAL_MALFORMED, -1);
         return SBMS_E_NONFINITE;
     }
     if (!(goal->duration_s > ZERO)) {
-        reject_goal(self);
+        reject_goal(self, goal->seq, SBMS_CONTROLLER_GOAL_MALFORMED, -1);
         return SBMS_E_ARG;
     }
+    self->have_goal_seq = 1;
+    self->last_goal_seq = goal->seq;
     self->goal = *goal;
     self->goal_pending = 1;
     return SBMS_OK;
@@ -180,69 +267,231 @@ static void enter_fault(sbms_controller_t *self)
     self->good_streak = 0;
 }
 
-/* stage 1: takes a new state if it is fresh and valid; returns 1 iff it was fresh and
- * valid, and adds SIZE / NONFINITE_INPUT to *flags for a fresh invalid one */
-static int acquire(sbms_controller_t *self, const sbms_controller_meas_t *meas, unsigned *flags)
+/* does a message with (seq, utime, rx) continue a stream whose latest message was
+ * (ref_seq, ref_utime, ref_rx)? The result is ACCEPTED or the kind of rejection. */
+static sbms_controller_state_result_t continues(const sbms_controller_t *self, int64_t ref_seq,
+                                                int64_t ref_utime, int64_t ref_rx,
+                                                const sbms_controller_meas_t *meas)
 {
-    const int n = self->model->n;
-    if (meas == NULL) {
-        return 0;
+    const sbms_controller_config_t *c = &self->config;
+    uint64_t gap;
+    int64_t du;
+    if (meas->seq < ref_seq) {
+        return SBMS_CONTROLLER_STATE_OUT_OF_ORDER;
     }
-    if (meas->seq == self->last_seq) {
-        return 0;                           /* the same state again */
+    gap = (uint64_t)meas->seq - (uint64_t)ref_seq;      /* > 0, exact in unsigned */
+    if (gap > (uint64_t)c->max_seq_gap) {
+        return SBMS_CONTROLLER_STATE_SEQ_JUMP;
     }
-    if (meas->seq < self->last_seq) {
-        self->counters.states_out_of_order++;
-        return 0;
+    du = sub_sat(meas->utime, ref_utime);
+    if (c->lockstep) {
+        /* simulation time advances by one period per state, within half of that */
+        const int64_t expect = (int64_t)gap * c->period_us;
+        if (du < expect - expect / 2 || du > expect + expect / 2) {
+            return SBMS_CONTROLLER_STATE_TIME_WARP;
+        }
+    } else {
+        /* the plant's clock advances with the receive clock */
+        const int64_t drx = sub_sat(meas->rx_utime, ref_rx);
+        const int64_t skew = sub_sat(du, drx);
+        if (du <= 0 || skew > c->warp_tolerance_us || skew < -c->warp_tolerance_us) {
+            return SBMS_CONTROLLER_STATE_TIME_WARP;
+        }
     }
-    /* a new message: checked once, whatever it holds; the cycle answers it either way */
+    return SBMS_CONTROLLER_STATE_ACCEPTED;
+}
+
+/* counts a rejection by kind */
+static void count_rejection(sbms_controller_t *self, sbms_controller_state_result_t kind)
+{
+    switch (kind) {
+    case SBMS_CONTROLLER_STATE_OUT_OF_ORDER: self->counters.states_out_of_order++; break;
+    case SBMS_CONTROLLER_STATE_SEQ_JUMP: self->counters.states_seq_jumps++; break;
+    default: self->counters.states_time_warps++; break;
+    }
+}
+
+/* the message becomes the stream's latest */
+static void stream_advance(sbms_controller_t *self, const sbms_controller_meas_t *meas)
+{
+    self->have_stream = 1;
     self->last_seq = meas->seq;
     self->last_utime = meas->utime;
+    self->last_rx_utime = meas->rx_utime;
+}
+
+/* classifies and keeps a state (sbms_controller_take_state without the bookkeeping) */
+static sbms_controller_state_result_t take_state(sbms_controller_t *self, const sbms_controller_meas_t *meas)
+{
+    sbms_controller_state_result_t result = SBMS_CONTROLLER_STATE_ACCEPTED;
+    const int n = self->model->n;
+    if (self->have_stream) {
+        sbms_controller_state_result_t kind;
+        if (meas->seq == self->last_seq) {
+            self->counters.states_repeated++;
+            return SBMS_CONTROLLER_STATE_REPEATED;
+        }
+        kind = continues(self, self->last_seq, self->last_utime, self->last_rx_utime, meas);
+        if (kind != SBMS_CONTROLLER_STATE_ACCEPTED) {
+            /* rejected; followed as a candidate stream (a restarted plant?) */
+            count_rejection(self, kind);
+            self->pending_flags |= SBMS_FAULT_STREAM;
+            if (self->have_cand && meas->seq == self->cand_seq) {
+                return kind;                      /* the candidate's latest again */
+            }
+            if (self->have_cand
+                && continues(self, self->cand_seq, self->cand_utime, self->cand_rx_utime, meas)
+                       == SBMS_CONTROLLER_STATE_ACCEPTED) {
+                self->cand_count++;
+            } else {
+                self->cand_count = 1;
+            }
+            self->have_cand = 1;
+            self->cand_seq = meas->seq;
+            self->cand_utime = meas->utime;
+            self->cand_rx_utime = meas->rx_utime;
+            if (self->cand_count < self->config.recover_count) {
+                return kind;
+            }
+            /* a consistent stream of its own: adopt it, through FAULT */
+            self->counters.resyncs++;
+            self->pending_flags |= SBMS_FAULT_RESYNC;
+            self->pending_danger |= SBMS_FAULT_RESYNC;
+            result = SBMS_CONTROLLER_STATE_RESYNC;
+        }
+    }
+    self->have_cand = 0;
+    self->cand_count = 0;
+    stream_advance(self, meas);
+    if (self->config.lockstep) {
+        self->clock_us = meas->utime;
+    }
+
+    /* a message of the stream: checked once, whatever it holds */
     if (meas->n != n) {
-        *flags |= SBMS_FAULT_SIZE;
+        self->pending_flags |= SBMS_FAULT_SIZE;
+        self->pending_danger |= SBMS_FAULT_SIZE;
         self->counters.states_invalid++;
-        return 0;
+        return result == SBMS_CONTROLLER_STATE_RESYNC ? result : SBMS_CONTROLLER_STATE_INVALID;
     }
     if (!sbms_la_all_finite(meas->q_rad, n) || !sbms_la_all_finite(meas->qd_rad_s, n)
         || !sbms_la_all_finite(meas->base_twist, 6)) {
-        *flags |= SBMS_FAULT_NONFINITE_INPUT;
+        self->pending_flags |= SBMS_FAULT_NONFINITE_INPUT;
+        self->pending_danger |= SBMS_FAULT_NONFINITE_INPUT;
         self->counters.states_invalid++;
-        return 0;
+        return result == SBMS_CONTROLLER_STATE_RESYNC ? result : SBMS_CONTROLLER_STATE_INVALID;
     }
     self->meas = *meas;
     self->have_state = 1;
+    self->fresh_pending = 1;
     self->counters.states_fresh++;
-    return 1;
+    return result;
+}
+
+sbms_controller_state_result_t sbms_controller_take_state(sbms_controller_t *self,
+                                                          const sbms_controller_meas_t *meas)
+{
+    if (self == NULL || self->model == NULL || meas == NULL) {
+        return SBMS_CONTROLLER_STATE_NONE;
+    }
+    self->taken = take_state(self, meas);
+    return self->taken;
 }
 
 /* the trajectory time of a cycle (s) */
 static sbms_real traj_time_s(const sbms_controller_t *self, int64_t now_us)
 {
-    return (sbms_real)((double)(now_us - self->traj_t0_us) * 1e-6);
+    return (sbms_real)((double)sub_sat(now_us, self->traj_t0_us) * 1e-6);
 }
 
-/* stage 2b: plans a queued goal from the measured q; TRACKING if it passes the limits */
+/* stage 2b: plans a queued goal from the measured q; TRACKING if it passes the limits
+ * and needs no more torque than the margin allows */
 static void accept_goal(sbms_controller_t *self, int64_t now_us)
 {
     const sbms_model_t *m = self->model;
+    const int64_t seq = self->goal.seq;
+    sbms_ctrl_plan_t plan;
     sbms_traj_t traj;
     int joint = -1;
 
     self->goal_pending = 0;
     if (self->mode == SBMS_CONTROLLER_FAULT) {
-        reject_goal(self);          /* nothing valid to plan from */
+        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_IN_FAULT, -1);   /* nothing valid to plan from */
         return;
     }
-    if (sbms_traj_plan(&traj, m->n, self->meas.q_rad, self->goal.q_goal_rad, self->goal.duration_s) != SBMS_OK
-        || sbms_traj_check_limits(&traj, m, &joint) != SBMS_OK) {
-        reject_goal(self);          /* the current motion goes on */
+    if (sbms_traj_plan(&traj, m->n, self->meas.q_rad, self->goal.q_goal_rad, self->goal.duration_s) != SBMS_OK) {
+        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_MALFORMED, -1);
+        return;
+    }
+    if (sbms_traj_check_limits(&traj, m, &joint) != SBMS_OK) {
+        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_LIMITS, joint);  /* the current motion goes on */
+        return;
+    }
+    if (sbms_ctrl_plan_torque(m, &self->gains, &traj, self->config.goal_samples, &self->ws, &plan) != SBMS_OK) {
+        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_PLAN_FAILED, -1);
+        return;
+    }
+    if (plan.peak_ratio > self->config.goal_tau_margin) {
+        const int j = plan.joint;
+        self->counters.goals_infeasible++;
+        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_INFEASIBLE, j);
+        self->verdict.tau_needed_Nm = (sbms_real)fabs((double)plan.tau_peak_Nm);
+        self->verdict.tau_allowed_Nm = self->config.goal_tau_margin * self->gains.tau_max_Nm[j];
+        /* tau_ff scales as 1/T^2 (sbms_ctrl_plan_torque) */
+        self->verdict.min_duration_s = traj.duration_s * (sbms_real)sqrt((double)(plan.peak_ratio / self->config.goal_tau_margin));
         return;
     }
     self->traj = traj;
     self->traj_t0_us = now_us;
     self->mode = SBMS_CONTROLLER_TRACKING;
-    self->latched &= ~(unsigned)SBMS_FAULT_BAD_GOAL;
+    self->latched &= ~(unsigned)(SBMS_FAULT_BAD_GOAL | SBMS_FAULT_ABORTED);
+    self->braking = 0;
+    self->sat_streak = 0;
     self->counters.goals_accepted++;
+    set_verdict(self, seq, SBMS_CONTROLLER_GOAL_ACCEPTED, -1);
+}
+
+/* is any joint beyond its position limit by more than the abort margin? */
+static int beyond_limits(const sbms_controller_t *self)
+{
+    const sbms_model_t *m = self->model;
+    const sbms_real margin = self->config.abort_q_margin_rad;
+    int j;
+    for (j = 0; j < m->n; ++j) {
+        if (m->joint_limited[j] && (self->meas.q_rad[j] < m->joint_q_min_rad[j] - margin
+                                    || self->meas.q_rad[j] > m->joint_q_max_rad[j] + margin)) {
+            return 1;
+        }
+    }
+    return 0;
+}
+
+/* aborts the motion: a controlled stop (HOLD following q until it has stopped) */
+static void abort_motion(sbms_controller_t *self)
+{
+    self->mode = SBMS_CONTROLLER_HOLD;
+    self->braking = 1;
+    self->sat_streak = 0;
+    self->latched |= SBMS_FAULT_ABORTED;
+    self->counters.aborts++;
+    vec_copy(self->q_hold_rad, self->meas.q_rad, self->model->n);
+    self->hold_valid = 1;
+}
+
+/* braking of an abort: the set point follows q until every |qd| is small, then stays */
+static void brake(sbms_controller_t *self)
+{
+    const int n = self->model->n;
+    int j, moving = 0;
+    for (j = 0; j < n; ++j) {
+        if (fabs((double)self->meas.qd_rad_s[j]) >= (double)self->config.stop_qd_rad_s) {
+            moving = 1;
+        }
+    }
+    vec_copy(self->q_hold_rad, self->meas.q_rad, n);
+    if (!moving) {
+        self->braking = 0;
+    }
 }
 
 /* regulation at a fixed q: the reference of HOLD */
@@ -253,12 +502,29 @@ static void set_point(const sbms_real *q_set, int n, sbms_controller_output_t *o
     vec_zero(out->qdd_des_rad_s2, n);
 }
 
+/* lockstep: the answer to a rejected state, the candidate's latest (zero torque, STREAM,
+ * nothing else moves) */
+static void answer_rejected(sbms_controller_t *self, sbms_controller_output_t *out)
+{
+    const int n = self->model->n;
+    self->pending_flags &= ~(unsigned)SBMS_FAULT_STREAM;
+    out->utime = self->clock_us;
+    out->state_seq = self->cand_seq;
+    out->state_utime = self->cand_utime;
+    if (self->have_state) {
+        set_point(self->meas.q_rad, n, out);
+    }
+    out->mode = self->mode;
+    out->faults = SBMS_FAULT_STREAM | SBMS_FAULT_STALE_STATE | self->latched;
+    self->counters.states_stale++;
+}
+
 void sbms_controller_update(sbms_controller_t *self, const sbms_controller_meas_t *meas,
                             int64_t now_us, sbms_controller_output_t *out)
 {
     const sbms_model_t *m;
-    unsigned flags = 0u;
-    unsigned danger = 0u;         /* flags of this cycle that force FAULT */
+    sbms_controller_state_result_t taken;
+    unsigned flags, danger;       /* flags of this cycle; those that force FAULT */
     int fresh, run_law, j, n;
 
     if (self == NULL || out == NULL || self->model == NULL) {
@@ -269,23 +535,45 @@ void sbms_controller_update(sbms_controller_t *self, const sbms_controller_meas_
 
     /* every field written, whatever happens below */
     memset(out, 0, sizeof(*out));
-    out->utime = now_us;
     out->seq = self->cmd_seq++;
     out->state_seq = -1;
     out->n = n;
     self->counters.cycles++;
 
     /* ---- 1. acquire: fresh, valid, how old ------------------------------------------ */
-    fresh = acquire(self, meas, &flags);
-    danger |= flags;                              /* SIZE, NONFINITE_INPUT of a new message */
+    if (meas != NULL) {
+        (void)sbms_controller_take_state(self, meas);
+    }
+    taken = self->taken;
+    self->taken = SBMS_CONTROLLER_STATE_NONE;
+    if (self->config.lockstep) {
+        now_us = self->clock_us;                  /* simulation time of the accepted states */
+        if (taken == SBMS_CONTROLLER_STATE_OUT_OF_ORDER || taken == SBMS_CONTROLLER_STATE_SEQ_JUMP
+            || taken == SBMS_CONTROLLER_STATE_TIME_WARP) {
+            answer_rejected(self, out);
+            return;
+        }
+    }
+    out->utime = now_us;
+    fresh = self->fresh_pending;
+    flags = self->pending_flags;
+    danger = self->pending_danger;
+    self->fresh_pending = 0;
+    self->pending_flags = 0u;
+    self->pending_danger = 0u;
     if (!fresh) {
         flags |= SBMS_FAULT_STALE_STATE;          /* answering an old state (or none) */
         self->counters.states_stale++;
     }
     if (!self->have_state) {
         flags |= SBMS_FAULT_NO_STATE;             /* nothing to answer yet */
-    } else {
-        const int64_t age_us = now_us - self->meas.rx_utime;
+    } else if (!self->config.lockstep) {
+        const int64_t age_us = sub_sat(now_us, self->meas.rx_utime);
+        if (age_us < -self->config.period_us) {
+            /* a receive stamp from the future: not this clock; never trust it as fresh */
+            self->counters.clock_errors++;
+            danger |= SBMS_FAULT_STALE_STATE;
+        }
         if (age_us > self->config.stale_limit_us) {
             danger |= SBMS_FAULT_STALE_STATE;
         }
@@ -293,15 +581,16 @@ void sbms_controller_update(sbms_controller_t *self, const sbms_controller_meas_
             danger |= SBMS_FAULT_NO_STATE;
         }
     }
-    if (self->last_seq != INT64_MIN) {
-        out->state_seq = self->last_seq;          /* the latest message, used or rejected */
+    if (self->have_stream) {
+        out->state_seq = self->last_seq;          /* the stream's latest message, used or invalid */
         out->state_utime = self->last_utime;
     }
     flags |= danger;
 
-    /* ---- 2. supervisor: faults, recovery, goals, end of motion ----------------------- */
+    /* ---- 2. supervisor: faults, recovery, goals, abort, end of motion ---------------- */
     if (danger != 0u) {
         enter_fault(self);
+        self->braking = 0;
     } else if (self->mode == SBMS_CONTROLLER_FAULT && fresh) {
         if (++self->good_streak >= self->config.recover_count) {
             vec_copy(self->q_hold_rad, self->meas.q_rad, n);
@@ -321,10 +610,16 @@ void sbms_controller_update(sbms_controller_t *self, const sbms_controller_meas_
         vec_copy(self->q_hold_rad, self->meas.q_rad, n);
         self->hold_valid = 1;
     }
+    if (self->mode == SBMS_CONTROLLER_TRACKING && beyond_limits(self)) {
+        abort_motion(self);
+    }
     if (self->mode == SBMS_CONTROLLER_TRACKING && traj_time_s(self, now_us) >= self->traj.duration_s) {
         vec_copy(self->q_hold_rad, self->traj.q_goal_rad, n);
         self->hold_valid = 1;
         self->mode = SBMS_CONTROLLER_HOLD;
+    }
+    if (self->mode == SBMS_CONTROLLER_HOLD && self->braking) {
+        brake(self);
     }
 
     /* ---- 3. control law: reference of the mode, eq. (8) ------------------------------ */
@@ -371,6 +666,16 @@ void sbms_controller_update(sbms_controller_t *self, const sbms_controller_meas_
             enter_fault(self);
             run_law = 0;
         }
+    }
+
+    /* persistent saturation while tracking: the plan cannot be followed, abort it (the
+     * stop starts next cycle; this cycle's torque is already within the limits) */
+    if (self->mode == SBMS_CONTROLLER_TRACKING && run_law && out->saturated != 0u) {
+        if (++self->sat_streak >= self->config.abort_saturated_cycles) {
+            abort_motion(self);
+        }
+    } else if (self->mode == SBMS_CONTROLLER_TRACKING) {
+        self->sat_streak = 0;
     }
 
     /* ---- 4. output: the law's torque only if allowed, then the final guard ------------ */

@@ -9,9 +9,13 @@
  * the current time to sbms_controller_update() once per control cycle and sends the
  * command that comes out.
  *
- * One cycle, in this order (safety-marked: each stage may only make the output safer):
- *   1. acquire     classify the latest state: fresh (new seq), age, size, finiteness
- *   2. supervisor  watchdog, goal acceptance, mode transitions (below)
+ * Two entry points: sbms_controller_take_state() for every state message as it arrives
+ * (it classifies the message and keeps the latest good one), sbms_controller_update()
+ * once per control cycle (it may take a state itself, for callers that offer the latest
+ * one each cycle). One cycle, in this order (safety-marked: each stage may only make the
+ * output safer):
+ *   1. acquire     the states taken since the last cycle: fresh?, how old, valid?
+ *   2. supervisor  watchdog, goal acceptance, motion abort, mode transitions (below)
  *   3. control     eq. (8) via sbms_ctrl_step on the reference of the mode
  *   4. output      the law's torque only in TRACKING / HOLD (and IDLE with idle_hold);
  *                  zero otherwise; a final guard re-checks finite and |tau_j| <= tau_max_j
@@ -21,36 +25,69 @@
  *             to move), or, with config.idle_hold, regulation at the first measured q.
  *   TRACKING  following the quintic planned from the measured q of the cycle the goal was
  *             accepted in to q_goal, in the goal's duration (trajectory time starts there).
- *   HOLD      the trajectory has ended (t >= duration): regulation at q_goal; or, after a
- *             recovery from FAULT, regulation at the q measured when it recovered.
+ *   HOLD      the trajectory has ended (t >= duration): regulation at q_goal; after a
+ *             recovery from FAULT: regulation at the q measured when it recovered; after
+ *             an abort: a controlled stop (below).
  *   FAULT     zero torque and fault flags. Entered when the state is missing (none for
  *             longer than no_state_limit_us: NO_STATE), too old (older than stale_limit_us:
- *             STALE_STATE), non-finite (NONFINITE_INPUT), of the wrong size (SIZE), or when
- *             the law fails (DYNAMICS, NONFINITE_TORQUE). Left for HOLD at the measured q
- *             after recover_count consecutive fresh, valid states.
+ *             STALE_STATE), non-finite (NONFINITE_INPUT), of the wrong size (SIZE), when a
+ *             new state stream is adopted (RESYNC), or when the law fails (DYNAMICS,
+ *             NONFINITE_TORQUE). Left for HOLD at the measured q after recover_count
+ *             consecutive fresh, valid states.
  *
- * Watchdog: the state's age is now_us - rx_utime (both on the caller's clock). A cycle
- * without a fresh state reuses the latest one and carries STALE_STATE (so a repeated
- * answer to the same state is always visible in the command); when that state is older
- * than stale_limit_us the controller goes to FAULT; older than no_state_limit_us adds
- * NO_STATE. Before the first state ever arrived there is nothing to answer: the command is
- * zero torque with NO_STATE set, the mode stays IDLE (the watchdog arms at the first state).
+ * Clocks (one domain per mode): in real time (config.lockstep = 0) now_us and every
+ * state's rx_utime are on the caller's monotonic clock; a receive stamp in the future
+ * (more than one period ahead of now) is a clock error, counted, and the state counts as
+ * too old. In lockstep (config.lockstep = 1) the clock is the utime of the accepted
+ * states (simulation time): now_us is ignored and ages are zero (the plant's command
+ * timeout is the lockstep watchdog).
+ *
+ * Watchdog: the state's age is now - rx_utime. A cycle without a fresh state reuses the
+ * latest one and carries STALE_STATE (so a repeated answer to the same state is always
+ * visible in the command); when that state is older than stale_limit_us the controller
+ * goes to FAULT; older than no_state_limit_us adds NO_STATE. Before the first state ever
+ * arrived there is nothing to answer: the command is zero torque with NO_STATE set, the
+ * mode stays IDLE (the watchdog arms at the first state).
+ *
+ * The state stream: a state is taken only if it plausibly continues the stream of the
+ * states before it: seq ahead by 1 .. max_seq_gap, and utime advancing with it (lockstep:
+ * by the seq step times the period, within half of that; real time: by the receive time
+ * step, within warp_tolerance_us). Anything else is rejected and counted by kind (out of
+ * order, seq jump, time warp) and flags the cycle with STREAM; it never moves the clock,
+ * the watchdog or the trajectory, so no single message can disable or re-time the
+ * controller. Rejected states that form a consistent stream of their own (a restarted
+ * plant: seq back to 0, a new time base) are followed as a candidate; after
+ * recover_count of them in a row the candidate becomes the stream (RESYNC, a FAULT
+ * entry), and the usual recovery then brings HOLD at the new plant's measured q. In
+ * lockstep the answer to a rejected state is zero torque with STREAM (one command per
+ * state, state_seq = its seq), and the mode does not change.
  *
  * Goals: sbms_controller_set_goal() queues a goal; the next cycle with a valid state plans
- * it from the measured q and checks it against the model limits (sbms_traj_check_limits).
- * A rejected goal is ignored (the current motion goes on) and BAD_GOAL stays set in every
- * command until a goal is accepted. Goals arriving in FAULT are rejected (there is no
- * valid state to plan from). A goal queued before the first state waits for it.
+ * it from the measured q and checks it: the joint limits (sbms_traj_check_limits: a joint
+ * outside its range may be brought monotonically back), then dynamic feasibility (the
+ * feedforward torque along the plan, sbms_ctrl_plan_torque, within goal_tau_margin of
+ * tau_max; the verdict gives the shortest feasible duration). Goals are idempotent per
+ * seq: a goal with the seq of the last one is acknowledged, not re-planned; one with a
+ * lower seq, or older than goal_max_age_us on arrival (a replay), is stale and rejected. A rejected goal is ignored (the current motion goes
+ * on) and BAD_GOAL stays set in every command until a goal is accepted; the verdict
+ * (sbms_controller_goal_verdict_t) says why. Goals arriving in FAULT are rejected (there
+ * is no valid state to plan from). A goal queued before the first state waits for it.
+ *
+ * Abort: in TRACKING, saturation in abort_saturated_cycles consecutive cycles, or a joint
+ * beyond its position limit by more than abort_q_margin_rad, aborts the motion: HOLD
+ * with a controlled stop (the set point follows the measured q, so the law only brakes,
+ * until every |qd| is below stop_qd_rad_s; then it holds there) and ABORTED latched until
+ * a goal is accepted. FAULT (zero torque) would let the joints coast on; braking first is
+ * what an IEC 60204-1 stop category 2 does.
  *
  * Base twist: c* uses the measured base twist of the state by default (exact for any
  * momentum); config.assume_zero_momentum uses the twist of zero total momentum instead, as
  * the paper does.
  *
  * Position and speed limits of the measured state (LIMIT_Q, LIMIT_QD) are reported in the
- * flags of that cycle and do not change the mode. OVERRUN is set by the caller.
+ * flags of that cycle. OVERRUN is set by the caller.
  *
- * Times are int64 microseconds on the caller's clock (simulation time in lockstep, the
- * monotonic clock in real time).
+ * Time arithmetic saturates (no signed overflow for any int64 seq or utime).
  */
 #ifndef SBMS_APP_CONTROLLER_H
 #define SBMS_APP_CONTROLLER_H
@@ -76,7 +113,52 @@ typedef struct {
     int recover_count;              /**< consecutive fresh valid states to leave FAULT, >= 1; default 10 */
     int assume_zero_momentum;       /**< 1: c* with the zero-momentum base twist (paper); 0: measured twist (default) */
     int idle_hold;                  /**< 1: IDLE regulates at the first measured q; 0: zero torque (default) */
+    int lockstep;                   /**< 1: the clock is the accepted states' utime; 0: now_us, monotonic (default) */
+    int64_t max_seq_gap;            /**< largest seq step of a plausible next state, >= 1; default 1000 */
+    int64_t warp_tolerance_us;      /**< real time: largest |d utime - d rx_utime| between consecutive states (us); default max(no_state_limit, 10 periods) */
+    sbms_real goal_tau_margin;      /**< a goal is feasible if its feedforward |tau| <= margin tau_max, in (0, 1]; default 0.8 */
+    int goal_samples;               /**< samples of a planned motion for that check, 2..SBMS_CTRL_PLAN_SAMPLES_MAX; default 64 */
+    int abort_saturated_cycles;     /**< consecutive saturated TRACKING cycles that abort the motion, >= 1; default 50 ms */
+    sbms_real abort_q_margin_rad;   /**< a joint this far beyond its position limit in TRACKING aborts (rad), >= 0; default 0.05 */
+    sbms_real stop_qd_rad_s;        /**< an abort brakes until every |qd| is below this (rad/s), > 0; default 0.05 */
+    int64_t goal_max_age_us;        /**< a goal with |age_us| above this is stale (us); 0: no check; default 10 s */
 } sbms_controller_config_t;
+
+/** What sbms_controller_take_state did with a state. */
+typedef enum {
+    SBMS_CONTROLLER_STATE_ACCEPTED = 0,     /**< fresh and valid: the latest state */
+    SBMS_CONTROLLER_STATE_REPEATED = 1,     /**< the seq of the latest message again: nothing new */
+    SBMS_CONTROLLER_STATE_INVALID = 2,      /**< plausible but wrong size or non-finite (FAULT) */
+    SBMS_CONTROLLER_STATE_OUT_OF_ORDER = 3, /**< seq below the stream's: rejected */
+    SBMS_CONTROLLER_STATE_SEQ_JUMP = 4,     /**< seq ahead by more than max_seq_gap: rejected */
+    SBMS_CONTROLLER_STATE_TIME_WARP = 5,    /**< utime does not advance as the stream's clock: rejected */
+    SBMS_CONTROLLER_STATE_RESYNC = 6,       /**< a candidate stream was adopted with this state (FAULT) */
+    SBMS_CONTROLLER_STATE_NONE = 7          /**< no state given */
+} sbms_controller_state_result_t;
+
+/** Why a goal was taken or not (sbms_controller_goal_verdict_t.status). */
+typedef enum {
+    SBMS_CONTROLLER_GOAL_NONE = 0,          /**< no goal yet */
+    SBMS_CONTROLLER_GOAL_ACCEPTED = 1,      /**< planned: TRACKING */
+    SBMS_CONTROLLER_GOAL_REPEATED = 2,      /**< the seq of the last goal again: acknowledged, not re-planned */
+    SBMS_CONTROLLER_GOAL_STALE = 3,         /**< a seq below the last goal's */
+    SBMS_CONTROLLER_GOAL_MALFORMED = 4,     /**< wrong n, non-finite entry or duration not > 0 */
+    SBMS_CONTROLLER_GOAL_IN_FAULT = 5,      /**< arrived in FAULT: nothing valid to plan from */
+    SBMS_CONTROLLER_GOAL_LIMITS = 6,        /**< the path leaves the position range or is too fast (joint) */
+    SBMS_CONTROLLER_GOAL_INFEASIBLE = 7,    /**< needs more torque than margin x tau_max (joint, tau, min duration) */
+    SBMS_CONTROLLER_GOAL_PLAN_FAILED = 8    /**< the dynamics failed along the plan */
+} sbms_controller_goal_status_t;
+
+/** The verdict on the latest goal. */
+typedef struct {
+    int64_t seq;                            /**< the goal's seq */
+    sbms_controller_goal_status_t status;   /**< what was done with it */
+    int joint;                              /**< offending joint (LIMITS, INFEASIBLE), else -1 */
+    sbms_real tau_needed_Nm;                /**< INFEASIBLE: peak feedforward |tau| of that joint (N m) */
+    sbms_real tau_allowed_Nm;               /**< INFEASIBLE: margin x tau_max of that joint (N m) */
+    sbms_real min_duration_s;               /**< INFEASIBLE: shortest duration that would pass (s) */
+    int64_t count;                          /**< verdicts so far (changes with every verdict) */
+} sbms_controller_goal_verdict_t;
 
 /** One measured plant state as the controller sees it. */
 typedef struct {
@@ -95,6 +177,7 @@ typedef struct {
     int n;                                  /**< number of joints */
     sbms_real q_goal_rad[SBMS_MAX_DOF];     /**< goal joint angles (rad), (n) */
     sbms_real duration_s;                   /**< duration of the motion (s), > 0 */
+    int64_t age_us;                         /**< how old the goal is on arrival (sender's stamp vs. the receiver's wall clock, us); 0 if unknown */
 } sbms_controller_goal_t;
 
 /** What one cycle produces: the command and the telemetry of the cycle. */
@@ -122,11 +205,20 @@ typedef struct {
     int64_t cycles;              /**< calls of sbms_controller_update */
     int64_t states_fresh;        /**< cycles with a fresh state */
     int64_t states_stale;        /**< cycles without a fresh state (STALE_STATE set) */
-    int64_t states_out_of_order; /**< states offered with a seq below the last one (ignored) */
+    int64_t states_repeated;     /**< states offered again (the seq of the latest message) */
+    int64_t states_out_of_order; /**< states rejected: seq below the stream's */
+    int64_t states_seq_jumps;    /**< states rejected: seq ahead by more than max_seq_gap */
+    int64_t states_time_warps;   /**< states rejected: utime not advancing with the stream */
     int64_t states_invalid;      /**< fresh states rejected (size, non-finite) */
+    int64_t clock_errors;        /**< receive stamps ahead of now (the state counted as too old) */
+    int64_t resyncs;             /**< candidate streams adopted (restarted plant) */
     int64_t goals_received;      /**< calls of sbms_controller_set_goal */
     int64_t goals_accepted;      /**< goals that started a trajectory */
-    int64_t goals_rejected;      /**< goals rejected (BAD_GOAL) */
+    int64_t goals_rejected;      /**< goals rejected (BAD_GOAL), every reason */
+    int64_t goals_repeated;      /**< goals with the seq of the last one (acknowledged) */
+    int64_t goals_stale;         /**< goals with a seq below the last one (rejected) */
+    int64_t goals_infeasible;    /**< goals that need more torque than allowed (rejected) */
+    int64_t aborts;              /**< motions aborted (saturation, beyond a limit) */
     int64_t fault_entries;       /**< transitions into FAULT */
     int64_t recoveries;          /**< transitions FAULT -> HOLD */
     int64_t saturated_cycles;    /**< cycles with at least one saturated joint */
@@ -144,12 +236,29 @@ typedef struct {
     /* supervisor */
     sbms_controller_mode_t mode;        /**< current mode */
     unsigned latched;                   /**< flags kept until cleared (BAD_GOAL) */
-    int have_state;                     /**< 1 once a state was received (watchdog armed) */
-    int64_t last_seq;                   /**< seq of the latest state message seen (INT64_MIN: none) */
-    int64_t last_utime;                 /**< utime of that message (us) */
+    int have_state;                     /**< 1 once a valid state was received (watchdog armed) */
+    int have_stream;                    /**< 1 once any state message was taken */
+    int64_t last_seq;                   /**< seq of the stream's latest message (used or invalid) */
+    int64_t last_utime;                 /**< its utime (us) */
+    int64_t last_rx_utime;              /**< its receive time (us) */
+    int have_cand;                      /**< 1 while a candidate stream is followed */
+    int64_t cand_seq;                   /**< the candidate's latest seq */
+    int64_t cand_utime;                 /**< its utime (us) */
+    int64_t cand_rx_utime;              /**< its receive time (us) */
+    int cand_count;                     /**< consecutive consistent states of the candidate */
+    int64_t clock_us;                   /**< lockstep: the clock (utime of the latest accepted state) */
+    int fresh_pending;                  /**< 1 if a valid state was accepted since the last cycle */
+    sbms_controller_state_result_t taken; /**< what the latest take_state since the last cycle did (NONE: none) */
+    unsigned pending_flags;             /**< flags of the states taken since the last cycle */
+    unsigned pending_danger;            /**< of those, the ones that force FAULT */
     int good_streak;                    /**< consecutive fresh valid states (in FAULT) */
+    int sat_streak;                     /**< consecutive saturated TRACKING cycles */
+    int braking;                        /**< 1 while an aborted motion brakes (HOLD follows q) */
     int goal_pending;                   /**< 1 if `goal` waits for the next cycle */
+    int have_goal_seq;                  /**< 1 once a goal with a seq was taken */
+    int64_t last_goal_seq;              /**< seq of the last goal taken (queued) */
     sbms_controller_goal_t goal;        /**< the queued goal */
+    sbms_controller_goal_verdict_t verdict; /**< the verdict on the latest goal */
 
     /* reference */
     sbms_traj_t traj;                   /**< the trajectory of TRACKING */
@@ -208,19 +317,33 @@ sbms_status_t sbms_controller_self_test(sbms_controller_t *self);
 
 /**
  * Queues a goal for the next cycle (where it is planned from the measured q and checked
- * against the limits). A later call before that cycle replaces it.
- * @return SBMS_OK if queued; SBMS_E_ARG for NULL or duration not > 0; SBMS_E_SIZE if
- *         goal->n differs from the model's n; SBMS_E_NONFINITE for a non-finite entry.
- *         Every non-OK return counts the goal as rejected and latches BAD_GOAL.
+ * against the limits and the torque). A later call before that cycle replaces it. A goal
+ * with the seq of the last one is acknowledged and not queued again (SBMS_OK, verdict
+ * REPEATED); a lower seq is stale (verdict STALE).
+ * @return SBMS_OK if queued or repeated; SBMS_E_ARG for NULL, a stale seq or duration
+ *         not > 0; SBMS_E_SIZE if goal->n differs from the model's n; SBMS_E_NONFINITE
+ *         for a non-finite entry. Every non-OK return counts the goal as rejected,
+ *         latches BAD_GOAL and writes the verdict.
  * Cost: O(n).
  */
 sbms_status_t sbms_controller_set_goal(sbms_controller_t *self, const sbms_controller_goal_t *goal);
 
 /**
+ * Takes one state message as it arrives: checks that it continues the state stream
+ * (seq, utime; see the file comment), then its size and finiteness; keeps it as the
+ * latest state if it passes. The next cycle sees the outcome (fresh, flags, FAULT).
+ * @return what was done with it (SBMS_CONTROLLER_STATE_NONE for NULL arguments).
+ * Cost: O(n), no allocation.
+ */
+sbms_controller_state_result_t sbms_controller_take_state(sbms_controller_t *self,
+                                                          const sbms_controller_meas_t *meas);
+
+/**
  * Runs one control cycle: acquire, supervisor, control law, output (see the file comment).
  * @param[in]  self    the controller
- * @param[in]  meas    the latest state the caller has (the same one again when nothing new
- *                     arrived), or NULL if it never had one
+ * @param[in]  meas    a state to take first (sbms_controller_take_state), e.g. the latest
+ *                     one the caller has (offering the same one again is harmless), or
+ *                     NULL when the states are taken as they arrive
  * @param[in]  now_us  current time on the caller's clock (us)
  * @param[out] out     command and telemetry of this cycle; always fully written for n
  *                     joints (zero torque on any failure)
@@ -229,6 +352,9 @@ sbms_status_t sbms_controller_set_goal(sbms_controller_t *self, const sbms_contr
  */
 void sbms_controller_update(sbms_controller_t *self, const sbms_controller_meas_t *meas,
                             int64_t now_us, sbms_controller_output_t *out);
+
+/** Returns a static name of a goal status ("accepted", "infeasible", ...; "?" otherwise). */
+const char *sbms_controller_goal_status_str(sbms_controller_goal_status_t status);
 
 /** Returns a static name of a mode ("idle", "tracking", "hold", "fault"; "?" otherwise). */
 const char *sbms_controller_mode_str(sbms_controller_mode_t mode);

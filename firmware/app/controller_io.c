@@ -111,11 +111,19 @@ void sbms_ctlio_meas_from_state(const sbms_state_t *msg, int64_t rx_utime, sbms_
     }
 }
 
-void sbms_ctlio_goal_from_msg(const sbms_goal_t *msg, sbms_controller_goal_t *goal)
+void sbms_ctlio_goal_from_msg(const sbms_goal_t *msg, int64_t now_wall_us, sbms_controller_goal_t *goal)
 {
     int j, n;
     memset(goal, 0, sizeof *goal);
     goal->seq = msg->seq;
+    /* age = now - utime, saturated at the int64 range */
+    if (msg->utime < 0 && now_wall_us > INT64_MAX + msg->utime) {
+        goal->age_us = INT64_MAX;
+    } else if (msg->utime > 0 && now_wall_us < INT64_MIN + msg->utime) {
+        goal->age_us = INT64_MIN;
+    } else {
+        goal->age_us = now_wall_us - msg->utime;
+    }
     goal->n = msg->n;
     n = msg->n < 0 ? 0 : (msg->n > SBMS_MAX_DOF ? SBMS_MAX_DOF : msg->n);
     for (j = 0; j < n; ++j) {
@@ -182,6 +190,31 @@ int64_t sbms_ctlio_mono_us(void)
     return (int64_t)t.tv_sec * 1000000 + (int64_t)(t.tv_nsec / 1000);
 }
 
+int64_t sbms_ctlio_wall_us(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_REALTIME, &t);
+    return (int64_t)t.tv_sec * 1000000 + (int64_t)(t.tv_nsec / 1000);
+}
+
+/* an hour: a larger queueing time is a clock step, not a queue; still very old */
+#define RX_QUEUED_MAX_US 3600000000LL
+
+int64_t sbms_ctlio_rx_mono_us(const lcm_recv_buf_t *rbuf)
+{
+    const int64_t mono = sbms_ctlio_mono_us();
+    const int64_t wall = sbms_ctlio_wall_us();
+    int64_t queued;
+    if (rbuf == NULL || rbuf->recv_utime <= 0 || rbuf->recv_utime > wall) {
+        return mono;                              /* no stamp, or ahead of the wall clock */
+    }
+    queued = wall - rbuf->recv_utime;             /* both positive: no overflow */
+    if (queued > RX_QUEUED_MAX_US) {
+        queued = RX_QUEUED_MAX_US;
+    }
+    return mono - queued;
+}
+
 static double mono_us_f(void)
 {
     struct timespec t;
@@ -213,44 +246,45 @@ int sbms_ctlio_init(sbms_ctlio_t *io, sbms_controller_t *ctl, lcm_t *lcm, const 
     }
     sbms_stats_reset(&io->compute_stats);
     sbms_stats_reset(&io->lateness_stats);
+    sbms_stats_reset(&io->rx_queue_stats);
     return 0;
 }
 
+/* a seq step that counts as transport loss: forward, and not a jump to another stream */
+#define LOSS_GAP_MAX 1000
+
 void sbms_ctlio_take_state(sbms_ctlio_t *io, const sbms_state_t *msg, int64_t rx_utime)
 {
-    if (io->have_state && msg->seq <= io->state_msg.seq) {
-        return;                                  /* older or repeated: keep the newer one */
+    sbms_controller_meas_t meas;
+    if (io->have_state && msg->seq > io->last_rx_seq) {
+        const uint64_t gap = (uint64_t)msg->seq - (uint64_t)io->last_rx_seq;   /* no overflow */
+        if (gap > 1u && gap <= LOSS_GAP_MAX) {
+            io->states_lost += (int64_t)(gap - 1u);
+        }
     }
     if (io->state_unused) {
         io->states_superseded++;                 /* the previous one was never used */
     }
-    if (io->have_state && msg->seq > io->state_msg.seq + 1) {
-        io->states_lost += msg->seq - io->state_msg.seq - 1;
-    }
-    if (&io->state_msg != msg) {
-        io->state_msg = *msg;
-    }
     io->have_state = 1;
+    io->last_rx_seq = msg->seq;
     io->state_unused = 1;
-    io->state_rx_utime = rx_utime;
     if (msg->flags & STATE_FLAG_FINAL) {
         io->plant_done = 1;
     }
+    sbms_ctlio_meas_from_state(msg, rx_utime, &meas);
+    (void)sbms_controller_take_state(io->ctl, &meas);
 }
 
 int sbms_ctlio_cycle(sbms_ctlio_t *io, int64_t now_us, unsigned extra_faults, double lateness_us)
 {
-    sbms_controller_meas_t meas;
     double t0, compute_us;
     int k;
 
-    /* acquire + supervisor + law + output, then the command encode (timed together) */
+    /* acquire + supervisor + law + output, then the command encode (timed together); the
+     * states were taken as they arrived */
     t0 = mono_us_f();
-    if (io->have_state) {
-        sbms_ctlio_meas_from_state(&io->state_msg, io->state_rx_utime, &meas);
-        io->state_unused = 0;
-    }
-    sbms_controller_update(io->ctl, io->have_state ? &meas : NULL, now_us, &io->out);
+    io->state_unused = 0;
+    sbms_controller_update(io->ctl, NULL, now_us, &io->out);
     sbms_ctlio_command_from_output(&io->out, extra_faults, &io->cmd_msg);
     io->cmd_len = sbms_command_t_encode(io->cmd_buf, 0, (int)sizeof io->cmd_buf, &io->cmd_msg);
     compute_us = mono_us_f() - t0;
@@ -299,9 +333,11 @@ static void note_arrival(sbms_ctlio_t *io, int64_t mono_us)
 static void on_state_store(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 {
     sbms_ctlio_t *io = (sbms_ctlio_t *)user;
-    const int64_t rx = sbms_ctlio_mono_us();
+    const int64_t now = sbms_ctlio_mono_us();
+    const int64_t rx = sbms_ctlio_rx_mono_us(rbuf);   /* the kernel's receive time */
     (void)channel;
-    note_arrival(io, rx);
+    note_arrival(io, now);
+    sbms_stats_add(&io->rx_queue_stats, (double)(now - rx));
     if (sbms_state_t_decode(rbuf->data, 0, (int)rbuf->data_size, &io->state_rx) < 0) {
         io->states_undecodable++;
         return;
@@ -320,18 +356,12 @@ static void on_state_answer(const lcm_recv_buf_t *rbuf, const char *channel, voi
         return;
     }
     io->states_received++;
-    if (io->have_state && io->state_rx.seq > io->state_msg.seq + 1) {
-        io->states_lost += io->state_rx.seq - io->state_msg.seq - 1;
+    /* lockstep: the controller's clock is the states' simulation time (rx = utime) */
+    sbms_ctlio_take_state(io, &io->state_rx, io->state_rx.utime);
+    if (io->state_rx.flags & STATE_FLAG_FINAL) {
+        return;                                  /* no answer awaited */
     }
-    io->state_msg = io->state_rx;
-    /* lockstep: the controller's time is the state's simulation time */
-    io->have_state = 1;
-    io->state_rx_utime = io->state_msg.utime;
-    if (io->state_msg.flags & STATE_FLAG_FINAL) {
-        io->plant_done = 1;                      /* no answer awaited */
-        return;
-    }
-    (void)sbms_ctlio_cycle(io, io->state_msg.utime, 0u, 0.0);
+    (void)sbms_ctlio_cycle(io, io->state_rx.utime, 0u, 0.0);
 }
 
 static void on_goal(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
@@ -344,7 +374,7 @@ static void on_goal(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
         return;
     }
     io->goals_received++;
-    sbms_ctlio_goal_from_msg(&io->goal_msg, &goal);
+    sbms_ctlio_goal_from_msg(&io->goal_msg, sbms_ctlio_wall_us(), &goal);
     (void)sbms_controller_set_goal(io->ctl, &goal);   /* a rejection is latched as BAD_GOAL */
 }
 
@@ -380,33 +410,79 @@ void sbms_ctlio_close(sbms_ctlio_t *io)
     io->sub_goal = NULL;
 }
 
+void sbms_ctlio_report(sbms_ctlio_t *io, FILE *f, const char *who)
+{
+    const sbms_controller_t *c = io->ctl;
+    const sbms_controller_counters_t *k = &c->counters;
+    const int64_t rejected = k->states_out_of_order + k->states_seq_jumps + k->states_time_warps;
+    int64_t now;
+    if (c->verdict.count != io->report_verdicts) {
+        const sbms_controller_goal_verdict_t *v = &c->verdict;
+        io->report_verdicts = v->count;
+        if (v->status == SBMS_CONTROLLER_GOAL_INFEASIBLE) {
+            fprintf(f, "%s: goal seq %lld rejected: infeasible: joint %d needs %.4g N m > %.4g N m allowed;"
+                       " feasible in >= %.3g s\n", who, (long long)v->seq, v->joint + 1,
+                    (double)v->tau_needed_Nm, (double)v->tau_allowed_Nm, (double)v->min_duration_s);
+        } else if (v->status == SBMS_CONTROLLER_GOAL_LIMITS) {
+            fprintf(f, "%s: goal seq %lld rejected: joint %d would leave its position range or exceed its"
+                       " speed limit\n", who, (long long)v->seq, v->joint + 1);
+        } else if (v->status != SBMS_CONTROLLER_GOAL_ACCEPTED && v->status != SBMS_CONTROLLER_GOAL_REPEATED) {
+            fprintf(f, "%s: goal seq %lld rejected: %s\n", who, (long long)v->seq,
+                    sbms_controller_goal_status_str(v->status));
+        }
+    }
+    if (rejected != io->report_rejected) {
+        now = sbms_ctlio_mono_us();
+        if (io->report_last_us == 0 || now - io->report_last_us >= 1000000) {
+            fprintf(f, "%s: %lld state(s) rejected as implausible since the last report"
+                       " (totals: out of order %lld, seq jumps %lld, time warps %lld; resyncs %lld)\n",
+                    who, (long long)(rejected - io->report_rejected), (long long)k->states_out_of_order,
+                    (long long)k->states_seq_jumps, (long long)k->states_time_warps, (long long)k->resyncs);
+            io->report_rejected = rejected;
+            io->report_last_us = now;
+        }
+    }
+    fflush(f);
+}
+
 int sbms_ctlio_summary_json(const sbms_ctlio_t *io, const char *extra, char *buf, size_t len)
 {
     const sbms_controller_counters_t *c = &io->ctl->counters;
-    char compute[160], late[160];
+    char compute[160], late[160], queue[160];
     (void)sbms_stats_json(&io->compute_stats, compute, sizeof compute);
     (void)sbms_stats_json(&io->lateness_stats, late, sizeof late);
+    (void)sbms_stats_json(&io->rx_queue_stats, queue, sizeof queue);
     return snprintf(
         buf, len,
-        "{%s%s\"cycles\":%lld,\"compute_us\":%s,\"lateness_us\":%s,\"overruns\":%lld,"
+        "{%s%s\"cycles\":%lld,\"compute_us\":%s,\"lateness_us\":%s,\"rx_queue_us\":%s,\"overruns\":%lld,"
         "\"cycles_skipped\":%lld,\"states_received\":%lld,\"states_undecodable\":%lld,"
         "\"states_superseded\":%lld,\"states_lost\":%lld,"
         "\"goals_received\":%lld,\"commands_sent\":%lld,\"telemetry_sent\":%lld,"
         "\"publish_errors\":%lld,\"state_span_s\":%.6f,\"final_mode\":\"%s\",\"faults_seen\":%u,"
         "\"command_hash\":\"%016llx\",\"controller\":{\"states_fresh\":%lld,\"states_stale\":%lld,"
-        "\"states_out_of_order\":%lld,\"states_invalid\":%lld,\"goals_accepted\":%lld,"
-        "\"goals_rejected\":%lld,\"fault_entries\":%lld,\"recoveries\":%lld,"
-        "\"saturated_cycles\":%lld,\"law_failures\":%lld,\"guard_trips\":%lld}}",
+        "\"states_repeated\":%lld,\"states_out_of_order\":%lld,\"states_seq_jumps\":%lld,"
+        "\"states_time_warps\":%lld,\"states_invalid\":%lld,\"clock_errors\":%lld,\"resyncs\":%lld,"
+        "\"goals_accepted\":%lld,\"goals_rejected\":%lld,\"goals_repeated\":%lld,\"goals_stale\":%lld,"
+        "\"goals_infeasible\":%lld,\"aborts\":%lld,\"fault_entries\":%lld,\"recoveries\":%lld,"
+        "\"saturated_cycles\":%lld,\"law_failures\":%lld,\"guard_trips\":%lld},"
+        "\"goal\":{\"seq\":%lld,\"status\":\"%s\",\"joint\":%d,\"tau_needed_Nm\":%.6g,"
+        "\"tau_allowed_Nm\":%.6g,\"min_duration_s\":%.6g}}",
         extra != NULL ? extra : "", (extra != NULL && extra[0] != '\0') ? "," : "",
-        (long long)c->cycles, compute, late, (long long)io->overruns,
+        (long long)c->cycles, compute, late, queue, (long long)io->overruns,
         (long long)io->cycles_skipped, (long long)io->states_received,
         (long long)io->states_undecodable, (long long)io->states_superseded,
         (long long)io->states_lost, (long long)io->goals_received,
         (long long)io->commands_sent, (long long)io->telemetry_sent, (long long)io->publish_errors,
         (double)(io->last_rx_mono_us - io->first_rx_mono_us) * 1e-6, sbms_controller_mode_str(io->ctl->mode), io->faults_seen,
         (unsigned long long)io->cmd_hash, (long long)c->states_fresh, (long long)c->states_stale,
-        (long long)c->states_out_of_order, (long long)c->states_invalid,
-        (long long)c->goals_accepted, (long long)c->goals_rejected, (long long)c->fault_entries,
+        (long long)c->states_repeated, (long long)c->states_out_of_order, (long long)c->states_seq_jumps,
+        (long long)c->states_time_warps, (long long)c->states_invalid, (long long)c->clock_errors,
+        (long long)c->resyncs, (long long)c->goals_accepted, (long long)c->goals_rejected,
+        (long long)c->goals_repeated, (long long)c->goals_stale, (long long)c->goals_infeasible,
+        (long long)c->aborts, (long long)c->fault_entries,
         (long long)c->recoveries, (long long)c->saturated_cycles, (long long)c->law_failures,
-        (long long)c->guard_trips);
+        (long long)c->guard_trips, (long long)io->ctl->verdict.seq,
+        sbms_controller_goal_status_str(io->ctl->verdict.status), io->ctl->verdict.joint,
+        (double)io->ctl->verdict.tau_needed_Nm, (double)io->ctl->verdict.tau_allowed_Nm,
+        (double)io->ctl->verdict.min_duration_s);
 }

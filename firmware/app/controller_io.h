@@ -12,6 +12,7 @@
 
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 
 #include <lcm/lcm.h>
 
@@ -36,7 +37,7 @@ typedef struct {
     double sum;                         /**< their sum (us) */
     double max;                         /**< the largest (us), exact */
     int64_t zeros;                      /**< samples below the first bin (<= 0.01 us) */
-    uint32_t bins[SBMS_STATS_BINS];     /**< counts per log bin */
+    int64_t bins[SBMS_STATS_BINS];      /**< counts per log bin (64 bits: no wrap in any run) */
 } sbms_stats_t;
 
 /** Empties a statistics object. */
@@ -59,8 +60,9 @@ int sbms_stats_json(const sbms_stats_t *s, char *buf, size_t len);
 /** Fills a controller measurement from a state message received at rx_utime (us). O(n). */
 void sbms_ctlio_meas_from_state(const sbms_state_t *msg, int64_t rx_utime, sbms_controller_meas_t *meas);
 
-/** Fills a controller goal from a goal message. O(n). */
-void sbms_ctlio_goal_from_msg(const sbms_goal_t *msg, sbms_controller_goal_t *goal);
+/** Fills a controller goal from a goal message that arrived at wall time now_wall_us
+ * (CLOCK_REALTIME, as LCM's utime); age_us = now_wall_us - msg->utime, saturated. O(n). */
+void sbms_ctlio_goal_from_msg(const sbms_goal_t *msg, int64_t now_wall_us, sbms_controller_goal_t *goal);
 
 /** Fills a command message from a cycle's output; extra_faults are ORed in. O(n). */
 void sbms_ctlio_command_from_output(const sbms_controller_output_t *out, unsigned extra_faults,
@@ -82,11 +84,10 @@ typedef struct {
 
     /* latest inputs */
     sbms_state_t state_rx;               /**< decode buffer of the state handler */
-    sbms_state_t state_msg;              /**< the latest state */
-    int state_unused;                    /**< 1 while the latest state has not been used by a cycle */
+    int state_unused;                    /**< 1 while a state taken has not been used by a cycle */
     sbms_goal_t goal_msg;                /**< decode buffer of the latest goal */
     int have_state;                      /**< 1 once a state was decoded */
-    int64_t state_rx_utime;              /**< when the latest state arrived (us, caller's clock) */
+    int64_t last_rx_seq;                 /**< seq of the latest state decoded (for the loss count) */
     int plant_done;                      /**< 1 once a state with the plant's FINAL flag arrived */
     int64_t first_rx_mono_us;            /**< CLOCK_MONOTONIC time the first state arrived (us; 0: none) */
     int64_t last_rx_mono_us;             /**< ... and the latest one (exchange rate = states / span) */
@@ -104,7 +105,7 @@ typedef struct {
     int64_t states_received;             /**< state messages decoded */
     int64_t states_undecodable;          /**< state messages that failed to decode */
     int64_t states_superseded;           /**< realtime: states overwritten before a cycle used them */
-    int64_t states_lost;                 /**< gaps in the received state seq (lost in transport) */
+    int64_t states_lost;                 /**< gaps in the received state seq (lost in transport; jumps above 1000 are not counted as loss) */
     int64_t goals_received;              /**< goal messages decoded */
     int64_t goals_undecodable;           /**< goal messages that failed to decode */
     int64_t commands_sent;               /**< commands published (or encoded, without LCM) */
@@ -118,6 +119,12 @@ typedef struct {
     /* timing of the cycles run through sbms_ctlio_cycle */
     sbms_stats_t compute_stats;          /**< compute time: update + command encode (us) */
     sbms_stats_t lateness_stats;         /**< wake-up lateness against the deadline (us) */
+    sbms_stats_t rx_queue_stats;         /**< realtime: kernel receive stamp to handler (us) */
+
+    /* rate-limited reports (sbms_ctlio_report) */
+    int64_t report_verdicts;             /**< goal verdicts already reported */
+    int64_t report_rejected;             /**< stream rejections already reported */
+    int64_t report_last_us;              /**< when the last rejection line was written (monotonic us) */
 } sbms_ctlio_t;
 
 /** What to do when a state message arrives (sbms_ctlio_subscribe). */
@@ -149,8 +156,29 @@ int sbms_ctlio_subscribe(sbms_ctlio_t *io, sbms_ctlio_on_state_t on_state);
 /** Unsubscribes (safe to call twice). */
 void sbms_ctlio_close(sbms_ctlio_t *io);
 
-/** Takes a decoded state (as the subscription does): stores it, flags the plant's end. */
+/** Takes a decoded state (as the subscription does): counts transport loss, flags the
+ * plant's end, and gives it to the controller (sbms_controller_take_state), received at
+ * rx_utime (us, the controller's clock). */
 void sbms_ctlio_take_state(sbms_ctlio_t *io, const sbms_state_t *msg, int64_t rx_utime);
+
+/**
+ * Receive time of an LCM message on the monotonic clock (us): LCM stamps messages with the
+ * kernel's receive time (SO_TIMESTAMP, CLOCK_REALTIME) when the datagram arrives, so the
+ * time spent queued (in the socket or in LCM's queue) is now_realtime - recv_utime;
+ * the result is now_monotonic minus that (a stamp ahead of the wall clock counts as 0).
+ */
+int64_t sbms_ctlio_rx_mono_us(const lcm_recv_buf_t *rbuf);
+
+/** Wall clock (CLOCK_REALTIME) in microseconds, LCM's utime convention. */
+int64_t sbms_ctlio_wall_us(void);
+
+/**
+ * Writes what an operator must see on f: every new goal verdict other than accepted and
+ * repeated (one line each, with the reason and, for an infeasible goal, the torque it
+ * needs and the shortest feasible duration), and stream rejections at most once per
+ * second with their count since the last line.
+ */
+void sbms_ctlio_report(sbms_ctlio_t *io, FILE *f, const char *who);
 
 /**
  * Runs one controller cycle at now_us on the latest state, then encodes the command and

@@ -81,7 +81,27 @@ static void usage(FILE *f)
             "  --idle-hold        without a goal, hold the first measured q (default: zero torque)\n"
             "  --stale-cycles K   state older than K periods: FAULT, default 3\n"
             "  --no-state-ms MS   no state for MS ms: NO_STATE, default 50\n"
-            "  --recover K        fresh valid states to leave FAULT, default 10\n");
+            "  --recover K        fresh valid states to leave FAULT (1..1000000), default 10\n"
+            "  --max-seq-gap K    largest seq step of a plausible next state (1..1000000), default 1000\n"
+            "  --goal-margin F    a goal may need at most F x tau_max of feedforward torque\n"
+            "                     (0 < F <= 1), default 0.8\n"
+            "  --goal-max-age S   a goal message older than S s (its utime against the wall\n"
+            "                     clock) is stale; 0: no check; default 10\n"
+            "ranges: --rate 1..100000 Hz, --wn 0..10000 rad/s, --kp 0..1e8, --kv 0..1e4,\n"
+            "  --tau-default 0..1e6 N m, --duration 0..1e6 s, --exit-after 0..1e9 s,\n"
+            "  --stale-cycles 1..1e6, --no-state-ms 0..3.6e6, --goal-max-age 0..1e6 s\n");
+}
+
+/* 1 if every one of the n values is finite and within [lo, hi] */
+static int all_in(const double *v, int n, double lo, double hi)
+{
+    int j;
+    for (j = 0; j < n; ++j) {
+        if (!(v[j] >= lo && v[j] <= hi)) {
+            return 0;
+        }
+    }
+    return 1;
 }
 
 static void timespec_add_ns(struct timespec *t, long long ns)
@@ -156,6 +176,7 @@ int main(int argc, char **argv)
     double rate_hz = 1000.0, wn = 20.0, tau_default = 100.0, duration = 10.0, exit_after = 0.0;
     double kp[SBMS_MAX_DOF], kv[SBMS_MAX_DOF], goal_q[SBMS_MAX_DOF];
     double stale_cycles = 3.0, no_state_ms = 50.0, recover = 10.0, fifo_prio = 80.0;
+    double max_seq_gap = 1000.0, goal_margin = 0.8, goal_max_age = 10.0;
     int nkp = 0, nkv = 0, ngoal = 0, exit_on_done = 0, want_fifo = 0, zero_momentum = 0;
     int idle_hold = 0, realtime, i, j, fd, status = 0;
     lcm_t *lcm, *lcm_tel = NULL;
@@ -201,34 +222,43 @@ int main(int argc, char **argv)
         } else if (strcmp(a, "--rate") == 0) {
             bad = sbms_cli_parse_double(v, &rate_hz) != 0 || !(rate_hz >= 1.0 && rate_hz <= 100000.0);
         } else if (strcmp(a, "--wn") == 0) {
-            bad = sbms_cli_parse_double(v, &wn) != 0 || !(wn > 0.0);
+            bad = sbms_cli_parse_double(v, &wn) != 0 || !(wn > 0.0 && wn <= 1e4);
         } else if (strcmp(a, "--kp") == 0) {
-            bad = sbms_cli_parse_list(v, kp, SBMS_MAX_DOF, &nkp) != 0;
+            bad = sbms_cli_parse_list(v, kp, SBMS_MAX_DOF, &nkp) != 0 || !all_in(kp, nkp, 0.0, 1e8);
         } else if (strcmp(a, "--kv") == 0) {
-            bad = sbms_cli_parse_list(v, kv, SBMS_MAX_DOF, &nkv) != 0;
+            bad = sbms_cli_parse_list(v, kv, SBMS_MAX_DOF, &nkv) != 0 || !all_in(kv, nkv, 0.0, 1e4);
         } else if (strcmp(a, "--tau-default") == 0) {
-            bad = sbms_cli_parse_double(v, &tau_default) != 0 || !(tau_default > 0.0);
+            bad = sbms_cli_parse_double(v, &tau_default) != 0 || !(tau_default > 0.0 && tau_default <= 1e6);
         } else if (strcmp(a, "--goal") == 0) {
             bad = sbms_cli_parse_list(v, goal_q, SBMS_MAX_DOF, &ngoal) != 0;
         } else if (strcmp(a, "--duration") == 0) {
-            bad = sbms_cli_parse_double(v, &duration) != 0 || !(duration > 0.0);
+            bad = sbms_cli_parse_double(v, &duration) != 0 || !(duration > 0.0 && duration <= 1e6);
         } else if (strcmp(a, "--exit-after") == 0) {
-            bad = sbms_cli_parse_double(v, &exit_after) != 0 || exit_after < 0.0;
+            bad = sbms_cli_parse_double(v, &exit_after) != 0 || !(exit_after >= 0.0 && exit_after <= 1e9);
         } else if (strcmp(a, "--fifo-prio") == 0) {
             bad = sbms_cli_parse_double(v, &fifo_prio) != 0 || fifo_prio < 1.0 || fifo_prio > 99.0;
         } else if (strcmp(a, "--stale-cycles") == 0) {
-            bad = sbms_cli_parse_double(v, &stale_cycles) != 0 || stale_cycles < 1.0;
+            bad = sbms_cli_parse_double(v, &stale_cycles) != 0 || !(stale_cycles >= 1.0 && stale_cycles <= 1e6);
         } else if (strcmp(a, "--no-state-ms") == 0) {
-            bad = sbms_cli_parse_double(v, &no_state_ms) != 0 || !(no_state_ms > 0.0);
+            bad = sbms_cli_parse_double(v, &no_state_ms) != 0 || !(no_state_ms > 0.0 && no_state_ms <= 3.6e6);
         } else if (strcmp(a, "--recover") == 0) {
-            bad = sbms_cli_parse_double(v, &recover) != 0 || recover < 1.0 || recover != floor(recover);
+            bad = sbms_cli_parse_double(v, &recover) != 0 || !(recover >= 1.0 && recover <= 1e6)
+                  || recover != floor(recover);
+        } else if (strcmp(a, "--max-seq-gap") == 0) {
+            bad = sbms_cli_parse_double(v, &max_seq_gap) != 0 || !(max_seq_gap >= 1.0 && max_seq_gap <= 1e6)
+                  || max_seq_gap != floor(max_seq_gap);
+        } else if (strcmp(a, "--goal-margin") == 0) {
+            bad = sbms_cli_parse_double(v, &goal_margin) != 0 || !(goal_margin > 0.0 && goal_margin <= 1.0);
+        } else if (strcmp(a, "--goal-max-age") == 0) {
+            bad = sbms_cli_parse_double(v, &goal_max_age) != 0 || !(goal_max_age >= 0.0 && goal_max_age <= 1e6);
         } else {
             fprintf(stderr, "sbms-controller: unknown option %s\n", a);
             usage(stderr);
             return 2;
         }
         if (bad) {
-            fprintf(stderr, "sbms-controller: bad value for %s: '%s'\n", a, v);
+            fprintf(stderr, "sbms-controller: bad value for %s: '%s' (not a number or out of range;"
+                            " see --help)\n", a, v);
             return 2;
         }
         ++i;
@@ -273,13 +303,22 @@ int main(int argc, char **argv)
     cfg.recover_count = (int)recover;
     cfg.assume_zero_momentum = zero_momentum;
     cfg.idle_hold = idle_hold;
+    cfg.lockstep = !realtime;
+    cfg.max_seq_gap = (int64_t)max_seq_gap;
+    cfg.goal_tau_margin = (sbms_real)goal_margin;
+    cfg.goal_max_age_us = (int64_t)llround(goal_max_age * 1e6);
     if (sbms_controller_init(&ctl, &model, &gains, &cfg) != SBMS_OK) {
-        fprintf(stderr, "sbms-controller: bad controller configuration\n");
+        fprintf(stderr, "sbms-controller: bad controller configuration (the limits must satisfy"
+                        " period <= stale limit <= no-state limit)\n");
         return 2;
     }
-    if (sbms_controller_self_test(&ctl) != SBMS_OK) {
-        fprintf(stderr, "sbms-controller: self-test failed\n");
-        return 1;
+    {
+        const sbms_status_t st = sbms_controller_self_test(&ctl);
+        if (st != SBMS_OK) {
+            fprintf(stderr, "sbms-controller: self-test failed: %s (the law at rest on this model"
+                            " and these gains)\n", sbms_status_str(st));
+            return 1;
+        }
     }
     if (ngoal > 0) {
         if (ngoal != model.n) {
@@ -296,6 +335,12 @@ int main(int argc, char **argv)
             fprintf(stderr, "sbms-controller: the --goal is malformed\n");
             return 2;
         }
+    }
+
+    /* the scheduling policy first: threads inherit it, and LCM starts its receive thread
+     * when it subscribes, so it runs at the loop's priority too */
+    if (want_fifo) {
+        sched = try_sched_fifo((int)fifo_prio);
     }
 
     /* transport */
@@ -326,10 +371,6 @@ int main(int argc, char **argv)
     sigemptyset(&sa.sa_mask);
     sigaction(SIGINT, &sa, NULL);
     sigaction(SIGTERM, &sa, NULL);
-
-    if (want_fifo) {
-        sched = try_sched_fifo((int)fifo_prio);
-    }
 
     /* subscribed: tell a supervising script that states can come now */
     fprintf(stderr, "sbms-controller: ready (%s, %s%s)\n", mode, prefix, "SBMS_STATE");
@@ -371,6 +412,7 @@ int main(int argc, char **argv)
                 reason = "error";
                 break;
             }
+            sbms_ctlio_report(&io, stderr, "sbms-controller");
         }
     } else {
         /* ---- realtime: fixed rate on absolute deadlines -------------------------------- */
@@ -413,7 +455,9 @@ int main(int argc, char **argv)
                 io.overruns++;
                 extra_faults |= SBMS_FAULT_OVERRUN;
             }
-            (void)sbms_ctlio_cycle(&io, (int64_t)llround(wake_us - t_start_us), extra_faults, late_us);
+            /* one clock: the wake-up time and the receive stamps are both CLOCK_MONOTONIC */
+            (void)sbms_ctlio_cycle(&io, (int64_t)llround(wake_us), extra_faults, late_us);
+            sbms_ctlio_report(&io, stderr, "sbms-controller");
 
             /* next deadline; deadlines already passed are skipped, not run in a burst */
             timespec_add_ns(&next, period_ns);

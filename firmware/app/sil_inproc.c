@@ -289,6 +289,7 @@ int main(int argc, char **argv)
     }
     (void)sbms_controller_config_default(&cfg, (int64_t)llround(1e6 / rate_hz));
     cfg.assume_zero_momentum = zero_momentum;
+    cfg.lockstep = 1;                    /* the clock is the states' simulation time */
     if (sbms_controller_init(&ctl, &model, &gains, &cfg) != SBMS_OK
         || sbms_controller_self_test(&ctl) != SBMS_OK) {
         fprintf(stderr, "sbms-sil: controller init or self-test failed\n");

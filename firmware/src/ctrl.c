@@ -129,3 +129,54 @@ sbms_status_t sbms_ctrl_step(const sbms_model_t *model, const sbms_ctrl_gains_t 
     }
     return SBMS_OK;
 }
+
+sbms_status_t sbms_ctrl_plan_torque(const sbms_model_t *model, const sbms_ctrl_gains_t *gains,
+                                    const sbms_traj_t *traj, int samples, sbms_dyn_ws_t *ws,
+                                    sbms_ctrl_plan_t *plan)
+{
+    sbms_real q_d[SBMS_MAX_DOF], qd_d[SBMS_MAX_DOF], qdd_d[SBMS_MAX_DOF];
+    sbms_status_t st;
+    int k, i, j, n;
+
+    if (plan == 0) {
+        return SBMS_E_ARG;
+    }
+    plan->peak_ratio = SBMS_ZERO;
+    plan->joint = -1;
+    plan->t_peak_s = SBMS_ZERO;
+    plan->tau_peak_Nm = SBMS_ZERO;
+    if (model == 0 || gains == 0 || traj == 0 || ws == 0 || model->n < 1 || model->n > SBMS_MAX_DOF
+        || gains->n != model->n || traj->n != model->n || samples < 2 || samples > SBMS_CTRL_PLAN_SAMPLES_MAX) {
+        return SBMS_E_ARG;
+    }
+    n = model->n;
+    for (k = 0; k < samples; ++k) {
+        const sbms_real t = traj->duration_s * (sbms_real)k / (sbms_real)(samples - 1);
+        st = sbms_traj_eval(traj, t, q_d, qd_d, qdd_d);
+        if (st == SBMS_OK) {
+            st = sbms_dyn_eval(model, q_d, qd_d, 0, ws);   /* zero total momentum */
+        }
+        if (st != SBMS_OK) {
+            plan->joint = -1;
+            return st;
+        }
+        for (i = 0; i < n; ++i) {
+            sbms_real tau = ws->bias.cstar[i], ratio;
+            for (j = 0; j < n; ++j) {
+                tau += ws->mass.Hstar[i][j] * qdd_d[j];
+            }
+            if (!isfinite(tau)) {
+                plan->joint = -1;
+                return SBMS_E_NONFINITE;
+            }
+            ratio = SBMS_FABS(tau) / gains->tau_max_Nm[i];
+            if (ratio > plan->peak_ratio || plan->joint < 0) {
+                plan->peak_ratio = ratio;
+                plan->joint = i;
+                plan->t_peak_s = t;
+                plan->tau_peak_Nm = tau;
+            }
+        }
+    }
+    return SBMS_OK;
+}

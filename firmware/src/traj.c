@@ -44,10 +44,13 @@ sbms_status_t sbms_traj_check_limits(const sbms_traj_t *traj, const sbms_model_t
         if (!model->joint_limited[j]) {
             continue;
         }
-        peak = SBMS_FABS(traj->q_goal_rad[j] - traj->q_start_rad[j]) * SBMS_TRAJ_PEAK_SPEED_FACTOR / traj->duration_s;
-        if (traj->q_goal_rad[j] < model->joint_q_min_rad[j] || traj->q_goal_rad[j] > model->joint_q_max_rad[j]
-            || traj->q_start_rad[j] < model->joint_q_min_rad[j] || traj->q_start_rad[j] > model->joint_q_max_rad[j]
-            || peak > model->joint_qd_max_rad_s[j]) {
+        const sbms_real q0 = traj->q_start_rad[j], q1 = traj->q_goal_rad[j];
+        const sbms_real lo = model->joint_q_min_rad[j], hi = model->joint_q_max_rad[j];
+        /* where the goal may be: the range, widened to the start when the start is outside
+         * (then the monotonic path only comes back towards the range) */
+        const sbms_real goal_lo = (q0 < lo) ? q0 : lo, goal_hi = (q0 > hi) ? q0 : hi;
+        peak = SBMS_FABS(q1 - q0) * SBMS_TRAJ_PEAK_SPEED_FACTOR / traj->duration_s;
+        if (q1 < goal_lo || q1 > goal_hi || peak > model->joint_qd_max_rad_s[j]) {
             if (joint != 0) {
                 *joint = j;
             }

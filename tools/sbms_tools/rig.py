@@ -159,8 +159,11 @@ class Rig:
     def publish_state(self, seq, utime, q, qd=None, **kw):
         self.lc.publish(self.prefix + "SBMS_STATE", self.make_state(seq, utime, q, qd, **kw).encode())
 
-    def publish_goal(self, q_goal, duration_s, seq=1, utime=0):
+    def publish_goal(self, q_goal, duration_s, seq=1, utime=None):
+        """A goal stamped with the wall clock (LCM's utime convention) unless utime is given."""
         m = self.goal_t()
+        if utime is None:
+            utime = int(time.time() * 1e6)
         m.utime, m.seq, m.n = int(utime), int(seq), len(q_goal)
         m.q_goal = _pad(q_goal)
         m.duration_s = float(duration_s)

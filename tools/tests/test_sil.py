@@ -39,6 +39,11 @@ ENERGY_BALANCE_REL = 1e-9
 ATTITUDE_AGREEMENT_RAD = 1e-6
 
 
+SHORT_GOAL = "0.075,0.05,0.025,0.15,0.125,0.1"
+"""A quarter of the paper's motion: feasible within the torque margin in 1.5 s and in 1.4 s
+(the paper's goal needs 45 N m in 1.5 s, more than its 20 N m joints give, and is rejected)."""
+
+
 def _run(runs_dir, name, *extra):
     status, run_dir, summary = sil.run(["--name", name, "--runs-dir", str(runs_dir), "--quiet",
                                         "--no-pingpong", "--no-plots", *extra])
@@ -63,7 +68,7 @@ def short_runs(tmp_path_factory):
     if not _ns_ok:
         pytest.skip(f"no private network namespace: {_ns_reason}")
     runs = tmp_path_factory.mktemp("short")
-    args = ("--duration", "2", "--traj-duration", "1.5")
+    args = ("--duration", "2", "--traj-duration", "1.5", "--goal", SHORT_GOAL)
     out = {}
     for name in ("udp_a", "udp_b"):
         out[name] = _run(runs, name, *args)
@@ -195,8 +200,8 @@ def test_sil_lockstep_is_bit_identical_across_runs_and_transports(short_runs):
 def test_sil_inproc_memq_transport_matches_direct_calls(tmp_path):
     """sbms-sil over an in-process LCM (memq://, the nodes' own handlers and encode/decode)
     gives the same bytes as its direct-call path."""
-    args = ["--model", str(MODEL), "--duration", "1.5", "--goal", "0.3,0.2,0.1,0.6,0.5,0.4",
-            "--traj-duration", "1.2", "--prefix", "SIL_"]
+    args = ["--model", str(MODEL), "--duration", "1.5", "--goal", SHORT_GOAL,
+            "--traj-duration", "1.4", "--prefix", "SIL_"]
     logs = {}
     for transport in ("direct", "memq"):
         path = tmp_path / f"{transport}.lcmlog"
@@ -218,6 +223,7 @@ def test_sil_short_runs_exit_cleanly(short_runs):
         procs = short_runs[name][3]
         for p in ("plant", "controller", "logger"):
             assert procs[p]["exit_code"] == 0 and procs[p]["stopped_by"] is None, (name, p)
+        assert procs["controller"]["summary"]["controller"]["goals_accepted"] == 1, name
     inproc = short_runs["inproc"][3]["inproc"]
     assert inproc["exit_code"] == 0 and inproc["summary"]["realtime_factor"] > 1.0
 
@@ -240,9 +246,10 @@ def test_sil_realtime_run_keeps_the_command_contract(tmp_path):
     """A short real-time run: clean exit, every command finite and within the limits, and
     every late or repeated answer flagged (OVERRUN / STALE_STATE) rather than silent."""
     status, run_dir, summary, procs = _run(tmp_path, "rt", "--mode", "realtime", "--duration", "1.5",
-                                           "--traj-duration", "1.5")
+                                           "--traj-duration", "1.5", "--goal", SHORT_GOAL)
     for p in ("plant", "controller", "logger"):
         assert procs[p]["exit_code"] == 0 and procs[p]["stopped_by"] is None, (p, procs[p]["stderr_tail"])
+    assert procs["controller"]["summary"]["controller"]["goals_accepted"] == 1
     log = read_log(run_dir / "rt.lcmlog")
     cmd = log.command
     assert cmd["tau"].shape[0] > 500

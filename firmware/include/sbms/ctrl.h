@@ -11,6 +11,7 @@
 #define SBMS_CTRL_H
 
 #include "sbms/dyn.h"
+#include "sbms/traj.h"
 
 /** Fault flags (bit set), shared with the app and the LCM messages. */
 #define SBMS_FAULT_NONFINITE_INPUT  0x0001  /**< measured state or reference not finite */
@@ -23,6 +24,12 @@
 #define SBMS_FAULT_OVERRUN          0x0080  /**< the last cycle missed its deadline (app) */
 #define SBMS_FAULT_SIZE             0x0100  /**< a message with the wrong number of joints (app) */
 #define SBMS_FAULT_LIMIT_QD         0x0200  /**< a joint is faster than its speed limit */
+#define SBMS_FAULT_STREAM           0x0400  /**< a state was rejected as implausible: seq jump, time warp, receive stamp (app) */
+#define SBMS_FAULT_RESYNC           0x0800  /**< a new state stream (a restarted plant) was adopted: FAULT, then HOLD (app) */
+#define SBMS_FAULT_ABORTED          0x1000  /**< the motion was aborted (persistent saturation, beyond a limit); latched until a goal is accepted (app) */
+
+/** Largest number of samples sbms_ctrl_plan_torque takes along a motion. */
+#define SBMS_CTRL_PLAN_SAMPLES_MAX 1024
 
 /** Per-joint gains and limits of the law. */
 typedef struct {
@@ -75,5 +82,33 @@ sbms_status_t sbms_ctrl_step(const sbms_model_t *model, const sbms_ctrl_gains_t 
                              const sbms_real q[], const sbms_real qd[], const sbms_real base_twist[6],
                              const sbms_real q_d[], const sbms_real qd_d[], const sbms_real qdd_d[],
                              sbms_dyn_ws_t *ws, sbms_real tau_Nm[], sbms_ctrl_out_t *out);
+
+/** The feedforward torque a planned motion needs (sbms_ctrl_plan_torque). */
+typedef struct {
+    sbms_real peak_ratio;                  /**< max over joints and samples of |tau_ff_j| / tau_max_j */
+    int joint;                             /**< joint of that peak (-1 if none) */
+    sbms_real t_peak_s;                    /**< trajectory time of the peak (s) */
+    sbms_real tau_peak_Nm;                 /**< signed feedforward torque of that joint there (N m) */
+} sbms_ctrl_plan_t;
+
+/**
+ * The torque that following a planned rest-to-rest quintic needs without any error:
+ * tau_ff(t) = H*_q(q_d) qdd_d + c*(q_d, qd_d) with the base twist of zero total momentum,
+ * at `samples` evenly spaced times from 0 to T (both included), against gains->tau_max.
+ *
+ * Why the ratio is enough to choose a duration: with zero momentum the base twist is
+ * linear in qd, so c* is quadratic in qd; qd_d scales as 1/T and qdd_d as 1/T^2 along the
+ * same path, so tau_ff(t; T) = tau_ff(t/T; 1) / T^2 exactly. A motion whose peak ratio is
+ * r at duration T has ratio m at duration T sqrt(r / m).
+ *
+ * @param[in]  samples  2 .. SBMS_CTRL_PLAN_SAMPLES_MAX
+ * @param[in,out] ws    workspace (overwritten)
+ * @return SBMS_OK; SBMS_E_ARG for NULL, n mismatch or samples out of range; the dynamics'
+ *         status if an evaluation failed (plan->joint is then -1).
+ * Cost: samples x (one sbms_dyn_eval + n^2), no allocation.
+ */
+sbms_status_t sbms_ctrl_plan_torque(const sbms_model_t *model, const sbms_ctrl_gains_t *gains,
+                                    const sbms_traj_t *traj, int samples, sbms_dyn_ws_t *ws,
+                                    sbms_ctrl_plan_t *plan);
 
 #endif /* SBMS_CTRL_H */

@@ -35,8 +35,13 @@ sbms_status_t sbms_traj_plan(sbms_traj_t *traj, int n, const sbms_real q_start_r
                              const sbms_real q_goal_rad[], sbms_real duration_s);
 
 /**
- * Checks a planned trajectory against a model's joint limits: goal and start within
- * [q_min, q_max] and peak speed within qd_max for every limited joint.
+ * Checks a planned trajectory against a model's joint limits, for every limited joint:
+ * peak speed within qd_max, and the path may not leave [q_min, q_max] nor move further
+ * out of it. A joint that starts inside must have its goal inside (the quintic is
+ * monotonic, so the whole path then stays inside). A joint that starts outside (it
+ * coasted out, e.g. in FAULT with zero torque) must move monotonically back: its goal
+ * lies between the start and the far limit (for q0 > q_max: q_min <= q1 <= q0), so its
+ * distance to the range never grows.
  * @param[out] joint  first offending joint, or -1; may be NULL
  * @return SBMS_OK; SBMS_E_ARG for NULL or n mismatch; SBMS_E_MODEL if a limit is exceeded.
  */

@@ -1,0 +1,47 @@
+"""The real-time watchdog at the node: sbms-controller --mode realtime over UDP, states
+streamed at 1 kHz by another process, a goal accepted, then the states stop.
+
+Expected (controller.h, watchdog): FAULT with zero torque within 5 control periods of the
+last state, NO_STATE set once no state arrived for the no-state limit (50 ms by default).
+"""
+
+import pytest
+
+from sbms_tools import rig
+from sbms_tools.rig import mono_s
+
+pytestmark = [pytest.mark.skipif(not (rig.BIN_DIR / "sbms-controller").exists(), reason="not built"),
+              pytest.mark.skipif(not rig.sil.namespace_available()[0], reason="no network namespace")]
+
+FAULT, TRACKING = 3, 1
+STALE, NO_STATE = 0x0008, 0x0010   # SBMS_FAULT_* (firmware/include/sbms/ctrl.h)
+
+
+def case_states_stop(r, stream_s=0.4, after_s=0.3):
+    import time
+    r.controller("--rate", "1000")
+    q0 = [0.0] * 6
+    r.publish_goal([0.3, 0.2, 0.1, 0.6, 0.5, 0.4], 10.0)
+    t_last = rig.stream_states(r, q0, int(stream_s * 1000))
+    time.sleep(after_s)
+    after = [(t - t_last, m.mode, m.faults, max(abs(x) for x in m.tau[:6]))
+             for t, m in r.commands if t > t_last]
+    before = [m.mode for t, m in r.commands if t <= t_last]
+    return {"after": after, "tracking_before": before.count(TRACKING)}
+
+
+def test_states_stop_gives_fault_and_zero_torque_within_5_periods():
+    res = rig.run_case(__file__, "case_states_stop")
+    assert res["tracking_before"] > 100, "the goal was not tracked before the states stopped"
+    after = res["after"]
+    assert len(after) > 200
+    first_fault = next((dt for dt, mode, faults, tau in after if mode == FAULT), None)
+    assert first_fault is not None, f"no FAULT after the states stopped: {after[:5]} ... {after[-3:]}"
+    assert first_fault <= 5e-3, f"FAULT only {first_fault * 1e3:.2f} ms after the last state"
+    # from the first FAULT on: zero torque, every command
+    for dt, mode, faults, tau in after:
+        if dt >= first_fault:
+            assert mode == FAULT and tau == 0.0, (dt, mode, faults, tau)
+    first_no_state = next((dt for dt, mode, faults, tau in after if faults & NO_STATE), None)
+    assert first_no_state is not None
+    assert 0.045 <= first_no_state <= 0.060, f"NO_STATE at {first_no_state * 1e3:.1f} ms"
