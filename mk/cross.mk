@@ -43,10 +43,12 @@ AARCH64_PKGS := libc6 libgcc-s1 libcmocka0 libcmocka-dev libcjson1 libcjson-dev 
 AARCH64_APT   = apt-get -q -o APT::Architectures::=$(shell dpkg --print-architecture 2>/dev/null || echo amd64) \
                 -o APT::Architectures::=arm64
 
-# the core's CMocka programs (the modules of firmware/src), when their sources exist;
-# the loader's and sbms-eval's tests stay on the host (sbms-eval is run as a subprocess)
+# the core's CMocka programs (the modules of firmware/src), when their sources exist, and
+# (when firmware/app has the controller's I/O) the no-allocation check of the lockstep
+# loop; the loader's and sbms-eval's tests stay on the host (sbms-eval is run as a subprocess)
 AARCH64_TESTS := $(filter $(TESTS),test_la test_model test_kin test_dyn test_jac test_manip \
-                                   test_traj test_ctrl test_float)
+                                   test_traj test_ctrl test_float \
+                                   $(if $(wildcard firmware/app/controller_io.c),test_controller_alloc))
 # the controller node and the in-process runner, when firmware/app has them
 AARCH64_APPS  := $(if $(wildcard firmware/app/controller_node.c),sbms-controller) \
                  $(if $(wildcard firmware/app/sil_inproc.c),sbms-sil)

@@ -22,6 +22,14 @@ TEST_ENV      += SBMS_EVAL=$(abspath $(TEST_SBMS_EVAL)) UBSAN_OPTIONS=print_stac
 
 $(eval $(call compile-rules,tests,HOST_CFLAGS))
 
+# tests/test_controller_alloc.c counts the heap calls of everything linked statically into
+# it through the linker's --wrap: its __wrap_<f> counts and calls __real_<f> (the C
+# library's), with or without the sanitizers and on every target
+TEST_ALLOC_WRAPPED := malloc calloc realloc free posix_memalign aligned_alloc strdup strndup
+TEST_LDLIBS_test_controller_alloc += $(TEST_ALLOC_WRAPPED:%=-Wl,--wrap=%)
+# tests/test_controller.c checks the controller's torque in the plant's independent dynamics
+TEST_EXTRA_test_controller += $(TEST_SIM_LIB)
+
 .SECONDEXPANSION:
 $(TEST_BINS): $(TST)/%: $(TOBJ)/tests/%.o $$(TEST_EXTRA_$$*) $(TEST_SUPPORT_OBJS) \
                         $(TEST_HOST_LIB) $(TEST_CORE_LIB)

@@ -13,6 +13,7 @@
 #include <string.h>
 
 #include "controller.h"
+#include "plant.h"
 #include "support/fixtures.h"
 
 #define PERIOD_US 1000
@@ -220,21 +221,40 @@ static void test_controller_tracking_becomes_hold_at_goal_when_done(void **state
     }
 }
 
+/* the quintic of traj.h written out by hand, for the expected values: x = t/T in [0, 1],
+ * q = q0 + (q1 - q0) s(x), s = 10 x^3 - 15 x^4 + 6 x^5, s' = 30 x^2 - 60 x^3 + 30 x^4,
+ * s'' = 60 x - 180 x^2 + 120 x^3; qd = (q1 - q0) s'/T, qdd = (q1 - q0) s''/T^2 */
+static void quintic_by_hand(double q0, double q1, double T, double t, double *q, double *qd, double *qdd)
+{
+    const double x = t / T, x2 = x * x, x3 = x2 * x;
+    const double d = q1 - q0;
+    *q = q0 + d * (10.0 * x3 - 15.0 * x3 * x + 6.0 * x3 * x2);
+    *qd = d * (30.0 * x2 - 60.0 * x3 + 30.0 * x2 * x2) / T;
+    *qdd = d * (60.0 * x - 180.0 * x2 + 120.0 * x3) / (T * T);
+}
+
 static void test_controller_mid_trajectory_reference_follows_quintic(void **state)
 {
+    /* planned from the measured q of the accepting cycle; at 2.5 s of 10 s (x = 1/4):
+     * s = 53/512, s'/T = 27/256 1/s, s''/T^2 = 9/160 1/s^2 */
     fixture_t *f = *state;
-    double q[6], qd[6], qdd[6];
+    static const double q_start[6] = {0.05, -0.1, 0.0, 0.2, -0.05, 0.1};
+    double q, qd, qdd;
     int k, j;
+    for (j = 0; j < 6; ++j) {
+        f->meas.q_rad[j] = q_start[j];
+    }
     cycle_fresh(f);
     set_goal(f, paper_goal, 10.0, SBMS_OK);
     for (k = 0; k <= 2500; ++k) {            /* accepted at k = 0, reference at 2.5 s at k = 2500 */
         cycle_fresh(f);
     }
-    assert_int_equal(sbms_traj_eval(&f->ctl.traj, 2.5, q, qd, qdd), SBMS_OK);
+    assert_int_equal(f->out.mode, SBMS_CONTROLLER_TRACKING);
     for (j = 0; j < 6; ++j) {
-        fx_assert_close(f->out.q_des_rad[j], q[j], 1e-15, 0.0, "q_des", j);
-        fx_assert_close(f->out.qd_des_rad_s[j], qd[j], 1e-15, 0.0, "qd_des", j);
-        fx_assert_close(f->out.qdd_des_rad_s2[j], qdd[j], 1e-15, 0.0, "qdd_des", j);
+        quintic_by_hand(q_start[j], paper_goal[j], 10.0, 2.5, &q, &qd, &qdd);
+        fx_assert_close(f->out.q_des_rad[j], q, 1e-14, 1e-15, "q_des", j);
+        fx_assert_close(f->out.qd_des_rad_s[j], qd, 1e-14, 1e-15, "qd_des", j);
+        fx_assert_close(f->out.qdd_des_rad_s2[j], qdd, 1e-14, 1e-15, "qdd_des", j);
     }
 }
 
@@ -427,12 +447,71 @@ static void test_controller_old_state_out_of_order_is_ignored(void **state)
     fx_assert_close(f->ctl.meas.q_rad[0], 0.0, 0.0, 0.0, "kept state", 0);
 }
 
+/* the joint torque that gives the joint accelerations qdd in the plant (sim/plant.h: its
+ * own articulated-body dynamics, no code shared with the core) at (q, qd, base twist): the
+ * plant's forward dynamics qdd(tau) = A tau + b is affine in tau, so b = qdd(0), column j
+ * of A = qdd(e_j) - b, and tau solves A tau = qdd - b (Gaussian elimination with partial
+ * pivoting); n = 6 */
+static void plant_torque_for_accel(sbms_plant_t *plant, const double *q, const double *qd, const double *twist,
+                                   const double *qdd, double *tau)
+{
+    double a[6][7], b[6], e[6];
+    int i, j, k;
+    memset(e, 0, sizeof e);
+    assert_int_equal(sbms_plant_aba(&plant->params, q, qd, twist, e, &plant->aba), SBMS_OK);
+    memcpy(b, plant->aba.qdd, sizeof b);
+    for (j = 0; j < 6; ++j) {
+        e[j] = 1.0;
+        assert_int_equal(sbms_plant_aba(&plant->params, q, qd, twist, e, &plant->aba), SBMS_OK);
+        e[j] = 0.0;
+        for (i = 0; i < 6; ++i) {
+            a[i][j] = plant->aba.qdd[i] - b[i];
+        }
+    }
+    for (i = 0; i < 6; ++i) {
+        a[i][6] = qdd[i] - b[i];
+    }
+    for (k = 0; k < 6; ++k) {
+        int p = k;
+        for (i = k + 1; i < 6; ++i) {
+            if (fabs(a[i][k]) > fabs(a[p][k])) {
+                p = i;
+            }
+        }
+        assert_true(fabs(a[p][k]) > 1e-12);
+        for (j = 0; j < 7; ++j) {
+            const double t = a[k][j];
+            a[k][j] = a[p][j];
+            a[p][j] = t;
+        }
+        for (i = k + 1; i < 6; ++i) {
+            const double r = a[i][k] / a[k][k];
+            for (j = k; j < 7; ++j) {
+                a[i][j] -= r * a[k][j];
+            }
+        }
+    }
+    for (i = 5; i >= 0; --i) {
+        double t = a[i][6];
+        for (j = i + 1; j < 6; ++j) {
+            t -= a[i][j] * tau[j];
+        }
+        tau[i] = t / a[i][i];
+    }
+}
+
 static void test_controller_tracking_output_matches_law(void **state)
 {
-    /* the command is eq. (8) at the measured state with the mode's reference */
+    /* the command is eq. (8) at the measured state with the mode's reference, saturated
+     * per joint: the reference is the hand-written quintic at 1 s of 10 s from q = 0; the
+     * unsaturated torque is the one that gives the commanded acceleration
+     * qdd_d + Kv (qd_d - qd) + Kp (q_d - q) in the plant at the measured state and base
+     * twist (the law's own, before saturation, must be it for every joint); the command
+     * is that torque clamped to +-tau_max */
     fixture_t *f = *state;
-    sbms_dyn_ws_t ws;
-    sbms_real tau[6];
+    static sbms_plant_t plant;
+    double q_d[6], qd_d[6], qdd_d[6], qdd_cmd[6], tau_law[6];
+    unsigned saturated = 0u;
     int j;
     cycle_fresh(f);
     set_goal(f, paper_goal, 10.0, SBMS_OK);
@@ -442,15 +521,32 @@ static void test_controller_tracking_output_matches_law(void **state)
     f->meas.q_rad[4] = 0.02;
     f->meas.qd_rad_s[4] = -0.01;
     f->meas.base_twist[5] = 0.001;
-    cycle_fresh(f);
+    cycle_fresh(f);                          /* t = 1 s */
 
-    assert_int_equal(sbms_ctrl_step(&f->model, &f->gains, f->meas.q_rad, f->meas.qd_rad_s, f->meas.base_twist,
-                                    f->out.q_des_rad, f->out.qd_des_rad_s, f->out.qdd_des_rad_s2, &ws, tau, NULL),
-                     SBMS_OK);
+    assert_int_equal(f->out.mode, SBMS_CONTROLLER_TRACKING);
     for (j = 0; j < 6; ++j) {
-        fx_assert_close(f->out.tau_Nm[j], tau[j], 0.0, 0.0, "tau", j);
-        fx_assert_close(f->out.q_err_rad[j], f->out.q_des_rad[j] - f->meas.q_rad[j], 0.0, 0.0, "q_err", j);
+        quintic_by_hand(0.0, paper_goal[j], 10.0, 1.0, &q_d[j], &qd_d[j], &qdd_d[j]);
+        qdd_cmd[j] = qdd_d[j] + f->gains.kv_1_s[j] * (qd_d[j] - f->meas.qd_rad_s[j])
+                     + f->gains.kp_1_s2[j] * (q_d[j] - f->meas.q_rad[j]);
     }
+    assert_int_equal(sbms_plant_init(&plant, &f->model, NULL), SBMS_OK);
+    plant_torque_for_accel(&plant, f->meas.q_rad, f->meas.qd_rad_s, f->meas.base_twist, qdd_cmd, tau_law);
+    for (j = 0; j < 6; ++j) {
+        const double lim = f->gains.tau_max_Nm[j];
+        const double expect = fmin(fmax(tau_law[j], -lim), lim);
+        if (fabs(tau_law[j]) > lim) {
+            saturated |= 1u << j;
+        }
+        fx_assert_close(f->out.q_des_rad[j], q_d[j], 1e-14, 1e-15, "q_des", j);
+        fx_assert_close(f->out.qd_des_rad_s[j], qd_d[j], 1e-14, 1e-15, "qd_des", j);
+        fx_assert_close(f->out.qdd_des_rad_s2[j], qdd_d[j], 1e-14, 1e-15, "qdd_des", j);
+        fx_assert_close(f->ctl.law.tau_unsat_Nm[j], tau_law[j], 1e-10, 1e-10, "tau before saturation", j);
+        fx_assert_close(f->out.tau_Nm[j], expect, 1e-10, 1e-10, "tau", j);
+        fx_assert_close(f->out.q_err_rad[j], q_d[j] - f->meas.q_rad[j], 1e-14, 1e-15, "q_err", j);
+        fx_assert_close(f->out.qd_err_rad_s[j], qd_d[j] - f->meas.qd_rad_s[j], 1e-14, 1e-15, "qd_err", j);
+    }
+    assert_int_equal(f->out.saturated, saturated);
+    assert_true(saturated != 0u && saturated != 0x3fu);   /* both kinds of joint are checked */
     assert_int_equal(f->out.seq, 1001);
     assert_int_equal(f->out.state_seq, f->meas.seq);
     assert_int_equal(f->out.state_utime, f->meas.utime);

@@ -3,9 +3,19 @@
  *
  * Runs the lockstep exchange of the SIL (plant state encoded to bytes, decoded, one
  * controller cycle with its command and telemetry encoded into the static buffers, the
- * command decoded by the plant) and counts every malloc/calloc/realloc/free of the whole
- * process through the sanitizer allocator's hooks, after a warm-up. The transport itself
- * (lcm_publish / lcm_handle, inside liblcm) is outside this count.
+ * command decoded by the plant) and counts heap calls after a warm-up, two ways:
+ *
+ *   - always: the linker's --wrap of malloc, calloc, realloc, free, posix_memalign,
+ *     aligned_alloc, strdup and strndup (mk/tests.mk). Every call of these from code
+ *     linked statically into this program (the core, the controller and its I/O, the
+ *     plant node, the LCM type bindings, this file) lands in a __wrap_ function below,
+ *     which counts it and calls the C library's. Works with or without the sanitizers and
+ *     on any target (the aarch64 suite under qemu runs it too).
+ *   - when built with the sanitizers: also the sanitizer allocator's hooks, which see
+ *     every allocation of the whole process (the C library's own included).
+ *
+ * Both counts must be zero. The transport itself (lcm_publish / lcm_handle, inside liblcm)
+ * is outside this loop and outside the count.
  */
 #include <stdarg.h>
 #include <stddef.h>
@@ -14,6 +24,7 @@
 #include <cmocka.h>
 
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "controller.h"
@@ -22,21 +33,100 @@
 #include "support/fixtures.h"
 
 /* the sanitizer runtime's hook API (sanitizer/allocator_interface.h); weak, so that a build
- * without sanitizers links and the test says it cannot count */
+ * without sanitizers links and counts through the wrappers alone */
 extern int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void *, size_t),
                                                      void (*free_hook)(const volatile void *))
     __attribute__((weak));
 
 static volatile int counting;
-static volatile long allocations;
-static volatile long frees;
+static volatile long wrap_allocations;   /* through the __wrap_ functions */
+static volatile long wrap_frees;
+static volatile long hook_allocations;   /* through the sanitizer hooks */
+static volatile long hook_frees;
 
+/* --- the linker's --wrap: the C library's functions are __real_*; declared here -------- */
+void *__real_malloc(size_t size);
+void *__real_calloc(size_t count, size_t size);
+void *__real_realloc(void *p, size_t size);
+void __real_free(void *p);
+int __real_posix_memalign(void **p, size_t alignment, size_t size);
+void *__real_aligned_alloc(size_t alignment, size_t size);
+char *__real_strdup(const char *s);
+char *__real_strndup(const char *s, size_t n);
+
+void *__wrap_malloc(size_t size);
+void *__wrap_calloc(size_t count, size_t size);
+void *__wrap_realloc(void *p, size_t size);
+void __wrap_free(void *p);
+int __wrap_posix_memalign(void **p, size_t alignment, size_t size);
+void *__wrap_aligned_alloc(size_t alignment, size_t size);
+char *__wrap_strdup(const char *s);
+char *__wrap_strndup(const char *s, size_t n);
+
+static void note_allocation(void)
+{
+    if (counting) {
+        wrap_allocations++;
+    }
+}
+
+void *__wrap_malloc(size_t size)
+{
+    note_allocation();
+    return __real_malloc(size);
+}
+
+void *__wrap_calloc(size_t count, size_t size)
+{
+    note_allocation();
+    return __real_calloc(count, size);
+}
+
+void *__wrap_realloc(void *p, size_t size)
+{
+    note_allocation();
+    return __real_realloc(p, size);
+}
+
+void __wrap_free(void *p)
+{
+    if (counting && p != NULL) {
+        wrap_frees++;
+    }
+    __real_free(p);
+}
+
+int __wrap_posix_memalign(void **p, size_t alignment, size_t size)
+{
+    note_allocation();
+    return __real_posix_memalign(p, alignment, size);
+}
+
+void *__wrap_aligned_alloc(size_t alignment, size_t size)
+{
+    note_allocation();
+    return __real_aligned_alloc(alignment, size);
+}
+
+char *__wrap_strdup(const char *s)
+{
+    note_allocation();
+    return __real_strdup(s);
+}
+
+char *__wrap_strndup(const char *s, size_t n)
+{
+    note_allocation();
+    return __real_strndup(s, n);
+}
+
+/* --- the sanitizer hooks ---------------------------------------------------------------- */
 static void on_malloc(const volatile void *p, size_t size)
 {
     (void)p;
     (void)size;
     if (counting) {
-        allocations++;
+        hook_allocations++;
     }
 }
 
@@ -44,8 +134,30 @@ static void on_free(const volatile void *p)
 {
     (void)p;
     if (counting) {
-        frees++;
+        hook_frees++;
     }
+}
+
+/* a pointer the compiler cannot prove unused, so that the probe's malloc/free stay */
+static void *volatile probe;
+
+/* one known allocation and free while counting: both counters must see exactly it, so
+ * that a counter that is not connected (no --wrap, no hooks) cannot pass the test */
+static void check_counters_see_one_allocation(int have_hooks)
+{
+    wrap_allocations = wrap_frees = hook_allocations = hook_frees = 0;
+    counting = 1;
+    probe = malloc(24);
+    free(probe);
+    counting = 0;
+    probe = NULL;
+    assert_int_equal(wrap_allocations, 1);
+    assert_int_equal(wrap_frees, 1);
+    if (have_hooks) {
+        assert_int_equal(hook_allocations, 1);
+        assert_int_equal(hook_frees, 1);
+    }
+    wrap_allocations = wrap_frees = hook_allocations = hook_frees = 0;
 }
 
 static void test_controller_loop_makes_no_allocation_after_start(void **state)
@@ -61,11 +173,9 @@ static void test_controller_loop_makes_no_allocation_after_start(void **state)
     sbms_controller_goal_t goal;
     sbms_plant_node_config_t pcfg;
     sbms_plant_state_t x0;
+    const int have_hooks = __sanitizer_install_malloc_and_free_hooks != NULL;
     int k, j, exchanges = 0;
     (void)state;
-    if (__sanitizer_install_malloc_and_free_hooks == NULL) {
-        skip(); /* built without the sanitizers: no allocator hooks to count with */
-    }
 
     /* start-up: everything that may allocate happens here */
     fx_load_model("table1", &model);
@@ -86,7 +196,10 @@ static void test_controller_loop_makes_no_allocation_after_start(void **state)
     sbms_plant_state_rest(&x0);
     assert_int_equal(sbms_plant_node_init(&node, &model, &pcfg, &x0, NULL), 0);
     assert_int_equal(sbms_ctlio_init(&io, &ctl, NULL, ""), 0);
-    assert_int_equal(__sanitizer_install_malloc_and_free_hooks(on_malloc, on_free), 1);
+    if (have_hooks) {
+        assert_int_equal(__sanitizer_install_malloc_and_free_hooks(on_malloc, on_free), 1);
+    }
+    check_counters_see_one_allocation(have_hooks);
 
     /* the loop: warm-up, then count over tracking and hold */
     for (k = 0; !sbms_plant_node_done(&node); ++k) {
@@ -102,8 +215,16 @@ static void test_controller_loop_makes_no_allocation_after_start(void **state)
     }
     counting = 0;
 
-    assert_int_equal(allocations, 0);
-    assert_int_equal(frees, 0);
+    print_message("heap calls in %d exchanges after the warm-up: %ld allocations, %ld frees (--wrap)",
+                  exchanges - 20, wrap_allocations, wrap_frees);
+    if (have_hooks) {
+        print_message("; %ld allocations, %ld frees (sanitizer hooks)", hook_allocations, hook_frees);
+    }
+    print_message("\n");
+    assert_int_equal(wrap_allocations, 0);
+    assert_int_equal(wrap_frees, 0);
+    assert_int_equal(hook_allocations, 0);
+    assert_int_equal(hook_frees, 0);
     /* the loop really flew the motion: ended in HOLD at the goal */
     assert_true(exchanges >= 4900);
     assert_int_equal(ctl.mode, SBMS_CONTROLLER_HOLD);
