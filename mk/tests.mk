@@ -27,8 +27,11 @@ $(eval $(call compile-rules,tests,HOST_CFLAGS))
 # library's), with or without the sanitizers and on every target
 TEST_ALLOC_WRAPPED := malloc calloc realloc free posix_memalign aligned_alloc strdup strndup
 TEST_LDLIBS_test_controller_alloc += $(TEST_ALLOC_WRAPPED:%=-Wl,--wrap=%)
-# tests/test_controller.c checks the controller's torque in the plant's independent dynamics
+# tests/test_controller.c checks the controller's torque in the plant's independent
+# dynamics; tests/test_jac.c takes the zero-momentum base twist from the plant
 TEST_EXTRA_test_controller += $(TEST_SIM_LIB)
+TEST_EXTRA_test_jac        += $(TEST_SIM_LIB)
+$(TOBJ)/tests/test_jac.o: HOST_CFLAGS += -Isim
 
 .SECONDEXPANSION:
 $(TEST_BINS): $(TST)/%: $(TOBJ)/tests/%.o $$(TEST_EXTRA_$$*) $(TEST_SUPPORT_OBJS) \

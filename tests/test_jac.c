@@ -1,6 +1,7 @@
 /*
  * test_jac.c - end-effector Jacobians against finite differences of the kinematics and
- * against the base motion that zero momentum implies.
+ * against the base motion that zero momentum implies, the latter from the plant's own
+ * dynamics (sim/plant.h), which shares no code with the core's momentum matrices.
  */
 #include <stdarg.h>
 #include <stddef.h>
@@ -13,6 +14,7 @@
 
 #include "sbms/jac.h"
 #include "sbms/la.h"
+#include "plant.h"
 #include "support/fixtures.h"
 
 static void test_jac_base_held_matches_finite_differences_of_kinematics(void **state)
@@ -63,10 +65,12 @@ static void test_jac_base_held_matches_finite_differences_of_kinematics(void **s
 
 static void test_jac_generalized_gives_end_effector_velocity_of_free_system(void **state)
 {
-    /* v_ee = J qd + v0 + w0 x p_ee, w_ee = J_ang qd + w0 with the zero-momentum twist */
+    /* v_ee = J qd + v0 + w0 x p_ee, w_ee = J_ang qd + w0 with the zero-momentum twist
+     * [v0; w0] of the plant (its composite inertia about the base, not the core's H_b, H_bq) */
     sbms_model_t m;
     sbms_dyn_ws_t ws;
     sbms_jac_t jac;
+    static sbms_plant_t plant;
     double q[SBMS_MAX_DOF], qd[SBMS_MAX_DOF], tw[6];
     fx_rng_t rng;
     int mi, trial, j, k;
@@ -74,12 +78,13 @@ static void test_jac_generalized_gives_end_effector_velocity_of_free_system(void
     fx_rng_seed(&rng, 42);
     for (mi = 0; mi < FX_NUM_MODELS; ++mi) {
         fx_load_model(fx_model_names[mi], &m);
+        assert_int_equal(sbms_plant_init(&plant, &m, NULL), SBMS_OK);
         for (trial = 0; trial < 50; ++trial) {
             double wxp[3], v_ref[6], v_star[6];
             fx_uniform_vec(&rng, q, m.n, -FX_PI, FX_PI);
             fx_uniform_vec(&rng, qd, m.n, -1.0, 1.0);
             assert_int_equal(sbms_dyn_eval(&m, q, qd, NULL, &ws), SBMS_OK);
-            assert_int_equal(sbms_dyn_zero_momentum_twist(&ws.mass, qd, tw), SBMS_OK);
+            assert_int_equal(sbms_plant_zero_momentum_twist(&plant.params, q, qd, tw), SBMS_OK);
 
             assert_int_equal(sbms_jac_ee(&ws.kin, &ws.mass, &jac), SBMS_OK);
 
