@@ -66,6 +66,15 @@ static void assert_output_contract(const fixture_t *f)
     assert_int_equal(f->ctl.counters.guard_trips, 0);
 }
 
+/* The measured state of these tests does not move (the arm is a fixture), so a long
+ * motion saturates the law and would abort it; tests of the reference turn the abort off
+ * (the abort has tests of its own). */
+static void no_abort(fixture_t *f)
+{
+    f->config.abort_saturated_cycles = 1000000000;
+    assert_int_equal(sbms_controller_init(&f->ctl, &f->model, &f->gains, &f->config), SBMS_OK);
+}
+
 /* one cycle with a new state received now (seq + 1), then the contract */
 static void cycle_fresh(fixture_t *f)
 {
@@ -85,11 +94,14 @@ static void cycle_repeat(fixture_t *f)
     f->now_us += PERIOD_US;
 }
 
+/* a goal with a new seq each time (goals are idempotent per seq) */
 static void set_goal(fixture_t *f, const double *q_goal, double duration_s, sbms_status_t expect)
 {
+    static int64_t seq = 0;
     sbms_controller_goal_t g;
     int j;
     memset(&g, 0, sizeof g);
+    g.seq = ++seq;
     g.n = 6;
     for (j = 0; j < 6; ++j) {
         g.q_goal_rad[j] = q_goal[j];
@@ -205,14 +217,15 @@ static void test_controller_tracking_becomes_hold_at_goal_when_done(void **state
 {
     fixture_t *f = *state;
     int k, j;
+    no_abort(f);
     cycle_fresh(f);
-    set_goal(f, paper_goal, 2.0, SBMS_OK);
+    set_goal(f, paper_goal, 3.0, SBMS_OK);   /* 2.5 s is the shortest the torque margin allows */
 
-    for (k = 0; k < 2000; ++k) {             /* t = 0 .. 1.999 s */
+    for (k = 0; k < 3000; ++k) {             /* t = 0 .. 2.999 s */
         cycle_fresh(f);
         assert_int_equal(f->out.mode, SBMS_CONTROLLER_TRACKING);
     }
-    cycle_fresh(f);                          /* t = 2 s: done */
+    cycle_fresh(f);                          /* t = 3 s: done */
 
     assert_int_equal(f->out.mode, SBMS_CONTROLLER_HOLD);
     for (j = 0; j < 6; ++j) {
@@ -241,6 +254,7 @@ static void test_controller_mid_trajectory_reference_follows_quintic(void **stat
     static const double q_start[6] = {0.05, -0.1, 0.0, 0.2, -0.05, 0.1};
     double q, qd, qdd;
     int k, j;
+    no_abort(f);
     for (j = 0; j < 6; ++j) {
         f->meas.q_rad[j] = q_start[j];
     }
@@ -513,6 +527,7 @@ static void test_controller_tracking_output_matches_law(void **state)
     double q_d[6], qd_d[6], qdd_d[6], qdd_cmd[6], tau_law[6];
     unsigned saturated = 0u;
     int j;
+    no_abort(f);
     cycle_fresh(f);
     set_goal(f, paper_goal, 10.0, SBMS_OK);
     for (j = 0; j < 1000; ++j) {

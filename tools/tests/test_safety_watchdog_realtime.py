@@ -13,7 +13,7 @@ from sbms_tools.rig import mono_s
 pytestmark = [pytest.mark.skipif(not (rig.BIN_DIR / "sbms-controller").exists(), reason="not built"),
               pytest.mark.skipif(not rig.sil.namespace_available()[0], reason="no network namespace")]
 
-FAULT, TRACKING = 3, 1
+FAULT, TRACKING, HOLD = 3, 1, 2
 STALE, NO_STATE = 0x0008, 0x0010   # SBMS_FAULT_* (firmware/include/sbms/ctrl.h)
 
 
@@ -26,13 +26,17 @@ def case_states_stop(r, stream_s=0.4, after_s=0.3):
     time.sleep(after_s)
     after = [(t - t_last, m.mode, m.faults, max(abs(x) for x in m.tau[:6]))
              for t, m in r.commands if t > t_last]
-    before = [m.mode for t, m in r.commands if t <= t_last]
-    return {"after": after, "tracking_before": before.count(TRACKING)}
+    before = [m for t, m in r.commands if t <= t_last]
+    return {"after": after, "tracking_before": sum(m.mode == TRACKING for m in before),
+            "last_before": [before[-1].mode, max(abs(x) for x in before[-1].tau[:6])]}
 
 
 def test_states_stop_gives_fault_and_zero_torque_within_5_periods():
     res = rig.run_case(__file__, "case_states_stop")
-    assert res["tracking_before"] > 100, "the goal was not tracked before the states stopped"
+    # the goal was taken and the law was driving the arm when the states stopped (a host
+    # too loaded to publish at 1 kHz may have had a stale spell before: FAULT, then HOLD)
+    assert res["tracking_before"] > 0, "the goal was not tracked before the states stopped"
+    assert res["last_before"][0] in (TRACKING, HOLD) and res["last_before"][1] > 0.0, res["last_before"]
     after = res["after"]
     assert len(after) > 200
     first_fault = next((dt for dt, mode, faults, tau in after if mode == FAULT), None)
