@@ -66,6 +66,11 @@ $(TOBJ)/tests/test_controller_alloc.o: HOST_CFLAGS += -Ifirmware/app -Isim -I$(L
 $(TOBJ)/tests/test_controller_alloc.o: $(LCM_C_HDRS)
 TEST_EXTRA_test_controller_alloc  := $(TEST_APP_LIB) $(TEST_SIM_LIB) $(LCM_LIB)
 TEST_LDLIBS_test_controller_alloc := $(LCM_LIBS)
+# the controller's node layer (controller_io) over LCM memq://: stream, clocks, goals
+$(TOBJ)/tests/test_controller_node.o: HOST_CFLAGS += -Ifirmware/app -Isim -I$(LCM_C_DIR)
+$(TOBJ)/tests/test_controller_node.o: $(LCM_C_HDRS)
+TEST_EXTRA_test_controller_node  := $(TEST_APP_LIB) $(TEST_SIM_LIB) $(LCM_LIB)
+TEST_LDLIBS_test_controller_node := $(LCM_LIBS)
 
 $(SBMS_LCM_LOG): $(OBJ)/firmware/app/lcm_log.o
 	$(call link,,$(LCM_LIBS))

@@ -34,7 +34,7 @@ from pathlib import Path
 
 from sbms_tools import REPO_ROOT, sil
 
-BIN_DIR = REPO_ROOT / "build" / "host" / "bin"
+BIN_DIR = Path(os.environ.get("SBMS_BIN_DIR", REPO_ROOT / "build" / "host" / "bin"))
 GEN_PY = REPO_ROOT / "build" / "host" / "gen" / "py"
 MODEL = REPO_ROOT / "models" / "table1.json"
 

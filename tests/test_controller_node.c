@@ -1,0 +1,406 @@
+/*
+ * test_controller_node.c - the controller's node layer (controller_io: the LCM handlers,
+ * receive stamps, one cycle per state or per tick) driven over an in-process LCM
+ * (memq://) with encoded messages, as the nodes run it. Built with the sanitizers, so any
+ * signed overflow in seq or time arithmetic fails the test (UBSan aborts).
+ *
+ * Expected values are independent of the code under test: the hand-written quintic, the
+ * watchdog limits of the configuration, the seq numbers the test itself sent.
+ */
+#include <stdarg.h>
+#include <stddef.h>
+#include <setjmp.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include <math.h>
+#include <string.h>
+#include <time.h>
+
+#include "controller.h"
+#include "controller_io.h"
+#include "support/fixtures.h"
+
+#define PERIOD_US 1000
+#define N 6
+#define MAX_CMDS 4096
+
+static const double paper_goal[N] = {0.3, 0.2, 0.1, 0.6, 0.5, 0.4};
+
+typedef struct {
+    sbms_model_t model;
+    sbms_ctrl_gains_t gains;
+    sbms_controller_config_t config;
+    sbms_controller_t ctl;
+    sbms_ctlio_t io;
+    lcm_t *lcm;
+    lcm_subscription_t *sub_cmd;
+    sbms_command_t cmds[MAX_CMDS];
+    int ncmd;
+    int64_t goal_seq;
+} world_t;
+
+static void on_command(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    world_t *w = (world_t *)user;
+    (void)channel;
+    assert_true(w->ncmd < MAX_CMDS);
+    assert_true(sbms_command_t_decode(rbuf->data, 0, (int)rbuf->data_size, &w->cmds[w->ncmd]) > 0);
+    w->ncmd++;
+}
+
+/* a controller on memq://, lockstep (answers each state) or real time (stores them) */
+static world_t *world_new(int lockstep)
+{
+    static world_t w;
+    memset(&w, 0, sizeof w);
+    fx_load_model("table1", &w.model);
+    assert_int_equal(sbms_ctrl_gains_default(&w.gains, &w.model, 20.0, 50.0), SBMS_OK);
+    assert_int_equal(sbms_controller_config_default(&w.config, PERIOD_US), SBMS_OK);
+    w.config.lockstep = lockstep;
+    assert_int_equal(sbms_controller_init(&w.ctl, &w.model, &w.gains, &w.config), SBMS_OK);
+    w.lcm = lcm_create("memq://");
+    assert_non_null(w.lcm);
+    assert_int_equal(sbms_ctlio_init(&w.io, &w.ctl, w.lcm, "T_"), 0);
+    assert_int_equal(sbms_ctlio_subscribe(&w.io, lockstep ? SBMS_CTLIO_ANSWER : SBMS_CTLIO_STORE), 0);
+    w.sub_cmd = lcm_subscribe(w.lcm, "T_SBMS_COMMAND", on_command, &w);
+    assert_non_null(w.sub_cmd);
+    return &w;
+}
+
+static void world_free(world_t *w)
+{
+    sbms_ctlio_close(&w->io);
+    lcm_unsubscribe(w->lcm, w->sub_cmd);
+    lcm_destroy(w->lcm);
+}
+
+/* handles everything queued on the in-process LCM */
+static void pump(world_t *w)
+{
+    int k;
+    for (k = 0; k < 100000; ++k) {
+        if (lcm_handle_timeout(w->lcm, 0) <= 0) {
+            return;
+        }
+    }
+    fail_msg("the queue never emptied");
+}
+
+static void publish_state_qd(world_t *w, int64_t seq, int64_t utime, const double *q, const double *qd)
+{
+    static sbms_state_t m;
+    static uint8_t buf[1024];
+    int len, j;
+    memset(&m, 0, sizeof m);
+    m.seq = seq;
+    m.utime = utime;
+    m.n = N;
+    for (j = 0; j < N; ++j) {
+        m.q[j] = q != NULL ? q[j] : 0.0;
+        m.qd[j] = qd != NULL ? qd[j] : 0.0;
+    }
+    m.quat_I_b[0] = 1.0;
+    len = sbms_state_t_encode(buf, 0, (int)sizeof buf, &m);
+    assert_true(len > 0);
+    assert_int_equal(lcm_publish(w->lcm, "T_SBMS_STATE", buf, (unsigned)len), 0);
+    pump(w);
+}
+
+static void publish_state(world_t *w, int64_t seq, int64_t utime, const double *q)
+{
+    publish_state_qd(w, seq, utime, q, NULL);
+}
+
+static void publish_goal(world_t *w, int64_t seq, int64_t utime, double duration_s)
+{
+    sbms_goal_t m;
+    uint8_t buf[512];
+    int len, j;
+    memset(&m, 0, sizeof m);
+    m.seq = seq;
+    m.utime = utime;
+    m.n = N;
+    for (j = 0; j < N; ++j) {
+        m.q_goal[j] = paper_goal[j];
+    }
+    m.duration_s = duration_s;
+    len = sbms_goal_t_encode(buf, 0, (int)sizeof buf, &m);
+    assert_true(len > 0);
+    assert_int_equal(lcm_publish(w->lcm, "T_SBMS_GOAL", buf, (unsigned)len), 0);
+    pump(w);
+}
+
+static double max_abs_tau(const sbms_command_t *c)
+{
+    double m = 0.0;
+    int j;
+    for (j = 0; j < N; ++j) {
+        m = fmax(m, fabs(c->tau[j]));
+    }
+    return m;
+}
+
+/* the quintic written out: q0 = 0, x = t/T */
+static double quintic_q(double q1, double T, double t)
+{
+    const double x = t < 0.0 ? 0.0 : (t > T ? 1.0 : t / T);
+    return q1 * x * x * x * (10.0 - 15.0 * x + 6.0 * x * x);
+}
+
+/* its rate: q1 30 x^2 (1 - x)^2 / T */
+static double quintic_qd(double q1, double T, double t)
+{
+    const double x = t < 0.0 ? 0.0 : (t > T ? 1.0 : t / T);
+    return q1 * 30.0 * x * x * (1.0 - x) * (1.0 - x) / T;
+}
+
+/* a state of an arm that follows the paper's motion exactly (planned at t0_s, T s long) */
+static void publish_on_path(world_t *w, int64_t seq, int64_t utime, double t0_s, double T)
+{
+    double q[N], qd[N];
+    int j;
+    for (j = 0; j < N; ++j) {
+        q[j] = quintic_q(paper_goal[j], T, (double)utime * 1e-6 - t0_s);
+        qd[j] = quintic_qd(paper_goal[j], T, (double)utime * 1e-6 - t0_s);
+    }
+    publish_state_qd(w, seq, utime, q, qd);
+}
+
+static void sleep_us(long us)
+{
+    struct timespec ts;
+    ts.tv_sec = us / 1000000;
+    ts.tv_nsec = (us % 1000000) * 1000L;
+    while (nanosleep(&ts, &ts) != 0) {
+    }
+}
+
+/* ---- real time: a state that waited in LCM's queue is as old as its receive stamp -- */
+
+static void test_node_state_waiting_in_the_queue_counts_from_its_receive_time(void **state)
+{
+    world_t *w = world_new(0);
+    static sbms_state_t m;
+    static uint8_t buf[1024];
+    int len;
+    (void)state;
+
+    /* a state handled at once is fresh */
+    publish_state(w, 0, 0, NULL);
+    assert_int_equal(sbms_ctlio_cycle(&w->io, sbms_ctlio_mono_us(), 0u, 0.0), 0);
+    assert_int_equal(w->io.out.mode, SBMS_CONTROLLER_IDLE);
+    assert_true((w->io.out.faults & SBMS_FAULT_STALE_STATE) == 0u);
+
+    /* the next one waits 10 ms in the queue (a starved receive path) before the handler
+     * runs: its age is 10 ms > the 3 ms stale limit, so the cycle must fault */
+    memset(&m, 0, sizeof m);
+    m.seq = 1;
+    m.utime = 10000;
+    m.n = N;
+    m.quat_I_b[0] = 1.0;
+    len = sbms_state_t_encode(buf, 0, (int)sizeof buf, &m);
+    assert_int_equal(lcm_publish(w->lcm, "T_SBMS_STATE", buf, (unsigned)len), 0);
+    sleep_us(10000);
+    pump(w);
+    assert_int_equal(sbms_ctlio_cycle(&w->io, sbms_ctlio_mono_us(), 0u, 0.0), 0);
+    assert_int_equal(w->io.out.mode, SBMS_CONTROLLER_FAULT);
+    assert_true((w->io.out.faults & SBMS_FAULT_STALE_STATE) != 0u);
+    assert_true(max_abs_tau(&w->cmds[w->ncmd - 1]) == 0.0);
+    assert_true(sbms_stats_quantile(&w->io.rx_queue_stats, 1.0) >= 9000.0);
+    world_free(w);
+}
+
+/* ---- seq arithmetic at the int64 extremes (UBSan) ----------------------------------- */
+
+static void test_node_seq_extremes_do_not_overflow(void **state)
+{
+    world_t *w = world_new(0);
+    const int64_t now = sbms_ctlio_mono_us();
+    static const int64_t seqs[] = {-2, INT64_MAX, INT64_MIN, INT64_MAX, 0, INT64_MIN + 1, -1};
+    static sbms_state_t m;
+    size_t k;
+    (void)state;
+    memset(&m, 0, sizeof m);
+    m.n = N;
+    m.quat_I_b[0] = 1.0;
+    for (k = 0; k < sizeof seqs / sizeof seqs[0]; ++k) {
+        m.seq = seqs[k];
+        m.utime = (k % 2 == 0) ? INT64_MIN : INT64_MAX;
+        sbms_ctlio_take_state(&w->io, &m, now);
+        assert_int_equal(sbms_ctlio_cycle(&w->io, now, 0u, 0.0), 0);
+    }
+    /* the first is the stream; no jump of this size is transport loss */
+    assert_int_equal(w->io.states_lost, 0);
+    assert_true(w->ctl.counters.states_seq_jumps + w->ctl.counters.states_out_of_order
+                + w->ctl.counters.states_time_warps >= 5);
+    world_free(w);
+}
+
+/* ---- lockstep: one stray state cannot disable the controller ----------------------- */
+
+static void test_node_stray_seq_int64_max_is_rejected_and_the_stream_goes_on(void **state)
+{
+    world_t *w = world_new(1);
+    int64_t k;
+    int stray_cmd;
+    (void)state;
+    for (k = 0; k < 100; ++k) {
+        publish_state(w, k, k * PERIOD_US, NULL);
+    }
+    publish_state(w, INT64_MAX, 100 * PERIOD_US, NULL);   /* from a careless process */
+    stray_cmd = w->ncmd - 1;
+    for (k = 100; k < 300; ++k) {
+        publish_state(w, k, k * PERIOD_US, NULL);
+    }
+    publish_goal(w, 1, sbms_ctlio_wall_us(), 10.0);
+    for (k = 300; k < 320; ++k) {
+        publish_state(w, k, k * PERIOD_US, NULL);
+    }
+
+    assert_int_equal(w->ncmd, 321);                        /* one answer per state */
+    assert_true(w->cmds[stray_cmd].state_seq == INT64_MAX);
+    assert_true((w->cmds[stray_cmd].faults & SBMS_FAULT_STREAM) != 0);
+    assert_true(max_abs_tau(&w->cmds[stray_cmd]) == 0.0);
+    assert_int_equal(w->ctl.counters.states_seq_jumps, 1);
+    assert_int_equal(w->ctl.counters.fault_entries, 0);
+    assert_int_equal(w->ctl.counters.goals_accepted, 1);
+    assert_int_equal(w->cmds[w->ncmd - 1].mode, SBMS_CONTROLLER_TRACKING);
+    assert_true(w->cmds[w->ncmd - 1].state_seq == 319);
+    assert_true((w->cmds[w->ncmd - 1].faults & (SBMS_FAULT_STREAM | SBMS_FAULT_STALE_STATE)) == 0);
+    world_free(w);
+}
+
+/* ---- lockstep: a time warp neither ends nor re-times the motion -------------------- */
+
+static void check_time_warp(int64_t warp_utime)
+{
+    world_t *w = world_new(1);
+    const double T = 10.0;
+    int64_t k;
+    int warp_cmd, j;
+    publish_state(w, 0, 0, NULL);
+    publish_goal(w, 1, sbms_ctlio_wall_us(), T);
+    for (k = 1; k < 500; ++k) {                          /* accepted at k = 1: t0 = 1 ms */
+        publish_on_path(w, k, k * PERIOD_US, 1e-3, T);
+    }
+    publish_state(w, 500, warp_utime, NULL);
+    warp_cmd = w->ncmd - 1;
+    for (k = 500; k < 1001; ++k) {
+        publish_on_path(w, k, k * PERIOD_US, 1e-3, T);
+    }
+    assert_true((w->cmds[warp_cmd].faults & SBMS_FAULT_STREAM) != 0);
+    assert_true(max_abs_tau(&w->cmds[warp_cmd]) == 0.0);
+    assert_int_equal(w->ctl.counters.states_time_warps, 1);
+    assert_int_equal(w->ctl.counters.fault_entries, 0);
+    /* still tracking, on the trajectory's own time: t = 1.000 s - 1 ms at state 1000 */
+    assert_int_equal(w->cmds[w->ncmd - 1].mode, SBMS_CONTROLLER_TRACKING);
+    assert_int_equal(w->ctl.mode, SBMS_CONTROLLER_TRACKING);
+    for (j = 0; j < N; ++j) {
+        fx_assert_close(w->io.out.q_des_rad[j], quintic_q(paper_goal[j], T, 0.999), 1e-12, 1e-15, "q_des", j);
+    }
+    world_free(w);
+}
+
+static void test_node_time_warp_ahead_is_rejected(void **state)
+{
+    (void)state;
+    check_time_warp(1000000000000LL);                   /* 10^12 us ahead */
+}
+
+static void test_node_time_warp_int64_min_is_rejected(void **state)
+{
+    (void)state;
+    check_time_warp(INT64_MIN);
+}
+
+/* ---- lockstep: a restarted plant is adopted through FAULT, then HOLD at its q ------- */
+
+static void test_node_restarted_plant_is_resynchronised_through_fault_to_hold(void **state)
+{
+    world_t *w = world_new(1);
+    static const double q_new[N] = {0.1, -0.2, 0.05, 0.0, 0.3, -0.1};
+    const int K = 10;                                    /* the default recover_count */
+    int64_t k;
+    int first_new, j;
+    (void)state;
+    publish_state(w, 0, 0, NULL);
+    publish_goal(w, 1, sbms_ctlio_wall_us(), 10.0);
+    for (k = 1; k < 500; ++k) {
+        publish_state(w, k, k * PERIOD_US, NULL);
+    }
+    assert_int_equal(w->cmds[w->ncmd - 1].mode, SBMS_CONTROLLER_TRACKING);
+
+    /* the plant is killed and started again: seq and time from 0, the arm elsewhere */
+    first_new = w->ncmd;
+    for (k = 0; k < 3 * K; ++k) {
+        publish_state(w, k, k * PERIOD_US, q_new);
+    }
+    assert_int_equal(w->ncmd - first_new, 3 * K);       /* every new state answered */
+    for (k = 0; k < 3 * K; ++k) {
+        const sbms_command_t *c = &w->cmds[first_new + k];
+        assert_true(c->state_seq == k);                 /* never an answer to the old run */
+        if (k < K - 1) {                                 /* candidate: rejected, zero torque */
+            assert_true((c->faults & SBMS_FAULT_STREAM) != 0);
+            assert_true(max_abs_tau(c) == 0.0);
+            assert_int_equal(c->mode, SBMS_CONTROLLER_TRACKING);
+        } else if (k < 2 * K - 1) {                      /* adopted: FAULT, zero torque */
+            assert_int_equal(c->mode, SBMS_CONTROLLER_FAULT);
+            assert_true(max_abs_tau(c) == 0.0);
+        } else {                                         /* recovered: HOLD at the new q */
+            assert_int_equal(c->mode, SBMS_CONTROLLER_HOLD);
+        }
+    }
+    assert_true((w->cmds[first_new + K - 1].faults & SBMS_FAULT_RESYNC) != 0);
+    assert_int_equal(w->ctl.counters.resyncs, 1);
+    assert_int_equal(w->ctl.counters.recoveries, 1);
+    for (j = 0; j < N; ++j) {
+        fx_assert_close(w->ctl.q_hold_rad[j], q_new[j], 0.0, 0.0, "hold at the new plant's q", j);
+    }
+    world_free(w);
+}
+
+/* ---- goals: idempotent per seq, stale ones rejected -------------------------------- */
+
+static void test_node_repeated_goal_is_acknowledged_not_replanned(void **state)
+{
+    world_t *w = world_new(1);
+    int64_t k;
+    int j;
+    (void)state;
+    publish_state(w, 0, 0, NULL);
+    publish_goal(w, 5, sbms_ctlio_wall_us(), 10.0);
+    for (k = 1; k < 2000; ++k) {
+        if (k == 1500) {
+            publish_goal(w, 5, sbms_ctlio_wall_us(), 10.0);   /* the same goal again */
+            publish_goal(w, 3, sbms_ctlio_wall_us(), 10.0);   /* an older one */
+            publish_goal(w, 6, sbms_ctlio_wall_us() - 3600000000LL, 10.0);   /* replayed: an hour old */
+        }
+        publish_on_path(w, k, k * PERIOD_US, 1e-3, 10.0);
+    }
+    assert_int_equal(w->ctl.counters.goals_accepted, 1);
+    assert_int_equal(w->ctl.counters.goals_repeated, 1);
+    assert_int_equal(w->ctl.counters.goals_stale, 2);
+    /* the reference never restarted: at state 1999 it is the quintic at 1.998 s */
+    for (j = 0; j < N; ++j) {
+        fx_assert_close(w->io.out.q_des_rad[j], quintic_q(paper_goal[j], 10.0, 1.998), 1e-12, 1e-15, "q_des", j);
+    }
+    assert_int_equal(w->ctl.verdict.status, SBMS_CONTROLLER_GOAL_STALE);
+    assert_int_equal(w->ctl.counters.saturated_cycles, 0);
+    assert_int_equal(w->ctl.mode, SBMS_CONTROLLER_TRACKING);
+    world_free(w);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_node_state_waiting_in_the_queue_counts_from_its_receive_time),
+        cmocka_unit_test(test_node_seq_extremes_do_not_overflow),
+        cmocka_unit_test(test_node_stray_seq_int64_max_is_rejected_and_the_stream_goes_on),
+        cmocka_unit_test(test_node_time_warp_ahead_is_rejected),
+        cmocka_unit_test(test_node_time_warp_int64_min_is_rejected),
+        cmocka_unit_test(test_node_restarted_plant_is_resynchronised_through_fault_to_hold),
+        cmocka_unit_test(test_node_repeated_goal_is_acknowledged_not_replanned),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
