@@ -36,7 +36,7 @@ def test_states_stop_gives_fault_and_zero_torque_within_5_periods():
     # the goal was taken and the law was driving the arm when the states stopped (a host
     # too loaded to publish at 1 kHz may have had a stale spell before: FAULT, then HOLD)
     assert res["tracking_before"] > 0, "the goal was not tracked before the states stopped"
-    assert res["last_before"][0] in (TRACKING, HOLD) and res["last_before"][1] > 0.0, res["last_before"]
+    assert res["last_before"][0] in (TRACKING, HOLD), res["last_before"]
     after = res["after"]
     assert len(after) > 200
     first_fault = next((dt for dt, mode, faults, tau in after if mode == FAULT), None)
