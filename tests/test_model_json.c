@@ -17,6 +17,8 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "sbms/dyn.h"
+#include "sbms/kin.h"
 #include "sbms_model_json.h"
 #include "support/fixtures.h"
 #include "sbms_file.h"
@@ -412,6 +414,89 @@ static void test_model_json_names_field_and_defect_inline(void **state)
     assert_int_equal(bad, 0);
 }
 
+/*
+ * Magnitudes that would overflow the dynamics (or leave nothing of a float's 7 digits)
+ * are rejected naming the field and the bound (models/README.md, "Bounds"), one bound
+ * per row, just outside it.
+ */
+static const defect_case_t OUT_OF_BOUNDS[] = {
+    {"base", "mass", "1e300", "base.mass", "outside the range [1e-06, 1e+06] kg"},
+    {"links[1]", "mass", "1.000001e6", "links[1].mass", "outside the range [1e-06, 1e+06] kg"},
+    {"links[0]", "mass", "1e-300", "links[0].mass", "outside the range"},
+    {"base", "inertia", "[[1e300,0,0],[0,1e300,0],[0,0,1e300]]", "base.inertia",
+     "element [0][0]: 1e+300 outside the range [-1e+12, 1e+12] kg m^2"},
+    {"links[1]", "inertia", "[[1,0,0],[0,1,0],[0,0,1e-7]]", "links[1].inertia", "ratio"},
+    {"links[0]", "inertia", "[[1e-13,0,0],[0,1e-13,0],[0,0,1e-13]]", "links[0].inertia",
+     "principal moments 1e-13 .. 1e-13 outside the range [1e-12, 1e+12]"},
+    {"base", "b", "[0,0,1e300]", "base.b", "element 2: 1e+300 outside the range [-1000, 1000] m"},
+    {"links[1]", "a", "[-1000.001,0,0]", "links[1].a", "element 0: -1000.001 outside the range"},
+    {"links[0]", "b", "[0,1e300,0]", "links[0].b", "element 1: 1e+300 outside the range"},
+    {"links[0]", "axis", "[0,0,1e300]", "links[0].axis", "element 2: 1e+300 outside the range [-1e+06, 1e+06]"},
+    {"links[0].limits", "q", "[-1e300,0]", "links[0].limits.q", "element 0: -1e+300 outside the range [-1000, 1000] rad"},
+    {"links[0].limits", "qd", "1e300", "links[0].limits.qd", "1e+300 outside the range [1e-09, 1000] rad/s"},
+    {"links[0].limits", "tau", "1e300", "links[0].limits.tau", "1e+300 outside the range [1e-09, 1e+09] N m"},
+};
+
+static void test_model_json_rejects_magnitudes_outside_the_bounds(void **state)
+{
+    size_t i;
+    int bad = 0;
+    (void)state;
+
+    for (i = 0; i < sizeof OUT_OF_BOUNDS / sizeof OUT_OF_BOUNDS[0]; i++) {
+        const defect_case_t *c = &OUT_OF_BOUNDS[i];
+        char label[160], *text = mutate(c->where, c->key, c->value);
+        snprintf(label, sizeof label, "%s.%s = %s", c->where, c->key, c->value);
+        bad += !rejected_as(label, text, c->path, c->keyword);
+        free(text);
+    }
+    assert_int_equal(bad, 0);
+}
+
+/*
+ * A model with every magnitude at its bound loads, and the core's mass matrix of it is
+ * finite and positive definite (its Cholesky factor exists): the bounds are where the
+ * dynamics still work, not merely where the loader stops.
+ */
+static void test_model_json_bounds_leave_the_dynamics_finite(void **state)
+{
+    static const char EXTREME[] =
+        "{\"name\":\"extreme\","
+        " \"base\":{\"mass\":1e6,\"inertia\":[[1e12,0,0],[0,1e12,0],[0,0,1e12]],"
+        "  \"b\":[1000,-1000,1000]},"
+        " \"links\":["
+        "  {\"mass\":1e6,\"inertia\":[[1e12,0,0],[0,1e12,0],[0,0,1e6]],\"axis\":[1e6,0,1],"
+        "   \"a\":[1000,1000,-1000],\"b\":[-1000,1000,1000],"
+        "   \"limits\":{\"q\":[-1000,1000],\"qd\":1000,\"tau\":1e9}},"
+        "  {\"mass\":1e-6,\"inertia\":[[1e-12,0,0],[0,1e-12,0],[0,0,1e-12]],\"axis\":[0,1e-6,0],"
+        "   \"a\":[1000,0,0],\"b\":[0,0,1000]}]}";
+    static sbms_model_t m;
+    static sbms_kin_t kin;
+    static sbms_mass_t mass;
+    static sbms_bias_t bias;
+    const sbms_real q[2] = {1000, -1000}, qd[2] = {1000, -1000};
+    char err[ERR_LEN];
+    int i, j;
+    (void)state;
+
+    if (sbms_model_json_parse(EXTREME, &m, err, sizeof err) != 0) {
+        fail_msg("the model at the bounds is rejected: %s", err);
+    }
+    assert_int_equal(sbms_kin_forward(&m, q, &kin), SBMS_OK);
+    assert_int_equal(sbms_dyn_mass(&m, &kin, &mass), SBMS_OK);
+    assert_int_equal(sbms_dyn_factor(&mass), SBMS_OK);
+    assert_int_equal(sbms_dyn_bias(&m, &kin, &mass, qd, NULL, &bias), SBMS_OK);
+    for (i = 0; i < 2; i++) {
+        assert_true(isfinite(bias.cstar[i]));
+        for (j = 0; j < 2; j++) {
+            assert_true(isfinite(mass.Hstar[i][j]));
+        }
+    }
+    /* symmetric, positive diagonal */
+    assert_true(mass.Hstar[0][0] > 0 && mass.Hstar[1][1] > 0);
+    assert_true(fabs(mass.Hstar[0][1] - mass.Hstar[1][0]) <= 1e-12 * fabs(mass.Hstar[0][0]));
+}
+
 static void test_model_json_rejects_too_many_links(void **state)
 {
     cJSON *root = cJSON_Parse(GOOD_MODEL);
@@ -512,6 +597,8 @@ int main(void)
         cmocka_unit_test(test_model_json_normalizes_axes),
         cmocka_unit_test(test_model_json_limits_are_optional),
         cmocka_unit_test(test_model_json_names_field_and_defect_inline),
+        cmocka_unit_test(test_model_json_rejects_magnitudes_outside_the_bounds),
+        cmocka_unit_test(test_model_json_bounds_leave_the_dynamics_finite),
         cmocka_unit_test(test_model_json_rejects_too_many_links),
         cmocka_unit_test(test_model_json_rejects_duplicate_keys),
         cmocka_unit_test(test_model_json_reports_parse_errors_with_line),

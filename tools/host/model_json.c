@@ -29,6 +29,34 @@
 /* room for the longest field path, "links[11].limits.tau" */
 #define PATH_MAX_LEN 48
 
+/*
+ * Magnitude bounds of every number in a model (models/README.md, "Bounds"). They keep
+ * every product the dynamics forms (m |r|^2 qd^2 over 12 links, the Cholesky factor of
+ * H*_q, the norms of the axes) far inside double and float: with |r| <= 12 * 2 km,
+ * m <= 1e6 kg and qd <= 1e3 rad/s the largest is about 1e6 * (2.4e4)^2 * 1e6 ~ 6e20,
+ * against FLT_MAX ~ 3.4e38. A value outside them is rejected at read time, before any
+ * arithmetic, with the field and the bound in the message; the core then checks the
+ * physics (positive, symmetric, definite, triangle, zero axis, order).
+ */
+typedef struct {
+    double lo, hi;      /* the closed range [lo, hi] (lo = -hi for symmetric bounds) */
+    int positive;       /* 1: a value <= 0 is "not positive" (the core's word) */
+    const char *unit;
+} bound_t;
+
+static const bound_t BOUND_MASS = {1e-6, 1e6, 1, "kg"};
+static const bound_t BOUND_INERTIA = {-1e12, 1e12, 0, "kg m^2"};
+static const bound_t BOUND_LENGTH = {-1e3, 1e3, 0, "m"};           /* a, b, base.b */
+static const bound_t BOUND_AXIS = {-1e6, 1e6, 0, "(dimensionless)"};
+static const bound_t BOUND_Q = {-1e3, 1e3, 0, "rad"};
+static const bound_t BOUND_QD = {1e-9, 1e3, 1, "rad/s"};
+static const bound_t BOUND_TAU = {1e-9, 1e9, 1, "N m"};
+
+/* principal moments of every inertia: in [1e-12, 1e12] kg m^2, smallest / largest >= 1e-6
+ * (a float has 7 digits: a body more slender than that is a point in float arithmetic) */
+#define INERTIA_MOMENT_MIN 1e-12
+#define INERTIA_RATIO_MIN 1e-6
+
 /* Where messages go: the caller's buffer (may be NULL or of size 0). */
 typedef struct {
     char *buf;
@@ -99,8 +127,25 @@ static int required(errbuf_t *e, const cJSON *obj, const char *key, const char *
     return 0;
 }
 
-/* A JSON number that is finite (cJSON reads 1e999 as infinity). */
-static int number(errbuf_t *e, const cJSON *item, const char *path, sbms_real *out)
+/*
+ * Checks finite value x (element `what` of path, "" for a scalar) against bound b, in
+ * double before any conversion to sbms_real. A value <= 0 of a positive quantity gets the
+ * core's word ("must be positive"), anything else outside the range "outside [lo, hi]".
+ */
+static int in_bound(errbuf_t *e, const char *path, const char *what, double x, const bound_t *b)
+{
+    if (b->positive && !(x > 0.0)) {
+        return fail(e, path, "%smust be positive (got %g)", what, x);
+    }
+    if (!(x >= b->lo && x <= b->hi)) {
+        return fail(e, path, "%s%.9g outside the range [%g, %g] %s", what, x, b->lo, b->hi, b->unit);
+    }
+    return 0;
+}
+
+/* A JSON number that is finite (cJSON reads 1e999 as infinity) and within b. */
+static int number(errbuf_t *e, const cJSON *item, const char *path, const bound_t *b,
+                  sbms_real *out)
 {
     if (!cJSON_IsNumber(item)) {
         return fail(e, path, "not a finite number");
@@ -108,12 +153,16 @@ static int number(errbuf_t *e, const cJSON *item, const char *path, sbms_real *o
     if (!isfinite(item->valuedouble)) {
         return fail(e, path, "not a finite number (%g)", item->valuedouble);
     }
+    if (in_bound(e, path, "", item->valuedouble, b) != 0) {
+        return -1;
+    }
     *out = (sbms_real)item->valuedouble;
     return 0;
 }
 
-/* An array of exactly n finite numbers. */
-static int vector(errbuf_t *e, const cJSON *item, int n, const char *path, sbms_real *out)
+/* An array of exactly n finite numbers, each within b. */
+static int vector(errbuf_t *e, const cJSON *item, int n, const char *path, const bound_t *b,
+                  sbms_real *out)
 {
     const cJSON *el;
     int i = 0;
@@ -132,13 +181,21 @@ static int vector(errbuf_t *e, const cJSON *item, int n, const char *path, sbms_
         if (!cJSON_IsNumber(el) || !isfinite(el->valuedouble)) {
             return fail(e, path, "element %d is not a finite number", i);
         }
+        {
+            char what[32];
+            snprintf(what, sizeof what, "element %d: ", i);
+            if (in_bound(e, path, what, el->valuedouble, b) != 0) {
+                return -1;
+            }
+        }
         out[i] = (sbms_real)el->valuedouble;
     }
     return 0;
 }
 
-/* A 3x3 array of finite numbers, into a row-major 9-vector. */
-static int matrix3(errbuf_t *e, const cJSON *item, const char *path, sbms_real out[9])
+/* A 3x3 array of finite numbers within b, into a row-major 9-vector. */
+static int matrix3(errbuf_t *e, const cJSON *item, const char *path, const bound_t *b,
+                   sbms_real out[9])
 {
     const cJSON *row;
     int i = 0;
@@ -155,6 +212,13 @@ static int matrix3(errbuf_t *e, const cJSON *item, const char *path, sbms_real o
             if (!cJSON_IsNumber(el) || !isfinite(el->valuedouble)) {
                 return fail(e, path, "element [%d][%d] is not a finite number", i, j);
             }
+            {
+                char what[48];
+                snprintf(what, sizeof what, "element [%d][%d]: ", i, j);
+                if (in_bound(e, path, what, el->valuedouble, b) != 0) {
+                    return -1;
+                }
+            }
             out[3 * i + j] = (sbms_real)el->valuedouble;
         }
     }
@@ -163,7 +227,7 @@ static int matrix3(errbuf_t *e, const cJSON *item, const char *path, sbms_real o
 
 /* Reads required vector field key of obj (at parent) into out[n]. */
 static int field_vector(errbuf_t *e, const cJSON *obj, const char *parent, const char *key,
-                        int n, sbms_real *out)
+                        int n, const bound_t *b, sbms_real *out)
 {
     char path[PATH_MAX_LEN];
     const cJSON *item;
@@ -171,7 +235,7 @@ static int field_vector(errbuf_t *e, const cJSON *obj, const char *parent, const
     if (required(e, obj, key, path, &item) != 0) {
         return -1;
     }
-    return vector(e, item, n, path, out);
+    return vector(e, item, n, path, b, out);
 }
 
 /* Reads the mass, inertia and b shared by the base and the links (body index b). */
@@ -185,15 +249,15 @@ static int body(errbuf_t *e, const cJSON *obj, const char *parent, int b, sbms_m
     }
     join_path(path, parent, "mass");
     if (required(e, obj, "mass", path, &item) != 0 ||
-        number(e, item, path, &m->body_mass[b]) != 0) {
+        number(e, item, path, &BOUND_MASS, &m->body_mass[b]) != 0) {
         return -1;
     }
     join_path(path, parent, "inertia");
     if (required(e, obj, "inertia", path, &item) != 0 ||
-        matrix3(e, item, path, m->body_inertia[b]) != 0) {
+        matrix3(e, item, path, &BOUND_INERTIA, m->body_inertia[b]) != 0) {
         return -1;
     }
-    return field_vector(e, obj, parent, "b", 3, m->body_b[b]);
+    return field_vector(e, obj, parent, "b", 3, &BOUND_LENGTH, m->body_b[b]);
 }
 
 /* Reads the optional "limits" object of joint j. */
@@ -225,7 +289,7 @@ static int limits(errbuf_t *e, const cJSON *link, const char *parent, int j, sbm
         return -1;
     }
     if (item != NULL) {
-        if (vector(e, item, 2, path, q) != 0) {
+        if (vector(e, item, 2, path, &BOUND_Q, q) != 0) {
             return -1;
         }
         m->joint_q_min_rad[j] = q[0];
@@ -233,12 +297,12 @@ static int limits(errbuf_t *e, const cJSON *link, const char *parent, int j, sbm
     }
     join_path(path, lpath, "qd");
     if (member(e, lim, "qd", path, &item) != 0 ||
-        (item != NULL && number(e, item, path, &m->joint_qd_max_rad_s[j]) != 0)) {
+        (item != NULL && number(e, item, path, &BOUND_QD, &m->joint_qd_max_rad_s[j]) != 0)) {
         return -1;
     }
     join_path(path, lpath, "tau");
     if (member(e, lim, "tau", path, &item) != 0 ||
-        (item != NULL && number(e, item, path, &m->joint_tau_max_Nm[j]) != 0)) {
+        (item != NULL && number(e, item, path, &BOUND_TAU, &m->joint_tau_max_Nm[j]) != 0)) {
         return -1;
     }
     return 0;
@@ -289,8 +353,8 @@ static int from_tree(errbuf_t *e, const cJSON *root, sbms_model_t *m)
         char path[PATH_MAX_LEN];
         snprintf(path, sizeof path, "links[%d]", j);
         if (body(e, link, path, j + 1, m) != 0 ||
-            field_vector(e, link, path, "axis", 3, m->joint_axis[j]) != 0 ||
-            field_vector(e, link, path, "a", 3, m->body_a[j + 1]) != 0 ||
+            field_vector(e, link, path, "axis", 3, &BOUND_AXIS, m->joint_axis[j]) != 0 ||
+            field_vector(e, link, path, "a", 3, &BOUND_LENGTH, m->body_a[j + 1]) != 0 ||
             limits(e, link, path, j, m) != 0) {
             return -1;
         }
@@ -350,6 +414,79 @@ static int prepare(errbuf_t *e, sbms_model_t *m)
     return fail(e, path, "%s", reason);
 }
 
+/*
+ * Eigenvalues of a symmetric 3x3 matrix (row-major), ascending, by the closed form of
+ * the characteristic cubic (Smith 1961). Entries are bounded (|x| <= 1e12), so no
+ * intermediate overflows.
+ */
+static void sym3_eigenvalues(const sbms_real a_r[9], double ev[3])
+{
+    double a[9], q, p1, p2, p, b[9], r, phi;
+    int i;
+    for (i = 0; i < 9; i++) {
+        a[i] = (double)a_r[i];
+    }
+    p1 = a[1] * a[1] + a[2] * a[2] + a[5] * a[5];
+    q = (a[0] + a[4] + a[8]) / 3.0;
+    if (p1 == 0.0) {
+        ev[0] = a[0];
+        ev[1] = a[4];
+        ev[2] = a[8];
+    } else {
+        p2 = (a[0] - q) * (a[0] - q) + (a[4] - q) * (a[4] - q) + (a[8] - q) * (a[8] - q) + 2.0 * p1;
+        p = sqrt(p2 / 6.0);
+        for (i = 0; i < 9; i++) {
+            b[i] = (a[i] - ((i % 4 == 0) ? q : 0.0)) / p;
+        }
+        r = (b[0] * (b[4] * b[8] - b[5] * b[7]) - b[1] * (b[3] * b[8] - b[5] * b[6]) +
+             b[2] * (b[3] * b[7] - b[4] * b[6])) / 2.0;
+        phi = (r <= -1.0) ? acos(-1.0) / 3.0 : (r >= 1.0) ? 0.0 : acos(r) / 3.0;
+        ev[2] = q + 2.0 * p * cos(phi);
+        ev[0] = q + 2.0 * p * cos(phi + 2.0 * acos(-1.0) / 3.0);
+        ev[1] = 3.0 * q - ev[0] - ev[2];
+    }
+    /* sort ascending */
+    for (i = 0; i < 2; i++) {
+        int k;
+        for (k = 0; k < 2 - i; k++) {
+            if (ev[k] > ev[k + 1]) {
+                double t = ev[k];
+                ev[k] = ev[k + 1];
+                ev[k + 1] = t;
+            }
+        }
+    }
+}
+
+/*
+ * Conditioning stage, after the core has found every inertia symmetric and positive
+ * definite: principal moments within [INERTIA_MOMENT_MIN, BOUND_INERTIA.hi] and
+ * smallest / largest >= INERTIA_RATIO_MIN.
+ */
+static int conditioning(errbuf_t *e, const sbms_model_t *m)
+{
+    int b;
+    for (b = 0; b <= m->n; b++) {
+        char path[PATH_MAX_LEN];
+        double ev[3];
+        if (b == 0) {
+            snprintf(path, sizeof path, "base.inertia");
+        } else {
+            snprintf(path, sizeof path, "links[%d].inertia", b - 1);
+        }
+        sym3_eigenvalues(m->body_inertia[b], ev);
+        if (!(ev[0] >= INERTIA_MOMENT_MIN) || !(ev[2] <= BOUND_INERTIA.hi)) {
+            return fail(e, path, "principal moments %g .. %g outside the range [%g, %g] kg m^2",
+                        ev[0], ev[2], INERTIA_MOMENT_MIN, BOUND_INERTIA.hi);
+        }
+        if (!(ev[0] >= INERTIA_RATIO_MIN * ev[2])) {
+            return fail(e, path, "principal moments %g .. %g: ratio %g below the range bound %g",
+                        ev[0], ev[2], ev[0] / ev[2], INERTIA_RATIO_MIN);
+        }
+    }
+    return 0;
+}
+
 /* 1-based line and column of offset pos in text. */
 static void line_col(const char *text, size_t pos, int *line, int *col)
 {
@@ -402,6 +539,9 @@ static int parse(const char *text, size_t len, sbms_model_t *model, errbuf_t *e)
     cJSON_Delete(root);
     if (rc == 0) {
         rc = prepare(e, &m);
+    }
+    if (rc == 0) {
+        rc = conditioning(e, &m);
     }
     if (rc == 0) {
         *model = m;

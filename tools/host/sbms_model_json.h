@@ -22,7 +22,8 @@
  * "links[j].inertia", "links[j].axis", "links[j].a", "links[j].b", "links[j].limits.q",
  * "links[j].limits.qd", "links[j].limits.tau" (j 0-based), and reasons that contain one of
  * the words: missing, size, finite, positive, symmetric, definite, triangle, zero,
- * too many, empty, order, parse. A JSON syntax error reads
+ * too many, empty, order, parse, range (a magnitude outside the bounds of
+ * models/README.md, "Bounds", checked before any arithmetic so nothing overflows). A JSON syntax error reads
  * "parse error at line L, column C: ...".
  *
  * Not for the target: uses the heap (cJSON) and stdio.
