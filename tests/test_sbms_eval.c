@@ -16,7 +16,9 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "sbms_file.h"
@@ -72,7 +74,9 @@ static void run(run_t *r, const char *args, const char *input, size_t input_len)
     assert_int_equal(fwrite(input, 1, input_len, f), input_len);
     fclose(f);
 
-    snprintf(cmd, sizeof cmd, "'%s' %s <'%s' >'%s' 2>'%s'", eval_path(), args, in, out, err);
+    /* bounded: a hanging or runaway program is killed after 3 s (status 137) */
+    snprintf(cmd, sizeof cmd, "timeout -s KILL 3 '%s' %s <'%s' >'%s' 2>'%s'", eval_path(), args,
+             in, out, err);
     st = system(cmd);
     assert_true(st != -1);
     r->status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
@@ -287,26 +291,117 @@ static void test_sbms_eval_answers_a_last_line_without_newline_and_crlf(void **s
     run_free(&r);
 }
 
-static void test_sbms_eval_reads_lines_of_any_length(void **state)
+/* The line-length limit of sbms-eval (its usage text): 64 KiB without the line end. */
+#define LINE_LIMIT 65536
+
+static void test_sbms_eval_reads_lines_up_to_the_limit(void **state)
 {
-    const size_t pad = 200000;
-    const char *body = "{\"q\":[0,0,0,0,0,0]}\n";
-    char *input = malloc(pad + strlen(body) + 1);
+    const char *body = "{\"q\":[0,0,0,0,0,0]}";
+    const size_t pad = LINE_LIMIT - strlen(body);
+    char *input = malloc(2 * (LINE_LIMIT + 2) + 1);
     run_t r;
     (void)state;
 
-    /* arrange: 200 kB of leading white space on one line */
+    /* arrange: two lines of exactly the limit (leading white space), LF and CR LF */
     assert_non_null(input);
     memset(input, ' ', pad);
     strcpy(input + pad, body);
+    strcat(input, "\n");
+    memset(input + LINE_LIMIT + 1, ' ', pad);
+    strcpy(input + LINE_LIMIT + 1 + pad, body);
+    strcat(input, "\r\n");
 
     run(&r, "--model models/table1.json", input, strlen(input));
 
     assert_int_equal(r.status, 0);
-    assert_int_equal(r.n_lines, 1);
+    assert_int_equal(r.n_lines, 2);
     assert_result_line(r.lines[0], N_TABLE1);
+    assert_result_line(r.lines[1], N_TABLE1);
     free(input);
     run_free(&r);
+}
+
+static void test_sbms_eval_longer_line_is_an_error_line_and_the_next_is_read(void **state)
+{
+    const char *good = "{\"q\":[0,0,0,0,0,0]}\n";
+    const size_t sizes[] = {LINE_LIMIT + 1, 10u * 1024u * 1024u};
+    char *input = malloc(strlen(good) * 2 + sizes[1] + 2);
+    size_t k;
+    (void)state;
+    assert_non_null(input);
+
+    for (k = 0; k < 2; k++) {
+        run_t r;
+        size_t len;
+        /* arrange: a good line, one line of white space one byte (or 10 MiB) too long,
+         * a good line */
+        strcpy(input, good);
+        len = strlen(good);
+        memset(input + len, ' ', sizes[k]);
+        len += sizes[k];
+        input[len++] = '\n';
+        memcpy(input + len, good, strlen(good));
+        len += strlen(good);
+
+        run(&r, "--model models/table1.json", input, len);
+
+        assert_int_equal(r.status, 1);
+        assert_int_equal(r.n_lines, 3);
+        assert_result_line(r.lines[0], N_TABLE1);
+        assert_string_equal(r.lines[1], "{\"error\":\"line longer than 65536 bytes\"}");
+        assert_result_line(r.lines[2], N_TABLE1);
+        run_free(&r);
+    }
+    free(input);
+}
+
+/* Seconds on CLOCK_MONOTONIC. */
+static double mono_s(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+static void test_sbms_eval_model_must_be_a_small_regular_file(void **state)
+{
+    char fifo[128], big[128], args[300];
+    const struct {
+        const char *path, *reason;
+    } cases[] = {
+        {"/dev/zero", "not a regular file"},    /* endless: read until memory ran out */
+        {fifo, "not a regular file"},           /* no writer: open blocked for ever */
+        {big, "larger than 1048576 bytes"},     /* 1 MiB + 1 byte of white space */
+        {"/tmp", "Is a directory"},
+    };
+    FILE *f;
+    size_t i;
+    (void)state;
+
+    snprintf(fifo, sizeof fifo, "%s/fifo", tmpdir);
+    snprintf(big, sizeof big, "%s/big.json", tmpdir);
+    assert_int_equal(mkfifo(fifo, 0600), 0);
+    f = fopen(big, "wb");
+    assert_non_null(f);
+    for (i = 0; i < 1024u * 1024u + 1u; i++) {
+        fputc(' ', f);
+    }
+    assert_int_equal(fclose(f), 0);
+
+    for (i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        run_t r;
+        double t0, dt;
+        /* the old reader hung or ran out of memory: give it 3 s, then a SIGKILL */
+        snprintf(args, sizeof args, "--model '%s'", cases[i].path);
+        t0 = mono_s();
+        run(&r, args, "", 0);
+        dt = mono_s() - t0;
+        if (r.status != 2 || !sbms_test_contains(r.err, cases[i].reason) || !(dt < 1.0)) {
+            fail_msg("sbms-eval --model %s: exit %d after %.2f s (expected 2 within 1 s), stderr: %s",
+                     cases[i].path, r.status, dt, r.err);
+        }
+        run_free(&r);
+    }
 }
 
 static void test_sbms_eval_empty_input_gives_no_output_and_exit_0(void **state)
@@ -377,7 +472,9 @@ int main(void)
         cmocka_unit_test(test_sbms_eval_bad_lines_give_error_lines_in_place_and_exit_1),
         cmocka_unit_test(test_sbms_eval_error_messages_are_valid_json),
         cmocka_unit_test(test_sbms_eval_answers_a_last_line_without_newline_and_crlf),
-        cmocka_unit_test(test_sbms_eval_reads_lines_of_any_length),
+        cmocka_unit_test(test_sbms_eval_reads_lines_up_to_the_limit),
+        cmocka_unit_test(test_sbms_eval_longer_line_is_an_error_line_and_the_next_is_read),
+        cmocka_unit_test(test_sbms_eval_model_must_be_a_small_regular_file),
         cmocka_unit_test(test_sbms_eval_empty_input_gives_no_output_and_exit_0),
         cmocka_unit_test(test_sbms_eval_bad_model_or_arguments_exit_2),
         cmocka_unit_test(test_sbms_eval_help_exits_0),

@@ -576,7 +576,7 @@ int sbms_model_json_load(const char *path, sbms_model_t *model, char *err, size_
     if (text == NULL) {
         /* the caller names the file; the reason is the system's */
         if (err != NULL && err_len > 0) {
-            snprintf(err, err_len, "cannot read: %s", strerror(errno));
+            snprintf(err, err_len, "cannot read: %s", sbms_file_strerror(errno));
         }
         return -1;
     }

@@ -33,6 +33,25 @@ enum { EXIT_ALL_OK = 0, EXIT_LINE_FAILED = 1, EXIT_USAGE = 2 };
 /* room for one error message */
 #define ERR_MAX 256
 
+/* The longest input line read (bytes, without the line end): a longer line is answered
+ * with an error line and skipped up to its end, so memory stays bounded whatever comes in.
+ * A full request for 12 joints with 17-digit numbers is about 1 KiB. */
+#define LINE_MAX_BYTES 65536
+#define LINE_MAX_STR "65536"
+
+/* set by the cJSON allocator when malloc fails, so that the parse error it causes is
+ * reported as what it is */
+static int g_oom = 0;
+
+static void *counting_malloc(size_t size)
+{
+    void *p = malloc(size);
+    if (p == NULL) {
+        g_oom = 1;
+    }
+    return p;
+}
+
 static void usage(FILE *out)
 {
     fprintf(out,
@@ -59,6 +78,11 @@ static void usage(FILE *out)
             "             an unknown key), that the core rejects, or whose result is not\n"
             "             finite. An empty line is an error line too, so output line k\n"
             "             always answers input line k. Processing goes on after an error.\n"
+            "             A line longer than " LINE_MAX_STR " bytes (without its end) gets\n"
+            "             {\"error\":\"line longer than " LINE_MAX_STR " bytes\"} and is skipped\n"
+            "             to its end; running out of memory on a line gets\n"
+            "             {\"error\":\"out of memory\"}. The model FILE must be a regular file\n"
+            "             of at most 1048576 bytes.\n"
             "\n"
             "options:\n"
             "  --model FILE, --model=FILE  the model to evaluate (required)\n"
@@ -249,7 +273,12 @@ static int parse_request(const char *line, size_t len, int n, request_t *req, ch
         snprintf(err, ERR_MAX, "invalid JSON: NUL byte at column %zu", strlen(line) + 1);
         return -1;
     }
+    g_oom = 0;
     root = cJSON_ParseWithOpts(line, &end, 1);
+    if (root == NULL && g_oom) {
+        snprintf(err, ERR_MAX, "out of memory");
+        return -1;
+    }
     if (root == NULL) {
         size_t col = (end != NULL && end >= line) ? (size_t)(end - line) + 1 : 1;
         snprintf(err, ERR_MAX, "invalid JSON at column %zu", col);
@@ -416,16 +445,55 @@ static int put_result(strbuf_t *b, int n, const result_t *r, char err[ERR_MAX])
 
 /* ---- main ----------------------------------------------------------------------------- */
 
+/*
+ * Reads one line of f into line[LINE_MAX_BYTES + 2] (line end LF or CR LF removed,
+ * NUL-terminated). Returns 1 with *len set, 2 for a line longer than LINE_MAX_BYTES
+ * (consumed up to and including its end), 0 at the end of input with nothing read, -1 on
+ * a read error. A last line without an end counts as a line.
+ */
+static int read_line(FILE *f, char line[LINE_MAX_BYTES + 2], size_t *len)
+{
+    size_t n = 0;
+    int c, too_long = 0, any = 0;
+    while ((c = getc(f)) != EOF) {
+        any = 1;
+        if (c == '\n') {
+            break;
+        }
+        /* one byte beyond the limit: room for the CR of a CR LF end */
+        if (n < LINE_MAX_BYTES + 1) {
+            line[n++] = (char)c;
+        } else {
+            too_long = 1;
+        }
+    }
+    if (ferror(f)) {
+        return -1;
+    }
+    if (!any) {
+        return 0;
+    }
+    if (!too_long && n > 0 && line[n - 1] == '\r') {
+        n--;
+    }
+    if (n > LINE_MAX_BYTES) {
+        too_long = 1;
+    }
+    line[too_long ? 0 : n] = '\0';
+    *len = too_long ? 0 : n;
+    return too_long ? 2 : 1;
+}
+
 int main(int argc, char **argv)
 {
     const char *model_path = NULL;
     sbms_model_t model;
     char err[ERR_MAX];
     strbuf_t out = {NULL, 0, 0, 0};
-    char *line = NULL;
-    size_t line_cap = 0;
-    ssize_t got;
-    int i, any_failed = 0;
+    static char line[LINE_MAX_BYTES + 2];
+    size_t len = 0;
+    int got, i, any_failed = 0;
+    cJSON_Hooks hooks;
     request_t req;
     result_t *res;
 
@@ -462,17 +530,17 @@ int main(int argc, char **argv)
         return EXIT_USAGE;
     }
 
-    while ((got = getline(&line, &line_cap, stdin)) != -1) {
-        size_t len = (size_t)got;
-        /* one answer per line: strip the line end (LF or CR LF) only */
-        if (len > 0 && line[len - 1] == '\n') {
-            line[--len] = '\0';
-        }
-        if (len > 0 && line[len - 1] == '\r') {
-            line[--len] = '\0';
-        }
+    hooks.malloc_fn = counting_malloc;
+    hooks.free_fn = free;
+    cJSON_InitHooks(&hooks);
+
+    while ((got = read_line(stdin, line, &len)) > 0) {
         memset(&req, 0, sizeof req);
-        if (parse_request(line, len, model.n, &req, err) != 0 ||
+        if (got == 2) {
+            snprintf(err, sizeof err, "line longer than " LINE_MAX_STR " bytes");
+            put_error(&out, err);
+            any_failed = 1;
+        } else if (parse_request(line, len, model.n, &req, err) != 0 ||
             evaluate(&model, &req, res, err) != 0 ||
             put_result(&out, model.n, res, err) != 0) {
             put_error(&out, err);
@@ -489,11 +557,10 @@ int main(int argc, char **argv)
             return EXIT_USAGE;
         }
     }
-    if (ferror(stdin)) {
+    if (got < 0) {
         perror(PROG ": read");
         return EXIT_USAGE;
     }
-    free(line);
     free(out.s);
     free(res);
     return any_failed ? EXIT_LINE_FAILED : EXIT_ALL_OK;
