@@ -67,7 +67,7 @@ $(TOBJ)/tests/test_controller_alloc.o: $(LCM_C_HDRS)
 TEST_EXTRA_test_controller_alloc  := $(TEST_APP_LIB) $(TEST_SIM_LIB) $(LCM_LIB)
 TEST_LDLIBS_test_controller_alloc := $(LCM_LIBS)
 
-$(SBMS_LCM_LOG): $(OBJ)/firmware/app/lcm_log.o
+$(SBMS_LCM_LOG): $(OBJ)/firmware/app/lcm_log.o $(LCM_LIB)
 	$(call link,,$(LCM_LIBS))
 
 APP_BINS := $(SBMS_CONTROLLER) $(SBMS_SIL) $(SBMS_PINGPONG) $(SBMS_LCM_LOG)

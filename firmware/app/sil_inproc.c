@@ -26,12 +26,14 @@
  * depend on what else the machine runs), then the plant's and the controller's summaries.
  * Exit status 0 on success, 2 for bad arguments or models, 1 for a failure.
  */
+#define _POSIX_C_SOURCE 200809L
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <lcm/eventlog.h>
 #include <lcm/lcm.h>
@@ -54,7 +56,41 @@ static void usage(FILE *f)
             "  --duration S       simulated time (s), default 12\n"
             "  --rate HZ          control rate (Hz), default 1000\n"
             "  --substeps K       plant steps per control period, default 1\n"
-            "  --traj-duration S  motion time of the goal (s), default 10\n");
+            "  --traj-duration S  motion time of the goal (s), default 10\n"
+            "  --wn W             gains Kp = W^2, Kv = 2 W; W in (0, 1e4] rad/s, default 20\n"
+            "  --kp A[,..]        Kp per joint (one value: all), each in [0, 1e8] 1/s^2\n"
+            "  --kv B[,..]        Kv per joint, each in [0, 2e4] 1/s (default 2 sqrt(Kp))\n"
+            "  --tau-default NM   torque bound of joints without a limit, (0, 1e9] N m\n"
+            "  --log FILE         every message into an LCM event log; every write, the final\n"
+            "                     flush, fsync and close are checked: a failure is said on\n"
+            "                     stderr and the exit status is 1 (\"log_complete\": false)\n"
+            "ranges: --duration (0, 1e6] s, --rate [1, 1e6] Hz, --substeps 1..10000,\n"
+            "  --traj-duration (0, 1e6] s. A value outside its range is rejected (exit 2)\n"
+            "  with one line naming the option, the value and the range.\n");
+}
+
+/* Option value ranges (the usage text states them). Kp = wn^2 <= 1e8 and the products
+ * Kp e, Kv ed of the law stay far inside double and float. */
+#define WN_MAX_RAD_S 1e4
+#define KP_MAX_1_S2 1e8
+#define KV_MAX_1_S 2e4
+#define TAU_DEFAULT_MAX_NM 1e9
+#define DURATION_MAX_S 1e6
+
+/* 0 if every one of the n values is in [lo, hi] (lo_open: (lo, hi]), else -1 with one line
+ * on stderr naming the option, the value and the range. */
+static int check_range(const char *opt, const double *x, int n, double lo, int lo_open, double hi,
+                       const char *unit)
+{
+    int k;
+    for (k = 0; k < n; ++k) {
+        if (!(lo_open ? x[k] > lo : x[k] >= lo) || !(x[k] <= hi)) {
+            fprintf(stderr, "sbms-sil: %s: %g outside the range %s%g, %g] %s\n", opt, x[k],
+                    lo_open ? "(" : "[", lo, hi, unit);
+            return -1;
+        }
+    }
+    return 0;
 }
 
 static double wall_s(void)
@@ -82,9 +118,38 @@ static int64_t epoch_us(void)
 
 typedef struct {
     lcm_eventlog_t *log;        /* NULL: no log */
-    long long events;           /* events written */
-    long long errors;           /* failed writes */
+    long long events;           /* events written into the stdio buffer without error */
+    long long errors;           /* failed writes, flushes, fsync or close */
+    int write_errno;            /* errno of the first failure */
 } sil_log_t;
+
+static void log_failed(sil_log_t *lg)
+{
+    if (lg->errors++ == 0) {
+        lg->write_errno = errno;
+    }
+}
+
+/* Flushes, fsyncs and closes the log; 0 iff every step (and every write before) succeeded. */
+static int log_close(sil_log_t *lg)
+{
+    FILE *f;
+    if (lg->log == NULL) {
+        return 0;
+    }
+    f = lg->log->f;
+    if (fflush(f) != 0 || ferror(f)) {
+        log_failed(lg);
+    } else if (fsync(fileno(f)) != 0 && errno != EINVAL && errno != EROFS) {
+        log_failed(lg);     /* EINVAL/EROFS: a pipe or special file, nothing to sync */
+    }
+    if (fclose(f) != 0) {
+        log_failed(lg);
+    }
+    free(lg->log);          /* lcm_eventlog_destroy would close f again */
+    lg->log = NULL;
+    return lg->errors == 0 ? 0 : -1;
+}
 
 static void log_event(sil_log_t *lg, const char *channel, const void *data, int len)
 {
@@ -98,8 +163,8 @@ static void log_event(sil_log_t *lg, const char *channel, const void *data, int 
     ev.datalen = len;
     ev.channel = (char *)(uintptr_t)channel;   /* the API takes non-const pointers; it only reads */
     ev.data = (void *)(uintptr_t)data;
-    if (lcm_eventlog_write_event(lg->log, &ev) != 0) {
-        lg->errors++;
+    if (lcm_eventlog_write_event(lg->log, &ev) != 0 || ferror(lg->log->f)) {
+        log_failed(lg);
     } else {
         lg->events++;
     }
@@ -221,24 +286,45 @@ int main(int argc, char **argv)
                 bad = 1;
             }
         } else if (strcmp(a, "--duration") == 0) {
-            bad = sbms_cli_parse_double(v, &duration) != 0 || !(duration > 0.0);
+            bad = sbms_cli_parse_double(v, &duration) != 0;
+            if (!bad && check_range(a, &duration, 1, 0.0, 1, DURATION_MAX_S, "s") != 0) {
+                return 2;
+            }
         } else if (strcmp(a, "--rate") == 0) {
-            bad = sbms_cli_parse_double(v, &rate_hz) != 0 || !(rate_hz >= 1.0 && rate_hz <= 1e6);
+            bad = sbms_cli_parse_double(v, &rate_hz) != 0;
+            if (!bad && check_range(a, &rate_hz, 1, 1.0, 0, 1e6, "Hz") != 0) {
+                return 2;
+            }
         } else if (strcmp(a, "--substeps") == 0) {
             bad = sbms_cli_parse_double(v, &substeps) != 0 || substeps < 1.0 || substeps > 1e4
                   || substeps != floor(substeps);
         } else if (strcmp(a, "--wn") == 0) {
-            bad = sbms_cli_parse_double(v, &wn) != 0 || !(wn > 0.0);
+            bad = sbms_cli_parse_double(v, &wn) != 0;
+            if (!bad && check_range(a, &wn, 1, 0.0, 1, WN_MAX_RAD_S, "rad/s") != 0) {
+                return 2;
+            }
         } else if (strcmp(a, "--kp") == 0) {
             bad = sbms_cli_parse_list(v, kp, SBMS_MAX_DOF, &nkp) != 0;
+            if (!bad && check_range(a, kp, nkp, 0.0, 0, KP_MAX_1_S2, "1/s^2") != 0) {
+                return 2;
+            }
         } else if (strcmp(a, "--kv") == 0) {
             bad = sbms_cli_parse_list(v, kv, SBMS_MAX_DOF, &nkv) != 0;
+            if (!bad && check_range(a, kv, nkv, 0.0, 0, KV_MAX_1_S, "1/s") != 0) {
+                return 2;
+            }
         } else if (strcmp(a, "--tau-default") == 0) {
-            bad = sbms_cli_parse_double(v, &tau_default) != 0 || !(tau_default > 0.0);
+            bad = sbms_cli_parse_double(v, &tau_default) != 0;
+            if (!bad && check_range(a, &tau_default, 1, 0.0, 1, TAU_DEFAULT_MAX_NM, "N m") != 0) {
+                return 2;
+            }
         } else if (strcmp(a, "--goal") == 0) {
             bad = sbms_cli_parse_list(v, goal_q, SBMS_MAX_DOF, &ngoal) != 0;
         } else if (strcmp(a, "--traj-duration") == 0) {
-            bad = sbms_cli_parse_double(v, &traj_duration) != 0 || !(traj_duration > 0.0);
+            bad = sbms_cli_parse_double(v, &traj_duration) != 0;
+            if (!bad && check_range(a, &traj_duration, 1, 0.0, 1, DURATION_MAX_S, "s") != 0) {
+                return 2;
+            }
         } else if (strcmp(a, "--q0") == 0) {
             bad = sbms_cli_parse_list(v, q0, SBMS_MAX_DOF, &nq0) != 0;
         } else {
@@ -289,10 +375,18 @@ int main(int argc, char **argv)
     }
     (void)sbms_controller_config_default(&cfg, (int64_t)llround(1e6 / rate_hz));
     cfg.assume_zero_momentum = zero_momentum;
-    if (sbms_controller_init(&ctl, &model, &gains, &cfg) != SBMS_OK
-        || sbms_controller_self_test(&ctl) != SBMS_OK) {
-        fprintf(stderr, "sbms-sil: controller init or self-test failed\n");
-        return 1;
+    {
+        sbms_status_t cst = sbms_controller_init(&ctl, &model, &gains, &cfg);
+        if (cst != SBMS_OK) {
+            fprintf(stderr, "sbms-sil: controller init failed: %s (status %d)\n", sbms_status_str(cst), (int)cst);
+            return 1;
+        }
+        cst = sbms_controller_self_test(&ctl);
+        if (cst != SBMS_OK) {
+            fprintf(stderr, "sbms-sil: controller self-test failed: %s (status %d)\n", sbms_status_str(cst),
+                    (int)cst);
+            return 1;
+        }
     }
     if (ngoal > 0) {
         memset(&goal, 0, sizeof goal);
@@ -385,6 +479,10 @@ int main(int argc, char **argv)
     t1 = wall_s();
     c1 = cpu_s();
     sim_s = sbms_plant_time_s(&node.plant);
+    if (log_path != NULL && log_close(&lg) != 0) {
+        fprintf(stderr, "sbms-sil: %s: write failed (%s): the log is incomplete\n", log_path,
+                strerror(lg.write_errno));
+    }
 
     (void)sbms_plant_node_summary_json(&node, status == 0 ? "duration" : "error", plant_json, sizeof plant_json);
     snprintf(extra, sizeof extra, "\"node\":\"sbms-controller\",\"mode\":\"inproc\",\"rate_hz\":%.17g,\"n\":%d",
@@ -392,17 +490,14 @@ int main(int argc, char **argv)
     (void)sbms_ctlio_summary_json(&io, extra, ctl_json, sizeof ctl_json);
     printf("{\"runner\":\"sbms-sil\",\"transport\":\"%s\",\"wall_s\":%.6f,\"cpu_s\":%.6f,\"sim_s\":%.6f,"
            "\"realtime_factor\":%.2f,\"cpu_realtime_factor\":%.2f,\"exchanges\":%lld,"
-           "\"log_events\":%lld,\"log_errors\":%lld,\"plant\":%s,\"controller\":%s}\n",
+           "\"log_events\":%lld,\"log_errors\":%lld,\"log_complete\":%s,\"plant\":%s,\"controller\":%s}\n",
            transport, t1 - t0, c1 - c0, sim_s, (t1 > t0) ? sim_s / (t1 - t0) : 0.0,
-           (c1 > c0) ? sim_s / (c1 - c0) : 0.0, (long long)ctl.counters.cycles, lg.events, lg.errors,
-           plant_json, ctl_json);
+           (c1 > c0) ? sim_s / (c1 - c0) : 0.0, (long long)ctl.counters.cycles, lg.errors == 0 ? lg.events : 0, lg.errors,
+           (log_path == NULL || lg.errors == 0) ? "true" : "false", plant_json, ctl_json);
     fflush(stdout);
 
     sbms_ctlio_close(&io);
     sbms_plant_node_close(&node);
-    if (lg.log != NULL) {
-        lcm_eventlog_destroy(lg.log);
-    }
     if (lcm != NULL) {
         lcm_destroy(lcm);
     }

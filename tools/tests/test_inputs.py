@@ -14,7 +14,7 @@ import pytest
 
 from sbms_tools import REPO_ROOT, rig, sil
 
-BIN = REPO_ROOT / "build" / "host" / "bin"
+BIN = Path(os.environ.get("SBMS_TEST_BIN", REPO_ROOT / "build" / "host" / "bin"))
 TABLE1 = REPO_ROOT / "models" / "table1.json"
 GOOD = b'{"q":[0,0,0,0,0,0]}\n'
 
@@ -53,3 +53,107 @@ def test_eval_reports_out_of_memory_on_a_line_not_invalid_json():
     # and with memory enough it is the size error it really is
     rc, lines = _eval_limited(hi + (16 << 20), GOOD + heavy)
     assert json.loads(lines[1])["error"] == "q: wrong size (expected 6 numbers, got 21000)"
+
+
+# ---- the loggers: every write checked, drained on SIGTERM, seq gaps reported --------------
+
+def _logger(r, path, *extra):
+    """sbms-lcm-log on the rig's URL and channels (SBMS_TEST_BIN may name another build)."""
+    return r.start("logger", [BIN / "sbms-lcm-log", "--lcm-url", r.url, "--channel", r.prefix + ".*",
+                              *extra, path])
+
+
+def _stop(p):
+    """SIGTERM at once, as sil.py does; returns (exit status, summary dict, stderr text)."""
+    p.p.send_signal(signal.SIGTERM)
+    rc = p.wait(15.0)
+    rep = p.report()
+    return rc, rep["summary"] or {}, "\n".join(p.stderr)
+
+
+def case_logger_full_disk(r):
+    p = _logger(r, "/dev/full")
+    for k in range(20):
+        r.publish_state(k, 1000 * k, [0.0] * 6)
+    time.sleep(0.3)                         # received and written into the buffer
+    rc, summ, err = _stop(p)
+    return {"rc": rc, "summary": summ, "stderr": err}
+
+
+def test_lcm_log_to_a_full_disk_exits_1_and_counts_nothing_written():
+    res = rig.run_case(__file__, "case_logger_full_disk", timeout_s=60)
+    assert res["rc"] == 1
+    assert res["summary"]["received"] == 20
+    assert res["summary"]["events"] == 0
+    assert res["summary"]["complete"] is False
+    assert "write failed (No space left on device): 20 of 20 events lost" in res["stderr"]
+
+
+def _count_events(path):
+    """Events in an LCM event log, counted from the raw format (sync word, then lengths)."""
+    data = Path(path).read_bytes()
+    n, off = 0, 0
+    while off + 28 <= len(data):
+        assert data[off:off + 4] == b"\xed\xa1\xda\x01"
+        clen = int.from_bytes(data[off + 20:off + 24], "big")
+        dlen = int.from_bytes(data[off + 24:off + 28], "big")
+        off += 28 + clen + dlen
+        n += 1
+    assert off == len(data)
+    return n
+
+
+def case_logger_drain(r, log, count):
+    path = log
+    p = _logger(r, path)
+    for k in range(count):
+        r.publish_state(k, 1000 * k, [0.0] * 6)
+    rc, summ, err = _stop(p)                # no pause: messages still in the socket
+    return {"rc": rc, "summary": summ, "stderr": err, "logged": _count_events(path)}
+
+
+def test_lcm_log_drains_what_is_in_flight_when_stopped(tmp_path):
+    # 300 states of ~330 bytes fit the socket's receive buffer even if the logger sleeps
+    res = rig.run_case(__file__, "case_logger_drain", timeout_s=60, log=str(tmp_path / "d.lcmlog"),
+                       count=300)
+    assert res["logged"] == 300, res
+    assert res["summary"]["events"] == 300
+    assert res["rc"] == 0
+
+
+def case_logger_seq(r, log):
+    path = log
+    p = _logger(r, path)
+    for k in list(range(0, 50)) + list(range(60, 100)):     # 10 states never sent
+        r.publish_state(k, 1000 * k, [0.0] * 6)
+    for k in (0, 1, 2, 2, 5):                                # a duplicate, then 2 missing
+        r.publish_command([0.0] * 6, seq=k, state_seq=k)
+    time.sleep(0.3)
+    rc, summ, err = _stop(p)
+    return {"rc": rc, "summary": summ, "stderr": err}
+
+
+def test_lcm_log_reports_seq_gaps_per_channel(tmp_path):
+    res = rig.run_case(__file__, "case_logger_seq", timeout_s=60, log=str(tmp_path / "s.lcmlog"))
+    seq = res["summary"]["seq"]
+    st = [v for k, v in seq.items() if k.endswith("SBMS_STATE")][0]
+    cmd = [v for k, v in seq.items() if k.endswith("SBMS_COMMAND")][0]
+    assert (st["type"], st["received"], st["first"], st["last"], st["missing"], st["reordered"]) == \
+        ("state_t", 90, 0, 99, 10, 0)
+    assert (cmd["type"], cmd["received"], cmd["last"], cmd["missing"], cmd["reordered"]) == \
+        ("command_t", 5, 5, 2, 1)
+    assert res["summary"]["seq_missing"] == 12
+    assert res["summary"]["complete"] is False
+    assert res["rc"] == 1
+    assert "12 messages missing" in res["stderr"]
+
+
+def test_sil_inproc_log_to_a_full_disk_exits_1_and_says_so():
+    # a short run: every event fits the stdio buffer, only the final flush can fail
+    r = subprocess.run([BIN / "sbms-sil", "--model", TABLE1, "--duration", "0.002", "--log", "/dev/full"],
+                       capture_output=True, text=True, timeout=30)
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    assert r.returncode == 1
+    assert out["log_complete"] is False
+    assert out["log_errors"] >= 1 and out["log_events"] == 0
+    assert "/dev/full: write failed (No space left on device): the log is incomplete" in r.stderr
