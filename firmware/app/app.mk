@@ -91,7 +91,7 @@ SIL_CONTROLLER    ?=
 SIL_PY = PYTHONPATH=tools:$(LCM_PY_DIR) $(PYTHON) -m sbms_tools.sil
 
 .PHONY: sil sil-bins
-sil-bins: $(APP_BINS) $(SBMS_PLANT) $(LCM_PY_STAMP)
+sil-bins: $(APP_BINS) $(SBMS_PLANT) $(SBMS_EVAL) $(LCM_PY_STAMP)
 
 sil: deps
 	$(Q)$(MAKE) --no-print-directory sil-bins

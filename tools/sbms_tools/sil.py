@@ -275,8 +275,9 @@ def run_inside(a):
         if ctl.wait(10.0) is None:
             ctl.stop()
             ok = False
-        time.sleep(0.3)                     # the logger's last flush
-        logger.stop(grace_s=5.0)
+        # no pause needed: sbms-lcm-log drains its socket after SIGTERM until 200 ms pass
+        # without a message (tools/tests/test_inputs.py checks it)
+        logger.stop(grace_s=12.0)
         if logger.killed == "SIGTERM":
             logger.killed = None            # the normal way to end lcm-logger
     except Exception as exc:                # noqa: BLE001 - reported, and everything stopped
@@ -290,8 +291,11 @@ def run_inside(a):
     if a.pingpong and a.mode == "lockstep":
         procs["pingpong"] = run_pingpong(bindir, url, prefix + "PP_", int(float(a.duration) * float(a.rate)))
         procs["compute_reference"] = run_compute_reference(a, bindir)
+    # the log is part of the result: a logger that failed to write, or saw seq gaps
+    # (messages lost on the way to it), makes the run not ok
+    checked = ("plant", "controller") + (("logger",) if a.logger == "sbms-lcm-log" else ())
     procs["ok"] = ok and all(procs[k]["exit_code"] == 0 and procs[k]["stopped_by"] is None
-                             for k in ("plant", "controller") if k in procs)
+                             for k in checked if k in procs)
     return procs
 
 
@@ -352,7 +356,9 @@ def run_inproc(a, run_dir):
     if p.wait(float(a.duration) * 20 + 60) is None:
         p.stop()
     rep = p.report()
-    return {"mode": "inproc", "inproc": rep, "ok": rep["exit_code"] == 0 and rep["stopped_by"] is None,
+    log_complete = (rep["summary"] or {}).get("log_complete", False)
+    return {"mode": "inproc", "inproc": rep,
+            "ok": rep["exit_code"] == 0 and rep["stopped_by"] is None and log_complete is True,
             "plant": {"summary": (rep["summary"] or {}).get("plant")},
             "controller": {"summary": (rep["summary"] or {}).get("controller")}}
 
@@ -388,19 +394,134 @@ def transport_comparison(log, procs):
     return out
 
 
+# ---- options and models: checked before anything slow ---------------------------------
+
+EXIT_USAGE = 2
+
+DURATION_MAX_S = 1e6
+RATE_RANGE_HZ = (1.0, 1e6)
+SUBSTEPS_MAX = 10000
+WN_MAX_RAD_S = 1e4           # Kp = wn^2 <= 1e8, the controller's range (sbms-sil --help)
+KP_MAX = 1e8
+KV_MAX = 2e4
+
+
+class UsageError(Exception):
+    """A bad option, value or model: one line, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a bad option is one line on stderr ("sil: ..."), exit status 2."""
+
+    def error(self, message):
+        print(f"sil: {message}", file=sys.stderr)
+        sys.exit(EXIT_USAGE)
+
+
+def _finite(text):
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
+    if x != x or x in (float("inf"), float("-inf")):
+        raise argparse.ArgumentTypeError(f"'{text}' is not a finite number")
+    return x
+
+
+def _ranged(lo, hi, unit, lo_open=False):
+    """An argparse type: a finite number in [lo, hi] ((lo, hi] with lo_open), kept as text."""
+    def check(text):
+        x = _finite(text)
+        if not ((x > lo if lo_open else x >= lo) and x <= hi):
+            raise argparse.ArgumentTypeError(
+                f"{x:g} outside the range {'(' if lo_open else '['}{lo:g}, {hi:g}] {unit}".rstrip())
+        return text
+    check.__name__ = "value"
+    return check
+
+
+def _substeps(text):
+    try:
+        k = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not an integer") from None
+    if not 1 <= k <= SUBSTEPS_MAX:
+        raise argparse.ArgumentTypeError(f"{k} outside the range [1, {SUBSTEPS_MAX}]")
+    return text
+
+
+def _number_list(text):
+    parts = text.split(",")
+    try:
+        return [_finite(p) for p in parts]
+    except argparse.ArgumentTypeError as exc:
+        raise argparse.ArgumentTypeError(f"'{text}': {exc}") from None
+
+
+def _gains(text):
+    v = _number_list(text)
+    if len(v) > 2:
+        raise argparse.ArgumentTypeError(f"'{text}': expected KP[,KV]")
+    _ranged(0.0, KP_MAX, "1/s^2")(repr(v[0]))
+    if len(v) == 2:
+        _ranged(0.0, KV_MAX, "1/s")(repr(v[1]))
+    return text
+
+
+def _goal(text):
+    _number_list(text)
+    return text
+
+
+def check_model(path, bin_dir):
+    """The model's n, after the C loader (the authority, through sbms-eval on an empty
+    input) has accepted the file; UsageError with the loader's one-line reason if not."""
+    p = Path(path)
+    if not p.is_file():
+        raise UsageError(f"{path}: " + ("no such file" if not p.exists() else "not a regular file"))
+    evaluator = Path(bin_dir) / "sbms-eval"
+    if os.access(evaluator, os.X_OK):
+        r = subprocess.run([evaluator, "--model", p], input="", capture_output=True, text=True, timeout=30)
+        if r.returncode != 0:
+            lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+            msg = lines[0] if lines else f"rejected (sbms-eval exit {r.returncode})"
+            raise UsageError(msg.removeprefix("sbms-eval: "))
+    try:
+        with open(p) as f:
+            return len(json.load(f)["links"])
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise UsageError(f"{path}: {exc}") from None
+
+
+def check_scenario(a):
+    """Models and the goal's size; UsageError naming the option and the reason."""
+    n = check_model(a.model, a.bin_dir)
+    n_plant = check_model(a.plant_model, a.bin_dir) if a.plant_model != a.model else n
+    if n_plant != n:
+        raise UsageError(f"--plant-model: {a.plant_model} has n = {n_plant}, --model {a.model} has n = {n}")
+    goal = _number_list(a.goal)
+    if len(goal) != n:
+        raise UsageError(f"--goal: {len(goal)} values, the model {a.model} has n = {n} joints")
+
+
 def parse_args(argv):
-    ap = argparse.ArgumentParser(prog="python -m sbms_tools.sil", description=__doc__.split("\n")[0])
+    ap = _Parser(prog="python -m sbms_tools.sil", description=__doc__.split("\n")[0])
     ap.add_argument("--name", default="paper")
     ap.add_argument("--mode", choices=("lockstep", "realtime", "inproc"), default="lockstep")
-    ap.add_argument("--duration", default="12", help="simulated time (s)")
-    ap.add_argument("--traj-duration", default="10", help="motion time of the goal (s)")
-    ap.add_argument("--rate", default="1000", help="control rate (Hz)")
-    ap.add_argument("--substeps", default="1", help="plant steps per control period")
-    ap.add_argument("--wn", default="20", help="gains Kp = wn^2, Kv = 2 wn (rad/s)")
-    ap.add_argument("--gains", default="", help="KP[,KV] instead of --wn")
+    ap.add_argument("--duration", default="12", type=_ranged(0.0, DURATION_MAX_S, "s", lo_open=True),
+                    help="simulated time (s), (0, 1e6]")
+    ap.add_argument("--traj-duration", default="10", type=_ranged(0.0, DURATION_MAX_S, "s", lo_open=True),
+                    help="motion time of the goal (s), (0, 1e6]")
+    ap.add_argument("--rate", default="1000", type=_ranged(*RATE_RANGE_HZ, "Hz"),
+                    help="control rate (Hz), [1, 1e6]")
+    ap.add_argument("--substeps", default="1", type=_substeps, help="plant steps per control period, 1..10000")
+    ap.add_argument("--wn", default="20", type=_ranged(0.0, WN_MAX_RAD_S, "rad/s", lo_open=True),
+                    help="gains Kp = wn^2, Kv = 2 wn (rad/s), (0, 1e4]")
+    ap.add_argument("--gains", default="", type=lambda t: _gains(t) if t else t,
+                    help="KP[,KV] instead of --wn; KP in [0, 1e8] 1/s^2, KV in [0, 2e4] 1/s")
     ap.add_argument("--model", default=str(REPO_DIR / "models" / "table1.json"))
     ap.add_argument("--plant-model", default=None, help="default: --model")
-    ap.add_argument("--goal", default=PAPER_GOAL)
+    ap.add_argument("--goal", default=PAPER_GOAL, type=_goal, help="q_goal (rad), n values")
     ap.add_argument("--zero-momentum", action="store_true", help="controller assumes zero momentum")
     ap.add_argument("--sched-fifo", action="store_true", help="controller tries SCHED_FIFO")
     ap.add_argument("--logger", choices=("sbms-lcm-log", "lcm-logger"), default="sbms-lcm-log",
@@ -433,6 +554,11 @@ def parse_args(argv):
         ap.error(f"--controller-bin {a.controller_bin}: not an executable (not built?)")
     for k in ("model", "plant_model", "bin_dir", "gen_py", "runs_dir", "controller_bin"):
         setattr(a, k, str(Path(getattr(a, k)).resolve()))
+    if not a.inside:
+        try:
+            check_scenario(a)
+        except UsageError as exc:
+            ap.error(str(exc))
     return a
 
 
@@ -527,6 +653,10 @@ def print_report(run_dir, s):
     f = s.get("faults") or {}
     lines.append(f"  modes {f.get('commands_per_mode')}, faults seen {f.get('command_faults_seen')}, "
                  f"saturated commands {f.get('saturated_commands')}")
+    lg = (s.get("messages") or {}).get("log")
+    if lg:
+        lines.append(f"  log: {lg.get('events')} events written, complete={lg.get('complete')}, "
+                     f"write errors {lg.get('write_errors')}, seq gaps {lg.get('seq_missing', '-')}")
     rates = s.get("rates", {})
     if rates.get("realtime_factor"):
         lines.append(f"  real-time factor {rates['realtime_factor']:.1f}x")

@@ -360,6 +360,19 @@ def messages(log, processes):
                           "dropped": ctl.get("commands_sent", 0) - plant.get("commands_received", 0)}
         out["telemetry"] = {"sent": ctl.get("telemetry_sent"), "logged": logged["SBMS_TELEMETRY"],
                             "dropped_by_logger": ctl.get("telemetry_sent", 0) - logged["SBMS_TELEMETRY"]}
+    # the log's own account: events that reached the file, write failures, and the seq
+    # gaps sbms-lcm-log saw per channel (messages lost before they reached it)
+    lg = (procs.get("logger") or {}).get("summary")
+    inproc = (procs.get("inproc") or {}).get("summary")
+    if lg:
+        out["log"] = {"events": lg.get("events"), "received": lg.get("received"),
+                      "write_errors": lg.get("write_errors"), "complete": lg.get("complete"),
+                      "seq_missing": lg.get("seq_missing"),
+                      "seq_missing_per_channel": {ch[len(pre):] if pre and ch.startswith(pre) else ch:
+                                                  v.get("missing") for ch, v in (lg.get("seq") or {}).items()}}
+    elif inproc:
+        out["log"] = {"events": inproc.get("log_events"), "write_errors": inproc.get("log_errors"),
+                      "complete": inproc.get("log_complete")}
     return out
 
 

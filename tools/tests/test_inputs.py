@@ -106,18 +106,28 @@ def _count_events(path):
 def case_logger_drain(r, log, count):
     path = log
     p = _logger(r, path)
+    # the logger frozen while the burst arrives: every message waits in its socket, then
+    # SIGTERM reaches it the moment it runs again (as when sil.py stops it right after a
+    # burst while it is behind)
+    p.p.send_signal(signal.SIGSTOP)
     for k in range(count):
         r.publish_state(k, 1000 * k, [0.0] * 6)
-    rc, summ, err = _stop(p)                # no pause: messages still in the socket
+    time.sleep(0.05)
+    p.p.send_signal(signal.SIGTERM)
+    p.p.send_signal(signal.SIGCONT)
+    rc = p.wait(15.0)
+    rep = p.report()
+    summ, err = rep["summary"] or {}, "\n".join(p.stderr)
     return {"rc": rc, "summary": summ, "stderr": err, "logged": _count_events(path)}
 
 
 def test_lcm_log_drains_what_is_in_flight_when_stopped(tmp_path):
-    # 300 states of ~330 bytes fit the socket's receive buffer even if the logger sleeps
+    # 1000 states of ~330 bytes (~1 MB with the kernel's overhead) fit the 4 MiB receive
+    # buffer the rig's URL asks for
     res = rig.run_case(__file__, "case_logger_drain", timeout_s=60, log=str(tmp_path / "d.lcmlog"),
-                       count=300)
-    assert res["logged"] == 300, res
-    assert res["summary"]["events"] == 300
+                       count=1000)
+    assert res["logged"] == 1000, res
+    assert res["summary"]["events"] == 1000
     assert res["rc"] == 0
 
 
@@ -157,3 +167,47 @@ def test_sil_inproc_log_to_a_full_disk_exits_1_and_says_so():
     assert out["log_complete"] is False
     assert out["log_errors"] >= 1 and out["log_events"] == 0
     assert "/dev/full: write failed (No space left on device): the log is incomplete" in r.stderr
+
+
+# ---- python -m sbms_tools.sil: bad options, models and values ----------------------------
+
+@pytest.mark.parametrize("args, words", [
+    (["--duration", "-1"], ["--duration", "-1 outside the range (0, 1e+06] s"]),
+    (["--duration", "abc"], ["--duration", "'abc' is not a number"]),
+    (["--duration", "nan"], ["--duration", "not a finite number"]),
+    (["--goal", "1,2"], ["--goal", "2 values", "n = 6"]),
+    (["--goal", "1,x,3"], ["--goal", "'x' is not a number"]),
+    (["--model", "/nonexistent.json"], ["/nonexistent.json", "no such file"]),
+    (["--model", "models/bad/zero_axis.json"], ["zero_axis.json", "links[0].axis", "zero"]),
+    (["--plant-model", "models/twolink.json"], ["--plant-model", "n = 2"]),
+    (["--wn", "1e200"], ["--wn", "outside the range (0, 10000] rad/s"]),
+    (["--gains", "-1"], ["--gains", "outside the range [0, 1e+08]"]),
+    (["--rate", "0"], ["--rate", "outside the range [1, 1e+06] Hz"]),
+    (["--substeps", "1.5"], ["--substeps", "not an integer"]),
+])
+def test_sil_bad_option_is_one_line_exit_2_before_anything_runs(args, words, tmp_path):
+    t0 = time.monotonic()
+    r = subprocess.run([sys.executable, "-m", "sbms_tools.sil", "--mode", "inproc", "--name", "bad",
+                        "--runs-dir", str(tmp_path), *args], capture_output=True, text=True,
+                       cwd=REPO_ROOT, timeout=60)
+    dt = time.monotonic() - t0
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2, r.stderr
+    assert len(lines) == 1, r.stderr
+    assert lines[0].startswith("sil: ")
+    for w in words:
+        assert w in lines[0]
+    assert dt < 5.0
+    assert not (tmp_path / "bad").exists()       # nothing was started or written
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--kp", "-1"], ["--kp: -1 outside the range [0, 1e+08] 1/s^2"]),
+    (["--kv", "1e300", "--kp", "1"], ["--kv: 1e+300 outside the range [0, 20000] 1/s"]),
+    (["--wn", "1e200"], ["--wn: 1e+200 outside the range (0, 10000] rad/s"]),
+    (["--duration", "1e300"], ["--duration: 1e+300 outside the range (0, 1e+06] s"]),
+])
+def test_sbms_sil_gain_out_of_range_names_option_and_range(args, words):
+    r = subprocess.run([BIN / "sbms-sil", "--model", TABLE1, *args], capture_output=True, text=True, timeout=30)
+    assert r.returncode == 2
+    assert r.stderr.strip().splitlines() == [f"sbms-sil: {words[0]}"]
