@@ -211,3 +211,34 @@ def test_sbms_sil_gain_out_of_range_names_option_and_range(args, words):
     r = subprocess.run([BIN / "sbms-sil", "--model", TABLE1, *args], capture_output=True, text=True, timeout=30)
     assert r.returncode == 2
     assert r.stderr.strip().splitlines() == [f"sbms-sil: {words[0]}"]
+
+
+def case_logger_udp_loss(r, log, count, recv_buf):
+    # the logger with a small socket buffer of its own, frozen during a burst: the kernel
+    # drops what does not fit; one more state after it resumes makes the lost tail a gap
+    head, query = r.url.split("?", 1)
+    url = f"{head}?ttl=0&recv_buf_size={recv_buf}"
+    p = r.start("logger", [BIN / "sbms-lcm-log", "--lcm-url", url, "--channel", r.prefix + ".*", log])
+    p.p.send_signal(signal.SIGSTOP)
+    for k in range(count):
+        r.publish_state(k, 1000 * k, [0.0] * 6)
+    time.sleep(0.05)
+    p.p.send_signal(signal.SIGCONT)
+    time.sleep(0.3)
+    r.publish_state(count, 1000 * count, [0.0] * 6)
+    time.sleep(0.1)
+    rc, summ, err = _stop(p)
+    return {"rc": rc, "summary": summ, "stderr": err, "logged": _count_events(log)}
+
+
+def test_lcm_log_makes_kernel_udp_loss_visible(tmp_path):
+    count = 2000
+    res = rig.run_case(__file__, "case_logger_udp_loss", timeout_s=60, log=str(tmp_path / "u.lcmlog"),
+                       count=count, recv_buf=65536)
+    st = [v for k, v in res["summary"]["seq"].items() if k.endswith("SBMS_STATE")][0]
+    # every state sent is either in the log or counted missing, and the loss is real
+    assert res["logged"] == st["received"]
+    assert st["received"] + st["missing"] == count + 1
+    assert st["missing"] > 0 and st["last"] == count
+    assert res["rc"] == 1 and res["summary"]["complete"] is False
+    assert f"{st['missing']} messages missing" in res["stderr"]
