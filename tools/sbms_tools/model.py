@@ -58,6 +58,31 @@ class Model:
         return float(np.sum(self.mass))
 
 
+# Magnitude bounds, the same as the C loader's (models/README.md, "Bounds"): (lo, hi, unit)
+BOUND_MASS = (1e-6, 1e6, "kg")
+BOUND_INERTIA = (-1e12, 1e12, "kg m^2")
+BOUND_LENGTH = (-1e3, 1e3, "m")
+BOUND_AXIS = (-1e6, 1e6, "(dimensionless)")
+BOUND_Q = (-1e3, 1e3, "rad")
+BOUND_QD = (1e-9, 1e3, "rad/s")
+BOUND_TAU = (1e-9, 1e9, "N m")
+INERTIA_MOMENT_MIN = 1e-12
+INERTIA_RATIO_MIN = 1e-6
+
+
+def _bounded(x, bound, path):
+    """x (a number, vector or matrix) within bound, else ModelError naming the element."""
+    lo, hi, unit = bound
+    arr = np.asarray(x, float)
+    for idx in np.ndindex(arr.shape):
+        v = float(arr[idx])
+        if not lo <= v <= hi:
+            what = ("" if arr.ndim == 0 else f"element {idx[0]}: " if arr.ndim == 1
+                    else "element " + "".join(f"[{i}]" for i in idx) + ": ")
+            raise ModelError(path, f"{what}{v:.9g} outside the range [{lo:g}, {hi:g}] {unit}")
+    return x
+
+
 def _is_number(x):
     return isinstance(x, (int, float)) and not isinstance(x, bool)
 
@@ -107,8 +132,8 @@ def _positive(x, path):
 
 
 def _inertia(x, path):
-    """Checks, in this order: size, finite, symmetric, definite, triangle."""
-    inertia = _matrix3(x, path)
+    """Checks, in this order: size, finite, range, symmetric, definite, triangle, moments."""
+    inertia = _bounded(_matrix3(x, path), BOUND_INERTIA, path)
     scale = max(float(np.max(np.abs(inertia))), 1e-300)
     if np.max(np.abs(inertia - inertia.T)) > SYM_TOL * scale:
         raise ModelError(path, "not symmetric")
@@ -121,11 +146,17 @@ def _inertia(x, path):
         j, k = (i + 1) % 3, (i + 2) % 3
         if ev[j] + ev[k] < ev[i] * (1.0 - SYM_TOL):
             raise ModelError(path, "violates the triangle inequality of principal moments")
+    if not (ev[0] >= INERTIA_MOMENT_MIN and ev[2] <= BOUND_INERTIA[1]):
+        raise ModelError(path, f"principal moments {ev[0]:g} .. {ev[2]:g} outside the range "
+                               f"[{INERTIA_MOMENT_MIN:g}, {BOUND_INERTIA[1]:g}] kg m^2")
+    if not ev[0] >= INERTIA_RATIO_MIN * ev[2]:
+        raise ModelError(path, f"principal moments {ev[0]:g} .. {ev[2]:g}: ratio {ev[0] / ev[2]:g} "
+                               f"below the range bound {INERTIA_RATIO_MIN:g}")
     return inertia
 
 
 def _axis(x, path):
-    k = _vector(x, 3, path)
+    k = _bounded(_vector(x, 3, path), BOUND_AXIS, path)
     norm = math.sqrt(float(k @ k))
     if not norm > 1e-12:
         raise ModelError(path, "zero axis")
@@ -161,34 +192,35 @@ def validate(src):
 
     if not isinstance(base, dict):
         raise ModelError("base", "must be an object")
-    mass[0] = _positive(_scalar(_get(base, "mass", "base.mass"), "base.mass"), "base.mass")
+    mass[0] = _bounded(_positive(_scalar(_get(base, "mass", "base.mass"), "base.mass"), "base.mass"),
+                       BOUND_MASS, "base.mass")
     inertia[0] = _inertia(_get(base, "inertia", "base.inertia"), "base.inertia")
-    b[0] = _vector(_get(base, "b", "base.b"), 3, "base.b")
+    b[0] = _bounded(_vector(_get(base, "b", "base.b"), 3, "base.b"), BOUND_LENGTH, "base.b")
 
     for i, link in enumerate(links):
         p = f"links[{i}]"
         if not isinstance(link, dict):
             raise ModelError(p, "must be an object")
-        mass[i + 1] = _positive(_scalar(_get(link, "mass", p + ".mass"), p + ".mass"),
-                                p + ".mass")
+        mass[i + 1] = _bounded(_positive(_scalar(_get(link, "mass", p + ".mass"), p + ".mass"),
+                                         p + ".mass"), BOUND_MASS, p + ".mass")
         inertia[i + 1] = _inertia(_get(link, "inertia", p + ".inertia"), p + ".inertia")
         axis[i + 1] = _axis(_get(link, "axis", p + ".axis"), p + ".axis")
-        a[i + 1] = _vector(_get(link, "a", p + ".a"), 3, p + ".a")
-        b[i + 1] = _vector(_get(link, "b", p + ".b"), 3, p + ".b")
+        a[i + 1] = _bounded(_vector(_get(link, "a", p + ".a"), 3, p + ".a"), BOUND_LENGTH, p + ".a")
+        b[i + 1] = _bounded(_vector(_get(link, "b", p + ".b"), 3, p + ".b"), BOUND_LENGTH, p + ".b")
         lim = link.get("limits")
         if lim is None:
             continue
         if not isinstance(lim, dict):
             raise ModelError(p + ".limits", "must be an object")
         if "q" in lim:
-            ql = _vector(lim["q"], 2, p + ".limits.q")
+            ql = _bounded(_vector(lim["q"], 2, p + ".limits.q"), BOUND_Q, p + ".limits.q")
             if not ql[0] < ql[1]:
                 raise ModelError(p + ".limits.q", "wrong order (need min < max)")
             q_min[i], q_max[i] = ql
-        for key, dest in (("qd", qd_max), ("tau", tau_max)):
+        for key, dest, bound in (("qd", qd_max, BOUND_QD), ("tau", tau_max, BOUND_TAU)):
             if key in lim:
                 lp = f"{p}.limits.{key}"
-                dest[i] = _positive(_scalar(lim[key], lp), lp)
+                dest[i] = _bounded(_positive(_scalar(lim[key], lp), lp), bound, lp)
 
     return Model(name=name, n=n, mass=mass, inertia=inertia, axis=axis, a=a, b=b,
                  q_min=q_min, q_max=q_max, qd_max=qd_max, tau_max=tau_max, source=src)

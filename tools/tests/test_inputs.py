@@ -242,3 +242,50 @@ def test_lcm_log_makes_kernel_udp_loss_visible(tmp_path):
     assert st["missing"] > 0 and st["last"] == count
     assert res["rc"] == 1 and res["summary"]["complete"] is False
     assert f"{st['missing']} messages missing" in res["stderr"]
+
+
+# ---- model bounds: the reference loader agrees with the C loader -------------------------
+
+def _good_model():
+    return {"name": "two",
+            "base": {"mass": 50, "inertia": [[5, 0, 0], [0, 5, 0], [0, 0, 5]], "b": [0, 0, 0.5]},
+            "links": [{"mass": 5, "inertia": [[1, 0, 0], [0, 1, 0], [0, 0, 0.1]], "axis": [0, 0, 1],
+                       "a": [0, 0, 0.5], "b": [0, 0, 0.5], "limits": {"q": [-3, 3], "qd": 1, "tau": 10}},
+                      {"mass": 5, "inertia": [[1, 0, 0], [0, 1, 0], [0, 0, 0.1]], "axis": [0, 2, 0],
+                       "a": [0, 0, 0.5], "b": [0, 0, 0.5]}]}
+
+
+OUT_OF_BOUNDS = [
+    (("base",), "mass", 1e300, "base.mass", "1e+300 outside the range [1e-06, 1e+06] kg"),
+    (("links", 1), "mass", 1.000001e6, "links[1].mass", "outside the range [1e-06, 1e+06] kg"),
+    (("links", 0), "mass", 1e-300, "links[0].mass", "outside the range"),
+    (("base",), "inertia", [[1e300, 0, 0], [0, 1e300, 0], [0, 0, 1e300]], "base.inertia",
+     "element [0][0]: 1e+300 outside the range [-1e+12, 1e+12] kg m^2"),
+    (("links", 1), "inertia", [[1, 0, 0], [0, 1, 0], [0, 0, 1e-7]], "links[1].inertia", "ratio"),
+    (("links", 0), "inertia", [[1e-13, 0, 0], [0, 1e-13, 0], [0, 0, 1e-13]], "links[0].inertia",
+     "outside the range [1e-12, 1e+12]"),
+    (("base",), "b", [0, 0, 1e300], "base.b", "element 2: 1e+300 outside the range [-1000, 1000] m"),
+    (("links", 1), "a", [-1000.001, 0, 0], "links[1].a", "element 0: -1000.001 outside the range"),
+    (("links", 0), "axis", [0, 0, 1e300], "links[0].axis", "element 2: 1e+300 outside the range"),
+    (("links", 0, "limits"), "q", [-1e300, 0], "links[0].limits.q", "element 0: -1e+300 outside the range"),
+    (("links", 0, "limits"), "qd", 1e300, "links[0].limits.qd", "outside the range [1e-09, 1000] rad/s"),
+    (("links", 0, "limits"), "tau", 1e300, "links[0].limits.tau", "outside the range [1e-09, 1e+09] N m"),
+]
+
+
+@pytest.mark.parametrize("where, key, value, path, words", OUT_OF_BOUNDS)
+def test_model_bounds_reference_and_c_loader_agree(where, key, value, path, words, tmp_path):
+    from sbms_tools.model import ModelError, validate
+    src = _good_model()
+    obj = src
+    for w in where:
+        obj = obj[w]
+    obj[key] = value
+    f = tmp_path / "m.json"
+    f.write_text(json.dumps(src))
+    with pytest.raises(ModelError) as exc:
+        validate(json.loads(f.read_text()))
+    assert str(exc.value).startswith(path + ":") and words in str(exc.value)
+    r = subprocess.run([BIN / "sbms-eval", "--model", f], input="", capture_output=True, text=True, timeout=10)
+    assert r.returncode == 2
+    assert f"{f}: {path}:" in r.stderr and words in r.stderr
