@@ -72,7 +72,7 @@ $(TOBJ)/tests/test_controller_node.o: $(LCM_C_HDRS)
 TEST_EXTRA_test_controller_node  := $(TEST_APP_LIB) $(TEST_SIM_LIB) $(LCM_LIB)
 TEST_LDLIBS_test_controller_node := $(LCM_LIBS)
 
-$(SBMS_LCM_LOG): $(OBJ)/firmware/app/lcm_log.o
+$(SBMS_LCM_LOG): $(OBJ)/firmware/app/lcm_log.o $(LCM_LIB)
 	$(call link,,$(LCM_LIBS))
 
 APP_BINS := $(SBMS_CONTROLLER) $(SBMS_SIL) $(SBMS_PINGPONG) $(SBMS_LCM_LOG)
@@ -96,7 +96,7 @@ SIL_CONTROLLER    ?=
 SIL_PY = PYTHONPATH=tools:$(LCM_PY_DIR) $(PYTHON) -m sbms_tools.sil
 
 .PHONY: sil sil-bins
-sil-bins: $(APP_BINS) $(SBMS_PLANT) $(LCM_PY_STAMP)
+sil-bins: $(APP_BINS) $(SBMS_PLANT) $(SBMS_EVAL) $(LCM_PY_STAMP)
 
 sil: deps
 	$(Q)$(MAKE) --no-print-directory sil-bins
