@@ -43,7 +43,8 @@ MODE_NAMES = {0: "idle", 1: "tracking", 2: "hold", 3: "fault"}
 FAULT_NAMES = {
     0x0001: "NONFINITE_INPUT", 0x0002: "DYNAMICS", 0x0004: "NONFINITE_TORQUE",
     0x0008: "STALE_STATE", 0x0010: "NO_STATE", 0x0020: "BAD_GOAL", 0x0040: "LIMIT_Q",
-    0x0080: "OVERRUN", 0x0100: "SIZE", 0x0200: "LIMIT_QD",
+    0x0080: "OVERRUN", 0x0100: "SIZE", 0x0200: "LIMIT_QD", 0x0400: "STREAM", 0x0800: "RESYNC",
+    0x1000: "ABORTED",
 }
 """The SBMS_FAULT_* bits of firmware/include/sbms/ctrl.h."""
 
