@@ -7,7 +7,11 @@
  *                   [--rate HZ] [--wn W | --kp A[,..] [--kv B[,..]]] [--tau-default NM]
  *                   [--goal a,b,.. [--duration S]] [--exit-after S] [--exit-on-plant-done]
  *                   [--sched-fifo] [--fifo-prio P] [--zero-momentum] [--idle-hold]
- *                   [--stale-cycles K] [--no-state-ms MS] [--recover K]
+ *                   [--stale-cycles K] [--no-state-ms MS] [--recover K] [--max-seq-gap K]
+ *                   [--goal-margin F] [--goal-max-age S]
+ *
+ * Options come from one table (sbms_cli_parse over getopt_long): --help lists each with
+ * its unit, range and default; a bad one is one line naming it, exit status 2.
  *
  * Subscribes <prefix>SBMS_STATE and <prefix>SBMS_GOAL; publishes <prefix>SBMS_COMMAND and
  * <prefix>SBMS_TELEMETRY (on --telemetry-url if given: a multicast port only the logger
@@ -58,51 +62,7 @@ static void on_signal(int sig)
     g_stop = 1;
 }
 
-static void usage(FILE *f)
-{
-    fprintf(f,
-            "usage: sbms-controller --model FILE [--lcm-url URL] [--telemetry-url URL] [--prefix P]\n"
-            "         [--mode lockstep|realtime] [--rate HZ] [--wn W | --kp A[,..] [--kv B[,..]]]\n"
-            "         [--tau-default NM] [--goal a,b,.. [--duration S]] [--exit-after S]\n"
-            "         [--exit-on-plant-done] [--sched-fifo] [--fifo-prio P] [--zero-momentum]\n"
-            "         [--idle-hold] [--stale-cycles K] [--no-state-ms MS] [--recover K]\n"
-            "  --telemetry-url U  publish telemetry on this LCM URL (default: --lcm-url)\n"
-            "  --rate HZ          control rate (Hz), default 1000\n"
-            "  --wn W             critically damped gains Kp = W^2, Kv = 2 W (rad/s), default 20\n"
-            "  --kp, --kv         per-joint gains (1/s^2, 1/s): one value or n values;\n"
-            "                     --kp alone sets Kv = 2 sqrt(Kp)\n"
-            "  --tau-default NM   torque limit of joints the model gives none, default 100\n"
-            "  --goal, --duration a goal at start (rad) and its motion time (s, default 10)\n"
-            "  --exit-after S     exit after S s of wall time (0: never), default 0\n"
-            "  --exit-on-plant-done  exit when the plant's final state arrives\n"
-            "  --sched-fifo       try SCHED_FIFO (priority --fifo-prio, default 80) and mlockall\n"
-            "  --zero-momentum    c* with the zero-momentum base twist (the paper) instead of\n"
-            "                     the measured one\n"
-            "  --idle-hold        without a goal, hold the first measured q (default: zero torque)\n"
-            "  --stale-cycles K   state older than K periods: FAULT, default 3\n"
-            "  --no-state-ms MS   no state for MS ms: NO_STATE, default 50\n"
-            "  --recover K        fresh valid states to leave FAULT (1..1000000), default 10\n"
-            "  --max-seq-gap K    largest seq step of a plausible next state (1..1000000), default 1000\n"
-            "  --goal-margin F    a goal may need at most F x tau_max of feedforward torque\n"
-            "                     (0 < F <= 1), default 0.8\n"
-            "  --goal-max-age S   a goal message older than S s (its utime against the wall\n"
-            "                     clock) is stale; 0: no check; default 10\n"
-            "ranges: --rate 1..100000 Hz, --wn 0..10000 rad/s, --kp 0..1e8, --kv 0..1e4,\n"
-            "  --tau-default 0..1e6 N m, --duration 0..1e6 s, --exit-after 0..1e9 s,\n"
-            "  --stale-cycles 1..1e6, --no-state-ms 0..3.6e6, --goal-max-age 0..1e6 s\n");
-}
-
-/* 1 if every one of the n values is finite and within [lo, hi] */
-static int all_in(const double *v, int n, double lo, double hi)
-{
-    int j;
-    for (j = 0; j < n; ++j) {
-        if (!(v[j] >= lo && v[j] <= hi)) {
-            return 0;
-        }
-    }
-    return 1;
-}
+#define SYNOPSIS "--model FILE [options]"
 
 static void timespec_add_ns(struct timespec *t, long long ns)
 {
@@ -178,94 +138,44 @@ int main(int argc, char **argv)
     double stale_cycles = 3.0, no_state_ms = 50.0, recover = 10.0, fifo_prio = 80.0;
     double max_seq_gap = 1000.0, goal_margin = 0.8, goal_max_age = 10.0;
     int nkp = 0, nkv = 0, ngoal = 0, exit_on_done = 0, want_fifo = 0, zero_momentum = 0;
-    int idle_hold = 0, realtime, i, j, fd, status = 0;
+    int idle_hold = 0, realtime, j, fd, status = 0;
     lcm_t *lcm, *lcm_tel = NULL;
     double t_start_us;
 
-    for (i = 1; i < argc; ++i) {
-        const char *a = argv[i];
-        const char *v = (i + 1 < argc) ? argv[i + 1] : NULL;
-        int bad = 0, flag = 1;
-        if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
-            usage(stdout);
-            return 0;
-        } else if (strcmp(a, "--exit-on-plant-done") == 0) {
-            exit_on_done = 1;
-        } else if (strcmp(a, "--sched-fifo") == 0) {
-            want_fifo = 1;
-        } else if (strcmp(a, "--zero-momentum") == 0) {
-            zero_momentum = 1;
-        } else if (strcmp(a, "--idle-hold") == 0) {
-            idle_hold = 1;
-        } else {
-            flag = 0;
+    {
+        const sbms_opt_t opts[] = {
+            {"model", SBMS_OPT_STRING, &model_path, 0, 0, 0, 0, 0, NULL, NULL, NULL, NULL, "model file (JSON, models/README.md); required"},
+            {"lcm-url", SBMS_OPT_STRING, &url, 0, 0, 0, 0, 0, NULL, NULL, NULL, "LCM's", "LCM URL"},
+            {"telemetry-url", SBMS_OPT_STRING, &tel_url, 0, 0, 0, 0, 0, NULL, NULL, NULL, "--lcm-url", "publish telemetry on this LCM URL"},
+            {"prefix", SBMS_OPT_STRING, &prefix, 0, 0, 0, 0, 0, NULL, NULL, NULL, "none", "channel prefix"},
+            {"mode", SBMS_OPT_CHOICE, &mode, 0, 0, 0, 0, 0, NULL, "lockstep|realtime", NULL, "lockstep", "answer each state, or a fixed-rate loop"},
+            {"rate", SBMS_OPT_NUMBER, &rate_hz, 1.0, 1e5, 0, 0, 0, NULL, NULL, "Hz", "1000", "control rate"},
+            {"wn", SBMS_OPT_NUMBER, &wn, 0.0, 1e4, 1, 0, 0, NULL, NULL, "rad/s", "20", "critically damped gains Kp = wn^2, Kv = 2 wn"},
+            {"kp", SBMS_OPT_LIST, kp, 0.0, 1e8, 0, 0, SBMS_MAX_DOF, &nkp, NULL, "1/s^2", "from --wn", "Kp, one value or n (alone: Kv = 2 sqrt(Kp))"},
+            {"kv", SBMS_OPT_LIST, kv, 0.0, 1e4, 0, 0, SBMS_MAX_DOF, &nkv, NULL, "1/s", "2 sqrt(Kp)", "Kv, one value or n (needs --kp)"},
+            {"tau-default", SBMS_OPT_NUMBER, &tau_default, 0.0, 1e6, 1, 0, 0, NULL, NULL, "N m", "100", "torque limit of joints the model gives none"},
+            {"goal", SBMS_OPT_LIST, goal_q, -1e3, 1e3, 0, 0, SBMS_MAX_DOF, &ngoal, NULL, "rad", "none", "a goal at start (n values)"},
+            {"duration", SBMS_OPT_NUMBER, &duration, 0.0, 1e6, 1, 0, 0, NULL, NULL, "s", "10", "motion time of --goal"},
+            {"exit-after", SBMS_OPT_NUMBER, &exit_after, 0.0, 1e9, 0, 0, 0, NULL, NULL, "s", "0 (never)", "exit after this wall time"},
+            {"exit-on-plant-done", SBMS_OPT_FLAG, &exit_on_done, 0, 0, 0, 0, 0, NULL, NULL, NULL, NULL, "exit when the plant's final state arrives"},
+            {"sched-fifo", SBMS_OPT_FLAG, &want_fifo, 0, 0, 0, 0, 0, NULL, NULL, NULL, NULL, "SCHED_FIFO for every thread, and mlockall, where permitted"},
+            {"fifo-prio", SBMS_OPT_NUMBER, &fifo_prio, 1.0, 99.0, 0, 1, 0, NULL, NULL, NULL, "80", "SCHED_FIFO priority"},
+            {"zero-momentum", SBMS_OPT_FLAG, &zero_momentum, 0, 0, 0, 0, 0, NULL, NULL, NULL, NULL, "c* with the zero-momentum base twist (the paper) instead of the measured one"},
+            {"idle-hold", SBMS_OPT_FLAG, &idle_hold, 0, 0, 0, 0, 0, NULL, NULL, NULL, NULL, "without a goal, hold the first measured q (default: zero torque)"},
+            {"stale-cycles", SBMS_OPT_NUMBER, &stale_cycles, 1.0, 1e6, 0, 0, 0, NULL, NULL, "periods", "3", "a state older than this: FAULT"},
+            {"no-state-ms", SBMS_OPT_NUMBER, &no_state_ms, 0.0, 3.6e6, 1, 0, 0, NULL, NULL, "ms", "50", "no state for this long: NO_STATE"},
+            {"recover", SBMS_OPT_NUMBER, &recover, 1.0, 1e6, 0, 1, 0, NULL, NULL, "states", "10", "fresh valid states to leave FAULT (and to adopt a new stream)"},
+            {"max-seq-gap", SBMS_OPT_NUMBER, &max_seq_gap, 1.0, 1e6, 0, 1, 0, NULL, NULL, NULL, "1000", "largest seq step of a plausible next state"},
+            {"goal-margin", SBMS_OPT_NUMBER, &goal_margin, 0.0, 1.0, 1, 0, 0, NULL, NULL, NULL, "0.8", "a goal may need at most this fraction of tau_max"},
+            {"goal-max-age", SBMS_OPT_NUMBER, &goal_max_age, 0.0, 1e6, 0, 0, 0, NULL, NULL, "s", "10", "a goal whose utime is further than this from the wall clock is stale (0: no check)"},
+        };
+        const int r = sbms_cli_parse("sbms-controller", SYNOPSIS, opts, (int)(sizeof opts / sizeof opts[0]), argc, argv);
+        if (r != 0) {
+            return r == 1 ? 0 : 2;
         }
-        if (flag) {
-            continue;
-        }
-        if (v == NULL) {
-            fprintf(stderr, "sbms-controller: %s needs a value (or is unknown)\n", a);
-            usage(stderr);
-            return 2;
-        }
-        if (strcmp(a, "--model") == 0) {
-            model_path = v;
-        } else if (strcmp(a, "--lcm-url") == 0) {
-            url = v;
-        } else if (strcmp(a, "--telemetry-url") == 0) {
-            tel_url = v;
-        } else if (strcmp(a, "--prefix") == 0) {
-            prefix = v;
-        } else if (strcmp(a, "--mode") == 0) {
-            mode = v;
-            bad = strcmp(v, "lockstep") != 0 && strcmp(v, "realtime") != 0;
-        } else if (strcmp(a, "--rate") == 0) {
-            bad = sbms_cli_parse_double(v, &rate_hz) != 0 || !(rate_hz >= 1.0 && rate_hz <= 100000.0);
-        } else if (strcmp(a, "--wn") == 0) {
-            bad = sbms_cli_parse_double(v, &wn) != 0 || !(wn > 0.0 && wn <= 1e4);
-        } else if (strcmp(a, "--kp") == 0) {
-            bad = sbms_cli_parse_list(v, kp, SBMS_MAX_DOF, &nkp) != 0 || !all_in(kp, nkp, 0.0, 1e8);
-        } else if (strcmp(a, "--kv") == 0) {
-            bad = sbms_cli_parse_list(v, kv, SBMS_MAX_DOF, &nkv) != 0 || !all_in(kv, nkv, 0.0, 1e4);
-        } else if (strcmp(a, "--tau-default") == 0) {
-            bad = sbms_cli_parse_double(v, &tau_default) != 0 || !(tau_default > 0.0 && tau_default <= 1e6);
-        } else if (strcmp(a, "--goal") == 0) {
-            bad = sbms_cli_parse_list(v, goal_q, SBMS_MAX_DOF, &ngoal) != 0;
-        } else if (strcmp(a, "--duration") == 0) {
-            bad = sbms_cli_parse_double(v, &duration) != 0 || !(duration > 0.0 && duration <= 1e6);
-        } else if (strcmp(a, "--exit-after") == 0) {
-            bad = sbms_cli_parse_double(v, &exit_after) != 0 || !(exit_after >= 0.0 && exit_after <= 1e9);
-        } else if (strcmp(a, "--fifo-prio") == 0) {
-            bad = sbms_cli_parse_double(v, &fifo_prio) != 0 || fifo_prio < 1.0 || fifo_prio > 99.0;
-        } else if (strcmp(a, "--stale-cycles") == 0) {
-            bad = sbms_cli_parse_double(v, &stale_cycles) != 0 || !(stale_cycles >= 1.0 && stale_cycles <= 1e6);
-        } else if (strcmp(a, "--no-state-ms") == 0) {
-            bad = sbms_cli_parse_double(v, &no_state_ms) != 0 || !(no_state_ms > 0.0 && no_state_ms <= 3.6e6);
-        } else if (strcmp(a, "--recover") == 0) {
-            bad = sbms_cli_parse_double(v, &recover) != 0 || !(recover >= 1.0 && recover <= 1e6)
-                  || recover != floor(recover);
-        } else if (strcmp(a, "--max-seq-gap") == 0) {
-            bad = sbms_cli_parse_double(v, &max_seq_gap) != 0 || !(max_seq_gap >= 1.0 && max_seq_gap <= 1e6)
-                  || max_seq_gap != floor(max_seq_gap);
-        } else if (strcmp(a, "--goal-margin") == 0) {
-            bad = sbms_cli_parse_double(v, &goal_margin) != 0 || !(goal_margin > 0.0 && goal_margin <= 1.0);
-        } else if (strcmp(a, "--goal-max-age") == 0) {
-            bad = sbms_cli_parse_double(v, &goal_max_age) != 0 || !(goal_max_age >= 0.0 && goal_max_age <= 1e6);
-        } else {
-            fprintf(stderr, "sbms-controller: unknown option %s\n", a);
-            usage(stderr);
-            return 2;
-        }
-        if (bad) {
-            fprintf(stderr, "sbms-controller: bad value for %s: '%s' (not a number or out of range;"
-                            " see --help)\n", a, v);
-            return 2;
-        }
-        ++i;
     }
     if (model_path == NULL) {
-        fprintf(stderr, "sbms-controller: --model FILE is required\n");
-        usage(stderr);
+        fprintf(stderr, "sbms-controller: --model FILE is required (see --help)\n");
         return 2;
     }
     if (sbms_model_json_load(model_path, &model, err, sizeof err) != 0) {
