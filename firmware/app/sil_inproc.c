@@ -150,8 +150,7 @@ static int run_direct(sbms_plant_node_t *node, sbms_ctlio_t *io, sil_log_t *lg)
             fprintf(stderr, "sbms-sil: command does not decode\n");
             return -1;
         }
-        node->count.commands_received++;
-        (void)sbms_plant_node_handle_command(node, &cmd, 0.0);
+        (void)sbms_plant_node_handle_command(node, &cmd, 0.0);  /* counts it as received */
         if (sbms_plant_node_advance(node) != 0) {
             fprintf(stderr, "sbms-sil: %s\n", node->error);
             return -1;
