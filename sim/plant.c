@@ -559,6 +559,13 @@ sbms_status_t sbms_plant_step(sbms_plant_t *plant, const double tau[])
     return SBMS_OK;
 }
 
+void sbms_plant_hold_step(sbms_plant_t *plant)
+{
+    if (plant != NULL) {
+        plant->steps++;
+    }
+}
+
 sbms_status_t sbms_plant_diagnose(const sbms_plant_t *plant, sbms_plant_diag_t *diag)
 {
     const sbms_plant_params_t *pp;

@@ -196,6 +196,13 @@ sbms_status_t sbms_plant_aba(const sbms_plant_params_t *params, const double q[]
 sbms_status_t sbms_plant_step(sbms_plant_t *plant, const double tau[]);
 
 /**
+ * Counts one step of simulated time (dt) with the state unchanged: for a caller that
+ * could not integrate a step (sbms_plant_step failed and restored the state) but keeps
+ * its clock going. The work does not change. Cost: O(1).
+ */
+void sbms_plant_hold_step(sbms_plant_t *plant);
+
+/**
  * Momentum (inertial frame, angular about the inertial origin), kinetic energy and work
  * of the current plant state.
  * @return SBMS_OK; SBMS_E_ARG for NULL.

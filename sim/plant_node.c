@@ -6,6 +6,7 @@
 #include "plant_node.h"
 
 #include <errno.h>
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -31,6 +32,7 @@ void sbms_plant_node_config_default(sbms_plant_node_config_t *config)
     config->duration_s = 10.0;
     config->cmd_timeout_s = 2.0;
     config->stale_s = 0.1;
+    config->tau_max_Nm = 1000.0;
     config->integrator = SBMS_PLANT_RK4;
 }
 
@@ -81,7 +83,8 @@ int sbms_plant_node_init(sbms_plant_node_t *node, const sbms_model_t *model,
     sbms_plant_state_t x0;
     sbms_status_t st;
     char pattern[2 * sizeof node->channel_command];
-    double exchanges;
+    double exchanges, lag;
+    int j;
 
     if (node == NULL) {
         return -1;
@@ -97,12 +100,17 @@ int sbms_plant_node_init(sbms_plant_node_t *node, const sbms_model_t *model,
         set_error(node, "no model", NULL);
         return -1;
     }
-    if (!(node->config.dt_s > 0.0) || !isfinite(node->config.dt_s)) {
-        set_error(node, "dt must be positive and finite", NULL);
+    /* ranges first: every later conversion to an integer is then in range */
+    if (!(node->config.dt_s >= SBMS_PLANT_NODE_DT_MIN_S && node->config.dt_s <= SBMS_PLANT_NODE_DT_MAX_S)) {
+        set_error(node, "dt must be in [1e-6, 1] s", NULL);
         return -1;
     }
-    if (node->config.substeps < 1) {
-        set_error(node, "substeps must be >= 1", NULL);
+    if (node->config.substeps < 1 || node->config.substeps > SBMS_PLANT_NODE_SUBSTEPS_MAX) {
+        set_error(node, "substeps must be in [1, 1000000]", NULL);
+        return -1;
+    }
+    if (!(node->config.tau_max_Nm > 0.0 && node->config.tau_max_Nm <= SBMS_PLANT_NODE_TAU_MAX_NM)) {
+        set_error(node, "tau_max must be in (0, 1e6] N m", NULL);
         return -1;
     }
     if (node->config.mode != SBMS_PLANT_NODE_LOCKSTEP
@@ -110,9 +118,13 @@ int sbms_plant_node_init(sbms_plant_node_t *node, const sbms_model_t *model,
         set_error(node, "unknown mode", NULL);
         return -1;
     }
-    if (!(node->config.cmd_timeout_s > 0.0) || !(node->config.stale_s > 0.0)
-        || !isfinite(node->config.duration_s)) {
-        set_error(node, "timeouts must be positive and the duration finite", NULL);
+    if (!(node->config.cmd_timeout_s > 0.0 && node->config.cmd_timeout_s <= SBMS_PLANT_NODE_TIMEOUT_MAX_S)
+        || !(node->config.stale_s > 0.0 && node->config.stale_s <= SBMS_PLANT_NODE_TIMEOUT_MAX_S)) {
+        set_error(node, "cmd_timeout and stale must be in (0, 3600] s", NULL);
+        return -1;
+    }
+    if (!(node->config.duration_s <= SBMS_PLANT_NODE_DURATION_MAX_S)) {
+        set_error(node, "duration must be at most 1e7 s (<= 0: unlimited)", NULL);
         return -1;
     }
 
@@ -142,11 +154,29 @@ int sbms_plant_node_init(sbms_plant_node_t *node, const sbms_model_t *model,
     if (node->config.duration_s > 0.0) {
         exchanges = ceil(node->config.duration_s
                          / (node->config.dt_s * (double)node->config.substeps) - 1e-9);
+        /* at most 1e7 s / 1e-6 s = 1e13 steps: far inside long long, also times substeps */
+        if (!(exchanges * (double)node->config.substeps < 0.5 * (double)LLONG_MAX)) {
+            set_error(node, "duration / dt is too many steps", NULL);
+            return -1;
+        }
         node->exchanges_total = (long long)(exchanges < 1.0 ? 1.0 : exchanges);
+    }
+    /* realtime: a usable command answers one of the last stale_s worth of states */
+    lag = ceil(node->config.stale_s / (node->config.dt_s * (double)node->config.substeps) - 1e-9);
+    node->stale_lag = (long long)(lag < 1.0 ? 1.0 : lag);  /* <= 3600 / 1e-6 */
+
+    /* actuator limits: the model's, or the configured one for joints without a torque
+       limit (no limits, or tau omitted: the loader then stores the largest float, so any
+       value above SBMS_PLANT_NODE_TAU_MAX_NM counts as none) */
+    for (j = 0; j < model->n && j < SBMS_MAX_DOF; ++j) {
+        const double lim = (double)model->joint_tau_max_Nm[j];
+        node->tau_limit_Nm[j] = (model->joint_limited[j] && lim > 0.0 && lim <= SBMS_PLANT_NODE_TAU_MAX_NM)
+                                    ? lim : node->config.tau_max_Nm;
     }
     node->next_seq = 0;
     node->awaited_seq = -1;
     node->held_cmd_seq = -1;
+    node->held_state_seq = -1;
     node->state_hash = FNV64_OFFSET;
 
     snprintf(node->channel_state, sizeof node->channel_state, "%sSBMS_STATE",
@@ -296,13 +326,41 @@ static int command_valid(const sbms_plant_node_t *node, const sbms_command_t *cm
     return 1;
 }
 
+/* the command's torque, saturated at the joint limits, becomes the held torque */
+static void take_torque(sbms_plant_node_t *node, const sbms_command_t *cmd)
+{
+    const int n = node->plant.params.n;
+    int i, sat = 0;
+    for (i = 0; i < n; ++i) {
+        const double lim = node->tau_limit_Nm[i];
+        double t = cmd->tau[i];
+        if (t > lim) {
+            t = lim;
+            sat = 1;
+        } else if (t < -lim) {
+            t = -lim;
+            sat = 1;
+        }
+        node->tau_Nm[i] = t;
+    }
+    node->held_saturated = sat;
+    if (sat) {
+        node->count.commands_saturated++;
+    }
+}
+
+static void zero_torque(sbms_plant_node_t *node)
+{
+    memset(node->tau_Nm, 0, sizeof node->tau_Nm);
+    node->held_saturated = 0;
+}
+
 sbms_plant_node_cmd_result_t sbms_plant_node_handle_command(sbms_plant_node_t *node,
                                                             const sbms_command_t *cmd,
                                                             double rx_time_s)
 {
-    const int n = node->plant.params.n;
     const int valid = command_valid(node, cmd);
-    int i;
+    const long long latest = node->next_seq - 1;  /* seq of the last state made; -1: none */
 
     node->count.commands_received++;
 
@@ -314,45 +372,59 @@ sbms_plant_node_cmd_result_t sbms_plant_node_handle_command(sbms_plant_node_t *n
         }
         node->answered = 1;
         if (!valid) {
-            memset(node->tau_Nm, 0, sizeof node->tau_Nm);
+            zero_torque(node);
             node->interval_flags |= SBMS_PLANT_NODE_FLAG_REJECTED;
             node->count.commands_rejected++;
             return SBMS_PLANT_NODE_CMD_REJECTED;
         }
-        for (i = 0; i < n; ++i) {
-            node->tau_Nm[i] = cmd->tau[i];
-        }
+        take_torque(node, cmd);
         node->count.commands_applied++;
         return SBMS_PLANT_NODE_CMD_APPLIED;
     }
 
-    /* realtime: the newest command wins; older or repeated ones are dropped */
-    if (node->have_command && cmd->seq <= node->held_cmd_seq) {
+    /* realtime: only an answer to a state this plant published, and a recent one
+       (0 <= state_seq <= latest, so the difference below cannot overflow) */
+    if (cmd->state_seq < 0 || cmd->state_seq > latest) {
+        node->count.commands_unknown_state++;
+        node->count.commands_ignored++;
+        return SBMS_PLANT_NODE_CMD_IGNORED;
+    }
+    if (latest - cmd->state_seq > node->stale_lag) {
+        node->count.commands_old_state++;
+        node->count.commands_ignored++;
+        return SBMS_PLANT_NODE_CMD_IGNORED;
+    }
+    /* the newest wins: ordered by the state answered (the plant's own sequence, so a
+       restarted controller whose seq starts again is heard at once), then by seq */
+    if (node->have_command
+        && (cmd->state_seq < node->held_state_seq
+            || (cmd->state_seq == node->held_state_seq && cmd->seq <= node->held_cmd_seq))) {
         node->count.commands_ignored++;
         return SBMS_PLANT_NODE_CMD_IGNORED;
     }
     node->have_command = 1;
     node->held_cmd_seq = cmd->seq;
+    node->held_state_seq = cmd->state_seq;
     node->held_cmd_rx_s = rx_time_s;
     if (!valid) {
-        memset(node->tau_Nm, 0, sizeof node->tau_Nm);
+        zero_torque(node);
         node->held_rejected = 1;
         node->interval_flags |= SBMS_PLANT_NODE_FLAG_REJECTED;
         node->count.commands_rejected++;
         return SBMS_PLANT_NODE_CMD_REJECTED;
     }
     node->held_rejected = 0;
-    for (i = 0; i < n; ++i) {
-        node->tau_Nm[i] = cmd->tau[i];
-    }
+    take_torque(node, cmd);
     node->count.commands_applied++;
     return SBMS_PLANT_NODE_CMD_APPLIED;
 }
 
 int sbms_plant_node_hold(sbms_plant_node_t *node, double now_s)
 {
-    if (!node->have_command || now_s - node->held_cmd_rx_s > node->config.stale_s) {
-        memset(node->tau_Nm, 0, sizeof node->tau_Nm);
+    /* held_state_seq <= next_seq - 1 whenever a command is held */
+    if (!node->have_command || now_s - node->held_cmd_rx_s > node->config.stale_s
+        || (node->next_seq - 1) - node->held_state_seq > node->stale_lag) {
+        zero_torque(node);
         node->have_command = 0;
         node->held_rejected = 0;
         node->interval_flags |= SBMS_PLANT_NODE_FLAG_STALE;
@@ -365,11 +437,34 @@ int sbms_plant_node_hold(sbms_plant_node_t *node, double now_s)
     return 0;
 }
 
-/* one plant step with the held torque */
+/* one plant step with the held torque; a non-finite result (the plant restores the
+   state) is redone with zero torque, and if that fails too the state is held over the
+   step; time advances in every case */
 static int step_once(sbms_plant_node_t *node)
 {
-    const sbms_status_t st = sbms_plant_step(&node->plant, node->tau_Nm);
-    if (st != SBMS_OK) {
+    static const double zero[SBMS_MAX_DOF] = {0.0};
+    const int n = node->plant.params.n;
+    sbms_status_t st = sbms_plant_step(&node->plant, node->tau_Nm);
+    int i;
+
+    if (st == SBMS_OK) {
+        for (i = 0; i < n; ++i) {
+            if (fabs(node->tau_Nm[i]) > node->tau_applied_max_Nm) {
+                node->tau_applied_max_Nm = fabs(node->tau_Nm[i]);
+            }
+        }
+        if (node->held_saturated) {
+            node->interval_flags |= SBMS_PLANT_NODE_FLAG_SATURATED;
+            node->count.saturated_steps++;
+        }
+    } else if ((node->plant.flags & SBMS_PLANT_FLAG_DIVERGED) != 0u) {
+        node->interval_flags |= SBMS_PLANT_NODE_FLAG_STEP_UNDONE;
+        node->count.steps_undone++;
+        st = sbms_plant_step(&node->plant, zero);
+        if (st != SBMS_OK) {
+            sbms_plant_hold_step(&node->plant);
+        }
+    } else {
         set_error(node, "plant step failed", sbms_status_str(st));
         return -1;
     }
@@ -404,9 +499,15 @@ static int stop_requested(const sbms_plant_node_t *node)
 /* handles incoming messages for at most timeout_ms; 0 ok, -1 on an LCM error */
 static int pump(sbms_plant_node_t *node, int timeout_ms)
 {
-    const int r = lcm_handle_timeout(node->lcm, timeout_ms);
-    if (r < 0 && errno != EINTR) {
-        set_error(node, "lcm_handle_timeout failed", strerror(errno));
+    int r;
+    errno = 0;  /* lcm_handle_timeout may fail without setting errno */
+    r = lcm_handle_timeout(node->lcm, timeout_ms);
+    if (r < 0) {
+        if (errno == EINTR) {
+            return 0;
+        }
+        set_error(node, "lcm_handle_timeout failed",
+                  errno != 0 ? strerror(errno) : "LCM reported an error without a reason");
         return -1;
     }
     return r > 0 ? 1 : 0;
@@ -434,7 +535,8 @@ static sbms_plant_node_run_t run_lockstep(sbms_plant_node_t *node)
                 (void)sbms_plant_node_publish_state(node, 1);
                 return SBMS_PLANT_NODE_RUN_TIMEOUT;
             }
-            if (pump(node, (int)ceil(remaining * 1e3)) < 0) {
+            /* wait in slices of at most 100 ms (remaining <= 3600 s: in range anyway) */
+            if (pump(node, remaining >= 0.1 ? 100 : (int)ceil(remaining * 1e3)) < 0) {
                 return SBMS_PLANT_NODE_RUN_ERROR;
             }
         }
@@ -463,6 +565,12 @@ static void timespec_add_ns(struct timespec *t, long long ns)
     t->tv_nsec = (long)(total % 1000000000LL);
 }
 
+/* 1 if a is earlier than b */
+static int timespec_before(const struct timespec *a, const struct timespec *b)
+{
+    return a->tv_sec < b->tv_sec || (a->tv_sec == b->tv_sec && a->tv_nsec < b->tv_nsec);
+}
+
 static sbms_plant_node_run_t run_realtime(sbms_plant_node_t *node)
 {
     const long long dt_ns = llround(node->config.dt_s * 1e9);
@@ -479,18 +587,30 @@ static sbms_plant_node_run_t run_realtime(sbms_plant_node_t *node)
     clock_gettime(CLOCK_MONOTONIC, &next);
     while (!sbms_plant_node_done(node)) {
         struct timespec now;
-        int r;
+        double drain_end_s;
+        int r = 0, k;
 
         if (stop_requested(node)) {
             (void)sbms_plant_node_publish_state(node, 1);
             return SBMS_PLANT_NODE_RUN_STOPPED;
         }
-        /* acquire: every command that has arrived, then the hold rule */
-        do {
+        /* acquire: the commands that have arrived, at most DRAIN_MAX and for at most a
+           quarter of a step (a flood must not eat the step), then the hold rule */
+        drain_end_s = sbms_plant_node_now_s() + 0.25 * node->config.dt_s;
+        for (k = 0; k < SBMS_PLANT_NODE_DRAIN_MAX; ++k) {
+            if (k > 0 && sbms_plant_node_now_s() > drain_end_s) {
+                break;
+            }
             r = pump(node, 0);
-        } while (r > 0);
-        if (r < 0) {
-            return SBMS_PLANT_NODE_RUN_ERROR;
+            if (r < 0) {
+                return SBMS_PLANT_NODE_RUN_ERROR;
+            }
+            if (r == 0) {
+                break;
+            }
+        }
+        if (r > 0) {
+            node->count.drain_capped++;  /* stopped with messages (maybe) still waiting */
         }
         (void)sbms_plant_node_hold(node, sbms_plant_node_now_s());
 
@@ -509,16 +629,21 @@ static sbms_plant_node_run_t run_realtime(sbms_plant_node_t *node)
             }
         }
 
-        /* wait for the next absolute deadline; a late step counts as an overrun */
+        /* next absolute deadline; a step that ended after it is an overrun, and deadlines
+           already passed are skipped (not integrated), never run in a burst */
         timespec_add_ns(&next, dt_ns);
         clock_gettime(CLOCK_MONOTONIC, &now);
-        if (now.tv_sec > next.tv_sec || (now.tv_sec == next.tv_sec && now.tv_nsec > next.tv_nsec)) {
+        if (timespec_before(&next, &now)) {
             node->count.overruns++;
-        } else {
-            while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, NULL) == EINTR) {
-                if (stop_requested(node)) {
-                    break;
-                }
+            node->interval_flags |= SBMS_PLANT_NODE_FLAG_SKIPPED;
+            while (timespec_before(&next, &now)) {
+                timespec_add_ns(&next, dt_ns);
+                node->count.skipped_steps++;
+            }
+        }
+        while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, NULL) == EINTR) {
+            if (stop_requested(node)) {
+                break;
             }
         }
     }
@@ -538,30 +663,49 @@ sbms_plant_node_run_t sbms_plant_node_run(sbms_plant_node_t *node)
     return run_lockstep(node);
 }
 
+/* a JSON number with 17 significant digits, or null when not finite (JSON has no inf) */
+static const char *json_num(char out[32], double v)
+{
+    if (isfinite(v)) {
+        snprintf(out, 32, "%.17g", v);
+    } else {
+        snprintf(out, 32, "null");
+    }
+    return out;
+}
+
 int sbms_plant_node_summary_json(const sbms_plant_node_t *node, const char *stop_reason,
                                  char *buf, size_t len)
 {
     const sbms_plant_node_counters_t *c = &node->count;
     const double lin_scale = node->body_lin_max > 0.0 ? node->body_lin_max : 1.0;
     const double ang_scale = node->body_ang_max > 0.0 ? node->body_ang_max : 1.0;
+    char j[8][32];
     return snprintf(
         buf, len,
         "{\"mode\":\"%s\",\"stop\":\"%s\",\"integrator\":\"%s\",\"dt_s\":%.17g,\"substeps\":%d,"
         "\"n\":%d,\"steps\":%lld,\"sim_time_s\":%.17g,\"states_sent\":%lld,"
         "\"commands_received\":%lld,\"commands_applied\":%lld,\"commands_ignored\":%lld,"
-        "\"commands_rejected\":%lld,\"commands_undecodable\":%lld,\"stale_steps\":%lld,"
-        "\"overruns\":%lld,\"publish_errors\":%lld,"
-        "\"momentum_drift_linear_Ns\":%.17g,\"momentum_drift_angular_Nms\":%.17g,"
-        "\"momentum_drift_linear_rel\":%.17g,\"momentum_drift_angular_rel\":%.17g,"
-        "\"energy_J\":%.17g,\"energy0_J\":%.17g,\"work_J\":%.17g,"
-        "\"energy_balance_error_J\":%.17g,\"state_hash\":\"%016llx\"}",
+        "\"commands_rejected\":%lld,\"commands_undecodable\":%lld,"
+        "\"commands_unknown_state\":%lld,\"commands_old_state\":%lld,\"commands_saturated\":%lld,"
+        "\"torque_saturated_steps\":%lld,\"tau_applied_max_Nm\":%.17g,\"steps_undone\":%lld,"
+        "\"stale_steps\":%lld,\"overruns\":%lld,\"skipped_steps\":%lld,\"skipped_s\":%.17g,"
+        "\"drain_capped\":%lld,\"publish_errors\":%lld,"
+        "\"momentum_drift_linear_Ns\":%s,\"momentum_drift_angular_Nms\":%s,"
+        "\"momentum_drift_linear_rel\":%s,\"momentum_drift_angular_rel\":%s,"
+        "\"energy_J\":%s,\"energy0_J\":%s,\"work_J\":%s,"
+        "\"energy_balance_error_J\":%s,\"state_hash\":\"%016llx\"}",
         node->config.mode == SBMS_PLANT_NODE_REALTIME ? "realtime" : "lockstep",
         stop_reason != NULL ? stop_reason : "", sbms_plant_integrator_str(node->config.integrator),
         node->config.dt_s, node->config.substeps, node->plant.params.n, c->steps,
         sbms_plant_time_s(&node->plant), c->states_sent, c->commands_received,
         c->commands_applied, c->commands_ignored, c->commands_rejected, c->commands_undecodable,
-        c->stale_steps, c->overruns, c->publish_errors, node->drift_lin_Ns, node->drift_ang_Nms,
-        node->drift_lin_Ns / lin_scale, node->drift_ang_Nms / ang_scale, node->diag.energy_J,
-        node->diag0.energy_J, node->diag.work_J, node->energy_err_J,
+        c->commands_unknown_state, c->commands_old_state, c->commands_saturated, c->saturated_steps,
+        node->tau_applied_max_Nm, c->steps_undone, c->stale_steps, c->overruns, c->skipped_steps,
+        (double)c->skipped_steps * node->config.dt_s, c->drain_capped, c->publish_errors,
+        json_num(j[0], node->drift_lin_Ns), json_num(j[1], node->drift_ang_Nms),
+        json_num(j[2], node->drift_lin_Ns / lin_scale), json_num(j[3], node->drift_ang_Nms / ang_scale),
+        json_num(j[4], node->diag.energy_J), json_num(j[5], node->diag0.energy_J),
+        json_num(j[6], node->diag.work_J), json_num(j[7], node->energy_err_J),
         (unsigned long long)node->state_hash);
 }

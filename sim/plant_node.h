@@ -10,8 +10,22 @@
  *             k, ignoring (and counting) all others; deterministic: the same inputs give
  *             bit-identical states.
  *   realtime  steps on the wall clock (absolute deadlines on CLOCK_MONOTONIC) with the
- *             latest command held; a command older than stale_s (or none yet) gives zero
- *             torque and the stale flag.
+ *             newest command held; a command older than stale_s (or none yet) gives zero
+ *             torque and the stale flag. "Newest" is by the state a command answers
+ *             (state_seq, the plant's own sequence), then by the command's seq: a restarted
+ *             controller (seq from 0 again) is heard at once. A command answering a state
+ *             never published, or one more than stale_lag states older than the latest, is
+ *             ignored and counted (stale_lag = ceil(stale_s / state period)). A late step
+ *             does not catch up: deadlines already passed are skipped (counted, and the
+ *             simulated time does not advance over them), like the controller's loop.
+ *             At most SBMS_PLANT_NODE_DRAIN_MAX messages, and for at most dt / 4 of wall
+ *             time, are handled before each plant step.
+ *
+ * Actuators: the torque applied is the command's, saturated per joint at the plant model's
+ * limit joint_tau_max_Nm (or config.tau_max_Nm for a joint without limits); a step whose
+ * result is not finite is undone and redone with zero torque (or, if that fails too, the
+ * state is held over the step); both are flagged on the next state and counted. The work
+ * W of the energy balance is that of the torque actually applied.
  *
  * The pieces are separate functions so that a runner can drive plant and controller in
  * one process, either over an in-process LCM (memq://) with sbms_plant_node_run, or by
@@ -50,8 +64,23 @@
 enum {
     SBMS_PLANT_NODE_FLAG_STALE = 1 << 0,     /**< no fresh command: zero torque was applied (realtime) */
     SBMS_PLANT_NODE_FLAG_REJECTED = 1 << 1,  /**< the command was rejected (wrong n or non-finite tau): zero torque applied */
-    SBMS_PLANT_NODE_FLAG_FINAL = 1 << 2      /**< the last state of the run; no command is awaited */
+    SBMS_PLANT_NODE_FLAG_FINAL = 1 << 2,     /**< the last state of the run; no command is awaited */
+    SBMS_PLANT_NODE_FLAG_SATURATED = 1 << 3, /**< a commanded torque beyond its joint's limit was applied at the limit */
+    SBMS_PLANT_NODE_FLAG_STEP_UNDONE = 1 << 4, /**< a step gave a non-finite state: undone, redone with zero torque (or the state held) */
+    SBMS_PLANT_NODE_FLAG_SKIPPED = 1 << 5    /**< realtime: deadlines were missed and skipped (simulated time lags the wall clock) */
 };
+
+/** Largest number of messages the realtime loop handles before one plant step (it also
+ *  stops draining after a quarter of the step). */
+#define SBMS_PLANT_NODE_DRAIN_MAX 64
+
+/** Ranges of the configuration (sbms_plant_node_init rejects values outside them). */
+#define SBMS_PLANT_NODE_DT_MIN_S 1e-6          /**< smallest plant step (s) */
+#define SBMS_PLANT_NODE_DT_MAX_S 1.0           /**< largest plant step (s) */
+#define SBMS_PLANT_NODE_SUBSTEPS_MAX 1000000   /**< most plant steps per exchange */
+#define SBMS_PLANT_NODE_DURATION_MAX_S 1e7     /**< longest duration (s), ~116 days */
+#define SBMS_PLANT_NODE_TIMEOUT_MAX_S 3600.0   /**< longest cmd_timeout_s and stale_s (s) */
+#define SBMS_PLANT_NODE_TAU_MAX_NM 1e6         /**< largest tau_max_Nm (N m) */
 
 /** Stepping modes. */
 typedef enum {
@@ -62,7 +91,7 @@ typedef enum {
 /** What sbms_plant_node_handle_command did with a command. */
 typedef enum {
     SBMS_PLANT_NODE_CMD_APPLIED = 0,   /**< accepted; its torque is held from now on */
-    SBMS_PLANT_NODE_CMD_IGNORED = 1,   /**< not an answer to the awaited state (lockstep) or older than the held one (realtime) */
+    SBMS_PLANT_NODE_CMD_IGNORED = 1,   /**< not the awaited answer (lockstep); not newer than the held one, or answering an unpublished or too old state (realtime) */
     SBMS_PLANT_NODE_CMD_REJECTED = 2   /**< wrong n or non-finite tau: zero torque and the rejected flag */
 } sbms_plant_node_cmd_result_t;
 
@@ -83,6 +112,7 @@ typedef struct {
     double duration_s;                 /**< simulated duration (s); <= 0 runs until stopped [10] */
     double cmd_timeout_s;              /**< lockstep: wall time to wait for an answer (s) [2] */
     double stale_s;                    /**< realtime: largest command age before zero torque (s) [0.1] */
+    double tau_max_Nm;                 /**< torque limit of joints without one in the model (N m) [1000] */
     sbms_plant_integrator_t integrator;/**< [rk4] */
 } sbms_plant_node_config_t;
 
@@ -92,11 +122,18 @@ typedef struct {
     long long states_sent;             /**< states made (and published, with LCM) */
     long long commands_received;       /**< command messages handled */
     long long commands_applied;        /**< commands whose torque was used */
-    long long commands_ignored;        /**< not the awaited answer / out of order */
+    long long commands_ignored;        /**< not the awaited answer / out of order (includes the two below) */
+    long long commands_unknown_state;  /**< realtime: answering a state never published */
+    long long commands_old_state;      /**< realtime: answering a state more than stale_lag states old */
+    long long commands_saturated;      /**< commands with a torque beyond its joint's limit */
+    long long saturated_steps;         /**< plant steps run with a saturated torque */
+    long long steps_undone;            /**< steps whose result was not finite (undone) */
     long long commands_rejected;       /**< wrong n or non-finite tau */
     long long commands_undecodable;    /**< messages on the command channel that did not decode */
     long long stale_steps;             /**< realtime: plant steps run with zero torque for lack of a fresh command */
-    long long overruns;                /**< realtime: steps that started after their deadline */
+    long long overruns;                /**< realtime: steps that ended after the next deadline */
+    long long skipped_steps;           /**< realtime: deadlines skipped (not integrated) after a late step */
+    long long drain_capped;            /**< realtime: steps whose receive drain stopped at its bound (DRAIN_MAX or dt/4) */
     long long publish_errors;          /**< lcm_publish failures */
 } sbms_plant_node_counters_t;
 
@@ -115,11 +152,16 @@ typedef struct {
     long long next_seq;                         /**< seq of the next state made */
     long long awaited_seq;                      /**< lockstep: seq of the last state made, whose answer is awaited (-1: none) */
     int answered;                               /**< lockstep: the awaited answer has arrived */
-    double tau_Nm[SBMS_MAX_DOF];                /**< torque held over the next steps (N m), (n) */
+    double tau_Nm[SBMS_MAX_DOF];                /**< torque held over the next steps, saturated (N m), (n) */
+    double tau_limit_Nm[SBMS_MAX_DOF];          /**< saturation limit per joint (N m), (n) */
+    int held_saturated;                         /**< the held torque was saturated */
+    double tau_applied_max_Nm;                  /**< max |tau| applied in any step (N m) */
+    long long stale_lag;                        /**< realtime: largest state_seq lag of a usable command (states) */
     int32_t interval_flags;                     /**< flags collected over the current interval, for the next state made */
     int have_command;                           /**< realtime: a command is held */
     int held_rejected;                          /**< realtime: the held command was rejected (zero torque) */
     long long held_cmd_seq;                     /**< realtime: seq of the held command */
+    long long held_state_seq;                   /**< realtime: state_seq of the held command */
     double held_cmd_rx_s;                       /**< realtime: wall time the held command arrived (s, monotonic) */
 
     sbms_plant_diag_t diag0;                    /**< diagnostics of the initial state */
@@ -180,7 +222,10 @@ int sbms_plant_node_publish_state(sbms_plant_node_t *node, int final_state);
 
 /**
  * Takes a command: in lockstep, only the answer to the awaited state counts (others are
- * ignored); in realtime, a command newer than the held one. A command with n different
+ * ignored); in realtime, one answering a published state at most stale_lag states old and
+ * newer than the held one (greater state_seq, or the same state_seq and a greater seq).
+ * A torque beyond a joint's limit is held at the limit (counted, flag SATURATED while
+ * applied). A command with n different
  * from the plant's or a non-finite tau is rejected: zero torque, the rejected flag on the
  * next state, counted. An accepted or rejected answer completes the lockstep exchange.
  * @param rx_time_s  arrival time (s, CLOCK_MONOTONIC) for the realtime staleness check
@@ -191,16 +236,18 @@ sbms_plant_node_cmd_result_t sbms_plant_node_handle_command(sbms_plant_node_t *n
                                                             double rx_time_s);
 
 /**
- * Realtime hold rule at wall time now_s: if no command is held or it is older than
- * stale_s, the torque becomes zero and the next state carries the stale flag.
+ * Realtime hold rule at wall time now_s: if no command is held, it arrived more than
+ * stale_s ago, or it answers a state more than stale_lag states older than the latest,
+ * the torque becomes zero and the next state carries the stale flag.
  * @return 1 if the command was stale, 0 otherwise.
  */
 int sbms_plant_node_hold(sbms_plant_node_t *node, double now_s);
 
 /**
  * Advances the plant by one exchange: substeps plant steps of dt with the held torque.
- * @return 0; -1 if the plant failed (node->error says why; the state is that before the
- *         failed step).
+ * A step with a non-finite result is undone and redone with zero torque, or, if that also
+ * fails, the state is held over it (flag STEP_UNDONE, counted); time always advances.
+ * @return 0; -1 only for an argument error of the plant (node->error says why).
  */
 int sbms_plant_node_advance(sbms_plant_node_t *node);
 
@@ -216,8 +263,9 @@ sbms_plant_node_run_t sbms_plant_node_run(sbms_plant_node_t *node);
 
 /**
  * Writes the one-line JSON summary (no newline): steps, simulated time, states sent,
- * commands received / applied / ignored / rejected, stale steps, overruns, momentum and
- * energy drift, the state hash.
+ * commands received / applied / ignored (unknown / old state) / rejected / saturated,
+ * saturated and undone steps, max |tau| applied, stale steps, overruns, skipped steps and
+ * time, capped drains, momentum and energy drift, the state hash.
  * @return the length written (truncated to len - 1), as snprintf.
  */
 int sbms_plant_node_summary_json(const sbms_plant_node_t *node, const char *stop_reason,

@@ -5,8 +5,10 @@
  *   sbms-plant --model FILE [--lcm-url URL] [--prefix P] [--mode lockstep|realtime]
  *              [--dt S] [--substeps K] [--duration S] [--q0 a,b,..] [--qd0 a,b,..]
  *              [--base-twist0 vx,vy,vz,wx,wy,wz] [--cmd-timeout S] [--stale S]
- *              [--integrator rk4|semi-euler|euler]
+ *              [--tau-max NM] [--integrator rk4|semi-euler|euler]
  *
+ * Every number is range-checked before use (the ranges are in usage() and sim/README.md);
+ * a value out of range is one line on stderr naming the option and the range, status 2.
  * Without --base-twist0 the base starts with the twist of zero total momentum for q0, qd0.
  * Prints one JSON summary line on stdout at the end. Exit status: 0 at the duration or
  * after SIGINT/SIGTERM; 2 for bad arguments or a bad model; 3 if a lockstep command did
@@ -26,6 +28,9 @@
 
 static volatile sig_atomic_t g_stop = 0;
 
+/** Largest |value| of --q0 (rad), --qd0 (rad/s) and --base-twist0 (m/s, rad/s). */
+#define STATE0_MAX_ABS 1e3
+
 static void on_signal(int sig)
 {
     (void)sig;
@@ -39,14 +44,52 @@ static void usage(FILE *f)
             "                  [--mode lockstep|realtime] [--dt S] [--substeps K]\n"
             "                  [--duration S] [--q0 a,b,..] [--qd0 a,b,..]\n"
             "                  [--base-twist0 vx,vy,vz,wx,wy,wz] [--cmd-timeout S]\n"
-            "                  [--stale S] [--integrator rk4|semi-euler|euler]\n"
-            "  --dt S           plant step (s), default 1e-3\n"
-            "  --substeps K     plant steps per state/command exchange, default 1\n"
-            "  --duration S     simulated time (s), default 10; 0 runs until a signal\n"
-            "  --cmd-timeout S  lockstep: wall time to wait for a command, default 2\n"
-            "  --stale S        realtime: command age giving zero torque, default 0.1\n"
-            "  --base-twist0    base twist [v (m/s); w (rad/s)], base frame; default: the\n"
-            "                   twist of zero total momentum\n");
+            "                  [--stale S] [--tau-max NM] [--integrator rk4|semi-euler|euler]\n"
+            "  --dt S           plant step (s), default 1e-3, range [1e-6, 1]\n"
+            "  --substeps K     plant steps per state/command exchange, default 1, range [1, 1e6]\n"
+            "  --duration S     simulated time (s), default 10, range [0, 1e7]; 0 runs until a signal\n"
+            "  --cmd-timeout S  lockstep: wall time to wait for a command, default 2, range (0, 3600]\n"
+            "  --stale S        realtime: command age giving zero torque, default 0.1, range (0, 3600]\n"
+            "  --tau-max NM     torque limit (N m) of joints without one in the model, range (0, 1e6],\n"
+            "                   default 1000; every applied torque is saturated at its joint limit\n"
+            "  --q0, --qd0      joint angles (rad) / rates (rad/s), n numbers, each in [-1e3, 1e3]\n"
+            "  --base-twist0    base twist [v (m/s); w (rad/s)], base frame, each in [-1e3, 1e3];\n"
+            "                   default: the twist of zero total momentum\n");
+}
+
+/* parses a number of option a in [lo, hi] (lo excluded if lo_open); prints one line why
+   not; 0 ok, -1 bad */
+static int option_double(const char *a, const char *v, double lo, int lo_open, double hi,
+                         const char *unit, double *out)
+{
+    if (sbms_cli_parse_double(v, out) != 0) {
+        fprintf(stderr, "sbms-plant: %s: '%s' is not a finite number\n", a, v);
+        return -1;
+    }
+    if ((lo_open ? !(*out > lo) : !(*out >= lo)) || !(*out <= hi)) {
+        fprintf(stderr, "sbms-plant: %s: %s is out of range %s%g, %g] %s\n", a, v, lo_open ? "(" : "[",
+                lo, hi, unit);
+        return -1;
+    }
+    return 0;
+}
+
+/* parses a list of option a with each |value| <= max_abs; 0 ok, -1 bad (one line said) */
+static int option_list(const char *a, const char *v, double *out, int max, double max_abs, int *count)
+{
+    int k;
+    if (sbms_cli_parse_list(v, out, max, count) != 0) {
+        fprintf(stderr, "sbms-plant: %s: '%s' is not a list of 1..%d finite numbers\n", a, v, max);
+        return -1;
+    }
+    for (k = 0; k < *count; ++k) {
+        if (!(fabs(out[k]) <= max_abs)) {
+            fprintf(stderr, "sbms-plant: %s: element %d (%g) is out of range [-%g, %g]\n", a, k, out[k],
+                    max_abs, max_abs);
+            return -1;
+        }
+    }
+    return 0;
 }
 
 int main(int argc, char **argv)
@@ -109,26 +152,48 @@ int main(int argc, char **argv)
                 bad = 1;
             }
         } else if (strcmp(a, "--dt") == 0) {
-            bad = sbms_cli_parse_double(v, &cfg.dt_s) != 0 || !(cfg.dt_s > 0.0);
+            if (option_double(a, v, SBMS_PLANT_NODE_DT_MIN_S, 0, SBMS_PLANT_NODE_DT_MAX_S, "s", &cfg.dt_s) != 0) {
+                return 2;
+            }
         } else if (strcmp(a, "--substeps") == 0) {
             double k;
-            bad = sbms_cli_parse_double(v, &k) != 0 || k < 1.0 || k > 1e6 || k != floor(k);
+            if (option_double(a, v, 1.0, 0, (double)SBMS_PLANT_NODE_SUBSTEPS_MAX, "steps", &k) != 0) {
+                return 2;
+            }
+            bad = k != floor(k);
             cfg.substeps = bad ? 1 : (int)k;
         } else if (strcmp(a, "--duration") == 0) {
-            bad = sbms_cli_parse_double(v, &cfg.duration_s) != 0 || cfg.duration_s < 0.0;
+            if (option_double(a, v, 0.0, 0, SBMS_PLANT_NODE_DURATION_MAX_S, "s", &cfg.duration_s) != 0) {
+                return 2;
+            }
         } else if (strcmp(a, "--cmd-timeout") == 0) {
-            bad = sbms_cli_parse_double(v, &cfg.cmd_timeout_s) != 0 || !(cfg.cmd_timeout_s > 0.0);
+            if (option_double(a, v, 0.0, 1, SBMS_PLANT_NODE_TIMEOUT_MAX_S, "s", &cfg.cmd_timeout_s) != 0) {
+                return 2;
+            }
         } else if (strcmp(a, "--stale") == 0) {
-            bad = sbms_cli_parse_double(v, &cfg.stale_s) != 0 || !(cfg.stale_s > 0.0);
+            if (option_double(a, v, 0.0, 1, SBMS_PLANT_NODE_TIMEOUT_MAX_S, "s", &cfg.stale_s) != 0) {
+                return 2;
+            }
+        } else if (strcmp(a, "--tau-max") == 0) {
+            if (option_double(a, v, 0.0, 1, SBMS_PLANT_NODE_TAU_MAX_NM, "N m", &cfg.tau_max_Nm) != 0) {
+                return 2;
+            }
         } else if (strcmp(a, "--q0") == 0) {
             q0_s = v;
-            bad = sbms_cli_parse_list(v, q0, SBMS_MAX_DOF, &nq0) != 0;
+            if (option_list(a, v, q0, SBMS_MAX_DOF, STATE0_MAX_ABS, &nq0) != 0) {
+                return 2;
+            }
         } else if (strcmp(a, "--qd0") == 0) {
             qd0_s = v;
-            bad = sbms_cli_parse_list(v, qd0, SBMS_MAX_DOF, &nqd0) != 0;
+            if (option_list(a, v, qd0, SBMS_MAX_DOF, STATE0_MAX_ABS, &nqd0) != 0) {
+                return 2;
+            }
         } else if (strcmp(a, "--base-twist0") == 0) {
             tw0_s = v;
-            bad = sbms_cli_parse_list(v, tw0, 6, &ntw0) != 0 || ntw0 != 6;
+            if (option_list(a, v, tw0, 6, STATE0_MAX_ABS, &ntw0) != 0) {
+                return 2;
+            }
+            bad = ntw0 != 6;
         } else {
             fprintf(stderr, "sbms-plant: unknown option %s\n", a);
             usage(stderr);

@@ -43,3 +43,9 @@ TEST_LDLIBS_test_plant := $(LCM_LIBS)
 
 ALL_TARGETS += $(SIM_LIB) $(SBMS_PLANT)
 ALL_OBJS    += $(SIM_LIB_OBJS) $(TEST_SIM_LIB_OBJS) $(SIM_PROG_SRCS:%.c=$(OBJ)/%.o)
+
+# tests/test_plant_node_*.c: the node's off-nominal cases, each its own program
+PLANT_NODE_TESTS := $(patsubst tests/%.c,%,$(wildcard tests/test_plant_node_*.c))
+$(PLANT_NODE_TESTS:%=$(TOBJ)/tests/%.o): HOST_CFLAGS += -Isim -I$(LCM_C_DIR)
+$(PLANT_NODE_TESTS:%=$(TOBJ)/tests/%.o): $(LCM_C_HDRS)
+$(foreach t,$(PLANT_NODE_TESTS),$(eval TEST_EXTRA_$(t) := $$(TEST_SIM_LIB) $$(LCM_LIB))$(eval TEST_LDLIBS_$(t) := $$(LCM_LIBS)))
