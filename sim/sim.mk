@@ -49,3 +49,5 @@ PLANT_NODE_TESTS := $(patsubst tests/%.c,%,$(wildcard tests/test_plant_node_*.c)
 $(PLANT_NODE_TESTS:%=$(TOBJ)/tests/%.o): HOST_CFLAGS += -Isim -I$(LCM_C_DIR)
 $(PLANT_NODE_TESTS:%=$(TOBJ)/tests/%.o): $(LCM_C_HDRS)
 $(foreach t,$(PLANT_NODE_TESTS),$(eval TEST_EXTRA_$(t) := $$(TEST_SIM_LIB) $$(LCM_LIB))$(eval TEST_LDLIBS_$(t) := $$(LCM_LIBS)))
+# the flood test publishes from a second thread
+TEST_LDLIBS_test_plant_node_flood += -pthread

@@ -47,7 +47,7 @@ def test_paused_realtime_plant_skips_missed_steps():
     res = rig.run_case(__file__, "case_pause")
     summary = res["processes"]["plant"]["summary"]
     print({k: res[k] for k in ("burst_10ms", "last_before", "first_after")},
-          {k: summary[k] for k in ("skipped_s", "skipped_steps", "overruns", "steps")})
+          {k: summary.get(k) for k in ("skipped_s", "skipped_steps", "overruns", "steps")})
     assert res["burst_10ms"] <= 15, f"{res['burst_10ms']} states within 10 ms after the resume"
     # the simulated time does not jump: seq and utime go on by one state period
     last, first = res["last_before"], res["first_after"]
