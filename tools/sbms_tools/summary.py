@@ -47,7 +47,7 @@ FAULT_NAMES = {
 }
 """The SBMS_FAULT_* bits of firmware/include/sbms/ctrl.h."""
 
-PLANT_FLAG_NAMES = {1: "STALE", 2: "REJECTED", 4: "FINAL"}
+PLANT_FLAG_NAMES = {1: "STALE", 2: "REJECTED", 4: "FINAL", 8: "SATURATED", 16: "STEP_UNDONE", 32: "SKIPPED"}
 """The bits of state_t.flags (sim/plant_node.h)."""
 
 

@@ -52,6 +52,8 @@ def test_paused_realtime_plant_skips_missed_steps():
     # the simulated time does not jump: seq and utime go on by one state period
     last, first = res["last_before"], res["first_after"]
     assert first[1] - last[1] <= 3 and first[2] - last[2] <= 3000, (last, first)
-    assert 0.4 <= summary["skipped_s"] <= 0.7, summary
-    assert summary["skipped_steps"] >= 400, summary
+    # the pause, plus whatever a loaded host made late besides (0.51 s alone, 0.92 s seen
+    # in the full suite on a busy machine)
+    assert 0.45 <= summary["skipped_s"] <= 2.0, summary
+    assert summary["skipped_steps"] == round(summary["skipped_s"] / 1e-3), summary
     assert summary["stop"] == "duration"
