@@ -565,6 +565,12 @@ static void timespec_add_ns(struct timespec *t, long long ns)
     t->tv_nsec = (long)(total % 1000000000LL);
 }
 
+/* a CLOCK_MONOTONIC time in ns (uptime: far below 2^63 ns, ~292 years) */
+static long long timespec_ns(const struct timespec *t)
+{
+    return (long long)t->tv_sec * 1000000000LL + (long long)t->tv_nsec;
+}
+
 /* 1 if a is earlier than b */
 static int timespec_before(const struct timespec *a, const struct timespec *b)
 {
@@ -634,12 +640,14 @@ static sbms_plant_node_run_t run_realtime(sbms_plant_node_t *node)
         timespec_add_ns(&next, dt_ns);
         clock_gettime(CLOCK_MONOTONIC, &now);
         if (timespec_before(&next, &now)) {
+            /* whole deadlines passed up to now, then the first one after it (monotonic
+               times in ns are far below 2^63, so the difference cannot overflow) */
+            const long long late_ns = timespec_ns(&now) - timespec_ns(&next);
+            const long long missed = late_ns / dt_ns + 1;
             node->count.overruns++;
+            node->count.skipped_steps += missed;
             node->interval_flags |= SBMS_PLANT_NODE_FLAG_SKIPPED;
-            while (timespec_before(&next, &now)) {
-                timespec_add_ns(&next, dt_ns);
-                node->count.skipped_steps++;
-            }
+            timespec_add_ns(&next, missed * dt_ns);
         }
         while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, NULL) == EINTR) {
             if (stop_requested(node)) {

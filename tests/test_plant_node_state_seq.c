@@ -101,6 +101,19 @@ static void test_plant_node_realtime_ignores_answers_to_unpublished_or_old_state
     assert_int_equal(sbms_plant_node_handle_command(&node, &c, 1.0), SBMS_PLANT_NODE_CMD_APPLIED);
     assert_int_equal(sbms_plant_node_hold(&node, 1.0), 0);
     assert_true(node.tau_Nm[0] == 5.0);
+
+    /* the held answer to state 200 goes stale once the latest state is 101 states past it,
+       even if no wall time passed (a held plant clock; the receive age alone is 0 here) */
+    for (k = 0; k < 100; ++k) {
+        assert_int_equal(sbms_plant_node_advance(&node), 0);
+        assert_int_equal(sbms_plant_node_make_state(&node, 0, &s), 0);
+        assert_int_equal(sbms_plant_node_hold(&node, 1.0), 0);
+    }
+    assert_int_equal(s.seq, 300);
+    assert_int_equal(sbms_plant_node_advance(&node), 0);
+    assert_int_equal(sbms_plant_node_make_state(&node, 0, &s), 0);
+    assert_int_equal(sbms_plant_node_hold(&node, 1.0), 1);
+    assert_true(node.tau_Nm[0] == 0.0);
 }
 
 int main(void)
