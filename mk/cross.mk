@@ -51,7 +51,7 @@ AARCH64_TESTS := $(filter $(TESTS),test_la test_model test_kin test_dyn test_jac
                                    $(if $(wildcard firmware/app/controller_io.c),test_controller_alloc))
 # the controller node and the in-process runner, when firmware/app has them
 AARCH64_APPS  := $(if $(wildcard firmware/app/controller_node.c),sbms-controller) \
-                 $(if $(wildcard firmware/app/sil_inproc.c),sbms-sil)
+                 $(if $(wildcard sim/sil_inproc.c),sbms-sil)
 
 # the end-to-end run: the paper's goal on table1, 3 s at 1 kHz, both nodes on memq://;
 # the same run on the host gives the hashes to compare with

@@ -11,6 +11,8 @@
 #                   worst-case stack of every public sbms_* function within PROOF_STACK_BOUND
 #   proof-cppcheck  cppcheck clean on firmware/src, double and float
 #   proof-sanitize  the core's CMocka programs are built with ASan and UBSan, UB fatal
+#   proof-layout    firmware/ holds flight code only: nothing under it includes sim/ or a
+#                   host test harness (tests/proofs/check_layout.py)
 #
 # Also here (end of file): the float build of the core and tests/test_float.c, which
 # mk/tests.mk runs with the other CMocka programs.
@@ -70,9 +72,12 @@ PROOF_ALL_OBJS := $(foreach c,$(PROOF_COMPILERS),$(foreach p,$(PROOF_PRECISIONS)
 # the core's own CMocka programs (not the app's or the plant's)
 PROOF_SAN_TESTS := $(filter $(addprefix $(TST)/,test_la test_model test_kin test_dyn test_jac test_manip test_float),$(TEST_BINS))
 
-.PHONY: proofs proof-strict proof-heap proof-stack proof-cppcheck proof-sanitize
+.PHONY: proofs proof-strict proof-heap proof-stack proof-cppcheck proof-sanitize proof-layout
 
-proofs: proof-strict proof-heap proof-stack proof-cppcheck proof-sanitize
+proofs: proof-strict proof-heap proof-stack proof-cppcheck proof-sanitize proof-layout
+
+proof-layout: tests/proofs/check_layout.py
+	$(Q)$(PYTHON3) tests/proofs/check_layout.py
 	@echo 'proofs: all passed (strict C99 gcc+clang double+float, no heap, no VLA/recursion, stack bound, cppcheck, sanitizers)'
 
 # compiling every object is the proof

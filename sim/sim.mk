@@ -3,16 +3,23 @@
 #   $(SIM_LIB)      libsbms_sim.a: the plant (spatial.c, plant.c) and the node pieces
 #                   (plant_node.c, which needs $(LCM_LIB) $(LCM_LIBS) when linked)
 #   $(SBMS_PLANT)   bin/sbms-plant, the plant node (plant_node_main.c)
+#   $(SBMS_SIL), $(SBMS_PINGPONG)  host test harnesses built by sim/harness.mk (after the
+#                   controller's fragment, whose library they link): bin/sbms-sil (plant
+#                   and controller in one process, sil_inproc.c) and bin/sbms-lcm-pingpong
+#                   (bare LCM round trips, lcm_pingpong.c)
 #   tests/test_plant.c links the sanitized $(TEST_SIM_LIB); it finds models/ from the
 #   repository root (or $SBMS_MODELS_DIR).
 #
 # Needs lcm_types/lcm.mk (LCM_C_DIR, LCM_C_HDRS, LCM_LIB) included before it.
 
-SIM_PROG_SRCS := sim/plant_node_main.c
+SIM_HARNESS_SRCS := sim/sil_inproc.c sim/lcm_pingpong.c
+SIM_PROG_SRCS := sim/plant_node_main.c $(SIM_HARNESS_SRCS)
 SIM_LIB_SRCS  := $(filter-out $(SIM_PROG_SRCS),$(sort $(wildcard sim/*.c)))
 SIM_LIB_OBJS  := $(SIM_LIB_SRCS:%.c=$(OBJ)/%.o)
 SIM_LIB       := $(LIB)/libsbms_sim.a
 SBMS_PLANT    := $(BIN)/sbms-plant
+SBMS_SIL      := $(BIN)/sbms-sil
+SBMS_PINGPONG := $(BIN)/sbms-lcm-pingpong
 
 TEST_SIM_LIB_OBJS := $(SIM_LIB_SRCS:%.c=$(TOBJ)/%.o)
 TEST_SIM_LIB      := $(TLIB)/libsbms_sim.a

@@ -1,10 +1,9 @@
-# firmware/app/app.mk: the controller (library part and LCM node), the in-process SIL
-# runner, the LCM ping-pong benchmark, their tests, and `make sil`.
+# firmware/app/app.mk: the controller (library part and LCM node), the logger, their
+# tests, and `make sil`. The host test harnesses (sbms-sil, sbms-lcm-pingpong) live in
+# sim/ (sim/harness.mk): nothing here includes sim/.
 #
 #   $(APP_LIB)          libsbms_app.a: controller.c and sil_lcm.c (no main)
 #   $(SBMS_CONTROLLER)  bin/sbms-controller   the controller node (controller_node.c)
-#   $(SBMS_SIL)         bin/sbms-sil          plant + controller in one process (sil_inproc.c)
-#   $(SBMS_PINGPONG)    bin/sbms-lcm-pingpong bare LCM round trips of the SIL message sizes
 #   $(SBMS_LCM_LOG)     bin/sbms-lcm-log      an lcm-logger that does not drop at lockstep rates
 #
 #   make sil [SIL_NAME=..] [SIL_MODE=lockstep|realtime|inproc] [SIL_DURATION=12]
@@ -15,8 +14,7 @@
 #
 # Needs lcm_types/lcm.mk and sim/sim.mk included before it.
 
-APP_PROG_SRCS := firmware/app/controller_node.c firmware/app/sil_inproc.c \
-                 firmware/app/lcm_pingpong.c firmware/app/lcm_log.c
+APP_PROG_SRCS := firmware/app/controller_node.c firmware/app/lcm_log.c
 APP_LIB_SRCS  := $(filter-out $(APP_PROG_SRCS),$(sort $(wildcard firmware/app/*.c)))
 APP_LIB_OBJS  := $(APP_LIB_SRCS:%.c=$(OBJ)/%.o)
 APP_LIB       := $(LIB)/libsbms_app.a
@@ -25,14 +23,12 @@ TEST_APP_LIB_OBJS := $(APP_LIB_SRCS:%.c=$(TOBJ)/%.o)
 TEST_APP_LIB      := $(TLIB)/libsbms_app.a
 
 SBMS_CONTROLLER := $(BIN)/sbms-controller
-SBMS_SIL        := $(BIN)/sbms-sil
-SBMS_PINGPONG   := $(BIN)/sbms-lcm-pingpong
 SBMS_LCM_LOG    := $(BIN)/sbms-lcm-log
 
 # host C with the core's warning list (no -Wconversion: LCM's int/double fields), POSIX
 # for the clocks, and the generated LCM headers
 APP_CFLAGS := $(HOST_CFLAGS) -pedantic -Wshadow -Wvla -Wcast-qual -Wstrict-prototypes \
-              -Wmissing-prototypes -Wdouble-promotion -Ifirmware/app -Isim -I$(LCM_C_DIR)
+              -Wmissing-prototypes -Wdouble-promotion -Ifirmware/app -I$(LCM_C_DIR)
 APP_LDLIBS := $(LCM_LIBS) $(HOST_LDLIBS)
 
 $(eval $(call compile-rules,firmware/app,APP_CFLAGS))
@@ -48,12 +44,6 @@ $(TEST_APP_LIB): $(TEST_APP_LIB_OBJS)
 
 $(SBMS_CONTROLLER): $(OBJ)/firmware/app/controller_node.o $(APP_LIB) $(LCM_LIB) $(HOST_LIB) $(CORE_LIB)
 	$(call link,,$(APP_LDLIBS))
-
-$(SBMS_SIL): $(OBJ)/firmware/app/sil_inproc.o $(APP_LIB) $(SIM_LIB) $(LCM_LIB) $(HOST_LIB) $(CORE_LIB)
-	$(call link,,$(APP_LDLIBS))
-
-$(SBMS_PINGPONG): $(OBJ)/firmware/app/lcm_pingpong.o $(APP_LIB) $(LCM_LIB) $(CORE_LIB)
-	$(call link,,$(LCM_LIBS) $(CORE_LDLIBS))
 
 # unit tests of this area: the supervisor links the controller; the law's test uses the
 # plant's independent dynamics as a reference

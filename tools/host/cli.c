@@ -153,7 +153,7 @@ void sbms_cli_usage(FILE *f, const char *prog, const char *synopsis, const sbms_
         snprintf(head, sizeof head, "--%s%s", o->name, arg);
         fprintf(f, "  %-22s %s", head, o->help != NULL ? o->help : "");
         if (o->kind == SBMS_OPT_NUMBER || o->kind == SBMS_OPT_LIST) {
-            fprintf(f, " (%s%s%s", range_str(o, range, sizeof range), o->unit != NULL && o->unit[0] ? " " : "",
+            fprintf(f, " (range %s%s%s", range_str(o, range, sizeof range), o->unit != NULL && o->unit[0] ? " " : "",
                     o->unit != NULL ? o->unit : "");
             fprintf(f, "%s)", o->integer ? ", whole" : "");
         } else if (o->kind == SBMS_OPT_CHOICE) {

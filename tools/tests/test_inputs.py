@@ -202,10 +202,10 @@ def test_sil_bad_option_is_one_line_exit_2_before_anything_runs(args, words, tmp
 
 
 @pytest.mark.parametrize("args, words", [
-    (["--kp", "-1"], ["--kp: -1 outside the range [0, 1e+08] 1/s^2"]),
-    (["--kv", "1e300", "--kp", "1"], ["--kv: 1e+300 outside the range [0, 20000] 1/s"]),
-    (["--wn", "1e200"], ["--wn: 1e+200 outside the range (0, 10000] rad/s"]),
-    (["--duration", "1e300"], ["--duration: 1e+300 outside the range (0, 1e+06] s"]),
+    (["--kp", "-1"], ["--kp: '-1': value 1 outside the range [0, 1e+08] 1/s^2"]),
+    (["--kv", "1e300", "--kp", "1"], ["--kv: '1e300': value 1 outside the range [0, 20000] 1/s"]),
+    (["--wn", "1e200"], ["--wn: '1e200' outside the range (0, 10000] rad/s"]),
+    (["--duration", "1e300"], ["--duration: '1e300' outside the range (0, 1e+06] s"]),
 ])
 def test_sbms_sil_gain_out_of_range_names_option_and_range(args, words):
     r = subprocess.run([BIN / "sbms-sil", "--model", TABLE1, *args], capture_output=True, text=True, timeout=30)

@@ -45,29 +45,7 @@
 #include "controller_io.h"
 #include "plant_node.h"
 
-static void usage(FILE *f)
-{
-    fprintf(f,
-            "usage: sbms-sil --model FILE [--plant-model FILE] [--duration S] [--rate HZ]\n"
-            "         [--substeps K] [--wn W | --kp A[,..] [--kv B[,..]]] [--tau-default NM]\n"
-            "         [--goal a,b,.. [--traj-duration S]] [--q0 a,b,..] [--zero-momentum]\n"
-            "         [--integrator rk4|semi-euler|euler] [--transport direct|memq]\n"
-            "         [--log FILE.lcmlog] [--prefix P]\n"
-            "  --duration S       simulated time (s), default 12\n"
-            "  --rate HZ          control rate (Hz), default 1000\n"
-            "  --substeps K       plant steps per control period, default 1\n"
-            "  --traj-duration S  motion time of the goal (s), default 10\n"
-            "  --wn W             gains Kp = W^2, Kv = 2 W; W in (0, 1e4] rad/s, default 20\n"
-            "  --kp A[,..]        Kp per joint (one value: all), each in [0, 1e8] 1/s^2\n"
-            "  --kv B[,..]        Kv per joint, each in [0, 2e4] 1/s (default 2 sqrt(Kp))\n"
-            "  --tau-default NM   torque bound of joints without a limit, (0, 1e9] N m\n"
-            "  --log FILE         every message into an LCM event log; every write, the final\n"
-            "                     flush, fsync and close are checked: a failure is said on\n"
-            "                     stderr and the exit status is 1 (\"log_complete\": false)\n"
-            "ranges: --duration (0, 1e6] s, --rate [1, 1e6] Hz, --substeps 1..10000,\n"
-            "  --traj-duration (0, 1e6] s. A value outside its range is rejected (exit 2)\n"
-            "  with one line naming the option, the value and the range.\n");
-}
+#define SYNOPSIS "--model FILE [options]"
 
 /* Option value ranges (the usage text states them). Kp = wn^2 <= 1e8 and the products
  * Kp e, Kv ed of the law stay far inside double and float. */
@@ -76,22 +54,6 @@ static void usage(FILE *f)
 #define KV_MAX_1_S 2e4
 #define TAU_DEFAULT_MAX_NM 1e9
 #define DURATION_MAX_S 1e6
-
-/* 0 if every one of the n values is in [lo, hi] (lo_open: (lo, hi]), else -1 with one line
- * on stderr naming the option, the value and the range. */
-static int check_range(const char *opt, const double *x, int n, double lo, int lo_open, double hi,
-                       const char *unit)
-{
-    int k;
-    for (k = 0; k < n; ++k) {
-        if (!(lo_open ? x[k] > lo : x[k] >= lo) || !(x[k] <= hi)) {
-            fprintf(stderr, "sbms-sil: %s: %g outside the range %s%g, %g] %s\n", opt, x[k],
-                    lo_open ? "(" : "[", lo, hi, unit);
-            return -1;
-        }
-    }
-    return 0;
-}
 
 static double wall_s(void)
 {
@@ -238,108 +200,44 @@ int main(int argc, char **argv)
     sil_log_t lg;
     char err[256], extra[256];
     const char *model_path = NULL, *plant_path = NULL, *log_path = NULL, *prefix = "";
-    const char *transport = "direct";
+    const char *transport = "direct", *integrator_s = "rk4";
     double duration = 12.0, rate_hz = 1000.0, substeps = 1.0, wn = 20.0, tau_default = 100.0;
     double traj_duration = 10.0, kp[SBMS_MAX_DOF], kv[SBMS_MAX_DOF], goal_q[SBMS_MAX_DOF];
     double q0[SBMS_MAX_DOF], t0, t1, c0, c1, sim_s;
-    int nkp = 0, nkv = 0, ngoal = 0, nq0 = 0, zero_momentum = 0, i, j, status = 0;
+    int nkp = 0, nkv = 0, ngoal = 0, nq0 = 0, zero_momentum = 0, j, status = 0;
     sbms_plant_integrator_t integrator = SBMS_PLANT_RK4;
     lcm_t *lcm = NULL;
 
-    for (i = 1; i < argc; ++i) {
-        const char *a = argv[i];
-        const char *v = (i + 1 < argc) ? argv[i + 1] : NULL;
-        int bad = 0;
-        if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
-            usage(stdout);
-            return 0;
+    {
+        const sbms_opt_t opts[] = {
+            {"model", SBMS_OPT_STRING, &model_path, 0, 0, 0, 0, 0, NULL, NULL, NULL, NULL, "the controller's model file (JSON); required"},
+            {"plant-model", SBMS_OPT_STRING, &plant_path, 0, 0, 0, 0, 0, NULL, NULL, NULL, "--model", "the plant's model file"},
+            {"duration", SBMS_OPT_NUMBER, &duration, 0.0, DURATION_MAX_S, 1, 0, 0, NULL, NULL, "s", "12", "simulated time"},
+            {"rate", SBMS_OPT_NUMBER, &rate_hz, 1.0, 1e6, 0, 0, 0, NULL, NULL, "Hz", "1000", "control rate"},
+            {"substeps", SBMS_OPT_NUMBER, &substeps, 1.0, 1e4, 0, 1, 0, NULL, NULL, "steps", "1", "plant steps per control period"},
+            {"wn", SBMS_OPT_NUMBER, &wn, 0.0, WN_MAX_RAD_S, 1, 0, 0, NULL, NULL, "rad/s", "20", "critically damped gains Kp = wn^2, Kv = 2 wn"},
+            {"kp", SBMS_OPT_LIST, kp, 0.0, KP_MAX_1_S2, 0, 0, SBMS_MAX_DOF, &nkp, NULL, "1/s^2", "from --wn", "Kp, one value or n"},
+            {"kv", SBMS_OPT_LIST, kv, 0.0, KV_MAX_1_S, 0, 0, SBMS_MAX_DOF, &nkv, NULL, "1/s", "2 sqrt(Kp)", "Kv, one value or n (needs --kp)"},
+            {"tau-default", SBMS_OPT_NUMBER, &tau_default, 0.0, TAU_DEFAULT_MAX_NM, 1, 0, 0, NULL, NULL, "N m", "100", "torque bound of joints without a limit"},
+            {"goal", SBMS_OPT_LIST, goal_q, -1e3, 1e3, 0, 0, SBMS_MAX_DOF, &ngoal, NULL, "rad", "none", "goal joint angles, n values"},
+            {"traj-duration", SBMS_OPT_NUMBER, &traj_duration, 0.0, DURATION_MAX_S, 1, 0, 0, NULL, NULL, "s", "10", "motion time of the goal"},
+            {"q0", SBMS_OPT_LIST, q0, -1e3, 1e3, 0, 0, SBMS_MAX_DOF, &nq0, NULL, "rad", "0", "initial joint angles, n values"},
+            {"zero-momentum", SBMS_OPT_FLAG, &zero_momentum, 0, 0, 0, 0, 0, NULL, NULL, NULL, NULL, "c* with the zero-momentum twist (the paper)"},
+            {"integrator", SBMS_OPT_CHOICE, &integrator_s, 0, 0, 0, 0, 0, NULL, "rk4|semi-euler|euler", NULL, "rk4", "the plant's integration scheme"},
+            {"transport", SBMS_OPT_CHOICE, &transport, 0, 0, 0, 0, 0, NULL, "direct|memq", NULL, "direct", "direct calls, or both nodes on an in-process LCM"},
+            {"log", SBMS_OPT_STRING, &log_path, 0, 0, 0, 0, 0, NULL, NULL, NULL, "none", "every message into an LCM event log; every write, the final flush, fsync and close are checked (exit 1 and \"log_complete\": false on a failure)"},
+            {"prefix", SBMS_OPT_STRING, &prefix, 0, 0, 0, 0, 0, NULL, NULL, NULL, "none", "channel prefix of the log"},
+        };
+        const int r = sbms_cli_parse("sbms-sil", SYNOPSIS, opts, (int)(sizeof opts / sizeof opts[0]), argc, argv);
+        if (r != 0) {
+            return r == 1 ? 0 : 2;
         }
-        if (strcmp(a, "--zero-momentum") == 0) {
-            zero_momentum = 1;
-            continue;
-        }
-        if (v == NULL) {
-            fprintf(stderr, "sbms-sil: %s needs a value (or is unknown)\n", a);
-            usage(stderr);
-            return 2;
-        }
-        if (strcmp(a, "--model") == 0) {
-            model_path = v;
-        } else if (strcmp(a, "--plant-model") == 0) {
-            plant_path = v;
-        } else if (strcmp(a, "--log") == 0) {
-            log_path = v;
-        } else if (strcmp(a, "--prefix") == 0) {
-            prefix = v;
-        } else if (strcmp(a, "--transport") == 0) {
-            transport = v;
-            bad = strcmp(v, "direct") != 0 && strcmp(v, "memq") != 0;
-        } else if (strcmp(a, "--integrator") == 0) {
-            if (strcmp(v, "rk4") == 0) {
-                integrator = SBMS_PLANT_RK4;
-            } else if (strcmp(v, "semi-euler") == 0) {
-                integrator = SBMS_PLANT_SEMI_EULER;
-            } else if (strcmp(v, "euler") == 0) {
-                integrator = SBMS_PLANT_EULER;
-            } else {
-                bad = 1;
-            }
-        } else if (strcmp(a, "--duration") == 0) {
-            bad = sbms_cli_parse_double(v, &duration) != 0;
-            if (!bad && check_range(a, &duration, 1, 0.0, 1, DURATION_MAX_S, "s") != 0) {
-                return 2;
-            }
-        } else if (strcmp(a, "--rate") == 0) {
-            bad = sbms_cli_parse_double(v, &rate_hz) != 0;
-            if (!bad && check_range(a, &rate_hz, 1, 1.0, 0, 1e6, "Hz") != 0) {
-                return 2;
-            }
-        } else if (strcmp(a, "--substeps") == 0) {
-            bad = sbms_cli_parse_double(v, &substeps) != 0 || substeps < 1.0 || substeps > 1e4
-                  || substeps != floor(substeps);
-        } else if (strcmp(a, "--wn") == 0) {
-            bad = sbms_cli_parse_double(v, &wn) != 0;
-            if (!bad && check_range(a, &wn, 1, 0.0, 1, WN_MAX_RAD_S, "rad/s") != 0) {
-                return 2;
-            }
-        } else if (strcmp(a, "--kp") == 0) {
-            bad = sbms_cli_parse_list(v, kp, SBMS_MAX_DOF, &nkp) != 0;
-            if (!bad && check_range(a, kp, nkp, 0.0, 0, KP_MAX_1_S2, "1/s^2") != 0) {
-                return 2;
-            }
-        } else if (strcmp(a, "--kv") == 0) {
-            bad = sbms_cli_parse_list(v, kv, SBMS_MAX_DOF, &nkv) != 0;
-            if (!bad && check_range(a, kv, nkv, 0.0, 0, KV_MAX_1_S, "1/s") != 0) {
-                return 2;
-            }
-        } else if (strcmp(a, "--tau-default") == 0) {
-            bad = sbms_cli_parse_double(v, &tau_default) != 0;
-            if (!bad && check_range(a, &tau_default, 1, 0.0, 1, TAU_DEFAULT_MAX_NM, "N m") != 0) {
-                return 2;
-            }
-        } else if (strcmp(a, "--goal") == 0) {
-            bad = sbms_cli_parse_list(v, goal_q, SBMS_MAX_DOF, &ngoal) != 0;
-        } else if (strcmp(a, "--traj-duration") == 0) {
-            bad = sbms_cli_parse_double(v, &traj_duration) != 0;
-            if (!bad && check_range(a, &traj_duration, 1, 0.0, 1, DURATION_MAX_S, "s") != 0) {
-                return 2;
-            }
-        } else if (strcmp(a, "--q0") == 0) {
-            bad = sbms_cli_parse_list(v, q0, SBMS_MAX_DOF, &nq0) != 0;
-        } else {
-            fprintf(stderr, "sbms-sil: unknown option %s\n", a);
-            usage(stderr);
-            return 2;
-        }
-        if (bad) {
-            fprintf(stderr, "sbms-sil: bad value for %s: '%s'\n", a, v);
-            return 2;
-        }
-        ++i;
     }
+    integrator = strcmp(integrator_s, "euler") == 0        ? SBMS_PLANT_EULER
+                 : strcmp(integrator_s, "semi-euler") == 0 ? SBMS_PLANT_SEMI_EULER
+                                                           : SBMS_PLANT_RK4;
     if (model_path == NULL) {
-        fprintf(stderr, "sbms-sil: --model FILE is required\n");
-        usage(stderr);
+        fprintf(stderr, "sbms-sil: --model FILE is required (see --help)\n");
         return 2;
     }
     if (plant_path == NULL) {
