@@ -33,20 +33,8 @@
 static double summary_number(const sbms_plant_node_t *node, const char *key)
 {
     static char buf[4096];
-    cJSON *root, *item;
-    double v;
     (void)sbms_plant_node_summary_json(node, "test", buf, sizeof buf);
-    root = cJSON_Parse(buf);
-    assert_non_null(root);
-    item = cJSON_GetObjectItemCaseSensitive(root, key);
-    if (!cJSON_IsNumber(item)) {
-        print_error("summary has no number '%s': %s\n", key, buf);
-        cJSON_Delete(root);
-        fail();
-    }
-    v = item->valuedouble;
-    cJSON_Delete(root);
-    return v;
+    return fx_json_number(buf, key);
 }
 
 /* one lockstep exchange by direct calls with tau_j = sign_j * magnitude */

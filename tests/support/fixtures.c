@@ -11,6 +11,8 @@
 #include <stdio.h>
 #include <string.h>
 
+#include <cjson/cJSON.h>
+
 #include "fixtures.h"
 #include "sbms_model_json.h"
 
@@ -74,4 +76,20 @@ double fx_max_abs(const double *x, int n)
         }
     }
     return m;
+}
+
+double fx_json_number(const char *json, const char *key)
+{
+    cJSON *root = cJSON_Parse(json), *item;
+    double v;
+    assert_non_null(root);
+    item = cJSON_GetObjectItemCaseSensitive(root, key);
+    if (!cJSON_IsNumber(item)) {
+        print_error("no number '%s' in: %s\n", key, json);
+        cJSON_Delete(root);
+        fail();
+    }
+    v = item->valuedouble;
+    cJSON_Delete(root);
+    return v;
 }

@@ -37,6 +37,10 @@ void fx_junk(void *p, size_t size);
 /** Fails the test unless |a - b| <= atol + rtol |b|, printing what, a, b. */
 void fx_assert_close(double a, double b, double rtol, double atol, const char *what, int index);
 
+/** The number under key in a JSON object text (a node's summary line); fails the test if
+ * the text does not parse or has no number there. */
+double fx_json_number(const char *json, const char *key);
+
 /** Largest |x_i| of n values. */
 double fx_max_abs(const double *x, int n);
 
