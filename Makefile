@@ -34,6 +34,7 @@ include mk/deps.mk
 include mk/install.mk
 include mk/report.mk
 include mk/bench.mk
+include mk/fresh.mk
 # platform and proof targets (make proofs, cross, test-cross, mcu)
 include mk/proofs.mk
 include mk/cross.mk
