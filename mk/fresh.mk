@@ -6,7 +6,7 @@
 #
 #   make test-fresh [FRESH_MAKEFLAGS=-j2] [FRESH_KEEP=1] [FRESH_MAX_AGE_DAYS=7]
 #
-# The base root is cached in $${XDG_CACHE_HOME:-$$HOME/.cache}/sbms/ (FRESH_CACHE).
+# The base root is cached in ${XDG_CACHE_HOME:-$HOME/.cache}/sbms/ (FRESH_CACHE).
 
 FRESH_DEB_PACKAGES := mmdebstrap mount util-linux git
 FRESH_MAKEFLAGS    ?=
