@@ -29,6 +29,7 @@ include mk/host.mk
 include $(wildcard lcm_types/lcm.mk sim/sim.mk firmware/app/app.mk)
 # the controller node in single precision (bin/sbms-controller-float)
 include mk/float_app.mk
+include mk/model_c.mk
 include mk/tests.mk
 include mk/deps.mk
 include mk/install.mk

@@ -50,11 +50,11 @@ MCU_MODEL_C   := $(BUILD_DIR)/gen/mcu_model.c
 MCU_LINK_OBJS := $(OBJ)/mcu/mcu_main.o $(OBJ)/mcu/mcu_model.o
 MCU_ELF       := $(BIN)/mcu-link.elf
 
-# the compiled-in model, generated from models/table1.json
-$(MCU_MODEL_C): models/table1.json tests/proofs/model_to_c.py
+# the compiled-in model, generated from models/table1.json by the model tool
+$(MCU_MODEL_C): models/table1.json $(MODEL_C_TOOL)
 	$(call msg,GEN,$@)
 	@mkdir -p $(@D)
-	$(Q)$(PYTHON3) tests/proofs/model_to_c.py $< sbms_mcu_model > $@
+	$(Q)$(MODEL_C) $< -o $@ --name sbms_mcu_model
 
 # the link test is compiled like the core (strict flags)
 $(OBJ)/mcu/mcu_main.o: tests/proofs/mcu_main.c
