@@ -26,9 +26,11 @@ ifeq ($(origin CXX),default)
 CXX := $(CROSS_COMPILE)g++
 endif
 
-# what `make bench` needs beyond the build (valgrind also provides <valgrind/callgrind.h>)
-BENCH_DEB_PACKAGES := gcc make libcjson-dev python3 valgrind
-PIN_DEB_PACKAGES   := g++ libeigen3-dev python3-venv
+# what `make bench` needs, installed by bench-deps (not by `make deps`: valgrind and the
+# Pinocchio reference are for the bench only); valgrind also provides <valgrind/callgrind.h>,
+# libc6-dev is only a Recommends of gcc, ca-certificates lets pip fetch pin over HTTPS
+BENCH_DEB_PACKAGES := gcc libc6-dev make libcjson-dev python3 valgrind
+PIN_DEB_PACKAGES   := g++ libeigen3-dev python3-venv ca-certificates
 
 # --- sbms-bench -------------------------------------------------------------------------
 BENCH_CORE_OBJS := $(CORE_SRCS:%.c=$(OBJ)/bench/%.o)

@@ -6,9 +6,17 @@
 # PyPI supplies only what tools/requirements.txt pins. A stamp file makes a second run a
 # no-op; editing the requirements (or this file) makes it run again.
 
-DEB_PACKAGES := gcc make pkg-config libcmocka-dev libcjson-dev liblcm-dev liblcm-bin \
-                python3-numpy python3-matplotlib python3-pytest python3-venv python3-pip \
-                clang cppcheck iproute2 gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user \
+# Every package a target of `make test` (build, CMocka, pytest, proofs, test-cross, mcu,
+# test-install) or `make sil` / `make report` uses directly is named here: apt installs
+# with --no-install-recommends, so nothing may come in only as a Recommends (libc6-dev is
+# one of gcc's, libc6-dev-arm64-cross one of the cross gcc's). Named although something
+# else pulls them in today: util-linux (unshare: every SIL run), binutils (nm: the proofs),
+# python3 (/usr/bin/python3: proofs, the model generator), ca-certificates (pip over HTTPS).
+# `make bench` has its own list (mk/bench.mk), `make test-fresh` too (mk/fresh.mk).
+DEB_PACKAGES := gcc libc6-dev binutils make pkg-config cmake libcmocka-dev libcjson-dev \
+                liblcm-dev liblcm-bin python3 python3-numpy python3-matplotlib python3-pytest \
+                python3-venv python3-pip ca-certificates clang cppcheck util-linux iproute2 \
+                gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user \
                 gcc-arm-none-eabi libnewlib-arm-none-eabi
 
 VENV          := .venv
