@@ -5,6 +5,7 @@ Modules:
   reference  the independent reference model that follows the seed paper's eqs. (1)-(7)
   refeval    the reference as a line-oriented command with the sbms-eval protocol
   compare    the C core (sbms-eval) against the reference on random samples
+  model_c    a model file as a compiled-in C model for a flight build
 """
 
 from pathlib import Path
