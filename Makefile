@@ -4,7 +4,9 @@
 #   make           libsbms and the host programs, in build/host/
 #   make test      deps + build + every test (CMocka programs, then pytest in tools/)
 #   make check     build + every test, without the deps step (make tests: build only)
-#   make install   library, headers and sbms-eval into $(DESTDIR)$(PREFIX)
+#   make install   core libraries (double, float), headers, .pc files, CMake package, sbms-eval
+#                  into $(DESTDIR)$(PREFIX)
+#   make test-fresh  make test and make sil in a pristine Debian 12 root (root, mmdebstrap)
 #   make clean     remove build/
 #   make V=1       show the full commands (make help: this list)
 #
@@ -50,7 +52,7 @@ clean:
 	$(Q)rm -rf build
 
 help:
-	@sed -n '3,9s/^#   //p' Makefile
+	@sed -n '3,11s/^#   //p' Makefile
 
 # compiler-generated header dependencies of every object built above
 -include $(ALL_OBJS:.o=.d)
