@@ -36,11 +36,11 @@ cache=${FRESH_CACHE:-${XDG_CACHE_HOME:-$HOME/.cache}/sbms}
 max_age_days=${FRESH_MAX_AGE_DAYS:-7}
 keep=${FRESH_KEEP:-0}
 fresh_makeflags=${FRESH_MAKEFLAGS:-}
-repo=$(git -C "$(dirname "${BASH_SOURCE[0]}")/.." rev-parse --show-toplevel) \
-    || die "not inside a git checkout"
 
 # --- preconditions: every one fails loudly, none is skipped --------------------------------
 [ "$(id -u)" -eq 0 ] || die "needs root (mmdebstrap, chroot and mounts); run it as root"
+repo=$(git -C "$(dirname "${BASH_SOURCE[0]}")/.." rev-parse --show-toplevel) \
+    || die "not inside a git checkout"
 for tool in mmdebstrap unshare mount chroot tar git sha256sum; do
     command -v "$tool" >/dev/null || die "\`$tool\` not found (make test-fresh installs mmdebstrap and mount first)"
 done
