@@ -37,12 +37,10 @@
 #include <errno.h>
 #include <math.h>
 #include <poll.h>
-#include <sched.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/mman.h>
 #include <time.h>
 #ifdef __linux__
 #include <sys/prctl.h>
@@ -50,6 +48,7 @@
 
 #include "sbms_cli.h"
 #include "sbms_model_json.h"
+#include "sbms_rt.h"
 
 #include "controller.h"
 #include "controller_io.h"
@@ -81,23 +80,6 @@ static double mono_us(void)
     struct timespec t;
     clock_gettime(CLOCK_MONOTONIC, &t);
     return timespec_us(&t);
-}
-
-/* SCHED_FIFO and locked memory if permitted; the result as a word for the summary */
-static const char *try_sched_fifo(int prio)
-{
-    struct sched_param sp;
-    memset(&sp, 0, sizeof sp);
-    sp.sched_priority = prio;
-    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
-        fprintf(stderr, "sbms-controller: SCHED_FIFO not permitted (%s); running with SCHED_OTHER\n",
-                strerror(errno));
-        return "other";
-    }
-    if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
-        fprintf(stderr, "sbms-controller: mlockall failed (%s); memory not locked\n", strerror(errno));
-    }
-    return "fifo";
 }
 
 /* handles every message already waiting (at most max), without blocking */
@@ -250,7 +232,7 @@ int main(int argc, char **argv)
     /* the scheduling policy first: threads inherit it, and LCM starts its receive thread
      * when it subscribes, so it runs at the loop's priority too */
     if (want_fifo) {
-        sched = try_sched_fifo((int)fifo_prio);
+        sched = sbms_rt_sched_fifo("sbms-controller", (int)fifo_prio);
     }
 
     /* transport */

@@ -3,7 +3,8 @@ separate processes over LCM inside a private network namespace, then summary and
 
     python -m sbms_tools.sil --name paper [--mode lockstep|realtime|inproc] [--duration 12]
         [--traj-duration 10] [--rate 1000] [--wn 20 | --gains KP,KV] [--model M]
-        [--plant-model M] [--goal a,b,..] [--substeps 1] [--sched-fifo] [--zero-momentum]
+        [--plant-model M] [--goal a,b,..] [--substeps 1] [--sched-fifo | --sched-other]
+        [--stale-cycles K] [--zero-momentum]
         [--logger sbms-lcm-log|lcm-logger] [--telemetry-port separate|shared] [--no-pingpong]
         [--no-plots] [--runs-dir runs]
         [--bin-dir build/host/bin] [--gen-py build/host/gen/py] [--controller-bin PATH]
@@ -189,12 +190,17 @@ def controller_argv(a, bindir, url, prefix):
     argv = [a.controller_bin, "--model", a.model, "--lcm-url", url, "--prefix", prefix,
             "--mode", a.mode, "--rate", a.rate, "--goal", a.goal, "--duration", a.traj_duration,
             "--exit-on-plant-done", "--exit-after", float(a.duration) * 20 + 60]
+    if a.stale_cycles is not None:
+        argv += ["--stale-cycles", a.stale_cycles]
     if a.gains:
         kp, kv = a.gains.split(",")[:2] if "," in a.gains else (a.gains, None)
         argv += ["--kp", kp] + (["--kv", kv] if kv else [])
     else:
         argv += ["--wn", a.wn]
-    if a.sched_fifo:
+    # a real-time run asks for SCHED_FIFO unless told not to (the node falls back, with a
+    # message, where it is not permitted): with the watchdog at 3 periods, the scheduling
+    # jitter of a shared machine under SCHED_OTHER (spikes of 4-6 ms) faults the motion
+    if a.sched_fifo or (a.mode == "realtime" and not a.sched_other):
         argv += ["--sched-fifo"]
     if a.zero_momentum:
         argv += ["--zero-momentum"]
@@ -207,6 +213,8 @@ def plant_argv(a, bindir, url, prefix):
     dt = 1.0 / (float(a.rate) * int(a.substeps))
     argv = [bindir / "sbms-plant", "--model", a.plant_model, "--lcm-url", url, "--prefix", prefix,
             "--mode", a.mode, "--dt", repr(dt), "--substeps", a.substeps, "--duration", a.duration]
+    if a.sched_fifo or (a.mode == "realtime" and not a.sched_other):
+        argv += ["--sched-fifo"]
     return argv
 
 
@@ -523,7 +531,13 @@ def parse_args(argv):
     ap.add_argument("--plant-model", default=None, help="default: --model")
     ap.add_argument("--goal", default=PAPER_GOAL, type=_goal, help="q_goal (rad), n values")
     ap.add_argument("--zero-momentum", action="store_true", help="controller assumes zero momentum")
-    ap.add_argument("--sched-fifo", action="store_true", help="controller tries SCHED_FIFO")
+    ap.add_argument("--sched-fifo", action="store_true",
+                    help="controller tries SCHED_FIFO (the default in realtime mode)")
+    ap.add_argument("--sched-other", action="store_true",
+                    help="realtime mode: the controller stays SCHED_OTHER")
+    ap.add_argument("--stale-cycles", type=int, default=None, choices=range(1, 1001), metavar="K",
+                    help="the controller's stale-state limit in periods (its default: 3); a shared "
+                         "machine's scheduling jitter can exceed 3 ms in real time")
     ap.add_argument("--logger", choices=("sbms-lcm-log", "lcm-logger"), default="sbms-lcm-log",
                     help="the logger process (lcm-logger drops messages at lockstep rates)")
     ap.add_argument("--telemetry-port", choices=("shared", "separate"), default="shared",
