@@ -28,7 +28,7 @@ include mk/core.mk
 include mk/host.mk
 # fragments kept beside the code they build, in dependency order (LCM types first);
 # one that is not there yet is skipped
-include $(wildcard lcm_types/lcm.mk sim/sim.mk firmware/app/app.mk sim/harness.mk)
+include $(wildcard lcm_types/lcm.mk sim/sim.mk firmware/app/app.mk sim/harness.mk tools/ground/ground.mk)
 # the controller node in single precision (bin/sbms-controller-float)
 include mk/float_app.mk
 include mk/model_c.mk

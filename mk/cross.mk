@@ -39,7 +39,7 @@ AARCH64_RUN   := $(QEMU_AARCH64) -L $(AARCH64_SYSROOT)
 # included) plus the -dev packages for headers and the unversioned .so links
 AARCH64_PKGS := libc6 libgcc-s1 libcmocka0 libcmocka-dev libcjson1 libcjson-dev \
                 liblcm1 liblcm-dev libglib2.0-0 libpcre2-8-0 libffi8 libmount1 libblkid1 \
-                libselinux1 zlib1g
+                libselinux1 zlib1g libsodium23 libsodium-dev
 AARCH64_APT   = apt-get -q -o APT::Architectures::=$(shell dpkg --print-architecture 2>/dev/null || echo amd64) \
                 -o APT::Architectures::=arm64
 

@@ -16,7 +16,7 @@
 DEB_PACKAGES := gcc libc6-dev binutils make pkg-config cmake libcmocka-dev libcjson-dev \
                 liblcm-dev liblcm-bin python3 python3-numpy python3-matplotlib python3-pytest \
                 python3-venv python3-pip ca-certificates clang cppcheck util-linux iproute2 \
-                gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user \
+                libsodium-dev gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user \
                 gcc-arm-none-eabi libnewlib-arm-none-eabi
 
 VENV          := .venv

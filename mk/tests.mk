@@ -12,7 +12,7 @@ TEST_BINS := $(TESTS:%=$(TST)/%)
 
 TEST_SUPPORT_SRCS := $(sort $(wildcard tests/support/*.c))
 TEST_SUPPORT_OBJS := $(TEST_SUPPORT_SRCS:%.c=$(TOBJ)/%.o)
-TEST_LDLIBS       := $(CMOCKA_LIBS) $(CJSON_LIBS) $(CORE_LDLIBS)
+TEST_LDLIBS       := $(CMOCKA_LIBS) $(CJSON_LIBS) $(SODIUM_LIBS) $(CORE_LDLIBS)
 
 # sbms-eval built with the sanitizers, driven by tests/test_sbms_eval.c
 TEST_SBMS_EVAL := $(TST)/sbms-eval

@@ -15,4 +15,4 @@ $(SBMS_SIL): $(OBJ)/sim/sil_inproc.o $(APP_LIB) $(SIM_LIB) $(LCM_LIB) $(HOST_LIB
 	$(call link,,$(APP_LDLIBS))
 
 $(SBMS_PINGPONG): $(OBJ)/sim/lcm_pingpong.o $(APP_LIB) $(LCM_LIB) $(CORE_LIB)
-	$(call link,,$(LCM_LIBS) $(CORE_LDLIBS))
+	$(call link,,$(LCM_LIBS) $(SODIUM_LIBS) $(CORE_LDLIBS))

@@ -29,7 +29,9 @@ SBMS_LCM_LOG    := $(BIN)/sbms-lcm-log
 # for the clocks, and the generated LCM headers
 APP_CFLAGS := $(HOST_CFLAGS) -pedantic -Wshadow -Wvla -Wcast-qual -Wstrict-prototypes \
               -Wmissing-prototypes -Wdouble-promotion -Ifirmware/app -I$(LCM_C_DIR)
-APP_LDLIBS := $(LCM_LIBS) $(HOST_LDLIBS)
+# libsodium: the HMAC of authenticated goals (goal_auth.c)
+SODIUM_LIBS ?= -lsodium
+APP_LDLIBS := $(LCM_LIBS) $(SODIUM_LIBS) $(HOST_LDLIBS)
 
 $(eval $(call compile-rules,firmware/app,APP_CFLAGS))
 
@@ -56,6 +58,11 @@ $(TOBJ)/tests/test_controller_alloc.o: HOST_CFLAGS += -Ifirmware/app -Isim -I$(L
 $(TOBJ)/tests/test_controller_alloc.o: $(LCM_C_HDRS)
 TEST_EXTRA_test_controller_alloc  := $(TEST_APP_LIB) $(TEST_SIM_LIB) $(LCM_LIB)
 TEST_LDLIBS_test_controller_alloc := $(LCM_LIBS)
+# authenticated goals (goal_auth.c, libsodium)
+$(TOBJ)/tests/test_goal_auth.o: HOST_CFLAGS += -Ifirmware/app -I$(LCM_C_DIR)
+$(TOBJ)/tests/test_goal_auth.o: $(LCM_C_HDRS)
+TEST_EXTRA_test_goal_auth  := $(TEST_APP_LIB) $(LCM_LIB)
+TEST_LDLIBS_test_goal_auth := $(LCM_LIBS)
 # the controller's node layer (controller_io) over LCM memq://: stream, clocks, goals
 $(TOBJ)/tests/test_controller_node.o: HOST_CFLAGS += -Ifirmware/app -Isim -I$(LCM_C_DIR)
 $(TOBJ)/tests/test_controller_node.o: $(LCM_C_HDRS)

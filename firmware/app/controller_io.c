@@ -179,6 +179,8 @@ static void telemetry_from_output(const sbms_ctlio_t *io, unsigned extra_faults,
     msg->states_stale = io->ctl->counters.states_stale;
     msg->mode = (int8_t)out->mode;
     msg->faults = (int32_t)(out->faults | extra_faults);
+    msg->goals_authenticated = io->auth != NULL ? 1 : 0;
+    msg->goals_auth_rejected = io->goals_auth_rejected;
 }
 
 /* ---- one controller over LCM -------------------------------------------------------- */
@@ -374,6 +376,10 @@ static void on_goal(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
         return;
     }
     io->goals_received++;
+    if (io->auth != NULL && sbms_goal_auth_check(io->auth, &io->goal_msg) != SBMS_GOAL_AUTH_OK) {
+        io->goals_auth_rejected++;               /* never reaches the controller */
+        return;
+    }
     sbms_ctlio_goal_from_msg(&io->goal_msg, sbms_ctlio_wall_us(), &goal);
     (void)sbms_controller_set_goal(io->ctl, &goal);   /* a rejection is latched as BAD_GOAL */
 }
@@ -466,7 +472,9 @@ int sbms_ctlio_summary_json(const sbms_ctlio_t *io, const char *extra, char *buf
         "\"goals_infeasible\":%lld,\"aborts\":%lld,\"fault_entries\":%lld,\"recoveries\":%lld,"
         "\"saturated_cycles\":%lld,\"law_failures\":%lld,\"guard_trips\":%lld},"
         "\"goal\":{\"seq\":%lld,\"status\":\"%s\",\"joint\":%d,\"tau_needed_Nm\":%.6g,"
-        "\"tau_allowed_Nm\":%.6g,\"min_duration_s\":%.6g}}",
+        "\"tau_allowed_Nm\":%.6g,\"min_duration_s\":%.6g},"
+        "\"goal_auth\":{\"enabled\":%s,\"accepted\":%lld,\"unsigned\":%lld,\"bad_tag\":%lld,"
+        "\"replayed\":%lld,\"too_many_senders\":%lld,\"rejected\":%lld}}",
         extra != NULL ? extra : "", (extra != NULL && extra[0] != '\0') ? "," : "",
         (long long)c->cycles, compute, late, queue, (long long)io->overruns,
         (long long)io->cycles_skipped, (long long)io->states_received,
@@ -484,5 +492,8 @@ int sbms_ctlio_summary_json(const sbms_ctlio_t *io, const char *extra, char *buf
         (long long)c->guard_trips, (long long)io->ctl->verdict.seq,
         sbms_controller_goal_status_str(io->ctl->verdict.status), io->ctl->verdict.joint,
         (double)io->ctl->verdict.tau_needed_Nm, (double)io->ctl->verdict.tau_allowed_Nm,
-        (double)io->ctl->verdict.min_duration_s);
+        (double)io->ctl->verdict.min_duration_s, io->auth != NULL ? "true" : "false",
+        (long long)(io->auth != NULL ? io->auth->accepted : 0), (long long)(io->auth != NULL ? io->auth->unsigned_goals : 0),
+        (long long)(io->auth != NULL ? io->auth->bad_tag : 0), (long long)(io->auth != NULL ? io->auth->replayed : 0),
+        (long long)(io->auth != NULL ? io->auth->too_many_senders : 0), (long long)io->goals_auth_rejected);
 }

@@ -22,6 +22,7 @@
 #include "sbms_telemetry_t.h"
 
 #include "controller.h"
+#include "goal_auth.h"
 
 /* ---- timing statistics -------------------------------------------------------------- */
 
@@ -81,6 +82,7 @@ typedef struct {
     char ch_telemetry[96];               /**< <prefix>SBMS_TELEMETRY */
     lcm_subscription_t *sub_state;       /**< state subscription (NULL if not subscribed) */
     lcm_subscription_t *sub_goal;        /**< goal subscription */
+    sbms_goal_auth_t *auth;              /**< goal authentication (not owned); NULL: goals are not authenticated */
 
     /* latest inputs */
     sbms_state_t state_rx;               /**< decode buffer of the state handler */
@@ -108,6 +110,7 @@ typedef struct {
     int64_t states_lost;                 /**< gaps in the received state seq (lost in transport; jumps above 1000 are not counted as loss) */
     int64_t goals_received;              /**< goal messages decoded */
     int64_t goals_undecodable;           /**< goal messages that failed to decode */
+    int64_t goals_auth_rejected;         /**< goals refused by authentication (unsigned, bad tag, replayed, ...) */
     int64_t commands_sent;               /**< commands published (or encoded, without LCM) */
     int64_t telemetry_sent;              /**< telemetry published */
     int64_t publish_errors;              /**< lcm_publish or encode failures */

@@ -114,7 +114,8 @@ int main(int argc, char **argv)
     struct sigaction sa;
     char err[256], extra[512];
     const char *model_path = NULL, *url = NULL, *tel_url = NULL, *prefix = "", *mode = "lockstep";
-    const char *sched = "other", *reason = "signal";
+    const char *sched = "other", *reason = "signal", *key_path = NULL;
+    static sbms_goal_auth_t auth;
     double rate_hz = 1000.0, wn = 20.0, tau_default = 100.0, duration = 10.0, exit_after = 0.0;
     double kp[SBMS_MAX_DOF], kv[SBMS_MAX_DOF], goal_q[SBMS_MAX_DOF];
     double stale_cycles = 3.0, no_state_ms = 50.0, recover = 10.0, fifo_prio = 80.0;
@@ -149,6 +150,7 @@ int main(int argc, char **argv)
             {"recover", SBMS_OPT_NUMBER, &recover, 1.0, 1e6, 0, 1, 0, NULL, NULL, "states", "10", "fresh valid states to leave FAULT (and to adopt a new stream)"},
             {"max-seq-gap", SBMS_OPT_NUMBER, &max_seq_gap, 1.0, 1e6, 0, 1, 0, NULL, NULL, NULL, "1000", "largest seq step of a plausible next state"},
             {"goal-margin", SBMS_OPT_NUMBER, &goal_margin, 0.0, 1.0, 1, 0, 0, NULL, NULL, NULL, "0.8", "a goal may need at most this fraction of tau_max"},
+            {"key", SBMS_OPT_STRING, &key_path, 0, 0, 0, 0, 0, NULL, NULL, NULL, "none: goals are not authenticated", "take only goals signed with this 32-byte key (a file of mode 0600; goal_auth.h)"},
             {"goal-max-age", SBMS_OPT_NUMBER, &goal_max_age, 0.0, 1e6, 0, 0, 0, NULL, NULL, "s", "10", "a goal whose utime is further than this from the wall clock is stale (0: no check)"},
         };
         const int r = sbms_cli_parse("sbms-controller", SYNOPSIS, opts, (int)(sizeof opts / sizeof opts[0]), argc, argv);
@@ -235,14 +237,36 @@ int main(int argc, char **argv)
         sched = sbms_rt_sched_fifo("sbms-controller", (int)fifo_prio);
     }
 
+    /* goal authentication: a key, or a clear word that there is none */
+    if (key_path != NULL) {
+        uint8_t key[SBMS_GOAL_AUTH_KEY_BYTES];
+        if (sbms_goal_auth_load_key(key_path, key, err, (int)sizeof err) != 0) {
+            fprintf(stderr, "sbms-controller: --key: %s\n", err);
+            return 2;
+        }
+        if (sbms_goal_auth_init(&auth, key) != 0) {
+            fprintf(stderr, "sbms-controller: libsodium cannot start\n");
+            return 1;
+        }
+        memset(key, 0, sizeof key);
+    } else {
+        fprintf(stderr, "sbms-controller: goals are NOT authenticated (no --key): any process on the bus"
+                        " can command motion\n");
+    }
+
     /* transport */
     lcm = lcm_create(url);
     if (lcm == NULL) {
         fprintf(stderr, "sbms-controller: cannot create LCM for '%s'\n", url != NULL ? url : "(default)");
         return 1;
     }
-    if (sbms_ctlio_init(&io, &ctl, lcm, prefix) != 0
-        || sbms_ctlio_subscribe(&io, realtime ? SBMS_CTLIO_STORE : SBMS_CTLIO_ANSWER) != 0) {
+    if (sbms_ctlio_init(&io, &ctl, lcm, prefix) != 0) {
+        fprintf(stderr, "sbms-controller: the channel prefix is too long\n");
+        lcm_destroy(lcm);
+        return 2;
+    }
+    io.auth = key_path != NULL ? &auth : NULL;
+    if (sbms_ctlio_subscribe(&io, realtime ? SBMS_CTLIO_STORE : SBMS_CTLIO_ANSWER) != 0) {
         fprintf(stderr, "sbms-controller: cannot subscribe (prefix too long?)\n");
         lcm_destroy(lcm);
         return 1;

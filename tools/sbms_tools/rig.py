@@ -60,6 +60,17 @@ def run_case(path, func, timeout_s=120.0, **kwargs):
     return json.loads(lines[-1])
 
 
+def goal_tag(key, goal):
+    """HMAC-SHA-256(key, "sbms-goal-v1" || encode(goal with tag = 0)) (goal_auth.h)."""
+    import hashlib
+    import hmac
+    saved = goal.tag
+    goal.tag = bytes(32)
+    data = goal.encode()
+    goal.tag = saved
+    return hmac.new(bytes(key), b"sbms-goal-v1" + data, hashlib.sha256).digest()
+
+
 def mono_s():
     """CLOCK_MONOTONIC in seconds (the nodes' clock)."""
     return time.clock_gettime(time.CLOCK_MONOTONIC)
@@ -159,15 +170,25 @@ class Rig:
     def publish_state(self, seq, utime, q, qd=None, **kw):
         self.lc.publish(self.prefix + "SBMS_STATE", self.make_state(seq, utime, q, qd, **kw).encode())
 
-    def publish_goal(self, q_goal, duration_s, seq=1, utime=None):
-        """A goal stamped with the wall clock (LCM's utime convention) unless utime is given."""
+    def make_goal(self, q_goal, duration_s, seq=1, utime=None, key=None, sender=1, counter=None):
+        """A goal stamped with the wall clock (LCM's utime convention) unless utime is given;
+        signed with key (32 bytes) as firmware/app/goal_auth.h specifies, computed here
+        independently with the standard library's HMAC-SHA-256."""
         m = self.goal_t()
         if utime is None:
             utime = int(time.time() * 1e6)
         m.utime, m.seq, m.n = int(utime), int(seq), len(q_goal)
         m.q_goal = _pad(q_goal)
         m.duration_s = float(duration_s)
-        self.lc.publish(self.prefix + "SBMS_GOAL", m.encode())
+        m.sender_id, m.counter, m.tag = 0, 0, bytes(32)
+        if key is not None:
+            m.sender_id = int(sender)
+            m.counter = int(counter if counter is not None else seq)
+            m.tag = goal_tag(key, m)
+        return m
+
+    def publish_goal(self, q_goal, duration_s, seq=1, utime=None, **sign):
+        self.lc.publish(self.prefix + "SBMS_GOAL", self.make_goal(q_goal, duration_s, seq, utime, **sign).encode())
 
     def publish_command(self, tau, seq, state_seq, utime=0, mode=1):
         m = self.command_t()

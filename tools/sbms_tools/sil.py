@@ -24,7 +24,9 @@ What it does (lockstep and realtime):
      listens; on a 2-vCPU VM that made lockstep exchanges slower, not faster (0.53-0.62 of
      the ping-pong against 0.63-0.77 shared), so telemetry shares the port by default;
   2. starts the logger (only this run's channels) and waits until it is ready, starts
-     sbms-controller and waits for its "ready" line, then starts sbms-plant. The logger is
+     sbms-controller with a random key made for this run (--key, mode 0600, removed after)
+     and waits for its "ready" line, sends the goal signed with that key (sbms-goal), then
+     starts sbms-plant. The logger is
      sbms-lcm-log by default: the stock lcm-logger (LCM 1.3, --logger lcm-logger) keeps
      LCM's default 30-message subscription queue and drops messages from the log whenever
      it falls a few milliseconds behind a lockstep run; both write the same event-log format;
@@ -50,6 +52,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -186,10 +189,16 @@ def telemetry_url(a, url):
     return f"{head}:{int(port) + 1}?{query}"
 
 
-def controller_argv(a, bindir, url, prefix):
+def controller_argv(a, bindir, url, prefix, key_path=None):
+    """The controller's command line; with key_path it takes only signed goals and the goal
+    comes over the bus (sbms-goal), else it is given with --goal."""
     argv = [a.controller_bin, "--model", a.model, "--lcm-url", url, "--prefix", prefix,
-            "--mode", a.mode, "--rate", a.rate, "--goal", a.goal, "--duration", a.traj_duration,
+            "--mode", a.mode, "--rate", a.rate,
             "--exit-on-plant-done", "--exit-after", float(a.duration) * 20 + 60]
+    if key_path is not None:
+        argv += ["--key", key_path]
+    else:
+        argv += ["--goal", a.goal, "--duration", a.traj_duration]
     if a.stale_cycles is not None:
         argv += ["--stale-cycles", a.stale_cycles]
     if a.gains:
@@ -268,10 +277,24 @@ def run_inside(a):
                 raise RuntimeError("lcm-logger did not start writing")
         elif not logger.ready.wait(10.0):
             raise RuntimeError("sbms-lcm-log did not report ready: " + " | ".join(logger.stderr[-3:]))
-        ctl = Proc("controller", controller_argv(a, bindir, url, prefix))
+        # a random key per run: the goal is signed and sent over the bus, as an operator would
+        key_dir = tempfile.mkdtemp(prefix="sbms-key-")
+        key_path = os.path.join(key_dir, "goal.key")
+        fd = os.open(key_path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        os.write(fd, os.urandom(32))
+        os.close(fd)
+        ctl = Proc("controller", controller_argv(a, bindir, url, prefix, key_path))
         started.append(ctl)
         if not ctl.ready.wait(10.0):
             raise RuntimeError("sbms-controller did not report ready: " + " | ".join(ctl.stderr[-3:]))
+        goal = subprocess.run([str(bindir / "sbms-goal"), "--goal", a.goal, "--duration", str(a.traj_duration),
+                               "--key", key_path, "--state", os.path.join(key_dir, "counter"),
+                               "--lcm-url", url, "--prefix", prefix], capture_output=True, text=True, timeout=10)
+        shutil.rmtree(key_dir, ignore_errors=True)
+        procs["goal"] = {"argv": goal.args, "exit_code": goal.returncode, "stdout": goal.stdout.strip(),
+                         "stderr": goal.stderr.strip()}
+        if goal.returncode != 0:
+            raise RuntimeError("sbms-goal failed: " + goal.stderr.strip())
         t0 = time.monotonic()
         plant = Proc("plant", plant_argv(a, bindir, url, prefix))
         started.append(plant)

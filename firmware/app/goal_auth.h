@@ -1,0 +1,72 @@
+/**
+ * @file goal_auth.h
+ * @brief Authenticated goals: HMAC-SHA-256 (libsodium) over the encoded goal, a sender id
+ *        and a per-sender counter that must increase (the scheme of MAVLink 2 signing,
+ *        with a counter instead of its timestamp).
+ *
+ * LCM has no authentication: any process that can reach the bus can publish a goal. With
+ * a key, the controller node takes only goals whose tag verifies under the shared 32-byte
+ * key and whose counter is above the last one accepted from that sender; it rejects, and
+ * counts by reason, unsigned, forged or tampered (bad tag), and replayed or reordered-old
+ * (counter not above the last) goals. The tag covers every field of the message (the tag
+ * itself set to zeros while computing it), so no field can be changed without the key.
+ * The counter is checked only after the tag verifies: a forged message cannot move it.
+ *
+ *   tag = HMAC-SHA-256(key, "sbms-goal-v1" || encode(goal with tag = 0))
+ *
+ * Host code of the node (libsodium, file I/O for the key); no allocation after init.
+ * States (plant -> controller) stay unsigned inside the vehicle: see docs/design-notes.md.
+ */
+#ifndef SBMS_APP_GOAL_AUTH_H
+#define SBMS_APP_GOAL_AUTH_H
+
+#include <stdint.h>
+
+#include "sbms_goal_t.h"
+
+#define SBMS_GOAL_AUTH_KEY_BYTES 32
+#define SBMS_GOAL_AUTH_TAG_BYTES 32
+/** Senders remembered at most (their last counter each). */
+#define SBMS_GOAL_AUTH_SENDERS_MAX 16
+
+/** What the check said of a goal. */
+typedef enum {
+    SBMS_GOAL_AUTH_OK = 0,            /**< valid tag, fresh counter: take it */
+    SBMS_GOAL_AUTH_UNSIGNED = 1,      /**< the tag is all zeros */
+    SBMS_GOAL_AUTH_BAD_TAG = 2,       /**< forged or tampered */
+    SBMS_GOAL_AUTH_REPLAYED = 3,      /**< counter not above the sender's last accepted one */
+    SBMS_GOAL_AUTH_TOO_MANY_SENDERS = 4, /**< a new sender while the table is full */
+    SBMS_GOAL_AUTH_ERROR = 5          /**< could not encode the message (cannot happen with the generated type) */
+} sbms_goal_auth_result_t;
+
+/** The verifier: key, last counter per sender, rejection counters. */
+typedef struct {
+    uint8_t key[SBMS_GOAL_AUTH_KEY_BYTES];
+    int nsenders;
+    int64_t sender_id[SBMS_GOAL_AUTH_SENDERS_MAX];
+    int64_t last_counter[SBMS_GOAL_AUTH_SENDERS_MAX];
+    int64_t accepted, unsigned_goals, bad_tag, replayed, too_many_senders;
+} sbms_goal_auth_t;
+
+/**
+ * Reads a key file: a regular file of exactly 32 bytes, readable by its owner only (no
+ * permission bits for group or others: mode 0600 or 0400).
+ * @return 0; -1 with err set ("key FILE: mode 0644, must be 0600", "must be exactly 32
+ *         bytes", the system's reason, ...).
+ */
+int sbms_goal_auth_load_key(const char *path, uint8_t key[SBMS_GOAL_AUTH_KEY_BYTES], char *err, int errlen);
+
+/** Initializes libsodium (once per process) and the verifier with a key. @return 0; -1 if libsodium cannot start. */
+int sbms_goal_auth_init(sbms_goal_auth_t *auth, const uint8_t key[SBMS_GOAL_AUTH_KEY_BYTES]);
+
+/** Checks a decoded goal; on OK remembers its counter. Counts every outcome. Cost: one HMAC over ~170 bytes. */
+sbms_goal_auth_result_t sbms_goal_auth_check(sbms_goal_auth_t *auth, const sbms_goal_t *msg);
+
+/** Signs a goal in place: sets sender_id and counter, then the tag. @return 0; -1 on failure. */
+int sbms_goal_auth_sign(const uint8_t key[SBMS_GOAL_AUTH_KEY_BYTES], int64_t sender_id, int64_t counter,
+                        sbms_goal_t *msg);
+
+/** A static name of a result ("ok", "unsigned", "bad-tag", "replayed", ...). */
+const char *sbms_goal_auth_str(sbms_goal_auth_result_t r);
+
+#endif /* SBMS_APP_GOAL_AUTH_H */

@@ -1,0 +1,183 @@
+/*
+ * test_goal_auth.c - authenticated goals (firmware/app/goal_auth.h): 10^5 forged,
+ * bit-flipped, replayed and reordered-old goals are all rejected and counted by reason;
+ * valid goals from several senders are accepted; key files must be 32 bytes of mode 0600.
+ * The expected tag of one goal is also computed here from libsodium's HMAC directly, so the
+ * scheme (domain string, tag zeroed while signing) is pinned by an independent computation.
+ */
+#include <stdarg.h>
+#include <stddef.h>
+#include <setjmp.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include <stdio.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+
+#include <sodium.h>
+
+#include "goal_auth.h"
+#include "support/fixtures.h"
+
+static uint8_t g_key[SBMS_GOAL_AUTH_KEY_BYTES];
+
+static void make_goal(sbms_goal_t *g, int64_t seq)
+{
+    int j;
+    memset(g, 0, sizeof *g);
+    g->utime = 1700000000000000LL + seq;
+    g->seq = seq;
+    g->n = 6;
+    for (j = 0; j < 6; ++j) {
+        g->q_goal[j] = 0.1 * (double)(j + 1);
+    }
+    g->duration_s = 10.0;
+}
+
+static int setup(void **state)
+{
+    (void)state;
+    assert_true(sodium_init() >= 0);
+    randombytes_buf(g_key, sizeof g_key);
+    return 0;
+}
+
+static void test_goal_auth_tag_is_the_documented_hmac(void **state)
+{
+    sbms_goal_t g, copy;
+    uint8_t buf[600], expect[32];
+    int len;
+    (void)state;
+    make_goal(&g, 7);
+    assert_int_equal(sbms_goal_auth_sign(g_key, 3, 42, &g), 0);
+    assert_true(g.sender_id == 3 && g.counter == 42);
+    copy = g;
+    memset(copy.tag, 0, sizeof copy.tag);
+    memcpy(buf, "sbms-goal-v1", 12);
+    len = sbms_goal_t_encode(buf + 12, 0, (int)sizeof buf - 12, &copy);
+    assert_true(len > 0);
+    assert_int_equal(crypto_auth_hmacsha256(expect, buf, (unsigned long long)(12 + len), g_key), 0);
+    assert_memory_equal(g.tag, expect, 32);
+}
+
+static void test_goal_auth_rejects_every_hostile_goal(void **state)
+{
+    static sbms_goal_auth_t auth;
+    sbms_goal_t valid[4], g;
+    uint8_t other_key[32];
+    fx_rng_t rng;
+    int k, accepted = 0, counts[6] = {0};
+    (void)state;
+    assert_int_equal(sbms_goal_auth_init(&auth, g_key), 0);
+    randombytes_buf(other_key, sizeof other_key);
+    fx_rng_seed(&rng, 99);
+    /* four valid goals from two senders, accepted in order */
+    for (k = 0; k < 4; ++k) {
+        make_goal(&valid[k], k + 1);
+        assert_int_equal(sbms_goal_auth_sign(g_key, 1 + k % 2, 100 + k, &valid[k]), 0);
+        assert_int_equal(sbms_goal_auth_check(&auth, &valid[k]), SBMS_GOAL_AUTH_OK);
+    }
+    for (k = 0; k < 100000; ++k) {
+        sbms_goal_auth_result_t r;
+        const int kind = k % 5;
+        g = valid[(int)fx_uniform(&rng, 0.0, 4.0)];
+        if (kind == 0) {                     /* unsigned */
+            memset(g.tag, 0, sizeof g.tag);
+        } else if (kind == 1) {              /* one bit flipped anywhere in the message */
+            uint8_t buf[600];
+            const int len = sbms_goal_t_encode(buf, 0, (int)sizeof buf, &g);
+            const int bit = (int)fx_uniform(&rng, 64.0, (double)len * 8.0);   /* after the fingerprint */
+            buf[bit / 8] ^= (uint8_t)(1u << (bit % 8));
+            if (sbms_goal_t_decode(buf, 0, len, &g) < 0) {
+                counts[5]++;                 /* does not even decode: never reaches the check */
+                continue;
+            }
+        } else if (kind == 2) {              /* forged with another key */
+            g.counter = 1000000 + k;
+            assert_int_equal(sbms_goal_auth_sign(other_key, g.sender_id, g.counter, &g), 0);
+        } else if (kind == 3) {              /* replayed as is */
+        } else {                             /* reordered-old: a valid tag, an old counter */
+            assert_int_equal(sbms_goal_auth_sign(g_key, g.sender_id, 50 + k % 40, &g), 0);
+        }
+        r = sbms_goal_auth_check(&auth, &g);
+        counts[r]++;
+        accepted += r == SBMS_GOAL_AUTH_OK;
+    }
+    assert_int_equal(accepted, 0);
+    assert_int_equal(auth.accepted, 4);
+    assert_int_equal(counts[SBMS_GOAL_AUTH_UNSIGNED], 20000);
+    assert_int_equal(counts[SBMS_GOAL_AUTH_BAD_TAG] + counts[5], 40000);
+    assert_int_equal(counts[SBMS_GOAL_AUTH_REPLAYED], 40000);
+    assert_int_equal(auth.unsigned_goals + auth.bad_tag + auth.replayed, 100000 - counts[5]);
+    print_message("hostile goals: 100000, accepted 0 (unsigned %d, bad tag %d, did not decode %d, replayed %d)\n",
+                  counts[1], counts[2], counts[5], counts[3]);
+    /* a fresh counter from a known sender is still taken */
+    make_goal(&g, 9);
+    assert_int_equal(sbms_goal_auth_sign(g_key, 2, 1000, &g), 0);
+    assert_int_equal(sbms_goal_auth_check(&auth, &g), SBMS_GOAL_AUTH_OK);
+}
+
+static void test_goal_auth_sender_table_is_bounded(void **state)
+{
+    static sbms_goal_auth_t auth;
+    sbms_goal_t g;
+    int k;
+    (void)state;
+    assert_int_equal(sbms_goal_auth_init(&auth, g_key), 0);
+    for (k = 0; k < SBMS_GOAL_AUTH_SENDERS_MAX + 1; ++k) {
+        make_goal(&g, k);
+        assert_int_equal(sbms_goal_auth_sign(g_key, 100 + k, 1, &g), 0);
+        assert_int_equal(sbms_goal_auth_check(&auth, &g),
+                         k < SBMS_GOAL_AUTH_SENDERS_MAX ? SBMS_GOAL_AUTH_OK : SBMS_GOAL_AUTH_TOO_MANY_SENDERS);
+    }
+}
+
+static void write_file(const char *path, const uint8_t *data, size_t len, mode_t mode)
+{
+    FILE *f = fopen(path, "wb");
+    assert_non_null(f);
+    assert_int_equal(fwrite(data, 1, len, f), len);
+    assert_int_equal(fclose(f), 0);
+    assert_int_equal(chmod(path, mode), 0);
+}
+
+static void test_goal_auth_key_file_rules(void **state)
+{
+    uint8_t key[32];
+    char err[256], path[64];
+    (void)state;
+    snprintf(path, sizeof path, "/tmp/sbms-test-key-%ld", (long)time(NULL));
+    write_file(path, g_key, 32, 0600);
+    assert_int_equal(sbms_goal_auth_load_key(path, key, err, (int)sizeof err), 0);
+    assert_memory_equal(key, g_key, 32);
+    write_file(path, g_key, 32, 0644);
+    assert_int_equal(sbms_goal_auth_load_key(path, key, err, (int)sizeof err), -1);
+    assert_non_null(strstr(err, "must be 0600"));
+    write_file(path, g_key, 31, 0600);
+    assert_int_equal(sbms_goal_auth_load_key(path, key, err, (int)sizeof err), -1);
+    assert_non_null(strstr(err, "exactly 32 bytes"));
+    write_file(path, g_key, 32, 0600);
+    {
+        FILE *f = fopen(path, "ab");
+        assert_non_null(f);
+        fputc('\n', f);
+        fclose(f);
+    }
+    assert_int_equal(sbms_goal_auth_load_key(path, key, err, (int)sizeof err), -1);
+    assert_int_equal(remove(path), 0);
+    assert_int_equal(sbms_goal_auth_load_key("/dev/zero", key, err, (int)sizeof err), -1);
+    assert_non_null(strstr(err, "not a regular file"));
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_goal_auth_tag_is_the_documented_hmac),
+        cmocka_unit_test(test_goal_auth_rejects_every_hostile_goal),
+        cmocka_unit_test(test_goal_auth_sender_table_is_bounded),
+        cmocka_unit_test(test_goal_auth_key_file_rules),
+    };
+    return cmocka_run_group_tests(tests, setup, NULL);
+}
