@@ -14,5 +14,5 @@ $(SIM_HARNESS_SRCS:%.c=$(TOBJ)/%.o): SIM_CFLAGS = $(HARNESS_CFLAGS)
 $(SBMS_SIL): $(OBJ)/sim/sil_inproc.o $(APP_LIB) $(SIM_LIB) $(LCM_LIB) $(HOST_LIB) $(CORE_LIB)
 	$(call link,,$(APP_LDLIBS))
 
-$(SBMS_PINGPONG): $(OBJ)/sim/lcm_pingpong.o $(APP_LIB) $(LCM_LIB) $(CORE_LIB)
+$(SBMS_PINGPONG): $(OBJ)/sim/lcm_pingpong.o $(APP_LIB) $(LCM_LIB) $(HOST_LIB) $(CORE_LIB)
 	$(call link,,$(LCM_LIBS) $(CORE_LDLIBS))

@@ -5,6 +5,7 @@
 #include "controller_io.h"
 
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 #include <time.h>
@@ -241,12 +242,14 @@ int sbms_ctlio_init(sbms_ctlio_t *io, sbms_controller_t *ctl, lcm_t *lcm, const 
     if (set_channel(io->ch_state, sizeof io->ch_state, prefix, "SBMS_STATE") != 0
         || set_channel(io->ch_command, sizeof io->ch_command, prefix, "SBMS_COMMAND") != 0
         || set_channel(io->ch_goal, sizeof io->ch_goal, prefix, "SBMS_GOAL") != 0
-        || set_channel(io->ch_telemetry, sizeof io->ch_telemetry, prefix, "SBMS_TELEMETRY") != 0) {
+        || set_channel(io->ch_telemetry, sizeof io->ch_telemetry, prefix, "SBMS_TELEMETRY") != 0
+        || set_channel(io->ch_health, sizeof io->ch_health, prefix, "SBMS_HEALTH") != 0) {
         return -1;
     }
     sbms_stats_reset(&io->compute_stats);
     sbms_stats_reset(&io->lateness_stats);
     sbms_stats_reset(&io->rx_queue_stats);
+    io->health_period_us = SBMS_CTLIO_HEALTH_PERIOD_US;
     return 0;
 }
 
@@ -272,10 +275,21 @@ void sbms_ctlio_take_state(sbms_ctlio_t *io, const sbms_state_t *msg, int64_t rx
         io->plant_done = 1;
     }
     sbms_ctlio_meas_from_state(msg, rx_utime, &meas);
-    (void)sbms_controller_take_state(io->ctl, &meas);
+    {
+        const int64_t invalid0 = io->ctl->counters.states_invalid;
+        (void)sbms_controller_take_state(io->ctl, &meas);
+        /* the controller counts both reasons as invalid; the size is checked first */
+        if (io->ctl->counters.states_invalid != invalid0) {
+            if (msg->n != io->ctl->model->n) {
+                io->states_wrong_size++;
+            } else {
+                io->states_nonfinite++;
+            }
+        }
+    }
 }
 
-int sbms_ctlio_cycle(sbms_ctlio_t *io, int64_t now_us, unsigned extra_faults, double lateness_us)
+static int cycle_io(sbms_ctlio_t *io, int64_t now_us, unsigned extra_faults, double lateness_us)
 {
     double t0, compute_us;
     int k;
@@ -317,6 +331,105 @@ int sbms_ctlio_cycle(sbms_ctlio_t *io, int64_t now_us, unsigned extra_faults, do
         return -1;
     }
     io->telemetry_sent++;
+    return 0;
+}
+
+int sbms_ctlio_cycle(sbms_ctlio_t *io, int64_t now_us, unsigned extra_faults, double lateness_us)
+{
+    int r = cycle_io(io, now_us, extra_faults, lateness_us);
+    /* health every period of the cycle's clock, the first one with the first cycle */
+    io->health_fresh = 0;
+    if (!io->health_started) {
+        io->health_started = 1;
+        io->health_next_us = now_us;
+    }
+    if (now_us >= io->health_next_us) {
+        /* the next deadline after now (a clock step does not give a burst); period <= 1e12 */
+        while (io->health_next_us <= now_us && io->health_next_us <= INT64_MAX - io->health_period_us) {
+            io->health_next_us += io->health_period_us;
+        }
+        if (sbms_ctlio_health(io, now_us, 0) != 0) {
+            r = -1;
+        }
+    }
+    return r;
+}
+
+void sbms_ctlio_set_health_period(sbms_ctlio_t *io, int64_t period_us)
+{
+    io->health_period_us = period_us > 0 ? period_us : SBMS_CTLIO_HEALTH_PERIOD_US;
+}
+
+/* one name/value pair of the health message */
+static void health_put(sbms_ctlio_t *io, const char *name, int64_t value)
+{
+    const int k = io->health_msg.n;
+    if (k < SBMS_CTLIO_HEALTH_MAX) {
+        io->health_names[k] = (char *)(uintptr_t)name;   /* the type has char *; only read */
+        io->health_values[k] = value;
+        io->health_msg.n = k + 1;
+    }
+}
+
+int sbms_ctlio_health(sbms_ctlio_t *io, int64_t utime, int final)
+{
+    const sbms_controller_counters_t *c = &io->ctl->counters;
+    sbms_health_t *m = &io->health_msg;
+    m->utime = utime;
+    m->seq = io->health_sent;
+    m->node = (char *)(uintptr_t)"sbms-controller";
+    m->final = (int8_t)(final ? 1 : 0);
+    m->n = 0;
+    m->names = io->health_names;
+    m->values = io->health_values;
+    /* the names of the JSON summary (sbms_ctlio_summary_json) */
+    health_put(io, "states_received", io->states_received);
+    health_put(io, "states_undecodable", io->states_undecodable);
+    health_put(io, "states_wrong_size", io->states_wrong_size);
+    health_put(io, "states_nonfinite", io->states_nonfinite);
+    health_put(io, "states_invalid", c->states_invalid);
+    health_put(io, "states_fresh", c->states_fresh);
+    health_put(io, "states_stale", c->states_stale);
+    health_put(io, "states_repeated", c->states_repeated);
+    health_put(io, "states_out_of_order", c->states_out_of_order);
+    health_put(io, "states_seq_jumps", c->states_seq_jumps);
+    health_put(io, "states_time_warps", c->states_time_warps);
+    health_put(io, "clock_errors", c->clock_errors);
+    health_put(io, "resyncs", c->resyncs);
+    health_put(io, "states_lost", io->states_lost);
+    health_put(io, "states_superseded", io->states_superseded);
+    health_put(io, "goals_received", io->goals_received);
+    health_put(io, "goals_undecodable", io->goals_undecodable);
+    health_put(io, "goals_accepted", c->goals_accepted);
+    health_put(io, "goals_repeated", c->goals_repeated);
+    health_put(io, "goals_stale", c->goals_stale);
+    health_put(io, "goals_infeasible", c->goals_infeasible);
+    health_put(io, "goals_rejected", c->goals_rejected);
+    health_put(io, "fault_entries", c->fault_entries);
+    health_put(io, "recoveries", c->recoveries);
+    health_put(io, "aborts", c->aborts);
+    health_put(io, "saturated_cycles", c->saturated_cycles);
+    health_put(io, "law_failures", c->law_failures);
+    health_put(io, "guard_trips", c->guard_trips);
+    health_put(io, "publish_errors", io->publish_errors);
+    health_put(io, "overruns", io->overruns);
+    health_put(io, "cycles_skipped", io->cycles_skipped);
+    health_put(io, "cycles", c->cycles);
+    health_put(io, "commands_sent", io->commands_sent);
+    health_put(io, "telemetry_sent", io->telemetry_sent);
+    health_put(io, "health_sent", io->health_sent + 1);   /* this one included */
+    io->health_len = sbms_health_t_encode(io->health_buf, 0, (int)sizeof io->health_buf, m);
+    if (io->health_len < 0) {
+        io->publish_errors++;
+        return -1;
+    }
+    if (io->lcm_telemetry != NULL
+        && lcm_publish(io->lcm_telemetry, io->ch_health, io->health_buf, (unsigned)io->health_len) != 0) {
+        io->publish_errors++;
+        return -1;
+    }
+    io->health_sent++;
+    io->health_fresh = 1;
     return 0;
 }
 
@@ -415,34 +528,59 @@ void sbms_ctlio_report(sbms_ctlio_t *io, FILE *f, const char *who)
     const sbms_controller_t *c = io->ctl;
     const sbms_controller_counters_t *k = &c->counters;
     const int64_t rejected = k->states_out_of_order + k->states_seq_jumps + k->states_time_warps;
-    int64_t now;
+    const int64_t undecodable = io->states_undecodable + io->goals_undecodable;
+    const int64_t now = sbms_ctlio_mono_us();
     if (c->verdict.count != io->report_verdicts) {
         const sbms_controller_goal_verdict_t *v = &c->verdict;
         io->report_verdicts = v->count;
         if (v->status == SBMS_CONTROLLER_GOAL_INFEASIBLE) {
-            fprintf(f, "%s: goal seq %lld rejected: infeasible: joint %d needs %.4g N m > %.4g N m allowed;"
-                       " feasible in >= %.3g s\n", who, (long long)v->seq, v->joint + 1,
-                    (double)v->tau_needed_Nm, (double)v->tau_allowed_Nm, (double)v->min_duration_s);
+            (void)sbms_ratelog_line(&io->log_goal, now, 1, f,
+                                    "%s: goal seq %lld rejected: infeasible: joint %d needs %.4g N m > %.4g N m"
+                                    " allowed; feasible in >= %.3g s", who, (long long)v->seq, v->joint + 1,
+                                    (double)v->tau_needed_Nm, (double)v->tau_allowed_Nm, (double)v->min_duration_s);
         } else if (v->status == SBMS_CONTROLLER_GOAL_LIMITS) {
-            fprintf(f, "%s: goal seq %lld rejected: joint %d would leave its position range or exceed its"
-                       " speed limit\n", who, (long long)v->seq, v->joint + 1);
+            (void)sbms_ratelog_line(&io->log_goal, now, 1, f,
+                                    "%s: goal seq %lld rejected: joint %d would leave its position range or"
+                                    " exceed its speed limit", who, (long long)v->seq, v->joint + 1);
         } else if (v->status != SBMS_CONTROLLER_GOAL_ACCEPTED && v->status != SBMS_CONTROLLER_GOAL_REPEATED) {
-            fprintf(f, "%s: goal seq %lld rejected: %s\n", who, (long long)v->seq,
-                    sbms_controller_goal_status_str(v->status));
+            (void)sbms_ratelog_line(&io->log_goal, now, 1, f, "%s: goal seq %lld rejected: %s", who,
+                                    (long long)v->seq, sbms_controller_goal_status_str(v->status));
         }
     }
-    if (rejected != io->report_rejected) {
-        now = sbms_ctlio_mono_us();
-        if (io->report_last_us == 0 || now - io->report_last_us >= 1000000) {
-            fprintf(f, "%s: %lld state(s) rejected as implausible since the last report"
-                       " (totals: out of order %lld, seq jumps %lld, time warps %lld; resyncs %lld)\n",
-                    who, (long long)(rejected - io->report_rejected), (long long)k->states_out_of_order,
-                    (long long)k->states_seq_jumps, (long long)k->states_time_warps, (long long)k->resyncs);
-            io->report_rejected = rejected;
-            io->report_last_us = now;
-        }
-    }
+    /* counters: the growth since the last call is the number of new occurrences */
+    (void)sbms_ratelog_line(&io->log_stream, now, rejected - io->log_stream.total, f,
+                            "%s: %lld state(s) rejected as implausible (totals: out of order %lld, seq jumps %lld,"
+                            " time warps %lld; resyncs %lld)", who, (long long)(rejected - io->log_stream.total),
+                            (long long)k->states_out_of_order, (long long)k->states_seq_jumps,
+                            (long long)k->states_time_warps, (long long)k->resyncs);
+    (void)sbms_ratelog_line(&io->log_invalid, now, k->states_invalid - io->log_invalid.total, f,
+                            "%s: %lld invalid state(s) (totals: wrong size %lld, non-finite %lld)", who,
+                            (long long)(k->states_invalid - io->log_invalid.total),
+                            (long long)io->states_wrong_size, (long long)io->states_nonfinite);
+    (void)sbms_ratelog_line(&io->log_undecodable, now, undecodable - io->log_undecodable.total, f,
+                            "%s: %lld message(s) that do not decode (totals: states %lld, goals %lld)", who,
+                            (long long)(undecodable - io->log_undecodable.total),
+                            (long long)io->states_undecodable, (long long)io->goals_undecodable);
+    (void)sbms_ratelog_line(&io->log_publish, now, io->publish_errors - io->log_publish.total, f,
+                            "%s: %lld publish or encode failure(s) (total %lld)", who,
+                            (long long)(io->publish_errors - io->log_publish.total), (long long)io->publish_errors);
     fflush(f);
+}
+
+void sbms_ctlio_report_flush(sbms_ctlio_t *io, FILE *f, const char *who)
+{
+    char what[160];
+    sbms_ctlio_report(io, f, who);
+    snprintf(what, sizeof what, "%s: goal rejections", who);
+    (void)sbms_ratelog_flush(&io->log_goal, f, what);
+    snprintf(what, sizeof what, "%s: implausible states", who);
+    (void)sbms_ratelog_flush(&io->log_stream, f, what);
+    snprintf(what, sizeof what, "%s: invalid states", who);
+    (void)sbms_ratelog_flush(&io->log_invalid, f, what);
+    snprintf(what, sizeof what, "%s: undecodable messages", who);
+    (void)sbms_ratelog_flush(&io->log_undecodable, f, what);
+    snprintf(what, sizeof what, "%s: publish failures", who);
+    (void)sbms_ratelog_flush(&io->log_publish, f, what);
 }
 
 int sbms_ctlio_summary_json(const sbms_ctlio_t *io, const char *extra, char *buf, size_t len)
@@ -456,8 +594,8 @@ int sbms_ctlio_summary_json(const sbms_ctlio_t *io, const char *extra, char *buf
         buf, len,
         "{%s%s\"cycles\":%lld,\"compute_us\":%s,\"lateness_us\":%s,\"rx_queue_us\":%s,\"overruns\":%lld,"
         "\"cycles_skipped\":%lld,\"states_received\":%lld,\"states_undecodable\":%lld,"
-        "\"states_superseded\":%lld,\"states_lost\":%lld,"
-        "\"goals_received\":%lld,\"commands_sent\":%lld,\"telemetry_sent\":%lld,"
+        "\"states_superseded\":%lld,\"states_lost\":%lld,\"states_wrong_size\":%lld,"
+        "\"states_nonfinite\":%lld,\"goals_received\":%lld,\"goals_undecodable\":%lld,\"health_sent\":%lld,\"commands_sent\":%lld,\"telemetry_sent\":%lld,"
         "\"publish_errors\":%lld,\"state_span_s\":%.6f,\"final_mode\":\"%s\",\"faults_seen\":%u,"
         "\"command_hash\":\"%016llx\",\"controller\":{\"states_fresh\":%lld,\"states_stale\":%lld,"
         "\"states_repeated\":%lld,\"states_out_of_order\":%lld,\"states_seq_jumps\":%lld,"
@@ -471,7 +609,8 @@ int sbms_ctlio_summary_json(const sbms_ctlio_t *io, const char *extra, char *buf
         (long long)c->cycles, compute, late, queue, (long long)io->overruns,
         (long long)io->cycles_skipped, (long long)io->states_received,
         (long long)io->states_undecodable, (long long)io->states_superseded,
-        (long long)io->states_lost, (long long)io->goals_received,
+        (long long)io->states_lost, (long long)io->states_wrong_size, (long long)io->states_nonfinite,
+        (long long)io->goals_received, (long long)io->goals_undecodable, (long long)io->health_sent,
         (long long)io->commands_sent, (long long)io->telemetry_sent, (long long)io->publish_errors,
         (double)(io->last_rx_mono_us - io->first_rx_mono_us) * 1e-6, sbms_controller_mode_str(io->ctl->mode), io->faults_seen,
         (unsigned long long)io->cmd_hash, (long long)c->states_fresh, (long long)c->states_stale,

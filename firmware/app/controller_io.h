@@ -18,10 +18,18 @@
 
 #include "sbms_command_t.h"
 #include "sbms_goal_t.h"
+#include "sbms_health_t.h"
 #include "sbms_state_t.h"
 #include "sbms_telemetry_t.h"
 
 #include "controller.h"
+#include "sbms_ratelog.h"
+
+/** Counters in the controller's health message (sbms_ctlio_health). */
+#define SBMS_CTLIO_HEALTH_MAX 48
+
+/** Default period of the health message (us, on the controller's clock). */
+#define SBMS_CTLIO_HEALTH_PERIOD_US 1000000
 
 /* ---- timing statistics -------------------------------------------------------------- */
 
@@ -79,6 +87,7 @@ typedef struct {
     char ch_command[96];                 /**< <prefix>SBMS_COMMAND */
     char ch_goal[96];                    /**< <prefix>SBMS_GOAL */
     char ch_telemetry[96];               /**< <prefix>SBMS_TELEMETRY */
+    char ch_health[96];                  /**< <prefix>SBMS_HEALTH */
     lcm_subscription_t *sub_state;       /**< state subscription (NULL if not subscribed) */
     lcm_subscription_t *sub_goal;        /**< goal subscription */
 
@@ -113,6 +122,9 @@ typedef struct {
     int64_t publish_errors;              /**< lcm_publish or encode failures */
     int64_t overruns;                    /**< cycles that started more than half a period late (set by the loop) */
     int64_t cycles_skipped;              /**< deadlines missed entirely and skipped (set by the loop) */
+    int64_t states_wrong_size;           /**< states of the stream rejected for their n (the size part of the controller's states_invalid) */
+    int64_t states_nonfinite;            /**< ... for a non-finite q, qd or twist (the rest of states_invalid) */
+    int64_t health_sent;                 /**< health messages published (or encoded, without LCM) */
     unsigned faults_seen;                /**< OR of the faults of every command */
     uint64_t cmd_hash;                   /**< FNV-1a over every encoded command (determinism) */
 
@@ -121,10 +133,24 @@ typedef struct {
     sbms_stats_t lateness_stats;         /**< wake-up lateness against the deadline (us) */
     sbms_stats_t rx_queue_stats;         /**< realtime: kernel receive stamp to handler (us) */
 
-    /* rate-limited reports (sbms_ctlio_report) */
+    /* health (sbms_ctlio_health): every health_period_us of the controller's clock */
+    int64_t health_period_us;            /**< period (us) [SBMS_CTLIO_HEALTH_PERIOD_US] */
+    int64_t health_next_us;              /**< when the next one is due (controller's clock, us) */
+    int health_started;                  /**< 1 once health_next_us is set */
+    int health_fresh;                    /**< 1 if the last cycle made a health message (in health_buf) */
+    sbms_health_t health_msg;            /**< the message (points into the arrays below) */
+    char *health_names[SBMS_CTLIO_HEALTH_MAX];     /**< counter names (static strings) */
+    int64_t health_values[SBMS_CTLIO_HEALTH_MAX];  /**< their values */
+    uint8_t health_buf[4096];            /**< encoded health */
+    int health_len;                      /**< bytes in health_buf */
+
+    /* rate-limited reports (sbms_ctlio_report): one kind each, at most a line a second */
     int64_t report_verdicts;             /**< goal verdicts already reported */
-    int64_t report_rejected;             /**< stream rejections already reported */
-    int64_t report_last_us;              /**< when the last rejection line was written (monotonic us) */
+    sbms_ratelog_t log_goal;             /**< goals rejected */
+    sbms_ratelog_t log_stream;           /**< states rejected as implausible (out of order, seq jump, time warp) */
+    sbms_ratelog_t log_invalid;          /**< states of the stream with a wrong size or non-finite values */
+    sbms_ratelog_t log_undecodable;      /**< state or goal messages that did not decode */
+    sbms_ratelog_t log_publish;          /**< publish or encode failures */
 } sbms_ctlio_t;
 
 /** What to do when a state message arrives (sbms_ctlio_subscribe). */
@@ -173,19 +199,40 @@ int64_t sbms_ctlio_rx_mono_us(const lcm_recv_buf_t *rbuf);
 int64_t sbms_ctlio_wall_us(void);
 
 /**
- * Writes what an operator must see on f: every new goal verdict other than accepted and
- * repeated (one line each, with the reason and, for an infeasible goal, the torque it
- * needs and the shortest feasible duration), and stream rejections at most once per
- * second with their count since the last line.
+ * Writes what an operator must see on f, each kind at most once a second with the count
+ * suppressed since its last line (sbms_ratelog.h): goal rejections (the reason and, for an
+ * infeasible goal, the torque it needs and the shortest feasible duration), implausible
+ * states (out of order, seq jumps, time warps), invalid states (size, non-finite),
+ * undecodable messages, publish errors.
  */
 void sbms_ctlio_report(sbms_ctlio_t *io, FILE *f, const char *who);
+
+/** At exit: sbms_ctlio_report once more, then what each kind still has suppressed. */
+void sbms_ctlio_report_flush(sbms_ctlio_t *io, FILE *f, const char *who);
+
+/**
+ * Sets the health period (us, on the controller's clock: simulation time in lockstep);
+ * <= 0 gives SBMS_CTLIO_HEALTH_PERIOD_US.
+ */
+void sbms_ctlio_set_health_period(sbms_ctlio_t *io, int64_t period_us);
+
+/**
+ * Makes the health message (sbms.health_t, node "sbms-controller") at utime (us) from the
+ * counters: encodes it into health_buf (static; encoding does not allocate) and publishes
+ * it on <prefix>SBMS_HEALTH when there is an LCM instance. final marks the last one.
+ * sbms_ctlio_cycle calls it with final = 0 every health period; the node calls it with
+ * final = 1 at exit. Names and values: see firmware/app/README.md ("Health").
+ * @return 0; -1 if encoding or publishing failed (counted in publish_errors).
+ */
+int sbms_ctlio_health(sbms_ctlio_t *io, int64_t utime, int final);
 
 /**
  * Runs one controller cycle at now_us on the latest state, then encodes the command and
  * the telemetry and publishes both when there is an LCM instance. The compute time
  * (update + command encode) is measured here with CLOCK_MONOTONIC; lateness_us is the
  * caller's (0 in lockstep). Both go into the telemetry and the statistics. extra_faults
- * (e.g. OVERRUN) are ORed into both messages.
+ * (e.g. OVERRUN) are ORed into both messages. When a health period has passed on the
+ * cycle's clock (now_us), a health message follows (health_fresh says so).
  * @return 0; -1 if encoding or publishing failed (counted).
  */
 int sbms_ctlio_cycle(sbms_ctlio_t *io, int64_t now_us, unsigned extra_faults, double lateness_us);

@@ -8,14 +8,18 @@
  *                   [--goal a,b,.. [--duration S]] [--exit-after S] [--exit-on-plant-done]
  *                   [--sched-fifo] [--fifo-prio P] [--zero-momentum] [--idle-hold]
  *                   [--stale-cycles K] [--no-state-ms MS] [--recover K] [--max-seq-gap K]
- *                   [--goal-margin F] [--goal-max-age S]
+ *                   [--goal-margin F] [--goal-max-age S] [--health-period S]
  *
  * Options come from one table (sbms_cli_parse over getopt_long): --help lists each with
  * its unit, range and default; a bad one is one line naming it, exit status 2.
  *
  * Subscribes <prefix>SBMS_STATE and <prefix>SBMS_GOAL; publishes <prefix>SBMS_COMMAND and
- * <prefix>SBMS_TELEMETRY (on --telemetry-url if given: a multicast port only the logger
- * listens to keeps telemetry out of the plant's receive path).
+ * <prefix>SBMS_TELEMETRY and <prefix>SBMS_HEALTH (both on --telemetry-url if given: a
+ * multicast port only the logger listens to keeps them out of the plant's receive path).
+ * Health (sbms.health_t, every --health-period of the controller's clock, so on simulated
+ * time in lockstep, and once more at exit with final = 1): the counters by name, as in
+ * the JSON summary. Repeated error lines on stderr: at most one a second per kind, with
+ * the number suppressed (sbms_ratelog.h).
  *
  *   lockstep  answers each state at once: one command per state, state_seq = its seq; the
  *             controller's clock is the state's simulation time, so a run is deterministic.
@@ -136,7 +140,7 @@ int main(int argc, char **argv)
     double rate_hz = 1000.0, wn = 20.0, tau_default = 100.0, duration = 10.0, exit_after = 0.0;
     double kp[SBMS_MAX_DOF], kv[SBMS_MAX_DOF], goal_q[SBMS_MAX_DOF];
     double stale_cycles = 3.0, no_state_ms = 50.0, recover = 10.0, fifo_prio = 80.0;
-    double max_seq_gap = 1000.0, goal_margin = 0.8, goal_max_age = 10.0;
+    double max_seq_gap = 1000.0, goal_margin = 0.8, goal_max_age = 10.0, health_period = 1.0;
     int nkp = 0, nkv = 0, ngoal = 0, exit_on_done = 0, want_fifo = 0, zero_momentum = 0;
     int idle_hold = 0, realtime, j, fd, status = 0;
     lcm_t *lcm, *lcm_tel = NULL;
@@ -168,6 +172,7 @@ int main(int argc, char **argv)
             {"max-seq-gap", SBMS_OPT_NUMBER, &max_seq_gap, 1.0, 1e6, 0, 1, 0, NULL, NULL, NULL, "1000", "largest seq step of a plausible next state"},
             {"goal-margin", SBMS_OPT_NUMBER, &goal_margin, 0.0, 1.0, 1, 0, 0, NULL, NULL, NULL, "0.8", "a goal may need at most this fraction of tau_max"},
             {"goal-max-age", SBMS_OPT_NUMBER, &goal_max_age, 0.0, 1e6, 0, 0, 0, NULL, NULL, "s", "10", "a goal whose utime is further than this from the wall clock is stale (0: no check)"},
+            {"health-period", SBMS_OPT_NUMBER, &health_period, 1e-3, 1.0, 0, 0, 0, NULL, NULL, "s", "1", "period of the health message (controller's clock: simulated time in lockstep)"},
         };
         const int r = sbms_cli_parse("sbms-controller", SYNOPSIS, opts, (int)(sizeof opts / sizeof opts[0]), argc, argv);
         if (r != 0) {
@@ -274,6 +279,7 @@ int main(int argc, char **argv)
         }
         sbms_ctlio_set_telemetry_lcm(&io, lcm_tel);
     }
+    sbms_ctlio_set_health_period(&io, (int64_t)llround(health_period * 1e6));
     fd = lcm_get_fileno(lcm);
 
     memset(&sa, 0, sizeof sa);
@@ -379,6 +385,9 @@ int main(int argc, char **argv)
         }
     }
 
+    /* the last health message (final), on the loop's clock, and what is still suppressed */
+    (void)sbms_ctlio_health(&io, realtime ? sbms_ctlio_mono_us() : io.out.utime, 1);
+    sbms_ctlio_report_flush(&io, stderr, "sbms-controller");
     snprintf(extra, sizeof extra,
              "\"node\":\"sbms-controller\",\"mode\":\"%s\",\"exit\":\"%s\",\"rate_hz\":%.17g,"
              "\"sched\":\"%s\",\"wall_s\":%.6f,\"n\":%d,\"real\":\"%s\"",
