@@ -34,6 +34,7 @@ void sbms_plant_node_config_default(sbms_plant_node_config_t *config)
     config->stale_s = 0.1;
     config->tau_max_Nm = 1000.0;
     config->integrator = SBMS_PLANT_RK4;
+    config->health_period_s = 1.0;
 }
 
 static void set_error(sbms_plant_node_t *node, const char *what, const char *detail)
@@ -70,6 +71,13 @@ static void on_command(const lcm_recv_buf_t *rbuf, const char *channel, void *us
     memset(&node->cmd_msg, 0, sizeof node->cmd_msg);
     if (sbms_command_t_decode(rbuf->data, 0, (int)rbuf->data_size, &node->cmd_msg) < 0) {
         node->count.commands_undecodable++;
+        return;
+    }
+    if (node->ended) {
+        /* after the final state: heard, counted, never applied */
+        node->count.commands_received++;
+        node->count.commands_ignored++;
+        node->count.commands_after_end++;
         return;
     }
     (void)sbms_plant_node_handle_command(node, &node->cmd_msg, sbms_plant_node_now_s());
@@ -183,6 +191,12 @@ int sbms_plant_node_init(sbms_plant_node_t *node, const sbms_model_t *model,
              node->config.prefix);
     snprintf(node->channel_command, sizeof node->channel_command, "%sSBMS_COMMAND",
              node->config.prefix);
+    snprintf(node->channel_health, sizeof node->channel_health, "%sSBMS_HEALTH",
+             node->config.prefix);
+    if (!(node->config.health_period_s > 0.0 && node->config.health_period_s <= 1.0)) {
+        node->config.health_period_s = 1.0;   /* unset (0) or out of range: the default */
+    }
+    node->health_next_s = 0.0;                /* the first with the first state */
 
     node->lcm = lcm;
     if (lcm != NULL) {
@@ -287,6 +301,19 @@ int sbms_plant_node_make_state(sbms_plant_node_t *node, int final_state, sbms_st
     node->next_seq++;
     node->awaited_seq = final_state ? -1 : m.seq;
     node->answered = 0;
+    if (final_state) {
+        node->ended = 1;
+    }
+    /* health every period of simulated time (the final one is the runner's) */
+    node->health_fresh = 0;
+    if (!final_state && t_s >= node->health_next_s) {
+        while (node->health_next_s <= t_s) {
+            node->health_next_s += node->config.health_period_s;   /* t_s <= 1e7 s: bounded */
+        }
+        if (sbms_plant_node_make_health(node, 0) == 0) {
+            node->health_fresh = 1;
+        }
+    }
     if (msg != NULL) {
         *msg = m;
     }
@@ -309,7 +336,118 @@ int sbms_plant_node_publish_state(sbms_plant_node_t *node, int final_state)
         set_error(node, "lcm_publish failed", node->channel_state);
         return -1;
     }
+    if (node->health_fresh
+        && lcm_publish(node->lcm, node->channel_health, node->health_buf, (unsigned int)node->health_len) != 0) {
+        node->count.publish_errors++;
+        set_error(node, "lcm_publish failed", node->channel_health);
+        return -1;
+    }
     return 0;
+}
+
+static void health_put(sbms_plant_node_t *node, const char *name, long long value)
+{
+    const int k = node->health_msg.n;
+    if (k < SBMS_PLANT_NODE_HEALTH_MAX) {
+        node->health_names[k] = (char *)(uintptr_t)name;   /* the type has char *; only read */
+        node->health_values[k] = (int64_t)value;
+        node->health_msg.n = k + 1;
+    }
+}
+
+int sbms_plant_node_make_health(sbms_plant_node_t *node, int final)
+{
+    const sbms_plant_node_counters_t *c = &node->count;
+    sbms_health_t *m = &node->health_msg;
+    m->utime = (int64_t)llround(sbms_plant_time_s(&node->plant) * 1e6);
+    m->seq = (int64_t)c->health_sent;
+    m->node = (char *)(uintptr_t)"sbms-plant";
+    m->final = (int8_t)(final ? 1 : 0);
+    m->n = 0;
+    m->names = node->health_names;
+    m->values = node->health_values;
+    /* the names of the JSON summary (sbms_plant_node_summary_json) */
+    health_put(node, "states_sent", c->states_sent);
+    health_put(node, "commands_received", c->commands_received);
+    health_put(node, "commands_applied", c->commands_applied);
+    health_put(node, "commands_ignored", c->commands_ignored);
+    health_put(node, "commands_rejected", c->commands_rejected);
+    health_put(node, "commands_undecodable", c->commands_undecodable);
+    health_put(node, "commands_unknown_state", c->commands_unknown_state);
+    health_put(node, "commands_old_state", c->commands_old_state);
+    health_put(node, "commands_after_end", c->commands_after_end);
+    health_put(node, "commands_saturated", c->commands_saturated);
+    health_put(node, "stale_steps", c->stale_steps);
+    health_put(node, "torque_saturated_steps", c->saturated_steps);
+    health_put(node, "steps_undone", c->steps_undone);
+    health_put(node, "skipped_steps", c->skipped_steps);
+    health_put(node, "overruns", c->overruns);
+    health_put(node, "drain_capped", c->drain_capped);
+    health_put(node, "publish_errors", c->publish_errors);
+    health_put(node, "steps", c->steps);
+    health_put(node, "health_sent", c->health_sent + 1);   /* this one included */
+    node->health_len = sbms_health_t_encode(node->health_buf, 0, (int)sizeof node->health_buf, m);
+    if (node->health_len < 0) {
+        node->health_len = 0;
+        set_error(node, "health encoding failed", NULL);
+        return -1;
+    }
+    node->count.health_sent++;
+    return 0;
+}
+
+int sbms_plant_node_publish_health(sbms_plant_node_t *node, int final)
+{
+    if (node->lcm == NULL) {
+        set_error(node, "no LCM instance", NULL);
+        return -1;
+    }
+    if (sbms_plant_node_make_health(node, final) != 0) {
+        node->count.publish_errors++;
+        return -1;
+    }
+    if (lcm_publish(node->lcm, node->channel_health, node->health_buf, (unsigned int)node->health_len) != 0) {
+        node->count.publish_errors++;
+        set_error(node, "lcm_publish failed", node->channel_health);
+        return -1;
+    }
+    return 0;
+}
+
+void sbms_plant_node_report(sbms_plant_node_t *node, int at_exit)
+{
+    const sbms_plant_node_counters_t *c = &node->count;
+    const long long ignored = c->commands_unknown_state + c->commands_old_state;
+    FILE *f = node->report;
+    int64_t now;
+    if (f == NULL) {
+        return;
+    }
+    now = (int64_t)llround(sbms_plant_node_now_s() * 1e6);
+    (void)sbms_ratelog_line(&node->log_undecodable, now, c->commands_undecodable - node->log_undecodable.total, f,
+                            "sbms-plant: %lld command message(s) that do not decode (total %lld)",
+                            (long long)(c->commands_undecodable - node->log_undecodable.total), c->commands_undecodable);
+    (void)sbms_ratelog_line(&node->log_rejected, now, c->commands_rejected - node->log_rejected.total, f,
+                            "sbms-plant: %lld command(s) rejected: wrong n or non-finite torque, zero torque"
+                            " applied (total %lld)", (long long)(c->commands_rejected - node->log_rejected.total),
+                            c->commands_rejected);
+    (void)sbms_ratelog_line(&node->log_ignored, now, ignored - node->log_ignored.total, f,
+                            "sbms-plant: %lld command(s) ignored (totals: unknown state %lld, too old state %lld)",
+                            (long long)(ignored - node->log_ignored.total), c->commands_unknown_state,
+                            c->commands_old_state);
+    (void)sbms_ratelog_line(&node->log_undone, now, c->steps_undone - node->log_undone.total, f,
+                            "sbms-plant: %lld step(s) with a non-finite result undone (total %lld)",
+                            (long long)(c->steps_undone - node->log_undone.total), c->steps_undone);
+    (void)sbms_ratelog_line(&node->log_publish, now, c->publish_errors - node->log_publish.total, f,
+                            "sbms-plant: %lld publish failure(s) (total %lld)",
+                            (long long)(c->publish_errors - node->log_publish.total), c->publish_errors);
+    if (at_exit) {
+        (void)sbms_ratelog_flush(&node->log_undecodable, f, "sbms-plant: undecodable commands");
+        (void)sbms_ratelog_flush(&node->log_rejected, f, "sbms-plant: rejected commands");
+        (void)sbms_ratelog_flush(&node->log_ignored, f, "sbms-plant: ignored commands");
+        (void)sbms_ratelog_flush(&node->log_undone, f, "sbms-plant: undone steps");
+        (void)sbms_ratelog_flush(&node->log_publish, f, "sbms-plant: publish failures");
+    }
 }
 
 static int command_valid(const sbms_plant_node_t *node, const sbms_command_t *cmd)
@@ -539,6 +677,7 @@ static sbms_plant_node_run_t run_lockstep(sbms_plant_node_t *node)
             if (pump(node, remaining >= 0.1 ? 100 : (int)ceil(remaining * 1e3)) < 0) {
                 return SBMS_PLANT_NODE_RUN_ERROR;
             }
+            sbms_plant_node_report(node, 0);
         }
         if (sbms_plant_node_advance(node) != 0) {
             (void)sbms_plant_node_publish_state(node, 1);
@@ -619,6 +758,7 @@ static sbms_plant_node_run_t run_realtime(sbms_plant_node_t *node)
             node->count.drain_capped++;  /* stopped with messages (maybe) still waiting */
         }
         (void)sbms_plant_node_hold(node, sbms_plant_node_now_s());
+        sbms_plant_node_report(node, 0);
 
         /* step; a state after every substeps steps */
         if (step_once(node) != 0) {
@@ -659,16 +799,41 @@ static sbms_plant_node_run_t run_realtime(sbms_plant_node_t *node)
     return SBMS_PLANT_NODE_RUN_DONE;
 }
 
+/* realtime, after the final state: a controller still sends until it has seen it, so the
+   commands already on their way are heard and counted (after_end) until 50 ms pass
+   without one, at most 1 s */
+#define AFTER_END_QUIET_MS 50
+#define AFTER_END_MAX_S 1.0
+
+static void drain_after_end(sbms_plant_node_t *node)
+{
+    const double t_end = sbms_plant_node_now_s() + AFTER_END_MAX_S;
+    while (sbms_plant_node_now_s() < t_end && !stop_requested(node)) {
+        if (pump(node, AFTER_END_QUIET_MS) <= 0) {
+            break;
+        }
+    }
+}
+
 sbms_plant_node_run_t sbms_plant_node_run(sbms_plant_node_t *node)
 {
+    sbms_plant_node_run_t rr;
     if (node->lcm == NULL) {
         set_error(node, "no LCM instance", NULL);
         return SBMS_PLANT_NODE_RUN_ERROR;
     }
     if (node->config.mode == SBMS_PLANT_NODE_REALTIME) {
-        return run_realtime(node);
+        rr = run_realtime(node);
+        if (node->ended) {
+            drain_after_end(node);
+        }
+    } else {
+        rr = run_lockstep(node);
     }
-    return run_lockstep(node);
+    /* the last health message: every count of the run, this one included */
+    (void)sbms_plant_node_publish_health(node, 1);
+    sbms_plant_node_report(node, 1);
+    return rr;
 }
 
 /* a JSON number with 17 significant digits, or null when not finite (JSON has no inf) */
@@ -698,7 +863,7 @@ int sbms_plant_node_summary_json(const sbms_plant_node_t *node, const char *stop
         "\"commands_unknown_state\":%lld,\"commands_old_state\":%lld,\"commands_saturated\":%lld,"
         "\"torque_saturated_steps\":%lld,\"tau_applied_max_Nm\":%.17g,\"steps_undone\":%lld,"
         "\"stale_steps\":%lld,\"overruns\":%lld,\"skipped_steps\":%lld,\"skipped_s\":%.17g,"
-        "\"drain_capped\":%lld,\"publish_errors\":%lld,"
+        "\"drain_capped\":%lld,\"publish_errors\":%lld,\"commands_after_end\":%lld,\"health_sent\":%lld,"
         "\"momentum_drift_linear_Ns\":%s,\"momentum_drift_angular_Nms\":%s,"
         "\"momentum_drift_linear_rel\":%s,\"momentum_drift_angular_rel\":%s,"
         "\"energy_J\":%s,\"energy0_J\":%s,\"work_J\":%s,"
@@ -711,6 +876,7 @@ int sbms_plant_node_summary_json(const sbms_plant_node_t *node, const char *stop
         c->commands_unknown_state, c->commands_old_state, c->commands_saturated, c->saturated_steps,
         node->tau_applied_max_Nm, c->steps_undone, c->stale_steps, c->overruns, c->skipped_steps,
         (double)c->skipped_steps * node->config.dt_s, c->drain_capped, c->publish_errors,
+        c->commands_after_end, c->health_sent,
         json_num(j[0], node->drift_lin_Ns), json_num(j[1], node->drift_ang_Nms),
         json_num(j[2], node->drift_lin_Ns / lin_scale), json_num(j[3], node->drift_ang_Nms / ang_scale),
         json_num(j[4], node->diag.energy_J), json_num(j[5], node->diag0.energy_J),

@@ -56,7 +56,10 @@
 #include <lcm/lcm.h>
 
 #include "sbms_command_t.h"
+#include "sbms_health_t.h"
 #include "sbms_state_t.h"
+
+#include "sbms_ratelog.h"
 
 #include "plant.h"
 
@@ -114,7 +117,11 @@ typedef struct {
     double stale_s;                    /**< realtime: largest command age before zero torque (s) [0.1] */
     double tau_max_Nm;                 /**< torque limit of joints without one in the model (N m) [1000] */
     sbms_plant_integrator_t integrator;/**< [rk4] */
+    double health_period_s;            /**< period of the health message, simulated time (s), (0, 1] [1] */
 } sbms_plant_node_config_t;
+
+/** Counters in the plant's health message. */
+#define SBMS_PLANT_NODE_HEALTH_MAX 32
 
 /** Monotonic counters of a node. */
 typedef struct {
@@ -135,6 +142,8 @@ typedef struct {
     long long skipped_steps;           /**< realtime: deadlines skipped (not integrated) after a late step */
     long long drain_capped;            /**< realtime: steps whose receive drain stopped at its bound (DRAIN_MAX or dt/4) */
     long long publish_errors;          /**< lcm_publish failures */
+    long long commands_after_end;      /**< realtime: commands that arrived after the final state (in received and ignored) */
+    long long health_sent;             /**< health messages made (and published, with LCM) */
 } sbms_plant_node_counters_t;
 
 /** The plant node. Caller-owned; all buffers inside. */
@@ -173,6 +182,22 @@ typedef struct {
     double body_ang_max;                        /**< max angular momentum a single body carried (N m s) */
     uint64_t state_hash;                        /**< FNV-1a over every encoded state made */
     char error[160];                            /**< reason of the last failure */
+
+    int ended;                                  /**< 1 once the final state was made */
+    char channel_health[96];                    /**< <prefix>SBMS_HEALTH */
+    double health_next_s;                       /**< simulated time the next health message is due (s) */
+    int health_fresh;                           /**< 1 if the last state made was followed by a health message (in health_buf) */
+    sbms_health_t health_msg;                   /**< the health message (points into the arrays below) */
+    char *health_names[SBMS_PLANT_NODE_HEALTH_MAX];     /**< counter names (static strings) */
+    int64_t health_values[SBMS_PLANT_NODE_HEALTH_MAX];  /**< their values */
+    uint8_t health_buf[2048];                   /**< encoded health message */
+    int health_len;                             /**< its length (bytes) */
+    FILE *report;                               /**< where repeated errors are reported, rate-limited (NULL: nowhere) */
+    sbms_ratelog_t log_undecodable;             /**< undecodable commands */
+    sbms_ratelog_t log_rejected;                /**< rejected commands (wrong n, non-finite) */
+    sbms_ratelog_t log_ignored;                 /**< realtime: commands for unknown or too old states */
+    sbms_ratelog_t log_undone;                  /**< steps undone */
+    sbms_ratelog_t log_publish;                 /**< publish failures */
 
     sbms_command_t cmd_msg;                     /**< decode buffer of the command handler */
     uint8_t buf[1024];                          /**< encode buffer of the last state made */
@@ -270,6 +295,28 @@ sbms_plant_node_run_t sbms_plant_node_run(sbms_plant_node_t *node);
  */
 int sbms_plant_node_summary_json(const sbms_plant_node_t *node, const char *stop_reason,
                                  char *buf, size_t len);
+
+/**
+ * Makes the health message (sbms.health_t, node "sbms-plant") at the current simulated
+ * time: the counters by name (as in the JSON summary), encoded into health_buf (encoding
+ * does not allocate), counted in health_sent. sbms_plant_node_make_state makes one (and
+ * sets health_fresh) every health_period_s of simulated time; the final one (final = 1)
+ * is the runner's: sbms_plant_node_run publishes it before it returns.
+ * @return 0; -1 if encoding failed.
+ */
+int sbms_plant_node_make_health(sbms_plant_node_t *node, int final);
+
+/** Makes the health message and publishes it on <prefix>SBMS_HEALTH.
+ * @return 0; -1 without LCM or on a failure (counted in publish_errors). */
+int sbms_plant_node_publish_health(sbms_plant_node_t *node, int final);
+
+/**
+ * Writes the node's repeated errors to node->report (if set), each kind at most once a
+ * second with the number suppressed since its last line: undecodable, rejected and
+ * ignored (unknown or too old state) commands, undone steps, publish failures. With
+ * at_exit, also what is still suppressed.
+ */
+void sbms_plant_node_report(sbms_plant_node_t *node, int at_exit);
 
 /** Monotonic wall time (s) from CLOCK_MONOTONIC. */
 double sbms_plant_node_now_s(void);

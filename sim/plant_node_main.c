@@ -5,12 +5,15 @@
  *   sbms-plant --model FILE [--lcm-url URL] [--prefix P] [--mode lockstep|realtime]
  *              [--dt S] [--substeps K] [--duration S] [--q0 a,b,..] [--qd0 a,b,..]
  *              [--base-twist0 vx,vy,vz,wx,wy,wz] [--cmd-timeout S] [--stale S]
- *              [--tau-max NM] [--integrator rk4|semi-euler|euler]
+ *              [--tau-max NM] [--integrator rk4|semi-euler|euler] [--health-period S]
  *
  * Options come from one table (sbms_cli_parse over getopt_long): every number is
  * range-checked before use (--help and sim/README.md list the ranges); a bad option or
  * value is one line on stderr naming the option and the reason, status 2.
  * Without --base-twist0 the base starts with the twist of zero total momentum for q0, qd0.
+ * Publishes sbms.health_t on <prefix>SBMS_HEALTH every --health-period of simulated time
+ * and once more at the end (final = 1); repeated errors go to stderr at most once a second
+ * per kind, with the number suppressed (sim/README.md).
  * Prints one JSON summary line on stdout at the end. Exit status: 0 at the duration or
  * after SIGINT/SIGTERM; 2 for bad arguments or a bad model; 3 if a lockstep command did
  * not come within --cmd-timeout; 1 for any other failure.
@@ -73,6 +76,7 @@ int main(int argc, char **argv)
             {"cmd-timeout", SBMS_OPT_NUMBER, &cfg.cmd_timeout_s, 0.0, SBMS_PLANT_NODE_TIMEOUT_MAX_S, 1, 0, 0, NULL, NULL, "s", "2", "lockstep: wall time to wait for a command"},
             {"stale", SBMS_OPT_NUMBER, &cfg.stale_s, 0.0, SBMS_PLANT_NODE_TIMEOUT_MAX_S, 1, 0, 0, NULL, NULL, "s", "0.1", "realtime: command age giving zero torque"},
             {"tau-max", SBMS_OPT_NUMBER, &cfg.tau_max_Nm, 0.0, SBMS_PLANT_NODE_TAU_MAX_NM, 1, 0, 0, NULL, NULL, "N m", "1000", "torque limit of joints without one in the model (every applied torque is saturated at its joint's limit)"},
+            {"health-period", SBMS_OPT_NUMBER, &cfg.health_period_s, 1e-3, 1.0, 0, 0, 0, NULL, NULL, "s", "1", "period of the health message (simulated time)"},
             {"integrator", SBMS_OPT_CHOICE, &integrator, 0, 0, 0, 0, 0, NULL, "rk4|semi-euler|euler", NULL, "rk4", "integration scheme"},
         };
         const int r = sbms_cli_parse("sbms-plant", SYNOPSIS, opts, (int)(sizeof opts / sizeof opts[0]), argc, argv);
@@ -146,6 +150,7 @@ int main(int argc, char **argv)
     sigaction(SIGINT, &sa, NULL);
     sigaction(SIGTERM, &sa, NULL);
     node.stop = &g_stop;
+    node.report = stderr;
 
     rr = sbms_plant_node_run(&node);
     switch (rr) {

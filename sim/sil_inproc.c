@@ -21,7 +21,8 @@
  *
  * With --log every message (state, command, telemetry, in order) goes into an LCM event
  * log, channel names as on the wire (with the prefix), so the tools read it like the log
- * of a multi-process run. Prints one JSON line: wall and CPU time, simulated time, the
+ * of a multi-process run; the health messages (<prefix>SBMS_HEALTH) of both nodes too, on
+ * simulated time (every second, and the last of each at the end). Prints one JSON line: wall and CPU time, simulated time, the
  * real-time factors (simulated / wall time, and simulated / CPU time, which does not
  * depend on what else the machine runs), then the plant's and the controller's summaries.
  * Exit status 0 on success, 2 for bad arguments or models, 1 for a failure.
@@ -154,6 +155,9 @@ static int run_direct(sbms_plant_node_t *node, sbms_ctlio_t *io, sil_log_t *lg)
             return -1;
         }
         log_event(lg, node->channel_state, node->buf, node->buf_len);
+        if (node->health_fresh) {
+            log_event(lg, node->channel_health, node->health_buf, node->health_len);
+        }
 
         /* controller: decode the bytes, answer at the state's simulation time */
         if (sbms_state_t_decode(node->buf, 0, node->buf_len, &st) < 0) {
@@ -163,6 +167,13 @@ static int run_direct(sbms_plant_node_t *node, sbms_ctlio_t *io, sil_log_t *lg)
         io->states_received++;
         sbms_ctlio_take_state(io, &st, st.utime);
         if (final_state) {
+            /* the last health of each node, as the nodes send them at exit */
+            if (sbms_plant_node_make_health(node, 1) == 0) {
+                log_event(lg, node->channel_health, node->health_buf, node->health_len);
+            }
+            if (sbms_ctlio_health(io, st.utime, 1) == 0) {
+                log_event(lg, io->ch_health, io->health_buf, io->health_len);
+            }
             return 0;
         }
         if (sbms_ctlio_cycle(io, st.utime, 0u, 0.0) != 0) {
@@ -171,6 +182,9 @@ static int run_direct(sbms_plant_node_t *node, sbms_ctlio_t *io, sil_log_t *lg)
         }
         log_event(lg, io->ch_command, io->cmd_buf, io->cmd_len);
         log_event(lg, io->ch_telemetry, io->tel_buf, io->tel_len);
+        if (io->health_fresh) {
+            log_event(lg, io->ch_health, io->health_buf, io->health_len);
+        }
 
         /* plant: decode the command bytes, hold the torque over the exchange */
         if (sbms_command_t_decode(io->cmd_buf, 0, io->cmd_len, &cmd) < 0) {
@@ -367,6 +381,10 @@ int main(int argc, char **argv)
         }
         rr = sbms_plant_node_run(&node);
         /* the final state is still queued: deliver it (and log it) */
+        while (lcm_handle_timeout(lcm, 0) > 0) {
+        }
+        /* the controller's last health, at the plant's final simulated time */
+        (void)sbms_ctlio_health(&io, (int64_t)llround(sbms_plant_time_s(&node.plant) * 1e6), 1);
         while (lcm_handle_timeout(lcm, 0) > 0) {
         }
         if (rr != SBMS_PLANT_NODE_RUN_DONE) {
