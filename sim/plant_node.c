@@ -375,6 +375,7 @@ int sbms_plant_node_make_health(sbms_plant_node_t *node, int final)
     health_put(node, "commands_undecodable", c->commands_undecodable);
     health_put(node, "commands_unknown_state", c->commands_unknown_state);
     health_put(node, "commands_old_state", c->commands_old_state);
+    health_put(node, "commands_no_state", c->commands_no_state);
     health_put(node, "commands_after_end", c->commands_after_end);
     health_put(node, "commands_saturated", c->commands_saturated);
     health_put(node, "stale_steps", c->stale_steps);
@@ -501,6 +502,9 @@ sbms_plant_node_cmd_result_t sbms_plant_node_handle_command(sbms_plant_node_t *n
     const long long latest = node->next_seq - 1;  /* seq of the last state made; -1: none */
 
     node->count.commands_received++;
+    if (cmd->state_seq < 0) {
+        node->count.commands_no_state++;       /* sent before its sender had a state */
+    }
 
     if (node->config.mode == SBMS_PLANT_NODE_LOCKSTEP) {
         /* only the first answer to the awaited state counts */
@@ -863,7 +867,7 @@ int sbms_plant_node_summary_json(const sbms_plant_node_t *node, const char *stop
         "\"commands_unknown_state\":%lld,\"commands_old_state\":%lld,\"commands_saturated\":%lld,"
         "\"torque_saturated_steps\":%lld,\"tau_applied_max_Nm\":%.17g,\"steps_undone\":%lld,"
         "\"stale_steps\":%lld,\"overruns\":%lld,\"skipped_steps\":%lld,\"skipped_s\":%.17g,"
-        "\"drain_capped\":%lld,\"publish_errors\":%lld,\"commands_after_end\":%lld,\"health_sent\":%lld,"
+        "\"drain_capped\":%lld,\"publish_errors\":%lld,\"commands_no_state\":%lld,\"commands_after_end\":%lld,\"health_sent\":%lld,"
         "\"momentum_drift_linear_Ns\":%s,\"momentum_drift_angular_Nms\":%s,"
         "\"momentum_drift_linear_rel\":%s,\"momentum_drift_angular_rel\":%s,"
         "\"energy_J\":%s,\"energy0_J\":%s,\"work_J\":%s,"
@@ -876,7 +880,7 @@ int sbms_plant_node_summary_json(const sbms_plant_node_t *node, const char *stop
         c->commands_unknown_state, c->commands_old_state, c->commands_saturated, c->saturated_steps,
         node->tau_applied_max_Nm, c->steps_undone, c->stale_steps, c->overruns, c->skipped_steps,
         (double)c->skipped_steps * node->config.dt_s, c->drain_capped, c->publish_errors,
-        c->commands_after_end, c->health_sent,
+        c->commands_no_state, c->commands_after_end, c->health_sent,
         json_num(j[0], node->drift_lin_Ns), json_num(j[1], node->drift_ang_Nms),
         json_num(j[2], node->drift_lin_Ns / lin_scale), json_num(j[3], node->drift_ang_Nms / ang_scale),
         json_num(j[4], node->diag.energy_J), json_num(j[5], node->diag0.energy_J),

@@ -142,6 +142,7 @@ typedef struct {
     long long skipped_steps;           /**< realtime: deadlines skipped (not integrated) after a late step */
     long long drain_capped;            /**< realtime: steps whose receive drain stopped at its bound (DRAIN_MAX or dt/4) */
     long long publish_errors;          /**< lcm_publish failures */
+    long long commands_no_state;       /**< commands answering no state (state_seq < 0), in every mode (realtime: also in unknown_state) */
     long long commands_after_end;      /**< realtime: commands that arrived after the final state (in received and ignored) */
     long long health_sent;             /**< health messages made (and published, with LCM) */
 } sbms_plant_node_counters_t;

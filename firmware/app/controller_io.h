@@ -118,6 +118,7 @@ typedef struct {
     int64_t goals_received;              /**< goal messages decoded */
     int64_t goals_undecodable;           /**< goal messages that failed to decode */
     int64_t commands_sent;               /**< commands published (or encoded, without LCM) */
+    int64_t commands_no_state;           /**< of those, answering no state (state_seq < 0: before the first state) */
     int64_t telemetry_sent;              /**< telemetry published */
     int64_t publish_errors;              /**< lcm_publish or encode failures */
     int64_t overruns;                    /**< cycles that started more than half a period late (set by the loop) */

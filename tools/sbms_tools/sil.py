@@ -34,7 +34,9 @@ What it does (lockstep and realtime):
      sizes in the same namespace, for the transport ceiling;
   5. back outside, reads the log and writes runs/<name>/: <name>.lcmlog, processes.json
      (command lines, exit codes, each node's JSON summary), summary.json (summary.py) and
-     the PNG plots (plots.py).
+     the PNG plots (plots.py). summary.json's "reconciliation" (reconcile.py) accounts for
+     every message sent on every channel from the counters of the other processes and the
+     log; a run with anything unaccounted is not ok.
 inproc runs sbms-sil (plant and controller in one process, same log format) instead.
 
 Exit status: 0 if every process exited 0 on its own; 1 if a process failed or had to be
@@ -628,14 +630,21 @@ def run(argv=None):
     summary["clean_shutdown"] = {k: {"exit_code": procs[k].get("exit_code"), "stopped_by": procs[k].get("stopped_by")}
                                  for k in ("plant", "controller", "logger", "inproc") if isinstance(procs.get(k), dict)
                                  and "exit_code" in procs[k]}
-    summary["ok"] = bool(procs.get("ok"))
+    # every message accounted for, from the counters of different processes and the log
+    from .reconcile import reconcile
+    try:
+        rec = reconcile(run_dir, a.gen_py)
+    except Exception as exc:                # noqa: BLE001 - a run that cannot be reconciled is not ok
+        rec = {"unaccounted": None, "ok": False, "problems": [f"reconciliation failed: {exc}"]}
+    summary["reconciliation"] = rec
+    summary["ok"] = bool(procs.get("ok")) and bool(rec.get("ok"))
     with open(run_dir / "summary.json", "w") as f:
         json.dump(summary, f, indent=2)
     if a.plots:
         make_plots(log, model, series, run_dir)
     if not a.quiet:
         print_report(run_dir, summary)
-    return (0 if procs.get("ok") else 1), run_dir, summary
+    return (0 if summary["ok"] else 1), run_dir, summary
 
 
 def print_report(run_dir, s):
@@ -657,6 +666,9 @@ def print_report(run_dir, s):
     if lg:
         lines.append(f"  log: {lg.get('events')} events written, complete={lg.get('complete')}, "
                      f"write errors {lg.get('write_errors')}, seq gaps {lg.get('seq_missing', '-')}")
+    rec = s.get("reconciliation") or {}
+    lines.append(f"  reconciliation: unaccounted {rec.get('unaccounted')}, health mismatches "
+                 f"{rec.get('health_mismatches')}" + "".join(f"\n    {p}" for p in rec.get("problems", [])))
     rates = s.get("rates", {})
     if rates.get("realtime_factor"):
         lines.append(f"  real-time factor {rates['realtime_factor']:.1f}x")

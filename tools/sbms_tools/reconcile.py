@@ -1,0 +1,228 @@
+"""Reconciliation of a SIL run: every message any process sent, accounted for per channel.
+
+    python -m sbms_tools.reconcile RUN_DIR [--gen-py DIR] [--json]
+
+Sources, each from a different process (so that no count is checked against itself):
+  - the senders' counters: the JSON summaries in RUN_DIR/processes.json (plant
+    states_sent and health_sent; controller commands_sent, telemetry_sent, health_sent),
+    cross-checked against the last (final) health message each node published;
+  - the receivers' counters: controller states_received + states_undecodable (arrived)
+    and states_lost (gaps it saw in the seq); plant commands_received +
+    commands_undecodable (it counts no gaps);
+  - the log file itself (RUN_DIR/*.lcmlog, read here, event by event): what the logger
+    received, and the logger's own summary (sbms-lcm-log's per-channel seq "missing");
+  - a fault injector, when processes.json (or sbms-sil's JSON) has one:
+    {"injector": {"<channel>": {"sent", "delivered", "dropped", "duplicated", "corrupted"}}}.
+
+For each channel and each receiver R:
+
+    unaccounted_R = sent + duplicated - arrived_R - max(dropped, gaps_R)
+
+(gaps_R: the messages R saw missing from the seq; an injector's drops show there too, so
+the larger of the two explains the missing ones). A realtime controller commands before
+the plant runs: for the plant, commands answering no state (state_seq < 0) are left out on
+both sides (controller commands_no_state, plant commands_no_state); the logger sees all. Any receiver with unaccounted != 0 (more
+missing than anyone counted, or more arrived than were sent) is listed; exit status 1.
+Channels: SBMS_STATE (plant -> controller, logger), SBMS_COMMAND (controller -> plant,
+logger), SBMS_TELEMETRY (controller -> logger), SBMS_HEALTH (both nodes -> logger; not
+seq-tracked by the logger, since two nodes share it), SBMS_GOAL (only when a sender count
+exists: an injector's). An in-process run (sbms-sil) has no separate logger: its log is
+written by the runner, which is then the only receiver checked against the nodes.
+
+Exit status: 0 all accounted; 1 something unaccounted (listed); 2 bad input.
+"""
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from .lcmlog import import_types
+
+KINDS = ("SBMS_STATE", "SBMS_COMMAND", "SBMS_TELEMETRY", "SBMS_HEALTH", "SBMS_GOAL")
+
+NODE_NAMES = {"plant": "sbms-plant", "controller": "sbms-controller"}
+
+
+class InputError(Exception):
+    """A run directory that cannot be reconciled (missing files)."""
+
+
+def _summary(procs, name):
+    return ((procs.get(name) or {}).get("summary")) or {}
+
+
+def _injector(procs):
+    """The injector's per-channel counts, wherever a runner put them (or {})."""
+    for where in (procs, _summary(procs, "inproc"), (procs.get("injector") or {}).get("summary") or {}):
+        inj = where.get("injector") if isinstance(where, dict) else None
+        if isinstance(inj, dict) and "summary" not in inj:
+            return inj
+    return {}
+
+
+def _injected(inj, prefix, kind):
+    """An injector's counts for one channel (by full name or by kind), zeros if none."""
+    c = inj.get(prefix + kind) or inj.get(kind) or {}
+    return {k: int(c.get(k, 0) or 0) for k in ("sent", "delivered", "dropped", "duplicated", "corrupted")}
+
+
+def read_log_counts(log_path, gen_py=None):
+    """Per channel kind: events in the log file; per node: health messages and the last
+    one's counters. Returns (prefix, counts, health)."""
+    import lcm
+    types = import_types(gen_py)
+    from sbms import health_t  # generated with the other types (lcm_types/*.lcm)
+    _ = types
+    counts = {k: 0 for k in KINDS}
+    health = {}
+    prefix = None
+    log = lcm.EventLog(str(log_path), "r")
+    try:
+        for ev in log:
+            for kind in KINDS:
+                if ev.channel.endswith(kind):
+                    head = ev.channel[: -len(kind)]
+                    if prefix is None and kind == "SBMS_STATE":
+                        prefix = head
+                    if prefix is not None and head != prefix:
+                        break
+                    counts[kind] += 1
+                    if kind == "SBMS_HEALTH":
+                        try:
+                            m = health_t.decode(ev.data)
+                        except Exception:  # noqa: BLE001 - a corrupted one is still counted above
+                            break
+                        h = health.setdefault(m.node, {"messages": 0})
+                        h["messages"] += 1
+                        h["last"] = {"seq": int(m.seq), "utime": int(m.utime), "final": int(m.final),
+                                     "counters": {str(k): int(v) for k, v in zip(m.names, m.values)}}
+                    break
+    finally:
+        log.close()
+    return prefix or "", counts, health
+
+
+def reconcile(run_dir, gen_py=None):
+    """The reconciliation of one run directory as a dict (see the module docstring)."""
+    run_dir = Path(run_dir)
+    pj = run_dir / "processes.json"
+    logs = sorted(run_dir.glob("*.lcmlog"))
+    if not pj.exists():
+        raise InputError(f"{run_dir}: no processes.json")
+    if not logs:
+        raise InputError(f"{run_dir}: no *.lcmlog")
+    with open(pj) as f:
+        procs = json.load(f)
+    prefix, log_counts, health = read_log_counts(logs[0], gen_py)
+    plant, ctl = _summary(procs, "plant"), _summary(procs, "controller")
+    logger = _summary(procs, "logger")
+    inproc = procs.get("mode") == "inproc"
+    inj = _injector(procs)
+    seq = logger.get("seq") or {}
+    problems = []
+
+    def logger_gaps(kind):
+        return int((seq.get(prefix + kind) or {}).get("missing", 0) or 0)
+
+    log_name = "log (sbms-sil)" if inproc else "logger"
+    senders = {
+        "SBMS_STATE": ("plant", plant.get("states_sent")),
+        "SBMS_COMMAND": ("controller", ctl.get("commands_sent")),
+        "SBMS_TELEMETRY": ("controller", ctl.get("telemetry_sent")),
+        "SBMS_HEALTH": ("plant+controller", None if plant.get("health_sent") is None or ctl.get("health_sent") is None
+                        else plant["health_sent"] + ctl["health_sent"]),
+        "SBMS_GOAL": ("injector", _injected(inj, prefix, "SBMS_GOAL")["sent"] or None),
+    }
+    receivers = {
+        "SBMS_STATE": {"controller": (ctl.get("states_received", 0) + ctl.get("states_undecodable", 0),
+                                      ctl.get("states_lost", 0))},
+        "SBMS_COMMAND": {"plant": (plant.get("commands_received", 0) + plant.get("commands_undecodable", 0), 0)},
+        "SBMS_TELEMETRY": {},
+        "SBMS_HEALTH": {},
+        "SBMS_GOAL": {"controller": (ctl.get("goals_received", 0) + ctl.get("goals_undecodable", 0), 0)},
+    }
+    channels = {}
+    total = 0
+    for kind in KINDS:
+        who, sent = senders[kind]
+        if sent is None:
+            if kind != "SBMS_GOAL" or log_counts[kind]:
+                channels[kind] = {"sender": who, "sent": None, "logged": log_counts[kind],
+                                  "note": "no sender count"}
+                if kind != "SBMS_GOAL":
+                    problems.append(f"{kind}: no sender count ({who} summary missing)")
+            continue
+        c = _injected(inj, prefix, kind)
+        rx = dict(receivers[kind])
+        rx[log_name] = (log_counts[kind], 0 if kind == "SBMS_HEALTH" else logger_gaps(kind))
+        entry = {"sender": who, "sent": int(sent), "injector": c if any(c.values()) else None, "receivers": {}}
+        for name, (arrived, gaps) in rx.items():
+            sent_r = int(sent)
+            if kind == "SBMS_COMMAND" and name == "plant":
+                # a realtime controller commands before the plant runs: commands answering no
+                # state (state_seq < 0) are compared only with the logger; the plant's own count
+                # of such commands (it may hear some) is taken out of what it got
+                sent_r -= int(ctl.get("commands_no_state", 0))
+                arrived = int(arrived) - int(plant.get("commands_no_state", 0))
+            unacc = sent_r + c["duplicated"] - int(arrived) - max(c["dropped"], int(gaps))
+            entry["receivers"][name] = {"arrived": int(arrived), "lost_seen": int(gaps), "unaccounted": unacc,
+                                        "compared_sent": sent_r}
+            if unacc != 0:
+                total += abs(unacc)
+                problems.append(f"{prefix}{kind}: {who} sent {sent}, {name} got {arrived} "
+                                f"(+{c['duplicated']} duplicated, {max(c['dropped'], int(gaps))} counted lost; compared: {sent_r}): "
+                                f"{unacc:+d} unaccounted")
+        channels[kind] = entry
+
+    # the final health of each node against its summary (the same counters, two routes)
+    mismatches = 0
+    for key, node in NODE_NAMES.items():
+        summ = dict(_summary(procs, key))
+        if isinstance(summ.get("controller"), dict):
+            summ.update(summ["controller"])      # the controller object's own counters
+        h = health.get(node)
+        if not summ:
+            continue
+        if h is None or not h["last"]["final"]:
+            problems.append(f"{node}: no final health message in the log")
+            mismatches += 1
+            continue
+        for name, value in h["last"]["counters"].items():
+            sv = summ.get(name)
+            if name == "torque_saturated_steps" or isinstance(sv, (int, float)) and not isinstance(sv, bool):
+                if sv is not None and int(sv) != value:
+                    problems.append(f"{node}: final health {name} = {value}, summary {sv}")
+                    mismatches += 1
+    return {"prefix": prefix, "channels": channels, "health": {k: v["last"] | {"messages": v["messages"]}
+                                                               for k, v in health.items()},
+            "unaccounted": total, "health_mismatches": mismatches, "problems": problems,
+            "ok": total == 0 and mismatches == 0}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m sbms_tools.reconcile", description=__doc__.split("\n")[0])
+    ap.add_argument("run_dir")
+    ap.add_argument("--gen-py", default=None, help="the lcm-gen Python types (default build/host/gen/py)")
+    ap.add_argument("--json", action="store_true", help="print the whole result as JSON")
+    a = ap.parse_args(argv)
+    try:
+        r = reconcile(a.run_dir, a.gen_py)
+    except (InputError, OSError, ValueError, ImportError) as exc:
+        print(f"reconcile: {exc}", file=sys.stderr)
+        return 2
+    if a.json:
+        print(json.dumps(r, indent=2))
+    else:
+        for kind, e in r["channels"].items():
+            rx = ", ".join(f"{n} {v['arrived']} (lost {v['lost_seen']}, unaccounted {v['unaccounted']})"
+                           for n, v in (e.get("receivers") or {}).items())
+            print(f"{kind}: sent {e['sent']} by {e['sender']}; {rx}")
+        print(f"unaccounted: {r['unaccounted']}, health mismatches: {r['health_mismatches']}")
+    for p in r["problems"]:
+        print(f"reconcile: {p}", file=sys.stderr)
+    return 0 if r["ok"] else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
