@@ -14,6 +14,10 @@ comes back as the last line of stdout. Inside, the Rig gives:
 
   - url / prefix        a random multicast port (ttl=0) and a channel prefix for this run
   - start(name, argv)   a node (sil.Proc), waited for its "ready" line when asked
+  - health(node)        the latest health message of a node ("controller", "plant", or the
+    node's own name) as {"seq", "utime", "final", "counters": {name: value}}, so that a
+    fault test asserts exact counter changes: h0 = rig.health("controller"); ...;
+    rig.health("controller")["counters"]["states_undecodable"] - h0[...] == 3
   - states/commands/telemetry/goals   every message seen on the run's channels, decoded
     with the lcm-gen Python types, each as (receive time on CLOCK_MONOTONIC in s, msg)
   - publish_state / publish_goal / publish_command / publish_raw   messages as another
@@ -75,9 +79,9 @@ class Rig:
 
     def __init__(self):
         import lcm
-        from sbms import command_t, goal_t, state_t, telemetry_t
+        from sbms import command_t, goal_t, health_t, state_t, telemetry_t
         self.types = {"SBMS_STATE": state_t, "SBMS_COMMAND": command_t,
-                      "SBMS_GOAL": goal_t, "SBMS_TELEMETRY": telemetry_t}
+                      "SBMS_GOAL": goal_t, "SBMS_TELEMETRY": telemetry_t, "SBMS_HEALTH": health_t}
         self.state_t, self.command_t, self.goal_t = state_t, command_t, goal_t
         port = random.randint(20000, 60000)
         self.url = f"udpm://239.255.76.67:{port}?ttl=0&recv_buf_size=4194304"
@@ -127,6 +131,31 @@ class Rig:
     @property
     def states(self):
         return self.seen("SBMS_STATE")
+
+    NODE_NAMES = {"controller": "sbms-controller", "plant": "sbms-plant"}
+
+    def health(self, node, wait_s=0.0, after_seq=None):
+        """The latest health message of a node as a dict (None if none arrived).
+
+        node: "controller", "plant" or the node's own name. wait_s: wait up to this long for
+        one (with after_seq: for one with a seq above it, e.g. the next periodic one)."""
+        name = self.NODE_NAMES.get(node, node)
+
+        def latest():
+            for _, m in reversed(self.seen("SBMS_HEALTH")):
+                if m.node == name:
+                    return m
+            return None
+
+        t_end = mono_s() + wait_s
+        m = latest()
+        while (m is None or (after_seq is not None and m.seq <= after_seq)) and mono_s() < t_end:
+            time.sleep(0.005)
+            m = latest()
+        if m is None or (after_seq is not None and m.seq <= after_seq):
+            return None
+        return {"node": m.node, "seq": int(m.seq), "utime": int(m.utime), "final": int(m.final),
+                "counters": {str(k): int(v) for k, v in zip(m.names, m.values)}}
 
     def wait_for(self, name, pred, timeout_s):
         """Waits until some message of the channel satisfies pred; returns (t, msg) or None."""

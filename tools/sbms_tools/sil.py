@@ -217,6 +217,9 @@ def logger_argv(a, bindir, url, prefix, log_path):
     if a.logger == "lcm-logger":
         return logger_priority() + ["lcm-logger", f"--lcm-url={url}", f"--channel={prefix}.*",
                                     "--flush-interval=20", "-f", "-q", log_path]
+    if a.logger_recv_buf:
+        # a test of the accounting: only the logger's socket gets the small buffer
+        url = url.replace(f"recv_buf_size={RECV_BUF_BYTES}", f"recv_buf_size={a.logger_recv_buf}")
     urls = ["--lcm-url", url] + (["--lcm-url", telemetry_url(a, url)] if telemetry_url(a, url) else [])
     return [bindir / "sbms-lcm-log", *urls, "--channel", f"{prefix}.*", log_path]
 
@@ -270,6 +273,13 @@ def run_inside(a):
         plant = Proc("plant", plant_argv(a, bindir, url, prefix))
         started.append(plant)
         limit = float(a.duration) * (1.5 if a.mode == "realtime" else 20.0) + 30.0
+        if a.pause_logger > 0.0:
+            # a test of the accounting: the logger stops reading for a while (SIGSTOP)
+            time.sleep(0.2)
+            logger.p.send_signal(signal.SIGSTOP)
+            time.sleep(a.pause_logger)
+            logger.p.send_signal(signal.SIGCONT)
+            procs["logger_paused_s"] = a.pause_logger
         if plant.wait(limit) is None:
             plant.stop()
             ok = False
@@ -540,6 +550,10 @@ def parse_args(argv):
                     help="the controller node to run (default: <bin-dir>/sbms-controller), e.g. "
                          "sbms-controller-float; lockstep and realtime only")
     ap.add_argument("--quiet", action="store_true")
+    ap.add_argument("--pause-logger", type=float, default=0.0,
+                    help="tests of the accounting: SIGSTOP the logger this long (s) 0.2 s into the run")
+    ap.add_argument("--logger-recv-buf", type=int, default=0,
+                    help="tests of the accounting: the logger's socket receive buffer (bytes)")
     # internal: the part inside the namespace
     ap.add_argument("--inside", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--url", help=argparse.SUPPRESS)
