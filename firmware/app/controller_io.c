@@ -253,6 +253,9 @@ int sbms_ctlio_init(sbms_ctlio_t *io, sbms_controller_t *ctl, lcm_t *lcm, const 
     return 0;
 }
 
+/* messages a subscription queues between two cycles */
+#define SBMS_CTLIO_QUEUE 1000
+
 /* a seq step that counts as transport loss: forward, and not a jump to another stream */
 #define LOSS_GAP_MAX 1000
 
@@ -512,6 +515,11 @@ int sbms_ctlio_subscribe(sbms_ctlio_t *io, sbms_ctlio_on_state_t on_state)
         sbms_ctlio_close(io);
         return -1;
     }
+    /* LCM's default subscription queue (30 messages) drops a burst between two cycles
+       without a trace; a deeper one keeps every message for the counters (the realtime
+       loop handles up to 64 a cycle) */
+    (void)lcm_subscription_set_queue_capacity(io->sub_state, SBMS_CTLIO_QUEUE);
+    (void)lcm_subscription_set_queue_capacity(io->sub_goal, SBMS_CTLIO_QUEUE);
     return 0;
 }
 
