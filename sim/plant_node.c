@@ -804,16 +804,22 @@ static sbms_plant_node_run_t run_realtime(sbms_plant_node_t *node)
 }
 
 /* realtime, after the final state: a controller still sends until it has seen it, so the
-   commands already on their way are heard and counted (after_end) until 50 ms pass
-   without one, at most 1 s */
-#define AFTER_END_QUIET_MS 50
-#define AFTER_END_MAX_S 1.0
+   commands already on their way (a period or two of them) are heard and counted
+   (after_end): until 20 ms pass without one, for at most 50 ms and DRAIN_MAX messages (a
+   flood must not keep the node alive) */
+#define AFTER_END_QUIET_MS 20
+#define AFTER_END_MAX_S 0.05
 
 static void drain_after_end(sbms_plant_node_t *node)
 {
     const double t_end = sbms_plant_node_now_s() + AFTER_END_MAX_S;
-    while (sbms_plant_node_now_s() < t_end && !stop_requested(node)) {
-        if (pump(node, AFTER_END_QUIET_MS) <= 0) {
+    int k;
+    for (k = 0; k < SBMS_PLANT_NODE_DRAIN_MAX && !stop_requested(node); ++k) {
+        const double left_ms = (t_end - sbms_plant_node_now_s()) * 1e3;
+        if (left_ms <= 0.0) {
+            break;
+        }
+        if (pump(node, left_ms < AFTER_END_QUIET_MS ? (int)ceil(left_ms) : AFTER_END_QUIET_MS) <= 0) {
             break;
         }
     }
