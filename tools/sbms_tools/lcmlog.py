@@ -25,6 +25,9 @@ DEFAULT_GEN_PY = REPO_DIR / "build" / "host" / "gen" / "py"
 
 CHANNELS = ("SBMS_STATE", "SBMS_COMMAND", "SBMS_TELEMETRY", "SBMS_GOAL")
 
+HEALTH = "SBMS_HEALTH"
+"""The nodes' health channel (sbms.health_t; several nodes share it, `node` tells them apart)."""
+
 
 def import_types(gen_py=None):
     """The lcm-gen Python package `sbms` (state_t, command_t, goal_t, telemetry_t).
@@ -96,6 +99,47 @@ def _table(msgs, kind, n):
     if "utime" in out:
         out["t"] = out["utime"] * 1e-6
     return out
+
+
+def health_dict(m):
+    """A decoded sbms.health_t as {"node", "seq", "utime", "final", "counters": {name: value}}."""
+    return {"node": str(m.node), "seq": int(m.seq), "utime": int(m.utime), "final": int(m.final),
+            "counters": {str(k): int(v) for k, v in zip(m.names, m.values)}}
+
+
+def count_channels(path, prefix=None, gen_py=None):
+    """One pass over a log without decoding the bulk: events per channel kind (SBMS_STATE,
+    ..., SBMS_HEALTH; any payload, decodable or not) of the run's prefix (None: the first
+    state channel's), and every health message decoded, per node in log order.
+    Returns (prefix, counts, health)."""
+    import lcm
+    import_types(gen_py)
+    from sbms import health_t
+    kinds = CHANNELS + (HEALTH,)
+    counts = {k: 0 for k in kinds}
+    counts["health_undecodable"] = 0
+    health = {}
+    if prefix is None:
+        prefix = detect_prefix(path)
+    log = lcm.EventLog(str(path), "r")
+    try:
+        for ev in log:
+            if not ev.channel.startswith(prefix):
+                continue
+            kind = ev.channel[len(prefix):]
+            if kind not in counts:
+                continue
+            counts[kind] += 1
+            if kind == HEALTH:
+                try:
+                    h = health_dict(health_t.decode(ev.data))
+                except Exception:  # noqa: BLE001 - counted above, and here
+                    counts["health_undecodable"] += 1
+                    continue
+                health.setdefault(h["node"], []).append(h)
+    finally:
+        log.close()
+    return prefix, counts, health
 
 
 def detect_prefix(path):

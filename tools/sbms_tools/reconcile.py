@@ -12,7 +12,9 @@ Sources, each from a different process (so that no count is checked against itse
   - the log file itself (RUN_DIR/*.lcmlog, read here, event by event): what the logger
     received, and the logger's own summary (sbms-lcm-log's per-channel seq "missing");
   - a fault injector, when processes.json (or sbms-sil's JSON) has one:
-    {"injector": {"<channel>": {"sent", "delivered", "dropped", "duplicated", "corrupted"}}}.
+    {"injector": {"<channel>": {"sent", "delivered", "dropped", "duplicated", "corrupted"}}}
+    (the channel by its full name or its kind), taken to sit in front of every receiver
+    of that channel (its drops and duplicates reach the logger too).
 
 For each channel and each receiver R:
 
@@ -37,7 +39,7 @@ import json
 import sys
 from pathlib import Path
 
-from .lcmlog import import_types
+from .lcmlog import count_channels
 
 KINDS = ("SBMS_STATE", "SBMS_COMMAND", "SBMS_TELEMETRY", "SBMS_HEALTH", "SBMS_GOAL")
 
@@ -67,42 +69,6 @@ def _injected(inj, prefix, kind):
     return {k: int(c.get(k, 0) or 0) for k in ("sent", "delivered", "dropped", "duplicated", "corrupted")}
 
 
-def read_log_counts(log_path, gen_py=None):
-    """Per channel kind: events in the log file; per node: health messages and the last
-    one's counters. Returns (prefix, counts, health)."""
-    import lcm
-    types = import_types(gen_py)
-    from sbms import health_t  # generated with the other types (lcm_types/*.lcm)
-    _ = types
-    counts = {k: 0 for k in KINDS}
-    health = {}
-    prefix = None
-    log = lcm.EventLog(str(log_path), "r")
-    try:
-        for ev in log:
-            for kind in KINDS:
-                if ev.channel.endswith(kind):
-                    head = ev.channel[: -len(kind)]
-                    if prefix is None and kind == "SBMS_STATE":
-                        prefix = head
-                    if prefix is not None and head != prefix:
-                        break
-                    counts[kind] += 1
-                    if kind == "SBMS_HEALTH":
-                        try:
-                            m = health_t.decode(ev.data)
-                        except Exception:  # noqa: BLE001 - a corrupted one is still counted above
-                            break
-                        h = health.setdefault(m.node, {"messages": 0})
-                        h["messages"] += 1
-                        h["last"] = {"seq": int(m.seq), "utime": int(m.utime), "final": int(m.final),
-                                     "counters": {str(k): int(v) for k, v in zip(m.names, m.values)}}
-                    break
-    finally:
-        log.close()
-    return prefix or "", counts, health
-
-
 def reconcile(run_dir, gen_py=None):
     """The reconciliation of one run directory as a dict (see the module docstring)."""
     run_dir = Path(run_dir)
@@ -114,7 +80,8 @@ def reconcile(run_dir, gen_py=None):
         raise InputError(f"{run_dir}: no *.lcmlog")
     with open(pj) as f:
         procs = json.load(f)
-    prefix, log_counts, health = read_log_counts(logs[0], gen_py)
+    prefix, log_counts, health_log = count_channels(logs[0], gen_py=gen_py)
+    health = {node: {"messages": len(hs), "last": hs[-1]} for node, hs in health_log.items()}
     plant, ctl = _summary(procs, "plant"), _summary(procs, "controller")
     logger = _summary(procs, "logger")
     inproc = procs.get("mode") == "inproc"
@@ -196,6 +163,7 @@ def reconcile(run_dir, gen_py=None):
                     mismatches += 1
     return {"prefix": prefix, "channels": channels, "health": {k: v["last"] | {"messages": v["messages"]}
                                                                for k, v in health.items()},
+            "log_counts": log_counts,
             "unaccounted": total, "health_mismatches": mismatches, "problems": problems,
             "ok": total == 0 and mismatches == 0}
 

@@ -139,6 +139,7 @@ class Rig:
 
         node: "controller", "plant" or the node's own name. wait_s: wait up to this long for
         one (with after_seq: for one with a seq above it, e.g. the next periodic one)."""
+        from sbms_tools.lcmlog import health_dict
         name = self.NODE_NAMES.get(node, node)
 
         def latest():
@@ -154,8 +155,7 @@ class Rig:
             m = latest()
         if m is None or (after_seq is not None and m.seq <= after_seq):
             return None
-        return {"node": m.node, "seq": int(m.seq), "utime": int(m.utime), "final": int(m.final),
-                "counters": {str(k): int(v) for k, v in zip(m.names, m.values)}}
+        return health_dict(m)
 
     def wait_for(self, name, pred, timeout_s):
         """Waits until some message of the channel satisfies pred; returns (t, msg) or None."""

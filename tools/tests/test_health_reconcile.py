@@ -17,9 +17,9 @@ import sys
 
 import pytest
 
-from sbms_tools import REPO_ROOT, reconcile, sil
+from sbms_tools import REPO_ROOT, reconcile, rig, sil
 
-BIN = REPO_ROOT / "build" / "host" / "bin"
+BIN = rig.BIN_DIR
 GEN_PY = REPO_ROOT / "build" / "host" / "gen" / "py"
 MODEL = REPO_ROOT / "models" / "table1.json"
 GOAL = "0.3,0.2,0.1,0.6,0.5,0.4"
@@ -138,3 +138,42 @@ def test_logger_loss_accounted_or_reported(tmp_path):
     assert rec["channels"]["SBMS_COMMAND"]["receivers"]["plant"]["unaccounted"] == 0
     if rec["unaccounted"]:
         assert not rec["ok"] and rec["problems"]
+
+
+def test_injector_counts_enter_the_balance(tmp_path):
+    """An injector's summary in processes.json is used when present: a log with one state
+    removed balances with 1 dropped; 2 duplicates nobody received are 2 unaccounted."""
+    status, run_dir, s = sil.run(["--name", "inj", "--mode", "inproc", "--duration", "0.5", "--no-plots",
+                                  "--quiet", "--runs-dir", str(tmp_path), "--gen-py", str(GEN_PY),
+                                  "--bin-dir", str(BIN)])
+    assert status == 0 and s["reconciliation"]["unaccounted"] == 0
+    assert s["reconciliation"]["channels"]["SBMS_STATE"]["sent"] == 501
+    import lcm
+    log = next(run_dir.glob("*.lcmlog"))
+    src = lcm.EventLog(str(log), "r")
+    events = [(e.channel, bytes(e.data), e.timestamp) for e in src]
+    src.close()
+    k = [i for i, e in enumerate(events) if e[0].endswith("SBMS_STATE")][100]
+    dst = lcm.EventLog(str(log), "w", overwrite=True)
+    for i, (c, data, t) in enumerate(events):
+        if i != k:
+            dst.write_event(t, c, data)
+    dst.close()
+    pj = run_dir / "processes.json"
+    procs = json.loads(pj.read_text())
+    assert reconcile.reconcile(run_dir, GEN_PY)["unaccounted"] == 1
+    # the injector's drop explains the log's missing state; the controller got every one,
+    # so for it the same drop is 1 unaccounted the other way (more arrived than delivered)
+    procs["injector"] = {"SIL_SBMS_STATE": {"sent": 501, "delivered": 500, "dropped": 1, "duplicated": 0,
+                                            "corrupted": 0}}
+    pj.write_text(json.dumps(procs))
+    r = reconcile.reconcile(run_dir, GEN_PY)
+    rx = r["channels"]["SBMS_STATE"]["receivers"]
+    assert rx["log (sbms-sil)"]["unaccounted"] == 0 and rx["controller"]["unaccounted"] == -1
+    assert r["unaccounted"] == 1
+    procs["injector"] = {"SIL_SBMS_COMMAND": {"sent": 500, "delivered": 502, "dropped": 0, "duplicated": 2,
+                                              "corrupted": 0}}
+    pj.write_text(json.dumps(procs))
+    r = reconcile.reconcile(run_dir, GEN_PY)
+    assert r["channels"]["SBMS_COMMAND"]["receivers"]["plant"]["unaccounted"] == 2
+    assert r["unaccounted"] == 1 + 2 + 2          # the removed state; 2 duplicates unseen by plant and log
