@@ -307,9 +307,8 @@ int sbms_plant_node_make_state(sbms_plant_node_t *node, int final_state, sbms_st
     /* health every period of simulated time (the final one is the runner's) */
     node->health_fresh = 0;
     if (!final_state && t_s >= node->health_next_s) {
-        while (node->health_next_s <= t_s) {
-            node->health_next_s += node->config.health_period_s;   /* t_s <= 1e7 s: bounded */
-        }
+        /* the first period boundary after t_s, in one step (an exchange may span many) */
+        node->health_next_s = (floor(t_s / node->config.health_period_s) + 1.0) * node->config.health_period_s;
         if (sbms_plant_node_make_health(node, 0) == 0) {
             node->health_fresh = 1;
         }

@@ -350,10 +350,16 @@ int sbms_ctlio_cycle(sbms_ctlio_t *io, int64_t now_us, unsigned extra_faults, do
         io->health_next_us = now_us;
     }
     if (now_us >= io->health_next_us) {
-        /* the next deadline after now (a clock step does not give a burst); period <= 1e12 */
-        while (io->health_next_us <= now_us && io->health_next_us <= INT64_MAX - io->health_period_us) {
-            io->health_next_us += io->health_period_us;
+        /* the next deadline on the grid after now, in one step (a clock step gives no
+           burst); now_us >= next here, and the difference is checked before it is formed */
+        const int64_t p = io->health_period_us;
+        int64_t behind, base;
+        if (io->health_next_us < 0 && now_us > INT64_MAX + io->health_next_us) {
+            io->health_next_us = now_us;           /* too far apart: restart the grid at now */
         }
+        behind = now_us - io->health_next_us;      /* >= 0 */
+        base = now_us - behind % p;                /* the last grid point at or before now */
+        io->health_next_us = base <= INT64_MAX - p ? base + p : INT64_MAX;
         if (sbms_ctlio_health(io, now_us, 0) != 0) {
             r = -1;
         }
