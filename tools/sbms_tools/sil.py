@@ -37,7 +37,9 @@ What it does (lockstep and realtime):
      sizes in the same namespace, for the transport ceiling;
   5. back outside, reads the log and writes runs/<name>/: <name>.lcmlog, processes.json
      (command lines, exit codes, each node's JSON summary), summary.json (summary.py) and
-     the PNG plots (plots.py).
+     the PNG plots (plots.py). summary.json's "reconciliation" (reconcile.py) accounts for
+     every message sent on every channel from the counters of the other processes and the
+     log; a run with anything unaccounted is not ok.
 inproc runs sbms-sil (plant and controller in one process, same log format) instead.
 
 Exit status: 0 if every process exited 0 on its own; 1 if a process failed or had to be
@@ -232,6 +234,9 @@ def logger_argv(a, bindir, url, prefix, log_path):
     if a.logger == "lcm-logger":
         return logger_priority() + ["lcm-logger", f"--lcm-url={url}", f"--channel={prefix}.*",
                                     "--flush-interval=20", "-f", "-q", log_path]
+    if a.logger_recv_buf:
+        # a test of the accounting: only the logger's socket gets the small buffer
+        url = url.replace(f"recv_buf_size={RECV_BUF_BYTES}", f"recv_buf_size={a.logger_recv_buf}")
     urls = ["--lcm-url", url] + (["--lcm-url", telemetry_url(a, url)] if telemetry_url(a, url) else [])
     return [bindir / "sbms-lcm-log", *urls, "--channel", f"{prefix}.*", log_path]
 
@@ -299,6 +304,13 @@ def run_inside(a):
         plant = Proc("plant", plant_argv(a, bindir, url, prefix))
         started.append(plant)
         limit = float(a.duration) * (1.5 if a.mode == "realtime" else 20.0) + 30.0
+        if a.pause_logger > 0.0:
+            # a test of the accounting: the logger stops reading for a while (SIGSTOP)
+            time.sleep(0.2)
+            logger.p.send_signal(signal.SIGSTOP)
+            time.sleep(a.pause_logger)
+            logger.p.send_signal(signal.SIGCONT)
+            procs["logger_paused_s"] = a.pause_logger
         if plant.wait(limit) is None:
             plant.stop()
             ok = False
@@ -575,6 +587,10 @@ def parse_args(argv):
                     help="the controller node to run (default: <bin-dir>/sbms-controller), e.g. "
                          "sbms-controller-float; lockstep and realtime only")
     ap.add_argument("--quiet", action="store_true")
+    ap.add_argument("--pause-logger", type=float, default=0.0,
+                    help="tests of the accounting: SIGSTOP the logger this long (s) 0.2 s into the run")
+    ap.add_argument("--logger-recv-buf", type=int, default=0,
+                    help="tests of the accounting: the logger's socket receive buffer (bytes)")
     # internal: the part inside the namespace
     ap.add_argument("--inside", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--url", help=argparse.SUPPRESS)
@@ -665,14 +681,21 @@ def run(argv=None):
     summary["clean_shutdown"] = {k: {"exit_code": procs[k].get("exit_code"), "stopped_by": procs[k].get("stopped_by")}
                                  for k in ("plant", "controller", "logger", "inproc") if isinstance(procs.get(k), dict)
                                  and "exit_code" in procs[k]}
-    summary["ok"] = bool(procs.get("ok"))
+    # every message accounted for, from the counters of different processes and the log
+    from .reconcile import reconcile
+    try:
+        rec = reconcile(run_dir, a.gen_py)
+    except Exception as exc:                # noqa: BLE001 - a run that cannot be reconciled is not ok
+        rec = {"unaccounted": None, "ok": False, "problems": [f"reconciliation failed: {exc}"]}
+    summary["reconciliation"] = rec
+    summary["ok"] = bool(procs.get("ok")) and bool(rec.get("ok"))
     with open(run_dir / "summary.json", "w") as f:
         json.dump(summary, f, indent=2)
     if a.plots:
         make_plots(log, model, series, run_dir)
     if not a.quiet:
         print_report(run_dir, summary)
-    return (0 if procs.get("ok") else 1), run_dir, summary
+    return (0 if summary["ok"] else 1), run_dir, summary
 
 
 def print_report(run_dir, s):
@@ -694,6 +717,9 @@ def print_report(run_dir, s):
     if lg:
         lines.append(f"  log: {lg.get('events')} events written, complete={lg.get('complete')}, "
                      f"write errors {lg.get('write_errors')}, seq gaps {lg.get('seq_missing', '-')}")
+    rec = s.get("reconciliation") or {}
+    lines.append(f"  reconciliation: unaccounted {rec.get('unaccounted')}, health mismatches "
+                 f"{rec.get('health_mismatches')}" + "".join(f"\n    {p}" for p in rec.get("problems", [])))
     rates = s.get("rates", {})
     if rates.get("realtime_factor"):
         lines.append(f"  real-time factor {rates['realtime_factor']:.1f}x")
