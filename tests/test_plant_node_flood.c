@@ -92,9 +92,12 @@ static void test_plant_node_realtime_keeps_its_deadlines_under_a_command_flood(v
     assert_int_equal(node.count.steps, 500);
     assert_true(node.count.commands_undecodable > 1000);   /* the flood did reach the node */
     assert_true(node.count.commands_undecodable <= 64LL * 501LL);
-    assert_true(node.count.overruns <= 50);  /* 10 % (measured 7..16 here; the old code 488..494) */
+    /* the deterministic bound is the per-step cap above; the overruns depend on the host's
+     * load as well (7..16 on an idle 2-core VM, 110 with other builds running; the old
+     * unbounded drain overran 488..494 of 500), so the bound here is 40 % */
+    assert_true(node.count.overruns <= 200);
     assert_true(summary_number(&node, "drain_capped") > 0.0);
-    assert_true(wall_s < 0.5 * 1.1 + 0.05);
+    assert_true(wall_s < 0.5 * 1.1 + 0.25);   /* measured 0.51..0.54 s idle, 0.65 s loaded */
 }
 
 int main(void)

@@ -69,6 +69,21 @@ def _injected(inj, prefix, kind):
     return {k: int(c.get(k, 0) or 0) for k in ("sent", "delivered", "dropped", "duplicated", "corrupted")}
 
 
+def _goal_senders(procs, inj, prefix):
+    """Who sent goals and how many: sbms-goal (one goal per run of it, sil.py's "goal"
+    entry) and an injector's own goals; (who, None) when neither is there."""
+    who, sent = [], 0
+    goal = procs.get("goal")
+    if isinstance(goal, dict) and goal.get("exit_code") == 0:
+        who.append("sbms-goal")
+        sent += 1
+    injected = _injected(inj, prefix, "SBMS_GOAL")["sent"]
+    if injected:
+        who.append("injector")
+        sent += injected
+    return ("+".join(who) or "none", sent if who else None)
+
+
 def reconcile(run_dir, gen_py=None):
     """The reconciliation of one run directory as a dict (see the module docstring)."""
     run_dir = Path(run_dir)
@@ -99,7 +114,7 @@ def reconcile(run_dir, gen_py=None):
         "SBMS_TELEMETRY": ("controller", ctl.get("telemetry_sent")),
         "SBMS_HEALTH": ("plant+controller", None if plant.get("health_sent") is None or ctl.get("health_sent") is None
                         else plant["health_sent"] + ctl["health_sent"]),
-        "SBMS_GOAL": ("injector", _injected(inj, prefix, "SBMS_GOAL")["sent"] or None),
+        "SBMS_GOAL": _goal_senders(procs, inj, prefix),
     }
     receivers = {
         "SBMS_STATE": {"controller": (ctl.get("states_received", 0) + ctl.get("states_undecodable", 0),
