@@ -28,6 +28,7 @@
 #include "sbms_cli.h"
 #include "sbms_model_json.h"
 #include "sbms_rt.h"
+#include "sbms_lcm_url.h"
 
 #include "plant_node.h"
 
@@ -55,7 +56,7 @@ int main(int argc, char **argv)
     const char *model_path = NULL, *url = NULL;
     const char *prefix = "", *mode = "lockstep", *integrator = "rk4";
     double q0[SBMS_MAX_DOF], qd0[SBMS_MAX_DOF], tw0[6], substeps = 1.0, fifo_prio = 80.0;
-    int want_fifo = 0;
+    int want_fifo = 0, allow_network = 0;
     int nq0 = 0, nqd0 = 0, ntw0 = 0;
     lcm_t *lcm;
     sbms_plant_node_run_t rr;
@@ -78,6 +79,7 @@ int main(int argc, char **argv)
             {"cmd-timeout", SBMS_OPT_NUMBER, &cfg.cmd_timeout_s, 0.0, SBMS_PLANT_NODE_TIMEOUT_MAX_S, 1, 0, 0, NULL, NULL, "s", "2", "lockstep: wall time to wait for a command"},
             {"stale", SBMS_OPT_NUMBER, &cfg.stale_s, 0.0, SBMS_PLANT_NODE_TIMEOUT_MAX_S, 1, 0, 0, NULL, NULL, "s", "0.1", "realtime: command age giving zero torque"},
             {"tau-max", SBMS_OPT_NUMBER, &cfg.tau_max_Nm, 0.0, SBMS_PLANT_NODE_TAU_MAX_NM, 1, 0, 0, NULL, NULL, "N m", "1000", "torque limit of joints without one in the model (every applied torque is saturated at its joint's limit)"},
+            {"allow-network", SBMS_OPT_FLAG, &allow_network, 0, 0, 0, 0, 0, NULL, NULL, NULL, NULL, "accept an LCM URL that reaches beyond this host (udpm ttl > 0, tcpq)"},
             {"sched-fifo", SBMS_OPT_FLAG, &want_fifo, 0, 0, 0, 0, 0, NULL, NULL, NULL, NULL, "SCHED_FIFO and mlockall where permitted (real time)"},
             {"fifo-prio", SBMS_OPT_NUMBER, &fifo_prio, 1.0, 99.0, 0, 1, 0, NULL, NULL, NULL, "80", "SCHED_FIFO priority"},
             {"health-period", SBMS_OPT_NUMBER, &cfg.health_period_s, 1e-3, 1.0, 0, 0, 0, NULL, NULL, "s", "1", "period of the health message (simulated time)"},
@@ -135,6 +137,10 @@ int main(int argc, char **argv)
         x0.w_b[i] = tw0[3 + i];
     }
 
+    if (sbms_lcm_url_check(url, allow_network, err, sizeof err) != 0) {
+        fprintf(stderr, "sbms-plant: %s\n", err);
+        return 2;
+    }
     /* before LCM starts its receive thread, so that it inherits the policy */
     if (want_fifo) {
         (void)sbms_rt_sched_fifo("sbms-plant", (int)fifo_prio);

@@ -69,7 +69,7 @@ $(TOBJ)/tests/test_controller_node.o: $(LCM_C_HDRS)
 TEST_EXTRA_test_controller_node  := $(TEST_APP_LIB) $(TEST_SIM_LIB) $(LCM_LIB)
 TEST_LDLIBS_test_controller_node := $(LCM_LIBS)
 
-$(SBMS_LCM_LOG): $(OBJ)/firmware/app/lcm_log.o $(LCM_LIB)
+$(SBMS_LCM_LOG): $(OBJ)/firmware/app/lcm_log.o $(LCM_LIB) $(HOST_LIB)
 	$(call link,,$(LCM_LIBS))
 
 APP_BINS := $(SBMS_CONTROLLER) $(SBMS_SIL) $(SBMS_PINGPONG) $(SBMS_LCM_LOG)

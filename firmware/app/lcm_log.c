@@ -42,6 +42,7 @@
 
 #include <unistd.h>
 
+#include "sbms_lcm_url.h"
 #include <lcm/eventlog.h>
 #include <lcm/lcm.h>
 
@@ -257,7 +258,8 @@ int main(int argc, char **argv)
     lcm_subscription_t *sub[MAX_URLS];
     lcm_t *lcm[MAX_URLS];
     struct pollfd pfd[MAX_URLS];
-    int nurl = 0, i, k, status = 0;
+    int nurl = 0, i, k, status = 0, allow_network = 0;
+    char err[320];
     double stop_s = -1.0;       /* CLOCK_MONOTONIC of the stop request (s), -1: none yet */
 
     for (i = 1; i < argc; ++i) {
@@ -266,6 +268,8 @@ int main(int argc, char **argv)
         if (strcmp(a, "--lcm-url") == 0 && v != NULL && nurl < MAX_URLS) {
             urls[nurl++] = v;
             ++i;
+        } else if (strcmp(a, "--allow-network") == 0) {
+            allow_network = 1;
         } else if (strcmp(a, "--channel") == 0 && v != NULL) {
             regex = v;
             ++i;
@@ -280,13 +284,19 @@ int main(int argc, char **argv)
         } else if (a[0] != '-' && path == NULL) {
             path = a;
         } else {
-            fprintf(stderr, "usage: sbms-lcm-log [--lcm-url URL]... [--channel REGEX] [--queue N] FILE\n");
+            fprintf(stderr, "usage: sbms-lcm-log [--lcm-url URL]... [--allow-network] [--channel REGEX] [--queue N] FILE\n");
             return 2;
         }
     }
     if (path == NULL) {
         fprintf(stderr, "usage: sbms-lcm-log [--lcm-url URL] [--channel REGEX] [--queue N] FILE\n");
         return 2;
+    }
+    for (k = 0; k < (nurl > 0 ? nurl : 1); ++k) {
+        if (sbms_lcm_url_check(nurl > 0 ? urls[k] : NULL, allow_network, err, sizeof err) != 0) {
+            fprintf(stderr, "sbms-lcm-log: %s\n", err);
+            return 2;
+        }
     }
 
     lg.log = lcm_eventlog_create(path, "w");

@@ -27,6 +27,7 @@
 
 #include "goal_auth.h"
 #include "sbms_cli.h"
+#include "sbms_lcm_url.h"
 #include "sbms_goal_t.h"
 
 static int64_t wall_us(void)
@@ -101,7 +102,7 @@ int main(int argc, char **argv)
     char err[256], state_default[512];
     const char *key_path = NULL, *state_path = NULL, *url = NULL, *prefix = "";
     double goal[12], duration = 10.0, sender = 1.0, seq = -1.0;
-    int ngoal = 0, len, j;
+    int ngoal = 0, len, j, allow_network = 0;
     int64_t counter = 0;
     lcm_t *lcm;
     char channel[128];
@@ -114,6 +115,7 @@ int main(int argc, char **argv)
         {"seq", SBMS_OPT_NUMBER, &seq, 0.0, 9e15, 0, 1, 0, NULL, NULL, NULL, "the counter", "goal seq"},
         {"lcm-url", SBMS_OPT_STRING, &url, 0, 0, 0, 0, 0, NULL, NULL, NULL, "LCM's", "LCM URL"},
         {"prefix", SBMS_OPT_STRING, &prefix, 0, 0, 0, 0, 0, NULL, NULL, NULL, "none", "channel prefix"},
+        {"allow-network", SBMS_OPT_FLAG, &allow_network, 0, 0, 0, 0, 0, NULL, NULL, NULL, NULL, "accept an LCM URL that reaches beyond this host"},
     };
     const int r = sbms_cli_parse("sbms-goal", "--goal a,b,.. [options]", opts, (int)(sizeof opts / sizeof opts[0]),
                                  argc, argv);
@@ -161,6 +163,10 @@ int main(int argc, char **argv)
     len = sbms_goal_t_encode(buf, 0, (int)sizeof buf, &msg);
     if (len < 0 || snprintf(channel, sizeof channel, "%sSBMS_GOAL", prefix) >= (int)sizeof channel) {
         fprintf(stderr, "sbms-goal: cannot encode (prefix too long?)\n");
+        return 2;
+    }
+    if (sbms_lcm_url_check(url, allow_network, err, sizeof err) != 0) {
+        fprintf(stderr, "sbms-goal: %s\n", err);
         return 2;
     }
     lcm = lcm_create(url);
