@@ -7,12 +7,14 @@
  * Expected values are independent of the code under test: the hand-written quintic, the
  * watchdog limits of the configuration, the seq numbers the test itself sent.
  */
+#define _GNU_SOURCE 1                   /* feenableexcept */
 #include <stdarg.h>
 #include <stddef.h>
 #include <setjmp.h>
 #include <stdint.h>
 #include <cmocka.h>
 
+#include <fenv.h>
 #include <math.h>
 #include <string.h>
 #include <time.h>
@@ -391,6 +393,30 @@ static void test_node_repeated_goal_is_acknowledged_not_replanned(void **state)
     world_free(w);
 }
 
+/* ---- a finite but huge state is invalid before it reaches the dynamics ------------- */
+
+static void test_node_huge_finite_state_faults_without_overflow(void **state)
+{
+    world_t *w = world_new(1);
+    static const double huge_qd[N] = {1e200, 0, 0, 0, 0, 0};
+    int64_t k;
+    (void)state;
+    publish_state(w, 0, 0, NULL);
+    publish_goal(w, 1, sbms_ctlio_wall_us(), 10.0);
+    for (k = 1; k < 50; ++k) {
+        publish_on_path(w, k, k * PERIOD_US, 1e-3, 10.0);
+    }
+    /* the first overflow anywhere traps (SIGFPE ends the test) */
+    (void)feenableexcept(FE_OVERFLOW | FE_INVALID | FE_DIVBYZERO);
+    publish_state_qd(w, 50, 50 * PERIOD_US, NULL, huge_qd);
+    (void)fedisableexcept(FE_OVERFLOW | FE_INVALID | FE_DIVBYZERO);
+    assert_int_equal(w->cmds[w->ncmd - 1].mode, SBMS_CONTROLLER_FAULT);
+    assert_true((w->cmds[w->ncmd - 1].faults & SBMS_FAULT_NONFINITE_INPUT) != 0);
+    assert_true(max_abs_tau(&w->cmds[w->ncmd - 1]) == 0.0);
+    assert_int_equal(w->ctl.counters.states_invalid, 1);
+    world_free(w);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -401,6 +427,7 @@ int main(void)
         cmocka_unit_test(test_node_time_warp_int64_min_is_rejected),
         cmocka_unit_test(test_node_restarted_plant_is_resynchronised_through_fault_to_hold),
         cmocka_unit_test(test_node_repeated_goal_is_acknowledged_not_replanned),
+        cmocka_unit_test(test_node_huge_finite_state_faults_without_overflow),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -26,6 +26,19 @@
 #define DEFAULT_ABORT_Q_MARGIN_RAD ((sbms_real)0.05)
 #define DEFAULT_STOP_QD_RAD_S ((sbms_real)0.05)
 #define DEFAULT_GOAL_MAX_AGE_US 10000000
+#define DEFAULT_STATE_MAX_ABS ((sbms_real)1000)
+
+/* 1 if every one of the n values is within [-bound, bound] (NaN is not) */
+static int all_within(const sbms_real *x, int n, sbms_real bound)
+{
+    int j;
+    for (j = 0; j < n; ++j) {
+        if (!(x[j] >= -bound && x[j] <= bound)) {
+            return 0;
+        }
+    }
+    return 1;
+}
 
 /* a - b without signed overflow: saturates at the int64 range */
 static int64_t sub_sat(int64_t a, int64_t b)
@@ -96,6 +109,7 @@ sbms_status_t sbms_controller_config_default(sbms_controller_config_t *config, i
     config->abort_q_margin_rad = DEFAULT_ABORT_Q_MARGIN_RAD;
     config->stop_qd_rad_s = DEFAULT_STOP_QD_RAD_S;
     config->goal_max_age_us = DEFAULT_GOAL_MAX_AGE_US;
+    config->state_max_abs = DEFAULT_STATE_MAX_ABS;
     return SBMS_OK;
 }
 
@@ -122,7 +136,7 @@ sbms_status_t sbms_controller_init(sbms_controller_t *self, const sbms_model_t *
         || cfg.goal_samples < 2 || cfg.goal_samples > SBMS_CTRL_PLAN_SAMPLES_MAX
         || cfg.abort_saturated_cycles < 1 || !(cfg.abort_q_margin_rad >= ZERO)
         || !isfinite(cfg.abort_q_margin_rad) || !(cfg.stop_qd_rad_s > ZERO) || !isfinite(cfg.stop_qd_rad_s)
-        || cfg.goal_max_age_us < 0) {
+        || cfg.goal_max_age_us < 0 || !(cfg.state_max_abs > ZERO) || !isfinite(cfg.state_max_abs)) {
         return SBMS_E_ARG;
     }
 
@@ -374,8 +388,10 @@ static sbms_controller_state_result_t take_state(sbms_controller_t *self, const 
         self->counters.states_invalid++;
         return result == SBMS_CONTROLLER_STATE_RESYNC ? result : SBMS_CONTROLLER_STATE_INVALID;
     }
-    if (!sbms_la_all_finite(meas->q_rad, n) || !sbms_la_all_finite(meas->qd_rad_s, n)
-        || !sbms_la_all_finite(meas->base_twist, 6)) {
+    if (!all_within(meas->q_rad, n, self->config.state_max_abs)
+        || !all_within(meas->qd_rad_s, n, self->config.state_max_abs)
+        || !all_within(meas->base_twist, 6, self->config.state_max_abs)) {
+        /* non-finite, or finite but so large that the dynamics could overflow */
         self->pending_flags |= SBMS_FAULT_NONFINITE_INPUT;
         self->pending_danger |= SBMS_FAULT_NONFINITE_INPUT;
         self->counters.states_invalid++;

@@ -30,7 +30,8 @@
  *             an abort: a controlled stop (below).
  *   FAULT     zero torque and fault flags. Entered when the state is missing (none for
  *             longer than no_state_limit_us: NO_STATE), too old (older than stale_limit_us:
- *             STALE_STATE), non-finite (NONFINITE_INPUT), of the wrong size (SIZE), when a
+ *             STALE_STATE), non-finite or beyond state_max_abs (NONFINITE_INPUT: a
+ *             finite but huge value would overflow the dynamics), of the wrong size (SIZE), when a
  *             new state stream is adopted (RESYNC), or when the law fails (DYNAMICS,
  *             NONFINITE_TORQUE). Left for HOLD at the measured q after recover_count
  *             consecutive fresh, valid states.
@@ -122,6 +123,7 @@ typedef struct {
     sbms_real abort_q_margin_rad;   /**< a joint this far beyond its position limit in TRACKING aborts (rad), >= 0; default 0.05 */
     sbms_real stop_qd_rad_s;        /**< an abort brakes until every |qd| is below this (rad/s), > 0; default 0.05 */
     int64_t goal_max_age_us;        /**< a goal with |age_us| above this is stale (us); 0: no check; default 10 s */
+    sbms_real state_max_abs;        /**< a state with any |q| (rad), |qd| (rad/s) or base twist entry (m/s, rad/s) above this is invalid (NONFINITE_INPUT): it could overflow the dynamics; default 1000 */
 } sbms_controller_config_t;
 
 /** What sbms_controller_take_state did with a state. */
