@@ -58,3 +58,7 @@ $(PLANT_NODE_TESTS:%=$(TOBJ)/tests/%.o): $(LCM_C_HDRS)
 $(foreach t,$(PLANT_NODE_TESTS),$(eval TEST_EXTRA_$(t) := $$(TEST_SIM_LIB) $$(LCM_LIB))$(eval TEST_LDLIBS_$(t) := $$(LCM_LIBS)))
 # the flood test publishes from a second thread
 TEST_LDLIBS_test_plant_node_flood += -pthread
+
+# tests/test_fault_net.c: the simulated lossy channel
+$(TOBJ)/tests/test_fault_net.o: HOST_CFLAGS += -Isim
+TEST_EXTRA_test_fault_net := $(TEST_SIM_LIB)
