@@ -655,3 +655,51 @@ const char *sbms_plant_integrator_str(sbms_plant_integrator_t integrator)
         return "?";
     }
 }
+
+sbms_status_t sbms_plant_add_tip_mass(sbms_plant_t *plant, double mass_kg, const double inertia[9])
+{
+    sbms_plant_params_t *pp;
+    double m, mt, c[3], d[3], I[9], L[9];
+    int i, j, last;
+
+    if (plant == NULL || inertia == NULL || !isfinite(mass_kg) || mass_kg < 0.0 || mass_kg > 1e6
+        || !all_finite(inertia, 9)) {
+        return SBMS_E_ARG;
+    }
+    pp = &plant->params;
+    last = pp->n;
+    m = pp->body_mass_kg[last];
+    mt = m + mass_kg;
+
+    /* new CoM, from the old one: c = mp b / (m + mp); the payload sits at d = b - c from it */
+    for (i = 0; i < 3; ++i) {
+        c[i] = mass_kg * pp->body_b[last][i] / mt;
+        d[i] = pp->body_b[last][i] - c[i];
+    }
+    /* parallel axis: I' = I + m (|c|^2 E - c c^T) + I_p + mp (|d|^2 E - d d^T) */
+    {
+        const double cc = sbms_sp_dot3(c, c);
+        const double dd = sbms_sp_dot3(d, d);
+        for (i = 0; i < 3; ++i) {
+            for (j = 0; j < 3; ++j) {
+                const double e = (i == j) ? 1.0 : 0.0;
+                I[3 * i + j] = pp->body_inertia[last][3 * i + j] + m * (cc * e - c[i] * c[j])
+                               + inertia[3 * i + j] + mass_kg * (dd * e - d[i] * d[j]);
+            }
+        }
+    }
+    if (!all_finite(I, 9) || !sbms_sp_chol(L, I, 3)) {
+        return SBMS_E_NOT_PD;
+    }
+
+    pp->body_mass_kg[last] = mt;
+    memcpy(pp->body_inertia[last], I, sizeof I);
+    for (i = 0; i < 3; ++i) {
+        pp->body_a[last][i] += c[i];
+        pp->body_b[last][i] = d[i];
+    }
+    sbms_sp_inertia_com(pp->body_spatial[last], mt, I);
+    pp->mass_total_kg += mass_kg;
+    sbms_sp_cross3(&pp->joint_S[last - 1][3], pp->joint_axis[last - 1], pp->body_a[last]);
+    return SBMS_OK;
+}

@@ -203,6 +203,21 @@ sbms_status_t sbms_plant_step(sbms_plant_t *plant, const double tau[]);
 void sbms_plant_hold_step(sbms_plant_t *plant);
 
 /**
+ * Attaches a payload rigidly to the last link at its end-effector point (payload capture):
+ * a mass mass_kg with its own rotational inertia inertia[9] about its centre (last-link
+ * frame, row-major), centred on the end-effector point. The last link's mass, CoM (a_n and
+ * b_n move so that the body frame stays at the combined CoM and the end-effector point stays
+ * where it was), inertia (parallel axis) and joint n's motion subspace are updated; the
+ * state (q, qd, base pose and twist) is kept as it is, so the payload is taken to move with
+ * the end effector at once: the system's momentum and energy change at this instant (a
+ * capture is an inelastic impact with something outside the system).
+ * @return SBMS_OK; SBMS_E_ARG for NULL arguments, a mass not in [0, 1e6] kg or a non-finite
+ *         inertia; SBMS_E_NOT_PD if the combined inertia is not positive definite (the
+ *         plant is then unchanged). O(1), no allocation.
+ */
+sbms_status_t sbms_plant_add_tip_mass(sbms_plant_t *plant, double mass_kg, const double inertia[9]);
+
+/**
  * Momentum (inertial frame, angular about the inertial origin), kinetic energy and work
  * of the current plant state.
  * @return SBMS_OK; SBMS_E_ARG for NULL.

@@ -250,6 +250,9 @@ int sbms_plant_node_make_state(sbms_plant_node_t *node, int final_state, sbms_st
     m.work_J = node->diag.work_J;
     m.flags = node->interval_flags | (final_state ? SBMS_PLANT_NODE_FLAG_FINAL : 0);
     node->interval_flags = 0;
+    if (node->state_hook != NULL) {
+        node->state_hook(node->hook_user, &m);  /* sensor faults: what the plant reports */
+    }
 
     /* conservation statistics against the initial state */
     e = norm3_diff(node->diag.momentum_I, node->diag0.momentum_I);
@@ -444,13 +447,21 @@ static int step_once(sbms_plant_node_t *node)
 {
     static const double zero[SBMS_MAX_DOF] = {0.0};
     const int n = node->plant.params.n;
-    sbms_status_t st = sbms_plant_step(&node->plant, node->tau_Nm);
+    double tau_fault[SBMS_MAX_DOF];
+    const double *tau = node->tau_Nm;
+    sbms_status_t st;
     int i;
 
+    if (node->torque_hook != NULL) {
+        /* actuator faults: what the actuators give for the held torque */
+        node->torque_hook(node->hook_user, &node->plant, node->config.dt_s, node->tau_Nm, tau_fault);
+        tau = tau_fault;
+    }
+    st = sbms_plant_step(&node->plant, tau);
     if (st == SBMS_OK) {
         for (i = 0; i < n; ++i) {
-            if (fabs(node->tau_Nm[i]) > node->tau_applied_max_Nm) {
-                node->tau_applied_max_Nm = fabs(node->tau_Nm[i]);
+            if (fabs(tau[i]) > node->tau_applied_max_Nm) {
+                node->tau_applied_max_Nm = fabs(tau[i]);
             }
         }
         if (node->held_saturated) {

@@ -174,6 +174,12 @@ typedef struct {
     uint64_t state_hash;                        /**< FNV-1a over every encoded state made */
     char error[160];                            /**< reason of the last failure */
 
+    /* fault hooks (sim/fault.h), NULL when unused; set after init */
+    void (*state_hook)(void *user, sbms_state_t *msg);   /**< sensor faults: changes each state message before it is encoded */
+    void (*torque_hook)(void *user, sbms_plant_t *plant, double dt_s, const double tau_in[],
+                        double tau_out[]);               /**< actuator and plant faults: the torque applied in each step from the held one */
+    void *hook_user;                            /**< passed to the hooks */
+
     sbms_command_t cmd_msg;                     /**< decode buffer of the command handler */
     uint8_t buf[1024];                          /**< encode buffer of the last state made */
     int buf_len;                                /**< encoded length of the last state made (bytes) */
