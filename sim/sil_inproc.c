@@ -7,6 +7,7 @@
  *            [--goal a,b,.. [--traj-duration S]] [--q0 a,b,..] [--zero-momentum]
  *            [--integrator rk4|semi-euler|euler] [--transport direct|memq]
  *            [--log FILE.lcmlog] [--prefix P]
+ *   sbms-sil --scenario FILE [--seed N] [--log FILE.lcmlog] [--prefix P] [--fp-traps on|off]
  *
  * One exchange is the same as over UDP: the plant makes state k, the controller answers it
  * (time = the state's simulation time), the plant holds that torque for `substeps` steps of
@@ -19,6 +20,20 @@
  *   memq    both nodes on one in-process LCM (memq://): the plant node's own lockstep loop
  *           (sbms_plant_node_run) publishes, the controller answers in its handler.
  *
+ * --scenario FILE runs a fault scenario (JSON files in tests/scenarios/, sim/fault.h) as a
+ * discrete-event co-simulation on simulated time (int64 us), bit-reproducible for a seed:
+ * the plant node steps every dt with its real-time rules (the newest command held, zero
+ * torque when it is older than stale_s, sbms_plant_node_hold on the simulated clock), the
+ * controller runs every control period with its real-time rules (config.lockstep = 0,
+ * now = the simulated time), each state is handed to it with its delivery time as its
+ * receive time, and both directions go through a simulated channel (sim/fault_net.h) with
+ * the scenario's transport faults; sensor faults change the state message before it is
+ * encoded, actuator and plant faults the torque the plant applies. The run parameters
+ * (model, rates, goals and when they are sent) come from the scenario's "run" and "goals";
+ * the log then also holds the plant's true state on <prefix>SBMS_STATE_TRUE and is stamped
+ * with simulated time. Floating-point traps (invalid, divide by zero, overflow) are on by
+ * default in every mode: the first NaN aborts with its address and a backtrace.
+ *
  * With --log every message (state, command, telemetry, in order) goes into an LCM event
  * log, channel names as on the wire (with the prefix), so the tools read it like the log
  * of a multi-process run. Prints one JSON line: wall and CPU time, simulated time, the
@@ -26,8 +41,12 @@
  * depend on what else the machine runs), then the plant's and the controller's summaries.
  * Exit status 0 on success, 2 for bad arguments or models, 1 for a failure.
  */
-#define _POSIX_C_SOURCE 200809L
+#define _GNU_SOURCE /* feenableexcept, backtrace */
 #include <errno.h>
+#include <execinfo.h>
+#include <fenv.h>
+#include <signal.h>
+#include <stdint.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -38,11 +57,16 @@
 #include <lcm/eventlog.h>
 #include <lcm/lcm.h>
 
+#include <cjson/cJSON.h>
+
 #include "sbms_cli.h"
+#include "sbms_file.h"
 #include "sbms_model_json.h"
 
 #include "controller.h"
 #include "controller_io.h"
+#include "fault.h"
+#include "fault_net.h"
 #include "plant_node.h"
 
 #define SYNOPSIS "--model FILE [options]"
@@ -80,6 +104,7 @@ static int64_t epoch_us(void)
 
 typedef struct {
     lcm_eventlog_t *log;        /* NULL: no log */
+    int64_t stamp_us;           /* event timestamp: < 0 the wall clock, else this (simulated time) */
     long long events;           /* events written into the stdio buffer without error */
     long long errors;           /* failed writes, flushes, fsync or close */
     int write_errno;            /* errno of the first failure */
@@ -120,7 +145,7 @@ static void log_event(sil_log_t *lg, const char *channel, const void *data, int 
         return;
     }
     memset(&ev, 0, sizeof ev);
-    ev.timestamp = epoch_us();
+    ev.timestamp = lg->stamp_us >= 0 ? lg->stamp_us : epoch_us();
     ev.channellen = (int32_t)strlen(channel);
     ev.datalen = len;
     ev.channel = (char *)(uintptr_t)channel;   /* the API takes non-const pointers; it only reads */
@@ -185,6 +210,477 @@ static int run_direct(sbms_plant_node_t *node, sbms_ctlio_t *io, sil_log_t *lg)
     }
 }
 
+
+/* ---- floating-point traps ------------------------------------------------------------ */
+
+static void on_sigfpe(int sig, siginfo_t *info, void *ctx)
+{
+    static const char head[] = "sbms-sil: floating-point exception (";
+    const char *what = "unknown";
+    char addr[32];
+    void *frames[32];
+    int nf, i;
+    uintptr_t a = (uintptr_t)info->si_addr;
+    (void)sig;
+    (void)ctx;
+    switch (info->si_code) {
+    case FPE_FLTINV: what = "invalid operation"; break;
+    case FPE_FLTDIV: what = "divide by zero"; break;
+    case FPE_FLTOVF: what = "overflow"; break;
+    case FPE_INTDIV: what = "integer divide by zero"; break;
+    default: break;
+    }
+    /* async-signal-safe output only: write(2) and backtrace_symbols_fd */
+    (void)!write(2, head, sizeof head - 1);
+    (void)!write(2, what, strlen(what));
+    (void)!write(2, ") at 0x", 7);
+    for (i = 0; i < 16; ++i) {
+        addr[i] = "0123456789abcdef"[(a >> (60 - 4 * i)) & 0xFu];
+    }
+    addr[16] = '\n';
+    (void)!write(2, addr, 17);
+    nf = backtrace(frames, 32);
+    backtrace_symbols_fd(frames, nf, 2);
+    abort();
+}
+
+/* Traps invalid operations, divisions by zero and overflows from here on. */
+static int fp_traps_enable(void)
+{
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_sigaction = on_sigfpe;
+    sa.sa_flags = SA_SIGINFO;
+    sigemptyset(&sa.sa_mask);
+    if (sigaction(SIGFPE, &sa, NULL) != 0) {
+        return -1;
+    }
+    feclearexcept(FE_ALL_EXCEPT);
+    return feenableexcept(FE_INVALID | FE_DIVBYZERO | FE_OVERFLOW) == -1 ? -1 : 0;
+}
+
+/* ---- fault scenarios: discrete-event co-simulation ----------------------------------- */
+
+#define SCN_GOALS_MAX 16
+#define SCN_RING 64
+
+typedef struct {
+    double t_s;                         /* when the goal is sent (s) */
+    sbms_controller_goal_t goal;
+} scn_goal_t;
+
+typedef struct {
+    char name[128];
+    uint64_t seed;
+    char model[512], plant_model[512];
+    double duration_s, rate_hz, wn, tau_default, plant_stale_s;
+    int substeps, zero_momentum, nq0, ngoals;
+    double q0[SBMS_MAX_DOF];
+    scn_goal_t goals[SCN_GOALS_MAX];
+    /* controller overrides (< 0: the default) */
+    double stale_limit_s, no_state_limit_s;
+    int recover_count;
+} scenario_t;
+
+static sbms_fault_set_t g_faults;
+static sbms_fault_net_t g_net[2];      /* [0] state: plant -> controller, [1] command */
+
+static int scn_fail(const char *path, const char *field, const char *why)
+{
+    fprintf(stderr, "sbms-sil: %s: %s: %s\n", path, field, why);
+    return -1;
+}
+
+static int scn_num(const cJSON *o, const char *key, double dflt, double lo, double hi, double *out,
+                   const char *path, const char *where)
+{
+    const cJSON *it = cJSON_GetObjectItemCaseSensitive(o, key);
+    char f[96];
+    if (it == NULL) {
+        *out = dflt;
+        return 0;
+    }
+    snprintf(f, sizeof f, "%s.%s", where, key);
+    if (!cJSON_IsNumber(it) || !isfinite(it->valuedouble) || it->valuedouble < lo || it->valuedouble > hi) {
+        char why[96];
+        snprintf(why, sizeof why, "must be a number in [%g, %g]", lo, hi);
+        return scn_fail(path, f, why);
+    }
+    *out = it->valuedouble;
+    return 0;
+}
+
+static int scn_list(const cJSON *it, double *out, int max, int *count, const char *path, const char *field)
+{
+    const cJSON *e;
+    int k = 0;
+    if (!cJSON_IsArray(it) || cJSON_GetArraySize(it) > max) {
+        return scn_fail(path, field, "must be an array of joint values");
+    }
+    cJSON_ArrayForEach(e, it)
+    {
+        if (!cJSON_IsNumber(e) || !isfinite(e->valuedouble) || fabs(e->valuedouble) > 1e3) {
+            return scn_fail(path, field, "entries must be finite numbers within +-1e3");
+        }
+        out[k++] = e->valuedouble;
+    }
+    *count = k;
+    return 0;
+}
+
+static int scn_str(const cJSON *o, const char *key, char *out, size_t size, const char *path, const char *where)
+{
+    const cJSON *it = cJSON_GetObjectItemCaseSensitive(o, key);
+    char f[96];
+    if (it == NULL) {
+        return 0;
+    }
+    snprintf(f, sizeof f, "%s.%s", where, key);
+    if (!cJSON_IsString(it) || strlen(it->valuestring) >= size) {
+        return scn_fail(path, f, "must be a string (shorter than the buffer)");
+    }
+    strcpy(out, it->valuestring);
+    return 0;
+}
+
+/* Reads a scenario: run parameters and goals into sc, faults into g_faults (after the
+ * model is known: n). Returns 0, or -1 after one line on stderr (exit status 2). */
+static int scenario_load(const char *path, scenario_t *sc, cJSON **root_out)
+{
+    static const char *const run_keys[] = {"model", "plant_model", "duration_s", "rate_hz", "substeps", "wn",
+                                           "tau_default", "q0", "zero_momentum", "plant_stale_s",
+                                           "stale_limit_s", "no_state_limit_s", "recover_count", NULL};
+    size_t len = 0;
+    char *text = sbms_file_read(path, &len);
+    cJSON *root, *run, *it;
+    double v;
+    if (text == NULL) {
+        fprintf(stderr, "sbms-sil: --scenario %s: %s\n", path, sbms_file_strerror(errno));
+        return -1;
+    }
+    root = cJSON_ParseWithLength(text, len);
+    free(text);
+    if (root == NULL || !cJSON_IsObject(root)) {
+        cJSON_Delete(root);
+        return scn_fail(path, "scenario", "not a JSON object");
+    }
+    *root_out = root;
+    memset(sc, 0, sizeof *sc);
+    strcpy(sc->name, "scenario");
+    if (scn_str(root, "name", sc->name, sizeof sc->name, path, "scenario") != 0) {
+        return -1;
+    }
+    if (scn_num(root, "seed", 1, 0, 9007199254740992.0, &v, path, "scenario") != 0) {
+        return -1;
+    }
+    sc->seed = (uint64_t)v;
+    run = cJSON_GetObjectItemCaseSensitive(root, "run");
+    if (!cJSON_IsObject(run)) {
+        return scn_fail(path, "run", "missing (an object with model, duration_s, ...)");
+    }
+    cJSON_ArrayForEach(it, run)
+    {
+        int k, ok = 0;
+        for (k = 0; run_keys[k] != NULL; ++k) {
+            ok |= strcmp(it->string, run_keys[k]) == 0;
+        }
+        if (!ok) {
+            char f[96];
+            snprintf(f, sizeof f, "run.%s", it->string);
+            return scn_fail(path, f, "unknown key");
+        }
+    }
+    if (scn_str(run, "model", sc->model, sizeof sc->model, path, "run") != 0
+        || scn_str(run, "plant_model", sc->plant_model, sizeof sc->plant_model, path, "run") != 0) {
+        return -1;
+    }
+    if (sc->model[0] == '\0') {
+        return scn_fail(path, "run.model", "required");
+    }
+    if (scn_num(run, "duration_s", 5.0, 0.001, 3600, &sc->duration_s, path, "run") != 0
+        || scn_num(run, "rate_hz", 1000, 1, 1e6, &sc->rate_hz, path, "run") != 0
+        || scn_num(run, "wn", 20, 0, WN_MAX_RAD_S, &sc->wn, path, "run") != 0
+        || scn_num(run, "tau_default", 100, 0, TAU_DEFAULT_MAX_NM, &sc->tau_default, path, "run") != 0
+        || scn_num(run, "plant_stale_s", 0.1, 1e-6, 3600, &sc->plant_stale_s, path, "run") != 0
+        || scn_num(run, "stale_limit_s", -1, -1, 3600, &sc->stale_limit_s, path, "run") != 0
+        || scn_num(run, "no_state_limit_s", -1, -1, 3600, &sc->no_state_limit_s, path, "run") != 0
+        || scn_num(run, "substeps", 1, 1, 1e4, &v, path, "run") != 0) {
+        return -1;
+    }
+    sc->substeps = (int)v;
+    if (scn_num(run, "recover_count", -1, -1, 1e6, &v, path, "run") != 0) {
+        return -1;
+    }
+    sc->recover_count = (int)v;
+    it = cJSON_GetObjectItemCaseSensitive(run, "zero_momentum");
+    sc->zero_momentum = cJSON_IsTrue(it);
+    it = cJSON_GetObjectItemCaseSensitive(run, "q0");
+    if (it != NULL && scn_list(it, sc->q0, SBMS_MAX_DOF, &sc->nq0, path, "run.q0") != 0) {
+        return -1;
+    }
+    it = cJSON_GetObjectItemCaseSensitive(root, "goals");
+    if (it != NULL) {
+        const cJSON *g;
+        if (!cJSON_IsArray(it) || cJSON_GetArraySize(it) > SCN_GOALS_MAX) {
+            return scn_fail(path, "goals", "must be an array of at most 16 goals");
+        }
+        cJSON_ArrayForEach(g, it)
+        {
+            scn_goal_t *sg = &sc->goals[sc->ngoals];
+            char where[32];
+            int nq = 0;
+            double d;
+            snprintf(where, sizeof where, "goals[%d]", sc->ngoals);
+            if (!cJSON_IsObject(g) || scn_num(g, "t", 0, 0, 3600, &sg->t_s, path, where) != 0
+                || scn_num(g, "duration", 1, 1e-6, 1e6, &d, path, where) != 0
+                || scn_list(cJSON_GetObjectItemCaseSensitive(g, "q"), sg->goal.q_goal_rad, SBMS_MAX_DOF, &nq,
+                            path, where) != 0) {
+                return -1;
+            }
+            sg->goal.n = nq;
+            sg->goal.duration_s = d;
+            sg->goal.seq = sc->ngoals + 1;
+            sg->goal.age_us = 0;
+            if (sc->ngoals > 0 && sg->t_s < sc->goals[sc->ngoals - 1].t_s) {
+                return scn_fail(path, where, "goals must be in time order");
+            }
+            sc->ngoals++;
+        }
+    }
+    return 0;
+}
+
+static void hook_sensor(void *user, sbms_state_t *msg)
+{
+    sbms_fault_apply_sensor((sbms_fault_set_t *)user, msg);
+}
+
+static void hook_torque(void *user, sbms_plant_t *plant, double dt_s, const double tau_in[], double tau_out[])
+{
+    sbms_fault_apply_actuator((sbms_fault_set_t *)user, plant, dt_s, tau_in, tau_out);
+}
+
+/* a ring of recent encoded messages, for replay floods */
+typedef struct {
+    uint8_t msg[SCN_RING][SBMS_FAULT_NET_MSG_MAX];
+    int len[SCN_RING];
+    long long count;
+} scn_ring_t;
+
+static void ring_put(scn_ring_t *r, const uint8_t *b, int len)
+{
+    const int i = (int)(r->count % SCN_RING);
+    if (len < 0 || len > SBMS_FAULT_NET_MSG_MAX) {
+        return;
+    }
+    memcpy(r->msg[i], b, (size_t)len);
+    r->len[i] = len;
+    r->count++;
+}
+
+/* one flood packet into channel ch at t_us (garbage, truncated, or an old message again) */
+static void flood_packet(sbms_fault_t *f, scn_ring_t *ring, const uint8_t *latest, int latest_len, int64_t t_us,
+                         sbms_fault_net_t *ch, long long *injected)
+{
+    static uint8_t pkt[SBMS_FAULT_NET_MSG_MAX];
+    uint64_t *rng = g_faults.rng_flood;
+    sbms_fault_flood_kind_t kind = f->flood;
+    size_t len = 0, i;
+    if (kind == SBMS_FAULT_FLOOD_MIXED) {
+        kind = (sbms_fault_flood_kind_t)(sbms_fault_rng_next(rng) % 3u);
+    }
+    if (kind == SBMS_FAULT_FLOOD_REPLAY && ring->count > 16) {
+        /* a message at least 16 and at most SCN_RING - 1 messages old */
+        const long long span = (ring->count < SCN_RING ? ring->count : SCN_RING) - 16;
+        const long long age = 16 + (long long)(sbms_fault_rng_next(rng) % (uint64_t)span);
+        const int k = (int)((ring->count - 1 - age) % SCN_RING);
+        len = (size_t)ring->len[k];
+        memcpy(pkt, ring->msg[k], len);
+    } else if (kind == SBMS_FAULT_FLOOD_TRUNCATED && latest_len > 1) {
+        len = 1 + (size_t)(sbms_fault_rng_next(rng) % (uint64_t)(latest_len - 1));
+        memcpy(pkt, latest, len);
+    } else {
+        len = 1 + (size_t)(sbms_fault_rng_next(rng) % 400u);
+        for (i = 0; i < len; ++i) {
+            pkt[i] = (uint8_t)(sbms_fault_rng_next(rng) >> 56);
+        }
+    }
+    if (sbms_fault_net_send(ch, t_us, pkt, len) >= 0) {
+        (*injected)++;
+    }
+}
+
+typedef struct {
+    long long states_undecodable;    /* state bytes the controller side could not decode */
+    long long commands_undecodable;  /* command bytes the plant side could not decode */
+    long long flood_packets[2];      /* flood packets injected: [0] state channel, [1] command */
+    long long goals_sent;
+} des_counters_t;
+
+static des_counters_t g_des;
+
+static void log_true_state(sil_log_t *lg, const char *prefix)
+{
+    static uint8_t buf[1024];
+    char ch[128];
+    int len;
+    if (lg->log == NULL || !g_faults.have_last_true) {
+        return;
+    }
+    len = sbms_state_t_encode(buf, 0, (int)sizeof buf, &g_faults.last_true);
+    snprintf(ch, sizeof ch, "%sSBMS_STATE_TRUE", prefix);
+    log_event(lg, ch, buf, len);
+}
+
+/*
+ * The discrete-event loop. At each plant step time t = k dt, in this order: the plant
+ * makes a state (every substeps steps; sensor faults applied) and sends it; floods and
+ * goals due at t; the controller, on its period, takes every state delivered by t (at its
+ * delivery time) and runs a cycle at now = t, its command sent back; the plant takes every
+ * command delivered by t (at its delivery time), applies the hold rule at t and steps.
+ */
+static int run_des(sbms_plant_node_t *node, sbms_ctlio_t *io, sil_log_t *lg, const scenario_t *sc,
+                   int64_t period_us, int64_t dt_us, const char *prefix)
+{
+    static sbms_state_t st;
+    static sbms_command_t cmd;
+    static scn_ring_t ring[2];
+    static uint8_t rx[SBMS_FAULT_NET_MSG_MAX];
+    static uint8_t goal_buf[512];
+    double flood_credit[SBMS_FAULT_MAX];
+    int64_t k = 0, due;
+    int next_goal = 0, i;
+    const int per_state = sc->substeps;
+    memset(flood_credit, 0, sizeof flood_credit);
+
+    for (;;) {
+        const int64_t t = k * dt_us;
+        const double t_s = (double)t * 1e-6;
+        const int done = sbms_plant_node_done(node);
+        size_t len = 0;
+        lg->stamp_us = t;
+
+        /* plant: a state every substeps steps, and the final one */
+        if (k % per_state == 0 || done) {
+            if (sbms_plant_node_make_state(node, done, NULL) != 0) {
+                fprintf(stderr, "sbms-sil: %s\n", node->error);
+                return -1;
+            }
+            log_true_state(lg, prefix);
+            log_event(lg, node->channel_state, node->buf, node->buf_len);
+            ring_put(&ring[0], node->buf, node->buf_len);
+            (void)sbms_fault_net_send(&g_net[0], t, node->buf, (size_t)node->buf_len);
+        }
+
+        /* floods due over this step */
+        for (i = 0; i < g_faults.count; ++i) {
+            sbms_fault_t *f = &g_faults.f[i];
+            if (f->kind != SBMS_FAULT_FLOOD || t_s < f->t0_s || t_s >= f->t1_s) {
+                continue;
+            }
+            flood_credit[i] += f->x * (double)dt_us * 1e-6;
+            while (flood_credit[i] >= 1.0) {
+                flood_credit[i] -= 1.0;
+                if (f->channel == 0) {
+                    flood_packet(f, &ring[0], node->buf, node->buf_len, t, &g_net[0], &g_des.flood_packets[0]);
+                } else {
+                    flood_packet(f, &ring[1], io->cmd_buf, io->cmd_len, t, &g_net[1], &g_des.flood_packets[1]);
+                }
+            }
+        }
+
+        /* goals due at t (sent by the operator; not through the faulted channels) */
+        while (next_goal < sc->ngoals && sc->goals[next_goal].t_s <= t_s + 1e-12) {
+            const sbms_controller_goal_t *g = &sc->goals[next_goal].goal;
+            sbms_goal_t gm;
+            int gl;
+            memset(&gm, 0, sizeof gm);
+            gm.utime = t;
+            gm.seq = g->seq;
+            gm.n = g->n;
+            for (i = 0; i < g->n && i < SBMS_MAX_DOF; ++i) {
+                gm.q_goal[i] = g->q_goal_rad[i];
+            }
+            gm.duration_s = g->duration_s;
+            gl = sbms_goal_t_encode(goal_buf, 0, (int)sizeof goal_buf, &gm);
+            log_event(lg, io->ch_goal, goal_buf, gl);
+            (void)sbms_controller_set_goal(io->ctl, g);
+            io->goals_received++;
+            g_des.goals_sent++;
+            next_goal++;
+        }
+
+        /* controller: states delivered by t, then a cycle on its period */
+        if (t % period_us == 0 || done) {
+            while (sbms_fault_net_next_due(&g_net[0], &due) == 1 && due <= t) {
+                if (sbms_fault_net_poll(&g_net[0], t, rx, sizeof rx, &len) != 1) {
+                    break;
+                }
+                if (sbms_state_t_decode(rx, 0, (int)len, &st) < 0) {
+                    g_des.states_undecodable++;
+                    io->states_undecodable++;
+                    continue;
+                }
+                io->states_received++;
+                sbms_ctlio_take_state(io, &st, due);
+            }
+        }
+        if (done) {
+            return 0;
+        }
+        if (t % period_us == 0) {
+            if (sbms_ctlio_cycle(io, t, 0u, 0.0) != 0) {
+                fprintf(stderr, "sbms-sil: command encoding failed\n");
+                return -1;
+            }
+            log_event(lg, io->ch_command, io->cmd_buf, io->cmd_len);
+            log_event(lg, io->ch_telemetry, io->tel_buf, io->tel_len);
+            ring_put(&ring[1], io->cmd_buf, io->cmd_len);
+            (void)sbms_fault_net_send(&g_net[1], t, io->cmd_buf, (size_t)io->cmd_len);
+        }
+
+        /* plant: commands delivered by t, the hold rule at t, one step */
+        while (sbms_fault_net_next_due(&g_net[1], &due) == 1 && due <= t) {
+            if (sbms_fault_net_poll(&g_net[1], t, rx, sizeof rx, &len) != 1) {
+                break;
+            }
+            if (sbms_command_t_decode(rx, 0, (int)len, &cmd) < 0) {
+                g_des.commands_undecodable++;
+                node->count.commands_undecodable++;
+                continue;
+            }
+            (void)sbms_plant_node_handle_command(node, &cmd, (double)due * 1e-6);
+        }
+        (void)sbms_plant_node_hold(node, t_s);
+        if (sbms_plant_node_advance(node) != 0) {
+            fprintf(stderr, "sbms-sil: %s\n", node->error);
+            return -1;
+        }
+        ++k;
+    }
+}
+
+static void net_json(const sbms_fault_net_t *ch, char *buf, size_t size)
+{
+    const sbms_fault_net_counters_t *c = sbms_fault_net_counters(ch);
+    snprintf(buf, size,
+             "{\"sent\":%llu,\"delivered\":%llu,\"dropped\":%llu,\"dropped_random\":%llu,"
+             "\"dropped_burst\":%llu,\"dropped_stall\":%llu,\"dropped_overflow\":%llu,"
+             "\"dropped_too_big\":%llu,\"duplicated\":%llu,\"corrupted\":%llu,\"delayed\":%llu,"
+             "\"reordered\":%llu,\"stall_held\":%llu,\"in_flight\":%llu,\"in_flight_max\":%llu,"
+             "\"mean_delay_us\":%.3f}",
+             (unsigned long long)c->sent, (unsigned long long)c->delivered, (unsigned long long)c->dropped_total,
+             (unsigned long long)c->dropped[SBMS_FAULT_NET_DROP_RANDOM],
+             (unsigned long long)c->dropped[SBMS_FAULT_NET_DROP_BURST],
+             (unsigned long long)c->dropped[SBMS_FAULT_NET_DROP_STALL],
+             (unsigned long long)c->dropped[SBMS_FAULT_NET_DROP_OVERFLOW],
+             (unsigned long long)c->dropped[SBMS_FAULT_NET_DROP_TOO_BIG], (unsigned long long)c->duplicated,
+             (unsigned long long)c->corrupted, (unsigned long long)c->delayed, (unsigned long long)c->reordered,
+             (unsigned long long)c->stall_held, (unsigned long long)c->in_flight,
+             (unsigned long long)c->in_flight_max,
+             c->delivered > 0 ? (double)c->delay_sum_us / (double)c->delivered : 0.0);
+}
+
 int main(int argc, char **argv)
 {
     static sbms_model_t model, plant_model;
@@ -200,7 +696,11 @@ int main(int argc, char **argv)
     sil_log_t lg;
     char err[256], extra[256];
     const char *model_path = NULL, *plant_path = NULL, *log_path = NULL, *prefix = "";
-    const char *transport = "direct", *integrator_s = "rk4";
+    const char *transport = "direct", *integrator_s = "rk4", *scenario_path = NULL, *fp_traps = "on";
+    static scenario_t sc;
+    cJSON *scn_root = NULL;
+    double seed_opt = -1.0;
+    int64_t period_us = 0, dt_us = 0;
     double duration = 12.0, rate_hz = 1000.0, substeps = 1.0, wn = 20.0, tau_default = 100.0;
     double traj_duration = 10.0, kp[SBMS_MAX_DOF], kv[SBMS_MAX_DOF], goal_q[SBMS_MAX_DOF];
     double q0[SBMS_MAX_DOF], t0, t1, c0, c1, sim_s;
@@ -227,6 +727,9 @@ int main(int argc, char **argv)
             {"transport", SBMS_OPT_CHOICE, &transport, 0, 0, 0, 0, 0, NULL, "direct|memq", NULL, "direct", "direct calls, or both nodes on an in-process LCM"},
             {"log", SBMS_OPT_STRING, &log_path, 0, 0, 0, 0, 0, NULL, NULL, NULL, "none", "every message into an LCM event log; every write, the final flush, fsync and close are checked (exit 1 and \"log_complete\": false on a failure)"},
             {"prefix", SBMS_OPT_STRING, &prefix, 0, 0, 0, 0, 0, NULL, NULL, NULL, "none", "channel prefix of the log"},
+            {"scenario", SBMS_OPT_STRING, &scenario_path, 0, 0, 0, 0, 0, NULL, NULL, NULL, "none", "a fault scenario (JSON, tests/scenarios/): discrete-event co-simulation on simulated time with its faults; its run parameters replace the options above"},
+            {"seed", SBMS_OPT_NUMBER, &seed_opt, -1.0, 9007199254740992.0, 1, 1, 0, NULL, NULL, NULL, "the scenario's", "seed of the scenario's faults (-1: the scenario's)"},
+            {"fp-traps", SBMS_OPT_CHOICE, &fp_traps, 0, 0, 0, 0, 0, NULL, "on|off", NULL, "on", "trap invalid operations, divisions by zero and overflows (abort with the address)"},
         };
         const int r = sbms_cli_parse("sbms-sil", SYNOPSIS, opts, (int)(sizeof opts / sizeof opts[0]), argc, argv);
         if (r != 0) {
@@ -236,6 +739,37 @@ int main(int argc, char **argv)
     integrator = strcmp(integrator_s, "euler") == 0        ? SBMS_PLANT_EULER
                  : strcmp(integrator_s, "semi-euler") == 0 ? SBMS_PLANT_SEMI_EULER
                                                            : SBMS_PLANT_RK4;
+    if (strcmp(fp_traps, "on") == 0 && fp_traps_enable() != 0) {
+        fprintf(stderr, "sbms-sil: --fp-traps on: cannot enable the floating-point traps\n");
+        return 1;
+    }
+    if (scenario_path != NULL) {
+        if (scenario_load(scenario_path, &sc, &scn_root) != 0) {
+            return 2;
+        }
+        if (seed_opt >= 0.0) {
+            sc.seed = (uint64_t)seed_opt;
+        }
+        model_path = sc.model;
+        plant_path = sc.plant_model[0] != '\0' ? sc.plant_model : NULL;
+        duration = sc.duration_s;
+        rate_hz = sc.rate_hz;
+        substeps = (double)sc.substeps;
+        wn = sc.wn;
+        tau_default = sc.tau_default;
+        zero_momentum = sc.zero_momentum;
+        nq0 = sc.nq0;
+        for (j = 0; j < nq0; ++j) {
+            q0[j] = sc.q0[j];
+        }
+        transport = "des";
+        period_us = (int64_t)llround(1e6 / rate_hz);
+        dt_us = period_us / sc.substeps;
+        if (fabs((double)period_us - 1e6 / rate_hz) > 1e-6 || dt_us * sc.substeps != period_us) {
+            fprintf(stderr, "sbms-sil: %s: run.rate_hz, run.substeps: the period and the plant step must be whole microseconds\n", scenario_path);
+            return 2;
+        }
+    }
     if (model_path == NULL) {
         fprintf(stderr, "sbms-sil: --model FILE is required (see --help)\n");
         return 2;
@@ -256,6 +790,29 @@ int main(int argc, char **argv)
         return 2;
     }
 
+    if (scenario_path != NULL) {
+        char ferr[256];
+        sbms_fault_set_init(&g_faults, model.n, sc.seed);
+        if (sbms_fault_set_parse(&g_faults, cJSON_GetObjectItemCaseSensitive(scn_root, "faults"),
+                                 cJSON_GetObjectItemCaseSensitive(scn_root, "transport"), ferr, sizeof ferr) != 0) {
+            fprintf(stderr, "sbms-sil: %s: %s\n", scenario_path, ferr);
+            return 2;
+        }
+        for (j = 0; j < sc.ngoals; ++j) {
+            if (sc.goals[j].goal.n != model.n) {
+                fprintf(stderr, "sbms-sil: %s: goals[%d].q: needs n = %d values\n", scenario_path, j, model.n);
+                return 2;
+            }
+        }
+        for (j = 0; j < 2; ++j) {
+            const uint64_t s = sc.seed ^ (UINT64_C(0x5851F42D4C957F2D) * (uint64_t)(j + 1));
+            if (sbms_fault_net_init(&g_net[j], g_faults.have_net[j] ? &g_faults.net[j] : NULL, s) != 0) {
+                fprintf(stderr, "sbms-sil: %s: transport: bad channel config\n", scenario_path);
+                return 2;
+            }
+        }
+    }
+
     /* controller: gains, supervisor, goal */
     if (sbms_ctrl_gains_default(&gains, &model, wn, tau_default) != SBMS_OK) {
         fprintf(stderr, "sbms-sil: cannot make gains\n");
@@ -273,6 +830,18 @@ int main(int argc, char **argv)
     (void)sbms_controller_config_default(&cfg, (int64_t)llround(1e6 / rate_hz));
     cfg.assume_zero_momentum = zero_momentum;
     cfg.lockstep = 1;                    /* the clock is the states' simulation time */
+    if (scenario_path != NULL) {
+        cfg.lockstep = 0;                /* real-time rules, on the simulated clock */
+        if (sc.stale_limit_s > 0) {
+            cfg.stale_limit_us = (int64_t)llround(sc.stale_limit_s * 1e6);
+        }
+        if (sc.no_state_limit_s > 0) {
+            cfg.no_state_limit_us = (int64_t)llround(sc.no_state_limit_s * 1e6);
+        }
+        if (sc.recover_count > 0) {
+            cfg.recover_count = sc.recover_count;
+        }
+    }
     {
         sbms_status_t cst = sbms_controller_init(&ctl, &model, &gains, &cfg);
         if (cst != SBMS_OK) {
@@ -311,6 +880,14 @@ int main(int argc, char **argv)
     pcfg.dt_s = 1.0 / (rate_hz * substeps);
     pcfg.duration_s = duration;
     pcfg.integrator = integrator;
+    if (scenario_path != NULL) {
+        /* real-time rules on the simulated clock: one plant step per event, a state every
+           substeps steps (made by run_des) */
+        pcfg.mode = SBMS_PLANT_NODE_REALTIME;
+        pcfg.substeps = 1;
+        pcfg.dt_s = (double)dt_us * 1e-6;
+        pcfg.stale_s = sc.plant_stale_s;
+    }
     /* initial state as sbms-plant makes it: q0 at rest, the base twist of zero momentum */
     sbms_plant_state_rest(&x0);
     for (j = 0; j < nq0; ++j) {
@@ -353,10 +930,18 @@ int main(int argc, char **argv)
         fprintf(stderr, "sbms-sil: prefix too long\n");
         return 2;
     }
+    if (scenario_path != NULL) {
+        node.state_hook = hook_sensor;
+        node.torque_hook = hook_torque;
+        node.hook_user = &g_faults;
+    }
 
     t0 = wall_s();
     c0 = cpu_s();
-    if (lcm == NULL) {
+    lg.stamp_us = -1;
+    if (scenario_path != NULL) {
+        status = run_des(&node, &io, &lg, &sc, period_us, dt_us, prefix) == 0 ? 0 : 1;
+    } else if (lcm == NULL) {
         status = run_direct(&node, &io, &lg) == 0 ? 0 : 1;
     } else {
         sbms_plant_node_run_t rr;
@@ -386,7 +971,25 @@ int main(int argc, char **argv)
     snprintf(extra, sizeof extra, "\"node\":\"sbms-controller\",\"mode\":\"inproc\",\"rate_hz\":%.17g,\"n\":%d",
              rate_hz, model.n);
     (void)sbms_ctlio_summary_json(&io, extra, ctl_json, sizeof ctl_json);
-    printf("{\"runner\":\"sbms-sil\",\"transport\":\"%s\",\"wall_s\":%.6f,\"cpu_s\":%.6f,\"sim_s\":%.6f,"
+    if (scenario_path != NULL) {
+        char ns[1024], nc[1024];
+        net_json(&g_net[0], ns, sizeof ns);
+        net_json(&g_net[1], nc, sizeof nc);
+        printf("{\"scenario\":{\"name\":\"%s\",\"seed\":%llu,\"faults\":%d,\"plant_faulted\":%s,"
+               "\"payload\":%s,\"states_faulted\":%lld,\"steps_faulted\":%lld,\"payloads_attached\":%lld,"
+               "\"payload_errors\":%lld,\"states_undecodable\":%lld,\"commands_undecodable\":%lld,"
+               "\"flood_state\":%lld,\"flood_command\":%lld,\"goals_sent\":%lld,\"net_state\":%s,"
+               "\"net_command\":%s},",
+               sc.name, (unsigned long long)sc.seed, g_faults.count,
+               sbms_fault_set_touches_plant(&g_faults) ? "true" : "false",
+               g_faults.payload_configured ? "true" : "false", g_faults.counters.states_faulted,
+               g_faults.counters.steps_faulted, g_faults.counters.payloads_attached,
+               g_faults.counters.payload_errors, g_des.states_undecodable, g_des.commands_undecodable,
+               g_des.flood_packets[0], g_des.flood_packets[1], g_des.goals_sent, ns, nc);
+    } else {
+        printf("{");
+    }
+    printf("\"runner\":\"sbms-sil\",\"transport\":\"%s\",\"wall_s\":%.6f,\"cpu_s\":%.6f,\"sim_s\":%.6f,"
            "\"realtime_factor\":%.2f,\"cpu_realtime_factor\":%.2f,\"exchanges\":%lld,"
            "\"log_events\":%lld,\"log_errors\":%lld,\"log_complete\":%s,\"plant\":%s,\"controller\":%s}\n",
            transport, t1 - t0, c1 - c0, sim_s, (t1 > t0) ? sim_s / (t1 - t0) : 0.0,
@@ -399,5 +1002,6 @@ int main(int argc, char **argv)
     if (lcm != NULL) {
         lcm_destroy(lcm);
     }
+    cJSON_Delete(scn_root);
     return status != 0 ? status : (lg.errors != 0 ? 1 : 0);
 }
