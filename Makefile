@@ -33,6 +33,7 @@ include $(wildcard lcm_types/lcm.mk sim/sim.mk firmware/app/app.mk sim/harness.m
 include mk/float_app.mk
 include mk/model_c.mk
 include mk/tests.mk
+include mk/faults.mk
 include mk/deps.mk
 include mk/install.mk
 include mk/report.mk

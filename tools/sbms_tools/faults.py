@@ -130,6 +130,16 @@ def run_one(path, out_dir, bin_dir, hashes):
     r.measured["state_hash"] = plant["state_hash"]
     r.measured["command_hash"] = summ["controller"]["command_hash"]
 
+    # determinism: the same seed again gives the same plant states and commands, bit for bit;
+    # another seed is run for the record (different hashes wherever a random fault acted)
+    again = _hashes(bin_dir, path, sc.get("seed", 1))
+    other = _hashes(bin_dir, path, int(sc.get("seed", 1)) + 1)
+    r.measured["rerun_same_seed"] = again
+    r.measured["rerun_other_seed"] = other
+    r.check("same seed -> same state and command hashes",
+            again == (plant["state_hash"], summ["controller"]["command_hash"]), f"{again}")
+    r.measured["other_seed_differs"] = other != again
+
     log = lcmlog.read_log(log_path, prefix="")
     n = log.n
     run = sc["run"]
@@ -272,6 +282,15 @@ def run_one(path, out_dir, bin_dir, hashes):
     return r
 
 
+def _hashes(bin_dir, path, seed):
+    p = subprocess.run([str(bin_dir / "sbms-sil"), "--scenario", str(path), "--seed", str(seed)],
+                       capture_output=True, text=True, cwd=REPO_DIR, timeout=300)
+    if p.returncode != 0:
+        return None
+    summ = json.loads(p.stdout.strip().splitlines()[-1])
+    return (summ["plant"]["state_hash"], summ["controller"]["command_hash"])
+
+
 def _bias_expected(sc, n):
     """sensor bias b in HOLD: the law regulates q + b to q_d, so q_d - q = b."""
     b = np.zeros(n)
@@ -322,6 +341,8 @@ def write_outputs(results, out_dir, wall_total):
             "err_rms_rad": m.get("err_rms_rad"), "fault_entries": m.get("fault_entries"),
             "tau_peak_ratio": m.get("tau_peak_ratio"), "momentum_drift_rel": m.get("momentum_drift_rel"),
             "state_hash": m.get("state_hash"), "command_hash": m.get("command_hash"),
+            "rerun_same_seed": m.get("rerun_same_seed"), "rerun_other_seed": m.get("rerun_other_seed"),
+            "other_seed_differs": m.get("other_seed_differs"),
             "checks": [{"what": c[0], "ok": c[1], "detail": c[2]} for c in r.checks],
         })
     out = {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "machine": _machine(),
@@ -331,15 +352,16 @@ def write_outputs(results, out_dir, wall_total):
     lines = [f"Fault matrix, {out['date']}, {out['machine']}; {len(results)} scenarios in "
              f"{wall_total:.1f} s; {out['passed']} passed, {out['failed']} failed.", "",
              "| scenario | fault | mode | expected | result | to FAULT | recovery | to abort | max err (rad) "
-             "| window err (rad) | RMS err (rad) | FAULTs | peak tau/tau_max |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "| window err (rad) | RMS err (rad) | FAULTs | peak tau/tau_max | state hash (seed+1 differs) |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for w in rows:
         lines.append(
             f"| {w['name']} | {w['fault']} | {w['mode']} | {w['expected']} | {'pass' if w['ok'] else 'FAIL'} "
             f"| {_fmt(w['time_to_fault_ms'], unit=' ms')} | {_fmt(w['recovery_ms'], unit=' ms')} "
             f"| {_fmt(w['time_to_abort_ms'], unit=' ms')} | {_fmt(w['err_max_rad'])} "
             f"| {_fmt(w['err_window_rad'])} | {_fmt(w['err_rms_rad'])} | {w['fault_entries']} "
-            f"| {_fmt(w['tau_peak_ratio'], digits=2)} |")
+            f"| {_fmt(w['tau_peak_ratio'], digits=2)} "
+            f"| {w['state_hash']} ({'yes' if w['other_seed_differs'] else 'no'}) |")
     (out_dir / "matrix.md").write_text("\n".join(lines) + "\n")
 
 

@@ -1,0 +1,77 @@
+"""The fault-matrix checker and sbms-sil --scenario: the checker fails a run that breaks
+its expectation, and bad scenario files are rejected with one line naming the field.
+
+Fault: a state stall of 100 ms while tracking, in a scenario that (wrongly) expects no
+FAULT. Expected: the checker reports that check as failed and exits 1, while the
+invariants (zero torque in FAULT, recovery set point) pass; the same stall with the right
+expectation (FAULT within stale limit + 5 periods = 8 ms) passes.
+"""
+
+import json
+import subprocess
+
+import pytest
+
+from sbms_tools import REPO_ROOT
+from sbms_tools import faults
+
+SIL = REPO_ROOT / "build" / "host" / "bin" / "sbms-sil"
+
+pytestmark = pytest.mark.skipif(not SIL.exists(), reason="not built (run make)")
+
+BASE = {
+    "name": "t_stall", "seed": 3,
+    "run": {"model": "models/table1.json", "duration_s": 1.5, "rate_hz": 1000, "wn": 20},
+    "goals": [{"t": 0.0, "q": [0.1, -0.1, 0.1, 0.1, -0.1, 0.1], "duration": 1.0}],
+    "faults": [],
+    "transport": {"state": {"stalls": [[0.5, 0.6]], "stall_mode": "drop"}},
+}
+
+
+def _write(tmp_path, sc):
+    d = tmp_path / "scn"
+    d.mkdir(exist_ok=True)
+    (d / f"{sc['name']}.json").write_text(json.dumps(sc))
+    return d
+
+
+def test_checker_fails_a_wrong_expectation(tmp_path, capsys):
+    sc = dict(BASE, expect={"no_fault": True})
+    rc = faults.main(["--scenarios", str(_write(tmp_path, sc)), "--out", str(tmp_path / "out")])
+    out = capsys.readouterr().out
+    assert rc == 1
+    assert "failed: never FAULT" in out
+    assert "zero torque in FAULT" not in out       # the invariants held
+    table = (tmp_path / "out" / "matrix.md").read_text()
+    assert "| t_stall |" in table and "FAIL" in table
+
+
+def test_checker_passes_the_derived_deadline(tmp_path):
+    sc = dict(BASE, expect={"fault_within": {"after": 0.5, "s": 0.008},
+                            "recover_within": {"after": 0.6, "s": 0.015}})
+    rc = faults.main(["--scenarios", str(_write(tmp_path, sc)), "--out", str(tmp_path / "out")])
+    m = json.loads((tmp_path / "out" / "matrix.json").read_text())
+    case = m["cases"][0]
+    assert rc == 0
+    # stale limit 3 periods: the first cycle whose latest state is older than 3 ms
+    assert 3.0 <= case["time_to_fault_ms"] <= 8.0
+    # recover_count = 10 fresh states after the stream is back
+    assert 9.0 <= case["recovery_ms"] <= 15.0
+    assert case["rerun_same_seed"][0] == case["state_hash"]
+
+
+@pytest.mark.parametrize("patch,field", [
+    ({"faults": [{"type": "sensor.noise", "q_sigma": -1}]}, "faults[0].q_sigma"),
+    ({"faults": [{"type": "sensor.nois"}]}, "faults[0].type"),
+    ({"faults": [{"type": "sensor.bias", "qq": 1}]}, "faults[0].qq"),
+    ({"transport": {"state": {"p_drop": 2}}}, "transport.state.p_drop"),
+    ({"transport": {"state": {"ge": {"p_good_to_bad": 0.1}}}}, "ge_p_bad_to_good"),
+    ({"run": {"model": "models/table1.json", "duration_s": -1}}, "run.duration_s"),
+])
+def test_bad_scenario_is_one_line_naming_the_field(tmp_path, patch, field):
+    sc = dict(BASE, **patch)
+    f = tmp_path / "bad.json"
+    f.write_text(json.dumps(sc))
+    p = subprocess.run([str(SIL), "--scenario", str(f)], capture_output=True, text=True, cwd=REPO_ROOT)
+    assert p.returncode == 2
+    assert p.stderr.count("\n") == 1 and field in p.stderr, p.stderr
