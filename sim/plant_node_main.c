@@ -6,7 +6,15 @@
  *              [--dt S] [--substeps K] [--duration S] [--q0 a,b,..] [--qd0 a,b,..]
  *              [--base-twist0 vx,vy,vz,wx,wy,wz] [--cmd-timeout S] [--stale S]
  *              [--tau-max NM] [--integrator rk4|semi-euler|euler]
+ *              [--faults FILE [--seed N]] [--fp-traps on|off]
  *
+ * --faults FILE takes the sensor, actuator and plant faults of a scenario file (its
+ * "faults" array and "seed", sim/fault.h; tests/scenarios/ has examples): sensor faults
+ * change each state message before it is encoded, actuator faults the torque each plant
+ * step applies, a payload is attached at its time; transport faults and floods are the
+ * business of whatever carries the messages and are ignored here (one line on stderr).
+ * Times are the plant's simulated time. --fp-traps on aborts at the first invalid
+ * operation, division by zero or overflow, with its address (sim/fp_traps.h).
  * Options come from one table (sbms_cli_parse over getopt_long): every number is
  * range-checked before use (--help and sim/README.md list the ranges); a bad option or
  * value is one line on stderr naming the option and the reason, status 2.
@@ -22,9 +30,14 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <cjson/cJSON.h>
+
 #include "sbms_cli.h"
+#include "sbms_file.h"
 #include "sbms_model_json.h"
 
+#include "fault.h"
+#include "fp_traps.h"
 #include "plant_node.h"
 
 static volatile sig_atomic_t g_stop = 0;
@@ -40,6 +53,68 @@ static void on_signal(int sig)
 
 #define SYNOPSIS "--model FILE [options]"
 
+static sbms_fault_set_t g_faults;
+
+static void hook_sensor(void *user, sbms_state_t *msg)
+{
+    sbms_fault_apply_sensor((sbms_fault_set_t *)user, msg);
+}
+
+static void hook_torque(void *user, sbms_plant_t *plant, double dt_s, const double tau_in[], double tau_out[])
+{
+    sbms_fault_apply_actuator((sbms_fault_set_t *)user, plant, dt_s, tau_in, tau_out);
+}
+
+/* Reads the faults of a scenario file for n joints; 0, or -1 after one line on stderr. */
+static int load_faults(const char *path, int n, double seed_opt)
+{
+    size_t len = 0;
+    char *text = sbms_file_read(path, &len);
+    cJSON *root, *it;
+    char err[256];
+    uint64_t seed = 1;
+    int i, rc = 0;
+    if (text == NULL) {
+        fprintf(stderr, "sbms-plant: --faults %s: %s\n", path, sbms_file_strerror(errno));
+        return -1;
+    }
+    root = cJSON_ParseWithLength(text, len);
+    free(text);
+    if (!cJSON_IsObject(root)) {
+        fprintf(stderr, "sbms-plant: --faults %s: not a JSON object\n", path);
+        cJSON_Delete(root);
+        return -1;
+    }
+    it = cJSON_GetObjectItemCaseSensitive(root, "seed");
+    if (it != NULL) {
+        if (!cJSON_IsNumber(it) || !(it->valuedouble >= 0.0 && it->valuedouble <= 9007199254740992.0)) {
+            fprintf(stderr, "sbms-plant: --faults %s: seed: must be an integer in [0, 2^53]\n", path);
+            cJSON_Delete(root);
+            return -1;
+        }
+        seed = (uint64_t)it->valuedouble;
+    }
+    if (seed_opt >= 0.0) {
+        seed = (uint64_t)seed_opt;
+    }
+    sbms_fault_set_init(&g_faults, n, seed);
+    if (sbms_fault_set_parse(&g_faults, cJSON_GetObjectItemCaseSensitive(root, "faults"),
+                             cJSON_GetObjectItemCaseSensitive(root, "transport"), err, sizeof err) != 0) {
+        fprintf(stderr, "sbms-plant: --faults %s: %s\n", path, err);
+        rc = -1;
+    } else {
+        int ignored = g_faults.have_net[0] || g_faults.have_net[1];
+        for (i = 0; i < g_faults.count; ++i) {
+            ignored |= g_faults.f[i].kind == SBMS_FAULT_FLOOD;
+        }
+        if (ignored) {
+            fprintf(stderr, "sbms-plant: --faults %s: transport faults and floods are ignored by the plant\n", path);
+        }
+    }
+    cJSON_Delete(root);
+    return rc;
+}
+
 int main(int argc, char **argv)
 {
     static sbms_plant_node_t node;  /* large; keep it off the stack */
@@ -49,7 +124,8 @@ int main(int argc, char **argv)
     struct sigaction sa;
     char err[256], summary[2048];
     const char *model_path = NULL, *url = NULL;
-    const char *prefix = "", *mode = "lockstep", *integrator = "rk4";
+    const char *prefix = "", *mode = "lockstep", *integrator = "rk4", *faults_path = NULL, *fp_traps = "off";
+    double seed_opt = -1.0;
     double q0[SBMS_MAX_DOF], qd0[SBMS_MAX_DOF], tw0[6], substeps = 1.0;
     int nq0 = 0, nqd0 = 0, ntw0 = 0;
     lcm_t *lcm;
@@ -74,6 +150,9 @@ int main(int argc, char **argv)
             {"stale", SBMS_OPT_NUMBER, &cfg.stale_s, 0.0, SBMS_PLANT_NODE_TIMEOUT_MAX_S, 1, 0, 0, NULL, NULL, "s", "0.1", "realtime: command age giving zero torque"},
             {"tau-max", SBMS_OPT_NUMBER, &cfg.tau_max_Nm, 0.0, SBMS_PLANT_NODE_TAU_MAX_NM, 1, 0, 0, NULL, NULL, "N m", "1000", "torque limit of joints without one in the model (every applied torque is saturated at its joint's limit)"},
             {"integrator", SBMS_OPT_CHOICE, &integrator, 0, 0, 0, 0, 0, NULL, "rk4|semi-euler|euler", NULL, "rk4", "integration scheme"},
+            {"faults", SBMS_OPT_STRING, &faults_path, 0, 0, 0, 0, 0, NULL, NULL, NULL, "none", "sensor, actuator and plant faults of a scenario file (JSON, sim/fault.h)"},
+            {"seed", SBMS_OPT_NUMBER, &seed_opt, -1.0, 9007199254740992.0, 1, 1, 0, NULL, NULL, NULL, "the file's", "seed of the faults (-1: the file's)"},
+            {"fp-traps", SBMS_OPT_CHOICE, &fp_traps, 0, 0, 0, 0, 0, NULL, "on|off", NULL, "off", "trap invalid operations, divisions by zero and overflows (abort with the address)"},
         };
         const int r = sbms_cli_parse("sbms-plant", SYNOPSIS, opts, (int)(sizeof opts / sizeof opts[0]), argc, argv);
         if (r != 0) {
@@ -107,6 +186,13 @@ int main(int argc, char **argv)
         fprintf(stderr, "sbms-plant: --q0 and --qd0 need %d numbers (the model's n)\n", model.n);
         return 2;
     }
+    if (faults_path != NULL && load_faults(faults_path, model.n, seed_opt) != 0) {
+        return 2;
+    }
+    if (strcmp(fp_traps, "on") == 0 && sbms_fp_traps_enable("sbms-plant") != 0) {
+        fprintf(stderr, "sbms-plant: --fp-traps on: cannot enable the floating-point traps\n");
+        return 1;
+    }
 
     /* initial state: q0, qd0, the base at the origin, attitude identity */
     sbms_plant_state_rest(&x0);
@@ -136,6 +222,12 @@ int main(int argc, char **argv)
         fprintf(stderr, "sbms-plant: %s\n", node.error);
         lcm_destroy(lcm);
         return 2;
+    }
+
+    if (faults_path != NULL) {
+        node.state_hook = hook_sensor;
+        node.torque_hook = hook_torque;
+        node.hook_user = &g_faults;
     }
 
     /* SIGINT/SIGTERM end the run cleanly; no SA_RESTART, so waits return early */

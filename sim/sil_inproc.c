@@ -41,11 +41,8 @@
  * depend on what else the machine runs), then the plant's and the controller's summaries.
  * Exit status 0 on success, 2 for bad arguments or models, 1 for a failure.
  */
-#define _GNU_SOURCE /* feenableexcept, backtrace */
+#define _POSIX_C_SOURCE 200809L
 #include <errno.h>
-#include <execinfo.h>
-#include <fenv.h>
-#include <signal.h>
 #include <stdint.h>
 #include <math.h>
 #include <stdio.h>
@@ -66,6 +63,7 @@
 #include "controller.h"
 #include "controller_io.h"
 #include "fault.h"
+#include "fp_traps.h"
 #include "fault_net.h"
 #include "plant_node.h"
 
@@ -210,54 +208,6 @@ static int run_direct(sbms_plant_node_t *node, sbms_ctlio_t *io, sil_log_t *lg)
     }
 }
 
-
-/* ---- floating-point traps ------------------------------------------------------------ */
-
-static void on_sigfpe(int sig, siginfo_t *info, void *ctx)
-{
-    static const char head[] = "sbms-sil: floating-point exception (";
-    const char *what = "unknown";
-    char addr[32];
-    void *frames[32];
-    int nf, i;
-    uintptr_t a = (uintptr_t)info->si_addr;
-    (void)sig;
-    (void)ctx;
-    switch (info->si_code) {
-    case FPE_FLTINV: what = "invalid operation"; break;
-    case FPE_FLTDIV: what = "divide by zero"; break;
-    case FPE_FLTOVF: what = "overflow"; break;
-    case FPE_INTDIV: what = "integer divide by zero"; break;
-    default: break;
-    }
-    /* async-signal-safe output only: write(2) and backtrace_symbols_fd */
-    (void)!write(2, head, sizeof head - 1);
-    (void)!write(2, what, strlen(what));
-    (void)!write(2, ") at 0x", 7);
-    for (i = 0; i < 16; ++i) {
-        addr[i] = "0123456789abcdef"[(a >> (60 - 4 * i)) & 0xFu];
-    }
-    addr[16] = '\n';
-    (void)!write(2, addr, 17);
-    nf = backtrace(frames, 32);
-    backtrace_symbols_fd(frames, nf, 2);
-    abort();
-}
-
-/* Traps invalid operations, divisions by zero and overflows from here on. */
-static int fp_traps_enable(void)
-{
-    struct sigaction sa;
-    memset(&sa, 0, sizeof sa);
-    sa.sa_sigaction = on_sigfpe;
-    sa.sa_flags = SA_SIGINFO;
-    sigemptyset(&sa.sa_mask);
-    if (sigaction(SIGFPE, &sa, NULL) != 0) {
-        return -1;
-    }
-    feclearexcept(FE_ALL_EXCEPT);
-    return feenableexcept(FE_INVALID | FE_DIVBYZERO | FE_OVERFLOW) == -1 ? -1 : 0;
-}
 
 /* ---- fault scenarios: discrete-event co-simulation ----------------------------------- */
 
@@ -739,7 +689,7 @@ int main(int argc, char **argv)
     integrator = strcmp(integrator_s, "euler") == 0        ? SBMS_PLANT_EULER
                  : strcmp(integrator_s, "semi-euler") == 0 ? SBMS_PLANT_SEMI_EULER
                                                            : SBMS_PLANT_RK4;
-    if (strcmp(fp_traps, "on") == 0 && fp_traps_enable() != 0) {
+    if (strcmp(fp_traps, "on") == 0 && sbms_fp_traps_enable("sbms-sil") != 0) {
         fprintf(stderr, "sbms-sil: --fp-traps on: cannot enable the floating-point traps\n");
         return 1;
     }

@@ -62,3 +62,7 @@ TEST_LDLIBS_test_plant_node_flood += -pthread
 # tests/test_fault_net.c: the simulated lossy channel
 $(TOBJ)/tests/test_fault_net.o: HOST_CFLAGS += -Isim
 TEST_EXTRA_test_fault_net := $(TEST_SIM_LIB)
+
+# tests/test_fp_traps.c: the floating-point traps of the simulator programs
+$(TOBJ)/tests/test_fp_traps.o: HOST_CFLAGS += -Isim
+TEST_EXTRA_test_fp_traps := $(TEST_SIM_LIB)

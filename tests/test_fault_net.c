@@ -5,7 +5,7 @@
  * Every statistical check runs N = 10^5 messages, one per millisecond of channel time, and
  * compares the measured rate or mean with the value the model's definition gives, within a
  * tolerance of about 4 to 5 standard deviations of the estimate (stated at each check), so
- * a fixed seed passes by a wide margin while a wrong model (a rate off by 10 %, a swapped
+ * a fixed seed passes by a wide margin while a wrong model (a rate off by 20 %, a swapped
  * GE transition, a delay off by a few percent) fails.
  */
 #include <stdarg.h>

@@ -1,0 +1,23 @@
+/**
+ * @file fp_traps.h
+ * @brief Floating-point traps for the simulator programs (host, glibc): the first invalid
+ *        operation (a NaN made), division by zero or overflow raises SIGFPE, and the
+ *        handler prints the program's name, the kind, the faulting address and a backtrace
+ *        on stderr, then aborts. Map the address to a line with addr2line -e PROGRAM.
+ *
+ * The exceptions the core and the plant can raise legitimately are none: every division is
+ * guarded and non-finite inputs are rejected before arithmetic; sbms-sil runs the whole
+ * fault matrix with the traps on.
+ */
+#ifndef SBMS_SIM_FP_TRAPS_H
+#define SBMS_SIM_FP_TRAPS_H
+
+/**
+ * Installs the SIGFPE handler and enables FE_INVALID | FE_DIVBYZERO | FE_OVERFLOW traps
+ * for the calling thread (threads created afterwards inherit them).
+ * @param prog  the name printed with the report (a static string)
+ * @return 0; -1 if the handler or the traps could not be set.
+ */
+int sbms_fp_traps_enable(const char *prog);
+
+#endif /* SBMS_SIM_FP_TRAPS_H */
