@@ -7,7 +7,7 @@
  *            [--goal a,b,.. [--traj-duration S]] [--q0 a,b,..] [--zero-momentum]
  *            [--integrator rk4|semi-euler|euler] [--transport direct|memq]
  *            [--log FILE.lcmlog] [--prefix P]
- *   sbms-sil --scenario FILE [--seed N] [--log FILE.lcmlog] [--prefix P] [--fp-traps on|off]
+ *   sbms-sil --scenario FILE [--seed N] [--log FILE.lcmlog] [--prefix P] [--fp-traps auto|on|off]
  *
  * One exchange is the same as over UDP: the plant makes state k, the controller answers it
  * (time = the state's simulation time), the plant holds that torque for `substeps` steps of
@@ -32,7 +32,8 @@
  * (model, rates, goals and when they are sent) come from the scenario's "run" and "goals";
  * the log then also holds the plant's true state on <prefix>SBMS_STATE_TRUE and is stamped
  * with simulated time. Floating-point traps (invalid, divide by zero, overflow) are on by
- * default in every mode: the first NaN aborts with its address and a backtrace.
+ * default in every mode where the CPU supports them (--fp-traps auto): the first NaN
+ * aborts with its address and a backtrace.
  *
  * With --log every message (state, command, telemetry, in order) goes into an LCM event
  * log, channel names as on the wire (with the prefix), so the tools read it like the log
@@ -646,7 +647,7 @@ int main(int argc, char **argv)
     sil_log_t lg;
     char err[256], extra[256];
     const char *model_path = NULL, *plant_path = NULL, *log_path = NULL, *prefix = "";
-    const char *transport = "direct", *integrator_s = "rk4", *scenario_path = NULL, *fp_traps = "on";
+    const char *transport = "direct", *integrator_s = "rk4", *scenario_path = NULL, *fp_traps = "auto";
     static scenario_t sc;
     cJSON *scn_root = NULL;
     double seed_opt = -1.0;
@@ -679,7 +680,7 @@ int main(int argc, char **argv)
             {"prefix", SBMS_OPT_STRING, &prefix, 0, 0, 0, 0, 0, NULL, NULL, NULL, "none", "channel prefix of the log"},
             {"scenario", SBMS_OPT_STRING, &scenario_path, 0, 0, 0, 0, 0, NULL, NULL, NULL, "none", "a fault scenario (JSON, tests/scenarios/): discrete-event co-simulation on simulated time with its faults; its run parameters replace the options above"},
             {"seed", SBMS_OPT_NUMBER, &seed_opt, -1.0, 9007199254740992.0, 1, 1, 0, NULL, NULL, NULL, "the scenario's", "seed of the scenario's faults (-1: the scenario's)"},
-            {"fp-traps", SBMS_OPT_CHOICE, &fp_traps, 0, 0, 0, 0, 0, NULL, "on|off", NULL, "on", "trap invalid operations, divisions by zero and overflows (abort with the address)"},
+            {"fp-traps", SBMS_OPT_CHOICE, &fp_traps, 0, 0, 0, 0, 0, NULL, "auto|on|off", NULL, "auto", "trap invalid operations, divisions by zero and overflows (abort with the address); auto: where the CPU can, on: required"},
         };
         const int r = sbms_cli_parse("sbms-sil", SYNOPSIS, opts, (int)(sizeof opts / sizeof opts[0]), argc, argv);
         if (r != 0) {
@@ -689,9 +690,13 @@ int main(int argc, char **argv)
     integrator = strcmp(integrator_s, "euler") == 0        ? SBMS_PLANT_EULER
                  : strcmp(integrator_s, "semi-euler") == 0 ? SBMS_PLANT_SEMI_EULER
                                                            : SBMS_PLANT_RK4;
-    if (strcmp(fp_traps, "on") == 0 && sbms_fp_traps_enable("sbms-sil") != 0) {
-        fprintf(stderr, "sbms-sil: --fp-traps on: cannot enable the floating-point traps\n");
-        return 1;
+    if (strcmp(fp_traps, "off") != 0 && sbms_fp_traps_enable("sbms-sil") != 0) {
+        if (strcmp(fp_traps, "on") == 0) {
+            fprintf(stderr, "sbms-sil: --fp-traps on: this CPU cannot trap floating-point exceptions\n");
+            return 1;
+        }
+        /* auto: e.g. aarch64 cores (and qemu-user) without trapping support */
+        fprintf(stderr, "sbms-sil: floating-point traps not supported here; running without them\n");
     }
     if (scenario_path != NULL) {
         if (scenario_load(scenario_path, &sc, &scn_root) != 0) {
