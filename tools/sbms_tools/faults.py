@@ -352,11 +352,14 @@ def write_outputs(results, out_dir, wall_total):
     lines = [f"Fault matrix, {out['date']}, {out['machine']}; {len(results)} scenarios in "
              f"{wall_total:.1f} s; {out['passed']} passed, {out['failed']} failed.", "",
              "| scenario | fault | mode | expected | result | to FAULT | recovery | to abort | max err (rad) "
-             "| window err (rad) | RMS err (rad) | FAULTs | peak tau/tau_max | state hash (seed+1 differs) |",
+             "| window err (rad) | RMS err (rad) | FAULTs | peak tau/tau_max | state hash (seed+1: other hashes) |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    def cell(x):
+        return str(x).replace("|", "\\|")
+
     for w in rows:
         lines.append(
-            f"| {w['name']} | {w['fault']} | {w['mode']} | {w['expected']} | {'pass' if w['ok'] else 'FAIL'} "
+            f"| {w['name']} | {cell(w['fault'])} | {w['mode']} | {cell(w['expected'])} | {'pass' if w['ok'] else 'FAIL'} "
             f"| {_fmt(w['time_to_fault_ms'], unit=' ms')} | {_fmt(w['recovery_ms'], unit=' ms')} "
             f"| {_fmt(w['time_to_abort_ms'], unit=' ms')} | {_fmt(w['err_max_rad'])} "
             f"| {_fmt(w['err_window_rad'])} | {_fmt(w['err_rms_rad'])} | {w['fault_entries']} "
