@@ -75,3 +75,21 @@ def test_bad_scenario_is_one_line_naming_the_field(tmp_path, patch, field):
     p = subprocess.run([str(SIL), "--scenario", str(f)], capture_output=True, text=True, cwd=REPO_ROOT)
     assert p.returncode == 2
     assert p.stderr.count("\n") == 1 and field in p.stderr, p.stderr
+
+
+def test_scenario_without_faults_is_bit_identical_to_the_lockstep_run():
+    """The discrete-event co-simulation with perfect channels (controller and plant on
+    their real-time rules, simulated clock) against the plain lockstep run: the same plant
+    states and commands, bit for bit (state and command hashes over every message)."""
+    sc = json.loads((REPO_ROOT / "tests" / "scenarios" / "nominal.json").read_text())
+    g = sc["goals"][0]
+    des = subprocess.run([str(SIL), "--scenario", "tests/scenarios/nominal.json"], capture_output=True,
+                         text=True, cwd=REPO_ROOT, check=True)
+    ls = subprocess.run([str(SIL), "--model", sc["run"]["model"], "--duration", str(sc["run"]["duration_s"]),
+                         "--goal", ",".join(map(str, g["q"])), "--traj-duration", str(g["duration"]),
+                         "--transport", "direct"], capture_output=True, text=True, cwd=REPO_ROOT, check=True)
+    a, b = json.loads(des.stdout), json.loads(ls.stdout)
+    assert a["transport"] == "des" and b["transport"] == "direct"
+    assert a["plant"]["states_sent"] == b["plant"]["states_sent"] == 4001
+    assert a["plant"]["state_hash"] == b["plant"]["state_hash"]
+    assert a["controller"]["command_hash"] == b["controller"]["command_hash"]
