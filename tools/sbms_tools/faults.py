@@ -32,6 +32,8 @@ q_des - q_true, max over joints, from the telemetry's q_des and the true state):
   err_final: {"t": T, "value": [..] | "bias_q" | "act_bias", "tol": X}  err at T per joint
   same_plant_as: "nominal"                 the plant's state hash equals that scenario's
   summary: [{"key": "scenario.net_state.dropped", "min": X, "max": Y}]
+  flags_seen: ["NONFINITE_TORQUE", ...]     each flag is raised in some command
+(a scenario's "sil_args", e.g. ["--fp-traps", "off"], are passed to every sbms-sil run)
   hold_on_recovery: false                  skip the recovery set-point invariant
 Writes OUT/matrix.md and OUT/matrix.json; exit status 0 iff every check passed.
 """
@@ -52,6 +54,9 @@ from . import lcmlog
 REPO_DIR = Path(__file__).resolve().parents[2]
 MODES = {0: "idle", 1: "tracking", 2: "hold", 3: "fault"}
 MODE_IDS = {v: k for k, v in MODES.items()}
+FLAG_BITS = {"NONFINITE_INPUT": 0x0001, "DYNAMICS": 0x0002, "NONFINITE_TORQUE": 0x0004, "STALE_STATE": 0x0008,
+             "NO_STATE": 0x0010, "BAD_GOAL": 0x0020, "SIZE": 0x0100, "STREAM": 0x0400, "RESYNC": 0x0800,
+             "ABORTED": 0x1000}
 FAULT_BAD_GOAL = 0x0020
 FAULT_ABORTED = 0x1000
 DRIFT_REL_MAX = 1e-9
@@ -117,7 +122,8 @@ def run_one(path, out_dir, bin_dir, hashes):
     expect = sc.get("expect", {})
     log_path = out_dir / f"{name}.lcmlog"
     t_start = time.monotonic()
-    p = subprocess.run([str(bin_dir / "sbms-sil"), "--scenario", str(path), "--log", str(log_path)],
+    extra = [str(x) for x in sc.get("sil_args", [])]
+    p = subprocess.run([str(bin_dir / "sbms-sil"), "--scenario", str(path), "--log", str(log_path)] + extra,
                        capture_output=True, text=True, cwd=REPO_DIR, timeout=300)
     r.measured["wall_s"] = time.monotonic() - t_start
     r.check("sbms-sil exit status 0", p.returncode == 0, p.stderr.strip()[-300:])
@@ -132,13 +138,15 @@ def run_one(path, out_dir, bin_dir, hashes):
 
     # determinism: the same seed again gives the same plant states and commands, bit for bit;
     # another seed is run for the record (different hashes wherever a random fault acted)
-    again = _hashes(bin_dir, path, sc.get("seed", 1))
-    other = _hashes(bin_dir, path, int(sc.get("seed", 1)) + 1)
+    again = _hashes(bin_dir, path, sc.get("seed", 1), extra)
+    other = _hashes(bin_dir, path, int(sc.get("seed", 1)) + 1, extra)
     r.measured["rerun_same_seed"] = again
     r.measured["rerun_other_seed"] = other
     r.check("same seed -> same state and command hashes",
             again == (plant["state_hash"], summ["controller"]["command_hash"]), f"{again}")
     r.measured["other_seed_differs"] = other != again
+    if other is None:
+        r.measured["other_seed_failed"] = True
 
     log = lcmlog.read_log(log_path, prefix="")
     n = log.n
@@ -275,6 +283,10 @@ def run_one(path, out_dir, bin_dir, hashes):
         other = expect["same_plant_as"]
         r.check(f"plant state hash equals {other}'s", hashes.get(other) == plant["state_hash"],
                 f"{plant['state_hash']} vs {hashes.get(other)}")
+    for name in expect.get("flags_seen", []):
+        bit = FLAG_BITS[name]
+        ts = t[(faults & bit) != 0]
+        r.check(f"flag {name} raised", ts.size > 0, f"first at {ts[0] if ts.size else None} s")
     for sm in expect.get("summary", []):
         v = _dig(summ, sm["key"])
         r.check(f"{sm['key']} in [{sm.get('min', '-inf')}, {sm.get('max', 'inf')}]",
@@ -282,8 +294,8 @@ def run_one(path, out_dir, bin_dir, hashes):
     return r
 
 
-def _hashes(bin_dir, path, seed):
-    p = subprocess.run([str(bin_dir / "sbms-sil"), "--scenario", str(path), "--seed", str(seed)],
+def _hashes(bin_dir, path, seed, extra):
+    p = subprocess.run([str(bin_dir / "sbms-sil"), "--scenario", str(path), "--seed", str(seed)] + extra,
                        capture_output=True, text=True, cwd=REPO_DIR, timeout=300)
     if p.returncode != 0:
         return None
@@ -364,8 +376,14 @@ def write_outputs(results, out_dir, wall_total):
             f"| {_fmt(w['time_to_abort_ms'], unit=' ms')} | {_fmt(w['err_max_rad'])} "
             f"| {_fmt(w['err_window_rad'])} | {_fmt(w['err_rms_rad'])} | {w['fault_entries']} "
             f"| {_fmt(w['tau_peak_ratio'], digits=2)} "
-            f"| {w['state_hash']} ({'yes' if w['other_seed_differs'] else 'no'}) |")
+            f"| {w['state_hash']} ({_other(w)}) |")
     (out_dir / "matrix.md").write_text("\n".join(lines) + "\n")
+
+
+def _other(w):
+    if w.get("rerun_other_seed") is None:
+        return "seed+1: sbms-sil failed"
+    return "yes" if w["other_seed_differs"] else "no"
 
 
 def _machine():
