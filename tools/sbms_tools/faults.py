@@ -11,8 +11,9 @@ Checked for EVERY scenario (the invariants):
   - every command in FAULT carries zero torque;
   - after a FAULT, TRACKING comes back only with a goal sent after that FAULT;
   - on each recovery (FAULT -> HOLD) the set point is the measured q (q_err = 0 in the
-    first HOLD cycle), so the torque is the law's from the recovered state alone:
-    tau = H*(q) (-Kv qd) + c*, no position-error step;
+    first HOLD cycle), and the torque is the law's from the recovered state alone:
+    tau = H*(q) (-Kv qd) + c* from the reference model, to 1e-8 tau_max (no step beyond
+    what the law gives from that state);
   - the plant never integrated a non-finite state (steps_undone = 0, the true state finite);
   - a plant without actuator or payload faults conserves momentum: drift <= 1e-9 of the
     peak link momentum (the plant summary's *_rel figures).
@@ -34,7 +35,9 @@ q_des - q_true, max over joints, from the telemetry's q_des and the true state):
   summary: [{"key": "scenario.net_state.dropped", "min": X, "max": Y}]
   flags_seen: ["NONFINITE_TORQUE", ...]     each flag is raised in some command
 (a scenario's "sil_args", e.g. ["--fp-traps", "off"], are passed to every sbms-sil run)
-  hold_on_recovery: false                  skip the recovery set-point invariant
+  hold_on_recovery: false                  skip the recovery invariants
+  recovery_law_check: false                skip the law-torque check on recovery (a corrupted
+                                           channel: the state answered is not the one logged)
 Writes OUT/matrix.md and OUT/matrix.json; exit status 0 iff every check passed.
 """
 
@@ -189,6 +192,11 @@ def run_one(path, out_dir, bin_dir, hashes):
         r.check("recovery holds at the measured q (q_err = 0)", qe <= 1e-12, f"max |q_err| = {qe:.3g}")
         steps = [float(np.abs(tau[i] - tau[i - 1]).max()) for i in recov]
         r.measured["recovery_tau_step_Nm"] = max(steps)
+        if expect.get("recovery_law_check", True):
+            dev = _recovery_law_deviation(sc, log, recov, tau_max)
+            r.measured["recovery_law_deviation_Nm"] = dev
+            r.check("recovery torque = the law's from the recovered state (-H* Kv qd + c*)",
+                    dev is not None and dev <= 1e-8 * float(tau_max.max()), f"max deviation {dev}")
 
     # plant: finite, and momentum when unfaulted
     tt, qtrue, tfin = _read_true_states(log_path, "", n)
@@ -301,6 +309,31 @@ def _hashes(bin_dir, path, seed, extra):
         return None
     summ = json.loads(p.stdout.strip().splitlines()[-1])
     return (summ["plant"]["state_hash"], summ["controller"]["command_hash"])
+
+
+def _recovery_law_deviation(sc, log, recov, tau_max):
+    """The torque of each first HOLD cycle after a FAULT against the reference model's law
+    from the state it answered: set point = measured q, zero reference rate and acceleration,
+    so tau = H*(q) (-Kv qd) + c*(q, qd, measured twist), saturated at tau_max. The largest
+    deviation (N m), or None when that state is not in the log."""
+    from . import model as model_mod
+    from . import reference
+    m = model_mod.load(REPO_DIR / sc["run"]["model"])
+    wn = float(sc["run"].get("wn", 20.0))
+    kv = 2.0 * wn
+    seqs = log.state["seq"]
+    worst = 0.0
+    for i in recov:
+        k = np.nonzero(seqs == log.command["state_seq"][i])[0]
+        if not k.size:
+            return None
+        k = k[0]
+        q, qd = log.state["q"][k], log.state["qd"][k]
+        twist = np.concatenate([log.state["v_b"][k], log.state["w_b"][k]])
+        law = reference.hstar(m, q) @ (-kv * qd) + reference.cstar_kane(m, q, qd, twist)
+        law = np.clip(law, -tau_max, tau_max)
+        worst = max(worst, float(np.abs(law - log.command["tau"][i]).max()))
+    return worst
 
 
 def _bias_expected(sc, n):
