@@ -199,6 +199,11 @@ typedef struct {
     sbms_ratelog_t log_ignored;                 /**< realtime: commands for unknown or too old states */
     sbms_ratelog_t log_undone;                  /**< steps undone */
     sbms_ratelog_t log_publish;                 /**< publish failures */
+    /* fault hooks (sim/fault.h), NULL when unused; set after init */
+    void (*state_hook)(void *user, sbms_state_t *msg);   /**< sensor faults: changes each state message before it is encoded */
+    void (*torque_hook)(void *user, sbms_plant_t *plant, double dt_s, const double tau_in[],
+                        double tau_out[]);               /**< actuator and plant faults: the torque applied in each step from the held one */
+    void *hook_user;                            /**< passed to the hooks */
 
     sbms_command_t cmd_msg;                     /**< decode buffer of the command handler */
     uint8_t buf[1024];                          /**< encode buffer of the last state made */

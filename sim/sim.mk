@@ -58,3 +58,16 @@ $(PLANT_NODE_TESTS:%=$(TOBJ)/tests/%.o): $(LCM_C_HDRS)
 $(foreach t,$(PLANT_NODE_TESTS),$(eval TEST_EXTRA_$(t) := $$(TEST_SIM_LIB) $$(LCM_LIB))$(eval TEST_LDLIBS_$(t) := $$(LCM_LIBS)))
 # the flood test publishes from a second thread
 TEST_LDLIBS_test_plant_node_flood += -pthread
+
+# tests/test_fault_net.c: the simulated lossy channel
+$(TOBJ)/tests/test_fault_net.o: HOST_CFLAGS += -Isim
+TEST_EXTRA_test_fault_net := $(TEST_SIM_LIB)
+
+# tests/test_fp_traps.c: the floating-point traps of the simulator programs
+$(TOBJ)/tests/test_fp_traps.o: HOST_CFLAGS += -Isim
+TEST_EXTRA_test_fp_traps := $(TEST_SIM_LIB)
+
+# tests/test_fault.c: the fault model and the payload capture of the plant
+$(TOBJ)/tests/test_fault.o: HOST_CFLAGS += -Isim -I$(LCM_C_DIR)
+$(TOBJ)/tests/test_fault.o: $(LCM_C_HDRS)
+TEST_EXTRA_test_fault := $(TEST_SIM_LIB)
