@@ -65,7 +65,7 @@
 #include "controller.h"
 #include "controller_io.h"
 #include "fault.h"
-#include "fp_traps.h"
+#include "sbms_fp_traps.h"
 #include "fault_net.h"
 #include "plant_node.h"
 

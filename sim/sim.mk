@@ -63,10 +63,6 @@ TEST_LDLIBS_test_plant_node_flood += -pthread
 $(TOBJ)/tests/test_fault_net.o: HOST_CFLAGS += -Isim
 TEST_EXTRA_test_fault_net := $(TEST_SIM_LIB)
 
-# tests/test_fp_traps.c: the floating-point traps of the simulator programs
-$(TOBJ)/tests/test_fp_traps.o: HOST_CFLAGS += -Isim
-TEST_EXTRA_test_fp_traps := $(TEST_SIM_LIB)
-
 # tests/test_fault.c: the fault model and the payload capture of the plant
 $(TOBJ)/tests/test_fault.o: HOST_CFLAGS += -Isim -I$(LCM_C_DIR)
 $(TOBJ)/tests/test_fault.o: $(LCM_C_HDRS)

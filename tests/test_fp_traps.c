@@ -22,7 +22,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include "fp_traps.h"
+#include "sbms_fp_traps.h"
 
 static volatile double g_zero = 0.0;
 static volatile double g_big = 1e308;

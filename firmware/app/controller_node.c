@@ -53,6 +53,7 @@
 #include "sbms_cli.h"
 #include "sbms_model_json.h"
 #include "sbms_rt.h"
+#include "sbms_fp_traps.h"
 #include "sbms_lcm_url.h"
 
 #include "controller.h"
@@ -127,6 +128,7 @@ int main(int argc, char **argv)
     double max_seq_gap = 1000.0, goal_margin = 0.8, goal_max_age = 10.0, health_period = 1.0;
     int nkp = 0, nkv = 0, ngoal = 0, exit_on_done = 0, want_fifo = 0, zero_momentum = 0;
     int allow_network = 0;
+    const char *fp_traps = "off";
     int idle_hold = 0, realtime, j, fd, status = 0;
     lcm_t *lcm, *lcm_tel = NULL;
     double t_start_us;
@@ -156,6 +158,7 @@ int main(int argc, char **argv)
             {"recover", SBMS_OPT_NUMBER, &recover, 1.0, 1e6, 0, 1, 0, NULL, NULL, "states", "10", "fresh valid states to leave FAULT (and to adopt a new stream)"},
             {"max-seq-gap", SBMS_OPT_NUMBER, &max_seq_gap, 1.0, 1e6, 0, 1, 0, NULL, NULL, NULL, "1000", "largest seq step of a plausible next state"},
             {"goal-margin", SBMS_OPT_NUMBER, &goal_margin, 0.0, 1.0, 1, 0, 0, NULL, NULL, NULL, "0.8", "a goal may need at most this fraction of tau_max"},
+            {"fp-traps", SBMS_OPT_CHOICE, &fp_traps, 0, 0, 0, 0, 0, NULL, "on|off", NULL, "off", "trap invalid operations, divisions by zero and overflows (abort with the address; for SIL runs)"},
             {"allow-network", SBMS_OPT_FLAG, &allow_network, 0, 0, 0, 0, 0, NULL, NULL, NULL, NULL, "accept an LCM URL that reaches beyond this host (udpm ttl > 0, tcpq)"},
             {"key", SBMS_OPT_STRING, &key_path, 0, 0, 0, 0, 0, NULL, NULL, NULL, "none: goals are not authenticated", "take only goals signed with this 32-byte key (a file of mode 0600; goal_auth.h)"},
             {"goal-max-age", SBMS_OPT_NUMBER, &goal_max_age, 0.0, 1e6, 0, 0, 0, NULL, NULL, "s", "10", "a goal whose utime is further than this from the wall clock is stale (0: no check)"},
@@ -245,6 +248,10 @@ int main(int argc, char **argv)
         sched = sbms_rt_sched_fifo("sbms-controller", (int)fifo_prio);
     }
 
+    if (strcmp(fp_traps, "on") == 0 && sbms_fp_traps_enable("sbms-controller") != 0) {
+        fprintf(stderr, "sbms-controller: --fp-traps on: this CPU cannot trap floating-point exceptions\n");
+        return 2;
+    }
     if (sbms_lcm_url_check(url, allow_network, err, sizeof err) != 0
         || (tel_url != NULL && sbms_lcm_url_check(tel_url, allow_network, err, sizeof err) != 0)) {
         fprintf(stderr, "sbms-controller: %s\n", err);

@@ -203,6 +203,7 @@ def controller_argv(a, bindir, url, prefix, key_path=None):
         argv += ["--goal", a.goal, "--duration", a.traj_duration]
     if a.stale_cycles is not None:
         argv += ["--stale-cycles", a.stale_cycles]
+    argv += ["--fp-traps", "on"]           # a SIL run: the first NaN born anywhere aborts with its address
     if a.gains:
         kp, kv = a.gains.split(",")[:2] if "," in a.gains else (a.gains, None)
         argv += ["--kp", kp] + (["--kv", kv] if kv else [])
@@ -226,6 +227,7 @@ def plant_argv(a, bindir, url, prefix):
             "--mode", a.mode, "--dt", repr(dt), "--substeps", a.substeps, "--duration", a.duration]
     if a.sched_fifo or (a.mode == "realtime" and not a.sched_other):
         argv += ["--sched-fifo"]
+    argv += ["--fp-traps", "on"]
     return argv
 
 

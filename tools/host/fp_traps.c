@@ -2,7 +2,7 @@
  * fp_traps.c - floating-point traps with a report (fp_traps.h).
  */
 #define _GNU_SOURCE /* feenableexcept, backtrace */
-#include "fp_traps.h"
+#include "sbms_fp_traps.h"
 
 #include <execinfo.h>
 #include <fenv.h>

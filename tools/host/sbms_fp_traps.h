@@ -1,6 +1,6 @@
 /**
- * @file fp_traps.h
- * @brief Floating-point traps for the simulator programs (host, glibc): the first invalid
+ * @file sbms_fp_traps.h
+ * @brief Floating-point traps for the node and simulator programs (host, glibc): the first invalid
  *        operation (a NaN made), division by zero or overflow raises SIGFPE, and the
  *        handler prints the program's name, the kind, the faulting address and a backtrace
  *        on stderr, then aborts. Map the address to a line with addr2line -e PROGRAM.
@@ -9,8 +9,8 @@
  * guarded and non-finite inputs are rejected before arithmetic; sbms-sil runs the whole
  * fault matrix with the traps on.
  */
-#ifndef SBMS_SIM_FP_TRAPS_H
-#define SBMS_SIM_FP_TRAPS_H
+#ifndef SBMS_FP_TRAPS_H
+#define SBMS_FP_TRAPS_H
 
 /**
  * Installs the SIGFPE handler and enables FE_INVALID | FE_DIVBYZERO | FE_OVERFLOW traps
@@ -20,4 +20,4 @@
  */
 int sbms_fp_traps_enable(const char *prog);
 
-#endif /* SBMS_SIM_FP_TRAPS_H */
+#endif /* SBMS_FP_TRAPS_H */
