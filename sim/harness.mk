@@ -3,6 +3,7 @@
 #
 #   $(SBMS_SIL)       bin/sbms-sil           plant + controller in one process (sil_inproc.c)
 #   $(SBMS_PINGPONG)  bin/sbms-lcm-pingpong  bare LCM round trips of the SIL message sizes
+#   $(SBMS_FAULT_RELAY) bin/sbms-fault-relay transport faults between two LCM URLs (fault_relay.c)
 #
 # They are compiled with the controller's warning list (LCM's int/double fields rule out
 # -Wconversion) and see both firmware/app and sim; firmware/ itself never sees sim/.
@@ -16,3 +17,9 @@ $(SBMS_SIL): $(OBJ)/sim/sil_inproc.o $(APP_LIB) $(SIM_LIB) $(LCM_LIB) $(HOST_LIB
 
 $(SBMS_PINGPONG): $(OBJ)/sim/lcm_pingpong.o $(APP_LIB) $(LCM_LIB) $(CORE_LIB)
 	$(call link,,$(LCM_LIBS) $(CORE_LDLIBS))
+
+$(SBMS_FAULT_RELAY): $(OBJ)/sim/fault_relay.o $(SIM_LIB) $(LCM_LIB) $(HOST_LIB) $(CORE_LIB)
+	$(call link,,$(APP_LDLIBS))
+
+ALL_TARGETS += $(SBMS_FAULT_RELAY)
+sil-bins: $(SBMS_FAULT_RELAY)

@@ -12,7 +12,7 @@
 #
 # Needs lcm_types/lcm.mk (LCM_C_DIR, LCM_C_HDRS, LCM_LIB) included before it.
 
-SIM_HARNESS_SRCS := sim/sil_inproc.c sim/lcm_pingpong.c
+SIM_HARNESS_SRCS := sim/sil_inproc.c sim/lcm_pingpong.c sim/fault_relay.c
 SIM_PROG_SRCS := sim/plant_node_main.c $(SIM_HARNESS_SRCS)
 SIM_LIB_SRCS  := $(filter-out $(SIM_PROG_SRCS),$(sort $(wildcard sim/*.c)))
 SIM_LIB_OBJS  := $(SIM_LIB_SRCS:%.c=$(OBJ)/%.o)
@@ -20,6 +20,7 @@ SIM_LIB       := $(LIB)/libsbms_sim.a
 SBMS_PLANT    := $(BIN)/sbms-plant
 SBMS_SIL      := $(BIN)/sbms-sil
 SBMS_PINGPONG := $(BIN)/sbms-lcm-pingpong
+SBMS_FAULT_RELAY := $(BIN)/sbms-fault-relay
 
 TEST_SIM_LIB_OBJS := $(SIM_LIB_SRCS:%.c=$(TOBJ)/%.o)
 TEST_SIM_LIB      := $(TLIB)/libsbms_sim.a

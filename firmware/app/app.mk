@@ -82,6 +82,7 @@ SIL_PLANT_MODEL   ?= $(SIL_MODEL)
 SIL_GOAL          ?= 0.3,0.2,0.1,0.6,0.5,0.4
 SIL_ARGS          ?=
 SIL_CONTROLLER    ?=
+SIL_SCENARIO      ?=
 
 SIL_PY = PYTHONPATH=tools:$(LCM_PY_DIR) $(PYTHON) -m sbms_tools.sil
 
@@ -95,4 +96,5 @@ sil: deps
 	    $(if $(strip $(SIL_GAINS)),--gains '$(SIL_GAINS)',--wn '$(SIL_WN)') \
 	    --model '$(SIL_MODEL)' --plant-model '$(SIL_PLANT_MODEL)' --goal '$(SIL_GOAL)' \
 	    --bin-dir '$(BIN)' --gen-py '$(LCM_PY_DIR)' \
-	    $(if $(filter-out double,$(strip $(SIL_CONTROLLER))),--controller-bin '$(BIN)/sbms-controller-$(strip $(SIL_CONTROLLER))') $(SIL_ARGS)
+	    $(if $(filter-out double,$(strip $(SIL_CONTROLLER))),--controller-bin '$(BIN)/sbms-controller-$(strip $(SIL_CONTROLLER))') \
+	    $(if $(strip $(SIL_SCENARIO)),--faults '$(strip $(SIL_SCENARIO))') $(SIL_ARGS)

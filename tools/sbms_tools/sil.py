@@ -53,6 +53,8 @@ import threading
 import time
 from pathlib import Path
 
+from . import sil_faults
+
 REPO_DIR = Path(__file__).resolve().parents[2]
 
 PAPER_GOAL = "0.3,0.2,0.1,0.6,0.5,0.4"
@@ -211,7 +213,8 @@ def plant_argv(a, bindir, url, prefix):
 
 
 def logger_argv(a, bindir, url, prefix, log_path):
-    """The logger process: sbms-lcm-log (default) or the stock lcm-logger."""
+    """The logger process: sbms-lcm-log (default) or the stock lcm-logger (on url, and on
+    the telemetry port that goes with url)."""
     if a.logger == "lcm-logger":
         return logger_priority() + ["lcm-logger", f"--lcm-url={url}", f"--channel={prefix}.*",
                                     "--flush-interval=20", "-f", "-q", log_path]
@@ -243,60 +246,163 @@ def wait_logger_ready(url, prefix, log_path, timeout_s=10.0):
 
 
 def run_inside(a):
-    """The part that runs in the namespace: returns the processes.json dict."""
+    """The part that runs in the namespace: returns the processes.json dict.
+
+    With --faults (sil_faults.py): the plant on port P, the controller (and its telemetry
+    port, telemetry_url of the controller's URL) on P+2, sbms-fault-relay between them, a
+    second logger on the plant's port, and the process faults run on their schedule."""
     setup_loopback()
     bindir = Path(a.bin_dir)
     run_dir = Path(a.run_dir)
     log_path = run_dir / f"{a.name}.lcmlog"
     url, prefix = a.url, a.prefix
-    procs = {"url": url, "telemetry_url": telemetry_url(a, url), "prefix": prefix, "mode": a.mode}
+    faults = sil_faults.load(a.faults, a.mode) if a.faults else None
+    plant_url = url
+    ctl_url = sil_faults.port_url(url, 2) if faults else url
+    procs = {"url": url, "telemetry_url": telemetry_url(a, ctl_url), "prefix": prefix, "mode": a.mode}
     started = []
     ok = True
+
+    def start(name, argv):
+        p = Proc(name, argv)
+        started.append(p)
+        return p
+
+    if faults:
+        procs["plant_url"], procs["controller_url"] = plant_url, ctl_url
+        procs["faults_file"] = faults["path"]
+        have_netem, why = sil_faults.netem_probe()
+        procs["netem"] = {"available": have_netem, "reason": why, "applied": None}
+        if have_netem:
+            print("sil: tc netem works in this namespace" + (f"; loopback: netem {faults['netem']} in addition "
+                  "to the relay" if faults["netem"] else ""), file=sys.stderr)
+            if faults["netem"]:
+                applied, msg = sil_faults.netem_apply(faults["netem"])
+                procs["netem"]["applied"] = faults["netem"] if applied else f"failed: {msg}"
+        else:
+            print(f"sil: no tc netem in this kernel ({why}); transport faults go through sbms-fault-relay only",
+                  file=sys.stderr)
+    relay = plant_logger = None
+    sched = None
     try:
-        logger = Proc("logger", logger_argv(a, bindir, url, prefix, log_path))
-        started.append(logger)
+        logger = start("logger", logger_argv(a, bindir, ctl_url, prefix, log_path))
         if a.logger == "lcm-logger":
-            if not wait_logger_ready(url, prefix, log_path):
+            if not wait_logger_ready(ctl_url, prefix, log_path):
                 raise RuntimeError("lcm-logger did not start writing")
         elif not logger.ready.wait(10.0):
             raise RuntimeError("sbms-lcm-log did not report ready: " + " | ".join(logger.stderr[-3:]))
-        ctl = Proc("controller", controller_argv(a, bindir, url, prefix))
-        started.append(ctl)
+        if faults:
+            plant_logger = start("plant_side_logger",
+                                 [bindir / "sbms-lcm-log", "--lcm-url", plant_url, "--channel", f"{prefix}.*",
+                                  run_dir / f"{a.name}.plant-side.lcmlog"])
+            relay = start("injector", sil_faults.relay_argv(bindir, plant_url, ctl_url, prefix, faults,
+                                                               a.sched_fifo))
+            for p in (plant_logger, relay):
+                if not p.ready.wait(10.0):
+                    raise RuntimeError(f"{p.name} did not report ready: " + " | ".join(p.stderr[-3:]))
+        ctl = start("controller", controller_argv(a, bindir, ctl_url, prefix))
         if not ctl.ready.wait(10.0):
             raise RuntimeError("sbms-controller did not report ready: " + " | ".join(ctl.stderr[-3:]))
         t0 = time.monotonic()
-        plant = Proc("plant", plant_argv(a, bindir, url, prefix))
-        started.append(plant)
+        plant = start("plant", (sil_faults.fifo_prefix(a.sched_fifo, 78) if faults else [])
+                      + plant_argv(a, bindir, plant_url, prefix))
         limit = float(a.duration) * (1.5 if a.mode == "realtime" else 20.0) + 30.0
-        if plant.wait(limit) is None:
+        if faults and faults["process"]:
+            nodes = {"plant": plant, "controller": ctl, "logger": logger}
+            sched = sil_faults.Schedule(faults, nodes, start, t0, float(a.duration))
+            while True:
+                now = time.monotonic() - t0
+                sched.step(now)
+                plant_restart_due = any(r[1] == "plant" for r in sched.restarts)
+                if nodes["plant"].p.poll() is not None and not plant_restart_due:
+                    break
+                if now > limit:
+                    nodes["plant"].stop()
+                    ok = False
+                    break
+                nxt = sched.due()
+                time.sleep(0.002 if nxt is None or nxt - now > 0.002 else max(nxt - now, 0.0))
+            plant, ctl, logger = nodes["plant"], nodes["controller"], nodes["logger"]
+            procs["process_faults"] = {"events": sched.events,
+                                       "not_done": [e for e in sched.pending] + [
+                                           {"target": r[1], "restart_at_s": r[0]} for r in sched.restarts]}
+        elif plant.wait(limit) is None:
             plant.stop()
             ok = False
         procs["wall_s"] = time.monotonic() - t0
-        if ctl.wait(10.0) is None:
+        if ctl.wait(3.0 if faults else 10.0) is None:
             ctl.stop()
-            ok = False
+            if faults and ctl.p.returncode == 0:
+                # the plant's final state can be lost on the faulted channel: the controller
+                # then waits for it; stopping it here is expected, not a failure
+                procs["controller_stopped_after_plant"] = ctl.killed
+                ctl.killed = None
+            else:
+                ok = False
         # no pause needed: sbms-lcm-log drains its socket after SIGTERM until 200 ms pass
         # without a message (tools/tests/test_inputs.py checks it)
-        logger.stop(grace_s=12.0)
-        if logger.killed == "SIGTERM":
-            logger.killed = None            # the normal way to end lcm-logger
+        for p in (relay, plant_logger, logger):
+            if p is None:
+                continue
+            p.stop(grace_s=12.0)
+            if p.killed == "SIGTERM":
+                p.killed = None            # the normal way to end a logger or the relay
     except Exception as exc:                # noqa: BLE001 - reported, and everything stopped
         procs["error"] = str(exc)
         ok = False
     finally:
         for p in started:
             p.stop()
+    if sched is not None:
+        procs["killed"] = sched.reports()
     for p in started:
-        procs[p.name] = p.report()
-    if a.pingpong and a.mode == "lockstep":
+        if sched is None or all(p is not k["proc"] for k in sched.killed):
+            procs[p.name] = p.report()
+    for name in ("plant", "controller", "logger"):
+        if name not in procs and sched is not None:
+            procs[name] = [k for k in procs["killed"] if k["target"] == name][-1]
+    if a.pingpong and a.mode == "lockstep" and not faults:
         procs["pingpong"] = run_pingpong(bindir, url, prefix + "PP_", int(float(a.duration) * float(a.rate)))
         procs["compute_reference"] = run_compute_reference(a, bindir)
-    # the log is part of the result: a logger that failed to write, or saw seq gaps
-    # (messages lost on the way to it), makes the run not ok
+    # the log is part of the result: a logger that failed to write, was killed, or saw seq
+    # gaps (messages lost on the way to it) makes the run not ok -- except the gaps the
+    # injector made on purpose (its drops, and what it reordered)
+    logger_killed = sched is not None and any(k["target"] == "logger" for k in sched.killed)
+    if logger_killed:
+        procs["log_complete"] = False
+        procs["log_incomplete_reason"] = "the logger was killed (process fault)"
     checked = ("plant", "controller") + (("logger",) if a.logger == "sbms-lcm-log" else ())
-    procs["ok"] = ok and all(procs[k]["exit_code"] == 0 and procs[k]["stopped_by"] is None
-                             for k in checked if k in procs)
+    if faults:
+        checked += ("injector", "plant_side_logger")
+
+    def fine(k):
+        r = procs.get(k)
+        if not isinstance(r, dict):
+            return False
+        if r["stopped_by"] is not None:
+            return False
+        if r["exit_code"] == 0:
+            return True
+        return faults is not None and k.endswith("logger") and r["exit_code"] == 1 and gaps_explained(r, procs)
+
+    procs["ok"] = ok and not logger_killed and all(fine(k) for k in checked if k in procs)
     return procs
+
+
+def gaps_explained(logger_report, procs):
+    """True if a logger's only complaint is seq gaps the injector accounts for: per channel,
+    missing <= the injector's drops + what arrived out of order; none elsewhere."""
+    s = logger_report.get("summary") or {}
+    if not s or s.get("write_errors"):
+        return False
+    inj = ((procs.get("injector") or {}).get("summary") or {}).get("injector") or {}
+    for ch, v in (s.get("seq") or {}).items():
+        missing = int(v.get("missing", 0) or 0)
+        if missing == 0:
+            continue
+        if ch not in inj or missing > int(inj[ch].get("dropped", 0)) + int(v.get("reordered", 0) or 0):
+            return False
+    return True
 
 
 def inproc_argv(a, bindir, log_path=None):
@@ -537,6 +643,10 @@ def parse_args(argv):
     ap.add_argument("--controller-bin", default=None,
                     help="the controller node to run (default: <bin-dir>/sbms-controller), e.g. "
                          "sbms-controller-float; lockstep and realtime only")
+    ap.add_argument("--faults", default=None,
+                    help="off-nominal run (realtime or lockstep): a scenario file or NAME of "
+                         "tests/scenarios/NAME.json with transport faults (through sbms-fault-relay) "
+                         "and process faults (sil_faults.py)")
     ap.add_argument("--quiet", action="store_true")
     # internal: the part inside the namespace
     ap.add_argument("--inside", action="store_true", help=argparse.SUPPRESS)
@@ -554,10 +664,14 @@ def parse_args(argv):
         ap.error(f"--controller-bin {a.controller_bin}: not an executable (not built?)")
     for k in ("model", "plant_model", "bin_dir", "gen_py", "runs_dir", "controller_bin"):
         setattr(a, k, str(Path(getattr(a, k)).resolve()))
+    if a.faults is not None and a.mode == "inproc":
+        ap.error("--faults needs --mode lockstep or realtime (in-process faults: sbms-sil --scenario)")
     if not a.inside:
         try:
             check_scenario(a)
-        except UsageError as exc:
+            if a.faults is not None:
+                sil_faults.load(a.faults, a.mode)
+        except (UsageError, sil_faults.FaultsError) as exc:
             ap.error(str(exc))
     return a
 
@@ -620,9 +734,24 @@ def run(argv=None):
     if not log_path.exists():
         print(f"sil: no log was written ({procs.get('error', 'see processes.json')})", file=sys.stderr)
         return 1, run_dir, None
-    log = read_log(log_path, prefix=None, gen_py=a.gen_py)
+    try:
+        log = read_log(log_path, prefix=None, gen_py=a.gen_py)
+    except Exception as exc:                # noqa: BLE001 - a killed logger leaves a cut log
+        if procs.get("log_complete") is not False:
+            raise
+        print(f"sil: the log is incomplete ({procs.get('log_incomplete_reason')}) and cannot be read: {exc}",
+              file=sys.stderr)
+        return 1, run_dir, None
     model = load_model(a.model)
     summary, series = summarize(log, model, scenario_of(a), procs, details=True)
+    if a.faults is not None:
+        summary["injector"] = ((procs.get("injector") or {}).get("summary")) or None
+        summary["process_faults"] = procs.get("process_faults")
+        summary["netem"] = procs.get("netem")
+        if procs.get("log_complete") is False:
+            lg = summary.setdefault("messages", {}).setdefault("log", {})
+            lg["complete"] = False
+            lg["incomplete_reason"] = procs.get("log_incomplete_reason")
     if a.mode != "inproc":
         summary["transport"] = transport_comparison(log, procs)
     summary["clean_shutdown"] = {k: {"exit_code": procs[k].get("exit_code"), "stopped_by": procs[k].get("stopped_by")}
