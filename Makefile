@@ -38,6 +38,7 @@ include mk/install.mk
 include mk/report.mk
 include mk/bench.mk
 include mk/fresh.mk
+include $(wildcard mk/soak.mk)
 # platform and proof targets (make proofs, cross, test-cross, mcu)
 include mk/proofs.mk
 include mk/cross.mk

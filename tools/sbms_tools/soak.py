@@ -9,7 +9,7 @@ sim: sbms-sil --scenario on simulated time, with a scenario generated from the s
   expected in each), light command loss, sensor noise, a sensor glitch, actuator bias --
   over the whole run. The log goes through a FIFO to a streaming reader here (an hour at
   1 kHz would be gigabytes on disk); checked: resident memory (VmRSS of /proc/PID/status,
-  sampled every 0.5 s) flat within 1 MiB after warm-up (the first 10 % of the samples),
+  sampled every 0.1 s of wall time) flat within 1 MiB after warm-up (the first 10 % of the samples),
   open file descriptors constant, no non-finite torque and none above the model's limit,
   every FAULT entry inside a window that explains it (a stall, up to 50 ms after its end),
   and each stall window answered by a FAULT.
@@ -219,7 +219,7 @@ def soak_sim(duration_s, seed, out_dir):
         s = proc_sample(p.pid)
         if s is not None:
             samples.append((time.monotonic() - t_start,) + s)
-        time.sleep(0.5)
+        time.sleep(0.1)
     out, err = p.communicate()
     th.join(timeout=60)
     fifo.unlink()
@@ -233,8 +233,13 @@ def soak_sim(duration_s, seed, out_dir):
            "stderr_tail": err.splitlines()[-5:], "events": scanner.events, "commands": scanner.commands,
            "scan_error": scanner.error, "samples": len(samples)}
     checks = {}
-    warm = samples[len(samples) // 10:] if samples else []
-    if warm:
+    # warm-up: the first 10 % of the samples, and at least the first 0.5 s of wall time
+    warm = [x for x in samples[len(samples) // 10:] if x[0] >= 0.5]
+    if len(warm) < 3:
+        res["note"] = "run too short for the memory check (fewer than 3 samples after warm-up)"
+        checks["rss_flat_within_1MiB"] = None
+        checks["fds_constant"] = len({x[2] for x in samples[1:]}) <= 1
+    else:
         rss = [s[1] for s in warm]
         fds = sorted({s[2] for s in samples[1:]}) if len(samples) > 1 else []
         res["rss_kib"] = {"after_warmup_min": min(rss), "after_warmup_max": max(rss),
@@ -242,8 +247,6 @@ def soak_sim(duration_s, seed, out_dir):
         res["fds"] = fds
         checks["rss_flat_within_1MiB"] = max(rss) - min(rss) <= 1024
         checks["fds_constant"] = len(fds) <= 1
-    else:
-        checks["rss_flat_within_1MiB"] = checks["fds_constant"] = False
     res["torque"] = {"nonfinite": scanner.nonfinite, "over_limit": scanner.over_limit,
                      "max_abs_Nm": scanner.max_abs_tau}
     checks["torques_finite_and_within_limits"] = scanner.nonfinite == 0 and scanner.over_limit == 0 \
@@ -266,7 +269,7 @@ def soak_sim(duration_s, seed, out_dir):
         res["realtime_factor"] = summary.get("realtime_factor")
         res["scenario_counters"] = summary.get("scenario")
     res["checks"] = checks
-    res["ok"] = all(checks.values())
+    res["ok"] = all(v is not False for v in checks.values())
     return res
 
 

@@ -1,0 +1,272 @@
+"""Off-nominal SIL over UDP: transport faults through sbms-fault-relay and process faults
+(a node killed, and started again), each a short `python -m sbms_tools.sil --mode realtime
+--faults FILE` run in a private network namespace at 1 kHz.
+
+Every expectation is read from what the processes themselves published or counted: the
+controller's commands and their modes in the log (the logger's receive times), the
+controller's and the plant's counters, the relay's counters, and the log's own account.
+Independent sources: the relay counts what it dropped/duplicated/corrupted, the controller
+and the logger count what arrived; the Python LCM decoder (not the C one) says which
+corrupted states fail to decode.
+"""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from sbms_tools import rig, sil
+
+pytestmark = [pytest.mark.skipif(not (rig.BIN_DIR / "sbms-fault-relay").exists(), reason="not built"),
+              pytest.mark.skipif(not sil.namespace_available()[0], reason="no network namespace")]
+
+IDLE, TRACKING, HOLD, FAULT = 0, 1, 2, 3
+STALE_STATE, RESYNC = 0x0008, 0x0800
+PERIOD_S = 1e-3
+GOAL = [0.1, 0.05, 0.05, 0.2, 0.15, 0.1]       # feasible in 1.6 s (a third of the paper's)
+
+
+def run_faulted(tmp_path, name, faults, duration=2.5, traj=1.6, extra=()):
+    """One faulted realtime run; returns (status, summary, processes, log)."""
+    path = tmp_path / f"{name}.json"
+    path.write_text(json.dumps(faults))
+    argv = ["--name", name, "--mode", "realtime", "--duration", str(duration), "--traj-duration", str(traj),
+            "--goal", ",".join(map(str, GOAL)), "--faults", str(path), "--sched-fifo", "--no-plots", "--quiet",
+            "--runs-dir", str(tmp_path), "--bin-dir", str(rig.BIN_DIR)]
+    status, run_dir, summary = sil.run(argv + list(extra))
+    with open(run_dir / "processes.json") as f:
+        procs = json.load(f)
+    log = None
+    if summary is not None:
+        from sbms_tools.lcmlog import read_log
+        log = read_log(run_dir / f"{name}.lcmlog", gen_py=rig.GEN_PY)
+    return status, summary, procs, log
+
+
+def channel(procs, kind):
+    inj = procs["injector"]["summary"]["injector"]
+    return inj[procs["prefix"] + kind]
+
+
+def ctl(procs):
+    return procs["controller"]["summary"]
+
+
+def plant(procs):
+    return procs["plant"]["summary"]
+
+
+def binomial_ok(k, n, p, sigmas=4.0):
+    return abs(k - n * p) <= sigmas * math.sqrt(n * p * (1 - p)) + 1
+
+
+def log_times(log, kind):
+    return log.log_timestamps[kind].astype(np.float64) * 1e-6
+
+
+OVERRUN = 0x0080
+
+
+def unexplained_faults(log, stale_periods=3):
+    """FAULT entries not explained by the host's timing: the newest state the logger had
+    received before the FAULT command was younger than the stale limit (minus 0.1 period
+    for the two receivers' clocks) and the controller did not overrun. Returns their
+    command indices."""
+    mode = log.command["mode"].astype(int)
+    faults = log.command["faults"].astype(int)
+    t_cmd, t_st = log_times(log, "SBMS_COMMAND"), log_times(log, "SBMS_STATE")
+    out = []
+    for i in np.nonzero((mode == FAULT) & (np.roll(mode, 1) != FAULT))[0]:
+        j = np.searchsorted(t_st, t_cmd[i])
+        age = t_cmd[i] - t_st[j - 1] if j > 0 else np.inf
+        if age < (stale_periods - 0.1) * PERIOD_S and not faults[i] & OVERRUN:
+            out.append(int(i))
+    return out
+
+
+# ---- transport faults through the relay -------------------------------------------------
+
+def test_relay_drops_are_counted_by_every_receiver(tmp_path):
+    status, s, procs, log = run_faulted(tmp_path, "drop", {
+        "seed": 11, "transport": {"state": {"p_drop": 0.1}, "command": {"p_drop": 0.05}}})
+    st, cm = channel(procs, "SBMS_STATE"), channel(procs, "SBMS_COMMAND")
+    # the relay heard every state the plant sent and every command the controller sent
+    assert st["sent"] == plant(procs)["states_sent"]
+    assert cm["sent"] == ctl(procs)["commands_sent"]
+    for c, p in ((st, 0.1), (cm, 0.05)):
+        assert c["delivered"] + c["dropped"] == c["sent"]
+        assert c["dropped"] == c["dropped_random"]
+        assert binomial_ok(c["dropped"], c["sent"], p), (c["dropped"], c["sent"], p)
+    # what arrived is what the relay delivered, at the controller and at the plant
+    assert ctl(procs)["states_received"] + ctl(procs)["states_undecodable"] == st["delivered"]
+    # the plant-side logger heard every command the relay published; the plant the ones
+    # published while it ran (a realtime controller commands before the plant starts)
+    side = procs["plant_side_logger"]["summary"]["seq"][procs["prefix"] + "SBMS_COMMAND"]
+    assert side["received"] == cm["delivered"]
+    got = plant(procs)["commands_received"] + plant(procs)["commands_undecodable"]
+    assert cm["delivered"] - 100 <= got <= cm["delivered"]
+    # the logger on the controller's port saw the same gaps (drops after the last delivered
+    # state are no gap), and the run is ok because the injector explains them
+    missing = procs["logger"]["summary"]["seq"][procs["prefix"] + "SBMS_STATE"]["missing"]
+    assert 0 <= st["dropped"] - missing <= 3, (st["dropped"], missing)
+    assert s["ok"] and status == 0
+
+
+def test_relay_stall_beyond_the_stale_limit_faults_within_5_periods(tmp_path):
+    status, s, procs, log = run_faulted(tmp_path, "stall", {
+        "seed": 12, "transport": {"state": {"stalls": [[1.2, 1.4]], "stall_mode": "drop"}}})
+    st = channel(procs, "SBMS_STATE")
+    assert 190 <= st["dropped_stall"] <= 210, st        # 0.2 s of states at 1 kHz
+    seq = log.state["seq"].astype(np.int64)
+    t_state = log_times(log, "SBMS_STATE")
+    k = int(np.argmax(np.diff(seq)))
+    assert seq[k + 1] - seq[k] > 150                    # the stall is in the log as one gap
+    t_last, t_resume = t_state[k], t_state[k + 1]
+    mode = log.command["mode"].astype(int)
+    faults = log.command["faults"].astype(int)
+    t_cmd = log_times(log, "SBMS_COMMAND")
+    after = np.nonzero((t_cmd > t_last) & (mode == FAULT))[0]
+    assert after.size, "no FAULT after the stall began"
+    i = after[0]
+    dt_periods = (t_cmd[i] - t_last) / PERIOD_S
+    # older than the stale limit (3 periods) and no later than 5 periods
+    assert 2.9 <= dt_periods <= 5.0, dt_periods
+    assert faults[i] & STALE_STATE
+    # zero torque throughout the FAULT until the states resume
+    inside = (t_cmd >= t_cmd[i]) & (t_cmd < t_resume)
+    assert np.all(mode[inside] == FAULT)
+    assert np.all(log.command["tau"][inside] == 0.0)
+    # recovery: HOLD after recover_count (10) fresh states, within 15 periods of the resume
+    hold = np.nonzero((t_cmd > t_resume) & (mode == HOLD))[0]
+    assert hold.size and (t_cmd[hold[0]] - t_resume) / PERIOD_S <= 15.0
+    assert ctl(procs)["controller"]["fault_entries"] >= 1
+    assert s["ok"]
+
+
+def test_relay_duplicates_are_repeated_states_not_faults(tmp_path):
+    status, s, procs, log = run_faulted(tmp_path, "dup", {
+        "seed": 13, "transport": {"state": {"p_duplicate": 0.2}}})
+    st = channel(procs, "SBMS_STATE")
+    assert binomial_ok(st["duplicated"], st["sent"], 0.2), st
+    assert st["delivered"] == st["sent"] + st["duplicated"]
+    c = ctl(procs)
+    assert c["states_received"] == st["delivered"]
+    # each copy is the same seq again: counted as repeated (or superseded within a cycle),
+    # never a FAULT, and the motion ends in HOLD
+    cc = c["controller"]
+    assert cc["states_fresh"] == st["sent"]
+    assert cc["states_repeated"] + c["states_superseded"] >= st["duplicated"]
+    assert cc["states_out_of_order"] == 0 and cc["states_seq_jumps"] == 0
+    # a FAULT here can only come from the host (no state for 3 periods: the logger saw the
+    # same arrival gap, or the controller's own cycle was late), never from a copy
+    assert unexplained_faults(log) == []
+    assert c["final_mode"] == "hold"
+    assert s["ok"] and status == 0
+
+
+def test_relay_corruption_raises_the_decode_error_counter_by_the_undecodable_ones(tmp_path):
+    status, s, procs, log = run_faulted(tmp_path, "corrupt", {
+        "seed": 14, "transport": {"state": {"p_corrupt": 0.2, "corrupt_bits_max": 64}}})
+    st = channel(procs, "SBMS_STATE")
+    assert binomial_ok(st["corrupted"], st["sent"], 0.2), st
+    # which corrupted states fail to decode: the Python LCM decoder on the logged bytes of
+    # the state channel, over the time the controller ran (a decodable corrupted state with
+    # the plant's FINAL flag flipped on ends a controller started with --exit-on-plant-done
+    # early: see the module notes)
+    from sbms_tools.lcmlog import import_types
+    state_t = import_types(rig.GEN_PY)["SBMS_STATE"]
+    t_end = log_times(log, "SBMS_COMMAND")[-1]
+    bad = 0
+    import lcm
+    ev_log = lcm.EventLog(str(tmp_path / "corrupt" / "corrupt.lcmlog"), "r")
+    for ev in ev_log:
+        if ev.channel == procs["prefix"] + "SBMS_STATE" and ev.timestamp * 1e-6 <= t_end + 0.0005:
+            try:
+                state_t.decode(ev.data)
+            except Exception:           # noqa: BLE001 - a bad fingerprint is a ValueError
+                bad += 1
+    ev_log.close()
+    assert 0 < bad <= st["corrupted"]
+    assert abs(ctl(procs)["states_undecodable"] - bad) <= 1, (ctl(procs)["states_undecodable"], bad)
+    # whatever the decodable corrupted states said, every torque stayed finite and in limits
+    tau = log.command["tau"][:, :6]
+    assert np.all(np.isfinite(tau)) and np.max(np.abs(tau)) <= 20.0
+
+
+# ---- process faults -------------------------------------------------------------------
+
+def test_controller_killed_mid_motion_and_restarted_is_picked_up(tmp_path):
+    status, s, procs, log = run_faulted(tmp_path, "ctlkill", {
+        "seed": 15, "process": [{"target": "controller", "t": 0.8, "restart_after": 0.3}]},
+        duration=2.5, traj=1.6)
+    ev = procs["process_faults"]["events"]
+    assert [e["event"] for e in ev] == ["kill", "restart"]
+    assert procs["killed"][0]["exit_code"] == -9
+    # the plant side (its own log): after the old controller's last command, the plant
+    # holds it for its stale limit (0.1 s = 100 periods), then flags its states stale
+    # (zero torque), until the new controller's commands arrive
+    from sbms_tools.lcmlog import read_log
+    side = read_log(tmp_path / "ctlkill" / "ctlkill.plant-side.lcmlog", gen_py=rig.GEN_PY)
+    cseq = side.command["seq"].astype(np.int64)
+    k = int(np.argmin(np.diff(cseq)))
+    assert cseq[k + 1] == 0                                    # the new controller, seq from 0
+    t_old_last, t_new_first = log_times(side, "SBMS_COMMAND")[[k, k + 1]]
+    assert 0.2 <= t_new_first - t_old_last <= 0.6
+    t_st = log_times(side, "SBMS_STATE")
+    stale = (side.state["flags"].astype(int) & 1) != 0
+    first_stale = t_st[np.nonzero(stale & (t_st > t_old_last))[0][0]]
+    assert 95 <= (first_stale - t_old_last) / PERIOD_S <= 115, first_stale - t_old_last
+    # picked up: the states after the new controller's first command are fresh again
+    assert not np.any(stale[t_st > t_new_first + 0.01])
+    # the new controller plans the goal from the measured, still moving, arm: the plan
+    # starts at rest, the torque saturates, it aborts (controlled stop) and holds; the arm
+    # ends at rest
+    c = ctl(procs)
+    assert c["final_mode"] == "hold"
+    assert c["controller"]["goals_accepted"] == 1
+    assert np.max(np.abs(log.state["qd"][-1, :6])) < 0.01
+    assert s["ok"] and status == 0
+
+
+def test_plant_killed_and_restarted_is_resynchronised_through_fault_to_hold(tmp_path):
+    status, s, procs, log = run_faulted(tmp_path, "plantkill", {
+        "seed": 16, "process": [{"target": "plant", "t": 0.8, "restart_after": 0.3}]},
+        duration=2.5, traj=1.6)
+    assert [e["event"] for e in procs["process_faults"]["events"]] == ["kill", "restart"]
+    seq = log.state["seq"].astype(np.int64)
+    t_state = log_times(log, "SBMS_STATE")
+    k = int(np.argmin(np.diff(seq)))                   # the new plant starts again at seq 0
+    assert seq[k + 1] == 0
+    t_old_last, t_new_first = t_state[k], t_state[k + 1]
+    mode = log.command["mode"].astype(int)
+    faults = log.command["faults"].astype(int)
+    t_cmd = log_times(log, "SBMS_COMMAND")
+    f = np.nonzero((t_cmd > t_old_last) & (mode == FAULT))[0]
+    assert f.size and (t_cmd[f[0]] - t_old_last) / PERIOD_S <= 5.0
+    # the new stream is adopted (RESYNC) after recover_count of its states, then HOLD
+    rs = np.nonzero((t_cmd > t_new_first) & ((faults & RESYNC) != 0))[0]
+    assert rs.size, "the restarted plant was never adopted"
+    assert (t_cmd[rs[0]] - t_new_first) / PERIOD_S <= 20.0
+    hold = np.nonzero((t_cmd > t_cmd[rs[0]]) & (mode == HOLD))[0]
+    assert hold.size
+    assert ctl(procs)["controller"]["resyncs"] == 1
+    # HOLD at the new plant's q (it started at rest at q = 0): the arm stays there
+    assert np.max(np.abs(log.state["q"][-1, :6])) < 0.01
+    assert s["ok"] and status == 0
+
+
+def test_logger_killed_makes_the_log_incomplete_and_the_run_not_ok(tmp_path):
+    status, s, procs, log = run_faulted(tmp_path, "logkill", {
+        "seed": 17, "process": [{"target": "logger", "t": 0.8}]}, duration=2.0)
+    assert status == 1
+    assert procs["ok"] is False and procs["log_complete"] is False
+    assert "killed" in procs["log_incomplete_reason"]
+    # the nodes themselves ran to the end
+    assert plant(procs)["states_sent"] >= 1900
+    assert ctl(procs)["final_mode"] == "hold"
+    if s is not None:
+        assert s["ok"] is False
+        assert s["messages"]["log"]["complete"] is False
+        # what the log holds ends near the kill: far fewer states than the plant sent
+        assert len(log.state["seq"]) < 0.7 * plant(procs)["states_sent"]
