@@ -1,0 +1,39 @@
+"""A state the controller rejects must not end it: found by the corruption run over UDP
+(tools/tests/test_faults_udp.py), where a corrupted state whose flags had the plant's FINAL
+bit (1 << 2) flipped on made `sbms-controller --exit-on-plant-done` exit mid-run.
+
+sbms_ctlio_take_state (firmware/app/controller_io.c) sets plant_done from any decoded
+state's flags before the controller's stream check has accepted it, so one implausible
+state (here: a seq jump of 10^5 with FINAL set, which the stream check rejects as STREAM)
+ends the node. Expected: the controller keeps answering the real stream. Marked xfail
+(strict) until the controller takes FINAL only from an accepted state.
+"""
+
+import time
+
+import pytest
+
+from sbms_tools import rig
+
+pytestmark = [pytest.mark.skipif(not (rig.BIN_DIR / "sbms-controller").exists(), reason="not built"),
+              pytest.mark.skipif(not rig.sil.namespace_available()[0], reason="no network namespace")]
+
+FINAL = 1 << 2
+Q = [0.0] * 6
+
+
+def case_rejected_final(r):
+    ctl = r.controller("--rate", "1000", "--exit-on-plant-done")
+    rig.stream_states(r, Q, 300)                          # a plausible stream, 0.3 s
+    r.publish_state(300 + 100000, 300000 + 100000 * 1000, Q, flags=FINAL)   # implausible
+    rig.stream_states(r, Q, 300, seq0=301, utime0=301000)
+    time.sleep(0.05)
+    return {"controller_running": ctl.p.poll() is None, "exit": ctl.p.returncode,
+            "commands": len(r.commands)}
+
+
+@pytest.mark.xfail(strict=True, reason="controller_io takes the FINAL flag from a rejected state")
+def test_a_rejected_state_with_the_final_flag_does_not_end_the_controller():
+    res = rig.run_case(__file__, "case_rejected_final", timeout_s=60)
+    assert res["controller_running"], res
+    assert res["commands"] >= 550
