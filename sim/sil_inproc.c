@@ -7,7 +7,7 @@
  *            [--goal a,b,.. [--traj-duration S]] [--q0 a,b,..] [--zero-momentum]
  *            [--integrator rk4|semi-euler|euler] [--transport direct|memq]
  *            [--log FILE.lcmlog] [--prefix P]
- *   sbms-sil --scenario FILE [--seed N] [--log FILE.lcmlog] [--prefix P] [--fp-traps on|off]
+ *   sbms-sil --scenario FILE [--seed N] [--log FILE.lcmlog] [--prefix P] [--fp-traps auto|on|off]
  *
  * One exchange is the same as over UDP: the plant makes state k, the controller answers it
  * (time = the state's simulation time), the plant holds that torque for `substeps` steps of
@@ -32,7 +32,8 @@
  * (model, rates, goals and when they are sent) come from the scenario's "run" and "goals";
  * the log then also holds the plant's true state on <prefix>SBMS_STATE_TRUE and is stamped
  * with simulated time. Floating-point traps (invalid, divide by zero, overflow) are on by
- * default in every mode: the first NaN aborts with its address and a backtrace.
+ * default in every mode where the CPU supports them (--fp-traps auto): the first NaN
+ * aborts with its address and a backtrace.
  *
  * With --log every message (state, command, telemetry, in order) goes into an LCM event
  * log, channel names as on the wire (with the prefix), so the tools read it like the log
@@ -41,11 +42,8 @@
  * depend on what else the machine runs), then the plant's and the controller's summaries.
  * Exit status 0 on success, 2 for bad arguments or models, 1 for a failure.
  */
-#define _GNU_SOURCE /* feenableexcept, backtrace */
+#define _POSIX_C_SOURCE 200809L
 #include <errno.h>
-#include <execinfo.h>
-#include <fenv.h>
-#include <signal.h>
 #include <stdint.h>
 #include <math.h>
 #include <stdio.h>
@@ -66,6 +64,7 @@
 #include "controller.h"
 #include "controller_io.h"
 #include "fault.h"
+#include "fp_traps.h"
 #include "fault_net.h"
 #include "plant_node.h"
 
@@ -210,54 +209,6 @@ static int run_direct(sbms_plant_node_t *node, sbms_ctlio_t *io, sil_log_t *lg)
     }
 }
 
-
-/* ---- floating-point traps ------------------------------------------------------------ */
-
-static void on_sigfpe(int sig, siginfo_t *info, void *ctx)
-{
-    static const char head[] = "sbms-sil: floating-point exception (";
-    const char *what = "unknown";
-    char addr[32];
-    void *frames[32];
-    int nf, i;
-    uintptr_t a = (uintptr_t)info->si_addr;
-    (void)sig;
-    (void)ctx;
-    switch (info->si_code) {
-    case FPE_FLTINV: what = "invalid operation"; break;
-    case FPE_FLTDIV: what = "divide by zero"; break;
-    case FPE_FLTOVF: what = "overflow"; break;
-    case FPE_INTDIV: what = "integer divide by zero"; break;
-    default: break;
-    }
-    /* async-signal-safe output only: write(2) and backtrace_symbols_fd */
-    (void)!write(2, head, sizeof head - 1);
-    (void)!write(2, what, strlen(what));
-    (void)!write(2, ") at 0x", 7);
-    for (i = 0; i < 16; ++i) {
-        addr[i] = "0123456789abcdef"[(a >> (60 - 4 * i)) & 0xFu];
-    }
-    addr[16] = '\n';
-    (void)!write(2, addr, 17);
-    nf = backtrace(frames, 32);
-    backtrace_symbols_fd(frames, nf, 2);
-    abort();
-}
-
-/* Traps invalid operations, divisions by zero and overflows from here on. */
-static int fp_traps_enable(void)
-{
-    struct sigaction sa;
-    memset(&sa, 0, sizeof sa);
-    sa.sa_sigaction = on_sigfpe;
-    sa.sa_flags = SA_SIGINFO;
-    sigemptyset(&sa.sa_mask);
-    if (sigaction(SIGFPE, &sa, NULL) != 0) {
-        return -1;
-    }
-    feclearexcept(FE_ALL_EXCEPT);
-    return feenableexcept(FE_INVALID | FE_DIVBYZERO | FE_OVERFLOW) == -1 ? -1 : 0;
-}
 
 /* ---- fault scenarios: discrete-event co-simulation ----------------------------------- */
 
@@ -696,7 +647,7 @@ int main(int argc, char **argv)
     sil_log_t lg;
     char err[256], extra[256];
     const char *model_path = NULL, *plant_path = NULL, *log_path = NULL, *prefix = "";
-    const char *transport = "direct", *integrator_s = "rk4", *scenario_path = NULL, *fp_traps = "on";
+    const char *transport = "direct", *integrator_s = "rk4", *scenario_path = NULL, *fp_traps = "auto";
     static scenario_t sc;
     cJSON *scn_root = NULL;
     double seed_opt = -1.0;
@@ -729,7 +680,7 @@ int main(int argc, char **argv)
             {"prefix", SBMS_OPT_STRING, &prefix, 0, 0, 0, 0, 0, NULL, NULL, NULL, "none", "channel prefix of the log"},
             {"scenario", SBMS_OPT_STRING, &scenario_path, 0, 0, 0, 0, 0, NULL, NULL, NULL, "none", "a fault scenario (JSON, tests/scenarios/): discrete-event co-simulation on simulated time with its faults; its run parameters replace the options above"},
             {"seed", SBMS_OPT_NUMBER, &seed_opt, -1.0, 9007199254740992.0, 1, 1, 0, NULL, NULL, NULL, "the scenario's", "seed of the scenario's faults (-1: the scenario's)"},
-            {"fp-traps", SBMS_OPT_CHOICE, &fp_traps, 0, 0, 0, 0, 0, NULL, "on|off", NULL, "on", "trap invalid operations, divisions by zero and overflows (abort with the address)"},
+            {"fp-traps", SBMS_OPT_CHOICE, &fp_traps, 0, 0, 0, 0, 0, NULL, "auto|on|off", NULL, "auto", "trap invalid operations, divisions by zero and overflows (abort with the address); auto: where the CPU can, on: required"},
         };
         const int r = sbms_cli_parse("sbms-sil", SYNOPSIS, opts, (int)(sizeof opts / sizeof opts[0]), argc, argv);
         if (r != 0) {
@@ -739,9 +690,13 @@ int main(int argc, char **argv)
     integrator = strcmp(integrator_s, "euler") == 0        ? SBMS_PLANT_EULER
                  : strcmp(integrator_s, "semi-euler") == 0 ? SBMS_PLANT_SEMI_EULER
                                                            : SBMS_PLANT_RK4;
-    if (strcmp(fp_traps, "on") == 0 && fp_traps_enable() != 0) {
-        fprintf(stderr, "sbms-sil: --fp-traps on: cannot enable the floating-point traps\n");
-        return 1;
+    if (strcmp(fp_traps, "off") != 0 && sbms_fp_traps_enable("sbms-sil") != 0) {
+        if (strcmp(fp_traps, "on") == 0) {
+            fprintf(stderr, "sbms-sil: --fp-traps on: this CPU cannot trap floating-point exceptions\n");
+            return 1;
+        }
+        /* auto: e.g. aarch64 cores (and qemu-user) without trapping support */
+        fprintf(stderr, "sbms-sil: floating-point traps not supported here; running without them\n");
     }
     if (scenario_path != NULL) {
         if (scenario_load(scenario_path, &sc, &scn_root) != 0) {
