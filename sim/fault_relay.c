@@ -4,7 +4,7 @@
  *        controller's LCM URLs, for multi-process SIL runs on a kernel without netem.
  *
  *   sbms-fault-relay --plant-url URL --controller-url URL [--prefix P] [--faults FILE]
- *                    [--seed N] [--poll-us US] [--drain-max N] [--duration S]
+ *                    [--seed N] [--clock plant|relay] [--poll-us US] [--drain-max N] [--duration S]
  *
  * It subscribes <prefix>SBMS_STATE on the plant's URL and republishes it on the
  * controller's URL, and <prefix>SBMS_COMMAND the other way, each direction through its own
@@ -13,8 +13,10 @@
  * are ignored here, a missing direction is a perfect channel). Goals, telemetry and health
  * are not relayed: they live on the controller's URL.
  *
- * Clock: CLOCK_MONOTONIC in us since the relay started (t = 0 at the "ready" line), so the
- * stall windows of the scenario ([t0, t1] in s) count from the relay's start. The loop
+ * Clock: CLOCK_MONOTONIC in us, t = 0 at the first state heard from the plant (--clock
+ * plant, the default: the plant's simulated time 0, as in sbms-sil --scenario; until then
+ * t stays 0) or at the "ready" line (--clock relay); the stall windows of the scenario
+ * ([t0, t1] in s) count from there. A restarted plant does not reset it. The loop
  * waits in ppoll on both LCM file descriptors for at most --poll-us (default 100 us) while
  * a copy is queued (never past its due time), 20 ms when both queues are empty; on each
  * wake-up it handles at most --drain-max messages per URL and delivers at most --drain-max
@@ -69,6 +71,7 @@ typedef struct {
 static sbms_fault_net_t g_net[DIRS];
 static relay_dir_t g_dir[DIRS];
 static int64_t g_t0_mono_us;
+static int g_clock_started;        /* 0 until t = 0 is fixed (--clock plant: the first state) */
 static volatile sig_atomic_t g_stop;
 
 static void on_signal(int sig)
@@ -86,7 +89,7 @@ static int64_t mono_us(void)
 
 static int64_t now_us(void)
 {
-    return mono_us() - g_t0_mono_us;
+    return g_clock_started ? mono_us() - g_t0_mono_us : 0;
 }
 
 /* LCM handler: one message of one direction into its channel, at the relay's clock */
@@ -95,6 +98,10 @@ static void on_message(const lcm_recv_buf_t *rbuf, const char *channel, void *us
     relay_dir_t *d = (relay_dir_t *)user;
     const int k = (int)(d - g_dir);
     (void)channel;
+    if (!g_clock_started && k == 0) {
+        g_t0_mono_us = mono_us();
+        g_clock_started = 1;
+    }
     d->received++;
     if (sbms_fault_net_send(&g_net[k], now_us(), rbuf->data, (size_t)rbuf->data_size) < 0) {
         d->send_errors++;
@@ -240,7 +247,7 @@ static void dir_json(int k, char *buf, size_t size)
 int main(int argc, char **argv)
 {
     static sbms_fault_net_config_t cfg[DIRS];
-    const char *plant_url = NULL, *ctl_url = NULL, *prefix = "", *faults_path = NULL;
+    const char *plant_url = NULL, *ctl_url = NULL, *prefix = "", *faults_path = NULL, *clock_s = "plant";
     double seed_opt = -1.0, poll_us = 100.0, drain_max = 64.0, duration_s = 0.0, seed = 1.0;
     int have_seed = 0, k, status = 0;
     long long wakeups = 0, lcm_errors = 0, backlog_wakeups = 0;
@@ -256,6 +263,7 @@ int main(int argc, char **argv)
             {"prefix", SBMS_OPT_STRING, &prefix, 0, 0, 0, 0, 0, NULL, NULL, NULL, "none", "channel prefix (< 64 characters)"},
             {"faults", SBMS_OPT_STRING, &faults_path, 0, 0, 0, 0, 0, NULL, NULL, NULL, "perfect channels", "scenario file (JSON): its \"transport\" {state, command} and \"seed\""},
             {"seed", SBMS_OPT_NUMBER, &seed_opt, -1.0, 9007199254740992.0, 0, 1, 0, NULL, NULL, NULL, "the file's, else 1", "seed of the channels (-1: the file's)"},
+            {"clock", SBMS_OPT_CHOICE, &clock_s, 0, 0, 0, 0, 0, NULL, "plant|relay", NULL, "plant", "t = 0 of the stall windows: the first state from the plant, or the relay's start"},
             {"poll-us", SBMS_OPT_NUMBER, &poll_us, 10.0, 10000.0, 0, 1, 0, NULL, NULL, "us", "100", "longest wait while a copy is queued"},
             {"drain-max", SBMS_OPT_NUMBER, &drain_max, 1.0, 4096.0, 0, 1, 0, NULL, NULL, "messages", "64", "messages handled per URL and copies delivered per direction per wake-up"},
             {"duration", SBMS_OPT_NUMBER, &duration_s, 0.0, 1e6, 0, 0, 0, NULL, NULL, "s", "0 (until a signal)", "stop after this wall time"},
@@ -332,7 +340,8 @@ int main(int argc, char **argv)
     }
 
     g_t0_mono_us = mono_us();
-    t_end_us = duration_s > 0.0 ? (int64_t)llround(duration_s * 1e6) : INT64_MAX;
+    g_clock_started = strcmp(clock_s, "relay") == 0;
+    t_end_us = duration_s > 0.0 ? g_t0_mono_us + (int64_t)llround(duration_s * 1e6) : INT64_MAX;
     fprintf(stderr, PROG ": ready (%s -> %s, %s%s%s)\n", plant_url, ctl_url, prefix,
             faults_path != NULL ? ", faults from " : "", faults_path != NULL ? faults_path : "");
     fflush(stderr);
@@ -342,7 +351,7 @@ int main(int argc, char **argv)
         struct timespec ts;
         int64_t wait_us = IDLE_WAIT_US, t = now_us(), due;
         int r;
-        if (t >= t_end_us) {
+        if (mono_us() >= t_end_us) {
             break;
         }
         for (k = 0; k < DIRS; ++k) {
@@ -401,9 +410,9 @@ int main(int argc, char **argv)
         }
         printf("{\"injector\":{%s,%s},\"relay\":{\"node\":\"" PROG "\",\"wall_s\":%.6f,\"wakeups\":%lld,"
                "\"backlog_wakeups\":%lld,\"lcm_errors\":%lld,\"poll_us\":%.0f,\"drain_max\":%.0f,"
-               "\"seed\":%.0f,\"faults\":\"%s\"}}\n",
-               js[0], js[1], (double)now_us() * 1e-6, wakeups, backlog_wakeups, lcm_errors, poll_us, drain_max,
-               seed, faults_path != NULL ? faults_path : "");
+               "\"seed\":%.0f,\"clock\":\"%s\",\"faults\":\"%s\"}}\n",
+               js[0], js[1], (double)(mono_us() - g_t0_mono_us) * 1e-6, wakeups, backlog_wakeups, lcm_errors, poll_us, drain_max,
+               seed, clock_s, faults_path != NULL ? faults_path : "");
         fflush(stdout);
     }
     if (lcm_errors > 0) {

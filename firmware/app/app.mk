@@ -97,4 +97,4 @@ sil: deps
 	    --model '$(SIL_MODEL)' --plant-model '$(SIL_PLANT_MODEL)' --goal '$(SIL_GOAL)' \
 	    --bin-dir '$(BIN)' --gen-py '$(LCM_PY_DIR)' \
 	    $(if $(filter-out double,$(strip $(SIL_CONTROLLER))),--controller-bin '$(BIN)/sbms-controller-$(strip $(SIL_CONTROLLER))') \
-	    $(if $(strip $(SIL_SCENARIO)),--faults '$(strip $(SIL_SCENARIO))') $(SIL_ARGS)
+	    $(if $(strip $(SIL_SCENARIO)),--mode realtime --faults '$(strip $(SIL_SCENARIO))') $(SIL_ARGS)

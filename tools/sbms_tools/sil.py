@@ -305,7 +305,8 @@ def run_inside(a):
             raise RuntimeError("sbms-controller did not report ready: " + " | ".join(ctl.stderr[-3:]))
         t0 = time.monotonic()
         plant = start("plant", (sil_faults.fifo_prefix(a.sched_fifo, 78) if faults else [])
-                      + plant_argv(a, bindir, plant_url, prefix))
+                      + plant_argv(a, bindir, plant_url, prefix)
+                      + (["--faults", faults["path"]] if faults and faults["plant_faults"] else []))
         limit = float(a.duration) * (1.5 if a.mode == "realtime" else 20.0) + 30.0
         if faults and faults["process"]:
             nodes = {"plant": plant, "controller": ctl, "logger": logger}
@@ -385,6 +386,8 @@ def run_inside(a):
             return True
         return faults is not None and k.endswith("logger") and r["exit_code"] == 1 and gaps_explained(r, procs)
 
+    if faults and isinstance(procs.get("logger"), dict) and procs["logger"].get("exit_code") == 1:
+        procs["log_gaps_explained_by_injector"] = gaps_explained(procs["logger"], procs)
     procs["ok"] = ok and not logger_killed and all(fine(k) for k in checked if k in procs)
     return procs
 
@@ -644,7 +647,7 @@ def parse_args(argv):
                     help="the controller node to run (default: <bin-dir>/sbms-controller), e.g. "
                          "sbms-controller-float; lockstep and realtime only")
     ap.add_argument("--faults", default=None,
-                    help="off-nominal run (realtime or lockstep): a scenario file or NAME of "
+                    help="off-nominal run (--mode realtime): a scenario file or NAME of "
                          "tests/scenarios/NAME.json with transport faults (through sbms-fault-relay) "
                          "and process faults (sil_faults.py)")
     ap.add_argument("--quiet", action="store_true")
@@ -664,8 +667,6 @@ def parse_args(argv):
         ap.error(f"--controller-bin {a.controller_bin}: not an executable (not built?)")
     for k in ("model", "plant_model", "bin_dir", "gen_py", "runs_dir", "controller_bin"):
         setattr(a, k, str(Path(getattr(a, k)).resolve()))
-    if a.faults is not None and a.mode == "inproc":
-        ap.error("--faults needs --mode lockstep or realtime (in-process faults: sbms-sil --scenario)")
     if not a.inside:
         try:
             check_scenario(a)
@@ -748,6 +749,12 @@ def run(argv=None):
         summary["injector"] = ((procs.get("injector") or {}).get("summary")) or None
         summary["process_faults"] = procs.get("process_faults")
         summary["netem"] = procs.get("netem")
+        if procs.get("log_gaps_explained_by_injector"):
+            # every message that reached the logger is in the file; the seq gaps it saw are
+            # the relay's drops (counted there), not a loss on the way to the log
+            lg = summary.setdefault("messages", {}).setdefault("log", {})
+            lg["complete"] = True
+            lg["seq_gaps_explained_by_injector"] = True
         if procs.get("log_complete") is False:
             lg = summary.setdefault("messages", {}).setdefault("log", {})
             lg["complete"] = False

@@ -11,9 +11,13 @@ The faults file is a scenario in the format of tests/scenarios/ (sim/fault.h). U
   "netem": "delay 1ms loss 1%"   extra loopback impairment with `tc qdisc ... netem` where
       the kernel has netem (tested inside the namespace; this one has none);
   "seed": N.
-Other keys ("name", "description", "run", "goals", "expect", and "faults" when empty) are
-allowed and not used: the run's parameters come from sil's options. Sensor, actuator and
-plant faults (a non-empty "faults" array) are not applied over UDP here: exit status 2.
+  "faults": [...]   sensor, actuator and payload faults: given to sbms-plant --faults (the
+      plant applies them on its simulated time); transport.flood is not injected over UDP
+      (exit status 2).
+Other keys ("name", "description", "run", "goals", "expect", ...) are allowed and not used:
+the run's parameters come from sil's options. Times: the relay's stall windows and the
+plant's faults count from the plant's first state (its simulated time 0); the process
+faults from the plant's start on the wall clock (the same instant within milliseconds).
 
 Topology with a faults file (inside the run's namespace): the plant on udpm port P, the
 telemetry on P+1 (only with --telemetry-port separate), the controller on P+2; the relay
@@ -35,7 +39,8 @@ REPO_DIR = Path(__file__).resolve().parents[2]
 SCENARIO_DIR = REPO_DIR / "tests" / "scenarios"
 
 TARGETS = ("controller", "plant", "logger")
-TOP_KEYS = {"name", "description", "seed", "run", "goals", "faults", "expect", "transport", "process", "netem"}
+TOP_KEYS = {"name", "description", "seed", "run", "goals", "faults", "expect", "transport", "process", "netem",
+            "fault", "mode", "expected"}
 
 
 class FaultsError(Exception):
@@ -66,9 +71,13 @@ def load(name_or_path, mode):
     for k in doc:
         if k not in TOP_KEYS:
             raise FaultsError(f"--faults {path}: {k}: unknown key")
-    if doc.get("faults"):
-        raise FaultsError(f"--faults {path}: faults: sensor/actuator/plant faults are not applied over UDP "
-                          "(use sbms-sil --scenario); only transport, process and netem")
+    plant_faults = doc.get("faults") or []
+    if not isinstance(plant_faults, list):
+        raise FaultsError(f"--faults {path}: faults: must be an array")
+    floods = [i for i, f in enumerate(plant_faults) if isinstance(f, dict) and f.get("type") == "transport.flood"]
+    if floods:
+        raise FaultsError(f"--faults {path}: faults[{floods[0]}]: transport.flood is not injected over UDP "
+                          "(sbms-sil --scenario has it)")
     tr = doc.get("transport") or {}
     if not isinstance(tr, dict) or any(k not in ("state", "command") for k in tr):
         raise FaultsError(f"--faults {path}: transport: an object with state and/or command")
@@ -91,14 +100,15 @@ def load(name_or_path, mode):
         if e["target"] == "logger" and d is not None:
             raise FaultsError(f"{where}.restart_after: the logger cannot be restarted (its log would be lost)")
         out.append({"target": e["target"], "t": float(t), "restart_after": None if d is None else float(d)})
-    if out and mode != "realtime":
-        raise FaultsError(f"--faults {path}: process: needs --mode realtime (a lockstep plant waits for commands)")
+    if mode != "realtime":
+        raise FaultsError(f"--faults {path}: needs --mode realtime (a lockstep plant waits for each command, "
+                          "so a lost message stops the run; in-process faults: sbms-sil --scenario)")
     netem = doc.get("netem")
     if netem is not None and not isinstance(netem, str):
         raise FaultsError(f"--faults {path}: netem: a string of tc netem parameters")
     seed = doc.get("seed", 1)
     return {"path": str(path), "transport": tr, "process": sorted(out, key=lambda e: e["t"]),
-            "netem": netem, "seed": seed}
+            "netem": netem, "seed": seed, "plant_faults": bool(plant_faults)}
 
 
 def port_url(url, delta):
