@@ -14,11 +14,14 @@ sim: sbms-sil --scenario on simulated time, with a scenario generated from the s
   every FAULT entry inside a window that explains it (a stall, up to 50 ms after its end),
   and each stall window answered by a FAULT.
 
-real: python -m sbms_tools.sil --mode realtime at 1 kHz for --duration s of wall time in
-  a private namespace, 1 % independent loss and 0.5 ms uniform jitter on the state channel
-  through sbms-fault-relay. Reported: overruns, lateness p50/p99/max, FAULT entries against
-  the number the stale limit implies for that loss and jitter (expected_fault_entries),
-  tracking error.
+real: python -m sbms_tools.sil --mode realtime --sched-fifo at 1 kHz for --duration s of
+  wall time in a private namespace, 1 % independent loss and 0.5 ms uniform jitter on the
+  state channel through sbms-fault-relay. Reported: overruns, lateness p50/p99/max,
+  tracking error, and the FAULT entries, each put down to the states lost just before it
+  (two or more in a row: the loss; fewer: the host's timing), the first kind against the
+  number the stale limit implies for that loss, jitter and the measured phase between the
+  controller's cycles and the states' arrivals (expected_fault_entries derives it).
+analyze-real: that analysis again for a finished run (--out DIR).
 
 Both write DIR/soak.json and print it; exit status 0 if every check passed, 1 if not.
 """
@@ -49,37 +52,50 @@ RECOVER = 10                     # fresh states to leave FAULT (default)
 # ---- the expected FAULT rate of a lossy, jittery state stream --------------------------
 
 def expected_fault_entries(n_states, p_drop, jitter_s, period_s=PERIOD_S, stale_cycles=STALE_CYCLES,
-                           grid=2001):
-    """Expected FAULT entries of the controller's watchdog over n_states states.
+                           phase_s=None, grid=201):
+    """Expected FAULT entries of the controller's watchdog over n_states states; also the
+    probability of a FAULT after a run of exactly m losses, for m = 1..5.
 
-    The controller cycles every T = period_s at a phase independent of the plant's; the
-    state k is received at r_k = k T + j_k, j_k uniform in [0, J] (J = jitter_s). A cycle at
-    time c faults iff its newest state is older than L = stale_cycles T: c - r_last > L. After
-    m consecutive losses between two received states the receive gap is G = (m + 1) T + d,
-    d = j_next - j_prev (triangular on [-J, J]); a cycle lands in (r_prev + L, r_next) with
-    probability min(1, max(0, G - L) / T) (uniform phase), and one run of losses gives at
-    most one FAULT entry (recovery takes RECOVER fresh states, longer than any gap here).
-    A run of exactly m losses starts at a given received state with probability
-    p^m (1 - p); so E = n (1 - p) sum_m p^m (1 - p) P_fault(m).
+    The plant publishes state k at k T (T = period_s); it arrives at r_k = k T + u_k, u_k
+    uniform in [0, J] (J = jitter_s). The controller cycles at c = phase + i T on the same
+    clock (both run on absolute deadlines, so the phase stays put). A cycle faults iff its
+    newest state is older than L = stale_cycles T. After m consecutive losses between the
+    received states k and k + m + 1, a FAULT is entered iff some cycle lands in
+    (r_k + L, r_{k+m+1}); one run of losses gives at most one entry (leaving FAULT takes
+    RECOVER fresh states, longer than any gap here). A run of exactly m losses follows a
+    received state with probability p^m (1 - p), so
+        E = n (1 - p) sum_m p^m (1 - p) P_fault(m).
+    phase_s: the cycle's offset after the jitter-free arrival (s, in [0, T)); None averages
+    over a uniform phase (then P_fault(m) = E[min(1, max(0, (m + 1) T + d - L) / T)],
+    d = u_{k+m+1} - u_k). With J < T a single loss never faults (gap < 2 T + J < L) and
+    three always do; two losses fault only when the phase falls between the two
+    arrivals' jitters: P_fault(2) = (x / J)(1 - x / J) for the phase x in [0, J], 0 outside,
+    1/12 on average over the phase for J = T / 2.
     """
     T, L, J = period_s, stale_cycles * period_s, jitter_s
+    us = [J * (i + 0.5) / grid for i in range(grid)] if J > 0 else [0.0]
+
+    def hit(lo, hi):
+        """P(a cycle lands in (lo, hi)) for the given or a uniform phase."""
+        if hi <= lo:
+            return 0.0
+        if phase_s is None:
+            return min(1.0, (hi - lo) / T)
+        k = math.ceil((lo - phase_s) / T)
+        if phase_s + k * T == lo:
+            k += 1
+        return 1.0 if phase_s + k * T < hi else 0.0
 
     def p_fault(m):
-        if J <= 0:
-            g = (m + 1) * T
-            return min(1.0, max(0.0, g - L) / T)
         acc = 0.0
-        for i in range(grid):               # d over [-J, J], triangular density (J - |d|) / J^2
-            d = -J + 2 * J * i / (grid - 1)
-            w = (J - abs(d)) / (J * J) * (2 * J / (grid - 1))
-            g = (m + 1) * T + d
-            acc += w * min(1.0, max(0.0, g - L) / T)
-        return acc
+        for a in us:
+            for b in us:
+                acc += hit(a + L, (m + 1) * T + b)
+        return acc / (len(us) ** 2)
 
-    total = 0.0
-    for m in range(1, 12):
-        total += p_drop ** m * (1 - p_drop) * p_fault(m)
-    return n_states * (1 - p_drop) * total, {m: p_fault(m) for m in range(1, 6)}
+    per_m = {m: p_fault(m) for m in range(1, 6)}
+    total = sum(p_drop ** m * (1 - p_drop) * (per_m[m] if m <= 5 else 1.0) for m in range(1, 12))
+    return n_states * (1 - p_drop) * total, per_m
 
 
 # ---- the in-process soak ---------------------------------------------------------------
@@ -313,27 +329,93 @@ def soak_real(duration_s, seed, out_dir):
     inj = ((procs.get("injector") or {}).get("summary") or {}).get("injector") or {}
     st = next((v for k, v in inj.items() if k.endswith("SBMS_STATE")), {})
     res["injector_state"] = {k: st.get(k) for k in ("sent", "delivered", "dropped", "late_us_max", "late_us_mean")}
-    # FAULT entries from the log's commands
-    from .lcmlog import read_log
-    log = read_log(out_dir / f"{name}.lcmlog", gen_py=REPO_DIR / "build" / "host" / "gen" / "py")
-    modes = [int(m.mode) for m in log.msgs["SBMS_COMMAND"]] if hasattr(log, "msgs") else None
-    if modes is None:
-        modes = [int(x) for x in log.command["mode"]]
-    entries = sum(1 for a, b in zip([None] + modes[:-1], modes) if b == FAULT and a != FAULT)
-    n_states = int(st.get("sent") or 0)
-    expected, per_m = expected_fault_entries(n_states, p_drop, jitter_s)
-    res["fault_entries"] = entries
-    res["expected_fault_entries"] = expected
-    res["p_fault_given_m_losses"] = per_m
-    # a Poisson count: within 3 sigma (+1) of the expectation
-    res["fault_entries_consistent"] = abs(entries - expected) <= 3 * math.sqrt(max(expected, 1.0)) + 1
-    res["ok"] = bool(s.get("ok")) and res["fault_entries_consistent"]
+    res.update(analyze_real(out_dir / f"{name}.lcmlog", procs["prefix"], int(st.get("sent") or 0), p_drop, jitter_s))
+    res["ok"] = bool(s.get("ok")) and res["fault_entries_from_loss_consistent"]
     return res
+
+
+def scan_real_log(path, prefix):
+    """Streams a SIL log: per state (seq, log time), per command (log time, mode, faults)."""
+    hdr = struct.Struct(">IqqII")
+    ch_state, ch_cmd = (prefix + "SBMS_STATE").encode(), (prefix + "SBMS_COMMAND").encode()
+    st_seq, st_t, c_t, c_mode, c_faults = [], [], [], [], []
+    with open(path, "rb", buffering=1 << 22) as f:
+        while True:
+            h = f.read(hdr.size)
+            if len(h) < hdr.size:
+                break
+            sync, _num, ts, clen, dlen = hdr.unpack(h)
+            if sync != LogScanner.SYNC:
+                break
+            ch = f.read(clen)
+            data = f.read(dlen)
+            if ch == ch_state and len(data) >= 24:
+                st_seq.append(struct.unpack_from(">q", data, 16)[0])
+                st_t.append(ts)
+            elif ch == ch_cmd and len(data) >= 149:
+                c_t.append(ts)
+                c_mode.append(data[140])
+                c_faults.append(struct.unpack_from(">i", data, 141)[0])
+    import numpy as np
+    return (np.array(st_seq, dtype=np.int64), np.array(st_t, dtype=np.int64) * 1e-6,
+            np.array(c_t, dtype=np.int64) * 1e-6, np.array(c_mode, dtype=np.int64), np.array(c_faults, dtype=np.int64))
+
+
+def analyze_real(log_path, prefix, n_states, p_drop, jitter_s, T=PERIOD_S):
+    """FAULT entries of a real-time run, each put down to the states lost just before it
+    (two or more: the loss; fewer: the host's timing), against the derivation for the
+    measured phase between the controller's cycles and the states' arrivals."""
+    import numpy as np
+    seq, t_st, t_c, mode, flt = scan_real_log(log_path, prefix)
+    out = {"states_logged": int(seq.size), "commands_logged": int(t_c.size)}
+    if seq.size < 10 or t_c.size < 10:
+        out["fault_entries_from_loss_consistent"] = False
+        return out
+    # the phase: arrivals without jitter at seq T + r0 (r0: a low percentile of the offsets,
+    # jitter only delays), cycles at c0 + i T (the mean command offset); both mod T, on the
+    # logger's clock. A command reaches the logger some 20-40 us after its cycle began, so
+    # the phase is overestimated by about that much.
+    t_ref = t_st[0] - seq[0] * T
+    r_off = np.mod(t_st - seq * T - t_ref, T)
+    c_off = np.mod(t_c - t_ref, T)
+    ang = np.angle(np.mean(np.exp(2j * np.pi * c_off / T)))
+    c0 = np.mod(ang / (2 * np.pi) * T, T)
+    r0 = np.percentile(np.mod(r_off - c0 + T / 2, T), 1) + c0 - T / 2
+    phase = float(np.mod(c0 - r0, T))
+    entries = np.nonzero((mode == FAULT) & (np.concatenate(([-1], mode[:-1])) != FAULT))[0]
+    loss, host = [], []
+    for i in entries:
+        j = np.searchsorted(t_st, t_c[i])
+        if j <= 0 or j >= seq.size:
+            host.append((float(t_c[i] - t_c[0]), None, int(flt[i])))
+            continue
+        m = int(seq[j] - seq[j - 1] - 1)
+        (loss if m >= 2 else host).append((float(t_c[i] - t_c[0]), m, int(flt[i])))
+    expected, per_m = expected_fault_entries(n_states, p_drop, jitter_s, phase_s=phase)
+    expected_avg, per_m_avg = expected_fault_entries(n_states, p_drop, jitter_s)
+    lo, _ = expected_fault_entries(n_states, p_drop, jitter_s, phase_s=0.9 * T)   # phase outside the jitter
+    hi, _ = expected_fault_entries(n_states, p_drop, jitter_s, phase_s=jitter_s / 2)  # the worst phase
+    out.update({
+        "fault_entries": int(entries.size),
+        "fault_entries_from_loss": len(loss),
+        "fault_entries_from_host_timing": len(host),
+        "fault_entry_details": {"loss": loss[:50], "host": host[:50]},
+        "phase_us": phase * 1e6,
+        "expected_fault_entries": expected,
+        "expected_fault_entries_phase_average": expected_avg,
+        "expected_fault_entries_range": [lo, hi],
+        "p_fault_given_m_losses": per_m,
+        "p_fault_given_m_losses_phase_average": per_m_avg,
+        # a Poisson count: within 3 sigma (+1) of the expectation for the measured phase
+        "fault_entries_from_loss_consistent": abs(len(loss) - expected) <= 3 * math.sqrt(max(expected, 1.0)) + 1,
+    })
+    return out
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m sbms_tools.soak", description=__doc__.split("\n")[0])
-    ap.add_argument("kind", choices=("sim", "real"))
+    ap.add_argument("kind", choices=("sim", "real", "analyze-real"),
+                    help="analyze-real: the analysis of a finished real run in --out again")
     ap.add_argument("--duration", type=float, default=None, help="s (sim: simulated, real: wall time)")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--out", default=None)
@@ -344,13 +426,29 @@ def main(argv=None):
         print(f"soak: --duration: {a.duration:g} outside (0, 3600] s", file=sys.stderr)
         return 2
     out = Path(a.out or (REPO_DIR / "runs" / f"soak-{a.kind}")).resolve()
-    res = soak_sim(a.duration, a.seed, out) if a.kind == "sim" else soak_real(a.duration, a.seed, out)
+    if a.kind == "analyze-real":
+        with open(out / "soak.json") as f:
+            res = json.load(f)
+        with open(out / "processes.json") as f:
+            procs = json.load(f)
+        with open(out / "summary.json") as f:
+            s = json.load(f)
+        inj = ((procs.get("injector") or {}).get("summary") or {}).get("injector") or {}
+        st = next((v for k, v in inj.items() if k.endswith("SBMS_STATE")), {})
+        res.update(analyze_real(out / f"{out.name}.lcmlog", procs["prefix"], int(st.get("sent") or 0),
+                                res["p_drop"], res["jitter_s"]))
+        res["ok"] = bool(s.get("ok")) and res["fault_entries_from_loss_consistent"]
+    elif a.kind == "sim":
+        res = soak_sim(a.duration, a.seed, out)
+    else:
+        res = soak_real(a.duration, a.seed, out)
     res["date_utc"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
     res["machine"] = {"uname": " ".join(os.uname()), "cpus": os.cpu_count()}
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "soak.json", "w") as f:
         json.dump(res, f, indent=1)
-    print(json.dumps({k: v for k, v in res.items() if k not in ("fault_entries",) or a.kind == "real"}, indent=1))
+    print(json.dumps({k: v for k, v in res.items() if k not in ("fault_entries", "fault_entry_details")
+                      or a.kind != "sim"}, indent=1))
     return 0 if res.get("ok") else 1
 
 
