@@ -383,14 +383,28 @@ def analyze_real(log_path, prefix, n_states, p_drop, jitter_s, T=PERIOD_S):
     r0 = np.percentile(np.mod(r_off - c0 + T / 2, T), 1) + c0 - T / 2
     phase = float(np.mod(c0 - r0, T))
     entries = np.nonzero((mode == FAULT) & (np.concatenate(([-1], mode[:-1])) != FAULT))[0]
+    # the states before a FAULT that never arrived at all (a late one that arrives out of
+    # order after a stall of the plant is not a loss)
+    seen = np.zeros(int(seq.max()) + 2, dtype=bool)
+    seen[seq[(seq >= 0) & (seq <= seq.max())]] = True
     loss, host = [], []
     for i in entries:
         j = np.searchsorted(t_st, t_c[i])
         if j <= 0 or j >= seq.size:
             host.append((float(t_c[i] - t_c[0]), None, int(flt[i])))
             continue
-        m = int(seq[j] - seq[j - 1] - 1)
+        a_, b_ = int(seq[j - 1]), int(seq[j])
+        m = int(np.count_nonzero(~seen[a_ + 1:b_])) if 0 <= a_ < b_ < seen.size else 0
         (loss if m >= 2 else host).append((float(t_c[i] - t_c[0]), m, int(flt[i])))
+    # the host's own stalls: the FAULT entries' times modulo 100 ms (a periodic disturbance
+    # shows up as a cluster): the cluster's phase (circular mean, after the first command)
+    # and how many entries lie within 5 ms of it (2 x 5 / 100 = 10 % if they were uniform)
+    if entries.size:
+        ph = np.mod(t_c[entries] - t_c[0], 0.1)
+        mean = np.mod(np.angle(np.mean(np.exp(2j * np.pi * ph / 0.1))) / (2 * np.pi) * 0.1, 0.1)
+        d = np.mod(ph - mean + 0.05, 0.1) - 0.05
+        out["fault_entries_100ms_phase_ms"] = float(mean * 1e3)
+        out["fault_entries_within_5ms_of_that_phase"] = int(np.count_nonzero(np.abs(d) <= 0.005))
     expected, per_m = expected_fault_entries(n_states, p_drop, jitter_s, phase_s=phase)
     expected_avg, per_m_avg = expected_fault_entries(n_states, p_drop, jitter_s)
     lo, _ = expected_fault_entries(n_states, p_drop, jitter_s, phase_s=0.9 * T)   # phase outside the jitter
