@@ -17,7 +17,9 @@ sim: sbms-sil --scenario on simulated time, with a scenario generated from the s
 real: python -m sbms_tools.sil --mode realtime --sched-fifo at 1 kHz for --duration s of
   wall time in a private namespace, 1 % independent loss and 0.5 ms uniform jitter on the
   state channel through sbms-fault-relay. Reported: overruns, lateness p50/p99/max,
-  tracking error, and the FAULT entries, each put down to the states lost just before it
+  tracking error (q_des - q from the telemetry, in TRACKING and in HOLD; after a FAULT
+  the controller holds the q measured at recovery, so the goal is not reached once one
+  happened), and the FAULT entries, each put down to the states lost just before it
   (two or more in a row: the loss; fewer: the host's timing), the first kind against the
   number the stale limit implies for that loss, jitter and the measured phase between the
   controller's cycles and the states' arrivals (expected_fault_entries derives it).
@@ -338,7 +340,11 @@ def scan_real_log(path, prefix):
     """Streams a SIL log: per state (seq, log time), per command (log time, mode, faults)."""
     hdr = struct.Struct(">IqqII")
     ch_state, ch_cmd = (prefix + "SBMS_STATE").encode(), (prefix + "SBMS_COMMAND").encode()
+    ch_tel = (prefix + "SBMS_TELEMETRY").encode()
     st_seq, st_t, c_t, c_mode, c_faults = [], [], [], [], []
+    # telemetry: q_err (q_des - q) per mode: [count, sum of squares, max |e|] over the joints
+    err = {1: [0, 0.0, 0.0], 2: [0, 0.0, 0.0]}
+    err_fmt = struct.Struct(">12d")
     with open(path, "rb", buffering=1 << 22) as f:
         while True:
             h = f.read(hdr.size)
@@ -352,13 +358,25 @@ def scan_real_log(path, prefix):
             if ch == ch_state and len(data) >= 24:
                 st_seq.append(struct.unpack_from(">q", data, 16)[0])
                 st_t.append(ts)
+            elif ch == ch_tel and len(data) >= 705:
+                md = data[700]
+                if md in err:
+                    n = max(1, min(12, struct.unpack_from(">i", data, 32)[0]))
+                    e = err_fmt.unpack_from(data, 324)[:n]
+                    acc = err[md]
+                    acc[0] += n
+                    acc[1] += sum(x * x for x in e)
+                    acc[2] = max(acc[2], max(abs(x) for x in e))
             elif ch == ch_cmd and len(data) >= 149:
                 c_t.append(ts)
                 c_mode.append(data[140])
                 c_faults.append(struct.unpack_from(">i", data, 141)[0])
     import numpy as np
+    errs = {name: {"cycles": acc[0] // 6 if acc[0] else 0, "rms_rad": math.sqrt(acc[1] / acc[0]) if acc[0] else None,
+                   "max_rad": acc[2] if acc[0] else None} for name, acc in (("tracking", err[1]), ("hold", err[2]))}
     return (np.array(st_seq, dtype=np.int64), np.array(st_t, dtype=np.int64) * 1e-6,
-            np.array(c_t, dtype=np.int64) * 1e-6, np.array(c_mode, dtype=np.int64), np.array(c_faults, dtype=np.int64))
+            np.array(c_t, dtype=np.int64) * 1e-6, np.array(c_mode, dtype=np.int64),
+            np.array(c_faults, dtype=np.int64), errs)
 
 
 def analyze_real(log_path, prefix, n_states, p_drop, jitter_s, T=PERIOD_S):
@@ -366,8 +384,9 @@ def analyze_real(log_path, prefix, n_states, p_drop, jitter_s, T=PERIOD_S):
     (two or more: the loss; fewer: the host's timing), against the derivation for the
     measured phase between the controller's cycles and the states' arrivals."""
     import numpy as np
-    seq, t_st, t_c, mode, flt = scan_real_log(log_path, prefix)
-    out = {"states_logged": int(seq.size), "commands_logged": int(t_c.size)}
+    seq, t_st, t_c, mode, flt, errs = scan_real_log(log_path, prefix)
+    out = {"states_logged": int(seq.size), "commands_logged": int(t_c.size),
+           "tracking_error_by_mode": errs}
     if seq.size < 10 or t_c.size < 10:
         out["fault_entries_from_loss_consistent"] = False
         return out
