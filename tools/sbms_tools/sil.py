@@ -793,6 +793,12 @@ def print_report(run_dir, s):
     if lg:
         lines.append(f"  log: {lg.get('events')} events written, complete={lg.get('complete')}, "
                      f"write errors {lg.get('write_errors')}, seq gaps {lg.get('seq_missing', '-')}")
+    inj = ((s.get("injector") or {}).get("injector")) or {}
+    for ch, c in sorted(inj.items()):
+        lines.append(f"  injector {ch}: sent {c.get('sent')}, delivered {c.get('delivered')}, dropped "
+                     f"{c.get('dropped')}, duplicated {c.get('duplicated')}, corrupted {c.get('corrupted')}")
+    for e in ((s.get("process_faults") or {}).get("events")) or []:
+        lines.append(f"  process fault: {e['event']} {e['target']} at {e['t_s']:.3f} s")
     rates = s.get("rates", {})
     if rates.get("realtime_factor"):
         lines.append(f"  real-time factor {rates['realtime_factor']:.1f}x")
