@@ -331,7 +331,7 @@ def run_inside(a):
             plant.stop()
             ok = False
         procs["wall_s"] = time.monotonic() - t0
-        if ctl.wait(3.0 if faults else 10.0) is None:
+        if ctl.wait(1.0 if faults else 10.0) is None:
             ctl.stop()
             if faults and ctl.p.returncode == 0:
                 # the plant's final state can be lost on the faulted channel: the controller

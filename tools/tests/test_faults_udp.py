@@ -27,7 +27,7 @@ PERIOD_S = 1e-3
 GOAL = [0.1, 0.05, 0.05, 0.2, 0.15, 0.1]       # feasible in 1.6 s (a third of the paper's)
 
 
-def run_faulted(tmp_path, name, faults, duration=2.5, traj=1.6, extra=()):
+def run_faulted(tmp_path, name, faults, duration=2.0, traj=1.6, extra=()):
     """One faulted realtime run; returns (status, summary, processes, log)."""
     path = tmp_path / f"{name}.json"
     path.write_text(json.dumps(faults))
@@ -104,8 +104,15 @@ def test_relay_drops_are_counted_by_every_receiver(tmp_path):
     # published while it ran (a realtime controller commands before the plant starts)
     side = procs["plant_side_logger"]["summary"]["seq"][procs["prefix"] + "SBMS_COMMAND"]
     assert side["received"] == cm["delivered"]
+    # (and after it stopped, until the controller is stopped when the plant's final state
+    # was among the drops): the delivered commands between the plant's first and last
+    # state in the plant-side log
+    from sbms_tools.lcmlog import read_log
+    side_log = read_log(tmp_path / "drop" / "drop.plant-side.lcmlog", gen_py=rig.GEN_PY)
+    t_st, t_cm = log_times(side_log, "SBMS_STATE"), log_times(side_log, "SBMS_COMMAND")
+    while_alive = int(np.count_nonzero((t_cm >= t_st[0]) & (t_cm <= t_st[-1] + 0.0005)))
     got = plant(procs)["commands_received"] + plant(procs)["commands_undecodable"]
-    assert cm["delivered"] - 100 <= got <= cm["delivered"]
+    assert abs(got - while_alive) <= 3, (got, while_alive)
     # the logger on the controller's port saw the same gaps (drops after the last delivered
     # state are no gap), and the run is ok because the injector explains them
     missing = procs["logger"]["summary"]["seq"][procs["prefix"] + "SBMS_STATE"]["missing"]
@@ -232,7 +239,7 @@ def test_controller_killed_mid_motion_and_restarted_is_picked_up(tmp_path):
 def test_plant_killed_and_restarted_is_resynchronised_through_fault_to_hold(tmp_path):
     status, s, procs, log = run_faulted(tmp_path, "plantkill", {
         "seed": 16, "process": [{"target": "plant", "t": 0.8, "restart_after": 0.3}]},
-        duration=2.5, traj=1.6)
+        duration=2.0, traj=1.6)
     assert [e["event"] for e in procs["process_faults"]["events"]] == ["kill", "restart"]
     seq = log.state["seq"].astype(np.int64)
     t_state = log_times(log, "SBMS_STATE")
