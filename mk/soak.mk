@@ -7,7 +7,7 @@
 #   make soak-real SOAK_REAL_S=30  sil --mode realtime --faults at 1 kHz, 1 % loss and 0.5 ms
 #                                  jitter on the state channel through sbms-fault-relay
 #
-# Results: runs/soak-sim/soak.json, runs/soak-real/soak.json (and the run's files there).
+# Results: runs/soak-sim-<S>s/soak.json, runs/soak-real-<S>s/soak.json (and the run files).
 
 SOAK_SIM_S  ?= 3600
 SOAK_REAL_S ?= 600
@@ -19,8 +19,8 @@ soak: soak-sim soak-real
 
 soak-sim: deps
 	$(Q)$(MAKE) --no-print-directory sil-bins
-	$(Q)$(SOAK_PY) sim --duration '$(SOAK_SIM_S)' --seed '$(SOAK_SEED)' --out runs/soak-sim
+	$(Q)$(SOAK_PY) sim --duration '$(SOAK_SIM_S)' --seed '$(SOAK_SEED)' --out runs/soak-sim-$(SOAK_SIM_S)s
 
 soak-real: deps
 	$(Q)$(MAKE) --no-print-directory sil-bins
-	$(Q)$(SOAK_PY) real --duration '$(SOAK_REAL_S)' --seed '$(SOAK_SEED)' --out runs/soak-real
+	$(Q)$(SOAK_PY) real --duration '$(SOAK_REAL_S)' --seed '$(SOAK_SEED)' --out runs/soak-real-$(SOAK_REAL_S)s
