@@ -89,6 +89,7 @@ SIL_PLANT_MODEL   ?= $(SIL_MODEL)
 SIL_GOAL          ?= 0.3,0.2,0.1,0.6,0.5,0.4
 SIL_ARGS          ?=
 SIL_CONTROLLER    ?=
+SIL_SCENARIO      ?=
 
 SIL_PY = PYTHONPATH=tools:$(LCM_PY_DIR) $(PYTHON) -m sbms_tools.sil
 
@@ -102,4 +103,5 @@ sil: deps
 	    $(if $(strip $(SIL_GAINS)),--gains '$(SIL_GAINS)',--wn '$(SIL_WN)') \
 	    --model '$(SIL_MODEL)' --plant-model '$(SIL_PLANT_MODEL)' --goal '$(SIL_GOAL)' \
 	    --bin-dir '$(BIN)' --gen-py '$(LCM_PY_DIR)' \
-	    $(if $(filter-out double,$(strip $(SIL_CONTROLLER))),--controller-bin '$(BIN)/sbms-controller-$(strip $(SIL_CONTROLLER))') $(SIL_ARGS)
+	    $(if $(filter-out double,$(strip $(SIL_CONTROLLER))),--controller-bin '$(BIN)/sbms-controller-$(strip $(SIL_CONTROLLER))') \
+	    $(if $(strip $(SIL_SCENARIO)),--mode realtime --faults '$(strip $(SIL_SCENARIO))') $(SIL_ARGS)
