@@ -276,13 +276,15 @@ void sbms_ctlio_take_state(sbms_ctlio_t *io, const sbms_state_t *msg, int64_t rx
     io->have_state = 1;
     io->last_rx_seq = msg->seq;
     io->state_unused = 1;
-    if (msg->flags & STATE_FLAG_FINAL) {
-        io->plant_done = 1;
-    }
     sbms_ctlio_meas_from_state(msg, rx_utime, &meas);
     {
         const int64_t invalid0 = io->ctl->counters.states_invalid;
-        (void)sbms_controller_take_state(io->ctl, &meas);
+        const sbms_controller_state_result_t taken = sbms_controller_take_state(io->ctl, &meas);
+        /* the plant's end only from a state of the stream: a rejected (stray, warped,
+         * corrupted) message with the FINAL bit must not end the node */
+        if ((msg->flags & STATE_FLAG_FINAL) && taken == SBMS_CONTROLLER_STATE_ACCEPTED) {
+            io->plant_done = 1;
+        }
         /* the controller counts both reasons as invalid; the size is checked first */
         if (io->ctl->counters.states_invalid != invalid0) {
             if (msg->n != io->ctl->model->n) {

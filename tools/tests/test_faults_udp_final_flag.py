@@ -2,11 +2,11 @@
 (tools/tests/test_faults_udp.py), where a corrupted state whose flags had the plant's FINAL
 bit (1 << 2) flipped on made `sbms-controller --exit-on-plant-done` exit mid-run.
 
-sbms_ctlio_take_state (firmware/app/controller_io.c) sets plant_done from any decoded
-state's flags before the controller's stream check has accepted it, so one implausible
+sbms_ctlio_take_state (firmware/app/controller_io.c) set plant_done from any decoded
+state's flags before the controller's stream check had accepted it, so one implausible
 state (here: a seq jump of 10^5 with FINAL set, which the stream check rejects as STREAM)
-ends the node. Expected: the controller keeps answering the real stream. Marked xfail
-(strict) until the controller takes FINAL only from an accepted state.
+ended the node. Now the FINAL flag counts only on a state the controller accepted: the
+controller keeps answering the real stream.
 """
 
 import time
@@ -32,7 +32,6 @@ def case_rejected_final(r):
             "commands": len(r.commands)}
 
 
-@pytest.mark.xfail(strict=True, reason="controller_io takes the FINAL flag from a rejected state")
 def test_a_rejected_state_with_the_final_flag_does_not_end_the_controller():
     res = rig.run_case(__file__, "case_rejected_final", timeout_s=60)
     assert res["controller_running"], res
