@@ -31,6 +31,17 @@ seq-tracked by the logger, since two nodes share it), SBMS_GOAL (only when a sen
 exists: an injector's). An in-process run (sbms-sil) has no separate logger: its log is
 written by the runner, which is then the only receiver checked against the nodes.
 
+A run with a fault relay (sil --faults: processes.json has "plant_side_logger") has two
+LCM ports: the plant and a plant-side logger on one, the controller and the main logger on
+the other, sbms-fault-relay between them (states one way, commands the other). There the
+injector sits only in front of the receivers across it: STATE reaches the plant-side
+logger unrelayed and the controller and main logger through the relay; COMMAND reaches
+the main logger unrelayed and the plant and plant-side logger through it; TELEMETRY and
+GOAL stay on the controller's port; HEALTH is balanced per node, each on its own port's
+log. The plant hears commands only while it runs, so its count is compared with the
+plant-side log's commands between its first and last state (within 3 messages at the two
+edges, where a delivery and the plant's start or end race).
+
 Exit status: 0 all accounted; 1 something unaccounted (listed); 2 bad input.
 """
 
@@ -84,6 +95,141 @@ def _goal_senders(procs, inj, prefix):
     return ("+".join(who) or "none", sent if who else None)
 
 
+def _commands_while_plant_ran(side_log, prefix, gen_py):
+    """Commands in the plant-side log between the plant's first and last state."""
+    import lcm
+    from .lcmlog import import_types
+    import_types(gen_py)
+    t_state, t_cmd = [], []
+    log = lcm.EventLog(str(side_log), "r")
+    try:
+        for ev in log:
+            if ev.channel == prefix + "SBMS_STATE":
+                t_state.append(ev.timestamp)
+            elif ev.channel == prefix + "SBMS_COMMAND":
+                t_cmd.append(ev.timestamp)
+    finally:
+        log.close()
+    if not t_state:
+        return 0
+    return sum(1 for t in t_cmd if t_state[0] <= t <= t_state[-1] + 500)
+
+
+def _reconcile_relay(run_dir, procs, logs, gen_py):
+    """The two-port topology of a run with sbms-fault-relay (module docstring)."""
+    main_log = next(p for p in logs if not p.name.endswith(".plant-side.lcmlog"))
+    side_log = next((p for p in logs if p.name.endswith(".plant-side.lcmlog")), None)
+    if side_log is None:
+        raise InputError(f"{run_dir}: a relayed run without its plant-side log")
+    prefix, main_counts, main_health = count_channels(main_log, gen_py=gen_py)
+    _, side_counts, side_health = count_channels(side_log, prefix=prefix, gen_py=gen_py)
+    plant, ctl = _summary(procs, "plant"), _summary(procs, "controller")
+    seq_main = _summary(procs, "logger").get("seq") or {}
+    seq_side = _summary(procs, "plant_side_logger").get("seq") or {}
+    inj = _injector(procs)
+
+    def gaps(seq, kind):
+        return int((seq.get(prefix + kind) or {}).get("missing", 0) or 0)
+
+    problems, channels, total = [], {}, 0
+    # a node killed on purpose (process faults) takes its counters with it: what it sent or
+    # received is not balanced (said so per channel); everything else still is
+    killed = {e["target"] for e in ((procs.get("process_faults") or {}).get("events") or [])
+              if e.get("event") == "kill"}
+
+    def balance(kind, who, sent, receivers):
+        nonlocal total
+        entry = {"sender": who, "sent": int(sent), "receivers": {}}
+        if who in killed:
+            entry["skipped"] = f"{who} was killed: its count of what it sent died with it"
+            channels[kind] = entry
+            return
+        for name, (arrived, lost_seen, relayed) in receivers.items():
+            if name in killed:
+                entry["receivers"][name] = {"skipped": f"{name} was killed"}
+                continue
+            c = _injected(inj, prefix, kind) if relayed else _injected({}, prefix, kind)
+            unacc = int(sent) + c["duplicated"] - int(arrived) - max(c["dropped"], int(lost_seen))
+            entry["receivers"][name] = {"arrived": int(arrived), "lost_seen": int(lost_seen), "relayed": relayed,
+                                        "unaccounted": unacc, "compared_sent": int(sent)}
+            if unacc != 0:
+                total += abs(unacc)
+                problems.append(f"{prefix}{kind}: {who} sent {sent}, {name} got {arrived}"
+                                f"{' through the relay' if relayed else ''}: {unacc:+d} unaccounted")
+        entry["injector"] = _injected(inj, prefix, kind)
+        channels[kind] = entry
+
+    balance("SBMS_STATE", "plant", plant.get("states_sent", 0), {
+        "plant-side logger": (side_counts["SBMS_STATE"], gaps(seq_side, "SBMS_STATE"), False),
+        "controller": (ctl.get("states_received", 0) + ctl.get("states_undecodable", 0), ctl.get("states_lost", 0), True),
+        "logger": (main_counts["SBMS_STATE"], gaps(seq_main, "SBMS_STATE"), True)})
+    balance("SBMS_COMMAND", "controller", ctl.get("commands_sent", 0), {
+        "logger": (main_counts["SBMS_COMMAND"], gaps(seq_main, "SBMS_COMMAND"), False),
+        "plant-side logger": (side_counts["SBMS_COMMAND"], gaps(seq_side, "SBMS_COMMAND"), True)})
+    balance("SBMS_TELEMETRY", "controller", ctl.get("telemetry_sent", 0), {
+        "logger": (main_counts["SBMS_TELEMETRY"], gaps(seq_main, "SBMS_TELEMETRY"), False)})
+    goal = _goal_senders(procs, inj, prefix)
+    if goal[1] is not None:
+        balance("SBMS_GOAL", goal[0], goal[1], {
+            "controller": (ctl.get("goals_received", 0) + ctl.get("goals_undecodable", 0), 0, False),
+            "logger": (main_counts["SBMS_GOAL"], 0, False)})
+    # health: each node's on its own port's log
+    for key, node, hlog in (("plant", "sbms-plant", side_health), ("controller", "sbms-controller", main_health)):
+        if key in killed:
+            continue
+        sent = _summary(procs, key).get("health_sent")
+        got = len(hlog.get(node, []))
+        if sent is not None and int(sent) != got:
+            total += abs(int(sent) - got)
+            problems.append(f"{prefix}SBMS_HEALTH: {node} sent {sent}, its port's log has {got}")
+    # the plant: the commands the relay delivered while it ran
+    while_alive = _commands_while_plant_ran(side_log, prefix, gen_py)
+    got = (int(plant.get("commands_received", 0)) + int(plant.get("commands_undecodable", 0))
+           - int(plant.get("commands_after_end", 0)))
+    if killed & {"plant", "controller"}:
+        channels["SBMS_COMMAND"]["receivers"]["plant"] = {"skipped": "a node was killed"}
+    else:
+        channels["SBMS_COMMAND"]["receivers"]["plant"] = {"arrived": got, "delivered_while_running": while_alive,
+                                                          "relayed": True, "unaccounted": got - while_alive}
+    if not killed & {"plant", "controller"} and abs(got - while_alive) > 3:
+        total += abs(got - while_alive)
+        problems.append(f"{prefix}SBMS_COMMAND: the relay delivered {while_alive} while the plant ran, "
+                        f"it got {got}: {got - while_alive:+d} unaccounted")
+    health = {**{n: hs for n, hs in side_health.items() if n == "sbms-plant"},
+              **{n: hs for n, hs in main_health.items() if n == "sbms-controller"}}
+    mismatches = _health_against_summaries(procs, {n: {"messages": len(hs), "last": hs[-1]} for n, hs in health.items()},
+                                           problems, skip=killed)
+    return {"prefix": prefix, "topology": "relay", "channels": channels, "killed": sorted(killed),
+            "log_counts": {"main": main_counts, "plant_side": side_counts},
+            "unaccounted": total, "health_mismatches": mismatches, "problems": problems,
+            "ok": total == 0 and mismatches == 0}
+
+
+def _health_against_summaries(procs, health, problems, skip=()):
+    """The final health of each node against its summary (the same counters, two routes)."""
+    mismatches = 0
+    for key, node in NODE_NAMES.items():
+        if key in skip:
+            continue
+        summ = dict(_summary(procs, key))
+        if isinstance(summ.get("controller"), dict):
+            summ.update(summ["controller"])      # the controller object's own counters
+        h = health.get(node)
+        if not summ:
+            continue
+        if h is None or not h["last"]["final"]:
+            problems.append(f"{node}: no final health message in the log")
+            mismatches += 1
+            continue
+        for name, value in h["last"]["counters"].items():
+            sv = summ.get(name)
+            if name == "torque_saturated_steps" or isinstance(sv, (int, float)) and not isinstance(sv, bool):
+                if sv is not None and int(sv) != value:
+                    problems.append(f"{node}: final health {name} = {value}, summary {sv}")
+                    mismatches += 1
+    return mismatches
+
+
 def reconcile(run_dir, gen_py=None):
     """The reconciliation of one run directory as a dict (see the module docstring)."""
     run_dir = Path(run_dir)
@@ -95,6 +241,8 @@ def reconcile(run_dir, gen_py=None):
         raise InputError(f"{run_dir}: no *.lcmlog")
     with open(pj) as f:
         procs = json.load(f)
+    if procs.get("plant_side_logger"):
+        return _reconcile_relay(run_dir, procs, logs, gen_py)
     prefix, log_counts, health_log = count_channels(logs[0], gen_py=gen_py)
     health = {node: {"messages": len(hs), "last": hs[-1]} for node, hs in health_log.items()}
     plant, ctl = _summary(procs, "plant"), _summary(procs, "controller")
@@ -157,25 +305,7 @@ def reconcile(run_dir, gen_py=None):
                                 f"{unacc:+d} unaccounted")
         channels[kind] = entry
 
-    # the final health of each node against its summary (the same counters, two routes)
-    mismatches = 0
-    for key, node in NODE_NAMES.items():
-        summ = dict(_summary(procs, key))
-        if isinstance(summ.get("controller"), dict):
-            summ.update(summ["controller"])      # the controller object's own counters
-        h = health.get(node)
-        if not summ:
-            continue
-        if h is None or not h["last"]["final"]:
-            problems.append(f"{node}: no final health message in the log")
-            mismatches += 1
-            continue
-        for name, value in h["last"]["counters"].items():
-            sv = summ.get(name)
-            if name == "torque_saturated_steps" or isinstance(sv, (int, float)) and not isinstance(sv, bool):
-                if sv is not None and int(sv) != value:
-                    problems.append(f"{node}: final health {name} = {value}, summary {sv}")
-                    mismatches += 1
+    mismatches = _health_against_summaries(procs, health, problems)
     return {"prefix": prefix, "channels": channels, "health": {k: v["last"] | {"messages": v["messages"]}
                                                                for k, v in health.items()},
             "log_counts": log_counts,

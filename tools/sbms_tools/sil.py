@@ -331,7 +331,12 @@ def run_inside(a):
             for p in (plant_logger, relay):
                 if not p.ready.wait(10.0):
                     raise RuntimeError(f"{p.name} did not report ready: " + " | ".join(p.stderr[-3:]))
-        ctl = start("controller", controller_argv(a, bindir, ctl_url, prefix, key_path))
+        ctl_argv = controller_argv(a, bindir, ctl_url, prefix, key_path)
+        if faults and any(e["target"] == "controller" for e in faults["process"]):
+            # the goal is sent once, signed: a restarted controller has none; --idle-hold makes
+            # it brake the moving arm and hold it until an operator sends a new goal
+            ctl_argv += ["--idle-hold"]
+        ctl = start("controller", ctl_argv)
         if not ctl.ready.wait(10.0):
             raise RuntimeError("sbms-controller did not report ready: " + " | ".join(ctl.stderr[-3:]))
         goal = subprocess.run([str(bindir / "sbms-goal"), "--goal", a.goal, "--duration", str(a.traj_duration),

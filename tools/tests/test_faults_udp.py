@@ -111,7 +111,8 @@ def test_relay_drops_are_counted_by_every_receiver(tmp_path):
     side_log = read_log(tmp_path / "drop" / "drop.plant-side.lcmlog", gen_py=rig.GEN_PY)
     t_st, t_cm = log_times(side_log, "SBMS_STATE"), log_times(side_log, "SBMS_COMMAND")
     while_alive = int(np.count_nonzero((t_cm >= t_st[0]) & (t_cm <= t_st[-1] + 0.0005)))
-    got = plant(procs)["commands_received"] + plant(procs)["commands_undecodable"]
+    got = (plant(procs)["commands_received"] + plant(procs)["commands_undecodable"]
+           - plant(procs).get("commands_after_end", 0))      # heard in its drain after the end
     assert abs(got - while_alive) <= 3, (got, while_alive)
     # the logger on the controller's port saw the same gaps (drops after the last delivered
     # state are no gap), and the run is ok because the injector explains them
@@ -226,12 +227,12 @@ def test_controller_killed_mid_motion_and_restarted_is_picked_up(tmp_path):
     assert 95 <= (first_stale - t_old_last) / PERIOD_S <= 115, first_stale - t_old_last
     # picked up: the states after the new controller's first command are fresh again
     assert not np.any(stale[t_st > t_new_first + 0.01])
-    # the new controller plans the goal from the measured, still moving, arm: the plan
-    # starts at rest, the torque saturates, it aborts (controlled stop) and holds; the arm
-    # ends at rest
+    # the new controller has no goal (goals are sent once, signed, by the operator): it
+    # comes up with --idle-hold, brakes the still moving arm at the first q it measures and
+    # holds it there; the arm ends at rest
     c = ctl(procs)
-    assert c["final_mode"] == "hold"
-    assert c["controller"]["goals_accepted"] == 1
+    assert c["final_mode"] in ("idle", "hold")              # hold: after a stale spell's recovery
+    assert c["controller"]["goals_accepted"] == 0
     assert np.max(np.abs(log.state["qd"][-1, :6])) < 0.01
     assert s["ok"] and status == 0
 
