@@ -560,6 +560,30 @@ int sbms_model_json_parse(const char *text, sbms_model_t *model, char *err, size
     return parse(text, text != NULL ? strlen(text) : 0, model, &e);
 }
 
+int sbms_model_json_parse_buf(const char *text, size_t len, sbms_model_t *model, char *err,
+                              size_t err_len)
+{
+    errbuf_t e;
+    char *copy;
+    int rc;
+
+    e.buf = err;
+    e.len = err_len;
+    if (text == NULL) {
+        return fail(&e, "-", "parse error: no text or no model given");
+    }
+    /* a NUL-terminated copy: the parser and the NUL-byte check need the terminator */
+    copy = len < (size_t)-1 ? malloc(len + 1) : NULL;
+    if (copy == NULL) {
+        return fail(&e, "-", "out of memory");
+    }
+    memcpy(copy, text, len);
+    copy[len] = '\0';
+    rc = parse(copy, len, model, &e);
+    free(copy);
+    return rc;
+}
+
 int sbms_model_json_load(const char *path, sbms_model_t *model, char *err, size_t err_len)
 {
     errbuf_t e;

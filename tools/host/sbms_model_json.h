@@ -49,6 +49,17 @@
 int sbms_model_json_parse(const char *text, sbms_model_t *model, char *err, size_t err_len);
 
 /**
+ * Parses len bytes of model JSON text (not necessarily NUL-terminated; a NUL byte among
+ * them is a parse error) as with sbms_model_json_parse(). For text from a buffer, e.g. a
+ * message or a fuzzer's input.
+ *
+ * @return 0 on success; -1 if the text is not a valid model (err says why; "-: out of
+ *         memory" if the copy could not be made); *model is then unchanged.
+ */
+int sbms_model_json_parse_buf(const char *text, size_t len, sbms_model_t *model, char *err,
+                              size_t err_len);
+
+/**
  * Reads the file at path and parses it as with sbms_model_json_parse().
  *
  * @return 0 on success; -1 if the file cannot be read (err is "cannot read: <system's
