@@ -32,6 +32,7 @@ include $(wildcard lcm_types/lcm.mk sim/sim.mk firmware/app/app.mk sim/harness.m
 # the controller node in single precision (bin/sbms-controller-float)
 include mk/float_app.mk
 include mk/model_c.mk
+include mk/fuzz.mk
 include mk/tests.mk
 include mk/deps.mk
 include mk/install.mk

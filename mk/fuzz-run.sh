@@ -1,0 +1,52 @@
+#!/usr/bin/env bash
+# mk/fuzz-run.sh MODE TARGET SECONDS FUZZ_DIR: one libFuzzer target (mk/fuzz.mk).
+#   run    fuzz for SECONDS s over the committed corpus and the working corpus
+#   check  replay every committed regression input, then fuzz for SECONDS s
+# The log goes to FUZZ_DIR/logs/TARGET.log; the last line printed is the outcome with the
+# executions and coverage of libFuzzer's final statistics. Exit status: libFuzzer's
+# (non-zero for a finding: a crash, a sanitizer report, a violated invariant, a timeout).
+set -u
+mode=$1 target=$2 seconds=$3 dir=$4
+bin=$dir/bin/fuzz_$target
+corpus=$dir/corpus/$target
+seeds=tests/fuzz/corpus/$target
+regress=tests/fuzz/regressions/$target
+dict=tests/fuzz/$target.dict
+log=$dir/logs/$target.log
+mkdir -p "$corpus" "$dir/artifacts/$target" "$dir/logs"
+
+# per-target input size limits: the op sequences of the node targets, whole model files
+case $target in
+    model_json) max_len=8192 ;;
+    eval_line)  max_len=2048 ;;
+    *)          max_len=4096 ;;
+esac
+opts=(-max_len=$max_len -timeout=10 -rss_limit_mb=2048 -print_final_stats=1
+      -artifact_prefix="$dir/artifacts/$target/")
+[ -f "$dict" ] && opts+=(-dict="$dict")
+
+: >"$log"
+if [ "$mode" = check ] && [ -d "$regress" ] && [ -n "$(ls -A "$regress")" ]; then
+    n=$(ls -A "$regress" | wc -l)
+    if ! "$bin" "${opts[@]}" "$regress"/* >>"$log" 2>&1; then
+        tail -n 30 "$log"
+        echo "fuzz $target: FAILED replaying $regress ($n inputs); log $log"
+        exit 1
+    fi
+    echo "fuzz $target: $n regression inputs replayed" >>"$log"
+fi
+dirs=("$corpus")
+[ -d "$seeds" ] && dirs+=("$seeds")
+"$bin" "${opts[@]}" -max_total_time="$seconds" "${dirs[@]}" >>"$log" 2>&1
+rc=$?
+execs=$(grep -oE 'stat::number_of_executed_units: [0-9]+' "$log" | tail -n 1 | awk '{print $2}')
+cov=$(grep -oE 'cov: [0-9]+' "$log" | tail -n 1 | awk '{print $2}')
+if [ $rc -ne 0 ]; then
+    grep -B2 -A25 -E 'ERROR: libFuzzer|ERROR: AddressSanitizer|runtime error|invariant violated' \
+        "$log" | head -n 60
+    echo "fuzz $target: FAILED (status $rc) after ${execs:-?} executions; input in" \
+         "$dir/artifacts/$target/; log $log"
+    exit $rc
+fi
+echo "fuzz $target: ok, ${seconds} s, ${execs:-?} executions, cov ${cov:-?} edges" \
+     "(corpus $(ls -A "$corpus" | wc -l) new + $( [ -d "$seeds" ] && ls -A "$seeds" | wc -l || echo 0) seeds)"
