@@ -12,12 +12,17 @@
 # one of gcc's, libc6-dev-arm64-cross one of the cross gcc's). Named although something
 # else pulls them in today: util-linux (unshare: every SIL run), binutils (nm: the proofs),
 # python3 (/usr/bin/python3: proofs, the model generator), ca-certificates (pip over HTTPS).
+# Fuzzing (mk/fuzz.mk, in make check): clang alone cannot link -fsanitize=fuzzer or
+# -fsanitize=address here; libclang-rt-14-dev has the libFuzzer and sanitizer runtimes.
+# The URDF importer parses with python3-defusedxml (no entity expansion, no external
+# references); its property-based tests use python3-hypothesis.
 # `make bench` has its own list (mk/bench.mk), `make test-fresh` too (mk/fresh.mk).
 DEB_PACKAGES := gcc libc6-dev binutils make pkg-config cmake libcmocka-dev libcjson-dev \
                 liblcm-dev liblcm-bin python3 python3-numpy python3-matplotlib python3-pytest \
                 python3-venv python3-pip ca-certificates clang cppcheck util-linux iproute2 \
                 gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user \
-                gcc-arm-none-eabi libnewlib-arm-none-eabi
+                gcc-arm-none-eabi libnewlib-arm-none-eabi \
+                libclang-rt-14-dev python3-defusedxml python3-hypothesis
 
 VENV          := .venv
 VENV_PYTHON   := $(VENV)/bin/python
@@ -43,8 +48,9 @@ $(DEPS_STAMP): $(REQUIREMENTS) mk/deps.mk
 	$(call msg,PIP,$(REQUIREMENTS))
 	$(Q)$(VENV_PYTHON) -m pip install --disable-pip-version-check --no-input -q \
 	    -r $(REQUIREMENTS)
-	$(Q)$(VENV_PYTHON) -c 'import lcm, numpy, matplotlib' || { \
-	    echo "make deps: the venv cannot import lcm, numpy and matplotlib" >&2; exit 1; }
+	$(Q)$(VENV_PYTHON) -c 'import lcm, numpy, matplotlib, defusedxml, hypothesis' || { \
+	    echo "make deps: the venv cannot import lcm, numpy, matplotlib, defusedxml and" \
+	         "hypothesis" >&2; exit 1; }
 	@touch $@
 
 # checks every package; installs the missing ones

@@ -27,6 +27,13 @@ become limits.qd and limits.tau (a zero value is taken as "not given", as URDF w
 
 The result is checked with sbms_tools.model.loads before it is written. Any error exits
 with status 2 and a message naming the URDF element.
+
+Hostile input. The XML is parsed with defusedxml (Debian python3-defusedxml) and no
+document type declaration is accepted: entity declarations (the "billion laughs"
+expansion), external entities and external DTDs are refused before anything is expanded
+or fetched, whatever the expat version does by itself. A URDF text is at most
+URDF_MAX_BYTES (8 MiB); a larger one is refused before it is parsed, so memory stays
+bounded. Every refusal is a UrdfError.
 """
 
 import argparse
@@ -35,8 +42,9 @@ import math
 import sys
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
-from pathlib import Path
 
+import defusedxml
+import defusedxml.ElementTree as DET
 import numpy as np
 
 from .model import SYM_TOL, ModelError, loads
@@ -48,6 +56,10 @@ NOISE = 1e-14
 """Entries below NOISE times their scale are rounding residue of the frame rotations and
 are written as 0 (lengths: scale = largest length in the model; inertias: largest entry of
 that matrix; axes: 1)."""
+
+URDF_MAX_BYTES = 8 * 1024 * 1024
+"""Largest URDF text taken (bytes); real ones, meshes referenced by file name, are far
+smaller."""
 
 MOVABLE = ("revolute", "continuous")
 SUPPORTED = MOVABLE + ("fixed",)
@@ -198,11 +210,19 @@ def _physical(inertia, where):
 
 
 def parse(text):
-    """Parse URDF text into a Robot; raises UrdfError."""
+    """Parse URDF text (str or bytes) into a Robot; raises UrdfError."""
+    if len(text) > URDF_MAX_BYTES:
+        raise UrdfError(f"URDF too large ({len(text)} bytes, at most {URDF_MAX_BYTES})")
     try:
-        root = ET.fromstring(text)
+        root = DET.fromstring(text, forbid_dtd=True, forbid_entities=True,
+                              forbid_external=True)
     except ET.ParseError as exc:
         raise UrdfError(f"XML parse error: {exc}") from None
+    except defusedxml.DTDForbidden:
+        raise UrdfError("XML refused: a <!DOCTYPE> declaration (entities and external "
+                        "DTDs are not accepted in a URDF)") from None
+    except defusedxml.DefusedXmlException as exc:
+        raise UrdfError(f"XML refused: {exc}") from None
     if _tag(root) != "robot":
         raise UrdfError(f"top-level element is <{_tag(root)}>, expected <robot>")
     rname = root.get("name", "")
@@ -516,7 +536,8 @@ def dumps(model):
 def convert_file(path, **kwargs):
     """convert() on a file; an unreadable file raises UrdfError."""
     try:
-        text = Path(path).read_bytes()
+        with open(path, "rb") as f:
+            text = f.read(URDF_MAX_BYTES + 1)
     except OSError as exc:
         raise UrdfError(f"cannot read: {exc.strerror}") from None
     return convert(text, **kwargs)
