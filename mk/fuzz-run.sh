@@ -2,7 +2,8 @@
 # mk/fuzz-run.sh MODE TARGET SECONDS FUZZ_DIR: one libFuzzer target (mk/fuzz.mk).
 #   run    fuzz for SECONDS s over the committed corpus and the working corpus
 #   check  replay every committed regression input, then fuzz for SECONDS s
-# The log goes to FUZZ_DIR/logs/TARGET.log; the last line printed is the outcome with the
+# The log goes to FUZZ_DIR/logs/TARGET.log, the outcome (passed, failed) to
+# FUZZ_DIR/status/TARGET (read by mk/run-tests.sh); the last line printed is the outcome with the
 # executions and coverage of libFuzzer's final statistics. Exit status: libFuzzer's
 # (non-zero for a finding: a crash, a sanitizer report, a violated invariant, a timeout).
 set -u
@@ -13,7 +14,9 @@ seeds=tests/fuzz/corpus/$target
 regress=tests/fuzz/regressions/$target
 dict=tests/fuzz/$target.dict
 log=$dir/logs/$target.log
-mkdir -p "$corpus" "$dir/artifacts/$target" "$dir/logs"
+status=$dir/status/$target
+mkdir -p "$corpus" "$dir/artifacts/$target" "$dir/logs" "$dir/status"
+echo failed >"$status"
 
 # per-target input size limits: the op sequences of the node targets, whole model files
 case $target in
@@ -48,5 +51,6 @@ if [ $rc -ne 0 ]; then
          "$dir/artifacts/$target/; log $log"
     exit $rc
 fi
+echo passed >"$status"
 echo "fuzz $target: ok, ${seconds} s, ${execs:-?} executions, cov ${cov:-?} edges" \
      "(corpus $(ls -A "$corpus" | wc -l) new + $( [ -d "$seeds" ] && ls -A "$seeds" | wc -l || echo 0) seeds)"

@@ -51,10 +51,14 @@ PYTEST_DIR := tools/tests
 # the test programs only, without running them
 tests: $(TEST_BINS) $(TEST_RUN_DEPS)
 
-# build and run everything, assuming `make deps` has been done
+# build and run everything, assuming `make deps` has been done: the fuzz targets first
+# (replay of the committed inputs and a short run each, mk/fuzz.mk; -k: a failing one does
+# not stop the rest), then the test programs and pytest; one summary counts all three
 check: all tests
+	$(Q)rm -rf $(FUZZ_DIR)/status
+	$(Q)$(MAKE) --no-print-directory -k fuzz-check || true
 	$(Q)bash mk/run-tests.sh --env '$(TEST_ENV)' --pytest '$(PYTHON)' '$(PYTEST_DIR)' \
-	    -- $(TEST_BINS)
+	    --fuzz '$(FUZZ_DIR)/status' '$(FUZZ_TARGETS)' -- $(TEST_BINS)
 
 # what CI runs: deps first (in its own make, so that nothing compiles before the
 # packages are there), then the whole suite
