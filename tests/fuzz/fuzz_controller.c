@@ -42,6 +42,7 @@
 
 static sbms_model_t g_model;
 static sbms_ctrl_gains_t g_gains;
+static int g_verbose;   /* SBMS_FUZZ_VERBOSE=1: one line per input with what it reached */
 
 int LLVMFuzzerInitialize(int *argc, char ***argv);
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
@@ -51,6 +52,7 @@ int LLVMFuzzerInitialize(int *argc, char ***argv)
     (void)argc;
     (void)argv;
     fuzz_load_model("table1.json", &g_model);
+    g_verbose = getenv("SBMS_FUZZ_VERBOSE") != NULL;
     if (sbms_ctrl_gains_default(&g_gains, &g_model, 20.0, 50.0) != SBMS_OK) {
         abort();
     }
@@ -300,6 +302,20 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         check_counters(&before, &ctl.counters);
         FUZZ_CHECK(ctl.mode >= SBMS_CONTROLLER_IDLE && ctl.mode <= SBMS_CONTROLLER_FAULT,
                    "mode %d", (int)ctl.mode);
+    }
+    if (g_verbose) {
+        const sbms_controller_counters_t *c = &ctl.counters;
+        fprintf(stderr,
+                "fuzz_controller: cycles %lld fresh %lld invalid %lld ooo %lld jumps %lld "
+                "warps %lld resyncs %lld goals %lld accepted %lld rejected %lld infeasible %lld "
+                "aborts %lld faults %lld recoveries %lld saturated %lld final mode %d\n",
+                (long long)c->cycles, (long long)c->states_fresh, (long long)c->states_invalid,
+                (long long)c->states_out_of_order, (long long)c->states_seq_jumps,
+                (long long)c->states_time_warps, (long long)c->resyncs,
+                (long long)c->goals_received, (long long)c->goals_accepted,
+                (long long)c->goals_rejected, (long long)c->goals_infeasible,
+                (long long)c->aborts, (long long)c->fault_entries, (long long)c->recoveries,
+                (long long)c->saturated_cycles, (int)ctl.mode);
     }
     return 0;
 }

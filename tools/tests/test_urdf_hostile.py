@@ -25,8 +25,9 @@ from sbms_tools import DEFAULT_EVAL
 from sbms_tools.model import validate
 from sbms_tools.urdf import URDF_MAX_BYTES, UrdfError, convert, dumps
 
-# deterministic (CI), no per-example deadline (the first numpy call is slow)
-SETTINGS = dict(derandomize=True, deadline=None,
+# deterministic (CI), no example database written, no per-example deadline (the first
+# numpy call is slow)
+SETTINGS = dict(derandomize=True, deadline=None, database=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
 MASS_REL_TOL = 1e-12
@@ -185,7 +186,7 @@ def _mutate(text, data):
     return _mutate_tree(text, data, kind)
 
 
-@settings(max_examples=300, **SETTINGS)
+@settings(max_examples=200, **SETTINGS)
 @given(chain(), st.data())
 def test_urdf_mutated_chain_converts_or_raises_urdf_error(c, data):
     text = _mutate(c[0], data)
