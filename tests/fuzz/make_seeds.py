@@ -43,16 +43,22 @@ def raw(op, data):
 
 def restamp_goal(data):
     """The goal with its utime on the target's wall clock (WALL0_US + 2 ms), so that it is
-    not stale there."""
+    not stale there. Without a goal in the log (make sil gives the controller its goal by
+    option), the goal of make sil: SIL_GOAL in SIL_TRAJ_DURATION = 10 s, seq 1."""
     from sbms import goal_t
-    g = goal_t.decode(data)
+    if data:
+        g = goal_t.decode(data)
+    else:
+        g = goal_t()
+        g.seq, g.n, g.duration_s = 1, 6, 10.0
+        g.q_goal = [0.3, 0.2, 0.1, 0.6, 0.5, 0.4] + [0.0] * 6
     g.utime = 1700000000000000 + 2000
     return g.encode()
 
 
 def controller_seeds(msgs):
     states, goals = msgs["STATE"], msgs["GOAL"]
-    goal = restamp_goal(goals[0]) if goals else b""
+    goal = restamp_goal(goals[0] if goals else None)
     # lockstep: the run's first states, the goal after the first, one cycle per state
     for cfg in (1, 0, 3):
         seq = bytes([cfg])
@@ -68,10 +74,15 @@ def controller_seeds(msgs):
     body += bytes([5, 0] + [1, 0] * 6) * 60
     write("controller", "structured_lockstep", bytes([1]) + body)
     write("controller", "structured_realtime", bytes([0]) + body)
-    # faults: a NaN, a wrong n, a restarted plant, a time warp, a seq jump
+    # faults after a goal: a restarted plant (then 15 states of the new stream: a
+    # resync), a time warp, a seq jump, a NaN, a wrong n, a base twist; each with the
+    # operands of fuzz_controller.c's next_state
+    operands = {1: [], 2: [0x40, 0], 3: [0x10, 0], 4: [3, 1], 5: [7], 6: [1, 20]}
     for how in range(1, 7):
         seq = bytes([1]) + bytes([5, 0] + [0] * 12) * 5
-        seq += bytes([5 | (how << 3), 0] + [0] * 12 + [3, 7, 0x40, 0])
+        seq += bytes([4]) + bytes([10, 5, 251, 20, 0, 3]) + bytes([200, 0])
+        seq += bytes([5, 0] + [0] * 12) * 5
+        seq += bytes([5 | (how << 3), 0] + [0] * 12 + operands[how])
         seq += bytes([5, 0] + [0] * 12) * 15
         write("controller", "fault%d" % how, seq)
 
