@@ -7,6 +7,7 @@
 #   make install   core libraries (double, float), headers, .pc files, CMake package, sbms-eval
 #                  into $(DESTDIR)$(PREFIX)
 #   make test-fresh  make test and make sil in a pristine Debian 12 root (root, mmdebstrap)
+#   make fuzz FUZZ_SECONDS=N  every libFuzzer target for N s each (mk/fuzz.mk, build/fuzz/)
 #   make clean     remove build/
 #   make V=1       show the full commands (make help: this list)
 #
@@ -53,7 +54,7 @@ clean:
 	$(Q)rm -rf build
 
 help:
-	@sed -n '3,11s/^#   //p' Makefile
+	@sed -n '3,12s/^#   //p' Makefile
 
 # compiler-generated header dependencies of every object built above
 -include $(ALL_OBJS:.o=.d)
