@@ -9,17 +9,19 @@
 set -u
 mode=$1 target=$2 seconds=$3 dir=$4
 bin=$dir/bin/fuzz_$target
+# a precision variant (NAME_float) shares the seeds and dictionary of NAME
+base=${target%_float}
 corpus=$dir/corpus/$target
-seeds=tests/fuzz/corpus/$target
+seeds=tests/fuzz/corpus/$base
 regress=tests/fuzz/regressions/$target
-dict=tests/fuzz/$target.dict
+dict=tests/fuzz/$base.dict
 log=$dir/logs/$target.log
 status=$dir/status/$target
 mkdir -p "$corpus" "$dir/artifacts/$target" "$dir/logs" "$dir/status"
 echo failed >"$status"
 
 # per-target input size limits: the op sequences of the node targets, whole model files
-case $target in
+case $base in
     model_json) max_len=8192 ;;
     eval_line)  max_len=2048 ;;
     *)          max_len=4096 ;;

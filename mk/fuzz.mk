@@ -3,7 +3,7 @@
 #
 #   make fuzz-build                   the fuzz programs, $(FUZZ_BIN)/fuzz_<name>
 #   make fuzz [FUZZ_SECONDS=60]       every target for FUZZ_SECONDS s each (parallel with -j)
-#   make fuzz-<name> [FUZZ_SECONDS=]  one target
+#   make fuzz-<name> [FUZZ_SECONDS=]  one target (also model_json_float, see below)
 #   make fuzz-check [FUZZ_CHECK_SECONDS=10]  (in make check) replays the committed
 #                                     regressions and corpora, then fuzzes each target
 #                                     for FUZZ_CHECK_SECONDS s
@@ -25,7 +25,11 @@ FUZZ_SECONDS       ?= 60
 FUZZ_CHECK_SECONDS ?= 10
 
 FUZZ_TARGETS := controller plant_node model_json eval_line
-FUZZ_PROGS   := $(FUZZ_TARGETS:%=$(FUZZ_BIN)/fuzz_%)
+# targets run by make fuzz but not yet by fuzz-check, because they have an open finding
+# (docs/design-notes.md, "Fuzzing"): model_json_float, the loader and H*_q check in the
+# float build (libsbms_float, sbms-controller-float)
+FUZZ_OPEN_TARGETS := model_json_float
+FUZZ_PROGS   := $(FUZZ_TARGETS:%=$(FUZZ_BIN)/fuzz_%) $(FUZZ_OPEN_TARGETS:%=$(FUZZ_BIN)/fuzz_%)
 
 FUZZ_SAN    := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 FUZZ_CFLAGS := -std=gnu99 -D_POSIX_C_SOURCE=200809L -O2 -g -Wall -Wextra $(FUZZ_SAN) \
@@ -62,13 +66,30 @@ $(FUZZ_BIN)/fuzz_%: $(FUZZ_OBJ)/tests/fuzz/fuzz_%.o $(FUZZ_OBJS)
 	@mkdir -p $(@D)
 	$(Q)$(FUZZ_CC) $(FUZZ_SAN) -fsanitize=fuzzer -o $@ $^ $(FUZZ_LDLIBS)
 
-.PHONY: fuzz fuzz-build fuzz-check $(FUZZ_TARGETS:%=fuzz-%) $(FUZZ_TARGETS:%=fuzz-check-%)
+# the model loader target in single precision: core and host library with SBMS_REAL_FLOAT
+FUZZ_FLOAT_SRCS := $(sort $(wildcard firmware/src/*.c)) $(HOST_LIB_SRCS) tests/fuzz/fuzz_model_json.c
+FUZZ_FLOAT_OBJS := $(FUZZ_FLOAT_SRCS:%.c=$(FUZZ_OBJ)/float/%.o)
+.SECONDARY: $(FUZZ_FLOAT_OBJS)
+
+$(FUZZ_OBJ)/float/%.o: %.c
+	$(call msg,CC-FUZZ,$@)
+	@mkdir -p $(@D)
+	$(Q)$(FUZZ_CC) $(FUZZ_CFLAGS) -DSBMS_REAL_FLOAT -MMD -MP -c -o $@ $<
+
+$(FUZZ_BIN)/fuzz_model_json_float: $(FUZZ_FLOAT_OBJS)
+	$(call msg,LD-FUZZ,$@)
+	@mkdir -p $(@D)
+	$(Q)$(FUZZ_CC) $(FUZZ_SAN) -fsanitize=fuzzer -o $@ $^ $(CJSON_LIBS) $(CORE_LDLIBS)
+
+FUZZ_ALL_TARGETS := $(FUZZ_TARGETS) $(FUZZ_OPEN_TARGETS)
+
+.PHONY: fuzz fuzz-build fuzz-check $(FUZZ_ALL_TARGETS:%=fuzz-%) $(FUZZ_TARGETS:%=fuzz-check-%)
 
 fuzz-build: $(FUZZ_PROGS)
 
-fuzz: $(FUZZ_TARGETS:%=fuzz-%)
+fuzz: $(FUZZ_ALL_TARGETS:%=fuzz-%)
 
-$(FUZZ_TARGETS:%=fuzz-%): fuzz-%: $(FUZZ_BIN)/fuzz_%
+$(FUZZ_ALL_TARGETS:%=fuzz-%): fuzz-%: $(FUZZ_BIN)/fuzz_%
 	$(Q)bash mk/fuzz-run.sh run $* $(FUZZ_SECONDS) $(FUZZ_DIR)
 
 fuzz-check: $(FUZZ_TARGETS:%=fuzz-check-%)
@@ -76,4 +97,4 @@ fuzz-check: $(FUZZ_TARGETS:%=fuzz-check-%)
 $(FUZZ_TARGETS:%=fuzz-check-%): fuzz-check-%: $(FUZZ_BIN)/fuzz_%
 	$(Q)bash mk/fuzz-run.sh check $* $(FUZZ_CHECK_SECONDS) $(FUZZ_DIR)
 
-ALL_OBJS += $(FUZZ_OBJS) $(FUZZ_MAIN_OBJS)
+ALL_OBJS += $(FUZZ_OBJS) $(FUZZ_MAIN_OBJS) $(FUZZ_FLOAT_OBJS)

@@ -21,6 +21,10 @@
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
+/* relative tolerance of the checks: a few units in the last place of sbms_real (the
+ * target is also built with SBMS_REAL_FLOAT, as libsbms_float) */
+#define REL_TOL ((double)sizeof(sbms_real) == (double)sizeof(double) ? 1e-12 : 1e-5)
+
 /* the paths and reason words of sbms_model_json.h */
 static int message_ok(const char *err)
 {
@@ -88,13 +92,13 @@ static void check_model(const sbms_model_t *m, uint64_t seed)
     for (b = 0; b <= m->n; ++b) {
         sum += (double)m->body_mass[b];
     }
-    FUZZ_CHECK(fabs((double)m->mass_total_kg - sum) <= 1e-12 * sum, "total mass %.17g, sum %.17g",
+    FUZZ_CHECK(fabs((double)m->mass_total_kg - sum) <= REL_TOL * sum, "total mass %.17g, sum %.17g",
                (double)m->mass_total_kg, sum);
     for (j = 0; j < m->n; ++j) {
         const double len = sqrt((double)(m->joint_axis[j][0] * m->joint_axis[j][0]
                                          + m->joint_axis[j][1] * m->joint_axis[j][1]
                                          + m->joint_axis[j][2] * m->joint_axis[j][2]));
-        FUZZ_CHECK(fabs(len - 1.0) < 1e-9, "|axis %d| = %.17g", j, len);
+        FUZZ_CHECK(fabs(len - 1.0) < 1e3 * REL_TOL, "|axis %d| = %.17g", j, len);
     }
     memset(qd, 0, sizeof qd);
     for (k = 0; k < 3; ++k) {
@@ -123,7 +127,7 @@ static void check_model(const sbms_model_t *m, uint64_t seed)
         for (i = 0; i < m->n; ++i) {
             for (j = 0; j < i; ++j) {
                 const double d = fabs((double)(ws.mass.Hstar[i][j] - ws.mass.Hstar[j][i]));
-                FUZZ_CHECK(d <= 1e-12 * hmax, "H*[%d][%d] - H*[%d][%d] = %g (max %g)", i, j, j,
+                FUZZ_CHECK(d <= REL_TOL * hmax, "H*[%d][%d] - H*[%d][%d] = %g (max %g)", i, j, j,
                            i, d, hmax);
             }
         }
