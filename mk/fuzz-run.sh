@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # mk/fuzz-run.sh MODE TARGET SECONDS FUZZ_DIR: one libFuzzer target (mk/fuzz.mk).
-#   run    fuzz for SECONDS s over the committed corpus and the working corpus
-#   check  replay every committed regression input, then fuzz for SECONDS s
+#   run    fuzz for SECONDS s over the committed seeds and the working corpus
+#          FUZZ_DIR/corpus/TARGET (where new inputs go)
+#   check  replay every committed regression input, then fuzz for SECONDS s over the
+#          seeds (new inputs go to a scratch corpus, FUZZ_DIR/check-corpus/TARGET)
 # The log goes to FUZZ_DIR/logs/TARGET.log, the outcome (passed, failed) to
 # FUZZ_DIR/status/TARGET (read by mk/run-tests.sh); the last line printed is the outcome with the
 # executions and coverage of libFuzzer's final statistics. Exit status: libFuzzer's
@@ -12,6 +14,12 @@ bin=$dir/bin/fuzz_$target
 # a precision variant (NAME_float) shares the seeds and dictionary of NAME
 base=${target%_float}
 corpus=$dir/corpus/$target
+# check: a fresh scratch corpus each time, so that its duration does not grow with what
+# long runs have found (libFuzzer replays its whole corpus before the time limit counts)
+if [ "$mode" = check ]; then
+    corpus=$dir/check-corpus/$target
+    rm -rf "$corpus"
+fi
 seeds=tests/fuzz/corpus/$base
 regress=tests/fuzz/regressions/$target
 dict=tests/fuzz/$base.dict
