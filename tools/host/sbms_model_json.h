@@ -24,7 +24,9 @@
  * the words: missing, size, finite, positive, symmetric, definite, triangle, zero,
  * too many, empty, order, parse, range (a magnitude outside the bounds of
  * models/README.md, "Bounds", checked before any arithmetic so nothing overflows). A JSON syntax error reads
- * "parse error at line L, column C: ...".
+ * "parse error at line L, column C: ...". A member of the wrong JSON type or given twice
+ * is named by its path, also "base", "links[j]" and "links[j].limits", with a reason
+ * containing object, array, string or duplicate.
  *
  * Not for the target: uses the heap (cJSON) and stdio.
  */
@@ -47,6 +49,17 @@
  *         *model is unchanged and err says why).
  */
 int sbms_model_json_parse(const char *text, sbms_model_t *model, char *err, size_t err_len);
+
+/**
+ * Parses len bytes of model JSON text (not necessarily NUL-terminated; a NUL byte among
+ * them is a parse error) as with sbms_model_json_parse(). For text from a buffer, e.g. a
+ * message or a fuzzer's input.
+ *
+ * @return 0 on success; -1 if the text is not a valid model (err says why; "-: out of
+ *         memory" if the copy could not be made); *model is then unchanged.
+ */
+int sbms_model_json_parse_buf(const char *text, size_t len, sbms_model_t *model, char *err,
+                              size_t err_len);
 
 /**
  * Reads the file at path and parses it as with sbms_model_json_parse().
