@@ -35,12 +35,12 @@ FUZZ_SAN    := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-
 FUZZ_CFLAGS := -std=gnu99 -D_POSIX_C_SOURCE=200809L -O2 -g -Wall -Wextra $(FUZZ_SAN) \
                -fsanitize=fuzzer-no-link -Ifirmware/include -Itools/host -Ifirmware/app -Isim \
                -I$(LCM_C_DIR)
-FUZZ_LDLIBS := $(LCM_LIBS) $(CJSON_LIBS) $(CORE_LDLIBS)
+FUZZ_LDLIBS := $(LCM_LIBS) $(CJSON_LIBS) $(CORE_LDLIBS) $(SODIUM_LIBS)
 
 # the code under test, instrumented: the core, the host library (model loader, the
 # sbms-eval line handler), the controller and its LCM glue, the plant node, the bindings
 FUZZ_SRCS := $(sort $(wildcard firmware/src/*.c)) $(HOST_LIB_SRCS) \
-             firmware/app/controller.c firmware/app/controller_io.c \
+             firmware/app/controller.c firmware/app/controller_io.c firmware/app/goal_auth.c \
              sim/plant.c sim/spatial.c sim/plant_node.c $(LCM_C_SRCS)
 FUZZ_OBJS := $(FUZZ_SRCS:%.c=$(FUZZ_OBJ)/%.o)
 FUZZ_MAIN_OBJS := $(FUZZ_TARGETS:%=$(FUZZ_OBJ)/tests/fuzz/fuzz_%.o)
