@@ -94,7 +94,7 @@ class Rig:
         self.types = {"SBMS_STATE": state_t, "SBMS_COMMAND": command_t,
                       "SBMS_GOAL": goal_t, "SBMS_TELEMETRY": telemetry_t, "SBMS_HEALTH": health_t}
         self.state_t, self.command_t, self.goal_t = state_t, command_t, goal_t
-        port = random.randint(20000, 60000)
+        port = random.randint(20000, 32000)   # below the ephemeral ports (see sil.py)
         self.url = f"udpm://239.255.76.67:{port}?ttl=0&recv_buf_size=4194304"
         self.prefix = f"R{port}_"
         self.lc = lcm.LCM(self.url)

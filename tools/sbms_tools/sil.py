@@ -765,7 +765,10 @@ def run(argv=None):
         except NamespaceError as exc:
             print(f"sil: {exc}; multi-process SIL runs need one (try --mode inproc)", file=sys.stderr)
             return EXIT_NO_NAMESPACE, run_dir, None
-        port = random.SystemRandom().randint(20000, 60999)
+        # below the kernel's ephemeral range (32768-60999): a node's send socket binds an
+        # ephemeral port without SO_REUSEADDR, and one that drew the run's port would keep
+        # every later node from binding it ("bind: Address already in use")
+        port = random.SystemRandom().randint(20000, 32000)
         prefix = f"SIL{os.getpid()}_{random.SystemRandom().randrange(16 ** 6):06x}_"
         # ttl=0: never beyond this host; a 4 MB receive buffer so that a logger that loses
         # the CPU for a while (lockstep runs at tens of kHz) does not drop messages
