@@ -76,6 +76,11 @@ def unexplained_faults(log, stale_periods=3):
     mode = log.command["mode"].astype(int)
     faults = log.command["faults"].astype(int)
     t_cmd, t_st = log_times(log, "SBMS_COMMAND"), log_times(log, "SBMS_STATE")
+    # only a state with a new seq makes the controller's state fresh: a late copy of an
+    # older one (a duplicate, a reordered message) does not, so it does not count here
+    seq = log.state["seq"].astype(np.int64)
+    newer = np.concatenate(([True], seq[1:] > np.maximum.accumulate(seq)[:-1])) if seq.size else seq.astype(bool)
+    t_st = t_st[newer]
     out = []
     for i in np.nonzero((mode == FAULT) & (np.roll(mode, 1) != FAULT))[0]:
         j = np.searchsorted(t_st, t_cmd[i])
