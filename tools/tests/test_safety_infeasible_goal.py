@@ -13,7 +13,9 @@ import numpy as np
 import pytest
 
 from sbms_tools import REPO_ROOT, rig
+from sbms_tools import reference as ref
 from sbms_tools.lcmlog import read_log
+from sbms_tools.model import load
 
 BIN = rig.BIN_DIR                      # SBMS_BIN_DIR overrides it
 MODEL = REPO_ROOT / "models" / "table1.json"
@@ -33,6 +35,24 @@ def sbms_sil(*args, log=None):
     return json.loads(r.stdout)
 
 
+def feedforward_peak(goal, T, samples=64):
+    """The independent reference (tools/sbms_tools/reference.py): the largest |tau_j| of
+    H*_q qdd_d + c*(q_d, qd_d) (zero momentum) along the rest-to-rest quintic from 0, at the
+    same evenly spaced samples the controller checks. Returns (joint, |tau|)."""
+    m = load(MODEL)
+    q1 = np.asarray(goal, float)
+    best = (-1, 0.0)
+    for t in np.linspace(0.0, T, samples):
+        x = t / T
+        s, ds, dds = 10 * x**3 - 15 * x**4 + 6 * x**5, 30 * x**2 * (1 - x)**2 / T, 60 * x * (1 - x) * (1 - 2 * x) / T**2
+        q, qd, qdd = q1 * s, q1 * ds, q1 * dds
+        tau = ref.hstar(m, q) @ qdd + ref.cstar_kane(m, q, qd)
+        j = int(np.argmax(np.abs(tau)))
+        if abs(tau[j]) > best[1]:
+            best = (j, float(abs(tau[j])))
+    return best
+
+
 def test_goal_needing_more_torque_than_the_joints_have_is_rejected_with_the_reason(tmp_path):
     out = sbms_sil("--duration", "3", "--goal", GOAL, "--traj-duration", "2", log=tmp_path / "a.lcmlog")
     c = out["controller"]
@@ -41,6 +61,9 @@ def test_goal_needing_more_torque_than_the_joints_have_is_rejected_with_the_reas
     assert v["status"] == "infeasible"
     assert v["tau_allowed_Nm"] == pytest.approx(MARGIN * TAU_MAX)
     assert v["tau_needed_Nm"] > v["tau_allowed_Nm"]
+    # the torque it names is the one the independent reference model gives for that plan
+    joint, tau = feedforward_peak([1, -1, 1, -1, 1, -1], 2.0)
+    assert v["joint"] == joint and v["tau_needed_Nm"] == pytest.approx(tau, rel=1e-5)   # the summary prints 6 digits
     # tau_ff scales as 1/T^2: the shortest feasible duration follows from the peak
     assert v["min_duration_s"] == pytest.approx(2.0 * np.sqrt(v["tau_needed_Nm"] / v["tau_allowed_Nm"]), rel=1e-6)
     # the arm was not moved: zero torque (IDLE), it stays at rest
