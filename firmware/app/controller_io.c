@@ -601,7 +601,6 @@ void sbms_ctlio_report(sbms_ctlio_t *io, FILE *f, const char *who)
     (void)sbms_ratelog_line(&io->log_publish, now, io->publish_errors - io->log_publish.total, f,
                             "%s: %lld publish or encode failure(s) (total %lld)", who,
                             (long long)(io->publish_errors - io->log_publish.total), (long long)io->publish_errors);
-    fflush(f);
 }
 
 void sbms_ctlio_report_flush(sbms_ctlio_t *io, FILE *f, const char *who)
