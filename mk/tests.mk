@@ -32,6 +32,10 @@ TEST_LDLIBS_test_controller_alloc += $(TEST_ALLOC_WRAPPED:%=-Wl,--wrap=%)
 TEST_EXTRA_test_controller += $(TEST_SIM_LIB)
 TEST_EXTRA_test_jac        += $(TEST_SIM_LIB)
 $(TOBJ)/tests/test_jac.o: HOST_CFLAGS += -Isim
+# tests/test_task.c and tests/test_rac.c fly the task-space laws on the plant
+TEST_EXTRA_test_task       += $(TEST_SIM_LIB)
+TEST_EXTRA_test_rac        += $(TEST_SIM_LIB)
+$(TOBJ)/tests/test_task.o $(TOBJ)/tests/test_rac.o: HOST_CFLAGS += -Isim
 
 .SECONDEXPANSION:
 $(TEST_BINS): $(TST)/%: $(TOBJ)/tests/%.o $$(TEST_EXTRA_$$*) $(TEST_SUPPORT_OBJS) \

@@ -1,0 +1,157 @@
+/**
+ * @file rac.h
+ * @brief Resolved-acceleration (task-space computed-torque) control of the free-floating
+ *        arm in the inertial frame, with damped least squares near dynamic singularities,
+ *        a null-space term, the reaction-null-space mode, and the prediction of a whole
+ *        end-effector motion in the controller's model.
+ *
+ * Law (docs/design-notes.md, "Task space"):
+ *   a      = xdd_d + Kv (xd_d - xd) + Kp e - b          (b: sbms_task_t.xdd_bias_I)
+ *   qdd_c  = A^T (A A^T + lambda^2 E)^-1 (a - A qdd_0) + qdd_0
+ *   tau    = H*_q qdd_c + c*
+ * with A = J*_I (6 rows, or its 3 linear rows for a position-only task), the pose error
+ * e = [p_d - p; rotvec(quat_d quat^-1)] (no Euler angles), qdd_0 = -kv_null qd unless the
+ * caller gives one. The second term is qdd_0 projected on the null space of A (exactly
+ * N qdd_0 with N = E - A^+ A when lambda = 0), so it does not disturb the task.
+ *
+ * Damping: sigma, the smallest singular value of A H*_q^-1 (for a position-only task the
+ * smallest radius of the dynamic-manipulability ellipsoid, eq. 7; in general the
+ * Yoshikawa-type measure of J* H*^-1 over the task rows), sets
+ *   lambda^2 = lambda_max^2 (1 - (sigma / sigma_0)^2) for sigma < sigma_0, else 0,
+ * so the inverse is exact away from singularities and bounded at them.
+ *
+ * Reaction null space (SBMS_RAC_RNS, Nenchev-Yoshida): the rows of the base angular
+ * acceleration, R J_bw qdd + R dw0_bias, are stacked under the task rows with the
+ * reference dw_d = Kp_b rotvec(quat_b,ref quat_b^-1) - Kv_b w_b (inertial), so the joint
+ * motion exchanges no angular momentum with the base: the base does not turn while the end
+ * effector follows its path. Needs n >= rows (n >= 9 with orientation, n >= 6 position only).
+ */
+#ifndef SBMS_RAC_H
+#define SBMS_RAC_H
+
+#include "sbms/task.h"
+
+/** Mode bits of the law. */
+#define SBMS_RAC_POSITION_ONLY 0x1u  /**< the task is the position only (3 rows) */
+#define SBMS_RAC_RNS           0x2u  /**< reaction null space: also hold the base attitude */
+
+/** Largest number of stacked rows (6 task + 3 base). */
+#define SBMS_RAC_ROWS_MAX 9
+
+/** Gains and limits of the law. */
+typedef struct {
+    int n;                                 /**< number of joints */
+    unsigned mode;                         /**< SBMS_RAC_* bits */
+    sbms_real kp_1_s2[6];                  /**< task position gains [linear; angular] (1/s^2), >= 0 */
+    sbms_real kv_1_s[6];                   /**< task velocity gains (1/s), >= 0 */
+    sbms_real kv_null_1_s;                 /**< joint damping of the null-space motion (1/s), >= 0 */
+    sbms_real kp_base_1_s2;                /**< RNS: base attitude gain (1/s^2), >= 0 */
+    sbms_real kv_base_1_s;                 /**< RNS: base rate gain (1/s), >= 0 */
+    sbms_real sigma0;                      /**< damping starts below this sigma (m/s^2 per N m), > 0 */
+    sbms_real lambda_max;                  /**< largest damping (units of J*), >= 0 */
+    sbms_real tau_max_Nm[SBMS_MAX_DOF];    /**< torque limit |tau| (N m), > 0 */
+} sbms_rac_gains_t;
+
+/** Desired task motion at one instant (inertial frame). */
+typedef struct {
+    sbms_real p[3];          /**< end-effector point (m) */
+    sbms_real quat[4];       /**< end-effector attitude (w, x, y, z) (ignored for position only) */
+    sbms_real xd[6];         /**< twist [v; w] (m/s, rad/s) */
+    sbms_real xdd[6];        /**< acceleration (m/s^2, rad/s^2) */
+    sbms_real quat_base[4];  /**< RNS: base attitude to hold (w, x, y, z) */
+} sbms_rac_ref_t;
+
+/** Workspace of one step (caller-owned). */
+typedef struct {
+    sbms_dyn_ws_t dyn;
+    sbms_jac_t jac;
+    sbms_task_t task;
+    sbms_real A[SBMS_RAC_ROWS_MAX][SBMS_MAX_DOF];   /**< stacked rows */
+    sbms_real b[SBMS_RAC_ROWS_MAX];                 /**< their right-hand side */
+    sbms_real G[SBMS_RAC_ROWS_MAX * SBMS_RAC_ROWS_MAX]; /**< A A^T + lambda^2 E, then its factor */
+    sbms_real W[6][SBMS_MAX_DOF];                   /**< task rows of A H*^-1 */
+} sbms_rac_ws_t;
+
+/** Output of one step beyond the torque. */
+typedef struct {
+    unsigned faults;                       /**< SBMS_FAULT_* bits (sbms/ctrl.h) */
+    unsigned saturated;                    /**< bit j: joint j saturated */
+    int rows;                              /**< stacked rows used */
+    sbms_real e[6];                        /**< pose error [p_d - p (m); rotvec (rad)] (zero angular part for position only) */
+    sbms_real edot[6];                     /**< twist error xd_d - xd */
+    sbms_real sigma;                       /**< smallest singular value of A_task H*^-1 (m/s^2 per N m, or rad/s^2 per N m) */
+    sbms_real lambda;                      /**< damping used */
+    sbms_real base_w_I[3];                 /**< base angular velocity, inertial (rad/s) */
+    sbms_real qdd_cmd[SBMS_MAX_DOF];       /**< qdd_c (rad/s^2) */
+    sbms_real tau_unsat_Nm[SBMS_MAX_DOF];  /**< torque before saturation (N m) */
+} sbms_rac_out_t;
+
+/**
+ * Default gains: task Kp = wn^2, Kv = 2 wn on all six rows, kv_null = 2 wn, base gains
+ * Kp_b = wn^2, Kv_b = 2 wn, sigma0 and lambda_max as given, torque limits from the model
+ * (tau_default_Nm where a joint has none).
+ * @return SBMS_OK; SBMS_E_ARG for NULL or non-positive / non-finite numbers.
+ */
+sbms_status_t sbms_rac_gains_default(sbms_rac_gains_t *gains, const sbms_model_t *model,
+                                     unsigned mode, sbms_real wn_rad_s, sbms_real sigma0,
+                                     sbms_real lambda_max, sbms_real tau_default_Nm);
+
+/**
+ * One step of the law.
+ * @param[in] q, qd        measured joint state, (n)
+ * @param[in] p_I_b, quat_I_b  measured base pose (NULL: origin, identity)
+ * @param[in] base_twist   measured base twist (base frame) or NULL for zero momentum
+ * @param[in] ref          desired motion
+ * @param[in] qdd0         null-space acceleration (n), or NULL for -kv_null qd
+ * @param[out] tau_Nm      always written: the law's (saturated) torque, or zero on failure
+ * @param[out] out         may be NULL
+ * @return SBMS_OK; SBMS_E_ARG for NULL, mismatched sizes, bad gains or a mode whose rows
+ *         exceed n; SBMS_E_NONFINITE for non-finite input or result; a dynamics status.
+ * Cost: one sbms_dyn_eval, sbms_dyn_factor, m n^2 for sigma, an m x n SVD, O(m^2 n).
+ */
+sbms_status_t sbms_rac_step(const sbms_model_t *model, const sbms_rac_gains_t *gains,
+                            const sbms_real q[], const sbms_real qd[],
+                            const sbms_real p_I_b[3], const sbms_real quat_I_b[4],
+                            const sbms_real base_twist[6], const sbms_rac_ref_t *ref,
+                            const sbms_real qdd0[], sbms_rac_ws_t *ws,
+                            sbms_real tau_Nm[], sbms_rac_out_t *out);
+
+/** What a planned end-effector line will do, predicted in the model (sbms_rac_predict_line). */
+typedef struct {
+    sbms_real base_angle_end_rad;    /**< base rotation at the end of the motion (rad) */
+    sbms_real base_angle_max_rad;    /**< largest base rotation along it (rad) */
+    sbms_real quat_I_b_end[4];       /**< predicted base attitude at the end */
+    sbms_real sigma_min;             /**< smallest sigma along it */
+    sbms_real t_sigma_min_s;         /**< when */
+    sbms_real err_max_m;             /**< largest position error along it (m) */
+    sbms_real err_end_m;             /**< position error at the end (m) */
+    sbms_real tau_peak_ratio;        /**< largest |tau_j| / tau_max_j before saturation */
+    sbms_real qd_peak_ratio;         /**< largest |qd_j| / qd_max_j (limited joints) */
+    sbms_real q_end[SBMS_MAX_DOF];   /**< predicted joint angles at the end */
+} sbms_rac_pred_t;
+
+/** Workspace of the prediction (caller-owned). */
+typedef struct {
+    sbms_rac_ws_t rac;
+} sbms_rac_pred_ws_t;
+
+/**
+ * Predicts a whole motion along `line` (from t = 0 to T + settle_s) by integrating the
+ * closed loop of the law in the model at zero total momentum: q'' from the forward
+ * dynamics of the law's saturated torque, base attitude and position from the base twist
+ * of eq. (3), RK4 with `steps` steps; starting from q, qd and the base pose.
+ * @param[in]  ref_base     RNS: base attitude to hold (NULL: quat_I_b)
+ * @param[out] angle_path   base rotation angle at each step end (steps + 1 values, the
+ *                          first 0), or NULL
+ * @return SBMS_OK; SBMS_E_ARG for NULL or bad sizes (steps 1..4096); the step's status.
+ * Cost: 4 steps sbms_rac_step + forward dynamics.
+ */
+sbms_status_t sbms_rac_predict_line(const sbms_model_t *model, const sbms_rac_gains_t *gains,
+                                    const sbms_task_line_t *line, sbms_real settle_s,
+                                    const sbms_real q[], const sbms_real qd[],
+                                    const sbms_real p_I_b[3], const sbms_real quat_I_b[4],
+                                    const sbms_real ref_base[4], int steps,
+                                    sbms_rac_pred_ws_t *ws, sbms_rac_pred_t *pred,
+                                    sbms_real angle_path[]);
+
+#endif /* SBMS_RAC_H */

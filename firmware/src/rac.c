@@ -1,0 +1,495 @@
+/*
+ * rac.c - resolved-acceleration control in the inertial frame: damped least squares with
+ * a damping that grows near dynamic singularities, a null-space term, the reaction null
+ * space, and the prediction of an end-effector line in the model.
+ */
+#include "sbms/rac.h"
+#include "sbms/ctrl.h"
+#include "sbms/la.h"
+#include "real_math.h"
+#include "vec3.h"
+
+sbms_status_t sbms_rac_gains_default(sbms_rac_gains_t *gains, const sbms_model_t *model,
+                                     unsigned mode, sbms_real wn_rad_s, sbms_real sigma0,
+                                     sbms_real lambda_max, sbms_real tau_default_Nm)
+{
+    int j;
+    if (gains == 0 || model == 0 || model->n < 1 || model->n > SBMS_MAX_DOF
+        || !(wn_rad_s > SBMS_ZERO) || !isfinite(wn_rad_s) || !(sigma0 > SBMS_ZERO)
+        || !isfinite(sigma0) || !(lambda_max >= SBMS_ZERO) || !isfinite(lambda_max)
+        || !(tau_default_Nm > SBMS_ZERO) || !isfinite(tau_default_Nm)
+        || (mode & ~(SBMS_RAC_POSITION_ONLY | SBMS_RAC_RNS)) != 0u) {
+        return SBMS_E_ARG;
+    }
+    gains->n = model->n;
+    gains->mode = mode;
+    for (j = 0; j < 6; ++j) {
+        gains->kp_1_s2[j] = wn_rad_s * wn_rad_s;
+        gains->kv_1_s[j] = SBMS_R(2.0) * wn_rad_s;
+    }
+    gains->kv_null_1_s = SBMS_R(2.0) * wn_rad_s;
+    gains->kp_base_1_s2 = wn_rad_s * wn_rad_s;
+    gains->kv_base_1_s = SBMS_R(2.0) * wn_rad_s;
+    gains->sigma0 = sigma0;
+    gains->lambda_max = lambda_max;
+    for (j = 0; j < model->n; ++j) {
+        gains->tau_max_Nm[j] = model->joint_limited[j] ? model->joint_tau_max_Nm[j] : tau_default_Nm;
+    }
+    return SBMS_OK;
+}
+
+static int gains_ok(const sbms_rac_gains_t *g, int n)
+{
+    int j;
+    if (g->n != n || (g->mode & ~(SBMS_RAC_POSITION_ONLY | SBMS_RAC_RNS)) != 0u) {
+        return 0;
+    }
+    for (j = 0; j < 6; ++j) {
+        if (!(g->kp_1_s2[j] >= SBMS_ZERO) || !(g->kv_1_s[j] >= SBMS_ZERO) || !isfinite(g->kp_1_s2[j])
+            || !isfinite(g->kv_1_s[j])) {
+            return 0;
+        }
+    }
+    if (!(g->kv_null_1_s >= SBMS_ZERO) || !(g->kp_base_1_s2 >= SBMS_ZERO) || !(g->kv_base_1_s >= SBMS_ZERO)
+        || !(g->sigma0 > SBMS_ZERO) || !(g->lambda_max >= SBMS_ZERO) || !isfinite(g->kv_null_1_s)
+        || !isfinite(g->kp_base_1_s2) || !isfinite(g->kv_base_1_s) || !isfinite(g->sigma0)
+        || !isfinite(g->lambda_max)) {
+        return 0;
+    }
+    for (j = 0; j < n; ++j) {
+        if (!(g->tau_max_Nm[j] > SBMS_ZERO) || !isfinite(g->tau_max_Nm[j])) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+sbms_status_t sbms_rac_step(const sbms_model_t *model, const sbms_rac_gains_t *gains,
+                            const sbms_real q[], const sbms_real qd[],
+                            const sbms_real p_I_b[3], const sbms_real quat_I_b[4],
+                            const sbms_real base_twist[6], const sbms_rac_ref_t *ref,
+                            const sbms_real qdd0[], sbms_rac_ws_t *ws,
+                            sbms_real tau_Nm[], sbms_rac_out_t *out)
+{
+    sbms_rac_out_t local;
+    sbms_rac_out_t *o = (out != 0) ? out : &local;
+    sbms_real q0[SBMS_MAX_DOF], r[SBMS_RAC_ROWS_MAX], y[SBMS_RAC_ROWS_MAX];
+    sbms_status_t st;
+    int n, mt, m, i, j, k;
+
+    if (model == 0 || model->n < 1 || model->n > SBMS_MAX_DOF || tau_Nm == 0) {
+        return SBMS_E_ARG;
+    }
+    n = model->n;
+    for (j = 0; j < n; ++j) {
+        tau_Nm[j] = SBMS_ZERO;
+    }
+    o->faults = 0u;
+    o->saturated = 0u;
+    o->rows = 0;
+    o->sigma = SBMS_ZERO;
+    o->lambda = SBMS_ZERO;
+    if (gains == 0 || q == 0 || qd == 0 || ref == 0 || ws == 0 || !gains_ok(gains, n)) {
+        return SBMS_E_ARG;
+    }
+    mt = (gains->mode & SBMS_RAC_POSITION_ONLY) ? 3 : 6;
+    m = mt + ((gains->mode & SBMS_RAC_RNS) ? 3 : 0);
+    if ((gains->mode & SBMS_RAC_RNS) && m > n) {
+        return SBMS_E_ARG;
+    }
+    if (!sbms_la_all_finite(q, n) || !sbms_la_all_finite(qd, n)
+        || (base_twist != 0 && !sbms_la_all_finite(base_twist, 6))
+        || !sbms_la_all_finite(ref->p, 3) || !sbms_la_all_finite(ref->quat, 4)
+        || !sbms_la_all_finite(ref->xd, 6) || !sbms_la_all_finite(ref->xdd, 6)
+        || !sbms_la_all_finite(ref->quat_base, 4) || (qdd0 != 0 && !sbms_la_all_finite(qdd0, n))) {
+        o->faults |= SBMS_FAULT_NONFINITE_INPUT;
+        return SBMS_E_NONFINITE;
+    }
+
+    /* model terms at the measured state */
+    st = sbms_dyn_eval(model, q, qd, base_twist, &ws->dyn);
+    if (st == SBMS_OK) {
+        st = sbms_dyn_factor(&ws->dyn.mass);
+    }
+    if (st == SBMS_OK) {
+        st = sbms_jac_ee(&ws->dyn.kin, &ws->dyn.mass, &ws->jac);
+    }
+    if (st == SBMS_OK) {
+        st = sbms_task_eval(&ws->dyn.kin, &ws->dyn.mass, &ws->dyn.bias, &ws->jac, qd, p_I_b,
+                            quat_I_b, &ws->task);
+    }
+    if (st != SBMS_OK) {
+        o->faults |= (st == SBMS_E_NONFINITE || st == SBMS_E_ARG) ? SBMS_FAULT_NONFINITE_INPUT
+                                                                  : SBMS_FAULT_DYNAMICS;
+        return st;
+    }
+
+    /* pose and twist errors */
+    for (k = 0; k < 3; ++k) {
+        o->e[k] = ref->p[k] - ws->task.p_I_ee[k];
+        o->e[3 + k] = SBMS_ZERO;
+    }
+    if (mt == 6) {
+        st = sbms_task_quat_error(ref->quat, ws->task.quat_I_ee, o->e + 3);
+        if (st != SBMS_OK) {
+            o->faults |= SBMS_FAULT_NONFINITE_INPUT;
+            return st;
+        }
+    }
+    for (k = 0; k < 6; ++k) {
+        o->edot[k] = (k < mt) ? ref->xd[k] - ws->task.v_I_ee[k] : SBMS_ZERO;
+    }
+
+    /* task rows: J*_I qdd = xdd_d + Kv edot + Kp e - b */
+    for (i = 0; i < mt; ++i) {
+        for (j = 0; j < n; ++j) {
+            ws->A[i][j] = ws->task.Jstar_I[i][j];
+        }
+        ws->b[i] = ref->xdd[i] + gains->kv_1_s[i] * o->edot[i] + gains->kp_1_s2[i] * o->e[i]
+                   - ws->task.xdd_bias_I[i];
+    }
+    {
+        sbms_real w_b[3];
+        for (k = 0; k < 3; ++k) {
+            w_b[k] = ws->dyn.bias.base_twist[3 + k];
+        }
+        m3_vec(o->base_w_I, ws->task.R_I_b, w_b);
+    }
+    /* reaction null space: base angular acceleration R (J_bw qdd + dw0_bias) = dw_d */
+    if (gains->mode & SBMS_RAC_RNS) {
+        sbms_real Jbw[3][SBMS_MAX_DOF], eb[3], ab[3], ab_I[3];
+        st = sbms_task_base_rate_jacobian(&ws->dyn.mass, Jbw);
+        if (st == SBMS_OK) {
+            st = sbms_task_quat_error(ref->quat_base,
+                                      quat_I_b != 0 ? quat_I_b : ref->quat_base, eb);
+        }
+        if (st != SBMS_OK) {
+            o->faults |= SBMS_FAULT_NONFINITE_INPUT;
+            return st;
+        }
+        for (j = 0; j < n; ++j) {
+            sbms_real c[3], rc[3];
+            for (k = 0; k < 3; ++k) {
+                c[k] = Jbw[k][j];
+            }
+            m3_vec(rc, ws->task.R_I_b, c);
+            for (k = 0; k < 3; ++k) {
+                ws->A[mt + k][j] = rc[k];
+            }
+        }
+        for (k = 0; k < 3; ++k) {
+            ab[k] = ws->task.base_accel_0[3 + k];
+        }
+        m3_vec(ab_I, ws->task.R_I_b, ab);
+        for (k = 0; k < 3; ++k) {
+            ws->b[mt + k] = gains->kp_base_1_s2 * eb[k] - gains->kv_base_1_s * o->base_w_I[k] - ab_I[k];
+        }
+    }
+    o->rows = m;
+
+    /* sigma: smallest singular value of the task rows of A H*^-1 */
+    if (mt <= n) {
+        sbms_real s[6], U[36];
+        for (i = 0; i < mt; ++i) {
+            sbms_la_chol_solve(ws->W[i], &ws->dyn.mass.Hstar_L[0][0], SBMS_MAX_DOF, ws->A[i], n);
+        }
+        st = sbms_la_svd_left(s, U, 6, &ws->W[0][0], SBMS_MAX_DOF, mt, n);
+        if (st != SBMS_OK) {
+            o->faults |= SBMS_FAULT_DYNAMICS;
+            return st;
+        }
+        o->sigma = s[0];
+    } else {
+        o->sigma = SBMS_ZERO;   /* fewer joints than task rows: always rank deficient */
+    }
+    if (o->sigma < gains->sigma0) {
+        const sbms_real x = o->sigma / gains->sigma0;
+        o->lambda = gains->lambda_max * SBMS_SQRT(SBMS_ONE - x * x);
+    }
+
+    /* G = A A^T + lambda^2 E (+ a rounding-level floor so that a dependent stack still factors) */
+    {
+        sbms_real tr = SBMS_ZERO;
+        for (i = 0; i < m; ++i) {
+            for (k = 0; k <= i; ++k) {
+                sbms_real acc = SBMS_ZERO;
+                for (j = 0; j < n; ++j) {
+                    acc += ws->A[i][j] * ws->A[k][j];
+                }
+                ws->G[i * m + k] = acc;
+                ws->G[k * m + i] = acc;
+            }
+            tr += ws->G[i * m + i];
+        }
+        for (i = 0; i < m; ++i) {
+            ws->G[i * m + i] += o->lambda * o->lambda + SBMS_R(1e-14) * tr / (sbms_real)m;
+        }
+    }
+    st = sbms_la_chol(ws->G, m, ws->G, m, m);
+    if (st != SBMS_OK) {
+        o->faults |= SBMS_FAULT_DYNAMICS;
+        return st;
+    }
+
+    /* qdd_c = A^T G^-1 (b - A qdd0) + qdd0 */
+    for (j = 0; j < n; ++j) {
+        q0[j] = (qdd0 != 0) ? qdd0[j] : -gains->kv_null_1_s * qd[j];
+    }
+    for (i = 0; i < m; ++i) {
+        sbms_real acc = ws->b[i];
+        for (j = 0; j < n; ++j) {
+            acc -= ws->A[i][j] * q0[j];
+        }
+        r[i] = acc;
+    }
+    sbms_la_chol_solve(y, ws->G, m, r, m);
+    for (j = 0; j < n; ++j) {
+        sbms_real acc = q0[j];
+        for (i = 0; i < m; ++i) {
+            acc += ws->A[i][j] * y[i];
+        }
+        o->qdd_cmd[j] = acc;
+    }
+
+    /* tau = H*_q qdd_c + c* */
+    for (i = 0; i < n; ++i) {
+        sbms_real t = ws->dyn.bias.cstar[i];
+        for (j = 0; j < n; ++j) {
+            t += ws->dyn.mass.Hstar[i][j] * o->qdd_cmd[j];
+        }
+        o->tau_unsat_Nm[i] = t;
+    }
+    if (!sbms_la_all_finite(o->tau_unsat_Nm, n)) {
+        o->faults |= SBMS_FAULT_NONFINITE_TORQUE;
+        return SBMS_E_NONFINITE;
+    }
+    for (j = 0; j < n; ++j) {
+        const sbms_real lim = gains->tau_max_Nm[j];
+        sbms_real t = o->tau_unsat_Nm[j];
+        if (t > lim) {
+            t = lim;
+            o->saturated |= 1u << j;
+        } else if (t < -lim) {
+            t = -lim;
+            o->saturated |= 1u << j;
+        }
+        tau_Nm[j] = t;
+    }
+    for (j = 0; j < n; ++j) {
+        if (model->joint_limited[j]) {
+            if (q[j] < model->joint_q_min_rad[j] || q[j] > model->joint_q_max_rad[j]) {
+                o->faults |= SBMS_FAULT_LIMIT_Q;
+            }
+            if (SBMS_FABS(qd[j]) > model->joint_qd_max_rad_s[j]) {
+                o->faults |= SBMS_FAULT_LIMIT_QD;
+            }
+        }
+    }
+    return SBMS_OK;
+}
+
+/* ---- prediction ----------------------------------------------------------------------- */
+
+/* Closed-loop state: q (n), qd (n), base quaternion (4), base position (3). */
+#define PRED_NY (2 * SBMS_MAX_DOF + 7)
+
+typedef struct {
+    const sbms_model_t *model;
+    const sbms_rac_gains_t *gains;
+    const sbms_task_line_t *line;
+    sbms_real quat_base_ref[4];
+    sbms_rac_pred_ws_t *ws;
+    sbms_rac_out_t out;     /* of the last evaluation */
+} pred_ctx_t;
+
+/* dy/dt of the closed loop at time t */
+static sbms_status_t pred_rate(pred_ctx_t *c, sbms_real t, const sbms_real y[], sbms_real dy[])
+{
+    const int n = c->model->n;
+    sbms_rac_ref_t ref;
+    sbms_real tau[SBMS_MAX_DOF], qdd[SBMS_MAX_DOF], R[9], v[3], pv[3];
+    const sbms_real *quat = y + 2 * n;
+    sbms_status_t st;
+    int k, j;
+
+    st = sbms_task_line_eval(c->line, t, ref.p, ref.quat, ref.xd, ref.xdd);
+    if (st != SBMS_OK) {
+        return st;
+    }
+    for (k = 0; k < 4; ++k) {
+        ref.quat_base[k] = c->quat_base_ref[k];
+    }
+    st = sbms_rac_step(c->model, c->gains, y, y + n, y + 2 * n + 4, quat, 0, &ref, 0,
+                       &c->ws->rac, tau, &c->out);
+    if (st == SBMS_OK) {
+        st = sbms_dyn_forward(&c->ws->rac.dyn.mass, &c->ws->rac.dyn.bias, tau, qdd);
+    }
+    if (st == SBMS_OK) {
+        st = sbms_task_quat_to_rot(quat, R);
+    }
+    if (st != SBMS_OK) {
+        return st;
+    }
+    for (j = 0; j < n; ++j) {
+        dy[j] = y[n + j];
+        dy[n + j] = qdd[j];
+    }
+    {
+        const sbms_real *tw = c->ws->rac.dyn.bias.base_twist;
+        dy[2 * n] = SBMS_HALF * (-quat[1] * tw[3] - quat[2] * tw[4] - quat[3] * tw[5]);
+        dy[2 * n + 1] = SBMS_HALF * (quat[0] * tw[3] + quat[2] * tw[5] - quat[3] * tw[4]);
+        dy[2 * n + 2] = SBMS_HALF * (quat[0] * tw[4] - quat[1] * tw[5] + quat[3] * tw[3]);
+        dy[2 * n + 3] = SBMS_HALF * (quat[0] * tw[5] + quat[1] * tw[4] - quat[2] * tw[3]);
+        for (k = 0; k < 3; ++k) {
+            v[k] = tw[k];
+        }
+        m3_vec(pv, R, v);
+        for (k = 0; k < 3; ++k) {
+            dy[2 * n + 4 + k] = pv[k];
+        }
+    }
+    return SBMS_OK;
+}
+
+/* records what the last evaluation (at the state y, time t) says about the motion */
+static void pred_record(pred_ctx_t *c, const sbms_real y[], sbms_real t,
+                        const sbms_real quat0[4], sbms_rac_pred_t *pred, sbms_real *angle)
+{
+    const int n = c->model->n;
+    sbms_real rv[3], en;
+    int j;
+    (void)sbms_task_quat_error(y + 2 * n, quat0, rv);
+    *angle = SBMS_SQRT(v3_dot(rv, rv));
+    if (*angle > pred->base_angle_max_rad) {
+        pred->base_angle_max_rad = *angle;
+    }
+    if (c->out.sigma < pred->sigma_min) {
+        pred->sigma_min = c->out.sigma;
+        pred->t_sigma_min_s = t;
+    }
+    en = SBMS_SQRT(v3_dot(c->out.e, c->out.e));
+    if (en > pred->err_max_m) {
+        pred->err_max_m = en;
+    }
+    pred->err_end_m = en;
+    for (j = 0; j < n; ++j) {
+        const sbms_real rt = SBMS_FABS(c->out.tau_unsat_Nm[j]) / c->gains->tau_max_Nm[j];
+        if (rt > pred->tau_peak_ratio) {
+            pred->tau_peak_ratio = rt;
+        }
+        if (c->model->joint_limited[j]) {
+            const sbms_real rq = SBMS_FABS(y[n + j]) / c->model->joint_qd_max_rad_s[j];
+            if (rq > pred->qd_peak_ratio) {
+                pred->qd_peak_ratio = rq;
+            }
+        }
+    }
+}
+
+sbms_status_t sbms_rac_predict_line(const sbms_model_t *model, const sbms_rac_gains_t *gains,
+                                    const sbms_task_line_t *line, sbms_real settle_s,
+                                    const sbms_real q[], const sbms_real qd[],
+                                    const sbms_real p_I_b[3], const sbms_real quat_I_b[4],
+                                    const sbms_real ref_base[4], int steps,
+                                    sbms_rac_pred_ws_t *ws, sbms_rac_pred_t *pred,
+                                    sbms_real angle_path[])
+{
+    static const sbms_real quat_id[4] = {SBMS_R(1.0), SBMS_R(0.0), SBMS_R(0.0), SBMS_R(0.0)};
+    pred_ctx_t c;
+    sbms_real y[PRED_NY], yt[PRED_NY], k1[PRED_NY], k2[PRED_NY], k3[PRED_NY], k4[PRED_NY];
+    sbms_real quat0[4], t_end, h, angle;
+    sbms_status_t st;
+    int n, ny, i, k;
+
+    if (model == 0 || gains == 0 || line == 0 || q == 0 || qd == 0 || ws == 0 || pred == 0
+        || steps < 1 || steps > 4096 || model->n < 1 || model->n > SBMS_MAX_DOF
+        || !(settle_s >= SBMS_ZERO) || !isfinite(settle_s)) {
+        return SBMS_E_ARG;
+    }
+    n = model->n;
+    ny = 2 * n + 7;
+    c.model = model;
+    c.gains = gains;
+    c.line = line;
+    c.ws = ws;
+    for (k = 0; k < 4; ++k) {
+        quat0[k] = (quat_I_b != 0) ? quat_I_b[k] : quat_id[k];
+    }
+    for (k = 0; k < 4; ++k) {
+        c.quat_base_ref[k] = (ref_base != 0) ? ref_base[k] : quat0[k];
+    }
+    for (i = 0; i < n; ++i) {
+        y[i] = q[i];
+        y[n + i] = qd[i];
+    }
+    for (k = 0; k < 4; ++k) {
+        y[2 * n + k] = quat0[k];
+    }
+    for (k = 0; k < 3; ++k) {
+        y[2 * n + 4 + k] = (p_I_b != 0) ? p_I_b[k] : SBMS_ZERO;
+    }
+    pred->base_angle_max_rad = SBMS_ZERO;
+    pred->sigma_min = SBMS_R(1e30);
+    pred->t_sigma_min_s = SBMS_ZERO;
+    pred->err_max_m = SBMS_ZERO;
+    pred->err_end_m = SBMS_ZERO;
+    pred->tau_peak_ratio = SBMS_ZERO;
+    pred->qd_peak_ratio = SBMS_ZERO;
+
+    t_end = line->duration_s + settle_s;
+    h = t_end / (sbms_real)steps;
+    for (i = 0; i <= steps; ++i) {
+        const sbms_real t = h * (sbms_real)i;
+        st = pred_rate(&c, t, y, k1);
+        if (st != SBMS_OK) {
+            return st;
+        }
+        pred_record(&c, y, t, quat0, pred, &angle);
+        if (angle_path != 0) {
+            angle_path[i] = angle;
+        }
+        if (i == steps) {
+            break;
+        }
+        for (k = 0; k < ny; ++k) {
+            yt[k] = y[k] + SBMS_HALF * h * k1[k];
+        }
+        st = pred_rate(&c, t + SBMS_HALF * h, yt, k2);
+        for (k = 0; k < ny && st == SBMS_OK; ++k) {
+            yt[k] = y[k] + SBMS_HALF * h * k2[k];
+        }
+        if (st == SBMS_OK) {
+            st = pred_rate(&c, t + SBMS_HALF * h, yt, k3);
+        }
+        for (k = 0; k < ny && st == SBMS_OK; ++k) {
+            yt[k] = y[k] + h * k3[k];
+        }
+        if (st == SBMS_OK) {
+            st = pred_rate(&c, t + h, yt, k4);
+        }
+        if (st != SBMS_OK) {
+            return st;
+        }
+        for (k = 0; k < ny; ++k) {
+            y[k] += h / SBMS_R(6.0) * (k1[k] + SBMS_R(2.0) * (k2[k] + k3[k]) + k4[k]);
+        }
+        {
+            sbms_real *qq = y + 2 * n;
+            const sbms_real nn = SBMS_SQRT(qq[0] * qq[0] + qq[1] * qq[1] + qq[2] * qq[2] + qq[3] * qq[3]);
+            for (k = 0; k < 4; ++k) {
+                qq[k] /= nn;
+            }
+        }
+    }
+    pred->base_angle_end_rad = angle;
+    for (k = 0; k < 4; ++k) {
+        pred->quat_I_b_end[k] = y[2 * n + k];
+    }
+    for (i = 0; i < n; ++i) {
+        pred->q_end[i] = y[i];
+    }
+    if (!sbms_la_all_finite(y, ny)) {
+        return SBMS_E_NONFINITE;
+    }
+    return SBMS_OK;
+}
