@@ -1,0 +1,328 @@
+/*
+ * test_rac.c - the resolved-acceleration law (sbms/rac.h): the task acceleration it
+ * commands is met exactly (against the plant's independent dynamics), the null-space term
+ * does not disturb the task, the damping is zero away from singularities and bounded at
+ * them, and end-effector lines flown on the plant in lockstep with the exact model:
+ * table1 reach (0.2 m in 8 s, pose task), arm7 reaction null space against plain RAC
+ * (position task), a line into a dynamic singularity; the base rotation predicted in the
+ * model at acceptance against the plant's.
+ */
+#include <stdarg.h>
+#include <stddef.h>
+#include <setjmp.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "sbms/ctrl.h"
+#include "sbms/rac.h"
+#include "plant.h"
+#include "support/fixtures.h"
+
+#define DT_S 1e-3
+
+static double norm3(const double v[3])
+{
+    return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+}
+
+static void plant_twist(const sbms_plant_state_t *s, double tw[6])
+{
+    memcpy(tw, s->v_b, sizeof(double) * 3);
+    memcpy(tw + 3, s->w_b, sizeof(double) * 3);
+}
+
+static void test_rac_commanded_task_acceleration_is_met_in_the_plant(void **state)
+{
+    /* with tau from the law, the plant's own qdd (ABA) gives J*_I qdd + b = a exactly,
+     * a = xdd_d + Kv edot + Kp e - b + b; and two null-space accelerations give the same
+     * task acceleration on a redundant arm */
+    static sbms_plant_t plant;
+    static sbms_rac_ws_t ws;
+    sbms_model_t m;
+    sbms_rac_gains_t g;
+    sbms_rac_ref_t ref;
+    sbms_rac_out_t out;
+    sbms_plant_state_t s;
+    double tau[SBMS_MAX_DOF], tw[6], qdd0[SBMS_MAX_DOF], a1[6], a2[6];
+    fx_rng_t rng;
+    int trial, k, j, pass;
+    (void)state;
+    fx_rng_seed(&rng, 81);
+    fx_load_model("arm7", &m);
+    assert_int_equal(sbms_plant_init(&plant, &m, NULL), SBMS_OK);
+    for (trial = 0; trial < 20; ++trial) {
+        const unsigned mode = (trial % 2) ? SBMS_RAC_POSITION_ONLY : 0u;
+        assert_int_equal(sbms_rac_gains_default(&g, &m, mode, 5.0, 1e-9, 0.0, 1e6), SBMS_OK);
+        for (j = 0; j < m.n; ++j) {
+            g.tau_max_Nm[j] = 1e9;
+        }
+        sbms_plant_state_rest(&s);
+        fx_uniform_vec(&rng, s.q, m.n, -1.5, 1.5);
+        fx_uniform_vec(&rng, s.qd, m.n, -0.5, 0.5);
+        fx_uniform_vec(&rng, s.quat_I_b, 4, -1.0, 1.0);
+        fx_uniform_vec(&rng, s.p_I_b, 3, -1.0, 1.0);
+        assert_int_equal(sbms_plant_zero_momentum_twist(&plant.params, s.q, s.qd, tw), SBMS_OK);
+        memcpy(s.v_b, tw, sizeof(double) * 3);
+        memcpy(s.w_b, tw + 3, sizeof(double) * 3);
+        assert_int_equal(sbms_plant_set_state(&plant, &s), SBMS_OK);
+        sbms_plant_get_state(&plant, &s);
+        fx_uniform_vec(&rng, ref.p, 3, -1.0, 1.0);
+        fx_uniform_vec(&rng, ref.quat, 4, -1.0, 1.0);
+        fx_uniform_vec(&rng, ref.xd, 6, -0.2, 0.2);
+        fx_uniform_vec(&rng, ref.xdd, 6, -0.2, 0.2);
+        memcpy(ref.quat_base, s.quat_I_b, sizeof ref.quat_base);
+        for (pass = 0; pass < 2; ++pass) {
+            double *a = pass ? a2 : a1;
+            fx_uniform_vec(&rng, qdd0, m.n, -3.0, 3.0);
+            assert_int_equal(sbms_rac_step(&m, &g, s.q, s.qd, s.p_I_b, s.quat_I_b, tw, &ref,
+                                           pass ? qdd0 : NULL, &ws, tau, &out), SBMS_OK);
+            assert_true(out.lambda == 0.0);
+            assert_int_equal(sbms_plant_aba(&plant.params, s.q, s.qd, tw, tau, &plant.aba), SBMS_OK);
+            for (k = 0; k < 6; ++k) {
+                a[k] = ws.task.xdd_bias_I[k];
+                for (j = 0; j < m.n; ++j) {
+                    a[k] += ws.task.Jstar_I[k][j] * plant.aba.qdd[j];
+                }
+            }
+            for (k = 0; k < out.rows; ++k) {
+                const double want = ws.b[k] + ws.task.xdd_bias_I[k];
+                fx_assert_close(a[k], want, 0.0, 1e-8 * (1.0 + fabs(want)), "task accel in plant", k);
+            }
+        }
+        for (k = 0; k < out.rows; ++k) {
+            fx_assert_close(a2[k], a1[k], 0.0, 1e-8 * (1.0 + fabs(a1[k])), "null space leaves the task", k);
+        }
+    }
+}
+
+/* ---- flying a line on the plant ------------------------------------------------------- */
+
+typedef struct {
+    double err_path_max_m;     /* largest |p_d - p| during the motion */
+    double err_end_m;          /* |p_d - p| at the end of the settle time */
+    double att_err_end_rad;    /* attitude error at the end (pose tasks) */
+    double base_angle_end_rad; /* measured base rotation at the end */
+    double base_angle_max_rad;
+    double qd_peak_rad_s;      /* largest |qd_j| */
+    double tau_peak_Nm;        /* largest |tau_j| */
+    double tau_rms_Nm;         /* rms over joints and time */
+    double lambda_max;         /* largest damping used */
+    double sigma_min;
+} flight_t;
+
+static void fly_line(const sbms_model_t *m, const sbms_rac_gains_t *g, const sbms_task_line_t *line,
+                     double settle_s, const double q0[], flight_t *f)
+{
+    static sbms_plant_t plant;
+    static sbms_rac_ws_t ws;
+    sbms_plant_state_t s;
+    sbms_rac_ref_t ref;
+    sbms_rac_out_t out;
+    double tau[SBMS_MAX_DOF], tw[6], quat0[4], rv[3], sum2 = 0.0;
+    const int steps = (int)((line->duration_s + settle_s) / DT_S + 0.5);
+    int i, j;
+    memset(f, 0, sizeof *f);
+    f->sigma_min = 1e30;
+    assert_int_equal(sbms_plant_init(&plant, m, NULL), SBMS_OK);
+    sbms_plant_state_rest(&s);
+    memcpy(s.q, q0, sizeof(double) * (size_t)m->n);
+    assert_int_equal(sbms_plant_set_state(&plant, &s), SBMS_OK);
+    memcpy(quat0, s.quat_I_b, sizeof quat0);
+    for (i = 0; i <= steps; ++i) {
+        const double t = DT_S * i;
+        sbms_plant_get_state(&plant, &s);
+        plant_twist(&s, tw);
+        assert_int_equal(sbms_task_line_eval(line, t, ref.p, ref.quat, ref.xd, ref.xdd), SBMS_OK);
+        memcpy(ref.quat_base, quat0, sizeof quat0);
+        assert_int_equal(sbms_rac_step(m, g, s.q, s.qd, s.p_I_b, s.quat_I_b, tw, &ref, NULL, &ws,
+                                       tau, &out), SBMS_OK);
+        assert_int_equal(sbms_task_quat_error(s.quat_I_b, quat0, rv), SBMS_OK);
+        f->base_angle_end_rad = norm3(rv);
+        if (f->base_angle_end_rad > f->base_angle_max_rad) {
+            f->base_angle_max_rad = f->base_angle_end_rad;
+        }
+        f->err_end_m = norm3(out.e);
+        f->att_err_end_rad = norm3(out.e + 3);
+        if (t <= line->duration_s && f->err_end_m > f->err_path_max_m) {
+            f->err_path_max_m = f->err_end_m;
+        }
+        if (out.lambda > f->lambda_max) {
+            f->lambda_max = out.lambda;
+        }
+        if (out.sigma < f->sigma_min) {
+            f->sigma_min = out.sigma;
+        }
+        for (j = 0; j < m->n; ++j) {
+            if (fabs(s.qd[j]) > f->qd_peak_rad_s) {
+                f->qd_peak_rad_s = fabs(s.qd[j]);
+            }
+            if (fabs(tau[j]) > f->tau_peak_Nm) {
+                f->tau_peak_Nm = fabs(tau[j]);
+            }
+            sum2 += tau[j] * tau[j];
+        }
+        if (i == steps) {
+            break;
+        }
+        assert_int_equal(sbms_plant_step(&plant, tau), SBMS_OK);
+    }
+    f->tau_rms_Nm = sqrt(sum2 / ((double)(steps + 1) * m->n));
+}
+
+/* the EE pose at q with the base at rest at the origin */
+static void ee_pose(const sbms_model_t *m, const double q[], double p[3], double quat[4])
+{
+    static sbms_rac_ws_t ws;
+    const double zero[SBMS_MAX_DOF] = {0};
+    assert_int_equal(sbms_dyn_eval(m, q, zero, NULL, &ws.dyn), SBMS_OK);
+    assert_int_equal(sbms_jac_ee(&ws.dyn.kin, &ws.dyn.mass, &ws.jac), SBMS_OK);
+    assert_int_equal(sbms_task_eval(&ws.dyn.kin, &ws.dyn.mass, &ws.dyn.bias, &ws.jac, zero, NULL,
+                                    NULL, &ws.task), SBMS_OK);
+    memcpy(p, ws.task.p_I_ee, sizeof(double) * 3);
+    memcpy(quat, ws.task.quat_I_ee, sizeof(double) * 4);
+}
+
+static void test_rac_reach_table1_tracks_the_line_and_the_predicted_base_rotation(void **state)
+{
+    /* reach: the EE moves 0.2 m along a straight inertial line in 8 s, attitude held, while
+     * the base turns and drifts under it (zero momentum) */
+    static const double q0[6] = {0.3, 0.2, 0.1, 0.6, 0.5, 0.4};
+    static const double dir[3] = {0.6, -0.48, 0.64};   /* unit */
+    static sbms_rac_pred_ws_t pws;
+    sbms_model_t m;
+    sbms_rac_gains_t g;
+    sbms_task_line_t line;
+    sbms_rac_pred_t pred;
+    flight_t f;
+    double p0[3], quat0[4], p1[3];
+    int k;
+    (void)state;
+    fx_load_model("table1", &m);
+    ee_pose(&m, q0, p0, quat0);
+    for (k = 0; k < 3; ++k) {
+        p1[k] = p0[k] + 0.2 * dir[k];
+    }
+    assert_int_equal(sbms_task_line_plan(&line, p0, quat0, p1, quat0, 8.0), SBMS_OK);
+    assert_int_equal(sbms_rac_gains_default(&g, &m, 0u, 10.0, 1e-3, 0.05, 20.0), SBMS_OK);
+    {
+        const double zero[6] = {0};
+        assert_int_equal(sbms_rac_predict_line(&m, &g, &line, 2.0, q0, zero, NULL, NULL, NULL,
+                                               1000, &pws, &pred, NULL), SBMS_OK);
+    }
+    fly_line(&m, &g, &line, 2.0, q0, &f);
+    print_message("reach table1: EE error along path %.3g m, at end %.3g m, attitude %.3g rad; "
+                  "base rotation measured %.9f rad, predicted %.9f rad (|diff| %.2e); "
+                  "sigma_min %.4g, lambda_max %.3g, qd peak %.3g rad/s, tau peak %.3g N m\n",
+                  f.err_path_max_m, f.err_end_m, f.att_err_end_rad, f.base_angle_end_rad,
+                  pred.base_angle_end_rad, fabs(f.base_angle_end_rad - pred.base_angle_end_rad),
+                  f.sigma_min, f.lambda_max, f.qd_peak_rad_s, f.tau_peak_Nm);
+    assert_true(f.err_path_max_m <= 1e-4);
+    assert_true(f.err_end_m <= 1e-6);
+    assert_true(f.att_err_end_rad <= 1e-6);
+    assert_true(f.base_angle_end_rad > 1e-3);   /* the base does turn */
+    fx_assert_close(pred.base_angle_end_rad, f.base_angle_end_rad, 0.0, 1e-6, "predicted base rotation", 0);
+    assert_true(f.lambda_max == 0.0);
+}
+
+static void test_rac_reaction_null_space_arm7_leaves_the_base_still(void **state)
+{
+    /* arm7, position task: the same 0.2 m line with plain RAC and with the reaction null
+     * space; aim >= 10x less base rotation */
+    static const double q0[7] = {0.4, -0.6, 0.5, 0.9, -0.4, 0.6, 0.2};
+    static const double dir[3] = {0.6, -0.48, 0.64};
+    static sbms_rac_pred_ws_t pws;
+    sbms_model_t m;
+    sbms_rac_gains_t g_plain, g_rns;
+    sbms_task_line_t line;
+    sbms_rac_pred_t pred_plain, pred_rns;
+    flight_t fp, fr;
+    double p0[3], quat0[4], p1[3], ratio;
+    const double zero[7] = {0};
+    int k;
+    (void)state;
+    fx_load_model("arm7", &m);
+    ee_pose(&m, q0, p0, quat0);
+    for (k = 0; k < 3; ++k) {
+        p1[k] = p0[k] + 0.2 * dir[k];
+    }
+    assert_int_equal(sbms_task_line_plan(&line, p0, quat0, p1, NULL, 8.0), SBMS_OK);
+    assert_int_equal(sbms_rac_gains_default(&g_plain, &m, SBMS_RAC_POSITION_ONLY, 10.0, 1e-4, 0.05, 80.0), SBMS_OK);
+    assert_int_equal(sbms_rac_gains_default(&g_rns, &m, SBMS_RAC_POSITION_ONLY | SBMS_RAC_RNS, 10.0, 1e-4, 0.05, 80.0), SBMS_OK);
+    assert_int_equal(sbms_rac_predict_line(&m, &g_plain, &line, 2.0, q0, zero, NULL, NULL, NULL,
+                                           1000, &pws, &pred_plain, NULL), SBMS_OK);
+    assert_int_equal(sbms_rac_predict_line(&m, &g_rns, &line, 2.0, q0, zero, NULL, NULL, NULL,
+                                           1000, &pws, &pred_rns, NULL), SBMS_OK);
+    fly_line(&m, &g_plain, &line, 2.0, q0, &fp);
+    fly_line(&m, &g_rns, &line, 2.0, q0, &fr);
+    ratio = fp.base_angle_max_rad / fr.base_angle_max_rad;
+    print_message("arm7 plain RAC: base rotation %.4g rad (max %.4g, predicted %.4g), EE err path %.3g end %.3g, "
+                  "qd peak %.3g, tau peak %.3g rms %.3g\n", fp.base_angle_end_rad, fp.base_angle_max_rad,
+                  pred_plain.base_angle_end_rad, fp.err_path_max_m, fp.err_end_m, fp.qd_peak_rad_s,
+                  fp.tau_peak_Nm, fp.tau_rms_Nm);
+    print_message("arm7 RNS:       base rotation %.4g rad (max %.4g, predicted %.4g), EE err path %.3g end %.3g, "
+                  "qd peak %.3g, tau peak %.3g rms %.3g; ratio %.3g\n", fr.base_angle_end_rad, fr.base_angle_max_rad,
+                  pred_rns.base_angle_end_rad, fr.err_path_max_m, fr.err_end_m, fr.qd_peak_rad_s,
+                  fr.tau_peak_Nm, fr.tau_rms_Nm, ratio);
+    assert_true(fp.err_path_max_m <= 1e-4 && fr.err_path_max_m <= 1e-4);
+    assert_true(fp.err_end_m <= 1e-6 && fr.err_end_m <= 1e-6);
+    assert_true(ratio >= 10.0);
+    fx_assert_close(pred_plain.base_angle_end_rad, fp.base_angle_end_rad, 0.0, 1e-6, "predicted plain", 0);
+    fx_assert_close(pred_rns.base_angle_end_rad, fr.base_angle_end_rad, 0.0, 1e-6, "predicted rns", 0);
+}
+
+static void test_rac_line_through_a_dynamic_singularity_is_flagged_and_damped(void **state)
+{
+    /* table1 at q_2 = 0 is singular for the pose task (sigma ~ 3e-5 against ~5e-3 around);
+     * a line between the EE poses of q_2 = +0.15 and q_2 = -0.15 has to cross it (det J*
+     * changes sign). The prediction finds sigma far below that of regular paths, so the
+     * acceptance rejects the goal as singular; flown anyway, the damped law stays finite and
+     * within the torque limits but the end effector falls behind the line by decimetres (the
+     * line asks for an instantaneous wrist flip at the crossing). */
+    static const double qa[6] = {0.3, 0.15, 0.1, 0.6, 0.5, 0.4};
+    static const double qb[6] = {0.3, -0.15, 0.1, 0.6, 0.5, 0.4};
+    static sbms_rac_pred_ws_t pws;
+    sbms_model_t m;
+    sbms_rac_gains_t g;
+    sbms_task_line_t line;
+    sbms_rac_pred_t pred;
+    flight_t f;
+    double p0[3], quat0[4], p1[3], quat1[4];
+    const double zero[6] = {0};
+    (void)state;
+    fx_load_model("table1", &m);
+    ee_pose(&m, qa, p0, quat0);
+    ee_pose(&m, qb, p1, quat1);
+    assert_int_equal(sbms_task_line_plan(&line, p0, quat0, p1, quat1, 8.0), SBMS_OK);
+    assert_int_equal(sbms_rac_gains_default(&g, &m, 0u, 10.0, 3e-3, 0.5, 20.0), SBMS_OK);
+    assert_int_equal(sbms_rac_predict_line(&m, &g, &line, 2.0, qa, zero, NULL, NULL, NULL,
+                                           1000, &pws, &pred, NULL), SBMS_OK);
+    fly_line(&m, &g, &line, 2.0, qa, &f);
+    print_message("singular table1: predicted sigma_min %.3g at t = %.3g s (sigma_0 %.3g); flown: "
+                  "sigma_min %.3g, lambda_max %.3g, EE error along path %.3g m, at end %.3g m, "
+                  "attitude %.3g rad, tau peak %.3g N m, qd peak %.3g rad/s\n", pred.sigma_min,
+                  pred.t_sigma_min_s, g.sigma0, f.sigma_min, f.lambda_max, f.err_path_max_m,
+                  f.err_end_m, f.att_err_end_rad, f.tau_peak_Nm, f.qd_peak_rad_s);
+    /* the acceptance rule (sigma_min below 1e-3 along the predicted motion: singular) */
+    assert_true(pred.sigma_min < 1e-3);
+    assert_true(pred.sigma_min < 1e-2 * 4e-3);   /* far below the reach path's 4e-3 */
+    /* flown anyway: damped, torque within its limit, every step finite (fly_line); the
+     * error is bounded but not small, which is why such a goal is rejected */
+    assert_true(f.lambda_max > 0.0);
+    assert_true(f.tau_peak_Nm <= 20.0);
+    assert_true(f.err_path_max_m < 1.0);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_rac_commanded_task_acceleration_is_met_in_the_plant),
+        cmocka_unit_test(test_rac_reach_table1_tracks_the_line_and_the_predicted_base_rotation),
+        cmocka_unit_test(test_rac_reaction_null_space_arm7_leaves_the_base_still),
+        cmocka_unit_test(test_rac_line_through_a_dynamic_singularity_is_flagged_and_damped),
+    };
+    return cmocka_run_group_tests_name("rac", tests, NULL, NULL);
+}
