@@ -133,7 +133,10 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                        && has_block(root, "base_twist", 0, 6) && has_block(root, "J", 6, n)
                        && has_block(root, "Jstar", 6, n) && has_block(root, "ee", 0, 3)
                        && has_block(root, "radii", 0, 3) && has_block(root, "radii_fixed", 0, 3)
-                       && cJSON_GetArraySize(root) == 12,
+                       && (cJSON_GetArraySize(root) == 12
+                           || (cJSON_GetArraySize(root) == 16 && has_block(root, "ee_I", 0, 3)
+                               && has_block(root, "quat_I_ee", 0, 4) && has_block(root, "Jstar_I", 6, n)
+                               && has_block(root, "Jstar_dot_qd", 0, 6))),
                    "a result without every output: %s", g_ev.s);
     }
     cJSON_Delete(root);

@@ -15,6 +15,7 @@
 #include "sbms/kin.h"
 #include "sbms/manip.h"
 #include "sbms/model.h"
+#include "sbms/task.h"
 #include "sbms_eval_line.h"
 
 #define ERR_MAX SBMS_EVAL_ERR_MAX
@@ -132,6 +133,8 @@ typedef struct {
     sbms_real qd[SBMS_MAX_DOF];
     sbms_real base_twist[6];
     int have_base_twist;
+    sbms_real base_pose[7];      /* p_I_b (3), quat_I_b (w, x, y, z) */
+    int have_base_pose;
 } request_t;
 
 /* Reads key of obj as exactly n finite numbers; absent: *found = 0, no error. */
@@ -225,10 +228,10 @@ static int parse_request(const char *line, size_t len, int n, request_t *req, ch
     /* a misspelt key would silently change the answer: reject what is not ours */
     for (it = root->child; it != NULL; it = it->next) {
         if (strcmp(it->string, "q") != 0 && strcmp(it->string, "qd") != 0 &&
-            strcmp(it->string, "base_twist") != 0) {
+            strcmp(it->string, "base_twist") != 0 && strcmp(it->string, "base_pose") != 0) {
             char key[40];
             safe_key(key, it->string);
-            snprintf(err, ERR_MAX, "unknown key \"%s\" (expected q, qd, base_twist)", key);
+            snprintf(err, ERR_MAX, "unknown key \"%s\" (expected q, qd, base_twist, base_pose)", key);
             goto done;
         }
     }
@@ -248,6 +251,17 @@ static int parse_request(const char *line, size_t len, int n, request_t *req, ch
     if (get_vec(root, "base_twist", 6, req->base_twist, &req->have_base_twist, err) != 0) {
         goto done;
     }
+    if (get_vec(root, "base_pose", 7, req->base_pose, &req->have_base_pose, err) != 0) {
+        goto done;
+    }
+    if (req->have_base_pose) {
+        const sbms_real *qb = req->base_pose + 3;
+        const double nn = sqrt((double)(qb[0] * qb[0] + qb[1] * qb[1] + qb[2] * qb[2] + qb[3] * qb[3]));
+        if (!(nn > 1e-6) || !isfinite(nn)) {
+            snprintf(err, ERR_MAX, "base_pose: the quaternion (elements 3..6) has zero length");
+            goto done;
+        }
+    }
     rc = 0;
 done:
     cJSON_Delete(root);
@@ -265,6 +279,8 @@ typedef struct {
     sbms_ellipsoid_t ell;        /* with Jstar */
     sbms_ellipsoid_t ell_fixed;  /* with J */
     sbms_real base_twist[6];
+    int have_task;               /* a base pose was given: task is written */
+    sbms_task_t task;            /* inertial EE pose, J*_I, J*' qd */
 } result_t;
 
 /* Returns 0, or -1 with err naming the core call that failed and its status. */
@@ -309,6 +325,12 @@ static int evaluate(const sbms_model_t *model, const request_t *req, result_t *r
         step = "sbms_manip_ellipsoid(J)";
         st = sbms_manip_ellipsoid(&r->mass, &r->jac, SBMS_MANIP_BASE_HELD, &r->ell_fixed);
     }
+    r->have_task = req->have_base_pose;
+    if (st == SBMS_OK && req->have_base_pose) {
+        step = "sbms_task_eval";
+        st = sbms_task_eval(&r->kin, &r->mass, &r->bias, &r->jac, req->qd, req->base_pose,
+                            req->base_pose + 3, &r->task);
+    }
     if (st != SBMS_OK) {
         snprintf(err, ERR_MAX, "%s: %s (status %d)", step, sbms_status_str(st), (int)st);
         return -1;
@@ -351,11 +373,17 @@ static int put_result(sbms_eval_t *b, int n, const result_t *r, char err[ERR_MAX
         {"ee", r->kin.p_b_ee, 0, 3, 0},
         {"radii", r->ell.radii, 0, 3, 0},
         {"radii_fixed", r->ell_fixed.radii, 0, 3, 0},
+        /* with a base pose only (docs/design-notes.md, "sbms-eval with a base pose") */
+        {"ee_I", r->task.p_I_ee, 0, 3, 0},
+        {"quat_I_ee", r->task.quat_I_ee, 0, 4, 0},
+        {"Jstar_I", &r->task.Jstar_I[0][0], 6, n, SBMS_MAX_DOF},
+        {"Jstar_dot_qd", r->task.xdd_bias_I, 0, 6, 0},
     };
+    const size_t n_out = r->have_task ? sizeof out / sizeof out[0] : sizeof out / sizeof out[0] - 4;
     size_t k;
 
     /* bare nan/inf would not be JSON: check everything before writing anything */
-    for (k = 0; k < sizeof out / sizeof out[0]; k++) {
+    for (k = 0; k < n_out; k++) {
         int ok = out[k].rows == 0 ? finite_block(out[k].x, 1, out[k].cols, out[k].cols)
                                   : finite_block(out[k].x, out[k].rows, out[k].cols, out[k].ld);
         if (!ok) {
@@ -365,7 +393,7 @@ static int put_result(sbms_eval_t *b, int n, const result_t *r, char err[ERR_MAX
     }
     sb_reset(b);
     sb_printf(b, "{");
-    for (k = 0; k < sizeof out / sizeof out[0]; k++) {
+    for (k = 0; k < n_out; k++) {
         sb_printf(b, "%s", k > 0 ? "," : "");
         if (out[k].rows == 0) {
             put_vec(b, out[k].key, out[k].x, out[k].cols);

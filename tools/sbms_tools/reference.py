@@ -312,3 +312,90 @@ def evaluate(model, q, qd=None, base_twist=None):
 EVAL_KEYS = ("Hstar", "cstar", "Hb", "Hbq", "JTb", "r0g", "base_twist", "J", "Jstar", "ee",
              "radii", "radii_fixed")
 """The output keys of sbms-eval (DESIGN.md section 5), in order."""
+
+
+# ---- task space in the inertial frame ------------------------------------------------------
+
+def quat_to_rot(quat):
+    """Rotation matrix of a quaternion (w, x, y, z), normalized first (base -> inertial)."""
+    w, x, y, z = np.asarray(quat, np.float64) / np.linalg.norm(quat)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def rot_to_quat(R):
+    """Unit quaternion (w, x, y, z) with w >= 0 of a rotation matrix, via the eigenvector of
+    the symmetric 4x4 matrix of Bar-Itzhack's method (no branch on the largest element)."""
+    K = np.array([
+        [R[0, 0] - R[1, 1] - R[2, 2], R[1, 0] + R[0, 1], R[2, 0] + R[0, 2], R[2, 1] - R[1, 2]],
+        [R[1, 0] + R[0, 1], R[1, 1] - R[0, 0] - R[2, 2], R[2, 1] + R[1, 2], R[0, 2] - R[2, 0]],
+        [R[2, 0] + R[0, 2], R[2, 1] + R[1, 2], R[2, 2] - R[0, 0] - R[1, 1], R[1, 0] - R[0, 1]],
+        [R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1], R[0, 0] + R[1, 1] + R[2, 2]],
+    ]) / 3.0
+    w, V = np.linalg.eigh(K)
+    x, y, z, s = V[:, np.argmax(w)]
+    quat = np.array([s, x, y, z])
+    return quat if quat[0] >= 0 else -quat
+
+
+def task_terms(model, q, qd=None, base_pose=None, base_twist=None):
+    """Inertial end-effector pose and the velocity-product term of x'' = J* qdd + b.
+
+    base_pose (7,): base CoM in the inertial frame, then the attitude base -> inertial as a
+    quaternion (w, x, y, z); None for the origin and identity. base_twist as in evaluate().
+    Returns ee_I (3,), R_I_ee (3,3), quat_I_ee (4,), Jstar_I (6,n) and two routes to b:
+
+      b_kinematic   any base twist: the base accelerates as the base rows of the full
+                    equations require with qdd = 0, a_b = -M_bb^-1 b_b (Kane, bias_full);
+                    the EE point p (base frame) then accelerates as
+                    a = dv0/dt + w0 x v0 + dw0/dt x p + w0 x (w0 x p) + 2 w0 x p' + p'',
+                    and the last link turns at dw0/dt + w0 x (J_R qd) + (J_R)' qd, the
+                    rates of p and J_R along qd by the complex step;
+      b_jstar_dot   zero momentum only: (d/dt J*_I) qd = R ((dJ*/dq . qd) qd + blkdiag(w0 x,
+                    w0 x) J* qd), the derivative of J*(q) along qd by the complex step of the
+                    whole J* (momentum matrices included), the second term from the base
+                    frame turning at w0 (None when a twist is given).
+    """
+    n = model.n
+    q = np.asarray(q, np.float64).reshape(n)
+    qd = np.zeros(n) if qd is None else np.asarray(qd, np.float64).reshape(n)
+    pose = (np.array([0, 0, 0, 1, 0, 0, 0], np.float64) if base_pose is None
+            else np.asarray(base_pose, np.float64).reshape(7))
+    R0 = quat_to_rot(pose[3:])
+    kin = kinematics(model, q)
+    mm = momentum_matrices(model, kin)
+    J, Jstar = jacobians(kin, mm)
+    zero_momentum = base_twist is None
+    twist = (zero_momentum_twist(mm, qd) if zero_momentum
+             else np.asarray(base_twist, np.float64).reshape(6))
+    v0, w0 = twist[:3], twist[3:]
+
+    b = bias_full(model, q, qd, twist)
+    ab = -np.linalg.solve(mm.Mbb, b[:6])
+    p = kin.p_ee
+    kc = kinematics(model, q + 1j * H_STEP * qd)
+    pdot = np.imag(kc.p_ee) / H_STEP
+    Jc, _ = jacobians(kc, momentum_matrices(model, kc))
+    pddot = np.imag(Jc[:3] @ qd) / H_STEP
+    lin = (ab[:3] + np.cross(w0, v0) + np.cross(ab[3:], p) + np.cross(w0, np.cross(w0, p))
+           + 2.0 * np.cross(w0, pdot) + pddot)
+    ang = ab[3:] + np.cross(w0, J[3:] @ qd) + np.imag(Jc[3:] @ qd) / H_STEP
+    b_kin = np.concatenate([R0 @ lin, R0 @ ang])
+
+    b_jd = None
+    if zero_momentum:
+        dJ = _cstep(lambda x: jacobians(kinematics(model, x),
+                                        momentum_matrices(model, kinematics(model, x)))[1],
+                    q, qd)
+        v = Jstar @ qd
+        base_rot = np.concatenate([np.cross(w0, v[:3]), np.cross(w0, v[3:])])
+        inner = dJ @ qd + base_rot
+        b_jd = np.concatenate([R0 @ inner[:3], R0 @ inner[3:]])
+
+    R_ee = R0 @ kin.R[n]
+    return {
+        "ee_I": pose[:3] + R0 @ p, "R_I_ee": R_ee, "quat_I_ee": rot_to_quat(R_ee),
+        "Jstar_I": np.vstack([R0 @ Jstar[:3], R0 @ Jstar[3:]]),
+        "b_kinematic": b_kin, "b_jstar_dot": b_jd,
+    }

@@ -3,8 +3,9 @@
   python3 -m sbms_tools.refeval --model models/table1.json < in.jsonl > out.jsonl
 
 One JSON object per input line, {"q":[n], "qd":[n] (optional), "base_twist":[6]
-(optional)}, gives one output line with the keys of DESIGN.md section 5 (17 significant
-digits), or {"error": "..."} for a bad line. Exit status 1 if any line failed, 2 for a bad
+(optional), "base_pose":[7] (optional)}, gives one output line with the keys of DESIGN.md
+section 5 (17 significant digits), and with a base pose also ee_I, quat_I_ee, Jstar_I and
+Jstar_dot_qd (docs/design-notes.md), or {"error": "..."} for a bad line. Exit status 1 if any line failed, 2 for a bad
 model or bad arguments. Useful to exercise the comparison tool and to hand-check numbers.
 """
 
@@ -26,10 +27,14 @@ def _fmt(x):
     return format(float(x), ".17g")
 
 
-def format_output(result):
-    """One output line for an evaluate() result: the section-5 keys in order."""
-    return "{" + ",".join(f'"{k}":{_fmt(np.asarray(result[k]))}'
-                          for k in reference.EVAL_KEYS) + "}"
+def format_output(result, task=None):
+    """One output line for an evaluate() result: the section-5 keys in order, then the
+    task-space keys when a task_terms() result is given."""
+    items = [(k, result[k]) for k in reference.EVAL_KEYS]
+    if task is not None:
+        items += [("ee_I", task["ee_I"]), ("quat_I_ee", task["quat_I_ee"]),
+                  ("Jstar_I", task["Jstar_I"]), ("Jstar_dot_qd", task["b_kinematic"])]
+    return "{" + ",".join(f'"{k}":{_fmt(np.asarray(v))}' for k, v in items) + "}"
 
 
 def _vec(obj, key, size):
@@ -51,7 +56,11 @@ def eval_line(model, line):
         q = _vec(obj, "q", model.n)
         qd = _vec(obj, "qd", model.n) if "qd" in obj else None
         tw = _vec(obj, "base_twist", 6) if "base_twist" in obj else None
-        return format_output(reference.evaluate(model, q, qd, tw)), True
+        pose = _vec(obj, "base_pose", 7) if "base_pose" in obj else None
+        if pose is not None and not np.linalg.norm(pose[3:]) > 1e-6:
+            raise ValueError("base_pose: the quaternion (elements 3..6) has zero length")
+        task = reference.task_terms(model, q, qd, pose, tw) if pose is not None else None
+        return format_output(reference.evaluate(model, q, qd, tw), task), True
     except (ValueError, TypeError, np.linalg.LinAlgError) as exc:
         return json.dumps({"error": str(exc)}), False
 
