@@ -53,6 +53,10 @@ $(TOBJ)/tests/test_controller.o $(TOBJ)/tests/test_ctrl.o: HOST_CFLAGS += -Ifirm
 $(TOBJ)/tests/test_controller.o $(TOBJ)/tests/test_ctrl.o: $(LCM_C_HDRS)
 TEST_EXTRA_test_controller := $(TEST_APP_LIB)
 TEST_EXTRA_test_ctrl       := $(TEST_SIM_LIB)
+# base-attitude supervision of goals, flown on the plant in lockstep
+$(TOBJ)/tests/test_controller_task.o: HOST_CFLAGS += -Ifirmware/app -Isim -I$(LCM_C_DIR)
+$(TOBJ)/tests/test_controller_task.o: $(LCM_C_HDRS)
+TEST_EXTRA_test_controller_task := $(TEST_APP_LIB) $(TEST_SIM_LIB)
 # the no-allocation check of the lockstep loop: controller I/O and the plant node
 $(TOBJ)/tests/test_controller_alloc.o: HOST_CFLAGS += -Ifirmware/app -Isim -I$(LCM_C_DIR)
 $(TOBJ)/tests/test_controller_alloc.o: $(LCM_C_HDRS)

@@ -27,6 +27,7 @@
 #define DEFAULT_STOP_QD_RAD_S ((sbms_real)0.05)
 #define DEFAULT_GOAL_MAX_AGE_US 10000000
 #define DEFAULT_STATE_MAX_ABS ((sbms_real)1000)
+#define DEFAULT_GOAL_BASE_ROT_STEPS 64
 
 /* 1 if every one of the n values is within [-bound, bound] (NaN is not) */
 static int all_within(const sbms_real *x, int n, sbms_real bound)
@@ -110,6 +111,9 @@ sbms_status_t sbms_controller_config_default(sbms_controller_config_t *config, i
     config->stop_qd_rad_s = DEFAULT_STOP_QD_RAD_S;
     config->goal_max_age_us = DEFAULT_GOAL_MAX_AGE_US;
     config->state_max_abs = DEFAULT_STATE_MAX_ABS;
+    config->goal_base_rot_max_rad = ZERO;
+    config->goal_radius_min = ZERO;
+    config->goal_base_rot_steps = DEFAULT_GOAL_BASE_ROT_STEPS;
     return SBMS_OK;
 }
 
@@ -136,7 +140,10 @@ sbms_status_t sbms_controller_init(sbms_controller_t *self, const sbms_model_t *
         || cfg.goal_samples < 2 || cfg.goal_samples > SBMS_CTRL_PLAN_SAMPLES_MAX
         || cfg.abort_saturated_cycles < 1 || !(cfg.abort_q_margin_rad >= ZERO)
         || !isfinite(cfg.abort_q_margin_rad) || !(cfg.stop_qd_rad_s > ZERO) || !isfinite(cfg.stop_qd_rad_s)
-        || cfg.goal_max_age_us < 0 || !(cfg.state_max_abs > ZERO) || !isfinite(cfg.state_max_abs)) {
+        || cfg.goal_max_age_us < 0 || !(cfg.state_max_abs > ZERO) || !isfinite(cfg.state_max_abs)
+        || !(cfg.goal_base_rot_max_rad >= ZERO) || !isfinite(cfg.goal_base_rot_max_rad)
+        || !(cfg.goal_radius_min >= ZERO) || !isfinite(cfg.goal_radius_min)
+        || cfg.goal_base_rot_steps < 1 || cfg.goal_base_rot_steps > SBMS_CTRL_PLAN_SAMPLES_MAX) {
         return SBMS_E_ARG;
     }
 
@@ -204,6 +211,8 @@ const char *sbms_controller_goal_status_str(sbms_controller_goal_status_t status
     case SBMS_CONTROLLER_GOAL_LIMITS: return "limits";
     case SBMS_CONTROLLER_GOAL_INFEASIBLE: return "infeasible";
     case SBMS_CONTROLLER_GOAL_PLAN_FAILED: return "plan-failed";
+    case SBMS_CONTROLLER_GOAL_BASE_ROTATION: return "base-rotation";
+    case SBMS_CONTROLLER_GOAL_SINGULAR: return "singular";
     default: return "?";
     }
 }
@@ -427,6 +436,7 @@ static void accept_goal(sbms_controller_t *self, int64_t now_us)
     const sbms_model_t *m = self->model;
     const int64_t seq = self->goal.seq;
     sbms_ctrl_plan_t plan;
+    sbms_task_joint_pred_t pred;
     sbms_traj_t traj;
     int joint = -1;
 
@@ -457,14 +467,41 @@ static void accept_goal(sbms_controller_t *self, int64_t now_us)
         self->verdict.min_duration_s = traj.duration_s * (sbms_real)sqrt((double)(plan.peak_ratio / self->config.goal_tau_margin));
         return;
     }
+    /* what the path does to the base (eq. 3: the path alone decides) */
+    if (sbms_task_predict_joint_path(m, &traj, self->config.goal_base_rot_steps, &self->task_ws, &pred) != SBMS_OK) {
+        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_PLAN_FAILED, -1);
+        return;
+    }
+    if (self->config.goal_base_rot_max_rad > ZERO && !(pred.angle_rad <= self->config.goal_base_rot_max_rad)) {
+        self->counters.goals_base_rotation++;
+        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_BASE_ROTATION, -1);
+        self->latched |= SBMS_FAULT_BASE_ROTATION;
+        self->verdict.base_rot_pred_rad = pred.angle_rad;
+        self->verdict.radius_min = pred.radius_min;
+        return;
+    }
+    if (self->config.goal_radius_min > ZERO && !(pred.radius_min >= self->config.goal_radius_min)) {
+        self->counters.goals_singular++;
+        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_SINGULAR, -1);
+        self->latched |= SBMS_FAULT_SINGULAR;
+        self->verdict.base_rot_pred_rad = pred.angle_rad;
+        self->verdict.radius_min = pred.radius_min;
+        return;
+    }
+    self->goal_pred = pred;
+    self->have_quat_accept = self->meas.have_base_pose;
+    vec_copy(self->quat_accept, self->meas.quat_I_b, 4);
     self->traj = traj;
     self->traj_t0_us = now_us;
     self->mode = SBMS_CONTROLLER_TRACKING;
-    self->latched &= ~(unsigned)(SBMS_FAULT_BAD_GOAL | SBMS_FAULT_ABORTED);
+    self->latched &= ~(unsigned)(SBMS_FAULT_BAD_GOAL | SBMS_FAULT_ABORTED | SBMS_FAULT_BASE_ROTATION
+                                 | SBMS_FAULT_SINGULAR);
     self->braking = 0;
     self->sat_streak = 0;
     self->counters.goals_accepted++;
     set_verdict(self, seq, SBMS_CONTROLLER_GOAL_ACCEPTED, -1);
+    self->verdict.base_rot_pred_rad = pred.angle_rad;
+    self->verdict.radius_min = pred.radius_min;
 }
 
 /* is any joint beyond its position limit by more than the abort margin? */
@@ -518,6 +555,19 @@ static void set_point(const sbms_real *q_set, int n, sbms_controller_output_t *o
     vec_zero(out->qdd_des_rad_s2, n);
 }
 
+/* the base rotation of the current motion: predicted at acceptance, measured since */
+static void put_base_rotation(const sbms_controller_t *self, sbms_controller_output_t *out)
+{
+    sbms_real rv[3];
+    out->base_rot_pred_rad = self->goal_pred.angle_rad;
+    out->radius_min_pred = self->goal_pred.radius_min;
+    out->base_rot_meas_rad = (sbms_real)-1;
+    if (self->have_quat_accept && self->meas.have_base_pose
+        && sbms_task_quat_error(self->meas.quat_I_b, self->quat_accept, rv) == SBMS_OK) {
+        out->base_rot_meas_rad = (sbms_real)sqrt((double)(rv[0] * rv[0] + rv[1] * rv[1] + rv[2] * rv[2]));
+    }
+}
+
 /* lockstep: the answer to a rejected state, the candidate's latest (zero torque, STREAM,
  * nothing else moves) */
 static void answer_rejected(sbms_controller_t *self, sbms_controller_output_t *out)
@@ -532,6 +582,7 @@ static void answer_rejected(sbms_controller_t *self, sbms_controller_output_t *o
     }
     out->mode = self->mode;
     out->faults = SBMS_FAULT_STREAM | SBMS_FAULT_STALE_STATE | self->latched;
+    put_base_rotation(self, out);
     self->counters.states_stale++;
 }
 
@@ -721,4 +772,5 @@ void sbms_controller_update(sbms_controller_t *self, const sbms_controller_meas_
     out->fresh = fresh;
     out->mode = self->mode;
     out->faults = flags | self->latched;
+    put_base_rotation(self, out);
 }

@@ -96,6 +96,7 @@
 #include <stdint.h>
 
 #include "sbms/ctrl.h"
+#include "sbms/task.h"
 #include "sbms/traj.h"
 
 /** Supervisor modes; the values are the `mode` field of command_t and telemetry_t. */
@@ -124,6 +125,9 @@ typedef struct {
     sbms_real stop_qd_rad_s;        /**< an abort brakes until every |qd| is below this (rad/s), > 0; default 0.05 */
     int64_t goal_max_age_us;        /**< a goal with |age_us| above this is stale (us); 0: no check; default 10 s */
     sbms_real state_max_abs;        /**< a state with any |q| (rad), |qd| (rad/s) or base twist entry (m/s, rad/s) above this is invalid (NONFINITE_INPUT): it could overflow the dynamics; default 1000 */
+    sbms_real goal_base_rot_max_rad; /**< a goal whose motion is predicted to turn the base by more than this is rejected (BASE_ROTATION) (rad), >= 0; 0: no limit (default; the paper's own goal turns table1's base by 24 deg) */
+    sbms_real goal_radius_min;      /**< a goal whose path has a smallest ellipsoid radius (eq. 7, J* H*^-1) below this is rejected (SINGULAR) (m/s^2 per N m), >= 0; 0: no check (default) */
+    int goal_base_rot_steps;        /**< RK4 steps of the base-rotation prediction of a joint path, 1..1024; default 64 */
 } sbms_controller_config_t;
 
 /** What sbms_controller_take_state did with a state. */
@@ -148,7 +152,9 @@ typedef enum {
     SBMS_CONTROLLER_GOAL_IN_FAULT = 5,      /**< arrived in FAULT: nothing valid to plan from */
     SBMS_CONTROLLER_GOAL_LIMITS = 6,        /**< the path leaves the position range or is too fast (joint) */
     SBMS_CONTROLLER_GOAL_INFEASIBLE = 7,    /**< needs more torque than margin x tau_max (joint, tau, min duration) */
-    SBMS_CONTROLLER_GOAL_PLAN_FAILED = 8    /**< the dynamics failed along the plan */
+    SBMS_CONTROLLER_GOAL_PLAN_FAILED = 8,   /**< the dynamics failed along the plan */
+    SBMS_CONTROLLER_GOAL_BASE_ROTATION = 9, /**< the predicted base rotation exceeds goal_base_rot_max_rad (base_rot_pred_rad) */
+    SBMS_CONTROLLER_GOAL_SINGULAR = 10      /**< the path passes a dynamic singularity: radius below goal_radius_min (radius_min) */
 } sbms_controller_goal_status_t;
 
 /** The verdict on the latest goal. */
@@ -159,6 +165,8 @@ typedef struct {
     sbms_real tau_needed_Nm;                /**< INFEASIBLE: peak feedforward |tau| of that joint (N m) */
     sbms_real tau_allowed_Nm;               /**< INFEASIBLE: margin x tau_max of that joint (N m) */
     sbms_real min_duration_s;               /**< INFEASIBLE: shortest duration that would pass (s) */
+    sbms_real base_rot_pred_rad;            /**< ACCEPTED, BASE_ROTATION, SINGULAR: base rotation predicted for the whole motion (rad) */
+    sbms_real radius_min;                   /**< ACCEPTED, BASE_ROTATION, SINGULAR: smallest ellipsoid radius along the path */
     int64_t count;                          /**< verdicts so far (changes with every verdict) */
 } sbms_controller_goal_verdict_t;
 
@@ -171,6 +179,9 @@ typedef struct {
     sbms_real q_rad[SBMS_MAX_DOF];          /**< joint angles (rad), (n) */
     sbms_real qd_rad_s[SBMS_MAX_DOF];       /**< joint rates (rad/s), (n) */
     sbms_real base_twist[6];                /**< [v_b (m/s); w_b (rad/s)], base frame */
+    int have_base_pose;                     /**< 1 if the next two are the plant's base pose; 0: unknown */
+    sbms_real p_I_b[3];                     /**< base CoM, inertial frame (m) */
+    sbms_real quat_I_b[4];                  /**< base attitude base -> inertial (w, x, y, z) */
 } sbms_controller_meas_t;
 
 /** An operator goal. */
@@ -200,6 +211,9 @@ typedef struct {
     sbms_real q_err_rad[SBMS_MAX_DOF];      /**< q_des - q (rad), (n) */
     sbms_real qd_err_rad_s[SBMS_MAX_DOF];   /**< qd_des - qd (rad/s), (n) */
     sbms_real base_twist_pred[6];           /**< base twist of zero total momentum at the measured q, qd (m/s, rad/s), base frame */
+    sbms_real base_rot_pred_rad;            /**< base rotation predicted at acceptance for the whole current motion (rad); 0 before a goal */
+    sbms_real base_rot_meas_rad;            /**< measured base rotation since the acceptance (rad); -1 if the base pose is unknown */
+    sbms_real radius_min_pred;              /**< smallest ellipsoid radius predicted along the current motion; 0 before a goal */
 } sbms_controller_output_t;
 
 /** Monotonic diagnostic counters (never reset after init). */
@@ -220,6 +234,8 @@ typedef struct {
     int64_t goals_repeated;      /**< goals with the seq of the last one (acknowledged) */
     int64_t goals_stale;         /**< goals with a seq below the last one (rejected) */
     int64_t goals_infeasible;    /**< goals that need more torque than allowed (rejected) */
+    int64_t goals_base_rotation; /**< goals rejected for the base rotation their motion causes */
+    int64_t goals_singular;      /**< goals rejected for passing a dynamic singularity */
     int64_t aborts;              /**< motions aborted (saturation, beyond a limit) */
     int64_t fault_entries;       /**< transitions into FAULT */
     int64_t recoveries;          /**< transitions FAULT -> HOLD */
@@ -267,12 +283,16 @@ typedef struct {
     int64_t traj_t0_us;                 /**< when the trajectory started (us) */
     sbms_real q_hold_rad[SBMS_MAX_DOF]; /**< the set point of HOLD (and IDLE with idle_hold) (rad), (n) */
     int hold_valid;                     /**< 1 once q_hold_rad is set */
+    sbms_task_joint_pred_t goal_pred;   /**< what the accepted motion is predicted to do to the base */
+    int have_quat_accept;               /**< 1 if quat_accept holds the base attitude at acceptance */
+    sbms_real quat_accept[4];           /**< base attitude at the acceptance of the current goal */
 
     /* latest state (held over cycles without a fresh one) */
     sbms_controller_meas_t meas;        /**< latest valid state */
 
     /* workspace and counters */
     sbms_dyn_ws_t ws;                   /**< dynamics workspace of the law */
+    sbms_task_ws_t task_ws;             /**< workspace of the goal predictions */
     sbms_ctrl_out_t law;                /**< intermediates of the last law step */
     int64_t cmd_seq;                    /**< seq of the next command */
     sbms_controller_counters_t counters;/**< diagnostics */

@@ -109,7 +109,12 @@ void sbms_ctlio_meas_from_state(const sbms_state_t *msg, int64_t rx_utime, sbms_
     for (j = 0; j < 3; ++j) {
         meas->base_twist[j] = (sbms_real)msg->v_b[j];
         meas->base_twist[3 + j] = (sbms_real)msg->w_b[j];
+        meas->p_I_b[j] = (sbms_real)msg->p_I_b[j];
     }
+    for (j = 0; j < 4; ++j) {
+        meas->quat_I_b[j] = (sbms_real)msg->quat_I_b[j];
+    }
+    meas->have_base_pose = 1;
 }
 
 void sbms_ctlio_goal_from_msg(const sbms_goal_t *msg, int64_t now_wall_us, sbms_controller_goal_t *goal)
@@ -182,6 +187,11 @@ static void telemetry_from_output(const sbms_ctlio_t *io, unsigned extra_faults,
     msg->faults = (int32_t)(out->faults | extra_faults);
     msg->goals_authenticated = io->auth != NULL ? 1 : 0;
     msg->goals_auth_rejected = io->goals_auth_rejected;
+    msg->base_rot_pred = (double)out->base_rot_pred_rad;
+    msg->base_rot_meas = (double)out->base_rot_meas_rad;
+    msg->radius_min_pred = (double)out->radius_min_pred;
+    msg->goals_base_rotation = io->ctl->counters.goals_base_rotation;
+    msg->goals_singular = io->ctl->counters.goals_singular;
 }
 
 /* ---- one controller over LCM -------------------------------------------------------- */
@@ -640,9 +650,11 @@ int sbms_ctlio_summary_json(const sbms_ctlio_t *io, const char *extra, char *buf
         "\"states_time_warps\":%lld,\"states_invalid\":%lld,\"clock_errors\":%lld,\"resyncs\":%lld,"
         "\"goals_accepted\":%lld,\"goals_rejected\":%lld,\"goals_repeated\":%lld,\"goals_stale\":%lld,"
         "\"goals_infeasible\":%lld,\"aborts\":%lld,\"fault_entries\":%lld,\"recoveries\":%lld,"
-        "\"saturated_cycles\":%lld,\"law_failures\":%lld,\"guard_trips\":%lld},"
+        "\"saturated_cycles\":%lld,\"law_failures\":%lld,\"guard_trips\":%lld,"
+        "\"goals_base_rotation\":%lld,\"goals_singular\":%lld},"
         "\"goal\":{\"seq\":%lld,\"status\":\"%s\",\"joint\":%d,\"tau_needed_Nm\":%.6g,"
-        "\"tau_allowed_Nm\":%.6g,\"min_duration_s\":%.6g},"
+        "\"tau_allowed_Nm\":%.6g,\"min_duration_s\":%.6g,\"base_rot_pred_rad\":%.9g,"
+        "\"radius_min\":%.6g},"
         "\"goal_auth\":{\"enabled\":%s,\"accepted\":%lld,\"unsigned\":%lld,\"bad_tag\":%lld,"
         "\"replayed\":%lld,\"too_many_senders\":%lld,\"rejected\":%lld}}",
         extra != NULL ? extra : "", (extra != NULL && extra[0] != '\0') ? "," : "",
@@ -660,10 +672,12 @@ int sbms_ctlio_summary_json(const sbms_ctlio_t *io, const char *extra, char *buf
         (long long)c->goals_repeated, (long long)c->goals_stale, (long long)c->goals_infeasible,
         (long long)c->aborts, (long long)c->fault_entries,
         (long long)c->recoveries, (long long)c->saturated_cycles, (long long)c->law_failures,
-        (long long)c->guard_trips, (long long)io->ctl->verdict.seq,
+        (long long)c->guard_trips, (long long)c->goals_base_rotation, (long long)c->goals_singular,
+        (long long)io->ctl->verdict.seq,
         sbms_controller_goal_status_str(io->ctl->verdict.status), io->ctl->verdict.joint,
         (double)io->ctl->verdict.tau_needed_Nm, (double)io->ctl->verdict.tau_allowed_Nm,
-        (double)io->ctl->verdict.min_duration_s, io->auth != NULL ? "true" : "false",
+        (double)io->ctl->verdict.min_duration_s, (double)io->ctl->verdict.base_rot_pred_rad,
+        (double)io->ctl->verdict.radius_min, io->auth != NULL ? "true" : "false",
         (long long)(io->auth != NULL ? io->auth->accepted : 0), (long long)(io->auth != NULL ? io->auth->unsigned_goals : 0),
         (long long)(io->auth != NULL ? io->auth->bad_tag : 0), (long long)(io->auth != NULL ? io->auth->replayed : 0),
         (long long)(io->auth != NULL ? io->auth->too_many_senders : 0), (long long)io->goals_auth_rejected);

@@ -9,6 +9,7 @@
  *                   [--sched-fifo] [--fifo-prio P] [--zero-momentum] [--idle-hold]
  *                   [--stale-cycles K] [--no-state-ms MS] [--recover K] [--max-seq-gap K]
  *                   [--goal-margin F] [--goal-max-age S] [--health-period S]
+ *                   [--goal-base-rot-max DEG] [--goal-radius-min R]
  *
  * Options come from one table (sbms_cli_parse over getopt_long): --help lists each with
  * its unit, range and default; a bad one is one line naming it, exit status 2.
@@ -126,6 +127,7 @@ int main(int argc, char **argv)
     double kp[SBMS_MAX_DOF], kv[SBMS_MAX_DOF], goal_q[SBMS_MAX_DOF];
     double stale_cycles = 3.0, no_state_ms = 50.0, recover = 10.0, fifo_prio = 80.0;
     double max_seq_gap = 1000.0, goal_margin = 0.8, goal_max_age = 10.0, health_period = 1.0;
+    double goal_base_rot_max_deg = 0.0, goal_radius_min = 0.0;
     int nkp = 0, nkv = 0, ngoal = 0, exit_on_done = 0, want_fifo = 0, zero_momentum = 0;
     int allow_network = 0;
     const char *fp_traps = "off";
@@ -162,6 +164,8 @@ int main(int argc, char **argv)
             {"allow-network", SBMS_OPT_FLAG, &allow_network, 0, 0, 0, 0, 0, NULL, NULL, NULL, NULL, "accept an LCM URL that reaches beyond this host (udpm ttl > 0, tcpq)"},
             {"key", SBMS_OPT_STRING, &key_path, 0, 0, 0, 0, 0, NULL, NULL, NULL, "none: goals are not authenticated", "take only goals signed with this 32-byte key (a file of mode 0600; goal_auth.h)"},
             {"goal-max-age", SBMS_OPT_NUMBER, &goal_max_age, 0.0, 1e6, 0, 0, 0, NULL, NULL, "s", "10", "a goal whose utime is further than this from the wall clock is stale (0: no check)"},
+            {"goal-base-rot-max", SBMS_OPT_NUMBER, &goal_base_rot_max_deg, 0.0, 180.0, 0, 0, 0, NULL, NULL, "deg", "0 (no limit)", "reject a goal whose motion is predicted to turn the base by more than this"},
+            {"goal-radius-min", SBMS_OPT_NUMBER, &goal_radius_min, 0.0, 1e6, 0, 0, 0, NULL, NULL, "m/s^2 per N m", "0 (no check)", "reject a goal whose path has a smaller dynamic-manipulability radius (a singularity)"},
             {"health-period", SBMS_OPT_NUMBER, &health_period, 1e-3, 1.0, 0, 0, 0, NULL, NULL, "s", "1", "period of the health message (controller's clock: simulated time in lockstep)"},
         };
         const int r = sbms_cli_parse("sbms-controller", SYNOPSIS, opts, (int)(sizeof opts / sizeof opts[0]), argc, argv);
@@ -212,6 +216,8 @@ int main(int argc, char **argv)
     cfg.max_seq_gap = (int64_t)max_seq_gap;
     cfg.goal_tau_margin = (sbms_real)goal_margin;
     cfg.goal_max_age_us = (int64_t)llround(goal_max_age * 1e6);
+    cfg.goal_base_rot_max_rad = (sbms_real)(goal_base_rot_max_deg * 3.14159265358979323846 / 180.0);
+    cfg.goal_radius_min = (sbms_real)goal_radius_min;
     if (sbms_controller_init(&ctl, &model, &gains, &cfg) != SBMS_OK) {
         fprintf(stderr, "sbms-controller: bad controller configuration (the limits must satisfy"
                         " period <= stale limit <= no-state limit)\n");

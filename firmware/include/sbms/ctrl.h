@@ -27,6 +27,8 @@
 #define SBMS_FAULT_STREAM           0x0400  /**< a state was rejected as implausible: seq jump, time warp, receive stamp (app) */
 #define SBMS_FAULT_RESYNC           0x0800  /**< a new state stream (a restarted plant) was adopted: FAULT, then HOLD (app) */
 #define SBMS_FAULT_ABORTED          0x1000  /**< the motion was aborted (persistent saturation, beyond a limit); latched until a goal is accepted (app) */
+#define SBMS_FAULT_BASE_ROTATION    0x2000  /**< a goal was rejected: the base rotation predicted for its motion exceeds the limit; latched until a goal is accepted (app) */
+#define SBMS_FAULT_SINGULAR         0x4000  /**< a goal was rejected: its motion passes a dynamic singularity (or is unreachable); latched until a goal is accepted (app) */
 
 /** Largest number of samples sbms_ctrl_plan_torque takes along a motion. */
 #define SBMS_CTRL_PLAN_SAMPLES_MAX 1024
