@@ -36,12 +36,13 @@ typedef struct {
     int64_t goal_seq;
 } rig_t;
 
-static rig_t *rig_new(double base_rot_max_rad, double radius_min)
+static rig_t *rig_new_model(const char *name, const double *q0, double base_rot_max_rad, double radius_min)
 {
     static rig_t r;
     sbms_plant_state_t s;
+    int j;
     fx_junk(&r, sizeof r);
-    fx_load_model("table1", &r.model);
+    fx_load_model(name, &r.model);
     assert_int_equal(sbms_ctrl_gains_default(&r.gains, &r.model, 20.0, 50.0), SBMS_OK);
     assert_int_equal(sbms_controller_config_default(&r.config, PERIOD_US), SBMS_OK);
     assert_true(r.config.goal_base_rot_max_rad == 0.0 && r.config.goal_radius_min == 0.0);
@@ -52,10 +53,19 @@ static rig_t *rig_new(double base_rot_max_rad, double radius_min)
     assert_int_equal(sbms_plant_init(&r.plant, &r.model, NULL), SBMS_OK);
     sbms_plant_state_rest(&s);
     s.quat_I_b[0] = 0.9; s.quat_I_b[1] = 0.3; s.quat_I_b[2] = -0.2; s.quat_I_b[3] = 0.1;
+    s.p_I_b[0] = 0.5; s.p_I_b[1] = -1.0; s.p_I_b[2] = 2.0;
+    for (j = 0; q0 != NULL && j < r.model.n; ++j) {
+        s.q[j] = q0[j];
+    }
     assert_int_equal(sbms_plant_set_state(&r.plant, &s), SBMS_OK);
     r.seq = 0;
     r.goal_seq = 0;
     return &r;
+}
+
+static rig_t *rig_new(double base_rot_max_rad, double radius_min)
+{
+    return rig_new_model("table1", NULL, base_rot_max_rad, radius_min);
 }
 
 /* one lockstep cycle: the plant's state to the controller, its torque to the plant */
@@ -169,12 +179,236 @@ static void test_controller_task_goal_through_a_small_radius_is_rejected_as_sing
     assert_int_equal(sbms_controller_init(&r->ctl, &r->model, &r->gains, &r->config), SBMS_E_ARG);
 }
 
+/* ---- end-effector goals ---------------------------------------------------------------- */
+
+static const double q_reach[6] = {0.3, 0.2, 0.1, 0.6, 0.5, 0.4};
+static const double dir[3] = {0.6, -0.48, 0.64};
+
+/* the EE pose the plant is in (the core's kinematics at the plant's q and base pose) */
+static void plant_ee_pose(rig_t *r, double p[3], double quat[4])
+{
+    static sbms_rac_ws_t ws;
+    sbms_plant_state_t s;
+    const double zero[SBMS_MAX_DOF] = {0};
+    sbms_plant_get_state(&r->plant, &s);
+    assert_int_equal(sbms_dyn_eval(&r->model, s.q, zero, NULL, &ws.dyn), SBMS_OK);
+    assert_int_equal(sbms_jac_ee(&ws.dyn.kin, &ws.dyn.mass, &ws.jac), SBMS_OK);
+    assert_int_equal(sbms_task_eval(&ws.dyn.kin, &ws.dyn.mass, &ws.dyn.bias, &ws.jac, zero, s.p_I_b,
+                                    s.quat_I_b, &ws.task), SBMS_OK);
+    memcpy(p, ws.task.p_I_ee, sizeof(double) * 3);
+    memcpy(quat, ws.task.quat_I_ee, sizeof(double) * 4);
+}
+
+static void rig_ee_goal(rig_t *r, const double p[3], const double *quat, double duration_s, int rns)
+{
+    sbms_controller_ee_goal_t g;
+    memset(&g, 0, sizeof g);
+    g.seq = ++r->goal_seq;
+    memcpy(g.p_I, p, sizeof g.p_I);
+    g.have_quat = quat != NULL;
+    if (quat != NULL) {
+        memcpy(g.quat_I, quat, sizeof g.quat_I);
+    }
+    g.duration_s = duration_s;
+    g.rns = rns;
+    assert_int_equal(sbms_controller_set_ee_goal(&r->ctl, &g), SBMS_OK);
+}
+
+typedef struct {
+    double err_path_max, err_end, att_end, rot_meas_end, rot_pred, rot_pred_now_err_max, qd_peak, tau_peak;
+} ee_run_t;
+
+static void fly_ee(rig_t *r, double until_s, ee_run_t *e)
+{
+    int j;
+    memset(e, 0, sizeof *e);
+    while (sbms_plant_time_s(&r->plant) < until_s) {
+        sbms_plant_state_t s;
+        rig_cycle(r);
+        if (r->out.task) {
+            if (r->out.ee_err_m > e->err_path_max) {
+                e->err_path_max = r->out.ee_err_m;
+            }
+            e->err_end = r->out.ee_err_m;
+            e->att_end = r->out.ee_att_err_rad;
+            if (fabs(r->out.base_rot_pred_now_rad - r->out.base_rot_meas_rad) > e->rot_pred_now_err_max) {
+                e->rot_pred_now_err_max = fabs(r->out.base_rot_pred_now_rad - r->out.base_rot_meas_rad);
+            }
+        }
+        sbms_plant_get_state(&r->plant, &s);
+        for (j = 0; j < r->model.n; ++j) {
+            e->qd_peak = fabs(s.qd[j]) > e->qd_peak ? fabs(s.qd[j]) : e->qd_peak;
+            e->tau_peak = fabs(r->out.tau_Nm[j]) > e->tau_peak ? fabs(r->out.tau_Nm[j]) : e->tau_peak;
+        }
+    }
+    e->rot_meas_end = r->out.base_rot_meas_rad;
+    e->rot_pred = r->out.base_rot_pred_rad;
+}
+
+static void test_controller_task_ee_goal_reach_table1(void **state)
+{
+    /* 0.2 m straight line in 8 s, attitude held, base free: the aims in lockstep */
+    rig_t *r = rig_new_model("table1", q_reach, 0.0, 0.0);
+    double p0[3], quat0[4], p1[3];
+    ee_run_t e;
+    int k;
+    (void)state;
+    rig_cycle(r);
+    plant_ee_pose(r, p0, quat0);
+    for (k = 0; k < 3; ++k) {
+        p1[k] = p0[k] + 0.2 * dir[k];
+    }
+    rig_ee_goal(r, p1, quat0, 8.0, 0);
+    rig_cycle(r);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_ACCEPTED);
+    assert_int_equal(r->out.mode, SBMS_CONTROLLER_TRACKING);
+    assert_true(r->out.task == 1);
+    fly_ee(r, 10.0, &e);
+    print_message("ee reach table1: error along path %.3g m, at end %.3g m, attitude %.3g rad; base rotation "
+                  "predicted %.9f, measured %.9f rad (|diff| %.2e, along the path <= %.2e)\n", e.err_path_max,
+                  e.err_end, e.att_end, e.rot_pred, e.rot_meas_end, fabs(e.rot_pred - e.rot_meas_end),
+                  e.rot_pred_now_err_max);
+    assert_true(e.err_path_max <= 1e-4);
+    assert_true(e.err_end <= 1e-6 && e.att_end <= 1e-6);
+    assert_true(e.rot_meas_end > 0.1);
+    fx_assert_close(e.rot_pred, e.rot_meas_end, 0.0, 1e-6, "predicted vs measured base rotation", 0);
+    /* along the path the prediction is sampled every 20 ms and interpolated linearly */
+    assert_true(e.rot_pred_now_err_max <= 1e-5);
+    /* then HOLD where it got */
+    fly_ee(r, 10.5, &e);
+    assert_int_equal(r->out.mode, SBMS_CONTROLLER_HOLD);
+    assert_true(r->out.task == 0);
+}
+
+static void test_controller_task_ee_goals_rejected_with_reasons(void **state)
+{
+    rig_t *r = rig_new_model("table1", q_reach, 5.0 * FX_PI / 180.0, 0.0);
+    sbms_controller_ee_goal_t g;
+    double p0[3], quat0[4], p1[3], far[3];
+    int k;
+    (void)state;
+    rig_cycle(r);
+    plant_ee_pose(r, p0, quat0);
+    memset(&g, 0, sizeof g);
+    g.seq = ++r->goal_seq;
+    memcpy(g.p_I, p0, sizeof g.p_I);
+    g.p_I[1] = NAN;
+    g.duration_s = 8.0;
+    assert_int_equal(sbms_controller_set_ee_goal(&r->ctl, &g), SBMS_E_NONFINITE);
+    assert_string_equal(sbms_controller_goal_status_str(r->ctl.verdict.status), "nonfinite");
+    g.seq = ++r->goal_seq;
+    g.p_I[1] = p0[1];
+    g.duration_s = 0.0;
+    assert_int_equal(sbms_controller_set_ee_goal(&r->ctl, &g), SBMS_E_ARG);
+    assert_string_equal(sbms_controller_goal_status_str(r->ctl.verdict.status), "zero-duration");
+    g.seq = ++r->goal_seq;
+    g.duration_s = 8.0;
+    g.have_quat = 1;
+    assert_int_equal(sbms_controller_set_ee_goal(&r->ctl, &g), SBMS_E_ARG);
+    assert_string_equal(sbms_controller_goal_status_str(r->ctl.verdict.status), "bad-quaternion");
+
+    /* 10 m away: beyond reach */
+    for (k = 0; k < 3; ++k) {
+        far[k] = p0[k] + 10.0 * dir[k];
+        p1[k] = p0[k] + 0.2 * dir[k];
+    }
+    rig_ee_goal(r, far, NULL, 8.0, 0);
+    rig_cycle(r);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_UNREACHABLE);
+    assert_int_equal(r->ctl.counters.goals_unreachable, 1);
+
+    /* the reach line turns the base by 0.129 rad (7.4 deg) from this base pose: beyond 5 deg */
+    rig_ee_goal(r, p1, quat0, 8.0, 0);
+    rig_cycle(r);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_BASE_ROTATION);
+    assert_true(r->ctl.verdict.base_rot_pred_rad > 5.0 * FX_PI / 180.0);
+    assert_true(r->out.faults & SBMS_FAULT_BASE_ROTATION);
+    assert_int_equal(r->out.mode, SBMS_CONTROLLER_IDLE);
+    assert_int_equal(r->ctl.counters.ee_goals_accepted, 0);
+}
+
+static void test_controller_task_ee_goal_through_a_singularity_is_rejected(void **state)
+{
+    /* table1 at q_2 = 0 is singular for the pose task: a line between the poses of
+     * q_2 = +0.15 and -0.15 crosses it */
+    static const double qa[6] = {0.3, 0.15, 0.1, 0.6, 0.5, 0.4};
+    static const double qb[6] = {0.3, -0.15, 0.1, 0.6, 0.5, 0.4};
+    rig_t *r = rig_new_model("table1", qb, 0.0, 0.0);
+    double pb[3], quatb[4];
+    (void)state;
+    rig_cycle(r);
+    plant_ee_pose(r, pb, quatb);          /* the goal: the pose at qb, from the same base pose */
+    r = rig_new_model("table1", qa, 0.0, 0.0);
+    rig_cycle(r);
+    rig_ee_goal(r, pb, quatb, 8.0, 0);
+    rig_cycle(r);
+    print_message("singular line: verdict %s, predicted sigma_min %.3g (limit %.3g)\n",
+                  sbms_controller_goal_status_str(r->ctl.verdict.status), r->ctl.verdict.radius_min,
+                  r->config.ee_sigma_min);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_SINGULAR);
+    assert_true(r->out.faults & SBMS_FAULT_SINGULAR);
+    assert_int_equal(r->ctl.counters.goals_singular, 1);
+}
+
+static void test_controller_task_ee_goal_without_base_pose_is_rejected(void **state)
+{
+    rig_t *r = rig_new_model("table1", q_reach, 0.0, 0.0);
+    sbms_controller_meas_t m;
+    const double p[3] = {1.0, 2.0, 3.0};
+    (void)state;
+    memset(&m, 0, sizeof m);
+    m.n = 6;
+    m.q_rad[0] = 0.3;
+    sbms_controller_update(&r->ctl, &m, 0, &r->out);
+    rig_ee_goal(r, p, NULL, 8.0, 0);
+    m.seq = 1;
+    m.utime = 1000;
+    m.rx_utime = 1000;
+    sbms_controller_update(&r->ctl, &m, 1000, &r->out);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_NO_BASE_POSE);
+}
+
+static void test_controller_task_ee_goal_rns_arm7(void **state)
+{
+    static const double q0[7] = {0.4, -0.6, 0.5, 0.9, -0.4, 0.6, 0.2};
+    double p0[3], quat0[4], p1[3], ratio;
+    ee_run_t plain, rns;
+    int k, pass;
+    (void)state;
+    for (pass = 0; pass < 2; ++pass) {
+        rig_t *r = rig_new_model("arm7", q0, 0.0, 0.0);
+        ee_run_t *e = pass ? &rns : &plain;
+        rig_cycle(r);
+        plant_ee_pose(r, p0, quat0);
+        for (k = 0; k < 3; ++k) {
+            p1[k] = p0[k] + 0.2 * dir[k];
+        }
+        rig_ee_goal(r, p1, NULL, 8.0, pass);
+        rig_cycle(r);
+        assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_ACCEPTED);
+        fly_ee(r, 10.0, e);
+        print_message("arm7 %s: error along path %.3g m, end %.3g m; base rotation predicted %.4g, measured "
+                      "%.4g rad; qd peak %.3g rad/s, tau peak %.3g N m\n", pass ? "RNS  " : "plain",
+                      e->err_path_max, e->err_end, e->rot_pred, e->rot_meas_end, e->qd_peak, e->tau_peak);
+        assert_true(e->err_path_max <= 1e-4 && e->err_end <= 1e-6);
+        fx_assert_close(e->rot_pred, e->rot_meas_end, 0.0, 1e-6, "predicted vs measured", pass);
+    }
+    ratio = plain.rot_meas_end / (rns.rot_meas_end > 1e-300 ? rns.rot_meas_end : 1e-300);
+    print_message("arm7 base rotation ratio plain / RNS: %.3g\n", ratio);
+    assert_true(ratio >= 10.0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_controller_task_goal_beyond_base_rotation_limit_is_rejected),
         cmocka_unit_test(test_controller_task_paper_goal_within_a_wider_limit_flies_as_predicted),
         cmocka_unit_test(test_controller_task_goal_through_a_small_radius_is_rejected_as_singular),
+        cmocka_unit_test(test_controller_task_ee_goal_reach_table1),
+        cmocka_unit_test(test_controller_task_ee_goals_rejected_with_reasons),
+        cmocka_unit_test(test_controller_task_ee_goal_through_a_singularity_is_rejected),
+        cmocka_unit_test(test_controller_task_ee_goal_without_base_pose_is_rejected),
+        cmocka_unit_test(test_controller_task_ee_goal_rns_arm7),
     };
     return cmocka_run_group_tests_name("controller_task", tests, NULL, NULL);
 }

@@ -28,6 +28,13 @@
 #define DEFAULT_GOAL_MAX_AGE_US 10000000
 #define DEFAULT_STATE_MAX_ABS ((sbms_real)1000)
 #define DEFAULT_GOAL_BASE_ROT_STEPS 64
+#define DEFAULT_EE_WN_RAD_S ((sbms_real)10)
+#define DEFAULT_EE_SIGMA0 ((sbms_real)2e-3)
+#define DEFAULT_EE_LAMBDA_MAX ((sbms_real)0.05)
+#define DEFAULT_EE_SIGMA_MIN ((sbms_real)1e-3)
+#define DEFAULT_EE_REACH_TOL_M ((sbms_real)1e-3)
+#define DEFAULT_EE_SETTLE_S ((sbms_real)2)
+#define DEFAULT_EE_PRED_STEPS 500
 
 /* 1 if every one of the n values is within [-bound, bound] (NaN is not) */
 static int all_within(const sbms_real *x, int n, sbms_real bound)
@@ -114,6 +121,13 @@ sbms_status_t sbms_controller_config_default(sbms_controller_config_t *config, i
     config->goal_base_rot_max_rad = ZERO;
     config->goal_radius_min = ZERO;
     config->goal_base_rot_steps = DEFAULT_GOAL_BASE_ROT_STEPS;
+    config->ee_wn_rad_s = DEFAULT_EE_WN_RAD_S;
+    config->ee_sigma0 = DEFAULT_EE_SIGMA0;
+    config->ee_lambda_max = DEFAULT_EE_LAMBDA_MAX;
+    config->ee_sigma_min = DEFAULT_EE_SIGMA_MIN;
+    config->ee_reach_tol_m = DEFAULT_EE_REACH_TOL_M;
+    config->ee_settle_s = DEFAULT_EE_SETTLE_S;
+    config->ee_pred_steps = DEFAULT_EE_PRED_STEPS;
     return SBMS_OK;
 }
 
@@ -143,7 +157,12 @@ sbms_status_t sbms_controller_init(sbms_controller_t *self, const sbms_model_t *
         || cfg.goal_max_age_us < 0 || !(cfg.state_max_abs > ZERO) || !isfinite(cfg.state_max_abs)
         || !(cfg.goal_base_rot_max_rad >= ZERO) || !isfinite(cfg.goal_base_rot_max_rad)
         || !(cfg.goal_radius_min >= ZERO) || !isfinite(cfg.goal_radius_min)
-        || cfg.goal_base_rot_steps < 1 || cfg.goal_base_rot_steps > SBMS_CTRL_PLAN_SAMPLES_MAX) {
+        || cfg.goal_base_rot_steps < 1 || cfg.goal_base_rot_steps > SBMS_CTRL_PLAN_SAMPLES_MAX
+        || !(cfg.ee_wn_rad_s > ZERO) || !isfinite(cfg.ee_wn_rad_s) || !(cfg.ee_sigma0 > ZERO)
+        || !isfinite(cfg.ee_sigma0) || !(cfg.ee_lambda_max >= ZERO) || !isfinite(cfg.ee_lambda_max)
+        || !(cfg.ee_sigma_min >= ZERO) || !isfinite(cfg.ee_sigma_min) || !(cfg.ee_reach_tol_m > ZERO)
+        || !isfinite(cfg.ee_reach_tol_m) || !(cfg.ee_settle_s >= ZERO) || !isfinite(cfg.ee_settle_s)
+        || cfg.ee_pred_steps < 1 || cfg.ee_pred_steps > SBMS_CONTROLLER_EE_PRED_MAX) {
         return SBMS_E_ARG;
     }
 
@@ -213,6 +232,11 @@ const char *sbms_controller_goal_status_str(sbms_controller_goal_status_t status
     case SBMS_CONTROLLER_GOAL_PLAN_FAILED: return "plan-failed";
     case SBMS_CONTROLLER_GOAL_BASE_ROTATION: return "base-rotation";
     case SBMS_CONTROLLER_GOAL_SINGULAR: return "singular";
+    case SBMS_CONTROLLER_GOAL_NONFINITE: return "nonfinite";
+    case SBMS_CONTROLLER_GOAL_ZERO_DURATION: return "zero-duration";
+    case SBMS_CONTROLLER_GOAL_UNREACHABLE: return "unreachable";
+    case SBMS_CONTROLLER_GOAL_NO_BASE_POSE: return "no-base-pose";
+    case SBMS_CONTROLLER_GOAL_BAD_QUAT: return "bad-quaternion";
     default: return "?";
     }
 }
@@ -277,6 +301,54 @@ sbms_status_t sbms_controller_set_goal(sbms_controller_t *self, const sbms_contr
     self->last_goal_seq = goal->seq;
     self->goal = *goal;
     self->goal_pending = 1;
+    self->ee_goal_pending = 0;          /* the latest goal of either kind wins */
+    return SBMS_OK;
+}
+
+sbms_status_t sbms_controller_set_ee_goal(sbms_controller_t *self, const sbms_controller_ee_goal_t *goal)
+{
+    if (self == NULL || self->model == NULL) {
+        return SBMS_E_ARG;
+    }
+    self->counters.goals_received++;
+    self->counters.ee_goals_received++;
+    if (goal == NULL) {
+        reject_goal(self, -1, SBMS_CONTROLLER_GOAL_MALFORMED, -1);
+        return SBMS_E_ARG;
+    }
+    if (self->have_goal_seq && goal->seq == self->last_goal_seq) {
+        self->counters.goals_repeated++;
+        set_verdict(self, goal->seq, SBMS_CONTROLLER_GOAL_REPEATED, -1);
+        return SBMS_OK;
+    }
+    if ((self->have_goal_seq && goal->seq < self->last_goal_seq)
+        || (self->config.goal_max_age_us > 0
+            && (goal->age_us > self->config.goal_max_age_us || goal->age_us < -self->config.goal_max_age_us))) {
+        self->counters.goals_stale++;
+        reject_goal(self, goal->seq, SBMS_CONTROLLER_GOAL_STALE, -1);
+        return SBMS_E_ARG;
+    }
+    if (!sbms_la_all_finite(goal->p_I, 3) || !isfinite(goal->duration_s)
+        || (goal->have_quat && !sbms_la_all_finite(goal->quat_I, 4))) {
+        reject_goal(self, goal->seq, SBMS_CONTROLLER_GOAL_NONFINITE, -1);
+        return SBMS_E_NONFINITE;
+    }
+    if (!(goal->duration_s > ZERO)) {
+        reject_goal(self, goal->seq, SBMS_CONTROLLER_GOAL_ZERO_DURATION, -1);
+        return SBMS_E_ARG;
+    }
+    if (goal->have_quat) {
+        const sbms_real *qq = goal->quat_I;
+        if (!(qq[0] * qq[0] + qq[1] * qq[1] + qq[2] * qq[2] + qq[3] * qq[3] > (sbms_real)1e-12)) {
+            reject_goal(self, goal->seq, SBMS_CONTROLLER_GOAL_BAD_QUAT, -1);
+            return SBMS_E_ARG;
+        }
+    }
+    self->have_goal_seq = 1;
+    self->last_goal_seq = goal->seq;
+    self->ee_goal = *goal;
+    self->ee_goal_pending = 1;
+    self->goal_pending = 0;
     return SBMS_OK;
 }
 
@@ -489,6 +561,7 @@ static void accept_goal(sbms_controller_t *self, int64_t now_us)
         return;
     }
     self->goal_pred = pred;
+    self->task_active = 0;
     self->have_quat_accept = self->meas.have_base_pose;
     vec_copy(self->quat_accept, self->meas.quat_I_b, 4);
     self->traj = traj;
@@ -502,6 +575,146 @@ static void accept_goal(sbms_controller_t *self, int64_t now_us)
     set_verdict(self, seq, SBMS_CONTROLLER_GOAL_ACCEPTED, -1);
     self->verdict.base_rot_pred_rad = pred.angle_rad;
     self->verdict.radius_min = pred.radius_min;
+}
+
+static sbms_real norm3(const sbms_real v[3])
+{
+    return (sbms_real)sqrt((double)(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]));
+}
+
+/* A sphere about the system CoM that the end effector cannot leave at zero momentum:
+ * |p_ee - p_G| <= |p_ee - p_j0| + |p_j0 - p_G| <= L + |b_0| + (M - m_0) / M (|b_0| + L),
+ * L the sum of the link lengths |a_i| + |b_i| from joint 0 on (p_G fixed in space). */
+static sbms_real reach_bound(const sbms_model_t *m)
+{
+    sbms_real L = ZERO, b0 = norm3(m->body_b[0]);
+    int i;
+    for (i = 1; i <= m->n; ++i) {
+        L += norm3(m->body_a[i]) + norm3(m->body_b[i]);
+    }
+    return L + b0 + (m->mass_total_kg - m->body_mass[0]) / m->mass_total_kg * (b0 + L);
+}
+
+/* stage 2b for an end-effector goal: plan the line from the measured EE pose, predict the
+ * motion in the model, accept (TRACKING with the task law) or reject with the reason */
+static void accept_ee_goal(sbms_controller_t *self, int64_t now_us)
+{
+    const sbms_model_t *m = self->model;
+    const sbms_controller_ee_goal_t *g = &self->ee_goal;
+    const int64_t seq = g->seq;
+    const int n = m->n;
+    sbms_rac_ws_t *ws = &self->rac_ws.rac;
+    sbms_rac_gains_t rg;
+    sbms_task_line_t line;
+    sbms_real pG[3], d[3], r0g[3];
+    unsigned mode;
+    int j;
+
+    self->ee_goal_pending = 0;
+    if (self->mode == SBMS_CONTROLLER_FAULT) {
+        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_IN_FAULT, -1);
+        return;
+    }
+    if (!self->meas.have_base_pose) {
+        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_NO_BASE_POSE, -1);
+        return;
+    }
+    mode = (g->have_quat ? 0u : SBMS_RAC_POSITION_ONLY) | (g->rns ? SBMS_RAC_RNS : 0u);
+    if (sbms_rac_gains_default(&rg, m, mode, self->config.ee_wn_rad_s, self->config.ee_sigma0,
+                               self->config.ee_lambda_max, (sbms_real)1) != SBMS_OK
+        || (g->rns && (g->have_quat ? 9 : 6) > n)) {
+        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_MALFORMED, -1);   /* RNS needs n >= rows */
+        return;
+    }
+    vec_copy(rg.tau_max_Nm, self->gains.tau_max_Nm, n);
+
+    /* the measured EE pose (start of the line) and the system CoM */
+    {
+        const sbms_real zero[SBMS_MAX_DOF] = {0};
+        if (sbms_dyn_eval(m, self->meas.q_rad, zero, NULL, &ws->dyn) != SBMS_OK
+            || sbms_jac_ee(&ws->dyn.kin, &ws->dyn.mass, &ws->jac) != SBMS_OK
+            || sbms_task_eval(&ws->dyn.kin, &ws->dyn.mass, &ws->dyn.bias, &ws->jac, zero,
+                              self->meas.p_I_b, self->meas.quat_I_b, &ws->task) != SBMS_OK) {
+            reject_goal(self, seq, SBMS_CONTROLLER_GOAL_PLAN_FAILED, -1);
+            return;
+        }
+    }
+    vec_copy(r0g, ws->dyn.mass.r0g, 3);
+    for (j = 0; j < 3; ++j) {
+        pG[j] = ws->task.p_I_b[j] + ws->task.R_I_b[3 * j] * r0g[0] + ws->task.R_I_b[3 * j + 1] * r0g[1]
+                + ws->task.R_I_b[3 * j + 2] * r0g[2];
+        d[j] = g->p_I[j] - pG[j];
+    }
+    if (norm3(d) > reach_bound(m)) {
+        self->counters.goals_unreachable++;
+        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_UNREACHABLE, -1);
+        return;
+    }
+    if (sbms_task_line_plan(&line, ws->task.p_I_ee, ws->task.quat_I_ee, g->p_I,
+                            g->have_quat ? g->quat_I : NULL, g->duration_s) != SBMS_OK) {
+        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_MALFORMED, -1);
+        return;
+    }
+
+    /* the whole motion in the model, as the law will fly it */
+    if (sbms_rac_predict_line(m, &rg, &line, self->config.ee_settle_s, self->meas.q_rad,
+                              self->meas.qd_rad_s, self->meas.p_I_b, self->meas.quat_I_b,
+                              self->meas.quat_I_b, self->config.ee_pred_steps, &self->rac_ws,
+                              &self->ee_pred, self->ee_pred_angle) != SBMS_OK) {
+        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_PLAN_FAILED, -1);
+        return;
+    }
+    {
+        const sbms_rac_pred_t *p = &self->ee_pred;
+        sbms_controller_goal_status_t why = SBMS_CONTROLLER_GOAL_ACCEPTED;
+        unsigned flag = 0u;
+        if (p->sigma_min < self->config.ee_sigma_min) {
+            why = SBMS_CONTROLLER_GOAL_SINGULAR;
+            flag = SBMS_FAULT_SINGULAR;
+            self->counters.goals_singular++;
+        } else if (!(p->err_end_m <= self->config.ee_reach_tol_m)) {
+            why = SBMS_CONTROLLER_GOAL_UNREACHABLE;
+            self->counters.goals_unreachable++;
+        } else if (self->config.goal_base_rot_max_rad > ZERO
+                   && !(p->base_angle_max_rad <= self->config.goal_base_rot_max_rad)) {
+            why = SBMS_CONTROLLER_GOAL_BASE_ROTATION;
+            flag = SBMS_FAULT_BASE_ROTATION;
+            self->counters.goals_base_rotation++;
+        } else if (p->tau_peak_ratio > self->config.goal_tau_margin) {
+            why = SBMS_CONTROLLER_GOAL_INFEASIBLE;
+            self->counters.goals_infeasible++;
+        } else if (p->qd_peak_ratio > (sbms_real)1) {
+            why = SBMS_CONTROLLER_GOAL_LIMITS;
+        }
+        if (why != SBMS_CONTROLLER_GOAL_ACCEPTED) {
+            reject_goal(self, seq, why, -1);
+            self->latched |= flag;
+            self->verdict.base_rot_pred_rad = p->base_angle_end_rad;
+            self->verdict.radius_min = p->sigma_min;
+            return;
+        }
+    }
+    self->line = line;
+    self->rac_gains = rg;
+    vec_copy(self->quat_base_ref, self->meas.quat_I_b, 4);
+    self->ee_pred_n = self->config.ee_pred_steps;
+    self->ee_pred_dt_s = (line.duration_s + self->config.ee_settle_s) / (sbms_real)self->ee_pred_n;
+    self->goal_pred.angle_rad = self->ee_pred.base_angle_end_rad;
+    self->goal_pred.radius_min = self->ee_pred.sigma_min;
+    self->have_quat_accept = 1;
+    vec_copy(self->quat_accept, self->meas.quat_I_b, 4);
+    self->task_active = 1;
+    self->traj_t0_us = now_us;
+    self->mode = SBMS_CONTROLLER_TRACKING;
+    self->latched &= ~(unsigned)(SBMS_FAULT_BAD_GOAL | SBMS_FAULT_ABORTED | SBMS_FAULT_BASE_ROTATION
+                                 | SBMS_FAULT_SINGULAR);
+    self->braking = 0;
+    self->sat_streak = 0;
+    self->counters.goals_accepted++;
+    self->counters.ee_goals_accepted++;
+    set_verdict(self, seq, SBMS_CONTROLLER_GOAL_ACCEPTED, -1);
+    self->verdict.base_rot_pred_rad = self->ee_pred.base_angle_end_rad;
+    self->verdict.radius_min = self->ee_pred.sigma_min;
 }
 
 /* is any joint beyond its position limit by more than the abort margin? */
@@ -562,6 +775,9 @@ static void put_base_rotation(const sbms_controller_t *self, sbms_controller_out
     out->base_rot_pred_rad = self->goal_pred.angle_rad;
     out->radius_min_pred = self->goal_pred.radius_min;
     out->base_rot_meas_rad = (sbms_real)-1;
+    if (!out->task) {
+        out->base_rot_pred_now_rad = (sbms_real)-1;
+    }
     if (self->have_quat_accept && self->meas.have_base_pose
         && sbms_task_quat_error(self->meas.quat_I_b, self->quat_accept, rv) == SBMS_OK) {
         out->base_rot_meas_rad = (sbms_real)sqrt((double)(rv[0] * rv[0] + rv[1] * rv[1] + rv[2] * rv[2]));
@@ -672,6 +888,9 @@ void sbms_controller_update(sbms_controller_t *self, const sbms_controller_meas_
     } else if (self->goal_pending && self->mode == SBMS_CONTROLLER_FAULT) {
         accept_goal(self, now_us);                /* rejects it */
     }
+    if (self->ee_goal_pending && ((self->have_state && danger == 0u) || self->mode == SBMS_CONTROLLER_FAULT)) {
+        accept_ee_goal(self, now_us);
+    }
     if (self->mode == SBMS_CONTROLLER_IDLE && self->config.idle_hold && !self->hold_valid
         && self->have_state && danger == 0u) {
         vec_copy(self->q_hold_rad, self->meas.q_rad, n);
@@ -680,7 +899,17 @@ void sbms_controller_update(sbms_controller_t *self, const sbms_controller_meas_
     if (self->mode == SBMS_CONTROLLER_TRACKING && beyond_limits(self)) {
         abort_motion(self);
     }
-    if (self->mode == SBMS_CONTROLLER_TRACKING && traj_time_s(self, now_us) >= self->traj.duration_s) {
+    if (self->mode == SBMS_CONTROLLER_TRACKING && self->task_active
+        && traj_time_s(self, now_us) >= self->line.duration_s + self->config.ee_settle_s) {
+        vec_copy(self->q_hold_rad, self->meas.q_rad, n);   /* the end effector stays where it got */
+        self->hold_valid = 1;
+        self->mode = SBMS_CONTROLLER_HOLD;
+    }
+    if (self->mode != SBMS_CONTROLLER_TRACKING) {
+        self->task_active = 0;
+    }
+    if (self->mode == SBMS_CONTROLLER_TRACKING && !self->task_active
+        && traj_time_s(self, now_us) >= self->traj.duration_s) {
         vec_copy(self->q_hold_rad, self->traj.q_goal_rad, n);
         self->hold_valid = 1;
         self->mode = SBMS_CONTROLLER_HOLD;
@@ -693,8 +922,13 @@ void sbms_controller_update(sbms_controller_t *self, const sbms_controller_meas_
     run_law = 0;
     switch (self->mode) {
     case SBMS_CONTROLLER_TRACKING:
-        (void)sbms_traj_eval(&self->traj, traj_time_s(self, now_us), out->q_des_rad,
-                             out->qd_des_rad_s, out->qdd_des_rad_s2);
+        if (self->task_active) {
+            set_point(self->meas.q_rad, n, out);  /* no joint reference: the task law runs */
+            vec_copy(out->qd_des_rad_s, self->meas.qd_rad_s, n);
+        } else {
+            (void)sbms_traj_eval(&self->traj, traj_time_s(self, now_us), out->q_des_rad,
+                                 out->qd_des_rad_s, out->qdd_des_rad_s2);
+        }
         run_law = 1;
         break;
     case SBMS_CONTROLLER_HOLD:
@@ -716,7 +950,47 @@ void sbms_controller_update(sbms_controller_t *self, const sbms_controller_meas_
         }
         break;
     }
-    if (run_law) {
+    if (run_law && self->task_active) {
+        const sbms_real *twist = self->config.assume_zero_momentum ? NULL : self->meas.base_twist;
+        const sbms_real t = traj_time_s(self, now_us);
+        sbms_rac_ref_t ref;
+        sbms_status_t st = sbms_task_line_eval(&self->line, t, ref.p, ref.quat, ref.xd, ref.xdd);
+        vec_copy(ref.quat_base, self->quat_base_ref, 4);
+        if (st == SBMS_OK) {
+            st = sbms_rac_step(m, &self->rac_gains, self->meas.q_rad, self->meas.qd_rad_s, self->meas.p_I_b,
+                               self->meas.quat_I_b, twist, &ref, NULL, &self->rac_ws.rac, out->tau_Nm,
+                               &self->rac_out);
+        }
+        flags |= self->rac_out.faults;
+        if (st == SBMS_OK) {
+            const sbms_real k = t / self->ee_pred_dt_s;
+            int i = (int)k;
+            out->saturated = self->rac_out.saturated;
+            out->task = 1;
+            out->ee_err_m = norm3(self->rac_out.e);
+            out->ee_att_err_rad = norm3(self->rac_out.e + 3);
+            vec_copy(out->ee_pos_I, self->rac_ws.rac.task.p_I_ee, 3);
+            vec_copy(out->ee_des_I, ref.p, 3);
+            out->sigma = self->rac_out.sigma;
+            vec_copy(out->qdd_des_rad_s2, self->rac_out.qdd_cmd, n);
+            if (i >= self->ee_pred_n) {
+                out->base_rot_pred_now_rad = self->ee_pred_angle[self->ee_pred_n];
+            } else {
+                const sbms_real f = k - (sbms_real)i;
+                out->base_rot_pred_now_rad = (1 - f) * self->ee_pred_angle[i] + f * self->ee_pred_angle[i + 1];
+            }
+            (void)sbms_dyn_zero_momentum_twist(&self->rac_ws.rac.dyn.mass, self->meas.qd_rad_s,
+                                               out->base_twist_pred);
+        } else {
+            self->counters.law_failures++;
+            if (self->rac_out.faults == 0u) {
+                flags |= SBMS_FAULT_DYNAMICS;
+            }
+            enter_fault(self);
+            self->task_active = 0;
+            run_law = 0;
+        }
+    } else if (run_law) {
         const sbms_real *twist = self->config.assume_zero_momentum ? NULL : self->meas.base_twist;
         sbms_status_t st = sbms_ctrl_step(m, &self->gains, self->meas.q_rad, self->meas.qd_rad_s, twist,
                                           out->q_des_rad, out->qd_des_rad_s, out->qdd_des_rad_s2,

@@ -96,6 +96,7 @@
 #include <stdint.h>
 
 #include "sbms/ctrl.h"
+#include "sbms/rac.h"
 #include "sbms/task.h"
 #include "sbms/traj.h"
 
@@ -128,7 +129,18 @@ typedef struct {
     sbms_real goal_base_rot_max_rad; /**< a goal whose motion is predicted to turn the base by more than this is rejected (BASE_ROTATION) (rad), >= 0; 0: no limit (default; the paper's own goal turns table1's base by 24 deg) */
     sbms_real goal_radius_min;      /**< a goal whose path has a smallest ellipsoid radius (eq. 7, J* H*^-1) below this is rejected (SINGULAR) (m/s^2 per N m), >= 0; 0: no check (default) */
     int goal_base_rot_steps;        /**< RK4 steps of the base-rotation prediction of a joint path, 1..1024; default 64 */
+    /* end-effector goals (sbms_controller_set_ee_goal; sbms/rac.h) */
+    sbms_real ee_wn_rad_s;          /**< task-space bandwidth: Kp = wn^2, Kv = 2 wn (rad/s), > 0; default 10 */
+    sbms_real ee_sigma0;            /**< the damping starts below this sigma (sbms/rac.h), > 0; default 2e-3 */
+    sbms_real ee_lambda_max;        /**< largest damping, >= 0; default 0.05 */
+    sbms_real ee_sigma_min;         /**< a predicted motion whose sigma falls below this is SINGULAR, >= 0; default 1e-3 */
+    sbms_real ee_reach_tol_m;       /**< a predicted end error above this is UNREACHABLE (m), > 0; default 1e-3 */
+    sbms_real ee_settle_s;          /**< task tracking goes on this long after the line's end, then HOLD (s), >= 0; default 2 */
+    int ee_pred_steps;              /**< RK4 steps of the motion's prediction, 1..SBMS_CONTROLLER_EE_PRED_MAX; default 500 */
 } sbms_controller_config_t;
+
+/** Largest number of steps of an end-effector motion's prediction. */
+#define SBMS_CONTROLLER_EE_PRED_MAX 2048
 
 /** What sbms_controller_take_state did with a state. */
 typedef enum {
@@ -154,7 +166,12 @@ typedef enum {
     SBMS_CONTROLLER_GOAL_INFEASIBLE = 7,    /**< needs more torque than margin x tau_max (joint, tau, min duration) */
     SBMS_CONTROLLER_GOAL_PLAN_FAILED = 8,   /**< the dynamics failed along the plan */
     SBMS_CONTROLLER_GOAL_BASE_ROTATION = 9, /**< the predicted base rotation exceeds goal_base_rot_max_rad (base_rot_pred_rad) */
-    SBMS_CONTROLLER_GOAL_SINGULAR = 10      /**< the path passes a dynamic singularity: radius below goal_radius_min (radius_min) */
+    SBMS_CONTROLLER_GOAL_SINGULAR = 10,     /**< the path passes a dynamic singularity: radius below goal_radius_min (radius_min) */
+    SBMS_CONTROLLER_GOAL_NONFINITE = 11,    /**< end-effector goal: a NaN or infinite entry */
+    SBMS_CONTROLLER_GOAL_ZERO_DURATION = 12,/**< end-effector goal: duration not > 0 */
+    SBMS_CONTROLLER_GOAL_UNREACHABLE = 13,  /**< end-effector goal: beyond the arm's reach, or the predicted motion ends away from it */
+    SBMS_CONTROLLER_GOAL_NO_BASE_POSE = 14, /**< end-effector goal: the states carry no base pose to plan from */
+    SBMS_CONTROLLER_GOAL_BAD_QUAT = 15      /**< end-effector goal: a quaternion of (near) zero length */
 } sbms_controller_goal_status_t;
 
 /** The verdict on the latest goal. */
@@ -183,6 +200,17 @@ typedef struct {
     sbms_real p_I_b[3];                     /**< base CoM, inertial frame (m) */
     sbms_real quat_I_b[4];                  /**< base attitude base -> inertial (w, x, y, z) */
 } sbms_controller_meas_t;
+
+/** An end-effector goal in the inertial frame (sbms_controller_set_ee_goal). */
+typedef struct {
+    int64_t seq;                            /**< goal sequence number (shared with joint goals) */
+    sbms_real p_I[3];                       /**< end-effector point to reach, inertial frame (m) */
+    int have_quat;                          /**< 1: reach quat_I too; 0: position only */
+    sbms_real quat_I[4];                    /**< end-effector attitude (w, x, y, z), inertial */
+    sbms_real duration_s;                   /**< duration of the line (s), > 0 */
+    int rns;                                /**< 1: reaction null space (the base does not turn; redundant arms) */
+    int64_t age_us;                         /**< as for joint goals */
+} sbms_controller_ee_goal_t;
 
 /** An operator goal. */
 typedef struct {
@@ -214,6 +242,13 @@ typedef struct {
     sbms_real base_rot_pred_rad;            /**< base rotation predicted at acceptance for the whole current motion (rad); 0 before a goal */
     sbms_real base_rot_meas_rad;            /**< measured base rotation since the acceptance (rad); -1 if the base pose is unknown */
     sbms_real radius_min_pred;              /**< smallest ellipsoid radius predicted along the current motion; 0 before a goal */
+    int task;                               /**< 1 while an end-effector goal is tracked */
+    sbms_real base_rot_pred_now_rad;        /**< end-effector goals: base rotation predicted at acceptance for this instant of the motion (rad); -1 otherwise */
+    sbms_real ee_err_m;                     /**< end-effector goals: |p_d - p| (m) */
+    sbms_real ee_att_err_rad;               /**< end-effector goals with an attitude: attitude error (rad) */
+    sbms_real ee_pos_I[3];                  /**< end-effector goals: measured EE point, inertial (m) */
+    sbms_real ee_des_I[3];                  /**< end-effector goals: desired EE point (m) */
+    sbms_real sigma;                        /**< end-effector goals: manipulability sigma of the law (sbms/rac.h) */
 } sbms_controller_output_t;
 
 /** Monotonic diagnostic counters (never reset after init). */
@@ -236,6 +271,9 @@ typedef struct {
     int64_t goals_infeasible;    /**< goals that need more torque than allowed (rejected) */
     int64_t goals_base_rotation; /**< goals rejected for the base rotation their motion causes */
     int64_t goals_singular;      /**< goals rejected for passing a dynamic singularity */
+    int64_t ee_goals_received;   /**< calls of sbms_controller_set_ee_goal */
+    int64_t ee_goals_accepted;   /**< end-effector goals that started a motion */
+    int64_t goals_unreachable;   /**< end-effector goals rejected as unreachable */
     int64_t aborts;              /**< motions aborted (saturation, beyond a limit) */
     int64_t fault_entries;       /**< transitions into FAULT */
     int64_t recoveries;          /**< transitions FAULT -> HOLD */
@@ -293,6 +331,19 @@ typedef struct {
     /* workspace and counters */
     sbms_dyn_ws_t ws;                   /**< dynamics workspace of the law */
     sbms_task_ws_t task_ws;             /**< workspace of the goal predictions */
+    /* end-effector goals */
+    int ee_goal_pending;                /**< 1 if ee_goal waits for the next cycle */
+    sbms_controller_ee_goal_t ee_goal;  /**< the queued end-effector goal */
+    int task_active;                    /**< 1 while TRACKING follows `line` with the resolved-acceleration law */
+    sbms_task_line_t line;              /**< the line of the current end-effector motion */
+    sbms_rac_gains_t rac_gains;         /**< gains of that motion */
+    sbms_real quat_base_ref[4];         /**< the base attitude the reaction null space holds */
+    sbms_rac_pred_t ee_pred;            /**< the prediction at acceptance */
+    int ee_pred_n;                      /**< steps of that prediction */
+    sbms_real ee_pred_dt_s;             /**< its step (s) */
+    sbms_real ee_pred_angle[SBMS_CONTROLLER_EE_PRED_MAX + 1]; /**< predicted base rotation at each step */
+    sbms_rac_pred_ws_t rac_ws;          /**< workspace of the law and its prediction */
+    sbms_rac_out_t rac_out;             /**< intermediates of the last law step */
     sbms_ctrl_out_t law;                /**< intermediates of the last law step */
     int64_t cmd_seq;                    /**< seq of the next command */
     sbms_controller_counters_t counters;/**< diagnostics */
@@ -349,6 +400,23 @@ sbms_status_t sbms_controller_self_test(sbms_controller_t *self);
  * Cost: O(n).
  */
 sbms_status_t sbms_controller_set_goal(sbms_controller_t *self, const sbms_controller_goal_t *goal);
+
+/**
+ * Queues an end-effector goal for the next cycle. There it is planned from the measured
+ * state and base pose as a straight line with a quintic time law (slerp for the attitude),
+ * and the whole motion is predicted in the model under the resolved-acceleration law
+ * (sbms_rac_predict_line); it is rejected, with its reason in the verdict, if the target is
+ * beyond reach or the motion ends away from it (UNREACHABLE), sigma falls below
+ * ee_sigma_min (SINGULAR), the predicted base rotation exceeds goal_base_rot_max_rad
+ * (BASE_ROTATION), the torque exceeds the margin (INFEASIBLE) or a joint its speed limit
+ * (LIMITS). Accepted, it is tracked with the law for duration + ee_settle_s, then HOLD at the
+ * measured q. Same seq rules as sbms_controller_set_goal.
+ * @return SBMS_OK if queued or repeated; SBMS_E_ARG for NULL, a stale seq, a duration not
+ *         > 0 or a zero quaternion; SBMS_E_NONFINITE for a non-finite entry (each
+ *         rejection latches BAD_GOAL and writes the verdict: NONFINITE, ZERO_DURATION,
+ *         BAD_QUAT, STALE).
+ */
+sbms_status_t sbms_controller_set_ee_goal(sbms_controller_t *self, const sbms_controller_ee_goal_t *goal);
 
 /**
  * Takes one state message as it arrives: checks that it continues the state stream

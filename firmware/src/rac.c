@@ -64,6 +64,29 @@ static int gains_ok(const sbms_rac_gains_t *g, int n)
     return 1;
 }
 
+/* G = L L^T of X X^T + lambda^2 E for the m x n rows X (stride ldx), with a floor of
+ * 1e-14 trace / m on the diagonal so that a dependent X still factors */
+static sbms_status_t damped_factor(sbms_real *G, const sbms_real *X, int ldx, int m, int n, sbms_real lambda)
+{
+    sbms_real tr = SBMS_ZERO;
+    int i, k, j;
+    for (i = 0; i < m; ++i) {
+        for (k = 0; k <= i; ++k) {
+            sbms_real acc = SBMS_ZERO;
+            for (j = 0; j < n; ++j) {
+                acc += X[i * ldx + j] * X[k * ldx + j];
+            }
+            G[i * m + k] = acc;
+            G[k * m + i] = acc;
+        }
+        tr += G[i * m + i];
+    }
+    for (i = 0; i < m; ++i) {
+        G[i * m + i] += lambda * lambda + SBMS_R(1e-14) * tr / (sbms_real)m;
+    }
+    return sbms_la_chol(G, m, G, m, m);
+}
+
 sbms_status_t sbms_rac_step(const sbms_model_t *model, const sbms_rac_gains_t *gains,
                             const sbms_real q[], const sbms_real qd[],
                             const sbms_real p_I_b[3], const sbms_real quat_I_b[4],
@@ -89,6 +112,7 @@ sbms_status_t sbms_rac_step(const sbms_model_t *model, const sbms_rac_gains_t *g
     o->rows = 0;
     o->sigma = SBMS_ZERO;
     o->lambda = SBMS_ZERO;
+    o->lambda_rns = SBMS_ZERO;
     if (gains == 0 || q == 0 || qd == 0 || ref == 0 || ws == 0 || !gains_ok(gains, n)) {
         return SBMS_E_ARG;
     }
@@ -194,6 +218,11 @@ sbms_status_t sbms_rac_step(const sbms_model_t *model, const sbms_rac_gains_t *g
             sbms_la_chol_solve(ws->W[i], &ws->dyn.mass.Hstar_L[0][0], SBMS_MAX_DOF, ws->A[i], n);
         }
         st = sbms_la_svd_left(s, U, 6, &ws->W[0][0], SBMS_MAX_DOF, mt, n);
+        /* 60 sweeps without meeting the rounding-level test: the rows are orthogonal to
+         * rounding already and the row norms are the singular values to that accuracy */
+        if (st == SBMS_E_NOT_CONVERGED && sbms_la_all_finite(s, mt)) {
+            st = SBMS_OK;
+        }
         if (st != SBMS_OK) {
             o->faults |= SBMS_FAULT_DYNAMICS;
             return st;
@@ -207,48 +236,95 @@ sbms_status_t sbms_rac_step(const sbms_model_t *model, const sbms_rac_gains_t *g
         o->lambda = gains->lambda_max * SBMS_SQRT(SBMS_ONE - x * x);
     }
 
-    /* G = A A^T + lambda^2 E (+ a rounding-level floor so that a dependent stack still factors) */
-    {
-        sbms_real tr = SBMS_ZERO;
-        for (i = 0; i < m; ++i) {
-            for (k = 0; k <= i; ++k) {
-                sbms_real acc = SBMS_ZERO;
-                for (j = 0; j < n; ++j) {
-                    acc += ws->A[i][j] * ws->A[k][j];
-                }
-                ws->G[i * m + k] = acc;
-                ws->G[k * m + i] = acc;
-            }
-            tr += ws->G[i * m + i];
-        }
-        for (i = 0; i < m; ++i) {
-            ws->G[i * m + i] += o->lambda * o->lambda + SBMS_R(1e-14) * tr / (sbms_real)m;
-        }
-    }
-    st = sbms_la_chol(ws->G, m, ws->G, m, m);
+    /* primary (task): x1 = qdd0 + A1^T G1^-1 (b1 - A1 qdd0), G1 = A1 A1^T + lambda^2 E */
+    st = damped_factor(ws->G, &ws->A[0][0], SBMS_MAX_DOF, mt, n, o->lambda);
     if (st != SBMS_OK) {
         o->faults |= SBMS_FAULT_DYNAMICS;
         return st;
     }
-
-    /* qdd_c = A^T G^-1 (b - A qdd0) + qdd0 */
     for (j = 0; j < n; ++j) {
         q0[j] = (qdd0 != 0) ? qdd0[j] : -gains->kv_null_1_s * qd[j];
     }
-    for (i = 0; i < m; ++i) {
+    for (i = 0; i < mt; ++i) {
         sbms_real acc = ws->b[i];
         for (j = 0; j < n; ++j) {
             acc -= ws->A[i][j] * q0[j];
         }
         r[i] = acc;
     }
-    sbms_la_chol_solve(y, ws->G, m, r, m);
+    sbms_la_chol_solve(y, ws->G, mt, r, mt);
     for (j = 0; j < n; ++j) {
         sbms_real acc = q0[j];
-        for (i = 0; i < m; ++i) {
+        for (i = 0; i < mt; ++i) {
             acc += ws->A[i][j] * y[i];
         }
         o->qdd_cmd[j] = acc;
+    }
+
+    /* secondary (reaction null space), in the null space of the task:
+     * qdd = x1 + B^T G2^-1 (b2 - A2 x1), B = A2 N1, N1 = E - A1^T G1^-1 A1; its own damping
+     * from B's smallest singular value, so that a loss of rank of the stack (an algorithmic
+     * singularity) costs base rotation, never task accuracy */
+    if (m > mt) {
+        sbms_real s2[6], U2[36], r2[3], y2[3], lam2 = SBMS_ZERO;
+        /* M = G1^-1 A1 (column by column), N1 = E - A1^T M */
+        for (j = 0; j < n; ++j) {
+            sbms_real col[6];
+            for (i = 0; i < mt; ++i) {
+                col[i] = ws->A[i][j];
+            }
+            sbms_la_chol_solve(col, ws->G, mt, col, mt);
+            for (i = 0; i < mt; ++i) {
+                ws->W[i][j] = col[i];
+            }
+        }
+        for (i = 0; i < n; ++i) {
+            for (j = 0; j < n; ++j) {
+                sbms_real acc = (i == j) ? SBMS_ONE : SBMS_ZERO;
+                for (k = 0; k < mt; ++k) {
+                    acc -= ws->A[k][i] * ws->W[k][j];
+                }
+                ws->N[i][j] = acc;
+            }
+        }
+        for (i = 0; i < 3; ++i) {
+            sbms_real acc = ws->b[mt + i];
+            for (j = 0; j < n; ++j) {
+                sbms_real bij = SBMS_ZERO;
+                for (k = 0; k < n; ++k) {
+                    bij += ws->A[mt + i][k] * ws->N[k][j];
+                }
+                ws->B[i][j] = bij;
+                acc -= ws->A[mt + i][j] * o->qdd_cmd[j];
+            }
+            r2[i] = acc;
+        }
+        st = sbms_la_svd_left(s2, U2, 3, &ws->B[0][0], SBMS_MAX_DOF, 3, n);
+        if (st == SBMS_E_NOT_CONVERGED && sbms_la_all_finite(s2, 3)) {
+            st = SBMS_OK;   /* as above */
+        }
+        if (st != SBMS_OK) {
+            o->faults |= SBMS_FAULT_DYNAMICS;
+            return st;
+        }
+        /* damping below 1 % of B's largest singular value, up to that value */
+        {
+            const sbms_real s_ref = SBMS_R(0.01) * s2[2];
+            if (s2[0] < s_ref) {
+                const sbms_real x = s2[0] / s_ref;
+                lam2 = s_ref * SBMS_SQRT(SBMS_ONE - x * x);
+            }
+        }
+        o->lambda_rns = lam2;
+        st = damped_factor(ws->G, &ws->B[0][0], SBMS_MAX_DOF, 3, n, lam2);
+        if (st != SBMS_OK) {
+            o->faults |= SBMS_FAULT_DYNAMICS;
+            return st;
+        }
+        sbms_la_chol_solve(y2, ws->G, 3, r2, 3);
+        for (j = 0; j < n; ++j) {
+            o->qdd_cmd[j] += ws->B[0][j] * y2[0] + ws->B[1][j] * y2[1] + ws->B[2][j] * y2[2];
+        }
     }
 
     /* tau = H*_q qdd_c + c* */

@@ -21,10 +21,15 @@
  * so the inverse is exact away from singularities and bounded at them.
  *
  * Reaction null space (SBMS_RAC_RNS, Nenchev-Yoshida): the rows of the base angular
- * acceleration, R J_bw qdd + R dw0_bias, are stacked under the task rows with the
- * reference dw_d = Kp_b rotvec(quat_b,ref quat_b^-1) - Kv_b w_b (inertial), so the joint
- * motion exchanges no angular momentum with the base: the base does not turn while the end
- * effector follows its path. Needs n >= rows (n >= 9 with orientation, n >= 6 position only).
+ * acceleration A2 qdd = R J_bw qdd + R dw0_bias with the reference
+ * dw_d = Kp_b rotvec(quat_b,ref quat_b^-1) - Kv_b w_b (inertial) are met in the null space
+ * of the task (task priority): qdd = x1 + B^T (B B^T + lambda2^2 E)^-1 (dw_d - R dw0_bias
+ * - A2 x1), B = A2 N1, N1 = E - A1^T G1^-1 A1, x1 the task solution above. The joint motion
+ * then exchanges no angular momentum with the base: the base does not turn while the end
+ * effector follows its path. lambda2 grows when B's smallest singular value falls below
+ * 1 % of its largest (an algorithmic singularity of the stack): there the base turns a
+ * little, the task stays exact. Needs n >= rows (n >= 9 with orientation, n >= 6 position
+ * only).
  */
 #ifndef SBMS_RAC_H
 #define SBMS_RAC_H
@@ -69,7 +74,9 @@ typedef struct {
     sbms_real A[SBMS_RAC_ROWS_MAX][SBMS_MAX_DOF];   /**< stacked rows */
     sbms_real b[SBMS_RAC_ROWS_MAX];                 /**< their right-hand side */
     sbms_real G[SBMS_RAC_ROWS_MAX * SBMS_RAC_ROWS_MAX]; /**< A A^T + lambda^2 E, then its factor */
-    sbms_real W[6][SBMS_MAX_DOF];                   /**< task rows of A H*^-1 */
+    sbms_real W[6][SBMS_MAX_DOF];                   /**< task rows of A H*^-1, then G1^-1 A1 */
+    sbms_real N[SBMS_MAX_DOF][SBMS_MAX_DOF];        /**< RNS: N1 = E - A1^T G1^-1 A1 */
+    sbms_real B[3][SBMS_MAX_DOF];                   /**< RNS: base rows projected, A2 N1 */
 } sbms_rac_ws_t;
 
 /** Output of one step beyond the torque. */
@@ -80,7 +87,8 @@ typedef struct {
     sbms_real e[6];                        /**< pose error [p_d - p (m); rotvec (rad)] (zero angular part for position only) */
     sbms_real edot[6];                     /**< twist error xd_d - xd */
     sbms_real sigma;                       /**< smallest singular value of A_task H*^-1 (m/s^2 per N m, or rad/s^2 per N m) */
-    sbms_real lambda;                      /**< damping used */
+    sbms_real lambda;                      /**< damping used (task) */
+    sbms_real lambda_rns;                  /**< damping of the reaction-null-space rows */
     sbms_real base_w_I[3];                 /**< base angular velocity, inertial (rad/s) */
     sbms_real qdd_cmd[SBMS_MAX_DOF];       /**< qdd_c (rad/s^2) */
     sbms_real tau_unsat_Nm[SBMS_MAX_DOF];  /**< torque before saturation (N m) */
