@@ -171,6 +171,48 @@ static void test_goal_auth_key_file_rules(void **state)
     assert_non_null(strstr(err, "not a regular file"));
 }
 
+static void test_goal_auth_ee_goal_tag_domain_and_shared_counters(void **state)
+{
+    /* tag = HMAC(key, "sbms-ee-goal-v1" || encode(ee goal, tag 0)); a tampered field fails;
+     * the counter table is shared with goal_t (a replay across the two kinds fails) */
+    static sbms_goal_auth_t auth;
+    sbms_ee_goal_t e, copy;
+    sbms_goal_t g;
+    uint8_t buf[600], expect[32];
+    int len;
+    (void)state;
+    memset(&e, 0, sizeof e);
+    e.utime = 1700000000000000LL;
+    e.seq = 9;
+    e.p_I[0] = 1.0; e.p_I[1] = -2.0; e.p_I[2] = 0.5;
+    e.have_quat = 1;
+    e.quat_I[0] = 1.0;
+    e.duration_s = 8.0;
+    assert_int_equal(sbms_goal_auth_sign_ee(g_key, 3, 50, &e), 0);
+    copy = e;
+    memset(copy.tag, 0, sizeof copy.tag);
+    memcpy(buf, "sbms-ee-goal-v1", 15);
+    len = sbms_ee_goal_t_encode(buf + 15, 0, (int)sizeof buf - 15, &copy);
+    assert_true(len > 0);
+    assert_int_equal(crypto_auth_hmacsha256(expect, buf, (unsigned long long)(15 + len), g_key), 0);
+    assert_memory_equal(e.tag, expect, 32);
+
+    assert_int_equal(sbms_goal_auth_init(&auth, g_key), 0);
+    copy = e;
+    copy.p_I[2] = 0.6;
+    assert_int_equal(sbms_goal_auth_check_ee(&auth, &copy), SBMS_GOAL_AUTH_BAD_TAG);
+    copy = e;
+    memset(copy.tag, 0, sizeof copy.tag);
+    assert_int_equal(sbms_goal_auth_check_ee(&auth, &copy), SBMS_GOAL_AUTH_UNSIGNED);
+    assert_int_equal(sbms_goal_auth_check_ee(&auth, &e), SBMS_GOAL_AUTH_OK);
+    assert_int_equal(sbms_goal_auth_check_ee(&auth, &e), SBMS_GOAL_AUTH_REPLAYED);
+    make_goal(&g, 10);
+    assert_int_equal(sbms_goal_auth_sign(g_key, 3, 50, &g), 0);      /* same sender, same counter */
+    assert_int_equal(sbms_goal_auth_check(&auth, &g), SBMS_GOAL_AUTH_REPLAYED);
+    assert_int_equal(sbms_goal_auth_sign(g_key, 3, 51, &g), 0);
+    assert_int_equal(sbms_goal_auth_check(&auth, &g), SBMS_GOAL_AUTH_OK);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -178,6 +220,7 @@ int main(void)
         cmocka_unit_test(test_goal_auth_rejects_every_hostile_goal),
         cmocka_unit_test(test_goal_auth_sender_table_is_bounded),
         cmocka_unit_test(test_goal_auth_key_file_rules),
+        cmocka_unit_test(test_goal_auth_ee_goal_tag_domain_and_shared_counters),
     };
     return cmocka_run_group_tests(tests, setup, NULL);
 }

@@ -138,6 +138,29 @@ void sbms_ctlio_goal_from_msg(const sbms_goal_t *msg, int64_t now_wall_us, sbms_
     goal->duration_s = (sbms_real)msg->duration_s;
 }
 
+void sbms_ctlio_ee_goal_from_msg(const sbms_ee_goal_t *msg, int64_t now_wall_us, sbms_controller_ee_goal_t *goal)
+{
+    int j;
+    memset(goal, 0, sizeof *goal);
+    goal->seq = msg->seq;
+    if (msg->utime < 0 && now_wall_us > INT64_MAX + msg->utime) {
+        goal->age_us = INT64_MAX;
+    } else if (msg->utime > 0 && now_wall_us < INT64_MIN + msg->utime) {
+        goal->age_us = INT64_MIN;
+    } else {
+        goal->age_us = now_wall_us - msg->utime;
+    }
+    for (j = 0; j < 3; ++j) {
+        goal->p_I[j] = (sbms_real)msg->p_I[j];
+    }
+    goal->have_quat = msg->have_quat != 0;
+    for (j = 0; j < 4; ++j) {
+        goal->quat_I[j] = (sbms_real)msg->quat_I[j];
+    }
+    goal->duration_s = (sbms_real)msg->duration_s;
+    goal->rns = msg->rns != 0;
+}
+
 void sbms_ctlio_command_from_output(const sbms_controller_output_t *out, unsigned extra_faults,
                                     sbms_command_t *msg)
 {
@@ -192,6 +215,16 @@ static void telemetry_from_output(const sbms_ctlio_t *io, unsigned extra_faults,
     msg->radius_min_pred = (double)out->radius_min_pred;
     msg->goals_base_rotation = io->ctl->counters.goals_base_rotation;
     msg->goals_singular = io->ctl->counters.goals_singular;
+    msg->task = (int8_t)out->task;
+    msg->base_rot_pred_now = (double)out->base_rot_pred_now_rad;
+    msg->ee_err = (double)out->ee_err_m;
+    msg->ee_att_err = (double)out->ee_att_err_rad;
+    for (j = 0; j < 3; ++j) {
+        msg->ee_pos[j] = (double)out->ee_pos_I[j];
+        msg->ee_des[j] = (double)out->ee_des_I[j];
+    }
+    msg->sigma = (double)out->sigma;
+    msg->goals_unreachable = io->ctl->counters.goals_unreachable;
 }
 
 /* ---- one controller over LCM -------------------------------------------------------- */
@@ -255,7 +288,8 @@ int sbms_ctlio_init(sbms_ctlio_t *io, sbms_controller_t *ctl, lcm_t *lcm, const 
         || set_channel(io->ch_command, sizeof io->ch_command, prefix, "SBMS_COMMAND") != 0
         || set_channel(io->ch_goal, sizeof io->ch_goal, prefix, "SBMS_GOAL") != 0
         || set_channel(io->ch_telemetry, sizeof io->ch_telemetry, prefix, "SBMS_TELEMETRY") != 0
-        || set_channel(io->ch_health, sizeof io->ch_health, prefix, "SBMS_HEALTH") != 0) {
+        || set_channel(io->ch_health, sizeof io->ch_health, prefix, "SBMS_HEALTH") != 0
+        || set_channel(io->ch_ee_goal, sizeof io->ch_ee_goal, prefix, "SBMS_EE_GOAL") != 0) {
         return -1;
     }
     sbms_stats_reset(&io->compute_stats);
@@ -527,6 +561,24 @@ static void on_goal(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
     (void)sbms_controller_set_goal(io->ctl, &goal);   /* a rejection is latched as BAD_GOAL */
 }
 
+static void on_ee_goal(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    sbms_ctlio_t *io = (sbms_ctlio_t *)user;
+    sbms_controller_ee_goal_t goal;
+    (void)channel;
+    if (sbms_ee_goal_t_decode(rbuf->data, 0, (int)rbuf->data_size, &io->ee_goal_msg) < 0) {
+        io->goals_undecodable++;
+        return;
+    }
+    io->goals_received++;
+    if (io->auth != NULL && sbms_goal_auth_check_ee(io->auth, &io->ee_goal_msg) != SBMS_GOAL_AUTH_OK) {
+        io->goals_auth_rejected++;               /* never reaches the controller */
+        return;
+    }
+    sbms_ctlio_ee_goal_from_msg(&io->ee_goal_msg, sbms_ctlio_wall_us(), &goal);
+    (void)sbms_controller_set_ee_goal(io->ctl, &goal);   /* a rejection is latched as BAD_GOAL */
+}
+
 void sbms_ctlio_set_telemetry_lcm(sbms_ctlio_t *io, lcm_t *lcm_telemetry)
 {
     io->lcm_telemetry = lcm_telemetry != NULL ? lcm_telemetry : io->lcm;
@@ -540,7 +592,8 @@ int sbms_ctlio_subscribe(sbms_ctlio_t *io, sbms_ctlio_on_state_t on_state)
     io->sub_state = lcm_subscribe(io->lcm, io->ch_state,
                                   on_state == SBMS_CTLIO_ANSWER ? on_state_answer : on_state_store, io);
     io->sub_goal = lcm_subscribe(io->lcm, io->ch_goal, on_goal, io);
-    if (io->sub_state == NULL || io->sub_goal == NULL) {
+    io->sub_ee_goal = lcm_subscribe(io->lcm, io->ch_ee_goal, on_ee_goal, io);
+    if (io->sub_state == NULL || io->sub_goal == NULL || io->sub_ee_goal == NULL) {
         sbms_ctlio_close(io);
         return -1;
     }
@@ -549,6 +602,7 @@ int sbms_ctlio_subscribe(sbms_ctlio_t *io, sbms_ctlio_on_state_t on_state)
        loop handles up to 64 a cycle) */
     (void)lcm_subscription_set_queue_capacity(io->sub_state, SBMS_CTLIO_QUEUE);
     (void)lcm_subscription_set_queue_capacity(io->sub_goal, SBMS_CTLIO_QUEUE);
+    (void)lcm_subscription_set_queue_capacity(io->sub_ee_goal, SBMS_CTLIO_QUEUE);
     return 0;
 }
 
@@ -560,8 +614,12 @@ void sbms_ctlio_close(sbms_ctlio_t *io)
     if (io->lcm != NULL && io->sub_goal != NULL) {
         lcm_unsubscribe(io->lcm, io->sub_goal);
     }
+    if (io->lcm != NULL && io->sub_ee_goal != NULL) {
+        lcm_unsubscribe(io->lcm, io->sub_ee_goal);
+    }
     io->sub_state = NULL;
     io->sub_goal = NULL;
+    io->sub_ee_goal = NULL;
 }
 
 void sbms_ctlio_report(sbms_ctlio_t *io, FILE *f, const char *who)
@@ -651,7 +709,8 @@ int sbms_ctlio_summary_json(const sbms_ctlio_t *io, const char *extra, char *buf
         "\"goals_accepted\":%lld,\"goals_rejected\":%lld,\"goals_repeated\":%lld,\"goals_stale\":%lld,"
         "\"goals_infeasible\":%lld,\"aborts\":%lld,\"fault_entries\":%lld,\"recoveries\":%lld,"
         "\"saturated_cycles\":%lld,\"law_failures\":%lld,\"guard_trips\":%lld,"
-        "\"goals_base_rotation\":%lld,\"goals_singular\":%lld},"
+        "\"goals_base_rotation\":%lld,\"goals_singular\":%lld,\"goals_unreachable\":%lld,"
+        "\"ee_goals_received\":%lld,\"ee_goals_accepted\":%lld},"
         "\"goal\":{\"seq\":%lld,\"status\":\"%s\",\"joint\":%d,\"tau_needed_Nm\":%.6g,"
         "\"tau_allowed_Nm\":%.6g,\"min_duration_s\":%.6g,\"base_rot_pred_rad\":%.9g,"
         "\"radius_min\":%.6g},"
@@ -673,6 +732,7 @@ int sbms_ctlio_summary_json(const sbms_ctlio_t *io, const char *extra, char *buf
         (long long)c->aborts, (long long)c->fault_entries,
         (long long)c->recoveries, (long long)c->saturated_cycles, (long long)c->law_failures,
         (long long)c->guard_trips, (long long)c->goals_base_rotation, (long long)c->goals_singular,
+        (long long)c->goals_unreachable, (long long)c->ee_goals_received, (long long)c->ee_goals_accepted,
         (long long)io->ctl->verdict.seq,
         sbms_controller_goal_status_str(io->ctl->verdict.status), io->ctl->verdict.joint,
         (double)io->ctl->verdict.tau_needed_Nm, (double)io->ctl->verdict.tau_allowed_Nm,

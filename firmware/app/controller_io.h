@@ -17,6 +17,7 @@
 #include <lcm/lcm.h>
 
 #include "sbms_command_t.h"
+#include "sbms_ee_goal_t.h"
 #include "sbms_goal_t.h"
 #include "sbms_health_t.h"
 #include "sbms_state_t.h"
@@ -73,6 +74,9 @@ void sbms_ctlio_meas_from_state(const sbms_state_t *msg, int64_t rx_utime, sbms_
  * (CLOCK_REALTIME, as LCM's utime); age_us = now_wall_us - msg->utime, saturated. O(n). */
 void sbms_ctlio_goal_from_msg(const sbms_goal_t *msg, int64_t now_wall_us, sbms_controller_goal_t *goal);
 
+/** An end-effector goal message as the controller takes it (age from utime as for goals). */
+void sbms_ctlio_ee_goal_from_msg(const sbms_ee_goal_t *msg, int64_t now_wall_us, sbms_controller_ee_goal_t *goal);
+
 /** Fills a command message from a cycle's output; extra_faults are ORed in. O(n). */
 void sbms_ctlio_command_from_output(const sbms_controller_output_t *out, unsigned extra_faults,
                                     sbms_command_t *msg);
@@ -89,14 +93,17 @@ typedef struct {
     char ch_goal[96];                    /**< <prefix>SBMS_GOAL */
     char ch_telemetry[96];               /**< <prefix>SBMS_TELEMETRY */
     char ch_health[96];                  /**< <prefix>SBMS_HEALTH */
+    char ch_ee_goal[96];                 /**< <prefix>SBMS_EE_GOAL */
     lcm_subscription_t *sub_state;       /**< state subscription (NULL if not subscribed) */
     lcm_subscription_t *sub_goal;        /**< goal subscription */
+    lcm_subscription_t *sub_ee_goal;     /**< end-effector goal subscription */
     sbms_goal_auth_t *auth;              /**< goal authentication (not owned); NULL: goals are not authenticated */
 
     /* latest inputs */
     sbms_state_t state_rx;               /**< decode buffer of the state handler */
     int state_unused;                    /**< 1 while a state taken has not been used by a cycle */
     sbms_goal_t goal_msg;                /**< decode buffer of the latest goal */
+    sbms_ee_goal_t ee_goal_msg;          /**< decode buffer of the latest end-effector goal */
     int have_state;                      /**< 1 once a state was decoded */
     int64_t last_rx_seq;                 /**< seq of the latest state decoded (for the loss count) */
     int plant_done;                      /**< 1 once a state with the plant's FINAL flag arrived */

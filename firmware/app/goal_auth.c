@@ -15,6 +15,7 @@
 #include <sodium.h>
 
 static const char DOMAIN[] = "sbms-goal-v1";
+static const char DOMAIN_EE[] = "sbms-ee-goal-v1";
 
 /* the largest encoded goal_t (fixed-size arrays) */
 #define GOAL_BUF 512
@@ -116,10 +117,62 @@ int sbms_goal_auth_sign(const uint8_t key[SBMS_GOAL_AUTH_KEY_BYTES], int64_t sen
     return 0;
 }
 
+/* the tag of an end-effector goal (its own tag field taken as zeros) */
+static int compute_tag_ee(const uint8_t key[SBMS_GOAL_AUTH_KEY_BYTES], const sbms_ee_goal_t *msg,
+                          uint8_t tag[SBMS_GOAL_AUTH_TAG_BYTES])
+{
+    static sbms_ee_goal_t copy;         /* not re-entrant: the node has one handler thread */
+    static uint8_t buf[sizeof DOMAIN_EE - 1 + GOAL_BUF];
+    int len;
+    copy = *msg;
+    memset(copy.tag, 0, sizeof copy.tag);
+    memcpy(buf, DOMAIN_EE, sizeof DOMAIN_EE - 1);
+    len = sbms_ee_goal_t_encode(buf + sizeof DOMAIN_EE - 1, 0, GOAL_BUF, &copy);
+    if (len < 0) {
+        return -1;
+    }
+    return crypto_auth_hmacsha256(tag, buf, (unsigned long long)(sizeof DOMAIN_EE - 1) + (unsigned long long)len, key);
+}
+
+int sbms_goal_auth_sign_ee(const uint8_t key[SBMS_GOAL_AUTH_KEY_BYTES], int64_t sender_id, int64_t counter,
+                           sbms_ee_goal_t *msg)
+{
+    uint8_t tag[SBMS_GOAL_AUTH_TAG_BYTES];
+    if (sodium_init() < 0) {
+        return -1;
+    }
+    msg->sender_id = sender_id;
+    msg->counter = counter;
+    if (compute_tag_ee(key, msg, tag) != 0) {
+        return -1;
+    }
+    memcpy(msg->tag, tag, sizeof tag);
+    return 0;
+}
+
+/* the checks after the tag was computed: unsigned, bad tag, counter per sender */
+static sbms_goal_auth_result_t check_tagged(sbms_goal_auth_t *auth, const uint8_t msg_tag[SBMS_GOAL_AUTH_TAG_BYTES],
+                                            int tag_status, const uint8_t tag[SBMS_GOAL_AUTH_TAG_BYTES],
+                                            int64_t sender_id, int64_t counter);
+
+sbms_goal_auth_result_t sbms_goal_auth_check_ee(sbms_goal_auth_t *auth, const sbms_ee_goal_t *msg)
+{
+    uint8_t tag[SBMS_GOAL_AUTH_TAG_BYTES];
+    int k, zero = 1;
+    for (k = 0; k < SBMS_GOAL_AUTH_TAG_BYTES; ++k) {
+        zero &= msg->tag[k] == 0;
+    }
+    if (zero) {
+        auth->unsigned_goals++;
+        return SBMS_GOAL_AUTH_UNSIGNED;
+    }
+    return check_tagged(auth, msg->tag, compute_tag_ee(auth->key, msg, tag), tag, msg->sender_id, msg->counter);
+}
+
 sbms_goal_auth_result_t sbms_goal_auth_check(sbms_goal_auth_t *auth, const sbms_goal_t *msg)
 {
     uint8_t tag[SBMS_GOAL_AUTH_TAG_BYTES];
-    int k, slot = -1;
+    int k;
     int zero = 1;
     for (k = 0; k < SBMS_GOAL_AUTH_TAG_BYTES; ++k) {
         zero &= msg->tag[k] == 0;
@@ -128,19 +181,27 @@ sbms_goal_auth_result_t sbms_goal_auth_check(sbms_goal_auth_t *auth, const sbms_
         auth->unsigned_goals++;
         return SBMS_GOAL_AUTH_UNSIGNED;
     }
-    if (compute_tag(auth->key, msg, tag) != 0) {
+    return check_tagged(auth, msg->tag, compute_tag(auth->key, msg, tag), tag, msg->sender_id, msg->counter);
+}
+
+static sbms_goal_auth_result_t check_tagged(sbms_goal_auth_t *auth, const uint8_t msg_tag[SBMS_GOAL_AUTH_TAG_BYTES],
+                                            int tag_status, const uint8_t tag[SBMS_GOAL_AUTH_TAG_BYTES],
+                                            int64_t sender_id, int64_t counter)
+{
+    int k, slot = -1;
+    if (tag_status != 0) {
         return SBMS_GOAL_AUTH_ERROR;
     }
-    if (sodium_memcmp(tag, msg->tag, SBMS_GOAL_AUTH_TAG_BYTES) != 0) {   /* constant time */
+    if (sodium_memcmp(tag, msg_tag, SBMS_GOAL_AUTH_TAG_BYTES) != 0) {   /* constant time */
         auth->bad_tag++;
         return SBMS_GOAL_AUTH_BAD_TAG;
     }
     for (k = 0; k < auth->nsenders; ++k) {
-        if (auth->sender_id[k] == msg->sender_id) {
+        if (auth->sender_id[k] == sender_id) {
             slot = k;
         }
     }
-    if (slot >= 0 && msg->counter <= auth->last_counter[slot]) {
+    if (slot >= 0 && counter <= auth->last_counter[slot]) {
         auth->replayed++;
         return SBMS_GOAL_AUTH_REPLAYED;
     }
@@ -150,9 +211,9 @@ sbms_goal_auth_result_t sbms_goal_auth_check(sbms_goal_auth_t *auth, const sbms_
             return SBMS_GOAL_AUTH_TOO_MANY_SENDERS;
         }
         slot = auth->nsenders++;
-        auth->sender_id[slot] = msg->sender_id;
+        auth->sender_id[slot] = sender_id;
     }
-    auth->last_counter[slot] = msg->counter;
+    auth->last_counter[slot] = counter;
     auth->accepted++;
     return SBMS_GOAL_AUTH_OK;
 }

@@ -22,6 +22,7 @@
 
 #include <stdint.h>
 
+#include "sbms_ee_goal_t.h"
 #include "sbms_goal_t.h"
 
 #define SBMS_GOAL_AUTH_KEY_BYTES 32
@@ -65,6 +66,17 @@ sbms_goal_auth_result_t sbms_goal_auth_check(sbms_goal_auth_t *auth, const sbms_
 /** Signs a goal in place: sets sender_id and counter, then the tag. @return 0; -1 on failure. */
 int sbms_goal_auth_sign(const uint8_t key[SBMS_GOAL_AUTH_KEY_BYTES], int64_t sender_id, int64_t counter,
                         sbms_goal_t *msg);
+
+/**
+ * Checks a decoded end-effector goal the same way, under the domain string
+ * "sbms-ee-goal-v1" (a goal_t tag does not verify an ee_goal_t, nor the reverse); the
+ * counter table is shared with goal_t. Cost: one HMAC over ~150 bytes.
+ */
+sbms_goal_auth_result_t sbms_goal_auth_check_ee(sbms_goal_auth_t *auth, const sbms_ee_goal_t *msg);
+
+/** Signs an end-effector goal in place (sender_id, counter, tag). @return 0; -1 on failure. */
+int sbms_goal_auth_sign_ee(const uint8_t key[SBMS_GOAL_AUTH_KEY_BYTES], int64_t sender_id, int64_t counter,
+                           sbms_ee_goal_t *msg);
 
 /** A static name of a result ("ok", "unsigned", "bad-tag", "replayed", ...). */
 const char *sbms_goal_auth_str(sbms_goal_auth_result_t r);
