@@ -22,7 +22,7 @@ DEB_PACKAGES := gcc libc6-dev binutils make pkg-config cmake libcmocka-dev libcj
                 python3-venv python3-pip ca-certificates clang cppcheck util-linux iproute2 \
                 libsodium-dev gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user \
                 gcc-arm-none-eabi libnewlib-arm-none-eabi \
-                libclang-rt-14-dev python3-defusedxml python3-hypothesis
+                libclang-rt-14-dev python3-defusedxml python3-hypothesis python3-pil
 
 VENV          := .venv
 VENV_PYTHON   := $(VENV)/bin/python
@@ -48,9 +48,9 @@ $(DEPS_STAMP): $(REQUIREMENTS) mk/deps.mk
 	$(call msg,PIP,$(REQUIREMENTS))
 	$(Q)$(VENV_PYTHON) -m pip install --disable-pip-version-check --no-input -q \
 	    -r $(REQUIREMENTS)
-	$(Q)$(VENV_PYTHON) -c 'import lcm, numpy, matplotlib, defusedxml, hypothesis' || { \
-	    echo "make deps: the venv cannot import lcm, numpy, matplotlib, defusedxml and" \
-	         "hypothesis" >&2; exit 1; }
+	$(Q)$(VENV_PYTHON) -c 'import lcm, numpy, matplotlib, defusedxml, hypothesis, PIL' || { \
+	    echo "make deps: the venv cannot import lcm, numpy, matplotlib, defusedxml, hypothesis and" \
+	         "PIL (python3-pil)" >&2; exit 1; }
 	@touch $@
 
 # checks every package; installs the missing ones

@@ -7,6 +7,8 @@
  *            [--goal a,b,.. [--traj-duration S]] [--q0 a,b,..] [--zero-momentum]
  *            [--integrator rk4|semi-euler|euler] [--transport direct|memq]
  *            [--log FILE.lcmlog] [--prefix P]
+ *            [--ee-goal dx,dy,dz | --ee-goal-at q1,..] [--ee-hold-attitude] [--ee-rns]
+ *            [--goal-base-rot-max DEG]
  *   sbms-sil --scenario FILE [--seed N] [--log FILE.lcmlog] [--prefix P] [--fp-traps auto|on|off]
  *
  * One exchange is the same as over UDP: the plant makes state k, the controller answers it
@@ -42,6 +44,14 @@
  * real-time factors (simulated / wall time, and simulated / CPU time, which does not
  * depend on what else the machine runs), then the plant's and the controller's summaries.
  * Exit status 0 on success, 2 for bad arguments or models, 1 for a failure.
+ *
+ * --ee-goal sends an end-effector goal at the start instead of a joint goal: the EE point
+ * moves by (dx, dy, dz) (m, inertial frame) from where q0 puts it, in --traj-duration,
+ * along a straight line (sbms_controller_set_ee_goal); --ee-hold-attitude keeps its
+ * attitude (a pose task), else the task is the position only; --ee-rns uses the reaction
+ * null space. --ee-goal-at q1,.. aims at the EE pose (point and attitude) that the joint
+ * angles q1 give with the base at the origin. The summary's "ee_start" gives the start
+ * pose of the EE, "ee_goal" the goal point.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
@@ -659,7 +669,7 @@ int main(int argc, char **argv)
     sbms_controller_config_t cfg;
     sbms_controller_goal_t goal;
     sil_log_t lg;
-    char err[256], extra[256];
+    char err[256], extra[512];
     const char *model_path = NULL, *plant_path = NULL, *log_path = NULL, *prefix = "";
     const char *transport = "direct", *integrator_s = "rk4", *scenario_path = NULL, *fp_traps = "auto";
     static scenario_t sc;
@@ -670,6 +680,9 @@ int main(int argc, char **argv)
     double traj_duration = 10.0, kp[SBMS_MAX_DOF], kv[SBMS_MAX_DOF], goal_q[SBMS_MAX_DOF];
     double q0[SBMS_MAX_DOF], t0, t1, c0, c1, sim_s;
     int nkp = 0, nkv = 0, ngoal = 0, nq0 = 0, zero_momentum = 0, j, status = 0;
+    double ee_dp[3], goal_base_rot_max_deg = 0.0, ee_start[7] = {0};
+    int nee = 0, ee_hold_att = 0, ee_rns = 0, nee_at = 0;
+    double ee_at[SBMS_MAX_DOF], ee_goal_p[3] = {0};
     sbms_plant_integrator_t integrator = SBMS_PLANT_RK4;
     lcm_t *lcm = NULL;
 
@@ -694,6 +707,11 @@ int main(int argc, char **argv)
             {"prefix", SBMS_OPT_STRING, &prefix, 0, 0, 0, 0, 0, NULL, NULL, NULL, "none", "channel prefix of the log"},
             {"scenario", SBMS_OPT_STRING, &scenario_path, 0, 0, 0, 0, 0, NULL, NULL, NULL, "none", "a fault scenario (JSON, tests/scenarios/): discrete-event co-simulation on simulated time with its faults; its run parameters replace the options above"},
             {"seed", SBMS_OPT_NUMBER, &seed_opt, -1.0, 9007199254740992.0, 1, 1, 0, NULL, NULL, NULL, "the scenario's", "seed of the scenario's faults (-1: the scenario's)"},
+            {"ee-goal", SBMS_OPT_LIST, ee_dp, -1e3, 1e3, 0, 0, 3, &nee, NULL, "m", "none", "an end-effector goal: move the EE point by dx,dy,dz (inertial) from its start"},
+            {"ee-goal-at", SBMS_OPT_LIST, ee_at, -1e3, 1e3, 0, 0, SBMS_MAX_DOF, &nee_at, NULL, "rad", "none", "an end-effector goal: the EE pose at these joint angles (base at the origin), n values"},
+            {"ee-hold-attitude", SBMS_OPT_FLAG, &ee_hold_att, 0, 0, 0, 0, 0, NULL, NULL, NULL, NULL, "--ee-goal keeps the EE attitude (pose task; default: position only)"},
+            {"ee-rns", SBMS_OPT_FLAG, &ee_rns, 0, 0, 0, 0, 0, NULL, NULL, NULL, NULL, "--ee-goal with the reaction null space (the base does not turn)"},
+            {"goal-base-rot-max", SBMS_OPT_NUMBER, &goal_base_rot_max_deg, 0.0, 180.0, 0, 0, 0, NULL, NULL, "deg", "0 (no limit)", "reject a goal whose motion is predicted to turn the base by more than this"},
             {"fp-traps", SBMS_OPT_CHOICE, &fp_traps, 0, 0, 0, 0, 0, NULL, "auto|on|off", NULL, "auto", "trap invalid operations, divisions by zero and overflows (abort with the address); auto: where the CPU can, on: required"},
         };
         const int r = sbms_cli_parse("sbms-sil", SYNOPSIS, opts, (int)(sizeof opts / sizeof opts[0]), argc, argv);
@@ -799,6 +817,7 @@ int main(int argc, char **argv)
     (void)sbms_controller_config_default(&cfg, (int64_t)llround(1e6 / rate_hz));
     cfg.assume_zero_momentum = zero_momentum;
     cfg.lockstep = 1;                    /* the clock is the states' simulation time */
+    cfg.goal_base_rot_max_rad = (sbms_real)(goal_base_rot_max_deg * 3.14159265358979323846 / 180.0);
     if (scenario_path != NULL) {
         cfg.lockstep = 0;                /* real-time rules, on the simulated clock */
         if (sc.stale_limit_s > 0) {
@@ -822,6 +841,66 @@ int main(int argc, char **argv)
             fprintf(stderr, "sbms-sil: controller self-test failed: %s (status %d)\n", sbms_status_str(cst),
                     (int)cst);
             return 1;
+        }
+    }
+    if ((nee > 0 && (nee != 3 || ngoal > 0 || nee_at > 0)) || (nee_at > 0 && (nee_at != model.n || ngoal > 0))) {
+        fprintf(stderr, "sbms-sil: --ee-goal takes 3 values (dx,dy,dz), --ee-goal-at n = %d; they exclude"
+                        " each other and --goal\n", model.n);
+        return 2;
+    }
+    if (nee == 3 || nee_at > 0) {
+        /* the EE start pose: q0 with the base at rest at the origin (as the plant starts) */
+        static sbms_rac_ws_t ews;
+        sbms_controller_ee_goal_t eg;
+        const sbms_real zero[SBMS_MAX_DOF] = {0};
+        sbms_real qs[SBMS_MAX_DOF] = {0};
+        for (j = 0; j < nq0; ++j) {
+            qs[j] = q0[j];
+        }
+        if (sbms_dyn_eval(&model, qs, zero, NULL, &ews.dyn) != SBMS_OK
+            || sbms_jac_ee(&ews.dyn.kin, &ews.dyn.mass, &ews.jac) != SBMS_OK
+            || sbms_task_eval(&ews.dyn.kin, &ews.dyn.mass, &ews.dyn.bias, &ews.jac, zero, NULL, NULL,
+                              &ews.task) != SBMS_OK) {
+            fprintf(stderr, "sbms-sil: --ee-goal: the start pose cannot be evaluated\n");
+            return 2;
+        }
+        memset(&eg, 0, sizeof eg);
+        for (j = 0; j < 3; ++j) {
+            ee_start[j] = ews.task.p_I_ee[j];
+            eg.p_I[j] = ews.task.p_I_ee[j] + (nee == 3 ? ee_dp[j] : 0.0);
+        }
+        for (j = 0; j < 4; ++j) {
+            ee_start[3 + j] = ews.task.quat_I_ee[j];
+            eg.quat_I[j] = ews.task.quat_I_ee[j];
+        }
+        eg.have_quat = ee_hold_att;
+        if (nee_at > 0) {
+            for (j = 0; j < model.n; ++j) {
+                qs[j] = ee_at[j];
+            }
+            if (sbms_dyn_eval(&model, qs, zero, NULL, &ews.dyn) != SBMS_OK
+                || sbms_jac_ee(&ews.dyn.kin, &ews.dyn.mass, &ews.jac) != SBMS_OK
+                || sbms_task_eval(&ews.dyn.kin, &ews.dyn.mass, &ews.dyn.bias, &ews.jac, zero, NULL, NULL,
+                                  &ews.task) != SBMS_OK) {
+                fprintf(stderr, "sbms-sil: --ee-goal-at: the pose cannot be evaluated\n");
+                return 2;
+            }
+            for (j = 0; j < 3; ++j) {
+                eg.p_I[j] = ews.task.p_I_ee[j];
+            }
+            for (j = 0; j < 4; ++j) {
+                eg.quat_I[j] = ews.task.quat_I_ee[j];
+            }
+            eg.have_quat = 1;
+        }
+        for (j = 0; j < 3; ++j) {
+            ee_goal_p[j] = eg.p_I[j];
+        }
+        eg.rns = ee_rns;
+        eg.duration_s = traj_duration;
+        if (sbms_controller_set_ee_goal(&ctl, &eg) != SBMS_OK) {
+            fprintf(stderr, "sbms-sil: --ee-goal: rejected (%s)\n", sbms_controller_goal_status_str(ctl.verdict.status));
+            return 2;
         }
     }
     if (ngoal > 0) {
@@ -943,6 +1022,13 @@ int main(int argc, char **argv)
     (void)sbms_plant_node_summary_json(&node, status == 0 ? "duration" : "error", plant_json, sizeof plant_json);
     snprintf(extra, sizeof extra, "\"node\":\"sbms-controller\",\"mode\":\"inproc\",\"rate_hz\":%.17g,\"n\":%d",
              rate_hz, model.n);
+    if (nee == 3 || nee_at > 0) {
+        const size_t used = strlen(extra);
+        snprintf(extra + used, sizeof extra - used,
+                 ",\"ee_start\":[%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g],\"ee_goal\":[%.17g,%.17g,%.17g]",
+                 ee_start[0], ee_start[1], ee_start[2], ee_start[3], ee_start[4], ee_start[5], ee_start[6],
+                 ee_goal_p[0], ee_goal_p[1], ee_goal_p[2]);
+    }
     (void)sbms_ctlio_summary_json(&io, extra, ctl_json, sizeof ctl_json);
     if (scenario_path != NULL) {
         char ns[1024], nc[1024];

@@ -11,6 +11,9 @@
 #            [SIL_GOAL=a,b,..] [SIL_TRAJ_DURATION=10] [SIL_RATE=1000] [SIL_ARGS=..]
 #            [SIL_CONTROLLER=double|float]  (float: bin/sbms-controller-float, mk/float_app.mk)
 #   writes runs/$(SIL_NAME)/ (see tools/sbms_tools/sil.py).
+#   make sil SIL_SCENARIO=reach|reach-rns|singular: the task-space scenarios, in-process
+#            (tools/sbms_tools/task_sil.py), into runs/<scenario>/; any other SIL_SCENARIO
+#            is a fault scenario (realtime, tests/scenarios/NAME.json).
 #
 # Needs lcm_types/lcm.mk and sim/sim.mk included before it.
 
@@ -96,12 +99,17 @@ SIL_CONTROLLER    ?=
 SIL_SCENARIO      ?=
 
 SIL_PY = PYTHONPATH=tools:$(LCM_PY_DIR) $(PYTHON) -m sbms_tools.sil
+SIL_TASK_SCENARIOS := reach reach-rns singular
+SIL_TASK_PY = PYTHONPATH=tools:$(LCM_PY_DIR) $(PYTHON) -m sbms_tools.task_sil
 
 .PHONY: sil sil-bins
 sil-bins: $(APP_BINS) $(SBMS_PLANT) $(SBMS_EVAL) $(LCM_PY_STAMP)
 
 sil: deps
 	$(Q)$(MAKE) --no-print-directory sil-bins
+ifneq ($(filter $(strip $(SIL_SCENARIO)),$(SIL_TASK_SCENARIOS)),)
+	$(Q)$(SIL_TASK_PY) --scenario '$(strip $(SIL_SCENARIO))' --bin-dir '$(BIN)' --gen-py '$(LCM_PY_DIR)'
+else
 	$(Q)$(SIL_PY) --name '$(SIL_NAME)' --mode '$(SIL_MODE)' --duration '$(SIL_DURATION)' \
 	    --traj-duration '$(SIL_TRAJ_DURATION)' --rate '$(SIL_RATE)' \
 	    $(if $(strip $(SIL_GAINS)),--gains '$(SIL_GAINS)',--wn '$(SIL_WN)') \
@@ -109,3 +117,4 @@ sil: deps
 	    --bin-dir '$(BIN)' --gen-py '$(LCM_PY_DIR)' \
 	    $(if $(filter-out double,$(strip $(SIL_CONTROLLER))),--controller-bin '$(BIN)/sbms-controller-$(strip $(SIL_CONTROLLER))') \
 	    $(if $(strip $(SIL_SCENARIO)),--mode realtime --faults '$(strip $(SIL_SCENARIO))') $(SIL_ARGS)
+endif

@@ -976,8 +976,13 @@ void sbms_controller_update(sbms_controller_t *self, const sbms_controller_meas_
             if (i >= self->ee_pred_n) {
                 out->base_rot_pred_now_rad = self->ee_pred_angle[self->ee_pred_n];
             } else {
-                const sbms_real f = k - (sbms_real)i;
-                out->base_rot_pred_now_rad = (1 - f) * self->ee_pred_angle[i] + f * self->ee_pred_angle[i + 1];
+                /* quadratic through three samples of the prediction (i0, i0 + 1, i0 + 2) */
+                const int i0 = (i + 2 <= self->ee_pred_n) ? i : self->ee_pred_n - 2;
+                const sbms_real *a = self->ee_pred_angle + (i0 < 0 ? 0 : i0);
+                const sbms_real x = k - (sbms_real)(i0 < 0 ? 0 : i0);
+                out->base_rot_pred_now_rad = (self->ee_pred_n < 2)
+                    ? a[0] + x * (a[1] - a[0])
+                    : a[0] * (x - 1) * (x - 2) / 2 - a[1] * x * (x - 2) + a[2] * x * (x - 1) / 2;
             }
             (void)sbms_dyn_zero_momentum_twist(&self->rac_ws.rac.dyn.mass, self->meas.qd_rad_s,
                                                out->base_twist_pred);

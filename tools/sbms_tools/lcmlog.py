@@ -61,13 +61,18 @@ _FIELDS = {
                        ("tau", "joints"), ("base_twist_pred", 6), ("compute_us", "scalar"),
                        ("lateness_us", "scalar"), ("overruns", "scalar"),
                        ("states_received", "scalar"), ("states_stale", "scalar"),
-                       ("mode", "scalar"), ("faults", "scalar")],
+                       ("mode", "scalar"), ("faults", "scalar"),
+                       # supervision and end-effector goals (docs/design-notes.md, "Task space")
+                       ("base_rot_pred", "scalar"), ("base_rot_meas", "scalar"),
+                       ("radius_min_pred", "scalar"), ("task", "scalar"),
+                       ("base_rot_pred_now", "scalar"), ("ee_err", "scalar"),
+                       ("ee_att_err", "scalar"), ("ee_pos", 3), ("ee_des", 3), ("sigma", "scalar")],
     "SBMS_GOAL": [("utime", "scalar"), ("seq", "scalar"), ("n", "scalar"), ("q_goal", "joints"),
                   ("duration_s", "scalar")],
 }
 
 _INT_FIELDS = {"utime", "seq", "n", "state_seq", "state_utime", "flags", "mode", "faults",
-               "saturated", "overruns", "states_received", "states_stale"}
+               "saturated", "overruns", "states_received", "states_stale", "task"}
 
 
 @dataclass

@@ -168,9 +168,12 @@ def make_plots(log, model, series, out_dir):
     """Writes every plot into out_dir; returns the file names."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    return [plot_joints(log, series, out), plot_tracking_error(log, series, out),
-            plot_torques(log, model, out), plot_base(log, series, out),
-            plot_conservation(log, series, out), plot_timing(log, out)]
+    from .task_plots import motion_gif
+    files = [plot_joints(log, series, out), plot_tracking_error(log, series, out),
+             plot_torques(log, model, out), plot_base(log, series, out),
+             plot_conservation(log, series, out), plot_timing(log, out)]
+    gif = motion_gif(log, model, out)      # the whole system, inertial frame
+    return files + ([gif] if gif is not None else [])
 
 
 def main(argv=None):
