@@ -112,7 +112,7 @@ def _box_edges(half):
     return edges
 
 
-def motion_gif(log, model, out, frames=48, fps=12, name="motion.gif"):
+def motion_gif(log, model, out, frames=60, fps=12, name="motion.gif"):
     """The whole system in the inertial frame as an animated GIF; returns the file (None
     if the log has no states)."""
     plt = _plt()
@@ -164,6 +164,6 @@ def motion_gif(log, model, out, frames=48, fps=12, name="motion.gif"):
 
     anim = FuncAnimation(fig, draw, frames=len(idx), blit=False)
     path = Path(out) / name
-    anim.save(path, writer=PillowWriter(fps=fps), dpi=60)
+    anim.save(path, writer=PillowWriter(fps=fps), dpi=75)
     plt.close(fig)
     return path
