@@ -272,8 +272,8 @@ static void test_controller_task_ee_goal_reach_table1(void **state)
     assert_true(e.err_end <= 1e-6 && e.att_end <= 1e-6);
     assert_true(e.rot_meas_end > 0.1);
     fx_assert_close(e.rot_pred, e.rot_meas_end, 0.0, 1e-6, "predicted vs measured base rotation", 0);
-    /* along the path the prediction is sampled every 20 ms and interpolated linearly */
-    assert_true(e.rot_pred_now_err_max <= 1e-5);
+    /* along the path: the prediction's 20 ms samples, interpolated by a quadratic */
+    assert_true(e.rot_pred_now_err_max <= 1e-6);
     /* then HOLD where it got */
     fly_ee(r, 10.5, &e);
     assert_int_equal(r->out.mode, SBMS_CONTROLLER_HOLD);
