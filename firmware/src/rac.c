@@ -213,11 +213,11 @@ sbms_status_t sbms_rac_step(const sbms_model_t *model, const sbms_rac_gains_t *g
 
     /* sigma: smallest singular value of the task rows of A H*^-1 */
     if (mt <= n) {
-        sbms_real s[6], U[36];
+        sbms_real s[6];
         for (i = 0; i < mt; ++i) {
             sbms_la_chol_solve(ws->W[i], &ws->dyn.mass.Hstar_L[0][0], SBMS_MAX_DOF, ws->A[i], n);
         }
-        st = sbms_la_svd_left(s, U, 6, &ws->W[0][0], SBMS_MAX_DOF, mt, n);
+        st = sbms_la_svd_left(s, ws->U, 6, &ws->W[0][0], SBMS_MAX_DOF, mt, n);
         /* 60 sweeps without meeting the rounding-level test: the rows are orthogonal to
          * rounding already and the row norms are the singular values to that accuracy */
         if (st == SBMS_E_NOT_CONVERGED && sbms_la_all_finite(s, mt)) {
@@ -266,7 +266,7 @@ sbms_status_t sbms_rac_step(const sbms_model_t *model, const sbms_rac_gains_t *g
      * from B's smallest singular value, so that a loss of rank of the stack (an algorithmic
      * singularity) costs base rotation, never task accuracy */
     if (m > mt) {
-        sbms_real s2[6], U2[36], r2[3], y2[3], lam2 = SBMS_ZERO;
+        sbms_real s2[6], r2[3], y2[3], lam2 = SBMS_ZERO;
         /* M = G1^-1 A1 (column by column), N1 = E - A1^T M */
         for (j = 0; j < n; ++j) {
             sbms_real col[6];
@@ -299,7 +299,7 @@ sbms_status_t sbms_rac_step(const sbms_model_t *model, const sbms_rac_gains_t *g
             }
             r2[i] = acc;
         }
-        st = sbms_la_svd_left(s2, U2, 3, &ws->B[0][0], SBMS_MAX_DOF, 3, n);
+        st = sbms_la_svd_left(s2, ws->U, 3, &ws->B[0][0], SBMS_MAX_DOF, 3, n);
         if (st == SBMS_E_NOT_CONVERGED && sbms_la_all_finite(s2, 3)) {
             st = SBMS_OK;   /* as above */
         }
@@ -367,7 +367,7 @@ sbms_status_t sbms_rac_step(const sbms_model_t *model, const sbms_rac_gains_t *g
 /* ---- prediction ----------------------------------------------------------------------- */
 
 /* Closed-loop state: q (n), qd (n), base quaternion (4), base position (3). */
-#define PRED_NY (2 * SBMS_MAX_DOF + 7)
+#define PRED_NY SBMS_RAC_PRED_NY
 
 typedef struct {
     const sbms_model_t *model;
@@ -375,7 +375,6 @@ typedef struct {
     const sbms_task_line_t *line;
     sbms_real quat_base_ref[4];
     sbms_rac_pred_ws_t *ws;
-    sbms_rac_out_t out;     /* of the last evaluation */
 } pred_ctx_t;
 
 /* dy/dt of the closed loop at time t */
@@ -383,7 +382,8 @@ static sbms_status_t pred_rate(pred_ctx_t *c, sbms_real t, const sbms_real y[], 
 {
     const int n = c->model->n;
     sbms_rac_ref_t ref;
-    sbms_real tau[SBMS_MAX_DOF], qdd[SBMS_MAX_DOF], R[9], v[3], pv[3];
+    sbms_real *tau = c->ws->tau, *qdd = c->ws->qdd;
+    sbms_real R[9], v[3], pv[3];
     const sbms_real *quat = y + 2 * n;
     sbms_status_t st;
     int k, j;
@@ -396,7 +396,7 @@ static sbms_status_t pred_rate(pred_ctx_t *c, sbms_real t, const sbms_real y[], 
         ref.quat_base[k] = c->quat_base_ref[k];
     }
     st = sbms_rac_step(c->model, c->gains, y, y + n, y + 2 * n + 4, quat, 0, &ref, 0,
-                       &c->ws->rac, tau, &c->out);
+                       &c->ws->rac, tau, &c->ws->out);
     if (st == SBMS_OK) {
         st = sbms_dyn_forward(&c->ws->rac.dyn.mass, &c->ws->rac.dyn.bias, tau, qdd);
     }
@@ -439,17 +439,17 @@ static void pred_record(pred_ctx_t *c, const sbms_real y[], sbms_real t,
     if (*angle > pred->base_angle_max_rad) {
         pred->base_angle_max_rad = *angle;
     }
-    if (c->out.sigma < pred->sigma_min) {
-        pred->sigma_min = c->out.sigma;
+    if (c->ws->out.sigma < pred->sigma_min) {
+        pred->sigma_min = c->ws->out.sigma;
         pred->t_sigma_min_s = t;
     }
-    en = SBMS_SQRT(v3_dot(c->out.e, c->out.e));
+    en = SBMS_SQRT(v3_dot(c->ws->out.e, c->ws->out.e));
     if (en > pred->err_max_m) {
         pred->err_max_m = en;
     }
     pred->err_end_m = en;
     for (j = 0; j < n; ++j) {
-        const sbms_real rt = SBMS_FABS(c->out.tau_unsat_Nm[j]) / c->gains->tau_max_Nm[j];
+        const sbms_real rt = SBMS_FABS(c->ws->out.tau_unsat_Nm[j]) / c->gains->tau_max_Nm[j];
         if (rt > pred->tau_peak_ratio) {
             pred->tau_peak_ratio = rt;
         }
@@ -472,8 +472,8 @@ sbms_status_t sbms_rac_predict_line(const sbms_model_t *model, const sbms_rac_ga
 {
     static const sbms_real quat_id[4] = {SBMS_R(1.0), SBMS_R(0.0), SBMS_R(0.0), SBMS_R(0.0)};
     pred_ctx_t c;
-    sbms_real y[PRED_NY], yt[PRED_NY], k1[PRED_NY], k2[PRED_NY], k3[PRED_NY], k4[PRED_NY];
-    sbms_real quat0[4], t_end, h, angle;
+    sbms_real *y, *yt, *k1, *k2, *k3, *k4;
+    sbms_real quat0[4], t_end, h, angle = SBMS_ZERO;
     sbms_status_t st;
     int n, ny, i, k;
 
@@ -484,6 +484,12 @@ sbms_status_t sbms_rac_predict_line(const sbms_model_t *model, const sbms_rac_ga
     }
     n = model->n;
     ny = 2 * n + 7;
+    y = ws->y;
+    yt = ws->yt;
+    k1 = ws->k[0];
+    k2 = ws->k[1];
+    k3 = ws->k[2];
+    k4 = ws->k[3];
     c.model = model;
     c.gains = gains;
     c.line = line;

@@ -77,6 +77,7 @@ typedef struct {
     sbms_real W[6][SBMS_MAX_DOF];                   /**< task rows of A H*^-1, then G1^-1 A1 */
     sbms_real N[SBMS_MAX_DOF][SBMS_MAX_DOF];        /**< RNS: N1 = E - A1^T G1^-1 A1 */
     sbms_real B[3][SBMS_MAX_DOF];                   /**< RNS: base rows projected, A2 N1 */
+    sbms_real U[36];                                /**< left singular vectors (scratch) */
 } sbms_rac_ws_t;
 
 /** Output of one step beyond the torque. */
@@ -138,9 +139,18 @@ typedef struct {
     sbms_real q_end[SBMS_MAX_DOF];   /**< predicted joint angles at the end */
 } sbms_rac_pred_t;
 
-/** Workspace of the prediction (caller-owned). */
+/** Length of the prediction's state: q, qd (n each), base quaternion (4), base position (3). */
+#define SBMS_RAC_PRED_NY (2 * SBMS_MAX_DOF + 7)
+
+/** Workspace of the prediction (caller-owned; keeps the stack of the call small). */
 typedef struct {
     sbms_rac_ws_t rac;
+    sbms_rac_out_t out;                    /**< of the latest law evaluation */
+    sbms_real y[SBMS_RAC_PRED_NY];         /**< state at the step start */
+    sbms_real yt[SBMS_RAC_PRED_NY];        /**< stage state */
+    sbms_real k[4][SBMS_RAC_PRED_NY];      /**< RK4 stages */
+    sbms_real tau[SBMS_MAX_DOF];           /**< the law's torque */
+    sbms_real qdd[SBMS_MAX_DOF];           /**< the model's response */
 } sbms_rac_pred_ws_t;
 
 /**
