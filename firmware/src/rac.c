@@ -94,7 +94,7 @@ sbms_status_t sbms_rac_step(const sbms_model_t *model, const sbms_rac_gains_t *g
                             const sbms_real qdd0[], sbms_rac_ws_t *ws,
                             sbms_real tau_Nm[], sbms_rac_out_t *out)
 {
-    sbms_rac_out_t local;
+    sbms_rac_out_t local = {0};
     sbms_rac_out_t *o = (out != 0) ? out : &local;
     sbms_real q0[SBMS_MAX_DOF], r[SBMS_RAC_ROWS_MAX], y[SBMS_RAC_ROWS_MAX];
     sbms_status_t st;
