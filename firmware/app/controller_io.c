@@ -712,7 +712,7 @@ int sbms_ctlio_summary_json(const sbms_ctlio_t *io, const char *extra, char *buf
         "\"goals_base_rotation\":%lld,\"goals_singular\":%lld,\"goals_unreachable\":%lld,"
         "\"ee_goals_received\":%lld,\"ee_goals_accepted\":%lld},"
         "\"goal\":{\"seq\":%lld,\"status\":\"%s\",\"joint\":%d,\"tau_needed_Nm\":%.6g,"
-        "\"tau_allowed_Nm\":%.6g,\"min_duration_s\":%.6g,\"base_rot_pred_rad\":%.9g,"
+        "\"tau_allowed_Nm\":%.6g,\"min_duration_s\":%.6g,\"base_rot_pred_rad\":%.17g,"
         "\"radius_min\":%.6g},"
         "\"goal_auth\":{\"enabled\":%s,\"accepted\":%lld,\"unsigned\":%lld,\"bad_tag\":%lld,"
         "\"replayed\":%lld,\"too_many_senders\":%lld,\"rejected\":%lld}}",
