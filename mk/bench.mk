@@ -107,3 +107,37 @@ bench-run: $(BENCH_BINS)
 FORCE:
 
 ALL_OBJS += $(BENCH_CORE_OBJS) $(BENCH_MAIN_OBJ) $(PIN_MAIN_OBJ)
+
+# --- make bench-rt: the real-time loop against the machine's own limit -------------------
+#
+#   make bench-rt   sbms-rt-probe (tests/bench/rt_probe.c: the node's loop without its work)
+#                   and sbms-controller --mode realtime, alternated with identical settings
+#                   inside a private network namespace, the plant publishing states at
+#                   1 kHz throughout; writes $(BENCH_OUT)/rt.json and rt.md and prints the
+#                   table (tests/bench/rt_bench.py)
+#
+# Knobs: BENCH_RT_SECONDS (per run, 60), BENCH_RT_ROUNDS (alternations, 1), BENCH_RT_CPU
+# (the loop's CPU, 1), BENCH_RT_SPIN (comma list of --spin-us settings, 0,50), BENCH_RT_ARGS.
+# Run it at nice 0 on a quiet machine where possible: the loops are SCHED_FIFO, but the
+# rest of the machine's load shows in the figures (the script records it).
+BENCH_RT_SECONDS ?= 60
+BENCH_RT_ROUNDS  ?= 1
+BENCH_RT_CPU     ?= 1
+BENCH_RT_SPIN    ?= 0,50
+BENCH_RT_ARGS    ?=
+RT_PROBE         := $(BIN)/sbms-rt-probe
+
+$(OBJ)/tests/bench/rt_probe.o: tests/bench/rt_probe.c
+	$(call compile,$(HOST_CFLAGS))
+
+$(RT_PROBE): $(OBJ)/tests/bench/rt_probe.o $(HOST_LIB)
+	$(call link,,$(HOST_LDLIBS))
+
+.PHONY: bench-rt
+bench-rt: $(RT_PROBE) $(SBMS_CONTROLLER) $(SBMS_PLANT)
+	$(Q)PYTHONPATH=tools $(PYTHON3) tests/bench/rt_bench.py --bin-dir $(BIN) --out $(BENCH_OUT) \
+	    --seconds $(BENCH_RT_SECONDS) --rounds $(BENCH_RT_ROUNDS) --cpu $(BENCH_RT_CPU) \
+	    --spin-us $(BENCH_RT_SPIN) $(BENCH_RT_ARGS)
+
+ALL_TARGETS += $(RT_PROBE)
+ALL_OBJS    += $(OBJ)/tests/bench/rt_probe.o

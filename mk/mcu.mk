@@ -65,13 +65,61 @@ $(OBJ)/mcu/mcu_model.o: $(MCU_MODEL_C)
 $(MCU_ELF): $(MCU_LINK_OBJS) $(CORE_LIB)
 	$(call link,$(CFLAGS) $(MCU_LINK_FLAGS) -Wl$(comma)-Map=$(@:.elf=.map),$(CORE_LDLIBS))
 
-mcu-inner: $(CORE_LIB) $(MCU_ELF)
+# the self-test for qemu-system-arm (tests/mcu/: selftest.c on the MPS2 board support,
+# semihosting output through newlib's librdimon, linked with the board's memory map)
+MCU_SELFTEST_ELF  := $(BIN)/mcu-selftest.elf
+MCU_SELFTEST_OBJS := $(OBJ)/mcu/selftest.o $(OBJ)/mcu/board_mps2.o $(OBJ)/mcu/mcu_model.o
+MCU_SELFTEST_LINK := -nostartfiles --specs=rdimon.specs -T tests/mcu/mps2.ld -Wl,--gc-sections
+
+$(OBJ)/mcu/selftest.o: tests/mcu/selftest.c
+	$(call compile,$(CORE_CFLAGS) -Itests/mcu)
+# start-up code: inline assembly and the vector table, so GNU C (no -pedantic)
+$(OBJ)/mcu/board_mps2.o: tests/mcu/board_mps2.c
+	$(call compile,-std=gnu99 -Wall -Wextra -Werror -O2 -Itests/mcu)
+$(MCU_SELFTEST_ELF): $(MCU_SELFTEST_OBJS) $(CORE_LIB) tests/mcu/mps2.ld
+	$(call link,$(CFLAGS) $(MCU_SELFTEST_LINK) -Wl$(comma)-Map=$(@:.elf=.map),$(CORE_LDLIBS))
+
+mcu-inner: $(CORE_LIB) $(MCU_ELF) $(MCU_SELFTEST_ELF)
 	$(Q)$(PYTHON3) tests/proofs/check_symbols.py --nm $(CROSS_COMPILE)nm --allow $(PROOF_ALLOW) \
 	    --label '$(BUILD_DIR) core objects' $(CORE_OBJS)
 	$(Q)$(PYTHON3) tests/proofs/check_symbols.py --nm $(CROSS_COMPILE)nm --deny-only \
 	    --label '$(MCU_ELF)' $(MCU_ELF)
 
-ALL_OBJS += $(MCU_LINK_OBJS)
+ALL_OBJS += $(MCU_LINK_OBJS) $(MCU_SELFTEST_OBJS)
+
+# --- the self-test on the host: the reference results (top-level make) -------------------
+#   $(MCU_HOST_SELFTEST)        bin/sbms-mcu-selftest        double, libsbms.a
+#   $(MCU_HOST_SELFTEST_FLOAT)  bin/sbms-mcu-selftest-float  float, libsbms_float.a
+# tools/tests/test_mcu_qemu.py runs them beside the MPS2 builds under qemu-system-arm;
+# `make mcu-qemu` writes the target's instruction counts (python3 -m sbms_tools.mcu_qemu).
+MCU_HOST_OBJ            := $(OBJ)/mcu-host
+MCU_HOST_SELFTEST       := $(BIN)/sbms-mcu-selftest
+MCU_HOST_SELFTEST_FLOAT := $(BIN)/sbms-mcu-selftest-float
+MCU_HOST_OBJS       := $(MCU_HOST_OBJ)/double/selftest.o $(MCU_HOST_OBJ)/double/board_host.o $(MCU_HOST_OBJ)/double/mcu_model.o
+MCU_HOST_FLOAT_OBJS := $(MCU_HOST_OBJ)/float/selftest.o $(MCU_HOST_OBJ)/float/board_host.o $(MCU_HOST_OBJ)/float/mcu_model.o
+
+$(MCU_HOST_OBJ)/double/%.o: tests/mcu/%.c
+	$(call compile,$(CORE_CFLAGS) -Itests/mcu)
+$(MCU_HOST_OBJ)/double/mcu_model.o: $(MCU_MODEL_C)
+	$(call compile,$(CORE_CFLAGS))
+$(MCU_HOST_OBJ)/float/%.o: tests/mcu/%.c
+	$(call compile,$(CORE_CFLAGS) -DSBMS_REAL_FLOAT -Itests/mcu)
+$(MCU_HOST_OBJ)/float/mcu_model.o: $(MCU_MODEL_C)
+	$(call compile,$(CORE_CFLAGS) -DSBMS_REAL_FLOAT)
+
+$(MCU_HOST_SELFTEST): $(MCU_HOST_OBJS) $(CORE_LIB)
+	$(call link,,$(CORE_LDLIBS))
+# only float objects and libraries (as sbms-controller-float)
+$(MCU_HOST_SELFTEST_FLOAT): $(MCU_HOST_FLOAT_OBJS) $(FLOAT_APP_LIB)
+	$(call link,,$(CORE_LDLIBS))
+
+ALL_TARGETS += $(MCU_HOST_SELFTEST) $(MCU_HOST_SELFTEST_FLOAT)
+ALL_OBJS    += $(MCU_HOST_OBJS) $(MCU_HOST_FLOAT_OBJS)
+
+.PHONY: mcu-qemu
+mcu-qemu: mcu $(MCU_HOST_SELFTEST) $(MCU_HOST_SELFTEST_FLOAT)
+	$(Q)PYTHONPATH=tools $(PYTHON3) -m sbms_tools.mcu_qemu --mcu-dir $(MCU_DIR) --host-bin $(BIN) \
+	    --out $(MCU_DIR)/qemu.json --md $(MCU_DIR)/qemu.md
 
 # `make test` (through check) builds and checks the MCU libraries wherever the bare-metal
 # toolchain is installed, as `make deps` does

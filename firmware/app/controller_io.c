@@ -86,9 +86,47 @@ double sbms_stats_quantile(const sbms_stats_t *s, double p)
 
 int sbms_stats_json(const sbms_stats_t *s, char *buf, size_t len)
 {
-    return snprintf(buf, len, "{\"p50\":%.4g,\"p99\":%.4g,\"max\":%.4g,\"mean\":%.4g,\"n\":%lld}",
-                    sbms_stats_quantile(s, 0.5), sbms_stats_quantile(s, 0.99), s->max,
+    return snprintf(buf, len,
+                    "{\"p50\":%.4g,\"p90\":%.4g,\"p99\":%.4g,\"p999\":%.4g,\"max\":%.4g,\"mean\":%.4g,"
+                    "\"n\":%lld}",
+                    sbms_stats_quantile(s, 0.5), sbms_stats_quantile(s, 0.9), sbms_stats_quantile(s, 0.99),
+                    sbms_stats_quantile(s, 0.999), s->max,
                     s->count > 0 ? s->sum / (double)s->count : 0.0, (long long)s->count);
+}
+
+#define HIST_EDGES_MAX 32
+
+int sbms_stats_hist_json(const sbms_stats_t *s, const double *edges, int nedges, char *buf, size_t len)
+{
+    int64_t counts[HIST_EDGES_MAX + 1];
+    int i, k, used;
+    if (nedges < 1 || nedges > HIST_EDGES_MAX) {
+        return -1;
+    }
+    memset(counts, 0, sizeof counts);
+    counts[0] = s->zeros;                        /* <= 0.01 us: below any edge in use */
+    i = 0;
+    for (k = 0; k < SBMS_STATS_BINS; ++k) {
+        const double lower = STATS_LO * exp(k * STATS_LOG_R);
+        while (i < nedges && lower >= edges[i]) {
+            ++i;
+        }
+        counts[i] += s->bins[k];
+    }
+    used = snprintf(buf, len, "{\"edges_us\":[");
+    for (i = 0; i < nedges && used >= 0 && (size_t)used < len; ++i) {
+        used += snprintf(buf + used, len - (size_t)used, "%s%.6g", i ? "," : "", edges[i]);
+    }
+    if (used >= 0 && (size_t)used < len) {
+        used += snprintf(buf + used, len - (size_t)used, "],\"counts\":[");
+    }
+    for (i = 0; i <= nedges && used >= 0 && (size_t)used < len; ++i) {
+        used += snprintf(buf + used, len - (size_t)used, "%s%lld", i ? "," : "", (long long)counts[i]);
+    }
+    if (used >= 0 && (size_t)used < len) {
+        used += snprintf(buf + used, len - (size_t)used, "]}");
+    }
+    return used;
 }
 
 /* ---- conversions -------------------------------------------------------------------- */
@@ -624,13 +662,17 @@ void sbms_ctlio_report_flush(sbms_ctlio_t *io, FILE *f, const char *who)
 int sbms_ctlio_summary_json(const sbms_ctlio_t *io, const char *extra, char *buf, size_t len)
 {
     const sbms_controller_counters_t *c = &io->ctl->counters;
-    char compute[160], late[160], queue[160];
+    static const double hist_edges[] = SBMS_STATS_HIST_EDGES;
+    char compute[200], late[200], queue[200], late_hist[400];
     (void)sbms_stats_json(&io->compute_stats, compute, sizeof compute);
     (void)sbms_stats_json(&io->lateness_stats, late, sizeof late);
     (void)sbms_stats_json(&io->rx_queue_stats, queue, sizeof queue);
+    (void)sbms_stats_hist_json(&io->lateness_stats, hist_edges, (int)(sizeof hist_edges / sizeof hist_edges[0]),
+                               late_hist, sizeof late_hist);
     return snprintf(
         buf, len,
-        "{%s%s\"cycles\":%lld,\"compute_us\":%s,\"lateness_us\":%s,\"rx_queue_us\":%s,\"overruns\":%lld,"
+        "{%s%s\"cycles\":%lld,\"compute_us\":%s,\"lateness_us\":%s,\"lateness_hist_us\":%s,\"rx_queue_us\":%s,"
+        "\"overruns\":%lld,"
         "\"cycles_skipped\":%lld,\"states_received\":%lld,\"states_undecodable\":%lld,"
         "\"states_superseded\":%lld,\"states_lost\":%lld,\"states_wrong_size\":%lld,"
         "\"states_nonfinite\":%lld,\"goals_received\":%lld,\"goals_undecodable\":%lld,\"health_sent\":%lld,\"commands_sent\":%lld,\"commands_no_state\":%lld,\"telemetry_sent\":%lld,"
@@ -646,7 +688,7 @@ int sbms_ctlio_summary_json(const sbms_ctlio_t *io, const char *extra, char *buf
         "\"goal_auth\":{\"enabled\":%s,\"accepted\":%lld,\"unsigned\":%lld,\"bad_tag\":%lld,"
         "\"replayed\":%lld,\"too_many_senders\":%lld,\"rejected\":%lld}}",
         extra != NULL ? extra : "", (extra != NULL && extra[0] != '\0') ? "," : "",
-        (long long)c->cycles, compute, late, queue, (long long)io->overruns,
+        (long long)c->cycles, compute, late, late_hist, queue, (long long)io->overruns,
         (long long)io->cycles_skipped, (long long)io->states_received,
         (long long)io->states_undecodable, (long long)io->states_superseded,
         (long long)io->states_lost, (long long)io->states_wrong_size, (long long)io->states_nonfinite,

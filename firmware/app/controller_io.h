@@ -61,8 +61,21 @@ void sbms_stats_add(sbms_stats_t *s, double value_us);
  */
 double sbms_stats_quantile(const sbms_stats_t *s, double p);
 
-/** Writes {"p50":..,"p99":..,"max":..,"mean":..} (no newline); returns as snprintf. */
+/** Writes {"p50":..,"p90":..,"p99":..,"p999":..,"max":..,"mean":..,"n":..} (no newline);
+ * returns as snprintf. */
 int sbms_stats_json(const sbms_stats_t *s, char *buf, size_t len);
+
+/** Upper edges (us) of the lateness histogram in the summary (sbms_stats_hist_json). */
+#define SBMS_STATS_HIST_EDGES {1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0}
+
+/**
+ * Counts per range of a histogram with nedges ascending edges e (us): counts[0] below e[0],
+ * counts[i] in [e[i-1], e[i]), counts[nedges] at or above the last; each sample is placed
+ * by its 1 % bin (the lower edge of the bin), so a value within 1 % of an edge may be
+ * counted in the range below it. Writes {"edges_us":[..],"counts":[..]} (no newline).
+ * @return as snprintf; -1 if nedges is not in 1..32.
+ */
+int sbms_stats_hist_json(const sbms_stats_t *s, const double *edges, int nedges, char *buf, size_t len);
 
 /* ---- conversions -------------------------------------------------------------------- */
 

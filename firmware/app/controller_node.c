@@ -6,7 +6,8 @@
  *                   [--mode lockstep|realtime]
  *                   [--rate HZ] [--wn W | --kp A[,..] [--kv B[,..]]] [--tau-default NM]
  *                   [--goal a,b,.. [--duration S]] [--exit-after S] [--exit-on-plant-done]
- *                   [--sched-fifo] [--fifo-prio P] [--zero-momentum] [--idle-hold]
+ *                   [--sched-fifo] [--fifo-prio P] [--cpu N] [--spin-us US]
+ *                   [--zero-momentum] [--idle-hold]
  *                   [--stale-cycles K] [--no-state-ms MS] [--recover K] [--max-seq-gap K]
  *                   [--goal-margin F] [--goal-max-age S] [--health-period S]
  *
@@ -30,6 +31,19 @@
  *             flags a state that was not fresh with STALE_STATE, so a late or repeated
  *             answer is never unmarked); deadlines missed entirely are skipped, not caught
  *             up in a burst.
+ *
+ * Real-time set-up (realtime mode): the node locks its memory, present and future
+ * (mlockall), and touches 256 KiB of its stack once, before LCM starts, so that the loop
+ * takes no page fault (a message says so when locking is not permitted; the run goes on).
+ * With --sched-fifo every thread runs SCHED_FIFO at --fifo-prio where permitted. With
+ * --cpu N the loop's thread runs on CPU N alone and LCM's receive thread on the other
+ * CPUs: it inherits the loop's priority, and a SCHED_FIFO thread is not preempted by one of
+ * equal priority, so on the same CPU a state arriving just before a deadline would hold
+ * the wake-up back by the receive work; beside it, the loop only takes what is queued.
+ * (On a machine with one CPU both share it.) With --spin-us S the loop sleeps until S us
+ * before each deadline and busy-waits on CLOCK_MONOTONIC for the rest (a CPU of its own
+ * recommended). The summary gives the lateness distribution (p50, p90, p99, p999, max and
+ * a histogram), the overruns, and what was applied ("mlock", "cpu", "spin_us").
  *
  * After start-up the loop does not allocate: messages are decoded into and encoded from
  * static buffers (controller_io.h) and sent with lcm_publish. (LCM's own receive path is
@@ -126,6 +140,8 @@ int main(int argc, char **argv)
     double kp[SBMS_MAX_DOF], kv[SBMS_MAX_DOF], goal_q[SBMS_MAX_DOF];
     double stale_cycles = 3.0, no_state_ms = 50.0, recover = 10.0, fifo_prio = 80.0;
     double max_seq_gap = 1000.0, goal_margin = 0.8, goal_max_age = 10.0, health_period = 1.0;
+    double cpu = -1.0, spin_us = 0.0;
+    const char *mlock_state = "off";
     int nkp = 0, nkv = 0, ngoal = 0, exit_on_done = 0, want_fifo = 0, zero_momentum = 0;
     int allow_network = 0;
     const char *fp_traps = "off";
@@ -151,6 +167,8 @@ int main(int argc, char **argv)
             {"exit-on-plant-done", SBMS_OPT_FLAG, &exit_on_done, 0, 0, 0, 0, 0, NULL, NULL, NULL, NULL, "exit when the plant's final state arrives"},
             {"sched-fifo", SBMS_OPT_FLAG, &want_fifo, 0, 0, 0, 0, 0, NULL, NULL, NULL, NULL, "SCHED_FIFO for every thread, and mlockall, where permitted"},
             {"fifo-prio", SBMS_OPT_NUMBER, &fifo_prio, 1.0, 99.0, 0, 1, 0, NULL, NULL, NULL, "80", "SCHED_FIFO priority"},
+            {"cpu", SBMS_OPT_NUMBER, &cpu, 0.0, 1023.0, 0, 1, 0, NULL, NULL, NULL, "none", "run the loop on this CPU alone (LCM's receive thread on the others)"},
+            {"spin-us", SBMS_OPT_NUMBER, &spin_us, 0.0, 1e5, 0, 0, 0, NULL, NULL, "us", "0", "realtime: busy-wait this long before each deadline (below the period)"},
             {"zero-momentum", SBMS_OPT_FLAG, &zero_momentum, 0, 0, 0, 0, 0, NULL, NULL, NULL, NULL, "c* with the zero-momentum base twist (the paper) instead of the measured one"},
             {"idle-hold", SBMS_OPT_FLAG, &idle_hold, 0, 0, 0, 0, 0, NULL, NULL, NULL, NULL, "without a goal, hold the first measured q (default: zero torque)"},
             {"stale-cycles", SBMS_OPT_NUMBER, &stale_cycles, 1.0, 1e6, 0, 0, 0, NULL, NULL, "periods", "3", "a state older than this: FAULT"},
@@ -178,6 +196,23 @@ int main(int argc, char **argv)
         return 2;
     }
     realtime = strcmp(mode, "realtime") == 0;
+    if (spin_us > 0.0 && !realtime) {
+        fprintf(stderr, "sbms-controller: --spin-us: needs --mode realtime\n");
+        return 2;
+    }
+    if (spin_us > 0.0 && spin_us >= 1e6 / rate_hz) {
+        fprintf(stderr, "sbms-controller: --spin-us: '%.6g' must be below the period (%.6g us at --rate %.6g)\n",
+                spin_us, 1e6 / rate_hz, rate_hz);
+        return 2;
+    }
+    if (cpu >= 0.0) {
+        char allowed[128];
+        if (sbms_rt_cpu_allowed((int)cpu, allowed, (int)sizeof allowed) != 0) {
+            fprintf(stderr, "sbms-controller: --cpu: '%d' is not a CPU this process may run on (allowed: %s)\n",
+                    (int)cpu, allowed);
+            return 2;
+        }
+    }
 
     /* gains: critically damped from wn, or explicit per joint */
     if (sbms_ctrl_gains_default(&gains, &model, (sbms_real)wn, (sbms_real)tau_default) != SBMS_OK) {
@@ -247,6 +282,16 @@ int main(int argc, char **argv)
     if (want_fifo) {
         sched = sbms_rt_sched_fifo("sbms-controller", (int)fifo_prio);
     }
+    /* the memory locked (LCM's buffers and thread stack included: MCL_FUTURE) and the
+     * stack pre-faulted, before anything else is set up */
+    if (realtime) {
+        mlock_state = sbms_rt_lock_memory("sbms-controller") == 0 ? "locked" : "failed";
+    }
+    /* LCM's receive thread, created when the node subscribes, inherits this mask: the
+     * other CPUs; the loop's thread moves to its CPU once subscribed */
+    if (cpu >= 0.0 && sbms_rt_set_affinity("sbms-controller", (int)cpu, 0) < 0) {
+        return 1;
+    }
 
     if (strcmp(fp_traps, "on") == 0 && sbms_fp_traps_enable("sbms-controller") != 0) {
         fprintf(stderr, "sbms-controller: --fp-traps on: this CPU cannot trap floating-point exceptions\n");
@@ -303,6 +348,11 @@ int main(int argc, char **argv)
     }
     sbms_ctlio_set_health_period(&io, (int64_t)llround(health_period * 1e6));
     fd = lcm_get_fileno(lcm);
+    if (cpu >= 0.0 && sbms_rt_set_affinity("sbms-controller", (int)cpu, 1) != 0) {
+        sbms_ctlio_close(&io);
+        lcm_destroy(lcm);
+        return 1;
+    }
 
     memset(&sa, 0, sizeof sa);
     sa.sa_handler = on_signal;
@@ -356,7 +406,8 @@ int main(int argc, char **argv)
         /* ---- realtime: fixed rate on absolute deadlines -------------------------------- */
         const long long period_ns = (long long)cfg.period_us * 1000LL;
         const double period_us = (double)cfg.period_us;
-        struct timespec next;
+        const long spin_ns = (long)llround(spin_us * 1e3);
+        struct timespec next, woke;
 #ifdef PR_SET_TIMERSLACK
         /* SCHED_OTHER sleeps may be stretched by the timer slack (50 us by default) */
         (void)prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
@@ -375,11 +426,11 @@ int main(int argc, char **argv)
                 reason = "exit-after";
                 break;
             }
-            r = clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, NULL);
+            r = sbms_rt_wait_until(&next, spin_ns, &woke);
             if (r == EINTR) {
                 continue;                        /* a signal: the loop head decides */
             }
-            wake_us = mono_us();
+            wake_us = timespec_us(&woke);
             late_us = wake_us - timespec_us(&next);
 
             /* acquire: everything that arrived since the last cycle */
@@ -412,8 +463,10 @@ int main(int argc, char **argv)
     sbms_ctlio_report_flush(&io, stderr, "sbms-controller");
     snprintf(extra, sizeof extra,
              "\"node\":\"sbms-controller\",\"mode\":\"%s\",\"exit\":\"%s\",\"rate_hz\":%.17g,"
-             "\"sched\":\"%s\",\"wall_s\":%.6f,\"n\":%d,\"real\":\"%s\"",
-             mode, reason, rate_hz, sched, (mono_us() - t_start_us) * 1e-6, model.n,
+             "\"sched\":\"%s\",\"mlock\":\"%s\",\"stack_prefault_kib\":%d,\"cpu\":%d,\"spin_us\":%.6g,"
+             "\"wall_s\":%.6f,\"n\":%d,\"real\":\"%s\"",
+             mode, reason, rate_hz, sched, mlock_state, realtime ? SBMS_RT_STACK_PREFAULT_BYTES / 1024 : 0,
+             (int)cpu, spin_us, (mono_us() - t_start_us) * 1e-6, model.n,
              sizeof(sbms_real) == sizeof(float) ? "float" : "double");
     (void)sbms_ctlio_summary_json(&io, extra, summary, sizeof summary);
     printf("%s\n", summary);
