@@ -417,6 +417,43 @@ static void test_node_huge_finite_state_faults_without_overflow(void **state)
     world_free(w);
 }
 
+/* the summary's lateness distribution: percentiles to 1 % and the histogram ranges, on a
+ * hand-made sample whose order statistics and range counts are known */
+static void test_stats_lateness_percentiles_and_histogram(void **state)
+{
+    static sbms_stats_t s;
+    static const double edges[] = SBMS_STATS_HIST_EDGES;
+    char buf[512];
+    int k;
+    (void)state;
+    /* arrange: 989 x 3 us, 1 x 0 us, 9 x 30 us, 1 x 700 us (1000 samples) */
+    sbms_stats_reset(&s);
+    for (k = 0; k < 989; ++k) {
+        sbms_stats_add(&s, 3.0);
+    }
+    sbms_stats_add(&s, 0.0);
+    for (k = 0; k < 9; ++k) {
+        sbms_stats_add(&s, 30.0);
+    }
+    sbms_stats_add(&s, 700.0);
+
+    /* act / assert: rank 500 and 990 are 3 us, rank 999 is 30 us, the max 700 us; the
+     * quantile is the upper edge of a 1 % bin, so within [x, 1.01 x] */
+    assert_true(sbms_stats_quantile(&s, 0.5) >= 3.0 && sbms_stats_quantile(&s, 0.5) <= 3.03);
+    assert_true(sbms_stats_quantile(&s, 0.99) >= 3.0 && sbms_stats_quantile(&s, 0.99) <= 3.03);
+    assert_true(sbms_stats_quantile(&s, 0.999) >= 30.0 && sbms_stats_quantile(&s, 0.999) <= 30.3);
+    assert_true(s.max == 700.0);
+    assert_true(sbms_stats_json(&s, buf, sizeof buf) > 0);
+    assert_non_null(strstr(buf, "\"p999\":30."));
+    assert_non_null(strstr(buf, "\"max\":700,"));
+
+    /* the ranges [.., 1), [1, 2), [2, 5) ... [500, 1000), [1000, ..): 0 us in the first */
+    assert_true(sbms_stats_hist_json(&s, edges, (int)(sizeof edges / sizeof edges[0]), buf, sizeof buf) > 0);
+    assert_non_null(strstr(buf, "\"edges_us\":[1,2,5,10,20,50,100,200,500,1000]"));
+    assert_non_null(strstr(buf, "\"counts\":[1,0,989,0,0,9,0,0,0,1,0]"));
+    assert_int_equal(sbms_stats_hist_json(&s, edges, 0, buf, sizeof buf), -1);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -428,6 +465,7 @@ int main(void)
         cmocka_unit_test(test_node_restarted_plant_is_resynchronised_through_fault_to_hold),
         cmocka_unit_test(test_node_repeated_goal_is_acknowledged_not_replanned),
         cmocka_unit_test(test_node_huge_finite_state_faults_without_overflow),
+        cmocka_unit_test(test_stats_lateness_percentiles_and_histogram),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
