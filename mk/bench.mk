@@ -116,12 +116,13 @@ ALL_OBJS += $(BENCH_CORE_OBJS) $(BENCH_MAIN_OBJ) $(PIN_MAIN_OBJ)
 #                   1 kHz throughout; writes $(BENCH_OUT)/rt.json and rt.md and prints the
 #                   table (tests/bench/rt_bench.py)
 #
-# Knobs: BENCH_RT_SECONDS (per run, 60), BENCH_RT_ROUNDS (alternations, 1), BENCH_RT_CPU
-# (the loop's CPU, 1), BENCH_RT_SPIN (comma list of --spin-us settings, 0,50), BENCH_RT_ARGS.
+# Knobs: BENCH_RT_SECONDS (per run, 10), BENCH_RT_ROUNDS (alternations, 6: 60 s of each
+# program per setting), BENCH_RT_CPU (the loop's CPU, 1), BENCH_RT_SPIN (comma list of
+# --spin-us settings, 0,50), BENCH_RT_ARGS. About 4 minutes with the defaults.
 # Run it at nice 0 on a quiet machine where possible: the loops are SCHED_FIFO, but the
 # rest of the machine's load shows in the figures (the script records it).
-BENCH_RT_SECONDS ?= 60
-BENCH_RT_ROUNDS  ?= 1
+BENCH_RT_SECONDS ?= 10
+BENCH_RT_ROUNDS  ?= 6
 BENCH_RT_CPU     ?= 1
 BENCH_RT_SPIN    ?= 0,50
 BENCH_RT_ARGS    ?=

@@ -14,6 +14,10 @@
 # python3 (/usr/bin/python3: proofs, the model generator), ca-certificates (pip over HTTPS).
 # Fuzzing (mk/fuzz.mk, in make check): clang alone cannot link -fsanitize=fuzzer or
 # -fsanitize=address here; libclang-rt-14-dev has the libFuzzer and sanitizer runtimes.
+# qemu-system-arm (Debian 12's QEMU 7.2: the MPS2 boards mps2-an500, Cortex-M7, and
+# mps2-an386, Cortex-M4, with semihosting and -icount) runs the MCU self-test of
+# tools/tests/test_mcu_qemu.py; it ships no TCG plugins, so the self-test counts
+# instructions with SysTick under -icount shift=0.
 # The URDF importer parses with python3-defusedxml (no entity expansion, no external
 # references); its property-based tests use python3-hypothesis.
 # `make bench` has its own list (mk/bench.mk), `make test-fresh` too (mk/fresh.mk).
@@ -21,7 +25,7 @@ DEB_PACKAGES := gcc libc6-dev binutils make pkg-config cmake libcmocka-dev libcj
                 liblcm-dev liblcm-bin python3 python3-numpy python3-matplotlib python3-pytest \
                 python3-venv python3-pip ca-certificates clang cppcheck util-linux iproute2 \
                 libsodium-dev gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user \
-                gcc-arm-none-eabi libnewlib-arm-none-eabi \
+                gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm \
                 libclang-rt-14-dev python3-defusedxml python3-hypothesis
 
 VENV          := .venv

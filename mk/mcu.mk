@@ -9,7 +9,15 @@
 #              sbms_dyn_eval and sbms_ctrl_step on the compiled-in table1 model, linked
 #              with newlib-nano and nosys) checked to hold no malloc, and finally
 #              build/mcu/report.md (sizes per module, worst-case stack per public
-#              function), which is also printed.
+#              function), which is also printed. Each build also links
+#              bin/mcu-selftest.elf (tests/mcu/: selftest.c on the MPS2 start-up code and
+#              memory map, semihosting through newlib's librdimon) for qemu-system-arm.
+#   make mcu-qemu  runs every self-test under qemu-system-arm (M7: -M mps2-an500, M4F:
+#              -M mps2-an386, -icount shift=0) beside the host build of the same self-test
+#              (bin/sbms-mcu-selftest, -float): instructions per sbms_dyn_eval and per
+#              sbms_ctrl_step, and the differences from the host's results, into
+#              build/mcu/qemu.json and qemu.md (python3 -m sbms_tools.mcu_qemu).
+#              tools/tests/test_mcu_qemu.py checks the same in `make test`.
 #
 #   MCU_CROSS_COMPILE  toolchain prefix (default arm-none-eabi-)
 #

@@ -16,7 +16,10 @@ turn, for each --spin-us setting and each round:
 with identical settings: --sched-fifo --fifo-prio P --cpu C --spin-us S, the memory locked,
 the stack pre-faulted; --seconds each. Both report their lateness (wake-up - deadline)
 with the same estimator (1 % log bins, the node's summary). Rounds alternate which goes
-first. For each run it records the machine's load: the 1-minute load average, and from
+first; short runs alternated many times (make bench-rt: 6 x 10 s) expose both programs
+to the same drift of the machine's load. Per setting and program the table gives the
+median over rounds of p50, p90, p99, p99.9, and the max, the overruns, skipped deadlines
+and cycles over all rounds. For each run it records the machine's load: the 1-minute load average, and from
 /proc/stat the busy share of the other CPUs (where the plant and LCM's receive thread
 run, beside whatever else the machine runs) and the steal share (time the hypervisor gave
 to other guests). The loop CPU's own busy share is in rt.json only: the kernel samples it
@@ -180,7 +183,10 @@ def summarize(res, a):
         for kind in ("probe", "node"):
             rs = [r for r in res["runs"] if r["spin_us"] == spin and r["kind"] == kind and r["summary"]]
             L = [r["summary"]["lateness_us"] for r in rs]
-            row[kind] = {k: median([x[k] for x in L]) for k in ("p50", "p90", "p99", "p999", "max")}
+            row[kind] = {k: median([x[k] for x in L]) for k in ("p50", "p90", "p99", "p999")}
+            row[kind]["max"] = max([x["max"] for x in L], default=None)
+            row[kind]["runs"] = len(rs)
+            row[kind]["p99_per_run"] = [x["p99"] for x in L]
             row[kind]["overruns"] = sum(r["summary"].get("overruns", 0) for r in rs)
             row[kind]["cycles_skipped"] = sum(r["summary"].get("cycles_skipped", 0) for r in rs)
             row[kind]["cycles"] = sum(r["summary"].get("cycles", 0) for r in rs)

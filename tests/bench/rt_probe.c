@@ -210,8 +210,10 @@ int main(int argc, char **argv)
         ts_add_ns(&next, period_ns);
         clock_gettime(CLOCK_MONOTONIC, &woke);
         while (ts_us(&next) < ts_us(&woke)) {
+            if (ts_us(&next) <= t_end_us) {
+                skipped++;                       /* only deadlines of the run */
+            }
             ts_add_ns(&next, period_ns);
-            skipped++;
         }
     }
 

@@ -93,12 +93,12 @@ def run(argv):
 
 @pytest.mark.parametrize("extra, word", [
     (["--mode", "realtime", "--cpu", "1023"], "--cpu: '1023' is not a CPU this process may run on"),
-    (["--mode", "realtime", "--cpu", "-1"], "--cpu"),
-    (["--mode", "realtime", "--cpu", "0.5"], "--cpu"),
+    (["--mode", "realtime", "--cpu", "-1"], "--cpu: '-1' outside the range [0, 1023]"),
+    (["--mode", "realtime", "--cpu", "0.5"], "--cpu: '0.5' is not a whole number"),
     (["--mode", "lockstep", "--spin-us", "10"], "--spin-us: needs --mode realtime"),
     (["--mode", "realtime", "--spin-us", "1000"], "--spin-us: '1000' must be below the period"),
     (["--mode", "realtime", "--rate", "2000", "--spin-us", "600"], "--spin-us: '600' must be below the period"),
-    (["--mode", "realtime", "--spin-us", "-3"], "--spin-us"),
+    (["--mode", "realtime", "--spin-us", "-3"], "--spin-us: '-3' outside the range [0, 100000] us"),
 ])
 def test_bad_real_time_options_are_one_line_and_exit_2(extra, word):
     r = run([CTL, "--model", rig.MODEL, *extra])
