@@ -187,6 +187,17 @@ def summarize(res, a):
             row[kind]["max"] = max([x["max"] for x in L], default=None)
             row[kind]["runs"] = len(rs)
             row[kind]["p99_per_run"] = [x["p99"] for x in L]
+            # the tail pooled over all runs, exact from the histograms' range counts: the
+            # share of cycles at least 20, 50, 100, 500 us late
+            pooled, edges = None, None
+            for r in rs:
+                h = r["summary"]["lateness_hist_us"]
+                edges = h["edges_us"]
+                pooled = h["counts"] if pooled is None else [a + b for a, b in zip(pooled, h["counts"])]
+            total = sum(pooled) if pooled else 0
+            row[kind]["late_share_pct"] = {
+                str(int(e)): (round(100.0 * sum(pooled[i + 1:]) / total, 3) if total else None)
+                for i, e in enumerate(edges or []) if e in (20.0, 50.0, 100.0, 500.0)}
             row[kind]["overruns"] = sum(r["summary"].get("overruns", 0) for r in rs)
             row[kind]["cycles_skipped"] = sum(r["summary"].get("cycles_skipped", 0) for r in rs)
             row[kind]["cycles"] = sum(r["summary"].get("cycles", 0) for r in rs)
@@ -205,18 +216,22 @@ def summarize(res, a):
 
 
 def table(settings, a):
-    lines = ["| --spin-us | loop | p50 us | p90 us | p99 us | p99.9 us | max us | overruns | skipped | cycles"
-             " | load avg | other CPU busy % | steal % | node p99 / bare p99 |",
-             "| ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    lines = ["| --spin-us | loop | p50 us | p90 us | p99 us | p99.9 us | max us | >= 50 us late | >= 100 us late"
+             " | overruns | skipped | cycles | load avg | other CPU busy % | node p99 / bare p99 |",
+             "| ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
     for row in settings:
         for kind, label in (("probe", "bare (sbms-rt-probe)"), ("node", "node (sbms-controller)")):
             r = row[kind]
 
             def f(x):
                 return "-" if x is None else f"{x:.3g}"
+            ls = r.get("late_share_pct", {})
+
+            def pct(k):
+                return "-" if ls.get(k) is None else f"{ls[k]:.2f} %"
             lines.append(f"| {row['spin_us']:g} | {label} | {f(r['p50'])} | {f(r['p90'])} | {f(r['p99'])} |"
-                         f" {f(r['p999'])} | {f(r['max'])} | {r['overruns']} | {r['cycles_skipped']} |"
-                         f" {r['cycles']} | {f(r['loadavg1'])} | {f(r['other_cpus_busy_pct'])} | {f(r['steal_pct'])} |"
+                         f" {f(r['p999'])} | {f(r['max'])} | {pct('50')} | {pct('100')} | {r['overruns']} |"
+                         f" {r['cycles_skipped']} | {r['cycles']} | {f(r['loadavg1'])} | {f(r['other_cpus_busy_pct'])} |"
                          f" {(f(row['p99_ratio']) if kind == 'node' else '')} |")
     return "\n".join(lines)
 
@@ -231,6 +246,7 @@ def parse(argv):
     ap.add_argument("--spin-us", default="0,50")
     ap.add_argument("--fifo-prio", type=int, default=80)
     ap.add_argument("--inside", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--resummarize", metavar="RT_JSON", help="only rebuild the comparison and table of a run")
     a = ap.parse_args(argv)
     if a.seconds <= 0 or a.rounds < 1:
         ap.error("--seconds must be > 0 and --rounds >= 1")
@@ -247,6 +263,14 @@ def parse(argv):
 
 def main(argv):
     a = parse(argv)
+    if a.resummarize:
+        doc = json.loads(Path(a.resummarize).read_text())
+        doc["comparison"] = summarize({"runs": doc["runs"]}, a)
+        Path(a.resummarize).write_text(json.dumps(doc, indent=1) + "\n")
+        md = table(doc["comparison"], a)
+        Path(a.resummarize).with_suffix(".md").write_text(md + "\n")
+        print(md)
+        return 0
     if a.inside:
         print(json.dumps(inside(a)))
         return 0
