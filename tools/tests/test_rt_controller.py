@@ -30,6 +30,15 @@ needs_ns = pytest.mark.skipif(not rig.sil.namespace_available()[0], reason="no n
 two_cpus = pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="needs two CPUs")
 
 
+def mlock_permitted():
+    """mlockall of a whole process: root (CAP_IPC_LOCK) or no RLIMIT_MEMLOCK."""
+    import resource
+    return os.geteuid() == 0 or resource.getrlimit(resource.RLIMIT_MEMLOCK)[0] == resource.RLIM_INFINITY
+
+
+can_lock = pytest.mark.skipif(not mlock_permitted(), reason="mlockall not permitted here")
+
+
 def status_fields(path):
     out = {}
     for line in Path(path).read_text().splitlines():
@@ -63,6 +72,7 @@ def cpu_set(text):
 
 @needs_ns
 @two_cpus
+@can_lock
 def test_realtime_node_locks_its_memory_and_pins_the_loop_not_the_receive_thread():
     cpu = max(os.sched_getaffinity(0))
     res = rig.run_case(__file__, "case_pinned", cpu=cpu)
