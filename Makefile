@@ -7,6 +7,7 @@
 #   make install   core libraries (double, float), headers, .pc files, CMake package, sbms-eval
 #                  into $(DESTDIR)$(PREFIX)
 #   make test-fresh  make test and make sil in a pristine Debian 12 root (root, mmdebstrap)
+#   make coverage  line and branch coverage (build/coverage/index.html), floors checked
 #   make fuzz FUZZ_SECONDS=N  every libFuzzer target for N s each (mk/fuzz.mk, build/fuzz/)
 #   make clean     remove build/
 #   make V=1       show the full commands (make help: this list)
@@ -37,6 +38,7 @@ include mk/fuzz.mk
 include mk/tests.mk
 include mk/faults.mk
 include mk/deps.mk
+include mk/coverage.mk
 include mk/install.mk
 include mk/report.mk
 include mk/bench.mk
@@ -56,7 +58,7 @@ clean:
 	$(Q)rm -rf build
 
 help:
-	@sed -n '3,12s/^#   //p' Makefile
+	@sed -n '3,13s/^#   //p' Makefile
 
 # compiler-generated header dependencies of every object built above
 -include $(ALL_OBJS:.o=.d)

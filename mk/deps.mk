@@ -15,14 +15,15 @@
 # Fuzzing (mk/fuzz.mk, in make check): clang alone cannot link -fsanitize=fuzzer or
 # -fsanitize=address here; libclang-rt-14-dev has the libFuzzer and sanitizer runtimes.
 # The URDF importer parses with python3-defusedxml (no entity expansion, no external
-# references); its property-based tests use python3-hypothesis.
+# references); its property-based tests use python3-hypothesis. `make coverage` reports
+# with gcovr (it runs gcc's gcov, which comes with gcc).
 # `make bench` has its own list (mk/bench.mk), `make test-fresh` too (mk/fresh.mk).
 DEB_PACKAGES := gcc libc6-dev binutils make pkg-config cmake libcmocka-dev libcjson-dev \
                 liblcm-dev liblcm-bin python3 python3-numpy python3-matplotlib python3-pytest \
                 python3-venv python3-pip ca-certificates clang cppcheck util-linux iproute2 \
                 libsodium-dev gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user \
                 gcc-arm-none-eabi libnewlib-arm-none-eabi \
-                libclang-rt-14-dev python3-defusedxml python3-hypothesis
+                libclang-rt-14-dev python3-defusedxml python3-hypothesis gcovr
 
 VENV          := .venv
 VENV_PYTHON   := $(VENV)/bin/python

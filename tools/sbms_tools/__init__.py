@@ -8,6 +8,7 @@ Modules:
   model_c    a model file as a compiled-in C model for a flight build
 """
 
+import os
 from pathlib import Path
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
@@ -16,5 +17,11 @@ REPO_ROOT = Path(__file__).resolve().parents[2]
 MODELS_DIR = REPO_ROOT / "models"
 """Where the model files live."""
 
-DEFAULT_EVAL = REPO_ROOT / "build" / "host" / "bin" / "sbms-eval"
+BIN_DIR = Path(os.environ.get("SBMS_BIN_DIR") or REPO_ROOT / "build" / "host" / "bin")
+"""The host programs: $SBMS_BIN_DIR, or the host build's (`make coverage` points it at its own)."""
+
+GEN_PY = Path(os.environ.get("SBMS_GEN_PY") or REPO_ROOT / "build" / "host" / "gen" / "py")
+"""The lcm-gen Python types: $SBMS_GEN_PY, or the host build's."""
+
+DEFAULT_EVAL = BIN_DIR / "sbms-eval"
 """Where the host build puts the core's evaluation command."""

@@ -36,10 +36,7 @@ import threading
 import time
 from pathlib import Path
 
-from sbms_tools import REPO_ROOT, sil
-
-BIN_DIR = Path(os.environ.get("SBMS_BIN_DIR", REPO_ROOT / "build" / "host" / "bin"))
-GEN_PY = REPO_ROOT / "build" / "host" / "gen" / "py"
+from sbms_tools import BIN_DIR, GEN_PY, REPO_ROOT, sil
 MODEL = REPO_ROOT / "models" / "table1.json"
 
 N_MAX = 12

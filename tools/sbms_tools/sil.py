@@ -59,7 +59,7 @@ import threading
 import time
 from pathlib import Path
 
-from . import sil_faults
+from . import BIN_DIR, GEN_PY, sil_faults
 
 REPO_DIR = Path(__file__).resolve().parents[2]
 
@@ -699,8 +699,8 @@ def parse_args(argv):
     ap.add_argument("--no-pingpong", dest="pingpong", action="store_false")
     ap.add_argument("--no-plots", dest="plots", action="store_false")
     ap.add_argument("--runs-dir", default=str(REPO_DIR / "runs"))
-    ap.add_argument("--bin-dir", default=str(REPO_DIR / "build" / "host" / "bin"))
-    ap.add_argument("--gen-py", default=str(REPO_DIR / "build" / "host" / "gen" / "py"))
+    ap.add_argument("--bin-dir", default=str(BIN_DIR), help="the programs (default: $SBMS_BIN_DIR or build/host/bin)")
+    ap.add_argument("--gen-py", default=str(GEN_PY), help="the lcm-gen Python types (default: $SBMS_GEN_PY or build/host/gen/py)")
     ap.add_argument("--controller-bin", default=None,
                     help="the controller node to run (default: <bin-dir>/sbms-controller), e.g. "
                          "sbms-controller-float; lockstep and realtime only")

@@ -12,10 +12,10 @@ import subprocess
 
 import pytest
 
-from sbms_tools import REPO_ROOT
+from sbms_tools import BIN_DIR, REPO_ROOT
 from sbms_tools import faults
 
-SIL = REPO_ROOT / "build" / "host" / "bin" / "sbms-sil"
+SIL = BIN_DIR / "sbms-sil"
 
 pytestmark = pytest.mark.skipif(not SIL.exists(), reason="not built (run make)")
 

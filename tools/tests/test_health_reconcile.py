@@ -20,7 +20,7 @@ import pytest
 from sbms_tools import REPO_ROOT, reconcile, rig, sil
 
 BIN = rig.BIN_DIR
-GEN_PY = REPO_ROOT / "build" / "host" / "gen" / "py"
+GEN_PY = rig.GEN_PY
 MODEL = REPO_ROOT / "models" / "table1.json"
 GOAL = "0.3,0.2,0.1,0.6,0.5,0.4"
 

@@ -12,9 +12,9 @@ from pathlib import Path
 
 import pytest
 
-from sbms_tools import REPO_ROOT, rig, sil
+from sbms_tools import BIN_DIR, REPO_ROOT, rig, sil
 
-BIN = Path(os.environ.get("SBMS_TEST_BIN", REPO_ROOT / "build" / "host" / "bin"))
+BIN = Path(os.environ.get("SBMS_TEST_BIN") or BIN_DIR)
 TABLE1 = REPO_ROOT / "models" / "table1.json"
 GOOD = b'{"q":[0,0,0,0,0,0]}\n'
 

@@ -10,9 +10,9 @@ import subprocess
 
 import pytest
 
-from sbms_tools import REPO_ROOT
+from sbms_tools import BIN_DIR, REPO_ROOT
 
-PLANT = REPO_ROOT / "build" / "host" / "bin" / "sbms-plant"
+PLANT = BIN_DIR / "sbms-plant"
 MODEL = REPO_ROOT / "models" / "table1.json"
 
 pytestmark = pytest.mark.skipif(not PLANT.exists(), reason="not built (run make)")

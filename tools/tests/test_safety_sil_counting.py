@@ -11,9 +11,9 @@ import subprocess
 
 import pytest
 
-from sbms_tools import REPO_ROOT
+from sbms_tools import BIN_DIR, REPO_ROOT
 
-SIL = REPO_ROOT / "build" / "host" / "bin" / "sbms-sil"
+SIL = BIN_DIR / "sbms-sil"
 MODEL = REPO_ROOT / "models" / "table1.json"
 
 pytestmark = pytest.mark.skipif(not SIL.exists(), reason="not built (run make)")

@@ -17,11 +17,11 @@ import subprocess
 import numpy as np
 import pytest
 
-from sbms_tools import REPO_ROOT, sil
+from sbms_tools import BIN_DIR, REPO_ROOT, sil
 from sbms_tools.lcmlog import read_log
 from sbms_tools.summary import integrate_attitude, quat_angle
 
-BIN = REPO_ROOT / "build" / "host" / "bin"
+BIN = BIN_DIR
 PROGRAMS = ("sbms-controller", "sbms-plant", "sbms-sil", "sbms-eval")
 MODEL = REPO_ROOT / "models" / "table1.json"
 
