@@ -39,6 +39,7 @@ include mk/tests.mk
 include mk/faults.mk
 include mk/deps.mk
 include mk/coverage.mk
+include mk/trace.mk
 include mk/install.mk
 include mk/report.mk
 include mk/bench.mk

@@ -41,6 +41,7 @@ static void fresh(values_t *v)
     v->recover = 10.0;
 }
 
+/* Verifies: SBMS-NODE-007 */
 static void test_cli_values_land_in_the_table(void **state)
 {
     char *argv[] = {"test", "--model", "m.json", "--mode=realtime", "--rate", "250", "--recover", "7",
@@ -64,6 +65,7 @@ static void check_refused(int argc, char **argv)
     assert_int_equal(parse(&v, argc, argv), 2);
 }
 
+/* Verifies: SBMS-NODE-007, SBMS-ERR-001 */
 static void test_cli_bad_input_is_refused(void **state)
 {
     char *unknown[] = {"test", "--bogus", NULL};
@@ -91,6 +93,7 @@ static void test_cli_bad_input_is_refused(void **state)
     check_refused(2, positional);
 }
 
+/* Verifies: SBMS-NODE-007 */
 static void test_cli_help_returns_1(void **state)
 {
     char *argv[] = {"test", "--help", NULL};

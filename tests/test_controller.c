@@ -110,6 +110,7 @@ static void set_goal(fixture_t *f, const double *q_goal, double duration_s, sbms
     assert_int_equal(sbms_controller_set_goal(&f->ctl, &g), expect);
 }
 
+/* Verifies: SBMS-SUP-001 */
 static void test_controller_init_rejects_bad_config_and_self_test_passes(void **state)
 {
     fixture_t *f = *state;
@@ -136,6 +137,7 @@ static void test_controller_init_rejects_bad_config_and_self_test_passes(void **
     assert_int_equal(sbms_controller_config_default(&bad, 0), SBMS_E_ARG);
 }
 
+/* Verifies: SBMS-SUP-003 */
 static void test_controller_idle_without_state_gives_zero_torque_and_no_state(void **state)
 {
     fixture_t *f = *state;
@@ -156,6 +158,7 @@ static void test_controller_idle_without_state_gives_zero_torque_and_no_state(vo
     }
 }
 
+/* Verifies: SBMS-SUP-002 */
 static void test_controller_idle_with_state_is_passive(void **state)
 {
     fixture_t *f = *state;
@@ -173,6 +176,7 @@ static void test_controller_idle_with_state_is_passive(void **state)
     }
 }
 
+/* Verifies: SBMS-SUP-002 */
 static void test_controller_idle_hold_regulates_at_first_measured_q(void **state)
 {
     fixture_t *f = *state;
@@ -192,6 +196,7 @@ static void test_controller_idle_hold_regulates_at_first_measured_q(void **state
     assert_true(fabs(f->out.tau_Nm[2]) > 0.0);
 }
 
+/* Verifies: SBMS-GOAL-005, SBMS-SUP-004 */
 static void test_controller_goal_before_first_state_waits_then_tracks_from_measured_q(void **state)
 {
     fixture_t *f = *state;
@@ -213,6 +218,7 @@ static void test_controller_goal_before_first_state_waits_then_tracks_from_measu
     }
 }
 
+/* Verifies: SBMS-SUP-004 */
 static void test_controller_tracking_becomes_hold_at_goal_when_done(void **state)
 {
     fixture_t *f = *state;
@@ -246,6 +252,7 @@ static void quintic_by_hand(double q0, double q1, double T, double t, double *q,
     *qdd = d * (60.0 * x - 180.0 * x2 + 120.0 * x3) / (T * T);
 }
 
+/* Verifies: SBMS-SUP-004, SBMS-TRJ-001 */
 static void test_controller_mid_trajectory_reference_follows_quintic(void **state)
 {
     /* planned from the measured q of the accepting cycle; at 2.5 s of 10 s (x = 1/4):
@@ -272,6 +279,7 @@ static void test_controller_mid_trajectory_reference_follows_quintic(void **stat
     }
 }
 
+/* Verifies: SBMS-WDG-001, SBMS-STR-004 */
 static void test_controller_repeated_state_is_flagged_stale_then_faults(void **state)
 {
     /* within 3 periods: the old state is reused and flagged; beyond: FAULT, zero torque */
@@ -303,6 +311,7 @@ static void test_controller_repeated_state_is_flagged_stale_then_faults(void **s
     }
 }
 
+/* Verifies: SBMS-WDG-002 */
 static void test_controller_no_state_for_50ms_raises_no_state(void **state)
 {
     fixture_t *f = *state;
@@ -319,6 +328,7 @@ static void test_controller_no_state_for_50ms_raises_no_state(void **state)
     assert_int_equal(f->ctl.counters.fault_entries, 1);
 }
 
+/* Verifies: SBMS-SUP-005, SBMS-SUP-006 */
 static void test_controller_nonfinite_state_faults_and_recovers_to_hold_at_measured_q(void **state)
 {
     fixture_t *f = *state;
@@ -351,6 +361,7 @@ static void test_controller_nonfinite_state_faults_and_recovers_to_hold_at_measu
     }
 }
 
+/* Verifies: SBMS-SUP-006 */
 static void test_controller_bad_state_in_recovery_restarts_the_count(void **state)
 {
     fixture_t *f = *state;
@@ -376,6 +387,7 @@ static void test_controller_bad_state_in_recovery_restarts_the_count(void **stat
     assert_int_equal(f->out.mode, SBMS_CONTROLLER_HOLD);
 }
 
+/* Verifies: SBMS-GOAL-003, SBMS-GOAL-001 */
 static void test_controller_goal_outside_limits_is_rejected_and_latched(void **state)
 {
     fixture_t *f = *state;
@@ -405,6 +417,7 @@ static void test_controller_goal_outside_limits_is_rejected_and_latched(void **s
     assert_int_equal(f->ctl.counters.goals_accepted, 2);
 }
 
+/* Verifies: SBMS-GOAL-001 */
 static void test_controller_malformed_goals_are_rejected_at_once(void **state)
 {
     fixture_t *f = *state;
@@ -430,6 +443,7 @@ static void test_controller_malformed_goals_are_rejected_at_once(void **state)
     assert_int_equal(f->ctl.counters.goals_accepted, 0);
 }
 
+/* Verifies: SBMS-GOAL-005 */
 static void test_controller_goal_in_fault_is_rejected(void **state)
 {
     fixture_t *f = *state;
@@ -446,6 +460,7 @@ static void test_controller_goal_in_fault_is_rejected(void **state)
     assert_int_equal(f->ctl.goal_pending, 0);
 }
 
+/* Verifies: SBMS-STR-001 */
 static void test_controller_old_state_out_of_order_is_ignored(void **state)
 {
     fixture_t *f = *state;
@@ -514,6 +529,7 @@ static void plant_torque_for_accel(sbms_plant_t *plant, const double *q, const d
     }
 }
 
+/* Verifies: SBMS-SUP-004, SBMS-CTL-001 */
 static void test_controller_tracking_output_matches_law(void **state)
 {
     /* the command is eq. (8) at the measured state with the mode's reference, saturated
@@ -567,6 +583,7 @@ static void test_controller_tracking_output_matches_law(void **state)
     assert_int_equal(f->out.state_utime, f->meas.utime);
 }
 
+/* Verifies: SBMS-SUP-008 */
 static void test_controller_commands_never_exceed_limits_under_random_states(void **state)
 {
     /* random, sometimes invalid, sometimes missing states: every output keeps the contract */
@@ -597,6 +614,7 @@ static void test_controller_commands_never_exceed_limits_under_random_states(voi
     assert_true(f->ctl.counters.saturated_cycles > 0);
 }
 
+/* Verifies: SBMS-SUP-009 */
 static void test_controller_zero_momentum_option_uses_predicted_twist(void **state)
 {
     fixture_t *f = *state;

@@ -160,6 +160,7 @@ static void check_counters_see_one_allocation(int have_hooks)
     wrap_allocations = wrap_frees = hook_allocations = hook_frees = 0;
 }
 
+/* Verifies: SBMS-NODE-006, SBMS-CORE-002 */
 static void test_controller_loop_makes_no_allocation_after_start(void **state)
 {
     static sbms_model_t model;

@@ -180,6 +180,7 @@ static void sleep_us(long us)
 
 /* ---- real time: a state that waited in LCM's queue is as old as its receive stamp -- */
 
+/* Verifies: SBMS-WDG-003 */
 static void test_node_state_waiting_in_the_queue_counts_from_its_receive_time(void **state)
 {
     world_t *w = world_new(0);
@@ -215,6 +216,7 @@ static void test_node_state_waiting_in_the_queue_counts_from_its_receive_time(vo
 
 /* ---- seq arithmetic at the int64 extremes (UBSan) ----------------------------------- */
 
+/* Verifies: SBMS-STR-003 */
 static void test_node_seq_extremes_do_not_overflow(void **state)
 {
     world_t *w = world_new(0);
@@ -241,6 +243,7 @@ static void test_node_seq_extremes_do_not_overflow(void **state)
 
 /* ---- lockstep: one stray state cannot disable the controller ----------------------- */
 
+/* Verifies: SBMS-STR-001, SBMS-STR-003 */
 static void test_node_stray_seq_int64_max_is_rejected_and_the_stream_goes_on(void **state)
 {
     world_t *w = world_new(1);
@@ -304,12 +307,14 @@ static void check_time_warp(int64_t warp_utime)
     world_free(w);
 }
 
+/* Verifies: SBMS-STR-001 */
 static void test_node_time_warp_ahead_is_rejected(void **state)
 {
     (void)state;
     check_time_warp(1000000000000LL);                   /* 10^12 us ahead */
 }
 
+/* Verifies: SBMS-STR-001, SBMS-STR-003 */
 static void test_node_time_warp_int64_min_is_rejected(void **state)
 {
     (void)state;
@@ -318,6 +323,7 @@ static void test_node_time_warp_int64_min_is_rejected(void **state)
 
 /* ---- lockstep: a restarted plant is adopted through FAULT, then HOLD at its q ------- */
 
+/* Verifies: SBMS-STR-002, SBMS-WDG-004 */
 static void test_node_restarted_plant_is_resynchronised_through_fault_to_hold(void **state)
 {
     world_t *w = world_new(1);
@@ -364,6 +370,7 @@ static void test_node_restarted_plant_is_resynchronised_through_fault_to_hold(vo
 
 /* ---- goals: idempotent per seq, stale ones rejected -------------------------------- */
 
+/* Verifies: SBMS-GOAL-002 */
 static void test_node_repeated_goal_is_acknowledged_not_replanned(void **state)
 {
     world_t *w = world_new(1);
@@ -395,6 +402,7 @@ static void test_node_repeated_goal_is_acknowledged_not_replanned(void **state)
 
 /* ---- a finite but huge state is invalid before it reaches the dynamics ------------- */
 
+/* Verifies: SBMS-SUP-005, SBMS-CORE-012 */
 static void test_node_huge_finite_state_faults_without_overflow(void **state)
 {
     world_t *w = world_new(1);

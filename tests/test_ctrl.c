@@ -45,6 +45,7 @@ static void random_state(fx_rng_t *rng, int n, double *q, double *qd, double *tw
     }
 }
 
+/* Verifies: SBMS-CTL-001 */
 static void test_ctrl_zero_gains_torque_is_Hstar_qdd_plus_cstar(void **state)
 {
     /* tau = H*_q qdd_d + c*(q, qd) exactly (to rounding) when Kp = Kv = 0 */
@@ -82,6 +83,7 @@ static void test_ctrl_zero_gains_torque_is_Hstar_qdd_plus_cstar(void **state)
     }
 }
 
+/* Verifies: SBMS-CTL-001 */
 static void test_ctrl_torque_gives_desired_accel_in_independent_plant(void **state)
 {
     /* the plant's articulated-body algorithm, driven by the law's torque, returns qdd_d */
@@ -124,6 +126,7 @@ static void test_ctrl_torque_gives_desired_accel_in_independent_plant(void **sta
     }
 }
 
+/* Verifies: SBMS-CTL-001 */
 static void test_ctrl_feedback_adds_Hstar_times_pd_correction(void **state)
 {
     /* tau(Kp, Kv) - tau(0, 0) = H*_q (Kv (qd_d - qd) + Kp (q_d - q)) */
@@ -165,6 +168,7 @@ static void test_ctrl_feedback_adds_Hstar_times_pd_correction(void **state)
     }
 }
 
+/* Verifies: SBMS-CTL-001, SBMS-DYN-002 */
 static void test_ctrl_null_twist_equals_measured_zero_momentum_twist(void **state)
 {
     /* the paper's assumption (NULL) and a measured twist that has zero momentum agree */
@@ -192,6 +196,7 @@ static void test_ctrl_null_twist_equals_measured_zero_momentum_twist(void **stat
     }
 }
 
+/* Verifies: SBMS-CTL-002 */
 static void test_ctrl_saturation_clamps_each_joint_and_flags_it(void **state)
 {
     sbms_model_t m;
@@ -223,6 +228,7 @@ static void test_ctrl_saturation_clamps_each_joint_and_flags_it(void **state)
     }
 }
 
+/* Verifies: SBMS-CTL-002, SBMS-CORE-005 */
 static void test_ctrl_torque_finite_and_bounded_for_extreme_states(void **state)
 {
     /* huge angles, rates and errors: the torque is finite and within limits, or zero with a flag */
@@ -267,6 +273,7 @@ static void test_ctrl_torque_finite_and_bounded_for_extreme_states(void **state)
     }
 }
 
+/* Verifies: SBMS-CTL-004, SBMS-CORE-004 */
 static void test_ctrl_null_arguments_give_zero_torque(void **state)
 {
     sbms_model_t m;
@@ -294,6 +301,7 @@ static void test_ctrl_null_arguments_give_zero_torque(void **state)
     assert_int_equal(sbms_ctrl_step(&m, &g, q, z, NULL, z, z, z, &ws, NULL, NULL), SBMS_E_ARG);
 }
 
+/* Verifies: SBMS-CTL-004, SBMS-CORE-005 */
 static void test_ctrl_nonfinite_inputs_give_zero_torque_and_flag(void **state)
 {
     /* NaN or inf in any input vector: tau = 0, NONFINITE_INPUT, SBMS_E_NONFINITE */
@@ -336,6 +344,7 @@ static void test_ctrl_nonfinite_inputs_give_zero_torque_and_flag(void **state)
     }
 }
 
+/* Verifies: SBMS-CTL-005 */
 static void test_ctrl_limit_flags_report_but_still_control(void **state)
 {
     sbms_model_t m;
@@ -356,6 +365,7 @@ static void test_ctrl_limit_flags_report_but_still_control(void **state)
     assert_true(fabs(tau[2]) > 0.0);  /* it pulls joint 3 back */
 }
 
+/* Verifies: SBMS-CTL-003 */
 static void test_ctrl_gains_default_is_critically_damped(void **state)
 {
     sbms_model_t m;

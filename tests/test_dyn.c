@@ -73,6 +73,7 @@ static void random_state(fx_rng_t *rng, int n, double *q, double *qd, double *tw
 
 /* ---- momentum matrices and H*_q ------------------------------------------------------ */
 
+/* Verifies: SBMS-DYN-001 */
 static void test_dyn_momentum_equals_per_body_sums(void **state)
 {
     /* checks H_b, H_bq, J_Tb, r_0g (through eq. 3's left side) and the energy of eq. 2 */
@@ -104,6 +105,7 @@ static void test_dyn_momentum_equals_per_body_sums(void **state)
     }
 }
 
+/* Verifies: SBMS-DYN-002 */
 static void test_dyn_zero_momentum_twist_zeroes_momentum(void **state)
 {
     sbms_model_t m;
@@ -133,6 +135,7 @@ static void test_dyn_zero_momentum_twist_zeroes_momentum(void **state)
     }
 }
 
+/* Verifies: SBMS-DYN-003 */
 static void test_dyn_hstar_symmetric_positive_definite_and_gives_energy(void **state)
 {
     /* with zero momentum the kinetic energy is (1/2) qd^T H*_q qd */
@@ -171,6 +174,7 @@ static void test_dyn_hstar_symmetric_positive_definite_and_gives_energy(void **s
 
 /* ---- the velocity term ---------------------------------------------------------------- */
 
+/* Verifies: SBMS-DYN-004 */
 static void test_dyn_cstar_matches_christoffel_symbols_of_hstar(void **state)
 {
     /* zero momentum: c*_i = sum_jk (dH*_ij/dq_k - 1/2 dH*_jk/dq_i) qd_j qd_k */
@@ -257,6 +261,7 @@ static double reduced_energy(const sbms_model_t *m, const double *q, const doubl
     return T;
 }
 
+/* Verifies: SBMS-DYN-004 */
 static void test_dyn_power_balance_along_simulated_motion(void **state)
 {
     /* d/dt (1/2 qd^T H* qd) = qd^T tau: energy change equals the work of the torques */
@@ -369,6 +374,7 @@ static void inertial_momentum(const sbms_model_t *m, const double *x, double h_I
     *scale = ref.scale;
 }
 
+/* Verifies: SBMS-DYN-004, SBMS-DYN-007 */
 static void test_dyn_full_system_conserves_inertial_momentum_with_given_twist(void **state)
 {
     /* c* and the base acceleration for a given (non-zero-momentum) base twist: the
@@ -463,6 +469,7 @@ static void onelink_planar(sbms_model_t *m)
     assert_int_equal(sbms_model_prepare(m, &issue), SBMS_OK);
 }
 
+/* Verifies: SBMS-DYN-006 */
 static void test_dyn_one_link_matches_closed_form(void **state)
 {
     const double m0 = 50.0, m1 = 5.0, I0 = 6.0, I1 = 0.05, d = 0.4, l = 0.3;
@@ -492,6 +499,7 @@ static void test_dyn_one_link_matches_closed_form(void **state)
 
 /* ---- rejected inputs ------------------------------------------------------------------ */
 
+/* Verifies: SBMS-CORE-004, SBMS-CORE-005 */
 static void test_dyn_rejects_nonfinite_and_mismatched_inputs(void **state)
 {
     sbms_model_t m, m7;

@@ -47,6 +47,7 @@ static void state_at(sbms_state_t *m, double t_s, int n, double q)
     }
 }
 
+/* Verifies: SBMS-FLT-002 */
 static void test_fault_sensor_bias_glitch_stuck_act_only_in_their_windows(void **state)
 {
     char err[256];
@@ -84,6 +85,7 @@ static void test_fault_sensor_bias_glitch_stuck_act_only_in_their_windows(void *
     assert_true(m.q[0] == 3.0);
 }
 
+/* Verifies: SBMS-FLT-002 */
 static void test_fault_sensor_quantize_to_counts_and_noise_sigma(void **state)
 {
     char err[256];
@@ -115,6 +117,7 @@ static void test_fault_sensor_quantize_to_counts_and_noise_sigma(void **state)
     assert_true(fabs(sqrt(s2 / 20000) - 0.01) < 2.5e-4);
 }
 
+/* Verifies: SBMS-FLT-002 */
 static void test_fault_actuator_lag_is_first_order_and_limits_apply_in_order(void **state)
 {
     static sbms_plant_t plant;
@@ -156,6 +159,7 @@ static void test_fault_actuator_lag_is_first_order_and_limits_apply_in_order(voi
     assert_int_equal((int)g_fs.counters.steps_faulted, 1);
 }
 
+/* Verifies: SBMS-FLT-002, SBMS-ERR-001 */
 static void test_fault_parse_names_the_element_and_field(void **state)
 {
     char err[256];
@@ -193,6 +197,7 @@ static void inertia_at_ee(const sbms_plant_params_t *pp, double out[9])
     }
 }
 
+/* Verifies: SBMS-FLT-002, SBMS-PLT-001 */
 static void test_fault_payload_adds_mass_at_the_end_effector_and_momentum_is_conserved_after(void **state)
 {
     static sbms_plant_t plant;

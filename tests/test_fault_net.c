@@ -149,6 +149,7 @@ static void run_channel(sbms_fault_net_t *ch, const sbms_fault_net_config_t *cfg
     assert_int_equal((int)sbms_fault_net_counters(ch)->in_flight, 0);
 }
 
+/* Verifies: SBMS-FLT-001 */
 static void test_fault_net_perfect_channel_delivers_everything_at_once_in_order(void **state)
 {
     sbms_fault_net_config_t cfg;
@@ -170,6 +171,7 @@ static void test_fault_net_perfect_channel_delivers_everything_at_once_in_order(
     assert_int_equal((long)c->delayed, 0);
 }
 
+/* Verifies: SBMS-FLT-001 */
 static void test_fault_net_independent_drop_rate_matches_p_drop(void **state)
 {
     sbms_fault_net_config_t cfg;
@@ -188,6 +190,7 @@ static void test_fault_net_independent_drop_rate_matches_p_drop(void **state)
     assert_true(fabs((double)g_run.lost / (double)g_run.loss_runs - 1.0 / 0.9) < 0.03);
 }
 
+/* Verifies: SBMS-FLT-001 */
 static void test_fault_net_gilbert_elliott_stationary_loss_and_burst_length(void **state)
 {
     sbms_fault_net_config_t cfg;
@@ -221,6 +224,7 @@ static void test_fault_net_gilbert_elliott_stationary_loss_and_burst_length(void
     assert_true(fabs(rate - expected) < 8e-3);
 }
 
+/* Verifies: SBMS-FLT-001 */
 static void test_fault_net_uniform_delay_mean_and_bounds(void **state)
 {
     sbms_fault_net_config_t cfg;
@@ -245,6 +249,7 @@ static void test_fault_net_uniform_delay_mean_and_bounds(void **state)
     assert_true(fabs((double)sbms_fault_net_counters(&g_ch)->delay_sum_us - g_run.delay_sum_us) < 0.5);
 }
 
+/* Verifies: SBMS-FLT-001 */
 static void test_fault_net_gaussian_delay_mean_and_sd(void **state)
 {
     sbms_fault_net_config_t cfg;
@@ -264,6 +269,7 @@ static void test_fault_net_gaussian_delay_mean_and_sd(void **state)
     assert_true(fabs(sd - 400.0) < 6.0);
 }
 
+/* Verifies: SBMS-FLT-001 */
 static void test_fault_net_duplicate_rate_and_copies(void **state)
 {
     sbms_fault_net_config_t cfg;
@@ -286,6 +292,7 @@ static void test_fault_net_duplicate_rate_and_copies(void **state)
     assert_int_equal((long)c->delivered, N_MSG + twice);
 }
 
+/* Verifies: SBMS-FLT-001 */
 static void test_fault_net_corruption_flips_one_to_k_bits(void **state)
 {
     sbms_fault_net_config_t cfg;
@@ -306,6 +313,7 @@ static void test_fault_net_corruption_flips_one_to_k_bits(void **state)
     assert_true(fabs((double)sbms_fault_net_counters(&g_ch)->corrupted / N_MSG - 0.2) < 6e-3);
 }
 
+/* Verifies: SBMS-FLT-001 */
 static void test_fault_net_reorder_probability_lets_later_messages_overtake(void **state)
 {
     sbms_fault_net_config_t cfg;
@@ -323,6 +331,7 @@ static void test_fault_net_reorder_probability_lets_later_messages_overtake(void
     assert_true(g_run.out_of_order > 8000 && g_run.out_of_order <= 10400);
 }
 
+/* Verifies: SBMS-FLT-001 */
 static void test_fault_net_stall_hold_delivers_nothing_inside_then_everything(void **state)
 {
     sbms_fault_net_config_t cfg;
@@ -355,6 +364,7 @@ static void test_fault_net_stall_hold_delivers_nothing_inside_then_everything(vo
     assert_int_equal((int)sbms_fault_net_counters(&g_ch)->delivered, 100);
 }
 
+/* Verifies: SBMS-FLT-001 */
 static void test_fault_net_stall_drop_loses_what_is_due_or_sent_inside(void **state)
 {
     sbms_fault_net_config_t cfg;
@@ -384,6 +394,7 @@ static void test_fault_net_stall_drop_loses_what_is_due_or_sent_inside(void **st
     assert_int_equal((int)sbms_fault_net_counters(&g_ch)->dropped[SBMS_FAULT_NET_DROP_STALL], 43);
 }
 
+/* Verifies: SBMS-FLT-001 */
 static void test_fault_net_full_queue_drops_with_overflow_reason(void **state)
 {
     sbms_fault_net_config_t cfg;
@@ -405,6 +416,7 @@ static void test_fault_net_full_queue_drops_with_overflow_reason(void **state)
     assert_int_equal((int)sbms_fault_net_counters(&g_ch)->dropped[SBMS_FAULT_NET_DROP_TOO_BIG], 1);
 }
 
+/* Verifies: SBMS-FLT-001 */
 static void test_fault_net_same_seed_same_outputs_other_seed_differs(void **state)
 {
     sbms_fault_net_config_t cfg;
@@ -436,6 +448,7 @@ static void test_fault_net_same_seed_same_outputs_other_seed_differs(void **stat
     assert_true(h1 != h3);
 }
 
+/* Verifies: SBMS-FLT-001 */
 static void test_fault_net_enabling_one_fault_leaves_the_others_draws_alone(void **state)
 {
     sbms_fault_net_config_t cfg;
@@ -461,6 +474,7 @@ static void test_fault_net_enabling_one_fault_leaves_the_others_draws_alone(void
     assert_int_equal(differ, 0);
 }
 
+/* Verifies: SBMS-FLT-001, SBMS-ERR-001 */
 static void test_fault_net_config_check_names_the_field(void **state)
 {
     sbms_fault_net_config_t cfg;

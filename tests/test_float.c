@@ -131,6 +131,7 @@ static double quantile(const double *sorted, int count, double q)
     return sorted[i < 0 ? 0 : (i >= count ? count - 1 : i)];
 }
 
+/* Verifies: SBMS-CORE-011 */
 static void test_float_core_is_single_precision(void **state)
 {
     sbms_model_t model;
@@ -152,6 +153,7 @@ static void test_float_core_is_single_precision(void **state)
     assert_true(fabsf(model.mass_total_kg - 160.0f) <= 1e-3f);
 }
 
+/* Verifies: SBMS-CORE-011 */
 static void test_float_matches_double(void **state)
 {
     const int index = *(const int *)*state;

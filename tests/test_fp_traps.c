@@ -71,6 +71,7 @@ static int in_child(int op, int traps, char *err, size_t err_size)
     return status;
 }
 
+/* Verifies: SBMS-CORE-012 */
 static void test_fp_traps_abort_at_the_first_nan_division_overflow(void **state)
 {
     static const char *const kinds[3] = {"invalid operation", "divide by zero", "overflow"};
@@ -86,6 +87,7 @@ static void test_fp_traps_abort_at_the_first_nan_division_overflow(void **state)
     }
 }
 
+/* Verifies: SBMS-CORE-012 */
 static void test_fp_traps_off_lets_the_same_arithmetic_run(void **state)
 {
     char err[4096];
@@ -98,6 +100,7 @@ static void test_fp_traps_off_lets_the_same_arithmetic_run(void **state)
     }
 }
 
+/* Verifies: SBMS-CORE-012 */
 static void test_fp_traps_leave_ordinary_arithmetic_alone(void **state)
 {
     char err[4096];

@@ -44,6 +44,7 @@ static int setup(void **state)
     return 0;
 }
 
+/* Verifies: SBMS-GOAL-006 */
 static void test_goal_auth_tag_is_the_documented_hmac(void **state)
 {
     sbms_goal_t g, copy;
@@ -62,6 +63,7 @@ static void test_goal_auth_tag_is_the_documented_hmac(void **state)
     assert_memory_equal(g.tag, expect, 32);
 }
 
+/* Verifies: SBMS-GOAL-006 */
 static void test_goal_auth_rejects_every_hostile_goal(void **state)
 {
     static sbms_goal_auth_t auth;
@@ -119,6 +121,7 @@ static void test_goal_auth_rejects_every_hostile_goal(void **state)
     assert_int_equal(sbms_goal_auth_check(&auth, &g), SBMS_GOAL_AUTH_OK);
 }
 
+/* Verifies: SBMS-GOAL-006 */
 static void test_goal_auth_sender_table_is_bounded(void **state)
 {
     static sbms_goal_auth_t auth;
@@ -143,6 +146,7 @@ static void write_file(const char *path, const uint8_t *data, size_t len, mode_t
     assert_int_equal(chmod(path, mode), 0);
 }
 
+/* Verifies: SBMS-GOAL-006 */
 static void test_goal_auth_key_file_rules(void **state)
 {
     uint8_t key[32];

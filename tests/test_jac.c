@@ -17,6 +17,7 @@
 #include "plant.h"
 #include "support/fixtures.h"
 
+/* Verifies: SBMS-JAC-001 */
 static void test_jac_base_held_matches_finite_differences_of_kinematics(void **state)
 {
     /* linear rows: d p_ee / dq; angular rows: the rotation rate from dR R^T */
@@ -63,6 +64,7 @@ static void test_jac_base_held_matches_finite_differences_of_kinematics(void **s
     }
 }
 
+/* Verifies: SBMS-JAC-002 */
 static void test_jac_generalized_gives_end_effector_velocity_of_free_system(void **state)
 {
     /* v_ee = J qd + v0 + w0 x p_ee, w_ee = J_ang qd + w0 with the zero-momentum twist
@@ -104,6 +106,7 @@ static void test_jac_generalized_gives_end_effector_velocity_of_free_system(void
     }
 }
 
+/* Verifies: SBMS-CORE-004 */
 static void test_jac_rejects_mismatched_workspace(void **state)
 {
     sbms_model_t m;

@@ -19,6 +19,7 @@ static void assert_vec3(const double *got, double x, double y, double z, const c
     fx_assert_close(got[2], z, 0.0, 1e-15, what, 2);
 }
 
+/* Verifies: SBMS-KIN-001 */
 static void test_kin_table1_at_zero_matches_hand_geometry(void **state)
 {
     /* links 1, 2 along z, link 3 along y, link 4 along z, links 5, 6 along y; 0.5 m each half */
@@ -41,6 +42,7 @@ static void test_kin_table1_at_zero_matches_hand_geometry(void **state)
     assert_vec3(kin.z_b_joint[1], 0, 1, 0, "z2");
 }
 
+/* Verifies: SBMS-KIN-001 */
 static void test_kin_table1_first_joint_quarter_turn_rotates_arm(void **state)
 {
     /* joint 1 is a yaw about the base z axis: (x, y) -> (-y, x) for everything above it */
@@ -56,6 +58,7 @@ static void test_kin_table1_first_joint_quarter_turn_rotates_arm(void **state)
     assert_vec3(kin.z_b_joint[2], 0, 1, 0, "z3"); /* x axis turned to y */
 }
 
+/* Verifies: SBMS-KIN-001 */
 static void test_kin_elbow_bend_moves_tip_on_a_circle(void **state)
 {
     /* joint 2 (y axis at p2): the tip stays at its distance from p2 */
@@ -79,6 +82,7 @@ static void test_kin_elbow_bend_moves_tip_on_a_circle(void **state)
     fx_assert_close(k1.p_b_ee[1], k0.p_b_ee[1], 0.0, 1e-15, "ee y unchanged", 0);
 }
 
+/* Verifies: SBMS-KIN-001 */
 static void test_kin_rotations_stay_orthonormal(void **state)
 {
     sbms_model_t m;
@@ -104,6 +108,7 @@ static void test_kin_rotations_stay_orthonormal(void **state)
     }
 }
 
+/* Verifies: SBMS-KIN-001, SBMS-CORE-004, SBMS-CORE-005 */
 static void test_kin_rejects_nonfinite_q_and_bad_size(void **state)
 {
     sbms_model_t m;

@@ -31,6 +31,7 @@ static void random_spd(fx_rng_t *rng, double *A, int n)
     }
 }
 
+/* Verifies: SBMS-LA-001 */
 static void test_la_chol_hand_case(void **state)
 {
     /* A = L L^T with L = [2 0 0; 1 3 0; -1 1 sqrt(3)] */
@@ -48,6 +49,7 @@ static void test_la_chol_hand_case(void **state)
     }
 }
 
+/* Verifies: SBMS-LA-001, SBMS-CORE-004 */
 static void test_la_chol_rejects_indefinite_and_bad_size(void **state)
 {
     const double A[4] = {1, 2, 2, 1}; /* eigenvalues 3, -1 */
@@ -63,6 +65,7 @@ static void test_la_chol_rejects_indefinite_and_bad_size(void **state)
     assert_int_equal(sbms_la_chol(L, 2, A, 2, N_BIG + 1), SBMS_E_SIZE);
 }
 
+/* Verifies: SBMS-LA-001 */
 static void test_la_chol_solve_residual(void **state)
 {
     double A[N_BIG * N_BIG], L[N_BIG * N_BIG], b[N_BIG], x[N_BIG];
@@ -87,6 +90,7 @@ static void test_la_chol_solve_residual(void **state)
     }
 }
 
+/* Verifies: SBMS-LA-002 */
 static void test_la_sym_eig_reconstructs_and_is_orthonormal(void **state)
 {
     double A[SBMS_MAX_DOF * SBMS_MAX_DOF], V[SBMS_MAX_DOF * SBMS_MAX_DOF], w[SBMS_MAX_DOF];
@@ -122,6 +126,7 @@ static void test_la_sym_eig_reconstructs_and_is_orthonormal(void **state)
     }
 }
 
+/* Verifies: SBMS-LA-002 */
 static void test_la_sym_eig_known_spectrum(void **state)
 {
     /* [2 1; 1 2] has eigenvalues 1 and 3 with vectors (1,-1)/sqrt2 and (1,1)/sqrt2 */
@@ -137,6 +142,7 @@ static void test_la_sym_eig_known_spectrum(void **state)
     fx_assert_close(V[0 * 2 + 0] * V[1 * 2 + 0], -0.5, 1e-15, 0.0, "V0 sign", 0);
 }
 
+/* Verifies: SBMS-LA-003 */
 static void test_la_svd_left_matches_hand_cases(void **state)
 {
     /* rows e1*3, e2*1 in R^4 plus a zero row: singular values 0, 1, 3 */
@@ -159,6 +165,7 @@ static void test_la_svd_left_matches_hand_cases(void **state)
     fx_assert_close(fabs(U[0 * 3 + 2]), 1.0 / sqrt(3.0), 1e-15, 0.0, "rank-1 U", 0);
 }
 
+/* Verifies: SBMS-LA-003 */
 static void test_la_svd_left_agrees_with_eig_of_gram(void **state)
 {
     double A[3 * SBMS_MAX_DOF], G[9], w[3], V[9], s[3], U[9];
@@ -192,6 +199,7 @@ static void test_la_svd_left_agrees_with_eig_of_gram(void **state)
     }
 }
 
+/* Verifies: SBMS-LA-004 */
 static void test_la_rotation_is_proper_and_keeps_axis(void **state)
 {
     double k[3] = {1.0, -2.0, 0.5};
@@ -222,6 +230,7 @@ static void test_la_rotation_is_proper_and_keeps_axis(void **state)
     fx_assert_close(R[0] + R[4] + R[8], 1.0 + 2.0 * cos(0.7), 0.0, 1e-15, "trace R", 0);
 }
 
+/* Verifies: SBMS-LA-004 */
 static void test_la_rotation_quarter_turn_about_z(void **state)
 {
     const double z[3] = {0, 0, 1};

@@ -33,6 +33,7 @@ static void accel_map(const sbms_dyn_ws_t *ws, const double J[6][SBMS_MAX_DOF], 
     }
 }
 
+/* Verifies: SBMS-MAN-001 */
 static void test_manip_axes_are_scaled_by_radii_under_unit_torque(void **state)
 {
     /* for each axis u_k: |A^T u_k| = radius_k and A A^T u_k = radius_k^2 u_k */
@@ -82,6 +83,7 @@ static void test_manip_axes_are_scaled_by_radii_under_unit_torque(void **state)
     }
 }
 
+/* Verifies: SBMS-MAN-001 */
 static void test_manip_one_link_radius_is_tip_speed_over_inertia(void **state)
 {
     /* n = 1: A = J_T / H*, a single radius |J_T| / H* */
@@ -104,6 +106,7 @@ static void test_manip_one_link_radius_is_tip_speed_over_inertia(void **state)
     fx_assert_close(e.radii[1], 0.0, 0.0, 1e-15, "radius", 1);
 }
 
+/* Verifies: SBMS-MAN-001, SBMS-CORE-004 */
 static void test_manip_rejects_unfactored_and_bad_selector(void **state)
 {
     sbms_model_t m;

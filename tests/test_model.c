@@ -54,6 +54,7 @@ static void expect_defect(sbms_model_t *m, sbms_status_t status, sbms_model_fiel
     assert_memory_equal(&before, m, sizeof before); /* nothing lost, nothing half-done */
 }
 
+/* Verifies: SBMS-MOD-004 */
 static void test_model_prepare_normalizes_axes_and_sums_mass(void **state)
 {
     sbms_model_t m;
@@ -69,6 +70,7 @@ static void test_model_prepare_normalizes_axes_and_sums_mass(void **state)
     fx_assert_close(m.mass_total_kg, 3.0 + 4.0 + 5.0, 0.0, 0.0, "total mass", 0);
 }
 
+/* Verifies: SBMS-MOD-004, SBMS-MOD-002 */
 static void test_model_prepare_rejects_each_defect_with_its_field(void **state)
 {
     sbms_model_t m;
@@ -106,6 +108,7 @@ static void test_model_prepare_rejects_each_defect_with_its_field(void **state)
     expect_defect(&m, SBMS_E_MODEL, SBMS_FIELD_LIMIT_TAU, SBMS_DEFECT_NONFINITE, 1);
 }
 
+/* Verifies: SBMS-MOD-004 */
 static void test_model_prepare_ignores_entries_beyond_n(void **state)
 {
     sbms_model_t m;
@@ -118,6 +121,7 @@ static void test_model_prepare_ignores_entries_beyond_n(void **state)
     assert_int_equal(sbms_model_prepare(NULL, NULL), SBMS_E_ARG);
 }
 
+/* Verifies: SBMS-CORE-006 */
 static void test_model_strings_name_every_field_and_defect(void **state)
 {
     int i;

@@ -75,6 +75,7 @@ static void both_models(const model_case_t *c, sbms_model_t *loaded, sbms_model_
     }
 }
 
+/* Verifies: SBMS-MOD-007 */
 static void test_model_c_parameters_equal_loaded_bit_for_bit(void **state)
 {
     int k, j;
@@ -107,6 +108,7 @@ static void test_model_c_parameters_equal_loaded_bit_for_bit(void **state)
     }
 }
 
+/* Verifies: SBMS-MOD-007 */
 static void test_model_c_hstar_and_cstar_equal_loaded_bit_for_bit(void **state)
 {
     /* q = 0, the paper's goal (padded), and a state with every joint far from zero */

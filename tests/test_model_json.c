@@ -138,6 +138,7 @@ static int rejected_as(const char *label, const char *text, const char *path,
     return 1;
 }
 
+/* Verifies: SBMS-MOD-002 */
 static void test_model_json_rejects_every_listed_bad_file(void **state)
 {
     char path[512], file[512], *tsv, *line, *save = NULL;
@@ -191,6 +192,7 @@ static void test_model_json_rejects_every_listed_bad_file(void **state)
     assert_int_equal(bad, 0);
 }
 
+/* Verifies: SBMS-MOD-002 */
 static void test_model_json_every_bad_file_is_listed(void **state)
 {
     char path[512], *tsv;
@@ -224,6 +226,7 @@ static void test_model_json_every_bad_file_is_listed(void **state)
     assert_true(files > 0);
 }
 
+/* Verifies: SBMS-MOD-001 */
 static void test_model_json_loads_every_good_model(void **state)
 {
     char path[512], file[768], err[ERR_LEN];
@@ -264,6 +267,7 @@ static void test_model_json_loads_every_good_model(void **state)
     assert_true(files > 0);
 }
 
+/* Verifies: SBMS-MOD-001 */
 static void test_model_json_table1_holds_the_paper_values(void **state)
 {
     sbms_model_t m;
@@ -300,6 +304,7 @@ static void test_model_json_table1_holds_the_paper_values(void **state)
     }
 }
 
+/* Verifies: SBMS-MOD-004 */
 static void test_model_json_normalizes_axes(void **state)
 {
     sbms_model_t m;
@@ -318,6 +323,7 @@ static void test_model_json_normalizes_axes(void **state)
     assert_true(m.joint_axis[1][2] == 0.0);
 }
 
+/* Verifies: SBMS-MOD-005 */
 static void test_model_json_limits_are_optional(void **state)
 {
     sbms_model_t m;
@@ -397,6 +403,7 @@ static const defect_case_t DEFECTS[] = {
     {"links[0].limits", "tau", "1e999", "links[0].limits.tau", "finite"},
 };
 
+/* Verifies: SBMS-MOD-002, SBMS-ERR-001 */
 static void test_model_json_names_field_and_defect_inline(void **state)
 {
     size_t i;
@@ -437,6 +444,7 @@ static const defect_case_t OUT_OF_BOUNDS[] = {
     {"links[0].limits", "tau", "1e300", "links[0].limits.tau", "1e+300 outside the range [1e-09, 1e+09] N m"},
 };
 
+/* Verifies: SBMS-MOD-003 */
 static void test_model_json_rejects_magnitudes_outside_the_bounds(void **state)
 {
     size_t i;
@@ -458,6 +466,7 @@ static void test_model_json_rejects_magnitudes_outside_the_bounds(void **state)
  * finite and positive definite (its Cholesky factor exists): the bounds are where the
  * dynamics still work, not merely where the loader stops.
  */
+/* Verifies: SBMS-MOD-003 */
 static void test_model_json_bounds_leave_the_dynamics_finite(void **state)
 {
     static const char EXTREME[] =
@@ -497,6 +506,7 @@ static void test_model_json_bounds_leave_the_dynamics_finite(void **state)
     assert_true(fabs(mass.Hstar[0][1] - mass.Hstar[1][0]) <= 1e-12 * fabs(mass.Hstar[0][0]));
 }
 
+/* Verifies: SBMS-MOD-002 */
 static void test_model_json_rejects_too_many_links(void **state)
 {
     cJSON *root = cJSON_Parse(GOOD_MODEL);
@@ -516,12 +526,14 @@ static void test_model_json_rejects_too_many_links(void **state)
     free(text);
 }
 
+/* Verifies: SBMS-MOD-002 */
 static void test_model_json_rejects_duplicate_keys(void **state)
 {
     (void)state;
     assert_true(rejected_as("duplicate", "{\"name\":\"a\",\"name\":\"b\"}", "name", "duplicate"));
 }
 
+/* Verifies: SBMS-MOD-002 */
 static void test_model_json_reports_parse_errors_with_line(void **state)
 {
     sbms_model_t m;
@@ -541,6 +553,7 @@ static void test_model_json_reports_parse_errors_with_line(void **state)
     assert_true(sbms_test_contains(err, "parse error at line 3"));
 }
 
+/* Verifies: SBMS-MOD-006 */
 static void test_model_json_load_reports_unreadable_and_nul_files(void **state)
 {
     sbms_model_t m;
@@ -569,6 +582,7 @@ static void test_model_json_load_reports_unreadable_and_nul_files(void **state)
     assert_true(sbms_test_contains(err, "NUL"));
 }
 
+/* Verifies: SBMS-MOD-002 */
 static void test_model_json_error_buffer_is_optional_and_bounded(void **state)
 {
     sbms_model_t m;

@@ -165,18 +165,21 @@ static void check_momentum_conserved(const char *name, uint64_t seed)
     fx_assert_close(s.energy_err / s.energy_scale, 0.0, 0.0, 1e-10, "energy balance (rel)", 0);
 }
 
+/* Verifies: SBMS-PLT-001 */
 static void test_plant_table1_conserves_momentum_under_random_torques(void **state)
 {
     (void)state;
     check_momentum_conserved("table1", 11);
 }
 
+/* Verifies: SBMS-PLT-001 */
 static void test_plant_arm7_conserves_momentum_under_random_torques(void **state)
 {
     (void)state;
     check_momentum_conserved("arm7", 12);
 }
 
+/* Verifies: SBMS-PLT-001 */
 static void test_plant_skew3_conserves_momentum_under_random_torques(void **state)
 {
     (void)state;
@@ -223,6 +226,7 @@ static double energy_balance_error(const sbms_model_t *m, double dt, int integra
     return err;
 }
 
+/* Verifies: SBMS-PLT-001 */
 static void test_plant_energy_change_equals_work_to_integrator_precision(void **state)
 {
     sbms_model_t m;
@@ -241,6 +245,7 @@ static void test_plant_energy_change_equals_work_to_integrator_precision(void **
     fx_assert_close(e / T_max, 0.0, 0.0, 1e-10, "(T - T0 - W) / T_max", 0);
 }
 
+/* Verifies: SBMS-PLT-001 */
 static void test_plant_energy_balance_error_falls_as_h4(void **state)
 {
     sbms_model_t m;
@@ -263,6 +268,7 @@ static void test_plant_energy_balance_error_falls_as_h4(void **state)
     fx_assert_close(e2 / e3, 16.0, 0.15, 0.0, "err(h/2)/err(h/4)", 1);
 }
 
+/* Verifies: SBMS-PLT-001 */
 static void test_plant_euler_options_are_first_order(void **state)
 {
     sbms_model_t m;
@@ -311,6 +317,7 @@ static void axisymmetric_pair(sbms_model_t *m)
     assert_int_equal(sbms_model_prepare(m, &issue), SBMS_OK);
 }
 
+/* Verifies: SBMS-PLT-002 */
 static void test_plant_free_body_spin_about_principal_axis_matches_closed_form(void **state)
 {
     /* with the joint torque-free and q = qd = 0, spin about the common symmetry axis z is a
@@ -356,6 +363,7 @@ static void test_plant_free_body_spin_about_principal_axis_matches_closed_form(v
     fx_assert_close(x.qd[0], 0.0, 0.0, 1e-12, "qd", 0);
 }
 
+/* Verifies: SBMS-PLT-002 */
 static void test_plant_free_axisymmetric_body_precesses_as_euler_equations_say(void **state)
 {
     /* the same pair tumbling: each body is symmetric about z and the joint (torque-free,
@@ -429,6 +437,7 @@ static void test_plant_free_axisymmetric_body_precesses_as_euler_equations_say(v
     fx_assert_close(norm3(d.momentum_I), 0.0, 0.0, 1e-12, "|P|", 0);
 }
 
+/* Verifies: SBMS-PLT-002 */
 static void test_plant_onelink_torque_free_tumbling_keeps_momentum_and_energy(void **state)
 {
     /* a generic torque-free tumble of the onelink model (joint free, link off-axis) */
@@ -540,18 +549,21 @@ static void check_against_core(int base_twist_given)
                   base_twist_given ? "given base twist" : "zero momentum", worst_qdd, worst_acc);
 }
 
+/* Verifies: SBMS-DYN-007 */
 static void test_plant_qdd_matches_core_reduced_model_at_zero_momentum(void **state)
 {
     (void)state;
     check_against_core(0);
 }
 
+/* Verifies: SBMS-DYN-007 */
 static void test_plant_qdd_matches_core_reduced_model_with_given_base_twist(void **state)
 {
     (void)state;
     check_against_core(1);
 }
 
+/* Verifies: SBMS-DYN-002, SBMS-DYN-007 */
 static void test_plant_zero_momentum_twist_matches_core(void **state)
 {
     int im;
@@ -584,6 +596,7 @@ static void test_plant_zero_momentum_twist_matches_core(void **state)
     }
 }
 
+/* Verifies: SBMS-DYN-002 */
 static void test_plant_zero_momentum_start_has_zero_momentum(void **state)
 {
     sbms_model_t m;
@@ -619,6 +632,7 @@ static void test_plant_zero_momentum_start_has_zero_momentum(void **state)
 
 /* ---------------------------------------------------------------- bad input */
 
+/* Verifies: SBMS-PLT-003 */
 static void test_plant_rejects_nonfinite_tau_and_keeps_state(void **state)
 {
     sbms_model_t m;
@@ -658,6 +672,7 @@ static void test_plant_rejects_nonfinite_tau_and_keeps_state(void **state)
     assert_int_equal(plant.steps, 2);
 }
 
+/* Verifies: SBMS-PLT-003 */
 static void test_plant_rejects_bad_configuration_model_and_state(void **state)
 {
     sbms_model_t m, bad;
@@ -713,6 +728,7 @@ static void command_for(const sbms_state_t *s, int n, double tau_value, sbms_com
     }
 }
 
+/* Verifies: SBMS-PLT-010 */
 static void test_plant_node_lockstep_by_direct_calls_validates_commands(void **state)
 {
     static sbms_plant_node_t node;
@@ -829,6 +845,7 @@ static uint64_t memq_lockstep_run(const sbms_model_t *m, sbms_plant_node_t *node
     return node->state_hash;
 }
 
+/* Verifies: SBMS-PLT-010 */
 static void test_plant_node_lockstep_over_memq_is_deterministic(void **state)
 {
     static sbms_plant_node_t a, b;
@@ -856,6 +873,7 @@ static void test_plant_node_lockstep_over_memq_is_deterministic(void **state)
     fx_assert_close(a.energy_err_J, 0.0, 0.0, 1e-10, "energy balance", 0);
 }
 
+/* Verifies: SBMS-PLT-009 */
 static void test_plant_node_realtime_without_commands_holds_zero_torque(void **state)
 {
     static sbms_plant_node_t node;

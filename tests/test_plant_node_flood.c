@@ -54,6 +54,7 @@ static void *flooder(void *arg)
     return NULL;
 }
 
+/* Verifies: SBMS-PLT-008 */
 static void test_plant_node_realtime_keeps_its_deadlines_under_a_command_flood(void **state)
 {
     static sbms_plant_node_t node;

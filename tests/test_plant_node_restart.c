@@ -32,6 +32,7 @@ static void command(const sbms_state_t *s, long long seq, double tau0, sbms_comm
     c->tau[0] = tau0;
 }
 
+/* Verifies: SBMS-PLT-007 */
 static void test_plant_node_realtime_applies_a_restarted_controllers_first_command(void **state)
 {
     static sbms_plant_node_t node;

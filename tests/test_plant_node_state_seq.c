@@ -42,6 +42,7 @@ static void command(long long seq, long long state_seq, int n, sbms_command_t *c
     c->tau[0] = 5.0;
 }
 
+/* Verifies: SBMS-PLT-007 */
 static void test_plant_node_realtime_ignores_answers_to_unpublished_or_old_states(void **state)
 {
     static sbms_plant_node_t node;

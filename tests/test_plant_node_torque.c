@@ -64,6 +64,7 @@ static void init_table1(sbms_plant_node_t *node, sbms_model_t *m)
     assert_int_equal(sbms_plant_node_init(node, m, &cfg, NULL, NULL), 0);
 }
 
+/* Verifies: SBMS-PLT-004 */
 static void test_plant_node_saturates_torque_at_the_model_limit(void **state)
 {
     static sbms_plant_node_t big, lim;
@@ -106,6 +107,7 @@ static void test_plant_node_saturates_torque_at_the_model_limit(void **state)
     assert_true(big.diag.work_J > 0.0);
 }
 
+/* Verifies: SBMS-PLT-004 */
 static void test_plant_node_joint_without_a_limit_saturates_at_the_default_tau_max(void **state)
 {
     static sbms_plant_node_t node;
@@ -134,6 +136,7 @@ static void test_plant_node_joint_without_a_limit_saturates_at_the_default_tau_m
     fx_assert_close(node.energy_err_J, 0.0, 0.0, 1e-9, "T - T0 - W", 0);
 }
 
+/* Verifies: SBMS-PLT-004, SBMS-PLT-005 */
 static void test_plant_node_absurd_finite_torque_does_not_end_the_run(void **state)
 {
     static sbms_plant_node_t node;
@@ -160,6 +163,7 @@ static void test_plant_node_absurd_finite_torque_does_not_end_the_run(void **sta
     fx_assert_close(node.energy_err_J, 0.0, 0.0, 1e-9, "T - T0 - W", 0);
 }
 
+/* Verifies: SBMS-PLT-005 */
 static void test_plant_node_nonfinite_step_is_undone_and_the_run_goes_on(void **state)
 {
     static sbms_plant_node_t node;

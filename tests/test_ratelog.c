@@ -25,6 +25,7 @@ static const char *text_of(FILE *f, char *buf, size_t len)
     return buf;
 }
 
+/* Verifies: SBMS-NODE-005 */
 static void test_ratelog_one_line_per_second_with_suppressed_count(void **state)
 {
     sbms_ratelog_t r;
@@ -46,6 +47,7 @@ static void test_ratelog_one_line_per_second_with_suppressed_count(void **state)
     fclose(f);
 }
 
+/* Verifies: SBMS-NODE-005 */
 static void test_ratelog_counts_and_flush_mention_every_occurrence(void **state)
 {
     sbms_ratelog_t r;

@@ -167,6 +167,7 @@ static void assert_error_line(const char *line, const char *word)
     cJSON_Delete(root);
 }
 
+/* Verifies: SBMS-IF-001 */
 static void test_sbms_eval_good_lines_give_results_and_exit_0(void **state)
 {
     run_t r;
@@ -186,6 +187,7 @@ static void test_sbms_eval_good_lines_give_results_and_exit_0(void **state)
     run_free(&r);
 }
 
+/* Verifies: SBMS-IF-001 */
 static void test_sbms_eval_echoes_a_given_base_twist_exactly(void **state)
 {
     run_t r;
@@ -216,6 +218,7 @@ static void test_sbms_eval_echoes_a_given_base_twist_exactly(void **state)
     run_free(&r);
 }
 
+/* Verifies: SBMS-IF-002 */
 static void test_sbms_eval_bad_lines_give_error_lines_in_place_and_exit_1(void **state)
 {
     static const struct {
@@ -262,6 +265,7 @@ static void test_sbms_eval_bad_lines_give_error_lines_in_place_and_exit_1(void *
     run_free(&r);
 }
 
+/* Verifies: SBMS-IF-002 */
 static void test_sbms_eval_error_messages_are_valid_json(void **state)
 {
     /* quotes, backslashes, control and non-ASCII bytes in an echoed key */
@@ -277,6 +281,7 @@ static void test_sbms_eval_error_messages_are_valid_json(void **state)
     run_free(&r);
 }
 
+/* Verifies: SBMS-IF-001 */
 static void test_sbms_eval_answers_a_last_line_without_newline_and_crlf(void **state)
 {
     run_t r;
@@ -294,6 +299,7 @@ static void test_sbms_eval_answers_a_last_line_without_newline_and_crlf(void **s
 /* The line-length limit of sbms-eval (its usage text): 64 KiB without the line end. */
 #define LINE_LIMIT 65536
 
+/* Verifies: SBMS-IF-002 */
 static void test_sbms_eval_reads_lines_up_to_the_limit(void **state)
 {
     const char *body = "{\"q\":[0,0,0,0,0,0]}";
@@ -321,6 +327,7 @@ static void test_sbms_eval_reads_lines_up_to_the_limit(void **state)
     run_free(&r);
 }
 
+/* Verifies: SBMS-IF-002 */
 static void test_sbms_eval_longer_line_is_an_error_line_and_the_next_is_read(void **state)
 {
     const char *good = "{\"q\":[0,0,0,0,0,0]}\n";
@@ -363,6 +370,7 @@ static double mono_s(void)
     return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
+/* Verifies: SBMS-MOD-006 */
 static void test_sbms_eval_model_must_be_a_small_regular_file(void **state)
 {
     char fifo[128], big[128], args[300];
@@ -404,6 +412,7 @@ static void test_sbms_eval_model_must_be_a_small_regular_file(void **state)
     }
 }
 
+/* Verifies: SBMS-IF-002 */
 static void test_sbms_eval_empty_input_gives_no_output_and_exit_0(void **state)
 {
     run_t r;
@@ -414,6 +423,7 @@ static void test_sbms_eval_empty_input_gives_no_output_and_exit_0(void **state)
     run_free(&r);
 }
 
+/* Verifies: SBMS-IF-002, SBMS-ERR-001 */
 static void test_sbms_eval_bad_model_or_arguments_exit_2(void **state)
 {
     static const struct {
@@ -452,6 +462,7 @@ static int any_line_contains(const run_t *r, const char *word)
     return 0;
 }
 
+/* Verifies: SBMS-IF-002 */
 static void test_sbms_eval_help_exits_0(void **state)
 {
     run_t r;

@@ -24,6 +24,7 @@ static void plan_paper(sbms_traj_t *traj)
     assert_int_equal(sbms_traj_plan(traj, 6, q_zero, q_paper_goal, T_PAPER), SBMS_OK);
 }
 
+/* Verifies: SBMS-TRJ-001 */
 static void test_traj_endpoints_rest_at_start_and_goal(void **state)
 {
     sbms_traj_t traj;
@@ -46,6 +47,7 @@ static void test_traj_endpoints_rest_at_start_and_goal(void **state)
     }
 }
 
+/* Verifies: SBMS-TRJ-001 */
 static void test_traj_midpoint_is_halfway_by_symmetry(void **state)
 {
     sbms_traj_t traj;
@@ -63,6 +65,7 @@ static void test_traj_midpoint_is_halfway_by_symmetry(void **state)
     }
 }
 
+/* Verifies: SBMS-TRJ-001 */
 static void test_traj_is_continuous_at_both_ends(void **state)
 {
     /* q, qd, qdd just inside the motion tend to the resting values outside it */
@@ -87,6 +90,7 @@ static void test_traj_is_continuous_at_both_ends(void **state)
     }
 }
 
+/* Verifies: SBMS-TRJ-001 */
 static void test_traj_derivatives_match_central_differences(void **state)
 {
     /* qd = dq/dt and qdd = dqd/dt to O(h^2) at 200 interior times, from a non-zero start */
@@ -111,6 +115,7 @@ static void test_traj_derivatives_match_central_differences(void **state)
     }
 }
 
+/* Verifies: SBMS-TRJ-001 */
 static void test_traj_peak_speed_and_accel_match_the_factors(void **state)
 {
     /* max |qd| = |dq| 15/8 / T and max |qdd| = |dq| 10/sqrt(3) / T^2, found on a fine grid */
@@ -136,6 +141,7 @@ static void test_traj_peak_speed_and_accel_match_the_factors(void **state)
     }
 }
 
+/* Verifies: SBMS-TRJ-002 */
 static void test_traj_check_limits_accepts_the_paper_scenario(void **state)
 {
     sbms_model_t m;
@@ -149,6 +155,7 @@ static void test_traj_check_limits_accepts_the_paper_scenario(void **state)
     assert_int_equal(joint, -1);
 }
 
+/* Verifies: SBMS-TRJ-002 */
 static void test_traj_check_limits_rejects_goal_outside_q_range(void **state)
 {
     sbms_model_t m;
@@ -164,6 +171,7 @@ static void test_traj_check_limits_rejects_goal_outside_q_range(void **state)
     assert_int_equal(joint, 4);
 }
 
+/* Verifies: SBMS-TRJ-002 */
 static void test_traj_check_limits_rejects_too_fast_motion(void **state)
 {
     /* table1: qd_max = 1 rad/s; 0.6 rad in 1 s peaks at 1.125 rad/s on joint 4 (index 3) */
@@ -181,6 +189,7 @@ static void test_traj_check_limits_rejects_too_fast_motion(void **state)
     assert_int_equal(sbms_traj_check_limits(&traj, &m, &joint), SBMS_OK);
 }
 
+/* Verifies: SBMS-TRJ-002, SBMS-CORE-004 */
 static void test_traj_check_limits_rejects_size_mismatch(void **state)
 {
     sbms_model_t m;
@@ -193,6 +202,7 @@ static void test_traj_check_limits_rejects_size_mismatch(void **state)
     assert_int_equal(sbms_traj_check_limits(NULL, &m, NULL), SBMS_E_ARG);
 }
 
+/* Verifies: SBMS-TRJ-003, SBMS-CORE-004 */
 static void test_traj_plan_rejects_bad_arguments_and_keeps_traj(void **state)
 {
     sbms_traj_t traj, before;
@@ -214,6 +224,7 @@ static void test_traj_plan_rejects_bad_arguments_and_keeps_traj(void **state)
     assert_memory_equal(&traj, &before, sizeof traj);
 }
 
+/* Verifies: SBMS-TRJ-003, SBMS-CORE-005 */
 static void test_traj_eval_rejects_nonfinite_time(void **state)
 {
     sbms_traj_t traj;

@@ -193,6 +193,7 @@ static void take(sbms_controller_t *ctl, const sbms_state_t *msg, int64_t rx_uti
                "take_state result %d", (int)res);
 }
 
+/* Verifies: SBMS-QA-004, SBMS-SUP-008, SBMS-SUP-010 */
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     static sbms_controller_t ctl;

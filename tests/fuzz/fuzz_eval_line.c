@@ -94,6 +94,7 @@ static int has_block(const cJSON *obj, const char *key, int rows, int cols)
     return 1;
 }
 
+/* Verifies: SBMS-QA-004, SBMS-IF-002 */
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     const int n = g_model.n;

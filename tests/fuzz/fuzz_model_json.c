@@ -137,6 +137,7 @@ static void check_model(const sbms_model_t *m, uint64_t seed)
     }
 }
 
+/* Verifies: SBMS-QA-004, SBMS-MOD-002 */
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     static sbms_model_t model, untouched;

@@ -89,6 +89,7 @@ static void check_state(const sbms_plant_node_t *node, const sbms_state_t *s)
     }
 }
 
+/* Verifies: SBMS-QA-004, SBMS-PLT-004, SBMS-PLT-010 */
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     static sbms_plant_node_t node;

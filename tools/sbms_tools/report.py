@@ -433,6 +433,31 @@ axes (blue, numbered), link CoMs (orange), end effector (green) at
 PAPER_GOAL_TXT = [f"{v:g}" for v in core.PAPER_GOAL]
 
 
+def section_trace():
+    """Section 6: the requirements trace (tools/sbms_tools/trace.py), both ways."""
+    from . import trace
+    try:
+        reqs, gaps, by_req, by_test = trace.run(REPO_ROOT)
+    except (trace.TraceError, SyntaxError) as e:
+        return f"## 6. Requirements trace\n\nThe trace could not be made: {e}\n", {"error": str(e)}
+    n_traced = sum(1 for t in by_test if by_test[t])
+    status = "complete" if not gaps else f"**{len(gaps)} gaps**"
+    gap_list = "".join(f"- {g.removeprefix('trace: ')}\n" for g in gaps)
+    text = f"""## 6. Requirements trace
+
+Every behaviour sbms promises is a requirement of `docs/requirements.md`; every test names
+the requirements it verifies (a `/* Verifies: ... */` line above a CMocka test or a fuzz
+target, `@pytest.mark.req(...)` on a pytest test, `"verifies"` in a fault scenario).
+{len(reqs)} requirements, {len(by_test)} tests ({n_traced} naming a requirement): the trace is
+{status} (`python -m sbms_tools.trace`, also run by `make test`).
+
+{gap_list}
+{trace.matrix_md(reqs, by_req, by_test)}"""
+    numbers = {"requirements": len(reqs), "tests": len(by_test), "traced": n_traced, "gaps": gaps,
+               "by_method": {m: sum(1 for r in reqs.values() if r["method"] == m) for m in trace.METHODS}}
+    return text, numbers
+
+
 def read_readme(path):
     """The joint-axes table and the paragraph explaining it, from models/README.md."""
     try:
@@ -524,6 +549,9 @@ def build(args):
               out / fig["arm"])
     readme = read_readme(MODELS_DIR / "README.md")
 
+    # 6. the requirements trace
+    trace_md, trace_numbers = section_trace()
+
     elapsed = time.time() - t0
     worst = max(((float(np.max(r["errors"][k])), k, r["model"],
                   r["q"][int(np.argmax(r["errors"][k]))]) for r in results
@@ -561,7 +589,7 @@ independent reference model computes them.
              report_sil.section(sil, fmt_num=num, fmt_table=table, ours={
                  "angle_deg": br["final_angle_deg"], "pos_mm": 1e3 * br["final_pos"],
                  "rotvec": np.radians(br["final_angle_deg"]) * br["final_axis"]}),
-             section_model(table1, readme, geo_q0, geo_goal, fig)]
+             section_model(table1, readme, geo_q0, geo_goal, fig), trace_md]
     md = "\n".join(p.rstrip() + "\n" for p in parts)
     (out / "report.md").write_text(md, encoding="utf-8")
     if not args.no_html:
@@ -591,6 +619,7 @@ independent reference model computes them.
                                            for k, e in r["errors"].items()} for r in results},
         "worst": {"value": worst[0], "quantity": worst[1], "model": worst[2], "q": worst[3]},
         "sil": sil.get("numbers", {}),
+        "trace": trace_numbers,
         "samples": args.samples, "grid": args.grid, "seed": args.seed,
         "figures": sorted(fig.values()),
     }

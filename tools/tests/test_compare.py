@@ -12,6 +12,7 @@ REFEVAL = f"{sys.executable} -m sbms_tools.refeval"
 TABLE1 = MODELS_DIR / "table1.json"
 
 
+@pytest.mark.req("SBMS-DYN-005")
 def test_compare_reference_against_itself_is_exact(tmp_path):
     out = tmp_path / "summary.json"
     status = compare.main(["--eval", REFEVAL, "--model", str(TABLE1), "--samples", "20",
@@ -37,6 +38,7 @@ for i, line in enumerate(sys.stdin):
 '''
 
 
+@pytest.mark.req("SBMS-DYN-005")
 def test_compare_flags_a_perturbed_core_and_error_lines(tmp_path, capsys):
     script = tmp_path / "perturbed_eval.py"
     script.write_text(PERTURB)
@@ -51,12 +53,14 @@ def test_compare_flags_a_perturbed_core_and_error_lines(tmp_path, capsys):
     assert "FAIL" in capsys.readouterr().out
 
 
+@pytest.mark.req("SBMS-DYN-005", "SBMS-ERR-001")
 def test_compare_missing_evaluator_is_a_usage_error(tmp_path):
     status = compare.main(["--eval", str(tmp_path / "no-such-sbms-eval"),
                            "--model", str(TABLE1), "--samples", "2"])
     assert status == 2
 
 
+@pytest.mark.req("SBMS-DYN-005")
 def test_compare_cstar_floor_scales_with_hstar_and_qd():
     ref = {"cstar": np.zeros(2), "Hstar": np.array([[2.0, 0.0], [0.0, 1.0]])}
     core = {"cstar": np.array([1e-16, 0.0]), "Hstar": ref["Hstar"]}
@@ -65,6 +69,7 @@ def test_compare_cstar_floor_scales_with_hstar_and_qd():
     assert compare.rel_error("Hstar", core, ref, qd=[0.5, -0.1]) == 0.0
 
 
+@pytest.mark.req("SBMS-DYN-005")
 def test_compare_samples_are_reproducible_and_in_range():
     a = compare.draw_samples(4, 50, 9, base_twist=True)
     b = compare.draw_samples(4, 50, 9, base_twist=True)

@@ -95,6 +95,7 @@ def case_relay(r, seconds, shim, faults_path):
             "commands_heard": len(r.commands), "delays": sorted(delays), "n": n}
 
 
+@pytest.mark.req("SBMS-FLT-004")
 def test_relay_delivers_what_it_counts_delays_each_message_and_allocates_nothing_per_message(tmp_path):
     shim = tmp_path / "heapcount.so"
     src = tmp_path / "heapcount.c"

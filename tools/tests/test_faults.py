@@ -35,6 +35,7 @@ def _write(tmp_path, sc):
     return d
 
 
+@pytest.mark.req("SBMS-FLT-003")
 def test_checker_fails_a_wrong_expectation(tmp_path, capsys):
     sc = dict(BASE, expect={"no_fault": True})
     rc = faults.main(["--scenarios", str(_write(tmp_path, sc)), "--out", str(tmp_path / "out")])
@@ -46,6 +47,7 @@ def test_checker_fails_a_wrong_expectation(tmp_path, capsys):
     assert "| t_stall |" in table and "FAIL" in table
 
 
+@pytest.mark.req("SBMS-FLT-003", "SBMS-WDG-001")
 def test_checker_passes_the_derived_deadline(tmp_path):
     sc = dict(BASE, expect={"fault_within": {"after": 0.5, "s": 0.008},
                             "recover_within": {"after": 0.6, "s": 0.015}})
@@ -68,6 +70,7 @@ def test_checker_passes_the_derived_deadline(tmp_path):
     ({"transport": {"state": {"ge": {"p_good_to_bad": 0.1}}}}, "ge_p_bad_to_good"),
     ({"run": {"model": "models/table1.json", "duration_s": -1}}, "run.duration_s"),
 ])
+@pytest.mark.req("SBMS-ERR-001")
 def test_bad_scenario_is_one_line_naming_the_field(tmp_path, patch, field):
     sc = dict(BASE, **patch)
     f = tmp_path / "bad.json"
@@ -77,6 +80,7 @@ def test_bad_scenario_is_one_line_naming_the_field(tmp_path, patch, field):
     assert p.stderr.count("\n") == 1 and field in p.stderr, p.stderr
 
 
+@pytest.mark.req("SBMS-SIL-002", "SBMS-FLT-003")
 def test_scenario_without_faults_is_bit_identical_to_the_lockstep_run():
     """The discrete-event co-simulation with perfect channels (controller and plant on
     their real-time rules, simulated clock) against the plain lockstep run: the same plant

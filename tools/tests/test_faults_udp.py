@@ -92,6 +92,7 @@ def unexplained_faults(log, stale_periods=3):
 
 # ---- transport faults through the relay -------------------------------------------------
 
+@pytest.mark.req("SBMS-FLT-004", "SBMS-SIL-003", "SBMS-LOG-003")
 def test_relay_drops_are_counted_by_every_receiver(tmp_path):
     status, s, procs, log = run_faulted(tmp_path, "drop", {
         "seed": 11, "transport": {"state": {"p_drop": 0.1}, "command": {"p_drop": 0.05}}})
@@ -126,6 +127,7 @@ def test_relay_drops_are_counted_by_every_receiver(tmp_path):
     assert s["ok"] and status == 0
 
 
+@pytest.mark.req("SBMS-FLT-004", "SBMS-WDG-001", "SBMS-RT-001")
 def test_relay_stall_beyond_the_stale_limit_faults_within_5_periods(tmp_path):
     status, s, procs, log = run_faulted(tmp_path, "stall", {
         "seed": 12, "transport": {"state": {"stalls": [[1.2, 1.4]], "stall_mode": "drop"}}})
@@ -157,6 +159,7 @@ def test_relay_stall_beyond_the_stale_limit_faults_within_5_periods(tmp_path):
     assert s["ok"]
 
 
+@pytest.mark.req("SBMS-FLT-004", "SBMS-STR-004")
 def test_relay_duplicates_are_repeated_states_not_faults(tmp_path):
     status, s, procs, log = run_faulted(tmp_path, "dup", {
         "seed": 13, "transport": {"state": {"p_duplicate": 0.2}}})
@@ -178,6 +181,7 @@ def test_relay_duplicates_are_repeated_states_not_faults(tmp_path):
     assert s["ok"] and status == 0
 
 
+@pytest.mark.req("SBMS-FLT-004", "SBMS-NODE-005", "SBMS-SUP-008")
 def test_relay_corruption_raises_the_decode_error_counter_by_the_undecodable_ones(tmp_path):
     status, s, procs, log = run_faulted(tmp_path, "corrupt", {
         "seed": 14, "transport": {"state": {"p_corrupt": 0.2, "corrupt_bits_max": 64}}})
@@ -209,6 +213,7 @@ def test_relay_corruption_raises_the_decode_error_counter_by_the_undecodable_one
 
 # ---- process faults -------------------------------------------------------------------
 
+@pytest.mark.req("SBMS-FLT-004", "SBMS-PLT-007", "SBMS-PLT-009", "SBMS-SUP-002")
 def test_controller_killed_mid_motion_and_restarted_is_picked_up(tmp_path):
     status, s, procs, log = run_faulted(tmp_path, "ctlkill", {
         "seed": 15, "process": [{"target": "controller", "t": 0.8, "restart_after": 0.3}]},
@@ -242,6 +247,7 @@ def test_controller_killed_mid_motion_and_restarted_is_picked_up(tmp_path):
     assert s["ok"] and status == 0
 
 
+@pytest.mark.req("SBMS-FLT-004", "SBMS-STR-002")
 def test_plant_killed_and_restarted_is_resynchronised_through_fault_to_hold(tmp_path):
     status, s, procs, log = run_faulted(tmp_path, "plantkill", {
         "seed": 16, "process": [{"target": "plant", "t": 0.8, "restart_after": 0.3}]},
@@ -269,6 +275,7 @@ def test_plant_killed_and_restarted_is_resynchronised_through_fault_to_hold(tmp_
     assert s["ok"] and status == 0
 
 
+@pytest.mark.req("SBMS-FLT-004", "SBMS-IF-004")
 def test_logger_killed_makes_the_log_incomplete_and_the_run_not_ok(tmp_path):
     status, s, procs, log = run_faulted(tmp_path, "logkill", {
         "seed": 17, "process": [{"target": "logger", "t": 0.8}]}, duration=2.0)

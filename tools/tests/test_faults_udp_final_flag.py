@@ -32,6 +32,7 @@ def case_rejected_final(r):
             "commands": len(r.commands)}
 
 
+@pytest.mark.req("SBMS-NODE-004")
 def test_a_rejected_state_with_the_final_flag_does_not_end_the_controller():
     res = rig.run_case(__file__, "case_rejected_final", timeout_s=60)
     assert res["controller_running"], res

@@ -40,6 +40,7 @@ def run(model_path, text):
 
 @pytest.mark.parametrize("given_twist", [False, True], ids=["zero_momentum", "given_twist"])
 @pytest.mark.parametrize("path", MODEL_FILES, ids=MODEL_IDS)
+@pytest.mark.req("SBMS-DYN-005", "SBMS-IF-001")
 def test_golden_core_matches_reference(path, given_twist):
     seed = 1000 + MODEL_FILES.index(path) + (500 if given_twist else 0)
     result = compare.compare(EVAL, path, samples=SAMPLES, seed=seed, base_twist=given_twist)
@@ -50,6 +51,7 @@ def test_golden_core_matches_reference(path, given_twist):
     assert all(r[4] for r in rows), table
 
 
+@pytest.mark.req("SBMS-IF-001")
 def test_golden_qd_and_twist_default_to_rest_and_zero_momentum():
     m = load(MODELS_DIR / "table1.json")
     proc = run(MODELS_DIR / "table1.json", json.dumps({"q": [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]}) + "\n")
@@ -60,6 +62,7 @@ def test_golden_qd_and_twist_default_to_rest_and_zero_momentum():
     assert np.asarray(out["Hstar"]).shape == (m.n, m.n)
 
 
+@pytest.mark.req("SBMS-IF-002")
 def test_golden_bad_lines_give_error_objects_and_processing_goes_on():
     good = json.dumps({"q": [0.0] * 6, "qd": [0.5] * 6})
     lines = ["not json", json.dumps({"q": [0.0] * 5}), good,
@@ -73,6 +76,7 @@ def test_golden_bad_lines_give_error_objects_and_processing_goes_on():
 
 
 @pytest.mark.parametrize("row", bad_rows(), ids=lambda r: r[0])
+@pytest.mark.req("SBMS-MOD-002", "SBMS-ERR-001")
 def test_golden_bad_model_rejected_naming_field(row):
     fname, field, keyword = row
     proc = run(MODELS_DIR / "bad" / fname, json.dumps({"q": [0.0] * 6}) + "\n")

@@ -39,6 +39,7 @@ def _health(log_path):
 
 
 @pytest.mark.parametrize("transport", ["direct", "memq"])
+@pytest.mark.req("SBMS-NODE-005")
 def test_health_on_simulated_time_with_final_counters(tmp_path, transport):
     log = tmp_path / "h.lcmlog"
     r = subprocess.run([str(BIN / "sbms-sil"), "--model", str(MODEL), "--duration", "2.5", "--goal", GOAL,
@@ -66,6 +67,7 @@ def test_health_on_simulated_time_with_final_counters(tmp_path, transport):
         assert d["controller"][k] == ctl[k], k
 
 
+@pytest.mark.req("SBMS-NODE-005", "SBMS-SIL-002")
 def test_health_bytes_identical_over_transports(tmp_path):
     out = {}
     for transport in ("direct", "memq"):
@@ -89,6 +91,7 @@ def _sil(tmp_path, name, mode, *extra):
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+@pytest.mark.req("SBMS-SIL-003")
 def test_nominal_run_reconciles(tmp_path, mode):
     status, run_dir, s = _sil(tmp_path, "rec", mode)
     rec = s["reconciliation"]
@@ -121,6 +124,7 @@ def test_nominal_run_reconciles(tmp_path, mode):
         assert reconcile.main([str(run_dir), "--gen-py", str(GEN_PY)]) == 1
 
 
+@pytest.mark.req("SBMS-SIL-003", "SBMS-LOG-003")
 def test_logger_loss_accounted_or_reported(tmp_path):
     status, run_dir, s = _sil(tmp_path, "loss", "realtime", "--pause-logger", "0.5",
                               "--logger-recv-buf", "65536")
@@ -140,6 +144,7 @@ def test_logger_loss_accounted_or_reported(tmp_path):
         assert not rec["ok"] and rec["problems"]
 
 
+@pytest.mark.req("SBMS-SIL-003", "SBMS-FLT-004")
 def test_injector_counts_enter_the_balance(tmp_path):
     """An injector's summary in processes.json is used when present: a log with one state
     removed balances with 1 dropped; 2 duplicates nobody received are 2 unaccounted."""

@@ -42,6 +42,7 @@ def case_junk_states(r, burst=50, pause_s=0.01):
             "stderr": [ln for ln in p.stderr if "decod" in ln]}
 
 
+@pytest.mark.req("SBMS-NODE-005")
 def test_undecodable_states_counted_exactly_and_logged_rate_limited():
     res = rig.run_case(__file__, "case_junk_states")
     h0, h1, final = res["h0"]["counters"], res["h1"]["counters"], res["final"]

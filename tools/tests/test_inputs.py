@@ -29,6 +29,7 @@ def _eval_limited(limit_bytes, data):
     return r.returncode, r.stdout.decode().splitlines()
 
 
+@pytest.mark.req("SBMS-IF-002")
 def test_eval_reports_out_of_memory_on_a_line_not_invalid_json():
     # arrange: the smallest address-space limit (16 kB steps) under which a good line is
     # evaluated, then a line within the length limit whose parse tree needs ~2 MB more
@@ -80,6 +81,7 @@ def case_logger_full_disk(r):
     return {"rc": rc, "summary": summ, "stderr": err}
 
 
+@pytest.mark.req("SBMS-LOG-001")
 def test_lcm_log_to_a_full_disk_exits_1_and_counts_nothing_written():
     res = rig.run_case(__file__, "case_logger_full_disk", timeout_s=60)
     assert res["rc"] == 1
@@ -121,6 +123,7 @@ def case_logger_drain(r, log, count):
     return {"rc": rc, "summary": summ, "stderr": err, "logged": _count_events(path)}
 
 
+@pytest.mark.req("SBMS-LOG-002")
 def test_lcm_log_drains_what_is_in_flight_when_stopped(tmp_path):
     # 1000 states of ~330 bytes (~1 MB with the kernel's overhead) fit the 4 MiB receive
     # buffer the rig's URL asks for
@@ -143,6 +146,7 @@ def case_logger_seq(r, log):
     return {"rc": rc, "summary": summ, "stderr": err}
 
 
+@pytest.mark.req("SBMS-LOG-003")
 def test_lcm_log_reports_seq_gaps_per_channel(tmp_path):
     res = rig.run_case(__file__, "case_logger_seq", timeout_s=60, log=str(tmp_path / "s.lcmlog"))
     seq = res["summary"]["seq"]
@@ -158,6 +162,7 @@ def test_lcm_log_reports_seq_gaps_per_channel(tmp_path):
     assert "12 messages missing" in res["stderr"]
 
 
+@pytest.mark.req("SBMS-LOG-001")
 def test_sil_inproc_log_to_a_full_disk_exits_1_and_says_so():
     # a short run: every event fits the stdio buffer, only the final flush can fail
     r = subprocess.run([BIN / "sbms-sil", "--model", TABLE1, "--duration", "0.002", "--log", "/dev/full"],
@@ -185,6 +190,7 @@ def test_sil_inproc_log_to_a_full_disk_exits_1_and_says_so():
     (["--rate", "0"], ["--rate", "outside the range [1, 1e+06] Hz"]),
     (["--substeps", "1.5"], ["--substeps", "not an integer"]),
 ])
+@pytest.mark.req("SBMS-IF-006", "SBMS-ERR-001")
 def test_sil_bad_option_is_one_line_exit_2_before_anything_runs(args, words, tmp_path):
     t0 = time.monotonic()
     r = subprocess.run([sys.executable, "-m", "sbms_tools.sil", "--mode", "inproc", "--name", "bad",
@@ -207,6 +213,7 @@ def test_sil_bad_option_is_one_line_exit_2_before_anything_runs(args, words, tmp
     (["--wn", "1e200"], ["--wn: '1e200' outside the range (0, 10000] rad/s"]),
     (["--duration", "1e300"], ["--duration: '1e300' outside the range (0, 1e+06] s"]),
 ])
+@pytest.mark.req("SBMS-IF-006", "SBMS-NODE-001")
 def test_sbms_sil_gain_out_of_range_names_option_and_range(args, words):
     r = subprocess.run([BIN / "sbms-sil", "--model", TABLE1, *args], capture_output=True, text=True, timeout=30)
     assert r.returncode == 2
@@ -231,6 +238,7 @@ def case_logger_udp_loss(r, log, count, recv_buf):
     return {"rc": rc, "summary": summ, "stderr": err, "logged": _count_events(log)}
 
 
+@pytest.mark.req("SBMS-LOG-003")
 def test_lcm_log_makes_kernel_udp_loss_visible(tmp_path):
     count = 2000
     res = rig.run_case(__file__, "case_logger_udp_loss", timeout_s=60, log=str(tmp_path / "u.lcmlog"),
@@ -274,6 +282,7 @@ OUT_OF_BOUNDS = [
 
 
 @pytest.mark.parametrize("where, key, value, path, words", OUT_OF_BOUNDS)
+@pytest.mark.req("SBMS-MOD-009", "SBMS-MOD-003")
 def test_model_bounds_reference_and_c_loader_agree(where, key, value, path, words, tmp_path):
     from sbms_tools.model import ModelError, validate
     src = _good_model()

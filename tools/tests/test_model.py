@@ -17,6 +17,7 @@ def expected_rows():
 
 
 @pytest.mark.parametrize("path", MODEL_FILES, ids=MODEL_IDS)
+@pytest.mark.req("SBMS-MOD-001", "SBMS-MOD-004")
 def test_model_good_files_load_with_unit_axes(path):
     m = load(path)
     assert 1 <= m.n <= MAX_DOF
@@ -24,12 +25,14 @@ def test_model_good_files_load_with_unit_axes(path):
     assert np.all(m.mass > 0)
 
 
+@pytest.mark.req("SBMS-MOD-004")
 def test_model_skew3_axes_are_normalized():
     m = load(MODELS_DIR / "skew3.json")
     assert np.allclose(m.axis[1], [0, 0, 1], atol=0)
     assert np.allclose(m.axis[2], np.array([1, 1, 0]) / np.sqrt(2), atol=1e-16)
 
 
+@pytest.mark.req("SBMS-MOD-009")
 def test_model_bad_set_covers_every_file():
     listed = {r[0] for r in expected_rows()}
     present = {p.name for p in (MODELS_DIR / "bad").glob("*.json")}
@@ -38,6 +41,7 @@ def test_model_bad_set_covers_every_file():
 
 
 @pytest.mark.parametrize("row", expected_rows(), ids=lambda r: r[0])
+@pytest.mark.req("SBMS-MOD-002", "SBMS-MOD-009")
 def test_model_bad_file_rejected_naming_field(row):
     fname, field, keyword = row
     with pytest.raises(ModelError) as exc:

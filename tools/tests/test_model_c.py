@@ -21,6 +21,7 @@ def run(*args):
 
 
 @pytest.mark.parametrize("fname,field,reason", BAD[:6], ids=[b[0] for b in BAD[:6]])
+@pytest.mark.req("SBMS-MOD-007", "SBMS-ERR-001")
 def test_model_c_bad_model_names_field_exit_2(tmp_path, fname, field, reason):
     out = tmp_path / "m.c"
     r = run(MODELS_DIR / "bad" / fname, "-o", out, "--name", "m")
@@ -33,12 +34,14 @@ def test_model_c_bad_model_names_field_exit_2(tmp_path, fname, field, reason):
     assert not out.exists()
 
 
+@pytest.mark.req("SBMS-MOD-007", "SBMS-ERR-001")
 def test_model_c_bad_symbol_names_option_exit_2(tmp_path):
     r = run(MODELS_DIR / "table1.json", "-o", tmp_path / "m.c", "--name", "2bad-name")
     assert r.returncode == 2
     assert r.stderr.strip().splitlines() == ["--name: not a C identifier: '2bad-name'"]
 
 
+@pytest.mark.req("SBMS-MOD-007")
 def test_model_c_writes_symbol_name_and_counts(tmp_path):
     out = tmp_path / "table1_model.c"
     r = run(MODELS_DIR / "table1.json", "-o", out, "--name", "flight_model")

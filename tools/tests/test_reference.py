@@ -44,6 +44,7 @@ def momentum_from_bodies(m, q, qd, twist):
 
 
 @pytest.mark.parametrize("path", MODEL_FILES, ids=MODEL_IDS)
+@pytest.mark.req("SBMS-DYN-008")
 def test_hstar_symmetric_positive_definite(path):
     m = load(path)
     rng = np.random.default_rng(11)
@@ -55,6 +56,7 @@ def test_hstar_symmetric_positive_definite(path):
 
 
 @pytest.mark.parametrize("path", MODEL_FILES, ids=MODEL_IDS)
+@pytest.mark.req("SBMS-DYN-008")
 def test_eq2_matrix_is_the_kinetic_energy_of_eq1(path):
     """1/2 nu^T M nu (eq. 2) equals sum 1/2 (w_i^T I_i' w_i + m_i |r_dot_i|^2) (eq. 1)."""
     m = load(path)
@@ -72,6 +74,7 @@ def test_eq2_matrix_is_the_kinetic_energy_of_eq1(path):
 
 
 @pytest.mark.parametrize("path", MODEL_FILES, ids=MODEL_IDS)
+@pytest.mark.req("SBMS-DYN-008")
 def test_zero_momentum_twist_conserves_zero_momentum(path):
     """The twist of eq. (3) zeroes the momentum, by eq. (3) and by summing over the bodies."""
     m = load(path)
@@ -93,6 +96,7 @@ def test_zero_momentum_twist_conserves_zero_momentum(path):
 
 
 @pytest.mark.parametrize("path", MODEL_FILES, ids=MODEL_IDS)
+@pytest.mark.req("SBMS-DYN-008")
 def test_cstar_kane_and_christoffel_agree_at_zero_momentum(path):
     m = load(path)
     rng = np.random.default_rng(14)
@@ -105,6 +109,7 @@ def test_cstar_kane_and_christoffel_agree_at_zero_momentum(path):
 
 
 @pytest.mark.parametrize("path", MODEL_FILES, ids=MODEL_IDS)
+@pytest.mark.req("SBMS-DYN-008")
 def test_cstar_matches_central_differences_of_hstar(path):
     """c*_i = sum_jk (dH*_ij/dq_k - 1/2 dH*_jk/dq_i) qd_j qd_k with dH*/dq by central
     differences (step 1e-6): checks the complex-step path against plain real arithmetic."""
@@ -120,6 +125,7 @@ def test_cstar_matches_central_differences_of_hstar(path):
         assert rel(ref.cstar_kane(m, q, qd), c_fd) < 1e-6
 
 
+@pytest.mark.req("SBMS-DYN-008")
 def test_cstar_vanishes_at_rest():
     m = model("arm7")
     q = np.random.default_rng(16).uniform(-3, 3, m.n)
@@ -147,6 +153,7 @@ def _torque(m, t):
 
 
 @pytest.mark.parametrize("name", ["table1", "skew3"])
+@pytest.mark.req("SBMS-DYN-008")
 def test_power_balance_reduced_zero_momentum(name):
     """Integrating q_dd = H*^-1 (tau - c*) (eq. 4) for 1 s with RK4, the kinetic energy
     1/2 qd^T H* qd changes by exactly the work int qd^T tau dt."""
@@ -174,6 +181,7 @@ def _attitude_rate(R, w):
 
 
 @pytest.mark.parametrize("name", ["arm7", "skew3"])
+@pytest.mark.req("SBMS-DYN-008")
 def test_full_system_with_given_twist_conserves_momentum_and_balances_power(name):
     """Full system M nu_dot + b = [0; 0; tau] (eq. 2, b from route (a)) with a non-zero
     initial base twist: inertial linear momentum and angular momentum about the system CoM
@@ -268,6 +276,7 @@ def onelink_closed_form(q):
     return Hq, H0
 
 
+@pytest.mark.req("SBMS-DYN-008", "SBMS-DYN-006")
 def test_onelink_matches_hand_derived_closed_form():
     m = model("onelink")
     _, H0 = onelink_closed_form(0.0)
@@ -286,6 +295,7 @@ def test_onelink_matches_hand_derived_closed_form():
 
 
 @pytest.mark.parametrize("path", MODEL_FILES, ids=MODEL_IDS)
+@pytest.mark.req("SBMS-DYN-008")
 def test_jacobians_reproduce_end_effector_velocity(path):
     """J qd (base fixed) and J* qd (zero momentum) equal the end-effector velocity computed
     from the forward kinematics (complex step) and from the last body's velocity."""
@@ -308,6 +318,7 @@ def test_jacobians_reproduce_end_effector_velocity(path):
 
 
 @pytest.mark.parametrize("path", MODEL_FILES, ids=MODEL_IDS)
+@pytest.mark.req("SBMS-DYN-008", "SBMS-MAN-001")
 def test_ellipsoid_radii_are_singular_values_of_eq7(path):
     m = load(path)
     rng = np.random.default_rng(19)
@@ -349,6 +360,7 @@ def coupling_grid(m, npts=37):
     return h21, h31
 
 
+@pytest.mark.req("SBMS-DYN-008")
 def test_table1_couplings_vary_with_q2_and_q3():
     """Figs. 3-4: (H*)_21 and (H*)_31 vary with both q2 and q3 for table1, and vanish
     identically for a classic elbow (joint 2 parallel to joint 3, masses on the link lines)."""

@@ -5,7 +5,7 @@ import re
 import numpy as np
 import pytest
 
-from sbms_tools import DEFAULT_EVAL, report, report_core, report_html
+from sbms_tools import DEFAULT_EVAL, REPO_ROOT, report, report_core, report_html
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -49,6 +49,7 @@ def assert_tables_well_formed(md):
 
 
 @needs_eval
+@pytest.mark.req("SBMS-IF-005")
 def test_report_writes_every_figure_and_fills_every_number(tmp_path):
     empty_runs = tmp_path / "runs"
     empty_runs.mkdir()
@@ -60,7 +61,7 @@ def test_report_writes_every_figure_and_fills_every_number(tmp_path):
     assert sorted(set(linked)) == sorted(report.FIGURES.values())
     assert_slots_filled(md)
     assert_tables_well_formed(md)
-    for section in ("## 1.", "## 2.", "## 3.", "## 4.", "## 5."):
+    for section in ("## 1.", "## 2.", "## 3.", "## 4.", "## 5.", "## 6. Requirements trace"):
         assert section in md
     assert "The SIL section is not available" in md
     html = (out / "report.html").read_text(encoding="utf-8")
@@ -70,9 +71,14 @@ def test_report_writes_every_figure_and_fills_every_number(tmp_path):
     assert np.allclose(numbers["fig5"]["radii"], numbers["fig5"]["radii_ref"], rtol=1e-10)
     assert numbers["worst"]["value"] < 1e-10
     assert 0.0 < numbers["base_rotation"]["final_angle_deg"] < 180.0
+    # the trace section: one matrix row per requirement row of docs/requirements.md
+    n_req = len(re.findall(r"^\| SBMS-[A-Z]+-[0-9]{3} \|", (REPO_ROOT / "docs" / "requirements.md").read_text(), re.M))
+    assert numbers["trace"]["requirements"] == n_req > 0
+    assert len(re.findall(r"^\| SBMS-[A-Z]+-[0-9]{3} \| (test|analysis|inspection|withdrawn) \|", md, re.M)) == n_req
 
 
 @needs_eval
+@pytest.mark.req("SBMS-IF-005")
 def test_report_includes_a_sil_run(tmp_path):
     run = tmp_path / "runs" / "lockstep"
     run.mkdir(parents=True)
@@ -114,6 +120,7 @@ def _write_png(path):
 
 
 @needs_eval
+@pytest.mark.req("SBMS-IF-005")
 def test_report_fails_cleanly_without_the_core(tmp_path, capsys):
     status = report.main(["--eval", str(tmp_path / "no-such-eval"), "--out", str(tmp_path),
                           "--samples", "2", "--grid", "3", "--no-sil"])
@@ -121,6 +128,7 @@ def test_report_fails_cleanly_without_the_core(tmp_path, capsys):
     assert "cannot run" in capsys.readouterr().err
 
 
+@pytest.mark.req("SBMS-IF-004")
 def test_base_rotation_integrator_is_exact_for_a_constant_rate():
     # a constant body rate w for T seconds turns the body by |w| T about w
     w = np.array([0.1, -0.2, 0.05])
@@ -132,6 +140,7 @@ def test_base_rotation_integrator_is_exact_for_a_constant_rate():
     assert np.allclose(pos, 0.0)
 
 
+@pytest.mark.req("SBMS-TRJ-001")
 def test_quintic_is_rest_to_rest():
     q1 = report_core.PAPER_GOAL
     q, qd = report_core.quintic(np.zeros(6), q1, 10.0, np.array([0.0, 5.0, 10.0, 12.0]))
@@ -140,6 +149,7 @@ def test_quintic_is_rest_to_rest():
     assert np.allclose(qd[[0, 2, 3]], 0.0) and np.allclose(qd[1], q1 * 15.0 / 80.0)
 
 
+@pytest.mark.req("SBMS-IF-005")
 def test_html_renders_tables_images_and_inline_markup():
     md = "# T\n\nsome `code` and **bold**\n\n| a | b |\n|---|---|\n| 1 | 2 |\n\n![x](f.png)\n"
     html = report_html.render(md, "t")

@@ -23,6 +23,7 @@ NODES = {
 @pytest.mark.parametrize("node", sorted(NODES))
 @pytest.mark.parametrize("url", ["udpm://239.255.76.67:7667?ttl=1", "udpm://239.255.76.67:7667?recv_buf_size=1000&ttl=32",
                                  "tcpq://localhost:7700"])
+@pytest.mark.req("SBMS-NODE-002")
 def test_a_url_beyond_this_host_is_refused(node, url):
     r = subprocess.run([str(BIN / node), "--lcm-url", url, *NODES[node]], capture_output=True, text=True, timeout=10)
     assert r.returncode == 2, (r.returncode, r.stderr)
@@ -31,12 +32,14 @@ def test_a_url_beyond_this_host_is_refused(node, url):
 
 
 @pytest.mark.parametrize("env_url", ["udpm://239.255.76.67:7667?ttl=2"])
+@pytest.mark.req("SBMS-NODE-002")
 def test_the_default_url_from_the_environment_is_checked_too(env_url):
     r = subprocess.run([str(BIN / "sbms-controller"), "--model", MODEL], capture_output=True, text=True, timeout=10,
                        env={"LCM_DEFAULT_URL": env_url, "PATH": "/usr/bin:/bin"})
     assert r.returncode == 2 and env_url in r.stderr, r.stderr
 
 
+@pytest.mark.req("SBMS-NODE-002")
 def test_memq_is_accepted():
     # (udpm with ttl=0 is what every SIL test uses, inside its private network namespace)
     for url in ("memq://",):

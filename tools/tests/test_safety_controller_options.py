@@ -18,6 +18,7 @@ pytestmark = pytest.mark.skipif(not (rig.BIN_DIR / "sbms-controller").exists(), 
     ("--tau-default", "inf"), ("--duration", "-1"), ("--rate", "0"), ("--max-seq-gap", "0"),
     ("--goal-margin", "1.5"), ("--goal-max-age", "-3"),
 ])
+@pytest.mark.req("SBMS-NODE-001", "SBMS-ERR-001")
 def test_out_of_range_option_is_refused_with_its_name(option, value):
     argv = [str(rig.BIN_DIR / "sbms-controller"), "--model", str(MODEL), "--lcm-url", "memq://", option, value]
     if option == "--kv":

@@ -77,6 +77,7 @@ def case_no_key(r):
     return {"stderr": ctl.stderr[:3], "tel_auth": sorted({m.goals_authenticated for t, m in r.telemetry})}
 
 
+@pytest.mark.req("SBMS-GOAL-006")
 def test_only_validly_signed_fresh_goals_move_the_arm(tmp_path):
     res = rig.run_case(__file__, "case_auth", keyfile=str(tmp_path / "key"), statefile=str(tmp_path / "counter"))
     # (a loaded host may show a stale spell: FAULT, then HOLD at the measured q, at rest)
@@ -90,12 +91,14 @@ def test_only_validly_signed_fresh_goals_move_the_arm(tmp_path):
     assert res["tel_auth"] == [1] and res["tel_rejected"] == 4
 
 
+@pytest.mark.req("SBMS-GOAL-006")
 def test_without_a_key_the_node_says_goals_are_not_authenticated():
     res = rig.run_case(__file__, "case_no_key")
     assert any("NOT authenticated" in line for line in res["stderr"]), res["stderr"]
     assert res["tel_auth"] == [0]
 
 
+@pytest.mark.req("SBMS-GOAL-006", "SBMS-ERR-001")
 def test_a_key_file_readable_by_others_is_refused(tmp_path):
     key = tmp_path / "key"
     write_key(key)

@@ -27,6 +27,7 @@ def run(q0, goal, T, log):
     return json.loads(r.stdout)["controller"]
 
 
+@pytest.mark.req("SBMS-GOAL-003")
 def test_goal_bringing_an_out_of_range_joint_back_is_accepted(tmp_path):
     c = run("3.1001,0,0,0,0,0", "0,0,0,0,0,0", 8.0, tmp_path / "a.lcmlog")
     assert c["controller"]["goals_accepted"] == 1, c["goal"]
@@ -36,6 +37,7 @@ def test_goal_bringing_an_out_of_range_joint_back_is_accepted(tmp_path):
     assert np.max(log.state["q"][:, 0]) <= 3.1001 + 1e-9
 
 
+@pytest.mark.req("SBMS-GOAL-003")
 def test_goal_moving_an_out_of_range_joint_further_out_or_past_the_far_limit_is_rejected(tmp_path):
     c = run("3.1001,0,0,0,0,0", "3.2,0,0,0,0,0", 8.0, tmp_path / "b.lcmlog")
     assert c["controller"]["goals_accepted"] == 0 and c["goal"]["status"] == "limits"

@@ -53,6 +53,7 @@ def feedforward_peak(goal, T, samples=64):
     return best
 
 
+@pytest.mark.req("SBMS-GOAL-004")
 def test_goal_needing_more_torque_than_the_joints_have_is_rejected_with_the_reason(tmp_path):
     out = sbms_sil("--duration", "3", "--goal", GOAL, "--traj-duration", "2", log=tmp_path / "a.lcmlog")
     c = out["controller"]
@@ -73,6 +74,7 @@ def test_goal_needing_more_torque_than_the_joints_have_is_rejected_with_the_reas
     assert c["faults_seen"] & 0x0020                      # BAD_GOAL reported
 
 
+@pytest.mark.req("SBMS-GOAL-004", "SBMS-CTL-006")
 def test_the_same_goal_at_its_feasible_duration_converges_without_saturating(tmp_path):
     first = sbms_sil("--duration", "3", "--goal", GOAL, "--traj-duration", "2")
     t_min = first["controller"]["goal"]["min_duration_s"]
@@ -86,6 +88,7 @@ def test_the_same_goal_at_its_feasible_duration_converges_without_saturating(tmp
     np.testing.assert_allclose(q_final, [1, -1, 1, -1, 1, -1], atol=1e-4)
 
 
+@pytest.mark.req("SBMS-SUP-007")
 def test_a_motion_that_saturates_persistently_is_aborted_to_a_controlled_stop(tmp_path):
     """A plant 4x heavier than the controller's model: the paper's motion in 3 s (feasible
     for the model) saturates; the controller aborts and brakes to HOLD where it stopped."""

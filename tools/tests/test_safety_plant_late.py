@@ -43,6 +43,7 @@ def case_pause(r, before_s=0.4, pause_s=0.5, after_s=0.4):
             "n_after": len(after)}
 
 
+@pytest.mark.req("SBMS-PLT-006")
 def test_paused_realtime_plant_skips_missed_steps():
     res = rig.run_case(__file__, "case_pause")
     summary = res["processes"]["plant"]["summary"]

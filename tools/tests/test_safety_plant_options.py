@@ -32,6 +32,7 @@ BAD = [
 
 
 @pytest.mark.parametrize("option,value", BAD)
+@pytest.mark.req("SBMS-NODE-001", "SBMS-ERR-001")
 def test_out_of_range_option_gives_one_line_naming_it_and_status_2(option, value):
     r = subprocess.run([str(PLANT), "--model", str(MODEL), "--lcm-url", "memq://", option, value],
                        capture_output=True, text=True, timeout=10)
@@ -41,6 +42,7 @@ def test_out_of_range_option_gives_one_line_naming_it_and_status_2(option, value
     assert r.stdout == ""
 
 
+@pytest.mark.req("SBMS-NODE-001")
 def test_in_range_options_still_run():
     # the largest duration over the smallest step is 1e13 steps: no count can overflow
     ok = subprocess.run([str(PLANT), "--model", str(MODEL), "--lcm-url", "memq://", "--duration", "1e7",
@@ -48,6 +50,7 @@ def test_in_range_options_still_run():
     assert ok.returncode == 3 and "no command for state seq 0" in ok.stderr, ok.stderr
 
 
+@pytest.mark.req("SBMS-NODE-001")
 def test_help_states_the_ranges():
     r = subprocess.run([str(PLANT), "--help"], capture_output=True, text=True, timeout=10)
     assert r.returncode == 0

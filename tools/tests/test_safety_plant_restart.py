@@ -50,6 +50,7 @@ def case_restart(r):
             "second_exit": second.p.returncode}
 
 
+@pytest.mark.req("SBMS-STR-002", "SBMS-RT-001")
 def test_restarted_plant_is_resynchronised_through_fault_to_hold():
     res = rig.run_case(__file__, "case_restart", timeout_s=60)
     after = res["after_kill"]

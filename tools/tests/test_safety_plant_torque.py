@@ -30,6 +30,7 @@ def case_big_torque(r, tau=1e6, exchanges=50):
 
 
 @pytest.mark.parametrize("tau", [1e6, 1e300])
+@pytest.mark.req("SBMS-PLT-004")
 def test_absurd_torque_is_saturated_at_the_model_limit(tau):
     res = rig.run_case(__file__, "case_big_torque", tau=tau)
     s = res["processes"]["plant"]["summary"] or {}

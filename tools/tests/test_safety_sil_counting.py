@@ -20,6 +20,7 @@ pytestmark = pytest.mark.skipif(not SIL.exists(), reason="not built (run make)")
 
 
 @pytest.mark.parametrize("transport", ["direct", "memq"])
+@pytest.mark.req("SBMS-SIL-003")
 def test_each_command_is_counted_once(transport):
     r = subprocess.run([str(SIL), "--model", str(MODEL), "--duration", "0.01", "--transport", transport],
                        capture_output=True, text=True, timeout=60)

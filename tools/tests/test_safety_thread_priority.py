@@ -43,6 +43,7 @@ def case_threads(r):
 
 
 @pytest.mark.skipif(not fifo_permitted(), reason="SCHED_FIFO not permitted here")
+@pytest.mark.req("SBMS-NODE-003")
 def test_every_thread_of_the_controller_runs_at_the_loop_priority():
     res = rig.run_case(__file__, "case_threads")
     pol = res["policies"]

@@ -31,6 +31,7 @@ def case_states_stop(r, stream_s=0.4, after_s=0.3):
             "last_before": [before[-1].mode, max(abs(x) for x in before[-1].tau[:6])]}
 
 
+@pytest.mark.req("SBMS-RT-001", "SBMS-WDG-001", "SBMS-WDG-002")
 def test_states_stop_gives_fault_and_zero_torque_within_5_periods():
     res = rig.run_case(__file__, "case_states_stop")
     # the goal was taken and the law was driving the arm when the states stopped (a host

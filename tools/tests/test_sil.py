@@ -81,6 +81,7 @@ def short_runs(tmp_path_factory):
 # ---- the paper's scenario ---------------------------------------------------------------
 
 @needs_namespace
+@pytest.mark.req("SBMS-NODE-004", "SBMS-SIL-001")
 def test_sil_lockstep_all_processes_exit_cleanly(paper):
     status, _, summary, procs, _ = paper
     assert status == 0, procs.get("error")
@@ -93,6 +94,7 @@ def test_sil_lockstep_all_processes_exit_cleanly(paper):
 
 
 @needs_namespace
+@pytest.mark.req("SBMS-SIL-001")
 def test_sil_tracking_error_with_exact_model_is_tiny(paper):
     tr = paper[2]["tracking"]
     assert tr["reference"]["duration_s"] == pytest.approx(10.0)
@@ -104,6 +106,7 @@ def test_sil_tracking_error_with_exact_model_is_tiny(paper):
 
 
 @needs_namespace
+@pytest.mark.req("SBMS-SIL-001", "SBMS-IF-004")
 def test_sil_tracking_error_recomputed_from_the_log(paper):
     # the quintic rebuilt here, against the plant's logged joint angles
     log = paper[4]
@@ -117,6 +120,7 @@ def test_sil_tracking_error_recomputed_from_the_log(paper):
 
 
 @needs_namespace
+@pytest.mark.req("SBMS-SIL-001")
 def test_sil_conserves_momentum_relative_to_largest_link_momentum(paper):
     m = paper[2]["momentum"]
     assert m["largest_link_momentum"]["linear_Ns"] > 0.1     # the arm really moved
@@ -125,6 +129,7 @@ def test_sil_conserves_momentum_relative_to_largest_link_momentum(paper):
 
 
 @needs_namespace
+@pytest.mark.req("SBMS-SIL-001")
 def test_sil_kinetic_energy_equals_work_of_the_torques(paper):
     e = paper[2]["energy"]
     assert e["kinetic_max_J"] > 1e-3
@@ -132,6 +137,7 @@ def test_sil_kinetic_energy_equals_work_of_the_torques(paper):
 
 
 @needs_namespace
+@pytest.mark.req("SBMS-SIL-001")
 def test_sil_base_attitude_follows_core_momentum_equations(paper):
     """Integrates the base rate the core predicts from zero momentum (eq. 3) at the logged
     q, qd and compares the attitude with the plant's; checks on a sample that the logged
@@ -156,6 +162,7 @@ def test_sil_base_attitude_follows_core_momentum_equations(paper):
 
 
 @needs_namespace
+@pytest.mark.req("SBMS-SIL-003")
 def test_sil_every_message_arrives_and_is_logged(paper):
     msg = paper[2]["messages"]
     assert msg["state"]["dropped"] == 0 and msg["state"]["lost_seq_gaps"] == 0
@@ -167,6 +174,7 @@ def test_sil_every_message_arrives_and_is_logged(paper):
 
 
 @needs_namespace
+@pytest.mark.req("SBMS-IF-003", "SBMS-WDG-004")
 def test_sil_commands_answer_their_states_within_limits(paper):
     log = paper[4]
     cmd = log.command
@@ -182,6 +190,7 @@ def test_sil_commands_answer_their_states_within_limits(paper):
 # ---- determinism and the in-process runner ----------------------------------------------
 
 @needs_namespace
+@pytest.mark.req("SBMS-SIL-002")
 def test_sil_lockstep_is_bit_identical_across_runs_and_transports(short_runs):
     logs = {}
     for name, (status, run_dir, _, procs) in short_runs.items():
@@ -197,6 +206,7 @@ def test_sil_lockstep_is_bit_identical_across_runs_and_transports(short_runs):
         assert np.array_equal(a.telemetry[k], c.telemetry[k])
 
 
+@pytest.mark.req("SBMS-SIL-002")
 def test_sil_inproc_memq_transport_matches_direct_calls(tmp_path):
     """sbms-sil over an in-process LCM (memq://, the nodes' own handlers and encode/decode)
     gives the same bytes as its direct-call path."""
@@ -218,6 +228,7 @@ def test_sil_inproc_memq_transport_matches_direct_calls(tmp_path):
 
 
 @needs_namespace
+@pytest.mark.req("SBMS-NODE-004")
 def test_sil_short_runs_exit_cleanly(short_runs):
     for name in ("udp_a", "udp_b"):
         procs = short_runs[name][3]
@@ -229,6 +240,7 @@ def test_sil_short_runs_exit_cleanly(short_runs):
 
 
 @needs_namespace
+@pytest.mark.req("SBMS-IF-004")
 def test_sil_run_directory_has_log_summary_and_plots(short_runs):
     run_dir = short_runs["inproc"][1]
     names = {p.name for p in run_dir.iterdir()}
@@ -242,6 +254,7 @@ def test_sil_run_directory_has_log_summary_and_plots(short_runs):
 
 
 @needs_namespace
+@pytest.mark.req("SBMS-SIL-004", "SBMS-RT-002")
 def test_sil_realtime_run_keeps_the_command_contract(tmp_path):
     """A short real-time run: clean exit, every command finite and within the limits, and
     every late or repeated answer flagged (OVERRUN / STALE_STATE) rather than silent."""

@@ -64,6 +64,7 @@ def float_run(tmp_path_factory):
 
 
 @needs_namespace
+@pytest.mark.req("SBMS-SIL-005")
 def test_sil_float_controller_runs_and_exits_cleanly(float_run):
     status, summary, procs, _ = float_run
     assert status == 0, procs.get("error")
@@ -78,6 +79,7 @@ def test_sil_float_controller_runs_and_exits_cleanly(float_run):
 
 
 @needs_namespace
+@pytest.mark.req("SBMS-SIL-005")
 def test_sil_float_controller_tracks_the_paper_trajectory(float_run):
     summary, log = float_run[1], float_run[3]
     tr = summary["tracking"]
@@ -97,6 +99,7 @@ def test_sil_float_controller_tracks_the_paper_trajectory(float_run):
 
 
 @needs_namespace
+@pytest.mark.req("SBMS-SIL-005")
 def test_sil_float_controller_has_no_faults(float_run):
     summary, procs = float_run[1], float_run[2]
     f = summary["faults"]
@@ -113,6 +116,7 @@ def test_sil_float_controller_has_no_faults(float_run):
 
 
 @needs_namespace
+@pytest.mark.req("SBMS-SIL-005")
 def test_sil_float_commands_are_finite_and_within_limits(float_run):
     log = float_run[3]
     model = load_model(MODEL)

@@ -4,6 +4,7 @@ controller's watchdog rule (FAULT at a cycle whose newest state is older than 3 
 one entry per run of lost states) on a lossy, jittery 1 kHz stream."""
 
 import numpy as np
+import pytest
 
 from sbms_tools import soak
 
@@ -25,6 +26,7 @@ def simulate(n, p_drop, jitter_s, phase, T=1e-3, L=3e-3, seed=5):
     return entries
 
 
+@pytest.mark.req("SBMS-FLT-005")
 def test_expected_fault_entries_matches_a_simulated_watchdog():
     n, p, j = 400_000, 0.05, 0.0005
     for phase in (0.00025, 0.0001, 0.0007):
@@ -42,6 +44,7 @@ def test_expected_fault_entries_matches_a_simulated_watchdog():
     assert abs(per_m[2] - 1.0 / 12.0) < 0.005
 
 
+@pytest.mark.req("SBMS-FLT-005")
 def test_no_jitter_two_losses_never_fault_three_always():
     expected, per_m = soak.expected_fault_entries(10_000, 0.01, 0.0, phase_s=0.0004)
     assert per_m[2] == 0.0 and per_m[3] == 1.0

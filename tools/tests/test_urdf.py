@@ -38,6 +38,7 @@ def max_rel(a, b, keys, samples=SAMPLES, seed=7):
 
 # ---------------------------------------------------------------- table1 with rotated frames
 
+@pytest.mark.req("SBMS-MOD-008")
 def test_urdf_table1_frames_are_really_rotated():
     """The example must not be trivially aligned: every joint and inertial origin is rotated,
     and no joint axis is a coordinate axis in its own frame."""
@@ -56,6 +57,7 @@ def test_urdf_table1_frames_are_really_rotated():
     assert root.find("joint[@name='tool_mount']").get("type") == "fixed"
 
 
+@pytest.mark.req("SBMS-MOD-008")
 def test_urdf_table1_physics_matches_table1_json():
     m = converted(TABLE1_URDF, ee_link="tool", name="table1")
     ref = load_model("table1")
@@ -70,6 +72,7 @@ def test_urdf_table1_physics_matches_table1_json():
     np.testing.assert_array_equal(m.tau_max, ref.tau_max)
 
 
+@pytest.mark.req("SBMS-MOD-008")
 def test_urdf_table1_fields_match_to_rounding():
     """Here the base link frame is aligned with table1's base frame, so even the fields agree."""
     m = converted(TABLE1_URDF, ee_link="tool")
@@ -79,6 +82,7 @@ def test_urdf_table1_fields_match_to_rounding():
                                    err_msg=f)
 
 
+@pytest.mark.req("SBMS-MOD-008")
 def test_urdf_table1_default_ee_is_last_link_origin():
     """Without --ee-link the end effector is the origin of link6, i.e. joint 6."""
     m = converted(TABLE1_URDF)
@@ -92,11 +96,13 @@ def test_urdf_table1_default_ee_is_last_link_origin():
         assert rel(r["Hstar"], reference.evaluate(ref, q)["Hstar"]) <= TOL
 
 
+@pytest.mark.req("SBMS-MOD-008")
 def test_urdf_table1_name_defaults_to_robot_name():
     assert convert_file(TABLE1_URDF)["name"] == "table1_urdf"
     assert convert_file(TABLE1_URDF, name="t1")["name"] == "t1"
 
 
+@pytest.mark.req("SBMS-MOD-008")
 def test_urdf_base_frame_rotation_rotates_only_base_frame_quantities():
     """A massless "world" link above the base, rotated: it becomes the base frame. H*_q does
     not depend on the base frame's orientation; J and ee rotate with it."""
@@ -166,6 +172,7 @@ def merge3_by_hand():
         ]}
 
 
+@pytest.mark.req("SBMS-MOD-008")
 def test_urdf_merge3_equals_hand_built_model():
     out = convert_file(MERGE3_URDF, ee_link="tool")
     hand = merge3_by_hand()
@@ -179,6 +186,7 @@ def test_urdf_merge3_equals_hand_built_model():
     assert max(worst.values()) <= TOL, worst
 
 
+@pytest.mark.req("SBMS-MOD-008")
 def test_urdf_merge3_ee_point_in_last_link_frame():
     """--ee-point is in link3's frame (rolled 90 deg about x): (0, 0, 0.3) is the tool."""
     a = validate(convert_file(MERGE3_URDF, ee_link="tool"))
@@ -188,6 +196,7 @@ def test_urdf_merge3_ee_point_in_last_link_frame():
     np.testing.assert_allclose(c.b[2], -c.a[2], rtol=0, atol=1e-15)
 
 
+@pytest.mark.req("SBMS-MOD-008")
 def test_urdf_massless_movable_link_with_fixed_mass_is_one_body():
     """A movable link without <inertial> is fine when a link fixed to it carries the mass."""
     text = MERGE3_URDF.read_text()
@@ -220,6 +229,7 @@ GOOD = robot(["base", "l1", "l2"], [("j1", "revolute", "base", "l1"),
                                     ("j2", "continuous", "l1", "l2")])
 
 
+@pytest.mark.req("SBMS-MOD-008")
 def test_urdf_small_good_robot_converts():
     m = validate(convert(GOOD))
     assert m.n == 2
@@ -227,6 +237,7 @@ def test_urdf_small_good_robot_converts():
 
 
 @pytest.mark.parametrize("jtype", ["prismatic", "floating", "planar", "screw"])
+@pytest.mark.req("SBMS-MOD-008")
 def test_urdf_rejects_unsupported_joint_types(jtype):
     text = robot(["base", "l1", "l2"], [("j1", "revolute", "base", "l1"),
                                         ("slide", jtype, "l1", "l2")])
@@ -234,6 +245,7 @@ def test_urdf_rejects_unsupported_joint_types(jtype):
         convert(text)
 
 
+@pytest.mark.req("SBMS-MOD-008")
 def test_urdf_rejects_branching_naming_link_and_joints():
     text = robot(["base", "l1", "l2", "l3"], [("j1", "revolute", "base", "l1"),
                                               ("ja", "revolute", "l1", "l2"),
@@ -242,6 +254,7 @@ def test_urdf_rejects_branching_naming_link_and_joints():
         convert(text)
 
 
+@pytest.mark.req("SBMS-MOD-008")
 def test_urdf_rejects_branching_through_a_fixed_link():
     text = robot(["base", "l1", "lf", "l2", "l3"], [("j1", "revolute", "base", "l1"),
                                                     ("jf", "fixed", "l1", "lf"),
@@ -251,6 +264,7 @@ def test_urdf_rejects_branching_through_a_fixed_link():
         convert(text)
 
 
+@pytest.mark.req("SBMS-MOD-008")
 def test_urdf_accepts_fixed_side_branch():
     """A branch of fixed joints only (a camera, say) is lumped, not a second chain."""
     text = robot(["base", "l1", "cam", "l2"], [("j1", "revolute", "base", "l1"),
@@ -260,6 +274,7 @@ def test_urdf_accepts_fixed_side_branch():
     assert m.n == 2 and m.mass[1] == 2.0
 
 
+@pytest.mark.req("SBMS-MOD-008")
 def test_urdf_rejects_missing_inertial():
     text = GOOD.replace(LINK.format("l2"), '<link name="l2"/>')
     with pytest.raises(UrdfError, match=r"link 'l2': missing <inertial>.*body 2"):
@@ -271,6 +286,7 @@ def test_urdf_rejects_missing_inertial():
     ("", r"XML parse error"),
     ("<model/>", r"<model>, expected <robot>"),
 ])
+@pytest.mark.req("SBMS-MOD-008")
 def test_urdf_rejects_bad_xml(text, pattern):
     with pytest.raises(UrdfError, match=pattern):
         convert(text)
@@ -293,12 +309,14 @@ def test_urdf_rejects_bad_xml(text, pattern):
     ('<child link="l1"/>', '<child link="l2"/>', r"link 'l2': child of two joints"),
     ('<axis xyz="0 1 0"/>', '<axis xyz="0 1 0"/><mimic joint="j2"/>', r"joint 'j1'.*mimic"),
 ])
+@pytest.mark.req("SBMS-MOD-008")
 def test_urdf_rejects_bad_elements_naming_them(old, new, pattern):
     assert old in GOOD
     with pytest.raises(UrdfError, match=pattern):
         convert(GOOD.replace(old, new, 1))
 
 
+@pytest.mark.req("SBMS-MOD-008")
 def test_urdf_point_masses_lump_but_cannot_be_a_body_alone():
     point = ('<link name="{0}"><inertial><origin xyz="0 0.1 0"/><mass value="0.5"/>'
              '<inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>')
@@ -312,6 +330,7 @@ def test_urdf_point_masses_lump_but_cannot_be_a_body_alone():
         convert(alone)
 
 
+@pytest.mark.req("SBMS-MOD-008", "SBMS-ERR-001")
 def test_urdf_rejects_bad_chain_choices():
     with pytest.raises(UrdfError, match=r"several root links \('base', 'other'\)"):
         convert(GOOD.replace("</robot>", LINK.format("other") + "</robot>"))
@@ -339,6 +358,7 @@ def run_cli(*args):
                           capture_output=True, text=True, timeout=60)
 
 
+@pytest.mark.req("SBMS-MOD-008")
 def test_urdf_cli_round_trip_writes_valid_json(tmp_path):
     out = tmp_path / "t1.json"
     r = run_cli(TABLE1_URDF, "--ee-link", "tool", "--name", "table1", "-o", out)
@@ -360,6 +380,7 @@ def test_urdf_cli_round_trip_writes_valid_json(tmp_path):
     assert loads(r3.stdout).n == 2
 
 
+@pytest.mark.req("SBMS-MOD-008", "SBMS-ERR-001")
 def test_urdf_cli_errors_exit_2_naming_the_element(tmp_path):
     bad = tmp_path / "bad.urdf"
     bad.write_text(robot(["base", "l1"], [("slide", "prismatic", "base", "l1")]))
@@ -376,6 +397,7 @@ def test_urdf_cli_errors_exit_2_naming_the_element(tmp_path):
     assert main([str(MERGE3_URDF), "--base", "nope"]) == 2
 
 
+@pytest.mark.req("SBMS-MOD-008")
 def test_urdf_cli_notes_go_to_stderr(tmp_path):
     text = GOOD.replace('velocity="1" effort="1"/></joint><joint name="j2"',
                         'velocity="0" effort="1"/><dynamics damping="0.1"/></joint>'
@@ -397,6 +419,7 @@ def test_urdf_cli_notes_go_to_stderr(tmp_path):
 @pytest.mark.parametrize("path, kw", [(TABLE1_URDF, {"ee_link": "tool", "name": "table1"}),
                                       (MERGE3_URDF, {"ee_link": "tool"})],
                          ids=["table1", "merge3"])
+@pytest.mark.req("SBMS-MOD-008", "SBMS-MOD-001")
 def test_urdf_output_loads_in_the_core(tmp_path, path, kw):
     out = tmp_path / "model.json"
     out.write_text(dumps(convert_file(path, **kw)))

@@ -111,6 +111,7 @@ def chain(draw):
 
 @settings(max_examples=80, **SETTINGS)
 @given(chain())
+@pytest.mark.req("SBMS-MOD-008")
 def test_urdf_generated_chain_converts_loads_and_keeps_its_mass(c):
     text, n, total = c
     out = convert(text)
@@ -124,6 +125,7 @@ def test_urdf_generated_chain_converts_loads_and_keeps_its_mass(c):
                     reason=f"sbms-eval is not built ({DEFAULT_EVAL} missing): run `make` first")
 @settings(max_examples=25, **SETTINGS)
 @given(chain())
+@pytest.mark.req("SBMS-MOD-008", "SBMS-MOD-001")
 def test_urdf_generated_chain_loads_in_the_core(tmp_path_factory, c):
     text, n, total = c
     path = tmp_path_factory.mktemp("urdf") / "model.json"
@@ -188,6 +190,7 @@ def _mutate(text, data):
 
 @settings(max_examples=200, **SETTINGS)
 @given(chain(), st.data())
+@pytest.mark.req("SBMS-MOD-008")
 def test_urdf_mutated_chain_converts_or_raises_urdf_error(c, data):
     text = _mutate(c[0], data)
     try:
@@ -223,6 +226,7 @@ BOMBS = {
 
 
 @pytest.mark.parametrize("name", sorted(BOMBS))
+@pytest.mark.req("SBMS-MOD-008")
 def test_urdf_xml_bomb_is_refused_before_expansion(name):
     tracemalloc.start()
     t0 = time.monotonic()
@@ -239,12 +243,14 @@ def test_urdf_xml_bomb_is_refused_before_expansion(name):
     assert peak < 2 * 1024 * 1024, peak
 
 
+@pytest.mark.req("SBMS-MOD-008")
 def test_urdf_external_entity_does_not_leak_the_file():
     with pytest.raises(UrdfError) as exc:
         convert(BOMBS["external_entity"])
     assert "root:" not in str(exc.value)
 
 
+@pytest.mark.req("SBMS-MOD-008")
 def test_urdf_oversized_text_is_refused_before_parsing():
     text = "<robot>" + " " * URDF_MAX_BYTES + "</robot>"
     t0 = time.monotonic()
@@ -253,6 +259,7 @@ def test_urdf_oversized_text_is_refused_before_parsing():
     assert time.monotonic() - t0 < 0.5
 
 
+@pytest.mark.req("SBMS-MOD-008")
 def test_urdf_deep_nesting_is_a_clear_error():
     depth = 100000
     text = '<robot name="r">' + "<a>" * depth + "</a>" * depth + "</robot>"
@@ -268,6 +275,7 @@ def _limit_memory():
 
 
 @pytest.mark.parametrize("name", ["billion_laughs", "external_entity"])
+@pytest.mark.req("SBMS-MOD-008", "SBMS-ERR-001")
 def test_urdf_cli_refuses_a_bomb_with_one_line_and_status_2(tmp_path, name):
     path = tmp_path / f"{name}.urdf"
     path.write_text(BOMBS[name])

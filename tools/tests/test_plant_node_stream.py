@@ -1,0 +1,64 @@
+"""The plant node's state stream over UDP: seq +1 per state from 0, utime = k K dt, the
+final state (bit 2) last, on a lockstep run to its duration and on a realtime run ended
+by SIGTERM (the node's signal path: a final state, the summary, exit 0)."""
+
+import signal
+
+import pytest
+
+from sbms_tools import rig
+
+pytestmark = [pytest.mark.skipif(not (rig.BIN_DIR / "sbms-plant").exists(), reason="not built"),
+              pytest.mark.skipif(not rig.sil.namespace_available()[0], reason="no network namespace")]
+
+FINAL = 1 << 2
+
+
+def case_lockstep(r, exchanges=20, substeps=2):
+    # dt 1 ms, 2 substeps: one exchange is 2 ms of plant time
+    p = r.plant("--duration", str(exchanges * substeps * 1e-3), "--substeps", str(substeps), mode="lockstep")
+    for k in range(exchanges):
+        if r.wait_for("SBMS_STATE", lambda m, k=k: m.seq == k, 2.0) is None:
+            break
+        r.publish_command([0.0] * 6, seq=k, state_seq=k)
+    code = p.wait(10.0)
+    r.wait_for("SBMS_STATE", lambda m: m.flags & FINAL, 1.0)
+    return {"exit": code, "states": [(m.seq, m.utime, m.flags) for _, m in r.states]}
+
+
+def case_realtime_sigterm(r, run_s=0.3):
+    p = r.plant("--duration", "0", mode="realtime")           # 0: until a signal
+    r.wait_for("SBMS_STATE", lambda m: m.seq >= int(run_s * 1e3), 5.0)
+    p.p.send_signal(signal.SIGTERM)
+    code = p.wait(5.0)
+    r.wait_for("SBMS_STATE", lambda m: m.flags & FINAL, 1.0)
+    return {"exit": code, "states": [(m.seq, m.utime, m.flags) for _, m in r.states]}
+
+
+@pytest.mark.req("SBMS-PLT-011", "SBMS-PLT-009")
+def test_lockstep_states_count_from_zero_on_plant_time_and_end_with_the_final_flag():
+    res = rig.run_case(__file__, "case_lockstep")
+    s = res["processes"]["plant"]["summary"] or {}
+    assert res["exit"] == 0 and s.get("stop") == "duration", (res["exit"], res["processes"]["plant"]["stderr_tail"])
+    st = res["states"]
+    # 20 exchanges: states 0..20, state k at t = k * 2 * 1 ms; only the last one is final
+    assert [x[0] for x in st] == list(range(21))
+    assert [x[1] for x in st] == [2000 * k for k in range(21)]
+    assert [bool(x[2] & FINAL) for x in st] == [False] * 20 + [True]
+    assert s["steps"] == 40 and s["commands_applied"] == 20
+
+
+@pytest.mark.req("SBMS-PLT-011", "SBMS-NODE-004")
+def test_realtime_plant_ended_by_sigterm_publishes_a_final_state_and_exits_0():
+    res = rig.run_case(__file__, "case_realtime_sigterm")
+    plant = res["processes"]["plant"]
+    s = plant["summary"] or {}
+    assert res["exit"] == 0 and s.get("stop") == "signal", (res["exit"], plant["stderr_tail"])
+    st = res["states"]
+    seqs = [x[0] for x in st]
+    assert len(st) >= 300 and seqs == list(range(len(st)))          # +1 per state, from 0
+    assert all(x[1] == 1000 * x[0] for x in st[:-1])                # utime = k dt (1 ms, 1 substep)
+    assert st[-1][1] == st[-2][1]                 # the signal ends the run: the final state repeats its time
+    assert st[-1][2] & FINAL and not any(x[2] & FINAL for x in st[:-1])
+    # no command at all: every step had zero torque and was stale (bit 0 from the first state on)
+    assert s["commands_received"] == 0 and s["stale_steps"] == s["steps"] > 0
