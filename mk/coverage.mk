@@ -37,15 +37,22 @@ COV_GCOVR    = $(GCOVR) --root . $(COV_FILTERS) --exclude-unreachable-branches \
 
 coverage: deps
 	$(Q)$(MAKE) --no-print-directory coverage-build
-	$(Q)$(MAKE) --no-print-directory coverage-run
+	$(Q)$(MAKE) --no-print-directory coverage-run; echo $$? > $(COV_BUILD)/run-status
 	$(Q)$(MAKE) --no-print-directory coverage-report
 	$(Q)PYTHONPATH=tools $(PYTHON) -m sbms_tools.coverage_floor --floor $(COV_FLOOR) $(COV_DIR)/summary.json
+	$(Q)$(call cov-tests-passed)
 
 coverage-raise-floor: deps
 	$(Q)$(MAKE) --no-print-directory coverage-build
-	$(Q)$(MAKE) --no-print-directory coverage-run
+	$(Q)$(MAKE) --no-print-directory coverage-run; echo $$? > $(COV_BUILD)/run-status
 	$(Q)$(MAKE) --no-print-directory coverage-report
+	$(Q)$(call cov-tests-passed)
 	$(Q)PYTHONPATH=tools $(PYTHON) -m sbms_tools.coverage_floor --floor $(COV_FLOOR) --raise $(COV_DIR)/summary.json
+
+# the report is written even when a test failed (a timing test under load, say); then
+# make coverage fails, because the figures of a failing suite mean little
+cov-tests-passed = test "$$(cat $(COV_BUILD)/run-status)" = 0 || { \
+    echo "make coverage: a test failed on the instrumented build (above); the figures are in $(COV_DIR)" >&2; exit 1; }
 
 # the instrumented tree: everything `make all tests` builds, in $(COV_BUILD)
 coverage-build:
@@ -61,13 +68,14 @@ coverage-run:
 	$(call msg,COVRUN,$(COV_BUILD) (CMocka programs, then pytest on $(COV_BUILD)/bin))
 	$(Q)find $(COV_BUILD) -name '*.gcda' -delete
 	$(Q)rm -rf $(COV_DIR)
-	$(Q)SBMS_BIN_DIR=$(abspath $(COV_BUILD))/bin SBMS_GEN_PY=$(abspath $(COV_BUILD))/gen/py \
+	$(Q)rc=0; SBMS_BIN_DIR=$(abspath $(COV_BUILD))/bin SBMS_GEN_PY=$(abspath $(COV_BUILD))/gen/py \
 	    bash mk/run-tests.sh --env '$(subst $(BUILD_DIR),$(COV_BUILD),$(TEST_ENV))' \
-	    --pytest '$(PYTHON)' '$(PYTEST_DIR)' -- $(TEST_BINS:$(BUILD_DIR)/%=$(COV_BUILD)/%)
-	$(call msg,FAULTS,$(COV_BUILD)/faults (the scenario matrix on the instrumented sbms-sil))
-	$(Q)cd tools && SBMS_BIN_DIR=$(abspath $(COV_BUILD))/bin SBMS_GEN_PY=$(abspath $(COV_BUILD))/gen/py \
+	    --pytest '$(PYTHON)' '$(PYTEST_DIR)' -- $(TEST_BINS:$(BUILD_DIR)/%=$(COV_BUILD)/%) || rc=1; \
+	printf '  %-7s %s\n' FAULTS '$(COV_BUILD)/faults (the scenario matrix on the instrumented sbms-sil)'; \
+	(cd tools && SBMS_BIN_DIR=$(abspath $(COV_BUILD))/bin SBMS_GEN_PY=$(abspath $(COV_BUILD))/gen/py \
 	    $(abspath $(PYTHON)) -m sbms_tools.faults --scenarios $(abspath tests/scenarios) \
-	    --out $(abspath $(COV_BUILD))/faults >/dev/null
+	    --out $(abspath $(COV_BUILD))/faults >/dev/null) || { echo "make coverage: the fault matrix failed" >&2; rc=1; }; \
+	exit $$rc
 
 coverage-report:
 	$(call msg,GCOVR,$(COV_DIR)/index.html summary.txt summary.json)

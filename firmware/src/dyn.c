@@ -314,9 +314,11 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
     }
     if (base_twist == 0) {
         st = sbms_dyn_zero_momentum_twist(mass, qd, twist);
-        if (st != SBMS_OK) {
+        /* unreachable: its only failures (NULL, non-finite qd) are excluded above; the
+         * status is checked all the same (docs/coverage.md) */
+        if (st != SBMS_OK) { /* GCOVR_EXCL_START */
             return st;
-        }
+        } /* GCOVR_EXCL_STOP */
     } else {
         if (!sbms_la_all_finite(base_twist, 6)) {
             return SBMS_E_NONFINITE;

@@ -1,0 +1,842 @@
+/*
+ * test_supervisor.c - the controller's decisions one condition at a time (each test
+ * toggles a single condition of a decision and asserts that the decision changes; the
+ * table is in docs/coverage.md), its configuration checks field by field, and its
+ * defensive paths under injected faults.
+ *
+ * Fault injection: this program is linked with -Wl,--wrap=sbms_ctrl_step and
+ * -Wl,--wrap=sbms_traj_plan (firmware/app/app.mk), so the controller's calls of the law
+ * and of the planner go through __wrap_* below. With nothing armed they call the real
+ * functions unchanged; armed, one call (the k-th from now) returns what a miscompiled or
+ * corrupted law would: a torque beyond its limit or NaN with SBMS_OK, a saturation or a
+ * fault flag at rest, a failure without a fault flag, or a planner that refuses a goal
+ * the supervisor already validated. Those are the paths that the law itself can never
+ * take (it saturates and flags everything), so only injection reaches the output guard,
+ * the self test's checks and the planner-failure verdict.
+ */
+#include <stdarg.h>
+#include <stddef.h>
+#include <setjmp.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include <math.h>
+#include <string.h>
+
+#include "controller.h"
+#include "support/fixtures.h"
+#include "support/sbms_test.h"
+
+#define P 1000                   /* period (us) */
+
+/* ---- injection ---------------------------------------------------------------------- */
+typedef enum { INJ_NONE, INJ_TAU, INJ_SATURATED, INJ_FAULTS, INJ_STATUS, INJ_NAN_OK, INJ_KEEP_STATUS_TAU } inj_kind_t;
+static struct {
+    inj_kind_t kind;
+    int skip;           /* calls to let through before the armed one */
+    int joint;
+    double value;
+    unsigned faults;
+    sbms_status_t status;
+    int traj_fail;      /* the next sbms_traj_plan fails */
+} inj;
+
+sbms_status_t __real_sbms_ctrl_step(const sbms_model_t *model, const sbms_ctrl_gains_t *gains,
+                                    const sbms_real q[], const sbms_real qd[], const sbms_real base_twist[6],
+                                    const sbms_real q_d[], const sbms_real qd_d[], const sbms_real qdd_d[],
+                                    sbms_dyn_ws_t *ws, sbms_real tau_Nm[], sbms_ctrl_out_t *out);
+sbms_status_t __wrap_sbms_ctrl_step(const sbms_model_t *model, const sbms_ctrl_gains_t *gains,
+                                    const sbms_real q[], const sbms_real qd[], const sbms_real base_twist[6],
+                                    const sbms_real q_d[], const sbms_real qd_d[], const sbms_real qdd_d[],
+                                    sbms_dyn_ws_t *ws, sbms_real tau_Nm[], sbms_ctrl_out_t *out);
+sbms_status_t __real_sbms_traj_plan(sbms_traj_t *traj, int n, const sbms_real q_start_rad[],
+                                    const sbms_real q_goal_rad[], sbms_real duration_s);
+sbms_status_t __wrap_sbms_traj_plan(sbms_traj_t *traj, int n, const sbms_real q_start_rad[],
+                                    const sbms_real q_goal_rad[], sbms_real duration_s);
+
+sbms_status_t __wrap_sbms_ctrl_step(const sbms_model_t *model, const sbms_ctrl_gains_t *gains,
+                                    const sbms_real q[], const sbms_real qd[], const sbms_real base_twist[6],
+                                    const sbms_real q_d[], const sbms_real qd_d[], const sbms_real qdd_d[],
+                                    sbms_dyn_ws_t *ws, sbms_real tau_Nm[], sbms_ctrl_out_t *out)
+{
+    sbms_status_t st = __real_sbms_ctrl_step(model, gains, q, qd, base_twist, q_d, qd_d, qdd_d, ws, tau_Nm, out);
+    if (inj.kind == INJ_NONE) {
+        return st;
+    }
+    if (inj.skip > 0) {
+        inj.skip--;
+        return st;
+    }
+    switch (inj.kind) {
+    case INJ_TAU: tau_Nm[inj.joint] = inj.value; st = SBMS_OK; break;
+    case INJ_SATURATED: out->saturated |= 1u << inj.joint; break;
+    case INJ_FAULTS: out->faults = inj.faults; break;
+    case INJ_STATUS: out->faults = inj.faults; st = inj.status; break;
+    case INJ_NAN_OK: out->faults = inj.faults; tau_Nm[inj.joint] = inj.value; st = SBMS_OK; break;
+    case INJ_KEEP_STATUS_TAU: tau_Nm[inj.joint] = inj.value; break;     /* status and flags as they were */
+    default: break;
+    }
+    inj.kind = INJ_NONE;
+    return st;
+}
+
+sbms_status_t __wrap_sbms_traj_plan(sbms_traj_t *traj, int n, const sbms_real q_start_rad[],
+                                    const sbms_real q_goal_rad[], sbms_real duration_s)
+{
+    if (inj.traj_fail) {
+        inj.traj_fail = 0;
+        return SBMS_E_NONFINITE;
+    }
+    return __real_sbms_traj_plan(traj, n, q_start_rad, q_goal_rad, duration_s);
+}
+
+/* ---- fixture ------------------------------------------------------------------------- */
+static struct {
+    sbms_model_t model;
+    sbms_ctrl_gains_t gains;
+    sbms_controller_config_t config;
+    sbms_controller_t ctl;
+    sbms_controller_meas_t meas;
+    sbms_controller_output_t out;
+    int64_t goal_seq;
+} fx;
+
+static const double q_home[6] = {0.1, -0.2, 0.3, 0.2, -0.1, 0.05};
+
+static int setup(void **state)
+{
+    (void)state;
+    memset(&inj, 0, sizeof inj);
+    fx_load_model("table1", &fx.model);           /* q in [-3.1, 3.1], tau_max 20 N m */
+    assert_int_equal(sbms_ctrl_gains_default(&fx.gains, &fx.model, 20.0, 50.0), SBMS_OK);
+    assert_int_equal(sbms_controller_config_default(&fx.config, P), SBMS_OK);
+    fx.goal_seq = 0;
+    return 0;
+}
+
+static void init(void)
+{
+    assert_int_equal(sbms_controller_init(&fx.ctl, &fx.model, &fx.gains, &fx.config), SBMS_OK);
+    memset(&fx.meas, 0, sizeof fx.meas);
+    fx.meas.n = 6;
+    fx.meas.seq = -1;
+    memcpy(fx.meas.q_rad, q_home, sizeof q_home);
+}
+
+/* state k of a real-time (or lockstep) stream at q, answered by a cycle at its time */
+static void cycle_k(int64_t k)
+{
+    fx.meas.seq = k;
+    fx.meas.utime = k * P;
+    fx.meas.rx_utime = k * P;
+    sbms_controller_update(&fx.ctl, &fx.meas, k * P, &fx.out);
+}
+
+static void cycles(int64_t k0, int count)
+{
+    int64_t k;
+    for (k = k0; k < k0 + count; ++k) {
+        cycle_k(k);
+    }
+}
+
+static sbms_status_t goal(const double *q, double duration_s, int64_t age_us)
+{
+    sbms_controller_goal_t g;
+    memset(&g, 0, sizeof g);
+    g.seq = ++fx.goal_seq;
+    g.n = 6;
+    memcpy(g.q_goal_rad, q, 6 * sizeof q[0]);
+    g.duration_s = duration_s;
+    g.age_us = age_us;
+    return sbms_controller_set_goal(&fx.ctl, &g);
+}
+
+/* ---- configuration and API --------------------------------------------------------- */
+
+/* Verifies: SBMS-SUP-001 */
+static void test_config_default_derives_each_limit_from_the_period(void **state)
+{
+    sbms_controller_config_t c;
+    (void)state;
+    assert_int_equal(sbms_controller_config_default(NULL, P), SBMS_E_ARG);
+    assert_int_equal(sbms_controller_config_default(&c, 0), SBMS_E_ARG);
+    /* 1 ms: stale 3 ms, no-state 50 ms, warp max(10 ms, 50 ms) = 50 ms, abort 50 cycles */
+    assert_int_equal(sbms_controller_config_default(&c, 1000), SBMS_OK);
+    assert_true(c.stale_limit_us == 3000 && c.no_state_limit_us == 50000 && c.warp_tolerance_us == 50000
+                && c.abort_saturated_cycles == 50 && c.recover_count == 10 && c.max_seq_gap == 1000);
+    /* 20 ms: stale 60 ms > 50 ms, so no-state becomes 60 ms; warp 200 ms; abort 2 cycles */
+    assert_int_equal(sbms_controller_config_default(&c, 20000), SBMS_OK);
+    assert_true(c.stale_limit_us == 60000 && c.no_state_limit_us == 60000 && c.warp_tolerance_us == 200000
+                && c.abort_saturated_cycles == 2);
+    /* 100 ms: 50 ms / 100 ms rounds to 0 cycles, raised to 1 */
+    assert_int_equal(sbms_controller_config_default(&c, 100000), SBMS_OK);
+    assert_int_equal(c.abort_saturated_cycles, 1);
+}
+
+/* Verifies: SBMS-SUP-001 */
+static void test_init_rejects_each_configuration_field_alone(void **state)
+{
+    sbms_controller_config_t c;
+    sbms_ctrl_gains_t g = fx.gains;
+    int k;
+    (void)state;
+    assert_int_equal(sbms_controller_init(NULL, &fx.model, &fx.gains, &fx.config), SBMS_E_ARG);
+    assert_int_equal(sbms_controller_init(&fx.ctl, NULL, &fx.gains, &fx.config), SBMS_E_ARG);
+    assert_int_equal(sbms_controller_init(&fx.ctl, &fx.model, NULL, &fx.config), SBMS_E_ARG);
+    g.kv_1_s[3] = -1.0;
+    assert_int_equal(sbms_controller_init(&fx.ctl, &fx.model, &g, &fx.config), SBMS_E_ARG);
+    assert_int_equal(sbms_controller_init(&fx.ctl, &fx.model, &fx.gains, NULL), SBMS_OK);
+    assert_int_equal(fx.ctl.config.period_us, 1000);
+    /* every condition of init's check alone makes the configuration invalid (the
+     * default passes: the decision flips with that one condition) */
+    for (k = 0; k < 22; ++k) {
+        c = fx.config;
+        switch (k) {
+        case 0: c.period_us = 0; break;
+        case 1: c.stale_limit_us = c.period_us - 1; break;
+        case 2: c.no_state_limit_us = c.stale_limit_us - 1; break;
+        case 3: c.recover_count = 0; break;
+        case 4: c.max_seq_gap = 0; break;
+        case 5: c.warp_tolerance_us = c.period_us - 1; break;
+        case 6: c.goal_tau_margin = 0.0; break;
+        case 7: c.goal_tau_margin = 1.0 + 1e-12; break;
+        case 8: c.goal_samples = 1; break;
+        case 9: c.goal_samples = SBMS_CTRL_PLAN_SAMPLES_MAX + 1; break;
+        case 10: c.abort_saturated_cycles = 0; break;
+        case 11: c.abort_q_margin_rad = -1e-9; break;
+        case 12: c.abort_q_margin_rad = INFINITY; break;
+        case 13: c.stop_qd_rad_s = 0.0; break;
+        case 14: c.stop_qd_rad_s = INFINITY; break;
+        case 15: c.goal_max_age_us = -1; break;
+        case 16: c.state_max_abs = 0.0; break;
+        case 17: c.state_max_abs = INFINITY; break;
+        case 18: c.goal_tau_margin = NAN; break;
+        case 19: c.abort_q_margin_rad = NAN; break;
+        case 20: c.stop_qd_rad_s = NAN; break;
+        default: c.state_max_abs = NAN; break;
+        }
+        assert_int_equal(sbms_controller_init(&fx.ctl, &fx.model, &fx.gains, &c), SBMS_E_ARG);
+    }
+    c = fx.config;
+    c.goal_tau_margin = 1.0;               /* the closed ends of the ranges are valid */
+    c.abort_q_margin_rad = 0.0;
+    c.goal_samples = SBMS_CTRL_PLAN_SAMPLES_MAX;
+    assert_int_equal(sbms_controller_init(&fx.ctl, &fx.model, &fx.gains, &c), SBMS_OK);
+}
+
+/* Verifies: SBMS-SUP-011 */
+static void test_mode_and_verdict_names(void **state)
+{
+    (void)state;
+    assert_string_equal(sbms_controller_mode_str(SBMS_CONTROLLER_IDLE), "idle");
+    assert_string_equal(sbms_controller_mode_str(SBMS_CONTROLLER_TRACKING), "tracking");
+    assert_string_equal(sbms_controller_mode_str(SBMS_CONTROLLER_HOLD), "hold");
+    assert_string_equal(sbms_controller_mode_str(SBMS_CONTROLLER_FAULT), "fault");
+    assert_string_equal(sbms_controller_mode_str((sbms_controller_mode_t)4), "?");
+    assert_string_equal(sbms_controller_goal_status_str(SBMS_CONTROLLER_GOAL_NONE), "none");
+    assert_string_equal(sbms_controller_goal_status_str(SBMS_CONTROLLER_GOAL_ACCEPTED), "accepted");
+    assert_string_equal(sbms_controller_goal_status_str(SBMS_CONTROLLER_GOAL_REPEATED), "repeated");
+    assert_string_equal(sbms_controller_goal_status_str(SBMS_CONTROLLER_GOAL_STALE), "stale");
+    assert_string_equal(sbms_controller_goal_status_str(SBMS_CONTROLLER_GOAL_MALFORMED), "malformed");
+    assert_string_equal(sbms_controller_goal_status_str(SBMS_CONTROLLER_GOAL_IN_FAULT), "in-fault");
+    assert_string_equal(sbms_controller_goal_status_str(SBMS_CONTROLLER_GOAL_LIMITS), "limits");
+    assert_string_equal(sbms_controller_goal_status_str(SBMS_CONTROLLER_GOAL_INFEASIBLE), "infeasible");
+    assert_string_equal(sbms_controller_goal_status_str(SBMS_CONTROLLER_GOAL_PLAN_FAILED), "plan-failed");
+    assert_string_equal(sbms_controller_goal_status_str((sbms_controller_goal_status_t)9), "?");
+}
+
+/* Verifies: SBMS-CORE-004 */
+static void test_null_arguments_are_refused_without_writing(void **state)
+{
+    sbms_controller_goal_t g;
+    (void)state;
+    init();
+    memset(&g, 0, sizeof g);
+    assert_int_equal(sbms_controller_set_goal(NULL, &g), SBMS_E_ARG);
+    assert_int_equal(sbms_controller_take_state(NULL, &fx.meas), SBMS_CONTROLLER_STATE_NONE);
+    assert_int_equal(sbms_controller_take_state(&fx.ctl, NULL), SBMS_CONTROLLER_STATE_NONE);
+    assert_int_equal(sbms_controller_self_test(NULL), SBMS_E_ARG);
+    fx_junk(&fx.out, sizeof fx.out);
+    sbms_controller_update(NULL, &fx.meas, 0, &fx.out);
+    assert_true(sbms_test_is_junk(&fx.out, sizeof fx.out));
+    sbms_controller_update(&fx.ctl, &fx.meas, 0, NULL);
+    assert_int_equal(fx.ctl.counters.cycles, 0);
+    fx.ctl.model = NULL;
+    assert_int_equal(sbms_controller_set_goal(&fx.ctl, &g), SBMS_E_ARG);
+    assert_int_equal(sbms_controller_take_state(&fx.ctl, &fx.meas), SBMS_CONTROLLER_STATE_NONE);
+    assert_int_equal(sbms_controller_self_test(&fx.ctl), SBMS_E_ARG);
+    sbms_controller_update(&fx.ctl, &fx.meas, 0, &fx.out);
+    assert_true(sbms_test_is_junk(&fx.out, sizeof fx.out));
+}
+
+/* ---- the self test ----------------------------------------------------------------- */
+
+/* Verifies: SBMS-SUP-001, SBMS-SUP-008 */
+static void test_self_test_fails_on_each_wrong_answer_of_the_law(void **state)
+{
+    sbms_model_t degenerate;
+    int k;
+    (void)state;
+    init();
+    assert_int_equal(sbms_controller_self_test(&fx.ctl), SBMS_OK);
+    fx.ctl.gains.n = 5;
+    assert_int_equal(sbms_controller_self_test(&fx.ctl), SBMS_E_ARG);
+    /* a law that answers at rest with: a torque over the limit, NaN, a saturation, a fault
+     * flag; then a NaN state answered as valid, without the flag, or with torque */
+    for (k = 0; k < 8; ++k) {
+        init();
+        memset(&inj, 0, sizeof inj);
+        inj.joint = 2;
+        switch (k) {
+        case 0: inj.kind = INJ_TAU; inj.value = 20.5; break;
+        case 1: inj.kind = INJ_TAU; inj.value = NAN; break;
+        case 2: inj.kind = INJ_SATURATED; break;
+        case 3: inj.kind = INJ_FAULTS; inj.faults = SBMS_FAULT_DYNAMICS; break;
+        case 4: inj.kind = INJ_NAN_OK; inj.skip = 1; inj.faults = SBMS_FAULT_NONFINITE_INPUT; inj.value = 0.0; break;
+        case 5: inj.kind = INJ_STATUS; inj.skip = 1; inj.status = SBMS_E_NONFINITE; inj.faults = 0u; break;
+        case 6: inj.kind = INJ_TAU; inj.skip = 1; inj.value = 1.0; break;
+        default: inj.kind = INJ_KEEP_STATUS_TAU; inj.skip = 1; inj.value = 1.0; break;
+        }
+        assert_int_equal(sbms_controller_self_test(&fx.ctl), SBMS_E_NONFINITE);
+    }
+    /* a limit flag at rest is not a failure (q = 0 may lie outside a joint's range) */
+    init();
+    inj.kind = INJ_FAULTS;
+    inj.faults = SBMS_FAULT_LIMIT_Q | SBMS_FAULT_LIMIT_QD;
+    assert_int_equal(sbms_controller_self_test(&fx.ctl), SBMS_OK);
+    /* the law's own failure is passed on: point masses on one line */
+    fx_load_model("onelink", &degenerate);
+    for (k = 0; k <= 1; ++k) {
+        memset(degenerate.body_inertia[k], 0, sizeof degenerate.body_inertia[k]);
+    }
+    degenerate.body_a[1][0] = 0.0;
+    degenerate.body_a[1][2] = 0.3;
+    {
+        sbms_ctrl_gains_t g;
+        assert_int_equal(sbms_ctrl_gains_default(&g, &degenerate, 20.0, 50.0), SBMS_OK);
+        assert_int_equal(sbms_controller_init(&fx.ctl, &degenerate, &g, &fx.config), SBMS_OK);
+        assert_int_equal(sbms_controller_self_test(&fx.ctl), SBMS_E_NOT_PD);
+        /* run anyway (without its self test), the law fails in every cycle: FAULT, zero
+         * torque, DYNAMICS, one law failure per cycle */
+        fx.config.idle_hold = 1;
+        assert_int_equal(sbms_controller_init(&fx.ctl, &degenerate, &g, &fx.config), SBMS_OK);
+        memset(&fx.meas, 0, sizeof fx.meas);
+        fx.meas.n = 1;
+        cycles(0, 1);
+        assert_int_equal(fx.out.mode, SBMS_CONTROLLER_FAULT);
+        assert_true((fx.out.faults & SBMS_FAULT_DYNAMICS) && fx.out.tau_Nm[0] == 0.0);
+        cycles(1, 2);
+        assert_int_equal(fx.out.mode, SBMS_CONTROLLER_FAULT);
+        assert_int_equal(fx.ctl.counters.law_failures, 1);     /* then FAULT: no law */
+        assert_int_equal(fx.ctl.counters.fault_entries, 1);
+    }
+}
+
+/* ---- output guard and law failures ------------------------------------------------- */
+
+/* Verifies: SBMS-SUP-008, SBMS-SUP-005 */
+static void test_output_guard_decides_on_each_condition_alone(void **state)
+{
+    /* decision: !isfinite(t) || t > tau_max || t < -tau_max (tau_max = 20 N m) */
+    const double value[5] = {20.0, -20.0, NAN, 20.000001, -20.000001};
+    const int trips[5] = {0, 0, 1, 1, 1};
+    int k;
+    (void)state;
+    fx.config.idle_hold = 1;                 /* the law runs from the first state */
+    for (k = 0; k < 5; ++k) {
+        init();
+        cycles(0, 2);
+        inj.kind = INJ_TAU;
+        inj.joint = 4;
+        inj.value = value[k];
+        cycle_k(2);
+        assert_int_equal(fx.ctl.counters.guard_trips, trips[k]);
+        if (trips[k]) {
+            int j;
+            assert_true(fx.out.faults & SBMS_FAULT_NONFINITE_TORQUE);
+            for (j = 0; j < 6; ++j) {
+                assert_true(fx.out.tau_Nm[j] == 0.0);
+            }
+            assert_int_equal(fx.out.saturated, 0u);
+        } else {
+            assert_true(fx.out.tau_Nm[4] == value[k] && !(fx.out.faults & SBMS_FAULT_NONFINITE_TORQUE));
+        }
+        assert_int_equal(fx.out.mode, SBMS_CONTROLLER_IDLE);   /* the guard corrects; it is not a FAULT */
+    }
+    /* a law failure without a flag of its own (an argument error) still says DYNAMICS */
+    init();
+    cycles(0, 2);
+    inj.kind = INJ_STATUS;
+    inj.status = SBMS_E_ARG;
+    inj.faults = 0u;
+    cycle_k(2);
+    assert_true(fx.out.faults & SBMS_FAULT_DYNAMICS);
+    assert_int_equal(fx.out.mode, SBMS_CONTROLLER_FAULT);
+    assert_int_equal(fx.ctl.counters.law_failures, 1);
+    /* with its flag, the flag is kept and DYNAMICS is not added */
+    init();
+    cycles(0, 2);
+    inj.kind = INJ_STATUS;
+    inj.status = SBMS_E_NONFINITE;
+    inj.faults = SBMS_FAULT_NONFINITE_TORQUE;
+    cycle_k(2);
+    assert_true((fx.out.faults & SBMS_FAULT_NONFINITE_TORQUE) && !(fx.out.faults & SBMS_FAULT_DYNAMICS));
+}
+
+/* ---- goals ------------------------------------------------------------------------- */
+
+/* Verifies: SBMS-GOAL-002 */
+static void test_goal_staleness_decides_on_each_condition_alone(void **state)
+{
+    /* decision: (have_goal_seq && seq < last) || (max_age > 0 && (age > max || age < -max)) */
+    const int64_t max = 10000000;
+    (void)state;
+    init();
+    assert_int_equal(goal(q_home, 2.0, max), SBMS_OK);               /* age = max: fresh */
+    assert_int_equal(goal(q_home, 2.0, max + 1), SBMS_E_ARG);        /* age > max alone */
+    assert_int_equal(fx.ctl.verdict.status, SBMS_CONTROLLER_GOAL_STALE);
+    assert_int_equal(goal(q_home, 2.0, -max), SBMS_OK);
+    assert_int_equal(goal(q_home, 2.0, -max - 1), SBMS_E_ARG);       /* age < -max alone */
+    assert_int_equal(fx.ctl.counters.goals_stale, 2);
+    /* the age check off (max_age = 0): the same ages are fresh */
+    fx.config.goal_max_age_us = 0;
+    init();
+    assert_int_equal(goal(q_home, 2.0, max + 1), SBMS_OK);
+    assert_int_equal(goal(q_home, 2.0, -max - 1), SBMS_OK);
+    /* a lower seq alone (fresh age): stale */
+    fx.goal_seq -= 3;
+    assert_int_equal(goal(q_home, 2.0, 0), SBMS_E_ARG);
+    assert_int_equal(fx.ctl.verdict.status, SBMS_CONTROLLER_GOAL_STALE);
+    /* malformed, each condition alone: a NaN entry, an infinite duration, duration 0 */
+    {
+        double q[6];
+        memcpy(q, q_home, sizeof q);
+        fx.goal_seq += 10;
+        q[5] = NAN;
+        assert_int_equal(goal(q, 2.0, 0), SBMS_E_NONFINITE);
+        assert_int_equal(goal(q_home, INFINITY, 0), SBMS_E_NONFINITE);
+        assert_int_equal(goal(q_home, 0.0, 0), SBMS_E_ARG);
+        assert_int_equal(goal(q_home, 2.0, 0), SBMS_OK);
+        assert_int_equal(fx.ctl.verdict.status, SBMS_CONTROLLER_GOAL_MALFORMED);  /* until planned */
+    }
+}
+
+/* Verifies: SBMS-GOAL-001, SBMS-GOAL-004 */
+static void test_goal_the_planner_cannot_follow_is_rejected(void **state)
+{
+    double far[6];
+    int j;
+    (void)state;
+    /* a finite but absurd goal (1e300 rad) on joints without limits: the feedforward
+     * torque along the plan overflows; the verdict is PLAN_FAILED and nothing moves */
+    for (j = 0; j < 6; ++j) {
+        fx.model.joint_limited[j] = 0;
+        far[j] = 1e300;
+    }
+    init();
+    cycles(0, 2);
+    assert_int_equal(goal(far, 1.0, 0), SBMS_OK);
+    cycle_k(2);
+    assert_int_equal(fx.ctl.verdict.status, SBMS_CONTROLLER_GOAL_PLAN_FAILED);
+    assert_int_equal(fx.out.mode, SBMS_CONTROLLER_IDLE);
+    assert_true(fx.out.faults & SBMS_FAULT_BAD_GOAL);
+    /* a planner that refuses a goal the supervisor validated: MALFORMED */
+    assert_int_equal(goal(q_home, 2.0, 0), SBMS_OK);
+    inj.traj_fail = 1;
+    cycle_k(3);
+    assert_int_equal(fx.ctl.verdict.status, SBMS_CONTROLLER_GOAL_MALFORMED);
+    assert_int_equal(fx.ctl.counters.goals_rejected, 2);
+    assert_int_equal(fx.out.mode, SBMS_CONTROLLER_IDLE);
+}
+
+/* Verifies: SBMS-GOAL-005, SBMS-SUP-004 */
+static void test_goal_acceptance_decides_on_each_condition_alone(void **state)
+{
+    /* decision A: goal_pending && have_state && danger == 0 -> plan it;
+     * decision B (else): goal_pending && mode == FAULT -> reject it (IN_FAULT) */
+    (void)state;
+    /* all true: accepted */
+    init();
+    cycles(0, 1);
+    assert_int_equal(goal(q_home, 2.0, 0), SBMS_OK);
+    cycle_k(1);
+    assert_int_equal(fx.out.mode, SBMS_CONTROLLER_TRACKING);
+    /* no goal pending: nothing planned */
+    init();
+    cycles(0, 2);
+    assert_int_equal(fx.out.mode, SBMS_CONTROLLER_IDLE);
+    assert_int_equal(fx.ctl.verdict.count, 0);
+    /* no state yet: the goal waits (neither planned nor rejected) */
+    init();
+    assert_int_equal(goal(q_home, 2.0, 0), SBMS_OK);
+    sbms_controller_update(&fx.ctl, NULL, 0, &fx.out);
+    assert_int_equal(fx.ctl.verdict.count, 0);
+    assert_int_equal(fx.ctl.goal_pending, 1);
+    /* danger (the state is 4 periods old): FAULT, and B rejects the goal */
+    init();
+    cycles(0, 1);
+    assert_int_equal(goal(q_home, 2.0, 0), SBMS_OK);
+    sbms_controller_update(&fx.ctl, NULL, 4 * P, &fx.out);
+    assert_int_equal(fx.out.mode, SBMS_CONTROLLER_FAULT);
+    assert_int_equal(fx.ctl.verdict.status, SBMS_CONTROLLER_GOAL_IN_FAULT);
+    /* B alone: in FAULT without danger (a good state while recovering): A plans from a
+     * FAULT, which rejects it too; and in FAULT with danger and no goal: no verdict */
+    assert_int_equal(goal(q_home, 2.0, 0), SBMS_OK);
+    cycle_k(5);
+    assert_int_equal(fx.out.mode, SBMS_CONTROLLER_FAULT);
+    assert_int_equal(fx.ctl.verdict.status, SBMS_CONTROLLER_GOAL_IN_FAULT);
+    assert_int_equal(fx.ctl.counters.goals_rejected, 2);
+}
+
+/* ---- IDLE, TRACKING, HOLD ---------------------------------------------------------- */
+
+/* Verifies: SBMS-SUP-002 */
+static void test_idle_hold_decides_on_each_condition_alone(void **state)
+{
+    /* decision: IDLE && idle_hold && !hold_valid && have_state && danger == 0 -> hold here */
+    double q2[6];
+    (void)state;
+    memcpy(q2, q_home, sizeof q2);
+    q2[0] += 0.01;
+    /* all true: the hold point is the first measured q; the law regulates there */
+    fx.config.idle_hold = 1;
+    init();
+    cycles(0, 1);
+    assert_true(fx.ctl.hold_valid && fx.out.q_des_rad[0] == q_home[0]);
+    /* hold_valid already: a second state elsewhere does not move it, and the law pulls back */
+    memcpy(fx.meas.q_rad, q2, sizeof q2);
+    cycle_k(1);
+    assert_true(fx.out.q_des_rad[0] == q_home[0] && fx.out.q_err_rad[0] == q_home[0] - q2[0]);
+    assert_true(fx.out.tau_Nm[0] != 0.0);
+    /* no state: no hold point, zero torque with NO_STATE */
+    init();
+    sbms_controller_update(&fx.ctl, NULL, 0, &fx.out);
+    assert_true(!fx.ctl.hold_valid && (fx.out.faults & SBMS_FAULT_NO_STATE) && fx.out.tau_Nm[0] == 0.0);
+    /* danger: a state of the wrong size first (FAULT, no hold point) */
+    init();
+    fx.meas.n = 5;
+    cycles(0, 1);
+    assert_true(!fx.ctl.hold_valid && fx.out.mode == SBMS_CONTROLLER_FAULT);
+    /* FAULT without any valid state: the reference is zero (nothing to hold) */
+    assert_true(fx.out.q_des_rad[0] == 0.0 && fx.out.tau_Nm[0] == 0.0 && fx.out.state_seq == 0);
+    /* idle_hold off: passive, the reference is where the arm is */
+    fx.config.idle_hold = 0;
+    init();
+    cycles(0, 1);
+    assert_true(!fx.ctl.hold_valid && fx.out.q_des_rad[0] == q_home[0] && fx.out.tau_Nm[0] == 0.0);
+}
+
+/* Verifies: SBMS-SUP-007 */
+static void test_abort_beyond_a_limit_decides_on_each_condition_alone(void **state)
+{
+    /* decision: TRACKING && limited_j && (q_j < min_j - margin || q_j > max_j + margin),
+     * margin 0.05 rad, table1's range [-3.1, 3.1] */
+    const double qs[4] = {3.1 + 0.05 + 1e-6, 3.1 + 0.05 - 1e-6, -3.1 - 0.05 - 1e-6, -3.1 - 0.05 + 1e-6};
+    const int aborts[4] = {1, 0, 1, 0};
+    int k;
+    (void)state;
+    fx.config.abort_saturated_cycles = 1000000;      /* only the position abort here */
+    for (k = 0; k < 5; ++k) {
+        double target[6];
+        memcpy(target, q_home, sizeof target);
+        if (k == 4) {
+            fx.model.joint_limited[1] = 0;           /* the same joint without limits */
+        }
+        init();
+        cycles(0, 1);
+        assert_int_equal(goal(target, 5.0, 0), SBMS_OK);
+        cycle_k(1);
+        assert_int_equal(fx.out.mode, SBMS_CONTROLLER_TRACKING);
+        fx.meas.q_rad[1] = (k == 4) ? 10.0 : qs[k];
+        cycle_k(2);
+        if (k < 4 && aborts[k]) {
+            assert_int_equal(fx.out.mode, SBMS_CONTROLLER_HOLD);
+            assert_true(fx.out.faults & SBMS_FAULT_ABORTED);
+            assert_int_equal(fx.ctl.counters.aborts, 1);
+        } else {
+            assert_int_equal(fx.out.mode, SBMS_CONTROLLER_TRACKING);
+            assert_int_equal(fx.ctl.counters.aborts, 0);
+        }
+    }
+    /* outside TRACKING the same state aborts nothing (HOLD after the motion's end) */
+    fx.model.joint_limited[1] = 1;
+    init();
+    cycles(0, 1);
+    assert_int_equal(goal(q_home, 0.001, 0), SBMS_OK);
+    cycles(1, 3);
+    assert_int_equal(fx.out.mode, SBMS_CONTROLLER_HOLD);
+    fx.meas.q_rad[1] = qs[0];
+    cycle_k(4);
+    assert_int_equal(fx.ctl.counters.aborts, 0);
+}
+
+/* Verifies: SBMS-SUP-007, SBMS-SUP-004 */
+static void test_saturation_abort_and_end_of_motion_decide_on_each_condition_alone(void **state)
+{
+    /* abort: TRACKING && law ran && saturated, abort_saturated_cycles (3) times in a row;
+     * end: TRACKING && t >= duration -> HOLD at q_goal */
+    double target[6];
+    int j;
+    (void)state;
+    memcpy(target, q_home, sizeof target);
+    fx.config.abort_saturated_cycles = 3;
+    /* the arm measured 1 rad away from the plan on every joint: Kp e = 400 rad/s^2 needs
+     * far more than 20 N m, every cycle saturates */
+    init();
+    cycles(0, 1);
+    assert_int_equal(goal(target, 10.0, 0), SBMS_OK);
+    cycle_k(1);
+    for (j = 0; j < 6; ++j) {
+        fx.meas.q_rad[j] = q_home[j] + 1.0;
+    }
+    cycles(2, 2);
+    assert_true(fx.out.saturated != 0u && fx.out.mode == SBMS_CONTROLLER_TRACKING);   /* 2 < 3 */
+    cycle_k(4);
+    assert_int_equal(fx.ctl.counters.aborts, 1);                                  /* the 3rd */
+    assert_int_equal(fx.out.mode, SBMS_CONTROLLER_HOLD);
+    /* saturation interrupted by one unsaturated cycle: the count starts again */
+    init();
+    cycles(0, 1);
+    assert_int_equal(goal(target, 10.0, 0), SBMS_OK);
+    cycle_k(1);
+    for (j = 0; j < 6; ++j) {
+        fx.meas.q_rad[j] = q_home[j] + 1.0;
+    }
+    cycles(2, 2);
+    memcpy(fx.meas.q_rad, q_home, sizeof q_home);
+    cycle_k(4);
+    assert_int_equal(fx.out.saturated, 0u);
+    for (j = 0; j < 6; ++j) {
+        fx.meas.q_rad[j] = q_home[j] + 1.0;
+    }
+    cycles(5, 2);
+    assert_int_equal(fx.ctl.counters.aborts, 0);
+    assert_int_equal(fx.out.mode, SBMS_CONTROLLER_TRACKING);
+    /* end of motion: one period before the end TRACKING, at the end HOLD at q_goal */
+    init();
+    cycles(0, 1);
+    assert_int_equal(goal(target, 0.005, 0), SBMS_OK);     /* 5 periods, accepted at t = 1 ms */
+    cycles(1, 5);
+    assert_int_equal(fx.out.mode, SBMS_CONTROLLER_TRACKING);   /* t = 4 ms < 5 ms */
+    cycle_k(6);
+    assert_int_equal(fx.out.mode, SBMS_CONTROLLER_HOLD);       /* t = 5 ms */
+    for (j = 0; j < 6; ++j) {
+        assert_true(fx.out.q_des_rad[j] == target[j]);
+    }
+}
+
+/* Verifies: SBMS-SUP-007 */
+static void test_braking_ends_when_every_joint_is_slow(void **state)
+{
+    /* decision: HOLD && braking; inside, moving = any |qd_j| >= stop_qd (0.05 rad/s) */
+    double target[6];
+    int j;
+    (void)state;
+    memcpy(target, q_home, sizeof target);
+    fx.config.abort_saturated_cycles = 1;
+    init();
+    cycles(0, 1);
+    assert_int_equal(goal(target, 10.0, 0), SBMS_OK);
+    cycle_k(1);
+    for (j = 0; j < 6; ++j) {
+        fx.meas.q_rad[j] = q_home[j] + 1.0;
+    }
+    fx.meas.qd_rad_s[3] = 0.05;                    /* exactly the threshold: still moving */
+    cycle_k(2);                                    /* saturated: aborted */
+    assert_int_equal(fx.ctl.counters.aborts, 1);
+    fx.meas.q_rad[0] += 0.01;
+    cycle_k(3);
+    assert_true(fx.ctl.braking && fx.out.q_des_rad[0] == fx.meas.q_rad[0]);   /* follows q */
+    fx.meas.qd_rad_s[3] = 0.049;                   /* every joint below: braking ends */
+    cycle_k(4);
+    assert_true(!fx.ctl.braking);
+    fx.meas.q_rad[0] += 0.01;
+    cycle_k(5);
+    assert_true(fx.out.q_des_rad[0] == fx.meas.q_rad[0] - 0.01);   /* holds where it stopped */
+    assert_true(fx.out.faults & SBMS_FAULT_ABORTED);
+}
+
+/* ---- the stream and the clock ------------------------------------------------------ */
+
+/* Verifies: SBMS-WDG-003 */
+static void test_receive_stamp_from_the_future_is_a_clock_error(void **state)
+{
+    /* decision: age < -period; a stamp exactly one period ahead is still trusted */
+    (void)state;
+    init();
+    cycles(0, 3);
+    fx.meas.seq = 3;
+    fx.meas.utime = 3 * P;
+    fx.meas.rx_utime = 3 * P + P;                  /* age = -P */
+    sbms_controller_update(&fx.ctl, &fx.meas, 3 * P, &fx.out);
+    assert_int_equal(fx.ctl.counters.clock_errors, 0);
+    assert_int_equal(fx.out.mode, SBMS_CONTROLLER_IDLE);
+    fx.meas.seq = 4;
+    fx.meas.utime = 4 * P + P + 1;
+    fx.meas.rx_utime = 4 * P + P + 1;              /* age = -P - 1 */
+    sbms_controller_update(&fx.ctl, &fx.meas, 4 * P, &fx.out);
+    assert_int_equal(fx.ctl.counters.clock_errors, 1);
+    assert_int_equal(fx.out.mode, SBMS_CONTROLLER_FAULT);
+    assert_true(fx.out.faults & SBMS_FAULT_STALE_STATE);
+}
+
+/* Verifies: SBMS-STR-003, SBMS-STR-001 */
+static void test_utime_difference_saturates_at_int64_max(void **state)
+{
+    /* the first state at utime INT64_MIN; the next at a positive utime: the difference
+     * is beyond int64 and saturates, which is a time warp (not a wrapped, negative step) */
+    (void)state;
+    init();
+    fx.meas.seq = 0;
+    fx.meas.utime = INT64_MIN;
+    fx.meas.rx_utime = 0;
+    sbms_controller_update(&fx.ctl, &fx.meas, 0, &fx.out);
+    fx.meas.seq = 1;
+    fx.meas.utime = 1000;
+    fx.meas.rx_utime = P;
+    assert_int_equal(sbms_controller_take_state(&fx.ctl, &fx.meas), SBMS_CONTROLLER_STATE_TIME_WARP);
+    assert_int_equal(fx.ctl.counters.states_time_warps, 1);
+}
+
+/* Verifies: SBMS-STR-001, SBMS-WDG-003 */
+static void test_realtime_time_warp_decides_on_each_condition_alone(void **state)
+{
+    /* decision: du <= 0 || skew > tol || skew < -tol, skew = du - d(rx), tol = 50 ms;
+     * each case from the same stream at seq 4 (utime 4 ms, received at 4 ms) */
+    const int64_t tol = 50000;
+    const struct { int64_t du, drx; sbms_controller_state_result_t r; } c[7] = {
+        {P, P, SBMS_CONTROLLER_STATE_ACCEPTED},              /* all false */
+        {0, P, SBMS_CONTROLLER_STATE_TIME_WARP},             /* du <= 0 */
+        {P + tol + 1, P, SBMS_CONTROLLER_STATE_TIME_WARP},   /* skew > tol */
+        {P + tol, P, SBMS_CONTROLLER_STATE_ACCEPTED},        /* skew = tol */
+        {P, P + tol + 1, SBMS_CONTROLLER_STATE_TIME_WARP},   /* skew < -tol: a state delivered far later than its clock says */
+        {P, P + tol, SBMS_CONTROLLER_STATE_ACCEPTED},        /* skew = -tol */
+        {-P, P, SBMS_CONTROLLER_STATE_TIME_WARP},
+    };
+    int k;
+    (void)state;
+    for (k = 0; k < 7; ++k) {
+        init();
+        cycles(0, 5);
+        fx.meas.seq = 5;
+        fx.meas.utime = 4 * P + c[k].du;
+        fx.meas.rx_utime = 4 * P + c[k].drx;
+        assert_int_equal(sbms_controller_take_state(&fx.ctl, &fx.meas), c[k].r);
+    }
+}
+
+/* Verifies: SBMS-STR-002 */
+static void test_a_repeated_stray_does_not_count_twice_towards_adoption(void **state)
+{
+    /* a stray (seq jump) seen twice is the candidate's latest again: rejected, but the
+     * candidate's count stays 1; a consistent candidate needs recover_count (3) states */
+    (void)state;
+    fx.config.recover_count = 3;
+    init();
+    cycles(0, 5);
+    fx.meas.seq = 5000;
+    fx.meas.utime = 5000 * P;
+    fx.meas.rx_utime = 5 * P;
+    assert_int_equal(sbms_controller_take_state(&fx.ctl, &fx.meas), SBMS_CONTROLLER_STATE_SEQ_JUMP);
+    assert_int_equal(sbms_controller_take_state(&fx.ctl, &fx.meas), SBMS_CONTROLLER_STATE_SEQ_JUMP);
+    assert_int_equal(fx.ctl.cand_count, 1);
+    assert_int_equal(fx.ctl.counters.states_seq_jumps, 2);
+    fx.meas.seq = 5001;
+    fx.meas.utime = 5001 * P;
+    fx.meas.rx_utime = 6 * P;
+    assert_int_equal(sbms_controller_take_state(&fx.ctl, &fx.meas), SBMS_CONTROLLER_STATE_SEQ_JUMP);
+    assert_int_equal(fx.ctl.cand_count, 2);
+    fx.meas.seq = 5002;
+    fx.meas.utime = 5002 * P;
+    fx.meas.rx_utime = 7 * P;
+    assert_int_equal(sbms_controller_take_state(&fx.ctl, &fx.meas), SBMS_CONTROLLER_STATE_RESYNC);
+    assert_int_equal(fx.ctl.counters.resyncs, 1);
+}
+
+/* Verifies: SBMS-STR-002, SBMS-SUP-005 */
+static void test_resync_on_an_invalid_state_is_still_a_resync(void **state)
+{
+    /* a restarted plant (seq from 0, a new time base) whose 10th state (the one that makes
+     * the candidate the stream) is of the wrong size, or non-finite: RESYNC, not INVALID */
+    int bad;
+    (void)state;
+    for (bad = 0; bad < 2; ++bad) {
+        int64_t k;
+        sbms_controller_state_result_t r = SBMS_CONTROLLER_STATE_NONE;
+        init();
+        cycles(100, 5);                            /* the old stream, seq 100..104 */
+        for (k = 0; k < 10; ++k) {
+            fx.meas.seq = k;
+            fx.meas.utime = 7000000 + k * P;
+            fx.meas.rx_utime = (105 + k) * P;
+            if (k == 9) {
+                if (bad == 0) {
+                    fx.meas.n = 7;
+                } else {
+                    fx.meas.qd_rad_s[2] = NAN;
+                }
+            }
+            r = sbms_controller_take_state(&fx.ctl, &fx.meas);
+            sbms_controller_update(&fx.ctl, NULL, (105 + k) * P, &fx.out);
+        }
+        assert_int_equal(r, SBMS_CONTROLLER_STATE_RESYNC);
+        assert_int_equal(fx.ctl.counters.resyncs, 1);
+        assert_int_equal(fx.ctl.counters.states_invalid, 1);
+        assert_true(fx.out.faults & SBMS_FAULT_RESYNC);
+        assert_true(fx.out.faults & (bad == 0 ? SBMS_FAULT_SIZE : SBMS_FAULT_NONFINITE_INPUT));
+        assert_int_equal(fx.out.mode, SBMS_CONTROLLER_FAULT);
+        assert_int_equal(fx.out.state_seq, 9);
+    }
+}
+
+/* Verifies: SBMS-STR-001, SBMS-WDG-004 */
+static void test_lockstep_rejected_state_before_any_valid_state(void **state)
+{
+    /* lockstep, the first state of the wrong size (the stream starts, nothing valid),
+     * then one out of order: the answer is zero torque with STREAM and STALE_STATE, the
+     * rejected state's seq, no reference (there is no valid q), the mode unchanged */
+    int j;
+    (void)state;
+    fx.config.lockstep = 1;
+    init();
+    fx.meas.n = 5;
+    cycle_k(10);
+    assert_int_equal(fx.out.mode, SBMS_CONTROLLER_FAULT);
+    fx.meas.n = 6;
+    cycle_k(3);
+    assert_int_equal(fx.out.state_seq, 3);
+    assert_int_equal(fx.out.faults & (SBMS_FAULT_STREAM | SBMS_FAULT_STALE_STATE),
+                     SBMS_FAULT_STREAM | SBMS_FAULT_STALE_STATE);
+    assert_int_equal(fx.out.mode, SBMS_CONTROLLER_FAULT);
+    for (j = 0; j < 6; ++j) {
+        assert_true(fx.out.tau_Nm[j] == 0.0 && fx.out.q_des_rad[j] == 0.0);
+    }
+    assert_int_equal(fx.ctl.counters.states_out_of_order, 1);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test_setup(test_config_default_derives_each_limit_from_the_period, setup),
+        cmocka_unit_test_setup(test_init_rejects_each_configuration_field_alone, setup),
+        cmocka_unit_test_setup(test_mode_and_verdict_names, setup),
+        cmocka_unit_test_setup(test_null_arguments_are_refused_without_writing, setup),
+        cmocka_unit_test_setup(test_self_test_fails_on_each_wrong_answer_of_the_law, setup),
+        cmocka_unit_test_setup(test_output_guard_decides_on_each_condition_alone, setup),
+        cmocka_unit_test_setup(test_goal_staleness_decides_on_each_condition_alone, setup),
+        cmocka_unit_test_setup(test_goal_the_planner_cannot_follow_is_rejected, setup),
+        cmocka_unit_test_setup(test_goal_acceptance_decides_on_each_condition_alone, setup),
+        cmocka_unit_test_setup(test_idle_hold_decides_on_each_condition_alone, setup),
+        cmocka_unit_test_setup(test_abort_beyond_a_limit_decides_on_each_condition_alone, setup),
+        cmocka_unit_test_setup(test_saturation_abort_and_end_of_motion_decide_on_each_condition_alone, setup),
+        cmocka_unit_test_setup(test_braking_ends_when_every_joint_is_slow, setup),
+        cmocka_unit_test_setup(test_receive_stamp_from_the_future_is_a_clock_error, setup),
+        cmocka_unit_test_setup(test_utime_difference_saturates_at_int64_max, setup),
+        cmocka_unit_test_setup(test_realtime_time_warp_decides_on_each_condition_alone, setup),
+        cmocka_unit_test_setup(test_a_repeated_stray_does_not_count_twice_towards_adoption, setup),
+        cmocka_unit_test_setup(test_resync_on_an_invalid_state_is_still_a_resync, setup),
+        cmocka_unit_test_setup(test_lockstep_rejected_state_before_any_valid_state, setup),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

@@ -1,0 +1,148 @@
+"""The nodes' start-up and exit paths, run as the built programs: every bad argument is
+one line naming it with its exit status (2; 1 for a transport that cannot be created),
+before any message is sent; the exits by --exit-after in both modes, with telemetry on
+its own URL; sbms-plant's fault file (--faults): each defect named, and its faults
+applied to what the plant publishes (a sensor bias seen in the states' q, an actuator
+bias in the motion), over UDP in a private namespace (tools/sbms_tools/rig.py).
+
+Runs without LCM traffic between processes use memq:// (in-process) and need no
+namespace."""
+
+import json
+import subprocess
+
+import pytest
+
+from sbms_tools import REPO_ROOT, rig
+
+CTL = rig.BIN_DIR / "sbms-controller"
+PLANT = rig.BIN_DIR / "sbms-plant"
+MODEL = str(REPO_ROOT / "models" / "table1.json")
+LONG = "P" * 300
+
+pytestmark = pytest.mark.skipif(not (CTL.exists() and PLANT.exists()), reason="not built")
+
+
+def run(argv, timeout=20):
+    r = subprocess.run([str(a) for a in argv], capture_output=True, text=True, timeout=timeout)
+    lines = [ln for ln in r.stderr.splitlines() if "NOT authenticated" not in ln]
+    return r.returncode, lines, r.stdout
+
+
+def summary(stdout):
+    return json.loads([ln for ln in stdout.splitlines() if ln.startswith("{")][-1])
+
+
+@pytest.mark.parametrize("args, status, line", [
+    ([], 2, "sbms-controller: --model FILE is required (see --help)"),
+    (["--model", "/nonexistent/m.json"], 2, "sbms-controller: /nonexistent/m.json: "),
+    (["--model", MODEL, "--kp", "100,200"], 2, "sbms-controller: --kp/--kv take 1 or 6 values (and --kv needs --kp)"),
+    (["--model", MODEL, "--kv", "10"], 2, "sbms-controller: --kp/--kv take 1 or 6 values (and --kv needs --kp)"),
+    (["--model", MODEL, "--goal", "0.1,0.2"], 2, "sbms-controller: --goal needs 6 numbers (the model's n)"),
+    (["--model", MODEL, "--lcm-url", "memq://", "--prefix", LONG], 2, "sbms-controller: the channel prefix is too long"),
+    (["--model", MODEL, "--allow-network", "--lcm-url", "bogus://x"], 1, "sbms-controller: cannot create LCM for 'bogus://x'"),
+    (["--model", MODEL, "--lcm-url", "memq://", "--telemetry-url", "bogus://y", "--allow-network"], 1,
+     "sbms-controller: cannot create LCM for 'bogus://y'"),
+])
+@pytest.mark.req("SBMS-NODE-001", "SBMS-ERR-001")
+def test_controller_bad_start_is_one_line_and_its_status(args, status, line):
+    code, err, out = run([CTL, *args])
+    assert code == status, err
+    assert [e for e in err if e.startswith("sbms-controller: ")][-1].startswith(line), err
+    assert out == ""                                        # nothing ran: no summary
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+@pytest.mark.req("SBMS-NODE-004", "SBMS-WDG-002")
+def test_controller_exits_after_its_time_with_a_summary(mode):
+    # no plant at all: realtime cycles at 1 kHz answering no state (NO_STATE, zero torque);
+    # a lockstep controller answers states only, so it sends nothing; both leave on time.
+    # --no-state-ms 1 is below the 3-period stale limit: the node raises it to 3 ms.
+    args = [CTL, "--model", MODEL, "--lcm-url", "memq://", "--mode", mode, "--exit-after", "0.3",
+            "--telemetry-url", "memq://", "--no-state-ms", "1", "--goal", "0.1,0,0,0,0,0", "--duration", "2"]
+    code, err, out = run(args)
+    s = summary(out)
+    assert code == 0 and s["exit"] == "exit-after", err
+    assert 0.29 <= s["wall_s"] < 2.0
+    assert s["goals_received"] == 0 and s["states_received"] == 0
+    if mode == "realtime":
+        assert s["cycles"] > 100 and s["commands_no_state"] == s["commands_sent"] == s["cycles"]
+    else:
+        assert s["cycles"] == 0 and s["commands_sent"] == 0
+
+
+@pytest.mark.parametrize("args, line", [
+    (["--prefix", LONG], "sbms-plant: --prefix: '" + LONG + "' is longer than"),
+    (["--model", MODEL, "--base-twist0", "1,2"], "sbms-plant: --base-twist0: needs 6 numbers, got 2"),
+    ([], "sbms-plant: --model FILE is required (see --help)"),
+    (["--model", "/nonexistent/m.json"], "sbms-plant: /nonexistent/m.json: "),
+    (["--model", MODEL, "--q0", "0.1,0.2"], "sbms-plant: --q0 and --qd0 need 6 numbers (the model's n)"),
+    (["--model", MODEL, "--faults", "/nonexistent/f.json"], "sbms-plant: --faults /nonexistent/f.json: "),
+])
+@pytest.mark.req("SBMS-NODE-001", "SBMS-ERR-001")
+def test_plant_bad_start_is_one_line_and_status_2(args, line):
+    code, err, out = run([PLANT, *args])
+    assert code == 2 and len(err) == 1 and err[0].startswith(line), err
+    assert out == ""
+
+
+@pytest.mark.parametrize("text, line", [
+    ("[1, 2]", "not a JSON object"),
+    ('{"seed": -1, "faults": []}', "seed: must be an integer in [0, 2^53]"),
+    ('{"seed": "x", "faults": []}', "seed: must be an integer in [0, 2^53]"),
+    ('{"faults": [{"type": "sensor.bias", "t0": 0, "joints": [9], "q": 0.01}]}', "joints"),
+])
+@pytest.mark.req("SBMS-FLT-002", "SBMS-ERR-001")
+def test_plant_fault_file_defect_is_named(tmp_path, text, line):
+    f = tmp_path / "f.json"
+    f.write_text(text)
+    code, err, out = run([PLANT, "--model", MODEL, "--faults", f])
+    assert code == 2 and len(err) == 1 and err[0].startswith(f"sbms-plant: --faults {f}: "), err
+    assert line in err[0], err
+
+
+@pytest.mark.req("SBMS-PLT-009", "SBMS-FLT-002")
+def test_plant_ignores_transport_faults_and_times_out_without_commands(tmp_path):
+    # transport faults belong to the relay: the plant says so once and runs; a lockstep
+    # plant that hears no command gives up after --cmd-timeout with status 3
+    f = tmp_path / "f.json"
+    f.write_text(json.dumps({"seed": 2, "faults": [{"type": "transport.flood", "channel": "state", "t0": 0.0, "t1": 0.1, "rate_hz": 10, "kind": "garbage"}],
+                             "transport": {"state": {"p_drop": 0.1}}}))
+    code, err, out = run([PLANT, "--model", MODEL, "--lcm-url", "memq://", "--mode", "lockstep",
+                          "--cmd-timeout", "0.2", "--faults", f])
+    assert code == 3, err
+    assert f"sbms-plant: --faults {f}: transport faults and floods are ignored by the plant" in err
+    s = summary(out)
+    assert s["stop"] == "timeout" and s["steps"] == 0 and s["commands_received"] == 0
+
+
+def case_faulted_plant(r, fault_file, exchanges=30):
+    p = r.plant("--duration", str(exchanges * 1e-3), "--faults", fault_file, "--seed", "5", mode="lockstep")
+    for k in range(exchanges):
+        if r.wait_for("SBMS_STATE", lambda m, k=k: m.seq == k, 2.0) is None:
+            break
+        r.publish_command([0.0] * 6, seq=k, state_seq=k)
+    code = p.wait(10.0)
+    return {"exit": code, "states": [(m.seq, list(m.q[:6]), list(m.qd[:6])) for _, m in r.states]}
+
+
+@pytest.mark.skipif(not rig.sil.namespace_available()[0], reason="no network namespace")
+@pytest.mark.req("SBMS-FLT-002", "SBMS-PLT-010")
+def test_plant_fault_file_biases_the_sensor_and_the_actuator(tmp_path):
+    # zero torque commanded, the arm at rest: a sensor bias of 0.01 rad on joint 0 from
+    # t = 0.01 s shows in the published q from then on (exactly: the true q stays 0 on
+    # that joint only if nothing moves it); an actuator bias of 1 N m on joint 2 from t = 0
+    # turns joint 2 (qd > 0 after the first step), the others only through the coupling
+    f = tmp_path / "f.json"
+    f.write_text(json.dumps({"faults": [{"type": "sensor.bias", "t0": 0.01, "joints": [0], "q": 0.01},
+                                        {"type": "actuator.bias", "t0": 0.0, "joints": [2], "tau": 1.0}]}))
+    res = rig.run_case(__file__, "case_faulted_plant", fault_file=str(f))
+    plant = res["processes"]["plant"]
+    assert res["exit"] == 0, plant["stderr_tail"]
+    st = {seq: (q, qd) for seq, q, qd in res["states"]}
+    assert abs(st[5][0][0]) < 1e-6                         # before t0: no bias
+    for k in range(11, 30):                                 # state k at t = k ms
+        assert abs(st[k][0][0] - 0.01) < 1e-4, (k, st[k][0][0])
+    assert st[20][1][2] > 0.0                               # the actuator bias moves joint 2
+    s = plant["summary"]
+    assert s["commands_applied"] == 30 and s["tau_applied_max_Nm"] == pytest.approx(1.0)
