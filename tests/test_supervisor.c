@@ -726,6 +726,85 @@ static void test_realtime_time_warp_decides_on_each_condition_alone(void **state
     }
 }
 
+/* Verifies: SBMS-STR-001, SBMS-WDG-004 */
+static void test_lockstep_time_warp_decides_on_each_condition_alone(void **state)
+{
+    /* decision: du < expect - expect/2 || du > expect + expect/2, expect = gap * period;
+     * one seq ahead: utime steps of 499, 500, 1500, 1501 us */
+    const int64_t du[4] = {499, 500, 1500, 1501};
+    const sbms_controller_state_result_t r[4] = {SBMS_CONTROLLER_STATE_TIME_WARP, SBMS_CONTROLLER_STATE_ACCEPTED,
+                                                 SBMS_CONTROLLER_STATE_ACCEPTED, SBMS_CONTROLLER_STATE_TIME_WARP};
+    int k;
+    (void)state;
+    fx.config.lockstep = 1;
+    for (k = 0; k < 4; ++k) {
+        init();
+        cycles(0, 3);
+        fx.meas.seq = 3;
+        fx.meas.utime = 2 * P + du[k];
+        assert_int_equal(sbms_controller_take_state(&fx.ctl, &fx.meas), r[k]);
+    }
+}
+
+/* Verifies: SBMS-STR-001, SBMS-WDG-004, SBMS-STR-004 */
+static void test_lockstep_answers_each_rejection_kind_alone_with_stream(void **state)
+{
+    /* decision: taken == OUT_OF_ORDER || == SEQ_JUMP || == TIME_WARP -> the STREAM answer
+     * (zero torque, the rejected seq, nothing moves); a repeated state is not one of them */
+    const int64_t seq[4] = {1, 2000, 5, 4};
+    const int64_t utime[4] = {1 * P, 2000 * P, 9 * P, 4 * P};
+    int k;
+    (void)state;
+    fx.config.lockstep = 1;
+    fx.config.idle_hold = 1;
+    for (k = 0; k < 4; ++k) {
+        init();
+        cycles(0, 5);                              /* seq 0..4, clock 4 ms */
+        fx.meas.seq = seq[k];
+        fx.meas.utime = utime[k];
+        sbms_controller_update(&fx.ctl, &fx.meas, 0, &fx.out);
+        if (k < 3) {
+            assert_int_equal(fx.out.faults & SBMS_FAULT_STREAM, SBMS_FAULT_STREAM);
+            assert_int_equal(fx.out.state_seq, seq[k]);
+            assert_true(fx.out.tau_Nm[0] == 0.0 && fx.out.utime == 4 * P);
+        } else {                                   /* the seq of the latest again */
+            assert_int_equal(fx.out.faults & SBMS_FAULT_STREAM, 0u);
+            assert_int_equal(fx.ctl.counters.states_repeated, 1);
+            assert_int_equal(fx.out.state_seq, 4);
+        }
+    }
+}
+
+/* Verifies: SBMS-SUP-005 */
+static void test_implausible_state_decides_on_each_field_alone(void **state)
+{
+    /* decision: !within(q) || !within(qd) || !within(twist), |x| <= state_max_abs (1000) */
+    int k;
+    (void)state;
+    for (k = 0; k < 7; ++k) {
+        init();
+        cycles(0, 2);
+        fx.meas.seq = 2;
+        fx.meas.utime = fx.meas.rx_utime = 2 * P;
+        switch (k) {
+        case 0: fx.meas.q_rad[4] = 1000.0; break;            /* at the bound: valid */
+        case 1: fx.meas.q_rad[4] = -1000.000001; break;
+        case 2: fx.meas.qd_rad_s[0] = 1000.000001; break;
+        case 3: fx.meas.base_twist[5] = -1000.000001; break;
+        case 4: fx.meas.base_twist[0] = NAN; break;
+        case 5: fx.meas.qd_rad_s[5] = -1000.0; break;        /* at the bound: valid */
+        default: fx.meas.base_twist[2] = 1000.0; break;      /* at the bound: valid */
+        }
+        if (k == 0 || k >= 5) {
+            assert_int_equal(sbms_controller_take_state(&fx.ctl, &fx.meas), SBMS_CONTROLLER_STATE_ACCEPTED);
+        } else {
+            assert_int_equal(sbms_controller_take_state(&fx.ctl, &fx.meas), SBMS_CONTROLLER_STATE_INVALID);
+            sbms_controller_update(&fx.ctl, NULL, 2 * P, &fx.out);
+            assert_true((fx.out.faults & SBMS_FAULT_NONFINITE_INPUT) && fx.out.mode == SBMS_CONTROLLER_FAULT);
+        }
+    }
+}
+
 /* Verifies: SBMS-STR-002 */
 static void test_a_repeated_stray_does_not_count_twice_towards_adoption(void **state)
 {
@@ -834,6 +913,9 @@ int main(void)
         cmocka_unit_test_setup(test_receive_stamp_from_the_future_is_a_clock_error, setup),
         cmocka_unit_test_setup(test_utime_difference_saturates_at_int64_max, setup),
         cmocka_unit_test_setup(test_realtime_time_warp_decides_on_each_condition_alone, setup),
+        cmocka_unit_test_setup(test_lockstep_time_warp_decides_on_each_condition_alone, setup),
+        cmocka_unit_test_setup(test_lockstep_answers_each_rejection_kind_alone_with_stream, setup),
+        cmocka_unit_test_setup(test_implausible_state_decides_on_each_field_alone, setup),
         cmocka_unit_test_setup(test_a_repeated_stray_does_not_count_twice_towards_adoption, setup),
         cmocka_unit_test_setup(test_resync_on_an_invalid_state_is_still_a_resync, setup),
         cmocka_unit_test_setup(test_lockstep_rejected_state_before_any_valid_state, setup),

@@ -146,3 +146,41 @@ def test_plant_fault_file_biases_the_sensor_and_the_actuator(tmp_path):
     assert st[20][1][2] > 0.0                               # the actuator bias moves joint 2
     s = plant["summary"]
     assert s["commands_applied"] == 30 and s["tau_applied_max_Nm"] == pytest.approx(1.0)
+
+
+@pytest.mark.req("SBMS-NODE-002", "SBMS-ERR-001")
+def test_controller_prefix_that_is_no_channel_pattern_cannot_subscribe():
+    # LCM subscribes by regular expression: a prefix "(" makes the state channel's pattern
+    # invalid, and the node says so instead of running deaf
+    code, err, out = run([CTL, "--model", MODEL, "--lcm-url", "memq://", "--prefix", "("])
+    assert code == 1 and err[-1] == "sbms-controller: cannot subscribe (prefix too long?)", err
+    assert out == ""
+
+
+def case_idle_hold_torque(r, gains):
+    # lockstep, --idle-hold: the first state sets the hold point, the second is 0.001 rad off
+    # on joint 3 and at rest, so tau = H*(q) Kp e + c*(q, 0) = Kp H*(q) e exactly
+    r.controller("--idle-hold", *gains, mode="lockstep")
+    q0 = [0.1, -0.2, 0.3, 0.2, -0.1, 0.05]
+    q1 = list(q0)
+    q1[3] += 0.001
+    taus = []
+    for seq, q in ((0, q0), (1, q1)):
+        r.publish_state(seq, seq * 1000, q)
+        m = r.wait_for("SBMS_COMMAND", lambda c, seq=seq: c.state_seq == seq, 5.0)
+        taus.append(list(m[1].tau[:6]) if m is not None else None)
+    return {"tau": taus}
+
+
+@pytest.mark.skipif(not rig.sil.namespace_available()[0], reason="no network namespace")
+@pytest.mark.req("SBMS-NODE-001", "SBMS-CTL-003")
+def test_controller_kp_and_kv_options_set_the_gains():
+    # --kp 100 alone: Kv = 2 sqrt(100); the default --wn 20 is Kp 400; at rest only Kp acts,
+    # so the torque of the same offset scales by exactly 100/400; --kp 400 --kv 1 equals --wn 20
+    ref = rig.run_case(__file__, "case_idle_hold_torque", gains=[])["tau"]
+    low = rig.run_case(__file__, "case_idle_hold_torque", gains=["--kp", "100"])["tau"]
+    same = rig.run_case(__file__, "case_idle_hold_torque", gains=["--kp", "400", "--kv", "1"])["tau"]
+    assert ref[0] == [0.0] * 6 and ref[1] is not None and 1e-3 < max(abs(t) for t in ref[1]) < 20.0  # not saturated
+    for j in range(6):
+        assert low[1][j] == pytest.approx(0.25 * ref[1][j], rel=1e-12, abs=1e-15)
+        assert same[1][j] == pytest.approx(ref[1][j], rel=1e-12, abs=1e-15)
