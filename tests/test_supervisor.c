@@ -809,28 +809,34 @@ static void test_implausible_state_decides_on_each_field_alone(void **state)
 static void test_a_repeated_stray_does_not_count_twice_towards_adoption(void **state)
 {
     /* a stray (seq jump) seen twice is the candidate's latest again: rejected, but the
-     * candidate's count stays 1; a consistent candidate needs recover_count (3) states */
+     * candidate's count stays 1; a consistent candidate needs recover_count (3) states.
+     * In real time and in lockstep (where a repeat would otherwise continue the candidate:
+     * a seq step of 0 expects a utime step of 0) */
+    int lockstep;
     (void)state;
     fx.config.recover_count = 3;
-    init();
-    cycles(0, 5);
-    fx.meas.seq = 5000;
-    fx.meas.utime = 5000 * P;
-    fx.meas.rx_utime = 5 * P;
-    assert_int_equal(sbms_controller_take_state(&fx.ctl, &fx.meas), SBMS_CONTROLLER_STATE_SEQ_JUMP);
-    assert_int_equal(sbms_controller_take_state(&fx.ctl, &fx.meas), SBMS_CONTROLLER_STATE_SEQ_JUMP);
-    assert_int_equal(fx.ctl.cand_count, 1);
-    assert_int_equal(fx.ctl.counters.states_seq_jumps, 2);
-    fx.meas.seq = 5001;
-    fx.meas.utime = 5001 * P;
-    fx.meas.rx_utime = 6 * P;
-    assert_int_equal(sbms_controller_take_state(&fx.ctl, &fx.meas), SBMS_CONTROLLER_STATE_SEQ_JUMP);
-    assert_int_equal(fx.ctl.cand_count, 2);
-    fx.meas.seq = 5002;
-    fx.meas.utime = 5002 * P;
-    fx.meas.rx_utime = 7 * P;
-    assert_int_equal(sbms_controller_take_state(&fx.ctl, &fx.meas), SBMS_CONTROLLER_STATE_RESYNC);
-    assert_int_equal(fx.ctl.counters.resyncs, 1);
+    for (lockstep = 0; lockstep <= 1; ++lockstep) {
+        fx.config.lockstep = lockstep;
+        init();
+        cycles(0, 5);
+        fx.meas.seq = 5000;
+        fx.meas.utime = 5000 * P;
+        fx.meas.rx_utime = 5 * P;
+        assert_int_equal(sbms_controller_take_state(&fx.ctl, &fx.meas), SBMS_CONTROLLER_STATE_SEQ_JUMP);
+        assert_int_equal(sbms_controller_take_state(&fx.ctl, &fx.meas), SBMS_CONTROLLER_STATE_SEQ_JUMP);
+        assert_int_equal(fx.ctl.cand_count, 1);
+        assert_int_equal(fx.ctl.counters.states_seq_jumps, 2);
+        fx.meas.seq = 5001;
+        fx.meas.utime = 5001 * P;
+        fx.meas.rx_utime = 6 * P;
+        assert_int_equal(sbms_controller_take_state(&fx.ctl, &fx.meas), SBMS_CONTROLLER_STATE_SEQ_JUMP);
+        assert_int_equal(fx.ctl.cand_count, 2);
+        fx.meas.seq = 5002;
+        fx.meas.utime = 5002 * P;
+        fx.meas.rx_utime = 7 * P;
+        assert_int_equal(sbms_controller_take_state(&fx.ctl, &fx.meas), SBMS_CONTROLLER_STATE_RESYNC);
+        assert_int_equal(fx.ctl.counters.resyncs, 1);
+    }
 }
 
 /* Verifies: SBMS-STR-002, SBMS-SUP-005 */
