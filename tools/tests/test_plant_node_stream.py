@@ -125,3 +125,24 @@ def test_realtime_plant_runs_to_its_duration_and_publishes_a_final_state():
     # 50 steps of 1 ms (the simulated time; skipped steps do not advance it)
     assert s["sim_time_s"] == pytest.approx(0.05) and st[-1][1] == 50000
     assert s["steps"] + s["skipped_steps"] >= 50 and s["steps"] == 50
+
+
+def case_realtime_wrong_size_command(r):
+    p = r.plant("--duration", "0.3", mode="realtime")
+    first = r.wait_for("SBMS_STATE", lambda m: m.seq >= 20, 5.0)
+    seq = first[1].seq
+    r.publish_command([5.0] * 5, seq=0, state_seq=seq)      # n = 5: the model has 6
+    code = p.wait(5.0)
+    return {"exit": code, "seq": seq, "states": [(m.seq, m.flags, max(abs(v) for v in m.qd[:6])) for _, m in r.states]}
+
+
+@pytest.mark.req("SBMS-PLT-003", "SBMS-PLT-009")
+def test_realtime_command_of_the_wrong_size_is_rejected_and_flagged_while_held():
+    res = rig.run_case(__file__, "case_realtime_wrong_size_command")
+    s = res["processes"]["plant"]["summary"] or {}
+    assert res["exit"] == 0 and s.get("stop") == "duration", res["processes"]["plant"]["stderr_tail"]
+    REJECTED = 1 << 1
+    assert s["commands_rejected"] == 1 and s["commands_applied"] == 0
+    flagged = [seq for seq, flags, _ in res["states"] if flags & REJECTED]
+    assert flagged and min(flagged) > res["seq"]             # only after the rejected command
+    assert all(qd == 0.0 for _, _, qd in res["states"])      # zero torque throughout: nothing moved
