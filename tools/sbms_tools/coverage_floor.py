@@ -9,10 +9,14 @@
         the same check, then (when it passes) every floor goes up to the measured figure and
         a measured file without a floor gets one; a floor never goes down
 
-The floor file (JSON): {"files": {"<path>": {"lines": <percent>, "branches": <percent>}}},
-percentages with one decimal. A measured percentage is rounded down to one decimal before
-it is compared or written, so a floor raised from a run is met by the same run. A file with
-no branch (or no line) counts as 100 %.
+The floor file (JSON): {"files": {"<path>": {"lines": <percent>, "branches": <percent>}},
+"margins": {"<path>": {"lines": <points>, "branches": <points>}}}, percentages with one
+decimal. A measured percentage is rounded down to one decimal before it is compared or
+written, so a floor raised from a run is met by the same run. A file with no branch (or no
+line) counts as 100 %. A margin (optional, per file) is kept below the measured figure when
+the floor is raised: for the files that real-time runs exercise, whose paths (overruns,
+skipped steps, drains) depend on the host's timing, so that the same tests give a figure a
+few tenths of a point either way; the check itself compares with the floor only.
 
 Exit status: 0 all floors met, 1 a file below its floor or missing, 2 bad input (one line
 naming the file and the reason).
@@ -64,6 +68,32 @@ def load_summary(path):
     return out
 
 
+def load_margins(path):
+    """{file: {"lines": points, "branches": points}} of the floor file (none: {})."""
+    p = Path(path)
+    if not p.exists():
+        return {}
+    try:
+        doc = json.loads(p.read_text())
+    except (OSError, ValueError) as e:
+        raise InputError(f"{path}: cannot read the floor file: {e}") from e
+    margins = doc.get("margins", {}) if isinstance(doc, dict) else {}
+    if not isinstance(margins, dict):
+        raise InputError(f"{path}: \"margins\" must be an object")
+    out = {}
+    for name, m in margins.items():
+        if not isinstance(m, dict):
+            raise InputError(f"{path}: margins: {name}: not an object with lines and branches")
+        row = {}
+        for metric, _ in METRICS:
+            v = m.get(metric, 0.0)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= v <= 100.0:
+                raise InputError(f"{path}: margins: {name}: {metric} must be in [0, 100] points")
+            row[metric] = float(v)
+        out[name] = row
+    return out
+
+
 def load_floor(path):
     """{file: {"lines": pct, "branches": pct}} from the floor file (an absent file: none)."""
     p = Path(path)
@@ -106,26 +136,35 @@ def check(summary, floor):
     return failures
 
 
-def raised(summary, floor):
-    """The floors after a run: max(floor, measured) per metric, and a floor for new files."""
+def raised(summary, floor, margins=None):
+    """The floors after a run: max(floor, measured - margin) per metric, and a floor for
+    new files."""
     out = {}
+    margins = margins or {}
     for name in sorted(set(floor) | set(summary)):
         row = {}
         for metric, _ in METRICS:
             old = floor.get(name, {}).get(metric, 0.0)
-            new = summary[name][metric] if name in summary else old
+            if name in summary:
+                margin = margins.get(name, {}).get(metric, 0.0)
+                new = max(0.0, math.floor(10.0 * (summary[name][metric] - margin) + 1e-9) / 10.0)
+            else:
+                new = old
             row[metric] = max(old, new)
         out[name] = row
     return out
 
 
-def write_floor(path, floors):
+def write_floor(path, floors, margins=None):
     doc = {
         "comment": "Per-file floors of line and branch coverage in percent (make coverage, "
                    "tools/sbms_tools/coverage_floor.py): a file below its floor fails the "
-                   "check; make coverage-raise-floor raises them, never lowers them.",
+                   "check; make coverage-raise-floor raises them, never lowers them, keeping "
+                   "a file's margin (points) below the measured figure where one is given.",
         "files": floors,
     }
+    if margins:
+        doc["margins"] = margins
     Path(path).write_text(json.dumps(doc, indent=2, sort_keys=False) + "\n")
 
 
@@ -167,6 +206,7 @@ def main(argv=None):
         if not a.floor:
             return 0
         floor = load_floor(a.floor)
+        margins = load_margins(a.floor)
     except InputError as e:
         print(f"coverage_floor: {e}", file=sys.stderr)
         return 2
@@ -178,9 +218,9 @@ def main(argv=None):
               f"add the tests that cover them back (floors never go down)", file=sys.stderr)
         return 1
     if a.raise_:
-        new = raised(summary, floor)
+        new = raised(summary, floor, margins)
         up = sum(1 for n in new for m, _ in METRICS if new[n][m] > floor.get(n, {}).get(m, -1.0))
-        write_floor(a.floor, new)
+        write_floor(a.floor, new, margins)
         print(f"coverage floor: {a.floor}: {up} floors raised or added")
     else:
         print(f"coverage floor: {len(floor)} files at or above their floors ({a.floor})")

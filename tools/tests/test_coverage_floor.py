@@ -73,3 +73,20 @@ def test_bad_summary_is_one_line_and_status_2(tmp_path, capsys):
     assert cf.main(["--floor", str(_floor(tmp_path, {})), str(p)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "summary.json" in err[0] and "lacks" in err[0]
+
+
+@pytest.mark.req("SBMS-QA-002")
+def test_raise_keeps_a_files_margin_below_the_measured_figure(tmp_path):
+    # 853/1000 lines = 85.3 %, margin 1.0 point: floor 84.3; 77/100 branches, margin 1.5: 75.5;
+    # a floor already above that stays (never lowered); a file without a margin: the figure
+    s = _summary(tmp_path, {"n.c": (853, 1000, 77, 100), "c.c": (9, 10, 1, 2)})
+    f = tmp_path / "floor.json"
+    f.write_text(json.dumps({"files": {"n.c": {"lines": 80.0, "branches": 76.0}},
+                             "margins": {"n.c": {"lines": 1.0, "branches": 1.5}}}))
+    assert cf.main(["--floor", str(f), "--raise", str(s)]) == 0
+    doc = json.loads(f.read_text())
+    assert doc["files"] == {"c.c": {"lines": 90.0, "branches": 50.0}, "n.c": {"lines": 84.3, "branches": 76.0}}
+    assert doc["margins"] == {"n.c": {"lines": 1.0, "branches": 1.5}}
+    # the check compares with the floor alone: 84.2 % fails
+    s2 = _summary(tmp_path, {"n.c": (842, 1000, 77, 100), "c.c": (9, 10, 1, 2)})
+    assert cf.main(["--floor", str(f), str(s2)]) == 1
