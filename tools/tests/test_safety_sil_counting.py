@@ -11,15 +11,16 @@ import subprocess
 
 import pytest
 
-from sbms_tools import REPO_ROOT
+from sbms_tools import BIN_DIR, REPO_ROOT
 
-SIL = REPO_ROOT / "build" / "host" / "bin" / "sbms-sil"
+SIL = BIN_DIR / "sbms-sil"
 MODEL = REPO_ROOT / "models" / "table1.json"
 
 pytestmark = pytest.mark.skipif(not SIL.exists(), reason="not built (run make)")
 
 
 @pytest.mark.parametrize("transport", ["direct", "memq"])
+@pytest.mark.req("SBMS-SIL-003")
 def test_each_command_is_counted_once(transport):
     r = subprocess.run([str(SIL), "--model", str(MODEL), "--duration", "0.01", "--transport", transport],
                        capture_output=True, text=True, timeout=60)
