@@ -427,6 +427,7 @@ static void test_node_huge_finite_state_faults_without_overflow(void **state)
 
 /* the summary's lateness distribution: percentiles to 1 % and the histogram ranges, on a
  * hand-made sample whose order statistics and range counts are known */
+/* Verifies: SBMS-RT-005 */
 static void test_stats_lateness_percentiles_and_histogram(void **state)
 {
     static sbms_stats_t s;

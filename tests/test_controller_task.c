@@ -106,6 +106,7 @@ static void rig_goal(rig_t *r, const double q[6], double duration_s)
     assert_int_equal(sbms_controller_set_goal(&r->ctl, &g), SBMS_OK);
 }
 
+/* Verifies: SBMS-TSK-006 */
 static void test_controller_task_goal_beyond_base_rotation_limit_is_rejected(void **state)
 {
     /* the paper's goal turns table1's base by 0.4247 rad (24.3 deg): beyond 5 deg */
@@ -140,6 +141,7 @@ static void test_controller_task_goal_beyond_base_rotation_limit_is_rejected(voi
     fx_assert_close(r->out.base_rot_meas_rad, r->out.base_rot_pred_rad, 0.0, 1e-6, "measured vs predicted", 0);
 }
 
+/* Verifies: SBMS-TSK-006, SBMS-TSK-003 */
 static void test_controller_task_paper_goal_within_a_wider_limit_flies_as_predicted(void **state)
 {
     rig_t *r = rig_new(30.0 * FX_PI / 180.0, 0.0);
@@ -159,6 +161,7 @@ static void test_controller_task_paper_goal_within_a_wider_limit_flies_as_predic
     assert_int_equal(r->ctl.counters.goals_base_rotation, 0);
 }
 
+/* Verifies: SBMS-TSK-006 */
 static void test_controller_task_goal_through_a_small_radius_is_rejected_as_singular(void **state)
 {
     /* the paper path's smallest radius is 7.7e-3 (at s = 0.09); require 1e-2 */
@@ -245,6 +248,7 @@ static void fly_ee(rig_t *r, double until_s, ee_run_t *e)
     e->rot_pred = r->out.base_rot_pred_rad;
 }
 
+/* Verifies: SBMS-TSK-007, SBMS-TSK-008 */
 static void test_controller_task_ee_goal_reach_table1(void **state)
 {
     /* 0.2 m straight line in 8 s, attitude held, base free: the aims in lockstep */
@@ -280,6 +284,7 @@ static void test_controller_task_ee_goal_reach_table1(void **state)
     assert_true(r->out.task == 0);
 }
 
+/* Verifies: SBMS-TSK-007 */
 static void test_controller_task_ee_goals_rejected_with_reasons(void **state)
 {
     rig_t *r = rig_new_model("table1", q_reach, 5.0 * FX_PI / 180.0, 0.0);
@@ -327,6 +332,7 @@ static void test_controller_task_ee_goals_rejected_with_reasons(void **state)
     assert_int_equal(r->ctl.counters.ee_goals_accepted, 0);
 }
 
+/* Verifies: SBMS-TSK-007, SBMS-TSK-010 */
 static void test_controller_task_ee_goal_through_a_singularity_is_rejected(void **state)
 {
     /* table1 at q_2 = 0 is singular for the pose task: a line between the poses of
@@ -350,6 +356,7 @@ static void test_controller_task_ee_goal_through_a_singularity_is_rejected(void 
     assert_int_equal(r->ctl.counters.goals_singular, 1);
 }
 
+/* Verifies: SBMS-TSK-007 */
 static void test_controller_task_ee_goal_without_base_pose_is_rejected(void **state)
 {
     rig_t *r = rig_new_model("table1", q_reach, 0.0, 0.0);
@@ -368,6 +375,7 @@ static void test_controller_task_ee_goal_without_base_pose_is_rejected(void **st
     assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_NO_BASE_POSE);
 }
 
+/* Verifies: SBMS-TSK-009 */
 static void test_controller_task_ee_goal_rns_arm7(void **state)
 {
     static const double q0[7] = {0.4, -0.6, 0.5, 0.9, -0.4, 0.6, 0.2};

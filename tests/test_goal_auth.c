@@ -175,6 +175,7 @@ static void test_goal_auth_key_file_rules(void **state)
     assert_non_null(strstr(err, "not a regular file"));
 }
 
+/* Verifies: SBMS-TSK-007, SBMS-GOAL-006 */
 static void test_goal_auth_ee_goal_tag_domain_and_shared_counters(void **state)
 {
     /* tag = HMAC(key, "sbms-ee-goal-v1" || encode(ee goal, tag 0)); a tampered field fails;

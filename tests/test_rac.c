@@ -35,6 +35,7 @@ static void plant_twist(const sbms_plant_state_t *s, double tw[6])
     memcpy(tw + 3, s->w_b, sizeof(double) * 3);
 }
 
+/* Verifies: SBMS-TSK-005 */
 static void test_rac_commanded_task_acceleration_is_met_in_the_plant(void **state)
 {
     /* with tau from the law, the plant's own qdd (ABA) gives J*_I qdd + b = a exactly,
@@ -186,6 +187,7 @@ static void ee_pose(const sbms_model_t *m, const double q[], double p[3], double
     memcpy(quat, ws.task.quat_I_ee, sizeof(double) * 4);
 }
 
+/* Verifies: SBMS-TSK-008 */
 static void test_rac_reach_table1_tracks_the_line_and_the_predicted_base_rotation(void **state)
 {
     /* reach: the EE moves 0.2 m along a straight inertial line in 8 s, attitude held, while
@@ -228,6 +230,7 @@ static void test_rac_reach_table1_tracks_the_line_and_the_predicted_base_rotatio
     assert_true(f.lambda_max == 0.0);
 }
 
+/* Verifies: SBMS-TSK-009 */
 static void test_rac_reaction_null_space_arm7_leaves_the_base_still(void **state)
 {
     /* arm7, position task: the same 0.2 m line with plain RAC and with the reaction null
@@ -274,6 +277,7 @@ static void test_rac_reaction_null_space_arm7_leaves_the_base_still(void **state
     fx_assert_close(pred_rns.base_angle_end_rad, fr.base_angle_end_rad, 0.0, 1e-6, "predicted rns", 0);
 }
 
+/* Verifies: SBMS-TSK-005, SBMS-TSK-010 */
 static void test_rac_line_through_a_dynamic_singularity_is_flagged_and_damped(void **state)
 {
     /* table1 at q_2 = 0 is singular for the pose task (sigma ~ 3e-5 against ~5e-3 around);

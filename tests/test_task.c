@@ -59,6 +59,7 @@ static void random_state(fx_rng_t *rng, sbms_plant_t *plant, int n, double qd_sc
     sbms_plant_get_state(plant, s);   /* normalized quaternion */
 }
 
+/* Verifies: SBMS-TSK-004 */
 static void test_task_quaternion_helpers_round_trip_and_error(void **state)
 {
     fx_rng_t rng;
@@ -107,6 +108,7 @@ static void test_task_quaternion_helpers_round_trip_and_error(void **state)
     }
 }
 
+/* Verifies: SBMS-TSK-001 */
 static void test_task_pose_and_twist_match_the_plant(void **state)
 {
     /* inertial EE point from the plant pose, the core's base-frame kinematics rotated;
@@ -166,6 +168,7 @@ static void test_task_pose_and_twist_match_the_plant(void **state)
     }
 }
 
+/* Verifies: SBMS-TSK-002 */
 static void test_task_velocity_product_matches_finite_differences_of_plant_motion(void **state)
 {
     /* x'' = J*_I qdd + b along a plant motion under a constant torque: the second central
@@ -236,6 +239,7 @@ static void test_task_velocity_product_matches_finite_differences_of_plant_motio
     print_message("worst |J* qdd + b - finite difference| = %.3g\n", worst);
 }
 
+/* Verifies: SBMS-TSK-002 */
 static void test_task_velocity_product_zero_momentum_invariants(void **state)
 {
     /* b(q, 0) = 0; b(q, s qd) = s^2 b(q, qd) at zero momentum (a quadratic form); and b
@@ -271,6 +275,7 @@ static void test_task_velocity_product_zero_momentum_invariants(void **state)
     }
 }
 
+/* Verifies: SBMS-TSK-004 */
 static void test_task_line_twist_is_the_derivative_of_the_pose(void **state)
 {
     const double p0[3] = {0.1, -0.2, 0.3}, p1[3] = {0.3, 0.0, 0.1};
@@ -349,6 +354,7 @@ static double fly_joint_plan(const sbms_model_t *m, const sbms_traj_t *traj, dou
     return sqrt(rv[0] * rv[0] + rv[1] * rv[1] + rv[2] * rv[2]);
 }
 
+/* Verifies: SBMS-TSK-003 */
 static void test_task_joint_path_base_rotation_matches_the_plant(void **state)
 {
     /* eq. (3): the base rotation of a joint path depends only on the path; predicted by

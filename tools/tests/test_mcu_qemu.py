@@ -66,6 +66,7 @@ def target(mcu, opt):
     return _target[(mcu, opt)]
 
 
+@pytest.mark.req("SBMS-CORE-015")
 @pytest.mark.parametrize("mcu, opt", BUILDS)
 def test_target_control_step_matches_the_host(mcu, opt):
     real = mcu_qemu.TARGETS[mcu]["real"]
@@ -82,6 +83,7 @@ def test_target_control_step_matches_the_host(mcu, opt):
             assert d <= TOL_FLOAT_VS_DOUBLE, f"{mcu}-{opt} {q}: {d:.3e} from the host's double result"
 
 
+@pytest.mark.req("SBMS-CORE-015")
 @pytest.mark.parametrize("mcu, opt", BUILDS)
 def test_target_instruction_count_is_calibrated_and_plausible(mcu, opt):
     t = target(mcu, opt)

@@ -70,6 +70,7 @@ def cpu_set(text):
     return out
 
 
+@pytest.mark.req("SBMS-RT-004")
 @needs_ns
 @two_cpus
 @can_lock
@@ -110,6 +111,7 @@ def run(argv):
     (["--mode", "realtime", "--rate", "2000", "--spin-us", "600"], "--spin-us: '600' must be below the period"),
     (["--mode", "realtime", "--spin-us", "-3"], "--spin-us: '-3' outside the range [0, 100000] us"),
 ])
+@pytest.mark.req("SBMS-RT-004", "SBMS-NODE-001")
 def test_bad_real_time_options_are_one_line_and_exit_2(extra, word):
     r = run([CTL, "--model", rig.MODEL, *extra])
     assert r.returncode == 2, (r.returncode, r.stderr)
@@ -117,6 +119,7 @@ def test_bad_real_time_options_are_one_line_and_exit_2(extra, word):
     assert len(lines) == 1 and word in lines[0], r.stderr
 
 
+@pytest.mark.req("SBMS-RT-005")
 @pytest.mark.skipif(not PROBE.exists(), reason="not built")
 def test_probe_measures_a_bare_loop_with_the_same_settings():
     # 0.3 s at 1 kHz: 300 deadlines, every one counted once (sample or skipped)

@@ -24,6 +24,7 @@ def fly(name, tmp_path):
     return s
 
 
+@pytest.mark.req("SBMS-TSK-008")
 def test_task_sil_reach_table1(tmp_path):
     r = fly("reach", tmp_path)["runs"]["reach"]
     assert r["ee_err_path_max_m"] <= 1e-4 and r["ee_err_end_m"] <= 1e-6
@@ -31,12 +32,14 @@ def test_task_sil_reach_table1(tmp_path):
     assert r["base_rot_max_meas_rad"] > 0.1          # the base does turn under the line
 
 
+@pytest.mark.req("SBMS-TSK-009")
 def test_task_sil_reach_rns_arm7(tmp_path):
     s = fly("reach-rns", tmp_path)
     assert s["rns_comparison"]["base_rotation_ratio"] >= 10.0
     assert s["runs"]["plain"]["base_rot_max_meas_rad"] > 1e-2
 
 
+@pytest.mark.req("SBMS-TSK-010")
 def test_task_sil_singular_is_rejected(tmp_path):
     r = fly("singular", tmp_path)["runs"]["singular"]
     assert r["verdict"] == "singular" and r["sigma_min_pred"] < 1e-3

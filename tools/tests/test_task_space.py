@@ -28,6 +28,7 @@ def random_pose(rng):
     return np.concatenate([rng.uniform(-2.0, 2.0, 3), quat / np.linalg.norm(quat)])
 
 
+@pytest.mark.req("SBMS-TSK-002")
 @pytest.mark.parametrize("path", MODEL_FILES, ids=MODEL_IDS)
 def test_reference_velocity_product_two_routes_agree(path):
     """b from the base rows of the dynamics + point kinematics equals (d/dt J*_I) qd from
@@ -41,6 +42,7 @@ def test_reference_velocity_product_two_routes_agree(path):
         assert np.max(np.abs(t["b_jstar_dot"])) > 1e-5   # not trivially zero
 
 
+@pytest.mark.req("SBMS-TSK-004")
 def test_reference_quaternion_round_trip():
     rng = np.random.default_rng(5)
     for _ in range(50):
@@ -53,6 +55,7 @@ def test_reference_quaternion_round_trip():
         assert np.allclose(ref.rot_to_quat(R), quat, atol=1e-13)
 
 
+@pytest.mark.req("SBMS-TSK-001")
 def test_reference_ee_pose_follows_the_base_pose():
     """Moving and turning the base moves the EE point rigidly with it."""
     m = load(MODELS_DIR / "table1.json")
@@ -72,6 +75,7 @@ def run_eval(path, lines):
     return proc, [json.loads(s) for s in proc.stdout.splitlines()]
 
 
+@pytest.mark.req("SBMS-TSK-001", "SBMS-TSK-002", "SBMS-IF-007")
 @needs_eval
 @pytest.mark.parametrize("given_twist", [False, True], ids=["zero_momentum", "given_twist"])
 @pytest.mark.parametrize("path", MODEL_FILES, ids=MODEL_IDS)
@@ -98,6 +102,7 @@ def test_core_task_terms_match_reference(path, given_twist):
     assert all(v <= 1e-10 for v in worst.values()), worst
 
 
+@pytest.mark.req("SBMS-IF-007")
 @needs_eval
 def test_core_base_pose_is_optional_and_checked():
     path = MODELS_DIR / "table1.json"
