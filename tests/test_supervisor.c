@@ -243,7 +243,14 @@ static void test_mode_and_verdict_names(void **state)
     assert_string_equal(sbms_controller_goal_status_str(SBMS_CONTROLLER_GOAL_LIMITS), "limits");
     assert_string_equal(sbms_controller_goal_status_str(SBMS_CONTROLLER_GOAL_INFEASIBLE), "infeasible");
     assert_string_equal(sbms_controller_goal_status_str(SBMS_CONTROLLER_GOAL_PLAN_FAILED), "plan-failed");
-    assert_string_equal(sbms_controller_goal_status_str((sbms_controller_goal_status_t)9), "?");
+    assert_string_equal(sbms_controller_goal_status_str(SBMS_CONTROLLER_GOAL_BASE_ROTATION), "base-rotation");
+    assert_string_equal(sbms_controller_goal_status_str(SBMS_CONTROLLER_GOAL_SINGULAR), "singular");
+    assert_string_equal(sbms_controller_goal_status_str(SBMS_CONTROLLER_GOAL_NONFINITE), "nonfinite");
+    assert_string_equal(sbms_controller_goal_status_str(SBMS_CONTROLLER_GOAL_ZERO_DURATION), "zero-duration");
+    assert_string_equal(sbms_controller_goal_status_str(SBMS_CONTROLLER_GOAL_UNREACHABLE), "unreachable");
+    assert_string_equal(sbms_controller_goal_status_str(SBMS_CONTROLLER_GOAL_NO_BASE_POSE), "no-base-pose");
+    assert_string_equal(sbms_controller_goal_status_str(SBMS_CONTROLLER_GOAL_BAD_QUAT), "bad-quaternion");
+    assert_string_equal(sbms_controller_goal_status_str((sbms_controller_goal_status_t)(SBMS_CONTROLLER_GOAL_BAD_QUAT + 1)), "?");
 }
 
 /* Verifies: SBMS-CORE-004 */
