@@ -4,7 +4,8 @@
  *
  *   sbms-sil --model FILE [--plant-model FILE] [--duration S] [--rate HZ] [--substeps K]
  *            [--wn W | --kp A[,..] [--kv B[,..]]] [--tau-default NM]
- *            [--goal a,b,.. [--traj-duration S]] [--q0 a,b,..] [--zero-momentum]
+ *            [--goal a,b,.. [--traj-duration S]] [--q0 a,b,..] [--qd0 a,b,..]
+ *            [--base-twist0 vx,vy,vz,wx,wy,wz] [--zero-momentum]
  *            [--integrator rk4|semi-euler|euler] [--transport direct|memq]
  *            [--log FILE.lcmlog] [--prefix P]
  *   sbms-sil --scenario FILE [--seed N] [--log FILE.lcmlog] [--prefix P] [--fp-traps auto|on|off]
@@ -41,6 +42,13 @@
  * simulated time (every second, and the last of each at the end). Prints one JSON line: wall and CPU time, simulated time, the
  * real-time factors (simulated / wall time, and simulated / CPU time, which does not
  * depend on what else the machine runs), then the plant's and the controller's summaries.
+ * The line ends with "outcome" (direct and scenario runs; null over memq), figures of
+ * the run that need no log: the tracking error of the plant's true joint angles against
+ * the controller's reference over the TRACKING cycles (max and RMS of max_j), the final
+ * error against the last goal (or the last reference without one), the base attitude
+ * change from its initial attitude (max and final), the modes and fault bits seen over
+ * the cycles (bit 1 << mode; SBMS_FAULT_* ORed), so a batch campaign gets its outcomes
+ * without writing any log.
  * Exit status 0 on success, 2 for bad arguments or models, 1 for a failure.
  */
 #define _POSIX_C_SOURCE 200809L
@@ -163,6 +171,85 @@ static void on_any(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
     log_event((sil_log_t *)user, channel, rbuf->data, (int)rbuf->data_size);
 }
 
+/* ---- outcome of a run (no log needed) ------------------------------------------------- */
+
+typedef struct {
+    long long cycles;           /* cycles seen */
+    long long tracking;         /* of which in TRACKING */
+    double quat0[4];            /* the base attitude at the first cycle */
+    double err_max, err_sq;     /* max and sum of squares of max_j |q_des - q| in TRACKING */
+    double att_max;             /* max rotation angle of the base from quat0 */
+    double q_des_last[SBMS_MAX_DOF];
+    unsigned modes, faults;     /* bit 1 << mode; SBMS_FAULT_* ORed */
+} sil_outcome_t;
+
+static sil_outcome_t g_outcome;
+
+/* rotation angle (rad) from the unit quaternion a to b, both (w, x, y, z) */
+static double quat_angle(const double a[4], const double b[4])
+{
+    const double w = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
+    const double x = a[0] * b[1] - a[1] * b[0] - a[2] * b[3] + a[3] * b[2];
+    const double y = a[0] * b[2] + a[1] * b[3] - a[2] * b[0] - a[3] * b[1];
+    const double z = a[0] * b[3] - a[1] * b[2] + a[2] * b[1] - a[3] * b[0];
+    return 2.0 * atan2(sqrt(x * x + y * y + z * z), fabs(w));
+}
+
+/* one controller cycle: its output against the plant's true state at the cycle's time */
+static void outcome_cycle(const sbms_plant_t *plant, const sbms_controller_output_t *out)
+{
+    sbms_plant_state_t x;
+    int j;
+    sbms_plant_get_state(plant, &x);
+    if (g_outcome.cycles++ == 0) {
+        memcpy(g_outcome.quat0, x.quat_I_b, sizeof g_outcome.quat0);
+    }
+    g_outcome.modes |= 1u << ((unsigned)out->mode & 31u);
+    g_outcome.faults |= out->faults;
+    {
+        const double a = quat_angle(g_outcome.quat0, x.quat_I_b);
+        g_outcome.att_max = a > g_outcome.att_max ? a : g_outcome.att_max;
+    }
+    for (j = 0; j < out->n && j < SBMS_MAX_DOF; ++j) {
+        g_outcome.q_des_last[j] = (double)out->q_des_rad[j];
+    }
+    if (out->mode == SBMS_CONTROLLER_TRACKING) {
+        double e = 0.0;
+        for (j = 0; j < out->n && j < SBMS_MAX_DOF; ++j) {
+            const double d = fabs((double)out->q_des_rad[j] - x.q[j]);
+            e = d > e ? d : e;
+        }
+        g_outcome.tracking++;
+        g_outcome.err_sq += e * e;
+        g_outcome.err_max = e > g_outcome.err_max ? e : g_outcome.err_max;
+    }
+}
+
+/* the outcome object (no newline); goal: the last goal's joint angles (NULL: none) */
+static void outcome_json(const sbms_plant_t *plant, int n, const double *goal, char *buf, size_t size)
+{
+    sbms_plant_state_t x;
+    double ef = 0.0, qdf = 0.0;
+    int j;
+    if (g_outcome.cycles == 0) {
+        snprintf(buf, size, "null");
+        return;
+    }
+    sbms_plant_get_state(plant, &x);
+    for (j = 0; j < n && j < SBMS_MAX_DOF; ++j) {
+        const double d = fabs((goal != NULL ? goal[j] : g_outcome.q_des_last[j]) - x.q[j]);
+        ef = d > ef ? d : ef;
+        qdf = fabs(x.qd[j]) > qdf ? fabs(x.qd[j]) : qdf;
+    }
+    snprintf(buf, size,
+             "{\"err_max_rad\":%.17g,\"err_rms_rad\":%.17g,\"err_final_rad\":%.17g,\"qd_final_max_rad_s\":%.17g,"
+             "\"base_att_max_rad\":%.17g,\"base_att_final_rad\":%.17g,\"modes_seen\":%u,\"faults_seen\":%u,"
+             "\"cycles\":%lld,\"tracking_cycles\":%lld}",
+             g_outcome.err_max, g_outcome.tracking > 0 ? sqrt(g_outcome.err_sq / (double)g_outcome.tracking) : 0.0,
+             ef, qdf, g_outcome.att_max, quat_angle(g_outcome.quat0, x.quat_I_b), g_outcome.modes,
+             g_outcome.faults, g_outcome.cycles, g_outcome.tracking);
+}
+
 /* ---- direct calls ----------------------------------------------------------------------- */
 
 static int run_direct(sbms_plant_node_t *node, sbms_ctlio_t *io, sil_log_t *lg)
@@ -204,6 +291,7 @@ static int run_direct(sbms_plant_node_t *node, sbms_ctlio_t *io, sil_log_t *lg)
             fprintf(stderr, "sbms-sil: command encoding failed\n");
             return -1;
         }
+        outcome_cycle(&node->plant, &io->out);
         log_event(lg, io->ch_command, io->cmd_buf, io->cmd_len);
         log_event(lg, io->ch_telemetry, io->tel_buf, io->tel_len);
         if (io->health_fresh) {
@@ -241,6 +329,9 @@ typedef struct {
     double duration_s, rate_hz, wn, tau_default, plant_stale_s;
     int substeps, zero_momentum, nq0, ngoals;
     double q0[SBMS_MAX_DOF];
+    /* initial rates, base twist and gains (counts 0: not given) */
+    int nqd0, ntw0, nkp, nkv;
+    double qd0[SBMS_MAX_DOF], tw0[6], kp[SBMS_MAX_DOF], kv[SBMS_MAX_DOF];
     scn_goal_t goals[SCN_GOALS_MAX];
     /* controller overrides (< 0: the default) */
     double stale_limit_s, no_state_limit_s;
@@ -293,6 +384,27 @@ static int scn_list(const cJSON *it, double *out, int max, int *count, const cha
     return 0;
 }
 
+/* a list of 1..max gains, each in [0, hi] */
+static int scn_gains(const cJSON *it, double *out, int max, double hi, int *count, const char *path, const char *field)
+{
+    const cJSON *e;
+    int k = 0;
+    if (!cJSON_IsArray(it) || cJSON_GetArraySize(it) < 1 || cJSON_GetArraySize(it) > max) {
+        return scn_fail(path, field, "must be an array of 1 or n gains");
+    }
+    cJSON_ArrayForEach(e, it)
+    {
+        if (!cJSON_IsNumber(e) || !isfinite(e->valuedouble) || e->valuedouble < 0.0 || e->valuedouble > hi) {
+            char why[96];
+            snprintf(why, sizeof why, "entries must be numbers in [0, %g]", hi);
+            return scn_fail(path, field, why);
+        }
+        out[k++] = e->valuedouble;
+    }
+    *count = k;
+    return 0;
+}
+
 static int scn_str(const cJSON *o, const char *key, char *out, size_t size, const char *path, const char *where)
 {
     const cJSON *it = cJSON_GetObjectItemCaseSensitive(o, key);
@@ -314,7 +426,8 @@ static int scenario_load(const char *path, scenario_t *sc, cJSON **root_out)
 {
     static const char *const run_keys[] = {"model", "plant_model", "duration_s", "rate_hz", "substeps", "wn",
                                            "tau_default", "q0", "zero_momentum", "plant_stale_s",
-                                           "stale_limit_s", "no_state_limit_s", "recover_count", NULL};
+                                           "stale_limit_s", "no_state_limit_s", "recover_count",
+                                           "qd0", "base_twist0", "kp", "kv", NULL};
     size_t len = 0;
     char *text = sbms_file_read(path, &len);
     cJSON *root, *run, *it;
@@ -381,6 +494,22 @@ static int scenario_load(const char *path, scenario_t *sc, cJSON **root_out)
     sc->zero_momentum = cJSON_IsTrue(it);
     it = cJSON_GetObjectItemCaseSensitive(run, "q0");
     if (it != NULL && scn_list(it, sc->q0, SBMS_MAX_DOF, &sc->nq0, path, "run.q0") != 0) {
+        return -1;
+    }
+    it = cJSON_GetObjectItemCaseSensitive(run, "qd0");
+    if (it != NULL && scn_list(it, sc->qd0, SBMS_MAX_DOF, &sc->nqd0, path, "run.qd0") != 0) {
+        return -1;
+    }
+    it = cJSON_GetObjectItemCaseSensitive(run, "base_twist0");
+    if (it != NULL && (scn_list(it, sc->tw0, 6, &sc->ntw0, path, "run.base_twist0") != 0 || sc->ntw0 != 6)) {
+        return scn_fail(path, "run.base_twist0", "needs 6 numbers (vx, vy, vz, wx, wy, wz; base frame)");
+    }
+    it = cJSON_GetObjectItemCaseSensitive(run, "kp");
+    if (it != NULL && scn_gains(it, sc->kp, SBMS_MAX_DOF, KP_MAX_1_S2, &sc->nkp, path, "run.kp") != 0) {
+        return -1;
+    }
+    it = cJSON_GetObjectItemCaseSensitive(run, "kv");
+    if (it != NULL && scn_gains(it, sc->kv, SBMS_MAX_DOF, KV_MAX_1_S, &sc->nkv, path, "run.kv") != 0) {
         return -1;
     }
     it = cJSON_GetObjectItemCaseSensitive(root, "goals");
@@ -598,6 +727,7 @@ static int run_des(sbms_plant_node_t *node, sbms_ctlio_t *io, sil_log_t *lg, con
                 fprintf(stderr, "sbms-sil: command encoding failed\n");
                 return -1;
             }
+            outcome_cycle(&node->plant, &io->out);
             log_event(lg, io->ch_command, io->cmd_buf, io->cmd_len);
             log_event(lg, io->ch_telemetry, io->tel_buf, io->tel_len);
             ring_put(&ring[1], io->cmd_buf, io->cmd_len);
@@ -669,7 +799,11 @@ int main(int argc, char **argv)
     double duration = 12.0, rate_hz = 1000.0, substeps = 1.0, wn = 20.0, tau_default = 100.0;
     double traj_duration = 10.0, kp[SBMS_MAX_DOF], kv[SBMS_MAX_DOF], goal_q[SBMS_MAX_DOF];
     double q0[SBMS_MAX_DOF], t0, t1, c0, c1, sim_s;
+    double qd0[SBMS_MAX_DOF], tw0[6];
+    static char outcome[1024];
+    const double *last_goal = NULL;
     int nkp = 0, nkv = 0, ngoal = 0, nq0 = 0, zero_momentum = 0, j, status = 0;
+    int nqd0 = 0, ntw0 = 0;
     sbms_plant_integrator_t integrator = SBMS_PLANT_RK4;
     lcm_t *lcm = NULL;
 
@@ -687,6 +821,8 @@ int main(int argc, char **argv)
             {"goal", SBMS_OPT_LIST, goal_q, -1e3, 1e3, 0, 0, SBMS_MAX_DOF, &ngoal, NULL, "rad", "none", "goal joint angles, n values"},
             {"traj-duration", SBMS_OPT_NUMBER, &traj_duration, 0.0, DURATION_MAX_S, 1, 0, 0, NULL, NULL, "s", "10", "motion time of the goal"},
             {"q0", SBMS_OPT_LIST, q0, -1e3, 1e3, 0, 0, SBMS_MAX_DOF, &nq0, NULL, "rad", "0", "initial joint angles, n values"},
+            {"qd0", SBMS_OPT_LIST, qd0, -1e3, 1e3, 0, 0, SBMS_MAX_DOF, &nqd0, NULL, "rad/s", "0", "initial joint rates, n values"},
+            {"base-twist0", SBMS_OPT_LIST, tw0, -1e3, 1e3, 0, 0, 6, &ntw0, NULL, "m/s, rad/s", "zero momentum", "initial base twist vx,vy,vz,wx,wy,wz (base frame)"},
             {"zero-momentum", SBMS_OPT_FLAG, &zero_momentum, 0, 0, 0, 0, 0, NULL, NULL, NULL, NULL, "c* with the zero-momentum twist (the paper)"},
             {"integrator", SBMS_OPT_CHOICE, &integrator_s, 0, 0, 0, 0, 0, NULL, "rk4|semi-euler|euler", NULL, "rk4", "the plant's integration scheme"},
             {"transport", SBMS_OPT_CHOICE, &transport, 0, 0, 0, 0, 0, NULL, "direct|memq", NULL, "direct", "direct calls, or both nodes on an in-process LCM"},
@@ -731,6 +867,14 @@ int main(int argc, char **argv)
         for (j = 0; j < nq0; ++j) {
             q0[j] = sc.q0[j];
         }
+        nqd0 = sc.nqd0;
+        memcpy(qd0, sc.qd0, sizeof qd0);
+        ntw0 = sc.ntw0;
+        memcpy(tw0, sc.tw0, sizeof tw0);
+        nkp = sc.nkp;
+        memcpy(kp, sc.kp, sizeof kp);
+        nkv = sc.nkv;
+        memcpy(kv, sc.kv, sizeof kv);
         transport = "des";
         period_us = (int64_t)llround(1e6 / rate_hz);
         dt_us = period_us / sc.substeps;
@@ -754,8 +898,13 @@ int main(int argc, char **argv)
         fprintf(stderr, "sbms-sil: %s: %s\n", plant_path, err);
         return 2;
     }
-    if (plant_model.n != model.n || (ngoal != 0 && ngoal != model.n) || (nq0 != 0 && nq0 != model.n)) {
-        fprintf(stderr, "sbms-sil: plant model, --goal and --q0 need n = %d\n", model.n);
+    if (plant_model.n != model.n || (ngoal != 0 && ngoal != model.n) || (nq0 != 0 && nq0 != model.n)
+        || (nqd0 != 0 && nqd0 != model.n)) {
+        fprintf(stderr, "sbms-sil: plant model, --goal, --q0 and --qd0 (run.q0, run.qd0) need n = %d\n", model.n);
+        return 2;
+    }
+    if (ntw0 != 0 && ntw0 != 6) {
+        fprintf(stderr, "sbms-sil: --base-twist0: needs 6 numbers\n");
         return 2;
     }
 
@@ -862,17 +1011,20 @@ int main(int argc, char **argv)
     for (j = 0; j < nq0; ++j) {
         x0.q[j] = q0[j];
     }
+    for (j = 0; j < nqd0; ++j) {
+        x0.qd[j] = qd0[j];
+    }
     {
         static sbms_plant_t probe;  /* only for its parameters */
-        double tw0[6];
+        double twz[6];
         if (sbms_plant_init(&probe, &plant_model, NULL) != SBMS_OK
-            || sbms_plant_zero_momentum_twist(&probe.params, x0.q, x0.qd, tw0) != SBMS_OK) {
+            || sbms_plant_zero_momentum_twist(&probe.params, x0.q, x0.qd, twz) != SBMS_OK) {
             fprintf(stderr, "sbms-sil: %s: the plant cannot use this model\n", plant_path);
             return 2;
         }
         for (j = 0; j < 3; ++j) {
-            x0.v_b[j] = tw0[j];
-            x0.w_b[j] = tw0[3 + j];
+            x0.v_b[j] = ntw0 == 6 ? tw0[j] : twz[j];
+            x0.w_b[j] = ntw0 == 6 ? tw0[3 + j] : twz[3 + j];
         }
     }
 
@@ -940,6 +1092,16 @@ int main(int argc, char **argv)
                 strerror(lg.write_errno));
     }
 
+    if (scenario_path != NULL && sc.ngoals > 0) {
+        static double gq[SBMS_MAX_DOF];
+        for (j = 0; j < model.n; ++j) {
+            gq[j] = (double)sc.goals[sc.ngoals - 1].goal.q_goal_rad[j];
+        }
+        last_goal = gq;
+    } else if (scenario_path == NULL && ngoal > 0) {
+        last_goal = goal_q;
+    }
+    outcome_json(&node.plant, model.n, last_goal, outcome, sizeof outcome);
     (void)sbms_plant_node_summary_json(&node, status == 0 ? "duration" : "error", plant_json, sizeof plant_json);
     snprintf(extra, sizeof extra, "\"node\":\"sbms-controller\",\"mode\":\"inproc\",\"rate_hz\":%.17g,\"n\":%d",
              rate_hz, model.n);
@@ -964,10 +1126,11 @@ int main(int argc, char **argv)
     }
     printf("\"runner\":\"sbms-sil\",\"transport\":\"%s\",\"wall_s\":%.6f,\"cpu_s\":%.6f,\"sim_s\":%.6f,"
            "\"realtime_factor\":%.2f,\"cpu_realtime_factor\":%.2f,\"exchanges\":%lld,"
-           "\"log_events\":%lld,\"log_errors\":%lld,\"log_complete\":%s,\"plant\":%s,\"controller\":%s}\n",
+           "\"log_events\":%lld,\"log_errors\":%lld,\"log_complete\":%s,\"plant\":%s,\"controller\":%s,"
+           "\"outcome\":%s}\n",
            transport, t1 - t0, c1 - c0, sim_s, (t1 > t0) ? sim_s / (t1 - t0) : 0.0,
            (c1 > c0) ? sim_s / (c1 - c0) : 0.0, (long long)ctl.counters.cycles, lg.errors == 0 ? lg.events : 0, lg.errors,
-           (log_path == NULL || lg.errors == 0) ? "true" : "false", plant_json, ctl_json);
+           (log_path == NULL || lg.errors == 0) ? "true" : "false", plant_json, ctl_json, outcome);
     fflush(stdout);
 
     sbms_ctlio_close(&io);
