@@ -8,6 +8,7 @@
 #                  into $(DESTDIR)$(PREFIX)
 #   make test-fresh  make test and make sil in a pristine Debian 12 root (root, mmdebstrap)
 #   make fuzz FUZZ_SECONDS=N  every libFuzzer target for N s each (mk/fuzz.mk, build/fuzz/)
+#   make campaign  a Monte Carlo dispersion campaign of SIL runs on Dask (mk/campaign.mk)
 #   make clean     remove build/
 #   make V=1       show the full commands (make help: this list)
 #
@@ -42,6 +43,7 @@ include mk/report.mk
 include mk/bench.mk
 include mk/fresh.mk
 include $(wildcard mk/soak.mk)
+include mk/campaign.mk
 # platform and proof targets (make proofs, cross, test-cross, mcu)
 include mk/proofs.mk
 include mk/cross.mk
@@ -56,7 +58,7 @@ clean:
 	$(Q)rm -rf build
 
 help:
-	@sed -n '3,12s/^#   //p' Makefile
+	@sed -n '3,13s/^#   //p' Makefile
 
 # compiler-generated header dependencies of every object built above
 -include $(ALL_OBJS:.o=.d)

@@ -15,14 +15,18 @@
 # Fuzzing (mk/fuzz.mk, in make check): clang alone cannot link -fsanitize=fuzzer or
 # -fsanitize=address here; libclang-rt-14-dev has the libFuzzer and sanitizer runtimes.
 # The URDF importer parses with python3-defusedxml (no entity expansion, no external
-# references); its property-based tests use python3-hypothesis.
+# references); its property-based tests use python3-hypothesis. Monte Carlo campaigns
+# (tools/sbms_tools/campaign.py) run on Dask: python3-dask and python3-distributed (the
+# scheduler and worker programs too: python3 -m distributed.cli.dask_scheduler / _worker);
+# their results are Parquet files written with pyarrow, pinned in tools/requirements.txt.
 # `make bench` has its own list (mk/bench.mk), `make test-fresh` too (mk/fresh.mk).
 DEB_PACKAGES := gcc libc6-dev binutils make pkg-config cmake libcmocka-dev libcjson-dev \
                 liblcm-dev liblcm-bin python3 python3-numpy python3-matplotlib python3-pytest \
                 python3-venv python3-pip ca-certificates clang cppcheck util-linux iproute2 \
                 libsodium-dev gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user \
                 gcc-arm-none-eabi libnewlib-arm-none-eabi \
-                libclang-rt-14-dev python3-defusedxml python3-hypothesis
+                libclang-rt-14-dev python3-defusedxml python3-hypothesis \
+                python3-dask python3-distributed
 
 VENV          := .venv
 VENV_PYTHON   := $(VENV)/bin/python
@@ -48,9 +52,14 @@ $(DEPS_STAMP): $(REQUIREMENTS) mk/deps.mk
 	$(call msg,PIP,$(REQUIREMENTS))
 	$(Q)$(VENV_PYTHON) -m pip install --disable-pip-version-check --no-input -q \
 	    -r $(REQUIREMENTS)
-	$(Q)$(VENV_PYTHON) -c 'import lcm, numpy, matplotlib, defusedxml, hypothesis' || { \
-	    echo "make deps: the venv cannot import lcm, numpy, matplotlib, defusedxml and" \
-	         "hypothesis" >&2; exit 1; }
+	$(Q)$(VENV_PYTHON) -c 'import lcm, numpy, matplotlib, defusedxml, hypothesis, dask, distributed, pyarrow' || { \
+	    echo "make deps: the venv cannot import lcm, numpy, matplotlib, defusedxml," \
+	         "hypothesis, dask, distributed and pyarrow" >&2; exit 1; }
+	$(Q)printf '%s\n' '#!$(abspath $(VENV_PYTHON))' \
+	    '# sbms-campaign: made by make deps (mk/deps.mk); python -m sbms_tools.campaign' \
+	    'import sys' 'sys.path.insert(0, "$(abspath tools)")' \
+	    'from sbms_tools.campaign import main' 'sys.exit(main())' > $(VENV)/bin/sbms-campaign && \
+	    chmod 755 $(VENV)/bin/sbms-campaign
 	@touch $@
 
 # checks every package; installs the missing ones
