@@ -28,6 +28,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from .campaign import dask_env
 from .sil import NamespaceError, unshare_prefix
 
 ENV_INSIDE = "SBMS_CAMPAIGN_NETNS"
@@ -61,7 +62,7 @@ def inside(args, campaign_argv):
     subprocess.run(["ip", "link", "set", "lo", "up"], check=True)
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
-    env = dict(os.environ)
+    env = dask_env(dict(os.environ))
     tools = str(Path(__file__).resolve().parents[1])
     env["PYTHONPATH"] = os.pathsep.join([tools] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
     procs = []
