@@ -2,7 +2,7 @@
 
   python -m sbms_tools.campaign SPEC [--runs N] [--workers N] [--scheduler tcp://HOST:PORT]
                                      [--out DIR] [--batch-size K] [--keep-logs] [--worst-logs]
-                                     [--no-report] [--quiet]
+                                     [--retry-failed] [--no-report] [--quiet]
   python -m sbms_tools.campaign SPEC --out DIR --rerun K [--no-plots]
   sbms-campaign ...                 (the same, installed into .venv/bin by make deps)
 
@@ -109,12 +109,15 @@ def write_part(parts_dir, rows, schema):
 
 
 def read_parts(parts_dir):
-    """All rows of the parts so far, by run (a run in two parts: the first one kept)."""
+    """All rows of the parts so far, by run (a run in two parts, after --retry-failed: its
+    ok row, else the first)."""
     _, pq = _pa()
     done = {}
     for p in sorted(parts_dir.glob("part-*.parquet")):
         for r in pq.read_table(p).to_pylist():
-            done.setdefault(r["run"], r)
+            old = done.get(r["run"])
+            if old is None or (old["status"] != "ok" and r["status"] == "ok"):
+                done[r["run"]] = r
     return done
 
 
@@ -199,7 +202,8 @@ def run_campaign(args, camp, out):
     strings = {"controller.real"}
     schema = schema_of(pcols, strings)
     done = read_parts(parts)
-    todo = [i for i in range(camp["runs"]) if i not in done]
+    todo = [i for i in range(camp["runs"])
+            if i not in done or (args.retry_failed and done[i]["status"] != "ok")]
     stats = {"runs": camp["runs"], "skipped": camp["runs"] - len(todo), "executed": 0,
              "batches": 0, "per_worker": {}, "busy_s": 0.0}
     if not args.quiet:
@@ -223,7 +227,7 @@ def run_campaign(args, camp, out):
         write_part(parts, [first], schema)
         stats["executed"] += 1
         todo = todo[1:]
-    prog = Progress(camp["runs"], camp["runs"] - len(todo), quiet=args.quiet)
+    prog = Progress(camp["runs"], camp["runs"] - len(todo), quiet=args.quiet or not todo)
     client = cluster = None
     t_cluster = time.monotonic()
     if todo:
@@ -318,6 +322,7 @@ def main(argv=None):
     ap.add_argument("--batch-size", type=int, default=None, help="runs per task (default: the spec's, auto)")
     ap.add_argument("--keep-logs", action="store_true", help="every run writes its full log into OUT/logs/")
     ap.add_argument("--worst-logs", action="store_true", help="re-run the 5 worst runs with their logs and plots")
+    ap.add_argument("--retry-failed", action="store_true", help="resuming: run again the runs whose status is not ok")
     ap.add_argument("--no-report", action="store_true", help="results only (no campaign.md/html, no PNG)")
     ap.add_argument("--rerun", type=int, default=None, help="run this one run alone, with its full log and plots")
     ap.add_argument("--no-plots", action="store_true", help="with --rerun: no plots")
@@ -357,6 +362,11 @@ def main(argv=None):
     except FileNotFoundError as exc:
         print(f"campaign: {exc}", file=sys.stderr)
         return 1
+    eng = out / "engine.json"
+    if stats.get("runs_per_s"):
+        eng.write_text(json.dumps(stats, indent=1) + "\n")
+    elif eng.exists():  # nothing run now: the report keeps the figures of the run that did the work
+        stats = dict(json.loads(eng.read_text()), skipped=stats["skipped"], executed=stats["executed"])
     if args.stats:
         Path(args.stats).write_text(json.dumps(stats, indent=1) + "\n")
     ok = sum(1 for r in rows if r["status"] == "ok")

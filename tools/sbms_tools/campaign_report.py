@@ -139,7 +139,7 @@ def write_report(out, camp, rows, stats, spec_path):
     key = lambda r: (r["status"] == "ok", -(r[wb] if r[wb] is not None and math.isfinite(r[wb]) else math.inf))  # noqa: E731
     worst = [r["run"] for r in sorted(rows, key=key)[:5]]
     plot_outcomes = []
-    for o in [q["outcome"] for q in camp["requirements"]] + [wb, "base_att_max_rad"]:
+    for o in [q["outcome"] for q in camp["requirements"]] + [wb, "base_att_max_rad", "tau_peak_Nm"]:
         if o not in plot_outcomes:
             plot_outcomes.append(o)
     figs = []
@@ -162,8 +162,10 @@ def write_report(out, camp, rows, stats, spec_path):
     if stats.get("runs_per_s"):
         md += [f"Engine: {stats.get('workers')} Dask workers, batches of {stats.get('batch_size')} runs, "
                f"{stats['runs_per_s']:.1f} runs/s, scheduling overhead about "
-               f"{1e3 * stats.get('overhead_per_task_s', 0):.1f} ms per task; {stats.get('skipped', 0)} runs "
-               f"were already in the results.", ""]
+               f"{1e3 * stats.get('overhead_per_task_s', 0):.1f} ms per task (the invocation that ran them).", ""]
+    if stats.get("skipped"):
+        md += [f"Resumed: {stats['skipped']} runs were already in the results, {stats.get('executed', 0)} run "
+               "by the last invocation.", ""]
     md += ["## Outcomes", "", "| outcome | p50 | p95 | p99 | max |", "| --- | ---: | ---: | ---: | ---: |"]
     for o in OUTCOMES:
         p = pct[o]

@@ -187,8 +187,10 @@ def test_rerun_matches_table_and_log_summary(tmp_path):
     sp = tmp_path / "mass.json"
     sp.write_text(json.dumps(spec))
     out = tmp_path / "out"
-    assert _campaign([sp, "--workers", "1", "--out", out, "--quiet", "--no-report"]).returncode == 0
-    row = _table(out)[1]
+    from sbms_tools import campaign_run
+    from sbms_tools.campaign_spec import task_of
+    row = campaign_run.run_one(task_of(validate(load_file(sp)), 1), str(SIL_BIN), 60)   # as a worker runs it
+    assert row["status"] == "ok"
     r = _campaign([sp, "--out", out, "--rerun", 1, "--no-plots"])
     assert r.returncode == 0, r.stderr
     d = out / "rerun" / "run-0000001"
