@@ -45,14 +45,18 @@ SPEC = {
 }
 
 
-def _env():
+def _env(tmp=None):
+    """The environment of a subprocess; its temporary files (a killed run's or cluster's
+    leftovers) under tmp."""
     env = dict(os.environ)
+    if tmp is not None:
+        env["TMPDIR"] = str(tmp)
     env["PYTHONPATH"] = os.pathsep.join([str(REPO / "tools")] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
     return env
 
 
-def _campaign(args, **kw):
-    return subprocess.run([sys.executable, "-m", "sbms_tools.campaign"] + [str(a) for a in args], env=_env(),
+def _campaign(args, tmp=None, **kw):
+    return subprocess.run([sys.executable, "-m", "sbms_tools.campaign"] + [str(a) for a in args], env=_env(tmp),
                           capture_output=True, text=True, timeout=180, **kw)
 
 
@@ -83,7 +87,8 @@ def spec_file(tmp_path_factory):
 def local_run(spec_file):
     """The 40-run campaign on a 2-worker LocalCluster: (out dir, rows, engine figures)."""
     out = spec_file.parent / "local"
-    r = _campaign([spec_file, "--workers", "2", "--out", out, "--stats", out.parent / "local-stats.json", "--quiet"])
+    r = _campaign([spec_file, "--workers", "2", "--out", out, "--stats", out.parent / "local-stats.json", "--quiet"],
+                  tmp=spec_file.parent)
     assert r.returncode == 0, r.stderr
     return out, _table(out), json.loads((out.parent / "local-stats.json").read_text())
 
@@ -134,7 +139,7 @@ def test_multiprocess_cluster_worker_killed(local_run, spec_file, tmp_path):
     r = subprocess.run([sys.executable, "-m", "sbms_tools.campaign_cluster", "--workers", "2",
                         "--kill-after-parts", "3", "--report", str(report), "--", str(spec_file), "--out", str(out),
                         "--batch-size", "2", "--stats", str(tmp_path / "stats.json"), "--quiet", "--no-report"],
-                       env=_env(), capture_output=True, text=True, timeout=180)
+                       env=_env(tmp_path), capture_output=True, text=True, timeout=180)
     assert r.returncode == 0, r.stderr
     rep = json.loads(report.read_text())
     stats = json.loads((tmp_path / "stats.json").read_text())
@@ -152,7 +157,7 @@ def test_resume_after_interrupt(local_run, spec_file, tmp_path):
     out = tmp_path / "resume"
     p = subprocess.Popen([sys.executable, "-m", "sbms_tools.campaign", str(spec_file), "--workers", "1",
                           "--batch-size", "2", "--out", str(out), "--quiet", "--no-report"],
-                         env=_env(), start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                         env=_env(tmp_path), start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     parts = out / "parts"
     t0 = time.monotonic()
     try:
@@ -166,8 +171,8 @@ def test_resume_after_interrupt(local_run, spec_file, tmp_path):
         p.wait()
     have = _part_rows(out)
     assert 0 < have < 40, f"interrupt not mid-way ({have} runs done)"
-    r = _campaign([spec_file, "--workers", "2", "--out", out, "--stats", tmp_path / "stats.json", "--quiet",
-                   "--no-report"])
+    r = _campaign([spec_file, "--workers", "1", "--out", out, "--stats", tmp_path / "stats.json", "--quiet",
+                   "--no-report"], tmp=tmp_path)
     assert r.returncode == 0, r.stderr
     stats = json.loads((tmp_path / "stats.json").read_text())
     assert stats["skipped"] == have and stats["executed"] == 40 - have     # nothing run twice
@@ -296,3 +301,32 @@ def test_batch_size_keeps_overhead_under_5_percent():
     assert campaign.batch_size("auto", 1000, 2, 1.0) == 1
     assert campaign.batch_size("auto", 39, 2, 0.02) == 4          # overhead rule: 4 ms / 1 ms
     assert campaign.batch_size(7, 39, 2, 0.02) == 7
+
+
+def test_failed_run_reported_then_retried(local_run, spec_file, tmp_path):
+    """A run whose sbms-sil fails (a stand-in that fails once for run 5) is a row with its
+    status and exit 1; --retry-failed runs it alone again, and rows 0..7 of this 8-run
+    campaign equal those of the 40-run one (a run's inputs do not depend on --runs)."""
+    real = SIL_BIN.resolve()
+    wrap = tmp_path / "bin"
+    wrap.mkdir()
+    mark = tmp_path / "failed-once"
+    (wrap / "sbms-sil").write_text(f'#!/bin/sh\nif grep -q \'"t40-5"\' "$2" && [ ! -e {mark} ]; then\n'
+                                   f'  touch {mark}; echo "sbms-sil: injected failure" >&2; exit 1\nfi\n'
+                                   f'exec {real} "$@"\n')
+    (wrap / "sbms-sil").chmod(0o755)
+    spec = json.loads(spec_file.read_text())
+    spec["sbms_bin"] = str(wrap)
+    sp = tmp_path / "t40.json"
+    sp.write_text(json.dumps(spec))
+    out = tmp_path / "out"
+    args = [sp, "--runs", 8, "--workers", 1, "--out", out, "--quiet", "--no-report", "--stats", tmp_path / "s.json"]
+    r = _campaign(args, tmp=tmp_path)
+    assert r.returncode == 1, r.stderr
+    rows = _table(out)
+    assert [x["run"] for x in rows if x["status"] != "ok"] == [5]
+    assert rows[5]["status"] == "exit 1: sbms-sil: injected failure" and math.isnan(rows[5]["err_max_rad"])
+    r = _campaign(args + ["--retry-failed"], tmp=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert json.loads((tmp_path / "s.json").read_text())["executed"] == 1
+    assert _deterministic(_table(out)) == _deterministic(local_run[1][:8])
