@@ -9,7 +9,9 @@ W-worker LocalCluster (its runs/s from the cluster being up to the last result, 
 without the cluster's start-up), and K empty tasks on that cluster (the scheduler's cost
 per task, the limit of the throughput when the runs cost nothing). Efficiency = cluster
 runs/s / (serial runs/s × W); the medians over the rounds and the load average go into
-FILE (JSON) and on stdout. On a shared machine the wall-clock figures depend on the others'
+FILE (JSON) and on stdout. Then W threads each running M runs one after another without
+Dask: the rate the machine gives W concurrent runs at that moment, and cluster / that is
+the engine's own efficiency. On a shared machine the wall-clock figures depend on the others'
 load, so the CPU time per run is measured too (getrusage of the waited-for children: the
 serial runs' sbms-sil processes plus this driver; the whole campaign, driver, workers and
 their sbms-sil processes, less the CPU of a 2-run campaign, its start-up):
@@ -52,6 +54,27 @@ def serial_rate(camp, m, offset):
         campaign_run.run_one(task_of(camp, i), sil, camp["timeout_s"])
     wall = time.monotonic() - t0
     return m / wall, (_cpu_children() - c0 + _cpu_self() - s0) / m
+
+
+def plain_parallel_rate(camp, m, workers, offset):
+    """runs/s of `workers` threads each running m runs one after another (no Dask): what
+    the machine gives W concurrent runs right now (the engine's fair reference on a
+    loaded machine)."""
+    import threading
+    sil = campaign_run.find_sil(sbms_bin_hint(camp))
+    tasks = [[task_of(camp, offset + w * m + i) for i in range(m)] for w in range(workers)]
+
+    def loop(ts):
+        for t in ts:
+            campaign_run.run_one(t, sil, camp["timeout_s"])
+
+    th = [threading.Thread(target=loop, args=(ts,)) for ts in tasks]
+    t0 = time.monotonic()
+    for t in th:
+        t.start()
+    for t in th:
+        t.join()
+    return workers * m / (time.monotonic() - t0)
 
 
 def cluster_rate(spec, n, workers):
@@ -99,15 +122,18 @@ def main(argv=None):
     ap.add_argument("--noop", type=int, default=500)
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
-    camp = validate(load_file(args.spec), base_dir=Path(args.spec).resolve().parent, runs_override=args.runs)
+    camp = validate(load_file(args.spec), base_dir=Path(args.spec).resolve().parent,
+                    runs_override=max(args.runs, 10000 + (args.rounds + 1) * args.serial * args.workers))
     rounds = []
     fixed = cluster_rate(args.spec, 2, args.workers)["cpu_s"]   # start-up: the first run + 1 on the cluster
     for k in range(args.rounds):
         load0 = os.getloadavg()[0]
         s, s_cpu = serial_rate(camp, args.serial, offset=k * args.serial)
         st = cluster_rate(args.spec, args.runs, args.workers)
+        par = plain_parallel_rate(camp, args.serial, args.workers, offset=10000 + k * args.serial * args.workers)
         c_cpu = (st["cpu_s"] - fixed) / (args.runs - 2)
         rounds.append({"serial_runs_per_s": s, "cluster_runs_per_s": st["runs_per_s"],
+                       "plain_parallel_runs_per_s": par, "efficiency_vs_plain": st["runs_per_s"] / par,
                        "efficiency": st["runs_per_s"] / (s * args.workers), "batch_size": st["batch_size"],
                        "serial_cpu_per_run_s": s_cpu, "cluster_cpu_per_run_s": c_cpu,
                        "cpu_efficiency": s_cpu / c_cpu, "startup_cpu_s": fixed,
@@ -119,6 +145,7 @@ def main(argv=None):
     res = {"workers": args.workers, "serial_runs": args.serial, "cluster_runs": args.runs, "rounds": rounds,
            "median": {k: med(k) for k in ("serial_runs_per_s", "cluster_runs_per_s", "efficiency",
                                           "overhead_per_task_s", "load_before",
+                                          "plain_parallel_runs_per_s", "efficiency_vs_plain",
                                           "serial_cpu_per_run_s", "cluster_cpu_per_run_s", "cpu_efficiency")},
            "noop_task_s": noop, "cpus": os.cpu_count()}
     text = json.dumps(res, indent=1)
