@@ -330,3 +330,35 @@ def test_failed_run_reported_then_retried(local_run, spec_file, tmp_path):
     assert r.returncode == 0, r.stderr
     assert json.loads((tmp_path / "s.json").read_text())["executed"] == 1
     assert _deterministic(_table(out)) == _deterministic(local_run[1][:8])
+
+
+def _sil(run, goals=(), tmp=None):
+    sc = {"name": "keys", "run": dict({"model": str(REPO / "models" / "table1.json"), "duration_s": 1.0}, **run),
+          "goals": list(goals), "faults": []}
+    p = Path(tmp) / "keys.json"
+    p.write_text(json.dumps(sc))
+    r = subprocess.run([str(SIL_BIN), "--scenario", str(p)], capture_output=True, text=True, timeout=60)
+    return r.returncode, (json.loads(r.stdout) if r.returncode == 0 else r.stderr)
+
+
+def test_sil_scenario_keys_for_dispersions(tmp_path):
+    """The run keys campaigns use: kp = [900] is wn = 30 (Kp = wn^2, Kv = 2 sqrt(Kp) = 2 wn):
+    the same states and commands; base_twist0 = 0 at rest is the zero-momentum default; a
+    base spin of 0.01 rad/s about z with the arm idle turns the base 0.01 rad in 1 s (within
+    2 %); a bad key is named."""
+    goal = [{"t": 0.0, "q": GOAL, "duration": 0.8}]
+    _, a = _sil({"wn": 30}, goal, tmp_path)
+    _, b = _sil({"kp": [900]}, goal, tmp_path)
+    _, c = _sil({"wn": 20}, goal, tmp_path)
+    assert a["plant"]["state_hash"] == b["plant"]["state_hash"] != c["plant"]["state_hash"]
+    assert a["controller"]["command_hash"] == b["controller"]["command_hash"]
+    _, d = _sil({"base_twist0": [0] * 6}, goal, tmp_path)
+    assert d["outcome"] == c["outcome"] and d["plant"]["energy_J"] == c["plant"]["energy_J"]
+    _, e = _sil({"base_twist0": [0, 0, 0, 0, 0, 0.01]}, (), tmp_path)
+    assert e["outcome"]["base_att_final_rad"] == pytest.approx(0.01, rel=0.02)
+    _, f = _sil({"qd0": [0.01] * 6}, (), tmp_path)
+    assert f["outcome"]["modes_seen"] == 1 and f["outcome"]["base_att_final_rad"] > 0    # idle; the arm drifts
+    rc, err = _sil({"kv": [10, 10]}, goal, tmp_path)
+    assert rc == 2 and "--kp/--kv take 1 or 6 values" in err
+    rc, err = _sil({"base_twist0": [0, 0, 1]}, goal, tmp_path)
+    assert rc == 2 and "run.base_twist0: needs 6 numbers" in err
