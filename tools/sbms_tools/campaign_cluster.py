@@ -74,12 +74,17 @@ def inside(args, campaign_argv):
                                   "--port", str(port), "--no-dashboard"], env=env,
                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         procs.append(sched)
+        # the workers get nothing of the repository (no PYTHONPATH, cwd /): the task code
+        # travels by value, each task carries its inputs, sbms-sil comes from the spec's
+        # sbms_bin, $SBMS_BIN_DIR or PATH
+        wenv = {k: v for k, v in env.items() if k != "PYTHONPATH"}
+        wenv.setdefault("SBMS_BIN_DIR", str(Path(__file__).resolve().parents[2] / "build" / "host" / "bin"))
         workers = []
         for k in range(args.workers):
             w = subprocess.Popen([py, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
                                   "--nworkers", "1", "--no-nanny", "--no-dashboard", "--name", f"w{k}",
                                   "--host", "127.0.0.1", "--death-timeout", "60",
-                                  "--local-directory", scratch], env=env,
+                                  "--local-directory", scratch], env=wenv, cwd="/",
                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
             procs.append(w)
             workers.append(w)
