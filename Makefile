@@ -9,6 +9,7 @@
 #   make test-fresh  make test and make sil in a pristine Debian 12 root (root, mmdebstrap)
 #   make coverage  line and branch coverage (build/coverage/index.html), floors checked
 #   make fuzz FUZZ_SECONDS=N  every libFuzzer target for N s each (mk/fuzz.mk, build/fuzz/)
+#   make campaign  a Monte Carlo dispersion campaign of SIL runs on Dask (mk/campaign.mk)
 #   make clean     remove build/
 #   make V=1       show the full commands (make help: this list)
 #
@@ -45,6 +46,7 @@ include mk/report.mk
 include mk/bench.mk
 include mk/fresh.mk
 include $(wildcard mk/soak.mk)
+include mk/campaign.mk
 # platform and proof targets (make proofs, cross, test-cross, mcu)
 include mk/proofs.mk
 include mk/cross.mk

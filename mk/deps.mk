@@ -20,14 +20,18 @@
 # instructions with SysTick under -icount shift=0.
 # The URDF importer parses with python3-defusedxml (no entity expansion, no external
 # references); its property-based tests use python3-hypothesis. `make coverage` reports
-# with gcovr (it runs gcc's gcov, which comes with gcc).
+# with gcovr (it runs gcc's gcov, which comes with gcc). Monte Carlo campaigns
+# (tools/sbms_tools/campaign.py) run on Dask: python3-dask and python3-distributed (the
+# scheduler and worker programs too: python3 -m distributed.cli.dask_scheduler / _worker);
+# their results are Parquet files written with pyarrow, pinned in tools/requirements.txt.
 # `make bench` has its own list (mk/bench.mk), `make test-fresh` too (mk/fresh.mk).
 DEB_PACKAGES := gcc libc6-dev binutils make pkg-config cmake libcmocka-dev libcjson-dev \
                 liblcm-dev liblcm-bin python3 python3-numpy python3-matplotlib python3-pytest \
                 python3-venv python3-pip ca-certificates clang cppcheck util-linux iproute2 \
                 libsodium-dev gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user \
                 gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm \
-                libclang-rt-14-dev python3-defusedxml python3-hypothesis python3-pil gcovr
+                libclang-rt-14-dev python3-defusedxml python3-hypothesis python3-pil gcovr \
+                python3-dask python3-distributed
 
 VENV          := .venv
 VENV_PYTHON   := $(VENV)/bin/python
@@ -53,9 +57,14 @@ $(DEPS_STAMP): $(REQUIREMENTS) mk/deps.mk
 	$(call msg,PIP,$(REQUIREMENTS))
 	$(Q)$(VENV_PYTHON) -m pip install --disable-pip-version-check --no-input -q \
 	    -r $(REQUIREMENTS)
-	$(Q)$(VENV_PYTHON) -c 'import lcm, numpy, matplotlib, defusedxml, hypothesis, PIL' || { \
-	    echo "make deps: the venv cannot import lcm, numpy, matplotlib, defusedxml, hypothesis and" \
-	         "PIL (python3-pil)" >&2; exit 1; }
+	$(Q)$(VENV_PYTHON) -c 'import lcm, numpy, matplotlib, defusedxml, hypothesis, PIL, dask, distributed, pyarrow' || { \
+	    echo "make deps: the venv cannot import lcm, numpy, matplotlib, defusedxml," \
+	         "hypothesis, PIL (python3-pil), dask, distributed and pyarrow" >&2; exit 1; }
+	$(Q)printf '%s\n' '#!$(abspath $(VENV_PYTHON))' \
+	    '# sbms-campaign: made by make deps (mk/deps.mk); python -m sbms_tools.campaign' \
+	    'import sys' 'sys.path.insert(0, "$(abspath tools)")' \
+	    'from sbms_tools.campaign import main' 'sys.exit(main())' > $(VENV)/bin/sbms-campaign && \
+	    chmod 755 $(VENV)/bin/sbms-campaign
 	@touch $@
 
 # checks every package; installs the missing ones
