@@ -93,6 +93,7 @@ def local_run(spec_file):
     return out, _table(out), json.loads((out.parent / "local-stats.json").read_text())
 
 
+@pytest.mark.req("SBMS-CMP-002", "SBMS-CMP-003")
 def test_local_cluster_40_runs(local_run, spec_file):
     out, rows, stats = local_run
     assert [r["run"] for r in rows] == list(range(40))
@@ -130,6 +131,7 @@ def test_local_cluster_40_runs(local_run, spec_file):
     assert (out / "campaign.html").exists() and (out / "scatter_err_final_rad.png").exists()
 
 
+@pytest.mark.req("SBMS-CMP-003", "SBMS-CMP-002")
 @pytest.mark.skipif(not sil.namespace_available()[0], reason="no network namespace")
 def test_multiprocess_cluster_worker_killed(local_run, spec_file, tmp_path):
     """dask scheduler + 2 dask workers on a private loopback; worker w0 SIGKILLed once the
@@ -151,6 +153,7 @@ def test_multiprocess_cluster_worker_killed(local_run, spec_file, tmp_path):
     assert _deterministic(rows) == _deterministic(local_run[1])
 
 
+@pytest.mark.req("SBMS-CMP-004")
 def test_resume_after_interrupt(local_run, spec_file, tmp_path):
     """The driver and its cluster SIGKILLed mid-way; started again, it runs only the missing
     runs, and the table is the uninterrupted campaign's."""
@@ -180,6 +183,7 @@ def test_resume_after_interrupt(local_run, spec_file, tmp_path):
     assert _deterministic(_table(out)) == _deterministic(local_run[1])
 
 
+@pytest.mark.req("SBMS-CMP-005")
 def test_rerun_matches_table_and_log_summary(tmp_path):
     """--rerun K: the same row as in the campaign (same state hash), and its log's
     independent summary (python -m sbms_tools.summary: quintic rebuilt from the log) gives
@@ -243,6 +247,7 @@ BAD = [
 ]
 
 
+@pytest.mark.req("SBMS-CMP-001", "SBMS-ERR-001")
 @pytest.mark.parametrize("change,message", BAD, ids=[m.split(":")[0] for _, m in BAD])
 def test_bad_spec_rejected_before_any_run(tmp_path, capsys, monkeypatch, change, message):
     """One line naming the field, exit 2, and no sbms-sil started (a stand-in that would
@@ -265,6 +270,7 @@ def test_bad_spec_rejected_before_any_run(tmp_path, capsys, monkeypatch, change,
     assert not mark.exists() and not (tmp_path / "out" / "parts").exists()
 
 
+@pytest.mark.req("SBMS-CMP-001")
 def test_bad_options_and_toml(tmp_path, capsys):
     """--runs 0 is rejected by name; a TOML spec is the same campaign as its JSON twin."""
     p = tmp_path / "s.json"
@@ -283,6 +289,7 @@ def test_bad_options_and_toml(tmp_path, capsys):
     assert [sample(a, i) for i in range(5)] == [sample(b, i) for i in range(5)]
 
 
+@pytest.mark.req("SBMS-CMP-005")
 def test_percentiles_and_pass_rates_by_hand():
     """p50/p95/p99/max of 1..100 (numpy's linear interpolation: 50.5, 95.05, 99.01, 100); a
     failed run counts against a requirement."""
@@ -294,6 +301,7 @@ def test_percentiles_and_pass_rates_by_hand():
     assert share == pytest.approx(0.89) and not ok
 
 
+@pytest.mark.req("SBMS-CMP-006")
 def test_batch_size_keeps_overhead_under_5_percent():
     """A 1 ms run needs batches of >= 4 ms / (5 % of 1 ms) = 80; a 1 s run, batches of 1."""
     k = campaign.batch_size("auto", 100000, 2, 0.001)
@@ -303,6 +311,7 @@ def test_batch_size_keeps_overhead_under_5_percent():
     assert campaign.batch_size(7, 39, 2, 0.02) == 7
 
 
+@pytest.mark.req("SBMS-CMP-004")
 def test_failed_run_reported_then_retried(local_run, spec_file, tmp_path):
     """A run whose sbms-sil fails (a stand-in that fails once for run 5) is a row with its
     status and exit 1; --retry-failed runs it alone again, and rows 0..7 of this 8-run
@@ -341,6 +350,7 @@ def _sil(run, goals=(), tmp=None):
     return r.returncode, (json.loads(r.stdout) if r.returncode == 0 else r.stderr)
 
 
+@pytest.mark.req("SBMS-CMP-007")
 def test_sil_scenario_keys_for_dispersions(tmp_path):
     """The run keys campaigns use: kp = [900] is wn = 30 (Kp = wn^2, Kv = 2 sqrt(Kp) = 2 wn):
     the same states and commands; base_twist0 = 0 at rest is the zero-momentum default; a
