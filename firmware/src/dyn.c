@@ -76,14 +76,17 @@ static void base_block_solve(const sbms_mass_t *mass, const sbms_real n[3], cons
 
 sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sbms_mass_t *mass)
 {
-    sbms_real cm = SBMS_ZERO;            /* composite mass, first moment and inertia of the */
-    sbms_real ch[3] = {0, 0, 0};         /* bodies beyond the current joint */
-    sbms_real cI[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
-    sbms_real Ig[9];
-    sbms_real U[SBMS_MAX_DOF][3];
-    sbms_real inv_m;
+    /* composite mass, first moment and inertia (upper triangle: xx xy xz yy yz zz) of the
+     * bodies beyond the current joint */
+    sbms_real cm = SBMS_ZERO, ch0 = SBMS_ZERO, ch1 = SBMS_ZERO, ch2 = SBMS_ZERO;
+    sbms_real c00 = SBMS_ZERO, c01 = SBMS_ZERO, c02 = SBMS_ZERO;
+    sbms_real c11 = SBMS_ZERO, c12 = SBMS_ZERO, c22 = SBMS_ZERO;
+    /* per joint, component-major so that the O(n^2) loops run over contiguous rows:
+     * the unit twist s_j = [z_j; v_j], the momentum F_j = [n_j; f_j] and
+     * W_j = [L_g^-1 (n_j - g x f_j); f_j / sqrt(M)], so that F_i^T M_bb^-1 F_j = W_i . W_j */
+    sbms_real S[6][SBMS_MAX_DOF], W[6][SBMS_MAX_DOF];
+    sbms_real Ig[9], L[9], inv_m, inv_sqrt_m, d0, d1, d2;
     int n, i, j, k;
-    sbms_status_t st;
 
     if (model == 0 || kin == 0 || mass == 0) {
         return SBMS_E_ARG;
@@ -95,84 +98,192 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
     mass->n = n;
     mass->Hstar_factored = 0;
 
-    /* per-body spatial inertias about the base CoM */
-    for (i = 0; i <= n; ++i) {
+    /* per-body spatial inertias about the base CoM: Io = R I R^T + m (|r|^2 E - r r^T);
+     * the base (body 0) has R = E and r = 0 */
+    for (k = 0; k < 9; ++k) {
+        mass->body_Io[0][k] = model->body_inertia[0][k];
+    }
+    for (k = 0; k < 3; ++k) {
+        mass->body_h[0][k] = SBMS_ZERO;
+    }
+    for (i = 1; i <= n; ++i) {
+        const sbms_real *R = kin->R_b_body[i];
+        const sbms_real *I = model->body_inertia[i];
+        const sbms_real *r = kin->r_b_com[i];
         const sbms_real mi = model->body_mass[i];
-        sbms_real Ic[9]; /* inertia about the body CoM, base frame */
-        m3_rotate_sym(Ic, kin->R_b_body[i], model->body_inertia[i]);
-        for (k = 0; k < 3; ++k) {
-            mass->body_h[i][k] = mi * kin->r_b_com[i][k];
+        sbms_real RI[9], *Io = mass->body_Io[i];
+        sbms_real h0 = mi * r[0], h1 = mi * r[1], h2 = mi * r[2], hr;
+        if (I[1] == SBMS_ZERO && I[2] == SBMS_ZERO && I[5] == SBMS_ZERO) {
+            /* principal axes along the body frame (common in models): R diag(I) */
+            for (k = 0; k < 3; ++k) {
+                RI[3 * k] = R[3 * k] * I[0];
+                RI[3 * k + 1] = R[3 * k + 1] * I[4];
+                RI[3 * k + 2] = R[3 * k + 2] * I[8];
+            }
+        } else {
+            m3_mul(RI, R, I);
         }
-        add_parallel_axis(mass->body_Io[i], Ic, mi, kin->r_b_com[i]);
+        hr = h0 * r[0] + h1 * r[1] + h2 * r[2];
+        Io[0] = RI[0] * R[0] + RI[1] * R[1] + RI[2] * R[2] + (hr - h0 * r[0]);
+        Io[1] = RI[0] * R[3] + RI[1] * R[4] + RI[2] * R[5] - h0 * r[1];
+        Io[2] = RI[0] * R[6] + RI[1] * R[7] + RI[2] * R[8] - h0 * r[2];
+        Io[4] = RI[3] * R[3] + RI[4] * R[4] + RI[5] * R[5] + (hr - h1 * r[1]);
+        Io[5] = RI[3] * R[6] + RI[4] * R[7] + RI[5] * R[8] - h1 * r[2];
+        Io[8] = RI[6] * R[6] + RI[7] * R[7] + RI[8] * R[8] + (hr - h2 * r[2]);
+        Io[3] = Io[1];
+        Io[6] = Io[2];
+        Io[7] = Io[5];
+        mass->body_h[i][0] = h0;
+        mass->body_h[i][1] = h1;
+        mass->body_h[i][2] = h2;
     }
     for (j = 0; j < n; ++j) {
-        v3_cross(mass->joint_v[j], kin->p_b_joint[j], kin->z_b_joint[j]);
+        const sbms_real *p = kin->p_b_joint[j], *z = kin->z_b_joint[j];
+        sbms_real *v = mass->joint_v[j];
+        v3_cross(v, p, z);
+        for (k = 0; k < 3; ++k) {
+            S[k][j] = z[k];
+            S[3 + k][j] = v[k];
+        }
     }
 
-    /* composite-rigid-body pass from the tip: F_j = IC_(j+1) s_j */
+    /* composite-rigid-body pass from the tip: F_j = IC_(j+1) s_j, and row j of H_q:
+     * s_i^T F_j for the joints i <= j that also move this subtree */
     for (j = n - 1; j >= 0; --j) {
-        const int child = j + 1;
-        sbms_real nj[3], fj[3];
-        cm += model->body_mass[child];
-        for (k = 0; k < 3; ++k) {
-            ch[k] += mass->body_h[child][k];
-        }
-        for (k = 0; k < 9; ++k) {
-            cI[k] += mass->body_Io[child][k];
-        }
-        inertia_times_twist(nj, fj, cm, ch, cI, kin->z_b_joint[j], mass->joint_v[j]);
-        for (k = 0; k < 3; ++k) {
-            mass->Hbq[k][j] = nj[k];
-            mass->JTb[k][j] = fj[k];
-        }
-        /* row j of H_q: s_i^T F_j for the joints i <= j that also move this subtree */
+        const sbms_real *Io = mass->body_Io[j + 1], *hb = mass->body_h[j + 1];
+        const sbms_real z0 = S[0][j], z1 = S[1][j], z2 = S[2][j];
+        const sbms_real v0 = S[3][j], v1 = S[4][j], v2 = S[5][j];
+        sbms_real n0, n1, n2, f0, f1, f2;
+        sbms_real *row = mass->Hq[j];
+        cm += model->body_mass[j + 1];
+        ch0 += hb[0];
+        ch1 += hb[1];
+        ch2 += hb[2];
+        c00 += Io[0];
+        c01 += Io[1];
+        c02 += Io[2];
+        c11 += Io[4];
+        c12 += Io[5];
+        c22 += Io[8];
+        /* n = IC_o z + h x v,  f = m v - h x z */
+        n0 = c00 * z0 + c01 * z1 + c02 * z2 + (ch1 * v2 - ch2 * v1);
+        n1 = c01 * z0 + c11 * z1 + c12 * z2 + (ch2 * v0 - ch0 * v2);
+        n2 = c02 * z0 + c12 * z1 + c22 * z2 + (ch0 * v1 - ch1 * v0);
+        f0 = cm * v0 - (ch1 * z2 - ch2 * z1);
+        f1 = cm * v1 - (ch2 * z0 - ch0 * z2);
+        f2 = cm * v2 - (ch0 * z1 - ch1 * z0);
+        mass->Hbq[0][j] = n0;
+        mass->Hbq[1][j] = n1;
+        mass->Hbq[2][j] = n2;
+        mass->JTb[0][j] = f0;
+        mass->JTb[1][j] = f1;
+        mass->JTb[2][j] = f2;
         for (i = 0; i <= j; ++i) {
-            const sbms_real hij = v3_dot(kin->z_b_joint[i], nj) + v3_dot(mass->joint_v[i], fj);
+            const sbms_real hij = S[0][i] * n0 + S[1][i] * n1 + S[2][i] * n2 + S[3][i] * f0 + S[4][i] * f1 + S[5][i] * f2;
+            row[i] = hij;
             mass->Hq[i][j] = hij;
-            mass->Hq[j][i] = hij;
         }
     }
 
     /* the whole system: H_b, total mass, CoM */
     cm += model->body_mass[0];
-    for (k = 0; k < 9; ++k) {
-        mass->Hb[k] = cI[k] + mass->body_Io[0][k];
+    {
+        const sbms_real *I0 = model->body_inertia[0];
+        sbms_real *Hb = mass->Hb;
+        Hb[0] = c00 + I0[0];
+        Hb[1] = c01 + I0[1];
+        Hb[2] = c02 + I0[2];
+        Hb[3] = c01 + I0[3];
+        Hb[4] = c11 + I0[4];
+        Hb[5] = c12 + I0[5];
+        Hb[6] = c02 + I0[6];
+        Hb[7] = c12 + I0[7];
+        Hb[8] = c22 + I0[8];
     }
     mass->mass_total_kg = cm;
     inv_m = SBMS_ONE / cm;
-    for (k = 0; k < 3; ++k) {
-        mass->r0g[k] = ch[k] * inv_m; /* body 0 has zero first moment about its own CoM */
+    inv_sqrt_m = SBMS_ONE / SBMS_SQRT(cm);
+    /* body 0 has zero first moment about its own CoM */
+    mass->r0g[0] = ch0 * inv_m;
+    mass->r0g[1] = ch1 * inv_m;
+    mass->r0g[2] = ch2 * inv_m;
+
+    /* rotational inertia about the system CoM: H_b shifted back by the parallel-axis term,
+     * and its Cholesky factor (lower) */
+    {
+        const sbms_real *g = mass->r0g;
+        const sbms_real gg = g[0] * g[0] + g[1] * g[1] + g[2] * g[2];
+        sbms_real a, l10, l20, l21;
+        Ig[0] = mass->Hb[0] - cm * (gg - g[0] * g[0]);
+        Ig[3] = mass->Hb[3] + cm * g[1] * g[0];
+        Ig[4] = mass->Hb[4] - cm * (gg - g[1] * g[1]);
+        Ig[6] = mass->Hb[6] + cm * g[2] * g[0];
+        Ig[7] = mass->Hb[7] + cm * g[2] * g[1];
+        Ig[8] = mass->Hb[8] - cm * (gg - g[2] * g[2]);
+        a = Ig[0];
+        if (!(a > SBMS_ZERO) || !isfinite(a)) {
+            return SBMS_E_NOT_PD;
+        }
+        L[0] = SBMS_SQRT(a);
+        d0 = SBMS_ONE / L[0];
+        l10 = Ig[3] * d0;
+        l20 = Ig[6] * d0;
+        a = Ig[4] - l10 * l10;
+        if (!(a > SBMS_ZERO) || !isfinite(a)) {
+            return SBMS_E_NOT_PD;
+        }
+        L[4] = SBMS_SQRT(a);
+        d1 = SBMS_ONE / L[4];
+        l21 = (Ig[7] - l20 * l10) * d1;
+        a = Ig[8] - l20 * l20 - l21 * l21;
+        if (!(a > SBMS_ZERO) || !isfinite(a)) {
+            return SBMS_E_NOT_PD;
+        }
+        L[8] = SBMS_SQRT(a);
+        d2 = SBMS_ONE / L[8];
+        L[1] = SBMS_ZERO;
+        L[2] = SBMS_ZERO;
+        L[3] = l10;
+        L[5] = SBMS_ZERO;
+        L[6] = l20;
+        L[7] = l21;
+        for (k = 0; k < 9; ++k) {
+            mass->Ig_L[k] = L[k];
+        }
     }
 
-    /* rotational inertia about the system CoM: H_b shifted back by the parallel-axis term */
-    add_parallel_axis(Ig, mass->Hb, -cm, mass->r0g);
-    st = sbms_la_chol(mass->Ig_L, 3, Ig, 3, 3);
-    if (st != SBMS_OK) {
-        return SBMS_E_NOT_PD;
+    /* angular momentum about the system CoM per unit rate (L_g), and W */
+    {
+        const sbms_real g0 = mass->r0g[0], g1 = mass->r0g[1], g2 = mass->r0g[2];
+        for (j = 0; j < n; ++j) {
+            const sbms_real f0 = mass->JTb[0][j], f1 = mass->JTb[1][j], f2 = mass->JTb[2][j];
+            const sbms_real l0 = mass->Hbq[0][j] - (g1 * f2 - g2 * f1);
+            const sbms_real l1 = mass->Hbq[1][j] - (g2 * f0 - g0 * f2);
+            const sbms_real l2 = mass->Hbq[2][j] - (g0 * f1 - g1 * f0);
+            const sbms_real u0 = l0 * d0;
+            const sbms_real u1 = (l1 - L[3] * u0) * d1;
+            mass->Lg[0][j] = l0;
+            mass->Lg[1][j] = l1;
+            mass->Lg[2][j] = l2;
+            W[0][j] = u0;
+            W[1][j] = u1;
+            W[2][j] = (l2 - L[6] * u0 - L[7] * u1) * d2;
+            W[3][j] = f0 * inv_sqrt_m;
+            W[4][j] = f1 * inv_sqrt_m;
+            W[5][j] = f2 * inv_sqrt_m;
+        }
     }
 
-    /* angular momentum about the system CoM per unit rate, and U = L_g^-1 of it */
+    /* eq. (4): H*_q = H_q - [J_Tb; H_bq]^T M_bb^-1 [J_Tb; H_bq], row by row */
     for (j = 0; j < n; ++j) {
-        sbms_real f[3], gf[3], lg[3];
-        for (k = 0; k < 3; ++k) {
-            f[k] = mass->JTb[k][j];
-        }
-        v3_cross(gf, mass->r0g, f);
-        for (k = 0; k < 3; ++k) {
-            lg[k] = mass->Hbq[k][j] - gf[k];
-            mass->Lg[k][j] = lg[k];
-        }
-        l3_solve_lower(U[j], mass->Ig_L, lg);
-    }
-
-    /* eq. (4): H*_q = H_q - [J_Tb; H_bq]^T M_bb^-1 [J_Tb; H_bq] */
-    for (i = 0; i < n; ++i) {
-        for (j = 0; j <= i; ++j) {
-            const sbms_real ff = mass->JTb[0][i] * mass->JTb[0][j] + mass->JTb[1][i] * mass->JTb[1][j]
-                                 + mass->JTb[2][i] * mass->JTb[2][j];
-            const sbms_real h = mass->Hq[i][j] - v3_dot(U[i], U[j]) - ff * inv_m;
-            mass->Hstar[i][j] = h;
-            mass->Hstar[j][i] = h;
+        const sbms_real w0 = W[0][j], w1 = W[1][j], w2 = W[2][j];
+        const sbms_real w3 = W[3][j], w4 = W[4][j], w5 = W[5][j];
+        const sbms_real *hq = mass->Hq[j];
+        sbms_real *hs = mass->Hstar[j];
+        for (i = 0; i <= j; ++i) {
+            const sbms_real hij = hq[i] - (W[0][i] * w0 + W[1][i] * w1 + W[2][i] * w2 + W[3][i] * w3 + W[4][i] * w4 + W[5][i] * w5);
+            hs[i] = hij;
+            mass->Hstar[i][j] = hij;
         }
     }
     return SBMS_OK;
@@ -207,24 +318,29 @@ static void joint_momentum(const sbms_mass_t *mass, const sbms_real x[], sbms_re
     }
 }
 
-sbms_status_t sbms_dyn_zero_momentum_twist(const sbms_mass_t *mass, const sbms_real qd[],
-                                           sbms_real base_twist[6])
+/* eq. (3): M_bb [v0; w0] = -[J_Tb; H_bq] qd (qd already checked) */
+static void zero_momentum_twist(const sbms_mass_t *mass, const sbms_real qd[], sbms_real base_twist[6])
 {
     sbms_real n[3], f[3], x_w[3], x_v[3];
     int k;
-    if (mass == 0 || qd == 0 || base_twist == 0) {
-        return SBMS_E_ARG;
-    }
-    if (!sbms_la_all_finite(qd, mass->n)) {
-        return SBMS_E_NONFINITE;
-    }
-    /* eq. (3): M_bb [v0; w0] = -[J_Tb; H_bq] qd */
     joint_momentum(mass, qd, n, f);
     base_block_solve(mass, n, f, x_w, x_v);
     for (k = 0; k < 3; ++k) {
         base_twist[k] = -x_v[k];
         base_twist[3 + k] = -x_w[k];
     }
+}
+
+sbms_status_t sbms_dyn_zero_momentum_twist(const sbms_mass_t *mass, const sbms_real qd[],
+                                           sbms_real base_twist[6])
+{
+    if (mass == 0 || qd == 0 || base_twist == 0) {
+        return SBMS_E_ARG;
+    }
+    if (!sbms_la_all_finite(qd, mass->n)) {
+        return SBMS_E_NONFINITE;
+    }
+    zero_momentum_twist(mass, qd, base_twist);
     return SBMS_OK;
 }
 
@@ -295,12 +411,14 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
 {
     sbms_real fb[SBMS_MAX_BODIES][6];  /* body forces [moment; force] about the base CoM */
     sbms_real twist[6];
-    sbms_real w[3], v[3];              /* spatial velocity of the current body */
-    sbms_real aw[3] = {0, 0, 0}, av[3] = {0, 0, 0}; /* its bias acceleration */
-    sbms_real acc_n[3] = {0, 0, 0}, acc_f[3] = {0, 0, 0};
+    /* spatial velocity (w, v) of the current body and its bias acceleration (aw, av) */
+    sbms_real w0, w1, w2, v0, v1, v2;
+    sbms_real aw0 = SBMS_ZERO, aw1 = SBMS_ZERO, aw2 = SBMS_ZERO;
+    sbms_real av0 = SBMS_ZERO, av1 = SBMS_ZERO, av2 = SBMS_ZERO;
+    sbms_real nb0 = SBMS_ZERO, nb1 = SBMS_ZERO, nb2 = SBMS_ZERO;
+    sbms_real fb0 = SBMS_ZERO, fb1 = SBMS_ZERO, fb2 = SBMS_ZERO;
     sbms_real inv_m;
     int n, i, j, k;
-    sbms_status_t st;
 
     if (model == 0 || kin == 0 || mass == 0 || qd == 0 || bias == 0) {
         return SBMS_E_ARG;
@@ -313,10 +431,7 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
         return SBMS_E_NONFINITE;
     }
     if (base_twist == 0) {
-        st = sbms_dyn_zero_momentum_twist(mass, qd, twist);
-        if (st != SBMS_OK) {
-            return st;
-        }
+        zero_momentum_twist(mass, qd, twist);
     } else {
         if (!sbms_la_all_finite(base_twist, 6)) {
             return SBMS_E_NONFINITE;
@@ -326,81 +441,100 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
         }
     }
 
-    /* forward pass: velocities, bias accelerations, body forces */
-    for (k = 0; k < 3; ++k) {
-        v[k] = twist[k];
-        w[k] = twist[3 + k];
-    }
+    /* forward pass: velocities, bias accelerations, body forces f = I A + V x* (I V) */
+    v0 = twist[0];
+    v1 = twist[1];
+    v2 = twist[2];
+    w0 = twist[3];
+    w1 = twist[4];
+    w2 = twist[5];
     for (i = 0; i <= n; ++i) {
-        sbms_real pn[3], pf[3], an[3], af[3], t1[3], t2[3];
+        const sbms_real *Io = mass->body_Io[i], *h = mass->body_h[i];
+        const sbms_real m = model->body_mass[i];
+        const sbms_real h0 = h[0], h1 = h[1], h2 = h[2];
+        sbms_real pn0, pn1, pn2, pf0, pf1, pf2;
         if (i > 0) {
             /* joint i-1 adds s qd; its axis moves with V, adding V x (s qd) to A */
-            const int jj = i - 1;
-            sbms_real sw[3], sv[3];
-            for (k = 0; k < 3; ++k) {
-                sw[k] = kin->z_b_joint[jj][k] * qd[jj];
-                sv[k] = mass->joint_v[jj][k] * qd[jj];
-                w[k] += sw[k];
-                v[k] += sv[k];
-            }
-            v3_cross(t1, w, sw);
-            for (k = 0; k < 3; ++k) {
-                aw[k] += t1[k];
-            }
-            v3_cross(t1, w, sv);
-            v3_cross(t2, v, sw);
-            for (k = 0; k < 3; ++k) {
-                av[k] += t1[k] + t2[k];
-            }
+            const sbms_real *z = kin->z_b_joint[i - 1], *jv = mass->joint_v[i - 1];
+            const sbms_real qj = qd[i - 1];
+            const sbms_real sw0 = z[0] * qj, sw1 = z[1] * qj, sw2 = z[2] * qj;
+            const sbms_real sv0 = jv[0] * qj, sv1 = jv[1] * qj, sv2 = jv[2] * qj;
+            w0 += sw0;
+            w1 += sw1;
+            w2 += sw2;
+            v0 += sv0;
+            v1 += sv1;
+            v2 += sv2;
+            aw0 += w1 * sw2 - w2 * sw1;
+            aw1 += w2 * sw0 - w0 * sw2;
+            aw2 += w0 * sw1 - w1 * sw0;
+            av0 += (w1 * sv2 - w2 * sv1) + (v1 * sw2 - v2 * sw1);
+            av1 += (w2 * sv0 - w0 * sv2) + (v2 * sw0 - v0 * sw2);
+            av2 += (w0 * sv1 - w1 * sv0) + (v0 * sw1 - v1 * sw0);
         }
-        /* f = I A + V x* (I V) */
-        inertia_times_twist(pn, pf, model->body_mass[i], mass->body_h[i], mass->body_Io[i], w, v);
-        inertia_times_twist(an, af, model->body_mass[i], mass->body_h[i], mass->body_Io[i], aw, av);
-        v3_cross(t1, w, pn);
-        v3_cross(t2, v, pf);
-        for (k = 0; k < 3; ++k) {
-            fb[i][k] = an[k] + t1[k] + t2[k];
-        }
-        v3_cross(t1, w, pf);
-        for (k = 0; k < 3; ++k) {
-            fb[i][3 + k] = af[k] + t1[k];
-        }
+        /* momentum I V: n = Io w + h x v, f = m v - h x w */
+        pn0 = Io[0] * w0 + Io[1] * w1 + Io[2] * w2 + (h1 * v2 - h2 * v1);
+        pn1 = Io[1] * w0 + Io[4] * w1 + Io[5] * w2 + (h2 * v0 - h0 * v2);
+        pn2 = Io[2] * w0 + Io[5] * w1 + Io[8] * w2 + (h0 * v1 - h1 * v0);
+        pf0 = m * v0 - (h1 * w2 - h2 * w1);
+        pf1 = m * v1 - (h2 * w0 - h0 * w2);
+        pf2 = m * v2 - (h0 * w1 - h1 * w0);
+        /* f = I A + [w x pn + v x pf; w x pf] */
+        fb[i][0] = Io[0] * aw0 + Io[1] * aw1 + Io[2] * aw2 + (h1 * av2 - h2 * av1)
+                   + (w1 * pn2 - w2 * pn1) + (v1 * pf2 - v2 * pf1);
+        fb[i][1] = Io[1] * aw0 + Io[4] * aw1 + Io[5] * aw2 + (h2 * av0 - h0 * av2)
+                   + (w2 * pn0 - w0 * pn2) + (v2 * pf0 - v0 * pf2);
+        fb[i][2] = Io[2] * aw0 + Io[5] * aw1 + Io[8] * aw2 + (h0 * av1 - h1 * av0)
+                   + (w0 * pn1 - w1 * pn0) + (v0 * pf1 - v1 * pf0);
+        fb[i][3] = m * av0 - (h1 * aw2 - h2 * aw1) + (w1 * pf2 - w2 * pf1);
+        fb[i][4] = m * av1 - (h2 * aw0 - h0 * aw2) + (w2 * pf0 - w0 * pf2);
+        fb[i][5] = m * av2 - (h0 * aw1 - h1 * aw0) + (w0 * pf1 - w1 * pf0);
     }
 
     /* backward pass: subtree forces projected on each joint */
     for (i = n; i >= 1; --i) {
-        j = i - 1;
-        for (k = 0; k < 3; ++k) {
-            acc_n[k] += fb[i][k];
-            acc_f[k] += fb[i][3 + k];
-        }
-        bias->b_q[j] = v3_dot(kin->z_b_joint[j], acc_n) + v3_dot(mass->joint_v[j], acc_f);
+        const sbms_real *z = kin->z_b_joint[i - 1], *jv = mass->joint_v[i - 1];
+        nb0 += fb[i][0];
+        nb1 += fb[i][1];
+        nb2 += fb[i][2];
+        fb0 += fb[i][3];
+        fb1 += fb[i][4];
+        fb2 += fb[i][5];
+        bias->b_q[i - 1] = z[0] * nb0 + z[1] * nb1 + z[2] * nb2 + jv[0] * fb0 + jv[1] * fb1 + jv[2] * fb2;
     }
-    for (k = 0; k < 3; ++k) {
-        acc_n[k] += fb[0][k];
-        acc_f[k] += fb[0][3 + k];
-        bias->b_base[k] = acc_f[k];
-        bias->b_base[3 + k] = acc_n[k];
+    nb0 += fb[0][0];
+    nb1 += fb[0][1];
+    nb2 += fb[0][2];
+    fb0 += fb[0][3];
+    fb1 += fb[0][4];
+    fb2 += fb[0][5];
+    bias->b_base[0] = fb0;
+    bias->b_base[1] = fb1;
+    bias->b_base[2] = fb2;
+    bias->b_base[3] = nb0;
+    bias->b_base[4] = nb1;
+    bias->b_base[5] = nb2;
+    for (k = 0; k < 6; ++k) {
         bias->base_twist[k] = twist[k];
-        bias->base_twist[3 + k] = twist[3 + k];
     }
 
-    /* reduction: c* = b_q - [J_Tb; H_bq]^T M_bb^-1 b_b */
+    /* reduction: c* = b_q - [J_Tb; H_bq]^T M_bb^-1 b_b, where
+     * F_j^T M_bb^-1 b_b = L_g,j . I_g^-1 (n_b - g x f_b) + f_j . f_b / M */
     inv_m = SBMS_ONE / mass->mass_total_kg;
     {
-        /* F_j^T M_bb^-1 b_b = L_g,j . I_g^-1 (n_b - g x f_b) + f_j . f_b / M */
-        sbms_real gf[3], rhs[3], z[3];
-        v3_cross(gf, mass->r0g, acc_f);
-        for (k = 0; k < 3; ++k) {
-            rhs[k] = acc_n[k] - gf[k];
-        }
+        const sbms_real *g = mass->r0g;
+        sbms_real rhs[3], z[3], ff0, ff1, ff2;
+        rhs[0] = nb0 - (g[1] * fb2 - g[2] * fb1);
+        rhs[1] = nb1 - (g[2] * fb0 - g[0] * fb2);
+        rhs[2] = nb2 - (g[0] * fb1 - g[1] * fb0);
         l3_chol_solve(z, mass->Ig_L, rhs);
+        ff0 = fb0 * inv_m;
+        ff1 = fb1 * inv_m;
+        ff2 = fb2 * inv_m;
         for (j = 0; j < n; ++j) {
-            sbms_real corr = SBMS_ZERO;
-            for (k = 0; k < 3; ++k) {
-                corr += mass->Lg[k][j] * z[k] + mass->JTb[k][j] * acc_f[k] * inv_m;
-            }
-            bias->cstar[j] = bias->b_q[j] - corr;
+            bias->cstar[j] = bias->b_q[j]
+                             - (mass->Lg[0][j] * z[0] + mass->Lg[1][j] * z[1] + mass->Lg[2][j] * z[2]
+                                + mass->JTb[0][j] * ff0 + mass->JTb[1][j] * ff1 + mass->JTb[2][j] * ff2);
         }
     }
     bias->n = n;
