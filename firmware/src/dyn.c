@@ -409,12 +409,11 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
                             const sbms_mass_t *mass, const sbms_real qd[],
                             const sbms_real base_twist[6], sbms_bias_t *bias)
 {
-    sbms_real fb[SBMS_MAX_BODIES][6];  /* body forces [moment; force] about the base CoM */
+    sbms_real FB[6][SBMS_MAX_BODIES];  /* body forces [moment; force] about the base CoM */
+    sbms_real P[10][SBMS_MAX_BODIES];  /* body parameters: Io (xx xy xz yy yz zz), h, m */
+    sbms_real V[6][SBMS_MAX_BODIES];   /* spatial velocity [w; v] of each body */
+    sbms_real A[6][SBMS_MAX_BODIES];   /* its bias acceleration [aw; av] */
     sbms_real twist[6];
-    /* spatial velocity (w, v) of the current body and its bias acceleration (aw, av) */
-    sbms_real w0, w1, w2, v0, v1, v2;
-    sbms_real aw0 = SBMS_ZERO, aw1 = SBMS_ZERO, aw2 = SBMS_ZERO;
-    sbms_real av0 = SBMS_ZERO, av1 = SBMS_ZERO, av2 = SBMS_ZERO;
     sbms_real nb0 = SBMS_ZERO, nb1 = SBMS_ZERO, nb2 = SBMS_ZERO;
     sbms_real fb0 = SBMS_ZERO, fb1 = SBMS_ZERO, fb2 = SBMS_ZERO;
     sbms_real inv_m;
@@ -441,73 +440,96 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
         }
     }
 
-    /* forward pass: velocities, bias accelerations, body forces f = I A + V x* (I V) */
-    v0 = twist[0];
-    v1 = twist[1];
-    v2 = twist[2];
-    w0 = twist[3];
-    w1 = twist[4];
-    w2 = twist[5];
+    /* forward pass: spatial velocities V = (w, v) and bias accelerations A = (aw, av) of
+     * every body, component-major */
+    V[0][0] = twist[3];
+    V[1][0] = twist[4];
+    V[2][0] = twist[5];
+    V[3][0] = twist[0];
+    V[4][0] = twist[1];
+    V[5][0] = twist[2];
+    for (k = 0; k < 6; ++k) {
+        A[k][0] = SBMS_ZERO;
+    }
+    for (i = 1; i <= n; ++i) {
+        /* joint i-1 adds s qd; its axis moves with V, adding V x (s qd) to A */
+        const sbms_real *z = kin->z_b_joint[i - 1], *jv = mass->joint_v[i - 1];
+        const sbms_real qj = qd[i - 1];
+        const sbms_real sw0 = z[0] * qj, sw1 = z[1] * qj, sw2 = z[2] * qj;
+        const sbms_real sv0 = jv[0] * qj, sv1 = jv[1] * qj, sv2 = jv[2] * qj;
+        const sbms_real w0 = V[0][i - 1] + sw0, w1 = V[1][i - 1] + sw1, w2 = V[2][i - 1] + sw2;
+        const sbms_real v0 = V[3][i - 1] + sv0, v1 = V[4][i - 1] + sv1, v2 = V[5][i - 1] + sv2;
+        V[0][i] = w0;
+        V[1][i] = w1;
+        V[2][i] = w2;
+        V[3][i] = v0;
+        V[4][i] = v1;
+        V[5][i] = v2;
+        A[0][i] = A[0][i - 1] + (w1 * sw2 - w2 * sw1);
+        A[1][i] = A[1][i - 1] + (w2 * sw0 - w0 * sw2);
+        A[2][i] = A[2][i - 1] + (w0 * sw1 - w1 * sw0);
+        A[3][i] = A[3][i - 1] + (w1 * sv2 - w2 * sv1) + (v1 * sw2 - v2 * sw1);
+        A[4][i] = A[4][i - 1] + (w2 * sv0 - w0 * sv2) + (v2 * sw0 - v0 * sw2);
+        A[5][i] = A[5][i - 1] + (w0 * sv1 - w1 * sv0) + (v0 * sw1 - v1 * sw0);
+    }
+
+    /* body forces f = I A + V x* (I V), each body on its own. With I V = (Io w + h x v,
+     * m v - h x w) and u = w x v, the velocity product is
+     * V x* (I V) = [w x (Io w) + h x u; m u - w x (h x w)] (Jacobi identity) */
     for (i = 0; i <= n; ++i) {
         const sbms_real *Io = mass->body_Io[i], *h = mass->body_h[i];
-        const sbms_real m = model->body_mass[i];
-        const sbms_real h0 = h[0], h1 = h[1], h2 = h[2];
-        sbms_real pn0, pn1, pn2, pf0, pf1, pf2;
-        if (i > 0) {
-            /* joint i-1 adds s qd; its axis moves with V, adding V x (s qd) to A */
-            const sbms_real *z = kin->z_b_joint[i - 1], *jv = mass->joint_v[i - 1];
-            const sbms_real qj = qd[i - 1];
-            const sbms_real sw0 = z[0] * qj, sw1 = z[1] * qj, sw2 = z[2] * qj;
-            const sbms_real sv0 = jv[0] * qj, sv1 = jv[1] * qj, sv2 = jv[2] * qj;
-            w0 += sw0;
-            w1 += sw1;
-            w2 += sw2;
-            v0 += sv0;
-            v1 += sv1;
-            v2 += sv2;
-            aw0 += w1 * sw2 - w2 * sw1;
-            aw1 += w2 * sw0 - w0 * sw2;
-            aw2 += w0 * sw1 - w1 * sw0;
-            av0 += (w1 * sv2 - w2 * sv1) + (v1 * sw2 - v2 * sw1);
-            av1 += (w2 * sv0 - w0 * sv2) + (v2 * sw0 - v0 * sw2);
-            av2 += (w0 * sv1 - w1 * sv0) + (v0 * sw1 - v1 * sw0);
-        }
-        /* momentum I V: n = Io w + h x v, f = m v - h x w */
-        pn0 = Io[0] * w0 + Io[1] * w1 + Io[2] * w2 + (h1 * v2 - h2 * v1);
-        pn1 = Io[1] * w0 + Io[4] * w1 + Io[5] * w2 + (h2 * v0 - h0 * v2);
-        pn2 = Io[2] * w0 + Io[5] * w1 + Io[8] * w2 + (h0 * v1 - h1 * v0);
-        pf0 = m * v0 - (h1 * w2 - h2 * w1);
-        pf1 = m * v1 - (h2 * w0 - h0 * w2);
-        pf2 = m * v2 - (h0 * w1 - h1 * w0);
-        /* f = I A + [w x pn + v x pf; w x pf] */
-        fb[i][0] = Io[0] * aw0 + Io[1] * aw1 + Io[2] * aw2 + (h1 * av2 - h2 * av1)
-                   + (w1 * pn2 - w2 * pn1) + (v1 * pf2 - v2 * pf1);
-        fb[i][1] = Io[1] * aw0 + Io[4] * aw1 + Io[5] * aw2 + (h2 * av0 - h0 * av2)
-                   + (w2 * pn0 - w0 * pn2) + (v2 * pf0 - v0 * pf2);
-        fb[i][2] = Io[2] * aw0 + Io[5] * aw1 + Io[8] * aw2 + (h0 * av1 - h1 * av0)
-                   + (w0 * pn1 - w1 * pn0) + (v0 * pf1 - v1 * pf0);
-        fb[i][3] = m * av0 - (h1 * aw2 - h2 * aw1) + (w1 * pf2 - w2 * pf1);
-        fb[i][4] = m * av1 - (h2 * aw0 - h0 * aw2) + (w2 * pf0 - w0 * pf2);
-        fb[i][5] = m * av2 - (h0 * aw1 - h1 * aw0) + (w0 * pf1 - w1 * pf0);
+        P[0][i] = Io[0];
+        P[1][i] = Io[1];
+        P[2][i] = Io[2];
+        P[3][i] = Io[4];
+        P[4][i] = Io[5];
+        P[5][i] = Io[8];
+        P[6][i] = h[0];
+        P[7][i] = h[1];
+        P[8][i] = h[2];
+        P[9][i] = model->body_mass[i];
+    }
+    for (i = 0; i <= n; ++i) {
+        const sbms_real I0 = P[0][i], I1 = P[1][i], I2 = P[2][i], I4 = P[3][i], I5 = P[4][i], I8 = P[5][i];
+        const sbms_real h0 = P[6][i], h1 = P[7][i], h2 = P[8][i], m = P[9][i];
+        const sbms_real w0 = V[0][i], w1 = V[1][i], w2 = V[2][i];
+        const sbms_real v0 = V[3][i], v1 = V[4][i], v2 = V[5][i];
+        const sbms_real aw0 = A[0][i], aw1 = A[1][i], aw2 = A[2][i];
+        const sbms_real av0 = A[3][i], av1 = A[4][i], av2 = A[5][i];
+        const sbms_real u0 = w1 * v2 - w2 * v1, u1 = w2 * v0 - w0 * v2, u2 = w0 * v1 - w1 * v0;
+        const sbms_real e0 = h1 * w2 - h2 * w1, e1 = h2 * w0 - h0 * w2, e2 = h0 * w1 - h1 * w0;
+        /* Io w and Io aw */
+        const sbms_real iw0 = I0 * w0 + I1 * w1 + I2 * w2;
+        const sbms_real iw1 = I1 * w0 + I4 * w1 + I5 * w2;
+        const sbms_real iw2 = I2 * w0 + I5 * w1 + I8 * w2;
+        FB[0][i] = I0 * aw0 + I1 * aw1 + I2 * aw2 + (h1 * av2 - h2 * av1)
+                   + (w1 * iw2 - w2 * iw1) + (h1 * u2 - h2 * u1);
+        FB[1][i] = I1 * aw0 + I4 * aw1 + I5 * aw2 + (h2 * av0 - h0 * av2)
+                   + (w2 * iw0 - w0 * iw2) + (h2 * u0 - h0 * u2);
+        FB[2][i] = I2 * aw0 + I5 * aw1 + I8 * aw2 + (h0 * av1 - h1 * av0)
+                   + (w0 * iw1 - w1 * iw0) + (h0 * u1 - h1 * u0);
+        FB[3][i] = m * (av0 + u0) - (h1 * aw2 - h2 * aw1) - (w1 * e2 - w2 * e1);
+        FB[4][i] = m * (av1 + u1) - (h2 * aw0 - h0 * aw2) - (w2 * e0 - w0 * e2);
+        FB[5][i] = m * (av2 + u2) - (h0 * aw1 - h1 * aw0) - (w0 * e1 - w1 * e0);
     }
 
     /* backward pass: subtree forces projected on each joint */
     for (i = n; i >= 1; --i) {
         const sbms_real *z = kin->z_b_joint[i - 1], *jv = mass->joint_v[i - 1];
-        nb0 += fb[i][0];
-        nb1 += fb[i][1];
-        nb2 += fb[i][2];
-        fb0 += fb[i][3];
-        fb1 += fb[i][4];
-        fb2 += fb[i][5];
+        nb0 += FB[0][i];
+        nb1 += FB[1][i];
+        nb2 += FB[2][i];
+        fb0 += FB[3][i];
+        fb1 += FB[4][i];
+        fb2 += FB[5][i];
         bias->b_q[i - 1] = z[0] * nb0 + z[1] * nb1 + z[2] * nb2 + jv[0] * fb0 + jv[1] * fb1 + jv[2] * fb2;
     }
-    nb0 += fb[0][0];
-    nb1 += fb[0][1];
-    nb2 += fb[0][2];
-    fb0 += fb[0][3];
-    fb1 += fb[0][4];
-    fb2 += fb[0][5];
+    nb0 += FB[0][0];
+    nb1 += FB[1][0];
+    nb2 += FB[2][0];
+    fb0 += FB[3][0];
+    fb1 += FB[4][0];
+    fb2 += FB[5][0];
     bias->b_base[0] = fb0;
     bias->b_base[1] = fb1;
     bias->b_base[2] = fb2;
