@@ -9,6 +9,10 @@
 #                                 alternated $(BENCH_ROUNDS) times (medians of medians), the
 #                                 side-by-side table with the ratio in bench.json
 #
+# Both also count, under callgrind, the core and the plant on random models n = 1..12
+# (sbms-bench --curve, BENCH_CURVE_COUNT evaluations each) and draw the cost versus n
+# into $(BENCH_OUT)/cost_vs_n.png (the counts are in bench.json under "curve").
+#
 # Both sides are compiled with $(BENCH_OPT) (no -march=native): the core is compiled a
 # second time for the bench, into $(OBJ)/bench/, so the shipped -O2 build is untouched.
 # Knobs: BENCH_MODELS, BENCH_OPT, BENCH_ROUNDS, BENCH_COUNT (evaluations per figure under
@@ -19,6 +23,7 @@ BENCH_MODELS   ?= models/table1.json models/arm7.json
 BENCH_OPT      ?= -O3 -DNDEBUG
 BENCH_ROUNDS   ?= 5
 BENCH_COUNT    ?= 2000
+BENCH_CURVE_COUNT ?= 200
 BENCH_ARGS     ?=
 BENCH_PINOCCHIO ?= 0
 
@@ -28,12 +33,15 @@ endif
 
 # what `make bench` needs, installed by bench-deps (not by `make deps`: valgrind and the
 # Pinocchio reference are for the bench only); valgrind also provides <valgrind/callgrind.h>,
+# python3-matplotlib draws the cost-versus-n curve,
 # libc6-dev is only a Recommends of gcc, ca-certificates lets pip fetch pin over HTTPS
-BENCH_DEB_PACKAGES := gcc libc6-dev make libcjson-dev python3 valgrind
+BENCH_DEB_PACKAGES := gcc libc6-dev make libcjson-dev python3 python3-matplotlib valgrind
 PIN_DEB_PACKAGES   := g++ libeigen3-dev python3-venv ca-certificates
 
 # --- sbms-bench -------------------------------------------------------------------------
 BENCH_CORE_OBJS := $(CORE_SRCS:%.c=$(OBJ)/bench/%.o)
+# the plant (its own kinematics and algebra), also compiled with the bench flags
+BENCH_SIM_OBJS  := $(OBJ)/bench/sim/plant.o $(OBJ)/bench/sim/spatial.o
 BENCH_MAIN_OBJ  := $(OBJ)/bench/tests/bench/bench_core.o
 SBMS_BENCH      := $(BIN)/sbms-bench
 
@@ -48,10 +56,13 @@ $(BENCH_FLAGS_STAMP): FORCE
 $(OBJ)/bench/firmware/src/%.o: firmware/src/%.c $(BENCH_FLAGS_STAMP)
 	$(call compile,$(CORE_CFLAGS) $(BENCH_OPT))
 
-$(BENCH_MAIN_OBJ): tests/bench/bench_core.c $(BENCH_FLAGS_STAMP)
-	$(call compile,$(HOST_CFLAGS) $(BENCH_OPT) '-DBENCH_CFLAGS="$(strip $(BENCH_OPT))"')
+$(OBJ)/bench/sim/%.o: sim/%.c $(BENCH_FLAGS_STAMP)
+	$(call compile,$(SIM_CFLAGS) $(BENCH_OPT))
 
-$(SBMS_BENCH): $(BENCH_MAIN_OBJ) $(HOST_LIB) $(BENCH_CORE_OBJS)
+$(BENCH_MAIN_OBJ): tests/bench/bench_core.c $(BENCH_FLAGS_STAMP)
+	$(call compile,$(HOST_CFLAGS) -Isim $(BENCH_OPT) '-DBENCH_CFLAGS="$(strip $(BENCH_OPT))"')
+
+$(SBMS_BENCH): $(BENCH_MAIN_OBJ) $(HOST_LIB) $(BENCH_CORE_OBJS) $(BENCH_SIM_OBJS)
 	$(call link,,$(HOST_LDLIBS))
 
 # --- pinocchio-bench (only with BENCH_PINOCCHIO=1) --------------------------------------
@@ -102,8 +113,9 @@ bench-run: $(BENCH_BINS)
 	$(Q)BENCH_OUT='$(BENCH_OUT)' BENCH_MODELS='$(BENCH_MODELS)' BENCH_ROUNDS='$(BENCH_ROUNDS)' \
 	    BENCH_COUNT='$(BENCH_COUNT)' BENCH_ARGS='$(BENCH_ARGS)' SBMS_BENCH='$(SBMS_BENCH)' \
 	    PIN_BENCH='$(if $(filter 1,$(BENCH_PINOCCHIO)),$(PIN_BENCH))' \
+	    BENCH_CURVE_COUNT='$(BENCH_CURVE_COUNT)' BENCH_PYTHON='$(SYSTEM_PYTHON)' \
 	    bash tests/bench/run.sh
 
 FORCE:
 
-ALL_OBJS += $(BENCH_CORE_OBJS) $(BENCH_MAIN_OBJ) $(PIN_MAIN_OBJ)
+ALL_OBJS += $(BENCH_CORE_OBJS) $(BENCH_SIM_OBJS) $(BENCH_MAIN_OBJ) $(PIN_MAIN_OBJ)

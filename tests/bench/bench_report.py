@@ -10,9 +10,13 @@ Inputs (all written by tests/bench/run.sh):
   --rounds DIR     optional: sbms-<r>.json and pinocchio-<r>.json of the alternated
                    rounds; the reported time of a figure is then the median over the
                    rounds of each run's median (p10/p90: medians of the runs' p10/p90)
+  --curve-count N  evaluations per figure of the curve.out.* dumps (sbms-bench --curve:
+                   random models rand01..rand12); with --png FILE the cost versus n is
+                   drawn there (matplotlib), and least-squares fits a + b n + c n^2 say
+                   how each figure grows
 
 The ratio is Pinocchio's time (or instruction count) divided by sbms's: > 1 means sbms
-is faster. Python standard library only.
+is faster. Python standard library only, except matplotlib for --png.
 """
 import argparse
 import glob
@@ -54,6 +58,94 @@ def callgrind_counts(directory, prefix, count):
         loop = totals.get(model + "/loop", 0)
         per_eval.setdefault(model, {})[figure] = round((total - loop) / count, 1)
     return per_eval
+
+
+CURVE_FIGURES = ("eval", "kin", "mass", "bias", "ctrl", "plant")
+
+
+def fit_quadratic(ns, ys):
+    """Least-squares a + b n + c n^2 (normal equations, 3 x 3, by Cramer's rule)."""
+    s = [sum(n ** k for n in ns) for k in range(5)]
+    t = [sum(y * n ** k for n, y in zip(ns, ys)) for k in range(3)]
+    m = [[s[0], s[1], s[2]], [s[1], s[2], s[3]], [s[2], s[3], s[4]]]
+
+    def det(a):
+        return (a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
+                - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
+                + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]))
+    d = det(m)
+    coef = []
+    for col in range(3):
+        a = [row[:] for row in m]
+        for r in range(3):
+            a[r][col] = t[r]
+        coef.append(det(a) / d)
+    return coef
+
+
+def curve(directory, count):
+    """{"n": [...], "instructions": {figure: [...]}, "fit": {figure: {a, b, c, ...}}}."""
+    counts = callgrind_counts(directory, "curve", count)
+    names = sorted(k for k in counts if re.match(r"rand\d+$", k))
+    if not names:
+        return None
+    ns = [int(k[4:]) for k in names]
+    out = {"models": "random (sbms-bench --curve, seed BENCH_SEED + n)", "n": ns,
+           "instructions": {}, "fit": {}}
+    for fig in CURVE_FIGURES:
+        ys = [counts[k].get(fig) for k in names]
+        if any(y is None for y in ys):
+            continue
+        out["instructions"][fig] = ys
+        a, b, c = fit_quadratic(ns, ys)
+        nmax = max(ns)
+        share = c * nmax ** 2 / ys[-1]
+        growth = "O(n^2)" if share > 0.05 else "O(n)"
+        out["fit"][fig] = {"a": round(a, 1), "b": round(b, 2), "c": round(c, 3),
+                           "n2_share_at_nmax": round(share, 3), "growth": growth}
+    return out
+
+
+def md_curve(cv):
+    figs = list(cv["instructions"])
+    lines = ["### cost versus n (instructions, random models)", "",
+             "| n | " + " | ".join(figs) + " |",
+             "| ---: | " + " | ".join("---:" for _ in figs) + " |"]
+    for i, n in enumerate(cv["n"]):
+        lines.append(f"| {n} | " + " | ".join(f"{cv['instructions'][f][i]:.0f}" for f in figs) + " |")
+    lines.append("")
+    lines.append("fit a + b n + c n^2: " + "; ".join(
+        f"{f}: {cv['fit'][f]['a']:.0f} + {cv['fit'][f]['b']:.0f} n + {cv['fit'][f]['c']:.1f} n^2 "
+        f"({cv['fit'][f]['growth']}, n^2 term {100 * cv['fit'][f]['n2_share_at_nmax']:.0f} % at n = {max(cv['n'])})"
+        for f in figs))
+    return "\n".join(lines)
+
+
+def plot_curve(cv, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    for f, style in (("eval", "o-"), ("mass", "s-"), ("bias", "^-"), ("kin", "v-"), ("ctrl", "x--")):
+        if f in cv["instructions"]:
+            ax1.plot(cv["n"], cv["instructions"][f], style, label=f"{f} ({cv['fit'][f]['growth']})")
+    ax1.set_xlabel("n (joints)")
+    ax1.set_ylabel("instructions per evaluation")
+    ax1.set_title("sbms core (eval = kin + mass (H*) + bias (c*))")
+    ax1.grid(True, alpha=0.3)
+    ax1.legend()
+    if "plant" in cv["instructions"]:
+        ax2.plot(cv["n"], cv["instructions"]["plant"], "o-", color="C3",
+                 label=f"plant RK4 step ({cv['fit']['plant']['growth']})")
+    ax2.set_xlabel("n (joints)")
+    ax2.set_ylabel("instructions per step")
+    ax2.set_title("plant: one RK4 step (4 articulated-body evaluations)")
+    ax2.grid(True, alpha=0.3)
+    ax2.legend()
+    fig.suptitle("callgrind instruction counts, random models (sbms-bench --curve)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def figures_of_runs(runs):
@@ -106,6 +198,8 @@ def main(argv=None):
     ap.add_argument("--callgrind", required=True)
     ap.add_argument("--count", type=int, required=True)
     ap.add_argument("--rounds")
+    ap.add_argument("--curve-count", type=int)
+    ap.add_argument("--png")
     ap.add_argument("--out", required=True)
     args = ap.parse_args(argv)
 
@@ -144,8 +238,8 @@ def main(argv=None):
         comparison = {}
         rows = ["### sbms vs Pinocchio: H*_q + c* at zero total momentum, per evaluation", "",
                 "| model | n | sbms ns | Pinocchio ns | ratio | ratio per round | "
-                "sbms instr | Pinocchio instr | instr ratio |",
-                "| --- | ---: | ---: | ---: | ---: | --- | ---: | ---: | ---: |"]
+                "sbms instr | Pinocchio instr | instr ratio | sbms ctrl_step ns | ctrl_step instr |",
+                "| --- | ---: | ---: | ---: | ---: | --- | ---: | ---: | ---: | ---: | ---: |"]
         for name, s_entry in result["sbms"]["models"].items():
             p_entry = result["pinocchio"]["models"].get(name)
             if p_entry is None:
@@ -163,6 +257,8 @@ def main(argv=None):
                 "sbms_instructions": si,
                 "pinocchio_instructions": pi,
                 "instruction_ratio": round(pi / si, 3) if si and pi else None,
+                "sbms_ctrl_ns": s_entry["figures"].get("ctrl", {}).get("median_ns"),
+                "sbms_ctrl_instructions": s_entry["figures"].get("ctrl", {}).get("instructions"),
             }
             comparison[name] = c
             def num(x, fmt):
@@ -170,12 +266,23 @@ def main(argv=None):
             rows.append(
                 f"| {name} | {c['n']} | {c['sbms_ns']:.1f} | {c['pinocchio_ns']:.1f} | "
                 f"{c['ratio']:.2f} | {min(per_round):.2f}..{max(per_round):.2f} | "
-                f"{num(si, '.0f')} | {num(pi, '.0f')} | {num(c['instruction_ratio'], '.2f')} |")
+                f"{num(si, '.0f')} | {num(pi, '.0f')} | {num(c['instruction_ratio'], '.2f')} | "
+                f"{num(c['sbms_ctrl_ns'], '.1f')} | {num(c['sbms_ctrl_instructions'], '.0f')} |")
         result["comparison"] = comparison
         tables.append(md_figures(f"sbms core (medians of {len(sbms_runs)} rounds)", result["sbms"]))
         tables.append(md_figures(f"{result['pinocchio'].get('library', 'pinocchio')} "
                                  f"(medians of {len(pin_runs)} rounds)", result["pinocchio"]))
         tables.append("\n".join(rows))
+
+    if args.curve_count:
+        cv = curve(args.callgrind, args.curve_count)
+        if cv is not None:
+            result["curve"] = cv
+            tables.append(md_curve(cv))
+            if args.png:
+                plot_curve(cv, args.png)
+                cv["png"] = args.png
+                tables.append(f"written: {args.png}")
 
     with open(args.out, "w", encoding="utf-8") as f:
         json.dump(result, f, indent=2)

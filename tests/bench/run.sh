@@ -12,13 +12,17 @@
 # 3. with PIN_BENCH: the Pinocchio-vs-sbms check (stops here on a mismatch), Pinocchio
 #    under callgrind, then BENCH_ROUNDS rounds of sbms-bench and pinocchio-bench in turn
 #    -> $BENCH_OUT/rounds/
-# 4. bench_report.py -> $BENCH_OUT/bench.json and the summary tables
+# 4. sbms-bench --curve under callgrind: the core and the plant on random models n = 1..12
+#    -> $BENCH_OUT/callgrind/curve.out.*
+# 5. bench_report.py -> $BENCH_OUT/bench.json, the summary tables and cost_vs_n.png
 set -euo pipefail
 
 : "${SBMS_BENCH:?}" "${BENCH_MODELS:?}" "${BENCH_OUT:?}"
 PIN_BENCH=${PIN_BENCH:-}
 BENCH_ROUNDS=${BENCH_ROUNDS:-5}
 BENCH_COUNT=${BENCH_COUNT:-2000}
+BENCH_CURVE_COUNT=${BENCH_CURVE_COUNT:-200}
+BENCH_PYTHON=${BENCH_PYTHON:-python3}
 read -r -a models <<<"$BENCH_MODELS"
 read -r -a args <<<"${BENCH_ARGS:-}"
 here=$(dirname "$0")
@@ -26,7 +30,7 @@ cg="$BENCH_OUT/callgrind"
 rounds="$BENCH_OUT/rounds"
 
 mkdir -p "$BENCH_OUT" "$cg"
-rm -f "$cg"/sbms.out* "$cg"/pinocchio.out*
+rm -f "$cg"/sbms.out* "$cg"/pinocchio.out* "$cg"/curve.out*
 
 echo
 "$SBMS_BENCH" "${args[@]}" --out "$BENCH_OUT/core.json" "${models[@]}"
@@ -36,7 +40,12 @@ echo "callgrind: $BENCH_COUNT evaluations per figure (sbms)"
 valgrind --tool=callgrind -q --callgrind-out-file="$cg/sbms.out" \
     "$SBMS_BENCH" --count "$BENCH_COUNT" "${models[@]}"
 
+echo "callgrind: $BENCH_CURVE_COUNT evaluations per figure, random models n = 1..12 (sbms)"
+valgrind --tool=callgrind -q --callgrind-out-file="$cg/curve.out" \
+    "$SBMS_BENCH" --curve --count "$BENCH_CURVE_COUNT"
+
 report=(--core "$BENCH_OUT/core.json" --callgrind "$cg" --count "$BENCH_COUNT"
+        --curve-count "$BENCH_CURVE_COUNT" --png "$BENCH_OUT/cost_vs_n.png"
         --out "$BENCH_OUT/bench.json")
 
 if [ -n "$PIN_BENCH" ]; then
@@ -61,4 +70,4 @@ if [ -n "$PIN_BENCH" ]; then
 fi
 
 echo
-python3 "$here/bench_report.py" "${report[@]}"
+"$BENCH_PYTHON" "$here/bench_report.py" "${report[@]}"
