@@ -27,33 +27,6 @@
 #include "real_math.h"
 #include "vec3.h"
 
-/* res = (|c|^2 E - c c^T) scaled by m, added to I (parallel-axis term) */
-static inline void add_parallel_axis(sbms_real res[9], const sbms_real I[9], sbms_real m, const sbms_real c[3])
-{
-    const sbms_real cc = v3_dot(c, c);
-    int r, k;
-    for (r = 0; r < 3; ++r) {
-        for (k = 0; k < 3; ++k) {
-            res[3 * r + k] = I[3 * r + k] + m * (((r == k) ? cc : SBMS_ZERO) - c[r] * c[k]);
-        }
-    }
-}
-
-/* momentum of a spatial inertia (m, h, Io) moving with twist (w, v): n = Io w + h x v, f = m v - h x w */
-static inline void inertia_times_twist(sbms_real n[3], sbms_real f[3], sbms_real m, const sbms_real h[3],
-                                const sbms_real Io[9], const sbms_real w[3], const sbms_real v[3])
-{
-    sbms_real hv[3], hw[3];
-    int k;
-    m3_vec(n, Io, w);
-    v3_cross(hv, h, v);
-    v3_cross(hw, h, w);
-    for (k = 0; k < 3; ++k) {
-        n[k] += hv[k];
-        f[k] = m * v[k] - hw[k];
-    }
-}
-
 /* x = M_bb^-1 [n; f] as (x_w, x_v): base twist per unit momentum */
 static void base_block_solve(const sbms_mass_t *mass, const sbms_real n[3], const sbms_real f[3],
                              sbms_real x_w[3], sbms_real x_v[3])
@@ -409,10 +382,11 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
                             const sbms_mass_t *mass, const sbms_real qd[],
                             const sbms_real base_twist[6], sbms_bias_t *bias)
 {
-    sbms_real FB[6][SBMS_MAX_BODIES];  /* body forces [moment; force] about the base CoM */
     sbms_real P[10][SBMS_MAX_BODIES];  /* body parameters: Io (xx xy xz yy yz zz), h, m */
     sbms_real V[6][SBMS_MAX_BODIES];   /* spatial velocity [w; v] of each body */
-    sbms_real A[6][SBMS_MAX_BODIES];   /* its bias acceleration [aw; av] */
+    sbms_real A[6][SBMS_MAX_BODIES];   /* its bias acceleration [aw; av], then (overwritten
+                                          body by body) its force [moment; force] about the
+                                          base CoM */
     sbms_real twist[6];
     sbms_real nb0 = SBMS_ZERO, nb1 = SBMS_ZERO, nb2 = SBMS_ZERO;
     sbms_real fb0 = SBMS_ZERO, fb1 = SBMS_ZERO, fb2 = SBMS_ZERO;
@@ -502,34 +476,34 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
         const sbms_real iw0 = I0 * w0 + I1 * w1 + I2 * w2;
         const sbms_real iw1 = I1 * w0 + I4 * w1 + I5 * w2;
         const sbms_real iw2 = I2 * w0 + I5 * w1 + I8 * w2;
-        FB[0][i] = I0 * aw0 + I1 * aw1 + I2 * aw2 + (h1 * av2 - h2 * av1)
+        A[0][i] = I0 * aw0 + I1 * aw1 + I2 * aw2 + (h1 * av2 - h2 * av1)
                    + (w1 * iw2 - w2 * iw1) + (h1 * u2 - h2 * u1);
-        FB[1][i] = I1 * aw0 + I4 * aw1 + I5 * aw2 + (h2 * av0 - h0 * av2)
+        A[1][i] = I1 * aw0 + I4 * aw1 + I5 * aw2 + (h2 * av0 - h0 * av2)
                    + (w2 * iw0 - w0 * iw2) + (h2 * u0 - h0 * u2);
-        FB[2][i] = I2 * aw0 + I5 * aw1 + I8 * aw2 + (h0 * av1 - h1 * av0)
+        A[2][i] = I2 * aw0 + I5 * aw1 + I8 * aw2 + (h0 * av1 - h1 * av0)
                    + (w0 * iw1 - w1 * iw0) + (h0 * u1 - h1 * u0);
-        FB[3][i] = m * (av0 + u0) - (h1 * aw2 - h2 * aw1) - (w1 * e2 - w2 * e1);
-        FB[4][i] = m * (av1 + u1) - (h2 * aw0 - h0 * aw2) - (w2 * e0 - w0 * e2);
-        FB[5][i] = m * (av2 + u2) - (h0 * aw1 - h1 * aw0) - (w0 * e1 - w1 * e0);
+        A[3][i] = m * (av0 + u0) - (h1 * aw2 - h2 * aw1) - (w1 * e2 - w2 * e1);
+        A[4][i] = m * (av1 + u1) - (h2 * aw0 - h0 * aw2) - (w2 * e0 - w0 * e2);
+        A[5][i] = m * (av2 + u2) - (h0 * aw1 - h1 * aw0) - (w0 * e1 - w1 * e0);
     }
 
     /* backward pass: subtree forces projected on each joint */
     for (i = n; i >= 1; --i) {
         const sbms_real *z = kin->z_b_joint[i - 1], *jv = mass->joint_v[i - 1];
-        nb0 += FB[0][i];
-        nb1 += FB[1][i];
-        nb2 += FB[2][i];
-        fb0 += FB[3][i];
-        fb1 += FB[4][i];
-        fb2 += FB[5][i];
+        nb0 += A[0][i];
+        nb1 += A[1][i];
+        nb2 += A[2][i];
+        fb0 += A[3][i];
+        fb1 += A[4][i];
+        fb2 += A[5][i];
         bias->b_q[i - 1] = z[0] * nb0 + z[1] * nb1 + z[2] * nb2 + jv[0] * fb0 + jv[1] * fb1 + jv[2] * fb2;
     }
-    nb0 += FB[0][0];
-    nb1 += FB[1][0];
-    nb2 += FB[2][0];
-    fb0 += FB[3][0];
-    fb1 += FB[4][0];
-    fb2 += FB[5][0];
+    nb0 += A[0][0];
+    nb1 += A[1][0];
+    nb2 += A[2][0];
+    fb0 += A[3][0];
+    fb1 += A[4][0];
+    fb2 += A[5][0];
     bias->b_base[0] = fb0;
     bias->b_base[1] = fb1;
     bias->b_base[2] = fb2;
