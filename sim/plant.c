@@ -240,13 +240,13 @@ sbms_status_t sbms_plant_zero_momentum_twist(const sbms_plant_params_t *params,
         }
     }
     /* total momentum Ic_0 nu + h_0 = 0 */
-    if (!sbms_sp_chol(L, Ic[0], 6)) {
+    if (!sbms_sp_chol6(L, Ic[0])) {
         return SBMS_E_NOT_PD;
     }
     for (k = 0; k < 6; ++k) {
         t6[k] = -h[0][k];
     }
-    sbms_sp_chol_solve(nu, L, t6, 6);
+    sbms_sp_chol6_solve(nu, L, t6);
     /* [w; v] -> [v; w] */
     for (k = 0; k < 3; ++k) {
         base_twist[k] = nu[3 + k];
@@ -326,13 +326,13 @@ sbms_status_t sbms_plant_aba(const sbms_plant_params_t *params, const double q[]
     }
 
     /* floating base: I^A_0 a_0 + p^A_0 = 0 (no external force) */
-    if (!sbms_sp_chol(aba->L0, aba->IA[0], 6)) {
+    if (!sbms_sp_chol6(aba->L0, aba->IA[0])) {
         return SBMS_E_NOT_PD;
     }
     for (k = 0; k < 6; ++k) {
         t6[k] = -aba->pA[0][k];
     }
-    sbms_sp_chol_solve(a0, aba->L0, t6, 6);
+    sbms_sp_chol6_solve(a0, aba->L0, t6);
     memcpy(aba->a[0], a0, sizeof a0);
 
     /* pass 3 (outward): joint accelerations and body accelerations */

@@ -380,7 +380,7 @@ void sbms_sp_xform_artic_add(double res[36], const sbms_sp_xform_t *X, const dou
     xform_inertia_add(res, X, IA, U, Dinv);
 }
 
-int sbms_sp_chol(double *L, const double *A, int n)
+static inline int chol_n(double *L, const double *A, int n)
 {
     int i, j, k;
     for (j = 0; j < n; ++j) {
@@ -407,7 +407,7 @@ int sbms_sp_chol(double *L, const double *A, int n)
     return 1;
 }
 
-void sbms_sp_chol_solve(double *x, const double *L, const double *b, int n)
+static inline void chol_solve_n(double *x, const double *L, const double *b, int n)
 {
     int i, k;
     /* L y = b */
@@ -426,4 +426,25 @@ void sbms_sp_chol_solve(double *x, const double *L, const double *b, int n)
         }
         x[i] = s / L[n * i + i];
     }
+}
+
+int sbms_sp_chol(double *L, const double *A, int n)
+{
+    return chol_n(L, A, n);
+}
+
+void sbms_sp_chol_solve(double *x, const double *L, const double *b, int n)
+{
+    chol_solve_n(x, L, b, n);
+}
+
+/* the 6 x 6 case of the floating base, with the size known to the compiler (unrolled) */
+int sbms_sp_chol6(double L[36], const double A[36])
+{
+    return chol_n(L, A, 6);
+}
+
+void sbms_sp_chol6_solve(double x[6], const double L[36], const double b[6])
+{
+    chol_solve_n(x, L, b, 6);
 }

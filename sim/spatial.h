@@ -103,4 +103,8 @@ int sbms_sp_chol(double *L, const double *A, int n);
 /** Solves (L L^T) x = b with a factor from sbms_sp_chol (x may alias b). */
 void sbms_sp_chol_solve(double *x, const double *L, const double *b, int n);
 
+/** sbms_sp_chol and sbms_sp_chol_solve for n = 6 (the floating base), unrolled. */
+int sbms_sp_chol6(double L[36], const double A[36]);
+void sbms_sp_chol6_solve(double x[6], const double L[36], const double b[6]);
+
 #endif /* SBMS_SIM_SPATIAL_H */
