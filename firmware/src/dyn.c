@@ -86,16 +86,7 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
         const sbms_real mi = model->body_mass[i];
         sbms_real RI[9], *Io = mass->body_Io[i];
         sbms_real h0 = mi * r[0], h1 = mi * r[1], h2 = mi * r[2], hr;
-        if (I[1] == SBMS_ZERO && I[2] == SBMS_ZERO && I[5] == SBMS_ZERO) {
-            /* principal axes along the body frame (common in models): R diag(I) */
-            for (k = 0; k < 3; ++k) {
-                RI[3 * k] = R[3 * k] * I[0];
-                RI[3 * k + 1] = R[3 * k + 1] * I[4];
-                RI[3 * k + 2] = R[3 * k + 2] * I[8];
-            }
-        } else {
-            m3_mul(RI, R, I);
-        }
+        m3_mul(RI, R, I);
         hr = h0 * r[0] + h1 * r[1] + h2 * r[2];
         Io[0] = RI[0] * R[0] + RI[1] * R[1] + RI[2] * R[2] + (hr - h0 * r[0]);
         Io[1] = RI[0] * R[3] + RI[1] * R[4] + RI[2] * R[5] - h0 * r[1];
@@ -127,7 +118,6 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
         const sbms_real z0 = S[0][j], z1 = S[1][j], z2 = S[2][j];
         const sbms_real v0 = S[3][j], v1 = S[4][j], v2 = S[5][j];
         sbms_real n0, n1, n2, f0, f1, f2;
-        sbms_real *row = mass->Hq[j];
         cm += model->body_mass[j + 1];
         ch0 += hb[0];
         ch1 += hb[1];
@@ -151,11 +141,6 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
         mass->JTb[0][j] = f0;
         mass->JTb[1][j] = f1;
         mass->JTb[2][j] = f2;
-        for (i = 0; i <= j; ++i) {
-            const sbms_real hij = S[0][i] * n0 + S[1][i] * n1 + S[2][i] * n2 + S[3][i] * f0 + S[4][i] * f1 + S[5][i] * f2;
-            row[i] = hij;
-            mass->Hq[i][j] = hij;
-        }
     }
 
     /* the whole system: H_b, total mass, CoM */
@@ -247,16 +232,24 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
         }
     }
 
-    /* eq. (4): H*_q = H_q - [J_Tb; H_bq]^T M_bb^-1 [J_Tb; H_bq], row by row */
+    /* H_q (s_i^T F_j: joint i moves the subtree of joint j >= i) and eq. (4):
+     * H*_q = H_q - [J_Tb; H_bq]^T M_bb^-1 [J_Tb; H_bq] = H_q - W^T W, row by row */
     for (j = 0; j < n; ++j) {
+        const sbms_real n0 = mass->Hbq[0][j], n1 = mass->Hbq[1][j], n2 = mass->Hbq[2][j];
+        const sbms_real f0 = mass->JTb[0][j], f1 = mass->JTb[1][j], f2 = mass->JTb[2][j];
         const sbms_real w0 = W[0][j], w1 = W[1][j], w2 = W[2][j];
         const sbms_real w3 = W[3][j], w4 = W[4][j], w5 = W[5][j];
-        const sbms_real *hq = mass->Hq[j];
-        sbms_real *hs = mass->Hstar[j];
+        sbms_real *hq = mass->Hq[j], *hs = mass->Hstar[j];
         for (i = 0; i <= j; ++i) {
-            const sbms_real hij = hq[i] - (W[0][i] * w0 + W[1][i] * w1 + W[2][i] * w2 + W[3][i] * w3 + W[4][i] * w4 + W[5][i] * w5);
-            hs[i] = hij;
-            mass->Hstar[i][j] = hij;
+            const sbms_real h = S[0][i] * n0 + S[1][i] * n1 + S[2][i] * n2 + S[3][i] * f0 + S[4][i] * f1 + S[5][i] * f2;
+            hq[i] = h;
+            hs[i] = h - (W[0][i] * w0 + W[1][i] * w1 + W[2][i] * w2 + W[3][i] * w3 + W[4][i] * w4 + W[5][i] * w5);
+        }
+    }
+    for (j = 0; j < n; ++j) {
+        for (i = j + 1; i < n; ++i) {
+            mass->Hq[j][i] = mass->Hq[i][j];
+            mass->Hstar[j][i] = mass->Hstar[i][j];
         }
     }
     return SBMS_OK;
