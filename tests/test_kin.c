@@ -104,6 +104,34 @@ static void test_kin_rotations_stay_orthonormal(void **state)
     }
 }
 
+static void test_kin_joint_sine_and_cosine_agree_with_libm_to_one_ulp(void **state)
+{
+    /* one joint about z from the identity: R_1 = Rot(z, q) holds cos q and sin q exactly
+     * as the kinematics computed them; checked against libm over a fine grid of angles in
+     * +-4 pi, near every multiple of pi/4, and out to 1e5 rad (and beyond, where libm is
+     * used), to one unit in the last place of a value of magnitude <= 1 (2^-52) */
+    sbms_model_t m;
+    sbms_kin_t kin;
+    double q;
+    int i;
+    (void)state;
+    fx_load_model("table1", &m);
+    m.n = 1;
+    m.joint_axis[0][0] = 0.0;
+    m.joint_axis[0][1] = 0.0;
+    m.joint_axis[0][2] = 1.0;
+    for (i = -40000; i <= 40000; ++i) {
+        q = (i < 20001 && i > -20001) ? 4.0 * FX_PI * (double)i / 20000.0 : 0.25 * FX_PI * (double)i + 1e-9 * (double)(i % 7);
+        if (i % 1000 == 0) {
+            q = 5.0 * (double)i + 0.3;  /* out to 2e5 rad */
+        }
+        assert_int_equal(sbms_kin_forward(&m, &q, &kin), SBMS_OK);
+        fx_assert_close(kin.R_b_body[1][0], cos(q), 0.0, 0x1p-52, "cos q", i);
+        fx_assert_close(kin.R_b_body[1][3], sin(q), 0.0, 0x1p-52, "sin q", i);
+        fx_assert_close(kin.R_b_body[1][1], -sin(q), 0.0, 0x1p-52, "-sin q", i);
+    }
+}
+
 static void test_kin_rejects_nonfinite_q_and_bad_size(void **state)
 {
     sbms_model_t m;
@@ -131,6 +159,7 @@ int main(void)
         cmocka_unit_test(test_kin_table1_first_joint_quarter_turn_rotates_arm),
         cmocka_unit_test(test_kin_elbow_bend_moves_tip_on_a_circle),
         cmocka_unit_test(test_kin_rotations_stay_orthonormal),
+        cmocka_unit_test(test_kin_joint_sine_and_cosine_agree_with_libm_to_one_ulp),
         cmocka_unit_test(test_kin_rejects_nonfinite_q_and_bad_size),
     };
     return cmocka_run_group_tests_name("kin", tests, NULL, NULL);
