@@ -27,6 +27,27 @@
 #include "real_math.h"
 #include "vec3.h"
 
+/* inertia of a body about the base CoM, Io = (R I) R^T + m (|r|^2 E - r r^T) (symmetric,
+ * the upper triangle formed), and its first moment h = m r */
+static inline void body_inertia(sbms_real Io[9], sbms_real h[3], const sbms_real R[9], const sbms_real RI[9],
+                                const sbms_real r[3], sbms_real mi)
+{
+    const sbms_real h0 = mi * r[0], h1 = mi * r[1], h2 = mi * r[2];
+    const sbms_real hr = h0 * r[0] + h1 * r[1] + h2 * r[2];
+    Io[0] = RI[0] * R[0] + RI[1] * R[1] + RI[2] * R[2] + (hr - h0 * r[0]);
+    Io[1] = RI[0] * R[3] + RI[1] * R[4] + RI[2] * R[5] - h0 * r[1];
+    Io[2] = RI[0] * R[6] + RI[1] * R[7] + RI[2] * R[8] - h0 * r[2];
+    Io[4] = RI[3] * R[3] + RI[4] * R[4] + RI[5] * R[5] + (hr - h1 * r[1]);
+    Io[5] = RI[3] * R[6] + RI[4] * R[7] + RI[5] * R[8] - h1 * r[2];
+    Io[8] = RI[6] * R[6] + RI[7] * R[7] + RI[8] * R[8] + (hr - h2 * r[2]);
+    Io[3] = Io[1];
+    Io[6] = Io[2];
+    Io[7] = Io[5];
+    h[0] = h0;
+    h[1] = h1;
+    h[2] = h2;
+}
+
 /* x = M_bb^-1 [n; f] as (x_w, x_v): base twist per unit momentum */
 static void base_block_solve(const sbms_mass_t *mass, const sbms_real n[3], const sbms_real f[3],
                              sbms_real x_w[3], sbms_real x_v[3])
@@ -59,6 +80,7 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
      * W_j = [L_g^-1 (n_j - g x f_j); f_j / sqrt(M)], so that F_i^T M_bb^-1 F_j = W_i . W_j */
     sbms_real S[6][SBMS_MAX_DOF], W[6][SBMS_MAX_DOF];
     sbms_real Ig[9], L[9], inv_m, inv_sqrt_m, d0, d1, d2;
+    int all_diagonal = 1;
     int n, i, j, k;
 
     if (model == 0 || kin == 0 || mass == 0) {
@@ -79,27 +101,31 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
     for (k = 0; k < 3; ++k) {
         mass->body_h[0][k] = SBMS_ZERO;
     }
+    /* every link's inertia diagonal in its body frame (principal axes, common in models)?
+     * then R I = R diag(I); looked at up to the first that is not */
     for (i = 1; i <= n; ++i) {
+        const sbms_real *I = model->body_inertia[i];
+        if (!(I[1] == SBMS_ZERO && I[2] == SBMS_ZERO && I[5] == SBMS_ZERO)) {
+            all_diagonal = 0;
+            break;
+        }
+    }
+    for (i = 1; i <= n && all_diagonal; ++i) {
         const sbms_real *R = kin->R_b_body[i];
         const sbms_real *I = model->body_inertia[i];
-        const sbms_real *r = kin->r_b_com[i];
-        const sbms_real mi = model->body_mass[i];
-        sbms_real RI[9], *Io = mass->body_Io[i];
-        sbms_real h0 = mi * r[0], h1 = mi * r[1], h2 = mi * r[2], hr;
-        m3_mul(RI, R, I);
-        hr = h0 * r[0] + h1 * r[1] + h2 * r[2];
-        Io[0] = RI[0] * R[0] + RI[1] * R[1] + RI[2] * R[2] + (hr - h0 * r[0]);
-        Io[1] = RI[0] * R[3] + RI[1] * R[4] + RI[2] * R[5] - h0 * r[1];
-        Io[2] = RI[0] * R[6] + RI[1] * R[7] + RI[2] * R[8] - h0 * r[2];
-        Io[4] = RI[3] * R[3] + RI[4] * R[4] + RI[5] * R[5] + (hr - h1 * r[1]);
-        Io[5] = RI[3] * R[6] + RI[4] * R[7] + RI[5] * R[8] - h1 * r[2];
-        Io[8] = RI[6] * R[6] + RI[7] * R[7] + RI[8] * R[8] + (hr - h2 * r[2]);
-        Io[3] = Io[1];
-        Io[6] = Io[2];
-        Io[7] = Io[5];
-        mass->body_h[i][0] = h0;
-        mass->body_h[i][1] = h1;
-        mass->body_h[i][2] = h2;
+        sbms_real RI[9];
+        for (k = 0; k < 3; ++k) {
+            RI[3 * k] = R[3 * k] * I[0];
+            RI[3 * k + 1] = R[3 * k + 1] * I[4];
+            RI[3 * k + 2] = R[3 * k + 2] * I[8];
+        }
+        body_inertia(mass->body_Io[i], mass->body_h[i], R, RI, kin->r_b_com[i], model->body_mass[i]);
+    }
+    for (i = 1; i <= n && !all_diagonal; ++i) {
+        const sbms_real *R = kin->R_b_body[i];
+        sbms_real RI[9];
+        m3_mul(RI, R, model->body_inertia[i]);
+        body_inertia(mass->body_Io[i], mass->body_h[i], R, RI, kin->r_b_com[i], model->body_mass[i]);
     }
     for (j = 0; j < n; ++j) {
         const sbms_real *p = kin->p_b_joint[j], *z = kin->z_b_joint[j];

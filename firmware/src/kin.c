@@ -62,6 +62,8 @@ sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], s
 {
     sbms_real R[9], r[3];
     sbms_real sq[SBMS_MAX_DOF], cq[SBMS_MAX_DOF];
+    int axis[SBMS_MAX_DOF];
+    int all_coordinate = 1;
     int n, j, i;
 
     if (model == 0 || q == 0 || kin == 0) {
@@ -81,6 +83,21 @@ sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], s
         kin_sincos(q[j], &sq[j], &cq[j]);
         kin->q[j] = q[j];
     }
+    /* a coordinate axis +-e_m: Rot(+-e_m, q) = Rot(e_m, +-q); looked at up to the first
+     * general axis */
+    for (j = 0; j < n; ++j) {
+        const sbms_real *k = model->joint_axis[j];
+        if (k[1] == SBMS_ZERO && k[2] == SBMS_ZERO) {
+            axis[j] = 0;
+        } else if (k[0] == SBMS_ZERO && k[2] == SBMS_ZERO) {
+            axis[j] = 1;
+        } else if (k[0] == SBMS_ZERO && k[1] == SBMS_ZERO) {
+            axis[j] = 2;
+        } else {
+            all_coordinate = 0;
+            break;
+        }
+    }
 
     /* base: the reference frame itself */
     for (i = 0; i < 9; ++i) {
@@ -92,7 +109,38 @@ sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], s
         kin->r_b_com[0][i] = SBMS_ZERO;
     }
 
-    for (j = 0; j < n; ++j) {
+    /* every axis a coordinate axis (common in models): R_child = R_parent Rot(e_m, q)
+     * only turns the two other columns ca, cb of R into each other, and the joint axis
+     * is column m of R */
+    for (j = 0; j < n && all_coordinate; ++j) {
+        const int m = axis[j];
+        const int ca = (m == 2) ? 0 : m + 1, cb = (m == 0) ? 2 : m - 1;
+        const sbms_real *b = model->body_b[j];
+        const sbms_real *a = model->body_a[j + 1];
+        const sbms_real km = model->joint_axis[j][m];
+        const sbms_real s = sq[j] * km, c = cq[j];
+        sbms_real p[3];
+        for (i = 0; i < 3; ++i) {
+            p[i] = r[i] + (R[3 * i] * b[0] + R[3 * i + 1] * b[1] + R[3 * i + 2] * b[2]);
+            kin->p_b_joint[j][i] = p[i];
+            kin->z_b_joint[j][i] = R[3 * i + m] * km;
+        }
+        for (i = 0; i < 3; ++i) {
+            const sbms_real ra = R[3 * i + ca], rb = R[3 * i + cb];
+            R[3 * i + ca] = c * ra + s * rb;
+            R[3 * i + cb] = c * rb - s * ra;
+        }
+        for (i = 0; i < 3; ++i) {
+            r[i] = p[i] + (R[3 * i] * a[0] + R[3 * i + 1] * a[1] + R[3 * i + 2] * a[2]);
+            kin->r_b_com[j + 1][i] = r[i];
+        }
+        for (i = 0; i < 9; ++i) {
+            kin->R_b_body[j + 1][i] = R[i];
+        }
+    }
+
+    /* general axes: Rodrigues and a 3x3 product */
+    for (j = 0; j < n && !all_coordinate; ++j) {
         const sbms_real *k = model->joint_axis[j];
         const sbms_real *b = model->body_b[j];
         const sbms_real *a = model->body_a[j + 1];
