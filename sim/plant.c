@@ -16,6 +16,7 @@
  * CoM). S_j is constant in body coordinates, so the velocity-product term is v x S qd.
  */
 #include "plant.h"
+#include "spatial_inline.h"
 
 #include <math.h>
 #include <string.h>
@@ -38,6 +39,24 @@ static int all_finite(const double *x, int n)
         }
     }
     return 1;
+}
+
+/* The structure the articulated-body pass can use: coordinate joint axes, diagonal body
+   inertias (exact zeros only, so the results are those of the general formulas). */
+static void classify_params(sbms_plant_params_t *pp)
+{
+    int i, j;
+    for (j = 0; j < pp->n; ++j) {
+        const double *k = pp->joint_axis[j];
+        pp->joint_axis_index[j] = (k[1] == 0.0 && k[2] == 0.0) ? 0
+                                  : (k[0] == 0.0 && k[2] == 0.0) ? 1
+                                  : (k[0] == 0.0 && k[1] == 0.0) ? 2 : -1;
+    }
+    for (i = 0; i <= pp->n; ++i) {
+        const double *I = pp->body_inertia[i];
+        pp->body_inertia_diagonal[i] = (I[1] == 0.0 && I[2] == 0.0 && I[5] == 0.0
+                                        && I[3] == 0.0 && I[6] == 0.0 && I[7] == 0.0);
+    }
 }
 
 /* The transform ^{j+1}X_j of joint j at angle qj. */
@@ -116,6 +135,8 @@ sbms_status_t sbms_plant_init(sbms_plant_t *plant, const sbms_model_t *model,
         }
         sbms_sp_cross3(&pp->joint_S[j][3], pp->joint_axis[j], pp->body_a[j + 1]);
     }
+
+    classify_params(pp);
 
     if (config != NULL) {
         plant->config = *config;
@@ -255,73 +276,192 @@ sbms_status_t sbms_plant_zero_momentum_twist(const sbms_plant_params_t *params,
     return SBMS_OK;
 }
 
-sbms_status_t sbms_plant_aba(const sbms_plant_params_t *params, const double q[],
-                             const double qd[], const double base_twist[6],
-                             const double tau[], sbms_plant_aba_t *aba)
+/*
+ * The spatial inertia at the base CoM, in base coordinates, of a body with mass m, CoM c
+ * and rotational inertia Ic about its CoM (base coordinates), [angular; linear]:
+ *   I = [Ic + m cx cx^T, m cx; m cx^T, m E],  cx = [c]x.
+ */
+static void inertia_at_origin(double I[36], double m, const double c[3], const double Ic[9])
 {
-    double t6[6], pa[6], a0[6];
-    int n, i, j, k;
-
-    if (params == NULL || q == NULL || qd == NULL || base_twist == NULL || tau == NULL
-        || aba == NULL) {
-        return SBMS_E_ARG;
+    const double h0 = m * c[0], h1 = m * c[1], h2 = m * c[2];
+    const double hc = h0 * c[0] + h1 * c[1] + h2 * c[2];
+    int r, k;
+    /* Ic + m (|c|^2 E - c c^T) */
+    for (r = 0; r < 3; ++r) {
+        for (k = 0; k < 3; ++k) {
+            I[6 * r + k] = Ic[3 * r + k] - m * c[r] * c[k] + ((r == k) ? hc : 0.0);
+        }
     }
-    n = params->n;
-    if (!all_finite(q, n) || !all_finite(qd, n) || !all_finite(base_twist, 6)
-        || !all_finite(tau, n)) {
-        return SBMS_E_NONFINITE;
+    /* m cx (upper right) and its transpose (lower left) */
+    I[3] = 0.0;  I[4] = -h2; I[5] = h1;
+    I[9] = h2;   I[10] = 0.0; I[11] = -h0;
+    I[15] = -h1; I[16] = h0; I[17] = 0.0;
+    for (r = 0; r < 3; ++r) {
+        for (k = 0; k < 3; ++k) {
+            I[6 * (3 + r) + k] = I[6 * k + 3 + r];
+            I[6 * (3 + r) + 3 + k] = (r == k) ? m : 0.0;
+        }
     }
+}
 
-    /* pass 1 (outward): velocities, velocity-product accelerations, rigid-body bias forces */
+/* sbms_plant_aba on inputs already checked */
+static sbms_status_t aba_checked(const sbms_plant_params_t *params, const double q[],
+                                 const double qd[], const double base_twist[6],
+                                 const double tau[], sbms_plant_aba_t *aba)
+{
+    const int n = params->n;
+    double R[9], r[3], t6[6], a0[6];
+    int i, j, k, l;
+
+    /* pass 1 (outward): the plant's own kinematics (R_{j+1} = R_j Rot(k_j, q_j),
+       p_j = r_j + R_j b_j, r_{j+1} = p_j + R_{j+1} a_{j+1}), the motion subspace of each
+       joint at the base CoM S = [z; p x z], velocities, velocity-product accelerations
+       v x S qd, body inertias and rigid-body bias forces v x* (I v) */
+    for (k = 0; k < 9; ++k) {
+        R[k] = (k % 4 == 0) ? 1.0 : 0.0;
+    }
+    r[0] = r[1] = r[2] = 0.0;
     for (k = 0; k < 3; ++k) {
         aba->v[0][k] = base_twist[3 + k];
         aba->v[0][3 + k] = base_twist[k];
     }
     memset(aba->c[0], 0, sizeof aba->c[0]);
     for (i = 0; i <= n; ++i) {
+        double Ic[9], RI[9];
         if (i > 0) {
-            double vJ[6];
+            double E[9], Rn[9], t[3], p[3], vJ[6];
+            double *S = aba->S[i];
             j = i - 1;
-            joint_xform(params, j, q[j], &aba->X[i]);
-            sbms_sp_xform_motion(aba->v[i], &aba->X[i], aba->v[i - 1]);
-            for (k = 0; k < 6; ++k) {
-                vJ[k] = params->joint_S[j][k] * qd[j];
-                aba->v[i][k] += vJ[k];
+            sp_mat3_vec(t, R, params->body_b[j]);
+            for (k = 0; k < 3; ++k) {
+                p[k] = r[k] + t[k];
             }
-            sbms_sp_cross_motion(aba->c[i], aba->v[i], vJ);
+            sp_mat3_vec(S, R, params->joint_axis[j]);
+            sp_cross3(S + 3, p, S);
+            if (params->joint_axis_index[j] >= 0) {
+                /* Rot(+-e_m, q) turns the two other columns ca, cb of R into each other */
+                const int m = params->joint_axis_index[j];
+                const int ca = (m == 2) ? 0 : m + 1, cb = (m == 0) ? 2 : m - 1;
+                const double sn = sin(q[j]) * params->joint_axis[j][m], cs = cos(q[j]);
+                for (k = 0; k < 3; ++k) {
+                    const double ra = R[3 * k + ca], rb = R[3 * k + cb];
+                    R[3 * k + ca] = cs * ra + sn * rb;
+                    R[3 * k + cb] = cs * rb - sn * ra;
+                }
+            } else {
+                sp_rot_axis_angle(E, params->joint_axis[j], q[j]);
+                sp_mat3_mul(Rn, R, E);
+                memcpy(R, Rn, sizeof R);
+            }
+            sp_mat3_vec(t, R, params->body_a[i]);
+            for (k = 0; k < 3; ++k) {
+                r[k] = p[k] + t[k];
+            }
+            for (k = 0; k < 6; ++k) {
+                vJ[k] = S[k] * qd[j];
+                aba->v[i][k] = aba->v[i - 1][k] + vJ[k];
+            }
+            sp_cross_motion(aba->c[i], aba->v[i], vJ);
         }
-        /* I^A starts as the body's own inertia; p^A = v x* (I v) */
-        memcpy(aba->IA[i], params->body_spatial[i], sizeof aba->IA[i]);
-        sbms_sp_inertia_com_vec(t6, params->body_mass_kg[i], params->body_inertia[i], aba->v[i]);
-        sbms_sp_cross_force(aba->pA[i], aba->v[i], t6);
+        /* R I_body R^T (symmetric: the upper triangle, mirrored) */
+        if (params->body_inertia_diagonal[i]) {
+            const double *Ib = params->body_inertia[i];
+            for (k = 0; k < 3; ++k) {
+                RI[3 * k] = R[3 * k] * Ib[0];
+                RI[3 * k + 1] = R[3 * k + 1] * Ib[4];
+                RI[3 * k + 2] = R[3 * k + 2] * Ib[8];
+            }
+        } else {
+            sp_mat3_mul(RI, R, params->body_inertia[i]);
+        }
+        for (k = 0; k < 3; ++k) {
+            for (l = k; l < 3; ++l) {
+                Ic[3 * k + l] = RI[3 * k] * R[3 * l] + RI[3 * k + 1] * R[3 * l + 1] + RI[3 * k + 2] * R[3 * l + 2];
+                Ic[3 * l + k] = Ic[3 * k + l];
+            }
+        }
+        inertia_at_origin(aba->IA[i], params->body_mass_kg[i], r, Ic);
+        {
+            /* momentum I v = [Io w + h x v; m v - h x w], Io and h from I's blocks */
+            const double *I = aba->IA[i], *w = aba->v[i], *vl = aba->v[i] + 3;
+            const double h0 = I[16], h1 = I[5], h2 = I[9], m = I[21];
+            t6[0] = I[0] * w[0] + I[1] * w[1] + I[2] * w[2] + (h1 * vl[2] - h2 * vl[1]);
+            t6[1] = I[6] * w[0] + I[7] * w[1] + I[8] * w[2] + (h2 * vl[0] - h0 * vl[2]);
+            t6[2] = I[12] * w[0] + I[13] * w[1] + I[14] * w[2] + (h0 * vl[1] - h1 * vl[0]);
+            t6[3] = m * vl[0] - (h1 * w[2] - h2 * w[1]);
+            t6[4] = m * vl[1] - (h2 * w[0] - h0 * w[2]);
+            t6[5] = m * vl[2] - (h0 * w[1] - h1 * w[0]);
+        }
+        sp_cross_force(aba->pA[i], aba->v[i], t6);
     }
 
-    /* pass 2 (inward): articulated inertias and bias forces, each joint eliminated in turn */
+    /* pass 2 (inward): articulated inertias and bias forces, each joint eliminated in turn;
+       all in one frame, so a child's adds to its parent's as it is */
     for (i = n; i >= 1; --i) {
-        const double *S = params->joint_S[i - 1];
+        const double *S = aba->S[i];
         const double *c = aba->c[i];
         double *IA = aba->IA[i];
         double *U = aba->U[i];
         double IAc[6], Dinv, uc;
-        sbms_sp_mat6_vec(U, IA, S);
-        sbms_sp_mat6_vec(IAc, IA, c);
-        aba->D[i] = sbms_sp_dot6(S, U);
+        sp_mat6_vec(U, IA, S);
+        sp_mat6_vec(IAc, IA, c);
+        aba->D[i] = sp_dot6(S, U);
         if (!(aba->D[i] > 0.0) || !isfinite(aba->D[i])) {
             return SBMS_E_NOT_PD;
         }
         Dinv = 1.0 / aba->D[i];
-        aba->u[i] = tau[i - 1] - sbms_sp_dot6(S, aba->pA[i]);
+        aba->u[i] = tau[i - 1] - sp_dot6(S, aba->pA[i]);
         /* p^a = p^A + I^a c + U D^-1 u with I^a = I^A - U D^-1 U^T:
                p^a = p^A + I^A c + U D^-1 (u - U^T c) */
-        uc = (aba->u[i] - sbms_sp_dot6(U, c)) * Dinv;
+        uc = (aba->u[i] - sp_dot6(U, c)) * Dinv;
         for (k = 0; k < 6; ++k) {
-            pa[k] = aba->pA[i][k] + IAc[k] + U[k] * uc;
+            aba->pA[i - 1][k] += aba->pA[i][k] + IAc[k] + U[k] * uc;
         }
-        /* into the parent: I^A_{i-1} += X^T I^a X, p^A_{i-1} += X^T p^a */
-        sbms_sp_xform_artic_add(aba->IA[i - 1], &aba->X[i], IA, U, Dinv);
-        sbms_sp_xform_force_t(t6, &aba->X[i], pa);
-        for (k = 0; k < 6; ++k) {
-            aba->pA[i - 1][k] += t6[k];
+        /* I^A_{i-1} += I^A - U D^-1 U^T */
+        {
+            double *restrict P = aba->IA[i - 1];
+            const double *restrict Ac = IA;
+            /* symmetric: the lower triangle, then mirrored */
+            {
+                const double w0 = U[0] * Dinv, w1 = U[1] * Dinv, w2 = U[2] * Dinv;
+                const double w3 = U[3] * Dinv, w4 = U[4] * Dinv, w5 = U[5] * Dinv;
+                P[0] += Ac[0] - w0 * U[0];
+                P[6] += Ac[6] - w1 * U[0];
+                P[7] += Ac[7] - w1 * U[1];
+                P[12] += Ac[12] - w2 * U[0];
+                P[13] += Ac[13] - w2 * U[1];
+                P[14] += Ac[14] - w2 * U[2];
+                P[18] += Ac[18] - w3 * U[0];
+                P[19] += Ac[19] - w3 * U[1];
+                P[20] += Ac[20] - w3 * U[2];
+                P[21] += Ac[21] - w3 * U[3];
+                P[24] += Ac[24] - w4 * U[0];
+                P[25] += Ac[25] - w4 * U[1];
+                P[26] += Ac[26] - w4 * U[2];
+                P[27] += Ac[27] - w4 * U[3];
+                P[28] += Ac[28] - w4 * U[4];
+                P[30] += Ac[30] - w5 * U[0];
+                P[31] += Ac[31] - w5 * U[1];
+                P[32] += Ac[32] - w5 * U[2];
+                P[33] += Ac[33] - w5 * U[3];
+                P[34] += Ac[34] - w5 * U[4];
+                P[35] += Ac[35] - w5 * U[5];
+            }
+            P[1] = P[6];
+            P[2] = P[12];
+            P[3] = P[18];
+            P[4] = P[24];
+            P[5] = P[30];
+            P[8] = P[13];
+            P[9] = P[19];
+            P[10] = P[25];
+            P[11] = P[31];
+            P[15] = P[20];
+            P[16] = P[26];
+            P[17] = P[32];
+            P[22] = P[27];
+            P[23] = P[33];
+            P[29] = P[34];
         }
     }
 
@@ -337,22 +477,21 @@ sbms_status_t sbms_plant_aba(const sbms_plant_params_t *params, const double q[]
 
     /* pass 3 (outward): joint accelerations and body accelerations */
     for (i = 1; i <= n; ++i) {
-        const double *S = params->joint_S[i - 1];
+        const double *S = aba->S[i];
         double ap[6];
         double qdd;
-        sbms_sp_xform_motion(ap, &aba->X[i], aba->a[i - 1]);
         for (k = 0; k < 6; ++k) {
-            ap[k] += aba->c[i][k];
+            ap[k] = aba->a[i - 1][k] + aba->c[i][k];
         }
-        qdd = (aba->u[i] - sbms_sp_dot6(aba->U[i], ap)) / aba->D[i];
+        qdd = (aba->u[i] - sp_dot6(aba->U[i], ap)) / aba->D[i];
         aba->qdd[i - 1] = qdd;
         for (k = 0; k < 6; ++k) {
             aba->a[i][k] = ap[k] + S[k] * qdd;
         }
     }
 
-    /* the spatial acceleration of the base in base coordinates is the time derivative of
-       its body-frame twist components: [w_dot; v_dot] -> [v_dot; w_dot] */
+    /* the spatial acceleration of the base at its CoM in base coordinates is the time
+       derivative of its body-frame twist components: [w_dot; v_dot] -> [v_dot; w_dot] */
     for (k = 0; k < 3; ++k) {
         aba->base_accel[k] = a0[3 + k];
         aba->base_accel[3 + k] = a0[k];
@@ -360,7 +499,25 @@ sbms_status_t sbms_plant_aba(const sbms_plant_params_t *params, const double q[]
     return SBMS_OK;
 }
 
-/* Time derivative of the flat state y under joint torques tau held constant. */
+sbms_status_t sbms_plant_aba(const sbms_plant_params_t *params, const double q[],
+                             const double qd[], const double base_twist[6],
+                             const double tau[], sbms_plant_aba_t *aba)
+{
+    int n;
+    if (params == NULL || q == NULL || qd == NULL || base_twist == NULL || tau == NULL
+        || aba == NULL) {
+        return SBMS_E_ARG;
+    }
+    n = params->n;
+    if (!all_finite(q, n) || !all_finite(qd, n) || !all_finite(base_twist, 6)
+        || !all_finite(tau, n)) {
+        return SBMS_E_NONFINITE;
+    }
+    return aba_checked(params, q, qd, base_twist, tau, aba);
+}
+
+/* Time derivative of the flat state y under joint torques tau held constant (tau checked
+   by sbms_plant_step; the twist and the joint state of y here, in one pass each). */
 static sbms_status_t state_deriv(const sbms_plant_params_t *pp, const double *y,
                                  const double tau[], double *ydot, sbms_plant_aba_t *aba)
 {
@@ -387,7 +544,10 @@ static sbms_status_t state_deriv(const sbms_plant_params_t *pp, const double *y,
         twist[k] = y[Y_V + k];
         twist[3 + k] = y[Y_W + k];
     }
-    st = sbms_plant_aba(pp, y + Y_Q, y + Y_QD(n), twist, tau, aba);
+    if (!all_finite(y + Y_V, 6) || !all_finite(y + Y_Q, 2 * n)) {
+        return SBMS_E_NONFINITE;
+    }
+    st = aba_checked(pp, y + Y_Q, y + Y_QD(n), twist, tau, aba);
     if (st != SBMS_OK) {
         return st;
     }
@@ -701,5 +861,6 @@ sbms_status_t sbms_plant_add_tip_mass(sbms_plant_t *plant, double mass_kg, const
     sbms_sp_inertia_com(pp->body_spatial[last], mt, I);
     pp->mass_total_kg += mass_kg;
     sbms_sp_cross3(&pp->joint_S[last - 1][3], pp->joint_axis[last - 1], pp->body_a[last]);
+    classify_params(pp);
     return SBMS_OK;
 }

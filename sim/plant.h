@@ -76,19 +76,23 @@ typedef struct {
     double joint_axis[SBMS_MAX_DOF][3];       /**< unit axis k_j, body-j (= body-j+1) frame, (n x 3) */
     double joint_S[SBMS_MAX_DOF][6];          /**< motion subspace of joint j in body j+1 at its CoM: [k; k x a_{j+1}], (n x 6) */
     double mass_total_kg;                     /**< total mass (kg) */
+    int joint_axis_index[SBMS_MAX_DOF];       /**< m when joint j's axis is +-e_m (a coordinate axis), else -1 */
+    int body_inertia_diagonal[SBMS_MAX_BODIES]; /**< 1 when body i's inertia is diagonal in its frame */
 } sbms_plant_params_t;
 
-/** Intermediates of the articulated-body algorithm and its outputs (sbms_plant_aba). */
+/** Intermediates of the articulated-body algorithm and its outputs (sbms_plant_aba).
+ *  Every spatial quantity is in base-frame coordinates with the base CoM as reference point,
+ *  [angular; linear] (the base frame taken as inertial at the instant of evaluation). */
 typedef struct {
-    sbms_sp_xform_t X[SBMS_MAX_BODIES];   /**< X[i] = ^i X_{i-1}, body i-1 -> body i (X[0] unused) */
-    double v[SBMS_MAX_BODIES][6];         /**< spatial velocity of body i, body-i coordinates, [w; v] */
+    double S[SBMS_MAX_BODIES][6];         /**< motion subspace [z; p x z] of joint i-1 (S[0] unused) */
+    double v[SBMS_MAX_BODIES][6];         /**< spatial velocity of body i, [w; v] */
     double c[SBMS_MAX_BODIES][6];         /**< velocity-product acceleration v_i x S_i qd_i */
     double IA[SBMS_MAX_BODIES][36];       /**< articulated-body inertia */
     double pA[SBMS_MAX_BODIES][6];        /**< articulated-body bias force */
     double U[SBMS_MAX_BODIES][6];         /**< U_i = I^A_i S_i */
     double D[SBMS_MAX_BODIES];            /**< D_i = S_i^T U_i */
     double u[SBMS_MAX_BODIES];            /**< u_i = tau_i - S_i^T p^A_i */
-    double a[SBMS_MAX_BODIES][6];         /**< spatial acceleration of body i, body-i coordinates */
+    double a[SBMS_MAX_BODIES][6];         /**< spatial acceleration of body i */
     double L0[36];                        /**< Cholesky factor of I^A_0 */
     /* outputs */
     double base_accel[6];                 /**< [dv_b/dt (m/s^2); dw_b/dt (rad/s^2)], base frame */

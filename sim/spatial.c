@@ -7,50 +7,15 @@
  * triangle of their block form (Featherstone, RBDA sec. 2.8 and Table A.2).
  */
 #include "spatial.h"
+#include "spatial_inline.h"
 
 #include <math.h>
 #include <string.h>
 
-/* ---- private 3-vector and 3x3 helpers (inlined; the public ones below wrap them) ---- */
-
-/* res = a x b */
-static inline void cross3(double res[3], const double a[3], const double b[3])
-{
-    res[0] = a[1] * b[2] - a[2] * b[1];
-    res[1] = a[2] * b[0] - a[0] * b[2];
-    res[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-/* res = A v */
-static inline void mat3_vec(double res[3], const double A[9], const double v[3])
-{
-    res[0] = A[0] * v[0] + A[1] * v[1] + A[2] * v[2];
-    res[1] = A[3] * v[0] + A[4] * v[1] + A[5] * v[2];
-    res[2] = A[6] * v[0] + A[7] * v[1] + A[8] * v[2];
-}
-
-/* res = A^T v */
-static inline void mat3t_vec(double res[3], const double A[9], const double v[3])
-{
-    res[0] = A[0] * v[0] + A[3] * v[1] + A[6] * v[2];
-    res[1] = A[1] * v[0] + A[4] * v[1] + A[7] * v[2];
-    res[2] = A[2] * v[0] + A[5] * v[1] + A[8] * v[2];
-}
-
-/* res = A B */
-static inline void mat3_mul(double res[9], const double A[9], const double B[9])
-{
-    int i, j;
-    for (i = 0; i < 3; ++i) {
-        for (j = 0; j < 3; ++j) {
-            res[3 * i + j] = A[3 * i] * B[j] + A[3 * i + 1] * B[3 + j] + A[3 * i + 2] * B[6 + j];
-        }
-    }
-}
 
 void sbms_sp_cross3(double res[3], const double a[3], const double b[3])
 {
-    cross3(res, a, b);
+    sp_cross3(res, a, b);
 }
 
 double sbms_sp_dot3(const double a[3], const double b[3])
@@ -60,34 +25,22 @@ double sbms_sp_dot3(const double a[3], const double b[3])
 
 void sbms_sp_mat3_vec(double res[3], const double A[9], const double v[3])
 {
-    mat3_vec(res, A, v);
+    sp_mat3_vec(res, A, v);
 }
 
 void sbms_sp_mat3t_vec(double res[3], const double A[9], const double v[3])
 {
-    mat3t_vec(res, A, v);
+    sp_mat3t_vec(res, A, v);
 }
 
 void sbms_sp_mat3_mul(double res[9], const double A[9], const double B[9])
 {
-    mat3_mul(res, A, B);
+    sp_mat3_mul(res, A, B);
 }
 
 void sbms_sp_rot_axis_angle(double R[9], const double k[3], double angle_rad)
 {
-    /* Rodrigues: R = c E + s [k]x + (1 - c) k k^T */
-    const double c = cos(angle_rad);
-    const double s = sin(angle_rad);
-    const double t = 1.0 - c;
-    R[0] = c + t * k[0] * k[0];
-    R[1] = t * k[0] * k[1] - s * k[2];
-    R[2] = t * k[0] * k[2] + s * k[1];
-    R[3] = t * k[1] * k[0] + s * k[2];
-    R[4] = c + t * k[1] * k[1];
-    R[5] = t * k[1] * k[2] - s * k[0];
-    R[6] = t * k[2] * k[0] - s * k[1];
-    R[7] = t * k[2] * k[1] + s * k[0];
-    R[8] = c + t * k[2] * k[2];
+    sp_rot_axis_angle(R, k, angle_rad);
 }
 
 void sbms_sp_quat_to_rot(double R[9], const double quat[4])
@@ -127,41 +80,22 @@ void sbms_sp_quat_mul(double res[4], const double a[4], const double b[4])
 
 double sbms_sp_dot6(const double a[6], const double b[6])
 {
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4] + a[5] * b[5];
+    return sp_dot6(a, b);
 }
 
 void sbms_sp_cross_motion(double res[6], const double v[6], const double m[6])
 {
-    /* [w x m_w; w x m_v + v_lin x m_w] */
-    double t[3];
-    cross3(res, v, m);
-    cross3(res + 3, v, m + 3);
-    cross3(t, v + 3, m);
-    res[3] += t[0];
-    res[4] += t[1];
-    res[5] += t[2];
+    sp_cross_motion(res, v, m);
 }
 
 void sbms_sp_cross_force(double res[6], const double v[6], const double f[6])
 {
-    /* [w x f_n + v_lin x f_f; w x f_f] */
-    double t[3];
-    cross3(res, v, f);
-    cross3(t, v + 3, f + 3);
-    res[0] += t[0];
-    res[1] += t[1];
-    res[2] += t[2];
-    cross3(res + 3, v, f + 3);
+    sp_cross_force(res, v, f);
 }
 
 void sbms_sp_mat6_vec(double res[6], const double A[36], const double x[6])
 {
-    int i;
-    for (i = 0; i < 6; ++i) {
-        const double *a = A + 6 * i;
-        res[i] = a[0] * x[0] + a[1] * x[1] + a[2] * x[2] + a[3] * x[3] + a[4] * x[4]
-                 + a[5] * x[5];
-    }
+    sp_mat6_vec(res, A, x);
 }
 
 void sbms_sp_inertia_com(double I[36], double mass_kg, const double Ic[9])
@@ -179,7 +113,7 @@ void sbms_sp_inertia_com(double I[36], double mass_kg, const double Ic[9])
 void sbms_sp_inertia_com_vec(double res[6], double mass_kg, const double Ic[9], const double m[6])
 {
     /* [Ic w; m v] */
-    mat3_vec(res, Ic, m);
+    sp_mat3_vec(res, Ic, m);
     res[3] = mass_kg * m[3];
     res[4] = mass_kg * m[4];
     res[5] = mass_kg * m[5];
@@ -189,21 +123,21 @@ void sbms_sp_xform_motion(double res[6], const sbms_sp_xform_t *X, const double 
 {
     double t[3], u[3];
     /* [E^T w; E^T (v - r x w)] */
-    mat3t_vec(res, X->E, m);
-    cross3(t, X->r, m);
+    sp_mat3t_vec(res, X->E, m);
+    sp_cross3(t, X->r, m);
     u[0] = m[3] - t[0];
     u[1] = m[4] - t[1];
     u[2] = m[5] - t[2];
-    mat3t_vec(res + 3, X->E, u);
+    sp_mat3t_vec(res + 3, X->E, u);
 }
 
 void sbms_sp_xform_motion_inv(double res[6], const sbms_sp_xform_t *X, const double m[6])
 {
     double t[3];
     /* [E w; E v + r x (E w)] */
-    mat3_vec(res, X->E, m);
-    mat3_vec(res + 3, X->E, m + 3);
-    cross3(t, X->r, res);
+    sp_mat3_vec(res, X->E, m);
+    sp_mat3_vec(res + 3, X->E, m + 3);
+    sp_cross3(t, X->r, res);
     res[3] += t[0];
     res[4] += t[1];
     res[5] += t[2];
@@ -213,9 +147,9 @@ void sbms_sp_xform_force_t(double res[6], const sbms_sp_xform_t *X, const double
 {
     double t[3];
     /* [E n + r x (E f); E f] */
-    mat3_vec(res, X->E, f);
-    mat3_vec(res + 3, X->E, f + 3);
-    cross3(t, X->r, res + 3);
+    sp_mat3_vec(res, X->E, f);
+    sp_mat3_vec(res + 3, X->E, f + 3);
+    sp_cross3(t, X->r, res + 3);
     res[0] += t[0];
     res[1] += t[1];
     res[2] += t[2];
@@ -305,8 +239,8 @@ static void xform_inertia_add(double res[36], const sbms_sp_xform_t *X, const do
 
     if (U != NULL) {
         double ea[3], el[3], wa[3], wl[3];
-        mat3_vec(ea, E, U);
-        mat3_vec(el, E, U + 3);
+        sp_mat3_vec(ea, E, U);
+        sp_mat3_vec(el, E, U + 3);
         for (i = 0; i < 3; ++i) {
             wa[i] = ea[i] * dinv;
             wl[i] = el[i] * dinv;
@@ -336,7 +270,7 @@ static void xform_inertia_add(double res[36], const sbms_sp_xform_t *X, const do
     /* L'' = L' - M' rx: row i of M' rx is (row i of M') x r */
     for (i = 0; i < 3; ++i) {
         double g[3];
-        cross3(g, Mr + 3 * i, r);
+        sp_cross3(g, Mr + 3 * i, r);
         Lt[3 * i] = Lr[3 * i] - g[0];
         Lt[3 * i + 1] = Lr[3 * i + 1] - g[1];
         Lt[3 * i + 2] = Lr[3 * i + 2] - g[2];
