@@ -41,8 +41,9 @@ static int all_finite(const double *x, int n)
     return 1;
 }
 
-/* The structure the articulated-body pass can use: coordinate joint axes, diagonal body
-   inertias (exact zeros only, so the results are those of the general formulas). */
+/* The structure the articulated-body pass can use: coordinate joint axes, offsets along a
+   coordinate axis, diagonal body inertias (exact zeros only, so the results are those of
+   the general formulas up to rounding). */
 static void classify_params(sbms_plant_params_t *pp)
 {
     int i, j;
@@ -51,6 +52,15 @@ static void classify_params(sbms_plant_params_t *pp)
         pp->joint_axis_index[j] = (k[1] == 0.0 && k[2] == 0.0) ? 0
                                   : (k[0] == 0.0 && k[2] == 0.0) ? 1
                                   : (k[0] == 0.0 && k[1] == 0.0) ? 2 : -1;
+    }
+    for (i = 0; i <= pp->n; ++i) {
+        const double *a = pp->body_a[i], *b = pp->body_b[i];
+        pp->body_a_index[i] = (a[1] == 0.0 && a[2] == 0.0) ? 0
+                              : (a[0] == 0.0 && a[2] == 0.0) ? 1
+                              : (a[0] == 0.0 && a[1] == 0.0) ? 2 : -1;
+        pp->body_b_index[i] = (b[1] == 0.0 && b[2] == 0.0) ? 0
+                              : (b[0] == 0.0 && b[2] == 0.0) ? 1
+                              : (b[0] == 0.0 && b[1] == 0.0) ? 2 : -1;
     }
     for (i = 0; i <= pp->n; ++i) {
         const double *I = pp->body_inertia[i];
@@ -276,6 +286,41 @@ sbms_status_t sbms_plant_zero_momentum_twist(const sbms_plant_params_t *params,
     return SBMS_OK;
 }
 
+/* res = R d for a body offset d; along a coordinate axis (index m >= 0) a column of R */
+static inline void rot_offset(double res[3], const double R[9], const double d[3], int m)
+{
+    if (m >= 0) {
+        res[0] = R[m] * d[m];
+        res[1] = R[3 + m] * d[m];
+        res[2] = R[6 + m] * d[m];
+    } else {
+        sp_mat3_vec(res, R, d);
+    }
+}
+
+/* res = A x for a symmetric 6 x 6 A, as the sum of its rows (= columns) weighted by x */
+static inline void sym6_vec(double res[6], const double A[36], const double x[6])
+{
+    double r0 = 0.0, r1 = 0.0, r2 = 0.0, r3 = 0.0, r4 = 0.0, r5 = 0.0;
+    int j;
+    for (j = 0; j < 6; ++j) {
+        const double *a = A + 6 * j;
+        const double xj = x[j];
+        r0 += a[0] * xj;
+        r1 += a[1] * xj;
+        r2 += a[2] * xj;
+        r3 += a[3] * xj;
+        r4 += a[4] * xj;
+        r5 += a[5] * xj;
+    }
+    res[0] = r0;
+    res[1] = r1;
+    res[2] = r2;
+    res[3] = r3;
+    res[4] = r4;
+    res[5] = r5;
+}
+
 /*
  * The spatial inertia at the base CoM, in base coordinates, of a body with mass m, CoM c
  * and rotational inertia Ic about its CoM (base coordinates), [angular; linear]:
@@ -285,23 +330,26 @@ static void inertia_at_origin(double I[36], double m, const double c[3], const d
 {
     const double h0 = m * c[0], h1 = m * c[1], h2 = m * c[2];
     const double hc = h0 * c[0] + h1 * c[1] + h2 * c[2];
-    int r, k;
-    /* Ic + m (|c|^2 E - c c^T) */
-    for (r = 0; r < 3; ++r) {
-        for (k = 0; k < 3; ++k) {
-            I[6 * r + k] = Ic[3 * r + k] - m * c[r] * c[k] + ((r == k) ? hc : 0.0);
-        }
-    }
-    /* m cx (upper right) and its transpose (lower left) */
+    /* Ic + m (|c|^2 E - c c^T), symmetric */
+    I[0] = Ic[0] + (hc - h0 * c[0]);
+    I[1] = Ic[1] - h0 * c[1];
+    I[2] = Ic[2] - h0 * c[2];
+    I[7] = Ic[4] + (hc - h1 * c[1]);
+    I[8] = Ic[5] - h1 * c[2];
+    I[14] = Ic[8] + (hc - h2 * c[2]);
+    I[6] = I[1];
+    I[12] = I[2];
+    I[13] = I[8];
+    /* m cx (upper right) and its transpose (lower left), m E */
     I[3] = 0.0;  I[4] = -h2; I[5] = h1;
     I[9] = h2;   I[10] = 0.0; I[11] = -h0;
     I[15] = -h1; I[16] = h0; I[17] = 0.0;
-    for (r = 0; r < 3; ++r) {
-        for (k = 0; k < 3; ++k) {
-            I[6 * (3 + r) + k] = I[6 * k + 3 + r];
-            I[6 * (3 + r) + 3 + k] = (r == k) ? m : 0.0;
-        }
-    }
+    I[18] = 0.0; I[19] = h2; I[20] = -h1;
+    I[24] = -h2; I[25] = 0.0; I[26] = h0;
+    I[30] = h1;  I[31] = -h0; I[32] = 0.0;
+    I[21] = m;   I[22] = 0.0; I[23] = 0.0;
+    I[27] = 0.0; I[28] = m;   I[29] = 0.0;
+    I[33] = 0.0; I[34] = 0.0; I[35] = m;
 }
 
 /* sbms_plant_aba on inputs already checked */
@@ -311,7 +359,7 @@ static sbms_status_t aba_checked(const sbms_plant_params_t *params, const double
 {
     const int n = params->n;
     double R[9], r[3], t6[6], a0[6];
-    int i, j, k, l;
+    int i, j, k;
 
     /* pass 1 (outward): the plant's own kinematics (R_{j+1} = R_j Rot(k_j, q_j),
        p_j = r_j + R_j b_j, r_{j+1} = p_j + R_{j+1} a_{j+1}), the motion subspace of each
@@ -332,11 +380,19 @@ static sbms_status_t aba_checked(const sbms_plant_params_t *params, const double
             double E[9], Rn[9], t[3], p[3], vJ[6];
             double *S = aba->S[i];
             j = i - 1;
-            sp_mat3_vec(t, R, params->body_b[j]);
+            rot_offset(t, R, params->body_b[j], params->body_b_index[j]);
             for (k = 0; k < 3; ++k) {
                 p[k] = r[k] + t[k];
             }
-            sp_mat3_vec(S, R, params->joint_axis[j]);
+            if (params->joint_axis_index[j] >= 0) {
+                const int m = params->joint_axis_index[j];
+                const double km = params->joint_axis[j][m];
+                S[0] = R[m] * km;
+                S[1] = R[3 + m] * km;
+                S[2] = R[6 + m] * km;
+            } else {
+                sp_mat3_vec(S, R, params->joint_axis[j]);
+            }
             sp_cross3(S + 3, p, S);
             if (params->joint_axis_index[j] >= 0) {
                 /* Rot(+-e_m, q) turns the two other columns ca, cb of R into each other */
@@ -353,7 +409,7 @@ static sbms_status_t aba_checked(const sbms_plant_params_t *params, const double
                 sp_mat3_mul(Rn, R, E);
                 memcpy(R, Rn, sizeof R);
             }
-            sp_mat3_vec(t, R, params->body_a[i]);
+            rot_offset(t, R, params->body_a[i], params->body_a_index[i]);
             for (k = 0; k < 3; ++k) {
                 r[k] = p[k] + t[k];
             }
@@ -374,12 +430,15 @@ static sbms_status_t aba_checked(const sbms_plant_params_t *params, const double
         } else {
             sp_mat3_mul(RI, R, params->body_inertia[i]);
         }
-        for (k = 0; k < 3; ++k) {
-            for (l = k; l < 3; ++l) {
-                Ic[3 * k + l] = RI[3 * k] * R[3 * l] + RI[3 * k + 1] * R[3 * l + 1] + RI[3 * k + 2] * R[3 * l + 2];
-                Ic[3 * l + k] = Ic[3 * k + l];
-            }
-        }
+        Ic[0] = RI[0] * R[0] + RI[1] * R[1] + RI[2] * R[2];
+        Ic[1] = RI[0] * R[3] + RI[1] * R[4] + RI[2] * R[5];
+        Ic[2] = RI[0] * R[6] + RI[1] * R[7] + RI[2] * R[8];
+        Ic[4] = RI[3] * R[3] + RI[4] * R[4] + RI[5] * R[5];
+        Ic[5] = RI[3] * R[6] + RI[4] * R[7] + RI[5] * R[8];
+        Ic[8] = RI[6] * R[6] + RI[7] * R[7] + RI[8] * R[8];
+        Ic[3] = Ic[1];
+        Ic[6] = Ic[2];
+        Ic[7] = Ic[5];
         inertia_at_origin(aba->IA[i], params->body_mass_kg[i], r, Ic);
         {
             /* momentum I v = [Io w + h x v; m v - h x w], Io and h from I's blocks */
@@ -403,8 +462,8 @@ static sbms_status_t aba_checked(const sbms_plant_params_t *params, const double
         double *IA = aba->IA[i];
         double *U = aba->U[i];
         double IAc[6], Dinv, uc;
-        sp_mat6_vec(U, IA, S);
-        sp_mat6_vec(IAc, IA, c);
+        sym6_vec(U, IA, S);
+        sym6_vec(IAc, IA, c);
         aba->D[i] = sp_dot6(S, U);
         if (!(aba->D[i] > 0.0) || !isfinite(aba->D[i])) {
             return SBMS_E_NOT_PD;

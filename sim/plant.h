@@ -78,6 +78,8 @@ typedef struct {
     double mass_total_kg;                     /**< total mass (kg) */
     int joint_axis_index[SBMS_MAX_DOF];       /**< m when joint j's axis is +-e_m (a coordinate axis), else -1 */
     int body_inertia_diagonal[SBMS_MAX_BODIES]; /**< 1 when body i's inertia is diagonal in its frame */
+    int body_a_index[SBMS_MAX_BODIES];        /**< m when a_i lies along e_m (or is zero: 0), else -1 */
+    int body_b_index[SBMS_MAX_BODIES];        /**< m when b_i lies along e_m (or is zero: 0), else -1 */
 } sbms_plant_params_t;
 
 /** Intermediates of the articulated-body algorithm and its outputs (sbms_plant_aba).

@@ -372,13 +372,99 @@ void sbms_sp_chol_solve(double *x, const double *L, const double *b, int n)
     chol_solve_n(x, L, b, n);
 }
 
-/* the 6 x 6 case of the floating base, with the size known to the compiler (unrolled) */
+/* the 6 x 6 case of the floating base, written out (the same operations in the same order
+   as chol_n and chol_solve_n, except a division by the pivot done as one reciprocal) */
 int sbms_sp_chol6(double L[36], const double A[36])
 {
-    return chol_n(L, A, 6);
+    /* straight-line form of chol_n for n = 6: l_ij for j <= i, the diagonal by sqrt */
+    double d, inv;
+    d = A[0];
+    if (!(d > 0.0) || !isfinite(d)) {
+        return 0;
+    }
+    d = sqrt(d);
+    L[0] = d;
+    inv = 1.0 / d;
+    L[6] = (A[6]) * inv;
+    L[12] = (A[12]) * inv;
+    L[18] = (A[18]) * inv;
+    L[24] = (A[24]) * inv;
+    L[30] = (A[30]) * inv;
+    d = A[7] - L[6] * L[6];
+    if (!(d > 0.0) || !isfinite(d)) {
+        return 0;
+    }
+    d = sqrt(d);
+    L[7] = d;
+    inv = 1.0 / d;
+    L[13] = (A[13] - L[12] * L[6]) * inv;
+    L[19] = (A[19] - L[18] * L[6]) * inv;
+    L[25] = (A[25] - L[24] * L[6]) * inv;
+    L[31] = (A[31] - L[30] * L[6]) * inv;
+    L[1] = 0.0;
+    d = A[14] - L[12] * L[12] - L[13] * L[13];
+    if (!(d > 0.0) || !isfinite(d)) {
+        return 0;
+    }
+    d = sqrt(d);
+    L[14] = d;
+    inv = 1.0 / d;
+    L[20] = (A[20] - L[18] * L[12] - L[19] * L[13]) * inv;
+    L[26] = (A[26] - L[24] * L[12] - L[25] * L[13]) * inv;
+    L[32] = (A[32] - L[30] * L[12] - L[31] * L[13]) * inv;
+    L[2] = 0.0;
+    L[8] = 0.0;
+    d = A[21] - L[18] * L[18] - L[19] * L[19] - L[20] * L[20];
+    if (!(d > 0.0) || !isfinite(d)) {
+        return 0;
+    }
+    d = sqrt(d);
+    L[21] = d;
+    inv = 1.0 / d;
+    L[27] = (A[27] - L[24] * L[18] - L[25] * L[19] - L[26] * L[20]) * inv;
+    L[33] = (A[33] - L[30] * L[18] - L[31] * L[19] - L[32] * L[20]) * inv;
+    L[3] = 0.0;
+    L[9] = 0.0;
+    L[15] = 0.0;
+    d = A[28] - L[24] * L[24] - L[25] * L[25] - L[26] * L[26] - L[27] * L[27];
+    if (!(d > 0.0) || !isfinite(d)) {
+        return 0;
+    }
+    d = sqrt(d);
+    L[28] = d;
+    inv = 1.0 / d;
+    L[34] = (A[34] - L[30] * L[24] - L[31] * L[25] - L[32] * L[26] - L[33] * L[27]) * inv;
+    L[4] = 0.0;
+    L[10] = 0.0;
+    L[16] = 0.0;
+    L[22] = 0.0;
+    d = A[35] - L[30] * L[30] - L[31] * L[31] - L[32] * L[32] - L[33] * L[33] - L[34] * L[34];
+    if (!(d > 0.0) || !isfinite(d)) {
+        return 0;
+    }
+    d = sqrt(d);
+    L[35] = d;
+    L[5] = 0.0;
+    L[11] = 0.0;
+    L[17] = 0.0;
+    L[23] = 0.0;
+    L[29] = 0.0;
+    return 1;
 }
 
 void sbms_sp_chol6_solve(double x[6], const double L[36], const double b[6])
 {
-    chol_solve_n(x, L, b, 6);
+    /* L y = b, then L^T x = y (x may alias b) */
+    x[0] = (b[0]) / L[0];
+    x[1] = (b[1] - L[6] * x[0]) / L[7];
+    x[2] = (b[2] - L[12] * x[0] - L[13] * x[1]) / L[14];
+    x[3] = (b[3] - L[18] * x[0] - L[19] * x[1] - L[20] * x[2]) / L[21];
+    x[4] = (b[4] - L[24] * x[0] - L[25] * x[1] - L[26] * x[2] - L[27] * x[3]) / L[28];
+    x[5] = (b[5] - L[30] * x[0] - L[31] * x[1] - L[32] * x[2] - L[33] * x[3] - L[34] * x[4]) / L[35];
+    x[5] = (x[5]) / L[35];
+    x[4] = (x[4] - L[34] * x[5]) / L[28];
+    x[3] = (x[3] - L[27] * x[4] - L[33] * x[5]) / L[21];
+    x[2] = (x[2] - L[20] * x[3] - L[26] * x[4] - L[32] * x[5]) / L[14];
+    x[1] = (x[1] - L[13] * x[2] - L[19] * x[3] - L[25] * x[4] - L[31] * x[5]) / L[7];
+    x[0] = (x[0] - L[6] * x[1] - L[12] * x[2] - L[18] * x[3] - L[24] * x[4] - L[30] * x[5]) / L[0];
 }
