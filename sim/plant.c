@@ -355,7 +355,8 @@ static void inertia_at_origin(double I[36], double m, const double c[3], const d
 /* sbms_plant_aba on inputs already checked */
 static sbms_status_t aba_checked(const sbms_plant_params_t *params, const double q[],
                                  const double qd[], const double base_twist[6],
-                                 const double tau[], sbms_plant_aba_t *aba)
+                                 const double tau[], const double *sin_q, const double *cos_q,
+                                 sbms_plant_aba_t *aba)
 {
     const int n = params->n;
     double R[9], r[3], t6[6], a0[6];
@@ -398,14 +399,19 @@ static sbms_status_t aba_checked(const sbms_plant_params_t *params, const double
                 /* Rot(+-e_m, q) turns the two other columns ca, cb of R into each other */
                 const int m = params->joint_axis_index[j];
                 const int ca = (m == 2) ? 0 : m + 1, cb = (m == 0) ? 2 : m - 1;
-                const double sn = sin(q[j]) * params->joint_axis[j][m], cs = cos(q[j]);
+                const double sn = ((sin_q != NULL) ? sin_q[j] : sin(q[j])) * params->joint_axis[j][m];
+                const double cs = (cos_q != NULL) ? cos_q[j] : cos(q[j]);
                 for (k = 0; k < 3; ++k) {
                     const double ra = R[3 * k + ca], rb = R[3 * k + cb];
                     R[3 * k + ca] = cs * ra + sn * rb;
                     R[3 * k + cb] = cs * rb - sn * ra;
                 }
             } else {
-                sp_rot_axis_angle(E, params->joint_axis[j], q[j]);
+                if (sin_q != NULL) {
+                    sp_rot_axis_sc(E, params->joint_axis[j], sin_q[j], cos_q[j]);
+                } else {
+                    sp_rot_axis_angle(E, params->joint_axis[j], q[j]);
+                }
                 sp_mat3_mul(Rn, R, E);
                 memcpy(R, Rn, sizeof R);
             }
@@ -572,13 +578,14 @@ sbms_status_t sbms_plant_aba(const sbms_plant_params_t *params, const double q[]
         || !all_finite(tau, n)) {
         return SBMS_E_NONFINITE;
     }
-    return aba_checked(params, q, qd, base_twist, tau, aba);
+    return aba_checked(params, q, qd, base_twist, tau, NULL, NULL, aba);
 }
 
 /* Time derivative of the flat state y under joint torques tau held constant (tau checked
    by sbms_plant_step; the twist and the joint state of y here, in one pass each). */
 static sbms_status_t state_deriv(const sbms_plant_params_t *pp, const double *y,
-                                 const double tau[], double *ydot, sbms_plant_aba_t *aba)
+                                 const double tau[], const double *sin_q, const double *cos_q,
+                                 double *ydot, sbms_plant_aba_t *aba)
 {
     const int n = pp->n;
     const double *quat = y + Y_QUAT;
@@ -606,7 +613,7 @@ static sbms_status_t state_deriv(const sbms_plant_params_t *pp, const double *y,
     if (!all_finite(y + Y_V, 6) || !all_finite(y + Y_Q, 2 * n)) {
         return SBMS_E_NONFINITE;
     }
-    st = aba_checked(pp, y + Y_Q, y + Y_QD(n), twist, tau, aba);
+    st = aba_checked(pp, y + Y_Q, y + Y_QD(n), twist, tau, sin_q, cos_q, aba);
     if (st != SBMS_OK) {
         return st;
     }
@@ -625,39 +632,74 @@ static sbms_status_t state_deriv(const sbms_plant_params_t *pp, const double *y,
     return SBMS_OK;
 }
 
+/* sin and cos of q0 + d from those of q0, for the small stage offsets d of a step: the
+   angle-addition formulas with the Taylor series of sin d and cos d (|d| <= 0.01: the first
+   term left out is below 1e-21 relative), else libm */
+static void stage_sincos(int n, const double *s0, const double *c0, const double *q0,
+                         const double *d, double scale, double *s, double *c)
+{
+    int j;
+    for (j = 0; j < n; ++j) {
+        const double dj = scale * d[j];
+        double sd, cd;
+        if (fabs(dj) <= 0.01) {
+            const double z = dj * dj;
+            sd = dj * (1.0 - z * (1.0 / 6.0) * (1.0 - z * (1.0 / 20.0) * (1.0 - z * (1.0 / 42.0))));
+            cd = 1.0 - z * 0.5 * (1.0 - z * (1.0 / 12.0) * (1.0 - z * (1.0 / 30.0) * (1.0 - z * (1.0 / 56.0))));
+        } else {
+            s[j] = sin(q0[j] + dj);
+            c[j] = cos(q0[j] + dj);
+            continue;
+        }
+        s[j] = s0[j] * cd + c0[j] * sd;
+        c[j] = c0[j] * cd - s0[j] * sd;
+    }
+}
+
 static sbms_status_t step_rk4(sbms_plant_t *plant, const double tau[])
 {
     const sbms_plant_params_t *pp = &plant->params;
-    const int ny = SBMS_PLANT_NY(pp->n);
+    const int n = pp->n;
+    const int ny = SBMS_PLANT_NY(n);
     const double h = plant->config.dt_s;
     double k1[SBMS_PLANT_NY_MAX], k2[SBMS_PLANT_NY_MAX], k3[SBMS_PLANT_NY_MAX];
     double k4[SBMS_PLANT_NY_MAX], yt[SBMS_PLANT_NY_MAX];
+    /* sin and cos of the joint angles at the start of the step and at a stage: one libm
+       pair per joint and step */
+    double s0[SBMS_MAX_DOF], c0[SBMS_MAX_DOF], s[SBMS_MAX_DOF], c[SBMS_MAX_DOF];
     double *y = plant->y;
     sbms_status_t st;
     int i;
 
-    st = state_deriv(pp, y, tau, k1, &plant->aba);
+    for (i = 0; i < n; ++i) {
+        s0[i] = sin(y[Y_Q + i]);
+        c0[i] = cos(y[Y_Q + i]);
+    }
+    st = state_deriv(pp, y, tau, s0, c0, k1, &plant->aba);
     if (st != SBMS_OK) {
         return st;
     }
     for (i = 0; i < ny; ++i) {
         yt[i] = y[i] + 0.5 * h * k1[i];
     }
-    st = state_deriv(pp, yt, tau, k2, &plant->aba);
+    stage_sincos(n, s0, c0, y + Y_Q, k1 + Y_Q, 0.5 * h, s, c);
+    st = state_deriv(pp, yt, tau, s, c, k2, &plant->aba);
     if (st != SBMS_OK) {
         return st;
     }
     for (i = 0; i < ny; ++i) {
         yt[i] = y[i] + 0.5 * h * k2[i];
     }
-    st = state_deriv(pp, yt, tau, k3, &plant->aba);
+    stage_sincos(n, s0, c0, y + Y_Q, k2 + Y_Q, 0.5 * h, s, c);
+    st = state_deriv(pp, yt, tau, s, c, k3, &plant->aba);
     if (st != SBMS_OK) {
         return st;
     }
     for (i = 0; i < ny; ++i) {
         yt[i] = y[i] + h * k3[i];
     }
-    st = state_deriv(pp, yt, tau, k4, &plant->aba);
+    stage_sincos(n, s0, c0, y + Y_Q, k3 + Y_Q, h, s, c);
+    st = state_deriv(pp, yt, tau, s, c, k4, &plant->aba);
     if (st != SBMS_OK) {
         return st;
     }
@@ -678,7 +720,7 @@ static sbms_status_t step_euler(sbms_plant_t *plant, const double tau[], int sem
     sbms_status_t st;
     int i;
 
-    st = state_deriv(pp, y, tau, f, &plant->aba);
+    st = state_deriv(pp, y, tau, NULL, NULL, f, &plant->aba);
     if (st != SBMS_OK) {
         return st;
     }

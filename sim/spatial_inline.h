@@ -102,4 +102,19 @@ static inline void sp_rot_axis_angle(double R[9], const double k[3], double angl
     R[8] = c + t * k[2] * k[2];
 }
 
+/* the same from sin and cos of the angle */
+static inline void sp_rot_axis_sc(double R[9], const double k[3], double s, double c)
+{
+    const double t = 1.0 - c;
+    R[0] = c + t * k[0] * k[0];
+    R[1] = t * k[0] * k[1] - s * k[2];
+    R[2] = t * k[0] * k[2] + s * k[1];
+    R[3] = t * k[1] * k[0] + s * k[2];
+    R[4] = c + t * k[1] * k[1];
+    R[5] = t * k[1] * k[2] - s * k[0];
+    R[6] = t * k[2] * k[0] - s * k[1];
+    R[7] = t * k[2] * k[1] + s * k[0];
+    R[8] = c + t * k[2] * k[2];
+}
+
 #endif /* SBMS_SIM_SPATIAL_INLINE_H */
