@@ -3,17 +3,27 @@
  * @brief Free-floating plant: floating-base articulated-body algorithm, fixed-step
  *        integrators, momentum and energy diagnostics.
  *
- * Internal spatial-vector order: [angular; linear] (Featherstone), every body's quantities
- * in its own body frame with the origin at its CoM (see spatial.h). The public interface
+ * Internal spatial-vector order: [angular; linear] (Featherstone). The public interface
  * (plant.h) uses [linear; angular]; conversions happen only in sbms_plant_aba's entry and
  * exit and in the diagnostics.
  *
- * Kinematics of joint j (body j -> body j+1), in body-j coordinates:
+ * The articulated-body pass (sbms_plant_aba) works in base-frame coordinates with the base
+ * CoM as reference point, the base frame taken as an inertial frame at the instant (its
+ * spatial acceleration is then the time derivative of the base-frame twist components).
+ * Its own kinematics: R_{j+1} = R_j Rot(k_j, q_j), p_j = r_j + R_j b_j,
+ * r_{j+1} = p_j + R_{j+1} a_{j+1}; joint j's motion subspace is S_j = [z_j; p_j x z_j],
+ * z_j = R_j k_j, whose rate in the inertial frame is v x S_j, so the velocity-product
+ * term is v x S qd. All quantities share one frame, so a child's articulated inertia and
+ * bias force add to its parent's without a transform.
+ *
+ * The momentum routine (sbms_plant_zero_momentum_twist) and the diagnostics use body
+ * frames at the CoMs instead: for joint j (body j -> body j+1), in body-j coordinates,
  *   E_j = Rot(k_j, q_j)             rotation body j+1 -> body j
  *   d_j = b_j + E_j a_{j+1}         CoM j+1 relative to CoM j
  * so ^{j+1}X_j = (E_j, d_j) and the joint's motion subspace in body j+1 at its CoM is
  * S_j = [k_j; k_j x a_{j+1}] (the axis passes through the joint point, a_{j+1} behind the
- * CoM). S_j is constant in body coordinates, so the velocity-product term is v x S qd.
+ * CoM): two formulations of the same mechanics, which the momentum and energy tests hold
+ * against each other.
  */
 #include "plant.h"
 #include "spatial_inline.h"
