@@ -4,8 +4,8 @@
  *        external force or torque, integrated in time.
  *
  * The dynamics are Featherstone's articulated-body algorithm with a floating base (Rigid
- * Body Dynamics Algorithms, sec. 9.3; in base-frame coordinates), computed from the model parameters alone, with the
- * plant's own kinematics and spatial algebra (spatial.h). Nothing of the core's reduced
+ * Body Dynamics Algorithms, sec. 9.3; here in base-frame coordinates), computed from the
+ * model parameters alone, with the plant's own kinematics and spatial algebra (spatial.h). Nothing of the core's reduced
  * model (H*_q, c*) is used, so the plant is an independent check of the controller's model,
  * and it may be given a different model than the controller (model mismatch).
  *
