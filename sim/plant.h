@@ -5,9 +5,10 @@
  *
  * The dynamics are Featherstone's articulated-body algorithm with a floating base (Rigid
  * Body Dynamics Algorithms, sec. 9.3; here in base-frame coordinates), computed from the
- * model parameters alone, with the plant's own kinematics and spatial algebra (spatial.h). Nothing of the core's reduced
- * model (H*_q, c*) is used, so the plant is an independent check of the controller's model,
- * and it may be given a different model than the controller (model mismatch).
+ * model parameters alone, with the plant's own kinematics and spatial algebra (spatial.h).
+ * Nothing of the core's reduced model (H*_q, c*) is used, so the plant is an independent
+ * check of the controller's model, and it may be given a different model than the
+ * controller (model mismatch).
  *
  * State (all SI): base CoM position p_I_b (inertial frame), attitude quat_I_b (w, x, y, z;
  * base -> inertial), base twist [v_b; w_b] (base frame: velocity of the base CoM, angular
