@@ -37,6 +37,7 @@ static int setup(void **state)
     fx_load_model("table1", &fx.model);
     assert_int_equal(sbms_ctrl_gains_default(&fx.gains, &fx.model, 20.0, 50.0), SBMS_OK);
     assert_int_equal(sbms_controller_config_default(&fx.config, PERIOD_US), SBMS_OK);
+    fx.config.plan_steps_per_cycle = 0;   /* these tests give the verdict in the cycle of the goal (test_controller_plan.c: over cycles) */
     assert_int_equal(sbms_controller_init(&fx.ctl, &fx.model, &fx.gains, &fx.config), SBMS_OK);
     memset(&fx.meas, 0, sizeof fx.meas);
     fx.meas.n = 6;

@@ -59,6 +59,7 @@ static world_t *world_new(int lockstep)
     fx_load_model("table1", &w.model);
     assert_int_equal(sbms_ctrl_gains_default(&w.gains, &w.model, 20.0, 50.0), SBMS_OK);
     assert_int_equal(sbms_controller_config_default(&w.config, PERIOD_US), SBMS_OK);
+    w.config.plan_steps_per_cycle = 0;   /* these tests give the verdict in the cycle of the goal (test_controller_plan.c: over cycles) */
     w.config.lockstep = lockstep;
     assert_int_equal(sbms_controller_init(&w.ctl, &w.model, &w.gains, &w.config), SBMS_OK);
     w.lcm = lcm_create("memq://");

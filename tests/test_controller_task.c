@@ -47,6 +47,7 @@ static rig_t *rig_new_model(const char *name, const double *q0, double base_rot_
     assert_int_equal(sbms_controller_config_default(&r.config, PERIOD_US), SBMS_OK);
     assert_true(r.config.goal_base_rot_max_rad == 0.0 && r.config.goal_radius_min == 0.0);
     r.config.lockstep = 1;
+    r.config.plan_steps_per_cycle = 0;   /* these tests give the verdict in the cycle of the goal (test_controller_plan.c: over cycles) */
     r.config.goal_base_rot_max_rad = base_rot_max_rad;
     r.config.goal_radius_min = radius_min;
     assert_int_equal(sbms_controller_init(&r.ctl, &r.model, &r.gains, &r.config), SBMS_OK);
@@ -406,6 +407,252 @@ static void test_controller_task_ee_goal_rns_arm7(void **state)
     assert_true(ratio >= 10.0);
 }
 
+/* ---- goal acceptance over cycles (controller.h, "Planning") ------------------------- */
+
+/* the rig with the default planning budget (plan_steps_per_cycle) */
+static rig_t *rig_planning(const double *q0, double base_rot_max_rad)
+{
+    rig_t *r = rig_new_model("table1", q0, base_rot_max_rad, 0.0);
+    r->config.plan_steps_per_cycle = SBMS_CONTROLLER_PLAN_STEPS_DEFAULT;
+    assert_int_equal(sbms_controller_init(&r->ctl, &r->model, &r->gains, &r->config), SBMS_OK);
+    return r;
+}
+
+/* the measured state the controller holds (what a plan started now starts from) */
+static void held_state(const rig_t *r, sbms_controller_meas_t *m)
+{
+    *m = r->ctl.meas;
+}
+
+/* Verifies: SBMS-TSK-007 */
+static void test_controller_plan_ee_goal_work_per_cycle_is_bounded_and_prediction_exact(void **state)
+{
+    /* the reach goal of test_controller_task_ee_goal_reach_table1, with the default budget:
+     * no cycle evaluates the law more than 4 x plan_steps_per_cycle times in its prediction
+     * (counted by the prediction itself), IDLE goes on with zero torque, and the accepted
+     * prediction is bit for bit the one-shot sbms_rac_predict_line from the plan's start */
+    rig_t *r = rig_planning(q_reach, 0.0);
+    static sbms_rac_pred_ws_t ws;
+    static double angle[SBMS_CONTROLLER_EE_PRED_MAX + 1];
+    sbms_controller_meas_t m0;
+    sbms_rac_pred_t pred;
+    double p0[3], quat0[4], p1[3];
+    int64_t evals_max = 0, cycles = 0;
+    int k, j;
+    (void)state;
+    rig_cycle(r);
+    plant_ee_pose(r, p0, quat0);
+    for (k = 0; k < 3; ++k) {
+        p1[k] = p0[k] + 0.2 * dir[k];
+    }
+    rig_ee_goal(r, p1, quat0, 8.0, 0);
+    held_state(r, &m0);            /* the plant is at rest in IDLE: the next state is this one */
+    do {
+        const int64_t before = r->ctl.rac_ws.evals;
+        rig_cycle(r);
+        if (r->ctl.rac_ws.evals - before > evals_max) {
+            evals_max = r->ctl.rac_ws.evals - before;
+        }
+        assert_true(r->out.plan_steps <= SBMS_CONTROLLER_PLAN_STEPS_DEFAULT);
+        assert_true(r->out.fresh == 1);
+        if (r->out.planning) {
+            assert_int_equal(r->out.mode, SBMS_CONTROLLER_IDLE);
+            assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_PLANNING);
+            for (j = 0; j < 6; ++j) {
+                assert_true(r->out.tau_Nm[j] == 0.0);
+            }
+        }
+        ++cycles;
+    } while (r->out.planning && cycles < 10000);
+    print_message("ee plan: %lld cycles, at most %lld law evaluations per cycle (budget %d steps)\n",
+                  (long long)cycles, (long long)evals_max, SBMS_CONTROLLER_PLAN_STEPS_DEFAULT);
+    assert_true(evals_max <= 4 * SBMS_CONTROLLER_PLAN_STEPS_DEFAULT);
+    assert_true(cycles >= (r->config.ee_pred_steps + 1) / SBMS_CONTROLLER_PLAN_STEPS_DEFAULT);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_ACCEPTED);
+    assert_int_equal(r->out.mode, SBMS_CONTROLLER_TRACKING);
+    assert_true(r->out.task == 1);
+    assert_int_equal(r->ctl.counters.plans_started, 1);
+
+    /* the one-shot prediction from the same start, in its own workspace */
+    {
+        sbms_rac_gains_t rg;
+        sbms_task_line_t line;
+        static sbms_rac_ws_t w;
+        const double zero[SBMS_MAX_DOF] = {0};
+        assert_int_equal(sbms_rac_gains_default(&rg, &r->model, 0u, r->config.ee_wn_rad_s, r->config.ee_sigma0,
+                                                r->config.ee_lambda_max, 1.0), SBMS_OK);
+        memcpy(rg.tau_max_Nm, r->gains.tau_max_Nm, sizeof rg.tau_max_Nm);
+        assert_int_equal(sbms_dyn_eval(&r->model, m0.q_rad, zero, NULL, &w.dyn), SBMS_OK);
+        assert_int_equal(sbms_jac_ee(&w.dyn.kin, &w.dyn.mass, &w.jac), SBMS_OK);
+        assert_int_equal(sbms_task_eval(&w.dyn.kin, &w.dyn.mass, &w.dyn.bias, &w.jac, zero, m0.p_I_b, m0.quat_I_b,
+                                        &w.task), SBMS_OK);
+        assert_int_equal(sbms_task_line_plan(&line, w.task.p_I_ee, w.task.quat_I_ee, p1, quat0, 8.0), SBMS_OK);
+        fx_junk(&ws, sizeof ws);
+        assert_int_equal(sbms_rac_predict_line(&r->model, &rg, &line, r->config.ee_settle_s, m0.q_rad, m0.qd_rad_s,
+                                               m0.p_I_b, m0.quat_I_b, m0.quat_I_b, r->config.ee_pred_steps, &ws,
+                                               &pred, angle), SBMS_OK);
+    }
+    print_message("ee plan: base rotation %.17g rad over cycles, %.17g rad in one piece\n",
+                  r->ctl.verdict.base_rot_pred_rad, pred.base_angle_end_rad);
+    assert_true(pred.base_angle_end_rad > 0.1);
+    assert_true(r->ctl.verdict.base_rot_pred_rad == pred.base_angle_end_rad);
+    assert_true(r->ctl.verdict.radius_min == pred.sigma_min);
+    assert_memory_equal(r->ctl.ee_pred_angle, angle, sizeof(double) * (size_t)(r->config.ee_pred_steps + 1));
+}
+
+/* Verifies: SBMS-TSK-006 */
+static void test_controller_plan_joint_goal_over_cycles_predicts_as_one_shot(void **state)
+{
+    rig_t *r = rig_planning(NULL, 0.0);
+    sbms_controller_meas_t m0;
+    sbms_task_joint_pred_t pred;
+    sbms_traj_t traj;
+    static sbms_task_ws_t tws;
+    int cycles = 0;
+    (void)state;
+    rig_cycle(r);
+    rig_goal(r, paper_goal, 10.0);
+    held_state(r, &m0);
+    do {
+        rig_cycle(r);
+        assert_true(r->out.plan_steps <= SBMS_CONTROLLER_PLAN_STEPS_DEFAULT);
+        ++cycles;
+    } while (r->out.planning && cycles < 10000);
+    /* 64 torque samples and 65 base-rotation steps, 4 a cycle */
+    assert_int_equal(cycles, (r->config.goal_samples + r->config.goal_base_rot_steps + 1 + 3) / 4);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_ACCEPTED);
+    assert_int_equal(r->out.mode, SBMS_CONTROLLER_TRACKING);
+    assert_int_equal(sbms_traj_plan(&traj, 6, m0.q_rad, paper_goal, 10.0), SBMS_OK);
+    fx_junk(&tws, sizeof tws);
+    assert_int_equal(sbms_task_predict_joint_path(&r->model, &traj, r->config.goal_base_rot_steps, &tws, &pred),
+                     SBMS_OK);
+    assert_true(pred.angle_rad > 0.3);     /* the paper's goal turns the base by ~24 deg */
+    assert_true(r->ctl.verdict.base_rot_pred_rad == pred.angle_rad);
+    assert_true(r->ctl.verdict.radius_min == pred.radius_min);
+}
+
+/* Verifies: SBMS-TSK-007 */
+static void test_controller_plan_newer_goal_replaces_the_plan(void **state)
+{
+    rig_t *r = rig_planning(q_reach, 0.0);
+    double p0[3], quat0[4], p1[3];
+    int k;
+    (void)state;
+    rig_cycle(r);
+    plant_ee_pose(r, p0, quat0);
+    for (k = 0; k < 3; ++k) {
+        p1[k] = p0[k] + 0.2 * dir[k];
+    }
+    rig_ee_goal(r, p1, quat0, 8.0, 0);
+    for (k = 0; k < 20; ++k) {
+        rig_cycle(r);
+        assert_true(r->out.planning == 1);
+    }
+    rig_goal(r, paper_goal, 10.0);         /* a joint goal, seq + 1 */
+    for (k = 0; k < 200 && (k == 0 || r->out.planning); ++k) {
+        rig_cycle(r);
+    }
+    assert_int_equal(r->ctl.counters.plans_replaced, 1);
+    assert_int_equal(r->ctl.verdict.seq, r->goal_seq);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_ACCEPTED);
+    assert_int_equal(r->out.mode, SBMS_CONTROLLER_TRACKING);
+    assert_true(r->out.task == 0);
+    assert_int_equal(r->ctl.counters.ee_goals_accepted, 0);
+    assert_int_equal(r->ctl.counters.goals_accepted, 1);
+}
+
+/* Verifies: SBMS-TSK-007 */
+static void test_controller_plan_fault_abandons_the_plan(void **state)
+{
+    rig_t *r = rig_planning(q_reach, 0.0);
+    sbms_controller_meas_t m;
+    double p0[3], quat0[4], p1[3];
+    int k;
+    (void)state;
+    rig_cycle(r);
+    plant_ee_pose(r, p0, quat0);
+    for (k = 0; k < 3; ++k) {
+        p1[k] = p0[k] + 0.2 * dir[k];
+    }
+    rig_ee_goal(r, p1, quat0, 8.0, 0);
+    for (k = 0; k < 20; ++k) {
+        rig_cycle(r);
+    }
+    assert_true(r->out.planning == 1);
+    /* one non-finite state: FAULT, the plan is dropped */
+    held_state(r, &m);
+    m.seq = r->seq++;
+    m.utime += PERIOD_US;
+    m.rx_utime = m.utime;
+    m.qd_rad_s[2] = NAN;
+    sbms_controller_update(&r->ctl, &m, m.utime, &r->out);
+    assert_int_equal(r->out.mode, SBMS_CONTROLLER_FAULT);
+    assert_true(r->out.planning == 0);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_IN_FAULT);
+    assert_int_equal(r->ctl.verdict.seq, r->goal_seq);
+    assert_int_equal(r->ctl.counters.plans_abandoned, 1);
+    assert_true((r->out.faults & SBMS_FAULT_BAD_GOAL) != 0u);
+    /* good states again: HOLD, and nothing of the old goal comes back */
+    for (k = 0; k < 400; ++k) {
+        rig_cycle(r);
+    }
+    assert_int_equal(r->out.mode, SBMS_CONTROLLER_HOLD);
+    assert_true(r->out.planning == 0 && r->out.task == 0);
+    assert_int_equal(r->ctl.counters.goals_accepted, 0);
+}
+
+/* Verifies: SBMS-TSK-007 */
+static void test_controller_plan_rejected_goal_leaves_the_motion_going(void **state)
+{
+    /* a joint motion is flying; an EE goal that turns the base too far (limit 5 deg) is
+     * planned over cycles while the motion goes on, then rejected: the motion goes on */
+    rig_t *r = rig_planning(q_reach, 5.0 * FX_PI / 180.0);
+    const double q_to[6] = {0.35, 0.2, 0.1, 0.6, 0.5, 0.4};
+    double p0[3], quat0[4], p1[3], q_des[SBMS_MAX_DOF];
+    sbms_traj_t traj;
+    int k, planned = 0;
+    (void)state;
+    rig_cycle(r);
+    rig_goal(r, q_to, 10.0);               /* 0.05 rad of joint 0 in 10 s: turns the base little */
+    for (k = 0; k < 200 && (k == 0 || r->out.planning); ++k) {
+        rig_cycle(r);
+    }
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_ACCEPTED);
+    assert_int_equal(r->out.mode, SBMS_CONTROLLER_TRACKING);
+    traj = r->ctl.traj;
+    plant_ee_pose(r, p0, quat0);
+    for (k = 0; k < 3; ++k) {
+        p1[k] = p0[k] + 0.2 * dir[k];
+    }
+    rig_ee_goal(r, p1, quat0, 8.0, 0);
+    for (k = 0; k < 1000 && (k == 0 || r->out.planning); ++k) {
+        double t_s;
+        rig_cycle(r);
+        planned += r->out.planning;
+        assert_int_equal(r->out.mode, SBMS_CONTROLLER_TRACKING);
+        assert_true(r->out.task == 0 && r->out.fresh == 1);
+        /* the reference is still the old quintic */
+        t_s = (double)(r->out.utime - r->ctl.traj_t0_us) * 1e-6;
+        {
+            double qd_des[SBMS_MAX_DOF], qdd_des[SBMS_MAX_DOF];
+            int j;
+            assert_int_equal(sbms_traj_eval(&traj, t_s, q_des, qd_des, qdd_des), SBMS_OK);
+            for (j = 0; j < 6; ++j) {
+                assert_true(r->out.q_des_rad[j] == q_des[j]);
+            }
+        }
+    }
+    assert_true(planned > 100);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_BASE_ROTATION);
+    assert_true(r->ctl.verdict.base_rot_pred_rad > 5.0 * FX_PI / 180.0);
+    assert_int_equal(r->out.mode, SBMS_CONTROLLER_TRACKING);
+    assert_true((r->out.faults & SBMS_FAULT_BAD_GOAL) != 0u);
+    assert_memory_equal(&r->ctl.traj, &traj, sizeof traj);
+    rig_cycle(r);
+    assert_int_equal(r->out.mode, SBMS_CONTROLLER_TRACKING);
+    assert_true(r->out.task == 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -417,6 +664,11 @@ int main(void)
         cmocka_unit_test(test_controller_task_ee_goal_through_a_singularity_is_rejected),
         cmocka_unit_test(test_controller_task_ee_goal_without_base_pose_is_rejected),
         cmocka_unit_test(test_controller_task_ee_goal_rns_arm7),
+        cmocka_unit_test(test_controller_plan_ee_goal_work_per_cycle_is_bounded_and_prediction_exact),
+        cmocka_unit_test(test_controller_plan_joint_goal_over_cycles_predicts_as_one_shot),
+        cmocka_unit_test(test_controller_plan_newer_goal_replaces_the_plan),
+        cmocka_unit_test(test_controller_plan_fault_abandons_the_plan),
+        cmocka_unit_test(test_controller_plan_rejected_goal_leaves_the_motion_going),
     };
     return cmocka_run_group_tests_name("controller_task", tests, NULL, NULL);
 }

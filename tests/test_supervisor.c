@@ -110,6 +110,7 @@ static int setup(void **state)
     fx_load_model("table1", &fx.model);           /* q in [-3.1, 3.1], tau_max 20 N m */
     assert_int_equal(sbms_ctrl_gains_default(&fx.gains, &fx.model, 20.0, 50.0), SBMS_OK);
     assert_int_equal(sbms_controller_config_default(&fx.config, P), SBMS_OK);
+    fx.config.plan_steps_per_cycle = 0;   /* these tests give the verdict in the cycle of the goal (test_controller_plan.c: over cycles) */
     fx.goal_seq = 0;
     return 0;
 }
@@ -250,7 +251,9 @@ static void test_mode_and_verdict_names(void **state)
     assert_string_equal(sbms_controller_goal_status_str(SBMS_CONTROLLER_GOAL_UNREACHABLE), "unreachable");
     assert_string_equal(sbms_controller_goal_status_str(SBMS_CONTROLLER_GOAL_NO_BASE_POSE), "no-base-pose");
     assert_string_equal(sbms_controller_goal_status_str(SBMS_CONTROLLER_GOAL_BAD_QUAT), "bad-quaternion");
-    assert_string_equal(sbms_controller_goal_status_str((sbms_controller_goal_status_t)(SBMS_CONTROLLER_GOAL_BAD_QUAT + 1)), "?");
+    assert_string_equal(sbms_controller_goal_status_str(SBMS_CONTROLLER_GOAL_PLANNING), "planning");
+    assert_string_equal(sbms_controller_goal_status_str(SBMS_CONTROLLER_GOAL_MOVED), "moved");
+    assert_string_equal(sbms_controller_goal_status_str((sbms_controller_goal_status_t)(SBMS_CONTROLLER_GOAL_MOVED + 1)), "?");
 }
 
 /* Verifies: SBMS-CORE-004 */

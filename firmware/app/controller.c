@@ -35,6 +35,14 @@
 #define DEFAULT_EE_REACH_TOL_M ((sbms_real)1e-3)
 #define DEFAULT_EE_SETTLE_S ((sbms_real)2)
 #define DEFAULT_EE_PRED_STEPS 500
+#define DEFAULT_PLAN_Q_TOL_RAD ((sbms_real)0.05)
+/* plan phases (sbms_controller_t.plan_phase) */
+#define PLAN_NONE 0
+#define PLAN_JOINT_TORQUE 1
+#define PLAN_JOINT_PATH 2
+#define PLAN_EE 3
+/* plan_steps_per_cycle = 0: no limit */
+#define PLAN_UNLIMITED 0x40000000
 
 /* 1 if every one of the n values is within [-bound, bound] (NaN is not) */
 static int all_within(const sbms_real *x, int n, sbms_real bound)
@@ -128,6 +136,8 @@ sbms_status_t sbms_controller_config_default(sbms_controller_config_t *config, i
     config->ee_reach_tol_m = DEFAULT_EE_REACH_TOL_M;
     config->ee_settle_s = DEFAULT_EE_SETTLE_S;
     config->ee_pred_steps = DEFAULT_EE_PRED_STEPS;
+    config->plan_steps_per_cycle = SBMS_CONTROLLER_PLAN_STEPS_DEFAULT;
+    config->plan_q_tol_rad = DEFAULT_PLAN_Q_TOL_RAD;
     return SBMS_OK;
 }
 
@@ -162,7 +172,8 @@ sbms_status_t sbms_controller_init(sbms_controller_t *self, const sbms_model_t *
         || !isfinite(cfg.ee_sigma0) || !(cfg.ee_lambda_max >= ZERO) || !isfinite(cfg.ee_lambda_max)
         || !(cfg.ee_sigma_min >= ZERO) || !isfinite(cfg.ee_sigma_min) || !(cfg.ee_reach_tol_m > ZERO)
         || !isfinite(cfg.ee_reach_tol_m) || !(cfg.ee_settle_s >= ZERO) || !isfinite(cfg.ee_settle_s)
-        || cfg.ee_pred_steps < 1 || cfg.ee_pred_steps > SBMS_CONTROLLER_EE_PRED_MAX) {
+        || cfg.ee_pred_steps < 1 || cfg.ee_pred_steps > SBMS_CONTROLLER_EE_PRED_MAX
+        || cfg.plan_steps_per_cycle < 0 || !(cfg.plan_q_tol_rad > ZERO) || !isfinite(cfg.plan_q_tol_rad)) {
         return SBMS_E_ARG;
     }
 
@@ -237,6 +248,8 @@ const char *sbms_controller_goal_status_str(sbms_controller_goal_status_t status
     case SBMS_CONTROLLER_GOAL_UNREACHABLE: return "unreachable";
     case SBMS_CONTROLLER_GOAL_NO_BASE_POSE: return "no-base-pose";
     case SBMS_CONTROLLER_GOAL_BAD_QUAT: return "bad-quaternion";
+    case SBMS_CONTROLLER_GOAL_PLANNING: return "planning";
+    case SBMS_CONTROLLER_GOAL_MOVED: return "moved";
     default: return "?";
     }
 }
@@ -501,82 +514,6 @@ static sbms_real traj_time_s(const sbms_controller_t *self, int64_t now_us)
     return (sbms_real)((double)sub_sat(now_us, self->traj_t0_us) * 1e-6);
 }
 
-/* stage 2b: plans a queued goal from the measured q; TRACKING if it passes the limits
- * and needs no more torque than the margin allows */
-static void accept_goal(sbms_controller_t *self, int64_t now_us)
-{
-    const sbms_model_t *m = self->model;
-    const int64_t seq = self->goal.seq;
-    sbms_ctrl_plan_t plan;
-    sbms_task_joint_pred_t pred;
-    sbms_traj_t traj;
-    int joint = -1;
-
-    self->goal_pending = 0;
-    if (self->mode == SBMS_CONTROLLER_FAULT) {
-        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_IN_FAULT, -1);   /* nothing valid to plan from */
-        return;
-    }
-    if (sbms_traj_plan(&traj, m->n, self->meas.q_rad, self->goal.q_goal_rad, self->goal.duration_s) != SBMS_OK) {
-        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_MALFORMED, -1);
-        return;
-    }
-    if (sbms_traj_check_limits(&traj, m, &joint) != SBMS_OK) {
-        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_LIMITS, joint);  /* the current motion goes on */
-        return;
-    }
-    if (sbms_ctrl_plan_torque(m, &self->gains, &traj, self->config.goal_samples, &self->ws, &plan) != SBMS_OK) {
-        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_PLAN_FAILED, -1);
-        return;
-    }
-    if (plan.peak_ratio > self->config.goal_tau_margin) {
-        const int j = plan.joint;
-        self->counters.goals_infeasible++;
-        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_INFEASIBLE, j);
-        self->verdict.tau_needed_Nm = (sbms_real)fabs((double)plan.tau_peak_Nm);
-        self->verdict.tau_allowed_Nm = self->config.goal_tau_margin * self->gains.tau_max_Nm[j];
-        /* tau_ff scales as 1/T^2 (sbms_ctrl_plan_torque) */
-        self->verdict.min_duration_s = traj.duration_s * (sbms_real)sqrt((double)(plan.peak_ratio / self->config.goal_tau_margin));
-        return;
-    }
-    /* what the path does to the base (eq. 3: the path alone decides) */
-    if (sbms_task_predict_joint_path(m, &traj, self->config.goal_base_rot_steps, &self->task_ws, &pred) != SBMS_OK) {
-        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_PLAN_FAILED, -1);
-        return;
-    }
-    if (self->config.goal_base_rot_max_rad > ZERO && !(pred.angle_rad <= self->config.goal_base_rot_max_rad)) {
-        self->counters.goals_base_rotation++;
-        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_BASE_ROTATION, -1);
-        self->latched |= SBMS_FAULT_BASE_ROTATION;
-        self->verdict.base_rot_pred_rad = pred.angle_rad;
-        self->verdict.radius_min = pred.radius_min;
-        return;
-    }
-    if (self->config.goal_radius_min > ZERO && !(pred.radius_min >= self->config.goal_radius_min)) {
-        self->counters.goals_singular++;
-        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_SINGULAR, -1);
-        self->latched |= SBMS_FAULT_SINGULAR;
-        self->verdict.base_rot_pred_rad = pred.angle_rad;
-        self->verdict.radius_min = pred.radius_min;
-        return;
-    }
-    self->goal_pred = pred;
-    self->task_active = 0;
-    self->have_quat_accept = self->meas.have_base_pose;
-    vec_copy(self->quat_accept, self->meas.quat_I_b, 4);
-    self->traj = traj;
-    self->traj_t0_us = now_us;
-    self->mode = SBMS_CONTROLLER_TRACKING;
-    self->latched &= ~(unsigned)(SBMS_FAULT_BAD_GOAL | SBMS_FAULT_ABORTED | SBMS_FAULT_BASE_ROTATION
-                                 | SBMS_FAULT_SINGULAR);
-    self->braking = 0;
-    self->sat_streak = 0;
-    self->counters.goals_accepted++;
-    set_verdict(self, seq, SBMS_CONTROLLER_GOAL_ACCEPTED, -1);
-    self->verdict.base_rot_pred_rad = pred.angle_rad;
-    self->verdict.radius_min = pred.radius_min;
-}
-
 static sbms_real norm3(const sbms_real v[3])
 {
     return (sbms_real)sqrt((double)(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]));
@@ -595,38 +532,128 @@ static sbms_real reach_bound(const sbms_model_t *m)
     return L + b0 + (m->mass_total_kg - m->body_mass[0]) / m->mass_total_kg * (b0 + L);
 }
 
-/* stage 2b for an end-effector goal: plan the line from the measured EE pose, predict the
- * motion in the model, accept (TRACKING with the task law) or reject with the reason */
-static void accept_ee_goal(sbms_controller_t *self, int64_t now_us)
+/* the common part of an accepted goal: TRACKING from now, latches cleared, verdict */
+static void start_motion(sbms_controller_t *self, int64_t now_us, const sbms_task_joint_pred_t *pred)
+{
+    self->goal_pred = *pred;
+    self->have_quat_accept = self->plan_have_pose;
+    vec_copy(self->quat_accept, self->plan_quat0, 4);
+    self->traj_t0_us = now_us;
+    self->mode = SBMS_CONTROLLER_TRACKING;
+    self->latched &= ~(unsigned)(SBMS_FAULT_BAD_GOAL | SBMS_FAULT_ABORTED | SBMS_FAULT_BASE_ROTATION
+                                 | SBMS_FAULT_SINGULAR);
+    self->braking = 0;
+    self->sat_streak = 0;
+    self->counters.goals_accepted++;
+    set_verdict(self, self->plan_seq, SBMS_CONTROLLER_GOAL_ACCEPTED, -1);
+    self->verdict.base_rot_pred_rad = pred->angle_rad;
+    self->verdict.radius_min = pred->radius_min;
+}
+
+/* ends a plan with a rejection (the current motion goes on) */
+static void plan_reject(sbms_controller_t *self, sbms_controller_goal_status_t why, int joint)
+{
+    self->plan_phase = PLAN_NONE;
+    reject_goal(self, self->plan_seq, why, joint);
+}
+
+/* the state a plan starts from, and its verdict PLANNING */
+static void plan_begin(sbms_controller_t *self, int phase)
+{
+    self->plan_phase = phase;
+    self->plan_k = 0;
+    vec_copy(self->plan_q0_rad, self->meas.q_rad, self->model->n);
+    self->plan_have_pose = self->meas.have_base_pose;
+    vec_copy(self->plan_quat0, self->meas.quat_I_b, 4);
+    self->counters.plans_started++;
+    set_verdict(self, self->plan_seq, SBMS_CONTROLLER_GOAL_PLANNING, -1);
+}
+
+/* stage 2b: starts planning a queued joint goal from the measured q: the trajectory and
+ * its limits now (cheap), the torque and the base rotation over the next cycles */
+static void start_goal(sbms_controller_t *self)
+{
+    const sbms_model_t *m = self->model;
+    int joint = -1;
+
+    self->goal_pending = 0;
+    self->plan_phase = PLAN_NONE;
+    self->plan_seq = self->goal.seq;
+    if (self->mode == SBMS_CONTROLLER_FAULT) {
+        plan_reject(self, SBMS_CONTROLLER_GOAL_IN_FAULT, -1);   /* nothing valid to plan from */
+        return;
+    }
+    if (sbms_traj_plan(&self->plan_traj, m->n, self->meas.q_rad, self->goal.q_goal_rad,
+                       self->goal.duration_s) != SBMS_OK) {
+        plan_reject(self, SBMS_CONTROLLER_GOAL_MALFORMED, -1);
+        return;
+    }
+    if (sbms_traj_check_limits(&self->plan_traj, m, &joint) != SBMS_OK) {
+        plan_reject(self, SBMS_CONTROLLER_GOAL_LIMITS, joint);  /* the current motion goes on */
+        return;
+    }
+    plan_begin(self, PLAN_JOINT_TORQUE);
+}
+
+/* a joint plan whose prediction is complete: the verdict on the torque was given on the
+ * way; here the base rotation and the radius, then TRACKING */
+static void finish_goal(sbms_controller_t *self, int64_t now_us)
+{
+    const sbms_task_joint_pred_t *pred = &self->plan_joint_pred;
+    self->plan_phase = PLAN_NONE;
+    if (self->config.goal_base_rot_max_rad > ZERO && !(pred->angle_rad <= self->config.goal_base_rot_max_rad)) {
+        self->counters.goals_base_rotation++;
+        reject_goal(self, self->plan_seq, SBMS_CONTROLLER_GOAL_BASE_ROTATION, -1);
+        self->latched |= SBMS_FAULT_BASE_ROTATION;
+        self->verdict.base_rot_pred_rad = pred->angle_rad;
+        self->verdict.radius_min = pred->radius_min;
+        return;
+    }
+    if (self->config.goal_radius_min > ZERO && !(pred->radius_min >= self->config.goal_radius_min)) {
+        self->counters.goals_singular++;
+        reject_goal(self, self->plan_seq, SBMS_CONTROLLER_GOAL_SINGULAR, -1);
+        self->latched |= SBMS_FAULT_SINGULAR;
+        self->verdict.base_rot_pred_rad = pred->angle_rad;
+        self->verdict.radius_min = pred->radius_min;
+        return;
+    }
+    self->task_active = 0;
+    self->traj = self->plan_traj;
+    start_motion(self, now_us, pred);
+}
+
+/* stage 2b for an end-effector goal: the line from the measured EE pose and the cheap
+ * checks now; the prediction of the motion in the model over the next cycles */
+static void start_ee_goal(sbms_controller_t *self)
 {
     const sbms_model_t *m = self->model;
     const sbms_controller_ee_goal_t *g = &self->ee_goal;
-    const int64_t seq = g->seq;
     const int n = m->n;
     sbms_rac_ws_t *ws = &self->rac_ws.rac;
-    sbms_rac_gains_t rg;
-    sbms_task_line_t line;
+    sbms_rac_gains_t *rg = &self->plan_rac_gains;
     sbms_real pG[3], d[3], r0g[3];
     unsigned mode;
     int j;
 
     self->ee_goal_pending = 0;
+    self->plan_phase = PLAN_NONE;
+    self->plan_seq = g->seq;
     if (self->mode == SBMS_CONTROLLER_FAULT) {
-        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_IN_FAULT, -1);
+        plan_reject(self, SBMS_CONTROLLER_GOAL_IN_FAULT, -1);
         return;
     }
     if (!self->meas.have_base_pose) {
-        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_NO_BASE_POSE, -1);
+        plan_reject(self, SBMS_CONTROLLER_GOAL_NO_BASE_POSE, -1);
         return;
     }
     mode = (g->have_quat ? 0u : SBMS_RAC_POSITION_ONLY) | (g->rns ? SBMS_RAC_RNS : 0u);
-    if (sbms_rac_gains_default(&rg, m, mode, self->config.ee_wn_rad_s, self->config.ee_sigma0,
+    if (sbms_rac_gains_default(rg, m, mode, self->config.ee_wn_rad_s, self->config.ee_sigma0,
                                self->config.ee_lambda_max, (sbms_real)1) != SBMS_OK
         || (g->rns && (g->have_quat ? 9 : 6) > n)) {
-        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_MALFORMED, -1);   /* RNS needs n >= rows */
+        plan_reject(self, SBMS_CONTROLLER_GOAL_MALFORMED, -1);   /* RNS needs n >= rows */
         return;
     }
-    vec_copy(rg.tau_max_Nm, self->gains.tau_max_Nm, n);
+    vec_copy(rg->tau_max_Nm, self->gains.tau_max_Nm, n);
 
     /* the measured EE pose (start of the line) and the system CoM */
     {
@@ -635,7 +662,7 @@ static void accept_ee_goal(sbms_controller_t *self, int64_t now_us)
             || sbms_jac_ee(&ws->dyn.kin, &ws->dyn.mass, &ws->jac) != SBMS_OK
             || sbms_task_eval(&ws->dyn.kin, &ws->dyn.mass, &ws->dyn.bias, &ws->jac, zero,
                               self->meas.p_I_b, self->meas.quat_I_b, &ws->task) != SBMS_OK) {
-            reject_goal(self, seq, SBMS_CONTROLLER_GOAL_PLAN_FAILED, -1);
+            plan_reject(self, SBMS_CONTROLLER_GOAL_PLAN_FAILED, -1);
             return;
         }
     }
@@ -647,74 +674,172 @@ static void accept_ee_goal(sbms_controller_t *self, int64_t now_us)
     }
     if (norm3(d) > reach_bound(m)) {
         self->counters.goals_unreachable++;
-        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_UNREACHABLE, -1);
+        plan_reject(self, SBMS_CONTROLLER_GOAL_UNREACHABLE, -1);
         return;
     }
-    if (sbms_task_line_plan(&line, ws->task.p_I_ee, ws->task.quat_I_ee, g->p_I,
+    if (sbms_task_line_plan(&self->plan_line, ws->task.p_I_ee, ws->task.quat_I_ee, g->p_I,
                             g->have_quat ? g->quat_I : NULL, g->duration_s) != SBMS_OK) {
-        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_MALFORMED, -1);
+        plan_reject(self, SBMS_CONTROLLER_GOAL_MALFORMED, -1);
         return;
+    }
+    /* the whole motion in the model, as the law will fly it: started here, stepped later */
+    if (sbms_rac_predict_begin(&self->plan_ee_run, m, rg, &self->plan_line, self->config.ee_settle_s,
+                               self->meas.q_rad, self->meas.qd_rad_s, self->meas.p_I_b,
+                               self->meas.quat_I_b, self->meas.quat_I_b, self->config.ee_pred_steps,
+                               &self->rac_ws, &self->plan_ee_pred) != SBMS_OK) {
+        plan_reject(self, SBMS_CONTROLLER_GOAL_PLAN_FAILED, -1);
+        return;
+    }
+    plan_begin(self, PLAN_EE);
+}
+
+/* an end-effector plan whose prediction is complete: verdict, then TRACKING with the
+ * task law */
+static void finish_ee_goal(sbms_controller_t *self, int64_t now_us)
+{
+    const sbms_rac_pred_t *p = &self->plan_ee_pred;
+    sbms_controller_goal_status_t why = SBMS_CONTROLLER_GOAL_ACCEPTED;
+    sbms_task_joint_pred_t pred;
+    unsigned flag = 0u;
+
+    self->plan_phase = PLAN_NONE;
+    if (p->sigma_min < self->config.ee_sigma_min) {
+        why = SBMS_CONTROLLER_GOAL_SINGULAR;
+        flag = SBMS_FAULT_SINGULAR;
+        self->counters.goals_singular++;
+    } else if (!(p->err_end_m <= self->config.ee_reach_tol_m)) {
+        why = SBMS_CONTROLLER_GOAL_UNREACHABLE;
+        self->counters.goals_unreachable++;
+    } else if (self->config.goal_base_rot_max_rad > ZERO
+               && !(p->base_angle_max_rad <= self->config.goal_base_rot_max_rad)) {
+        why = SBMS_CONTROLLER_GOAL_BASE_ROTATION;
+        flag = SBMS_FAULT_BASE_ROTATION;
+        self->counters.goals_base_rotation++;
+    } else if (p->tau_peak_ratio > self->config.goal_tau_margin) {
+        why = SBMS_CONTROLLER_GOAL_INFEASIBLE;
+        self->counters.goals_infeasible++;
+    } else if (p->qd_peak_ratio > (sbms_real)1) {
+        why = SBMS_CONTROLLER_GOAL_LIMITS;
+    }
+    if (why != SBMS_CONTROLLER_GOAL_ACCEPTED) {
+        reject_goal(self, self->plan_seq, why, -1);
+        self->latched |= flag;
+        self->verdict.base_rot_pred_rad = p->base_angle_end_rad;
+        self->verdict.radius_min = p->sigma_min;
+        return;
+    }
+    self->line = self->plan_line;
+    self->rac_gains = self->plan_rac_gains;
+    vec_copy(self->quat_base_ref, self->plan_quat0, 4);
+    self->ee_pred = *p;
+    self->ee_pred_n = self->config.ee_pred_steps;
+    self->ee_pred_dt_s = (self->line.duration_s + self->config.ee_settle_s) / (sbms_real)self->ee_pred_n;
+    memcpy(self->ee_pred_angle, self->plan_angle, (size_t)(self->ee_pred_n + 1) * sizeof self->ee_pred_angle[0]);
+    memset(&pred, 0, sizeof pred);
+    pred.angle_rad = p->base_angle_end_rad;
+    pred.radius_min = p->sigma_min;
+    self->task_active = 1;
+    self->counters.ee_goals_accepted++;
+    start_motion(self, now_us, &pred);
+}
+
+/* 1 if the measured q is still within plan_q_tol_rad of the plan's start */
+static int plan_start_holds(const sbms_controller_t *self)
+{
+    int j;
+    for (j = 0; j < self->model->n; ++j) {
+        if (!(fabs((double)(self->meas.q_rad[j] - self->plan_q0_rad[j])) <= (double)self->config.plan_q_tol_rad)) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+/* stage 2c: at most plan_steps_per_cycle steps of the plan in progress; at its end the
+ * verdict (or a restart from the current state if q has moved away from the start).
+ * Returns the steps done. */
+static int plan_work(sbms_controller_t *self, int64_t now_us)
+{
+    const sbms_model_t *m = self->model;
+    const int budget = self->config.plan_steps_per_cycle > 0 ? self->config.plan_steps_per_cycle : PLAN_UNLIMITED;
+    int used = 0;
+
+    if (self->plan_phase == PLAN_JOINT_TORQUE) {
+        const int samples = self->config.goal_samples;
+        int k_end = self->plan_k + budget;
+        if (k_end > samples) {
+            k_end = samples;
+        }
+        used += k_end - self->plan_k;
+        if (sbms_ctrl_plan_torque_part(m, &self->gains, &self->plan_traj, samples, self->plan_k, k_end,
+                                       &self->ws, &self->plan_torque) != SBMS_OK) {
+            plan_reject(self, SBMS_CONTROLLER_GOAL_PLAN_FAILED, -1);
+            return used;
+        }
+        self->plan_k = k_end;
+        if (self->plan_k == samples) {
+            const sbms_ctrl_plan_t *plan = &self->plan_torque;
+            if (plan->peak_ratio > self->config.goal_tau_margin) {
+                const int j = plan->joint;
+                self->counters.goals_infeasible++;
+                plan_reject(self, SBMS_CONTROLLER_GOAL_INFEASIBLE, j);
+                self->verdict.tau_needed_Nm = (sbms_real)fabs((double)plan->tau_peak_Nm);
+                self->verdict.tau_allowed_Nm = self->config.goal_tau_margin * self->gains.tau_max_Nm[j];
+                /* tau_ff scales as 1/T^2 (sbms_ctrl_plan_torque) */
+                self->verdict.min_duration_s = self->plan_traj.duration_s
+                    * (sbms_real)sqrt((double)(plan->peak_ratio / self->config.goal_tau_margin));
+                return used;
+            }
+            /* what the path does to the base (eq. 3: the path alone decides) */
+            if (sbms_task_predict_joint_begin(&self->plan_joint_run, m, &self->plan_traj,
+                                              self->config.goal_base_rot_steps) != SBMS_OK) {
+                plan_reject(self, SBMS_CONTROLLER_GOAL_PLAN_FAILED, -1);
+                return used;
+            }
+            self->plan_phase = PLAN_JOINT_PATH;
+        }
+    }
+    if (self->plan_phase == PLAN_JOINT_PATH && used < budget) {
+        const int i0 = self->plan_joint_run.i;
+        const sbms_status_t st = sbms_task_predict_joint_advance(&self->plan_joint_run, &self->task_ws,
+                                                                 &self->plan_joint_pred, budget - used);
+        used += self->plan_joint_run.i - i0;
+        if (st != SBMS_OK) {
+            plan_reject(self, SBMS_CONTROLLER_GOAL_PLAN_FAILED, -1);
+            return used;
+        }
+    }
+    if (self->plan_phase == PLAN_EE && used < budget) {
+        const int p0 = self->plan_ee_run.i + self->plan_ee_run.done;
+        const sbms_status_t st = sbms_rac_predict_advance(&self->plan_ee_run, &self->rac_ws, &self->plan_ee_pred,
+                                                          self->plan_angle, budget - used);
+        used += self->plan_ee_run.i + self->plan_ee_run.done - p0;
+        if (st != SBMS_OK) {
+            plan_reject(self, SBMS_CONTROLLER_GOAL_PLAN_FAILED, -1);
+            return used;
+        }
     }
 
-    /* the whole motion in the model, as the law will fly it */
-    if (sbms_rac_predict_line(m, &rg, &line, self->config.ee_settle_s, self->meas.q_rad,
-                              self->meas.qd_rad_s, self->meas.p_I_b, self->meas.quat_I_b,
-                              self->meas.quat_I_b, self->config.ee_pred_steps, &self->rac_ws,
-                              &self->ee_pred, self->ee_pred_angle) != SBMS_OK) {
-        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_PLAN_FAILED, -1);
-        return;
-    }
-    {
-        const sbms_rac_pred_t *p = &self->ee_pred;
-        sbms_controller_goal_status_t why = SBMS_CONTROLLER_GOAL_ACCEPTED;
-        unsigned flag = 0u;
-        if (p->sigma_min < self->config.ee_sigma_min) {
-            why = SBMS_CONTROLLER_GOAL_SINGULAR;
-            flag = SBMS_FAULT_SINGULAR;
-            self->counters.goals_singular++;
-        } else if (!(p->err_end_m <= self->config.ee_reach_tol_m)) {
-            why = SBMS_CONTROLLER_GOAL_UNREACHABLE;
-            self->counters.goals_unreachable++;
-        } else if (self->config.goal_base_rot_max_rad > ZERO
-                   && !(p->base_angle_max_rad <= self->config.goal_base_rot_max_rad)) {
-            why = SBMS_CONTROLLER_GOAL_BASE_ROTATION;
-            flag = SBMS_FAULT_BASE_ROTATION;
-            self->counters.goals_base_rotation++;
-        } else if (p->tau_peak_ratio > self->config.goal_tau_margin) {
-            why = SBMS_CONTROLLER_GOAL_INFEASIBLE;
-            self->counters.goals_infeasible++;
-        } else if (p->qd_peak_ratio > (sbms_real)1) {
-            why = SBMS_CONTROLLER_GOAL_LIMITS;
-        }
-        if (why != SBMS_CONTROLLER_GOAL_ACCEPTED) {
-            reject_goal(self, seq, why, -1);
-            self->latched |= flag;
-            self->verdict.base_rot_pred_rad = p->base_angle_end_rad;
-            self->verdict.radius_min = p->sigma_min;
-            return;
+    /* complete: still valid from where it started? then the verdict */
+    if ((self->plan_phase == PLAN_JOINT_PATH && self->plan_joint_run.done)
+        || (self->plan_phase == PLAN_EE && self->plan_ee_run.done)) {
+        const int ee = self->plan_phase == PLAN_EE;
+        if (!plan_start_holds(self)) {
+            self->counters.plans_restarted++;
+            if (++self->plan_restarts > SBMS_CONTROLLER_PLAN_RESTARTS_MAX) {
+                plan_reject(self, SBMS_CONTROLLER_GOAL_MOVED, -1);
+            } else if (ee) {
+                start_ee_goal(self);
+            } else {
+                start_goal(self);
+            }
+        } else if (ee) {
+            finish_ee_goal(self, now_us);
+        } else {
+            finish_goal(self, now_us);
         }
     }
-    self->line = line;
-    self->rac_gains = rg;
-    vec_copy(self->quat_base_ref, self->meas.quat_I_b, 4);
-    self->ee_pred_n = self->config.ee_pred_steps;
-    self->ee_pred_dt_s = (line.duration_s + self->config.ee_settle_s) / (sbms_real)self->ee_pred_n;
-    self->goal_pred.angle_rad = self->ee_pred.base_angle_end_rad;
-    self->goal_pred.radius_min = self->ee_pred.sigma_min;
-    self->have_quat_accept = 1;
-    vec_copy(self->quat_accept, self->meas.quat_I_b, 4);
-    self->task_active = 1;
-    self->traj_t0_us = now_us;
-    self->mode = SBMS_CONTROLLER_TRACKING;
-    self->latched &= ~(unsigned)(SBMS_FAULT_BAD_GOAL | SBMS_FAULT_ABORTED | SBMS_FAULT_BASE_ROTATION
-                                 | SBMS_FAULT_SINGULAR);
-    self->braking = 0;
-    self->sat_streak = 0;
-    self->counters.goals_accepted++;
-    self->counters.ee_goals_accepted++;
-    set_verdict(self, seq, SBMS_CONTROLLER_GOAL_ACCEPTED, -1);
-    self->verdict.base_rot_pred_rad = self->ee_pred.base_angle_end_rad;
-    self->verdict.radius_min = self->ee_pred.sigma_min;
+    return used;
 }
 
 /* is any joint beyond its position limit by more than the abort margin? */
@@ -808,7 +933,7 @@ void sbms_controller_update(sbms_controller_t *self, const sbms_controller_meas_
     const sbms_model_t *m;
     sbms_controller_state_result_t taken;
     unsigned flags, danger;       /* flags of this cycle; those that force FAULT */
-    int fresh, run_law, j, n;
+    int fresh, run_law, j, n, plan_steps = 0;
 
     if (self == NULL || out == NULL || self->model == NULL) {
         return;
@@ -883,13 +1008,26 @@ void sbms_controller_update(sbms_controller_t *self, const sbms_controller_meas_
             self->good_streak = 0;
         }
     }
-    if (self->goal_pending && self->have_state && danger == 0u) {
-        accept_goal(self, now_us);
-    } else if (self->goal_pending && self->mode == SBMS_CONTROLLER_FAULT) {
-        accept_goal(self, now_us);                /* rejects it */
+    if ((self->goal_pending || self->ee_goal_pending)
+        && ((self->have_state && danger == 0u) || self->mode == SBMS_CONTROLLER_FAULT)) {
+        /* a new goal: it replaces any plan in progress (FAULT rejects it) */
+        if (self->plan_phase != PLAN_NONE) {
+            self->counters.plans_replaced++;
+        }
+        self->plan_restarts = 0;
+        if (self->goal_pending) {
+            start_goal(self);
+        } else {
+            start_ee_goal(self);
+        }
     }
-    if (self->ee_goal_pending && ((self->have_state && danger == 0u) || self->mode == SBMS_CONTROLLER_FAULT)) {
-        accept_ee_goal(self, now_us);
+    if (self->plan_phase != PLAN_NONE && self->mode == SBMS_CONTROLLER_FAULT) {
+        self->counters.plans_abandoned++;
+        plan_reject(self, SBMS_CONTROLLER_GOAL_IN_FAULT, -1);   /* no valid state to plan on */
+    }
+    if (self->plan_phase != PLAN_NONE && self->have_state && danger == 0u) {
+        plan_steps = plan_work(self, now_us);
+        self->counters.plan_steps += plan_steps;
     }
     if (self->mode == SBMS_CONTROLLER_IDLE && self->config.idle_hold && !self->hold_valid
         && self->have_state && danger == 0u) {
@@ -1051,5 +1189,7 @@ void sbms_controller_update(sbms_controller_t *self, const sbms_controller_meas_
     out->fresh = fresh;
     out->mode = self->mode;
     out->faults = flags | self->latched;
+    out->planning = self->plan_phase != PLAN_NONE;
+    out->plan_steps = plan_steps;
     put_base_rotation(self, out);
 }

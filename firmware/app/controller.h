@@ -74,6 +74,23 @@
  * (sbms_controller_goal_verdict_t) says why. Goals arriving in FAULT are rejected (there
  * is no valid state to plan from). A goal queued before the first state waits for it.
  *
+ * Planning (goal acceptance over cycles): the checks that need a prediction (joint goals:
+ * the torque samples and the base rotation; end-effector goals: the whole motion) are
+ * spread over cycles, at most plan_steps_per_cycle prediction steps per cycle (a torque
+ * sample, a base-rotation RK4 step, or an end-effector RK4 step of 4 law evaluations),
+ * so goal acceptance never makes a cycle late. The cycle that takes the goal does the
+ * cheap checks (size, limits, reach, base pose) at once and gives the verdict PLANNING;
+ * the current mode goes on meanwhile (IDLE, HOLD, or TRACKING the previous motion, from
+ * fresh states every cycle). When the prediction is done the goal is accepted or rejected
+ * with the same verdicts and numbers as a prediction in one piece (bit for bit). The plan
+ * starts from the state measured when planning began; at its end the measured q must be
+ * within plan_q_tol_rad of that start, else the plan starts again from the current state
+ * (at most SBMS_CONTROLLER_PLAN_RESTARTS_MAX times, then MOVED). The motion then starts
+ * at that start (joint goals: the quintic from the plan's start q; end-effector goals:
+ * the line from the end-effector pose then). A newer goal replaces a plan in progress;
+ * a FAULT abandons it (IN_FAULT). plan_steps_per_cycle = 0 does the whole plan in the
+ * cycle that takes the goal.
+ *
  * Abort: in TRACKING, saturation in abort_saturated_cycles consecutive cycles, or a joint
  * beyond its position limit by more than abort_q_margin_rad, aborts the motion: HOLD
  * with a controlled stop (the set point follows the measured q, so the law only brakes,
@@ -137,7 +154,18 @@ typedef struct {
     sbms_real ee_reach_tol_m;       /**< a predicted end error above this is UNREACHABLE (m), > 0; default 1e-3 */
     sbms_real ee_settle_s;          /**< task tracking goes on this long after the line's end, then HOLD (s), >= 0; default 2 */
     int ee_pred_steps;              /**< RK4 steps of the motion's prediction, 1..SBMS_CONTROLLER_EE_PRED_MAX; default 500 */
+    /* goal planning spread over cycles (see "Planning" above) */
+    int plan_steps_per_cycle;       /**< prediction steps per cycle while a goal is planned, >= 0; 0: no limit (the whole plan in one cycle); default SBMS_CONTROLLER_PLAN_STEPS_DEFAULT */
+    sbms_real plan_q_tol_rad;       /**< a plan stays valid if no |q_j| moved more than this since it started (rad), > 0; default 0.05 */
 } sbms_controller_config_t;
+
+/** Default prediction steps per cycle: an end-effector step is 4 law evaluations (~40 us on
+ *  the host for table1), so 4 steps keep the planning work near 0.16 ms a cycle, under
+ *  20 % of a 1 kHz period (docs/design-notes.md, "Goal acceptance over cycles"). */
+#define SBMS_CONTROLLER_PLAN_STEPS_DEFAULT 4
+
+/** Restarts of a plan whose start q went stale before it is rejected (MOVED). */
+#define SBMS_CONTROLLER_PLAN_RESTARTS_MAX 2
 
 /** Largest number of steps of an end-effector motion's prediction. */
 #define SBMS_CONTROLLER_EE_PRED_MAX 2048
@@ -171,7 +199,9 @@ typedef enum {
     SBMS_CONTROLLER_GOAL_ZERO_DURATION = 12,/**< end-effector goal: duration not > 0 */
     SBMS_CONTROLLER_GOAL_UNREACHABLE = 13,  /**< end-effector goal: beyond the arm's reach, or the predicted motion ends away from it */
     SBMS_CONTROLLER_GOAL_NO_BASE_POSE = 14, /**< end-effector goal: the states carry no base pose to plan from */
-    SBMS_CONTROLLER_GOAL_BAD_QUAT = 15      /**< end-effector goal: a quaternion of (near) zero length */
+    SBMS_CONTROLLER_GOAL_BAD_QUAT = 15,     /**< end-effector goal: a quaternion of (near) zero length */
+    SBMS_CONTROLLER_GOAL_PLANNING = 16,     /**< taken and being predicted over the next cycles (not a rejection) */
+    SBMS_CONTROLLER_GOAL_MOVED = 17         /**< the measured q kept moving away from the plan's start (plan_q_tol_rad): rejected after SBMS_CONTROLLER_PLAN_RESTARTS_MAX restarts */
 } sbms_controller_goal_status_t;
 
 /** The verdict on the latest goal. */
@@ -249,6 +279,8 @@ typedef struct {
     sbms_real ee_pos_I[3];                  /**< end-effector goals: measured EE point, inertial (m) */
     sbms_real ee_des_I[3];                  /**< end-effector goals: desired EE point (m) */
     sbms_real sigma;                        /**< end-effector goals: manipulability sigma of the law (sbms/rac.h) */
+    int planning;                           /**< 1 while a goal is being planned (after this cycle) */
+    int plan_steps;                         /**< prediction steps done in this cycle (<= plan_steps_per_cycle when that is > 0) */
 } sbms_controller_output_t;
 
 /** Monotonic diagnostic counters (never reset after init). */
@@ -280,6 +312,11 @@ typedef struct {
     int64_t saturated_cycles;    /**< cycles with at least one saturated joint */
     int64_t law_failures;        /**< cycles where sbms_ctrl_step failed */
     int64_t guard_trips;         /**< output-stage guard corrections (should stay 0) */
+    int64_t plans_started;       /**< plans started (a goal, or a restart) */
+    int64_t plans_replaced;      /**< plans dropped for a newer goal */
+    int64_t plans_abandoned;     /**< plans dropped by a FAULT (verdict IN_FAULT) */
+    int64_t plans_restarted;     /**< plans started again because q moved beyond plan_q_tol_rad */
+    int64_t plan_steps;          /**< prediction steps done, all plans */
 } sbms_controller_counters_t;
 
 /** The controller. Caller-owned, fixed size; fields are read-only for the caller. */
@@ -345,6 +382,23 @@ typedef struct {
     sbms_rac_pred_ws_t rac_ws;          /**< workspace of the law and its prediction */
     sbms_rac_out_t rac_out;             /**< intermediates of the last law step */
     sbms_ctrl_out_t law;                /**< intermediates of the last law step */
+    /* a goal being planned (over cycles, plan_steps_per_cycle steps each) */
+    int plan_phase;                     /**< 0 none, 1 joint torque samples, 2 joint base rotation, 3 end-effector motion */
+    int plan_k;                         /**< joint: torque samples done */
+    int plan_restarts;                  /**< restarts of this goal's plan */
+    int64_t plan_seq;                   /**< the planned goal's seq */
+    sbms_real plan_q0_rad[SBMS_MAX_DOF];/**< measured q when the plan started (rad), (n) */
+    int plan_have_pose;                 /**< 1 if the next one is the measured base attitude then */
+    sbms_real plan_quat0[4];            /**< base attitude when the plan started */
+    sbms_traj_t plan_traj;              /**< joint: the planned trajectory */
+    sbms_ctrl_plan_t plan_torque;       /**< joint: torque check so far */
+    sbms_task_joint_run_t plan_joint_run; /**< joint: base-rotation prediction in progress */
+    sbms_task_joint_pred_t plan_joint_pred; /**< its result */
+    sbms_task_line_t plan_line;         /**< end effector: the planned line */
+    sbms_rac_gains_t plan_rac_gains;    /**< its gains */
+    sbms_rac_pred_run_t plan_ee_run;    /**< its prediction in progress (state in rac_ws.y) */
+    sbms_rac_pred_t plan_ee_pred;       /**< its result so far */
+    sbms_real plan_angle[SBMS_CONTROLLER_EE_PRED_MAX + 1]; /**< its base rotation at each step */
     int64_t cmd_seq;                    /**< seq of the next command */
     sbms_controller_counters_t counters;/**< diagnostics */
 } sbms_controller_t;

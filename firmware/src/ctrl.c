@@ -130,9 +130,9 @@ sbms_status_t sbms_ctrl_step(const sbms_model_t *model, const sbms_ctrl_gains_t 
     return SBMS_OK;
 }
 
-sbms_status_t sbms_ctrl_plan_torque(const sbms_model_t *model, const sbms_ctrl_gains_t *gains,
-                                    const sbms_traj_t *traj, int samples, sbms_dyn_ws_t *ws,
-                                    sbms_ctrl_plan_t *plan)
+sbms_status_t sbms_ctrl_plan_torque_part(const sbms_model_t *model, const sbms_ctrl_gains_t *gains,
+                                         const sbms_traj_t *traj, int samples, int k_begin, int k_end,
+                                         sbms_dyn_ws_t *ws, sbms_ctrl_plan_t *plan)
 {
     sbms_real q_d[SBMS_MAX_DOF], qd_d[SBMS_MAX_DOF], qdd_d[SBMS_MAX_DOF];
     sbms_status_t st;
@@ -141,16 +141,19 @@ sbms_status_t sbms_ctrl_plan_torque(const sbms_model_t *model, const sbms_ctrl_g
     if (plan == 0) {
         return SBMS_E_ARG;
     }
-    plan->peak_ratio = SBMS_ZERO;
-    plan->joint = -1;
-    plan->t_peak_s = SBMS_ZERO;
-    plan->tau_peak_Nm = SBMS_ZERO;
+    if (k_begin == 0) {
+        plan->peak_ratio = SBMS_ZERO;
+        plan->joint = -1;
+        plan->t_peak_s = SBMS_ZERO;
+        plan->tau_peak_Nm = SBMS_ZERO;
+    }
     if (model == 0 || gains == 0 || traj == 0 || ws == 0 || model->n < 1 || model->n > SBMS_MAX_DOF
-        || gains->n != model->n || traj->n != model->n || samples < 2 || samples > SBMS_CTRL_PLAN_SAMPLES_MAX) {
+        || gains->n != model->n || traj->n != model->n || samples < 2 || samples > SBMS_CTRL_PLAN_SAMPLES_MAX
+        || k_begin < 0 || k_end < k_begin || k_end > samples) {
         return SBMS_E_ARG;
     }
     n = model->n;
-    for (k = 0; k < samples; ++k) {
+    for (k = k_begin; k < k_end; ++k) {
         const sbms_real t = traj->duration_s * (sbms_real)k / (sbms_real)(samples - 1);
         st = sbms_traj_eval(traj, t, q_d, qd_d, qdd_d);
         if (st == SBMS_OK) {
@@ -179,4 +182,11 @@ sbms_status_t sbms_ctrl_plan_torque(const sbms_model_t *model, const sbms_ctrl_g
         }
     }
     return SBMS_OK;
+}
+
+sbms_status_t sbms_ctrl_plan_torque(const sbms_model_t *model, const sbms_ctrl_gains_t *gains,
+                                    const sbms_traj_t *traj, int samples, sbms_dyn_ws_t *ws,
+                                    sbms_ctrl_plan_t *plan)
+{
+    return sbms_ctrl_plan_torque_part(model, gains, traj, samples, 0, samples, ws, plan);
 }

@@ -369,25 +369,19 @@ sbms_status_t sbms_rac_step(const sbms_model_t *model, const sbms_rac_gains_t *g
 /* Closed-loop state: q (n), qd (n), base quaternion (4), base position (3). */
 #define PRED_NY SBMS_RAC_PRED_NY
 
-typedef struct {
-    const sbms_model_t *model;
-    const sbms_rac_gains_t *gains;
-    const sbms_task_line_t *line;
-    sbms_real quat_base_ref[4];
-    sbms_rac_pred_ws_t *ws;
-} pred_ctx_t;
-
 /* dy/dt of the closed loop at time t */
-static sbms_status_t pred_rate(pred_ctx_t *c, sbms_real t, const sbms_real y[], sbms_real dy[])
+static sbms_status_t pred_rate(const sbms_rac_pred_run_t *c, sbms_rac_pred_ws_t *ws, sbms_real t,
+                               const sbms_real y[], sbms_real dy[])
 {
     const int n = c->model->n;
     sbms_rac_ref_t ref;
-    sbms_real *tau = c->ws->tau, *qdd = c->ws->qdd;
+    sbms_real *tau = ws->tau, *qdd = ws->qdd;
     sbms_real R[9], v[3], pv[3];
     const sbms_real *quat = y + 2 * n;
     sbms_status_t st;
     int k, j;
 
+    ws->evals++;
     st = sbms_task_line_eval(c->line, t, ref.p, ref.quat, ref.xd, ref.xdd);
     if (st != SBMS_OK) {
         return st;
@@ -396,9 +390,9 @@ static sbms_status_t pred_rate(pred_ctx_t *c, sbms_real t, const sbms_real y[], 
         ref.quat_base[k] = c->quat_base_ref[k];
     }
     st = sbms_rac_step(c->model, c->gains, y, y + n, y + 2 * n + 4, quat, 0, &ref, 0,
-                       &c->ws->rac, tau, &c->ws->out);
+                       &ws->rac, tau, &ws->out);
     if (st == SBMS_OK) {
-        st = sbms_dyn_forward(&c->ws->rac.dyn.mass, &c->ws->rac.dyn.bias, tau, qdd);
+        st = sbms_dyn_forward(&ws->rac.dyn.mass, &ws->rac.dyn.bias, tau, qdd);
     }
     if (st == SBMS_OK) {
         st = sbms_task_quat_to_rot(quat, R);
@@ -411,7 +405,7 @@ static sbms_status_t pred_rate(pred_ctx_t *c, sbms_real t, const sbms_real y[], 
         dy[n + j] = qdd[j];
     }
     {
-        const sbms_real *tw = c->ws->rac.dyn.bias.base_twist;
+        const sbms_real *tw = ws->rac.dyn.bias.base_twist;
         dy[2 * n] = SBMS_HALF * (-quat[1] * tw[3] - quat[2] * tw[4] - quat[3] * tw[5]);
         dy[2 * n + 1] = SBMS_HALF * (quat[0] * tw[3] + quat[2] * tw[5] - quat[3] * tw[4]);
         dy[2 * n + 2] = SBMS_HALF * (quat[0] * tw[4] - quat[1] * tw[5] + quat[3] * tw[3]);
@@ -428,28 +422,28 @@ static sbms_status_t pred_rate(pred_ctx_t *c, sbms_real t, const sbms_real y[], 
 }
 
 /* records what the last evaluation (at the state y, time t) says about the motion */
-static void pred_record(pred_ctx_t *c, const sbms_real y[], sbms_real t,
-                        const sbms_real quat0[4], sbms_rac_pred_t *pred, sbms_real *angle)
+static void pred_record(const sbms_rac_pred_run_t *c, const sbms_rac_pred_ws_t *ws, const sbms_real y[],
+                        sbms_real t, sbms_rac_pred_t *pred, sbms_real *angle)
 {
     const int n = c->model->n;
     sbms_real rv[3], en;
     int j;
-    (void)sbms_task_quat_error(y + 2 * n, quat0, rv);
+    (void)sbms_task_quat_error(y + 2 * n, c->quat0, rv);
     *angle = SBMS_SQRT(v3_dot(rv, rv));
     if (*angle > pred->base_angle_max_rad) {
         pred->base_angle_max_rad = *angle;
     }
-    if (c->ws->out.sigma < pred->sigma_min) {
-        pred->sigma_min = c->ws->out.sigma;
+    if (ws->out.sigma < pred->sigma_min) {
+        pred->sigma_min = ws->out.sigma;
         pred->t_sigma_min_s = t;
     }
-    en = SBMS_SQRT(v3_dot(c->ws->out.e, c->ws->out.e));
+    en = SBMS_SQRT(v3_dot(ws->out.e, ws->out.e));
     if (en > pred->err_max_m) {
         pred->err_max_m = en;
     }
     pred->err_end_m = en;
     for (j = 0; j < n; ++j) {
-        const sbms_real rt = SBMS_FABS(c->ws->out.tau_unsat_Nm[j]) / c->gains->tau_max_Nm[j];
+        const sbms_real rt = SBMS_FABS(ws->out.tau_unsat_Nm[j]) / c->gains->tau_max_Nm[j];
         if (rt > pred->tau_peak_ratio) {
             pred->tau_peak_ratio = rt;
         }
@@ -462,50 +456,39 @@ static void pred_record(pred_ctx_t *c, const sbms_real y[], sbms_real t,
     }
 }
 
-sbms_status_t sbms_rac_predict_line(const sbms_model_t *model, const sbms_rac_gains_t *gains,
-                                    const sbms_task_line_t *line, sbms_real settle_s,
-                                    const sbms_real q[], const sbms_real qd[],
-                                    const sbms_real p_I_b[3], const sbms_real quat_I_b[4],
-                                    const sbms_real ref_base[4], int steps,
-                                    sbms_rac_pred_ws_t *ws, sbms_rac_pred_t *pred,
-                                    sbms_real angle_path[])
+sbms_status_t sbms_rac_predict_begin(sbms_rac_pred_run_t *run, const sbms_model_t *model,
+                                     const sbms_rac_gains_t *gains, const sbms_task_line_t *line,
+                                     sbms_real settle_s, const sbms_real q[], const sbms_real qd[],
+                                     const sbms_real p_I_b[3], const sbms_real quat_I_b[4],
+                                     const sbms_real ref_base[4], int steps,
+                                     sbms_rac_pred_ws_t *ws, sbms_rac_pred_t *pred)
 {
     static const sbms_real quat_id[4] = {SBMS_R(1.0), SBMS_R(0.0), SBMS_R(0.0), SBMS_R(0.0)};
-    pred_ctx_t c;
-    sbms_real *y, *yt, *k1, *k2, *k3, *k4;
-    sbms_real quat0[4], t_end, h, angle = SBMS_ZERO;
-    sbms_status_t st;
-    int n, ny, i, k;
+    sbms_real *y;
+    int n, i, k;
 
-    if (model == 0 || gains == 0 || line == 0 || q == 0 || qd == 0 || ws == 0 || pred == 0
+    if (run == 0 || model == 0 || gains == 0 || line == 0 || q == 0 || qd == 0 || ws == 0 || pred == 0
         || steps < 1 || steps > 4096 || model->n < 1 || model->n > SBMS_MAX_DOF
         || !(settle_s >= SBMS_ZERO) || !isfinite(settle_s)) {
         return SBMS_E_ARG;
     }
     n = model->n;
-    ny = 2 * n + 7;
     y = ws->y;
-    yt = ws->yt;
-    k1 = ws->k[0];
-    k2 = ws->k[1];
-    k3 = ws->k[2];
-    k4 = ws->k[3];
-    c.model = model;
-    c.gains = gains;
-    c.line = line;
-    c.ws = ws;
+    run->model = model;
+    run->gains = gains;
+    run->line = line;
     for (k = 0; k < 4; ++k) {
-        quat0[k] = (quat_I_b != 0) ? quat_I_b[k] : quat_id[k];
+        run->quat0[k] = (quat_I_b != 0) ? quat_I_b[k] : quat_id[k];
     }
     for (k = 0; k < 4; ++k) {
-        c.quat_base_ref[k] = (ref_base != 0) ? ref_base[k] : quat0[k];
+        run->quat_base_ref[k] = (ref_base != 0) ? ref_base[k] : run->quat0[k];
     }
     for (i = 0; i < n; ++i) {
         y[i] = q[i];
         y[n + i] = qd[i];
     }
     for (k = 0; k < 4; ++k) {
-        y[2 * n + k] = quat0[k];
+        y[2 * n + k] = run->quat0[k];
     }
     for (k = 0; k < 3; ++k) {
         y[2 * n + 4 + k] = (p_I_b != 0) ? p_I_b[k] : SBMS_ZERO;
@@ -517,37 +500,65 @@ sbms_status_t sbms_rac_predict_line(const sbms_model_t *model, const sbms_rac_ga
     pred->err_end_m = SBMS_ZERO;
     pred->tau_peak_ratio = SBMS_ZERO;
     pred->qd_peak_ratio = SBMS_ZERO;
+    run->steps = steps;
+    run->h = (line->duration_s + settle_s) / (sbms_real)steps;
+    run->i = 0;
+    run->angle = SBMS_ZERO;
+    run->done = 0;
+    return SBMS_OK;
+}
 
-    t_end = line->duration_s + settle_s;
-    h = t_end / (sbms_real)steps;
-    for (i = 0; i <= steps; ++i) {
+sbms_status_t sbms_rac_predict_advance(sbms_rac_pred_run_t *run, sbms_rac_pred_ws_t *ws,
+                                       sbms_rac_pred_t *pred, sbms_real angle_path[], int max_steps)
+{
+    sbms_real *y, *yt, *k1, *k2, *k3, *k4, h;
+    sbms_status_t st;
+    int n, ny, k, budget;
+
+    if (run == 0 || ws == 0 || pred == 0 || run->model == 0 || max_steps < 1) {
+        return SBMS_E_ARG;
+    }
+    n = run->model->n;
+    ny = 2 * n + 7;
+    y = ws->y;
+    yt = ws->yt;
+    k1 = ws->k[0];
+    k2 = ws->k[1];
+    k3 = ws->k[2];
+    k4 = ws->k[3];
+    h = run->h;
+    /* step i: the rate at y(t_i) (recorded), then (i < steps) the RK4 step to t_i+1; the
+     * work between two calls is y and i only, so a paused run gives the same numbers */
+    for (budget = 0; budget < max_steps && !run->done; ++budget) {
+        const int i = run->i;
         const sbms_real t = h * (sbms_real)i;
-        st = pred_rate(&c, t, y, k1);
+        st = pred_rate(run, ws, t, y, k1);
         if (st != SBMS_OK) {
             return st;
         }
-        pred_record(&c, y, t, quat0, pred, &angle);
+        pred_record(run, ws, y, t, pred, &run->angle);
         if (angle_path != 0) {
-            angle_path[i] = angle;
+            angle_path[i] = run->angle;
         }
-        if (i == steps) {
+        if (i == run->steps) {
+            run->done = 1;
             break;
         }
         for (k = 0; k < ny; ++k) {
             yt[k] = y[k] + SBMS_HALF * h * k1[k];
         }
-        st = pred_rate(&c, t + SBMS_HALF * h, yt, k2);
+        st = pred_rate(run, ws, t + SBMS_HALF * h, yt, k2);
         for (k = 0; k < ny && st == SBMS_OK; ++k) {
             yt[k] = y[k] + SBMS_HALF * h * k2[k];
         }
         if (st == SBMS_OK) {
-            st = pred_rate(&c, t + SBMS_HALF * h, yt, k3);
+            st = pred_rate(run, ws, t + SBMS_HALF * h, yt, k3);
         }
         for (k = 0; k < ny && st == SBMS_OK; ++k) {
             yt[k] = y[k] + h * k3[k];
         }
         if (st == SBMS_OK) {
-            st = pred_rate(&c, t + h, yt, k4);
+            st = pred_rate(run, ws, t + h, yt, k4);
         }
         if (st != SBMS_OK) {
             return st;
@@ -562,16 +573,37 @@ sbms_status_t sbms_rac_predict_line(const sbms_model_t *model, const sbms_rac_ga
                 qq[k] /= nn;
             }
         }
+        run->i = i + 1;
     }
-    pred->base_angle_end_rad = angle;
+    if (!run->done) {
+        return SBMS_OK;
+    }
+    pred->base_angle_end_rad = run->angle;
     for (k = 0; k < 4; ++k) {
         pred->quat_I_b_end[k] = y[2 * n + k];
     }
-    for (i = 0; i < n; ++i) {
-        pred->q_end[i] = y[i];
+    for (k = 0; k < n; ++k) {
+        pred->q_end[k] = y[k];
     }
     if (!sbms_la_all_finite(y, ny)) {
         return SBMS_E_NONFINITE;
     }
     return SBMS_OK;
+}
+
+sbms_status_t sbms_rac_predict_line(const sbms_model_t *model, const sbms_rac_gains_t *gains,
+                                    const sbms_task_line_t *line, sbms_real settle_s,
+                                    const sbms_real q[], const sbms_real qd[],
+                                    const sbms_real p_I_b[3], const sbms_real quat_I_b[4],
+                                    const sbms_real ref_base[4], int steps,
+                                    sbms_rac_pred_ws_t *ws, sbms_rac_pred_t *pred,
+                                    sbms_real angle_path[])
+{
+    sbms_rac_pred_run_t run;
+    sbms_status_t st = sbms_rac_predict_begin(&run, model, gains, line, settle_s, q, qd, p_I_b,
+                                              quat_I_b, ref_base, steps, ws, pred);
+    if (st == SBMS_OK) {
+        st = sbms_rac_predict_advance(&run, ws, pred, angle_path, steps + 1);
+    }
+    return st;
 }

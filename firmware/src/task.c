@@ -371,33 +371,65 @@ static void quat_rate(sbms_real dq[4], const sbms_real q[4], const sbms_real w[3
     }
 }
 
-sbms_status_t sbms_task_predict_joint_path(const sbms_model_t *model, const sbms_traj_t *traj,
-                                           int steps, sbms_task_ws_t *ws,
-                                           sbms_task_joint_pred_t *pred)
+sbms_status_t sbms_task_predict_joint_begin(sbms_task_joint_run_t *run, const sbms_model_t *model,
+                                            const sbms_traj_t *traj, int steps)
 {
-    sbms_real quat[4] = {SBMS_R(1.0), SBMS_R(0.0), SBMS_R(0.0), SBMS_R(0.0)};
-    sbms_real w1[3], wm[3], w4[3], r;
-    sbms_status_t st;
-    int i, k;
-    const sbms_real h = (steps > 0) ? SBMS_ONE / (sbms_real)steps : SBMS_ZERO;
-
-    if (model == 0 || traj == 0 || ws == 0 || pred == 0 || traj->n != model->n || steps < 1
-        || steps > 1024) {
+    int k;
+    if (run == 0 || model == 0 || traj == 0 || traj->n != model->n || steps < 1 || steps > 1024) {
         return SBMS_E_ARG;
     }
-    st = joint_path_rate(model, traj, SBMS_ZERO, ws, w1);
-    if (st == SBMS_OK) {
-        st = radius_here(ws, &r);
+    run->model = model;
+    run->traj = traj;
+    run->steps = steps;
+    run->h = SBMS_ONE / (sbms_real)steps;
+    run->i = -1;
+    run->done = 0;
+    run->quat[0] = SBMS_R(1.0);
+    for (k = 1; k < 4; ++k) {
+        run->quat[k] = SBMS_ZERO;
     }
-    if (st != SBMS_OK) {
-        return st;
+    for (k = 0; k < 3; ++k) {
+        run->w1[k] = SBMS_ZERO;
     }
-    pred->radius_min = r;
-    pred->s_radius_min = SBMS_ZERO;
-    for (i = 0; i < steps; ++i) {
-        const sbms_real s0 = h * (sbms_real)i;
-        const sbms_real s1 = (i + 1 == steps) ? SBMS_ONE : h * (sbms_real)(i + 1);
-        sbms_real k1[4], k2[4], k3[4], k4[4], y[4];
+    return SBMS_OK;
+}
+
+sbms_status_t sbms_task_predict_joint_advance(sbms_task_joint_run_t *run, sbms_task_ws_t *ws,
+                                              sbms_task_joint_pred_t *pred, int max_steps)
+{
+    const sbms_model_t *model;
+    const sbms_traj_t *traj;
+    sbms_real *quat, *w1, wm[3], w4[3], r, h;
+    sbms_status_t st;
+    int budget, k;
+
+    if (run == 0 || ws == 0 || pred == 0 || run->model == 0 || max_steps < 1) {
+        return SBMS_E_ARG;
+    }
+    model = run->model;
+    traj = run->traj;
+    quat = run->quat;
+    w1 = run->w1;
+    h = run->h;
+    for (budget = 0; budget < max_steps && !run->done; ++budget) {
+        const int i = run->i;
+        sbms_real s0, s1, k1[4], k2[4], k3[4], k4[4], y[4];
+        if (i < 0) {
+            /* step -1: the start of the path */
+            st = joint_path_rate(model, traj, SBMS_ZERO, ws, w1);
+            if (st == SBMS_OK) {
+                st = radius_here(ws, &r);
+            }
+            if (st != SBMS_OK) {
+                return st;
+            }
+            pred->radius_min = r;
+            pred->s_radius_min = SBMS_ZERO;
+            run->i = 0;
+            continue;
+        }
+        s0 = h * (sbms_real)i;
+        s1 = (i + 1 == run->steps) ? SBMS_ONE : h * (sbms_real)(i + 1);
         st = joint_path_rate(model, traj, s0 + SBMS_HALF * h, ws, wm);
         if (st == SBMS_OK) {
             st = joint_path_rate(model, traj, s1, ws, w4);
@@ -432,6 +464,13 @@ sbms_status_t sbms_task_predict_joint_path(const sbms_model_t *model, const sbms
         for (k = 0; k < 3; ++k) {
             w1[k] = w4[k];
         }
+        run->i = i + 1;
+        if (run->i == run->steps) {
+            run->done = 1;
+        }
+    }
+    if (!run->done) {
+        return SBMS_OK;
     }
     if (quat[0] < SBMS_ZERO) {
         for (k = 0; k < 4; ++k) {
@@ -449,6 +488,22 @@ sbms_status_t sbms_task_predict_joint_path(const sbms_model_t *model, const sbms
         return SBMS_E_NONFINITE;
     }
     return SBMS_OK;
+}
+
+sbms_status_t sbms_task_predict_joint_path(const sbms_model_t *model, const sbms_traj_t *traj,
+                                           int steps, sbms_task_ws_t *ws,
+                                           sbms_task_joint_pred_t *pred)
+{
+    sbms_task_joint_run_t run;
+    sbms_status_t st;
+    if (ws == 0 || pred == 0) {
+        return SBMS_E_ARG;
+    }
+    st = sbms_task_predict_joint_begin(&run, model, traj, steps);
+    if (st == SBMS_OK) {
+        st = sbms_task_predict_joint_advance(&run, ws, pred, steps + 1);
+    }
+    return st;
 }
 
 /* ---- the line ----------------------------------------------------------------------- */

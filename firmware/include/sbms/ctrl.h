@@ -113,4 +113,15 @@ sbms_status_t sbms_ctrl_plan_torque(const sbms_model_t *model, const sbms_ctrl_g
                                     const sbms_traj_t *traj, int samples, sbms_dyn_ws_t *ws,
                                     sbms_ctrl_plan_t *plan);
 
+/**
+ * The samples k_begin .. k_end - 1 of sbms_ctrl_plan_torque (same times, same numbers), so
+ * that the check can be spread over calls: k_begin = 0 clears plan, later calls go on
+ * from where the previous one stopped (0 <= k_begin <= k_end <= samples).
+ * @return as sbms_ctrl_plan_torque; SBMS_E_ARG also for a range out of order.
+ * Cost: (k_end - k_begin) x (one sbms_dyn_eval + n^2), no allocation.
+ */
+sbms_status_t sbms_ctrl_plan_torque_part(const sbms_model_t *model, const sbms_ctrl_gains_t *gains,
+                                         const sbms_traj_t *traj, int samples, int k_begin, int k_end,
+                                         sbms_dyn_ws_t *ws, sbms_ctrl_plan_t *plan);
+
 #endif /* SBMS_CTRL_H */

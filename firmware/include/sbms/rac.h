@@ -34,6 +34,8 @@
 #ifndef SBMS_RAC_H
 #define SBMS_RAC_H
 
+#include <stdint.h>
+
 #include "sbms/task.h"
 
 /** Mode bits of the law. */
@@ -151,7 +153,24 @@ typedef struct {
     sbms_real k[4][SBMS_RAC_PRED_NY];      /**< RK4 stages */
     sbms_real tau[SBMS_MAX_DOF];           /**< the law's torque */
     sbms_real qdd[SBMS_MAX_DOF];           /**< the model's response */
+    int64_t evals;                         /**< law evaluations by predictions in this workspace (monotonic; a work meter) */
 } sbms_rac_pred_ws_t;
+
+/** A prediction in progress (sbms_rac_predict_begin / sbms_rac_predict_advance). Its
+ *  state between calls is this struct and ws->y; the caller keeps model, gains and line
+ *  alive and unchanged until it is done. */
+typedef struct {
+    const sbms_model_t *model;             /**< the model */
+    const sbms_rac_gains_t *gains;         /**< the law's gains */
+    const sbms_task_line_t *line;          /**< the line */
+    sbms_real quat0[4];                    /**< base attitude at the start */
+    sbms_real quat_base_ref[4];            /**< RNS: base attitude held */
+    sbms_real h;                           /**< step (s) */
+    int steps;                             /**< RK4 steps of the whole prediction */
+    int i;                                 /**< next step, 0..steps */
+    sbms_real angle;                       /**< base rotation angle at step i (rad) */
+    int done;                              /**< 1 once step `steps` has been recorded */
+} sbms_rac_pred_run_t;
 
 /**
  * Predicts a whole motion along `line` (from t = 0 to T + settle_s) by integrating the
@@ -171,5 +190,35 @@ sbms_status_t sbms_rac_predict_line(const sbms_model_t *model, const sbms_rac_ga
                                     const sbms_real ref_base[4], int steps,
                                     sbms_rac_pred_ws_t *ws, sbms_rac_pred_t *pred,
                                     sbms_real angle_path[]);
+
+/**
+ * Starts the prediction of sbms_rac_predict_line without doing any of its work: checks the
+ * arguments, sets the start state in ws->y and clears pred. Then sbms_rac_predict_advance
+ * does the steps, as many per call as the caller allows.
+ * @return SBMS_OK; SBMS_E_ARG as sbms_rac_predict_line (run NULL too).
+ * Cost: O(n).
+ */
+sbms_status_t sbms_rac_predict_begin(sbms_rac_pred_run_t *run, const sbms_model_t *model,
+                                     const sbms_rac_gains_t *gains, const sbms_task_line_t *line,
+                                     sbms_real settle_s, const sbms_real q[], const sbms_real qd[],
+                                     const sbms_real p_I_b[3], const sbms_real quat_I_b[4],
+                                     const sbms_real ref_base[4], int steps,
+                                     sbms_rac_pred_ws_t *ws, sbms_rac_pred_t *pred);
+
+/**
+ * Does at most max_steps steps of a prediction started by sbms_rac_predict_begin. Step i
+ * (0..steps) evaluates the law at t_i and records it; steps 0..steps-1 then integrate to
+ * t_i+1 (4 law evaluations in all), the last one does not (1 evaluation). run->done is 1
+ * once the last step is done; pred is then complete. The numbers are bit for bit those of
+ * sbms_rac_predict_line, however the steps are split over calls, as long as nothing else
+ * writes ws->y between them (ws->rac may be used by other law steps in between).
+ * @param[out] angle_path  as for sbms_rac_predict_line (steps + 1 values), or NULL
+ * @param[in]  max_steps   >= 1
+ * @return SBMS_OK; SBMS_E_ARG for NULL, a run not begun or max_steps < 1; a step's status
+ *         (the run is then unusable); SBMS_E_NONFINITE for a non-finite end state.
+ * Cost: at most 4 max_steps law evaluations (sbms_rac_step + forward dynamics).
+ */
+sbms_status_t sbms_rac_predict_advance(sbms_rac_pred_run_t *run, sbms_rac_pred_ws_t *ws,
+                                       sbms_rac_pred_t *pred, sbms_real angle_path[], int max_steps);
 
 #endif /* SBMS_RAC_H */

@@ -119,6 +119,39 @@ sbms_status_t sbms_task_predict_joint_path(const sbms_model_t *model, const sbms
                                            int steps, sbms_task_ws_t *ws,
                                            sbms_task_joint_pred_t *pred);
 
+/** A base-rotation prediction in progress (sbms_task_predict_joint_begin / _advance);
+ *  the caller keeps model and traj alive and unchanged until it is done. */
+typedef struct {
+    const sbms_model_t *model;   /**< the model */
+    const sbms_traj_t *traj;     /**< the joint path */
+    sbms_real quat[4];           /**< base attitude at step i relative to the start */
+    sbms_real w1[3];             /**< path rate of the base at step i */
+    sbms_real h;                 /**< step in s */
+    int steps;                   /**< RK4 steps of the whole prediction */
+    int i;                       /**< next step: -1 (the start), 0..steps-1 */
+    int done;                    /**< 1 once the last step is done (pred complete) */
+} sbms_task_joint_run_t;
+
+/**
+ * Starts sbms_task_predict_joint_path without doing any of its work.
+ * @return SBMS_OK; SBMS_E_ARG for NULL, n mismatch or steps out of range.
+ * Cost: O(1).
+ */
+sbms_status_t sbms_task_predict_joint_begin(sbms_task_joint_run_t *run, const sbms_model_t *model,
+                                            const sbms_traj_t *traj, int steps);
+
+/**
+ * Does at most max_steps steps of a started prediction: the first call's first step
+ * evaluates the start of the path (1 path rate + 1 ellipsoid), each later one an RK4 step
+ * (2 path rates + 1 ellipsoid). run->done is 1 when the prediction is complete (steps + 1
+ * steps in all); the numbers are bit for bit those of sbms_task_predict_joint_path.
+ * @return SBMS_OK; SBMS_E_ARG for NULL, a run not begun or max_steps < 1; a status of the
+ *         dynamics.
+ * Cost: at most max_steps x (2 kinematics + mass evaluations + 1 ellipsoid).
+ */
+sbms_status_t sbms_task_predict_joint_advance(sbms_task_joint_run_t *run, sbms_task_ws_t *ws,
+                                              sbms_task_joint_pred_t *pred, int max_steps);
+
 /** Quintic time law s(x) = 10 x^3 - 15 x^4 + 6 x^5 and its derivatives for t in [0, T]. */
 sbms_status_t sbms_task_quintic(sbms_real t_s, sbms_real duration_s, sbms_real *s,
                                 sbms_real *sd, sbms_real *sdd);
