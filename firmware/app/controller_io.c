@@ -679,7 +679,8 @@ void sbms_ctlio_report(sbms_ctlio_t *io, FILE *f, const char *who)
             (void)sbms_ratelog_line(&io->log_goal, now, 1, f,
                                     "%s: goal seq %lld rejected: joint %d would leave its position range or"
                                     " exceed its speed limit", who, (long long)v->seq, v->joint + 1);
-        } else if (v->status != SBMS_CONTROLLER_GOAL_ACCEPTED && v->status != SBMS_CONTROLLER_GOAL_REPEATED) {
+        } else if (v->status != SBMS_CONTROLLER_GOAL_ACCEPTED && v->status != SBMS_CONTROLLER_GOAL_REPEATED
+                   && v->status != SBMS_CONTROLLER_GOAL_PLANNING) {   /* planning: the verdict comes later */
             (void)sbms_ratelog_line(&io->log_goal, now, 1, f, "%s: goal seq %lld rejected: %s", who,
                                     (long long)v->seq, sbms_controller_goal_status_str(v->status));
         }
