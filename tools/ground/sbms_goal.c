@@ -4,6 +4,12 @@
  *
  *   sbms-goal --goal a,b,.. [--duration S] [--key FILE] [--sender ID] [--state FILE]
  *             [--seq N] [--lcm-url URL] [--prefix P]
+ *   sbms-goal --ee x,y,z[,qw,qx,qy,qz] [--rns] [--duration S] [same options]
+ *
+ * --goal sends a joint goal (sbms.goal_t on SBMS_GOAL); --ee an end-effector goal
+ * (sbms.ee_goal_t on SBMS_EE_GOAL): the point in the inertial frame (m), with the
+ * attitude quaternion (w, x, y, z) when seven values are given, signed with its own domain
+ * string "sbms-ee-goal-v1" (sbms_goal_auth_sign_ee). Exactly one of the two.
  *
  * With --key the goal carries sender_id, a counter and its HMAC-SHA-256 tag
  * (firmware/app/goal_auth.h). The counter must increase per sender across restarts, so it
@@ -28,6 +34,7 @@
 #include "goal_auth.h"
 #include "sbms_cli.h"
 #include "sbms_lcm_url.h"
+#include "sbms_ee_goal_t.h"
 #include "sbms_goal_t.h"
 
 static int64_t wall_us(void)
@@ -97,17 +104,20 @@ static int next_counter(const char *path, int64_t *counter)
 int main(int argc, char **argv)
 {
     static sbms_goal_t msg;
+    static sbms_ee_goal_t ee_msg;
     uint8_t key[SBMS_GOAL_AUTH_KEY_BYTES];
     uint8_t buf[512];
     char err[256], state_default[512];
     const char *key_path = NULL, *state_path = NULL, *url = NULL, *prefix = "";
-    double goal[12], duration = 10.0, sender = 1.0, seq = -1.0;
-    int ngoal = 0, len, j, allow_network = 0;
+    double goal[12], ee[7], duration = 10.0, sender = 1.0, seq = -1.0;
+    int ngoal = 0, nee = 0, rns = 0, len, j, allow_network = 0;
     int64_t counter = 0;
     lcm_t *lcm;
     char channel[128];
     const sbms_opt_t opts[] = {
-        {"goal", SBMS_OPT_LIST, goal, -1e3, 1e3, 0, 0, 12, &ngoal, NULL, "rad", NULL, "goal joint angles, n values; required"},
+        {"goal", SBMS_OPT_LIST, goal, -1e3, 1e3, 0, 0, 12, &ngoal, NULL, "rad", NULL, "goal joint angles, n values (or --ee)"},
+        {"ee", SBMS_OPT_LIST, ee, -1e6, 1e6, 0, 0, 7, &nee, NULL, "m", NULL, "end-effector goal x,y,z[,qw,qx,qy,qz], inertial frame (or --goal)"},
+        {"rns", SBMS_OPT_FLAG, &rns, 0, 0, 0, 0, 0, NULL, NULL, NULL, NULL, "--ee: reaction null space (the base does not turn; redundant arms)"},
         {"duration", SBMS_OPT_NUMBER, &duration, 0.0, 1e6, 1, 0, 0, NULL, NULL, "s", "10", "motion time"},
         {"key", SBMS_OPT_STRING, &key_path, 0, 0, 0, 0, 0, NULL, NULL, NULL, "none (unsigned)", "sign with this 32-byte key (mode 0600)"},
         {"sender", SBMS_OPT_NUMBER, &sender, 0.0, 9e15, 0, 1, 0, NULL, NULL, NULL, "1", "sender id (one counter per sender)"},
@@ -117,13 +127,25 @@ int main(int argc, char **argv)
         {"prefix", SBMS_OPT_STRING, &prefix, 0, 0, 0, 0, 0, NULL, NULL, NULL, "none", "channel prefix"},
         {"allow-network", SBMS_OPT_FLAG, &allow_network, 0, 0, 0, 0, 0, NULL, NULL, NULL, NULL, "accept an LCM URL that reaches beyond this host"},
     };
-    const int r = sbms_cli_parse("sbms-goal", "--goal a,b,.. [options]", opts, (int)(sizeof opts / sizeof opts[0]),
-                                 argc, argv);
+    const int r = sbms_cli_parse("sbms-goal", "--goal a,b,.. | --ee x,y,z[,qw,qx,qy,qz] [options]", opts,
+                                 (int)(sizeof opts / sizeof opts[0]), argc, argv);
     if (r != 0) {
         return r == 1 ? 0 : 2;
     }
-    if (ngoal == 0) {
-        fprintf(stderr, "sbms-goal: --goal is required (see --help)\n");
+    if ((ngoal == 0) == (nee == 0)) {
+        fprintf(stderr, "sbms-goal: exactly one of --goal and --ee is required (see --help)\n");
+        return 2;
+    }
+    if (nee != 0 && nee != 3 && nee != 7) {
+        fprintf(stderr, "sbms-goal: --ee: %d values; want 3 (x,y,z) or 7 (x,y,z,qw,qx,qy,qz)\n", nee);
+        return 2;
+    }
+    if (nee == 7 && !(ee[3] * ee[3] + ee[4] * ee[4] + ee[5] * ee[5] + ee[6] * ee[6] > 1e-12)) {
+        fprintf(stderr, "sbms-goal: --ee: the quaternion has zero length\n");
+        return 2;
+    }
+    if (rns && nee == 0) {
+        fprintf(stderr, "sbms-goal: --rns: only with --ee\n");
         return 2;
     }
     if (state_path == NULL) {
@@ -143,6 +165,18 @@ int main(int argc, char **argv)
         msg.q_goal[j] = goal[j];
     }
     msg.duration_s = duration;
+    memset(&ee_msg, 0, sizeof ee_msg);
+    ee_msg.utime = msg.utime;
+    for (j = 0; j < 3; ++j) {
+        ee_msg.p_I[j] = ee[j];
+    }
+    ee_msg.have_quat = (int8_t)(nee == 7);
+    ee_msg.quat_I[0] = 1.0;
+    for (j = 0; nee == 7 && j < 4; ++j) {
+        ee_msg.quat_I[j] = ee[3 + j];
+    }
+    ee_msg.duration_s = duration;
+    ee_msg.rns = (int8_t)(rns != 0);
     if (key_path != NULL) {
         if (sbms_goal_auth_load_key(key_path, key, err, (int)sizeof err) != 0) {
             fprintf(stderr, "sbms-goal: --key: %s\n", err);
@@ -155,13 +189,18 @@ int main(int argc, char **argv)
         counter = msg.utime;
     }
     msg.seq = seq >= 0.0 ? (int64_t)seq : counter;
-    if (key_path != NULL && sbms_goal_auth_sign(key, (int64_t)sender, counter, &msg) != 0) {
+    ee_msg.seq = msg.seq;
+    if (key_path != NULL
+        && (nee != 0 ? sbms_goal_auth_sign_ee(key, (int64_t)sender, counter, &ee_msg)
+                     : sbms_goal_auth_sign(key, (int64_t)sender, counter, &msg)) != 0) {
         fprintf(stderr, "sbms-goal: signing failed\n");
         return 1;
     }
     memset(key, 0, sizeof key);
-    len = sbms_goal_t_encode(buf, 0, (int)sizeof buf, &msg);
-    if (len < 0 || snprintf(channel, sizeof channel, "%sSBMS_GOAL", prefix) >= (int)sizeof channel) {
+    len = nee != 0 ? sbms_ee_goal_t_encode(buf, 0, (int)sizeof buf, &ee_msg)
+                   : sbms_goal_t_encode(buf, 0, (int)sizeof buf, &msg);
+    if (len < 0 || snprintf(channel, sizeof channel, "%s%s", prefix, nee != 0 ? "SBMS_EE_GOAL" : "SBMS_GOAL")
+                       >= (int)sizeof channel) {
         fprintf(stderr, "sbms-goal: cannot encode (prefix too long?)\n");
         return 2;
     }
@@ -180,7 +219,7 @@ int main(int argc, char **argv)
         return 1;
     }
     lcm_destroy(lcm);
-    printf("{\"seq\":%lld,\"sender\":%.0f,\"counter\":%lld,\"signed\":%s}\n", (long long)msg.seq, sender,
-           (long long)counter, key_path != NULL ? "true" : "false");
+    printf("{\"seq\":%lld,\"kind\":\"%s\",\"sender\":%.0f,\"counter\":%lld,\"signed\":%s}\n", (long long)msg.seq,
+           nee != 0 ? "ee" : "joint", sender, (long long)counter, key_path != NULL ? "true" : "false");
     return 0;
 }
