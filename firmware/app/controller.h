@@ -159,9 +159,11 @@ typedef struct {
     sbms_real plan_q_tol_rad;       /**< a plan stays valid if no |q_j| moved more than this since it started (rad), > 0; default 0.05 */
 } sbms_controller_config_t;
 
-/** Default prediction steps per cycle: an end-effector step is 4 law evaluations (~40 us on
- *  the host for table1), so 4 steps keep the planning work near 0.16 ms a cycle, under
- *  20 % of a 1 kHz period (docs/design-notes.md, "Goal acceptance over cycles"). */
+/** Default prediction steps per cycle. An end-effector step is 4 law evaluations: on the
+ *  host (table1, the node's -O2 build) one prediction of 500 steps took 8.8-9.4 ms in one
+ *  cycle, 18 us a step; 15-25 ms in slower builds, up to 50 us a step. 4 steps a cycle are
+ *  70-200 us of planning, within 20 % of a 1 kHz period (docs/design-notes.md, "Goal
+ *  acceptance over cycles"); the 500-step prediction then takes 126 cycles. */
 #define SBMS_CONTROLLER_PLAN_STEPS_DEFAULT 4
 
 /** Restarts of a plan whose start q went stale before it is rejected (MOVED). */
