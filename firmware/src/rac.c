@@ -373,23 +373,25 @@ sbms_status_t sbms_rac_step(const sbms_model_t *model, const sbms_rac_gains_t *g
 static sbms_status_t pred_rate(const sbms_rac_pred_run_t *c, sbms_rac_pred_ws_t *ws, sbms_real t,
                                const sbms_real y[], sbms_real dy[])
 {
+    /* the reference and the rotation live in the workspace: this frame stays small,
+     * under sbms_rac_step's (proof-stack) */
     const int n = c->model->n;
-    sbms_rac_ref_t ref;
+    sbms_rac_ref_t *ref = &ws->ref;
     sbms_real *tau = ws->tau, *qdd = ws->qdd;
-    sbms_real R[9], v[3], pv[3];
+    sbms_real *R = ws->R, *v = ws->v, *pv = ws->pv;
     const sbms_real *quat = y + 2 * n;
     sbms_status_t st;
     int k, j;
 
     ws->evals++;
-    st = sbms_task_line_eval(c->line, t, ref.p, ref.quat, ref.xd, ref.xdd);
+    st = sbms_task_line_eval(c->line, t, ref->p, ref->quat, ref->xd, ref->xdd);
     if (st != SBMS_OK) {
         return st;
     }
     for (k = 0; k < 4; ++k) {
-        ref.quat_base[k] = c->quat_base_ref[k];
+        ref->quat_base[k] = c->quat_base_ref[k];
     }
-    st = sbms_rac_step(c->model, c->gains, y, y + n, y + 2 * n + 4, quat, 0, &ref, 0,
+    st = sbms_rac_step(c->model, c->gains, y, y + n, y + 2 * n + 4, quat, 0, ref, 0,
                        &ws->rac, tau, &ws->out);
     if (st == SBMS_OK) {
         st = sbms_dyn_forward(&ws->rac.dyn.mass, &ws->rac.dyn.bias, tau, qdd);

@@ -95,6 +95,7 @@ def test_sbms_goal_ee_sends_a_signed_end_effector_goal_the_node_tracks(tmp_path)
     assert res["tracking_after"] > 100
 
 
+@pytest.mark.req("SBMS-IF-006", "SBMS-ERR-001")
 @pytest.mark.parametrize("argv, word", [
     (["--ee", "1,2"], "--ee"),
     (["--ee", "1,2,3,4"], "--ee"),

@@ -153,6 +153,8 @@ typedef struct {
     sbms_real k[4][SBMS_RAC_PRED_NY];      /**< RK4 stages */
     sbms_real tau[SBMS_MAX_DOF];           /**< the law's torque */
     sbms_real qdd[SBMS_MAX_DOF];           /**< the model's response */
+    sbms_rac_ref_t ref;                    /**< the reference of the latest evaluation */
+    sbms_real R[9], v[3], pv[3];           /**< scratch of the latest evaluation */
     int64_t evals;                         /**< law evaluations by predictions in this workspace (monotonic; a work meter) */
 } sbms_rac_pred_ws_t;
 
