@@ -77,7 +77,7 @@ def case_ee_cli(r, keyfile, otherkey, statefile):
             "tracking_after": sum(1 for t, m in r.commands if t > t1 and m.mode == TRACKING)}
 
 
-@pytest.mark.req("SBMS-GOAL-006")
+@pytest.mark.req("SBMS-GOAL-006", "SBMS-TSK-007")
 def test_sbms_goal_ee_sends_a_signed_end_effector_goal_the_node_tracks(tmp_path):
     res = rig.run_case(__file__, "case_ee_cli", keyfile=str(tmp_path / "key"), otherkey=str(tmp_path / "other"),
                        statefile=str(tmp_path / "counter"))
