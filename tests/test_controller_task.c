@@ -414,6 +414,7 @@ static rig_t *rig_planning(const double *q0, double base_rot_max_rad)
 {
     rig_t *r = rig_new_model("table1", q0, base_rot_max_rad, 0.0);
     r->config.plan_steps_per_cycle = SBMS_CONTROLLER_PLAN_STEPS_DEFAULT;
+    r->config.plan_lockstep = 1;           /* the rig runs in lockstep: plan there as in real time */
     assert_int_equal(sbms_controller_init(&r->ctl, &r->model, &r->gains, &r->config), SBMS_OK);
     return r;
 }

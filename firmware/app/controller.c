@@ -138,6 +138,7 @@ sbms_status_t sbms_controller_config_default(sbms_controller_config_t *config, i
     config->ee_pred_steps = DEFAULT_EE_PRED_STEPS;
     config->plan_steps_per_cycle = SBMS_CONTROLLER_PLAN_STEPS_DEFAULT;
     config->plan_q_tol_rad = DEFAULT_PLAN_Q_TOL_RAD;
+    config->plan_lockstep = 0;
     return SBMS_OK;
 }
 
@@ -761,7 +762,9 @@ static int plan_start_holds(const sbms_controller_t *self)
 static int plan_work(sbms_controller_t *self, int64_t now_us)
 {
     const sbms_model_t *m = self->model;
-    const int budget = self->config.plan_steps_per_cycle > 0 ? self->config.plan_steps_per_cycle : PLAN_UNLIMITED;
+    /* the budget protects a deadline; lockstep has none unless asked (plan_lockstep) */
+    const int budget = (self->config.plan_steps_per_cycle > 0 && (!self->config.lockstep || self->config.plan_lockstep))
+                           ? self->config.plan_steps_per_cycle : PLAN_UNLIMITED;
     int used = 0;
 
     if (self->plan_phase == PLAN_JOINT_TORQUE) {

@@ -89,7 +89,8 @@
  * at that start (joint goals: the quintic from the plan's start q; end-effector goals:
  * the line from the end-effector pose then). A newer goal replaces a plan in progress;
  * a FAULT abandons it (IN_FAULT). plan_steps_per_cycle = 0 does the whole plan in the
- * cycle that takes the goal.
+ * cycle that takes the goal; so does lockstep unless plan_lockstep = 1 (no deadline there:
+ * the plant waits for the command).
  *
  * Abort: in TRACKING, saturation in abort_saturated_cycles consecutive cycles, or a joint
  * beyond its position limit by more than abort_q_margin_rad, aborts the motion: HOLD
@@ -157,6 +158,7 @@ typedef struct {
     /* goal planning spread over cycles (see "Planning" above) */
     int plan_steps_per_cycle;       /**< prediction steps per cycle while a goal is planned, >= 0; 0: no limit (the whole plan in one cycle); default SBMS_CONTROLLER_PLAN_STEPS_DEFAULT */
     sbms_real plan_q_tol_rad;       /**< a plan stays valid if no |q_j| moved more than this since it started (rad), > 0; default 0.05 */
+    int plan_lockstep;              /**< 1: the budget applies in lockstep too; 0 (default): in lockstep, where the plant waits for every command and no deadline exists, the whole plan is done in the cycle of the goal, so simulated motions start when they did */
 } sbms_controller_config_t;
 
 /** Default prediction steps per cycle. An end-effector step is 4 law evaluations: on the
