@@ -969,6 +969,7 @@ int main(int argc, char **argv)
     cfg.goal_base_rot_max_rad = (sbms_real)(goal_base_rot_max_deg * 3.14159265358979323846 / 180.0);
     if (scenario_path != NULL) {
         cfg.lockstep = 0;                /* real-time rules, on the simulated clock */
+        cfg.plan_steps_per_cycle = 0;    /* no deadline on this clock: goals planned as in lockstep */
         if (sc.stale_limit_s > 0) {
             cfg.stale_limit_us = (int64_t)llround(sc.stale_limit_s * 1e6);
         }
