@@ -401,11 +401,12 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
                             const sbms_mass_t *mass, const sbms_real qd[],
                             const sbms_real base_twist[6], sbms_bias_t *bias)
 {
-    sbms_real P[10][SBMS_MAX_BODIES];  /* body parameters: Io (xx xy xz yy yz zz), h, m */
-    sbms_real V[6][SBMS_MAX_BODIES];   /* spatial velocity [w; v] of each body */
-    sbms_real A[6][SBMS_MAX_BODIES];   /* its bias acceleration [aw; av], then (overwritten
-                                          body by body) its force [moment; force] about the
-                                          base CoM */
+    /* body parameters P: Io (xx xy xz yy yz zz), h, m; spatial velocities V = [w; v]; bias
+     * accelerations A = [aw; av], then (overwritten body by body) forces [moment; force]
+     * about the base CoM: scratch in the caller's bias struct (dyn.h), not on the stack */
+    sbms_real (*restrict P)[SBMS_MAX_BODIES];
+    sbms_real (*restrict V)[SBMS_MAX_BODIES];
+    sbms_real (*restrict A)[SBMS_MAX_BODIES];
     sbms_real twist[6];
     sbms_real nb0 = SBMS_ZERO, nb1 = SBMS_ZERO, nb2 = SBMS_ZERO;
     sbms_real fb0 = SBMS_ZERO, fb1 = SBMS_ZERO, fb2 = SBMS_ZERO;
@@ -422,6 +423,9 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
     if (!sbms_la_all_finite(qd, n)) {
         return SBMS_E_NONFINITE;
     }
+    P = bias->work_P;
+    V = bias->work_V;
+    A = bias->work_A;
     if (base_twist == 0) {
         zero_momentum_twist(mass, qd, twist);
     } else {

@@ -48,6 +48,12 @@ typedef struct {
     sbms_real b_base[6];                       /**< full-system bias, base rows [force; moment about base CoM] (N, N m) */
     sbms_real b_q[SBMS_MAX_DOF];               /**< full-system bias, joint rows (N m), (n) */
     sbms_real cstar[SBMS_MAX_DOF];             /**< c*: reduced bias, H*_q qdd + c* = tau (N m), (n) */
+    /* scratch of sbms_dyn_bias, component-major per body (contents unspecified after the
+     * call): kept in the caller's workspace rather than on the stack, so that the deepest
+     * call chains (the law inside a prediction) stay within the stack bound */
+    sbms_real work_P[10][SBMS_MAX_BODIES];     /**< scratch: body parameters Io (xx xy xz yy yz zz), h, m */
+    sbms_real work_V[6][SBMS_MAX_BODIES];      /**< scratch: spatial velocity [w; v] of each body */
+    sbms_real work_A[6][SBMS_MAX_BODIES];      /**< scratch: bias acceleration, then body force */
 } sbms_bias_t;
 
 /** Everything sbms_dyn_eval computes, grouped by the step that computes it. */
