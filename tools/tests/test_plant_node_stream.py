@@ -82,6 +82,8 @@ def case_wrong_size_command(r):
         if r.wait_for("SBMS_STATE", lambda m, k=k: m.seq == k, 2.0) is None:
             break
         r.publish_command([5.0] * (5 if k == 1 else 6) if k == 1 else [0.0] * 6, seq=k, state_seq=k)
+    # the state after the 4th step (the final one) may still be in flight when the plant exits
+    r.wait_for("SBMS_STATE", lambda m: m.seq == 4, 2.0)
     code = p.wait(10.0)
     return {"exit": code, "states": [(m.seq, m.flags, list(m.qd[:6])) for _, m in r.states]}
 
