@@ -47,3 +47,27 @@ sil-bins: $(SBMS_CONTROLLER_FLOAT)
 
 ALL_TARGETS += $(FLOAT_APP_LIB) $(SBMS_CONTROLLER_FLOAT)
 ALL_OBJS    += $(FLOAT_APP_LIB_OBJS) $(FLOAT_APP_NODE_OBJS)
+
+# $(SBMS_SIL_FLOAT) bin/sbms-sil-float: sbms-sil (sim/harness.mk) with the controller and
+# the core in single precision: sil_inproc.c, the app's library sources and the plant's
+# sources (sim/*.c) compiled with -DSBMS_REAL_FLOAT, linked with $(FLOAT_APP_LIB) only. The
+# plant integrates in double whatever sbms_real is (sim/plant.h); what the float build
+# changes on its side is the model it is given, loaded by the float loader, so the plant's
+# parameters are the model file's numbers rounded to float (relative 6e-8).
+SBMS_SIL_FLOAT := $(BIN)/sbms-sil-float
+FLOAT_SIL_OBJS := $(FLOAT_APP_OBJ)/sim/sil_inproc.o $(APP_LIB_SRCS:%.c=$(FLOAT_APP_OBJ)/%.o) \
+                  $(SIM_LIB_SRCS:%.c=$(FLOAT_APP_OBJ)/%.o)
+
+# the plant's sources with sim/'s warning list, sil_inproc.c with the harness's (sim/harness.mk)
+FLOAT_SIM_CFLAGS = $(SIM_CFLAGS)
+$(FLOAT_APP_OBJ)/sim/sil_inproc.o: FLOAT_SIM_CFLAGS = $(HARNESS_CFLAGS)
+$(FLOAT_APP_OBJ)/sim/%.o: sim/%.c
+	$(call compile,$(FLOAT_SIM_CFLAGS) $(FLOAT_FLAGS))
+$(FLOAT_SIL_OBJS): $(LCM_C_HDRS)
+
+$(SBMS_SIL_FLOAT): $(FLOAT_SIL_OBJS) $(FLOAT_APP_LIB) $(LCM_LIB)
+	$(call link,,$(APP_LDLIBS))
+
+sil-bins: $(SBMS_SIL_FLOAT)
+ALL_TARGETS += $(SBMS_SIL_FLOAT)
+ALL_OBJS    += $(FLOAT_SIL_OBJS)

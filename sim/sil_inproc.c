@@ -87,6 +87,13 @@
 #include "fault_net.h"
 #include "plant_node.h"
 
+/* the controller's arithmetic, in the summary (sbms-sil-float: -DSBMS_REAL_FLOAT, mk/float_app.mk) */
+#ifdef SBMS_REAL_FLOAT
+#define SIL_REAL_NAME "float"
+#else
+#define SIL_REAL_NAME "double"
+#endif
+
 #define SYNOPSIS "--model FILE [options]"
 
 /* Option value ranges (the usage text states them). Kp = wn^2 <= 1e8 and the products
@@ -532,17 +539,20 @@ static int scenario_load(const char *path, scenario_t *sc, cJSON **root_out)
         {
             scn_goal_t *sg = &sc->goals[sc->ngoals];
             char where[32];
-            int nq = 0;
-            double d;
+            int nq = 0, j;
+            double d, qg[SBMS_MAX_DOF];
             snprintf(where, sizeof where, "goals[%d]", sc->ngoals);
             if (!cJSON_IsObject(g) || scn_num(g, "t", 0, 0, 3600, &sg->t_s, path, where) != 0
                 || scn_num(g, "duration", 1, 1e-6, 1e6, &d, path, where) != 0
-                || scn_list(cJSON_GetObjectItemCaseSensitive(g, "q"), sg->goal.q_goal_rad, SBMS_MAX_DOF, &nq,
+                || scn_list(cJSON_GetObjectItemCaseSensitive(g, "q"), qg, SBMS_MAX_DOF, &nq,
                             path, where) != 0) {
                 return -1;
             }
             sg->goal.n = nq;
-            sg->goal.duration_s = d;
+            for (j = 0; j < nq; ++j) {
+                sg->goal.q_goal_rad[j] = (sbms_real)qg[j];
+            }
+            sg->goal.duration_s = (sbms_real)d;
             sg->goal.seq = sc->ngoals + 1;
             sg->goal.age_us = 0;
             if (sc->ngoals > 0 && sg->t_s < sc->goals[sc->ngoals - 1].t_s) {
@@ -950,7 +960,7 @@ int main(int argc, char **argv)
     }
 
     /* controller: gains, supervisor, goal */
-    if (sbms_ctrl_gains_default(&gains, &model, wn, tau_default) != SBMS_OK) {
+    if (sbms_ctrl_gains_default(&gains, &model, (sbms_real)wn, (sbms_real)tau_default) != SBMS_OK) {
         fprintf(stderr, "sbms-sil: cannot make gains\n");
         return 2;
     }
@@ -960,8 +970,8 @@ int main(int argc, char **argv)
         return 2;
     }
     for (j = 0; j < model.n && nkp > 0; ++j) {
-        gains.kp_1_s2[j] = kp[nkp == 1 ? 0 : j];
-        gains.kv_1_s[j] = nkv > 0 ? kv[nkv == 1 ? 0 : j] : 2.0 * sqrt(gains.kp_1_s2[j]);
+        gains.kp_1_s2[j] = (sbms_real)kp[nkp == 1 ? 0 : j];
+        gains.kv_1_s[j] = (sbms_real)(nkv > 0 ? kv[nkv == 1 ? 0 : j] : 2.0 * sqrt((double)gains.kp_1_s2[j]));
     }
     (void)sbms_controller_config_default(&cfg, (int64_t)llround(1e6 / rate_hz));
     cfg.assume_zero_momentum = zero_momentum;
@@ -1004,7 +1014,7 @@ int main(int argc, char **argv)
         const sbms_real zero[SBMS_MAX_DOF] = {0};
         sbms_real qs[SBMS_MAX_DOF] = {0};
         for (j = 0; j < nq0; ++j) {
-            qs[j] = q0[j];
+            qs[j] = (sbms_real)q0[j];
         }
         if (sbms_dyn_eval(&model, qs, zero, NULL, &ews.dyn) != SBMS_OK
             || sbms_jac_ee(&ews.dyn.kin, &ews.dyn.mass, &ews.jac) != SBMS_OK
@@ -1016,7 +1026,7 @@ int main(int argc, char **argv)
         memset(&eg, 0, sizeof eg);
         for (j = 0; j < 3; ++j) {
             ee_start[j] = ews.task.p_I_ee[j];
-            eg.p_I[j] = ews.task.p_I_ee[j] + (nee == 3 ? ee_dp[j] : 0.0);
+            eg.p_I[j] = (sbms_real)((double)ews.task.p_I_ee[j] + (nee == 3 ? ee_dp[j] : 0.0));
         }
         for (j = 0; j < 4; ++j) {
             ee_start[3 + j] = ews.task.quat_I_ee[j];
@@ -1025,7 +1035,7 @@ int main(int argc, char **argv)
         eg.have_quat = ee_hold_att;
         if (nee_at > 0) {
             for (j = 0; j < model.n; ++j) {
-                qs[j] = ee_at[j];
+                qs[j] = (sbms_real)ee_at[j];
             }
             if (sbms_dyn_eval(&model, qs, zero, NULL, &ews.dyn) != SBMS_OK
                 || sbms_jac_ee(&ews.dyn.kin, &ews.dyn.mass, &ews.jac) != SBMS_OK
@@ -1046,7 +1056,7 @@ int main(int argc, char **argv)
             ee_goal_p[j] = eg.p_I[j];
         }
         eg.rns = ee_rns;
-        eg.duration_s = traj_duration;
+        eg.duration_s = (sbms_real)traj_duration;
         if (sbms_controller_set_ee_goal(&ctl, &eg) != SBMS_OK) {
             fprintf(stderr, "sbms-sil: --ee-goal: rejected (%s)\n", sbms_controller_goal_status_str(ctl.verdict.status));
             return 2;
@@ -1056,9 +1066,9 @@ int main(int argc, char **argv)
         memset(&goal, 0, sizeof goal);
         goal.n = model.n;
         for (j = 0; j < model.n; ++j) {
-            goal.q_goal_rad[j] = goal_q[j];
+            goal.q_goal_rad[j] = (sbms_real)goal_q[j];
         }
-        goal.duration_s = traj_duration;
+        goal.duration_s = (sbms_real)traj_duration;
         if (sbms_controller_set_goal(&ctl, &goal) != SBMS_OK) {
             fprintf(stderr, "sbms-sil: the --goal is malformed\n");
             return 2;
@@ -1210,11 +1220,11 @@ int main(int argc, char **argv)
     } else {
         printf("{");
     }
-    printf("\"runner\":\"sbms-sil\",\"transport\":\"%s\",\"wall_s\":%.6f,\"cpu_s\":%.6f,\"sim_s\":%.6f,"
+    printf("\"runner\":\"sbms-sil\",\"real\":\"%s\",\"transport\":\"%s\",\"wall_s\":%.6f,\"cpu_s\":%.6f,\"sim_s\":%.6f,"
            "\"realtime_factor\":%.2f,\"cpu_realtime_factor\":%.2f,\"exchanges\":%lld,"
            "\"log_events\":%lld,\"log_errors\":%lld,\"log_complete\":%s,\"plant\":%s,\"controller\":%s,"
            "\"outcome\":%s}\n",
-           transport, t1 - t0, c1 - c0, sim_s, (t1 > t0) ? sim_s / (t1 - t0) : 0.0,
+           SIL_REAL_NAME, transport, t1 - t0, c1 - c0, sim_s, (t1 > t0) ? sim_s / (t1 - t0) : 0.0,
            (c1 > c0) ? sim_s / (c1 - c0) : 0.0, (long long)ctl.counters.cycles, lg.errors == 0 ? lg.events : 0, lg.errors,
            (log_path == NULL || lg.errors == 0) ? "true" : "false", plant_json, ctl_json, outcome);
     fflush(stdout);
