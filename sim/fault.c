@@ -227,7 +227,7 @@ static int parse_one(sbms_fault_set_t *fs, const cJSON *obj, int index, char *er
     static const char *const keys[SBMS_FAULT_KINDS][8] = {
         {"q_sigma", "qd_sigma", NULL}, {"q", "qd", NULL}, {"counts_per_rev", NULL}, {"q", "qd", NULL},
         {NULL}, {"v_sigma", "w_sigma", NULL}, {"tau", NULL}, {"scale", NULL}, {"tau_max", NULL},
-        {NULL}, {"tau_s", NULL}, {"mass", "inertia", NULL}, {"channel", "rate_hz", "kind", NULL}};
+        {NULL}, {"tau_s", NULL}, {"mass", "inertia", "com", NULL}, {"channel", "rate_hz", "kind", NULL}};
     const char *allowed[16];
     char where[48];
     const cJSON *it;
@@ -343,8 +343,21 @@ static int parse_one(sbms_fault_set_t *fs, const cJSON *obj, int index, char *er
         break;
     case SBMS_FAULT_PLANT_PAYLOAD: {
         const cJSON *in = cJSON_GetObjectItemCaseSensitive(obj, "inertia");
+        const cJSON *com = cJSON_GetObjectItemCaseSensitive(obj, "com");
         if (get_num(obj, "mass", 0, 0, 1e6, &f->x, where, err, size) != 0) {
             return -1;
+        }
+        if (com != NULL) {
+            if (!cJSON_IsArray(com) || cJSON_GetArraySize(com) != 3) {
+                return fail(err, size, where, "com", "must be an array of 3 numbers (m, last-link frame)");
+            }
+            for (j = 0; j < 3; ++j) {
+                const cJSON *e = cJSON_GetArrayItem(com, j);
+                if (!cJSON_IsNumber(e) || !isfinite(e->valuedouble) || fabs(e->valuedouble) > 10.0) {
+                    return fail(err, size, where, "com", "entries must be finite numbers in [-10, 10] m");
+                }
+                f->com[j] = e->valuedouble;
+            }
         }
         if (in == NULL) {
             /* a point mass */
@@ -583,7 +596,7 @@ void sbms_fault_apply_actuator(sbms_fault_set_t *fs, sbms_plant_t *plant, double
             /* once, at the first step at or after t0 (t1 does not detach it) */
             if (!f->done && t >= f->t0_s) {
                 f->done = 1;
-                if (sbms_plant_add_tip_mass(plant, f->x, f->inertia) == SBMS_OK) {
+                if (sbms_plant_add_payload(plant, f->x, f->com, f->inertia) == SBMS_OK) {
                     fs->counters.payloads_attached++;
                 } else {
                     fs->counters.payload_errors++;

@@ -30,7 +30,8 @@
  *   {"type": "actuator.saturation","tau_max": R}                     a lower limit |tau| <= tau_max (N m)
  *   {"type": "actuator.dead"}                                        zero torque
  *   {"type": "actuator.lag",       "tau_s": R}                       first order, time constant (s)
- *   {"type": "plant.payload",      "mass": R, "inertia": R|[9]|[[3x3]]}  at t0 (kg, kg m^2)
+ *   {"type": "plant.payload",      "mass": R, "inertia": R|[[3x3]], "com": [3]}  at t0 (kg, kg m^2,
+ *                                  m: its centre from the end-effector point, last-link frame; default 0)
  *   {"type": "transport.flood",    "channel": "state"|"command", "rate_hz": R,
  *                                  "kind": "garbage"|"truncated"|"replay"|"mixed"}
  * and an object "transport": {"state": NET, "command": NET}, NET with the fields of
@@ -93,6 +94,7 @@ typedef struct {
     double x;                          /**< scalar parameter (counts_per_rev, v_sigma, mass, rate_hz) */
     double y;                          /**< second scalar (w_sigma) */
     double inertia[9];                 /**< payload inertia about its centre (kg m^2) */
+    double com[3];                     /**< payload centre from the end-effector point, last-link frame (m) */
     int channel;                       /**< flood: 0 state, 1 command */
     sbms_fault_flood_kind_t flood;     /**< flood kind */
     /* run state */

@@ -927,25 +927,33 @@ const char *sbms_plant_integrator_str(sbms_plant_integrator_t integrator)
     }
 }
 
-sbms_status_t sbms_plant_add_tip_mass(sbms_plant_t *plant, double mass_kg, const double inertia[9])
+sbms_status_t sbms_plant_add_payload(sbms_plant_t *plant, double mass_kg, const double com_m[3],
+                                    const double inertia[9])
 {
     sbms_plant_params_t *pp;
-    double m, mt, c[3], d[3], I[9], L[9];
+    double m, mt, e[3], c[3], d[3], I[9], L[9];
     int i, j, last;
 
-    if (plant == NULL || inertia == NULL || !isfinite(mass_kg) || mass_kg < 0.0 || mass_kg > 1e6
-        || !all_finite(inertia, 9)) {
+    if (plant == NULL || com_m == NULL || inertia == NULL || !isfinite(mass_kg) || mass_kg < 0.0
+        || mass_kg > 1e6 || !all_finite(com_m, 3) || !all_finite(inertia, 9)) {
         return SBMS_E_ARG;
+    }
+    for (i = 0; i < 3; ++i) {
+        if (fabs(com_m[i]) > 1e3) {
+            return SBMS_E_ARG;
+        }
     }
     pp = &plant->params;
     last = pp->n;
     m = pp->body_mass_kg[last];
     mt = m + mass_kg;
 
-    /* new CoM, from the old one: c = mp b / (m + mp); the payload sits at d = b - c from it */
+    /* the payload's centre from the link's old CoM: e = b + com; the new CoM moves by
+       c = mp e / (m + mp); the payload sits at d = e - c from it */
     for (i = 0; i < 3; ++i) {
-        c[i] = mass_kg * pp->body_b[last][i] / mt;
-        d[i] = pp->body_b[last][i] - c[i];
+        e[i] = pp->body_b[last][i] + com_m[i];
+        c[i] = mass_kg * e[i] / mt;
+        d[i] = e[i] - c[i];
     }
     /* parallel axis: I' = I + m (|c|^2 E - c c^T) + I_p + mp (|d|^2 E - d d^T) */
     {
@@ -953,9 +961,9 @@ sbms_status_t sbms_plant_add_tip_mass(sbms_plant_t *plant, double mass_kg, const
         const double dd = sbms_sp_dot3(d, d);
         for (i = 0; i < 3; ++i) {
             for (j = 0; j < 3; ++j) {
-                const double e = (i == j) ? 1.0 : 0.0;
-                I[3 * i + j] = pp->body_inertia[last][3 * i + j] + m * (cc * e - c[i] * c[j])
-                               + inertia[3 * i + j] + mass_kg * (dd * e - d[i] * d[j]);
+                const double eye = (i == j) ? 1.0 : 0.0;
+                I[3 * i + j] = pp->body_inertia[last][3 * i + j] + m * (cc * eye - c[i] * c[j])
+                               + inertia[3 * i + j] + mass_kg * (dd * eye - d[i] * d[j]);
             }
         }
     }
@@ -965,13 +973,20 @@ sbms_status_t sbms_plant_add_tip_mass(sbms_plant_t *plant, double mass_kg, const
 
     pp->body_mass_kg[last] = mt;
     memcpy(pp->body_inertia[last], I, sizeof I);
+    /* the joint and the end-effector point stay where they were: a += c, b -= c */
     for (i = 0; i < 3; ++i) {
         pp->body_a[last][i] += c[i];
-        pp->body_b[last][i] = d[i];
+        pp->body_b[last][i] -= c[i];
     }
     sbms_sp_inertia_com(pp->body_spatial[last], mt, I);
     pp->mass_total_kg += mass_kg;
     sbms_sp_cross3(&pp->joint_S[last - 1][3], pp->joint_axis[last - 1], pp->body_a[last]);
     classify_params(pp);
     return SBMS_OK;
+}
+
+sbms_status_t sbms_plant_add_tip_mass(sbms_plant_t *plant, double mass_kg, const double inertia[9])
+{
+    static const double at_ee[3] = {0.0, 0.0, 0.0};
+    return sbms_plant_add_payload(plant, mass_kg, at_ee, inertia);
 }

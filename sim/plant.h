@@ -225,6 +225,23 @@ void sbms_plant_hold_step(sbms_plant_t *plant);
 sbms_status_t sbms_plant_add_tip_mass(sbms_plant_t *plant, double mass_kg, const double inertia[9]);
 
 /**
+ * Attaches a payload rigidly to the last link with its centre at an offset from the
+ * end-effector point (payload capture with a CoM offset): a mass mass_kg centred at
+ * com_m[3] from the end-effector point (last-link frame, m), with its own rotational
+ * inertia inertia[9] about its centre (last-link frame, row-major). As
+ * sbms_plant_add_tip_mass (which is this with com_m = 0): the last link's mass, CoM (a_n
+ * += c, b_n -= c with c = mp (b_n + com) / (m_n + mp), so the joint and the end-effector
+ * point stay where they were), inertia about the new CoM (parallel axis for the link and
+ * the payload) and joint n's motion subspace are updated; the state is kept as it is.
+ * @return SBMS_OK; SBMS_E_ARG for NULL arguments, a mass not in [0, 1e6] kg, a non-finite
+ *         inertia or an offset component not finite or beyond 1e3 m; SBMS_E_NOT_PD if the
+ *         combined inertia is not positive definite (the plant is then unchanged).
+ *         O(1), no allocation.
+ */
+sbms_status_t sbms_plant_add_payload(sbms_plant_t *plant, double mass_kg, const double com_m[3],
+                                    const double inertia[9]);
+
+/**
  * Momentum (inertial frame, angular about the inertial origin), kinetic energy and work
  * of the current plant state.
  * @return SBMS_OK; SBMS_E_ARG for NULL.

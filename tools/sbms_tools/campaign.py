@@ -42,7 +42,7 @@ import time
 from pathlib import Path
 
 from . import campaign_run
-from .campaign_spec import SpecError, identity, load_file, sbms_bin_hint, task_of, validate
+from .campaign_spec import SpecError, identity, load_file, reals, sbms_bin_hint, task_of, validate
 
 TASK_OVERHEAD_S = 0.004
 """A conservative scheduling cost of one Dask task (s): submission, scheduling, transfer of
@@ -91,7 +91,7 @@ def schema_of(param_cols, string_params):
     fields = [("run", pa.int64()), ("seed", pa.int64()), ("status", pa.string())]
     fields += [(c, pa.string() if c in string_params else pa.float64()) for c in param_cols]
     fields += [(c, pa.float64()) for c in OUTCOMES]
-    fields += [(c, pa.string()) for c in ("modes_seen", "faults_seen", "final_mode", "state_hash", "command_hash")]
+    fields += [(c, pa.string()) for c in ("modes_seen", "faults_seen", "final_mode", "real", "state_hash", "command_hash")]
     return pa.schema(fields)
 
 
@@ -217,7 +217,7 @@ def run_campaign(args, camp, out):
     if todo:
         # the first run, here: checks the scenario (sbms-sil's own validation, exit 2) and
         # times one run for the batch size; its row is kept like any other
-        sil = campaign_run.find_sil(hint)
+        sil = {r: campaign_run.find_sil(hint, r) for r in reals(camp)}
         t0 = time.monotonic()
         first = campaign_run.run_one(task_of(camp, todo[0]), sil, camp["timeout_s"],
                                      log_path=(Path(log_dir) / f"run-{todo[0]:07d}.lcmlog") if log_dir else None)
@@ -288,7 +288,7 @@ def rerun(args, camp, out, index):
     d = out / "rerun" / f"run-{index:07d}"
     d.mkdir(parents=True, exist_ok=True)
     task = task_of(camp, index)
-    sil = campaign_run.find_sil(sbms_bin_hint(camp))
+    sil = {r: campaign_run.find_sil(sbms_bin_hint(camp), r) for r in reals(camp)}
     row = campaign_run.run_one(task, sil, camp["timeout_s"], log_path=d / "run.lcmlog", keep_dir=d)
     (d / "row.json").write_text(json.dumps(row, indent=1, default=str) + "\n")
     print(f"campaign: run {index}: {row['status']}; err_max {row['err_max_rad']:.3g} rad, "

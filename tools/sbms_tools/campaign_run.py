@@ -29,20 +29,31 @@ FAULT_NAMES = {
 _REPO_BIN = Path(__file__).resolve().parents[2] / "build" / "host" / "bin"
 
 
-def find_sil(hint=None):
-    """Path of sbms-sil: hint (a directory or the program), the repository's build, or PATH."""
+SIL_PROGRAMS = {"double": "sbms-sil", "float": "sbms-sil-float"}
+"""The in-process SIL program of each controller arithmetic (controller.real)."""
+
+
+def find_sil(hint=None, real="double"):
+    """Path of the SIL program of `real` (SIL_PROGRAMS): hint (a directory, or the double
+    program, beside which the float one is looked for), the repository's build, or PATH."""
+    name = SIL_PROGRAMS[real]
     cands = []
     if hint:
         h = Path(hint)
-        cands.append(h / "sbms-sil" if h.is_dir() else h)
-    cands.append(_REPO_BIN / "sbms-sil")
+        if h.is_dir():
+            cands.append(h / name)
+        elif real == "double":
+            cands.append(h)
+        else:
+            cands.append(h.with_name(h.name + "-float"))
+    cands.append(_REPO_BIN / name)
     for c in cands:
         if c.is_file() and os.access(c, os.X_OK):
             return str(c)
-    w = shutil.which("sbms-sil")
+    w = shutil.which(name)
     if w:
         return w
-    raise FileNotFoundError(f"sbms-sil not found (looked in {', '.join(map(str, cands))} and PATH); "
+    raise FileNotFoundError(f"{name} not found (looked in {', '.join(map(str, cands))} and PATH); "
                             "build it (make) or set sbms_bin in the spec")
 
 
@@ -87,6 +98,7 @@ def outcome_row(summary):
         "modes_seen": "|".join(MODE_BITS[b] for b in sorted(MODE_BITS) if modes & (1 << b)),
         "faults_seen": _names(int(o.get("faults_seen", 0)), FAULT_NAMES),
         "final_mode": str(c.get("final_mode", "")),
+        "real": str(summary.get("real", "")),
         "state_hash": str(p.get("state_hash", "")),
         "command_hash": str(c.get("command_hash", "")),
     }
@@ -105,7 +117,10 @@ def write_inputs(task, d):
 
 
 def run_one(task, sil, timeout_s, log_path=None, keep_dir=None):
-    """One run: {"run", "seed", "status", parameters..., outcomes...}."""
+    """One run: {"run", "seed", "status", parameters..., outcomes...}. sil: the program, or
+    {real: program} (the task's "real" picks one; default "double")."""
+    if isinstance(sil, dict):
+        sil = sil[task.get("real", "double")]
     row = {"run": task["index"], "seed": task["seed"]}
     row.update(task["params"])
     with tempfile.TemporaryDirectory(prefix="sbms-campaign-") as tmp:
@@ -141,7 +156,8 @@ def run_one(task, sil, timeout_s, log_path=None, keep_dir=None):
 def run_batch(tasks, sil_hint, timeout_s, log_dir=None):
     """A Dask task: the rows of a batch of runs, with where and how long it ran."""
     t0 = time.monotonic()
-    sil = find_sil(sil_hint)
+    reals = sorted({t.get("real", "double") for t in tasks})
+    sil = {r: find_sil(sil_hint, r) for r in reals}
     rows = []
     for t in tasks:
         log = str(Path(log_dir) / f"run-{t['index']:07d}.lcmlog") if log_dir else None

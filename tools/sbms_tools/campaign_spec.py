@@ -68,7 +68,7 @@ PARAMS = {
     "gains.wn": ("scalar", "natural frequency of the critically damped gains (rad/s): Kp = wn^2, Kv = 2 wn"),
     "gains.kp": ("joint", "Kp per joint (1/s^2); Kv = 2 sqrt(Kp) unless gains.kv is given"),
     "gains.kv": ("joint", "Kv per joint (1/s); needs gains.kp"),
-    "controller.real": ("choice", "the controller's arithmetic: \"double\" (sbms-sil has no float controller in process)"),
+    "controller.real": ("choice", "the controller's arithmetic: \"double\" (sbms-sil) or \"float\" (sbms-sil-float: controller and core in single precision, the plant in double)"),
 }
 
 # bounds a drawn value must respect (inclusive), checked on the distribution's support
@@ -86,6 +86,9 @@ BOUNDS = {
     "goal.q_rad": (-1e3, 1e3), "goal.duration_s": (1e-6, 1e6), "run.duration_s": (1e-3, 3600.0),
     "gains.wn": (0.0, 1e4), "gains.kp": (0.0, 1e8), "gains.kv": (0.0, 2e4),
 }
+
+REALS = ("double", "float")
+"""controller.real's values: the in-process SIL program of each (campaign_run.SIL_PROGRAMS)."""
 
 DISTS = {
     "normal": ("mean", "std"),
@@ -201,9 +204,13 @@ def _validate_param(name, d, n):
         if not isinstance(vals, list) or not vals:
             raise SpecError(f"{field}.values", "must be a non-empty list")
         for v in vals:
-            if v != "double":
-                raise SpecError(f"{field}.values", f"{v!r}: the in-process SIL (sbms-sil) has the double "
-                                "controller only (float: make sil SIL_CONTROLLER=float)")
+            if v not in REALS:
+                raise SpecError(f"{field}.values", f"{v!r}: must be one of {', '.join(REALS)}")
+        if dist == "choice" and "weights" in d:
+            w = d["weights"]
+            if not isinstance(w, list) or len(w) != len(vals) or not all(_num(e) and e >= 0 for e in w) \
+                    or sum(w) <= 0:
+                raise SpecError(f"{field}.weights", "must be as many non-negative numbers as values, not all zero")
         return
     lo, hi = BOUNDS[name]
     if dist == "choice":
@@ -557,8 +564,20 @@ def task_of(camp, index):
     elif "plant_model" in sc["run"]:
         plant = camp["plant_model"]
         sc["run"]["plant_model"] = "@PLANT@"
-    return {"index": index, "seed": seed, "params": params, "scenario": json.dumps(sc),
+    real = params.get("controller.real", "double")
+    return {"index": index, "seed": seed, "real": real, "params": params, "scenario": json.dumps(sc),
             "model": model_text, "plant": json.dumps(plant) if plant is not None else None}
+
+
+def reals(camp):
+    """The controller arithmetics a campaign's runs can draw ("double" unless dispersed)."""
+    d = camp["parameters"].get("controller.real")
+    if d is None:
+        return ["double"]
+    if d["dist"] == "fixed":
+        return [d["value"]]
+    w = d.get("weights", [1.0] * len(d["values"]))
+    return sorted({v for v, wi in zip(d["values"], w) if wi > 0})
 
 
 def sbms_bin_hint(camp):
