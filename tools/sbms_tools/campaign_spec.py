@@ -39,7 +39,7 @@ class SpecError(ValueError):
 # ---- the parameters -----------------------------------------------------------------------
 
 # name -> (shape, meaning). shape: "scalar", "joint" (n values), "link" (n), "twist" (6),
-# "link3" (n x 3: x, y, z per link), "choice" (a string choice).
+# "link3" (n x 3: x, y, z per link), "xyz" (3: x, y, z), "choice" (a string choice).
 PARAMS = {
     "plant.link_mass_scale": ("link", "factor on each link's mass (plant only; the controller keeps the nominal model)"),
     "plant.link_inertia_scale": ("link", "factor on each link's inertia tensor (plant only)"),
@@ -47,6 +47,7 @@ PARAMS = {
     "plant.base_mass_scale": ("scalar", "factor on the base mass (plant only)"),
     "plant.base_inertia_scale": ("scalar", "factor on the base inertia tensor (plant only)"),
     "payload.mass_kg": ("scalar", "mass of a payload captured at the end effector (plant.payload fault; <= 0: none)"),
+    "payload.com_m": ("xyz", "its centre's offset x, y, z from the end-effector point, last link's frame (m)"),
     "payload.inertia_kgm2": ("scalar", "its inertia about its centre, isotropic (kg m^2)"),
     "payload.t0_s": ("scalar", "when it is captured (s of simulated time)"),
     "sensor.q_noise_rad": ("joint", "Gaussian noise on the measured joint angles, sigma (rad) (sensor.noise)"),
@@ -76,7 +77,7 @@ BOUNDS = {
     "plant.link_mass_scale": (1e-6, 1e6), "plant.link_inertia_scale": (1e-6, 1e6),
     "plant.base_mass_scale": (1e-6, 1e6), "plant.base_inertia_scale": (1e-6, 1e6),
     "plant.link_com_offset_m": (-10.0, 10.0),
-    "payload.mass_kg": (-1e6, 1e6), "payload.inertia_kgm2": (0.0, 1e6), "payload.t0_s": (0.0, 3600.0),
+    "payload.mass_kg": (-1e6, 1e6), "payload.com_m": (-10.0, 10.0), "payload.inertia_kgm2": (0.0, 1e6), "payload.t0_s": (0.0, 3600.0),
     "sensor.q_noise_rad": (0.0, 1e3), "sensor.qd_noise_rad_s": (0.0, 1e3),
     "sensor.q_bias_rad": (-1e3, 1e3), "sensor.qd_bias_rad_s": (-1e3, 1e3),
     "transport.state.p_drop": (0.0, 1.0), "transport.command.p_drop": (0.0, 1.0),
@@ -164,7 +165,7 @@ def _deep_merge(a, b):
 
 def _elements(name, n):
     shape = PARAMS[name][0]
-    return {"scalar": 1, "joint": n, "link": n, "twist": 6, "link3": 3 * n, "choice": 1}[shape]
+    return {"scalar": 1, "joint": n, "link": n, "twist": 6, "link3": 3 * n, "xyz": 3, "choice": 1}[shape]
 
 
 def _check_field_values(field, v, count):
@@ -390,6 +391,8 @@ def _draw(rng, d, count):
         v = d[key]
         return np.full(count, float(v)) if _num(v) else np.asarray(v, float)
 
+    if dist == "fixed" and isinstance(d["value"], str):  # a name (controller.real)
+        return [d["value"]] * count
     if dist == "fixed":
         out = field("value")
     elif dist == "normal":
@@ -446,6 +449,8 @@ def columns(camp):
             cols.append(name)
         elif shape == "link3":
             cols += [f"{name}[{j // 3}].{'xyz'[j % 3]}" for j in range(count)]
+        elif shape == "xyz":
+            cols += [f"{name}.{'xyz'[j]}" for j in range(count)]
         else:
             cols += [f"{name}[{j}]" for j in range(count)]
     return cols
@@ -504,6 +509,8 @@ def build_run(camp, index):
         f = _fault(sc, "plant.payload")
         if "payload.mass_kg" in values:
             f["mass"] = v("payload.mass_kg")[0]
+        if "payload.com_m" in values:
+            f["com"] = v("payload.com_m")
         if "payload.inertia_kgm2" in values:
             f["inertia"] = v("payload.inertia_kgm2")[0]
         if "payload.t0_s" in values:
