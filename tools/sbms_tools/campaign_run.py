@@ -35,7 +35,8 @@ SIL_PROGRAMS = {"double": "sbms-sil", "float": "sbms-sil-float"}
 
 def find_sil(hint=None, real="double"):
     """Path of the SIL program of `real` (SIL_PROGRAMS): hint (a directory, or the double
-    program, beside which the float one is looked for), the repository's build, or PATH."""
+    program, beside which the float one is looked for), the repository's build, or PATH;
+    with a hint, the float program only where the hint points."""
     name = SIL_PROGRAMS[real]
     cands = []
     if hint:
@@ -46,14 +47,18 @@ def find_sil(hint=None, real="double"):
             cands.append(h)
         else:
             cands.append(h.with_name(h.name + "-float"))
-    cands.append(_REPO_BIN / name)
+    if not (hint and real != "double"):
+        # the float program comes from where the hint points or nowhere: never a double
+        # sbms-sil of one build beside an sbms-sil-float of another
+        cands.append(_REPO_BIN / name)
     for c in cands:
         if c.is_file() and os.access(c, os.X_OK):
             return str(c)
-    w = shutil.which(name)
+    w = shutil.which(name) if not (hint and real != "double") else None
     if w:
         return w
-    raise FileNotFoundError(f"{name} not found (looked in {', '.join(map(str, cands))} and PATH); "
+    raise FileNotFoundError(f"{name} not found (looked in {', '.join(map(str, cands))}"
+                            f"{'' if hint and real != 'double' else ' and PATH'}); "
                             "build it (make) or set sbms_bin in the spec")
 
 

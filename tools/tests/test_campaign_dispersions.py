@@ -146,3 +146,23 @@ def test_campaign_disperses_payload_com(tmp_path):
     assert o["plant"]["state_hash"] != z["plant"]["state_hash"]
     assert o["plant"]["momentum_drift_angular_Nms"] != z["plant"]["momentum_drift_angular_Nms"]
 
+
+
+@pytest.mark.req("SBMS-CMP-001")
+def test_float_runs_need_sbms_sil_float(tmp_path, capsys):
+    """A spec that can draw float, with sbms_bin holding an sbms-sil only (a stand-in that
+    would leave a mark): the driver names the missing sbms-sil-float and starts no run."""
+    from sbms_tools import campaign
+    fake = tmp_path / "bin"
+    fake.mkdir()
+    mark = tmp_path / "ran"
+    (fake / "sbms-sil").write_text(f"#!/bin/sh\ntouch {mark}\nexit 1\n")
+    (fake / "sbms-sil").chmod(0o755)
+    spec = {"name": "nofloat", "scenario": SHORT, "runs": 2, "seed": 4, "sbms_bin": str(fake),
+            "parameters": {"controller.real": {"dist": "choice", "values": ["double", "float"]}}}
+    p = tmp_path / "s.json"
+    p.write_text(json.dumps(spec))
+    rc = campaign.main([str(p), "--out", str(tmp_path / "out"), "--workers", "1", "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 1 and err.startswith("campaign: sbms-sil-float not found (looked in ") and str(fake) in err, err
+    assert not mark.exists()
