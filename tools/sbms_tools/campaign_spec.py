@@ -39,7 +39,7 @@ class SpecError(ValueError):
 # ---- the parameters -----------------------------------------------------------------------
 
 # name -> (shape, meaning). shape: "scalar", "joint" (n values), "link" (n), "twist" (6),
-# "link3" (n x 3: x, y, z per link), "choice" (a string choice).
+# "link3" (n x 3: x, y, z per link), "xyz" (3: x, y, z), "choice" (a string choice).
 PARAMS = {
     "plant.link_mass_scale": ("link", "factor on each link's mass (plant only; the controller keeps the nominal model)"),
     "plant.link_inertia_scale": ("link", "factor on each link's inertia tensor (plant only)"),
@@ -47,6 +47,7 @@ PARAMS = {
     "plant.base_mass_scale": ("scalar", "factor on the base mass (plant only)"),
     "plant.base_inertia_scale": ("scalar", "factor on the base inertia tensor (plant only)"),
     "payload.mass_kg": ("scalar", "mass of a payload captured at the end effector (plant.payload fault; <= 0: none)"),
+    "payload.com_m": ("xyz", "its centre's offset x, y, z from the end-effector point, last link's frame (m)"),
     "payload.inertia_kgm2": ("scalar", "its inertia about its centre, isotropic (kg m^2)"),
     "payload.t0_s": ("scalar", "when it is captured (s of simulated time)"),
     "sensor.q_noise_rad": ("joint", "Gaussian noise on the measured joint angles, sigma (rad) (sensor.noise)"),
@@ -68,7 +69,7 @@ PARAMS = {
     "gains.wn": ("scalar", "natural frequency of the critically damped gains (rad/s): Kp = wn^2, Kv = 2 wn"),
     "gains.kp": ("joint", "Kp per joint (1/s^2); Kv = 2 sqrt(Kp) unless gains.kv is given"),
     "gains.kv": ("joint", "Kv per joint (1/s); needs gains.kp"),
-    "controller.real": ("choice", "the controller's arithmetic: \"double\" (sbms-sil has no float controller in process)"),
+    "controller.real": ("choice", "the controller's arithmetic: \"double\" (sbms-sil) or \"float\" (sbms-sil-float: controller and core in single precision, the plant in double)"),
 }
 
 # bounds a drawn value must respect (inclusive), checked on the distribution's support
@@ -76,7 +77,7 @@ BOUNDS = {
     "plant.link_mass_scale": (1e-6, 1e6), "plant.link_inertia_scale": (1e-6, 1e6),
     "plant.base_mass_scale": (1e-6, 1e6), "plant.base_inertia_scale": (1e-6, 1e6),
     "plant.link_com_offset_m": (-10.0, 10.0),
-    "payload.mass_kg": (-1e6, 1e6), "payload.inertia_kgm2": (0.0, 1e6), "payload.t0_s": (0.0, 3600.0),
+    "payload.mass_kg": (-1e6, 1e6), "payload.com_m": (-10.0, 10.0), "payload.inertia_kgm2": (0.0, 1e6), "payload.t0_s": (0.0, 3600.0),
     "sensor.q_noise_rad": (0.0, 1e3), "sensor.qd_noise_rad_s": (0.0, 1e3),
     "sensor.q_bias_rad": (-1e3, 1e3), "sensor.qd_bias_rad_s": (-1e3, 1e3),
     "transport.state.p_drop": (0.0, 1.0), "transport.command.p_drop": (0.0, 1.0),
@@ -86,6 +87,9 @@ BOUNDS = {
     "goal.q_rad": (-1e3, 1e3), "goal.duration_s": (1e-6, 1e6), "run.duration_s": (1e-3, 3600.0),
     "gains.wn": (0.0, 1e4), "gains.kp": (0.0, 1e8), "gains.kv": (0.0, 2e4),
 }
+
+REALS = ("double", "float")
+"""controller.real's values: the in-process SIL program of each (campaign_run.SIL_PROGRAMS)."""
 
 DISTS = {
     "normal": ("mean", "std"),
@@ -161,7 +165,7 @@ def _deep_merge(a, b):
 
 def _elements(name, n):
     shape = PARAMS[name][0]
-    return {"scalar": 1, "joint": n, "link": n, "twist": 6, "link3": 3 * n, "choice": 1}[shape]
+    return {"scalar": 1, "joint": n, "link": n, "twist": 6, "link3": 3 * n, "xyz": 3, "choice": 1}[shape]
 
 
 def _check_field_values(field, v, count):
@@ -201,9 +205,13 @@ def _validate_param(name, d, n):
         if not isinstance(vals, list) or not vals:
             raise SpecError(f"{field}.values", "must be a non-empty list")
         for v in vals:
-            if v != "double":
-                raise SpecError(f"{field}.values", f"{v!r}: the in-process SIL (sbms-sil) has the double "
-                                "controller only (float: make sil SIL_CONTROLLER=float)")
+            if v not in REALS:
+                raise SpecError(f"{field}.values", f"{v!r}: must be one of {', '.join(REALS)}")
+        if dist == "choice" and "weights" in d:
+            w = d["weights"]
+            if not isinstance(w, list) or len(w) != len(vals) or not all(_num(e) and e >= 0 for e in w) \
+                    or sum(w) <= 0:
+                raise SpecError(f"{field}.weights", "must be as many non-negative numbers as values, not all zero")
         return
     lo, hi = BOUNDS[name]
     if dist == "choice":
@@ -383,6 +391,8 @@ def _draw(rng, d, count):
         v = d[key]
         return np.full(count, float(v)) if _num(v) else np.asarray(v, float)
 
+    if dist == "fixed" and isinstance(d["value"], str):  # a name (controller.real)
+        return [d["value"]] * count
     if dist == "fixed":
         out = field("value")
     elif dist == "normal":
@@ -439,6 +449,8 @@ def columns(camp):
             cols.append(name)
         elif shape == "link3":
             cols += [f"{name}[{j // 3}].{'xyz'[j % 3]}" for j in range(count)]
+        elif shape == "xyz":
+            cols += [f"{name}.{'xyz'[j]}" for j in range(count)]
         else:
             cols += [f"{name}[{j}]" for j in range(count)]
     return cols
@@ -497,6 +509,8 @@ def build_run(camp, index):
         f = _fault(sc, "plant.payload")
         if "payload.mass_kg" in values:
             f["mass"] = v("payload.mass_kg")[0]
+        if "payload.com_m" in values:
+            f["com"] = v("payload.com_m")
         if "payload.inertia_kgm2" in values:
             f["inertia"] = v("payload.inertia_kgm2")[0]
         if "payload.t0_s" in values:
@@ -557,8 +571,20 @@ def task_of(camp, index):
     elif "plant_model" in sc["run"]:
         plant = camp["plant_model"]
         sc["run"]["plant_model"] = "@PLANT@"
-    return {"index": index, "seed": seed, "params": params, "scenario": json.dumps(sc),
+    real = params.get("controller.real", "double")
+    return {"index": index, "seed": seed, "real": real, "params": params, "scenario": json.dumps(sc),
             "model": model_text, "plant": json.dumps(plant) if plant is not None else None}
+
+
+def reals(camp):
+    """The controller arithmetics a campaign's runs can draw ("double" unless dispersed)."""
+    d = camp["parameters"].get("controller.real")
+    if d is None:
+        return ["double"]
+    if d["dist"] == "fixed":
+        return [d["value"]]
+    w = d.get("weights", [1.0] * len(d["values"]))
+    return sorted({v for v, wi in zip(d["values"], w) if wi > 0})
 
 
 def sbms_bin_hint(camp):
