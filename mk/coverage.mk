@@ -31,7 +31,7 @@ GCOVR       ?= gcovr
 # the sources measured: the core, the controller application, the simulator, the host tools
 COV_FILTERS := --filter 'firmware/' --filter 'sim/' --filter 'tools/host/'
 COV_GCOVR    = $(GCOVR) --root . $(COV_FILTERS) --exclude-unreachable-branches \
-               --gcov-executable '$(CROSS_COMPILE)gcov' -j 2 $(COV_BUILD)
+               --gcov-executable '$(CROSS_COMPILE)gcov' $(COV_BUILD)
 
 .PHONY: coverage coverage-raise-floor coverage-build coverage-inner coverage-run coverage-report
 

@@ -10,15 +10,9 @@
 #include "real_math.h"
 #include "vec3.h"
 
-#ifdef SBMS_REAL_FLOAT
-static void kin_sincos(sbms_real x, sbms_real *s, sbms_real *c)
-{
-    *s = SBMS_SIN(x);
-    *c = SBMS_COS(x);
-}
-#else
 /*
- * sin and cos of one angle without a libm call (double build): the argument reduced by
+ * sin and cos of one angle; the float build takes libm's. The double build makes no libm
+ * call: the argument reduced by
  * the nearest multiple k of pi/2 (Cody-Waite, pi/2 split into a 33-bit head and a tail,
  * so k pi/2 is exact in the head for |k| < 2^20), then the minimax polynomials of
  * fdlibm's __kernel_sin and __kernel_cos on |r| <= pi/4 (error below one ulp), and
@@ -27,6 +21,11 @@ static void kin_sincos(sbms_real x, sbms_real *s, sbms_real *c)
  */
 static void kin_sincos(sbms_real x, sbms_real *s, sbms_real *c)
 {
+    /* one definition for both precisions, so that coverage tools see one function */
+#ifdef SBMS_REAL_FLOAT
+    *s = SBMS_SIN(x);
+    *c = SBMS_COS(x);
+#else
     static const sbms_real two_over_pi = 6.36619772367581382433e-01;
     static const sbms_real pio2_hi = 1.57079632673412561417e+00;
     static const sbms_real pio2_lo = 6.07710050650619224932e-11;
@@ -55,8 +54,8 @@ static void kin_sincos(sbms_real x, sbms_real *s, sbms_real *c)
     case 2: *s = -sr; *c = -cr; break;
     default: *s = -cr; *c = sr; break;
     }
-}
 #endif
+}
 
 sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], sbms_kin_t *kin)
 {
