@@ -425,7 +425,7 @@ static void held_state(const rig_t *r, sbms_controller_meas_t *m)
     *m = r->ctl.meas;
 }
 
-/* Verifies: SBMS-TSK-007 */
+/* Verifies: SBMS-TSK-011, SBMS-TSK-007 */
 static void test_controller_plan_ee_goal_work_per_cycle_is_bounded_and_prediction_exact(void **state)
 {
     /* the reach goal of test_controller_task_ee_goal_reach_table1, with the default budget:
@@ -501,7 +501,7 @@ static void test_controller_plan_ee_goal_work_per_cycle_is_bounded_and_predictio
     assert_memory_equal(r->ctl.ee_pred_angle, angle, sizeof(double) * (size_t)(r->config.ee_pred_steps + 1));
 }
 
-/* Verifies: SBMS-TSK-006 */
+/* Verifies: SBMS-TSK-011, SBMS-TSK-006 */
 static void test_controller_plan_joint_goal_over_cycles_predicts_as_one_shot(void **state)
 {
     rig_t *r = rig_planning(NULL, 0.0);
@@ -532,7 +532,7 @@ static void test_controller_plan_joint_goal_over_cycles_predicts_as_one_shot(voi
     assert_true(r->ctl.verdict.radius_min == pred.radius_min);
 }
 
-/* Verifies: SBMS-TSK-007 */
+/* Verifies: SBMS-TSK-011, SBMS-TSK-007 */
 static void test_controller_plan_newer_goal_replaces_the_plan(void **state)
 {
     rig_t *r = rig_planning(q_reach, 0.0);
@@ -562,7 +562,7 @@ static void test_controller_plan_newer_goal_replaces_the_plan(void **state)
     assert_int_equal(r->ctl.counters.goals_accepted, 1);
 }
 
-/* Verifies: SBMS-TSK-007 */
+/* Verifies: SBMS-TSK-011, SBMS-TSK-007 */
 static void test_controller_plan_fault_abandons_the_plan(void **state)
 {
     rig_t *r = rig_planning(q_reach, 0.0);
@@ -602,7 +602,7 @@ static void test_controller_plan_fault_abandons_the_plan(void **state)
     assert_int_equal(r->ctl.counters.goals_accepted, 0);
 }
 
-/* Verifies: SBMS-TSK-007 */
+/* Verifies: SBMS-TSK-011, SBMS-TSK-007 */
 static void test_controller_plan_rejected_goal_leaves_the_motion_going(void **state)
 {
     /* a joint motion is flying; an EE goal that turns the base too far (limit 5 deg) is

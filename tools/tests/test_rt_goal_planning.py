@@ -57,7 +57,7 @@ def case_ee_goal_at_1khz(r, stream_s=1.2, goal_at_s=0.3):
             "faults_after_goal": [(dt, mode, f) for dt, mode, f in cmds if dt > 0 and mode == FAULT][:5]}
 
 
-@pytest.mark.req("SBMS-TSK-007", "SBMS-RT-001")
+@pytest.mark.req("SBMS-TSK-011", "SBMS-TSK-007", "SBMS-RT-001")
 def test_ee_goal_acceptance_keeps_every_cycle_within_its_period():
     res = rig.run_case(__file__, "case_ee_goal_at_1khz")
     s = res["summary"]
