@@ -24,6 +24,19 @@ FUZZ_BIN           := $(FUZZ_DIR)/bin
 FUZZ_SECONDS       ?= 60
 FUZZ_CHECK_SECONDS ?= 10
 
+# FUZZ_FAST=1: the build for long runs, in its own tree: the undefined behaviour sanitizer
+# only (no AddressSanitizer: every access of the numeric core checked costs ~3x; the fixed
+# buffers of the code under test are still bounds-checked by -fsanitize=bounds, part of
+# undefined). Findings are replayed on the default build.
+ifeq ($(FUZZ_FAST),1)
+FUZZ_DIR    := build/fuzz-fast
+FUZZ_OBJ    := $(FUZZ_DIR)/obj
+FUZZ_BIN    := $(FUZZ_DIR)/bin
+FUZZ_SAN    := -fsanitize=undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+else
+FUZZ_SAN    := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+endif
+
 FUZZ_TARGETS := controller plant_node model_json eval_line
 # targets run by make fuzz but not yet by fuzz-check, because they have an open finding
 # (docs/design-notes.md, "Fuzzing"): model_json_float, the loader and H*_q check in the
@@ -31,7 +44,6 @@ FUZZ_TARGETS := controller plant_node model_json eval_line
 FUZZ_OPEN_TARGETS := model_json_float
 FUZZ_PROGS   := $(FUZZ_TARGETS:%=$(FUZZ_BIN)/fuzz_%) $(FUZZ_OPEN_TARGETS:%=$(FUZZ_BIN)/fuzz_%)
 
-FUZZ_SAN    := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 FUZZ_CFLAGS := -std=gnu99 -D_POSIX_C_SOURCE=200809L -O2 -g -Wall -Wextra $(FUZZ_SAN) \
                -fsanitize=fuzzer-no-link -Ifirmware/include -Itools/host -Ifirmware/app -Isim \
                -I$(LCM_C_DIR)
@@ -44,6 +56,14 @@ FUZZ_SRCS := $(sort $(wildcard firmware/src/*.c)) $(HOST_LIB_SRCS) \
              sim/plant.c sim/spatial.c sim/plant_node.c $(LCM_C_SRCS)
 FUZZ_OBJS := $(FUZZ_SRCS:%.c=$(FUZZ_OBJ)/%.o)
 FUZZ_MAIN_OBJS := $(FUZZ_TARGETS:%=$(FUZZ_OBJ)/tests/fuzz/fuzz_%.o)
+
+# the numeric core (firmware/src, the plant's dynamics) without comparison tracing: its
+# comparisons are of loop bounds and of the sanitizers' pointer checks, not of input bytes,
+# and tracing them (__sanitizer_cov_trace_cmp8) was 60 % of an input's time; its edges are
+# still counted
+FUZZ_NUMERIC_SRCS := $(sort $(wildcard firmware/src/*.c)) sim/plant.c sim/spatial.c
+$(FUZZ_NUMERIC_SRCS:%.c=$(FUZZ_OBJ)/%.o) $(FUZZ_NUMERIC_SRCS:%.c=$(FUZZ_OBJ)/float/%.o): \
+    FUZZ_CFLAGS += -fno-sanitize-coverage=trace-cmp
 
 # lcm-gen's C is not warning-clean (as in lcm_types/lcm.mk, it gets no warning list)
 $(LCM_C_SRCS:%.c=$(FUZZ_OBJ)/%.o): FUZZ_CFLAGS += -w

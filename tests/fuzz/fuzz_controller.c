@@ -43,18 +43,33 @@
 static sbms_model_t g_model;
 static sbms_ctrl_gains_t g_gains;
 static int g_verbose;   /* SBMS_FUZZ_VERBOSE=1: one line per input with what it reached */
+/* one initialized, self-tested controller per configuration (the 3 bits of byte 0), made
+ * once: an input starts from a copy (init and self-test are the same for every input, and
+ * were most of an input's time) */
+static sbms_controller_t g_pristine[8];
 
 int LLVMFuzzerInitialize(int *argc, char ***argv);
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
 int LLVMFuzzerInitialize(int *argc, char ***argv)
 {
+    unsigned cfg;
     (void)argc;
     (void)argv;
     fuzz_load_model("table1.json", &g_model);
     g_verbose = getenv("SBMS_FUZZ_VERBOSE") != NULL;
     if (sbms_ctrl_gains_default(&g_gains, &g_model, 20.0, 50.0) != SBMS_OK) {
         abort();
+    }
+    for (cfg = 0; cfg < 8u; ++cfg) {
+        sbms_controller_config_t config;
+        FUZZ_CHECK(sbms_controller_config_default(&config, PERIOD_US) == SBMS_OK, "config");
+        config.lockstep = (cfg & 1u) != 0u;
+        config.idle_hold = (cfg & 2u) != 0u;
+        config.assume_zero_momentum = (cfg & 4u) != 0u;
+        FUZZ_CHECK(sbms_controller_init(&g_pristine[cfg], &g_model, &g_gains, &config) == SBMS_OK,
+                   "init");
+        FUZZ_CHECK(sbms_controller_self_test(&g_pristine[cfg]) == SBMS_OK, "self test");
     }
     return 0;
 }
@@ -196,7 +211,6 @@ static void take(sbms_controller_t *ctl, const sbms_state_t *msg, int64_t rx_uti
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     static sbms_controller_t ctl;
-    sbms_controller_config_t config;
     sbms_controller_output_t out;
     sbms_controller_counters_t before;
     sbms_state_t smsg;
@@ -211,14 +225,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 
     fuzz_reader_init(&r, data, size);
     cfg = fuzz_u8(&r);
-    if (sbms_controller_config_default(&config, PERIOD_US) != SBMS_OK) {
-        abort();
-    }
-    config.lockstep = (cfg & 1u) != 0u;
-    config.idle_hold = (cfg & 2u) != 0u;
-    config.assume_zero_momentum = (cfg & 4u) != 0u;
-    FUZZ_CHECK(sbms_controller_init(&ctl, &g_model, &g_gains, &config) == SBMS_OK, "init");
-    FUZZ_CHECK(sbms_controller_self_test(&ctl) == SBMS_OK, "self test");
+    memcpy(&ctl, &g_pristine[cfg & 7u], sizeof ctl);
     memset(&feed, 0, sizeof feed);
     feed.seq = -1;
     feed.utime = -PERIOD_US;

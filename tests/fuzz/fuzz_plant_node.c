@@ -33,15 +33,30 @@
 #include "sbms_state_t.h"
 
 static sbms_model_t g_model;
+/* one initialized node per configuration (the 4 bits of byte 0), made once: an input
+ * starts from a copy (the node holds no pointer into itself) */
+static sbms_plant_node_t g_pristine[16];
+static sbms_plant_node_config_t g_cfg[16];
 
 int LLVMFuzzerInitialize(int *argc, char ***argv);
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
 int LLVMFuzzerInitialize(int *argc, char ***argv)
 {
+    unsigned c;
     (void)argc;
     (void)argv;
     fuzz_load_model("table1.json", &g_model);
+    for (c = 0; c < 16u; ++c) {
+        sbms_plant_node_config_t *cfg = &g_cfg[c];
+        sbms_plant_node_config_default(cfg);
+        cfg->mode = (c & 1u) ? SBMS_PLANT_NODE_REALTIME : SBMS_PLANT_NODE_LOCKSTEP;
+        cfg->integrator = (sbms_plant_integrator_t)(((c >> 1) & 3u) % 3u);
+        cfg->substeps = 1 + (int)((c >> 3) & 1u);
+        cfg->duration_s = 0.0;
+        FUZZ_CHECK(sbms_plant_node_init(&g_pristine[c], &g_model, cfg, NULL, NULL) == 0,
+                   "init: %s", g_pristine[c].error);
+    }
     return 0;
 }
 
@@ -103,14 +118,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     int j, ops = 0;
 
     fuzz_reader_init(&r, data, size);
-    c = fuzz_u8(&r);
-    sbms_plant_node_config_default(&cfg);
-    cfg.mode = (c & 1u) ? SBMS_PLANT_NODE_REALTIME : SBMS_PLANT_NODE_LOCKSTEP;
-    cfg.integrator = (sbms_plant_integrator_t)(((c >> 1) & 3u) % 3u);
-    cfg.substeps = 1 + (int)((c >> 3) & 1u);
-    cfg.duration_s = 0.0;
-    FUZZ_CHECK(sbms_plant_node_init(&node, &g_model, &cfg, NULL, NULL) == 0, "init: %s",
-               node.error);
+    c = fuzz_u8(&r) & 15u;
+    cfg = g_cfg[c];
+    memcpy(&node, &g_pristine[c], sizeof node);
     for (j = 0; j < node.plant.params.n; ++j) {
         limit_max = fmax(limit_max, node.tau_limit_Nm[j]);
     }
