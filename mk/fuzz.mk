@@ -3,7 +3,7 @@
 #
 #   make fuzz-build                   the fuzz programs, $(FUZZ_BIN)/fuzz_<name>
 #   make fuzz [FUZZ_SECONDS=60]       every target for FUZZ_SECONDS s each (parallel with -j)
-#   make fuzz-<name> [FUZZ_SECONDS=]  one target (also model_json_float, see below)
+#   make fuzz-<name> [FUZZ_SECONDS=]  one target (model_json_float: the float build's loader)
 #   make fuzz-check [FUZZ_CHECK_SECONDS=10]  (in make check) replays the committed
 #                                     regressions and corpora, then fuzzes each target
 #                                     for FUZZ_CHECK_SECONDS s
@@ -37,11 +37,12 @@ else
 FUZZ_SAN    := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 endif
 
-FUZZ_TARGETS := controller plant_node model_json eval_line
+# model_json_float: the loader and H*_q check in the float build (libsbms_float,
+# sbms-controller-float)
+FUZZ_TARGETS := controller plant_node model_json eval_line model_json_float
 # targets run by make fuzz but not yet by fuzz-check, because they have an open finding
-# (docs/design-notes.md, "Fuzzing"): model_json_float, the loader and H*_q check in the
-# float build (libsbms_float, sbms-controller-float)
-FUZZ_OPEN_TARGETS := model_json_float
+# (docs/design-notes.md, "Fuzzing"; tests/fuzz/open/): none
+FUZZ_OPEN_TARGETS :=
 FUZZ_PROGS   := $(FUZZ_TARGETS:%=$(FUZZ_BIN)/fuzz_%) $(FUZZ_OPEN_TARGETS:%=$(FUZZ_BIN)/fuzz_%)
 
 FUZZ_CFLAGS := -std=gnu99 -D_POSIX_C_SOURCE=200809L -O2 -g -Wall -Wextra $(FUZZ_SAN) \
@@ -55,7 +56,7 @@ FUZZ_SRCS := $(sort $(wildcard firmware/src/*.c)) $(HOST_LIB_SRCS) \
              firmware/app/controller.c firmware/app/controller_io.c firmware/app/goal_auth.c \
              sim/plant.c sim/spatial.c sim/plant_node.c $(LCM_C_SRCS)
 FUZZ_OBJS := $(FUZZ_SRCS:%.c=$(FUZZ_OBJ)/%.o)
-FUZZ_MAIN_OBJS := $(FUZZ_TARGETS:%=$(FUZZ_OBJ)/tests/fuzz/fuzz_%.o)
+FUZZ_MAIN_OBJS := $(filter-out %_float.o,$(FUZZ_TARGETS:%=$(FUZZ_OBJ)/tests/fuzz/fuzz_%.o))
 
 # the numeric core (firmware/src, the plant's dynamics) without comparison tracing: its
 # comparisons are of loop bounds and of the sanitizers' pointer checks, not of input bytes,

@@ -152,6 +152,57 @@ static void test_float_core_is_single_precision(void **state)
     assert_true(fabsf(model.mass_total_kg - 160.0f) <= 1e-3f);
 }
 
+/* The float build's reach bound (SBMS_MODEL_FLOAT_REACH_MAX_M, 20 m): table1 with a 1 km
+ * base lever (tests/models/float_reach_1km.json, found by fuzz_model_json_float) is inside
+ * every bound of models/README.md and loaded, but its float H*_q was not positive definite
+ * (sbms_dyn_factor: SBMS_E_NOT_PD at 111 of 200 random q); now the loader names base.b.
+ * Just inside the bound (reach 19 m) H*_q factors at every one of 500 random q; just
+ * outside (20.5 m) sbms_model_prepare refuses with the field and body. */
+static void test_float_reach_bound(void **state)
+{
+    static sbms_dyn_ws_t ws;
+    sbms_model_t model, inside, outside;
+    sbms_model_issue_t issue;
+    sbms_real q[SBMS_MAX_DOF], qd[SBMS_MAX_DOF];
+    uint64_t s = 0x9e3779b97f4a7c15u;
+    char err[256];
+    int k, j;
+    (void)state;
+
+    /* act / assert: the fuzzer's model is refused, naming the base's lever */
+    assert_int_not_equal(sbms_model_json_load("tests/models/float_reach_1km.json", &model, err,
+                                              sizeof err), 0);
+    assert_int_equal(strncmp(err, "base.b: ", 8), 0);
+    assert_non_null(strstr(err, "20 m"));
+
+    /* arrange: table1's reach is 6 m (0.5 base lever + 5 links of 1 m + the last a); its
+     * base lever moved to 13.5 m (reach 19 m) and 15 m (20.5 m) */
+    assert_int_equal(sbms_model_json_load("models/table1.json", &model, err, sizeof err), 0);
+    inside = model;
+    inside.body_b[0][0] = 13.5f;
+    inside.body_b[0][2] = 0.0f;
+    outside = inside;
+    outside.body_b[0][0] = 15.0f;
+    assert_int_equal(sbms_model_prepare(&outside, &issue), SBMS_E_MODEL);
+    assert_int_equal(issue.field, SBMS_FIELD_B);
+    assert_int_equal(issue.defect, SBMS_DEFECT_FLOAT_REACH);
+    assert_int_equal(issue.index, 0);
+    assert_int_equal(sbms_model_prepare(&inside, &issue), SBMS_OK);
+
+    /* assert: inside the bound H*_q is positive definite (Cholesky) at random q */
+    memset(qd, 0, sizeof qd);
+    for (k = 0; k < 500; ++k) {
+        for (j = 0; j < inside.n; ++j) {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            q[j] = (sbms_real)(-3.1 + 6.2 * (double)(s >> 11) * 0x1.0p-53);
+        }
+        assert_int_equal(sbms_dyn_eval(&inside, q, qd, NULL, &ws), SBMS_OK);
+        assert_int_equal(sbms_dyn_factor(&ws.mass), SBMS_OK);
+    }
+}
+
 static void test_float_matches_double(void **state)
 {
     const int index = *(const int *)*state;
@@ -269,6 +320,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_float_core_is_single_precision),
+        cmocka_unit_test(test_float_reach_bound),
         {"test_float_matches_double_table1", test_float_matches_double, NULL, NULL, &model_index[0]},
         {"test_float_matches_double_arm7", test_float_matches_double, NULL, NULL, &model_index[1]},
         {"test_float_matches_double_skew3", test_float_matches_double, NULL, NULL, &model_index[2]},

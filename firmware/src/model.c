@@ -128,6 +128,36 @@ sbms_status_t sbms_model_prepare(sbms_model_t *model, sbms_model_issue_t *issue)
         }
     }
 
+#ifdef SBMS_REAL_FLOAT
+    /* the float build's validity bound on the reach (model.h); the longest lever is named */
+    {
+        sbms_real reach = SBMS_SQRT(v3_dot(model->body_b[0], model->body_b[0]));
+        sbms_real longest = reach;
+        sbms_model_field_t lever_field = SBMS_FIELD_B;
+        int lever_body = 0;
+        for (i = 1; i <= model->n; ++i) {
+            const sbms_real la = SBMS_SQRT(v3_dot(model->body_a[i], model->body_a[i]));
+            const sbms_real lb = (i < model->n)
+                                     ? SBMS_SQRT(v3_dot(model->body_b[i], model->body_b[i]))
+                                     : SBMS_ZERO;
+            reach += la + lb;
+            if (la > longest) {
+                longest = la;
+                lever_field = SBMS_FIELD_A;
+                lever_body = i;
+            }
+            if (lb > longest) {
+                longest = lb;
+                lever_field = SBMS_FIELD_B;
+                lever_body = i;
+            }
+        }
+        if (!(reach <= (sbms_real)SBMS_MODEL_FLOAT_REACH_MAX_M)) {
+            return fail(issue, lever_field, SBMS_DEFECT_FLOAT_REACH, lever_body);
+        }
+    }
+#endif
+
     /* all checks passed: only now modify the model */
     for (j = 0; j < model->n; ++j) {
         sbms_real *k = model->joint_axis[j];
@@ -169,6 +199,9 @@ const char *sbms_model_defect_str(sbms_model_defect_t defect)
     case SBMS_DEFECT_TRIANGLE: return "principal moments violate the triangle inequality";
     case SBMS_DEFECT_ZERO_AXIS: return "zero length";
     case SBMS_DEFECT_ORDER: return "min must be < max (order)";
+    case SBMS_DEFECT_FLOAT_REACH:
+        return "the reach from the base CoM (|base.b| + the links' |a| + |b|) exceeds the "
+               "float build's 20 m (single precision: H*_q would not stay positive definite)";
     default: return "unknown defect";
     }
 }

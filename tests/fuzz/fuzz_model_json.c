@@ -34,7 +34,7 @@ static int message_ok(const char *err)
                                               "limits.q:", "limits.qd:", "limits.tau:", "limits:"};
     static const char *const words[] = {"missing", "size", "finite", "positive", "symmetric",
                                         "definite", "triangle", "zero", "too many", "empty",
-                                        "order", "parse", "range",
+                                        "order", "parse", "range", "precision",
                                         /* the type of a whole member, and the buffer entry */
                                         "object", "array", "string", "duplicate", "memory",
                                         "given"};

@@ -64,8 +64,21 @@ typedef enum {
     SBMS_DEFECT_NOT_PD,       /**< an inertia that is not positive definite */
     SBMS_DEFECT_TRIANGLE,     /**< principal moments violate the triangle inequality */
     SBMS_DEFECT_ZERO_AXIS,    /**< a joint axis of (near) zero length */
-    SBMS_DEFECT_ORDER         /**< q_min >= q_max */
+    SBMS_DEFECT_ORDER,        /**< q_min >= q_max */
+    SBMS_DEFECT_FLOAT_REACH   /**< float build: the reach from the base CoM beyond SBMS_MODEL_FLOAT_REACH_MAX_M */
 } sbms_model_defect_t;
+
+/**
+ * The float build's validity bound (m): the reach of the system from the base CoM,
+ * |base.b| + sum over the links of |a| + |b| (the last link's b, the end-effector point,
+ * excluded), is at most this. Beyond it a float's 7 digits do not hold H*_q: the base's
+ * share of the system inertia (m r^2 with r the reach) cancels in H*_q's Schur complement
+ * and leaves too little of the links' own inertia, and H*_q stops being positive definite
+ * at some q (measured: arm7 from a 65 m base lever, table1 from 250 m; 3x margin here).
+ * The double build has no such bound (its 16 digits hold H*_q up to the 1 km bound of
+ * every lever component, models/README.md).
+ */
+#define SBMS_MODEL_FLOAT_REACH_MAX_M 20.0
 
 /** Where and why validation failed (all zero when it passed). */
 typedef struct {
@@ -81,7 +94,10 @@ typedef struct {
  * Checks n in 1..SBMS_MAX_DOF; every used entry finite; masses > 0; inertias symmetric
  * (to 1e-9 relative), positive definite and with principal moments obeying the triangle
  * inequality (to 1e-9 relative); axes of length > 1e-9; limits, where given, with
- * q_min < q_max and qd_max, tau_max > 0. Entries beyond n are ignored.
+ * q_min < q_max and qd_max, tau_max > 0. Entries beyond n are ignored. The float build
+ * (SBMS_REAL_FLOAT) also checks the reach against SBMS_MODEL_FLOAT_REACH_MAX_M and names the
+ * longest lever (FIELD_B of the base or a link, or FIELD_A of a link) with
+ * SBMS_DEFECT_FLOAT_REACH.
  *
  * @param[in,out] model  the model (axes rewritten as unit vectors on success)
  * @param[out]    issue  where validation failed; may be NULL
