@@ -153,11 +153,13 @@ static void test_float_core_is_single_precision(void **state)
 }
 
 /* The float build's reach bound (SBMS_MODEL_FLOAT_REACH_MAX_M, 20 m): table1 with a 1 km
- * base lever (tests/models/float_reach_1km.json, found by fuzz_model_json_float) is inside
- * every bound of models/README.md and loaded, but its float H*_q was not positive definite
+ * base lever (FOUND_1KM, found by fuzz_model_json_float) is inside every bound of
+ * models/README.md and loaded, but its float H*_q was not positive definite
  * (sbms_dyn_factor: SBMS_E_NOT_PD at 111 of 200 random q); now the loader names base.b.
  * Just inside the bound (reach 19 m) H*_q factors at every one of 500 random q; just
  * outside (20.5 m) sbms_model_prepare refuses with the field and body. */
+#define FOUND_1KM "tests/fuzz/regressions/model_json_float/table1_base_b_1km.json"
+
 static void test_float_reach_bound(void **state)
 {
     static sbms_dyn_ws_t ws;
@@ -170,8 +172,7 @@ static void test_float_reach_bound(void **state)
     (void)state;
 
     /* act / assert: the fuzzer's model is refused, naming the base's lever */
-    assert_int_not_equal(sbms_model_json_load("tests/models/float_reach_1km.json", &model, err,
-                                              sizeof err), 0);
+    assert_int_not_equal(sbms_model_json_load(FOUND_1KM, &model, err, sizeof err), 0);
     assert_int_equal(strncmp(err, "base.b: ", 8), 0);
     assert_non_null(strstr(err, "20 m"));
 
