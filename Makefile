@@ -8,6 +8,7 @@
 #                  into $(DESTDIR)$(PREFIX)
 #   make test-fresh  make test and make sil in a pristine Debian 12 root (root, mmdebstrap)
 #   make fuzz FUZZ_SECONDS=N  every libFuzzer target for N s each (mk/fuzz.mk, build/fuzz/)
+#   make flood     1e6 malformed LCM packets per channel into a real-time SIL (mk/flood.mk)
 #   make clean     remove build/
 #   make V=1       show the full commands (make help: this list)
 #
@@ -42,6 +43,7 @@ include mk/report.mk
 include mk/bench.mk
 include mk/fresh.mk
 include $(wildcard mk/soak.mk)
+include mk/flood.mk
 # platform and proof targets (make proofs, cross, test-cross, mcu)
 include mk/proofs.mk
 include mk/cross.mk

@@ -22,6 +22,7 @@ comes back as the last line of stdout. Inside, the Rig gives:
     with the lcm-gen Python types, each as (receive time on CLOCK_MONOTONIC in s, msg)
   - publish_state / publish_goal / publish_command / publish_raw   messages as another
     process on the same host would send them
+  - unsubscribe(name, ..)   stop hearing a channel
 
 Nothing here is a mock: the nodes are the built programs, the transport is LCM over UDP.
 """
@@ -102,8 +103,8 @@ class Rig:
         self.undecodable = {k: 0 for k in self.types}
         self.procs = []
         self._lock = threading.Lock()
-        for name in self.types:
-            self.lc.subscribe(self.prefix + name, self._handler(name))
+        self._subs = {name: self.lc.subscribe(self.prefix + name, self._handler(name))
+                      for name in self.types}
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
@@ -121,6 +122,14 @@ class Rig:
             with self._lock:
                 self.messages[name].append((t, msg))
         return handle
+
+    def unsubscribe(self, *names):
+        """Stops hearing channels (e.g. the flooded ones of tools/tests/test_flood.py, whose
+        Python decoding would compete with the nodes for the CPU)."""
+        for name in names:
+            sub = self._subs.pop(name, None)
+            if sub is not None:
+                self.lc.unsubscribe(sub)
 
     def _spin(self):
         while not self._stop.is_set():
