@@ -58,7 +58,7 @@ clean:
 	$(Q)rm -rf build
 
 help:
-	@sed -n '3,12s/^#   //p' Makefile
+	@sed -n '3,13s/^#   //p' Makefile
 
 # compiler-generated header dependencies of every object built above
 -include $(ALL_OBJS:.o=.d)

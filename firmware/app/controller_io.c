@@ -496,7 +496,9 @@ static void on_state_answer(const lcm_recv_buf_t *rbuf, const char *channel, voi
     if (io->state_rx.flags & STATE_FLAG_FINAL) {
         return;                                  /* no answer awaited */
     }
-    (void)sbms_ctlio_cycle(io, io->state_rx.utime, 0u, 0.0);
+    /* at the controller's clock (the stream's latest utime): a rejected state's own utime
+       (a forged one: any number) must not move the health schedule */
+    (void)sbms_ctlio_cycle(io, io->ctl->clock_us, 0u, 0.0);
 }
 
 static void on_goal(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
