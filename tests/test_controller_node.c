@@ -362,6 +362,42 @@ static void test_node_restarted_plant_is_resynchronised_through_fault_to_hold(vo
     world_free(w);
 }
 
+/* a restarted plant among stray states (a flood of well-formed states that continue
+ * nothing: seq 2^40 + k * 10^6, utime anywhere), three before each of its states: still
+ * adopted after recover_count of its states and HOLD at its q. Before, every stray state
+ * replaced the one candidate stream, so the restarted plant was never adopted while the
+ * strays went on (found by the flood of tools/tests/test_flood.py). */
+static void test_node_restarted_plant_is_resynchronised_among_stray_states(void **state)
+{
+    world_t *w = world_new(1);
+    static const double q_new[N] = {0.1, -0.2, 0.05, 0.0, 0.3, -0.1};
+    const int K = 10;                                    /* the default recover_count */
+    int64_t k, stray = 0;
+    int i, j;
+    (void)state;
+    publish_state(w, 0, 0, NULL);
+    for (k = 1; k < 100; ++k) {
+        publish_state(w, k, k * PERIOD_US, NULL);
+    }
+    for (k = 0; k < 3 * K; ++k) {
+        for (i = 0; i < 3; ++i, ++stray) {
+            publish_state(w, (INT64_C(1) << 40) + stray * 1000000, (stray * 7919 % 1000003) * 1000, NULL);
+        }
+        publish_state(w, k, k * PERIOD_US, q_new);
+        if (k == K - 2) {
+            assert_int_equal(w->ctl.counters.resyncs, 0);   /* not yet: K - 1 of its states */
+        }
+    }
+    assert_int_equal(w->ctl.counters.resyncs, 1);
+    assert_int_equal(w->ctl.counters.recoveries, 1);
+    assert_int_equal(w->ctl.counters.states_seq_jumps, 3 * 3 * K);
+    assert_int_equal(w->ctl.mode, SBMS_CONTROLLER_HOLD);
+    for (j = 0; j < N; ++j) {
+        fx_assert_close(w->ctl.q_hold_rad[j], q_new[j], 0.0, 0.0, "hold at the new plant's q", j);
+    }
+    world_free(w);
+}
+
 /* ---- goals: idempotent per seq, stale ones rejected -------------------------------- */
 
 static void test_node_repeated_goal_is_acknowledged_not_replanned(void **state)
@@ -426,6 +462,7 @@ int main(void)
         cmocka_unit_test(test_node_time_warp_ahead_is_rejected),
         cmocka_unit_test(test_node_time_warp_int64_min_is_rejected),
         cmocka_unit_test(test_node_restarted_plant_is_resynchronised_through_fault_to_hold),
+        cmocka_unit_test(test_node_restarted_plant_is_resynchronised_among_stray_states),
         cmocka_unit_test(test_node_repeated_goal_is_acknowledged_not_replanned),
         cmocka_unit_test(test_node_huge_finite_state_faults_without_overflow),
     };

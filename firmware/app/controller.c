@@ -350,15 +350,35 @@ static sbms_controller_state_result_t take_state(sbms_controller_t *self, const 
             /* rejected; followed as a candidate stream (a restarted plant?) */
             count_rejection(self, kind);
             self->pending_flags |= SBMS_FAULT_STREAM;
-            if (self->have_cand && meas->seq == self->cand_seq) {
-                return kind;                      /* the candidate's latest again */
-            }
-            if (self->have_cand
-                && continues(self, self->cand_seq, self->cand_utime, self->cand_rx_utime, meas)
-                       == SBMS_CONTROLLER_STATE_ACCEPTED) {
-                self->cand_count++;
-            } else {
-                self->cand_count = 1;
+            {
+                /* the candidate it continues, else a new one in place of the one whose
+                   latest message is the oldest: a stream that goes on stays */
+                int i, best = -1, lru = 0;
+                sbms_controller_cand_t *c;
+                for (i = 0; i < self->ncand; ++i) {
+                    c = &self->cands[i];
+                    if (c->seq == meas->seq) {
+                        return kind;              /* a candidate's latest again */
+                    }
+                    if (best < 0
+                        && continues(self, c->seq, c->utime, c->rx_utime, meas) == SBMS_CONTROLLER_STATE_ACCEPTED) {
+                        best = i;
+                    }
+                    if (c->touched < self->cands[lru].touched) {
+                        lru = i;
+                    }
+                }
+                if (best < 0) {
+                    best = self->ncand < SBMS_CONTROLLER_CANDIDATES ? self->ncand++ : lru;
+                    self->cands[best].count = 0;
+                }
+                c = &self->cands[best];
+                c->count++;
+                c->seq = meas->seq;
+                c->utime = meas->utime;
+                c->rx_utime = meas->rx_utime;
+                c->touched = ++self->cand_clock;
+                self->cand_count = c->count;
             }
             self->have_cand = 1;
             self->cand_seq = meas->seq;
@@ -376,6 +396,7 @@ static sbms_controller_state_result_t take_state(sbms_controller_t *self, const 
     }
     self->have_cand = 0;
     self->cand_count = 0;
+    self->ncand = 0;
     stream_advance(self, meas);
     if (self->config.lockstep) {
         self->clock_us = meas->utime;

@@ -228,6 +228,17 @@ typedef struct {
     int64_t guard_trips;         /**< output-stage guard corrections (should stay 0) */
 } sbms_controller_counters_t;
 
+/** Candidate streams followed at once: stray messages (up to one less than this between
+ *  two states of a restarted stream) cannot keep a restarted stream from being adopted. */
+#define SBMS_CONTROLLER_CANDIDATES 32
+
+/** A candidate stream: the latest of its rejected messages and how many continued it. */
+typedef struct {
+    int64_t seq, utime, rx_utime;       /**< its latest message */
+    int count;                          /**< consecutive consistent messages */
+    int64_t touched;                    /**< cand_clock at its latest message */
+} sbms_controller_cand_t;
+
 /** The controller. Caller-owned, fixed size; fields are read-only for the caller. */
 typedef struct {
     /* configuration (set by init, then const) */
@@ -248,6 +259,9 @@ typedef struct {
     int64_t cand_utime;                 /**< its utime (us) */
     int64_t cand_rx_utime;              /**< its receive time (us) */
     int cand_count;                     /**< consecutive consistent states of the candidate */
+    sbms_controller_cand_t cands[SBMS_CONTROLLER_CANDIDATES]; /**< the candidate streams followed (cand_* is the latest's) */
+    int ncand;                          /**< of them, in use */
+    int64_t cand_clock;                 /**< rejected messages taken (orders the candidates by their last message) */
     int64_t clock_us;                   /**< lockstep: the clock (utime of the latest accepted state) */
     int fresh_pending;                  /**< 1 if a valid state was accepted since the last cycle */
     sbms_controller_state_result_t taken; /**< what the latest take_state since the last cycle did (NONE: none) */
