@@ -25,9 +25,11 @@ summaries (the counters of their health messages):
     packets behind a wrong magic are dropped by LCM's receive code and no counter sees
     them (the equalities above hold without them);
   - resident memory (VmRSS) of each node grows by at most 64 KiB from the end of the
-    warm-up (the first half of the flood) to the end (growth in the warm-up is the heap
-    reaching the high-water mark of LCM's subscription queues, which a stall of the
-    host deepens: RssAnon, reported with RssFile in the samples);
+    warm-up (the first half of the flood) to the end. Growth in the warm-up is the heap
+    reaching the high-water mark of LCM's subscription queues (a malloc per message
+    queued), which a stall of the node deepens: a host stall of 69 ms once added 204 KiB
+    (RssAnon) at 218 s of a 250 s flood. So the warm-up stalls each node on purpose
+    (SIGSTOP for 90 ms), deeper than the host's own, and the baseline comes after it;
   - the motions compared are free of load events (see load_events; each run is repeated
     up to 3 times while a stalled node disturbed its motion, before any flood);
   - the loop keeps answering: no invalid state, no output guard trip; stale cycles, the
@@ -44,6 +46,7 @@ channel (FLOOD_COUNT) at the same rate.
 
 import json
 import os
+import signal
 import subprocess
 import sys
 import threading
@@ -66,7 +69,8 @@ WARM_FRACTION = 0.5                   # of the flood, before the RSS baseline
 # a loaded host (CI, parallel builds) stalls a node for 10-20 ms at times: the watchdog's
 # limits raised from 3 ms / 50 ms so that the runs are not a test of the host's scheduler
 LOAD_TOLERANT = ["--stale-cycles", "100", "--no-state-ms", "300"]
-NOMINAL_HOLD_S = 1.5                  # the nominal run's time in HOLD (its final state is HOLD's)
+NOMINAL_HOLD_S = 1.5
+STALL_S = 0.09                        # the warm-up's stall of each node (the host's: <= 69 ms seen)                  # the nominal run's time in HOLD (its final state is HOLD's)
 
 
 def vm_rss_kib(pid, field="VmRSS"):
@@ -136,8 +140,18 @@ def one_run(r, key, keyfile, flood_count, rate, flood_s):
         warm = None
         snmp0 = udp_errors()
         cpu0 = {k: cpu_s(p) for k, p in pids.items()}
+        stalled = False
         while fl.poll() is None:
             time.sleep(0.05)
+            if not stalled and time.monotonic() - t0 >= 0.4 * warm_s:
+                # in the warm-up, each node stalled on purpose for STALL_S, longer than the
+                # host's own stalls: LCM's subscription queues (malloc per message) then
+                # reach their high-water mark here, not after the baseline
+                stalled = True
+                for p in pids.values():
+                    os.kill(p, signal.SIGSTOP)
+                    time.sleep(STALL_S)
+                    os.kill(p, signal.SIGCONT)
             if warm is None and time.monotonic() - t0 >= warm_s:
                 warm = {k: vm_rss_kib(p) for k, p in pids.items()}
             if warm is not None:
@@ -221,8 +235,10 @@ def check_flood(res, count):
     assert k["states_seq_jumps"] == st["decoded"]
     # every state of the plant that arrived was accepted (the plant also published states
     # before the controller subscribed and after it stopped: those are not received)
+    # (the state that completes a resync is counted as a rejection and then as fresh)
     assert c["states_received"] - st["decoded"] == (k["states_fresh"] + k["states_time_warps"]
-                                                    + k["states_out_of_order"] + k["states_repeated"])
+                                                    + k["states_out_of_order"] + k["states_repeated"]
+                                                    - k["resyncs"])
     assert 0 <= p["states_sent"] - k["states_fresh"] <= 2000, (p["states_sent"], k["states_fresh"])
     assert c["goals_undecodable"] == gl["undecodable"]
     sent = res["flooded"]["goals_sent"]
