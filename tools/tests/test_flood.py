@@ -231,7 +231,11 @@ def check_flood(res, count):
         assert ch["undecodable"] + ch["decoded"] + ch["dropped"] == count
     k = c["controller"]
     # every delivered packet counted once, under its reason; bad magic seen by none
-    assert c["states_undecodable"] == st["undecodable"]
+    # a shortfall with no kernel drop is LCM's: a subscription queue (1000 messages) full
+    # while the node stalled (the largest lateness says how long)
+    stall = {"controller_lateness_max_us": c["lateness_us"]["max"], "plant_overruns": p["overruns"],
+             "udp_errors": res["flooded"]["udp_errors"]}
+    assert c["states_undecodable"] == st["undecodable"], stall
     assert k["states_seq_jumps"] == st["decoded"]
     # every state of the plant that arrived was accepted (the plant also published states
     # before the controller subscribed and after it stopped: those are not received)
@@ -240,11 +244,11 @@ def check_flood(res, count):
                                                     + k["states_out_of_order"] + k["states_repeated"]
                                                     - k["resyncs"])
     assert 0 <= p["states_sent"] - k["states_fresh"] <= 2000, (p["states_sent"], k["states_fresh"])
-    assert c["goals_undecodable"] == gl["undecodable"]
+    assert c["goals_undecodable"] == gl["undecodable"], stall
     sent = res["flooded"]["goals_sent"]
     assert c["goals_received"] == sent + gl["decoded"]
     assert c["goal_auth"]["rejected"] == gl["decoded"] and c["goal_auth"]["accepted"] == sent
-    assert p["commands_undecodable"] == cm["undecodable"]
+    assert p["commands_undecodable"] == cm["undecodable"], stall
     # (a loaded host also gives a few of the controller's own: 0-1 per run, both runs)
     assert cm["decoded"] <= p["commands_unknown_state"] <= cm["decoded"] + 5, (p["commands_unknown_state"], cm)
     assert p["commands_received"] == c["commands_sent"] + cm["decoded"]
