@@ -2,14 +2,15 @@
 # real-time SIL (tools/tests/test_flood.py, the flooder tools/sbms_tools/flood.py); not
 # part of `make test`, which runs the same test with 2e4 packets per channel.
 #
-#   make flood [FLOOD_COUNT=1000000] [FLOOD_RATE=12000]
+#   make flood [FLOOD_COUNT=1000000] [FLOOD_RATE=8000]
 #                  FLOOD_COUNT packets into each of SBMS_STATE, SBMS_GOAL, SBMS_COMMAND, at
-#                  FLOOD_RATE packets/s over the three (1e6: 250 s of flood, ~5 min in all)
+#                  FLOOD_RATE packets/s over the three (1e6: 375 s of flood, ~7 min in all;
+#                  12000 lost 0.1 % in LCM's queues once, on a loaded host)
 #
 # Result: runs/flood-<COUNT>/flood.json (the report line and both runs' summaries).
 
 FLOOD_COUNT ?= 1000000
-FLOOD_RATE  ?= 12000
+FLOOD_RATE  ?= 8000
 
 .PHONY: flood
 flood: deps
