@@ -10,6 +10,7 @@
 #   make coverage  line and branch coverage (build/coverage/index.html), floors checked
 #   make fuzz FUZZ_SECONDS=N  every libFuzzer target for N s each (mk/fuzz.mk, build/fuzz/)
 #   make campaign  a Monte Carlo dispersion campaign of SIL runs on Dask (mk/campaign.mk)
+#   make flood     1e6 malformed LCM packets per channel into a real-time SIL (mk/flood.mk)
 #   make clean     remove build/
 #   make V=1       show the full commands (make help: this list)
 #
@@ -47,6 +48,7 @@ include mk/bench.mk
 include mk/fresh.mk
 include $(wildcard mk/soak.mk)
 include mk/campaign.mk
+include mk/flood.mk
 # platform and proof targets (make proofs, cross, test-cross, mcu)
 include mk/proofs.mk
 include mk/cross.mk
