@@ -374,6 +374,7 @@ static void test_node_restarted_plant_is_resynchronised_through_fault_to_hold(vo
  * adopted after recover_count of its states and HOLD at its q. Before, every stray state
  * replaced the one candidate stream, so the restarted plant was never adopted while the
  * strays went on (found by the flood of tools/tests/test_flood.py). */
+/* Verifies: SBMS-STR-002 */
 static void test_node_restarted_plant_is_resynchronised_among_stray_states(void **state)
 {
     world_t *w = world_new(1);

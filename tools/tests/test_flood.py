@@ -307,6 +307,7 @@ def report(res):
             "per_channel": {ch: {k: v for k, v in d.items() if k != "kinds"} for ch, d in f["flood"]["channels"].items()}}
 
 
+@pytest.mark.req("SBMS-NODE-008", "SBMS-NODE-005")
 def test_flood_of_malformed_packets_is_counted_and_harmless(tmp_path):
     timeout = 120.0 + 4 * COUNT * len(CHANNELS) / RATE
     res = rig.run_case(__file__, "case_flood", timeout_s=timeout, keyfile=str(tmp_path / "key"),

@@ -43,6 +43,7 @@ def case_forged_state(r, before=200, after=400):
             "health_utimes": [m.utime for m in health], "last": h, "last_state_utime": (before - 1) * PERIOD_US}
 
 
+@pytest.mark.req("SBMS-NODE-005", "SBMS-STR-001")
 def test_forged_state_does_not_retime_the_lockstep_controller():
     res = rig.run_case(__file__, "case_forged_state")
     assert res["forged"] is not None, "the forged state was not answered"
