@@ -40,7 +40,7 @@ coverage: deps
 	$(Q)$(MAKE) --no-print-directory coverage-run; echo $$? > $(COV_BUILD)/run-status
 	$(Q)$(MAKE) --no-print-directory coverage-report
 	$(Q)PYTHONPATH=tools $(PYTHON) -m sbms_tools.coverage_floor --floor $(COV_FLOOR) $(COV_DIR)/summary.json
-	$(Q)$(call cov-tests-passed)
+	$(Q)$(call cov-tests-warn)
 
 coverage-raise-floor: deps
 	$(Q)$(MAKE) --no-print-directory coverage-build
@@ -49,8 +49,13 @@ coverage-raise-floor: deps
 	$(Q)$(call cov-tests-passed)
 	$(Q)PYTHONPATH=tools $(PYTHON) -m sbms_tools.coverage_floor --floor $(COV_FLOOR) --raise $(COV_DIR)/summary.json
 
-# the report is written even when a test failed (a timing test under load, say); then
-# make coverage fails, because the figures of a failing suite mean little
+# the report is written even when a test failed. make coverage then says so but does not
+# fail on it: the suite's verdict is make test's (sanitized, optimized builds); a failure
+# here is most often a real-time timing test slowed by -O0 and the instrumentation, and a
+# test that stops early loses coverage, which the floors catch. coverage-raise-floor does
+# fail: floors are raised from a whole suite only.
+cov-tests-warn = test "$$(cat $(COV_BUILD)/run-status)" = 0 || \
+    echo "make coverage: warning: a test failed on the instrumented build (above); the floors held" >&2
 cov-tests-passed = test "$$(cat $(COV_BUILD)/run-status)" = 0 || { \
     echo "make coverage: a test failed on the instrumented build (above); the figures are in $(COV_DIR)" >&2; exit 1; }
 
