@@ -84,21 +84,27 @@ int sbms_goal_auth_init(sbms_goal_auth_t *auth, const uint8_t key[SBMS_GOAL_AUTH
     return 0;
 }
 
+/* HMAC-SHA-256 over the domain string and the encoded message that follows it in buf */
+static int tag_of_encoded(const uint8_t key[SBMS_GOAL_AUTH_KEY_BYTES], uint8_t *buf, const char *domain,
+                          size_t domain_len, int encoded_len, uint8_t tag[SBMS_GOAL_AUTH_TAG_BYTES])
+{
+    if (encoded_len < 0) {
+        return -1;
+    }
+    memcpy(buf, domain, domain_len);
+    return crypto_auth_hmacsha256(tag, buf, (unsigned long long)domain_len + (unsigned long long)encoded_len, key);
+}
+
 /* the tag of a message (its own tag field taken as zeros) */
 static int compute_tag(const uint8_t key[SBMS_GOAL_AUTH_KEY_BYTES], const sbms_goal_t *msg,
                        uint8_t tag[SBMS_GOAL_AUTH_TAG_BYTES])
 {
     static sbms_goal_t copy;            /* not re-entrant: the node has one handler thread */
     static uint8_t buf[sizeof DOMAIN - 1 + GOAL_BUF];
-    int len;
     copy = *msg;
     memset(copy.tag, 0, sizeof copy.tag);
-    memcpy(buf, DOMAIN, sizeof DOMAIN - 1);
-    len = sbms_goal_t_encode(buf + sizeof DOMAIN - 1, 0, GOAL_BUF, &copy);
-    if (len < 0) {
-        return -1;
-    }
-    return crypto_auth_hmacsha256(tag, buf, (unsigned long long)(sizeof DOMAIN - 1) + (unsigned long long)len, key);
+    return tag_of_encoded(key, buf, DOMAIN, sizeof DOMAIN - 1,
+                          sbms_goal_t_encode(buf + sizeof DOMAIN - 1, 0, GOAL_BUF, &copy), tag);
 }
 
 int sbms_goal_auth_sign(const uint8_t key[SBMS_GOAL_AUTH_KEY_BYTES], int64_t sender_id, int64_t counter,
@@ -123,15 +129,10 @@ static int compute_tag_ee(const uint8_t key[SBMS_GOAL_AUTH_KEY_BYTES], const sbm
 {
     static sbms_ee_goal_t copy;         /* not re-entrant: the node has one handler thread */
     static uint8_t buf[sizeof DOMAIN_EE - 1 + GOAL_BUF];
-    int len;
     copy = *msg;
     memset(copy.tag, 0, sizeof copy.tag);
-    memcpy(buf, DOMAIN_EE, sizeof DOMAIN_EE - 1);
-    len = sbms_ee_goal_t_encode(buf + sizeof DOMAIN_EE - 1, 0, GOAL_BUF, &copy);
-    if (len < 0) {
-        return -1;
-    }
-    return crypto_auth_hmacsha256(tag, buf, (unsigned long long)(sizeof DOMAIN_EE - 1) + (unsigned long long)len, key);
+    return tag_of_encoded(key, buf, DOMAIN_EE, sizeof DOMAIN_EE - 1,
+                          sbms_ee_goal_t_encode(buf + sizeof DOMAIN_EE - 1, 0, GOAL_BUF, &copy), tag);
 }
 
 int sbms_goal_auth_sign_ee(const uint8_t key[SBMS_GOAL_AUTH_KEY_BYTES], int64_t sender_id, int64_t counter,
