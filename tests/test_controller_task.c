@@ -654,6 +654,83 @@ static void test_controller_plan_rejected_goal_leaves_the_motion_going(void **st
     assert_true(r->out.task == 0);
 }
 
+/* the state, the output and the reference step of the cycle that accepts a goal planned
+ * while a joint motion flies (wrist 1 rad in 2 s, 0.94 rad/s at its middle) */
+typedef struct {
+    double q_des_step;      /* max_j |q_des_j - q_j| in the accepting cycle (rad) */
+    double ee_err;          /* the task law's position error then (m; EE goals) */
+    double tau_step;        /* max_j |tau_j(accepting) - tau_j(cycle before)| (N m) */
+    int cycles;             /* cycles from the goal to its verdict */
+    int restarts;
+} accept_step_t;
+
+static void accept_while_tracking(int ee, double q_tol, accept_step_t *a)
+{
+    static const double q_fast[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 1.0};
+    static const double q_next[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.5};
+    rig_t *r = rig_planning(q_reach, 0.0);
+    double q_a[6], p0[3], quat0[4], p1[3], tau_prev[6];
+    int k, j;
+    memset(a, 0, sizeof *a);
+    rig_cycle(r);
+    for (j = 0; j < 6; ++j) {
+        q_a[j] = q_reach[j] + q_fast[j];
+    }
+    rig_goal(r, q_a, 2.0);
+    for (k = 0; k < 200 && (k == 0 || r->out.planning); ++k) {
+        rig_cycle(r);
+    }
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_ACCEPTED);
+    for (k = 0; k < 1000 - 40; ++k) {       /* to the middle of the motion (the fastest) */
+        rig_cycle(r);
+    }
+    r->ctl.config.plan_q_tol_rad = q_tol;
+    if (ee) {
+        plant_ee_pose(r, p0, quat0);
+        for (k = 0; k < 3; ++k) {
+            p1[k] = p0[k] + 0.05 * dir[k];
+        }
+        rig_ee_goal(r, p1, NULL, 8.0, 0);
+    } else {
+        for (j = 0; j < 6; ++j) {
+            q_a[j] = q_reach[j] + q_next[j];
+        }
+        rig_goal(r, q_a, 4.0);
+    }
+    do {
+        memcpy(tau_prev, r->out.tau_Nm, sizeof tau_prev);
+        rig_cycle(r);
+        a->cycles++;
+    } while (r->out.planning && a->cycles < 2000);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_ACCEPTED);
+    assert_int_equal(r->out.mode, SBMS_CONTROLLER_TRACKING);
+    a->restarts = (int)r->ctl.counters.plans_restarted;
+    for (j = 0; j < 6; ++j) {
+        const double dq = fabs(r->out.q_des_rad[j] - r->ctl.meas.q_rad[j]);
+        const double dt = fabs(r->out.tau_Nm[j] - tau_prev[j]);
+        a->q_des_step = dq > a->q_des_step ? dq : a->q_des_step;
+        a->tau_step = dt > a->tau_step ? dt : a->tau_step;
+    }
+    a->ee_err = r->out.ee_err_m;
+}
+
+/* Verifies: SBMS-TSK-011, SBMS-GOAL-005 */
+static void test_controller_plan_goal_accepted_while_tracking_starts_at_the_measured_q(void **state)
+{
+    /* a joint goal planned over cycles while the wrist turns at 0.94 rad/s: q moves by
+     * ~0.03 rad while the plan runs (within plan_q_tol_rad, so no restart); the accepted
+     * motion starts at the q measured in the accepting cycle, not at the plan's start:
+     * no step in the reference (q_des = q exactly in that cycle) */
+    accept_step_t a;
+    (void)state;
+    accept_while_tracking(0, 0.05, &a);
+    print_message("joint goal accepted while tracking: %d cycles, %d restarts, reference step %.3g rad, "
+                  "torque step %.3g N m\n", a.cycles, a.restarts, a.q_des_step, a.tau_step);
+    assert_int_equal(a.restarts, 0);
+    assert_true(a.cycles > 20);
+    assert_true(a.q_des_step == 0.0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -670,6 +747,7 @@ int main(void)
         cmocka_unit_test(test_controller_plan_newer_goal_replaces_the_plan),
         cmocka_unit_test(test_controller_plan_fault_abandons_the_plan),
         cmocka_unit_test(test_controller_plan_rejected_goal_leaves_the_motion_going),
+        cmocka_unit_test(test_controller_plan_goal_accepted_while_tracking_starts_at_the_measured_q),
     };
     return cmocka_run_group_tests_name("controller_task", tests, NULL, NULL);
 }

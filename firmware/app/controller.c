@@ -274,29 +274,44 @@ static void reject_goal(sbms_controller_t *self, int64_t seq, sbms_controller_go
     set_verdict(self, seq, status, joint);
 }
 
+/* the part of a goal's checks common to both kinds: counted as received; a missing goal
+ * is malformed; idempotent per seq (a repeat is acknowledged, an older seq or an age
+ * beyond goal_max_age_us is stale). 1: go on with the goal's own checks; 0: decided,
+ * *st the status to return. */
+static int goal_admit(sbms_controller_t *self, int present, int64_t seq, int64_t age_us, sbms_status_t *st)
+{
+    const int64_t max_age = self->config.goal_max_age_us;
+    self->counters.goals_received++;
+    if (!present) {
+        reject_goal(self, -1, SBMS_CONTROLLER_GOAL_MALFORMED, -1);
+        *st = SBMS_E_ARG;
+        return 0;
+    }
+    if (self->have_goal_seq && seq == self->last_goal_seq) {
+        self->counters.goals_repeated++;
+        set_verdict(self, seq, SBMS_CONTROLLER_GOAL_REPEATED, -1);
+        *st = SBMS_OK;
+        return 0;
+    }
+    if ((self->have_goal_seq && seq < self->last_goal_seq)
+        || (max_age > 0 && (age_us > max_age || age_us < -max_age))) {
+        self->counters.goals_stale++;
+        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_STALE, -1);
+        *st = SBMS_E_ARG;
+        return 0;
+    }
+    return 1;
+}
+
 sbms_status_t sbms_controller_set_goal(sbms_controller_t *self, const sbms_controller_goal_t *goal)
 {
+    sbms_status_t st;
     int n;
     if (self == NULL || self->model == NULL) {
         return SBMS_E_ARG;
     }
-    self->counters.goals_received++;
-    if (goal == NULL) {
-        reject_goal(self, -1, SBMS_CONTROLLER_GOAL_MALFORMED, -1);
-        return SBMS_E_ARG;
-    }
-    /* idempotent per seq: a repeat is acknowledged, an older seq is stale */
-    if (self->have_goal_seq && goal->seq == self->last_goal_seq) {
-        self->counters.goals_repeated++;
-        set_verdict(self, goal->seq, SBMS_CONTROLLER_GOAL_REPEATED, -1);
-        return SBMS_OK;
-    }
-    if ((self->have_goal_seq && goal->seq < self->last_goal_seq)
-        || (self->config.goal_max_age_us > 0
-            && (goal->age_us > self->config.goal_max_age_us || goal->age_us < -self->config.goal_max_age_us))) {
-        self->counters.goals_stale++;
-        reject_goal(self, goal->seq, SBMS_CONTROLLER_GOAL_STALE, -1);
-        return SBMS_E_ARG;
+    if (!goal_admit(self, goal != NULL, goal != NULL ? goal->seq : 0, goal != NULL ? goal->age_us : 0, &st)) {
+        return st;
     }
     n = self->model->n;
     if (goal->n != n) {
@@ -321,26 +336,13 @@ sbms_status_t sbms_controller_set_goal(sbms_controller_t *self, const sbms_contr
 
 sbms_status_t sbms_controller_set_ee_goal(sbms_controller_t *self, const sbms_controller_ee_goal_t *goal)
 {
+    sbms_status_t st;
     if (self == NULL || self->model == NULL) {
         return SBMS_E_ARG;
     }
-    self->counters.goals_received++;
     self->counters.ee_goals_received++;
-    if (goal == NULL) {
-        reject_goal(self, -1, SBMS_CONTROLLER_GOAL_MALFORMED, -1);
-        return SBMS_E_ARG;
-    }
-    if (self->have_goal_seq && goal->seq == self->last_goal_seq) {
-        self->counters.goals_repeated++;
-        set_verdict(self, goal->seq, SBMS_CONTROLLER_GOAL_REPEATED, -1);
-        return SBMS_OK;
-    }
-    if ((self->have_goal_seq && goal->seq < self->last_goal_seq)
-        || (self->config.goal_max_age_us > 0
-            && (goal->age_us > self->config.goal_max_age_us || goal->age_us < -self->config.goal_max_age_us))) {
-        self->counters.goals_stale++;
-        reject_goal(self, goal->seq, SBMS_CONTROLLER_GOAL_STALE, -1);
-        return SBMS_E_ARG;
+    if (!goal_admit(self, goal != NULL, goal != NULL ? goal->seq : 0, goal != NULL ? goal->age_us : 0, &st)) {
+        return st;
     }
     if (!sbms_la_all_finite(goal->p_I, 3) || !isfinite(goal->duration_s)
         || (goal->have_quat && !sbms_la_all_finite(goal->quat_I, 4))) {
@@ -622,6 +624,8 @@ static void start_goal(sbms_controller_t *self)
 static void finish_goal(sbms_controller_t *self, int64_t now_us)
 {
     const sbms_task_joint_pred_t *pred = &self->plan_joint_pred;
+    const sbms_model_t *m = self->model;
+    int joint = -1;
     self->plan_phase = PLAN_NONE;
     if (self->config.goal_base_rot_max_rad > ZERO && !(pred->angle_rad <= self->config.goal_base_rot_max_rad)) {
         self->counters.goals_base_rotation++;
@@ -640,7 +644,15 @@ static void finish_goal(sbms_controller_t *self, int64_t now_us)
         return;
     }
     self->task_active = 0;
-    self->traj = self->plan_traj;
+    /* the quintic from the q measured now, not from the plan's start (up to plan_q_tol_rad
+     * away while a motion flies): no step in the reference. Its prediction differs from the
+     * planned one by the blend of that offset; if the path from here leaves a limit the
+     * planned path (checked) is flown as it was. */
+    if (sbms_traj_plan(&self->traj, m->n, self->meas.q_rad, self->plan_traj.q_goal_rad, self->plan_traj.duration_s)
+            != SBMS_OK
+        || sbms_traj_check_limits(&self->traj, m, &joint) != SBMS_OK) {
+        self->traj = self->plan_traj;
+    }
     start_motion(self, now_us, pred);
 }
 
@@ -833,7 +845,7 @@ static int plan_work(sbms_controller_t *self, int64_t now_us)
             return used;
         }
     }
-    if (self->plan_phase == PLAN_EE && used < budget) {
+    if (self->plan_phase == PLAN_EE) {       /* never after another phase: used is 0 here */
         const int p0 = self->plan_ee_run.i + self->plan_ee_run.done;
         const sbms_status_t st = sbms_rac_predict_advance(&self->plan_ee_run, &self->rac_ws, &self->plan_ee_pred,
                                                           self->plan_angle, budget - used);
@@ -1049,7 +1061,7 @@ void sbms_controller_update(sbms_controller_t *self, const sbms_controller_meas_
         self->counters.plans_abandoned++;
         plan_reject(self, SBMS_CONTROLLER_GOAL_IN_FAULT, -1);   /* no valid state to plan on */
     }
-    if (self->plan_phase != PLAN_NONE && self->have_state && danger == 0u) {
+    if (self->plan_phase != PLAN_NONE) {  /* a plan exists only from a valid state, outside FAULT */
         plan_steps = plan_work(self, now_us);
         self->counters.plan_steps += plan_steps;
     }
@@ -1135,10 +1147,10 @@ void sbms_controller_update(sbms_controller_t *self, const sbms_controller_meas_
             vec_copy(out->ee_des_I, ref.p, 3);
             out->sigma = self->rac_out.sigma;
             vec_copy(out->qdd_des_rad_s2, self->rac_out.qdd_cmd, n);
-            if (i >= self->ee_pred_n) {
-                out->base_rot_pred_now_rad = self->ee_pred_angle[self->ee_pred_n];
-            } else {
-                /* quadratic through three samples of the prediction (i0, i0 + 1, i0 + 2) */
+            {
+                /* quadratic through three samples of the prediction (i0, i0 + 1, i0 + 2);
+                 * TRACKING ends at t = duration + settle (stage 2), so 0 <= k < ee_pred_n
+                 * here, and k = ee_pred_n by rounding gives x = 2: the last sample */
                 const int i0 = (i + 2 <= self->ee_pred_n) ? i : self->ee_pred_n - 2;
                 const sbms_real *a = self->ee_pred_angle + (i0 < 0 ? 0 : i0);
                 const sbms_real x = k - (sbms_real)(i0 < 0 ? 0 : i0);
