@@ -664,14 +664,15 @@ typedef struct {
     int restarts;
 } accept_step_t;
 
-static void accept_while_tracking(int ee, double q_tol, accept_step_t *a)
+static void accept_while_tracking(int ee, int joint, double dq_rad, double q_tol, accept_step_t *a)
 {
-    static const double q_fast[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 1.0};
+    double q_fast[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
     static const double q_next[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.5};
     rig_t *r = rig_planning(q_reach, 0.0);
     double q_a[6], p0[3], quat0[4], p1[3], tau_prev[6];
     int k, j;
     memset(a, 0, sizeof *a);
+    q_fast[joint] = dq_rad;
     rig_cycle(r);
     for (j = 0; j < 6; ++j) {
         q_a[j] = q_reach[j] + q_fast[j];
@@ -718,17 +719,28 @@ static void accept_while_tracking(int ee, double q_tol, accept_step_t *a)
 static void test_controller_plan_goal_accepted_while_tracking_starts_at_the_measured_q(void **state)
 {
     /* a joint goal planned over cycles while the wrist turns at 0.94 rad/s: q moves by
-     * ~0.03 rad while the plan runs (within plan_q_tol_rad, so no restart); the accepted
+     * 0.030 rad while the plan runs (within plan_q_tol_rad, so no restart); the accepted
      * motion starts at the q measured in the accepting cycle, not at the plan's start:
-     * no step in the reference (q_des = q exactly in that cycle) */
+     * no step in the reference (q_des = q exactly in that cycle; from the plan's start it
+     * was a 0.030 rad step, 4.94 N m of torque step). An end-effector goal planned while
+     * joint 4 turns at 0.019 rad/s (126 cycles): the line starts at the end-effector pose
+     * measured in the accepting cycle (from the plan's start: 3.1 mm of task error, a
+     * 12.3 N m torque step) */
     accept_step_t a;
     (void)state;
-    accept_while_tracking(0, 0.05, &a);
+    accept_while_tracking(0, 5, 1.0, 0.05, &a);
     print_message("joint goal accepted while tracking: %d cycles, %d restarts, reference step %.3g rad, "
                   "torque step %.3g N m\n", a.cycles, a.restarts, a.q_des_step, a.tau_step);
     assert_int_equal(a.restarts, 0);
     assert_true(a.cycles > 20);
     assert_true(a.q_des_step == 0.0);
+    accept_while_tracking(1, 4, 0.02, 0.05, &a);
+    print_message("ee goal accepted while tracking: %d cycles, %d restarts, task position error %.3g m, "
+                  "torque step %.3g N m\n", a.cycles, a.restarts, a.ee_err, a.tau_step);
+    assert_int_equal(a.restarts, 0);
+    assert_true(a.cycles > 100);
+    assert_true(a.ee_err == 0.0);          /* the line starts at the pose measured then */
+    assert_true(a.tau_step < 0.5 * 20.0);  /* what is left: the old motion's rates (predicted) */
 }
 
 int main(void)

@@ -656,6 +656,23 @@ static void finish_goal(sbms_controller_t *self, int64_t now_us)
     start_motion(self, now_us, pred);
 }
 
+/* the kinematics, the end-effector Jacobian and the task quantities at the measured q and
+ * base pose (zero joint rates), in the law's workspace */
+static sbms_status_t measured_ee_pose(sbms_controller_t *self)
+{
+    const sbms_real zero[SBMS_MAX_DOF] = {0};
+    sbms_rac_ws_t *ws = &self->rac_ws.rac;
+    sbms_status_t st = sbms_dyn_eval(self->model, self->meas.q_rad, zero, NULL, &ws->dyn);
+    if (st == SBMS_OK) {
+        st = sbms_jac_ee(&ws->dyn.kin, &ws->dyn.mass, &ws->jac);
+    }
+    if (st == SBMS_OK) {
+        st = sbms_task_eval(&ws->dyn.kin, &ws->dyn.mass, &ws->dyn.bias, &ws->jac, zero, self->meas.p_I_b,
+                            self->meas.quat_I_b, &ws->task);
+    }
+    return st;
+}
+
 /* stage 2b for an end-effector goal: the line from the measured EE pose and the cheap
  * checks now; the prediction of the motion in the model over the next cycles */
 static void start_ee_goal(sbms_controller_t *self)
@@ -690,15 +707,9 @@ static void start_ee_goal(sbms_controller_t *self)
     vec_copy(rg->tau_max_Nm, self->gains.tau_max_Nm, n);
 
     /* the measured EE pose (start of the line) and the system CoM */
-    {
-        const sbms_real zero[SBMS_MAX_DOF] = {0};
-        if (sbms_dyn_eval(m, self->meas.q_rad, zero, NULL, &ws->dyn) != SBMS_OK
-            || sbms_jac_ee(&ws->dyn.kin, &ws->dyn.mass, &ws->jac) != SBMS_OK
-            || sbms_task_eval(&ws->dyn.kin, &ws->dyn.mass, &ws->dyn.bias, &ws->jac, zero,
-                              self->meas.p_I_b, self->meas.quat_I_b, &ws->task) != SBMS_OK) {
-            plan_reject(self, SBMS_CONTROLLER_GOAL_PLAN_FAILED, -1);
-            return;
-        }
+    if (measured_ee_pose(self) != SBMS_OK) {
+        plan_reject(self, SBMS_CONTROLLER_GOAL_PLAN_FAILED, -1);
+        return;
     }
     vec_copy(r0g, ws->dyn.mass.r0g, 3);
     for (j = 0; j < 3; ++j) {
@@ -762,9 +773,21 @@ static void finish_ee_goal(sbms_controller_t *self, int64_t now_us)
         self->verdict.radius_min = p->sigma_min;
         return;
     }
-    self->line = self->plan_line;
+    /* the line from the end-effector pose measured now, not from the plan's start (the
+     * arm may have moved by up to plan_q_tol_rad per joint): no step in the task
+     * reference. A pose that cannot be evaluated now (a non-finite base pose) fails the
+     * plan rather than start the task law on it. */
+    {
+        const sbms_controller_ee_goal_t *g = &self->ee_goal;
+        if (measured_ee_pose(self) != SBMS_OK
+            || sbms_task_line_plan(&self->line, self->rac_ws.rac.task.p_I_ee, self->rac_ws.rac.task.quat_I_ee,
+                                   g->p_I, g->have_quat ? g->quat_I : NULL, g->duration_s) != SBMS_OK) {
+            plan_reject(self, SBMS_CONTROLLER_GOAL_PLAN_FAILED, -1);
+            return;
+        }
+    }
     self->rac_gains = self->plan_rac_gains;
-    vec_copy(self->quat_base_ref, self->plan_quat0, 4);
+    vec_copy(self->quat_base_ref, self->meas.quat_I_b, 4);
     self->ee_pred = *p;
     self->ee_pred_n = self->config.ee_pred_steps;
     self->ee_pred_dt_s = (self->line.duration_s + self->config.ee_settle_s) / (sbms_real)self->ee_pred_n;

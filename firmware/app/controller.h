@@ -86,8 +86,11 @@
  * starts from the state measured when planning began; at its end the measured q must be
  * within plan_q_tol_rad of that start, else the plan starts again from the current state
  * (at most SBMS_CONTROLLER_PLAN_RESTARTS_MAX times, then MOVED). The motion then starts
- * at that start (joint goals: the quintic from the plan's start q; end-effector goals:
- * the line from the end-effector pose then). A newer goal replaces a plan in progress;
+ * where the arm is in the accepting cycle, so the reference has no step (joint goals: the
+ * quintic from the q measured then, or the planned one if the path from there would
+ * leave a limit; end-effector goals: the line from the end-effector pose measured then,
+ * PLAN_FAILED if it cannot be evaluated). The verdict's numbers are those of the plan's
+ * start; the two starts differ by at most plan_q_tol_rad per joint. A newer goal replaces a plan in progress;
  * a FAULT abandons it (IN_FAULT). plan_steps_per_cycle = 0 does the whole plan in the
  * cycle that takes the goal; so does lockstep unless plan_lockstep = 1 (no deadline there:
  * the plant waits for the command).
