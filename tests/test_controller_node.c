@@ -242,6 +242,36 @@ static void test_node_seq_extremes_do_not_overflow(void **state)
     world_free(w);
 }
 
+/* ---- a rejected state moves its rejection counter only ---------------------------- */
+
+/* Verifies: SBMS-STR-005, SBMS-STR-001 */
+static void test_node_forged_state_moves_no_loss_or_supersede_counter(void **state)
+{
+    /* lockstep: states 0..9, then a forged one with seq 909 and the next period's utime
+     * (a time warp: 900 periods of seq in one of time), then 10, 11, 13. Transport lost
+     * exactly one state (12); the forged one is a time warp and nothing else: it did not
+     * add 899 lost states, and the stream's own gap after it is still counted */
+    world_t *w = world_new(1);
+    int64_t k;
+    (void)state;
+    for (k = 0; k < 10; ++k) {
+        publish_state(w, k, k * PERIOD_US, NULL);
+    }
+    publish_state(w, 909, 10 * PERIOD_US, NULL);
+    assert_int_equal(w->ctl.counters.states_time_warps, 1);
+    assert_int_equal(w->io.states_lost, 0);
+    publish_state(w, 10, 10 * PERIOD_US, NULL);
+    publish_state(w, 11, 11 * PERIOD_US, NULL);
+    publish_state(w, 13, 13 * PERIOD_US, NULL);
+    assert_int_equal(w->io.states_lost, 1);
+    assert_int_equal(w->io.states_superseded, 0);
+    assert_int_equal(w->io.states_received, 14);
+    assert_int_equal(w->ctl.counters.states_fresh, 13);
+    assert_int_equal(w->ctl.counters.states_time_warps, 1);
+    assert_int_equal(w->ctl.counters.states_seq_jumps + w->ctl.counters.states_out_of_order, 0);
+    world_free(w);
+}
+
 /* ---- lockstep: one stray state cannot disable the controller ----------------------- */
 
 /* Verifies: SBMS-STR-001, SBMS-STR-003 */
@@ -506,6 +536,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_node_state_waiting_in_the_queue_counts_from_its_receive_time),
         cmocka_unit_test(test_node_seq_extremes_do_not_overflow),
+        cmocka_unit_test(test_node_forged_state_moves_no_loss_or_supersede_counter),
         cmocka_unit_test(test_node_stray_seq_int64_max_is_rejected_and_the_stream_goes_on),
         cmocka_unit_test(test_node_time_warp_ahead_is_rejected),
         cmocka_unit_test(test_node_time_warp_int64_min_is_rejected),

@@ -346,22 +346,31 @@ int sbms_ctlio_init(sbms_ctlio_t *io, sbms_controller_t *ctl, lcm_t *lcm, const 
 void sbms_ctlio_take_state(sbms_ctlio_t *io, const sbms_state_t *msg, int64_t rx_utime)
 {
     sbms_controller_meas_t meas;
-    if (io->have_state && msg->seq > io->last_rx_seq) {
-        const uint64_t gap = (uint64_t)msg->seq - (uint64_t)io->last_rx_seq;   /* no overflow */
-        if (gap > 1u && gap <= LOSS_GAP_MAX) {
-            io->states_lost += (int64_t)(gap - 1u);
-        }
-    }
-    if (io->state_unused) {
-        io->states_superseded++;                 /* the previous one was never used */
-    }
-    io->have_state = 1;
-    io->last_rx_seq = msg->seq;
-    io->state_unused = 1;
     sbms_ctlio_meas_from_state(msg, rx_utime, &meas);
     {
         const int64_t invalid0 = io->ctl->counters.states_invalid;
+        const int64_t fresh0 = io->ctl->counters.states_fresh;
         const sbms_controller_state_result_t taken = sbms_controller_take_state(io->ctl, &meas);
+        /* only a message of the stream moves the loss count (the seq a rejected, e.g.
+         * forged, state carries says nothing about transport), and only a state the
+         * controller took can be superseded */
+        if (taken == SBMS_CONTROLLER_STATE_ACCEPTED || taken == SBMS_CONTROLLER_STATE_INVALID
+            || taken == SBMS_CONTROLLER_STATE_RESYNC) {
+            if (io->have_state && taken != SBMS_CONTROLLER_STATE_RESYNC) {
+                const uint64_t gap = (uint64_t)msg->seq - (uint64_t)io->last_rx_seq;  /* > 0: it continued */
+                if (gap > 1u && gap <= LOSS_GAP_MAX) {
+                    io->states_lost += (int64_t)(gap - 1u);
+                }
+            }
+            io->have_state = 1;
+            io->last_rx_seq = msg->seq;
+        }
+        if (io->ctl->counters.states_fresh != fresh0) {
+            if (io->state_unused) {
+                io->states_superseded++;         /* the previous one was never used */
+            }
+            io->state_unused = 1;
+        }
         /* the plant's end only from a state of the stream: a rejected (stray, warped,
          * corrupted) message with the FINAL bit must not end the node */
         if ((msg->flags & STATE_FLAG_FINAL) && taken == SBMS_CONTROLLER_STATE_ACCEPTED) {

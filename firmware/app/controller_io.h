@@ -117,8 +117,8 @@ typedef struct {
     int state_unused;                    /**< 1 while a state taken has not been used by a cycle */
     sbms_goal_t goal_msg;                /**< decode buffer of the latest goal */
     sbms_ee_goal_t ee_goal_msg;          /**< decode buffer of the latest end-effector goal */
-    int have_state;                      /**< 1 once a state was decoded */
-    int64_t last_rx_seq;                 /**< seq of the latest state decoded (for the loss count) */
+    int have_state;                      /**< 1 once a message of the stream was taken (for the loss count) */
+    int64_t last_rx_seq;                 /**< seq of the stream's latest message (for the loss count) */
     int plant_done;                      /**< 1 once a state with the plant's FINAL flag arrived */
     int64_t first_rx_mono_us;            /**< CLOCK_MONOTONIC time the first state arrived (us; 0: none) */
     int64_t last_rx_mono_us;             /**< ... and the latest one (exchange rate = states / span) */
@@ -136,7 +136,7 @@ typedef struct {
     int64_t states_received;             /**< state messages decoded */
     int64_t states_undecodable;          /**< state messages that failed to decode */
     int64_t states_superseded;           /**< realtime: states overwritten before a cycle used them */
-    int64_t states_lost;                 /**< gaps in the received state seq (lost in transport; jumps above 1000 are not counted as loss) */
+    int64_t states_lost;                 /**< gaps in the seq of the stream's messages (lost in transport; rejected states do not count, nor jumps above 1000) */
     int64_t goals_received;              /**< goal messages decoded */
     int64_t goals_undecodable;           /**< goal messages that failed to decode */
     int64_t goals_auth_rejected;         /**< goals refused by authentication (unsigned, bad tag, replayed, ...) */
