@@ -661,10 +661,21 @@ typedef struct {
     double ee_err;          /* the task law's position error then (m; EE goals) */
     double tau_step;        /* max_j |tau_j(accepting) - tau_j(cycle before)| (N m) */
     int cycles;             /* cycles from the goal to its verdict */
-    int restarts;
+    int restarts;           /* plans_restarted */
+    int plans;              /* plans_started (the first motion's included) */
 } accept_step_t;
 
+static void accept_while_tracking_at(int ee, int joint, double dq_rad, double q_tol, int at_cycle,
+                                     sbms_controller_goal_status_t expect, accept_step_t *a);
+
 static void accept_while_tracking(int ee, int joint, double dq_rad, double q_tol, accept_step_t *a)
+{
+    /* the goal at the middle of motion A (its fastest), 40 cycles of A's planning before */
+    accept_while_tracking_at(ee, joint, dq_rad, q_tol, 1000 - 40, SBMS_CONTROLLER_GOAL_ACCEPTED, a);
+}
+
+static void accept_while_tracking_at(int ee, int joint, double dq_rad, double q_tol, int at_cycle,
+                                     sbms_controller_goal_status_t expect, accept_step_t *a)
 {
     double q_fast[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
     static const double q_next[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.5};
@@ -682,7 +693,7 @@ static void accept_while_tracking(int ee, int joint, double dq_rad, double q_tol
         rig_cycle(r);
     }
     assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_ACCEPTED);
-    for (k = 0; k < 1000 - 40; ++k) {       /* to the middle of the motion (the fastest) */
+    for (k = 0; k < at_cycle; ++k) {
         rig_cycle(r);
     }
     r->ctl.config.plan_q_tol_rad = q_tol;
@@ -703,9 +714,13 @@ static void accept_while_tracking(int ee, int joint, double dq_rad, double q_tol
         rig_cycle(r);
         a->cycles++;
     } while (r->out.planning && a->cycles < 2000);
-    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_ACCEPTED);
-    assert_int_equal(r->out.mode, SBMS_CONTROLLER_TRACKING);
     a->restarts = (int)r->ctl.counters.plans_restarted;
+    a->plans = (int)r->ctl.counters.plans_started;
+    assert_int_equal(r->ctl.verdict.status, expect);
+    if (expect != SBMS_CONTROLLER_GOAL_ACCEPTED) {
+        return;
+    }
+    assert_int_equal(r->out.mode, SBMS_CONTROLLER_TRACKING);
     for (j = 0; j < 6; ++j) {
         const double dq = fabs(r->out.q_des_rad[j] - r->ctl.meas.q_rad[j]);
         const double dt = fabs(r->out.tau_Nm[j] - tau_prev[j]);
@@ -743,6 +758,360 @@ static void test_controller_plan_goal_accepted_while_tracking_starts_at_the_meas
     assert_true(a.tau_step < 0.5 * 20.0);  /* what is left: the old motion's rates (predicted) */
 }
 
+/* Verifies: SBMS-TSK-011 */
+static void test_controller_plan_restarts_while_q_moves_then_moved(void **state)
+{
+    /* plan_q_tol_rad 1e-3 while the wrist turns at 0.94 rad/s (0.030 rad per 33-cycle
+     * plan): each plan ends with q beyond the tolerance of its start, so it restarts from
+     * the current state, SBMS_CONTROLLER_PLAN_RESTARTS_MAX (2) times, then MOVED; the same
+     * for an end-effector goal while joint 4 turns (tolerance 1e-4). Near the end of
+     * motion A (the goal at cycle 1930 of 2000, tolerance 1e-4: the wrist moves 3.4e-4 rad
+     * during the first plan, 6e-5 during the second) the restarted plan holds and the goal
+     * is accepted where the arm is then */
+    accept_step_t a;
+    (void)state;
+    accept_while_tracking_at(0, 5, 1.0, 1e-3, 1000 - 40, SBMS_CONTROLLER_GOAL_MOVED, &a);
+    print_message("joint goal, tolerance 1e-3 rad at 0.94 rad/s: %d cycles, %d restarts, then moved\n", a.cycles,
+                  a.restarts);
+    assert_int_equal(a.restarts, SBMS_CONTROLLER_PLAN_RESTARTS_MAX + 1);
+    assert_int_equal(a.plans, 1 + 1 + SBMS_CONTROLLER_PLAN_RESTARTS_MAX);   /* A, B, its restarts */
+    assert_int_equal(a.cycles, (SBMS_CONTROLLER_PLAN_RESTARTS_MAX + 1) * 33);
+    accept_while_tracking_at(1, 4, 0.02, 1e-4, 1000 - 40, SBMS_CONTROLLER_GOAL_MOVED, &a);
+    print_message("ee goal, tolerance 1e-4 rad at 0.019 rad/s: %d cycles, %d restarts, then moved\n", a.cycles,
+                  a.restarts);
+    assert_int_equal(a.restarts, SBMS_CONTROLLER_PLAN_RESTARTS_MAX + 1);
+    assert_int_equal(a.plans, 1 + 1 + SBMS_CONTROLLER_PLAN_RESTARTS_MAX);
+    accept_while_tracking_at(0, 5, 1.0, 1e-4, 2000 - 40 - 30, SBMS_CONTROLLER_GOAL_ACCEPTED, &a);
+    print_message("joint goal near the end of the motion: %d cycles, %d restarts, reference step %.3g rad\n",
+                  a.cycles, a.restarts, a.q_des_step);
+    assert_true(a.restarts >= 1 && a.restarts <= SBMS_CONTROLLER_PLAN_RESTARTS_MAX);
+    assert_true(a.q_des_step == 0.0);
+}
+
+/* the reach goal of test_controller_task_ee_goal_reach_table1 (0.2 m in 8 s, attitude
+ * held) on a fresh rig whose configuration or model the caller changed; its verdict */
+static sbms_controller_goal_status_t reach_verdict(rig_t *r)
+{
+    double p0[3], quat0[4], p1[3];
+    int k;
+    assert_int_equal(sbms_controller_init(&r->ctl, &r->model, &r->gains, &r->config), SBMS_OK);
+    rig_cycle(r);
+    plant_ee_pose(r, p0, quat0);
+    for (k = 0; k < 3; ++k) {
+        p1[k] = p0[k] + 0.2 * dir[k];
+    }
+    rig_ee_goal(r, p1, quat0, 8.0, 0);
+    rig_cycle(r);
+    return r->ctl.verdict.status;
+}
+
+/* Verifies: SBMS-TSK-007, SBMS-TSK-010 */
+static void test_controller_ee_goal_verdict_decides_on_each_condition_alone(void **state)
+{
+    /* the reach goal is accepted with the defaults (its prediction: sigma_min above 1e-3,
+     * end error below 1e-3 m, tau peak below 0.8 tau_max, qd below the limits); each
+     * condition of finish_ee_goal toggled alone rejects it with its own verdict and counter:
+     * sigma_min limit 1 (SINGULAR), reach tolerance 1e-15 m (UNREACHABLE), a base-rotation
+     * limit of 0.1 rad below its 0.129 rad (BASE_ROTATION; 1 rad: accepted), a torque margin
+     * of 1e-3 (INFEASIBLE), joint speed limits of 1e-3 rad/s (LIMITS) */
+    rig_t *r;
+    int k;
+    (void)state;
+    r = rig_new_model("table1", q_reach, 0.0, 0.0);
+    assert_int_equal(reach_verdict(r), SBMS_CONTROLLER_GOAL_ACCEPTED);
+    print_message("reach goal: sigma_min %.4g, base rotation %.4g rad\n", r->ctl.verdict.radius_min,
+                  r->ctl.verdict.base_rot_pred_rad);
+    assert_true(r->ctl.ee_pred.sigma_min >= r->config.ee_sigma_min);
+    assert_true(r->ctl.ee_pred.err_end_m <= r->config.ee_reach_tol_m && r->ctl.ee_pred.err_end_m > 1e-15);
+    assert_true(r->ctl.ee_pred.tau_peak_ratio <= r->config.goal_tau_margin && r->ctl.ee_pred.tau_peak_ratio > 1e-3);
+    assert_true(r->ctl.ee_pred.qd_peak_ratio <= 1.0);
+    r = rig_new_model("table1", q_reach, 1.0, 0.0);
+    assert_int_equal(reach_verdict(r), SBMS_CONTROLLER_GOAL_ACCEPTED);
+    assert_int_equal(r->ctl.counters.ee_goals_accepted, 1);
+    r = rig_new_model("table1", q_reach, 0.1, 0.0);
+    assert_int_equal(reach_verdict(r), SBMS_CONTROLLER_GOAL_BASE_ROTATION);
+    assert_int_equal(r->ctl.counters.goals_base_rotation, 1);
+    r = rig_new_model("table1", q_reach, 0.0, 0.0);
+    r->config.ee_sigma_min = 1.0;
+    assert_int_equal(reach_verdict(r), SBMS_CONTROLLER_GOAL_SINGULAR);
+    assert_int_equal(r->ctl.counters.goals_singular, 1);
+    assert_true((r->out.faults & SBMS_FAULT_SINGULAR) != 0u);
+    r = rig_new_model("table1", q_reach, 0.0, 0.0);
+    r->config.ee_reach_tol_m = 1e-15;
+    assert_int_equal(reach_verdict(r), SBMS_CONTROLLER_GOAL_UNREACHABLE);
+    assert_int_equal(r->ctl.counters.goals_unreachable, 1);
+    assert_true((r->out.faults & (SBMS_FAULT_SINGULAR | SBMS_FAULT_BASE_ROTATION)) == 0u);
+    r = rig_new_model("table1", q_reach, 0.0, 0.0);
+    r->config.goal_tau_margin = 1e-3;
+    assert_int_equal(reach_verdict(r), SBMS_CONTROLLER_GOAL_INFEASIBLE);
+    assert_int_equal(r->ctl.counters.goals_infeasible, 1);
+    r = rig_new_model("table1", q_reach, 0.0, 0.0);
+    for (k = 0; k < r->model.n; ++k) {
+        r->model.joint_qd_max_rad_s[k] = 1e-3;
+    }
+    assert_int_equal(reach_verdict(r), SBMS_CONTROLLER_GOAL_LIMITS);
+    assert_int_equal(r->ctl.counters.goals_rejected, 1);
+    assert_int_equal(r->ctl.counters.ee_goals_accepted, 0);
+}
+
+/* Verifies: SBMS-TSK-007, SBMS-GOAL-005 */
+static void test_controller_ee_goal_start_checks_decide_alone(void **state)
+{
+    /* in FAULT an end-effector goal is rejected IN_FAULT; RNS with the attitude (9 rows)
+     * on table1's 6 joints is MALFORMED, RNS for the position alone (6 rows = n) is
+     * planned; a base pose that is not finite (p_I_b NaN) cannot give the line's start:
+     * PLAN_FAILED */
+    rig_t *r = rig_new_model("table1", q_reach, 0.0, 0.0);
+    sbms_controller_meas_t m;
+    double p0[3], quat0[4], p1[3];
+    int k;
+    (void)state;
+    rig_cycle(r);
+    plant_ee_pose(r, p0, quat0);
+    for (k = 0; k < 3; ++k) {
+        p1[k] = p0[k] + 0.05 * dir[k];
+    }
+    rig_ee_goal(r, p1, quat0, 8.0, 1);
+    rig_cycle(r);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_MALFORMED);
+    assert_int_equal(r->ctl.counters.plans_started, 0);
+    rig_ee_goal(r, p1, NULL, 8.0, 1);
+    rig_cycle(r);
+    assert_int_equal(r->ctl.counters.plans_started, 1);
+    assert_true(r->ctl.verdict.status != SBMS_CONTROLLER_GOAL_MALFORMED);
+    print_message("rns, position only, n = rows: %s\n", sbms_controller_goal_status_str(r->ctl.verdict.status));
+
+    r = rig_new_model("table1", q_reach, 0.0, 0.0);
+    rig_cycle(r);
+    held_state(r, &m);
+    m.seq = r->seq++;
+    m.utime += PERIOD_US;
+    m.rx_utime = m.utime;
+    m.p_I_b[1] = NAN;
+    rig_ee_goal(r, p1, NULL, 8.0, 0);
+    sbms_controller_update(&r->ctl, &m, m.utime, &r->out);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_PLAN_FAILED);
+    assert_int_equal(r->out.mode, SBMS_CONTROLLER_IDLE);
+    assert_true((r->out.faults & SBMS_FAULT_BAD_GOAL) != 0u);
+
+    r = rig_new_model("table1", q_reach, 0.0, 0.0);
+    rig_cycle(r);
+    held_state(r, &m);
+    m.seq = r->seq++;
+    m.utime += PERIOD_US;
+    m.rx_utime = m.utime;
+    m.q_rad[0] = NAN;
+    sbms_controller_update(&r->ctl, &m, m.utime, &r->out);
+    assert_int_equal(sbms_plant_step(&r->plant, r->out.tau_Nm), SBMS_OK);   /* the rig's clock */
+    assert_int_equal(r->out.mode, SBMS_CONTROLLER_FAULT);
+    rig_ee_goal(r, p1, NULL, 8.0, 0);
+    rig_cycle(r);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_IN_FAULT);
+    assert_int_equal(r->ctl.verdict.seq, r->goal_seq);
+    assert_int_equal(r->ctl.counters.plans_started, 0);
+}
+
+/* Verifies: SBMS-TSK-011, SBMS-TSK-007 */
+static void test_controller_ee_goal_pose_not_finite_at_acceptance_fails_the_plan(void **state)
+{
+    /* planned over cycles from good states; the state of the cycle that completes the
+     * prediction has a NaN base position: the line cannot start from it, PLAN_FAILED,
+     * IDLE goes on (no task law on a NaN pose) */
+    rig_t *r = rig_planning(q_reach, 0.0);
+    sbms_controller_meas_t m;
+    double p0[3], quat0[4], p1[3];
+    int k, cycles = 0;
+    (void)state;
+    rig_cycle(r);
+    plant_ee_pose(r, p0, quat0);
+    for (k = 0; k < 3; ++k) {
+        p1[k] = p0[k] + 0.05 * dir[k];
+    }
+    rig_ee_goal(r, p1, NULL, 8.0, 0);
+    /* the prediction's steps: ee_pred_steps RK4 steps and the final one, 4 a cycle */
+    while (r->ctl.plan_ee_run.i + r->ctl.plan_ee_run.done + SBMS_CONTROLLER_PLAN_STEPS_DEFAULT
+           < r->config.ee_pred_steps + 1) {
+        rig_cycle(r);
+        assert_true(r->out.planning == 1);
+        ++cycles;
+    }
+    held_state(r, &m);
+    m.seq = r->seq++;
+    m.utime += PERIOD_US;
+    m.rx_utime = m.utime;
+    m.p_I_b[0] = NAN;
+    sbms_controller_update(&r->ctl, &m, m.utime, &r->out);
+    print_message("plan of %d cycles, NaN base position in the last: %s\n", cycles + 1,
+                  sbms_controller_goal_status_str(r->ctl.verdict.status));
+    assert_true(r->out.planning == 0);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_PLAN_FAILED);
+    assert_int_equal(r->out.mode, SBMS_CONTROLLER_IDLE);
+    assert_int_equal(r->ctl.counters.ee_goals_accepted, 0);
+    assert_true(r->out.task == 0);
+}
+
+/* Verifies: SBMS-TSK-007, SBMS-SUP-005 */
+static void test_controller_ee_motion_on_a_base_pose_that_is_not_finite_faults(void **state)
+{
+    /* TRACKING with the task law: a state without a base pose gives no measured base
+     * rotation (-1); one whose base position is NaN makes the task law fail: a law
+     * failure, FAULT, zero torque, NONFINITE_INPUT (the law's own flag) */
+    rig_t *r = rig_new_model("table1", q_reach, 0.0, 0.0);
+    sbms_controller_meas_t m;
+    double p0[3], quat0[4], p1[3];
+    int k;
+    (void)state;
+    rig_cycle(r);
+    plant_ee_pose(r, p0, quat0);
+    for (k = 0; k < 3; ++k) {
+        p1[k] = p0[k] + 0.05 * dir[k];
+    }
+    rig_ee_goal(r, p1, quat0, 8.0, 0);
+    for (k = 0; k < 100; ++k) {
+        rig_cycle(r);
+    }
+    assert_true(r->out.task == 1 && r->out.base_rot_meas_rad >= 0.0);
+    held_state(r, &m);
+    m.seq = r->seq++;
+    m.utime += PERIOD_US;
+    m.rx_utime = m.utime;
+    m.have_base_pose = 0;
+    sbms_controller_update(&r->ctl, &m, m.utime, &r->out);
+    assert_true(r->out.base_rot_meas_rad == -1.0);
+    held_state(r, &m);
+    m.seq = r->seq++;
+    m.utime += PERIOD_US;
+    m.rx_utime = m.utime;
+    m.have_base_pose = 1;
+    m.quat_I_b[2] = NAN;
+    sbms_controller_update(&r->ctl, &m, m.utime, &r->out);
+    print_message("task law on a NaN base attitude: mode %s, faults 0x%x\n", sbms_controller_mode_str(r->out.mode),
+                  r->out.faults);
+    assert_int_equal(r->out.mode, SBMS_CONTROLLER_FAULT);
+    assert_int_equal(r->ctl.counters.law_failures, 1);
+    assert_true((r->out.faults & SBMS_FAULT_NONFINITE_INPUT) != 0u);
+    assert_true((r->out.faults & SBMS_FAULT_DYNAMICS) == 0u);
+    assert_true(r->out.base_rot_meas_rad == -1.0);   /* the attitude error of a NaN quaternion */
+    assert_true(r->out.task == 0);
+    for (k = 0; k < 6; ++k) {
+        assert_true(r->out.tau_Nm[k] == 0.0);
+    }
+}
+
+/* Verifies: SBMS-TSK-007, SBMS-SUP-009 */
+static void test_controller_ee_motion_with_zero_momentum_assumed_flies_the_same(void **state)
+{
+    /* the plant starts at rest with zero momentum and conserves it, so the base twist the
+     * law predicts from q and qd (assume_zero_momentum) is the one measured: the task
+     * law's torque is the same to rounding over the first 500 cycles */
+    rig_t *r;
+    double p0[3], quat0[4], p1[3], dmax = 0.0, tmax = 0.0;
+    double tau[500][6];
+    int k, j, pass;
+    (void)state;
+    for (pass = 0; pass < 2; ++pass) {
+        r = rig_new_model("table1", q_reach, 0.0, 0.0);
+        if (pass == 1) {
+            r->config.assume_zero_momentum = 1;
+            assert_int_equal(sbms_controller_init(&r->ctl, &r->model, &r->gains, &r->config), SBMS_OK);
+        }
+        rig_cycle(r);
+        plant_ee_pose(r, p0, quat0);
+        for (k = 0; k < 3; ++k) {
+            p1[k] = p0[k] + 0.2 * dir[k];
+        }
+        rig_ee_goal(r, p1, quat0, 8.0, 0);
+        for (k = 0; k < 500; ++k) {
+            rig_cycle(r);
+            assert_true(r->out.task == 1);
+            for (j = 0; j < 6; ++j) {
+                if (pass == 0) {
+                    tau[k][j] = r->out.tau_Nm[j];
+                } else {
+                    dmax = fmax(dmax, fabs(r->out.tau_Nm[j] - tau[k][j]));
+                    tmax = fmax(tmax, fabs(tau[k][j]));
+                }
+            }
+        }
+    }
+    print_message("task law, measured vs zero-momentum twist: max |dtau| %.3g N m (max |tau| %.3g)\n", dmax, tmax);
+    assert_true(tmax > 0.1);
+    assert_true(dmax <= 1e-9 * tmax);
+}
+
+/* Verifies: SBMS-TSK-008 */
+static void test_controller_ee_base_rotation_now_of_a_one_step_prediction_is_linear(void **state)
+{
+    /* ee_pred_steps = 1: the prediction has two samples (start and end of the motion, no
+     * settling here), and the base rotation predicted now is the straight line between
+     * them: angle[0] + t / T (angle[1] - angle[0]), hand-derived. A 2 mm line in 0.2 s,
+     * so that one RK4 step of the prediction (h wn = 2) stays accurate */
+    rig_t *r = rig_new_model("table1", q_reach, 0.0, 0.0);
+    double p0[3], quat0[4], p1[3];
+    int k, checked = 0;
+    (void)state;
+    r->config.ee_pred_steps = 1;
+    r->config.ee_settle_s = 0.0;
+    r->config.ee_reach_tol_m = 1.0;        /* no settling: the end error is the law's lag */
+    assert_int_equal(sbms_controller_init(&r->ctl, &r->model, &r->gains, &r->config), SBMS_OK);
+    rig_cycle(r);
+    plant_ee_pose(r, p0, quat0);
+    for (k = 0; k < 3; ++k) {
+        p1[k] = p0[k] + 0.002 * dir[k];
+    }
+    rig_ee_goal(r, p1, quat0, 0.2, 0);
+    rig_cycle(r);
+    print_message("one-step prediction: %s, base rotation %.4g rad\n",
+                  sbms_controller_goal_status_str(r->ctl.verdict.status), r->ctl.verdict.base_rot_pred_rad);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_ACCEPTED);
+    for (k = 1; k < 200; ++k) {
+        rig_cycle(r);
+        if (k % 50 == 0) {
+            const double t = (double)(r->out.utime - r->ctl.traj_t0_us) * 1e-6;
+            const double a0 = r->ctl.ee_pred_angle[0], a1 = r->ctl.ee_pred_angle[1];
+            const double expect = a0 + t / 0.2 * (a1 - a0);
+            assert_true(r->out.task == 1);
+            fx_assert_close(r->out.base_rot_pred_now_rad, expect, 1e-12, 1e-15, "linear prediction", k);
+            ++checked;
+        }
+    }
+    assert_int_equal(checked, 3);
+    assert_true(r->ctl.ee_pred_angle[1] > r->ctl.ee_pred_angle[0]);
+}
+
+/* Verifies: SBMS-TSK-011 */
+static void test_controller_plan_in_lockstep_without_plan_lockstep_is_one_cycle(void **state)
+{
+    /* lockstep with the default budget but plan_lockstep = 0: no deadline, so the whole
+     * plan of a joint goal (64 torque samples, 65 base-rotation steps) in the goal's cycle */
+    rig_t *r = rig_new_model("table1", NULL, 0.0, 0.0);
+    (void)state;
+    r->config.plan_steps_per_cycle = SBMS_CONTROLLER_PLAN_STEPS_DEFAULT;
+    assert_int_equal(sbms_controller_init(&r->ctl, &r->model, &r->gains, &r->config), SBMS_OK);
+    rig_cycle(r);
+    rig_goal(r, small_goal, 4.0);
+    rig_cycle(r);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_ACCEPTED);
+    assert_true(r->out.planning == 0);
+    assert_int_equal(r->out.plan_steps, r->config.goal_samples + r->config.goal_base_rot_steps + 1);
+    assert_int_equal(r->out.mode, SBMS_CONTROLLER_TRACKING);
+}
+
+/* Verifies: SBMS-TSK-006 */
+static void test_controller_task_goal_above_the_radius_limit_is_accepted(void **state)
+{
+    /* the small goal's smallest radius is above 1e-3: with goal_radius_min = 1e-3 it is
+     * accepted (the paper path, 7.7e-3 at its smallest, against 1e-2: singular, above) */
+    rig_t *r = rig_new(0.0, 1e-3);
+    (void)state;
+    rig_cycle(r);
+    rig_goal(r, small_goal, 4.0);
+    rig_cycle(r);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_ACCEPTED);
+    assert_true(r->ctl.verdict.radius_min >= 1e-3);
+    assert_int_equal(r->ctl.counters.goals_singular, 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -760,6 +1129,15 @@ int main(void)
         cmocka_unit_test(test_controller_plan_fault_abandons_the_plan),
         cmocka_unit_test(test_controller_plan_rejected_goal_leaves_the_motion_going),
         cmocka_unit_test(test_controller_plan_goal_accepted_while_tracking_starts_at_the_measured_q),
+        cmocka_unit_test(test_controller_plan_restarts_while_q_moves_then_moved),
+        cmocka_unit_test(test_controller_ee_goal_verdict_decides_on_each_condition_alone),
+        cmocka_unit_test(test_controller_ee_goal_start_checks_decide_alone),
+        cmocka_unit_test(test_controller_ee_goal_pose_not_finite_at_acceptance_fails_the_plan),
+        cmocka_unit_test(test_controller_ee_motion_on_a_base_pose_that_is_not_finite_faults),
+        cmocka_unit_test(test_controller_ee_motion_with_zero_momentum_assumed_flies_the_same),
+        cmocka_unit_test(test_controller_ee_base_rotation_now_of_a_one_step_prediction_is_linear),
+        cmocka_unit_test(test_controller_plan_in_lockstep_without_plan_lockstep_is_one_cycle),
+        cmocka_unit_test(test_controller_task_goal_above_the_radius_limit_is_accepted),
     };
     return cmocka_run_group_tests_name("controller_task", tests, NULL, NULL);
 }
