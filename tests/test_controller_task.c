@@ -1112,6 +1112,51 @@ static void test_controller_task_goal_above_the_radius_limit_is_accepted(void **
     assert_int_equal(r->ctl.counters.goals_singular, 0);
 }
 
+/* Verifies: SBMS-TSK-011, SBMS-GOAL-003 */
+static void test_controller_plan_path_from_the_measured_q_beyond_a_limit_flies_the_planned_one(void **state)
+{
+    /* the wrist turns towards -0.6 rad at 0.94 rad/s; a goal back to q0 + 2.1227 rad in
+     * 4 s has the quintic's peak speed 1.875 |dq| / T = 0.995 of the 1 rad/s limit from
+     * the plan's start. While it is planned (33 cycles) the wrist moves 0.03 rad further
+     * away, so the path from the q measured at acceptance would peak at 1.010 rad/s: the
+     * planned path, checked, is flown instead (its start is the plan's) */
+    rig_t *r = rig_planning(q_reach, 0.0);
+    double q_a[6], q_b[6], peak;
+    int k, j;
+    (void)state;
+    rig_cycle(r);
+    memcpy(q_a, q_reach, sizeof q_a);
+    q_a[5] -= 1.0;
+    rig_goal(r, q_a, 2.0);
+    for (k = 0; k < 200 && (k == 0 || r->out.planning); ++k) {
+        rig_cycle(r);
+    }
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_ACCEPTED);
+    for (k = 0; k < 1000 - 40; ++k) {
+        rig_cycle(r);
+    }
+    memcpy(q_b, r->ctl.meas.q_rad, sizeof q_b);
+    q_b[5] += 0.995 * 4.0 / 1.875;
+    rig_goal(r, q_b, 4.0);
+    k = 0;
+    do {
+        rig_cycle(r);
+        ++k;
+    } while (r->out.planning && k < 200);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_ACCEPTED);
+    assert_int_equal(r->ctl.counters.plans_restarted, 0);
+    peak = 1.875 * fabs(q_b[5] - r->ctl.meas.q_rad[5]) / 4.0;
+    print_message("path from the measured q: peak %.4f rad/s (limit 1); planned path flown, start step %.3g rad\n",
+                  peak, fabs(r->out.q_des_rad[5] - r->ctl.meas.q_rad[5]));
+    assert_true(peak > 1.0);
+    assert_memory_equal(&r->ctl.traj, &r->ctl.plan_traj, sizeof r->ctl.traj);
+    for (j = 0; j < 6; ++j) {
+        assert_true(r->ctl.traj.q_start_rad[j] == r->ctl.plan_q0_rad[j]);
+    }
+    assert_true(fabs(r->out.q_des_rad[5] - r->ctl.meas.q_rad[5]) > 0.02);
+    assert_int_equal(r->out.mode, SBMS_CONTROLLER_TRACKING);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1138,6 +1183,7 @@ int main(void)
         cmocka_unit_test(test_controller_ee_base_rotation_now_of_a_one_step_prediction_is_linear),
         cmocka_unit_test(test_controller_plan_in_lockstep_without_plan_lockstep_is_one_cycle),
         cmocka_unit_test(test_controller_task_goal_above_the_radius_limit_is_accepted),
+        cmocka_unit_test(test_controller_plan_path_from_the_measured_q_beyond_a_limit_flies_the_planned_one),
     };
     return cmocka_run_group_tests_name("controller_task", tests, NULL, NULL);
 }

@@ -4,9 +4,10 @@
  * table is in docs/coverage.md), its configuration checks field by field, and its
  * defensive paths under injected faults.
  *
- * Fault injection: this program is linked with -Wl,--wrap=sbms_ctrl_step and
- * -Wl,--wrap=sbms_traj_plan (firmware/app/app.mk), so the controller's calls of the law
- * and of the planner go through __wrap_* below. With nothing armed they call the real
+ * Fault injection: this program is linked with -Wl,--wrap=sbms_ctrl_step,
+ * -Wl,--wrap=sbms_traj_plan and -Wl,--wrap=sbms_rac_step (firmware/app/app.mk), so the
+ * controller's calls of the joint law, of the planner and of the task law go through
+ * __wrap_* below. With nothing armed they call the real
  * functions unchanged; armed, one call (the k-th from now) returns what a miscompiled or
  * corrupted law would: a torque beyond its limit or NaN with SBMS_OK, a saturation or a
  * fault flag at rest, a failure without a fault flag, or a planner that refuses a goal
@@ -38,7 +39,10 @@ static struct {
     double value;
     unsigned faults;
     sbms_status_t status;
-    int traj_fail;      /* the next sbms_traj_plan fails */
+    int traj_fail;      /* the next sbms_traj_plan fails (after traj_skip calls) */
+    int traj_skip;
+    int rac_fail;       /* the next sbms_rac_step fails with rac_faults as its flags */
+    unsigned rac_faults;
 } inj;
 
 sbms_status_t __real_sbms_ctrl_step(const sbms_model_t *model, const sbms_ctrl_gains_t *gains,
@@ -80,10 +84,36 @@ sbms_status_t __wrap_sbms_ctrl_step(const sbms_model_t *model, const sbms_ctrl_g
     return st;
 }
 
+sbms_status_t __real_sbms_rac_step(const sbms_model_t *model, const sbms_rac_gains_t *gains, const sbms_real q[],
+                                   const sbms_real qd[], const sbms_real p_I_b[3], const sbms_real quat_I_b[4],
+                                   const sbms_real base_twist[6], const sbms_rac_ref_t *ref, const sbms_real qdd0[],
+                                   sbms_rac_ws_t *ws, sbms_real tau_Nm[], sbms_rac_out_t *out);
+sbms_status_t __wrap_sbms_rac_step(const sbms_model_t *model, const sbms_rac_gains_t *gains, const sbms_real q[],
+                                   const sbms_real qd[], const sbms_real p_I_b[3], const sbms_real quat_I_b[4],
+                                   const sbms_real base_twist[6], const sbms_rac_ref_t *ref, const sbms_real qdd0[],
+                                   sbms_rac_ws_t *ws, sbms_real tau_Nm[], sbms_rac_out_t *out);
+
+sbms_status_t __wrap_sbms_rac_step(const sbms_model_t *model, const sbms_rac_gains_t *gains, const sbms_real q[],
+                                   const sbms_real qd[], const sbms_real p_I_b[3], const sbms_real quat_I_b[4],
+                                   const sbms_real base_twist[6], const sbms_rac_ref_t *ref, const sbms_real qdd0[],
+                                   sbms_rac_ws_t *ws, sbms_real tau_Nm[], sbms_rac_out_t *out)
+{
+    sbms_status_t st = __real_sbms_rac_step(model, gains, q, qd, p_I_b, quat_I_b, base_twist, ref, qdd0, ws,
+                                            tau_Nm, out);
+    if (inj.rac_fail) {
+        inj.rac_fail = 0;
+        out->faults = inj.rac_faults;
+        st = SBMS_E_ARG;
+    }
+    return st;
+}
+
 sbms_status_t __wrap_sbms_traj_plan(sbms_traj_t *traj, int n, const sbms_real q_start_rad[],
                                     const sbms_real q_goal_rad[], sbms_real duration_s)
 {
-    if (inj.traj_fail) {
+    if (inj.traj_fail && inj.traj_skip > 0) {
+        inj.traj_skip--;
+    } else if (inj.traj_fail) {
         inj.traj_fail = 0;
         return SBMS_E_NONFINITE;
     }
@@ -910,6 +940,296 @@ static void test_lockstep_rejected_state_before_any_valid_state(void **state)
     assert_int_equal(fx.ctl.counters.states_out_of_order, 1);
 }
 
+/* Verifies: SBMS-SUP-001, SBMS-TSK-011 */
+static void test_init_rejects_each_task_space_field_alone(void **state)
+{
+    /* the task-space and planning fields of init's check, each alone (NaN and infinity
+     * for every real; both ends of every count); their closed ends are valid */
+    sbms_controller_config_t c;
+    int k;
+    (void)state;
+    for (k = 0; k < 34; ++k) {
+        c = fx.config;
+        switch (k) {
+        case 0: c.goal_base_rot_max_rad = -1e-9; break;
+        case 1: c.goal_base_rot_max_rad = INFINITY; break;
+        case 2: c.goal_radius_min = -1e-9; break;
+        case 3: c.goal_radius_min = INFINITY; break;
+        case 4: c.goal_base_rot_steps = 0; break;
+        case 5: c.goal_base_rot_steps = SBMS_CTRL_PLAN_SAMPLES_MAX + 1; break;
+        case 6: c.ee_wn_rad_s = 0.0; break;
+        case 7: c.ee_wn_rad_s = INFINITY; break;
+        case 8: c.ee_sigma0 = 0.0; break;
+        case 9: c.ee_sigma0 = INFINITY; break;
+        case 10: c.ee_lambda_max = -1e-9; break;
+        case 11: c.ee_lambda_max = INFINITY; break;
+        case 12: c.ee_sigma_min = -1e-9; break;
+        case 13: c.ee_sigma_min = INFINITY; break;
+        case 14: c.ee_reach_tol_m = 0.0; break;
+        case 15: c.ee_reach_tol_m = INFINITY; break;
+        case 16: c.ee_settle_s = -1e-9; break;
+        case 17: c.ee_settle_s = INFINITY; break;
+        case 18: c.ee_pred_steps = 0; break;
+        case 19: c.ee_pred_steps = SBMS_CONTROLLER_EE_PRED_MAX + 1; break;
+        case 20: c.plan_steps_per_cycle = -1; break;
+        case 21: c.plan_q_tol_rad = 0.0; break;
+        case 22: c.plan_q_tol_rad = INFINITY; break;
+        case 23: c.goal_base_rot_max_rad = NAN; break;
+        case 24: c.goal_radius_min = NAN; break;
+        case 25: c.ee_wn_rad_s = NAN; break;
+        case 26: c.ee_sigma0 = NAN; break;
+        case 27: c.ee_lambda_max = NAN; break;
+        case 28: c.ee_sigma_min = NAN; break;
+        case 29: c.ee_reach_tol_m = NAN; break;
+        case 30: c.ee_settle_s = NAN; break;
+        case 31: c.plan_q_tol_rad = NAN; break;
+        case 32: c.ee_sigma0 = -1.0; break;
+        default: c.ee_wn_rad_s = -1.0; break;
+        }
+        if (sbms_controller_init(&fx.ctl, &fx.model, &fx.gains, &c) != SBMS_E_ARG) {
+            fail_msg("case %d accepted", k);
+        }
+    }
+    c = fx.config;
+    c.goal_base_rot_max_rad = 0.0;
+    c.goal_radius_min = 0.0;
+    c.goal_base_rot_steps = SBMS_CTRL_PLAN_SAMPLES_MAX;
+    c.ee_lambda_max = 0.0;
+    c.ee_sigma_min = 0.0;
+    c.ee_settle_s = 0.0;
+    c.ee_pred_steps = SBMS_CONTROLLER_EE_PRED_MAX;
+    c.plan_steps_per_cycle = 0;
+    assert_int_equal(sbms_controller_init(&fx.ctl, &fx.model, &fx.gains, &c), SBMS_OK);
+    c.goal_base_rot_steps = 1;
+    c.ee_pred_steps = 1;
+    assert_int_equal(sbms_controller_init(&fx.ctl, &fx.model, &fx.gains, &c), SBMS_OK);
+}
+
+static sbms_status_t ee_goal(const double p[3], const double *quat, double duration_s, int64_t age_us)
+{
+    sbms_controller_ee_goal_t g;
+    memset(&g, 0, sizeof g);
+    g.seq = ++fx.goal_seq;
+    memcpy(g.p_I, p, sizeof g.p_I);
+    g.have_quat = quat != NULL;
+    if (quat != NULL) {
+        memcpy(g.quat_I, quat, sizeof g.quat_I);
+    }
+    g.duration_s = duration_s;
+    g.age_us = age_us;
+    return sbms_controller_set_ee_goal(&fx.ctl, &g);
+}
+
+/* Verifies: SBMS-GOAL-002, SBMS-TSK-007, SBMS-CORE-004 */
+static void test_ee_goal_admission_decides_on_each_condition_alone(void **state)
+{
+    /* set_ee_goal: NULL controller or model (E_ARG, nothing counted), NULL goal
+     * (MALFORMED); the seq and age rules of joint goals (the same check): the same seq
+     * is REPEATED (E_OK), a lower one STALE, an age beyond +-goal_max_age_us STALE (at
+     * +-max: fresh); then a non-finite duration, or a non-finite quaternion that is used
+     * (have_quat) is NONFINITE; one that is not used is ignored */
+    const int64_t max = 10000000;
+    const double p[3] = {1.0, 2.0, 3.0}, qbad[4] = {1.0, NAN, 0.0, 0.0};
+    sbms_controller_ee_goal_t g;
+    (void)state;
+    init();
+    memset(&g, 0, sizeof g);
+    assert_int_equal(sbms_controller_set_ee_goal(NULL, &g), SBMS_E_ARG);
+    fx.ctl.model = NULL;
+    assert_int_equal(sbms_controller_set_ee_goal(&fx.ctl, &g), SBMS_E_ARG);
+    fx.ctl.model = &fx.model;
+    assert_int_equal(fx.ctl.counters.goals_received, 0);
+    assert_int_equal(sbms_controller_set_ee_goal(&fx.ctl, NULL), SBMS_E_ARG);
+    assert_int_equal(fx.ctl.verdict.status, SBMS_CONTROLLER_GOAL_MALFORMED);
+    assert_int_equal(sbms_controller_set_goal(&fx.ctl, NULL), SBMS_E_ARG);
+    assert_int_equal(fx.ctl.verdict.status, SBMS_CONTROLLER_GOAL_MALFORMED);
+    assert_int_equal(fx.ctl.counters.goals_received, 2);
+    assert_int_equal(fx.ctl.counters.ee_goals_received, 1);
+    assert_int_equal(fx.ctl.counters.goals_rejected, 2);
+
+    assert_int_equal(ee_goal(p, NULL, 2.0, max), SBMS_OK);          /* age = max: fresh */
+    assert_true(fx.ctl.ee_goal_pending == 1);
+    fx.goal_seq--;
+    assert_int_equal(ee_goal(p, NULL, 2.0, 0), SBMS_OK);            /* the same seq */
+    assert_int_equal(fx.ctl.verdict.status, SBMS_CONTROLLER_GOAL_REPEATED);
+    assert_int_equal(fx.ctl.counters.goals_repeated, 1);
+    fx.goal_seq -= 2;
+    assert_int_equal(ee_goal(p, NULL, 2.0, 0), SBMS_E_ARG);         /* a lower seq alone */
+    assert_int_equal(fx.ctl.verdict.status, SBMS_CONTROLLER_GOAL_STALE);
+    fx.goal_seq += 2;
+    assert_int_equal(ee_goal(p, NULL, 2.0, max + 1), SBMS_E_ARG);   /* age > max alone */
+    assert_int_equal(ee_goal(p, NULL, 2.0, -max), SBMS_OK);
+    assert_int_equal(ee_goal(p, NULL, 2.0, -max - 1), SBMS_E_ARG);  /* age < -max alone */
+    assert_int_equal(fx.ctl.counters.goals_stale, 3);
+    assert_int_equal(ee_goal(p, NULL, NAN, 0), SBMS_E_NONFINITE);
+    assert_int_equal(fx.ctl.verdict.status, SBMS_CONTROLLER_GOAL_NONFINITE);
+    assert_int_equal(ee_goal(p, qbad, 2.0, 0), SBMS_E_NONFINITE);
+    assert_int_equal(fx.ctl.verdict.status, SBMS_CONTROLLER_GOAL_NONFINITE);
+    {
+        sbms_controller_ee_goal_t h;
+        memset(&h, 0, sizeof h);
+        h.seq = ++fx.goal_seq;
+        memcpy(h.p_I, p, sizeof h.p_I);
+        memcpy(h.quat_I, qbad, sizeof h.quat_I);   /* have_quat = 0: not used */
+        h.duration_s = 2.0;
+        assert_int_equal(sbms_controller_set_ee_goal(&fx.ctl, &h), SBMS_OK);
+    }
+    assert_int_equal(fx.ctl.counters.ee_goals_received, 10);
+    assert_int_equal(fx.ctl.counters.goals_received, 11);
+}
+
+/* Verifies: SBMS-STR-002 */
+static void test_the_least_recently_touched_candidate_is_replaced(void **state)
+{
+    /* SBMS_CONTROLLER_CANDIDATES (32) strays that continue nothing (seq 10^5 apart) fill
+     * the table; the first is then continued (it becomes the most recent); a 33rd stray
+     * takes the place of the one touched longest ago: the second. The first keeps its
+     * count of 2, the new one starts at 1 */
+    int i;
+    (void)state;
+    init();
+    cycles(0, 5);
+    for (i = 0; i < SBMS_CONTROLLER_CANDIDATES; ++i) {
+        fx.meas.seq = 100000 * (int64_t)(i + 1);
+        fx.meas.utime = fx.meas.seq * P;
+        fx.meas.rx_utime = 5 * P;
+        assert_int_equal(sbms_controller_take_state(&fx.ctl, &fx.meas), SBMS_CONTROLLER_STATE_SEQ_JUMP);
+    }
+    assert_int_equal(fx.ctl.ncand, SBMS_CONTROLLER_CANDIDATES);
+    fx.meas.seq = 100001;
+    fx.meas.utime = 100001 * P;
+    fx.meas.rx_utime = 6 * P;
+    assert_int_equal(sbms_controller_take_state(&fx.ctl, &fx.meas), SBMS_CONTROLLER_STATE_SEQ_JUMP);
+    assert_int_equal(fx.ctl.cands[0].count, 2);
+    fx.meas.seq = 90000000;
+    fx.meas.utime = 90000000 * (int64_t)P;
+    fx.meas.rx_utime = 7 * P;
+    assert_int_equal(sbms_controller_take_state(&fx.ctl, &fx.meas), SBMS_CONTROLLER_STATE_SEQ_JUMP);
+    assert_int_equal(fx.ctl.ncand, SBMS_CONTROLLER_CANDIDATES);
+    assert_int_equal(fx.ctl.cands[1].seq, 90000000);
+    assert_int_equal(fx.ctl.cands[1].count, 1);
+    assert_int_equal(fx.ctl.cands[0].seq, 100001);
+    assert_int_equal(fx.ctl.cands[0].count, 2);
+    assert_int_equal(fx.ctl.cands[2].seq, 300000);
+    assert_int_equal(fx.ctl.counters.states_seq_jumps, SBMS_CONTROLLER_CANDIDATES + 2);
+    assert_int_equal(fx.ctl.counters.resyncs, 0);
+}
+
+/* Verifies: SBMS-GOAL-004 */
+static void test_joint_goal_beyond_the_torque_margin_names_its_shortest_duration(void **state)
+{
+    /* joint 0 by 0.05 rad in 0.1 s (0.94 rad/s at most: within its limit) needs more than
+     * 0.8 tau_max along the path. Without
+     * gravity the feedforward along a fixed path scales as 1/T^2, so the verdict's
+     * min_duration_s is exact: a goal of that duration x (1 + 1e-6) is accepted, x (1 -
+     * 1e-3) is INFEASIBLE again; tau_allowed is 0.8 x 20 N m */
+    double q[6], t_min;
+    int k;
+    (void)state;
+    init();
+    cycles(0, 2);
+    memcpy(q, q_home, sizeof q);
+    q[0] += 0.05;
+    assert_int_equal(goal(q, 0.1, 0), SBMS_OK);
+    cycle_k(2);
+    assert_int_equal(fx.ctl.verdict.status, SBMS_CONTROLLER_GOAL_INFEASIBLE);
+    print_message("0.05 rad in 0.1 s: joint %d needs %.4g N m of %.4g allowed; shortest duration %.6f s\n",
+                  fx.ctl.verdict.joint, fx.ctl.verdict.tau_needed_Nm, fx.ctl.verdict.tau_allowed_Nm,
+                  fx.ctl.verdict.min_duration_s);
+    assert_true(fx.ctl.verdict.joint >= 0 && fx.ctl.verdict.joint < 6);
+    fx_assert_close(fx.ctl.verdict.tau_allowed_Nm, 16.0, 1e-15, 0.0, "tau allowed", 0);
+    assert_true(fx.ctl.verdict.tau_needed_Nm > 16.0);
+    t_min = fx.ctl.verdict.min_duration_s;
+    fx_assert_close(t_min, 0.1 * sqrt(fx.ctl.verdict.tau_needed_Nm / 16.0), 1e-12, 0.0, "min duration", 0);
+    assert_int_equal(fx.ctl.counters.goals_infeasible, 1);
+    assert_int_equal(fx.out.mode, SBMS_CONTROLLER_IDLE);
+    assert_int_equal(goal(q, t_min * (1.0 - 1e-3), 0), SBMS_OK);
+    cycle_k(3);
+    assert_int_equal(fx.ctl.verdict.status, SBMS_CONTROLLER_GOAL_INFEASIBLE);
+    assert_int_equal(goal(q, t_min * (1.0 + 1e-6), 0), SBMS_OK);
+    cycle_k(4);
+    assert_int_equal(fx.ctl.verdict.status, SBMS_CONTROLLER_GOAL_ACCEPTED);
+    assert_int_equal(fx.out.mode, SBMS_CONTROLLER_TRACKING);
+    for (k = 0; k < 6; ++k) {
+        assert_true(fx.out.q_des_rad[k] == fx.meas.q_rad[k]);
+    }
+}
+
+/* Verifies: SBMS-TSK-011, SBMS-GOAL-005 */
+static void test_a_failing_replan_from_the_measured_q_flies_the_planned_path(void **state)
+{
+    /* the quintic from the q measured at acceptance is planned again; a planner that
+     * refuses it then (injected: the second sbms_traj_plan of the goal) leaves the
+     * planned, checked path: accepted, TRACKING along plan_traj */
+    (void)state;
+    init();
+    cycles(0, 2);
+    inj.traj_fail = 1;
+    inj.traj_skip = 1;
+    {
+        double q[6];
+        memcpy(q, q_home, sizeof q);
+        q[1] += 0.2;
+        assert_int_equal(goal(q, 2.0, 0), SBMS_OK);
+    }
+    cycle_k(2);
+    assert_true(inj.traj_fail == 0);          /* the injection was used: two plans */
+    assert_int_equal(fx.ctl.verdict.status, SBMS_CONTROLLER_GOAL_ACCEPTED);
+    assert_int_equal(fx.out.mode, SBMS_CONTROLLER_TRACKING);
+    assert_memory_equal(&fx.ctl.traj, &fx.ctl.plan_traj, sizeof fx.ctl.traj);
+    fx_assert_close(fx.ctl.traj.q_goal_rad[1], q_home[1] + 0.2, 0.0, 0.0, "goal", 1);
+}
+
+/* the end-effector position of the fixture's state (q_home, base at the origin) */
+static void home_ee(double p[3])
+{
+    static sbms_rac_ws_t ws;
+    const double zero[SBMS_MAX_DOF] = {0};
+    assert_int_equal(sbms_dyn_eval(&fx.model, fx.meas.q_rad, zero, NULL, &ws.dyn), SBMS_OK);
+    assert_int_equal(sbms_jac_ee(&ws.dyn.kin, &ws.dyn.mass, &ws.jac), SBMS_OK);
+    assert_int_equal(sbms_task_eval(&ws.dyn.kin, &ws.dyn.mass, &ws.dyn.bias, &ws.jac, zero, fx.meas.p_I_b,
+                                    fx.meas.quat_I_b, &ws.task), SBMS_OK);
+    memcpy(p, ws.task.p_I_ee, sizeof(double) * 3);
+}
+
+/* Verifies: SBMS-SUP-005, SBMS-TSK-007 */
+static void test_task_law_failure_decides_on_its_flag_alone(void **state)
+{
+    /* TRACKING an end-effector goal; the task law fails (injected) once with no flag of
+     * its own: a law failure with DYNAMICS added, FAULT, zero torque; on a second run it
+     * fails with NONFINITE_INPUT: that flag, no DYNAMICS */
+    double p[3];
+    int pass, j;
+    (void)state;
+    for (pass = 0; pass < 2; ++pass) {
+        init();
+        fx.meas.have_base_pose = 1;
+        fx.meas.quat_I_b[0] = 1.0;
+        cycles(0, 2);
+        home_ee(p);
+        p[0] += 0.01;
+        assert_int_equal(ee_goal(p, NULL, 4.0, 0), SBMS_OK);
+        cycles(2, 5);
+        assert_int_equal(fx.ctl.verdict.status, SBMS_CONTROLLER_GOAL_ACCEPTED);
+        assert_true(fx.out.task == 1);
+        inj.rac_fail = 1;
+        inj.rac_faults = pass == 0 ? 0u : SBMS_FAULT_NONFINITE_INPUT;
+        cycle_k(7);
+        assert_int_equal(fx.out.mode, SBMS_CONTROLLER_FAULT);
+        assert_int_equal(fx.ctl.counters.law_failures, 1);
+        assert_true(fx.out.task == 0);
+        if (pass == 0) {
+            assert_true((fx.out.faults & SBMS_FAULT_DYNAMICS) != 0u);
+        } else {
+            assert_true((fx.out.faults & SBMS_FAULT_DYNAMICS) == 0u);
+            assert_true((fx.out.faults & SBMS_FAULT_NONFINITE_INPUT) != 0u);
+        }
+        for (j = 0; j < 6; ++j) {
+            assert_true(fx.out.tau_Nm[j] == 0.0);
+        }
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -935,6 +1255,12 @@ int main(void)
         cmocka_unit_test_setup(test_a_repeated_stray_does_not_count_twice_towards_adoption, setup),
         cmocka_unit_test_setup(test_resync_on_an_invalid_state_is_still_a_resync, setup),
         cmocka_unit_test_setup(test_lockstep_rejected_state_before_any_valid_state, setup),
+        cmocka_unit_test_setup(test_init_rejects_each_task_space_field_alone, setup),
+        cmocka_unit_test_setup(test_ee_goal_admission_decides_on_each_condition_alone, setup),
+        cmocka_unit_test_setup(test_the_least_recently_touched_candidate_is_replaced, setup),
+        cmocka_unit_test_setup(test_joint_goal_beyond_the_torque_margin_names_its_shortest_duration, setup),
+        cmocka_unit_test_setup(test_a_failing_replan_from_the_measured_q_flies_the_planned_path, setup),
+        cmocka_unit_test_setup(test_task_law_failure_decides_on_its_flag_alone, setup),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
