@@ -7,7 +7,9 @@
  * Fault injection: this program is linked with -Wl,--wrap=sbms_ctrl_step,
  * -Wl,--wrap=sbms_traj_plan and -Wl,--wrap=sbms_rac_step (firmware/app/app.mk), so the
  * controller's calls of the joint law, of the planner and of the task law go through
- * __wrap_* below. With nothing armed they call the real
+ * __wrap_* below, and so do its calls of the task-space planners (sbms_task_line_plan,
+ * sbms_rac_predict_begin, sbms_task_predict_joint_begin, sbms_task_predict_joint_advance:
+ * fail_call below fails the k-th call of one of them). With nothing armed they call the real
  * functions unchanged; armed, one call (the k-th from now) returns what a miscompiled or
  * corrupted law would: a torque beyond its limit or NaN with SBMS_OK, a saturation or a
  * fault flag at rest, a failure without a fault flag, or a planner that refuses a goal
@@ -108,6 +110,83 @@ sbms_status_t __wrap_sbms_rac_step(const sbms_model_t *model, const sbms_rac_gai
     return st;
 }
 
+/* the planners of the task-space goals: one call of one of them fails when armed */
+typedef enum { FN_NONE, FN_LINE_PLAN, FN_PRED_BEGIN, FN_JOINT_BEGIN, FN_JOINT_ADVANCE } fn_t;
+static struct {
+    fn_t fn;
+    int skip;           /* calls of fn to let through first */
+    int used;           /* 1 once the armed call failed */
+} fail_call;
+
+static int fail_now(fn_t fn)
+{
+    if (fail_call.fn != fn) {
+        return 0;
+    }
+    if (fail_call.skip > 0) {
+        fail_call.skip--;
+        return 0;
+    }
+    fail_call.fn = FN_NONE;
+    fail_call.used = 1;
+    return 1;
+}
+
+sbms_status_t __real_sbms_task_line_plan(sbms_task_line_t *line, const sbms_real p0[3], const sbms_real quat0[4],
+                                         const sbms_real p1[3], const sbms_real quat1[4], sbms_real duration_s);
+sbms_status_t __wrap_sbms_task_line_plan(sbms_task_line_t *line, const sbms_real p0[3], const sbms_real quat0[4],
+                                         const sbms_real p1[3], const sbms_real quat1[4], sbms_real duration_s);
+sbms_status_t __wrap_sbms_task_line_plan(sbms_task_line_t *line, const sbms_real p0[3], const sbms_real quat0[4],
+                                         const sbms_real p1[3], const sbms_real quat1[4], sbms_real duration_s)
+{
+    return fail_now(FN_LINE_PLAN) ? SBMS_E_ARG : __real_sbms_task_line_plan(line, p0, quat0, p1, quat1, duration_s);
+}
+
+sbms_status_t __real_sbms_rac_predict_begin(sbms_rac_pred_run_t *run, const sbms_model_t *model,
+                                            const sbms_rac_gains_t *gains, const sbms_task_line_t *line,
+                                            sbms_real settle_s, const sbms_real q[], const sbms_real qd[],
+                                            const sbms_real p_I_b[3], const sbms_real quat_I_b[4],
+                                            const sbms_real ref_base[4], int steps, sbms_rac_pred_ws_t *ws,
+                                            sbms_rac_pred_t *pred);
+sbms_status_t __wrap_sbms_rac_predict_begin(sbms_rac_pred_run_t *run, const sbms_model_t *model,
+                                            const sbms_rac_gains_t *gains, const sbms_task_line_t *line,
+                                            sbms_real settle_s, const sbms_real q[], const sbms_real qd[],
+                                            const sbms_real p_I_b[3], const sbms_real quat_I_b[4],
+                                            const sbms_real ref_base[4], int steps, sbms_rac_pred_ws_t *ws,
+                                            sbms_rac_pred_t *pred);
+sbms_status_t __wrap_sbms_rac_predict_begin(sbms_rac_pred_run_t *run, const sbms_model_t *model,
+                                            const sbms_rac_gains_t *gains, const sbms_task_line_t *line,
+                                            sbms_real settle_s, const sbms_real q[], const sbms_real qd[],
+                                            const sbms_real p_I_b[3], const sbms_real quat_I_b[4],
+                                            const sbms_real ref_base[4], int steps, sbms_rac_pred_ws_t *ws,
+                                            sbms_rac_pred_t *pred)
+{
+    return fail_now(FN_PRED_BEGIN) ? SBMS_E_ARG
+                                   : __real_sbms_rac_predict_begin(run, model, gains, line, settle_s, q, qd, p_I_b,
+                                                                   quat_I_b, ref_base, steps, ws, pred);
+}
+
+sbms_status_t __real_sbms_task_predict_joint_begin(sbms_task_joint_run_t *run, const sbms_model_t *model,
+                                                   const sbms_traj_t *traj, int steps);
+sbms_status_t __wrap_sbms_task_predict_joint_begin(sbms_task_joint_run_t *run, const sbms_model_t *model,
+                                                   const sbms_traj_t *traj, int steps);
+sbms_status_t __wrap_sbms_task_predict_joint_begin(sbms_task_joint_run_t *run, const sbms_model_t *model,
+                                                   const sbms_traj_t *traj, int steps)
+{
+    return fail_now(FN_JOINT_BEGIN) ? SBMS_E_ARG : __real_sbms_task_predict_joint_begin(run, model, traj, steps);
+}
+
+sbms_status_t __real_sbms_task_predict_joint_advance(sbms_task_joint_run_t *run, sbms_task_ws_t *ws,
+                                                     sbms_task_joint_pred_t *pred, int max_steps);
+sbms_status_t __wrap_sbms_task_predict_joint_advance(sbms_task_joint_run_t *run, sbms_task_ws_t *ws,
+                                                     sbms_task_joint_pred_t *pred, int max_steps);
+sbms_status_t __wrap_sbms_task_predict_joint_advance(sbms_task_joint_run_t *run, sbms_task_ws_t *ws,
+                                                     sbms_task_joint_pred_t *pred, int max_steps)
+{
+    return fail_now(FN_JOINT_ADVANCE) ? SBMS_E_NONFINITE
+                                      : __real_sbms_task_predict_joint_advance(run, ws, pred, max_steps);
+}
+
 sbms_status_t __wrap_sbms_traj_plan(sbms_traj_t *traj, int n, const sbms_real q_start_rad[],
                                     const sbms_real q_goal_rad[], sbms_real duration_s)
 {
@@ -137,6 +216,7 @@ static int setup(void **state)
 {
     (void)state;
     memset(&inj, 0, sizeof inj);
+    memset(&fail_call, 0, sizeof fail_call);
     fx_load_model("table1", &fx.model);           /* q in [-3.1, 3.1], tau_max 20 N m */
     assert_int_equal(sbms_ctrl_gains_default(&fx.gains, &fx.model, 20.0, 50.0), SBMS_OK);
     assert_int_equal(sbms_controller_config_default(&fx.config, P), SBMS_OK);
@@ -1230,6 +1310,85 @@ static void test_task_law_failure_decides_on_its_flag_alone(void **state)
     }
 }
 
+/* Verifies: SBMS-TSK-007, SBMS-SUP-005 */
+static void test_ee_goal_from_a_violent_state_fails_its_prediction(void **state)
+{
+    /* a plausible state (every |qd| below state_max_abs = 1000) with every joint at
+     * 900 rad/s: the prediction of the motion from it leaves the finite numbers (the
+     * centrifugal terms grow as qd^2 per RK4 stage): PLAN_FAILED, the mode unchanged */
+    double p[3];
+    int j;
+    (void)state;
+    init();
+    fx.meas.have_base_pose = 1;
+    fx.meas.quat_I_b[0] = 1.0;
+    home_ee(p);
+    p[0] += 0.01;
+    for (j = 0; j < 6; ++j) {
+        fx.meas.qd_rad_s[j] = 900.0;
+    }
+    cycles(0, 2);
+    assert_int_equal(ee_goal(p, NULL, 4.0, 0), SBMS_OK);
+    cycle_k(2);
+    print_message("ee goal from qd = 900 rad/s: %s\n", sbms_controller_goal_status_str(fx.ctl.verdict.status));
+    assert_int_equal(fx.ctl.verdict.status, SBMS_CONTROLLER_GOAL_PLAN_FAILED);
+    assert_int_equal(fx.out.mode, SBMS_CONTROLLER_IDLE);
+    assert_int_equal(fx.ctl.counters.ee_goals_accepted, 0);
+}
+
+/* Verifies: SBMS-TSK-011, SBMS-TSK-007, SBMS-GOAL-004 */
+static void test_planner_failures_after_the_checks_reject_the_goal(void **state)
+{
+    /* the planners refuse, one at a time (injected), what the supervisor validated: the
+     * line of an end-effector goal at its start (MALFORMED, no plan started) or at its
+     * acceptance (PLAN_FAILED), the start of its prediction, the start or a step of a
+     * joint goal's base-rotation prediction (PLAN_FAILED); each leaves IDLE as it was */
+    static const struct {
+        fn_t fn;
+        int skip;
+        int ee;
+        sbms_controller_goal_status_t verdict;
+        int plans;
+    } cases[] = {
+        {FN_LINE_PLAN, 0, 1, SBMS_CONTROLLER_GOAL_MALFORMED, 0},
+        {FN_LINE_PLAN, 1, 1, SBMS_CONTROLLER_GOAL_PLAN_FAILED, 1},
+        {FN_PRED_BEGIN, 0, 1, SBMS_CONTROLLER_GOAL_PLAN_FAILED, 0},
+        {FN_JOINT_BEGIN, 0, 0, SBMS_CONTROLLER_GOAL_PLAN_FAILED, 1},
+        {FN_JOINT_ADVANCE, 0, 0, SBMS_CONTROLLER_GOAL_PLAN_FAILED, 1},
+    };
+    double p[3], q[6];
+    size_t k;
+    int j;
+    (void)state;
+    for (k = 0; k < sizeof cases / sizeof cases[0]; ++k) {
+        init();
+        fx.meas.have_base_pose = 1;
+        fx.meas.quat_I_b[0] = 1.0;
+        cycles(0, 2);
+        home_ee(p);
+        p[0] += 0.01;
+        memcpy(q, q_home, sizeof q);
+        q[1] += 0.1;
+        fail_call.fn = cases[k].fn;
+        fail_call.skip = cases[k].skip;
+        fail_call.used = 0;
+        assert_int_equal(cases[k].ee ? ee_goal(p, NULL, 4.0, 0) : goal(q, 4.0, 0), SBMS_OK);
+        cycle_k(2);
+        if (!fail_call.used || fx.ctl.verdict.status != cases[k].verdict) {
+            fail_msg("case %d: injected %d, verdict %s", (int)k, fail_call.used,
+                     sbms_controller_goal_status_str(fx.ctl.verdict.status));
+        }
+        assert_int_equal(fx.ctl.counters.plans_started, cases[k].plans);
+        assert_int_equal(fx.ctl.counters.goals_rejected, 1);
+        assert_int_equal(fx.out.mode, SBMS_CONTROLLER_IDLE);
+        assert_true(fx.out.planning == 0 && fx.out.task == 0);
+        assert_true((fx.out.faults & SBMS_FAULT_BAD_GOAL) != 0u);
+        for (j = 0; j < 6; ++j) {
+            assert_true(fx.out.tau_Nm[j] == 0.0);
+        }
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1261,6 +1420,8 @@ int main(void)
         cmocka_unit_test_setup(test_joint_goal_beyond_the_torque_margin_names_its_shortest_duration, setup),
         cmocka_unit_test_setup(test_a_failing_replan_from_the_measured_q_flies_the_planned_path, setup),
         cmocka_unit_test_setup(test_task_law_failure_decides_on_its_flag_alone, setup),
+        cmocka_unit_test_setup(test_ee_goal_from_a_violent_state_fails_its_prediction, setup),
+        cmocka_unit_test_setup(test_planner_failures_after_the_checks_reject_the_goal, setup),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

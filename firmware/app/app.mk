@@ -78,10 +78,12 @@ TEST_LDLIBS_test_controller_node := $(LCM_LIBS)
 
 # the supervisor's decisions one condition at a time, with the law and the planner wrapped
 # for fault injection (tests/test_supervisor.c: __wrap_sbms_ctrl_step, __wrap_sbms_traj_plan,
-# __wrap_sbms_rac_step)
+# __wrap_sbms_rac_step and the planners of the task-space goals)
 $(TOBJ)/tests/test_supervisor.o: HOST_CFLAGS += -Ifirmware/app
 TEST_EXTRA_test_supervisor  := $(TEST_APP_LIB)
-TEST_LDLIBS_test_supervisor := -Wl,--wrap=sbms_ctrl_step -Wl,--wrap=sbms_traj_plan -Wl,--wrap=sbms_rac_step
+TEST_LDLIBS_test_supervisor := -Wl,--wrap=sbms_ctrl_step -Wl,--wrap=sbms_traj_plan -Wl,--wrap=sbms_rac_step \
+                               -Wl,--wrap=sbms_task_line_plan -Wl,--wrap=sbms_rac_predict_begin \
+                               -Wl,--wrap=sbms_task_predict_joint_begin -Wl,--wrap=sbms_task_predict_joint_advance
 
 $(SBMS_LCM_LOG): $(OBJ)/firmware/app/lcm_log.o $(LCM_LIB) $(HOST_LIB)
 	$(call link,,$(LCM_LIBS))
