@@ -4,6 +4,11 @@
  * valid goals from several senders are accepted; key files must be 32 bytes of mode 0600.
  * The expected tag of one goal is also computed here from libsodium's HMAC directly, so the
  * scheme (domain string, tag zeroed while signing) is pinned by an independent computation.
+ *
+ * Fault injection: linked with -Wl,--wrap=read, --wrap=sodium_init, --wrap=sbms_goal_t_encode
+ * and --wrap=sbms_ee_goal_t_encode (firmware/app/app.mk); the wrappers below pass every
+ * call through unless armed: an interrupted or short read of the key file, a failing
+ * libsodium initialisation, an encoder that refuses the message.
  */
 #include <stdarg.h>
 #include <stddef.h>
@@ -11,8 +16,10 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include <errno.h>
 #include <stdio.h>
 #include <string.h>
+#include <unistd.h>
 #include <sys/stat.h>
 #include <time.h>
 
@@ -22,6 +29,55 @@
 #include "support/fixtures.h"
 
 static uint8_t g_key[SBMS_GOAL_AUTH_KEY_BYTES];
+
+/* ---- injection ---------------------------------------------------------------------- */
+static struct {
+    int read_eintr;     /* calls of read that fail with EINTR first */
+    int read_chunk;     /* > 0: read at most this many bytes a call */
+    int read_eio;       /* 1: read fails with EIO */
+    int sodium_fail;    /* 1: sodium_init fails */
+    int encode_fail;    /* 1: the encoders fail */
+} inj;
+
+ssize_t __real_read(int fd, void *buf, size_t count);
+ssize_t __wrap_read(int fd, void *buf, size_t count);
+ssize_t __wrap_read(int fd, void *buf, size_t count)
+{
+    if (inj.read_eintr > 0) {
+        inj.read_eintr--;
+        errno = EINTR;
+        return -1;
+    }
+    if (inj.read_eio) {
+        errno = EIO;
+        return -1;
+    }
+    if (inj.read_chunk > 0 && count > (size_t)inj.read_chunk) {
+        count = (size_t)inj.read_chunk;
+    }
+    return __real_read(fd, buf, count);
+}
+
+int __real_sodium_init(void);
+int __wrap_sodium_init(void);
+int __wrap_sodium_init(void)
+{
+    return inj.sodium_fail ? -1 : __real_sodium_init();
+}
+
+int __real_sbms_goal_t_encode(void *buf, int offset, int maxlen, const sbms_goal_t *p);
+int __wrap_sbms_goal_t_encode(void *buf, int offset, int maxlen, const sbms_goal_t *p);
+int __wrap_sbms_goal_t_encode(void *buf, int offset, int maxlen, const sbms_goal_t *p)
+{
+    return inj.encode_fail ? -1 : __real_sbms_goal_t_encode(buf, offset, maxlen, p);
+}
+
+int __real_sbms_ee_goal_t_encode(void *buf, int offset, int maxlen, const sbms_ee_goal_t *p);
+int __wrap_sbms_ee_goal_t_encode(void *buf, int offset, int maxlen, const sbms_ee_goal_t *p);
+int __wrap_sbms_ee_goal_t_encode(void *buf, int offset, int maxlen, const sbms_ee_goal_t *p)
+{
+    return inj.encode_fail ? -1 : __real_sbms_ee_goal_t_encode(buf, offset, maxlen, p);
+}
 
 static void make_goal(sbms_goal_t *g, int64_t seq)
 {
@@ -39,6 +95,7 @@ static void make_goal(sbms_goal_t *g, int64_t seq)
 static int setup(void **state)
 {
     (void)state;
+    memset(&inj, 0, sizeof inj);
     assert_true(sodium_init() >= 0);
     randombytes_buf(g_key, sizeof g_key);
     return 0;
@@ -218,6 +275,187 @@ static void test_goal_auth_ee_goal_tag_domain_and_shared_counters(void **state)
     assert_int_equal(sbms_goal_auth_check(&auth, &g), SBMS_GOAL_AUTH_OK);
 }
 
+/* Verifies: SBMS-GOAL-006 */
+static void test_goal_auth_result_names(void **state)
+{
+    (void)state;
+    assert_string_equal(sbms_goal_auth_str(SBMS_GOAL_AUTH_OK), "ok");
+    assert_string_equal(sbms_goal_auth_str(SBMS_GOAL_AUTH_UNSIGNED), "unsigned");
+    assert_string_equal(sbms_goal_auth_str(SBMS_GOAL_AUTH_BAD_TAG), "bad-tag");
+    assert_string_equal(sbms_goal_auth_str(SBMS_GOAL_AUTH_REPLAYED), "replayed");
+    assert_string_equal(sbms_goal_auth_str(SBMS_GOAL_AUTH_TOO_MANY_SENDERS), "too-many-senders");
+    assert_string_equal(sbms_goal_auth_str(SBMS_GOAL_AUTH_ERROR), "error");
+    assert_string_equal(sbms_goal_auth_str((sbms_goal_auth_result_t)99), "error");
+}
+
+/* Verifies: SBMS-GOAL-006 */
+static void test_goal_auth_key_file_read_errors(void **state)
+{
+    /* a missing file names the path and errno's text; a read interrupted twice (EINTR)
+     * and then delivered a byte at a time still loads the 32 bytes exactly; a read error
+     * (EIO) loads nothing and zeroes the key */
+    uint8_t key[32];
+    char err[256], path[64];
+    (void)state;
+    assert_int_equal(sbms_goal_auth_load_key("/nonexistent/sbms-key", key, err, (int)sizeof err), -1);
+    assert_string_equal(err, "key /nonexistent/sbms-key: No such file or directory");
+    snprintf(path, sizeof path, "/tmp/sbms-test-key-rd-%ld", (long)getpid());
+    write_file(path, g_key, 32, 0600);
+    memset(key, 0xa5, sizeof key);
+    inj.read_eintr = 2;
+    inj.read_chunk = 1;
+    assert_int_equal(sbms_goal_auth_load_key(path, key, err, (int)sizeof err), 0);
+    assert_int_equal(inj.read_eintr, 0);
+    assert_memory_equal(key, g_key, 32);
+    inj.read_chunk = 0;
+    inj.read_eio = 1;
+    memset(key, 0xa5, sizeof key);
+    assert_int_equal(sbms_goal_auth_load_key(path, key, err, (int)sizeof err), -1);
+    inj.read_eio = 0;
+    assert_non_null(strstr(err, "exactly 32 bytes"));
+    {
+        static const uint8_t zero[32];
+        assert_memory_equal(key, zero, 32);
+    }
+    assert_int_equal(remove(path), 0);
+}
+
+/* Verifies: SBMS-GOAL-006 */
+static void test_goal_auth_library_and_encoder_failures(void **state)
+{
+    /* libsodium that cannot start: init and both signers fail and leave the message as
+     * it was; an encoder that refuses the message: the signers fail, and a check of a
+     * tagged goal of either kind is ERROR, counted nowhere (not a bad tag, not accepted) */
+    static sbms_goal_auth_t auth;
+    sbms_goal_t g, g0;
+    sbms_ee_goal_t e, e0;
+    (void)state;
+    make_goal(&g, 1);
+    memset(&e, 0, sizeof e);
+    e.seq = 2;
+    e.duration_s = 4.0;
+    g0 = g;
+    e0 = e;
+    inj.sodium_fail = 1;
+    assert_int_equal(sbms_goal_auth_init(&auth, g_key), -1);
+    assert_int_equal(sbms_goal_auth_sign(g_key, 1, 1, &g), -1);
+    assert_int_equal(sbms_goal_auth_sign_ee(g_key, 1, 1, &e), -1);
+    assert_memory_equal(&g, &g0, sizeof g);
+    assert_memory_equal(&e, &e0, sizeof e);
+    inj.sodium_fail = 0;
+    assert_int_equal(sbms_goal_auth_init(&auth, g_key), 0);
+    inj.encode_fail = 1;
+    assert_int_equal(sbms_goal_auth_sign(g_key, 1, 1, &g), -1);
+    assert_int_equal(sbms_goal_auth_sign_ee(g_key, 1, 1, &e), -1);
+    inj.encode_fail = 0;
+    assert_int_equal(sbms_goal_auth_sign(g_key, 1, 5, &g), 0);
+    assert_int_equal(sbms_goal_auth_sign_ee(g_key, 1, 6, &e), 0);
+    inj.encode_fail = 1;
+    assert_int_equal(sbms_goal_auth_check(&auth, &g), SBMS_GOAL_AUTH_ERROR);
+    assert_int_equal(sbms_goal_auth_check_ee(&auth, &e), SBMS_GOAL_AUTH_ERROR);
+    inj.encode_fail = 0;
+    assert_int_equal(auth.accepted + auth.bad_tag + auth.replayed + auth.unsigned_goals + auth.too_many_senders, 0);
+    assert_int_equal(sbms_goal_auth_check(&auth, &g), SBMS_GOAL_AUTH_OK);
+    assert_int_equal(sbms_goal_auth_check_ee(&auth, &e), SBMS_GOAL_AUTH_OK);
+}
+
+/* the HMAC of a message under a domain string, computed here from libsodium directly */
+static void hmac_of(const char *domain, const uint8_t *enc, int len, uint8_t tag[32])
+{
+    uint8_t buf[700];
+    const size_t dl = strlen(domain);
+    memcpy(buf, domain, dl);
+    memcpy(buf + dl, enc, (size_t)len);
+    assert_int_equal(crypto_auth_hmacsha256(tag, buf, (unsigned long long)(dl + (size_t)len), g_key), 0);
+}
+
+/* Verifies: SBMS-TSK-007, SBMS-GOAL-006 */
+static void test_goal_auth_ee_goal_forgeries_and_replays(void **state)
+{
+    /* an end-effector goal tagged (with the right key) under the joint goals' domain
+     * "sbms-goal-v1" and a joint goal under "sbms-ee-goal-v1": BAD_TAG both (the domain
+     * string separates the kinds); signed with another key, or with its sender or counter
+     * changed after signing: BAD_TAG; re-signed with an older counter: REPLAYED; 10^4
+     * single bit flips after the fingerprint: never accepted; a new sender beyond the
+     * table: TOO_MANY_SENDERS. The valid goal itself is accepted once. */
+    static sbms_goal_auth_t auth;
+    sbms_ee_goal_t e, x;
+    sbms_goal_t g;
+    uint8_t enc[600], other_key[32];
+    fx_rng_t rng;
+    int len, k, flipped_ok = 0, undecodable = 0;
+    (void)state;
+    assert_int_equal(sbms_goal_auth_init(&auth, g_key), 0);
+    randombytes_buf(other_key, sizeof other_key);
+    memset(&e, 0, sizeof e);
+    e.utime = 1700000000000000LL;
+    e.seq = 20;
+    e.p_I[0] = 0.5; e.p_I[1] = 0.25; e.p_I[2] = -1.0;
+    e.duration_s = 6.0;
+    e.sender_id = 7;
+    e.counter = 300;
+    /* under the joint domain */
+    x = e;
+    len = sbms_ee_goal_t_encode(enc, 0, (int)sizeof enc, &x);
+    assert_true(len > 0);
+    hmac_of("sbms-goal-v1", enc, len, x.tag);
+    assert_int_equal(sbms_goal_auth_check_ee(&auth, &x), SBMS_GOAL_AUTH_BAD_TAG);
+    hmac_of("sbms-ee-goal-v1", enc, len, x.tag);                  /* the right domain */
+    assert_int_equal(sbms_goal_auth_check_ee(&auth, &x), SBMS_GOAL_AUTH_OK);
+    assert_int_equal(sbms_goal_auth_check_ee(&auth, &x), SBMS_GOAL_AUTH_REPLAYED);
+    /* a joint goal under the end-effector domain */
+    make_goal(&g, 21);
+    g.sender_id = 7;
+    g.counter = 400;
+    len = sbms_goal_t_encode(enc, 0, (int)sizeof enc, &g);
+    hmac_of("sbms-ee-goal-v1", enc, len, g.tag);
+    assert_int_equal(sbms_goal_auth_check(&auth, &g), SBMS_GOAL_AUTH_BAD_TAG);
+    /* another key; sender or counter changed after signing */
+    x = e;
+    x.counter = 500;
+    assert_int_equal(sbms_goal_auth_sign_ee(other_key, x.sender_id, x.counter, &x), 0);
+    assert_int_equal(sbms_goal_auth_check_ee(&auth, &x), SBMS_GOAL_AUTH_BAD_TAG);
+    assert_int_equal(sbms_goal_auth_sign_ee(g_key, 7, 501, &x), 0);
+    x.sender_id = 8;
+    assert_int_equal(sbms_goal_auth_check_ee(&auth, &x), SBMS_GOAL_AUTH_BAD_TAG);
+    x.sender_id = 7;
+    x.counter = 502;
+    assert_int_equal(sbms_goal_auth_check_ee(&auth, &x), SBMS_GOAL_AUTH_BAD_TAG);
+    /* an older counter, validly signed: a replay */
+    assert_int_equal(sbms_goal_auth_sign_ee(g_key, 7, 299, &x), 0);
+    assert_int_equal(sbms_goal_auth_check_ee(&auth, &x), SBMS_GOAL_AUTH_REPLAYED);
+    /* single bit flips of a valid, fresh goal */
+    assert_int_equal(sbms_goal_auth_sign_ee(g_key, 7, 600, &e), 0);
+    len = sbms_ee_goal_t_encode(enc, 0, (int)sizeof enc, &e);
+    fx_rng_seed(&rng, 7);
+    for (k = 0; k < 10000; ++k) {
+        uint8_t b[600];
+        const int bit = (int)fx_uniform(&rng, 64.0, (double)len * 8.0);
+        memcpy(b, enc, (size_t)len);
+        b[bit / 8] ^= (uint8_t)(1u << (bit % 8));
+        if (sbms_ee_goal_t_decode(b, 0, len, &x) < 0) {
+            undecodable++;
+            continue;
+        }
+        flipped_ok += sbms_goal_auth_check_ee(&auth, &x) == SBMS_GOAL_AUTH_OK;
+    }
+    print_message("ee goal: 10000 bit flips, accepted %d, did not decode %d; bad tags %lld\n", flipped_ok,
+                  undecodable, (long long)auth.bad_tag);
+    assert_int_equal(flipped_ok, 0);
+    assert_int_equal(auth.bad_tag, 5 + 10000 - undecodable);
+    assert_int_equal(sbms_goal_auth_check_ee(&auth, &e), SBMS_GOAL_AUTH_OK);
+    assert_int_equal(auth.accepted, 2);
+    assert_int_equal(auth.replayed, 2);
+    /* the sender table is shared and bounded */
+    for (k = 0; auth.nsenders < SBMS_GOAL_AUTH_SENDERS_MAX; ++k) {
+        assert_int_equal(sbms_goal_auth_sign_ee(g_key, 1000 + k, 1, &x), 0);
+        assert_int_equal(sbms_goal_auth_check_ee(&auth, &x), SBMS_GOAL_AUTH_OK);
+    }
+    assert_int_equal(sbms_goal_auth_sign_ee(g_key, 5000, 1, &x), 0);
+    assert_int_equal(sbms_goal_auth_check_ee(&auth, &x), SBMS_GOAL_AUTH_TOO_MANY_SENDERS);
+    assert_int_equal(auth.too_many_senders, 1);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -226,6 +464,10 @@ int main(void)
         cmocka_unit_test(test_goal_auth_sender_table_is_bounded),
         cmocka_unit_test(test_goal_auth_key_file_rules),
         cmocka_unit_test(test_goal_auth_ee_goal_tag_domain_and_shared_counters),
+        cmocka_unit_test(test_goal_auth_result_names),
+        cmocka_unit_test(test_goal_auth_key_file_read_errors),
+        cmocka_unit_test(test_goal_auth_library_and_encoder_failures),
+        cmocka_unit_test(test_goal_auth_ee_goal_forgeries_and_replays),
     };
     return cmocka_run_group_tests(tests, setup, NULL);
 }

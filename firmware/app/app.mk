@@ -69,7 +69,9 @@ TEST_LDLIBS_test_controller_alloc := $(LCM_LIBS)
 $(TOBJ)/tests/test_goal_auth.o: HOST_CFLAGS += -Ifirmware/app -I$(LCM_C_DIR)
 $(TOBJ)/tests/test_goal_auth.o: $(LCM_C_HDRS)
 TEST_EXTRA_test_goal_auth  := $(TEST_APP_LIB) $(LCM_LIB)
-TEST_LDLIBS_test_goal_auth := $(LCM_LIBS)
+# read, sodium_init and the encoders wrapped for fault injection (tests/test_goal_auth.c)
+TEST_LDLIBS_test_goal_auth := $(LCM_LIBS) -Wl,--wrap=read -Wl,--wrap=sodium_init -Wl,--wrap=sbms_goal_t_encode \
+                              -Wl,--wrap=sbms_ee_goal_t_encode
 # the controller's node layer (controller_io) over LCM memq://: stream, clocks, goals
 $(TOBJ)/tests/test_controller_node.o: HOST_CFLAGS += -Ifirmware/app -Isim -I$(LCM_C_DIR)
 $(TOBJ)/tests/test_controller_node.o: $(LCM_C_HDRS)
