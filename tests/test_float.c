@@ -206,6 +206,35 @@ static void test_float_reach_bound(void **state)
     }
 }
 
+/* Verifies: SBMS-MOD-010 */
+static void test_float_reach_bound_names_the_longest_lever(void **state)
+{
+    /* the refusal names the longest of the levers that make the reach: table1 (levers of
+     * at most 0.5 m) with link 3's a at 15 m (reach 20.5 m): a of body 3; with link 2's b
+     * at 15 m instead: b of body 2; the last link's b is not a lever of the reach (the
+     * end-effector offset), so 15 m there is inside the bound */
+    sbms_model_t model, m;
+    sbms_model_issue_t issue;
+    char err[256];
+    (void)state;
+    assert_int_equal(sbms_model_json_load("models/table1.json", &model, err, sizeof err), 0);
+    m = model;
+    m.body_a[3][0] = 0.0f; m.body_a[3][1] = 0.0f; m.body_a[3][2] = 15.0f;
+    assert_int_equal(sbms_model_prepare(&m, &issue), SBMS_E_MODEL);
+    assert_int_equal(issue.field, SBMS_FIELD_A);
+    assert_int_equal(issue.defect, SBMS_DEFECT_FLOAT_REACH);
+    assert_int_equal(issue.index, 3);
+    m = model;
+    m.body_b[2][0] = 0.0f; m.body_b[2][1] = 0.0f; m.body_b[2][2] = 15.0f;
+    assert_int_equal(sbms_model_prepare(&m, &issue), SBMS_E_MODEL);
+    assert_int_equal(issue.field, SBMS_FIELD_B);
+    assert_int_equal(issue.defect, SBMS_DEFECT_FLOAT_REACH);
+    assert_int_equal(issue.index, 2);
+    m = model;
+    m.body_b[m.n][0] = 0.0f; m.body_b[m.n][1] = 15.0f; m.body_b[m.n][2] = 0.0f;
+    assert_int_equal(sbms_model_prepare(&m, &issue), SBMS_OK);
+}
+
 /* Verifies: SBMS-CORE-011 */
 static void test_float_matches_double(void **state)
 {
@@ -325,6 +354,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_float_core_is_single_precision),
         cmocka_unit_test(test_float_reach_bound),
+        cmocka_unit_test(test_float_reach_bound_names_the_longest_lever),
         {"test_float_matches_double_table1", test_float_matches_double, NULL, NULL, &model_index[0]},
         {"test_float_matches_double_arm7", test_float_matches_double, NULL, NULL, &model_index[1]},
         {"test_float_matches_double_skew3", test_float_matches_double, NULL, NULL, &model_index[2]},
