@@ -69,7 +69,9 @@ TEST_LDLIBS_test_controller_alloc := $(LCM_LIBS)
 $(TOBJ)/tests/test_goal_auth.o: HOST_CFLAGS += -Ifirmware/app -I$(LCM_C_DIR)
 $(TOBJ)/tests/test_goal_auth.o: $(LCM_C_HDRS)
 TEST_EXTRA_test_goal_auth  := $(TEST_APP_LIB) $(LCM_LIB)
-TEST_LDLIBS_test_goal_auth := $(LCM_LIBS)
+# read, sodium_init and the encoders wrapped for fault injection (tests/test_goal_auth.c)
+TEST_LDLIBS_test_goal_auth := $(LCM_LIBS) -Wl,--wrap=read -Wl,--wrap=sodium_init -Wl,--wrap=sbms_goal_t_encode \
+                              -Wl,--wrap=sbms_ee_goal_t_encode
 # the controller's node layer (controller_io) over LCM memq://: stream, clocks, goals
 $(TOBJ)/tests/test_controller_node.o: HOST_CFLAGS += -Ifirmware/app -Isim -I$(LCM_C_DIR)
 $(TOBJ)/tests/test_controller_node.o: $(LCM_C_HDRS)
@@ -77,10 +79,13 @@ TEST_EXTRA_test_controller_node  := $(TEST_APP_LIB) $(TEST_SIM_LIB) $(LCM_LIB)
 TEST_LDLIBS_test_controller_node := $(LCM_LIBS)
 
 # the supervisor's decisions one condition at a time, with the law and the planner wrapped
-# for fault injection (tests/test_supervisor.c: __wrap_sbms_ctrl_step, __wrap_sbms_traj_plan)
+# for fault injection (tests/test_supervisor.c: __wrap_sbms_ctrl_step, __wrap_sbms_traj_plan,
+# __wrap_sbms_rac_step and the planners of the task-space goals)
 $(TOBJ)/tests/test_supervisor.o: HOST_CFLAGS += -Ifirmware/app
 TEST_EXTRA_test_supervisor  := $(TEST_APP_LIB)
-TEST_LDLIBS_test_supervisor := -Wl,--wrap=sbms_ctrl_step -Wl,--wrap=sbms_traj_plan
+TEST_LDLIBS_test_supervisor := -Wl,--wrap=sbms_ctrl_step -Wl,--wrap=sbms_traj_plan -Wl,--wrap=sbms_rac_step \
+                               -Wl,--wrap=sbms_task_line_plan -Wl,--wrap=sbms_rac_predict_begin \
+                               -Wl,--wrap=sbms_task_predict_joint_begin -Wl,--wrap=sbms_task_predict_joint_advance
 
 $(SBMS_LCM_LOG): $(OBJ)/firmware/app/lcm_log.o $(LCM_LIB) $(HOST_LIB)
 	$(call link,,$(LCM_LIBS))
