@@ -37,6 +37,26 @@ sbms_status_t sbms_ctrl_gains_check(const sbms_ctrl_gains_t *gains, const sbms_m
     return SBMS_OK;
 }
 
+unsigned sbms_ctrl_saturate(sbms_real tau_Nm[], const sbms_real tau_unsat_Nm[],
+                            const sbms_real tau_max_Nm[], int n)
+{
+    unsigned saturated = 0u;
+    int j;
+    for (j = 0; j < n; ++j) {
+        const sbms_real lim = tau_max_Nm[j];
+        sbms_real t = tau_unsat_Nm[j];
+        if (t > lim) {
+            t = lim;
+            saturated |= 1u << j;
+        } else if (t < -lim) {
+            t = -lim;
+            saturated |= 1u << j;
+        }
+        tau_Nm[j] = t;
+    }
+    return saturated;
+}
+
 /* the safe torque: zero on every joint */
 static void zero_torque(sbms_real tau[], int n)
 {
@@ -103,18 +123,7 @@ sbms_status_t sbms_ctrl_step(const sbms_model_t *model, const sbms_ctrl_gains_t 
     }
 
     /* per-joint saturation; the flags tell the supervisor */
-    for (j = 0; j < n; ++j) {
-        const sbms_real lim = gains->tau_max_Nm[j];
-        sbms_real t = o->tau_unsat_Nm[j];
-        if (t > lim) {
-            t = lim;
-            o->saturated |= 1u << j;
-        } else if (t < -lim) {
-            t = -lim;
-            o->saturated |= 1u << j;
-        }
-        tau_Nm[j] = t;
-    }
+    o->saturated = sbms_ctrl_saturate(tau_Nm, o->tau_unsat_Nm, gains->tau_max_Nm, n);
 
     /* limits of the measured state are reported, not acted on here */
     for (j = 0; j < n; ++j) {

@@ -8,6 +8,14 @@
 /* largest system factored here: the full (6+n) floating-base matrix */
 #define LA_MAX_N (SBMS_MAX_DOF + 6)
 
+/* the largest power of two sbms_la_svd_left scales a small matrix up by (2^100 in float,
+ * 2^1000 in double: below the largest finite value of the type) */
+#ifdef SBMS_REAL_FLOAT
+#define LA_SCALE_UP_MAX 1.2676506e30f
+#else
+#define LA_SCALE_UP_MAX 1.0715086071862673e301
+#endif
+
 int sbms_la_all_finite(const sbms_real *x, int n)
 {
     int i;
@@ -233,11 +241,11 @@ sbms_status_t sbms_la_sym_eig(sbms_real *w, sbms_real *V, int ldv,
 sbms_status_t sbms_la_svd_left(sbms_real *s, sbms_real *U, int ldu,
                                const sbms_real *A, int lda, int m, int n)
 {
-    sbms_real a[6][SBMS_MAX_DOF];  /* rows being orthogonalized */
+    sbms_real a[6][SBMS_MAX_DOF];  /* rows being orthogonalized, scaled by 2^e */
     sbms_real g[6][6];              /* accumulated rotation G: G A = a */
     sbms_real norm2[6];
     sbms_real frob2 = SBMS_ZERO;
-    sbms_real negligible;
+    sbms_real negligible, amax = SBMS_ZERO, scale = SBMS_ONE;
     int i, j, k, sweep;
     int converged = 0;
 
@@ -249,7 +257,24 @@ sbms_status_t sbms_la_svd_left(sbms_real *s, sbms_real *U, int ldu,
             return SBMS_E_NONFINITE;
         }
         for (k = 0; k < n; ++k) {
-            a[i][k] = A[i * lda + k];
+            const sbms_real x = SBMS_FABS(A[i * lda + k]);
+            amax = x > amax ? x : amax;
+        }
+    }
+    /* scale by a power of two (exact) so that the largest entry is in [1/2, 2): the
+     * squared norms and their products below then neither overflow nor underflow, which
+     * would make the convergence test always pass (no rotation at all) or never pass */
+    if (amax > SBMS_ZERO) {
+        while (amax * scale >= SBMS_R(2.0)) {
+            scale *= SBMS_HALF;
+        }
+        while (amax * scale < SBMS_HALF && scale < LA_SCALE_UP_MAX) {
+            scale *= SBMS_R(2.0);
+        }
+    }
+    for (i = 0; i < m; ++i) {
+        for (k = 0; k < n; ++k) {
+            a[i][k] = scale * A[i * lda + k];
             frob2 += a[i][k] * a[i][k];
         }
         for (j = 0; j < m; ++j) {
@@ -303,7 +328,7 @@ sbms_status_t sbms_la_svd_left(sbms_real *s, sbms_real *U, int ldu,
         for (k = 0; k < n; ++k) {
             norm2[i] += a[i][k] * a[i][k];
         }
-        s[i] = SBMS_SQRT(norm2[i]);
+        s[i] = SBMS_SQRT(norm2[i]) / scale;
     }
     for (i = 0; i < m; ++i) {
         for (j = 0; j < m; ++j) {

@@ -87,6 +87,120 @@ static sbms_status_t damped_factor(sbms_real *G, const sbms_real *X, int ldx, in
     return sbms_la_chol(G, m, G, m, m);
 }
 
+/* sigma (smallest singular value of the task rows of A H*^-1, into o->sigma), the task
+ * damping lambda (o->lambda) and the factor of G1 = A1 A1^T + lambda^2 E (ws->G) */
+static sbms_status_t task_damping(sbms_rac_ws_t *ws, const sbms_rac_gains_t *gains, int mt, int n,
+                                  sbms_rac_out_t *o)
+{
+    sbms_real s[6] = {SBMS_ZERO, SBMS_ZERO, SBMS_ZERO, SBMS_ZERO, SBMS_ZERO, SBMS_ZERO};
+    sbms_status_t st = SBMS_OK;
+    int i;
+    if (mt <= n) {
+        for (i = 0; i < mt; ++i) {
+            sbms_la_chol_solve(ws->W[i], &ws->dyn.mass.Hstar_L[0][0], SBMS_MAX_DOF, ws->A[i], n);
+        }
+        st = sbms_la_svd_left(s, ws->U, 6, &ws->W[0][0], SBMS_MAX_DOF, mt, n);
+    }
+    /* fewer joints than task rows: always rank deficient, sigma = 0 */
+    o->sigma = s[0];
+    if (st == SBMS_OK) {
+        if (o->sigma < gains->sigma0) {
+            const sbms_real x = o->sigma / gains->sigma0;
+            o->lambda = gains->lambda_max * SBMS_SQRT(SBMS_ONE - x * x);
+        }
+        st = damped_factor(ws->G, &ws->A[0][0], SBMS_MAX_DOF, mt, n, o->lambda);
+    }
+    return st;
+}
+
+/* primary (task): x1 = qdd0 + A1^T G1^-1 (b1 - A1 qdd0), G1 = A1 A1^T + lambda^2 E (factored
+ * in ws->G), into o->qdd_cmd */
+static void primary_solve(sbms_rac_ws_t *ws, const sbms_rac_gains_t *gains, const sbms_real qd[],
+                          const sbms_real qdd0[], int mt, int n, sbms_rac_out_t *o)
+{
+    sbms_real q0[SBMS_MAX_DOF], r[SBMS_RAC_ROWS_MAX], y[SBMS_RAC_ROWS_MAX];
+    int i, j;
+    for (j = 0; j < n; ++j) {
+        q0[j] = (qdd0 != 0) ? qdd0[j] : -gains->kv_null_1_s * qd[j];
+    }
+    for (i = 0; i < mt; ++i) {
+        sbms_real acc = ws->b[i];
+        for (j = 0; j < n; ++j) {
+            acc -= ws->A[i][j] * q0[j];
+        }
+        r[i] = acc;
+    }
+    sbms_la_chol_solve(y, ws->G, mt, r, mt);
+    for (j = 0; j < n; ++j) {
+        sbms_real acc = q0[j];
+        for (i = 0; i < mt; ++i) {
+            acc += ws->A[i][j] * y[i];
+        }
+        o->qdd_cmd[j] = acc;
+    }
+}
+
+/* secondary (reaction null space), in the null space of the task:
+ * qdd = x1 + B^T G2^-1 (b2 - A2 x1), B = A2 N1, N1 = E - A1^T G1^-1 A1; its own damping
+ * from B's smallest singular value, so that a loss of rank of the stack (an algorithmic
+ * singularity) costs base rotation, never task accuracy. Adds to o->qdd_cmd. */
+static sbms_status_t rns_solve(sbms_rac_ws_t *ws, int mt, int n, sbms_rac_out_t *o)
+{
+    sbms_real s2[6], r2[3], y2[3], lam2 = SBMS_ZERO;
+    sbms_status_t st;
+    int i, j, k;
+    /* M = G1^-1 A1 (column by column), N1 = E - A1^T M */
+    for (j = 0; j < n; ++j) {
+        sbms_real col[6];
+        for (i = 0; i < mt; ++i) {
+            col[i] = ws->A[i][j];
+        }
+        sbms_la_chol_solve(col, ws->G, mt, col, mt);
+        for (i = 0; i < mt; ++i) {
+            ws->W[i][j] = col[i];
+        }
+    }
+    for (i = 0; i < n; ++i) {
+        for (j = 0; j < n; ++j) {
+            sbms_real acc = (i == j) ? SBMS_ONE : SBMS_ZERO;
+            for (k = 0; k < mt; ++k) {
+                acc -= ws->A[k][i] * ws->W[k][j];
+            }
+            ws->N[i][j] = acc;
+        }
+    }
+    for (i = 0; i < 3; ++i) {
+        sbms_real acc = ws->b[mt + i];
+        for (j = 0; j < n; ++j) {
+            sbms_real bij = SBMS_ZERO;
+            for (k = 0; k < n; ++k) {
+                bij += ws->A[mt + i][k] * ws->N[k][j];
+            }
+            ws->B[i][j] = bij;
+            acc -= ws->A[mt + i][j] * o->qdd_cmd[j];
+        }
+        r2[i] = acc;
+    }
+    st = sbms_la_svd_left(s2, ws->U, 3, &ws->B[0][0], SBMS_MAX_DOF, 3, n);
+    if (st == SBMS_OK) {
+        /* damping below 1 % of B's largest singular value, up to that value */
+        const sbms_real s_ref = SBMS_R(0.01) * s2[2];
+        if (s2[0] < s_ref) {
+            const sbms_real x = s2[0] / s_ref;
+            lam2 = s_ref * SBMS_SQRT(SBMS_ONE - x * x);
+        }
+        o->lambda_rns = lam2;
+        st = damped_factor(ws->G, &ws->B[0][0], SBMS_MAX_DOF, 3, n, lam2);
+    }
+    if (st == SBMS_OK) {
+        sbms_la_chol_solve(y2, ws->G, 3, r2, 3);
+        for (j = 0; j < n; ++j) {
+            o->qdd_cmd[j] += ws->B[0][j] * y2[0] + ws->B[1][j] * y2[1] + ws->B[2][j] * y2[2];
+        }
+    }
+    return st;
+}
+
 sbms_status_t sbms_rac_step(const sbms_model_t *model, const sbms_rac_gains_t *gains,
                             const sbms_real q[], const sbms_real qd[],
                             const sbms_real p_I_b[3], const sbms_real quat_I_b[4],
@@ -96,7 +210,6 @@ sbms_status_t sbms_rac_step(const sbms_model_t *model, const sbms_rac_gains_t *g
 {
     sbms_rac_out_t local = {0};
     sbms_rac_out_t *o = (out != 0) ? out : &local;
-    sbms_real q0[SBMS_MAX_DOF], r[SBMS_RAC_ROWS_MAX], y[SBMS_RAC_ROWS_MAX];
     sbms_status_t st;
     int n, mt, m, i, j, k;
 
@@ -182,11 +295,9 @@ sbms_status_t sbms_rac_step(const sbms_model_t *model, const sbms_rac_gains_t *g
     /* reaction null space: base angular acceleration R (J_bw qdd + dw0_bias) = dw_d */
     if (gains->mode & SBMS_RAC_RNS) {
         sbms_real Jbw[3][SBMS_MAX_DOF], eb[3], ab[3], ab_I[3];
-        st = sbms_task_base_rate_jacobian(&ws->dyn.mass, Jbw);
-        if (st == SBMS_OK) {
-            st = sbms_task_quat_error(ref->quat_base,
-                                      quat_I_b != 0 ? quat_I_b : ref->quat_base, eb);
-        }
+        /* cannot fail: the mass matrices are those of this model (1 <= n <= SBMS_MAX_DOF) */
+        (void)sbms_task_base_rate_jacobian(&ws->dyn.mass, Jbw);
+        st = sbms_task_quat_error(ref->quat_base, quat_I_b != 0 ? quat_I_b : ref->quat_base, eb);
         if (st != SBMS_OK) {
             o->faults |= SBMS_FAULT_NONFINITE_INPUT;
             return st;
@@ -211,120 +322,18 @@ sbms_status_t sbms_rac_step(const sbms_model_t *model, const sbms_rac_gains_t *g
     }
     o->rows = m;
 
-    /* sigma: smallest singular value of the task rows of A H*^-1 */
-    if (mt <= n) {
-        sbms_real s[6];
-        for (i = 0; i < mt; ++i) {
-            sbms_la_chol_solve(ws->W[i], &ws->dyn.mass.Hstar_L[0][0], SBMS_MAX_DOF, ws->A[i], n);
+    /* sigma, the damping and the factor of G1; the task solution; the reaction null space
+     * (a failure of any is a fault of the model terms) */
+    st = task_damping(ws, gains, mt, n, o);
+    if (st == SBMS_OK) {
+        primary_solve(ws, gains, qd, qdd0, mt, n, o);
+        if (m > mt) {
+            st = rns_solve(ws, mt, n, o);
         }
-        st = sbms_la_svd_left(s, ws->U, 6, &ws->W[0][0], SBMS_MAX_DOF, mt, n);
-        /* 60 sweeps without meeting the rounding-level test: the rows are orthogonal to
-         * rounding already and the row norms are the singular values to that accuracy */
-        if (st == SBMS_E_NOT_CONVERGED && sbms_la_all_finite(s, mt)) {
-            st = SBMS_OK;
-        }
-        if (st != SBMS_OK) {
-            o->faults |= SBMS_FAULT_DYNAMICS;
-            return st;
-        }
-        o->sigma = s[0];
-    } else {
-        o->sigma = SBMS_ZERO;   /* fewer joints than task rows: always rank deficient */
     }
-    if (o->sigma < gains->sigma0) {
-        const sbms_real x = o->sigma / gains->sigma0;
-        o->lambda = gains->lambda_max * SBMS_SQRT(SBMS_ONE - x * x);
-    }
-
-    /* primary (task): x1 = qdd0 + A1^T G1^-1 (b1 - A1 qdd0), G1 = A1 A1^T + lambda^2 E */
-    st = damped_factor(ws->G, &ws->A[0][0], SBMS_MAX_DOF, mt, n, o->lambda);
     if (st != SBMS_OK) {
         o->faults |= SBMS_FAULT_DYNAMICS;
         return st;
-    }
-    for (j = 0; j < n; ++j) {
-        q0[j] = (qdd0 != 0) ? qdd0[j] : -gains->kv_null_1_s * qd[j];
-    }
-    for (i = 0; i < mt; ++i) {
-        sbms_real acc = ws->b[i];
-        for (j = 0; j < n; ++j) {
-            acc -= ws->A[i][j] * q0[j];
-        }
-        r[i] = acc;
-    }
-    sbms_la_chol_solve(y, ws->G, mt, r, mt);
-    for (j = 0; j < n; ++j) {
-        sbms_real acc = q0[j];
-        for (i = 0; i < mt; ++i) {
-            acc += ws->A[i][j] * y[i];
-        }
-        o->qdd_cmd[j] = acc;
-    }
-
-    /* secondary (reaction null space), in the null space of the task:
-     * qdd = x1 + B^T G2^-1 (b2 - A2 x1), B = A2 N1, N1 = E - A1^T G1^-1 A1; its own damping
-     * from B's smallest singular value, so that a loss of rank of the stack (an algorithmic
-     * singularity) costs base rotation, never task accuracy */
-    if (m > mt) {
-        sbms_real s2[6], r2[3], y2[3], lam2 = SBMS_ZERO;
-        /* M = G1^-1 A1 (column by column), N1 = E - A1^T M */
-        for (j = 0; j < n; ++j) {
-            sbms_real col[6];
-            for (i = 0; i < mt; ++i) {
-                col[i] = ws->A[i][j];
-            }
-            sbms_la_chol_solve(col, ws->G, mt, col, mt);
-            for (i = 0; i < mt; ++i) {
-                ws->W[i][j] = col[i];
-            }
-        }
-        for (i = 0; i < n; ++i) {
-            for (j = 0; j < n; ++j) {
-                sbms_real acc = (i == j) ? SBMS_ONE : SBMS_ZERO;
-                for (k = 0; k < mt; ++k) {
-                    acc -= ws->A[k][i] * ws->W[k][j];
-                }
-                ws->N[i][j] = acc;
-            }
-        }
-        for (i = 0; i < 3; ++i) {
-            sbms_real acc = ws->b[mt + i];
-            for (j = 0; j < n; ++j) {
-                sbms_real bij = SBMS_ZERO;
-                for (k = 0; k < n; ++k) {
-                    bij += ws->A[mt + i][k] * ws->N[k][j];
-                }
-                ws->B[i][j] = bij;
-                acc -= ws->A[mt + i][j] * o->qdd_cmd[j];
-            }
-            r2[i] = acc;
-        }
-        st = sbms_la_svd_left(s2, ws->U, 3, &ws->B[0][0], SBMS_MAX_DOF, 3, n);
-        if (st == SBMS_E_NOT_CONVERGED && sbms_la_all_finite(s2, 3)) {
-            st = SBMS_OK;   /* as above */
-        }
-        if (st != SBMS_OK) {
-            o->faults |= SBMS_FAULT_DYNAMICS;
-            return st;
-        }
-        /* damping below 1 % of B's largest singular value, up to that value */
-        {
-            const sbms_real s_ref = SBMS_R(0.01) * s2[2];
-            if (s2[0] < s_ref) {
-                const sbms_real x = s2[0] / s_ref;
-                lam2 = s_ref * SBMS_SQRT(SBMS_ONE - x * x);
-            }
-        }
-        o->lambda_rns = lam2;
-        st = damped_factor(ws->G, &ws->B[0][0], SBMS_MAX_DOF, 3, n, lam2);
-        if (st != SBMS_OK) {
-            o->faults |= SBMS_FAULT_DYNAMICS;
-            return st;
-        }
-        sbms_la_chol_solve(y2, ws->G, 3, r2, 3);
-        for (j = 0; j < n; ++j) {
-            o->qdd_cmd[j] += ws->B[0][j] * y2[0] + ws->B[1][j] * y2[1] + ws->B[2][j] * y2[2];
-        }
     }
 
     /* tau = H*_q qdd_c + c* */
@@ -339,18 +348,7 @@ sbms_status_t sbms_rac_step(const sbms_model_t *model, const sbms_rac_gains_t *g
         o->faults |= SBMS_FAULT_NONFINITE_TORQUE;
         return SBMS_E_NONFINITE;
     }
-    for (j = 0; j < n; ++j) {
-        const sbms_real lim = gains->tau_max_Nm[j];
-        sbms_real t = o->tau_unsat_Nm[j];
-        if (t > lim) {
-            t = lim;
-            o->saturated |= 1u << j;
-        } else if (t < -lim) {
-            t = -lim;
-            o->saturated |= 1u << j;
-        }
-        tau_Nm[j] = t;
-    }
+    o->saturated = sbms_ctrl_saturate(tau_Nm, o->tau_unsat_Nm, gains->tau_max_Nm, n);
     for (j = 0; j < n; ++j) {
         if (model->joint_limited[j]) {
             if (q[j] < model->joint_q_min_rad[j] || q[j] > model->joint_q_max_rad[j]) {
@@ -587,9 +585,8 @@ sbms_status_t sbms_rac_predict_advance(sbms_rac_pred_run_t *run, sbms_rac_pred_w
     for (k = 0; k < n; ++k) {
         pred->q_end[k] = y[k];
     }
-    if (!sbms_la_all_finite(y, ny)) {
-        return SBMS_E_NONFINITE;
-    }
+    /* y is finite here: the last step's law evaluation checked every entry of it (q, qd
+     * in sbms_rac_step, the base pose in sbms_task_eval) and would have failed */
     return SBMS_OK;
 }
 

@@ -74,14 +74,14 @@ sbms_status_t sbms_task_quat_to_rot(const sbms_real quat[4], sbms_real R[9])
 
 sbms_status_t sbms_task_rot_to_quat(const sbms_real R[9], sbms_real quat[4])
 {
-    const sbms_real tr = R != 0 ? R[0] + R[4] + R[8] : SBMS_ZERO;
-    sbms_real s;
+    sbms_real s, tr;
     if (R == 0 || quat == 0) {
         return SBMS_E_ARG;
     }
     if (!sbms_la_all_finite(R, 9)) {
         return SBMS_E_NONFINITE;
     }
+    tr = R[0] + R[4] + R[8];
     /* Shepperd: divide by the largest of 4 w^2, 4 x^2, 4 y^2, 4 z^2 */
     if (tr >= R[0] && tr >= R[4] && tr >= R[8]) {
         s = SBMS_SQRT(SBMS_ONE + tr) * SBMS_R(2.0);
@@ -160,6 +160,26 @@ sbms_status_t sbms_task_quat_error(const sbms_real qa[4], const sbms_real qb[4],
 
 /* ---- one state ---------------------------------------------------------------------- */
 
+/* moves the point o of the current body (angular velocity w, acceleration al) to target,
+ * another point of that body, carrying its velocity vo and acceleration ao along */
+static void move_point(const sbms_real target[3], const sbms_real w[3], const sbms_real al[3],
+                       sbms_real o[3], sbms_real vo[3], sbms_real ao[3])
+{
+    sbms_real d[3], wd[3], awd[3], wwd[3];
+    int k;
+    for (k = 0; k < 3; ++k) {
+        d[k] = target[k] - o[k];
+    }
+    v3_cross(wd, w, d);
+    v3_cross(awd, al, d);
+    v3_cross(wwd, w, wd);
+    for (k = 0; k < 3; ++k) {
+        vo[k] += wd[k];
+        ao[k] += awd[k] + wwd[k];
+        o[k] = target[k];
+    }
+}
+
 sbms_status_t sbms_task_eval(const sbms_kin_t *kin, const sbms_mass_t *mass,
                              const sbms_bias_t *bias, const sbms_jac_t *jac,
                              const sbms_real qd[], const sbms_real p_I_b[3],
@@ -223,10 +243,8 @@ sbms_status_t sbms_task_eval(const sbms_kin_t *kin, const sbms_mass_t *mass,
     for (j = 0; j < n; ++j) {
         qdd0[j] = SBMS_ZERO;
     }
-    st = sbms_dyn_base_accel(mass, bias, qdd0, task->base_accel_0);
-    if (st != SBMS_OK) {
-        return st;
-    }
+    /* cannot fail: mass, bias non-NULL with equal n and qdd0 finite were checked above */
+    (void)sbms_dyn_base_accel(mass, bias, qdd0, task->base_accel_0);
 
     /* forward recursion of absolute motion, in base-frame components at this instant:
      * body angular velocity w and acceleration al, a point o of the current body with its
@@ -242,24 +260,9 @@ sbms_status_t sbms_task_eval(const sbms_kin_t *kin, const sbms_mass_t *mass,
     for (k = 0; k < 3; ++k) {
         ao[k] = task->base_accel_0[k] + t[k];
     }
-    for (j = 0; j <= n; ++j) {
-        /* move o to joint j (or to the end effector), a point of the current body j */
-        const sbms_real *target = (j < n) ? kin->p_b_joint[j] : kin->p_b_ee;
-        sbms_real d[3], wd[3], awd[3], wwd[3], s[3], ws[3];
-        for (k = 0; k < 3; ++k) {
-            d[k] = target[k] - o[k];
-        }
-        v3_cross(wd, w, d);
-        v3_cross(awd, al, d);
-        v3_cross(wwd, w, wd);
-        for (k = 0; k < 3; ++k) {
-            vo[k] += wd[k];
-            ao[k] += awd[k] + wwd[k];
-            o[k] = target[k];
-        }
-        if (j == n) {
-            break;
-        }
+    for (j = 0; j < n; ++j) {
+        sbms_real s[3], ws[3];
+        move_point(kin->p_b_joint[j], w, al, o, vo, ao);
         /* across joint j: w += z qd, al += w x z qd (z_j is fixed in body j), qdd = 0 */
         for (k = 0; k < 3; ++k) {
             s[k] = kin->z_b_joint[j][k] * qd[j];
@@ -270,6 +273,7 @@ sbms_status_t sbms_task_eval(const sbms_kin_t *kin, const sbms_mass_t *mass,
             w[k] += s[k];
         }
     }
+    move_point(kin->p_b_ee, w, al, o, vo, ao);
     m3_vec(t, task->R_I_b, vo);
     for (k = 0; k < 3; ++k) {
         task->v_I_ee[k] = t[k];

@@ -85,6 +85,19 @@ sbms_status_t sbms_ctrl_step(const sbms_model_t *model, const sbms_ctrl_gains_t 
                              const sbms_real q_d[], const sbms_real qd_d[], const sbms_real qdd_d[],
                              sbms_dyn_ws_t *ws, sbms_real tau_Nm[], sbms_ctrl_out_t *out);
 
+/**
+ * Per-joint torque saturation shared by the joint-space and task-space laws:
+ * tau_j = min(max(tau_unsat_j, -tau_max_j), tau_max_j).
+ * @param[out] tau_Nm        saturated torque (N m), (n); may not alias tau_unsat_Nm
+ * @param[in]  tau_unsat_Nm  finite torque before saturation (N m), (n)
+ * @param[in]  tau_max_Nm    limits (N m), (n), each > 0
+ * @param[in]  n             number of joints, 1..SBMS_MAX_DOF (not checked: the callers have)
+ * @return the saturation flags: bit j set iff joint j was clipped.
+ * Cost: O(n), no allocation.
+ */
+unsigned sbms_ctrl_saturate(sbms_real tau_Nm[], const sbms_real tau_unsat_Nm[],
+                            const sbms_real tau_max_Nm[], int n);
+
 /** The feedforward torque a planned motion needs (sbms_ctrl_plan_torque). */
 typedef struct {
     sbms_real peak_ratio;                  /**< max over joints and samples of |tau_ff_j| / tau_max_j */

@@ -217,7 +217,8 @@ sbms_status_t sbms_rac_predict_begin(sbms_rac_pred_run_t *run, const sbms_model_
  * @param[out] angle_path  as for sbms_rac_predict_line (steps + 1 values), or NULL
  * @param[in]  max_steps   >= 1
  * @return SBMS_OK; SBMS_E_ARG for NULL, a run not begun or max_steps < 1; a step's status
- *         (the run is then unusable); SBMS_E_NONFINITE for a non-finite end state.
+ *         (the run is then unusable), SBMS_E_NONFINITE among them for a non-finite state
+ *         (every law evaluation checks the whole state it is given).
  * Cost: at most 4 max_steps law evaluations (sbms_rac_step + forward dynamics).
  */
 sbms_status_t sbms_rac_predict_advance(sbms_rac_pred_run_t *run, sbms_rac_pred_ws_t *ws,
