@@ -165,6 +165,97 @@ static void test_la_svd_left_matches_hand_cases(void **state)
     fx_assert_close(fabs(U[0 * 3 + 2]), 1.0 / sqrt(3.0), 1e-15, 0.0, "rank-1 U", 0);
 }
 
+/* random orthogonal k x k matrix (row-major) as a product of 3 k^2 random Givens rotations */
+static void random_orthogonal(fx_rng_t *rng, double *Q, int k)
+{
+    int i, j, r;
+    for (i = 0; i < k * k; ++i) {
+        Q[i] = (i % (k + 1) == 0) ? 1.0 : 0.0;
+    }
+    for (r = 0; r < 3 * k * k && k > 1; ++r) {
+        const int a = (int)fx_uniform(rng, 0.0, (double)k) % k;
+        const int b = (a + 1 + (int)fx_uniform(rng, 0.0, (double)(k - 1)) % (k - 1)) % k;
+        const double th = fx_uniform(rng, -FX_PI, FX_PI), c = cos(th), sn = sin(th);
+        for (j = 0; j < k; ++j) {
+            const double qa = Q[a * k + j], qb = Q[b * k + j];
+            Q[a * k + j] = c * qa - sn * qb;
+            Q[b * k + j] = sn * qa + c * qb;
+        }
+    }
+}
+
+/* Verifies: SBMS-LA-003 */
+static void test_la_svd_left_known_spectrum_at_every_scale(void **state)
+{
+    /* A = Q [diag(sv) 0] P with random orthogonal Q (m x m) and P (n x n): its singular
+     * values are sv by construction (hand-derived, no second SVD). Well-conditioned
+     * (sv in [1, 2]), ill-conditioned (1 .. 1e-12, geometric) and rank-deficient (a zero
+     * value) spectra of 1..6 x n matrices, and the same matrices scaled by 2^e: the
+     * values must scale exactly (a power of two is exact) at any e where the entries are
+     * normal numbers. Before the scaling fix, 2^-300 gave SBMS_E_NOT_CONVERGED (alpha beta
+     * underflowed to 0, no pair ever passed the test) and 2^300 gave SBMS_OK with the
+     * unrotated row norms (alpha beta overflowed, every pair passed). */
+    static const int exps[] = {-900, -300, -100, 0, 100, 300, 900};
+    double Q[36], P[SBMS_MAX_DOF * SBMS_MAX_DOF], A[6 * SBMS_MAX_DOF], As[6 * SBMS_MAX_DOF];
+    double sv[6], s0[6], s[6], U[36], UtU;
+    fx_rng_t rng;
+    int m, n, kind, e, i, j, k, checked = 0;
+    (void)state;
+    fx_rng_seed(&rng, 2026);
+    for (m = 1; m <= 6; ++m) {
+        for (n = m; n <= SBMS_MAX_DOF; n += 3) {
+            for (kind = 0; kind < 3; ++kind) {
+                for (i = 0; i < m; ++i) {   /* ascending */
+                    sv[i] = (kind == 0) ? 1.0 + (double)i / 6.0 : pow(10.0, -12.0 * (double)(m - 1 - i) / 5.0);
+                }
+                if (kind == 2) {
+                    sv[0] = 0.0;
+                }
+                random_orthogonal(&rng, Q, m);
+                random_orthogonal(&rng, P, n);
+                for (i = 0; i < m; ++i) {
+                    for (k = 0; k < n; ++k) {
+                        double acc = 0.0;
+                        for (j = 0; j < m; ++j) {
+                            acc += Q[i * m + j] * sv[j] * P[j * n + k];
+                        }
+                        A[i * n + k] = acc;
+                    }
+                }
+                assert_int_equal(sbms_la_svd_left(s0, U, 6, A, n, m, n), SBMS_OK);
+                for (i = 0; i < m; ++i) {
+                    fx_assert_close(s0[i], sv[i], 0.0, 1e-14 * sv[m - 1] * (double)n, "s vs constructed", i);
+                    for (j = 0; j < m; ++j) {   /* U orthonormal */
+                        UtU = 0.0;
+                        for (k = 0; k < m; ++k) {
+                            UtU += U[k * 6 + i] * U[k * 6 + j];
+                        }
+                        fx_assert_close(UtU, i == j ? 1.0 : 0.0, 0.0, 1e-13, "U^T U", i * 6 + j);
+                    }
+                }
+                for (e = 0; e < (int)(sizeof exps / sizeof exps[0]); ++e) {
+                    const double c = ldexp(1.0, exps[e]);
+                    for (k = 0; k < m * n; ++k) {
+                        As[k] = c * A[k];
+                    }
+                    if (!(fx_max_abs(As, m * n) * 0x1.0p-52 >= 0x1.0p-1022)) {
+                        continue;   /* entries would be subnormal: not an exact scaling */
+                    }
+                    assert_int_equal(sbms_la_svd_left(s, U, 6, As, n, m, n), SBMS_OK);
+                    for (i = 0; i < m; ++i) {
+                        if (!(s[i] == c * s0[i])) {
+                            fail_msg("m %d n %d kind %d scale 2^%d: s[%d] = %.17g, want 2^%d x %.17g",
+                                     m, n, kind, exps[e], i, s[i], exps[e], s0[i]);
+                        }
+                    }
+                    ++checked;
+                }
+            }
+        }
+    }
+    assert_true(checked > 200);
+}
+
 /* Verifies: SBMS-LA-003 */
 static void test_la_svd_left_agrees_with_eig_of_gram(void **state)
 {
@@ -256,6 +347,7 @@ int main(void)
         cmocka_unit_test(test_la_sym_eig_known_spectrum),
         cmocka_unit_test(test_la_svd_left_matches_hand_cases),
         cmocka_unit_test(test_la_svd_left_agrees_with_eig_of_gram),
+        cmocka_unit_test(test_la_svd_left_known_spectrum_at_every_scale),
         cmocka_unit_test(test_la_rotation_is_proper_and_keeps_axis),
         cmocka_unit_test(test_la_rotation_quarter_turn_about_z),
     };
