@@ -17,6 +17,7 @@
 #include <string.h>
 
 #include "sbms/ctrl.h"
+#include "sbms/rac.h"
 #include "plant.h"
 #include "support/fixtures.h"
 
@@ -228,6 +229,43 @@ static void test_ctrl_saturation_clamps_each_joint_and_flags_it(void **state)
     }
 }
 
+/* Verifies: SBMS-CTL-002 */
+static void test_ctrl_saturate_hand_cases_and_both_laws_share_it(void **state)
+{
+    /* the shared clamp on hand values: at the limit exactly is not saturated, one ulp
+     * beyond it is (and gives the limit), on both sides; the task-space law's torque is
+     * that clamp of its own unsaturated torque, bit for bit */
+    const double lim[6] = {2.0, 2.0, 2.0, 2.0, 2.0, 3.0};
+    const double in[6] = {-2.0, 2.0, 0x1.0000000000001p1, -0x1.0000000000001p1, 0.5, -1e300};
+    const double want[6] = {-2.0, 2.0, 2.0, -2.0, 0.5, -3.0};
+    double out[6];
+    int j;
+    (void)state;
+    assert_int_equal(sbms_ctrl_saturate(out, in, lim, 6), (1u << 2) | (1u << 3) | (1u << 5));
+    for (j = 0; j < 6; ++j) {
+        assert_true(out[j] == want[j]);
+    }
+    {
+        static sbms_rac_ws_t rws;
+        sbms_model_t m;
+        sbms_rac_gains_t g;
+        sbms_rac_ref_t ref;
+        sbms_rac_out_t ro;
+        const double q[6] = {0.3, 0.2, 0.1, 0.6, 0.5, 0.4}, qd[6] = {0.3, -0.2, 0.1, 0.0, 0.2, -0.1};
+        double tau[6], again[6];
+        fx_load_model("table1", &m);
+        assert_int_equal(sbms_rac_gains_default(&g, &m, 0u, 10.0, 1e-3, 0.05, 20.0), SBMS_OK);
+        memset(&ref, 0, sizeof ref);
+        ref.quat[0] = 1.0;
+        ref.quat_base[0] = 1.0;
+        ref.p[0] = 2.0;   /* far: several joints saturate */
+        assert_int_equal(sbms_rac_step(&m, &g, q, qd, NULL, NULL, NULL, &ref, NULL, &rws, tau, &ro), SBMS_OK);
+        assert_true(ro.saturated != 0u);
+        assert_int_equal(sbms_ctrl_saturate(again, ro.tau_unsat_Nm, g.tau_max_Nm, 6), ro.saturated);
+        assert_memory_equal(tau, again, sizeof tau);
+    }
+}
+
 /* Verifies: SBMS-CTL-002, SBMS-CORE-005 */
 static void test_ctrl_torque_finite_and_bounded_for_extreme_states(void **state)
 {
@@ -398,6 +436,7 @@ int main(void)
         cmocka_unit_test(test_ctrl_feedback_adds_Hstar_times_pd_correction),
         cmocka_unit_test(test_ctrl_null_twist_equals_measured_zero_momentum_twist),
         cmocka_unit_test(test_ctrl_saturation_clamps_each_joint_and_flags_it),
+        cmocka_unit_test(test_ctrl_saturate_hand_cases_and_both_laws_share_it),
         cmocka_unit_test(test_ctrl_torque_finite_and_bounded_for_extreme_states),
         cmocka_unit_test(test_ctrl_null_arguments_give_zero_torque),
         cmocka_unit_test(test_ctrl_nonfinite_inputs_give_zero_torque_and_flag),

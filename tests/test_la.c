@@ -254,6 +254,13 @@ static void test_la_svd_left_known_spectrum_at_every_scale(void **state)
         }
     }
     assert_true(checked > 200);
+    /* subnormal entries (below 2^-1022): scaled up by at most 2^1000, still exact for
+     * powers of two: diag(2^-1060, 2^-1064) has exactly those values */
+    {
+        const double D[4] = {0x1.0p-1060, 0.0, 0.0, 0x1.0p-1064};
+        assert_int_equal(sbms_la_svd_left(s, U, 2, D, 2, 2, 2), SBMS_OK);
+        assert_true(s[0] == 0x1.0p-1064 && s[1] == 0x1.0p-1060);
+    }
 }
 
 /* Verifies: SBMS-LA-003 */
