@@ -178,3 +178,28 @@ tests: $(FLOAT_REF_DATA)
 TEST_RUN_DEPS_CROSS   += $(FLOAT_REF_DATA)
 
 ALL_OBJS += $(FLOAT_LIB_OBJS) $(TOBJ)/tests/proofs/float_ref.o
+
+# --- single precision: tests/test_float_task.c -------------------------------------------
+# The task space and the resolved-acceleration law in float against the double core:
+# float-task-ref writes FLOAT_TASK_REF_COUNT random states, base poses and references of
+# table1 and arm7 with the double results; test_float_task (float, like test_float) reads it.
+FLOAT_TASK_REF_BIN   := $(TST)/float-task-ref
+FLOAT_TASK_REF_DATA  := $(TST)/float_task_ref.txt
+FLOAT_TASK_REF_COUNT ?= 500
+FLOAT_TASK_REF_SEED  := 20261215
+FLOAT_TASK_MODELS    := table1 arm7
+
+$(FLOAT_TASK_REF_BIN): $(TOBJ)/tests/proofs/float_task_ref.o $(TEST_HOST_LIB) $(TEST_CORE_LIB)
+	$(call link,$(SAN_FLAGS),$(HOST_LDLIBS))
+
+$(FLOAT_TASK_REF_DATA): $(FLOAT_TASK_REF_BIN) $(FLOAT_TASK_MODELS:%=models/%.json)
+	$(call msg,RUN,$@)
+	$(Q)$(TARGET_RUN) $(FLOAT_TASK_REF_BIN) $@ $(FLOAT_TASK_REF_COUNT) $(FLOAT_TASK_REF_SEED) $(FLOAT_TASK_MODELS:%=models/%.json)
+
+$(TOBJ)/tests/test_float_task.o: HOST_CFLAGS += -DSBMS_REAL_FLOAT -DSBMS_FLOAT_TASK_REF_DEFAULT='"$(FLOAT_TASK_REF_DATA)"'
+TEST_EXTRA_test_float_task := $(FLOAT_LIB)
+TEST_RUN_DEPS              += $(FLOAT_TASK_REF_DATA)
+tests: $(FLOAT_TASK_REF_DATA)
+TEST_RUN_DEPS_CROSS        += $(FLOAT_TASK_REF_DATA)
+
+ALL_OBJS += $(TOBJ)/tests/proofs/float_task_ref.o
