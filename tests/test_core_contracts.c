@@ -1025,6 +1025,35 @@ static void test_rac_step_rejects_each_argument_and_reports_failures(void **stat
         assert_int_equal(sbms_rac_step(&m7, &g7, q7, qd7, NULL, id, NULL, &r7, NULL, &rws, ta, &o), SBMS_E_ARG);
         assert_true(o.faults == SBMS_FAULT_NONFINITE_INPUT && ta[0] == 0.0 && ta[6] == 0.0);
     }
+    /* arm7 with every mass and inertia times 1e-305 (a model no loader gives): the
+     * dynamics and J* are finite, J* H*^-1 is beyond double (its entries ~1e305 times
+     * sums of levers): the SVD of the task rows refuses it, sigma stays 0, DYNAMICS */
+    {
+        sbms_model_t m7;
+        sbms_rac_gains_t g7;
+        sbms_rac_ref_t r7;
+        const double q7[7] = {0.4, -0.6, 0.5, 0.9, -0.4, 0.6, 0.2}, qd7[7] = {0};
+        double t7[7];
+        fx_load_model("arm7", &m7);
+        rac_ref_here(&m7, q7, &r7);
+        for (k = 0; k <= m7.n; ++k) {
+            int c;
+            m7.body_mass[k] *= 1e-305;
+            for (c = 0; c < 9; ++c) {
+                m7.body_inertia[k][c] *= 1e-305;
+            }
+        }
+        assert_int_equal(sbms_rac_gains_default(&g7, &m7, 0u, 10.0, 1e-3, 0.1, 20.0), SBMS_OK);
+        t7[0] = 7.0;
+        assert_int_equal(sbms_rac_step(&m7, &g7, q7, qd7, NULL, NULL, NULL, &r7, NULL, &rws, t7, &o), SBMS_E_NONFINITE);
+        assert_true(o.faults == SBMS_FAULT_DYNAMICS && o.sigma == 0.0 && t7[0] == 0.0);
+        for (k = 0; k < 6; ++k) {
+            assert_true(sbms_la_all_finite(rws.task.Jstar_I[k], 7));
+        }
+        assert_false(sbms_la_all_finite(rws.W[0], 7) && sbms_la_all_finite(rws.W[1], 7)
+                     && sbms_la_all_finite(rws.W[2], 7) && sbms_la_all_finite(rws.W[3], 7)
+                     && sbms_la_all_finite(rws.W[4], 7) && sbms_la_all_finite(rws.W[5], 7));
+    }
     /* lengths of 1e-170 m (a model no loader gives): J*'s linear rows square to 0 in
      * double, and with lambda_max = 0 the position task's G1 = 0 cannot be factored:
      * DYNAMICS, zero torque */
