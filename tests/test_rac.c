@@ -100,6 +100,221 @@ static void test_rac_commanded_task_acceleration_is_met_in_the_plant(void **stat
     }
 }
 
+/* a random zero-momentum plant state of model m (base pose random) */
+static void random_zero_momentum_state(fx_rng_t *rng, sbms_plant_t *plant, const sbms_model_t *m,
+                                       sbms_plant_state_t *s, double tw[6])
+{
+    sbms_plant_state_rest(s);
+    fx_uniform_vec(rng, s->q, m->n, -1.5, 1.5);
+    fx_uniform_vec(rng, s->qd, m->n, -0.5, 0.5);
+    fx_uniform_vec(rng, s->quat_I_b, 4, -1.0, 1.0);
+    fx_uniform_vec(rng, s->p_I_b, 3, -1.0, 1.0);
+    assert_int_equal(sbms_plant_zero_momentum_twist(&plant->params, s->q, s->qd, tw), SBMS_OK);
+    memcpy(s->v_b, tw, sizeof(double) * 3);
+    memcpy(s->w_b, tw + 3, sizeof(double) * 3);
+    assert_int_equal(sbms_plant_set_state(plant, s), SBMS_OK);
+    sbms_plant_get_state(plant, s);
+}
+
+/* determinant of a k x k matrix (row-major, ld k) by Gaussian elimination with partial
+ * pivoting (a copy is eliminated) */
+static double det_k(const double *M, int k)
+{
+    double a[36], d = 1.0;
+    int i, j, r, piv;
+    memcpy(a, M, sizeof(double) * (size_t)(k * k));
+    for (i = 0; i < k; ++i) {
+        piv = i;
+        for (r = i + 1; r < k; ++r) {
+            if (fabs(a[r * k + i]) > fabs(a[piv * k + i])) {
+                piv = r;
+            }
+        }
+        if (piv != i) {
+            for (j = 0; j < k; ++j) {
+                const double t = a[i * k + j];
+                a[i * k + j] = a[piv * k + j];
+                a[piv * k + j] = t;
+            }
+            d = -d;
+        }
+        d *= a[i * k + i];
+        for (r = i + 1; r < k && a[i * k + i] != 0.0; ++r) {
+            const double f = a[r * k + i] / a[i * k + i];
+            for (j = i; j < k; ++j) {
+                a[r * k + j] -= f * a[i * k + j];
+            }
+        }
+    }
+    return d;
+}
+
+/* Verifies: SBMS-TSK-005 */
+static void test_rac_damped_least_squares_is_the_pseudo_inverse_without_damping(void **state)
+{
+    /* arm7, pose task (6 x 7), qdd0 = 0. Undamped (sigma_0 below every sigma): qdd_c is
+     * A^+ a, the minimum-norm solution: A qdd_c = a, and qdd_c is orthogonal to the null
+     * vector of A, which the test forms by cofactors (z_j = (-1)^j det A without column j,
+     * the generalized cross product: independent of the law's solve). Damped (sigma_0 above
+     * every sigma, lambda > 0): qdd_c minimizes |A x - a|^2 + lambda^2 |x|^2, so it solves
+     * the normal equations (A^T A + lambda^2 E) x = A^T a (another formula than the law's
+     * A^T (A A^T + lambda^2 E)^-1 a) */
+    static sbms_plant_t plant;
+    static sbms_rac_ws_t ws;
+    sbms_model_t m;
+    sbms_rac_gains_t g;
+    sbms_rac_ref_t ref;
+    sbms_rac_out_t out;
+    sbms_plant_state_t s;
+    double tau[SBMS_MAX_DOF], tw[6], zero[SBMS_MAX_DOF] = {0}, lam_min = 1e30;
+    fx_rng_t rng;
+    int trial, pass, i, j, c, k;
+    (void)state;
+    fx_rng_seed(&rng, 83);
+    fx_load_model("arm7", &m);
+    assert_int_equal(sbms_plant_init(&plant, &m, NULL), SBMS_OK);
+    for (trial = 0; trial < 20; ++trial) {
+        random_zero_momentum_state(&rng, &plant, &m, &s, tw);
+        fx_uniform_vec(&rng, ref.p, 3, -1.0, 1.0);
+        fx_uniform_vec(&rng, ref.quat, 4, -1.0, 1.0);
+        fx_uniform_vec(&rng, ref.xd, 6, -0.2, 0.2);
+        fx_uniform_vec(&rng, ref.xdd, 6, -0.2, 0.2);
+        memcpy(ref.quat_base, s.quat_I_b, sizeof ref.quat_base);
+        for (pass = 0; pass < 2; ++pass) {
+            double res_max = 0.0, a_max = 0.0;
+            assert_int_equal(sbms_rac_gains_default(&g, &m, 0u, 5.0, pass ? 1e3 : 1e-12, pass ? 0.3 : 0.0, 1e9),
+                             SBMS_OK);
+            assert_int_equal(sbms_rac_step(&m, &g, s.q, s.qd, s.p_I_b, s.quat_I_b, tw, &ref, zero, &ws, tau, &out),
+                             SBMS_OK);
+            if (pass == 0) {
+                double z[7], M6[36], zz = 0.0, zq = 0.0, qq = 0.0;
+                assert_true(out.lambda == 0.0);
+                for (i = 0; i < 6; ++i) {
+                    double acc = -ws.b[i];
+                    for (j = 0; j < 7; ++j) {
+                        acc += ws.A[i][j] * out.qdd_cmd[j];
+                    }
+                    res_max = fmax(res_max, fabs(acc));
+                    a_max = fmax(a_max, fabs(ws.b[i]));
+                }
+                fx_assert_close(res_max, 0.0, 0.0, 1e-10 * (1.0 + a_max), "A qdd_c - a", trial);
+                for (c = 0; c < 7; ++c) {
+                    for (i = 0; i < 6; ++i) {
+                        for (j = 0, k = 0; j < 7; ++j) {
+                            if (j != c) {
+                                M6[i * 6 + k++] = ws.A[i][j];
+                            }
+                        }
+                    }
+                    z[c] = ((c % 2) ? -1.0 : 1.0) * det_k(M6, 6);
+                }
+                for (j = 0; j < 7; ++j) {
+                    zz += z[j] * z[j];
+                    zq += z[j] * out.qdd_cmd[j];
+                    qq += out.qdd_cmd[j] * out.qdd_cmd[j];
+                }
+                /* z is a null vector (A z = 0) and qdd_c has no component along it */
+                for (i = 0; i < 6; ++i) {
+                    double az = 0.0, an = 0.0;
+                    for (j = 0; j < 7; ++j) {
+                        az += ws.A[i][j] * z[j];
+                        an += ws.A[i][j] * ws.A[i][j];
+                    }
+                    fx_assert_close(az, 0.0, 0.0, 1e-12 * sqrt(an * zz), "A z", i);
+                }
+                fx_assert_close(zq, 0.0, 0.0, 1e-10 * sqrt(zz * qq), "z . qdd_c (minimum norm)", trial);
+            } else {
+                const double l2 = out.lambda * out.lambda;
+                assert_true(out.lambda > 0.0);
+                lam_min = fmin(lam_min, out.lambda);
+                for (j = 0; j < 7; ++j) {
+                    double lhs = l2 * out.qdd_cmd[j], rhs = 0.0;
+                    for (i = 0; i < 6; ++i) {
+                        double ax = 0.0;
+                        for (k = 0; k < 7; ++k) {
+                            ax += ws.A[i][k] * out.qdd_cmd[k];
+                        }
+                        lhs += ws.A[i][j] * ax;
+                        rhs += ws.A[i][j] * ws.b[i];
+                    }
+                    fx_assert_close(lhs, rhs, 0.0, 1e-10 * (1.0 + fabs(rhs)), "(A^T A + l^2 E) x = A^T a", j);
+                }
+            }
+        }
+    }
+    print_message("damped passes: lambda >= %.3g\n", lam_min);
+}
+
+/* Verifies: SBMS-TSK-009 */
+static void test_rac_reaction_null_space_leaves_the_base_angular_acceleration_zero(void **state)
+{
+    /* arm7, position task + reaction null space, base gains zero (the base-row target is
+     * dw = 0): with the law's torque, the plant's own dynamics (ABA) give the base no
+     * angular acceleration, and the EE its commanded acceleration; plain RAC on the same
+     * states does turn the base (so the check can fail) */
+    static sbms_plant_t plant;
+    static sbms_rac_ws_t ws;
+    sbms_model_t m;
+    sbms_rac_gains_t g, gp;
+    sbms_rac_ref_t ref;
+    sbms_rac_out_t out;
+    sbms_plant_state_t s;
+    double tau[SBMS_MAX_DOF], tw[6], worst = 0.0, plain_min = 1e30, worst_ratio = 0.0;
+    fx_rng_t rng;
+    int trial, k, j, used = 0;
+    (void)state;
+    fx_rng_seed(&rng, 84);
+    fx_load_model("arm7", &m);
+    assert_int_equal(sbms_plant_init(&plant, &m, NULL), SBMS_OK);
+    assert_int_equal(sbms_rac_gains_default(&g, &m, SBMS_RAC_POSITION_ONLY | SBMS_RAC_RNS, 5.0, 1e-12, 0.0, 1e9),
+                     SBMS_OK);
+    g.kp_base_1_s2 = 0.0;
+    g.kv_base_1_s = 0.0;
+    assert_int_equal(sbms_rac_gains_default(&gp, &m, SBMS_RAC_POSITION_ONLY, 5.0, 1e-12, 0.0, 1e9), SBMS_OK);
+    for (j = 0; j < m.n; ++j) {   /* no saturation: the law's torque itself */
+        g.tau_max_Nm[j] = gp.tau_max_Nm[j] = 1e9;
+    }
+    for (trial = 0; trial < 30; ++trial) {
+        double a[3], dw_rns, dw_plain;
+        random_zero_momentum_state(&rng, &plant, &m, &s, tw);
+        fx_uniform_vec(&rng, ref.p, 3, -1.0, 1.0);
+        fx_uniform_vec(&rng, ref.xd, 6, -0.2, 0.2);
+        fx_uniform_vec(&rng, ref.xdd, 6, -0.2, 0.2);
+        ref.quat[0] = 1.0;
+        ref.quat[1] = ref.quat[2] = ref.quat[3] = 0.0;
+        memcpy(ref.quat_base, s.quat_I_b, sizeof ref.quat_base);
+        assert_int_equal(sbms_rac_step(&m, &g, s.q, s.qd, s.p_I_b, s.quat_I_b, tw, &ref, NULL, &ws, tau, &out),
+                         SBMS_OK);
+        if (out.lambda_rns != 0.0) {
+            continue;   /* near an algorithmic singularity the base is allowed to turn */
+        }
+        ++used;
+        assert_int_equal(sbms_plant_aba(&plant.params, s.q, s.qd, tw, tau, &plant.aba), SBMS_OK);
+        dw_rns = norm3(plant.aba.base_accel + 3);
+        worst = fmax(worst, dw_rns);
+        for (k = 0; k < 3; ++k) {
+            a[k] = ws.task.xdd_bias_I[k];
+            for (j = 0; j < m.n; ++j) {
+                a[k] += ws.task.Jstar_I[k][j] * plant.aba.qdd[j];
+            }
+            fx_assert_close(a[k], ws.b[k] + ws.task.xdd_bias_I[k], 0.0, 1e-8 * (1.0 + fabs(ws.b[k])),
+                            "task accel with RNS", k);
+        }
+        assert_int_equal(sbms_rac_step(&m, &gp, s.q, s.qd, s.p_I_b, s.quat_I_b, tw, &ref, NULL, &ws, tau, &out),
+                         SBMS_OK);
+        assert_int_equal(sbms_plant_aba(&plant.params, s.q, s.qd, tw, tau, &plant.aba), SBMS_OK);
+        dw_plain = norm3(plant.aba.base_accel + 3);
+        /* rounding of the stacked solve (B's condition up to 100, lambda_rns = 0) */
+        fx_assert_close(dw_rns, 0.0, 0.0, 1e-8 * (1.0 + dw_plain), "base angular acceleration (RNS)", trial);
+        worst_ratio = fmax(worst_ratio, dw_rns / dw_plain);
+        plain_min = fmin(plain_min, dw_plain);
+    }
+    print_message("RNS: %d of 30 states undamped, base |dw/dt| <= %.3g rad/s^2, <= %.3g of plain RAC's "
+                  "(plain >= %.3g)\n", used, worst, worst_ratio, plain_min);
+    assert_true(used >= 10);
+    assert_true(plain_min > 1e-4);
+}
+
 /* ---- flying a line on the plant ------------------------------------------------------- */
 
 typedef struct {
@@ -324,6 +539,8 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_rac_commanded_task_acceleration_is_met_in_the_plant),
+        cmocka_unit_test(test_rac_damped_least_squares_is_the_pseudo_inverse_without_damping),
+        cmocka_unit_test(test_rac_reaction_null_space_leaves_the_base_angular_acceleration_zero),
         cmocka_unit_test(test_rac_reach_table1_tracks_the_line_and_the_predicted_base_rotation),
         cmocka_unit_test(test_rac_reaction_null_space_arm7_leaves_the_base_still),
         cmocka_unit_test(test_rac_line_through_a_dynamic_singularity_is_flagged_and_damped),
