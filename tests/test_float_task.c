@@ -256,6 +256,33 @@ static void test_float_svd_converges_at_small_and_large_scales(void **state)
     }
 }
 
+/* Verifies: SBMS-LA-003, SBMS-CORE-016 */
+static void test_float_svd_converges_where_rounding_hides_orthogonality(void **state)
+{
+    /* a random 6 x 6 float matrix on which the float SVD's test at SBMS_EPS was never met
+     * (60 sweeps, SBMS_E_NOT_CONVERGED; 1 in 85 000 random 6 x n float matrices); at n u
+     * it converges. Against numpy.linalg.svd of the same (float) entries in double: the
+     * float values within 8 n u of the largest */
+    static const float A[36] = {
+        0x1.2667fap-1, 0x1.d41096p-4, 0x1.35c006p-5, 0x1.1bffc6p-1, -0x1.8a0d7cp-2, 0x1.f69fc8p-1,
+        -0x1.3002aap-3, -0x1.a60088p-1, 0x1.33d8dap-3, -0x1.bbd842p-3, -0x1.0d996ep-1, 0x1.e145d8p-2,
+        -0x1.718eaap-3, 0x1.018772p-1, -0x1.089b6cp-8, 0x1.05b6f4p-1, 0x1.b784a6p-8, 0x1.bd9308p-3,
+        0x1.153bp-3, -0x1.dd84aep-3, 0x1.77d772p-1, 0x1.d43102p-1, 0x1.338f72p-1, 0x1.6a9366p-1,
+        0x1.e1dbe8p-1, -0x1.c54442p-2, 0x1.cafcc8p-1, 0x1.3656cap-1, 0x1.7dec4ap-1, 0x1.87c04ep-1,
+        -0x1.7bbe24p-4, -0x1.248154p-1, 0x1.b7a22ap-2, 0x1.73eda8p-1, -0x1.51b5ccp-1, -0x1.67f782p-1};
+    static const double s_numpy[6] = {0.063575956017437832, 0.6527773696214263, 1.0868915484493797,
+                                      1.1881540309438747, 1.4838596807954958, 2.4665501620742019};
+    sbms_real s[6], U[36];
+    int i;
+    (void)state;
+    assert_int_equal(sbms_la_svd_left(s, U, 6, A, 6, 6, 6), SBMS_OK);
+    for (i = 0; i < 6; ++i) {
+        if (!(fabs((double)s[i] - s_numpy[i]) <= 8.0 * 6.0 * 0x1.0p-24 * s_numpy[5])) {
+            fail_msg("s[%d] = %.9g, numpy %.9g", i, (double)s[i], s_numpy[i]);
+        }
+    }
+}
+
 static int print_header(void **state)
 {
     (void)state;
@@ -272,6 +299,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_float_svd_converges_at_small_and_large_scales),
+        cmocka_unit_test(test_float_svd_converges_where_rounding_hides_orthogonality),
         {"test_float_task_matches_double_table1", test_float_task_matches_double, NULL, NULL, &model_index[0]},
         {"test_float_task_matches_double_arm7", test_float_task_matches_double, NULL, NULL, &model_index[1]},
     };

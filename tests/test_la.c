@@ -264,6 +264,32 @@ static void test_la_svd_left_known_spectrum_at_every_scale(void **state)
 }
 
 /* Verifies: SBMS-LA-003 */
+static void test_la_svd_left_converges_where_rounding_hides_orthogonality(void **state)
+{
+    /* a well-conditioned random 6 x 11 matrix (first three columns scaled by 1e-3, as
+     * J* H*^-1 mixes units) on which the rounding-level test at SBMS_EPS was never met:
+     * 60 sweeps, SBMS_E_NOT_CONVERGED (1 in 65 000 such matrices). With the test at
+     * n u (the accuracy of a computed dot product) it converges; the values against
+     * numpy.linalg.svd of the same matrix */
+    static const double A[66] = {
+        0x1.c49389d6ceb27p-12, -0x1.20cec19763135p-11, 0x1.334a3a8666c29p-14, 0x1.048f29d9f0948p-1, -0x1.e4416bd1bd12cp-1, -0x1.930326a4c7448p-3, 0x1.c659b1555fb28p-3, -0x1.79a040f08d1ep-2, -0x1.ae83e2ba496dp-3, 0x1.e2787110ac484p-2, 0x1.a491fa653dceap-1,
+        -0x1.b414377fd7b94p-11, 0x1.6afc29c27ef6dp-11, -0x1.2c580dbfaa3d1p-11, -0x1.4271da16c87d8p-3, -0x1.2100196362068p-2, 0x1.73fbfe7ec44b8p-2, -0x1.6aa702bac1c08p-2, -0x1.0275de6e5b2dp-2, 0x1.7488ceaeb0178p-2, -0x1.be84c1dd5c54p-3, 0x1.477d472d88c6ap-1,
+        0x1.6a7468886a74cp-11, 0x1.213254a72a35cp-11, -0x1.052ff758ccefap-10, -0x1.dc653c0a948ap-4, 0x1.41b3d3ab3de9ep-1, 0x1.4b4d676af08a6p-1, -0x1.ef8212e7a3cf8p-1, -0x1.c7b88e7fa84ccp-2, 0x1.f8da3491a1c88p-2, 0x1.c933afe5f2088p-1, -0x1.5f4627db03fe6p-1,
+        0x1.f28c8828161aep-11, 0x1.044537143fac5p-11, -0x1.8b88aa1a91d6p-13, -0x1.60c9890323e1ap-1, 0x1.400f08aef1cp-4, -0x1.d73a12a02ee3cp-1, -0x1.fa3ce597c8398p-2, 0x1.8c420a4f0974p-4, 0x1.40ffed3b3af6ep-1, -0x1.353f9c8833fcap-1, 0x1.48a75d4ca0876p-1,
+        0x1.c546d1155c20cp-16, -0x1.2558e0e0bec0cp-12, -0x1.55ea771e76f0cp-11, -0x1.b1337f1ff4488p-2, -0x1.33dcb8dea0124p-1, -0x1.3cf74e716f5ep-2, 0x1.f028de1ddd9p-2, -0x1.398527c2c4186p-1, -0x1.6ec6e5da9de3p-1, -0x1.a1e550edbe6dp-2, 0x1.9219ef1d5be52p-1,
+        0x1.da975a08ed113p-11, 0x1.6025a64bf1621p-12, 0x1.c3de0feefdd2fp-14, 0x1.fc794cc532034p-1, -0x1.791573f67feb2p-1, 0x1.02237d79241dp-1, -0x1.63a5974115ecp-5, -0x1.4583fce1cf7c6p-1, -0x1.369cb463ff9bep-1, -0x1.1540b875528d4p-2, -0x1.f5da022023284p-1};
+    static const double s_numpy[6] = {0.64116212606285605, 0.84954876170584603, 1.069520245570271,
+                                      1.3759598953790022, 2.3048858418555036, 2.4917199894059179};
+    double s[6], U[36];
+    int i;
+    (void)state;
+    assert_int_equal(sbms_la_svd_left(s, U, 6, A, 11, 6, 11), SBMS_OK);
+    for (i = 0; i < 6; ++i) {
+        fx_assert_close(s[i], s_numpy[i], 0.0, 4e-15, "s vs numpy", i);
+    }
+}
+
+/* Verifies: SBMS-LA-003 */
 static void test_la_svd_left_agrees_with_eig_of_gram(void **state)
 {
     double A[3 * SBMS_MAX_DOF], G[9], w[3], V[9], s[3], U[9];
@@ -355,6 +381,7 @@ int main(void)
         cmocka_unit_test(test_la_svd_left_matches_hand_cases),
         cmocka_unit_test(test_la_svd_left_agrees_with_eig_of_gram),
         cmocka_unit_test(test_la_svd_left_known_spectrum_at_every_scale),
+        cmocka_unit_test(test_la_svd_left_converges_where_rounding_hides_orthogonality),
         cmocka_unit_test(test_la_rotation_is_proper_and_keeps_axis),
         cmocka_unit_test(test_la_rotation_quarter_turn_about_z),
     };

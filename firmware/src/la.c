@@ -245,7 +245,7 @@ sbms_status_t sbms_la_svd_left(sbms_real *s, sbms_real *U, int ldu,
     sbms_real g[6][6];              /* accumulated rotation G: G A = a */
     sbms_real norm2[6];
     sbms_real frob2 = SBMS_ZERO;
-    sbms_real negligible, amax = SBMS_ZERO, scale = SBMS_ONE;
+    sbms_real negligible, tol, amax = SBMS_ZERO, scale = SBMS_ONE;
     int i, j, k, sweep;
     int converged = 0;
 
@@ -283,6 +283,11 @@ sbms_status_t sbms_la_svd_left(sbms_real *s, sbms_real *U, int ldu,
     }
     /* a row this small is zero to rounding (rank < m): it need not be orthogonalized */
     negligible = (sbms_real)(m * n) * SBMS_EPS * SBMS_EPS * frob2;
+    /* orthogonal to rounding: a computed dot product of two n-vectors is only accurate to
+     * n u |a_i| |a_j| (u = SBMS_EPS / 2), so a test at SBMS_EPS alone could stay unmet
+     * through every sweep (rows orthogonal, gamma rounding noise; about 1 in 65 000
+     * random 6 x n matrices in double, 1 in 85 000 in float, some well conditioned) */
+    tol = SBMS_HALF * (sbms_real)n * SBMS_EPS;
 
     /* Hestenes: rotate pairs of rows until all are mutually orthogonal */
     for (sweep = 0; sweep < 60 && !converged; ++sweep) {
@@ -296,7 +301,7 @@ sbms_status_t sbms_la_svd_left(sbms_real *s, sbms_real *U, int ldu,
                     beta += a[j][k] * a[j][k];
                     gamma += a[i][k] * a[j][k];
                 }
-                if (gamma == SBMS_ZERO || SBMS_FABS(gamma) <= SBMS_EPS * SBMS_SQRT(alpha * beta)
+                if (gamma == SBMS_ZERO || SBMS_FABS(gamma) <= tol * SBMS_SQRT(alpha * beta)
                     || alpha <= negligible || beta <= negligible) {
                     continue;
                 }
