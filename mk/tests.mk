@@ -22,6 +22,17 @@ TEST_ENV      += SBMS_EVAL=$(abspath $(TEST_SBMS_EVAL)) UBSAN_OPTIONS=print_stac
 
 $(eval $(call compile-rules,tests,HOST_CFLAGS))
 
+# tests/shim/lcm_fail.c: LD_PRELOAD fault injection into the LCM calls of a running node
+# (tools/tests/test_node_lcm_failures.py). Built without the sanitizers and without the
+# user CFLAGS (so without --coverage in make coverage): it is preloaded into the plain
+# nodes of $(BIN), and it is a test tool, not measured code.
+TEST_LCM_FAIL := $(LIB)/liblcm_fail.so
+TEST_RUN_DEPS += $(TEST_LCM_FAIL)
+$(TEST_LCM_FAIL): tests/shim/lcm_fail.c
+	$(call msg,CCSO,$@)
+	@mkdir -p $(@D)
+	$(Q)$(CC) -std=c99 -Wall -Wextra -Werror -O2 -fPIC -shared -o $@ $< -ldl
+
 # tests/test_controller_alloc.c counts the heap calls of everything linked statically into
 # it through the linker's --wrap: its __wrap_<f> counts and calls __real_<f> (the C
 # library's), with or without the sanitizers and on every target

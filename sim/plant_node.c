@@ -6,7 +6,6 @@
 #include "plant_node.h"
 
 #include <errno.h>
-#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -108,31 +107,46 @@ int sbms_plant_node_init(sbms_plant_node_t *node, const sbms_model_t *model,
         set_error(node, "no model", NULL);
         return -1;
     }
-    /* ranges first: every later conversion to an integer is then in range */
+    /* ranges first, one field at a time (the error names it): every later conversion to
+       an integer is then in range */
     if (!(node->config.dt_s >= SBMS_PLANT_NODE_DT_MIN_S && node->config.dt_s <= SBMS_PLANT_NODE_DT_MAX_S)) {
-        set_error(node, "dt must be in [1e-6, 1] s", NULL);
+        set_error(node, "dt_s", "must be in [1e-6, 1] s");
         return -1;
     }
     if (node->config.substeps < 1 || node->config.substeps > SBMS_PLANT_NODE_SUBSTEPS_MAX) {
-        set_error(node, "substeps must be in [1, 1000000]", NULL);
+        set_error(node, "substeps", "must be in [1, 1000000]");
         return -1;
     }
     if (!(node->config.tau_max_Nm > 0.0 && node->config.tau_max_Nm <= SBMS_PLANT_NODE_TAU_MAX_NM)) {
-        set_error(node, "tau_max must be in (0, 1e6] N m", NULL);
+        set_error(node, "tau_max_Nm", "must be in (0, 1e6] N m");
         return -1;
     }
     if (node->config.mode != SBMS_PLANT_NODE_LOCKSTEP
         && node->config.mode != SBMS_PLANT_NODE_REALTIME) {
-        set_error(node, "unknown mode", NULL);
+        set_error(node, "mode", "must be lockstep or realtime");
         return -1;
     }
-    if (!(node->config.cmd_timeout_s > 0.0 && node->config.cmd_timeout_s <= SBMS_PLANT_NODE_TIMEOUT_MAX_S)
-        || !(node->config.stale_s > 0.0 && node->config.stale_s <= SBMS_PLANT_NODE_TIMEOUT_MAX_S)) {
-        set_error(node, "cmd_timeout and stale must be in (0, 3600] s", NULL);
+    if (node->config.integrator != SBMS_PLANT_RK4 && node->config.integrator != SBMS_PLANT_SEMI_EULER
+        && node->config.integrator != SBMS_PLANT_EULER) {
+        set_error(node, "integrator", "must be rk4, semi-euler or euler");
+        return -1;
+    }
+    if (!(node->config.cmd_timeout_s > 0.0 && node->config.cmd_timeout_s <= SBMS_PLANT_NODE_TIMEOUT_MAX_S)) {
+        set_error(node, "cmd_timeout_s", "must be in (0, 3600] s");
+        return -1;
+    }
+    if (!(node->config.stale_s > 0.0 && node->config.stale_s <= SBMS_PLANT_NODE_TIMEOUT_MAX_S)) {
+        set_error(node, "stale_s", "must be in (0, 3600] s");
         return -1;
     }
     if (!(node->config.duration_s <= SBMS_PLANT_NODE_DURATION_MAX_S)) {
-        set_error(node, "duration must be at most 1e7 s (<= 0: unlimited)", NULL);
+        set_error(node, "duration_s", "must be at most 1e7 s (<= 0: unlimited)");
+        return -1;
+    }
+    if (node->config.health_period_s == 0.0) {
+        node->config.health_period_s = 1.0;   /* unset: the default */
+    } else if (!(node->config.health_period_s > 0.0 && node->config.health_period_s <= 1.0)) {
+        set_error(node, "health_period_s", "must be in (0, 1] s (0: the default, 1 s)");
         return -1;
     }
 
@@ -162,11 +176,8 @@ int sbms_plant_node_init(sbms_plant_node_t *node, const sbms_model_t *model,
     if (node->config.duration_s > 0.0) {
         exchanges = ceil(node->config.duration_s
                          / (node->config.dt_s * (double)node->config.substeps) - 1e-9);
-        /* at most 1e7 s / 1e-6 s = 1e13 steps: far inside long long, also times substeps */
-        if (!(exchanges * (double)node->config.substeps < 0.5 * (double)LLONG_MAX)) {
-            set_error(node, "duration / dt is too many steps", NULL);
-            return -1;
-        }
+        /* at most 1e7 s / 1e-6 s = 1e13 steps (plus one exchange of at most 1e6): far
+           inside long long, also times substeps, by the ranges above */
         node->exchanges_total = (long long)(exchanges < 1.0 ? 1.0 : exchanges);
     }
     /* realtime: a usable command answers one of the last stale_s worth of states */
@@ -193,9 +204,6 @@ int sbms_plant_node_init(sbms_plant_node_t *node, const sbms_model_t *model,
              node->config.prefix);
     snprintf(node->channel_health, sizeof node->channel_health, "%sSBMS_HEALTH",
              node->config.prefix);
-    if (!(node->config.health_period_s > 0.0 && node->config.health_period_s <= 1.0)) {
-        node->config.health_period_s = 1.0;   /* unset (0) or out of range: the default */
-    }
     node->health_next_s = 0.0;                /* the first with the first state */
 
     node->lcm = lcm;
@@ -732,14 +740,10 @@ static int timespec_before(const struct timespec *a, const struct timespec *b)
 
 static sbms_plant_node_run_t run_realtime(sbms_plant_node_t *node)
 {
-    const long long dt_ns = llround(node->config.dt_s * 1e9);
+    const long long dt_ns = llround(node->config.dt_s * 1e9);  /* >= 1000: dt_s >= 1e-6 (init) */
     struct timespec next;
     int in_exchange = 0;
 
-    if (dt_ns < 1) {
-        set_error(node, "dt below 1 ns", NULL);
-        return SBMS_PLANT_NODE_RUN_ERROR;
-    }
     if (sbms_plant_node_publish_state(node, 0) != 0) {
         return SBMS_PLANT_NODE_RUN_ERROR;
     }

@@ -117,7 +117,7 @@ typedef struct {
     double stale_s;                    /**< realtime: largest command age before zero torque (s) [0.1] */
     double tau_max_Nm;                 /**< torque limit of joints without one in the model (N m) [1000] */
     sbms_plant_integrator_t integrator;/**< [rk4] */
-    double health_period_s;            /**< period of the health message, simulated time (s), (0, 1] [1] */
+    double health_period_s;            /**< period of the health message, simulated time (s), (0, 1]; 0: the default [1] */
 } sbms_plant_node_config_t;
 
 /** Counters in the plant's health message. */
@@ -222,8 +222,11 @@ void sbms_plant_node_config_default(sbms_plant_node_config_t *config);
  * @param[in]  config   configuration (NULL: defaults)
  * @param[in]  initial  initial plant state (NULL: at rest); its work is reset to zero
  * @param[in]  lcm      an LCM instance the node uses but does not own, or NULL
+ * Each field of the configuration is checked against its range (SBMS_PLANT_NODE_*, the
+ * enums) before anything is used; a bad one gives node->error = "<field>: <reason>", the
+ * field named as in sbms_plant_node_config_t (e.g. "stale_s: must be in (0, 3600] s").
  * @return 0 on success; -1 with node->error set (bad configuration, model or state, or a
- *         failed subscription).
+ *         failed subscription); nothing is subscribed then.
  */
 int sbms_plant_node_init(sbms_plant_node_t *node, const sbms_model_t *model,
                          const sbms_plant_node_config_t *config,
