@@ -206,7 +206,6 @@ int sbms_plant_node_init(sbms_plant_node_t *node, const sbms_model_t *model,
              node->config.prefix);
     node->health_next_s = 0.0;                /* the first with the first state */
 
-    node->lcm = lcm;
     if (lcm != NULL) {
         if (channel_regex(pattern, sizeof pattern, node->channel_command) != 0) {
             set_error(node, "channel prefix too long", NULL);
@@ -215,11 +214,12 @@ int sbms_plant_node_init(sbms_plant_node_t *node, const sbms_model_t *model,
         node->sub = lcm_subscribe(lcm, pattern, on_command, node);
         if (node->sub == NULL) {
             set_error(node, "cannot subscribe", node->channel_command);
-            return -1;
+            return -2;
         }
         /* lockstep never has more than a few commands in flight; realtime may burst */
         (void)lcm_subscription_set_queue_capacity(node->sub, 1000);
     }
+    node->lcm = lcm;
     return 0;
 }
 
@@ -673,6 +673,20 @@ static int pump(sbms_plant_node_t *node, int timeout_ms)
     return r > 0 ? 1 : 0;
 }
 
+/* after a failure: the final state (state != 0) or the final health message, best effort
+   (a failure is counted), with node->error left saying what ended the run */
+static void publish_keeping_error(sbms_plant_node_t *node, int state)
+{
+    char why[sizeof node->error];
+    memcpy(why, node->error, sizeof why);
+    if (state) {
+        (void)sbms_plant_node_publish_state(node, 1);
+    } else {
+        (void)sbms_plant_node_publish_health(node, 1);
+    }
+    memcpy(node->error, why, sizeof why);
+}
+
 static sbms_plant_node_run_t run_lockstep(sbms_plant_node_t *node)
 {
     if (sbms_plant_node_publish_state(node, sbms_plant_node_done(node)) != 0) {
@@ -692,7 +706,7 @@ static sbms_plant_node_run_t run_lockstep(sbms_plant_node_t *node)
                 snprintf(node->error, sizeof node->error,
                          "no command for state seq %lld within %.3f s", node->awaited_seq,
                          node->config.cmd_timeout_s);
-                (void)sbms_plant_node_publish_state(node, 1);
+                publish_keeping_error(node, 1);
                 return SBMS_PLANT_NODE_RUN_TIMEOUT;
             }
             /* wait in slices of at most 100 ms (remaining <= 3600 s: in range anyway) */
@@ -702,7 +716,7 @@ static sbms_plant_node_run_t run_lockstep(sbms_plant_node_t *node)
             sbms_plant_node_report(node, 0);
         }
         if (sbms_plant_node_advance(node) != 0) {
-            (void)sbms_plant_node_publish_state(node, 1);
+            publish_keeping_error(node, 1);
             return SBMS_PLANT_NODE_RUN_ERROR;
         }
         if (sbms_plant_node_done(node) || stop_requested(node)) {
@@ -780,7 +794,7 @@ static sbms_plant_node_run_t run_realtime(sbms_plant_node_t *node)
 
         /* step; a state after every substeps steps */
         if (step_once(node) != 0) {
-            (void)sbms_plant_node_publish_state(node, 1);
+            publish_keeping_error(node, 1);
             return SBMS_PLANT_NODE_RUN_ERROR;
         }
         if (++in_exchange == node->config.substeps) {
@@ -854,8 +868,13 @@ sbms_plant_node_run_t sbms_plant_node_run(sbms_plant_node_t *node)
     } else {
         rr = run_lockstep(node);
     }
-    /* the last health message: every count of the run, this one included */
-    (void)sbms_plant_node_publish_health(node, 1);
+    /* the last health message: every count of the run, this one included; its failure
+       is counted, but the error text stays that of what ended the run */
+    if (rr == SBMS_PLANT_NODE_RUN_ERROR || rr == SBMS_PLANT_NODE_RUN_TIMEOUT) {
+        publish_keeping_error(node, 0);
+    } else {
+        (void)sbms_plant_node_publish_health(node, 1);
+    }
     sbms_plant_node_report(node, 1);
     return rr;
 }

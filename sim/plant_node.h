@@ -225,8 +225,8 @@ void sbms_plant_node_config_default(sbms_plant_node_config_t *config);
  * Each field of the configuration is checked against its range (SBMS_PLANT_NODE_*, the
  * enums) before anything is used; a bad one gives node->error = "<field>: <reason>", the
  * field named as in sbms_plant_node_config_t (e.g. "stale_s: must be in (0, 3600] s").
- * @return 0 on success; -1 with node->error set (bad configuration, model or state, or a
- *         failed subscription); nothing is subscribed then.
+ * @return 0 on success; -1 with node->error set for a bad configuration, model or state,
+ *         -2 if LCM refused the subscription; nothing is subscribed then.
  */
 int sbms_plant_node_init(sbms_plant_node_t *node, const sbms_model_t *model,
                          const sbms_plant_node_config_t *config,

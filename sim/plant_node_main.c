@@ -236,10 +236,12 @@ int main(int argc, char **argv)
         fprintf(stderr, "sbms-plant: cannot create LCM for '%s'\n", url != NULL ? url : "(default)");
         return 1;
     }
-    if (sbms_plant_node_init(&node, &model, &cfg, &x0, lcm) != 0) {
+    i = sbms_plant_node_init(&node, &model, &cfg, &x0, lcm);
+    if (i != 0) {
+        /* -1: a configuration the option table let through (cannot happen); -2: LCM */
         fprintf(stderr, "sbms-plant: %s\n", node.error);
         lcm_destroy(lcm);
-        return 2;
+        return i == -2 ? 1 : 2;
     }
 
     if (faults_path != NULL) {

@@ -122,6 +122,33 @@ static int drain(lcm_t *lcm, int fd, int max)
     return k;
 }
 
+/* An error exit leaves the plant holding the last torque until its stale limit: the last
+ * act is one more command, zero torque in FAULT, answering the same state (so a realtime
+ * plant takes it at once as the newest; a lockstep plant, whose answer it is not, ignores
+ * it and steps no further). Nothing when no command was ever sent. 0 if published. */
+static int publish_safe_stop(sbms_ctlio_t *io)
+{
+    sbms_command_t m = io->cmd_msg;
+    uint8_t buf[sizeof io->cmd_buf];
+    int j, len;
+    if (io->commands_sent == 0) {
+        return 0;
+    }
+    for (j = 0; j < (int)(sizeof m.tau / sizeof m.tau[0]); ++j) {
+        m.tau[j] = 0.0;
+    }
+    m.seq += 1;
+    m.mode = (int8_t)SBMS_CONTROLLER_FAULT;
+    m.saturated = 0;
+    len = sbms_command_t_encode(buf, 0, (int)sizeof buf, &m);
+    if (len < 0 || lcm_publish(io->lcm, io->ch_command, buf, (unsigned)len) != 0) {
+        io->publish_errors++;
+        return -1;
+    }
+    io->commands_sent++;
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     /* large objects live in static storage; nothing is allocated after start-up */
@@ -354,6 +381,16 @@ int main(int argc, char **argv)
     }
     sbms_ctlio_set_health_period(&io, (int64_t)llround(health_period * 1e6));
     fd = lcm_get_fileno(lcm);
+    if (fd < 0) {
+        /* poll() skips a negative descriptor: the node would run on without hearing anything */
+        fprintf(stderr, "sbms-controller: lcm_get_fileno failed: LCM gave no file descriptor\n");
+        sbms_ctlio_close(&io);
+        if (lcm_tel != NULL) {
+            lcm_destroy(lcm_tel);
+        }
+        lcm_destroy(lcm);
+        return 1;
+    }
     if (cpu >= 0.0 && sbms_rt_set_affinity("sbms-controller", (int)cpu, 1) != 0) {
         sbms_ctlio_close(&io);
         lcm_destroy(lcm);
@@ -464,6 +501,10 @@ int main(int argc, char **argv)
         }
     }
 
+    /* an error exit: zero torque as the last command (after the error line, which says why) */
+    if (status != 0 && publish_safe_stop(&io) != 0) {
+        fprintf(stderr, "sbms-controller: the zero-torque command at exit could not be published\n");
+    }
     /* the last health message (final), on the loop's clock, and what is still suppressed */
     (void)sbms_ctlio_health(&io, realtime ? sbms_ctlio_mono_us() : io.out.utime, 1);
     sbms_ctlio_report_flush(&io, stderr, "sbms-controller");

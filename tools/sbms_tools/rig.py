@@ -238,23 +238,25 @@ class Rig:
 
     # ---- nodes ----------------------------------------------------------------------
 
-    def start(self, name, argv, wait_ready=True, timeout_s=10.0):
-        """Starts a node; with wait_ready, waits for its "ready" line on stderr."""
-        p = sil.Proc(name, argv)
+    def start(self, name, argv, wait_ready=True, timeout_s=10.0, env=None):
+        """Starts a node; with wait_ready, waits for its "ready" line on stderr. env: extra
+        environment variables (e.g. LD_PRELOAD of tests/shim/lcm_fail.c), over the rig's."""
+        p = sil.Proc(name, argv, env=None if env is None else {**os.environ, **env})
         self.procs.append(p)
         if wait_ready and not p.ready.wait(timeout_s):
             raise RuntimeError(f"{name} not ready: {' | '.join(p.stderr[-5:])}")
         return p
 
-    def controller(self, *extra, mode="realtime", model=MODEL, wait_ready=True, binary="sbms-controller"):
+    def controller(self, *extra, mode="realtime", model=MODEL, wait_ready=True, binary="sbms-controller",
+                   env=None):
         argv = [BIN_DIR / binary, "--model", model, "--lcm-url", self.url, "--prefix", self.prefix,
                 "--mode", mode, *extra]
-        return self.start("controller", argv, wait_ready=wait_ready)
+        return self.start("controller", argv, wait_ready=wait_ready, env=env)
 
-    def plant(self, *extra, mode="realtime", model=MODEL, wait_ready=False):
+    def plant(self, *extra, mode="realtime", model=MODEL, wait_ready=False, env=None):
         argv = [BIN_DIR / "sbms-plant", "--model", model, "--lcm-url", self.url, "--prefix", self.prefix,
                 "--mode", mode, *extra]
-        return self.start("plant", argv, wait_ready=wait_ready)
+        return self.start("plant", argv, wait_ready=wait_ready, env=env)
 
     def close(self):
         for p in self.procs:
