@@ -24,7 +24,9 @@
  * per kind, with the number suppressed (sim/README.md).
  * Prints one JSON summary line on stdout at the end. Exit status: 0 at the duration or
  * after SIGINT/SIGTERM; 2 for bad arguments or a bad model; 3 if a lockstep command did
- * not come within --cmd-timeout; 1 for any other failure.
+ * not come within --cmd-timeout; 1 for any other failure (LCM: lcm_create, the
+ * subscription, lcm_handle_timeout, a state publish), with one line saying what ended the
+ * run (a failed publish of the final state or health after it is only counted).
  */
 #include <errno.h>
 #include <math.h>

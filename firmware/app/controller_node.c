@@ -51,7 +51,11 @@
  * LCM's.) Once subscribed it writes "sbms-controller: ready ..." on stderr. On SIGINT/SIGTERM, at --exit-after seconds of wall time, or (with
  * --exit-on-plant-done) when the plant's final state arrives, the node prints one JSON
  * summary line on stdout and exits 0. Exit status 2: bad arguments or model; 1: LCM or
- * self-test failure.
+ * self-test failure. On an LCM failure in the loop (lcm_handle; at start-up lcm_create,
+ * lcm_subscribe, lcm_get_fileno) one line names the call; from the loop the node then
+ * publishes one last command, zero torque in FAULT answering the state the last one
+ * answered (seq + 1), writes its summary ("exit":"error") and exits 1. A failing publish
+ * is counted (publish_errors), reported rate-limited, and the loop goes on.
  */
 #include <errno.h>
 #include <math.h>

@@ -65,14 +65,16 @@ def cmd_dict(m):
 
 # ---- scenarios (run inside the namespace by rig.run_case) --------------------------------
 
-def case_controller_handle_fails(r, mode, handled):
-    """A controller tracking a goal; its lcm_handle fails after `handled` calls."""
+def case_controller_handle_fails(r, mode, handled, publish_ok=None):
+    """A controller tracking a goal; its lcm_handle fails after `handled` calls (and its
+    command publishes after publish_ok, if given)."""
     # lockstep takes --goal at the first state; a realtime controller refuses a goal until
     # its watchdog has states (NO_STATE), so there the goal comes over LCM after 50 states
     # (and its watchdog is widened: this Python stream is not a 1 kHz plant under load)
     goal = (("--goal", GOAL, "--duration", "2") if mode == "lockstep"
             else ("--stale-cycles", "100", "--no-state-ms", "500"))
-    p = r.controller(*goal, "--exit-after", "10", mode=mode, env=shim_env(f"lcm_handle:{handled}"))
+    spec = f"lcm_handle:{handled}" + (f",lcm_publish/SBMS_COMMAND:{publish_ok}" if publish_ok is not None else "")
+    p = r.controller(*goal, "--exit-after", "10", mode=mode, env=shim_env(spec))
     q = [0.0] * 6
     k = 0
     t0 = rig.mono_s()
@@ -144,9 +146,36 @@ def test_controller_realtime_lcm_handle_failure_exits_1_after_a_zero_torque_comm
     check_safe_last_command(res["commands"])
 
 
+@needs_ns
+@pytest.mark.req("SBMS-NODE-009")
+def test_controller_failing_at_its_first_state_sends_nothing():
+    # lcm_handle fails on the first state: no command was ever sent, none is sent at exit
+    res = rig.run_case(__file__, "case_controller_handle_fails", mode="lockstep", handled=0)
+    assert res["exit"] == 1, res
+    one_failure_line(res["stderr"], "sbms-controller: lcm_handle failed")
+    assert res["commands"] == [] and summary_of(res["stdout"])["commands_sent"] == 0, res
+
+
+@needs_ns
+@pytest.mark.req("SBMS-NODE-009")
+def test_controller_says_so_when_its_zero_torque_command_at_exit_cannot_go_out():
+    # 5 states answered, then lcm_handle fails and so does the publish of the zero command
+    res = rig.run_case(__file__, "case_controller_handle_fails", mode="lockstep", handled=5,
+                       publish_ok=5)
+    assert res["exit"] == 1, res
+    # (and, as every publish failure, in the rate-limited count at exit)
+    errs = [ln for ln in errors(res["stderr"]) if ("fail" in ln or "could not" in ln) and "(total" not in ln]
+    assert errs == ["sbms-controller: lcm_handle failed",
+                    "sbms-controller: the zero-torque command at exit could not be published"], errs
+    assert [c["state_seq"] for c in res["commands"]] == [0, 1, 2, 3, 4]
+    s = summary_of(res["stdout"])
+    assert s["exit"] == "error" and s["publish_errors"] == 1 and s["commands_sent"] == 5, s
+
+
 @pytest.mark.req("SBMS-NODE-009")
 def test_controller_without_a_file_descriptor_exits_1_instead_of_running_deaf():
-    r = subprocess.run([str(CONTROLLER), "--model", str(MODEL), "--lcm-url", "memq://", "--exit-after", "2"],
+    r = subprocess.run([str(CONTROLLER), "--model", str(MODEL), "--lcm-url", "memq://", "--exit-after", "2",
+                        "--telemetry-url", "memq://"],
                        capture_output=True, text=True, timeout=10, env=shim_env("lcm_get_fileno:0", full=True))
     assert r.returncode == 1, (r.returncode, r.stderr)
     assert errors(r.stderr.splitlines()) == [
@@ -230,13 +259,31 @@ def test_plant_timeout_is_what_it_reports_when_the_final_publishes_fail_too():
     assert s["stop"] == "timeout" and s["publish_errors"] == 2, s
 
 
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+@pytest.mark.parametrize("spec,channel", [("lcm_publish:0", "SBMS_STATE"),
+                                          ("lcm_publish/SBMS_HEALTH:0", "SBMS_HEALTH")])
 @pytest.mark.req("SBMS-NODE-009")
-def test_plant_first_state_publish_failure_names_the_state_channel():
-    r = subprocess.run([str(PLANT), "--model", str(MODEL), "--lcm-url", "memq://"],
-                       capture_output=True, text=True, timeout=10, env=shim_env("lcm_publish:0", full=True))
+def test_plant_first_publish_failure_names_its_channel(mode, spec, channel):
+    # the first state fails, or it goes out and the health message with it fails
+    r = subprocess.run([str(PLANT), "--model", str(MODEL), "--lcm-url", "memq://", "--mode", mode],
+                       capture_output=True, text=True, timeout=10, env=shim_env(spec, full=True))
     assert r.returncode == 1, r.stderr
-    one_failure_line(r.stderr.splitlines(), "sbms-plant: lcm_publish failed: SBMS_STATE")
-    assert summary_of(r.stdout.splitlines())["stop"] == "error"
+    one_failure_line(r.stderr.splitlines(), f"sbms-plant: lcm_publish failed: {channel}")
+    s = summary_of(r.stdout.splitlines())
+    assert s["stop"] == "error" and s["states_sent"] == 1 and s["steps"] == 0, s
+
+
+@needs_ns
+@pytest.mark.req("SBMS-NODE-009")
+def test_plant_lockstep_final_state_publish_failure_exits_1():
+    # 10 exchanges of 1 ms: states 0..9 go out, the final state (10) fails
+    res = rig.run_case(__file__, "case_plant_fails", mode="lockstep", spec="lcm_publish/SBMS_STATE:10",
+                       extra=("--duration", "0.01"))
+    assert res["exit"] == 1, res
+    one_failure_line(res["stderr"], f"sbms-plant: lcm_publish failed: {res['prefix']}SBMS_STATE")
+    assert [seq for seq, _ in res["states"]] == list(range(10))
+    s = summary_of(res["stdout"])
+    assert s["stop"] == "error" and s["steps"] == 10 and s["publish_errors"] == 1, s
 
 
 @pytest.mark.req("SBMS-NODE-009")
