@@ -9,6 +9,8 @@
  * Expected: DONE at once, no plant step: the states published on memq:// are one final
  * state (lockstep; realtime: the current state, then the final one), each heard with the
  * FINAL flag where it is the last.
+ * Case 3: a channel prefix with regular-expression metacharacters: only the exact command
+ * channel is heard (the subscription escapes them).
  */
 #include <stdarg.h>
 #include <stddef.h>
@@ -25,6 +27,7 @@
 
 #include "plant.h"
 #include "plant_node.h"
+#include "sbms_command_t.h"
 #include "sbms_state_t.h"
 
 static sbms_plant_node_t g_node;
@@ -123,11 +126,50 @@ static void test_plant_node_run_on_a_node_at_its_duration_publishes_the_final_st
     assert_int_equal(rt.flags[1] & SBMS_PLANT_NODE_FLAG_FINAL, SBMS_PLANT_NODE_FLAG_FINAL);
 }
 
+static void publish_command(lcm_t *lcm, const char *channel, long long state_seq)
+{
+    sbms_command_t c;
+    uint8_t buf[512];
+    int len;
+    memset(&c, 0, sizeof c);
+    c.seq = 1;
+    c.state_seq = state_seq;
+    c.n = g_model.n;
+    len = sbms_command_t_encode(buf, 0, (int)sizeof buf, &c);
+    assert_true(len > 0);
+    assert_int_equal(lcm_publish(lcm, channel, buf, (unsigned)len), 0);
+}
+
+/* Verifies: SBMS-NODE-002 */
+static void test_plant_node_prefix_with_regex_metacharacters_is_taken_literally(void **state)
+{
+    sbms_plant_node_config_t cfg;
+    lcm_t *lcm = lcm_create("memq://");
+    (void)state;
+    assert_non_null(lcm);
+    sbms_plant_node_config_default(&cfg);
+    strcpy(cfg.prefix, "P.(1)+_");
+    assert_int_equal(sbms_plant_node_init(&g_node, &g_model, &cfg, NULL, lcm), 0);
+    assert_string_equal(g_node.channel_command, "P.(1)+_SBMS_COMMAND");
+
+    /* the exact channel is heard; channels the unescaped pattern would match are not
+       ('.' any character, "(1)" a group matching "1", "+" one or more) */
+    publish_command(lcm, "PX(1)+_SBMS_COMMAND", 0);
+    publish_command(lcm, "P.11_SBMS_COMMAND", 0);
+    publish_command(lcm, "P.(1)+_SBMS_COMMAND", 0);
+    while (lcm_handle_timeout(lcm, 0) > 0) {
+    }
+    assert_true(g_node.count.commands_received == 1);
+    sbms_plant_node_close(&g_node);
+    lcm_destroy(lcm);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_plant_node_without_lcm_refuses_to_publish_or_run),
         cmocka_unit_test(test_plant_node_run_on_a_node_at_its_duration_publishes_the_final_state_only),
+        cmocka_unit_test(test_plant_node_prefix_with_regex_metacharacters_is_taken_literally),
     };
     return cmocka_run_group_tests(tests, setup, NULL);
 }
