@@ -10,9 +10,12 @@
  * publishes on channels that contain CHANNEL (e.g. lcm_publish/SBMS_COMMAND:10). A spec
  * this shim cannot read aborts the process with one line on stderr, so a test never runs
  * without the fault it asked for. Counting is atomic (LCM's receive thread may call in).
- * Only what the program calls through the dynamic linker is seen: calls inside liblcm to
- * its own functions are not (tools/tests/test_node_lcm_failures.py checks the nodes link
- * liblcm dynamically).
+ * Every call through the dynamic linker is seen: the program's (the nodes link liblcm
+ * dynamically, which tools/tests/test_node_lcm_failures.py checks) and Debian liblcm's own
+ * PLT calls: its lcm_handle_timeout calls lcm_get_fileno and lcm_handle, so failing those
+ * fails it too (and a failing lcm_get_fileno makes liblcm's lcm_handle_timeout abort in
+ * FD_SET: LCM's behaviour, not a node's; the plant never calls lcm_get_fileno itself).
+ * Calls inside one of liblcm's files to a static function are not seen.
  *
  * A test tool: built by mk/tests.mk, never linked into a node.
  */
