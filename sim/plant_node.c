@@ -6,7 +6,6 @@
 #include "plant_node.h"
 
 #include <errno.h>
-#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -108,31 +107,46 @@ int sbms_plant_node_init(sbms_plant_node_t *node, const sbms_model_t *model,
         set_error(node, "no model", NULL);
         return -1;
     }
-    /* ranges first: every later conversion to an integer is then in range */
+    /* ranges first, one field at a time (the error names it): every later conversion to
+       an integer is then in range */
     if (!(node->config.dt_s >= SBMS_PLANT_NODE_DT_MIN_S && node->config.dt_s <= SBMS_PLANT_NODE_DT_MAX_S)) {
-        set_error(node, "dt must be in [1e-6, 1] s", NULL);
+        set_error(node, "dt_s", "must be in [1e-6, 1] s");
         return -1;
     }
     if (node->config.substeps < 1 || node->config.substeps > SBMS_PLANT_NODE_SUBSTEPS_MAX) {
-        set_error(node, "substeps must be in [1, 1000000]", NULL);
+        set_error(node, "substeps", "must be in [1, 1000000]");
         return -1;
     }
     if (!(node->config.tau_max_Nm > 0.0 && node->config.tau_max_Nm <= SBMS_PLANT_NODE_TAU_MAX_NM)) {
-        set_error(node, "tau_max must be in (0, 1e6] N m", NULL);
+        set_error(node, "tau_max_Nm", "must be in (0, 1e6] N m");
         return -1;
     }
     if (node->config.mode != SBMS_PLANT_NODE_LOCKSTEP
         && node->config.mode != SBMS_PLANT_NODE_REALTIME) {
-        set_error(node, "unknown mode", NULL);
+        set_error(node, "mode", "must be lockstep or realtime");
         return -1;
     }
-    if (!(node->config.cmd_timeout_s > 0.0 && node->config.cmd_timeout_s <= SBMS_PLANT_NODE_TIMEOUT_MAX_S)
-        || !(node->config.stale_s > 0.0 && node->config.stale_s <= SBMS_PLANT_NODE_TIMEOUT_MAX_S)) {
-        set_error(node, "cmd_timeout and stale must be in (0, 3600] s", NULL);
+    if (node->config.integrator != SBMS_PLANT_RK4 && node->config.integrator != SBMS_PLANT_SEMI_EULER
+        && node->config.integrator != SBMS_PLANT_EULER) {
+        set_error(node, "integrator", "must be rk4, semi-euler or euler");
+        return -1;
+    }
+    if (!(node->config.cmd_timeout_s > 0.0 && node->config.cmd_timeout_s <= SBMS_PLANT_NODE_TIMEOUT_MAX_S)) {
+        set_error(node, "cmd_timeout_s", "must be in (0, 3600] s");
+        return -1;
+    }
+    if (!(node->config.stale_s > 0.0 && node->config.stale_s <= SBMS_PLANT_NODE_TIMEOUT_MAX_S)) {
+        set_error(node, "stale_s", "must be in (0, 3600] s");
         return -1;
     }
     if (!(node->config.duration_s <= SBMS_PLANT_NODE_DURATION_MAX_S)) {
-        set_error(node, "duration must be at most 1e7 s (<= 0: unlimited)", NULL);
+        set_error(node, "duration_s", "must be at most 1e7 s (<= 0: unlimited)");
+        return -1;
+    }
+    if (node->config.health_period_s == 0.0) {
+        node->config.health_period_s = 1.0;   /* unset: the default */
+    } else if (!(node->config.health_period_s > 0.0 && node->config.health_period_s <= 1.0)) {
+        set_error(node, "health_period_s", "must be in (0, 1] s (0: the default, 1 s)");
         return -1;
     }
 
@@ -162,11 +176,8 @@ int sbms_plant_node_init(sbms_plant_node_t *node, const sbms_model_t *model,
     if (node->config.duration_s > 0.0) {
         exchanges = ceil(node->config.duration_s
                          / (node->config.dt_s * (double)node->config.substeps) - 1e-9);
-        /* at most 1e7 s / 1e-6 s = 1e13 steps: far inside long long, also times substeps */
-        if (!(exchanges * (double)node->config.substeps < 0.5 * (double)LLONG_MAX)) {
-            set_error(node, "duration / dt is too many steps", NULL);
-            return -1;
-        }
+        /* at most 1e7 s / 1e-6 s = 1e13 steps (plus one exchange of at most 1e6): far
+           inside long long, also times substeps, by the ranges above */
         node->exchanges_total = (long long)(exchanges < 1.0 ? 1.0 : exchanges);
     }
     /* realtime: a usable command answers one of the last stale_s worth of states */
@@ -193,12 +204,8 @@ int sbms_plant_node_init(sbms_plant_node_t *node, const sbms_model_t *model,
              node->config.prefix);
     snprintf(node->channel_health, sizeof node->channel_health, "%sSBMS_HEALTH",
              node->config.prefix);
-    if (!(node->config.health_period_s > 0.0 && node->config.health_period_s <= 1.0)) {
-        node->config.health_period_s = 1.0;   /* unset (0) or out of range: the default */
-    }
     node->health_next_s = 0.0;                /* the first with the first state */
 
-    node->lcm = lcm;
     if (lcm != NULL) {
         if (channel_regex(pattern, sizeof pattern, node->channel_command) != 0) {
             set_error(node, "channel prefix too long", NULL);
@@ -207,11 +214,12 @@ int sbms_plant_node_init(sbms_plant_node_t *node, const sbms_model_t *model,
         node->sub = lcm_subscribe(lcm, pattern, on_command, node);
         if (node->sub == NULL) {
             set_error(node, "cannot subscribe", node->channel_command);
-            return -1;
+            return -2;
         }
         /* lockstep never has more than a few commands in flight; realtime may burst */
         (void)lcm_subscription_set_queue_capacity(node->sub, 1000);
     }
+    node->lcm = lcm;
     return 0;
 }
 
@@ -665,6 +673,20 @@ static int pump(sbms_plant_node_t *node, int timeout_ms)
     return r > 0 ? 1 : 0;
 }
 
+/* after a failure: the final state (state != 0) or the final health message, best effort
+   (a failure is counted), with node->error left saying what ended the run */
+static void publish_keeping_error(sbms_plant_node_t *node, int state)
+{
+    char why[sizeof node->error];
+    memcpy(why, node->error, sizeof why);
+    if (state) {
+        (void)sbms_plant_node_publish_state(node, 1);
+    } else {
+        (void)sbms_plant_node_publish_health(node, 1);
+    }
+    memcpy(node->error, why, sizeof why);
+}
+
 static sbms_plant_node_run_t run_lockstep(sbms_plant_node_t *node)
 {
     if (sbms_plant_node_publish_state(node, sbms_plant_node_done(node)) != 0) {
@@ -684,7 +706,7 @@ static sbms_plant_node_run_t run_lockstep(sbms_plant_node_t *node)
                 snprintf(node->error, sizeof node->error,
                          "no command for state seq %lld within %.3f s", node->awaited_seq,
                          node->config.cmd_timeout_s);
-                (void)sbms_plant_node_publish_state(node, 1);
+                publish_keeping_error(node, 1);
                 return SBMS_PLANT_NODE_RUN_TIMEOUT;
             }
             /* wait in slices of at most 100 ms (remaining <= 3600 s: in range anyway) */
@@ -694,7 +716,7 @@ static sbms_plant_node_run_t run_lockstep(sbms_plant_node_t *node)
             sbms_plant_node_report(node, 0);
         }
         if (sbms_plant_node_advance(node) != 0) {
-            (void)sbms_plant_node_publish_state(node, 1);
+            publish_keeping_error(node, 1);
             return SBMS_PLANT_NODE_RUN_ERROR;
         }
         if (sbms_plant_node_done(node) || stop_requested(node)) {
@@ -732,14 +754,10 @@ static int timespec_before(const struct timespec *a, const struct timespec *b)
 
 static sbms_plant_node_run_t run_realtime(sbms_plant_node_t *node)
 {
-    const long long dt_ns = llround(node->config.dt_s * 1e9);
+    const long long dt_ns = llround(node->config.dt_s * 1e9);  /* >= 1000: dt_s >= 1e-6 (init) */
     struct timespec next;
     int in_exchange = 0;
 
-    if (dt_ns < 1) {
-        set_error(node, "dt below 1 ns", NULL);
-        return SBMS_PLANT_NODE_RUN_ERROR;
-    }
     if (sbms_plant_node_publish_state(node, 0) != 0) {
         return SBMS_PLANT_NODE_RUN_ERROR;
     }
@@ -776,7 +794,7 @@ static sbms_plant_node_run_t run_realtime(sbms_plant_node_t *node)
 
         /* step; a state after every substeps steps */
         if (step_once(node) != 0) {
-            (void)sbms_plant_node_publish_state(node, 1);
+            publish_keeping_error(node, 1);
             return SBMS_PLANT_NODE_RUN_ERROR;
         }
         if (++in_exchange == node->config.substeps) {
@@ -850,8 +868,13 @@ sbms_plant_node_run_t sbms_plant_node_run(sbms_plant_node_t *node)
     } else {
         rr = run_lockstep(node);
     }
-    /* the last health message: every count of the run, this one included */
-    (void)sbms_plant_node_publish_health(node, 1);
+    /* the last health message: every count of the run, this one included; its failure
+       is counted, but the error text stays that of what ended the run */
+    if (rr == SBMS_PLANT_NODE_RUN_ERROR || rr == SBMS_PLANT_NODE_RUN_TIMEOUT) {
+        publish_keeping_error(node, 0);
+    } else {
+        (void)sbms_plant_node_publish_health(node, 1);
+    }
     sbms_plant_node_report(node, 1);
     return rr;
 }

@@ -24,7 +24,9 @@
  * per kind, with the number suppressed (sim/README.md).
  * Prints one JSON summary line on stdout at the end. Exit status: 0 at the duration or
  * after SIGINT/SIGTERM; 2 for bad arguments or a bad model; 3 if a lockstep command did
- * not come within --cmd-timeout; 1 for any other failure.
+ * not come within --cmd-timeout; 1 for any other failure (LCM: lcm_create, the
+ * subscription, lcm_handle_timeout, a state publish), with one line saying what ended the
+ * run (a failed publish of the final state or health after it is only counted).
  */
 #include <errno.h>
 #include <math.h>
@@ -236,10 +238,12 @@ int main(int argc, char **argv)
         fprintf(stderr, "sbms-plant: cannot create LCM for '%s'\n", url != NULL ? url : "(default)");
         return 1;
     }
-    if (sbms_plant_node_init(&node, &model, &cfg, &x0, lcm) != 0) {
+    i = sbms_plant_node_init(&node, &model, &cfg, &x0, lcm);
+    if (i != 0) {
+        /* -1: a configuration the option table let through (cannot happen); -2: LCM */
         fprintf(stderr, "sbms-plant: %s\n", node.error);
         lcm_destroy(lcm);
-        return 2;
+        return i == -2 ? 1 : 2;
     }
 
     if (faults_path != NULL) {
