@@ -17,12 +17,23 @@ FAULT, TRACKING, HOLD = 3, 1, 2
 STALE, NO_STATE = 0x0008, 0x0010   # SBMS_FAULT_* (firmware/include/sbms/ctrl.h)
 
 
-def case_states_stop(r, stream_s=0.4, after_s=0.3):
+def case_states_stop(r, tracked=100, max_stream_s=3.0, after_s=0.3):
+    """Streams states until the controller has tracked the goal for `tracked` commands (at
+    most max_stream_s: a loaded host may take longer to accept and plan the goal, which
+    is not what this test measures), then stops them."""
     import time
     r.controller("--rate", "1000")
     q0 = [0.0] * 6
     r.publish_goal([0.3, 0.2, 0.1, 0.6, 0.5, 0.4], 10.0)
-    t_last = rig.stream_states(r, q0, int(stream_s * 1000))
+    polls = {"k": 0}
+
+    def tracked_long_enough():
+        polls["k"] += 1
+        if polls["k"] % 10:
+            return False
+        return sum(m.mode == TRACKING for _, m in r.commands) >= tracked
+
+    t_last = rig.stream_states(r, q0, int(max_stream_s * 1000), stop=tracked_long_enough)
     time.sleep(after_s)
     after = [(t - t_last, m.mode, m.faults, max(abs(x) for x in m.tau[:6]))
              for t, m in r.commands if t > t_last]
