@@ -27,27 +27,6 @@
 #include "real_math.h"
 #include "vec3.h"
 
-/* inertia of a body about the base CoM, Io = (R I) R^T + m (|r|^2 E - r r^T) (symmetric,
- * the upper triangle formed), and its first moment h = m r */
-static inline void body_inertia(sbms_real Io[9], sbms_real h[3], const sbms_real R[9], const sbms_real RI[9],
-                                const sbms_real r[3], sbms_real mi)
-{
-    const sbms_real h0 = mi * r[0], h1 = mi * r[1], h2 = mi * r[2];
-    const sbms_real hr = h0 * r[0] + h1 * r[1] + h2 * r[2];
-    Io[0] = RI[0] * R[0] + RI[1] * R[1] + RI[2] * R[2] + (hr - h0 * r[0]);
-    Io[1] = RI[0] * R[3] + RI[1] * R[4] + RI[2] * R[5] - h0 * r[1];
-    Io[2] = RI[0] * R[6] + RI[1] * R[7] + RI[2] * R[8] - h0 * r[2];
-    Io[4] = RI[3] * R[3] + RI[4] * R[4] + RI[5] * R[5] + (hr - h1 * r[1]);
-    Io[5] = RI[3] * R[6] + RI[4] * R[7] + RI[5] * R[8] - h1 * r[2];
-    Io[8] = RI[6] * R[6] + RI[7] * R[7] + RI[8] * R[8] + (hr - h2 * r[2]);
-    Io[3] = Io[1];
-    Io[6] = Io[2];
-    Io[7] = Io[5];
-    h[0] = h0;
-    h[1] = h1;
-    h[2] = h2;
-}
-
 /* x = M_bb^-1 [n; f] as (x_w, x_v): base twist per unit momentum */
 static void base_block_solve(const sbms_mass_t *mass, const sbms_real n[3], const sbms_real f[3],
                              sbms_real x_w[3], sbms_real x_v[3])
@@ -75,12 +54,12 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
     sbms_real cm = SBMS_ZERO, ch0 = SBMS_ZERO, ch1 = SBMS_ZERO, ch2 = SBMS_ZERO;
     sbms_real c00 = SBMS_ZERO, c01 = SBMS_ZERO, c02 = SBMS_ZERO;
     sbms_real c11 = SBMS_ZERO, c12 = SBMS_ZERO, c22 = SBMS_ZERO;
-    /* per joint, component-major so that the O(n^2) loops run over contiguous rows:
-     * the unit twist s_j = [z_j; v_j], the momentum F_j = [n_j; f_j] and
-     * W_j = [L_g^-1 (n_j - g x f_j); f_j / sqrt(M)], so that F_i^T M_bb^-1 F_j = W_i . W_j */
-    sbms_real S[6][SBMS_MAX_DOF], W[6][SBMS_MAX_DOF];
-    sbms_real Ig[9], L[9], inv_m, inv_sqrt_m, d0, d1, d2;
-    int all_diagonal = 1;
+    /* per joint, component-major so that the O(n^2) loop runs over contiguous rows:
+     * the unit twist s_j = [z_j; v_j] and t_j = s_j - M_bb^-1 F_j, the joint's twist less
+     * the base's reaction, so that H_ij = s_i . F_j and H*_ij = t_i . F_j (i <= j) */
+    sbms_real S[6][SBMS_MAX_DOF], T[6][SBMS_MAX_DOF];
+    sbms_real P[9][SBMS_MAX_BODIES];
+    sbms_real Ig[9], L[9], inv_m, d0, d1, d2;
     int n, i, j, k;
 
     if (model == 0 || kin == 0 || mass == 0) {
@@ -93,39 +72,46 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
     mass->n = n;
     mass->Hstar_factored = 0;
 
-    /* per-body spatial inertias about the base CoM: Io = R I R^T + m (|r|^2 E - r r^T);
-     * the base (body 0) has R = E and r = 0 */
-    for (k = 0; k < 9; ++k) {
-        mass->body_Io[0][k] = model->body_inertia[0][k];
-    }
-    for (k = 0; k < 3; ++k) {
-        mass->body_h[0][k] = SBMS_ZERO;
-    }
-    /* every link's inertia diagonal in its body frame (principal axes, common in models)?
-     * then R I = R diag(I); looked at up to the first that is not */
+    /* each link's inertia about its CoM in the base frame, Ic = R I R^T (upper triangle,
+     * component-major, kept for the bias), and its first moment h = m r and inertia
+     * Io = Ic + m (|r|^2 E - r r^T) about the base CoM (into P: xx xy xz yy yz zz h0 h1 h2) */
     for (i = 1; i <= n; ++i) {
-        const sbms_real *I = model->body_inertia[i];
-        if (!(I[1] == SBMS_ZERO && I[2] == SBMS_ZERO && I[5] == SBMS_ZERO)) {
-            all_diagonal = 0;
-            break;
+        const sbms_real *R = kin->R_b_body[i], *I = model->body_inertia[i], *r = kin->r_b_com[i];
+        const sbms_real mi = model->body_mass[i];
+        const sbms_real h0 = mi * r[0], h1 = mi * r[1], h2 = mi * r[2];
+        const sbms_real hr = h0 * r[0] + h1 * r[1] + h2 * r[2];
+        sbms_real RI[9], i00, i01, i02, i11, i12, i22;
+        if (I[1] == SBMS_ZERO && I[2] == SBMS_ZERO && I[5] == SBMS_ZERO) {
+            /* principal axes (common in models): R I = R diag(I) */
+            for (k = 0; k < 3; ++k) {
+                RI[3 * k] = R[3 * k] * I[0];
+                RI[3 * k + 1] = R[3 * k + 1] * I[4];
+                RI[3 * k + 2] = R[3 * k + 2] * I[8];
+            }
+        } else {
+            m3_mul(RI, R, I);
         }
-    }
-    for (i = 1; i <= n && all_diagonal; ++i) {
-        const sbms_real *R = kin->R_b_body[i];
-        const sbms_real *I = model->body_inertia[i];
-        sbms_real RI[9];
-        for (k = 0; k < 3; ++k) {
-            RI[3 * k] = R[3 * k] * I[0];
-            RI[3 * k + 1] = R[3 * k + 1] * I[4];
-            RI[3 * k + 2] = R[3 * k + 2] * I[8];
-        }
-        body_inertia(mass->body_Io[i], mass->body_h[i], R, RI, kin->r_b_com[i], model->body_mass[i]);
-    }
-    for (i = 1; i <= n && !all_diagonal; ++i) {
-        const sbms_real *R = kin->R_b_body[i];
-        sbms_real RI[9];
-        m3_mul(RI, R, model->body_inertia[i]);
-        body_inertia(mass->body_Io[i], mass->body_h[i], R, RI, kin->r_b_com[i], model->body_mass[i]);
+        i00 = RI[0] * R[0] + RI[1] * R[1] + RI[2] * R[2];
+        i01 = RI[0] * R[3] + RI[1] * R[4] + RI[2] * R[5];
+        i02 = RI[0] * R[6] + RI[1] * R[7] + RI[2] * R[8];
+        i11 = RI[3] * R[3] + RI[4] * R[4] + RI[5] * R[5];
+        i12 = RI[3] * R[6] + RI[4] * R[7] + RI[5] * R[8];
+        i22 = RI[6] * R[6] + RI[7] * R[7] + RI[8] * R[8];
+        mass->body_Ic[0][i] = i00;
+        mass->body_Ic[1][i] = i01;
+        mass->body_Ic[2][i] = i02;
+        mass->body_Ic[3][i] = i11;
+        mass->body_Ic[4][i] = i12;
+        mass->body_Ic[5][i] = i22;
+        P[0][i] = i00 + (hr - h0 * r[0]);
+        P[1][i] = i01 - h0 * r[1];
+        P[2][i] = i02 - h0 * r[2];
+        P[3][i] = i11 + (hr - h1 * r[1]);
+        P[4][i] = i12 - h1 * r[2];
+        P[5][i] = i22 + (hr - h2 * r[2]);
+        P[6][i] = h0;
+        P[7][i] = h1;
+        P[8][i] = h2;
     }
     for (j = 0; j < n; ++j) {
         const sbms_real *p = kin->p_b_joint[j], *z = kin->z_b_joint[j];
@@ -137,39 +123,30 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
         }
     }
 
-    /* composite-rigid-body pass from the tip: F_j = IC_(j+1) s_j, and row j of H_q:
-     * s_i^T F_j for the joints i <= j that also move this subtree */
+    /* composite-rigid-body pass from the tip: F_j = IC_(j+1) s_j */
     for (j = n - 1; j >= 0; --j) {
-        const sbms_real *Io = mass->body_Io[j + 1], *hb = mass->body_h[j + 1];
         const sbms_real z0 = S[0][j], z1 = S[1][j], z2 = S[2][j];
         const sbms_real v0 = S[3][j], v1 = S[4][j], v2 = S[5][j];
-        sbms_real n0, n1, n2, f0, f1, f2;
         cm += model->body_mass[j + 1];
-        ch0 += hb[0];
-        ch1 += hb[1];
-        ch2 += hb[2];
-        c00 += Io[0];
-        c01 += Io[1];
-        c02 += Io[2];
-        c11 += Io[4];
-        c12 += Io[5];
-        c22 += Io[8];
+        c00 += P[0][j + 1];
+        c01 += P[1][j + 1];
+        c02 += P[2][j + 1];
+        c11 += P[3][j + 1];
+        c12 += P[4][j + 1];
+        c22 += P[5][j + 1];
+        ch0 += P[6][j + 1];
+        ch1 += P[7][j + 1];
+        ch2 += P[8][j + 1];
         /* n = IC_o z + h x v,  f = m v - h x z */
-        n0 = c00 * z0 + c01 * z1 + c02 * z2 + (ch1 * v2 - ch2 * v1);
-        n1 = c01 * z0 + c11 * z1 + c12 * z2 + (ch2 * v0 - ch0 * v2);
-        n2 = c02 * z0 + c12 * z1 + c22 * z2 + (ch0 * v1 - ch1 * v0);
-        f0 = cm * v0 - (ch1 * z2 - ch2 * z1);
-        f1 = cm * v1 - (ch2 * z0 - ch0 * z2);
-        f2 = cm * v2 - (ch0 * z1 - ch1 * z0);
-        mass->Hbq[0][j] = n0;
-        mass->Hbq[1][j] = n1;
-        mass->Hbq[2][j] = n2;
-        mass->JTb[0][j] = f0;
-        mass->JTb[1][j] = f1;
-        mass->JTb[2][j] = f2;
+        mass->Hbq[0][j] = c00 * z0 + c01 * z1 + c02 * z2 + (ch1 * v2 - ch2 * v1);
+        mass->Hbq[1][j] = c01 * z0 + c11 * z1 + c12 * z2 + (ch2 * v0 - ch0 * v2);
+        mass->Hbq[2][j] = c02 * z0 + c12 * z1 + c22 * z2 + (ch0 * v1 - ch1 * v0);
+        mass->JTb[0][j] = cm * v0 - (ch1 * z2 - ch2 * z1);
+        mass->JTb[1][j] = cm * v1 - (ch2 * z0 - ch0 * z2);
+        mass->JTb[2][j] = cm * v2 - (ch0 * z1 - ch1 * z0);
     }
 
-    /* the whole system: H_b, total mass, CoM */
+    /* the whole system: H_b, total mass, CoM; the base (body 0) has R = E and r = 0 */
     cm += model->body_mass[0];
     {
         const sbms_real *I0 = model->body_inertia[0];
@@ -183,10 +160,15 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
         Hb[6] = c02 + I0[6];
         Hb[7] = c12 + I0[7];
         Hb[8] = c22 + I0[8];
+        mass->body_Ic[0][0] = I0[0];
+        mass->body_Ic[1][0] = I0[1];
+        mass->body_Ic[2][0] = I0[2];
+        mass->body_Ic[3][0] = I0[4];
+        mass->body_Ic[4][0] = I0[5];
+        mass->body_Ic[5][0] = I0[8];
     }
     mass->mass_total_kg = cm;
     inv_m = SBMS_ONE / cm;
-    inv_sqrt_m = SBMS_ONE / SBMS_SQRT(cm);
     /* body 0 has zero first moment about its own CoM */
     mass->r0g[0] = ch0 * inv_m;
     mass->r0g[1] = ch1 * inv_m;
@@ -236,40 +218,54 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
         }
     }
 
-    /* angular momentum about the system CoM per unit rate (L_g), and W */
+    /* per joint: angular momentum about the system CoM (L_g), the base twist per unit
+     * momentum x = M_bb^-1 F_j (rotational part I_g^-1 L_g, then the base CoM velocity
+     * f / M + g x x_w), and t_j = s_j - x */
     {
         const sbms_real g0 = mass->r0g[0], g1 = mass->r0g[1], g2 = mass->r0g[2];
+        const sbms_real L10 = L[3], L20 = L[6], L21 = L[7];
         for (j = 0; j < n; ++j) {
             const sbms_real f0 = mass->JTb[0][j], f1 = mass->JTb[1][j], f2 = mass->JTb[2][j];
             const sbms_real l0 = mass->Hbq[0][j] - (g1 * f2 - g2 * f1);
             const sbms_real l1 = mass->Hbq[1][j] - (g2 * f0 - g0 * f2);
             const sbms_real l2 = mass->Hbq[2][j] - (g0 * f1 - g1 * f0);
             const sbms_real u0 = l0 * d0;
-            const sbms_real u1 = (l1 - L[3] * u0) * d1;
+            const sbms_real u1 = (l1 - L10 * u0) * d1;
+            const sbms_real u2 = (l2 - L20 * u0 - L21 * u1) * d2;
+            const sbms_real xw2 = u2 * d2;
+            const sbms_real xw1 = (u1 - L21 * xw2) * d1;
+            const sbms_real xw0 = (u0 - L10 * xw1 - L20 * xw2) * d0;
+            const sbms_real xv0 = f0 * inv_m + (g1 * xw2 - g2 * xw1);
+            const sbms_real xv1 = f1 * inv_m + (g2 * xw0 - g0 * xw2);
+            const sbms_real xv2 = f2 * inv_m + (g0 * xw1 - g1 * xw0);
             mass->Lg[0][j] = l0;
             mass->Lg[1][j] = l1;
             mass->Lg[2][j] = l2;
-            W[0][j] = u0;
-            W[1][j] = u1;
-            W[2][j] = (l2 - L[6] * u0 - L[7] * u1) * d2;
-            W[3][j] = f0 * inv_sqrt_m;
-            W[4][j] = f1 * inv_sqrt_m;
-            W[5][j] = f2 * inv_sqrt_m;
+            mass->Xbq[0][j] = xv0;
+            mass->Xbq[1][j] = xv1;
+            mass->Xbq[2][j] = xv2;
+            mass->Xbq[3][j] = xw0;
+            mass->Xbq[4][j] = xw1;
+            mass->Xbq[5][j] = xw2;
+            T[0][j] = S[0][j] - xw0;
+            T[1][j] = S[1][j] - xw1;
+            T[2][j] = S[2][j] - xw2;
+            T[3][j] = S[3][j] - xv0;
+            T[4][j] = S[4][j] - xv1;
+            T[5][j] = S[5][j] - xv2;
         }
     }
 
     /* H_q (s_i^T F_j: joint i moves the subtree of joint j >= i) and eq. (4):
-     * H*_q = H_q - [J_Tb; H_bq]^T M_bb^-1 [J_Tb; H_bq] = H_q - W^T W, row by row */
+     * H*_q = H_q - [J_Tb; H_bq]^T M_bb^-1 [J_Tb; H_bq], whose (i, j) entry is t_i . F_j;
+     * row j of the lower triangle, then mirrored */
     for (j = 0; j < n; ++j) {
         const sbms_real n0 = mass->Hbq[0][j], n1 = mass->Hbq[1][j], n2 = mass->Hbq[2][j];
         const sbms_real f0 = mass->JTb[0][j], f1 = mass->JTb[1][j], f2 = mass->JTb[2][j];
-        const sbms_real w0 = W[0][j], w1 = W[1][j], w2 = W[2][j];
-        const sbms_real w3 = W[3][j], w4 = W[4][j], w5 = W[5][j];
         sbms_real *hq = mass->Hq[j], *hs = mass->Hstar[j];
         for (i = 0; i <= j; ++i) {
-            const sbms_real h = S[0][i] * n0 + S[1][i] * n1 + S[2][i] * n2 + S[3][i] * f0 + S[4][i] * f1 + S[5][i] * f2;
-            hq[i] = h;
-            hs[i] = h - (W[0][i] * w0 + W[1][i] * w1 + W[2][i] * w2 + W[3][i] * w3 + W[4][i] * w4 + W[5][i] * w5);
+            hq[i] = S[0][i] * n0 + S[1][i] * n1 + S[2][i] * n2 + S[3][i] * f0 + S[4][i] * f1 + S[5][i] * f2;
+            hs[i] = T[0][i] * n0 + T[1][i] * n1 + T[2][i] * n2 + T[3][i] * f0 + T[4][i] * f1 + T[5][i] * f2;
         }
     }
     for (j = 0; j < n; ++j) {
@@ -310,17 +306,26 @@ static void joint_momentum(const sbms_mass_t *mass, const sbms_real x[], sbms_re
     }
 }
 
-/* eq. (3): M_bb [v0; w0] = -[J_Tb; H_bq] qd (qd already checked) */
+/* eq. (3): [v0; w0] = -M_bb^-1 [J_Tb; H_bq] qd = -Xbq qd (qd already checked) */
 static void zero_momentum_twist(const sbms_mass_t *mass, const sbms_real qd[], sbms_real base_twist[6])
 {
-    sbms_real n[3], f[3], x_w[3], x_v[3];
-    int k;
-    joint_momentum(mass, qd, n, f);
-    base_block_solve(mass, n, f, x_w, x_v);
-    for (k = 0; k < 3; ++k) {
-        base_twist[k] = -x_v[k];
-        base_twist[3 + k] = -x_w[k];
+    sbms_real t0 = SBMS_ZERO, t1 = SBMS_ZERO, t2 = SBMS_ZERO, t3 = SBMS_ZERO, t4 = SBMS_ZERO, t5 = SBMS_ZERO;
+    int j;
+    for (j = 0; j < mass->n; ++j) {
+        const sbms_real x = qd[j];
+        t0 += mass->Xbq[0][j] * x;
+        t1 += mass->Xbq[1][j] * x;
+        t2 += mass->Xbq[2][j] * x;
+        t3 += mass->Xbq[3][j] * x;
+        t4 += mass->Xbq[4][j] * x;
+        t5 += mass->Xbq[5][j] * x;
     }
+    base_twist[0] = -t0;
+    base_twist[1] = -t1;
+    base_twist[2] = -t2;
+    base_twist[3] = -t3;
+    base_twist[4] = -t4;
+    base_twist[5] = -t5;
 }
 
 sbms_status_t sbms_dyn_zero_momentum_twist(const sbms_mass_t *mass, const sbms_real qd[],
@@ -401,16 +406,13 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
                             const sbms_mass_t *mass, const sbms_real qd[],
                             const sbms_real base_twist[6], sbms_bias_t *bias)
 {
-    /* body parameters P: Io (xx xy xz yy yz zz), h, m; spatial velocities V = [w; v]; bias
-     * accelerations A = [aw; av], then (overwritten body by body) forces [moment; force]
-     * about the base CoM: scratch in the caller's bias struct (dyn.h), not on the stack */
-    sbms_real (*restrict P)[SBMS_MAX_BODIES];
-    sbms_real (*restrict V)[SBMS_MAX_BODIES];
-    sbms_real (*restrict A)[SBMS_MAX_BODIES];
+    /* body forces [moment about the base CoM; force], component-major: scratch in the
+     * caller's bias struct (dyn.h), not on the stack */
+    sbms_real (*restrict F)[SBMS_MAX_BODIES];
+    const sbms_real (*Ic)[SBMS_MAX_BODIES];
     sbms_real twist[6];
-    sbms_real nb0 = SBMS_ZERO, nb1 = SBMS_ZERO, nb2 = SBMS_ZERO;
-    sbms_real fb0 = SBMS_ZERO, fb1 = SBMS_ZERO, fb2 = SBMS_ZERO;
-    sbms_real inv_m;
+    sbms_real w0, w1, w2, v0, v1, v2, aw0, aw1, aw2, av0, av1, av2;
+    sbms_real nb0, nb1, nb2, fb0, fb1, fb2;
     int n, i, j, k;
 
     if (model == 0 || kin == 0 || mass == 0 || qd == 0 || bias == 0) {
@@ -423,9 +425,8 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
     if (!sbms_la_all_finite(qd, n)) {
         return SBMS_E_NONFINITE;
     }
-    P = bias->work_P;
-    V = bias->work_V;
-    A = bias->work_A;
+    F = bias->work_f;
+    Ic = mass->body_Ic;
     if (base_twist == 0) {
         zero_momentum_twist(mass, qd, twist);
     } else {
@@ -437,96 +438,89 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
         }
     }
 
-    /* forward pass: spatial velocities V = (w, v) and bias accelerations A = (aw, av) of
-     * every body, component-major */
-    V[0][0] = twist[3];
-    V[1][0] = twist[4];
-    V[2][0] = twist[5];
-    V[3][0] = twist[0];
-    V[4][0] = twist[1];
-    V[5][0] = twist[2];
-    for (k = 0; k < 6; ++k) {
-        A[k][0] = SBMS_ZERO;
+    /* the base: velocity V = [w; v] = the twist, zero bias acceleration, at its own CoM:
+     * force m (w x v), moment w x (I w) */
+    w0 = twist[3];
+    w1 = twist[4];
+    w2 = twist[5];
+    v0 = twist[0];
+    v1 = twist[1];
+    v2 = twist[2];
+    {
+        const sbms_real m = model->body_mass[0];
+        const sbms_real iw0 = Ic[0][0] * w0 + Ic[1][0] * w1 + Ic[2][0] * w2;
+        const sbms_real iw1 = Ic[1][0] * w0 + Ic[3][0] * w1 + Ic[4][0] * w2;
+        const sbms_real iw2 = Ic[2][0] * w0 + Ic[4][0] * w1 + Ic[5][0] * w2;
+        F[0][0] = w1 * iw2 - w2 * iw1;
+        F[1][0] = w2 * iw0 - w0 * iw2;
+        F[2][0] = w0 * iw1 - w1 * iw0;
+        F[3][0] = m * (w1 * v2 - w2 * v1);
+        F[4][0] = m * (w2 * v0 - w0 * v2);
+        F[5][0] = m * (w0 * v1 - w1 * v0);
     }
+    aw0 = aw1 = aw2 = av0 = av1 = av2 = SBMS_ZERO;
+
+    /* forward pass: joint i-1 adds s qd to the spatial velocity V = [w; v] (v: of the
+     * body point at the base CoM); its axis moves with V, adding V x (s qd) to the bias
+     * acceleration A = [aw; av]. Body i's force, Newton-Euler at its CoM r: the CoM's
+     * acceleration a_c = av + aw x r + w x (v + w x r), force m a_c, moment about the CoM
+     * Ic aw + w x (Ic w), taken to the base CoM with r x f */
     for (i = 1; i <= n; ++i) {
-        /* joint i-1 adds s qd; its axis moves with V, adding V x (s qd) to A */
-        const sbms_real *z = kin->z_b_joint[i - 1], *jv = mass->joint_v[i - 1];
-        const sbms_real qj = qd[i - 1];
+        const sbms_real *z = kin->z_b_joint[i - 1], *jv = mass->joint_v[i - 1], *r = kin->r_b_com[i];
+        const sbms_real qj = qd[i - 1], m = model->body_mass[i];
         const sbms_real sw0 = z[0] * qj, sw1 = z[1] * qj, sw2 = z[2] * qj;
         const sbms_real sv0 = jv[0] * qj, sv1 = jv[1] * qj, sv2 = jv[2] * qj;
-        const sbms_real w0 = V[0][i - 1] + sw0, w1 = V[1][i - 1] + sw1, w2 = V[2][i - 1] + sw2;
-        const sbms_real v0 = V[3][i - 1] + sv0, v1 = V[4][i - 1] + sv1, v2 = V[5][i - 1] + sv2;
-        V[0][i] = w0;
-        V[1][i] = w1;
-        V[2][i] = w2;
-        V[3][i] = v0;
-        V[4][i] = v1;
-        V[5][i] = v2;
-        A[0][i] = A[0][i - 1] + (w1 * sw2 - w2 * sw1);
-        A[1][i] = A[1][i - 1] + (w2 * sw0 - w0 * sw2);
-        A[2][i] = A[2][i - 1] + (w0 * sw1 - w1 * sw0);
-        A[3][i] = A[3][i - 1] + (w1 * sv2 - w2 * sv1) + (v1 * sw2 - v2 * sw1);
-        A[4][i] = A[4][i - 1] + (w2 * sv0 - w0 * sv2) + (v2 * sw0 - v0 * sw2);
-        A[5][i] = A[5][i - 1] + (w0 * sv1 - w1 * sv0) + (v0 * sw1 - v1 * sw0);
-    }
-
-    /* body forces f = I A + V x* (I V), each body on its own. With I V = (Io w + h x v,
-     * m v - h x w) and u = w x v, the velocity product is
-     * V x* (I V) = [w x (Io w) + h x u; m u - w x (h x w)] (Jacobi identity) */
-    for (i = 0; i <= n; ++i) {
-        const sbms_real *Io = mass->body_Io[i], *h = mass->body_h[i];
-        P[0][i] = Io[0];
-        P[1][i] = Io[1];
-        P[2][i] = Io[2];
-        P[3][i] = Io[4];
-        P[4][i] = Io[5];
-        P[5][i] = Io[8];
-        P[6][i] = h[0];
-        P[7][i] = h[1];
-        P[8][i] = h[2];
-        P[9][i] = model->body_mass[i];
-    }
-    for (i = 0; i <= n; ++i) {
-        const sbms_real I0 = P[0][i], I1 = P[1][i], I2 = P[2][i], I4 = P[3][i], I5 = P[4][i], I8 = P[5][i];
-        const sbms_real h0 = P[6][i], h1 = P[7][i], h2 = P[8][i], m = P[9][i];
-        const sbms_real w0 = V[0][i], w1 = V[1][i], w2 = V[2][i];
-        const sbms_real v0 = V[3][i], v1 = V[4][i], v2 = V[5][i];
-        const sbms_real aw0 = A[0][i], aw1 = A[1][i], aw2 = A[2][i];
-        const sbms_real av0 = A[3][i], av1 = A[4][i], av2 = A[5][i];
-        const sbms_real u0 = w1 * v2 - w2 * v1, u1 = w2 * v0 - w0 * v2, u2 = w0 * v1 - w1 * v0;
-        const sbms_real e0 = h1 * w2 - h2 * w1, e1 = h2 * w0 - h0 * w2, e2 = h0 * w1 - h1 * w0;
-        /* Io w and Io aw */
-        const sbms_real iw0 = I0 * w0 + I1 * w1 + I2 * w2;
-        const sbms_real iw1 = I1 * w0 + I4 * w1 + I5 * w2;
-        const sbms_real iw2 = I2 * w0 + I5 * w1 + I8 * w2;
-        A[0][i] = I0 * aw0 + I1 * aw1 + I2 * aw2 + (h1 * av2 - h2 * av1)
-                   + (w1 * iw2 - w2 * iw1) + (h1 * u2 - h2 * u1);
-        A[1][i] = I1 * aw0 + I4 * aw1 + I5 * aw2 + (h2 * av0 - h0 * av2)
-                   + (w2 * iw0 - w0 * iw2) + (h2 * u0 - h0 * u2);
-        A[2][i] = I2 * aw0 + I5 * aw1 + I8 * aw2 + (h0 * av1 - h1 * av0)
-                   + (w0 * iw1 - w1 * iw0) + (h0 * u1 - h1 * u0);
-        A[3][i] = m * (av0 + u0) - (h1 * aw2 - h2 * aw1) - (w1 * e2 - w2 * e1);
-        A[4][i] = m * (av1 + u1) - (h2 * aw0 - h0 * aw2) - (w2 * e0 - w0 * e2);
-        A[5][i] = m * (av2 + u2) - (h0 * aw1 - h1 * aw0) - (w0 * e1 - w1 * e0);
+        const sbms_real r0 = r[0], r1 = r[1], r2 = r[2];
+        const sbms_real I0 = Ic[0][i], I1 = Ic[1][i], I2 = Ic[2][i], I4 = Ic[3][i], I5 = Ic[4][i], I8 = Ic[5][i];
+        sbms_real c0, c1, c2, f0, f1, f2, iw0, iw1, iw2;
+        w0 += sw0;
+        w1 += sw1;
+        w2 += sw2;
+        v0 += sv0;
+        v1 += sv1;
+        v2 += sv2;
+        aw0 += w1 * sw2 - w2 * sw1;
+        aw1 += w2 * sw0 - w0 * sw2;
+        aw2 += w0 * sw1 - w1 * sw0;
+        av0 += (w1 * sv2 - w2 * sv1) + (v1 * sw2 - v2 * sw1);
+        av1 += (w2 * sv0 - w0 * sv2) + (v2 * sw0 - v0 * sw2);
+        av2 += (w0 * sv1 - w1 * sv0) + (v0 * sw1 - v1 * sw0);
+        /* velocity of the CoM, then its acceleration */
+        c0 = v0 + (w1 * r2 - w2 * r1);
+        c1 = v1 + (w2 * r0 - w0 * r2);
+        c2 = v2 + (w0 * r1 - w1 * r0);
+        f0 = m * (av0 + (aw1 * r2 - aw2 * r1) + (w1 * c2 - w2 * c1));
+        f1 = m * (av1 + (aw2 * r0 - aw0 * r2) + (w2 * c0 - w0 * c2));
+        f2 = m * (av2 + (aw0 * r1 - aw1 * r0) + (w0 * c1 - w1 * c0));
+        iw0 = I0 * w0 + I1 * w1 + I2 * w2;
+        iw1 = I1 * w0 + I4 * w1 + I5 * w2;
+        iw2 = I2 * w0 + I5 * w1 + I8 * w2;
+        F[0][i] = I0 * aw0 + I1 * aw1 + I2 * aw2 + (w1 * iw2 - w2 * iw1) + (r1 * f2 - r2 * f1);
+        F[1][i] = I1 * aw0 + I4 * aw1 + I5 * aw2 + (w2 * iw0 - w0 * iw2) + (r2 * f0 - r0 * f2);
+        F[2][i] = I2 * aw0 + I5 * aw1 + I8 * aw2 + (w0 * iw1 - w1 * iw0) + (r0 * f1 - r1 * f0);
+        F[3][i] = f0;
+        F[4][i] = f1;
+        F[5][i] = f2;
     }
 
     /* backward pass: subtree forces projected on each joint */
+    nb0 = nb1 = nb2 = fb0 = fb1 = fb2 = SBMS_ZERO;
     for (i = n; i >= 1; --i) {
         const sbms_real *z = kin->z_b_joint[i - 1], *jv = mass->joint_v[i - 1];
-        nb0 += A[0][i];
-        nb1 += A[1][i];
-        nb2 += A[2][i];
-        fb0 += A[3][i];
-        fb1 += A[4][i];
-        fb2 += A[5][i];
+        nb0 += F[0][i];
+        nb1 += F[1][i];
+        nb2 += F[2][i];
+        fb0 += F[3][i];
+        fb1 += F[4][i];
+        fb2 += F[5][i];
         bias->b_q[i - 1] = z[0] * nb0 + z[1] * nb1 + z[2] * nb2 + jv[0] * fb0 + jv[1] * fb1 + jv[2] * fb2;
     }
-    nb0 += A[0][0];
-    nb1 += A[1][0];
-    nb2 += A[2][0];
-    fb0 += A[3][0];
-    fb1 += A[4][0];
-    fb2 += A[5][0];
+    nb0 += F[0][0];
+    nb1 += F[1][0];
+    nb2 += F[2][0];
+    fb0 += F[3][0];
+    fb1 += F[4][0];
+    fb2 += F[5][0];
     bias->b_base[0] = fb0;
     bias->b_base[1] = fb1;
     bias->b_base[2] = fb2;
@@ -537,24 +531,11 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
         bias->base_twist[k] = twist[k];
     }
 
-    /* reduction: c* = b_q - [J_Tb; H_bq]^T M_bb^-1 b_b, where
-     * F_j^T M_bb^-1 b_b = L_g,j . I_g^-1 (n_b - g x f_b) + f_j . f_b / M */
-    inv_m = SBMS_ONE / mass->mass_total_kg;
-    {
-        const sbms_real *g = mass->r0g;
-        sbms_real rhs[3], z[3], ff0, ff1, ff2;
-        rhs[0] = nb0 - (g[1] * fb2 - g[2] * fb1);
-        rhs[1] = nb1 - (g[2] * fb0 - g[0] * fb2);
-        rhs[2] = nb2 - (g[0] * fb1 - g[1] * fb0);
-        l3_chol_solve(z, mass->Ig_L, rhs);
-        ff0 = fb0 * inv_m;
-        ff1 = fb1 * inv_m;
-        ff2 = fb2 * inv_m;
-        for (j = 0; j < n; ++j) {
-            bias->cstar[j] = bias->b_q[j]
-                             - (mass->Lg[0][j] * z[0] + mass->Lg[1][j] * z[1] + mass->Lg[2][j] * z[2]
-                                + mass->JTb[0][j] * ff0 + mass->JTb[1][j] * ff1 + mass->JTb[2][j] * ff2);
-        }
+    /* reduction: c* = b_q - [J_Tb; H_bq]^T M_bb^-1 b_b = b_q - Xbq^T b_b (M_bb symmetric) */
+    for (j = 0; j < n; ++j) {
+        bias->cstar[j] = bias->b_q[j]
+                         - (mass->Xbq[0][j] * fb0 + mass->Xbq[1][j] * fb1 + mass->Xbq[2][j] * fb2
+                            + mass->Xbq[3][j] * nb0 + mass->Xbq[4][j] * nb1 + mass->Xbq[5][j] * nb2);
     }
     bias->n = n;
     return SBMS_OK;

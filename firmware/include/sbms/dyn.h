@@ -30,11 +30,11 @@ typedef struct {
     sbms_real Hstar[SBMS_MAX_DOF][SBMS_MAX_DOF]; /**< H*_q: generalized inertia, eq. (4) (kg m^2), (n x n) */
 
     /* intermediates shared with the bias, Jacobian and momentum routines */
-    sbms_real body_h[SBMS_MAX_BODIES][3];      /**< first moment m_i r_i of each body about the base CoM (kg m), (n+1 x 3) */
-    sbms_real body_Io[SBMS_MAX_BODIES][9];     /**< rotational inertia of each body about the base CoM, base frame (kg m^2), (n+1 x 9) */
+    sbms_real body_Ic[6][SBMS_MAX_BODIES];     /**< rotational inertia of each body about its own CoM, base frame, component-major (xx xy xz yy yz zz) (kg m^2), (6 x n+1) */
     sbms_real joint_v[SBMS_MAX_DOF][3];        /**< p_j x z_j: linear part of joint j's unit twist at the base CoM (m), (n x 3) */
     sbms_real Ig_L[9];                         /**< Cholesky factor (lower) of the system inertia about the system CoM */
     sbms_real Lg[3][SBMS_MAX_DOF];             /**< angular momentum about the system CoM per unit qd, (3 x n) */
+    sbms_real Xbq[6][SBMS_MAX_DOF];            /**< M_bb^-1 [J_Tb; H_bq]: base twist [v0; w0] per unit momentum of joint j's column (zero momentum: [v0; w0] = -Xbq qd), (6 x n) */
 
     /* sbms_dyn_factor */
     int Hstar_factored;                        /**< 1 once Hstar_L holds the factor of the current Hstar */
@@ -48,12 +48,10 @@ typedef struct {
     sbms_real b_base[6];                       /**< full-system bias, base rows [force; moment about base CoM] (N, N m) */
     sbms_real b_q[SBMS_MAX_DOF];               /**< full-system bias, joint rows (N m), (n) */
     sbms_real cstar[SBMS_MAX_DOF];             /**< c*: reduced bias, H*_q qdd + c* = tau (N m), (n) */
-    /* scratch of sbms_dyn_bias, component-major per body (contents unspecified after the
-     * call): kept in the caller's workspace rather than on the stack, so that the deepest
-     * call chains (the law inside a prediction) stay within the stack bound */
-    sbms_real work_P[10][SBMS_MAX_BODIES];     /**< scratch: body parameters Io (xx xy xz yy yz zz), h, m */
-    sbms_real work_V[6][SBMS_MAX_BODIES];      /**< scratch: spatial velocity [w; v] of each body */
-    sbms_real work_A[6][SBMS_MAX_BODIES];      /**< scratch: bias acceleration, then body force */
+    /* scratch of sbms_dyn_bias (contents unspecified after the call): kept in the caller's
+     * workspace rather than on the stack, so that the deepest call chains (the law inside a
+     * prediction) stay within the stack bound */
+    sbms_real work_f[6][SBMS_MAX_BODIES];      /**< scratch: body forces [moment about base CoM; force], component-major */
 } sbms_bias_t;
 
 /** Everything sbms_dyn_eval computes, grouped by the step that computes it. */
