@@ -80,29 +80,46 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
         const sbms_real mi = model->body_mass[i];
         const sbms_real h0 = mi * r[0], h1 = mi * r[1], h2 = mi * r[2];
         const sbms_real hr = h0 * r[0] + h1 * r[1] + h2 * r[2];
-        sbms_real RI[9], i00, i01, i02, i11, i12, i22;
+        sbms_real a0, a1, a2, a3, a4, a5, a6, a7, a8, i00, i01, i02, i11, i12, i22;
+        /* R I, then the upper triangle of (R I) R^T */
         if (I[1] == SBMS_ZERO && I[2] == SBMS_ZERO && I[5] == SBMS_ZERO) {
             /* principal axes (common in models): R I = R diag(I) */
-            for (k = 0; k < 3; ++k) {
-                RI[3 * k] = R[3 * k] * I[0];
-                RI[3 * k + 1] = R[3 * k + 1] * I[4];
-                RI[3 * k + 2] = R[3 * k + 2] * I[8];
-            }
+            const sbms_real e0 = I[0], e1 = I[4], e2 = I[8];
+            a0 = R[0] * e0;
+            a1 = R[1] * e1;
+            a2 = R[2] * e2;
+            a3 = R[3] * e0;
+            a4 = R[4] * e1;
+            a5 = R[5] * e2;
+            a6 = R[6] * e0;
+            a7 = R[7] * e1;
+            a8 = R[8] * e2;
         } else {
-            m3_mul(RI, R, I);
+            a0 = R[0] * I[0] + R[1] * I[3] + R[2] * I[6];
+            a1 = R[0] * I[1] + R[1] * I[4] + R[2] * I[7];
+            a2 = R[0] * I[2] + R[1] * I[5] + R[2] * I[8];
+            a3 = R[3] * I[0] + R[4] * I[3] + R[5] * I[6];
+            a4 = R[3] * I[1] + R[4] * I[4] + R[5] * I[7];
+            a5 = R[3] * I[2] + R[4] * I[5] + R[5] * I[8];
+            a6 = R[6] * I[0] + R[7] * I[3] + R[8] * I[6];
+            a7 = R[6] * I[1] + R[7] * I[4] + R[8] * I[7];
+            a8 = R[6] * I[2] + R[7] * I[5] + R[8] * I[8];
         }
-        i00 = RI[0] * R[0] + RI[1] * R[1] + RI[2] * R[2];
-        i01 = RI[0] * R[3] + RI[1] * R[4] + RI[2] * R[5];
-        i02 = RI[0] * R[6] + RI[1] * R[7] + RI[2] * R[8];
-        i11 = RI[3] * R[3] + RI[4] * R[4] + RI[5] * R[5];
-        i12 = RI[3] * R[6] + RI[4] * R[7] + RI[5] * R[8];
-        i22 = RI[6] * R[6] + RI[7] * R[7] + RI[8] * R[8];
+        i00 = a0 * R[0] + a1 * R[1] + a2 * R[2];
+        i01 = a0 * R[3] + a1 * R[4] + a2 * R[5];
+        i02 = a0 * R[6] + a1 * R[7] + a2 * R[8];
+        i11 = a3 * R[3] + a4 * R[4] + a5 * R[5];
+        i12 = a3 * R[6] + a4 * R[7] + a5 * R[8];
+        i22 = a6 * R[6] + a7 * R[7] + a8 * R[8];
         mass->body_Ic[0][i] = i00;
         mass->body_Ic[1][i] = i01;
         mass->body_Ic[2][i] = i02;
         mass->body_Ic[3][i] = i11;
         mass->body_Ic[4][i] = i12;
         mass->body_Ic[5][i] = i22;
+        mass->body_r[0][i] = r[0];
+        mass->body_r[1][i] = r[1];
+        mass->body_r[2][i] = r[2];
         P[0][i] = i00 + (hr - h0 * r[0]);
         P[1][i] = i01 - h0 * r[1];
         P[2][i] = i02 - h0 * r[2];
@@ -166,6 +183,9 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
         mass->body_Ic[3][0] = I0[4];
         mass->body_Ic[4][0] = I0[5];
         mass->body_Ic[5][0] = I0[8];
+        mass->body_r[0][0] = SBMS_ZERO;
+        mass->body_r[1][0] = SBMS_ZERO;
+        mass->body_r[2][0] = SBMS_ZERO;
     }
     mass->mass_total_kg = cm;
     inv_m = SBMS_ONE / cm;
@@ -267,11 +287,9 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
             hq[i] = S[0][i] * n0 + S[1][i] * n1 + S[2][i] * n2 + S[3][i] * f0 + S[4][i] * f1 + S[5][i] * f2;
             hs[i] = T[0][i] * n0 + T[1][i] * n1 + T[2][i] * n2 + T[3][i] * f0 + T[4][i] * f1 + T[5][i] * f2;
         }
-    }
-    for (j = 0; j < n; ++j) {
-        for (i = j + 1; i < n; ++i) {
-            mass->Hq[j][i] = mass->Hq[i][j];
-            mass->Hstar[j][i] = mass->Hstar[i][j];
+        for (i = 0; i < j; ++i) {
+            mass->Hq[i][j] = hq[i];
+            mass->Hstar[i][j] = hs[i];
         }
     }
     return SBMS_OK;
@@ -406,12 +424,16 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
                             const sbms_mass_t *mass, const sbms_real qd[],
                             const sbms_real base_twist[6], sbms_bias_t *bias)
 {
-    /* body forces [moment about the base CoM; force], component-major: scratch in the
-     * caller's bias struct (dyn.h), not on the stack */
-    sbms_real (*restrict F)[SBMS_MAX_BODIES];
+    /* spatial velocities V = [w; v] (v: of the body point at the base CoM) and bias
+     * accelerations A = [aw; av], then (overwritten body by body) the body forces
+     * [moment about the base CoM; force], component-major: scratch in the caller's bias
+     * struct (dyn.h), not on the stack */
+    sbms_real (*restrict V)[SBMS_MAX_BODIES];
+    sbms_real (*restrict A)[SBMS_MAX_BODIES];
     const sbms_real (*Ic)[SBMS_MAX_BODIES];
+    const sbms_real (*rc)[SBMS_MAX_BODIES];
+    const sbms_real *mb;
     sbms_real twist[6];
-    sbms_real w0, w1, w2, v0, v1, v2, aw0, aw1, aw2, av0, av1, av2;
     sbms_real nb0, nb1, nb2, fb0, fb1, fb2;
     int n, i, j, k;
 
@@ -425,8 +447,11 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
     if (!sbms_la_all_finite(qd, n)) {
         return SBMS_E_NONFINITE;
     }
-    F = bias->work_f;
+    V = bias->work_V;
+    A = bias->work_A;
     Ic = mass->body_Ic;
+    rc = mass->body_r;
+    mb = model->body_mass;
     if (base_twist == 0) {
         zero_momentum_twist(mass, qd, twist);
     } else {
@@ -438,89 +463,83 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
         }
     }
 
-    /* the base: velocity V = [w; v] = the twist, zero bias acceleration, at its own CoM:
-     * force m (w x v), moment w x (I w) */
-    w0 = twist[3];
-    w1 = twist[4];
-    w2 = twist[5];
-    v0 = twist[0];
-    v1 = twist[1];
-    v2 = twist[2];
-    {
-        const sbms_real m = model->body_mass[0];
-        const sbms_real iw0 = Ic[0][0] * w0 + Ic[1][0] * w1 + Ic[2][0] * w2;
-        const sbms_real iw1 = Ic[1][0] * w0 + Ic[3][0] * w1 + Ic[4][0] * w2;
-        const sbms_real iw2 = Ic[2][0] * w0 + Ic[4][0] * w1 + Ic[5][0] * w2;
-        F[0][0] = w1 * iw2 - w2 * iw1;
-        F[1][0] = w2 * iw0 - w0 * iw2;
-        F[2][0] = w0 * iw1 - w1 * iw0;
-        F[3][0] = m * (w1 * v2 - w2 * v1);
-        F[4][0] = m * (w2 * v0 - w0 * v2);
-        F[5][0] = m * (w0 * v1 - w1 * v0);
+    /* forward pass: joint i-1 adds s qd to V; its axis moves with V, adding V x (s qd)
+     * to A. The base: V = the twist, A = 0 */
+    V[0][0] = twist[3];
+    V[1][0] = twist[4];
+    V[2][0] = twist[5];
+    V[3][0] = twist[0];
+    V[4][0] = twist[1];
+    V[5][0] = twist[2];
+    for (k = 0; k < 6; ++k) {
+        A[k][0] = SBMS_ZERO;
     }
-    aw0 = aw1 = aw2 = av0 = av1 = av2 = SBMS_ZERO;
-
-    /* forward pass: joint i-1 adds s qd to the spatial velocity V = [w; v] (v: of the
-     * body point at the base CoM); its axis moves with V, adding V x (s qd) to the bias
-     * acceleration A = [aw; av]. Body i's force, Newton-Euler at its CoM r: the CoM's
-     * acceleration a_c = av + aw x r + w x (v + w x r), force m a_c, moment about the CoM
-     * Ic aw + w x (Ic w), taken to the base CoM with r x f */
     for (i = 1; i <= n; ++i) {
-        const sbms_real *z = kin->z_b_joint[i - 1], *jv = mass->joint_v[i - 1], *r = kin->r_b_com[i];
-        const sbms_real qj = qd[i - 1], m = model->body_mass[i];
+        const sbms_real *z = kin->z_b_joint[i - 1], *jv = mass->joint_v[i - 1];
+        const sbms_real qj = qd[i - 1];
         const sbms_real sw0 = z[0] * qj, sw1 = z[1] * qj, sw2 = z[2] * qj;
         const sbms_real sv0 = jv[0] * qj, sv1 = jv[1] * qj, sv2 = jv[2] * qj;
-        const sbms_real r0 = r[0], r1 = r[1], r2 = r[2];
+        const sbms_real w0 = V[0][i - 1] + sw0, w1 = V[1][i - 1] + sw1, w2 = V[2][i - 1] + sw2;
+        const sbms_real v0 = V[3][i - 1] + sv0, v1 = V[4][i - 1] + sv1, v2 = V[5][i - 1] + sv2;
+        V[0][i] = w0;
+        V[1][i] = w1;
+        V[2][i] = w2;
+        V[3][i] = v0;
+        V[4][i] = v1;
+        V[5][i] = v2;
+        A[0][i] = A[0][i - 1] + (w1 * sw2 - w2 * sw1);
+        A[1][i] = A[1][i - 1] + (w2 * sw0 - w0 * sw2);
+        A[2][i] = A[2][i - 1] + (w0 * sw1 - w1 * sw0);
+        A[3][i] = A[3][i - 1] + (w1 * sv2 - w2 * sv1) + (v1 * sw2 - v2 * sw1);
+        A[4][i] = A[4][i - 1] + (w2 * sv0 - w0 * sv2) + (v2 * sw0 - v0 * sw2);
+        A[5][i] = A[5][i - 1] + (w0 * sv1 - w1 * sv0) + (v0 * sw1 - v1 * sw0);
+    }
+
+    /* body forces, each body on its own, Newton-Euler at its CoM r: the CoM's
+     * acceleration a_c = av + aw x r + w x (v + w x r), force m a_c, moment about the CoM
+     * Ic aw + w x (Ic w), taken to the base CoM with r x f (the base: r = 0, A = 0) */
+    for (i = 0; i <= n; ++i) {
         const sbms_real I0 = Ic[0][i], I1 = Ic[1][i], I2 = Ic[2][i], I4 = Ic[3][i], I5 = Ic[4][i], I8 = Ic[5][i];
-        sbms_real c0, c1, c2, f0, f1, f2, iw0, iw1, iw2;
-        w0 += sw0;
-        w1 += sw1;
-        w2 += sw2;
-        v0 += sv0;
-        v1 += sv1;
-        v2 += sv2;
-        aw0 += w1 * sw2 - w2 * sw1;
-        aw1 += w2 * sw0 - w0 * sw2;
-        aw2 += w0 * sw1 - w1 * sw0;
-        av0 += (w1 * sv2 - w2 * sv1) + (v1 * sw2 - v2 * sw1);
-        av1 += (w2 * sv0 - w0 * sv2) + (v2 * sw0 - v0 * sw2);
-        av2 += (w0 * sv1 - w1 * sv0) + (v0 * sw1 - v1 * sw0);
-        /* velocity of the CoM, then its acceleration */
-        c0 = v0 + (w1 * r2 - w2 * r1);
-        c1 = v1 + (w2 * r0 - w0 * r2);
-        c2 = v2 + (w0 * r1 - w1 * r0);
-        f0 = m * (av0 + (aw1 * r2 - aw2 * r1) + (w1 * c2 - w2 * c1));
-        f1 = m * (av1 + (aw2 * r0 - aw0 * r2) + (w2 * c0 - w0 * c2));
-        f2 = m * (av2 + (aw0 * r1 - aw1 * r0) + (w0 * c1 - w1 * c0));
-        iw0 = I0 * w0 + I1 * w1 + I2 * w2;
-        iw1 = I1 * w0 + I4 * w1 + I5 * w2;
-        iw2 = I2 * w0 + I5 * w1 + I8 * w2;
-        F[0][i] = I0 * aw0 + I1 * aw1 + I2 * aw2 + (w1 * iw2 - w2 * iw1) + (r1 * f2 - r2 * f1);
-        F[1][i] = I1 * aw0 + I4 * aw1 + I5 * aw2 + (w2 * iw0 - w0 * iw2) + (r2 * f0 - r0 * f2);
-        F[2][i] = I2 * aw0 + I5 * aw1 + I8 * aw2 + (w0 * iw1 - w1 * iw0) + (r0 * f1 - r1 * f0);
-        F[3][i] = f0;
-        F[4][i] = f1;
-        F[5][i] = f2;
+        const sbms_real r0 = rc[0][i], r1 = rc[1][i], r2 = rc[2][i], m = mb[i];
+        const sbms_real w0 = V[0][i], w1 = V[1][i], w2 = V[2][i];
+        const sbms_real v0 = V[3][i], v1 = V[4][i], v2 = V[5][i];
+        const sbms_real aw0 = A[0][i], aw1 = A[1][i], aw2 = A[2][i];
+        const sbms_real av0 = A[3][i], av1 = A[4][i], av2 = A[5][i];
+        const sbms_real c0 = v0 + (w1 * r2 - w2 * r1);
+        const sbms_real c1 = v1 + (w2 * r0 - w0 * r2);
+        const sbms_real c2 = v2 + (w0 * r1 - w1 * r0);
+        const sbms_real f0 = m * (av0 + (aw1 * r2 - aw2 * r1) + (w1 * c2 - w2 * c1));
+        const sbms_real f1 = m * (av1 + (aw2 * r0 - aw0 * r2) + (w2 * c0 - w0 * c2));
+        const sbms_real f2 = m * (av2 + (aw0 * r1 - aw1 * r0) + (w0 * c1 - w1 * c0));
+        const sbms_real iw0 = I0 * w0 + I1 * w1 + I2 * w2;
+        const sbms_real iw1 = I1 * w0 + I4 * w1 + I5 * w2;
+        const sbms_real iw2 = I2 * w0 + I5 * w1 + I8 * w2;
+        A[0][i] = I0 * aw0 + I1 * aw1 + I2 * aw2 + (w1 * iw2 - w2 * iw1) + (r1 * f2 - r2 * f1);
+        A[1][i] = I1 * aw0 + I4 * aw1 + I5 * aw2 + (w2 * iw0 - w0 * iw2) + (r2 * f0 - r0 * f2);
+        A[2][i] = I2 * aw0 + I5 * aw1 + I8 * aw2 + (w0 * iw1 - w1 * iw0) + (r0 * f1 - r1 * f0);
+        A[3][i] = f0;
+        A[4][i] = f1;
+        A[5][i] = f2;
     }
 
     /* backward pass: subtree forces projected on each joint */
     nb0 = nb1 = nb2 = fb0 = fb1 = fb2 = SBMS_ZERO;
     for (i = n; i >= 1; --i) {
         const sbms_real *z = kin->z_b_joint[i - 1], *jv = mass->joint_v[i - 1];
-        nb0 += F[0][i];
-        nb1 += F[1][i];
-        nb2 += F[2][i];
-        fb0 += F[3][i];
-        fb1 += F[4][i];
-        fb2 += F[5][i];
+        nb0 += A[0][i];
+        nb1 += A[1][i];
+        nb2 += A[2][i];
+        fb0 += A[3][i];
+        fb1 += A[4][i];
+        fb2 += A[5][i];
         bias->b_q[i - 1] = z[0] * nb0 + z[1] * nb1 + z[2] * nb2 + jv[0] * fb0 + jv[1] * fb1 + jv[2] * fb2;
     }
-    nb0 += F[0][0];
-    nb1 += F[1][0];
-    nb2 += F[2][0];
-    fb0 += F[3][0];
-    fb1 += F[4][0];
-    fb2 += F[5][0];
+    nb0 += A[0][0];
+    nb1 += A[1][0];
+    nb2 += A[2][0];
+    fb0 += A[3][0];
+    fb1 += A[4][0];
+    fb2 += A[5][0];
     bias->b_base[0] = fb0;
     bias->b_base[1] = fb1;
     bias->b_base[2] = fb2;

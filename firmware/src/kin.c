@@ -1,9 +1,10 @@
 /*
  * kin.c - forward kinematics of the serial arm in the base frame.
  *
- * One pass from the base with the current body's rotation R and CoM r held in locals,
- * so that each joint costs one sine/cosine pair, the Rodrigues matrix of its axis and
- * one 3x3 product; every output is written once.
+ * One pass from the base with the current body's rotation R and CoM r held in scalar
+ * locals, so that each joint costs one sine/cosine pair and, for a coordinate axis, the
+ * turn of two columns of R (a general axis: the Rodrigues matrix and one 3x3 product);
+ * every output is written once.
  */
 #include "sbms/kin.h"
 #include "sbms/la.h"
@@ -57,11 +58,28 @@ static void kin_sincos(sbms_real x, sbms_real *s, sbms_real *c)
 #endif
 }
 
+/* columns ca, cb of the rotation (rows x, y, z) turned into each other by Rot(e_m, q):
+ * ca' = c ca + s cb, cb' = c cb - s ca */
+static inline void kin_turn(sbms_real *a0, sbms_real *a1, sbms_real *a2, sbms_real *b0, sbms_real *b1,
+                            sbms_real *b2, sbms_real s, sbms_real c)
+{
+    const sbms_real x0 = *a0, x1 = *a1, x2 = *a2, y0 = *b0, y1 = *b1, y2 = *b2;
+    *a0 = c * x0 + s * y0;
+    *a1 = c * x1 + s * y1;
+    *a2 = c * x2 + s * y2;
+    *b0 = c * y0 - s * x0;
+    *b1 = c * y1 - s * x1;
+    *b2 = c * y2 - s * x2;
+}
+
 sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], sbms_kin_t *kin)
 {
-    sbms_real R[9], r[3];
+    /* the current body's rotation (row-major R0..R8) and CoM, held in locals */
+    sbms_real R0 = SBMS_ONE, R1 = SBMS_ZERO, R2 = SBMS_ZERO;
+    sbms_real R3 = SBMS_ZERO, R4 = SBMS_ONE, R5 = SBMS_ZERO;
+    sbms_real R6 = SBMS_ZERO, R7 = SBMS_ZERO, R8 = SBMS_ONE;
+    sbms_real r0 = SBMS_ZERO, r1 = SBMS_ZERO, r2 = SBMS_ZERO;
     sbms_real sq[SBMS_MAX_DOF], cq[SBMS_MAX_DOF];
-    int axis[SBMS_MAX_DOF];
     int all_coordinate = 1;
     int n, j, i;
 
@@ -82,60 +100,75 @@ sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], s
         kin_sincos(q[j], &sq[j], &cq[j]);
         kin->q[j] = q[j];
     }
-    /* a coordinate axis +-e_m: Rot(+-e_m, q) = Rot(e_m, +-q); looked at up to the first
+
+    /* base: the reference frame itself */
+    for (i = 0; i < 9; ++i) {
+        kin->R_b_body[0][i] = (i % 4 == 0) ? SBMS_ONE : SBMS_ZERO;
+    }
+    for (i = 0; i < 3; ++i) {
+        kin->r_b_com[0][i] = SBMS_ZERO;
+    }
+
+    /* every axis a coordinate axis +-e_m (common in models)? looked at up to the first
      * general axis */
     for (j = 0; j < n; ++j) {
         const sbms_real *k = model->joint_axis[j];
-        if (k[1] == SBMS_ZERO && k[2] == SBMS_ZERO) {
-            axis[j] = 0;
-        } else if (k[0] == SBMS_ZERO && k[2] == SBMS_ZERO) {
-            axis[j] = 1;
-        } else if (k[0] == SBMS_ZERO && k[1] == SBMS_ZERO) {
-            axis[j] = 2;
-        } else {
+        if (!((k[1] == SBMS_ZERO && k[2] == SBMS_ZERO) || (k[0] == SBMS_ZERO && k[2] == SBMS_ZERO)
+              || (k[0] == SBMS_ZERO && k[1] == SBMS_ZERO))) {
             all_coordinate = 0;
             break;
         }
     }
 
-    /* base: the reference frame itself */
-    for (i = 0; i < 9; ++i) {
-        R[i] = (i % 4 == 0) ? SBMS_ONE : SBMS_ZERO;
-        kin->R_b_body[0][i] = R[i];
-    }
-    for (i = 0; i < 3; ++i) {
-        r[i] = SBMS_ZERO;
-        kin->r_b_com[0][i] = SBMS_ZERO;
-    }
-
-    /* every axis a coordinate axis (common in models): R_child = R_parent Rot(e_m, q)
-     * only turns the two other columns ca, cb of R into each other, and the joint axis
-     * is column m of R */
+    /* coordinate axes: Rot(+-e_m, q) = Rot(e_m, +-q) only turns the two other columns of
+     * R into each other, and the joint axis is +- column m */
     for (j = 0; j < n && all_coordinate; ++j) {
-        const int m = axis[j];
-        const int ca = (m == 2) ? 0 : m + 1, cb = (m == 0) ? 2 : m - 1;
+        const sbms_real *k = model->joint_axis[j];
         const sbms_real *b = model->body_b[j];
         const sbms_real *a = model->body_a[j + 1];
-        const sbms_real km = model->joint_axis[j][m];
-        const sbms_real s = sq[j] * km, c = cq[j];
-        sbms_real p[3];
-        for (i = 0; i < 3; ++i) {
-            p[i] = r[i] + (R[3 * i] * b[0] + R[3 * i + 1] * b[1] + R[3 * i + 2] * b[2]);
-            kin->p_b_joint[j][i] = p[i];
-            kin->z_b_joint[j][i] = R[3 * i + m] * km;
+        const sbms_real s = sq[j], c = cq[j];
+        const sbms_real x = k[0], y = k[1], z = k[2];
+        sbms_real *out;
+        /* joint position: parent CoM + R_parent b_parent */
+        const sbms_real p0 = r0 + (R0 * b[0] + R1 * b[1] + R2 * b[2]);
+        const sbms_real p1 = r1 + (R3 * b[0] + R4 * b[1] + R5 * b[2]);
+        const sbms_real p2 = r2 + (R6 * b[0] + R7 * b[1] + R8 * b[2]);
+        kin->p_b_joint[j][0] = p0;
+        kin->p_b_joint[j][1] = p1;
+        kin->p_b_joint[j][2] = p2;
+        if (y == SBMS_ZERO && z == SBMS_ZERO) {
+            kin->z_b_joint[j][0] = R0 * x;
+            kin->z_b_joint[j][1] = R3 * x;
+            kin->z_b_joint[j][2] = R6 * x;
+            kin_turn(&R1, &R4, &R7, &R2, &R5, &R8, s * x, c);
+        } else if (z == SBMS_ZERO) {
+            kin->z_b_joint[j][0] = R1 * y;
+            kin->z_b_joint[j][1] = R4 * y;
+            kin->z_b_joint[j][2] = R7 * y;
+            kin_turn(&R2, &R5, &R8, &R0, &R3, &R6, s * y, c);
+        } else {
+            kin->z_b_joint[j][0] = R2 * z;
+            kin->z_b_joint[j][1] = R5 * z;
+            kin->z_b_joint[j][2] = R8 * z;
+            kin_turn(&R0, &R3, &R6, &R1, &R4, &R7, s * z, c);
         }
-        for (i = 0; i < 3; ++i) {
-            const sbms_real ra = R[3 * i + ca], rb = R[3 * i + cb];
-            R[3 * i + ca] = c * ra + s * rb;
-            R[3 * i + cb] = c * rb - s * ra;
-        }
-        for (i = 0; i < 3; ++i) {
-            r[i] = p[i] + (R[3 * i] * a[0] + R[3 * i + 1] * a[1] + R[3 * i + 2] * a[2]);
-            kin->r_b_com[j + 1][i] = r[i];
-        }
-        for (i = 0; i < 9; ++i) {
-            kin->R_b_body[j + 1][i] = R[i];
-        }
+        /* child CoM: joint + R_child a_child */
+        r0 = p0 + (R0 * a[0] + R1 * a[1] + R2 * a[2]);
+        r1 = p1 + (R3 * a[0] + R4 * a[1] + R5 * a[2]);
+        r2 = p2 + (R6 * a[0] + R7 * a[1] + R8 * a[2]);
+        kin->r_b_com[j + 1][0] = r0;
+        kin->r_b_com[j + 1][1] = r1;
+        kin->r_b_com[j + 1][2] = r2;
+        out = kin->R_b_body[j + 1];
+        out[0] = R0;
+        out[1] = R1;
+        out[2] = R2;
+        out[3] = R3;
+        out[4] = R4;
+        out[5] = R5;
+        out[6] = R6;
+        out[7] = R7;
+        out[8] = R8;
     }
 
     /* general axes: Rodrigues and a 3x3 product */
@@ -146,16 +179,25 @@ sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], s
         const sbms_real s = sq[j], c = cq[j];
         const sbms_real v = SBMS_ONE - c;
         const sbms_real x = k[0], y = k[1], z = k[2];
-        sbms_real Rj[9], Rn[9], p[3];
-
+        sbms_real Rp[9], Rj[9], *Rn = kin->R_b_body[j + 1], p[3];
+        Rp[0] = R0;
+        Rp[1] = R1;
+        Rp[2] = R2;
+        Rp[3] = R3;
+        Rp[4] = R4;
+        Rp[5] = R5;
+        Rp[6] = R6;
+        Rp[7] = R7;
+        Rp[8] = R8;
         /* joint position: parent CoM + R_parent b_parent; axis: R_parent k (the same in
          * the parent and child frames) */
+        p[0] = r0 + (R0 * b[0] + R1 * b[1] + R2 * b[2]);
+        p[1] = r1 + (R3 * b[0] + R4 * b[1] + R5 * b[2]);
+        p[2] = r2 + (R6 * b[0] + R7 * b[1] + R8 * b[2]);
         for (i = 0; i < 3; ++i) {
-            p[i] = r[i] + (R[3 * i] * b[0] + R[3 * i + 1] * b[1] + R[3 * i + 2] * b[2]);
             kin->p_b_joint[j][i] = p[i];
-            kin->z_b_joint[j][i] = R[3 * i] * x + R[3 * i + 1] * y + R[3 * i + 2] * z;
+            kin->z_b_joint[j][i] = Rp[3 * i] * x + Rp[3 * i + 1] * y + Rp[3 * i + 2] * z;
         }
-
         /* Rodrigues: Rot(k, q) = c E + s [k]x + (1 - c) k k^T */
         {
             const sbms_real vx = v * x, vy = v * y, vz = v * z;
@@ -166,26 +208,40 @@ sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], s
             Rj[6] = vxz - sy;   Rj[7] = vyz + sx;     Rj[8] = c + vz * z;
         }
         /* child orientation R_child = R_parent Rot(k, q), child CoM: joint + R_child a_child */
-        m3_mul(Rn, R, Rj);
-        for (i = 0; i < 3; ++i) {
-            r[i] = p[i] + (Rn[3 * i] * a[0] + Rn[3 * i + 1] * a[1] + Rn[3 * i + 2] * a[2]);
-            kin->r_b_com[j + 1][i] = r[i];
-        }
-        for (i = 0; i < 9; ++i) {
-            R[i] = Rn[i];
-            kin->R_b_body[j + 1][i] = Rn[i];
-        }
+        m3_mul(Rn, Rp, Rj);
+        R0 = Rn[0];
+        R1 = Rn[1];
+        R2 = Rn[2];
+        R3 = Rn[3];
+        R4 = Rn[4];
+        R5 = Rn[5];
+        R6 = Rn[6];
+        R7 = Rn[7];
+        R8 = Rn[8];
+        r0 = p[0] + (R0 * a[0] + R1 * a[1] + R2 * a[2]);
+        r1 = p[1] + (R3 * a[0] + R4 * a[1] + R5 * a[2]);
+        r2 = p[2] + (R6 * a[0] + R7 * a[1] + R8 * a[2]);
+        kin->r_b_com[j + 1][0] = r0;
+        kin->r_b_com[j + 1][1] = r1;
+        kin->r_b_com[j + 1][2] = r2;
     }
 
     /* end effector: last CoM + R_n b_n */
     {
         const sbms_real *b = model->body_b[n];
-        for (i = 0; i < 3; ++i) {
-            kin->p_b_ee[i] = r[i] + (R[3 * i] * b[0] + R[3 * i + 1] * b[1] + R[3 * i + 2] * b[2]);
-        }
-        for (i = 0; i < 9; ++i) {
-            kin->R_b_ee[i] = R[i];
-        }
+        sbms_real *out = kin->R_b_ee;
+        kin->p_b_ee[0] = r0 + (R0 * b[0] + R1 * b[1] + R2 * b[2]);
+        kin->p_b_ee[1] = r1 + (R3 * b[0] + R4 * b[1] + R5 * b[2]);
+        kin->p_b_ee[2] = r2 + (R6 * b[0] + R7 * b[1] + R8 * b[2]);
+        out[0] = R0;
+        out[1] = R1;
+        out[2] = R2;
+        out[3] = R3;
+        out[4] = R4;
+        out[5] = R5;
+        out[6] = R6;
+        out[7] = R7;
+        out[8] = R8;
     }
     return SBMS_OK;
 }

@@ -31,6 +31,7 @@ typedef struct {
 
     /* intermediates shared with the bias, Jacobian and momentum routines */
     sbms_real body_Ic[6][SBMS_MAX_BODIES];     /**< rotational inertia of each body about its own CoM, base frame, component-major (xx xy xz yy yz zz) (kg m^2), (6 x n+1) */
+    sbms_real body_r[3][SBMS_MAX_BODIES];      /**< CoM of each body r_i (m), component-major (kin's r_b_com), (3 x n+1) */
     sbms_real joint_v[SBMS_MAX_DOF][3];        /**< p_j x z_j: linear part of joint j's unit twist at the base CoM (m), (n x 3) */
     sbms_real Ig_L[9];                         /**< Cholesky factor (lower) of the system inertia about the system CoM */
     sbms_real Lg[3][SBMS_MAX_DOF];             /**< angular momentum about the system CoM per unit qd, (3 x n) */
@@ -51,7 +52,8 @@ typedef struct {
     /* scratch of sbms_dyn_bias (contents unspecified after the call): kept in the caller's
      * workspace rather than on the stack, so that the deepest call chains (the law inside a
      * prediction) stay within the stack bound */
-    sbms_real work_f[6][SBMS_MAX_BODIES];      /**< scratch: body forces [moment about base CoM; force], component-major */
+    sbms_real work_V[6][SBMS_MAX_BODIES];      /**< scratch: spatial velocity [w; v] of each body, component-major */
+    sbms_real work_A[6][SBMS_MAX_BODIES];      /**< scratch: bias acceleration [aw; av], then body force [moment about base CoM; force] */
 } sbms_bias_t;
 
 /** Everything sbms_dyn_eval computes, grouped by the step that computes it. */
