@@ -12,15 +12,18 @@
  * columns of H_bq (n_j) and J_Tb (f_j), and (H_q)_ij = s_i^T F_j for i <= j.
  *
  * Schur complement about the system CoM g: the base block M_bb is block-diagonal there,
- * so for force-like 6-vectors F, G
- *   F^T M_bb^-1 G = (n_F - g x f_F)^T I_g^-1 (n_G - g x f_G) + f_F . f_G / M,
- * with I_g the rotational inertia of the whole system about g. Hence
- *   H*_q = H_q - U^T U - J_Tb^T J_Tb / M,  U = L_g^-1 [n_j - g x f_j],  I_g = L_g L_g^T.
+ * so x = M_bb^-1 F for a force-like 6-vector F = [n; f] is
+ *   x_w = I_g^-1 (n - g x f),  x_v = f / M + g x x_w,
+ * with I_g = L_g L_g^T the rotational inertia of the whole system about g. The mass pass
+ * keeps x_j = M_bb^-1 F_j per joint (Xbq, the base's reaction to joint j), so that
+ *   H*_ij = s_i^T F_j - x_i^T F_j = t_i^T F_j,  t_i = s_i - x_i  (i <= j),
+ * one 6-term product per entry as for H_q, the zero-momentum base twist is -Xbq qd and
+ * c* = b_q - Xbq^T b_b.
  *
  * Newton-Euler pass (sbms_dyn_bias): velocities V_i and bias accelerations A_i
- * (base acceleration and qdd zero), body forces f_i = I_i A_i + V_i x* I_i V_i, summed
- * from the tip; the joint rows b_q and base rows b_b of the full bias reduce to
- * c* = b_q - M_qb M_bb^-1 b_b by the same identity.
+ * (base acceleration and qdd zero), body forces f_i = I_i A_i + V_i x* I_i V_i (formed at
+ * each body's CoM, then moved to the base CoM), summed from the tip; the joint rows b_q
+ * and base rows b_b of the full bias reduce to c* as above.
  */
 #include "sbms/dyn.h"
 #include "sbms/la.h"

@@ -71,7 +71,7 @@ typedef struct {
  * @param[out] mass   mass matrices; Hstar_factored is cleared
  * @return SBMS_OK; SBMS_E_ARG for a NULL pointer or kin->n != model->n; SBMS_E_NOT_PD if
  *         the system inertia about its CoM is not positive definite (a bad model).
- * Cost: O(n^2), about 25 n^2 + 120 n flops, no allocation.
+ * Cost: O(n^2), about 11 n^2 + 175 n flops, no allocation.
  */
 sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sbms_mass_t *mass);
 
@@ -117,7 +117,7 @@ sbms_status_t sbms_dyn_kinetic_energy(const sbms_mass_t *mass, const sbms_real b
  *             momentum (the paper's case, where c* = C(q, qd) qd of eq. 4)
  * @return SBMS_OK; SBMS_E_ARG for NULL or size mismatch; SBMS_E_NONFINITE if qd or the
  *         twist is not finite (bias is then not written).
- * Cost: O(n), about 150 n flops, no allocation.
+ * Cost: O(n), about 185 n flops, no allocation.
  */
 sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
                             const sbms_mass_t *mass, const sbms_real qd[],
