@@ -497,6 +497,56 @@ static void test_dyn_one_link_matches_closed_form(void **state)
     }
 }
 
+/*
+ * One link on a general axis k = (1, 2, 2)/3 with an inertia coupled in one plane only
+ * (xz, then yz): with the base held, the link turns about k through the joint point p,
+ * and Rot(k, q) leaves k fixed, so at every q
+ *   H_q = k^T I k + m |k x a|^2
+ * (the link's CoM at p + R a, at distance |k x a| from the axis), with k^T I k =
+ * (I_xx + 4 I_yy + 4 I_zz + 4 I_xy + 4 I_xz + 8 I_yz) / 9.
+ */
+/* Verifies: SBMS-DYN-006 */
+static void test_dyn_one_link_general_axis_coupled_inertia_matches_closed_form(void **state)
+{
+    const double k[3] = {1.0 / 3.0, 2.0 / 3.0, 2.0 / 3.0}, a[3] = {0.3, -0.1, 0.2}, m1 = 5.0;
+    int variant, i;
+    (void)state;
+    for (variant = 0; variant < 2; ++variant) {
+        /* off-diagonal entry xz (I[2], I[6]) or yz (I[5], I[7]) */
+        const int e = (variant == 0) ? 2 : 5, et = (variant == 0) ? 6 : 7;
+        const double off = 0.04;
+        sbms_model_t m;
+        sbms_model_issue_t issue;
+        sbms_dyn_ws_t ws;
+        double kIk, ka[3], d2;
+        memset(&m, 0, sizeof m);
+        m.n = 1;
+        m.body_mass[0] = 50.0;
+        m.body_inertia[0][0] = 4.0; m.body_inertia[0][4] = 5.0; m.body_inertia[0][8] = 6.0;
+        m.body_b[0][2] = 0.5;
+        m.body_mass[1] = m1;
+        m.body_inertia[1][0] = 0.2; m.body_inertia[1][4] = 0.25; m.body_inertia[1][8] = 0.3;
+        m.body_inertia[1][e] = off;
+        m.body_inertia[1][et] = off;
+        memcpy(m.body_a[1], a, sizeof a);
+        m.body_b[1][0] = 0.3;
+        memcpy(m.joint_axis[0], k, sizeof k);
+        assert_int_equal(sbms_model_prepare(&m, &issue), SBMS_OK);
+        kIk = (0.2 + 4.0 * 0.25 + 4.0 * 0.3 + (variant == 0 ? 4.0 : 8.0) * off) / 9.0;
+        ka[0] = k[1] * a[2] - k[2] * a[1];
+        ka[1] = k[2] * a[0] - k[0] * a[2];
+        ka[2] = k[0] * a[1] - k[1] * a[0];
+        d2 = ka[0] * ka[0] + ka[1] * ka[1] + ka[2] * ka[2];
+        for (i = 0; i < 8; ++i) {
+            const double q = -3.0 + 0.8 * i, qd = 0.5;
+            assert_int_equal(sbms_dyn_eval(&m, &q, &qd, NULL, &ws), SBMS_OK);
+            fx_assert_close(ws.mass.Hq[0][0], kIk + m1 * d2, 1e-14, 0.0, "H_q (k^T I k + m |k x a|^2)", 8 * variant + i);
+            /* the base free can only lower the inertia the joint sees */
+            assert_true(ws.mass.Hstar[0][0] > 0.0 && ws.mass.Hstar[0][0] < ws.mass.Hq[0][0]);
+        }
+    }
+}
+
 /* ---- rejected inputs ------------------------------------------------------------------ */
 
 /* Verifies: SBMS-CORE-004, SBMS-CORE-005 */
@@ -551,6 +601,7 @@ int main(void)
         cmocka_unit_test(test_dyn_power_balance_along_simulated_motion),
         cmocka_unit_test(test_dyn_full_system_conserves_inertial_momentum_with_given_twist),
         cmocka_unit_test(test_dyn_one_link_matches_closed_form),
+        cmocka_unit_test(test_dyn_one_link_general_axis_coupled_inertia_matches_closed_form),
         cmocka_unit_test(test_dyn_rejects_nonfinite_and_mismatched_inputs),
     };
     return cmocka_run_group_tests_name("dyn", tests, NULL, NULL);

@@ -8,6 +8,7 @@
 #include <cmocka.h>
 
 #include <math.h>
+#include <string.h>
 
 #include "sbms/kin.h"
 #include "support/fixtures.h"
@@ -137,6 +138,46 @@ static void test_kin_joint_sine_and_cosine_agree_with_libm_to_one_ulp(void **sta
     }
 }
 
+/* Verifies: SBMS-KIN-001 */
+static void test_kin_general_axis_in_a_coordinate_plane_turns_about_it(void **state)
+{
+    /* one link on an axis k = (0, 0.6, 0.8) (zero x component: a general axis, not a
+     * coordinate one): R = Rot(k, q) leaves k fixed and turns e_x (normal to k) to
+     * cos q e_x + sin q (k x e_x) = (cos q, 0.8 sin q, -0.6 sin q); the CoM at
+     * p + R a with p = b_0 and a = 0.3 e_x */
+    sbms_model_t m;
+    sbms_model_issue_t issue;
+    sbms_kin_t kin;
+    int i;
+    (void)state;
+    memset(&m, 0, sizeof m);
+    m.n = 1;
+    m.body_mass[0] = 50.0;
+    m.body_inertia[0][0] = 4.0; m.body_inertia[0][4] = 5.0; m.body_inertia[0][8] = 6.0;
+    m.body_b[0][2] = 0.5;
+    m.body_mass[1] = 5.0;
+    m.body_inertia[1][0] = 0.2; m.body_inertia[1][4] = 0.25; m.body_inertia[1][8] = 0.3;
+    m.body_a[1][0] = 0.3;
+    m.body_b[1][0] = 0.3;
+    m.joint_axis[0][1] = 0.6;
+    m.joint_axis[0][2] = 0.8;
+    assert_int_equal(sbms_model_prepare(&m, &issue), SBMS_OK);
+    for (i = 0; i < 8; ++i) {
+        const double q = -3.0 + 0.8 * i, c = cos(q), s = sin(q);
+        const double *R = kin.R_b_body[1];
+        assert_int_equal(sbms_kin_forward(&m, &q, &kin), SBMS_OK);
+        fx_assert_close(R[0], c, 0.0, 1e-15, "R e_x, x", i);
+        fx_assert_close(R[3], 0.8 * s, 0.0, 1e-15, "R e_x, y", i);
+        fx_assert_close(R[6], -0.6 * s, 0.0, 1e-15, "R e_x, z", i);
+        fx_assert_close(R[1] * 0.6 + R[2] * 0.8, 0.0, 0.0, 1e-15, "R k = k, x", i);
+        fx_assert_close(R[4] * 0.6 + R[5] * 0.8, 0.6, 0.0, 1e-15, "R k = k, y", i);
+        fx_assert_close(R[7] * 0.6 + R[8] * 0.8, 0.8, 0.0, 1e-15, "R k = k, z", i);
+        assert_vec3(kin.z_b_joint[0], 0.0, 0.6, 0.8, "z1");
+        assert_vec3(kin.p_b_joint[0], 0.0, 0.0, 0.5, "p1");
+        assert_vec3(kin.r_b_com[1], 0.3 * c, 0.24 * s, 0.5 - 0.18 * s, "r1");
+    }
+}
+
 /* Verifies: SBMS-KIN-001, SBMS-CORE-004, SBMS-CORE-005 */
 static void test_kin_rejects_nonfinite_q_and_bad_size(void **state)
 {
@@ -166,6 +207,7 @@ int main(void)
         cmocka_unit_test(test_kin_elbow_bend_moves_tip_on_a_circle),
         cmocka_unit_test(test_kin_rotations_stay_orthonormal),
         cmocka_unit_test(test_kin_joint_sine_and_cosine_agree_with_libm_to_one_ulp),
+        cmocka_unit_test(test_kin_general_axis_in_a_coordinate_plane_turns_about_it),
         cmocka_unit_test(test_kin_rejects_nonfinite_q_and_bad_size),
     };
     return cmocka_run_group_tests_name("kin", tests, NULL, NULL);

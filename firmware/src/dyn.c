@@ -61,7 +61,6 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
      * the unit twist s_j = [z_j; v_j] and t_j = s_j - M_bb^-1 F_j, the joint's twist less
      * the base's reaction, so that H_ij = s_i . F_j and H*_ij = t_i . F_j (i <= j) */
     sbms_real S[6][SBMS_MAX_DOF], T[6][SBMS_MAX_DOF];
-    sbms_real P[9][SBMS_MAX_BODIES];
     sbms_real Ig[9], L[9], inv_m, d0, d1, d2;
     int n, i, j, k;
 
@@ -75,14 +74,10 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
     mass->n = n;
     mass->Hstar_factored = 0;
 
-    /* each link's inertia about its CoM in the base frame, Ic = R I R^T (upper triangle,
-     * component-major, kept for the bias), and its first moment h = m r and inertia
-     * Io = Ic + m (|r|^2 E - r r^T) about the base CoM (into P: xx xy xz yy yz zz h0 h1 h2) */
+    /* each link's inertia about its CoM in the base frame, Ic = R I R^T (upper triangle),
+     * and its CoM, component-major, kept for the bias */
     for (i = 1; i <= n; ++i) {
         const sbms_real *R = kin->R_b_body[i], *I = model->body_inertia[i], *r = kin->r_b_com[i];
-        const sbms_real mi = model->body_mass[i];
-        const sbms_real h0 = mi * r[0], h1 = mi * r[1], h2 = mi * r[2];
-        const sbms_real hr = h0 * r[0] + h1 * r[1] + h2 * r[2];
         sbms_real a0, a1, a2, a3, a4, a5, a6, a7, a8, i00, i01, i02, i11, i12, i22;
         /* R I, then the upper triangle of (R I) R^T */
         if (I[1] == SBMS_ZERO && I[2] == SBMS_ZERO && I[5] == SBMS_ZERO) {
@@ -123,15 +118,6 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
         mass->body_r[0][i] = r[0];
         mass->body_r[1][i] = r[1];
         mass->body_r[2][i] = r[2];
-        P[0][i] = i00 + (hr - h0 * r[0]);
-        P[1][i] = i01 - h0 * r[1];
-        P[2][i] = i02 - h0 * r[2];
-        P[3][i] = i11 + (hr - h1 * r[1]);
-        P[4][i] = i12 - h1 * r[2];
-        P[5][i] = i22 + (hr - h2 * r[2]);
-        P[6][i] = h0;
-        P[7][i] = h1;
-        P[8][i] = h2;
     }
     for (j = 0; j < n; ++j) {
         const sbms_real *p = kin->p_b_joint[j], *z = kin->z_b_joint[j];
@@ -143,20 +129,26 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
         }
     }
 
-    /* composite-rigid-body pass from the tip: F_j = IC_(j+1) s_j */
+    /* composite-rigid-body pass from the tip: body j+1's first moment h = m r and inertia
+     * Io = Ic + m (|r|^2 E - r r^T) about the base CoM added to the composite, then
+     * F_j = IC_(j+1) s_j */
     for (j = n - 1; j >= 0; --j) {
         const sbms_real z0 = S[0][j], z1 = S[1][j], z2 = S[2][j];
         const sbms_real v0 = S[3][j], v1 = S[4][j], v2 = S[5][j];
-        cm += model->body_mass[j + 1];
-        c00 += P[0][j + 1];
-        c01 += P[1][j + 1];
-        c02 += P[2][j + 1];
-        c11 += P[3][j + 1];
-        c12 += P[4][j + 1];
-        c22 += P[5][j + 1];
-        ch0 += P[6][j + 1];
-        ch1 += P[7][j + 1];
-        ch2 += P[8][j + 1];
+        const sbms_real mi = model->body_mass[j + 1];
+        const sbms_real r0 = mass->body_r[0][j + 1], r1 = mass->body_r[1][j + 1], r2 = mass->body_r[2][j + 1];
+        const sbms_real h0 = mi * r0, h1 = mi * r1, h2 = mi * r2;
+        const sbms_real hr = h0 * r0 + h1 * r1 + h2 * r2;
+        cm += mi;
+        c00 += mass->body_Ic[0][j + 1] + (hr - h0 * r0);
+        c01 += mass->body_Ic[1][j + 1] - h0 * r1;
+        c02 += mass->body_Ic[2][j + 1] - h0 * r2;
+        c11 += mass->body_Ic[3][j + 1] + (hr - h1 * r1);
+        c12 += mass->body_Ic[4][j + 1] - h1 * r2;
+        c22 += mass->body_Ic[5][j + 1] + (hr - h2 * r2);
+        ch0 += h0;
+        ch1 += h1;
+        ch2 += h2;
         /* n = IC_o z + h x v,  f = m v - h x z */
         mass->Hbq[0][j] = c00 * z0 + c01 * z1 + c02 * z2 + (ch1 * v2 - ch2 * v1);
         mass->Hbq[1][j] = c01 * z0 + c11 * z1 + c12 * z2 + (ch2 * v0 - ch0 * v2);
