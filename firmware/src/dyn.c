@@ -222,15 +222,18 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
         }
         L[8] = SBMS_SQRT(a);
         d2 = SBMS_ONE / L[8];
-        L[1] = SBMS_ZERO;
-        L[2] = SBMS_ZERO;
         L[3] = l10;
-        L[5] = SBMS_ZERO;
         L[6] = l20;
         L[7] = l21;
-        for (k = 0; k < 9; ++k) {
-            mass->Ig_L[k] = L[k];
-        }
+        mass->Ig_L[0] = L[0];
+        mass->Ig_L[1] = SBMS_ZERO;
+        mass->Ig_L[2] = SBMS_ZERO;
+        mass->Ig_L[3] = l10;
+        mass->Ig_L[4] = L[4];
+        mass->Ig_L[5] = SBMS_ZERO;
+        mass->Ig_L[6] = l20;
+        mass->Ig_L[7] = l21;
+        mass->Ig_L[8] = L[8];
     }
 
     /* per joint: angular momentum about the system CoM (L_g), the base twist per unit
