@@ -62,6 +62,7 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
      * the base's reaction, so that H_ij = s_i . F_j and H*_ij = t_i . F_j (i <= j) */
     sbms_real S[6][SBMS_MAX_DOF], T[6][SBMS_MAX_DOF];
     sbms_real Ig[9], L[9], inv_m, d0, d1, d2;
+    int all_diagonal = 1;
     int n, i, j, k;
 
     if (model == 0 || kin == 0 || mass == 0) {
@@ -75,49 +76,62 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
     mass->Hstar_factored = 0;
 
     /* each link's inertia about its CoM in the base frame, Ic = R I R^T (upper triangle),
-     * and its CoM, component-major, kept for the bias */
+     * and its CoM, component-major, kept for the bias; when every link's inertia is
+     * diagonal in its frame (principal axes, common in models), R I = R diag(I) */
     for (i = 1; i <= n; ++i) {
-        const sbms_real *R = kin->R_b_body[i], *I = model->body_inertia[i], *r = kin->r_b_com[i];
-        sbms_real a0, a1, a2, a3, a4, a5, a6, a7, a8, i00, i01, i02, i11, i12, i22;
-        /* R I, then the upper triangle of (R I) R^T */
-        if (I[1] == SBMS_ZERO && I[2] == SBMS_ZERO && I[5] == SBMS_ZERO) {
-            /* principal axes (common in models): R I = R diag(I) */
-            const sbms_real e0 = I[0], e1 = I[4], e2 = I[8];
-            a0 = R[0] * e0;
-            a1 = R[1] * e1;
-            a2 = R[2] * e2;
-            a3 = R[3] * e0;
-            a4 = R[4] * e1;
-            a5 = R[5] * e2;
-            a6 = R[6] * e0;
-            a7 = R[7] * e1;
-            a8 = R[8] * e2;
-        } else {
-            a0 = R[0] * I[0] + R[1] * I[3] + R[2] * I[6];
-            a1 = R[0] * I[1] + R[1] * I[4] + R[2] * I[7];
-            a2 = R[0] * I[2] + R[1] * I[5] + R[2] * I[8];
-            a3 = R[3] * I[0] + R[4] * I[3] + R[5] * I[6];
-            a4 = R[3] * I[1] + R[4] * I[4] + R[5] * I[7];
-            a5 = R[3] * I[2] + R[4] * I[5] + R[5] * I[8];
-            a6 = R[6] * I[0] + R[7] * I[3] + R[8] * I[6];
-            a7 = R[6] * I[1] + R[7] * I[4] + R[8] * I[7];
-            a8 = R[6] * I[2] + R[7] * I[5] + R[8] * I[8];
+        const sbms_real *I = model->body_inertia[i];
+        if (!(I[1] == SBMS_ZERO && I[2] == SBMS_ZERO && I[5] == SBMS_ZERO)) {
+            all_diagonal = 0;
+            break;
         }
-        i00 = a0 * R[0] + a1 * R[1] + a2 * R[2];
-        i01 = a0 * R[3] + a1 * R[4] + a2 * R[5];
-        i02 = a0 * R[6] + a1 * R[7] + a2 * R[8];
-        i11 = a3 * R[3] + a4 * R[4] + a5 * R[5];
-        i12 = a3 * R[6] + a4 * R[7] + a5 * R[8];
-        i22 = a6 * R[6] + a7 * R[7] + a8 * R[8];
-        mass->body_Ic[0][i] = i00;
-        mass->body_Ic[1][i] = i01;
-        mass->body_Ic[2][i] = i02;
-        mass->body_Ic[3][i] = i11;
-        mass->body_Ic[4][i] = i12;
-        mass->body_Ic[5][i] = i22;
+    }
+    for (i = 1; i <= n && all_diagonal; ++i) {
+        const sbms_real *R = kin->R_b_body[i], *I = model->body_inertia[i];
+        const sbms_real e0 = I[0], e1 = I[4], e2 = I[8];
+        const sbms_real a0 = R[0] * e0, a1 = R[1] * e1, a2 = R[2] * e2;
+        const sbms_real a3 = R[3] * e0, a4 = R[4] * e1, a5 = R[5] * e2;
+        const sbms_real a6 = R[6] * e0, a7 = R[7] * e1, a8 = R[8] * e2;
+        mass->body_Ic[0][i] = a0 * R[0] + a1 * R[1] + a2 * R[2];
+        mass->body_Ic[1][i] = a0 * R[3] + a1 * R[4] + a2 * R[5];
+        mass->body_Ic[2][i] = a0 * R[6] + a1 * R[7] + a2 * R[8];
+        mass->body_Ic[3][i] = a3 * R[3] + a4 * R[4] + a5 * R[5];
+        mass->body_Ic[4][i] = a3 * R[6] + a4 * R[7] + a5 * R[8];
+        mass->body_Ic[5][i] = a6 * R[6] + a7 * R[7] + a8 * R[8];
+    }
+    for (i = 1; i <= n && !all_diagonal; ++i) {
+        const sbms_real *R = kin->R_b_body[i], *I = model->body_inertia[i];
+        const sbms_real a0 = R[0] * I[0] + R[1] * I[3] + R[2] * I[6];
+        const sbms_real a1 = R[0] * I[1] + R[1] * I[4] + R[2] * I[7];
+        const sbms_real a2 = R[0] * I[2] + R[1] * I[5] + R[2] * I[8];
+        const sbms_real a3 = R[3] * I[0] + R[4] * I[3] + R[5] * I[6];
+        const sbms_real a4 = R[3] * I[1] + R[4] * I[4] + R[5] * I[7];
+        const sbms_real a5 = R[3] * I[2] + R[4] * I[5] + R[5] * I[8];
+        const sbms_real a6 = R[6] * I[0] + R[7] * I[3] + R[8] * I[6];
+        const sbms_real a7 = R[6] * I[1] + R[7] * I[4] + R[8] * I[7];
+        const sbms_real a8 = R[6] * I[2] + R[7] * I[5] + R[8] * I[8];
+        mass->body_Ic[0][i] = a0 * R[0] + a1 * R[1] + a2 * R[2];
+        mass->body_Ic[1][i] = a0 * R[3] + a1 * R[4] + a2 * R[5];
+        mass->body_Ic[2][i] = a0 * R[6] + a1 * R[7] + a2 * R[8];
+        mass->body_Ic[3][i] = a3 * R[3] + a4 * R[4] + a5 * R[5];
+        mass->body_Ic[4][i] = a3 * R[6] + a4 * R[7] + a5 * R[8];
+        mass->body_Ic[5][i] = a6 * R[6] + a7 * R[7] + a8 * R[8];
+    }
+    /* the CoMs, and each link's inertia about the base CoM, Io = Ic + m (|r|^2 E - r r^T),
+     * for the composite pass (link j+1 in column j of T, free until the reduction) */
+    for (i = 1; i <= n; ++i) {
+        const sbms_real *r = kin->r_b_com[i];
+        const sbms_real mi = model->body_mass[i];
+        const sbms_real h0 = mi * r[0], h1 = mi * r[1], h2 = mi * r[2];
+        const sbms_real hr = h0 * r[0] + h1 * r[1] + h2 * r[2];
         mass->body_r[0][i] = r[0];
         mass->body_r[1][i] = r[1];
         mass->body_r[2][i] = r[2];
+        T[0][i - 1] = mass->body_Ic[0][i] + (hr - h0 * r[0]);
+        T[1][i - 1] = mass->body_Ic[1][i] - h0 * r[1];
+        T[2][i - 1] = mass->body_Ic[2][i] - h0 * r[2];
+        T[3][i - 1] = mass->body_Ic[3][i] + (hr - h1 * r[1]);
+        T[4][i - 1] = mass->body_Ic[4][i] - h1 * r[2];
+        T[5][i - 1] = mass->body_Ic[5][i] + (hr - h2 * r[2]);
     }
     for (j = 0; j < n; ++j) {
         const sbms_real *p = kin->p_b_joint[j], *z = kin->z_b_joint[j];
@@ -129,26 +143,22 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
         }
     }
 
-    /* composite-rigid-body pass from the tip: body j+1's first moment h = m r and inertia
-     * Io = Ic + m (|r|^2 E - r r^T) about the base CoM added to the composite, then
-     * F_j = IC_(j+1) s_j */
+    /* composite-rigid-body pass from the tip: body j+1's mass, first moment h = m r and
+     * inertia Io added to the composite, then F_j = IC_(j+1) s_j */
     for (j = n - 1; j >= 0; --j) {
         const sbms_real z0 = S[0][j], z1 = S[1][j], z2 = S[2][j];
         const sbms_real v0 = S[3][j], v1 = S[4][j], v2 = S[5][j];
         const sbms_real mi = model->body_mass[j + 1];
-        const sbms_real r0 = mass->body_r[0][j + 1], r1 = mass->body_r[1][j + 1], r2 = mass->body_r[2][j + 1];
-        const sbms_real h0 = mi * r0, h1 = mi * r1, h2 = mi * r2;
-        const sbms_real hr = h0 * r0 + h1 * r1 + h2 * r2;
         cm += mi;
-        c00 += mass->body_Ic[0][j + 1] + (hr - h0 * r0);
-        c01 += mass->body_Ic[1][j + 1] - h0 * r1;
-        c02 += mass->body_Ic[2][j + 1] - h0 * r2;
-        c11 += mass->body_Ic[3][j + 1] + (hr - h1 * r1);
-        c12 += mass->body_Ic[4][j + 1] - h1 * r2;
-        c22 += mass->body_Ic[5][j + 1] + (hr - h2 * r2);
-        ch0 += h0;
-        ch1 += h1;
-        ch2 += h2;
+        c00 += T[0][j];
+        c01 += T[1][j];
+        c02 += T[2][j];
+        c11 += T[3][j];
+        c12 += T[4][j];
+        c22 += T[5][j];
+        ch0 += mi * mass->body_r[0][j + 1];
+        ch1 += mi * mass->body_r[1][j + 1];
+        ch2 += mi * mass->body_r[2][j + 1];
         /* n = IC_o z + h x v,  f = m v - h x z */
         mass->Hbq[0][j] = c00 * z0 + c01 * z1 + c02 * z2 + (ch1 * v2 - ch2 * v1);
         mass->Hbq[1][j] = c01 * z0 + c11 * z1 + c12 * z2 + (ch2 * v0 - ch0 * v2);
