@@ -483,24 +483,39 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
         A[k][0] = SBMS_ZERO;
     }
     for (i = 1; i <= n; ++i) {
+        /* joint i-1's twist s qd, kept in A for the sweep below */
         const sbms_real *z = kin->z_b_joint[i - 1], *jv = mass->joint_v[i - 1];
         const sbms_real qj = qd[i - 1];
-        const sbms_real sw0 = z[0] * qj, sw1 = z[1] * qj, sw2 = z[2] * qj;
-        const sbms_real sv0 = jv[0] * qj, sv1 = jv[1] * qj, sv2 = jv[2] * qj;
-        const sbms_real w0 = V[0][i - 1] + sw0, w1 = V[1][i - 1] + sw1, w2 = V[2][i - 1] + sw2;
-        const sbms_real v0 = V[3][i - 1] + sv0, v1 = V[4][i - 1] + sv1, v2 = V[5][i - 1] + sv2;
-        V[0][i] = w0;
-        V[1][i] = w1;
-        V[2][i] = w2;
-        V[3][i] = v0;
-        V[4][i] = v1;
-        V[5][i] = v2;
-        A[0][i] = A[0][i - 1] + (w1 * sw2 - w2 * sw1);
-        A[1][i] = A[1][i - 1] + (w2 * sw0 - w0 * sw2);
-        A[2][i] = A[2][i - 1] + (w0 * sw1 - w1 * sw0);
-        A[3][i] = A[3][i - 1] + (w1 * sv2 - w2 * sv1) + (v1 * sw2 - v2 * sw1);
-        A[4][i] = A[4][i - 1] + (w2 * sv0 - w0 * sv2) + (v2 * sw0 - v0 * sw2);
-        A[5][i] = A[5][i - 1] + (w0 * sv1 - w1 * sv0) + (v0 * sw1 - v1 * sw0);
+        A[0][i] = z[0] * qj;
+        A[1][i] = z[1] * qj;
+        A[2][i] = z[2] * qj;
+        A[3][i] = jv[0] * qj;
+        A[4][i] = jv[1] * qj;
+        A[5][i] = jv[2] * qj;
+        V[0][i] = V[0][i - 1] + A[0][i];
+        V[1][i] = V[1][i - 1] + A[1][i];
+        V[2][i] = V[2][i - 1] + A[2][i];
+        V[3][i] = V[3][i - 1] + A[3][i];
+        V[4][i] = V[4][i - 1] + A[4][i];
+        V[5][i] = V[5][i - 1] + A[5][i];
+    }
+    /* each joint's term V x (s qd), body by body, then summed from the base */
+    for (i = 1; i <= n; ++i) {
+        const sbms_real sw0 = A[0][i], sw1 = A[1][i], sw2 = A[2][i];
+        const sbms_real sv0 = A[3][i], sv1 = A[4][i], sv2 = A[5][i];
+        const sbms_real w0 = V[0][i], w1 = V[1][i], w2 = V[2][i];
+        const sbms_real v0 = V[3][i], v1 = V[4][i], v2 = V[5][i];
+        A[0][i] = w1 * sw2 - w2 * sw1;
+        A[1][i] = w2 * sw0 - w0 * sw2;
+        A[2][i] = w0 * sw1 - w1 * sw0;
+        A[3][i] = (w1 * sv2 - w2 * sv1) + (v1 * sw2 - v2 * sw1);
+        A[4][i] = (w2 * sv0 - w0 * sv2) + (v2 * sw0 - v0 * sw2);
+        A[5][i] = (w0 * sv1 - w1 * sv0) + (v0 * sw1 - v1 * sw0);
+    }
+    for (i = 1; i <= n; ++i) {
+        for (k = 0; k < 6; ++k) {
+            A[k][i] += A[k][i - 1];
+        }
     }
 
     /* body forces, each body on its own, Newton-Euler at its CoM r: the CoM's
