@@ -135,11 +135,13 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
     }
     for (j = 0; j < n; ++j) {
         const sbms_real *p = kin->p_b_joint[j], *z = kin->z_b_joint[j];
-        sbms_real *v = mass->joint_v[j];
+        sbms_real v[3];
         v3_cross(v, p, z);
         for (k = 0; k < 3; ++k) {
             S[k][j] = z[k];
             S[3 + k][j] = v[k];
+            mass->joint_s[k][j] = z[k];
+            mass->joint_s[3 + k][j] = v[k];
         }
     }
 
@@ -482,22 +484,16 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
     for (k = 0; k < 6; ++k) {
         A[k][0] = SBMS_ZERO;
     }
+    /* joint i-1's twist s qd, kept in A for the sweeps below, and V */
     for (i = 1; i <= n; ++i) {
-        /* joint i-1's twist s qd, kept in A for the sweep below */
-        const sbms_real *z = kin->z_b_joint[i - 1], *jv = mass->joint_v[i - 1];
-        const sbms_real qj = qd[i - 1];
-        A[0][i] = z[0] * qj;
-        A[1][i] = z[1] * qj;
-        A[2][i] = z[2] * qj;
-        A[3][i] = jv[0] * qj;
-        A[4][i] = jv[1] * qj;
-        A[5][i] = jv[2] * qj;
-        V[0][i] = V[0][i - 1] + A[0][i];
-        V[1][i] = V[1][i - 1] + A[1][i];
-        V[2][i] = V[2][i - 1] + A[2][i];
-        V[3][i] = V[3][i - 1] + A[3][i];
-        V[4][i] = V[4][i - 1] + A[4][i];
-        V[5][i] = V[5][i - 1] + A[5][i];
+        for (k = 0; k < 6; ++k) {
+            A[k][i] = mass->joint_s[k][i - 1] * qd[i - 1];
+        }
+    }
+    for (i = 1; i <= n; ++i) {
+        for (k = 0; k < 6; ++k) {
+            V[k][i] = V[k][i - 1] + A[k][i];
+        }
     }
     /* each joint's term V x (s qd), body by body, then summed from the base */
     for (i = 1; i <= n; ++i) {
@@ -545,18 +541,23 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
         A[5][i] = f2;
     }
 
-    /* backward pass: subtree forces projected on each joint */
-    nb0 = nb1 = nb2 = fb0 = fb1 = fb2 = SBMS_ZERO;
-    for (i = n; i >= 1; --i) {
-        const sbms_real *z = kin->z_b_joint[i - 1], *jv = mass->joint_v[i - 1];
-        nb0 += A[0][i];
-        nb1 += A[1][i];
-        nb2 += A[2][i];
-        fb0 += A[3][i];
-        fb1 += A[4][i];
-        fb2 += A[5][i];
-        bias->b_q[i - 1] = z[0] * nb0 + z[1] * nb1 + z[2] * nb2 + jv[0] * fb0 + jv[1] * fb1 + jv[2] * fb2;
+    /* backward pass: the subtree forces (in A, from the tip), then projected on each joint */
+    for (i = n - 1; i >= 1; --i) {
+        for (k = 0; k < 6; ++k) {
+            A[k][i] += A[k][i + 1];
+        }
     }
+    for (j = 0; j < n; ++j) {
+        bias->b_q[j] = mass->joint_s[0][j] * A[0][j + 1] + mass->joint_s[1][j] * A[1][j + 1]
+                       + mass->joint_s[2][j] * A[2][j + 1] + mass->joint_s[3][j] * A[3][j + 1]
+                       + mass->joint_s[4][j] * A[4][j + 1] + mass->joint_s[5][j] * A[5][j + 1];
+    }
+    nb0 = A[0][1];
+    nb1 = A[1][1];
+    nb2 = A[2][1];
+    fb0 = A[3][1];
+    fb1 = A[4][1];
+    fb2 = A[5][1];
     nb0 += A[0][0];
     nb1 += A[1][0];
     nb2 += A[2][0];

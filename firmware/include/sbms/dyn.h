@@ -32,7 +32,7 @@ typedef struct {
     /* intermediates shared with the bias, Jacobian and momentum routines */
     sbms_real body_Ic[6][SBMS_MAX_BODIES];     /**< rotational inertia of each body about its own CoM, base frame, component-major (xx xy xz yy yz zz) (kg m^2), (6 x n+1) */
     sbms_real body_r[3][SBMS_MAX_BODIES];      /**< CoM of each body r_i (m), component-major (kin's r_b_com), (3 x n+1) */
-    sbms_real joint_v[SBMS_MAX_DOF][3];        /**< p_j x z_j: linear part of joint j's unit twist at the base CoM (m), (n x 3) */
+    sbms_real joint_s[6][SBMS_MAX_DOF];        /**< joint j's unit twist at the base CoM [z_j; p_j x z_j] (1, m), component-major, (6 x n) */
     sbms_real Ig_L[9];                         /**< Cholesky factor (lower) of the system inertia about the system CoM */
     sbms_real Lg[3][SBMS_MAX_DOF];             /**< angular momentum about the system CoM per unit qd, (3 x n) */
     sbms_real Xbq[6][SBMS_MAX_DOF];            /**< M_bb^-1 [J_Tb; H_bq]: base twist [v0; w0] per unit momentum of joint j's column (zero momentum: [v0; w0] = -Xbq qd), (6 x n) */
