@@ -52,11 +52,10 @@ static void base_block_solve(const sbms_mass_t *mass, const sbms_real n[3], cons
 
 sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sbms_mass_t *mass)
 {
-    /* composite mass, first moment and inertia (upper triangle: xx xy xz yy yz zz) of the
-     * bodies beyond the current joint */
-    sbms_real cm = SBMS_ZERO, ch0 = SBMS_ZERO, ch1 = SBMS_ZERO, ch2 = SBMS_ZERO;
-    sbms_real c00 = SBMS_ZERO, c01 = SBMS_ZERO, c02 = SBMS_ZERO;
-    sbms_real c11 = SBMS_ZERO, c12 = SBMS_ZERO, c22 = SBMS_ZERO;
+    /* composite mass, first moment and inertia (upper triangle: xx xy xz yy yz zz) of all
+     * links; the subtree masses per joint */
+    sbms_real cm, ch0, ch1, ch2, c00, c01, c02, c11, c12, c22;
+    sbms_real cms[SBMS_MAX_DOF];
     /* per joint, component-major so that the O(n^2) loop runs over contiguous rows:
      * the unit twist s_j = [z_j; v_j] and t_j = s_j - M_bb^-1 F_j, the joint's twist less
      * the base's reaction, so that H_ij = s_i . F_j and H*_ij = t_i . F_j (i <= j) */
@@ -116,8 +115,9 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
         mass->body_Ic[4][i] = a3 * R[6] + a4 * R[7] + a5 * R[8];
         mass->body_Ic[5][i] = a6 * R[6] + a7 * R[7] + a8 * R[8];
     }
-    /* the CoMs, and each link's inertia about the base CoM, Io = Ic + m (|r|^2 E - r r^T),
-     * for the composite pass (link j+1 in column j of T, free until the reduction) */
+    /* the CoMs, and each link's mass, first moment h = m r and inertia about the base CoM
+     * Io = Ic + m (|r|^2 E - r r^T) for the composite pass (link j+1 in column j of cms,
+     * of H_bq's storage and of T, free until then) */
     for (i = 1; i <= n; ++i) {
         const sbms_real *r = kin->r_b_com[i];
         const sbms_real mi = model->body_mass[i];
@@ -126,6 +126,10 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
         mass->body_r[0][i] = r[0];
         mass->body_r[1][i] = r[1];
         mass->body_r[2][i] = r[2];
+        cms[i - 1] = mi;
+        mass->Hbq[0][i - 1] = h0;
+        mass->Hbq[1][i - 1] = h1;
+        mass->Hbq[2][i - 1] = h2;
         T[0][i - 1] = mass->body_Ic[0][i] + (hr - h0 * r[0]);
         T[1][i - 1] = mass->body_Ic[1][i] - h0 * r[1];
         T[2][i - 1] = mass->body_Ic[2][i] - h0 * r[2];
@@ -145,29 +149,39 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
         }
     }
 
-    /* composite-rigid-body pass from the tip: body j+1's mass, first moment h = m r and
-     * inertia Io added to the composite, then F_j = IC_(j+1) s_j */
-    for (j = n - 1; j >= 0; --j) {
+    /* composite-rigid-body pass: the sums over the subtree of each joint, from the tip
+     * (the composite mass, first moment and inertia about the base CoM of the bodies
+     * joint j moves), then F_j = IC_(j+1) s_j for every joint on its own */
+    for (j = n - 2; j >= 0; --j) {
+        cms[j] += cms[j + 1];
+        for (k = 0; k < 3; ++k) {
+            mass->Hbq[k][j] += mass->Hbq[k][j + 1];
+        }
+        for (k = 0; k < 6; ++k) {
+            T[k][j] += T[k][j + 1];
+        }
+    }
+    cm = cms[0];
+    ch0 = mass->Hbq[0][0];
+    ch1 = mass->Hbq[1][0];
+    ch2 = mass->Hbq[2][0];
+    c00 = T[0][0];
+    c01 = T[1][0];
+    c02 = T[2][0];
+    c11 = T[3][0];
+    c12 = T[4][0];
+    c22 = T[5][0];
+    for (j = 0; j < n; ++j) {
         const sbms_real z0 = S[0][j], z1 = S[1][j], z2 = S[2][j];
         const sbms_real v0 = S[3][j], v1 = S[4][j], v2 = S[5][j];
-        const sbms_real mi = model->body_mass[j + 1];
-        cm += mi;
-        c00 += T[0][j];
-        c01 += T[1][j];
-        c02 += T[2][j];
-        c11 += T[3][j];
-        c12 += T[4][j];
-        c22 += T[5][j];
-        ch0 += mi * mass->body_r[0][j + 1];
-        ch1 += mi * mass->body_r[1][j + 1];
-        ch2 += mi * mass->body_r[2][j + 1];
+        const sbms_real m = cms[j], h0 = mass->Hbq[0][j], h1 = mass->Hbq[1][j], h2 = mass->Hbq[2][j];
         /* n = IC_o z + h x v,  f = m v - h x z */
-        mass->Hbq[0][j] = c00 * z0 + c01 * z1 + c02 * z2 + (ch1 * v2 - ch2 * v1);
-        mass->Hbq[1][j] = c01 * z0 + c11 * z1 + c12 * z2 + (ch2 * v0 - ch0 * v2);
-        mass->Hbq[2][j] = c02 * z0 + c12 * z1 + c22 * z2 + (ch0 * v1 - ch1 * v0);
-        mass->JTb[0][j] = cm * v0 - (ch1 * z2 - ch2 * z1);
-        mass->JTb[1][j] = cm * v1 - (ch2 * z0 - ch0 * z2);
-        mass->JTb[2][j] = cm * v2 - (ch0 * z1 - ch1 * z0);
+        mass->Hbq[0][j] = T[0][j] * z0 + T[1][j] * z1 + T[2][j] * z2 + (h1 * v2 - h2 * v1);
+        mass->Hbq[1][j] = T[1][j] * z0 + T[3][j] * z1 + T[4][j] * z2 + (h2 * v0 - h0 * v2);
+        mass->Hbq[2][j] = T[2][j] * z0 + T[4][j] * z1 + T[5][j] * z2 + (h0 * v1 - h1 * v0);
+        mass->JTb[0][j] = m * v0 - (h1 * z2 - h2 * z1);
+        mass->JTb[1][j] = m * v1 - (h2 * z0 - h0 * z2);
+        mass->JTb[2][j] = m * v2 - (h0 * z1 - h1 * z0);
     }
 
     /* the whole system: H_b, total mass, CoM; the base (body 0) has R = E and r = 0 */
