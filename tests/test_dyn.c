@@ -548,19 +548,19 @@ static void test_dyn_one_link_general_axis_coupled_inertia_matches_closed_form(v
 }
 
 /*
- * I_g's factor meets a non-positive pivot after the first: a base inertia (set after
- * sbms_model_prepare, which would refuse it) indefinite in the xy plane, then in the xz
- * plane, with a link of 1e-3 kg and 1e-3 kg m^2 at the base CoM (a = b = 0). Then
- * I_g = I_0 + 1e-3 E, whose pivots are 1.001, 1.001 - 4 / 1.001 < 0 (xy), and 1.001,
- * 1.001, 1.001 - 4 / 1.001 < 0 (xz).
+ * I_g's factor meets a non-positive pivot at each of its three steps: a base inertia (set
+ * after sbms_model_prepare, which would refuse it) indefinite in the xy plane, then in the
+ * xz plane, then with a negative xx moment, with a link of 1e-3 kg and 1e-3 kg m^2 at the
+ * base CoM (a = b = 0). Then I_g = I_0 + 1e-3 E, whose pivots are 1.001,
+ * 1.001 - 4 / 1.001 < 0 (xy); 1.001, 1.001, 1.001 - 4 / 1.001 < 0 (xz); -1.999 (xx).
  */
 /* Verifies: SBMS-DYN-003, SBMS-CORE-005 */
-static void test_dyn_indefinite_system_inertia_fails_at_its_second_and_third_pivot(void **state)
+static void test_dyn_indefinite_system_inertia_fails_at_each_pivot(void **state)
 {
     const double q = 0.3;
     int plane;
     (void)state;
-    for (plane = 0; plane < 2; ++plane) {
+    for (plane = 0; plane < 3; ++plane) {
         sbms_model_t m;
         sbms_model_issue_t issue;
         sbms_dyn_ws_t ws;
@@ -575,14 +575,16 @@ static void test_dyn_indefinite_system_inertia_fails_at_its_second_and_third_piv
         if (plane == 0) {
             m.body_inertia[0][1] = 2.0;
             m.body_inertia[0][3] = 2.0;
-        } else {
+        } else if (plane == 1) {
             m.body_inertia[0][2] = 2.0;
             m.body_inertia[0][6] = 2.0;
+        } else {
+            m.body_inertia[0][0] = -2.0;
         }
         assert_int_equal(sbms_kin_forward(&m, &q, &ws.kin), SBMS_OK);
         assert_int_equal(sbms_dyn_mass(&m, &ws.kin, &ws.mass), SBMS_E_NOT_PD);
-        /* the first pivot passed: it is the xx entry, 1.001 */
-        fx_assert_close(ws.mass.Hb[0], 1.001, 1e-15, 0.0, "H_b xx", plane);
+        /* the first pivot is the xx entry */
+        fx_assert_close(ws.mass.Hb[0], (plane == 2) ? -1.999 : 1.001, 1e-15, 0.0, "H_b xx", plane);
     }
 }
 
@@ -641,7 +643,7 @@ int main(void)
         cmocka_unit_test(test_dyn_full_system_conserves_inertial_momentum_with_given_twist),
         cmocka_unit_test(test_dyn_one_link_matches_closed_form),
         cmocka_unit_test(test_dyn_one_link_general_axis_coupled_inertia_matches_closed_form),
-        cmocka_unit_test(test_dyn_indefinite_system_inertia_fails_at_its_second_and_third_pivot),
+        cmocka_unit_test(test_dyn_indefinite_system_inertia_fails_at_each_pivot),
         cmocka_unit_test(test_dyn_rejects_nonfinite_and_mismatched_inputs),
     };
     return cmocka_run_group_tests_name("dyn", tests, NULL, NULL);
