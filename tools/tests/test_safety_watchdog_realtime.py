@@ -19,19 +19,26 @@ STALE, NO_STATE = 0x0008, 0x0010   # SBMS_FAULT_* (firmware/include/sbms/ctrl.h)
 
 def case_states_stop(r, tracked=100, max_stream_s=3.0, after_s=0.3):
     """Streams states until the controller has tracked the goal for `tracked` commands (at
-    most max_stream_s: a loaded host may take longer to accept and plan the goal, which
-    is not what this test measures), then stops them."""
+    most max_stream_s), then stops them. On a loaded host the Python stream can have a
+    stale spell while the goal is pending or being planned, which rejects or drops it
+    (FAULT); the goal is then sent again, as an operator would, every 0.5 s until it is
+    tracked: getting to TRACKING is this test's precondition, not what it measures."""
     import time
     r.controller("--rate", "1000")
     q0 = [0.0] * 6
-    r.publish_goal([0.3, 0.2, 0.1, 0.6, 0.5, 0.4], 10.0)
-    polls = {"k": 0}
+    goal = ([0.3, 0.2, 0.1, 0.6, 0.5, 0.4], 10.0)
+    st = {"polls": 0, "seq": 1}
+    r.publish_goal(*goal, seq=st["seq"])
 
     def tracked_long_enough():
-        polls["k"] += 1
-        if polls["k"] % 10:
+        st["polls"] += 1
+        if st["polls"] % 10:
             return False
-        return sum(m.mode == TRACKING for _, m in r.commands) >= tracked
+        n = sum(m.mode == TRACKING for _, m in r.commands)
+        if n == 0 and st["polls"] % 500 == 0:
+            st["seq"] += 1
+            r.publish_goal(*goal, seq=st["seq"])
+        return n >= tracked
 
     t_last = rig.stream_states(r, q0, int(max_stream_s * 1000), stop=tracked_long_enough)
     time.sleep(after_s)
@@ -39,6 +46,7 @@ def case_states_stop(r, tracked=100, max_stream_s=3.0, after_s=0.3):
              for t, m in r.commands if t > t_last]
     before = [m for t, m in r.commands if t <= t_last]
     return {"after": after, "tracking_before": sum(m.mode == TRACKING for m in before),
+            "goals_sent": st["seq"],
             "last_before": [before[-1].mode, max(abs(x) for x in before[-1].tau[:6])]}
 
 
