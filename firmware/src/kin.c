@@ -6,27 +6,36 @@
  * turn of two columns of R (a general axis: the Rodrigues matrix and one 3x3 product);
  * every output is written once.
  */
+#include <stdint.h>
+
 #include "sbms/kin.h"
 #include "sbms/la.h"
 #include "real_math.h"
 #include "vec3.h"
 
+#ifndef SBMS_REAL_FLOAT
+/* largest |angle| (rad) the polynomial takes (below, libm), and its bit pattern */
+#define KIN_POLY_MAX 1e5
+#define KIN_POLY_MAX_BITS 0x40F86A0000000000u
+#define KIN_ABS_BITS 0x7FFFFFFFFFFFFFFFu
+
+/* a double and its bits (IEEE 754 binary64) */
+typedef union {
+    sbms_real d;
+    uint64_t u;
+} kin_bits_t;
+
 /*
- * sin and cos of one angle; the float build takes libm's. The double build makes no libm
- * call: the argument reduced by
- * the nearest multiple k of pi/2 (Cody-Waite, pi/2 split into a 33-bit head and a tail,
- * so k pi/2 is exact in the head for |k| < 2^20), then the minimax polynomials of
- * fdlibm's __kernel_sin and __kernel_cos on |r| <= pi/4 (error below one ulp), and
- * the quadrant k mod 4. Angles beyond 1e5 rad go to libm. Raises no exception for a
- * finite argument (the caller has checked q).
+ * sin and cos of one angle |x| <= 1e5 without a branch, so that the loop over the joints
+ * is vectorized: the argument reduced by the nearest multiple k of pi/2 (Cody-Waite, pi/2
+ * split into a 33-bit head and a tail, so k pi/2 is exact in the head for |k| < 2^20;
+ * t + copysign(1/2, t) truncated rounds half away from zero), then the minimax
+ * polynomials of fdlibm's __kernel_sin and __kernel_cos on |r| <= pi/4 (error below one
+ * ulp), and the quadrant k mod 4 chosen on the bits. Raises
+ * no exception for |x| <= 1e5.
  */
-static void kin_sincos(sbms_real x, sbms_real *s, sbms_real *c)
+static inline void kin_sincos_poly(sbms_real x, sbms_real *s, sbms_real *c)
 {
-    /* one definition for both precisions, so that coverage tools see one function */
-#ifdef SBMS_REAL_FLOAT
-    *s = SBMS_SIN(x);
-    *c = SBMS_COS(x);
-#else
     static const sbms_real two_over_pi = 6.36619772367581382433e-01;
     static const sbms_real pio2_hi = 1.57079632673412561417e+00;
     static const sbms_real pio2_lo = 6.07710050650619224932e-11;
@@ -36,26 +45,77 @@ static void kin_sincos(sbms_real x, sbms_real *s, sbms_real *c)
     static const sbms_real C1 = 4.16666666666666019037e-02, C2 = -1.38888888888741095749e-03,
                            C3 = 2.48015872894767294178e-05, C4 = -2.75573143513906633035e-07,
                            C5 = 2.08757232129817482790e-09, C6 = -1.13596475577881948265e-11;
-    sbms_real t, r, z, sr, cr;
-    long k;
-    if (!(SBMS_FABS(x) <= SBMS_R(1e5))) {
-        *s = SBMS_SIN(x);
-        *c = SBMS_COS(x);
-        return;
+    const sbms_real t = x * two_over_pi;
+    const int k = (int)(t + copysign(SBMS_HALF, t));
+    const sbms_real kr = (sbms_real)k;
+    const sbms_real r = (x - kr * pio2_hi) - kr * pio2_lo;
+    const sbms_real z = r * r;
+    const sbms_real sr = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))));
+    const sbms_real cr = (SBMS_ONE - SBMS_HALF * z) + z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
+    /* quadrant k mod 4 (two's complement): 0 (sr, cr), 1 (cr, -sr), 2 (-sr, -cr),
+     * 3 (-cr, sr); chosen on the bits (a floating select or compare is not if-converted
+     * under -ftrapping-math), the sign flipped by its bit */
+    const uint64_t odd = (uint64_t)0 - (uint64_t)(k & 1);
+    const uint64_t neg_s = (uint64_t)(k & 2) << 62;
+    const uint64_t neg_c = (uint64_t)((k + 1) & 2) << 62;
+    kin_bits_t bs, bc;
+    bs.d = sr;
+    bc.d = cr;
+    {
+        const uint64_t us = bs.u, uc = bc.u;
+        bs.u = ((us & ~odd) | (uc & odd)) ^ neg_s;
+        bc.u = ((uc & ~odd) | (us & odd)) ^ neg_c;
     }
-    t = x * two_over_pi;
-    k = (long)(t + ((t >= SBMS_ZERO) ? SBMS_HALF : -SBMS_HALF));
-    r = (x - (sbms_real)k * pio2_hi) - (sbms_real)k * pio2_lo;
-    z = r * r;
-    sr = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))));
-    cr = (SBMS_ONE - SBMS_HALF * z) + z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
-    switch ((unsigned long)k & 3u) {
-    case 0: *s = sr; *c = cr; break;
-    case 1: *s = cr; *c = -sr; break;
-    case 2: *s = -sr; *c = -cr; break;
-    default: *s = -cr; *c = sr; break;
+    *s = bs.d;
+    *c = bc.d;
+}
+
+/* 1 if some |q_j| is not <= 1e5 (a NaN, an infinity or a wide angle), by the bits of the
+ * magnitude (no floating-point compare, so no exception on a NaN) */
+static int kin_any_wide(const sbms_real q[], int n)
+{
+    unsigned int wide = 0u;
+    int j;
+    for (j = 0; j < n; ++j) {
+        kin_bits_t b;
+        b.d = q[j];
+        wide |= (unsigned int)((b.u & KIN_ABS_BITS) > KIN_POLY_MAX_BITS);
+    }
+    return wide != 0u;
+}
+#endif
+
+/*
+ * sin and cos of every joint angle; SBMS_E_NONFINITE for a non-finite one. The float
+ * build takes libm's. The double build makes no libm call for |q_j| <= 1e5 (all of them
+ * in one branch-free pass, kin_sincos_poly) and takes libm's for a wider angle.
+ */
+static sbms_status_t kin_sincos(const sbms_real q[], int n, sbms_real sq[], sbms_real cq[])
+{
+    /* one definition for both precisions, so that coverage tools see one function */
+    int j;
+#ifndef SBMS_REAL_FLOAT
+    if (!kin_any_wide(q, n)) {
+        for (j = 0; j < n; ++j) {
+            kin_sincos_poly(q[j], &sq[j], &cq[j]);
+        }
+        return SBMS_OK;
     }
 #endif
+    if (!sbms_la_all_finite(q, n)) {
+        return SBMS_E_NONFINITE;
+    }
+    for (j = 0; j < n; ++j) {
+#ifndef SBMS_REAL_FLOAT
+        if (SBMS_FABS(q[j]) <= SBMS_R(KIN_POLY_MAX)) {
+            kin_sincos_poly(q[j], &sq[j], &cq[j]);
+            continue;
+        }
+#endif
+        sq[j] = SBMS_SIN(q[j]);
+        cq[j] = SBMS_COS(q[j]);
+    }
+    return SBMS_OK;
 }
 
 /* columns ca, cb of the rotation (rows x, y, z) turned into each other by Rot(e_m, q):
@@ -80,7 +140,6 @@ sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], s
     sbms_real R6 = SBMS_ZERO, R7 = SBMS_ZERO, R8 = SBMS_ONE;
     sbms_real r0 = SBMS_ZERO, r1 = SBMS_ZERO, r2 = SBMS_ZERO;
     sbms_real sq[SBMS_MAX_DOF], cq[SBMS_MAX_DOF];
-    int all_coordinate = 1;
     int n, j, i;
 
     if (model == 0 || q == 0 || kin == 0) {
@@ -89,15 +148,13 @@ sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], s
     if (model->n < 1 || model->n > SBMS_MAX_DOF) {
         return SBMS_E_SIZE;
     }
-    if (!sbms_la_all_finite(q, model->n)) {
+    n = model->n;
+    /* the sines and cosines first, so that the pass below keeps its state in registers */
+    if (kin_sincos(q, n, sq, cq) != SBMS_OK) {
         return SBMS_E_NONFINITE;
     }
-    n = model->n;
     kin->n = n;
-
-    /* the sines and cosines first, so that the pass below keeps its state in registers */
     for (j = 0; j < n; ++j) {
-        kin_sincos(q[j], &sq[j], &cq[j]);
         kin->q[j] = q[j];
     }
 
@@ -109,25 +166,15 @@ sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], s
         kin->r_b_com[0][i] = SBMS_ZERO;
     }
 
-    /* every axis a coordinate axis +-e_m (common in models)? looked at up to the first
-     * general axis */
-    for (j = 0; j < n; ++j) {
-        const sbms_real *k = model->joint_axis[j];
-        if (!((k[1] == SBMS_ZERO && k[2] == SBMS_ZERO) || (k[0] == SBMS_ZERO && k[2] == SBMS_ZERO)
-              || (k[0] == SBMS_ZERO && k[1] == SBMS_ZERO))) {
-            all_coordinate = 0;
-            break;
-        }
-    }
-
-    /* coordinate axes: Rot(+-e_m, q) = Rot(e_m, +-q) only turns the two other columns of
-     * R into each other, and the joint axis is +- column m */
-    for (j = 0; j < n && all_coordinate; ++j) {
-        const sbms_real *k = model->joint_axis[j];
+    /* every axis a coordinate axis +-e_m (classified by sbms_model_prepare): Rot(+-e_m, q)
+     * = Rot(e_m, +-q) only turns the two other columns of R into each other, and the joint
+     * axis is +- column m */
+    for (j = 0; j < n && model->all_axes_coordinate; ++j) {
+        const int m = model->joint_axis_index[j];
         const sbms_real *b = model->body_b[j];
         const sbms_real *a = model->body_a[j + 1];
         const sbms_real s = sq[j], c = cq[j];
-        const sbms_real x = k[0], y = k[1], z = k[2];
+        const sbms_real e = model->joint_axis[j][m];
         sbms_real *out;
         /* joint position: parent CoM + R_parent b_parent */
         const sbms_real p0 = r0 + (R0 * b[0] + R1 * b[1] + R2 * b[2]);
@@ -136,21 +183,21 @@ sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], s
         kin->p_b_joint[j][0] = p0;
         kin->p_b_joint[j][1] = p1;
         kin->p_b_joint[j][2] = p2;
-        if (y == SBMS_ZERO && z == SBMS_ZERO) {
-            kin->z_b_joint[j][0] = R0 * x;
-            kin->z_b_joint[j][1] = R3 * x;
-            kin->z_b_joint[j][2] = R6 * x;
-            kin_turn(&R1, &R4, &R7, &R2, &R5, &R8, s * x, c);
-        } else if (z == SBMS_ZERO) {
-            kin->z_b_joint[j][0] = R1 * y;
-            kin->z_b_joint[j][1] = R4 * y;
-            kin->z_b_joint[j][2] = R7 * y;
-            kin_turn(&R2, &R5, &R8, &R0, &R3, &R6, s * y, c);
+        if (m == 0) {
+            kin->z_b_joint[j][0] = R0 * e;
+            kin->z_b_joint[j][1] = R3 * e;
+            kin->z_b_joint[j][2] = R6 * e;
+            kin_turn(&R1, &R4, &R7, &R2, &R5, &R8, s * e, c);
+        } else if (m == 1) {
+            kin->z_b_joint[j][0] = R1 * e;
+            kin->z_b_joint[j][1] = R4 * e;
+            kin->z_b_joint[j][2] = R7 * e;
+            kin_turn(&R2, &R5, &R8, &R0, &R3, &R6, s * e, c);
         } else {
-            kin->z_b_joint[j][0] = R2 * z;
-            kin->z_b_joint[j][1] = R5 * z;
-            kin->z_b_joint[j][2] = R8 * z;
-            kin_turn(&R0, &R3, &R6, &R1, &R4, &R7, s * z, c);
+            kin->z_b_joint[j][0] = R2 * e;
+            kin->z_b_joint[j][1] = R5 * e;
+            kin->z_b_joint[j][2] = R8 * e;
+            kin_turn(&R0, &R3, &R6, &R1, &R4, &R7, s * e, c);
         }
         /* child CoM: joint + R_child a_child */
         r0 = p0 + (R0 * a[0] + R1 * a[1] + R2 * a[2]);
@@ -171,56 +218,68 @@ sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], s
         out[8] = R8;
     }
 
-    /* general axes: Rodrigues and a 3x3 product */
-    for (j = 0; j < n && !all_coordinate; ++j) {
+    /* general axes: Rodrigues and the product R_parent Rot(k, q), from the locals */
+    for (j = 0; j < n && !model->all_axes_coordinate; ++j) {
         const sbms_real *k = model->joint_axis[j];
         const sbms_real *b = model->body_b[j];
         const sbms_real *a = model->body_a[j + 1];
         const sbms_real s = sq[j], c = cq[j];
         const sbms_real v = SBMS_ONE - c;
         const sbms_real x = k[0], y = k[1], z = k[2];
-        sbms_real Rp[9], Rj[9], *Rn = kin->R_b_body[j + 1], p[3];
-        Rp[0] = R0;
-        Rp[1] = R1;
-        Rp[2] = R2;
-        Rp[3] = R3;
-        Rp[4] = R4;
-        Rp[5] = R5;
-        Rp[6] = R6;
-        Rp[7] = R7;
-        Rp[8] = R8;
+        sbms_real *out = kin->R_b_body[j + 1];
+        sbms_real J0, J1, J2, J3, J4, J5, J6, J7, J8;
         /* joint position: parent CoM + R_parent b_parent; axis: R_parent k (the same in
          * the parent and child frames) */
-        p[0] = r0 + (R0 * b[0] + R1 * b[1] + R2 * b[2]);
-        p[1] = r1 + (R3 * b[0] + R4 * b[1] + R5 * b[2]);
-        p[2] = r2 + (R6 * b[0] + R7 * b[1] + R8 * b[2]);
-        for (i = 0; i < 3; ++i) {
-            kin->p_b_joint[j][i] = p[i];
-            kin->z_b_joint[j][i] = Rp[3 * i] * x + Rp[3 * i + 1] * y + Rp[3 * i + 2] * z;
-        }
+        const sbms_real p0 = r0 + (R0 * b[0] + R1 * b[1] + R2 * b[2]);
+        const sbms_real p1 = r1 + (R3 * b[0] + R4 * b[1] + R5 * b[2]);
+        const sbms_real p2 = r2 + (R6 * b[0] + R7 * b[1] + R8 * b[2]);
+        kin->p_b_joint[j][0] = p0;
+        kin->p_b_joint[j][1] = p1;
+        kin->p_b_joint[j][2] = p2;
+        kin->z_b_joint[j][0] = R0 * x + R1 * y + R2 * z;
+        kin->z_b_joint[j][1] = R3 * x + R4 * y + R5 * z;
+        kin->z_b_joint[j][2] = R6 * x + R7 * y + R8 * z;
         /* Rodrigues: Rot(k, q) = c E + s [k]x + (1 - c) k k^T */
         {
             const sbms_real vx = v * x, vy = v * y, vz = v * z;
             const sbms_real sx = s * x, sy = s * y, sz = s * z;
             const sbms_real vxy = vx * y, vxz = vx * z, vyz = vy * z;
-            Rj[0] = c + vx * x; Rj[1] = vxy - sz;     Rj[2] = vxz + sy;
-            Rj[3] = vxy + sz;   Rj[4] = c + vy * y;   Rj[5] = vyz - sx;
-            Rj[6] = vxz - sy;   Rj[7] = vyz + sx;     Rj[8] = c + vz * z;
+            J0 = c + vx * x; J1 = vxy - sz;     J2 = vxz + sy;
+            J3 = vxy + sz;   J4 = c + vy * y;   J5 = vyz - sx;
+            J6 = vxz - sy;   J7 = vyz + sx;     J8 = c + vz * z;
         }
-        /* child orientation R_child = R_parent Rot(k, q), child CoM: joint + R_child a_child */
-        m3_mul(Rn, Rp, Rj);
-        R0 = Rn[0];
-        R1 = Rn[1];
-        R2 = Rn[2];
-        R3 = Rn[3];
-        R4 = Rn[4];
-        R5 = Rn[5];
-        R6 = Rn[6];
-        R7 = Rn[7];
-        R8 = Rn[8];
-        r0 = p[0] + (R0 * a[0] + R1 * a[1] + R2 * a[2]);
-        r1 = p[1] + (R3 * a[0] + R4 * a[1] + R5 * a[2]);
-        r2 = p[2] + (R6 * a[0] + R7 * a[1] + R8 * a[2]);
+        /* child orientation R_child = R_parent Rot(k, q), row by row */
+        {
+            const sbms_real u0 = R0, u1 = R1, u2 = R2;
+            R0 = u0 * J0 + u1 * J3 + u2 * J6;
+            R1 = u0 * J1 + u1 * J4 + u2 * J7;
+            R2 = u0 * J2 + u1 * J5 + u2 * J8;
+        }
+        {
+            const sbms_real u0 = R3, u1 = R4, u2 = R5;
+            R3 = u0 * J0 + u1 * J3 + u2 * J6;
+            R4 = u0 * J1 + u1 * J4 + u2 * J7;
+            R5 = u0 * J2 + u1 * J5 + u2 * J8;
+        }
+        {
+            const sbms_real u0 = R6, u1 = R7, u2 = R8;
+            R6 = u0 * J0 + u1 * J3 + u2 * J6;
+            R7 = u0 * J1 + u1 * J4 + u2 * J7;
+            R8 = u0 * J2 + u1 * J5 + u2 * J8;
+        }
+        out[0] = R0;
+        out[1] = R1;
+        out[2] = R2;
+        out[3] = R3;
+        out[4] = R4;
+        out[5] = R5;
+        out[6] = R6;
+        out[7] = R7;
+        out[8] = R8;
+        /* child CoM: joint + R_child a_child */
+        r0 = p0 + (R0 * a[0] + R1 * a[1] + R2 * a[2]);
+        r1 = p1 + (R3 * a[0] + R4 * a[1] + R5 * a[2]);
+        r2 = p2 + (R6 * a[0] + R7 * a[1] + R8 * a[2]);
         kin->r_b_com[j + 1][0] = r0;
         kin->r_b_com[j + 1][1] = r1;
         kin->r_b_com[j + 1][2] = r2;

@@ -167,6 +167,25 @@ sbms_status_t sbms_model_prepare(sbms_model_t *model, sbms_model_issue_t *issue)
         k[2] *= inv;
     }
     model->mass_total_kg = total;
+    /* each axis classified once, for the kinematics: +-e_m (the other two components
+     * exactly zero after normalization) or general */
+    model->all_axes_coordinate = 1;
+    for (j = 0; j < SBMS_MAX_DOF; ++j) {
+        const sbms_real *k = model->joint_axis[j];
+        int m = -1;
+        if (j < model->n) {
+            if (k[1] == SBMS_ZERO && k[2] == SBMS_ZERO) {
+                m = 0;
+            } else if (k[0] == SBMS_ZERO && k[2] == SBMS_ZERO) {
+                m = 1;
+            } else if (k[0] == SBMS_ZERO && k[1] == SBMS_ZERO) {
+                m = 2;
+            } else {
+                model->all_axes_coordinate = 0;
+            }
+        }
+        model->joint_axis_index[j] = m;
+    }
     return SBMS_OK;
 }
 

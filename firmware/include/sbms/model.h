@@ -8,8 +8,9 @@
  * the base frame at q = 0. Vectors are in the frame of the body they belong to. SI units.
  *
  * A model is filled by a loader (host) or compiled in (target), then passed once through
- * sbms_model_prepare(), which validates it and normalizes the joint axes. After that it is
- * used only through const pointers.
+ * sbms_model_prepare(), which validates it, normalizes the joint axes and sets the fields
+ * derived from the others. After that it is used only through const pointers; a model
+ * changed after sbms_model_prepare (any field) must pass through it again before use.
  */
 #ifndef SBMS_MODEL_H
 #define SBMS_MODEL_H
@@ -38,6 +39,12 @@ typedef struct {
     sbms_real joint_tau_max_Nm[SBMS_MAX_DOF];      /**< torque limit |tau| (N m), if limited */
 
     sbms_real mass_total_kg;                       /**< sum of all body masses (set by sbms_model_prepare) */
+
+    /* derived by sbms_model_prepare from joint_axis (the kinematics reads them and
+     * recomputes nothing: a model changed after sbms_model_prepare must be prepared again
+     * before use; zero, as in a model never prepared, selects the general-axis path) */
+    int joint_axis_index[SBMS_MAX_DOF];            /**< m in 0..2 if joint j's axis is +-e_m, else -1 */
+    int all_axes_coordinate;                       /**< 1 if every joint axis of the model is a coordinate axis +-e_m, else 0 */
 } sbms_model_t;
 
 /** Which part of a model failed validation. */
@@ -89,7 +96,8 @@ typedef struct {
 
 /**
  * Validates a model and prepares it for use: normalizes the joint axes and sets
- * mass_total_kg.
+ * mass_total_kg, joint_axis_index and all_axes_coordinate. Call it again after any change
+ * to the model.
  *
  * Checks n in 1..SBMS_MAX_DOF; every used entry finite; masses > 0; inertias symmetric
  * (to 1e-9 relative), positive definite and with principal moments obeying the triangle
