@@ -20,6 +20,85 @@ static void assert_vec3(const double *got, double x, double y, double z, const c
     fx_assert_close(got[2], z, 0.0, 1e-15, what, 2);
 }
 
+
+/* the reference kinematics, written out independently of kin.c: libm's sine and cosine,
+ * Rot(k, q) by Rodrigues for every axis, R_j+1 = R_j Rot(k_j, q_j), p_j = r_j + R_j b_j,
+ * r_j+1 = p_j + R_j+1 a_j+1, z_j = R_j k_j, ee = r_n + R_n b_n */
+typedef struct {
+    double R[SBMS_MAX_BODIES][9], r[SBMS_MAX_BODIES][3], p[SBMS_MAX_DOF][3], z[SBMS_MAX_DOF][3], ee[3];
+} ref_kin_t;
+
+static void ref_kin(const sbms_model_t *m, const double *q, ref_kin_t *o)
+{
+    int j, a, b, c;
+    memset(o, 0, sizeof *o);
+    o->R[0][0] = o->R[0][4] = o->R[0][8] = 1.0;
+    for (j = 0; j < m->n; ++j) {
+        const double *k = m->joint_axis[j], s = sin(q[j]), co = cos(q[j]);
+        const double K[9] = {0, -k[2], k[1], k[2], 0, -k[0], -k[1], k[0], 0};
+        double Rot[9];
+        for (a = 0; a < 3; ++a) {
+            for (b = 0; b < 3; ++b) {
+                Rot[3 * a + b] = (a == b ? co : 0.0) + s * K[3 * a + b] + (1.0 - co) * k[a] * k[b];
+            }
+        }
+        for (a = 0; a < 3; ++a) {
+            o->p[j][a] = o->r[j][a];
+            o->z[j][a] = 0.0;
+            for (b = 0; b < 3; ++b) {
+                o->p[j][a] += o->R[j][3 * a + b] * m->body_b[j][b];
+                o->z[j][a] += o->R[j][3 * a + b] * k[b];
+                o->R[j + 1][3 * a + b] = 0.0;
+                for (c = 0; c < 3; ++c) {
+                    o->R[j + 1][3 * a + b] += o->R[j][3 * a + c] * Rot[3 * c + b];
+                }
+            }
+        }
+        for (a = 0; a < 3; ++a) {
+            o->r[j + 1][a] = o->p[j][a];
+            for (b = 0; b < 3; ++b) {
+                o->r[j + 1][a] += o->R[j + 1][3 * a + b] * m->body_a[j + 1][b];
+            }
+        }
+    }
+    for (a = 0; a < 3; ++a) {
+        o->ee[a] = o->r[m->n][a];
+        for (b = 0; b < 3; ++b) {
+            o->ee[a] += o->R[m->n][3 * a + b] * m->body_b[m->n][b];
+        }
+    }
+}
+
+/* every output of kin against the reference, to tol (m, or unitless for R and z) */
+static void assert_kin_is_ref(const sbms_model_t *m, const double *q, const sbms_kin_t *kin, double tol)
+{
+    ref_kin_t o;
+    int j, a;
+    ref_kin(m, q, &o);
+    assert_int_equal(kin->n, m->n);
+    for (j = 0; j <= m->n; ++j) {
+        for (a = 0; a < 9; ++a) {
+            fx_assert_close(kin->R_b_body[j][a], o.R[j][a], 0.0, tol, "R_b_body", 9 * j + a);
+        }
+        for (a = 0; a < 3; ++a) {
+            fx_assert_close(kin->r_b_com[j][a], o.r[j][a], 0.0, tol, "r_b_com", 3 * j + a);
+        }
+    }
+    for (j = 0; j < m->n; ++j) {
+        fx_assert_close(kin->q[j], q[j], 0.0, 0.0, "q", j);
+        for (a = 0; a < 3; ++a) {
+            fx_assert_close(kin->p_b_joint[j][a], o.p[j][a], 0.0, tol, "p_b_joint", 3 * j + a);
+            fx_assert_close(kin->z_b_joint[j][a], o.z[j][a], 0.0, tol, "z_b_joint", 3 * j + a);
+        }
+    }
+    for (a = 0; a < 3; ++a) {
+        fx_assert_close(kin->p_b_ee[a], o.ee[a], 0.0, tol, "p_b_ee", a);
+    }
+    for (a = 0; a < 9; ++a) {
+        fx_assert_close(kin->R_b_ee[a], o.R[m->n][a], 0.0, tol, "R_b_ee", a);
+    }
+}
+
 /* Verifies: SBMS-KIN-001 */
 static void test_kin_table1_at_zero_matches_hand_geometry(void **state)
 {
@@ -126,6 +205,7 @@ static void test_kin_joint_sine_and_cosine_agree_with_libm_to_one_ulp(void **sta
     m.joint_axis[0][0] = 0.0;
     m.joint_axis[0][1] = 0.0;
     m.joint_axis[0][2] = 1.0;
+    assert_int_equal(sbms_model_prepare(&m, NULL), SBMS_OK); /* changed: prepared again */
     for (i = -40000; i <= 40000; ++i) {
         q = (i < 20001 && i > -20001) ? 4.0 * FX_PI * (double)i / 20000.0 : 0.25 * FX_PI * (double)i + 1e-9 * (double)(i % 7);
         if (i % 1000 == 0) {
@@ -178,6 +258,94 @@ static void test_kin_general_axis_in_a_coordinate_plane_turns_about_it(void **st
     }
 }
 
+/* Verifies: SBMS-KIN-001, SBMS-MOD-004 */
+static void test_kin_model_changed_and_prepared_again_gives_its_kinematics(void **state)
+{
+    /* sbms_model_prepare classifies the axes for the kinematics (coordinate +-e_m or
+     * general); a model whose axes are changed and that is prepared again gives the
+     * kinematics of the changed model (against the reference), both ways: table1 with
+     * one general axis, arm7 with every axis turned into a coordinate one of either sign,
+     * and table1 restored equal bit for bit to the freshly loaded one */
+    static const int table1_index[6] = {2, 1, 0, 2, 0, 1};
+    static const int arm7_index[7] = {1, 2, 0, 0, 2, 1, 2};
+    sbms_model_t m, fresh;
+    sbms_kin_t kin, kin_fresh;
+    fx_rng_t rng;
+    double q[SBMS_MAX_DOF];
+    int i, j;
+    (void)state;
+    fx_rng_seed(&rng, 31);
+
+    fx_load_model("table1", &m);
+    assert_int_equal(m.all_axes_coordinate, 1);
+    for (j = 0; j < SBMS_MAX_DOF; ++j) {
+        assert_int_equal(m.joint_axis_index[j], j < m.n ? table1_index[j] : -1);
+    }
+    /* joint 3 (e_x) made general */
+    m.joint_axis[2][0] = 0.6;
+    m.joint_axis[2][2] = -0.8;
+    assert_int_equal(sbms_model_prepare(&m, NULL), SBMS_OK);
+    assert_int_equal(m.all_axes_coordinate, 0);
+    assert_int_equal(m.joint_axis_index[2], -1);
+    assert_int_equal(m.joint_axis_index[3], 2);
+    for (i = 0; i < 50; ++i) {
+        fx_uniform_vec(&rng, q, m.n, -3.2, 3.2);
+        assert_int_equal(sbms_kin_forward(&m, q, &kin), SBMS_OK);
+        assert_kin_is_ref(&m, q, &kin, 1e-14);
+    }
+    /* restored: the same as loaded, bit for bit */
+    m.joint_axis[2][0] = 1.0;
+    m.joint_axis[2][2] = 0.0;
+    assert_int_equal(sbms_model_prepare(&m, NULL), SBMS_OK);
+    fx_load_model("table1", &fresh);
+    assert_memory_equal(&m, &fresh, sizeof m);
+    fx_uniform_vec(&rng, q, m.n, -3.2, 3.2);
+    memset(&kin, 0, sizeof kin);
+    memset(&kin_fresh, 0, sizeof kin_fresh);
+    assert_int_equal(sbms_kin_forward(&m, q, &kin), SBMS_OK);
+    assert_int_equal(sbms_kin_forward(&fresh, q, &kin_fresh), SBMS_OK);
+    assert_memory_equal(&kin, &kin_fresh, sizeof kin);
+
+    /* arm7: every axis +-e_m (a length other than one, normalized by prepare) */
+    fx_load_model("arm7", &m);
+    assert_int_equal(m.all_axes_coordinate, 0);
+    for (j = 0; j < m.n; ++j) {
+        assert_int_equal(m.joint_axis_index[j], -1);
+        memset(m.joint_axis[j], 0, sizeof m.joint_axis[j]);
+        m.joint_axis[j][arm7_index[j]] = (j % 2) ? -2.0 : 0.5;
+    }
+    assert_int_equal(sbms_model_prepare(&m, NULL), SBMS_OK);
+    assert_int_equal(m.all_axes_coordinate, 1);
+    for (j = 0; j < m.n; ++j) {
+        assert_int_equal(m.joint_axis_index[j], arm7_index[j]);
+        fx_assert_close(m.joint_axis[j][arm7_index[j]], (j % 2) ? -1.0 : 1.0, 0.0, 0.0, "unit axis", j);
+    }
+    for (i = 0; i < 50; ++i) {
+        fx_uniform_vec(&rng, q, m.n, -3.2, 3.2);
+        assert_int_equal(sbms_kin_forward(&m, q, &kin), SBMS_OK);
+        assert_kin_is_ref(&m, q, &kin, 1e-14);
+    }
+}
+
+/* Verifies: SBMS-KIN-001, SBMS-KIN-002 */
+static void test_kin_wide_angle_beside_ordinary_ones_matches_reference(void **state)
+{
+    /* one angle beyond 1e5 rad sends the whole q to the per-angle fallback: libm for
+     * |q_j| > 1e5, the polynomial for the others (1e5 itself included); every output
+     * against the reference, for a coordinate-axis (table1) and a general-axis model (arm7) */
+    static const char *const names[2] = {"table1", "arm7"};
+    const double wide[7] = {2e5 + 0.3, 0.7, -1.2, 1e5, -1e5 - 1.0, 0.1, -3e6};
+    sbms_model_t m;
+    sbms_kin_t kin;
+    int im;
+    (void)state;
+    for (im = 0; im < 2; ++im) {
+        fx_load_model(names[im], &m);
+        assert_int_equal(sbms_kin_forward(&m, wide, &kin), SBMS_OK);
+        assert_kin_is_ref(&m, wide, &kin, 1e-14);
+    }
+}
+
 /* Verifies: SBMS-KIN-001, SBMS-CORE-004, SBMS-CORE-005 */
 static void test_kin_rejects_nonfinite_q_and_bad_size(void **state)
 {
@@ -208,6 +376,8 @@ int main(void)
         cmocka_unit_test(test_kin_rotations_stay_orthonormal),
         cmocka_unit_test(test_kin_joint_sine_and_cosine_agree_with_libm_to_one_ulp),
         cmocka_unit_test(test_kin_general_axis_in_a_coordinate_plane_turns_about_it),
+        cmocka_unit_test(test_kin_model_changed_and_prepared_again_gives_its_kinematics),
+        cmocka_unit_test(test_kin_wide_angle_beside_ordinary_ones_matches_reference),
         cmocka_unit_test(test_kin_rejects_nonfinite_q_and_bad_size),
     };
     return cmocka_run_group_tests_name("kin", tests, NULL, NULL);

@@ -7,7 +7,9 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include <float.h>
 #include <math.h>
+#include <string.h>
 
 #include "sbms/la.h"
 #include "support/fixtures.h"
@@ -27,6 +29,45 @@ static void random_spd(fx_rng_t *rng, double *A, int n)
                 s += B[i * n + k] * B[j * n + k];
             }
             A[i * n + j] = s;
+        }
+    }
+}
+
+/* Verifies: SBMS-CORE-005 */
+static void test_la_all_finite_tells_every_nonfinite_entry_at_every_position(void **state)
+{
+    /* the check works on the bits: the largest finite value, the smallest subnormal and
+     * both zeros are finite; +-inf and NaN of either sign (quiet and signalling, built
+     * from their bits) are not, at each position of vectors of every length up to
+     * N_BIG (the vectorized loop's body and its tail), and an empty vector is finite */
+    const uint64_t snan_bits = 0x7FF0000000000001u, nnan_bits = 0xFFF8000000000000u;
+    double snan, nnan, x[N_BIG];
+    const double finite[6] = {DBL_MAX, -DBL_MAX, 0x1p-1074, -0.0, 0.0, 1e5};
+    double bad[4];
+    int n, i, b;
+    (void)state;
+    memcpy(&snan, &snan_bits, sizeof snan);
+    memcpy(&nnan, &nnan_bits, sizeof nnan);
+    bad[0] = INFINITY;
+    bad[1] = -INFINITY;
+    bad[2] = snan;
+    bad[3] = nnan;
+    memset(x, 0, sizeof x);
+    assert_true(sbms_la_all_finite(x, 0));
+    for (n = 1; n <= N_BIG; ++n) {
+        for (i = 0; i < n; ++i) {
+            x[i] = finite[i % 6];
+        }
+        assert_true(sbms_la_all_finite(x, n));
+        for (i = 0; i < n; ++i) {
+            for (b = 0; b < 4; ++b) {
+                const double keep = x[i];
+                x[i] = bad[b];
+                assert_false(sbms_la_all_finite(x, n));
+                /* an entry past n is not looked at */
+                assert_true(i == 0 || sbms_la_all_finite(x, i));
+                x[i] = keep;
+            }
         }
     }
 }
@@ -384,6 +425,7 @@ int main(void)
         cmocka_unit_test(test_la_svd_left_converges_where_rounding_hides_orthogonality),
         cmocka_unit_test(test_la_rotation_is_proper_and_keeps_axis),
         cmocka_unit_test(test_la_rotation_quarter_turn_about_z),
+        cmocka_unit_test(test_la_all_finite_tells_every_nonfinite_entry_at_every_position),
     };
     return cmocka_run_group_tests_name("la", tests, NULL, NULL);
 }

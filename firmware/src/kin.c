@@ -140,7 +140,7 @@ sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], s
     sbms_real R6 = SBMS_ZERO, R7 = SBMS_ZERO, R8 = SBMS_ONE;
     sbms_real r0 = SBMS_ZERO, r1 = SBMS_ZERO, r2 = SBMS_ZERO;
     sbms_real sq[SBMS_MAX_DOF], cq[SBMS_MAX_DOF];
-    int n, j, i;
+    int n, j, i, coordinate;
 
     if (model == 0 || q == 0 || kin == 0) {
         return SBMS_E_ARG;
@@ -154,6 +154,7 @@ sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], s
         return SBMS_E_NONFINITE;
     }
     kin->n = n;
+    coordinate = model->all_axes_coordinate;
     for (j = 0; j < n; ++j) {
         kin->q[j] = q[j];
     }
@@ -169,7 +170,7 @@ sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], s
     /* every axis a coordinate axis +-e_m (classified by sbms_model_prepare): Rot(+-e_m, q)
      * = Rot(e_m, +-q) only turns the two other columns of R into each other, and the joint
      * axis is +- column m */
-    for (j = 0; j < n && model->all_axes_coordinate; ++j) {
+    for (j = 0; j < n && coordinate; ++j) {
         const int m = model->joint_axis_index[j];
         const sbms_real *b = model->body_b[j];
         const sbms_real *a = model->body_a[j + 1];
@@ -219,7 +220,7 @@ sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], s
     }
 
     /* general axes: Rodrigues and the product R_parent Rot(k, q), from the locals */
-    for (j = 0; j < n && !model->all_axes_coordinate; ++j) {
+    for (j = 0; j < n && !coordinate; ++j) {
         const sbms_real *k = model->joint_axis[j];
         const sbms_real *b = model->body_b[j];
         const sbms_real *a = model->body_a[j + 1];
