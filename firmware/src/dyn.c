@@ -444,6 +444,38 @@ sbms_status_t sbms_dyn_kinetic_energy(const sbms_mass_t *mass, const sbms_real b
     return SBMS_OK;
 }
 
+/* the body forces of bodies first..last, each on its own (sbms_dyn_bias): Newton-Euler
+ * at the body's CoM, moved to the base CoM, written over A */
+static inline void body_forces(const sbms_real (*Ic)[SBMS_MAX_BODIES], const sbms_real (*rc)[SBMS_MAX_BODIES],
+                               const sbms_real *mb, sbms_real (*restrict V)[SBMS_MAX_BODIES],
+                               sbms_real (*restrict A)[SBMS_MAX_BODIES], int first, int last)
+{
+    int i;
+    for (i = first; i <= last; ++i) {
+        const sbms_real I0 = Ic[0][i], I1 = Ic[1][i], I2 = Ic[2][i], I4 = Ic[3][i], I5 = Ic[4][i], I8 = Ic[5][i];
+        const sbms_real r0 = rc[0][i], r1 = rc[1][i], r2 = rc[2][i], m = mb[i];
+        const sbms_real w0 = V[0][i], w1 = V[1][i], w2 = V[2][i];
+        const sbms_real v0 = V[3][i], v1 = V[4][i], v2 = V[5][i];
+        const sbms_real aw0 = A[0][i], aw1 = A[1][i], aw2 = A[2][i];
+        const sbms_real av0 = A[3][i], av1 = A[4][i], av2 = A[5][i];
+        const sbms_real c0 = v0 + (w1 * r2 - w2 * r1);
+        const sbms_real c1 = v1 + (w2 * r0 - w0 * r2);
+        const sbms_real c2 = v2 + (w0 * r1 - w1 * r0);
+        const sbms_real f0 = m * (av0 + (aw1 * r2 - aw2 * r1) + (w1 * c2 - w2 * c1));
+        const sbms_real f1 = m * (av1 + (aw2 * r0 - aw0 * r2) + (w2 * c0 - w0 * c2));
+        const sbms_real f2 = m * (av2 + (aw0 * r1 - aw1 * r0) + (w0 * c1 - w1 * c0));
+        const sbms_real iw0 = I0 * w0 + I1 * w1 + I2 * w2;
+        const sbms_real iw1 = I1 * w0 + I4 * w1 + I5 * w2;
+        const sbms_real iw2 = I2 * w0 + I5 * w1 + I8 * w2;
+        A[0][i] = I0 * aw0 + I1 * aw1 + I2 * aw2 + (w1 * iw2 - w2 * iw1) + (r1 * f2 - r2 * f1);
+        A[1][i] = I1 * aw0 + I4 * aw1 + I5 * aw2 + (w2 * iw0 - w0 * iw2) + (r2 * f0 - r0 * f2);
+        A[2][i] = I2 * aw0 + I5 * aw1 + I8 * aw2 + (w0 * iw1 - w1 * iw0) + (r0 * f1 - r1 * f0);
+        A[3][i] = f0;
+        A[4][i] = f1;
+        A[5][i] = f2;
+    }
+}
+
 sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
                             const sbms_mass_t *mass, const sbms_real qd[],
                             const sbms_real base_twist[6], sbms_bias_t *bias)
@@ -495,9 +527,6 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
     V[3][0] = twist[0];
     V[4][0] = twist[1];
     V[5][0] = twist[2];
-    for (k = 0; k < 6; ++k) {
-        A[k][0] = SBMS_ZERO;
-    }
     /* joint i-1's twist s qd, kept in A for the sweeps below, and V */
     for (i = 1; i <= n; ++i) {
         for (k = 0; k < 6; ++k) {
@@ -522,37 +551,36 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
         A[4][i] = (w2 * sv0 - w0 * sv2) + (v2 * sw0 - v0 * sw2);
         A[5][i] = (w0 * sv1 - w1 * sv0) + (v0 * sw1 - v1 * sw0);
     }
-    for (i = 1; i <= n; ++i) {
-        for (k = 0; k < 6; ++k) {
-            A[k][i] += A[k][i - 1];
+    {
+        sbms_real a0 = SBMS_ZERO, a1 = SBMS_ZERO, a2 = SBMS_ZERO, a3 = SBMS_ZERO, a4 = SBMS_ZERO, a5 = SBMS_ZERO;
+        for (i = 1; i <= n; ++i) {
+            a0 += A[0][i];
+            a1 += A[1][i];
+            a2 += A[2][i];
+            a3 += A[3][i];
+            a4 += A[4][i];
+            a5 += A[5][i];
+            A[0][i] = a0;
+            A[1][i] = a1;
+            A[2][i] = a2;
+            A[3][i] = a3;
+            A[4][i] = a4;
+            A[5][i] = a5;
         }
     }
 
     /* body forces, each body on its own, Newton-Euler at its CoM r: the CoM's
      * acceleration a_c = av + aw x r + w x (v + w x r), force m a_c, moment about the CoM
-     * Ic aw + w x (Ic w), taken to the base CoM with r x f (the base: r = 0, A = 0) */
-    for (i = 0; i <= n; ++i) {
-        const sbms_real I0 = Ic[0][i], I1 = Ic[1][i], I2 = Ic[2][i], I4 = Ic[3][i], I5 = Ic[4][i], I8 = Ic[5][i];
-        const sbms_real r0 = rc[0][i], r1 = rc[1][i], r2 = rc[2][i], m = mb[i];
-        const sbms_real w0 = V[0][i], w1 = V[1][i], w2 = V[2][i];
-        const sbms_real v0 = V[3][i], v1 = V[4][i], v2 = V[5][i];
-        const sbms_real aw0 = A[0][i], aw1 = A[1][i], aw2 = A[2][i];
-        const sbms_real av0 = A[3][i], av1 = A[4][i], av2 = A[5][i];
-        const sbms_real c0 = v0 + (w1 * r2 - w2 * r1);
-        const sbms_real c1 = v1 + (w2 * r0 - w0 * r2);
-        const sbms_real c2 = v2 + (w0 * r1 - w1 * r0);
-        const sbms_real f0 = m * (av0 + (aw1 * r2 - aw2 * r1) + (w1 * c2 - w2 * c1));
-        const sbms_real f1 = m * (av1 + (aw2 * r0 - aw0 * r2) + (w2 * c0 - w0 * c2));
-        const sbms_real f2 = m * (av2 + (aw0 * r1 - aw1 * r0) + (w0 * c1 - w1 * c0));
-        const sbms_real iw0 = I0 * w0 + I1 * w1 + I2 * w2;
-        const sbms_real iw1 = I1 * w0 + I4 * w1 + I5 * w2;
-        const sbms_real iw2 = I2 * w0 + I5 * w1 + I8 * w2;
-        A[0][i] = I0 * aw0 + I1 * aw1 + I2 * aw2 + (w1 * iw2 - w2 * iw1) + (r1 * f2 - r2 * f1);
-        A[1][i] = I1 * aw0 + I4 * aw1 + I5 * aw2 + (w2 * iw0 - w0 * iw2) + (r2 * f0 - r0 * f2);
-        A[2][i] = I2 * aw0 + I5 * aw1 + I8 * aw2 + (w0 * iw1 - w1 * iw0) + (r0 * f1 - r1 * f0);
-        A[3][i] = f0;
-        A[4][i] = f1;
-        A[5][i] = f2;
+     * Ic aw + w x (Ic w), taken to the base CoM with r x f. The base (r = 0, A = 0) is done
+     * apart below, which is cheaper, except when that would leave the loop an odd count of
+     * bodies: a vectorized loop (two bodies per instruction) then needs a scalar tail */
+    for (k = 0; k < 6; ++k) {
+        A[k][0] = SBMS_ZERO;
+    }
+    if (n % 2 == 0) {
+        body_forces(Ic, rc, mb, V, A, 1, n);
+    } else {
+        body_forces(Ic, rc, mb, V, A, 0, n);
     }
 
     /* backward pass: the subtree forces (in A, from the tip), then projected on each joint */
@@ -566,18 +594,29 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
                        + mass->joint_s[2][j] * A[2][j + 1] + mass->joint_s[3][j] * A[3][j + 1]
                        + mass->joint_s[4][j] * A[4][j + 1] + mass->joint_s[5][j] * A[5][j + 1];
     }
-    nb0 = A[0][1];
-    nb1 = A[1][1];
-    nb2 = A[2][1];
-    fb0 = A[3][1];
-    fb1 = A[4][1];
-    fb2 = A[5][1];
-    nb0 += A[0][0];
-    nb1 += A[1][0];
-    nb2 += A[2][0];
-    fb0 += A[3][0];
-    fb1 += A[4][0];
-    fb2 += A[5][0];
+    /* the base's own force: m w x v and w x (I w) at its CoM, the reference point (when
+     * the loop above has not done it) */
+    if (n % 2 != 0) {
+        nb0 = A[0][1] + A[0][0];
+        nb1 = A[1][1] + A[1][0];
+        nb2 = A[2][1] + A[2][0];
+        fb0 = A[3][1] + A[3][0];
+        fb1 = A[4][1] + A[4][0];
+        fb2 = A[5][1] + A[5][0];
+    } else {
+        const sbms_real w0 = V[0][0], w1 = V[1][0], w2 = V[2][0];
+        const sbms_real v0 = V[3][0], v1 = V[4][0], v2 = V[5][0];
+        const sbms_real m = mb[0];
+        const sbms_real iw0 = Ic[0][0] * w0 + Ic[1][0] * w1 + Ic[2][0] * w2;
+        const sbms_real iw1 = Ic[1][0] * w0 + Ic[3][0] * w1 + Ic[4][0] * w2;
+        const sbms_real iw2 = Ic[2][0] * w0 + Ic[4][0] * w1 + Ic[5][0] * w2;
+        nb0 = A[0][1] + (w1 * iw2 - w2 * iw1);
+        nb1 = A[1][1] + (w2 * iw0 - w0 * iw2);
+        nb2 = A[2][1] + (w0 * iw1 - w1 * iw0);
+        fb0 = A[3][1] + m * (w1 * v2 - w2 * v1);
+        fb1 = A[4][1] + m * (w2 * v0 - w0 * v2);
+        fb2 = A[5][1] + m * (w0 * v1 - w1 * v0);
+    }
     bias->b_base[0] = fb0;
     bias->b_base[1] = fb1;
     bias->b_base[2] = fb2;
