@@ -444,6 +444,57 @@ sbms_status_t sbms_dyn_kinetic_energy(const sbms_mass_t *mass, const sbms_real b
     return SBMS_OK;
 }
 
+/* the forward pass of sbms_dyn_bias for bodies 1..n, given V of the base: joint i-1
+ * adds its twist s qd to V; its axis moves with V, adding V x (s qd) to A (the base:
+ * A = 0) */
+static inline void joint_motion(const sbms_real (*restrict js)[SBMS_MAX_DOF], const sbms_real *restrict qd,
+                                sbms_real (*restrict V)[SBMS_MAX_BODIES],
+                                sbms_real (*restrict A)[SBMS_MAX_BODIES], int n)
+{
+    int i, k;
+    /* joint i-1's twist s qd, kept in A for the sweeps below, and V */
+    for (i = 1; i <= n; ++i) {
+        for (k = 0; k < 6; ++k) {
+            A[k][i] = js[k][i - 1] * qd[i - 1];
+        }
+    }
+    for (i = 1; i <= n; ++i) {
+        for (k = 0; k < 6; ++k) {
+            V[k][i] = V[k][i - 1] + A[k][i];
+        }
+    }
+    /* each joint's term V x (s qd), body by body, then summed from the base */
+    for (i = 1; i <= n; ++i) {
+        const sbms_real sw0 = A[0][i], sw1 = A[1][i], sw2 = A[2][i];
+        const sbms_real sv0 = A[3][i], sv1 = A[4][i], sv2 = A[5][i];
+        const sbms_real w0 = V[0][i], w1 = V[1][i], w2 = V[2][i];
+        const sbms_real v0 = V[3][i], v1 = V[4][i], v2 = V[5][i];
+        A[0][i] = w1 * sw2 - w2 * sw1;
+        A[1][i] = w2 * sw0 - w0 * sw2;
+        A[2][i] = w0 * sw1 - w1 * sw0;
+        A[3][i] = (w1 * sv2 - w2 * sv1) + (v1 * sw2 - v2 * sw1);
+        A[4][i] = (w2 * sv0 - w0 * sv2) + (v2 * sw0 - v0 * sw2);
+        A[5][i] = (w0 * sv1 - w1 * sv0) + (v0 * sw1 - v1 * sw0);
+    }
+    {
+        sbms_real a0 = SBMS_ZERO, a1 = SBMS_ZERO, a2 = SBMS_ZERO, a3 = SBMS_ZERO, a4 = SBMS_ZERO, a5 = SBMS_ZERO;
+        for (i = 1; i <= n; ++i) {
+            a0 += A[0][i];
+            a1 += A[1][i];
+            a2 += A[2][i];
+            a3 += A[3][i];
+            a4 += A[4][i];
+            a5 += A[5][i];
+            A[0][i] = a0;
+            A[1][i] = a1;
+            A[2][i] = a2;
+            A[3][i] = a3;
+            A[4][i] = a4;
+            A[5][i] = a5;
+        }
+    }
+}
+
 /* the body forces of bodies first..last, each on its own (sbms_dyn_bias): Newton-Euler
  * at the body's CoM, moved to the base CoM, written over A */
 static inline void body_forces(const sbms_real (*Ic)[SBMS_MAX_BODIES], const sbms_real (*rc)[SBMS_MAX_BODIES],
@@ -519,55 +570,14 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
         }
     }
 
-    /* forward pass: joint i-1 adds s qd to V; its axis moves with V, adding V x (s qd)
-     * to A. The base: V = the twist, A = 0 */
+    /* forward pass: the base's V is the twist */
     V[0][0] = twist[3];
     V[1][0] = twist[4];
     V[2][0] = twist[5];
     V[3][0] = twist[0];
     V[4][0] = twist[1];
     V[5][0] = twist[2];
-    /* joint i-1's twist s qd, kept in A for the sweeps below, and V */
-    for (i = 1; i <= n; ++i) {
-        for (k = 0; k < 6; ++k) {
-            A[k][i] = mass->joint_s[k][i - 1] * qd[i - 1];
-        }
-    }
-    for (i = 1; i <= n; ++i) {
-        for (k = 0; k < 6; ++k) {
-            V[k][i] = V[k][i - 1] + A[k][i];
-        }
-    }
-    /* each joint's term V x (s qd), body by body, then summed from the base */
-    for (i = 1; i <= n; ++i) {
-        const sbms_real sw0 = A[0][i], sw1 = A[1][i], sw2 = A[2][i];
-        const sbms_real sv0 = A[3][i], sv1 = A[4][i], sv2 = A[5][i];
-        const sbms_real w0 = V[0][i], w1 = V[1][i], w2 = V[2][i];
-        const sbms_real v0 = V[3][i], v1 = V[4][i], v2 = V[5][i];
-        A[0][i] = w1 * sw2 - w2 * sw1;
-        A[1][i] = w2 * sw0 - w0 * sw2;
-        A[2][i] = w0 * sw1 - w1 * sw0;
-        A[3][i] = (w1 * sv2 - w2 * sv1) + (v1 * sw2 - v2 * sw1);
-        A[4][i] = (w2 * sv0 - w0 * sv2) + (v2 * sw0 - v0 * sw2);
-        A[5][i] = (w0 * sv1 - w1 * sv0) + (v0 * sw1 - v1 * sw0);
-    }
-    {
-        sbms_real a0 = SBMS_ZERO, a1 = SBMS_ZERO, a2 = SBMS_ZERO, a3 = SBMS_ZERO, a4 = SBMS_ZERO, a5 = SBMS_ZERO;
-        for (i = 1; i <= n; ++i) {
-            a0 += A[0][i];
-            a1 += A[1][i];
-            a2 += A[2][i];
-            a3 += A[3][i];
-            a4 += A[4][i];
-            a5 += A[5][i];
-            A[0][i] = a0;
-            A[1][i] = a1;
-            A[2][i] = a2;
-            A[3][i] = a3;
-            A[4][i] = a4;
-            A[5][i] = a5;
-        }
-    }
+    joint_motion(mass->joint_s, qd, V, A, n);
 
     /* body forces, each body on its own, Newton-Euler at its CoM r: the CoM's
      * acceleration a_c = av + aw x r + w x (v + w x r), force m a_c, moment about the CoM
