@@ -458,9 +458,21 @@ static inline void joint_motion(const sbms_real (*restrict js)[SBMS_MAX_DOF], co
             A[k][i] = js[k][i - 1] * qd[i - 1];
         }
     }
-    for (i = 1; i <= n; ++i) {
-        for (k = 0; k < 6; ++k) {
-            V[k][i] = V[k][i - 1] + A[k][i];
+    {
+        sbms_real w0 = V[0][0], w1 = V[1][0], w2 = V[2][0], v0 = V[3][0], v1 = V[4][0], v2 = V[5][0];
+        for (i = 1; i <= n; ++i) {
+            w0 += A[0][i];
+            w1 += A[1][i];
+            w2 += A[2][i];
+            v0 += A[3][i];
+            v1 += A[4][i];
+            v2 += A[5][i];
+            V[0][i] = w0;
+            V[1][i] = w1;
+            V[2][i] = w2;
+            V[3][i] = v0;
+            V[4][i] = v1;
+            V[5][i] = v2;
         }
     }
     /* each joint's term V x (s qd), body by body, then summed from the base */
