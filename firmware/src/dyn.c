@@ -596,12 +596,12 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
      * Ic aw + w x (Ic w), taken to the base CoM with r x f. The base (r = 0, A = 0) is done
      * apart below, which is cheaper, except when that would leave the loop an odd count of
      * bodies: a vectorized loop (two bodies per instruction) then needs a scalar tail */
-    for (k = 0; k < 6; ++k) {
-        A[k][0] = SBMS_ZERO;
-    }
     if (n % 2 == 0) {
         body_forces(Ic, rc, mb, V, A, 1, n);
     } else {
+        for (k = 0; k < 6; ++k) {
+            A[k][0] = SBMS_ZERO;
+        }
         body_forces(Ic, rc, mb, V, A, 0, n);
     }
 
