@@ -327,6 +327,67 @@ static void test_kin_model_changed_and_prepared_again_gives_its_kinematics(void 
     }
 }
 
+/* Verifies: SBMS-KIN-001, SBMS-MOD-004 */
+static void test_kin_offsets_along_an_axis_or_general_give_the_reference(void **state)
+{
+    /* sbms_model_prepare marks each offset a, b along e_m (1 + m) or general (0); the
+     * kinematics then takes v_m times column m of R. table1 (every offset along an axis)
+     * with offsets changed to lie along x, to be zero and to be general: the kinematics of
+     * the changed model (against the reference); and the same with every offset marked
+     * general, which must give the same numbers (== on every output: the products left
+     * out are exact zeros) */
+    static const int table1_b_axis[7] = {3, 3, 3, 2, 3, 2, 2};
+    sbms_model_t m, general;
+    sbms_kin_t kin, kin_general;
+    fx_rng_t rng;
+    double q[SBMS_MAX_DOF];
+    int i, j, k;
+    (void)state;
+    fx_rng_seed(&rng, 37);
+    fx_load_model("table1", &m);
+    for (j = 0; j <= m.n; ++j) {
+        assert_int_equal(m.body_b_axis[j], table1_b_axis[j]);
+    }
+    m.body_b[0][0] = 0.3;            /* the base's offset to joint 1 along x */
+    m.body_b[0][2] = 0.0;
+    m.body_a[2][2] = 0.0;            /* a zero offset */
+    m.body_b[3][0] = 0.1;            /* general */
+    m.body_b[3][1] = -0.2;
+    m.body_b[3][2] = 0.3;
+    m.body_b[6][1] = 0.0;            /* the end effector along -z */
+    m.body_b[6][2] = -0.25;
+    assert_int_equal(sbms_model_prepare(&m, NULL), SBMS_OK);
+    assert_int_equal(m.body_b_axis[0], 1);
+    assert_int_equal(m.body_a_axis[2], 1);
+    assert_int_equal(m.body_b_axis[3], 0);
+    assert_int_equal(m.body_b_axis[6], 3);
+    assert_int_equal(m.body_a_axis[3], 2);
+    general = m;
+    for (j = 0; j < SBMS_MAX_BODIES; ++j) {
+        general.body_a_axis[j] = 0;
+        general.body_b_axis[j] = 0;
+    }
+    for (i = 0; i < 50; ++i) {
+        fx_uniform_vec(&rng, q, m.n, -3.2, 3.2);
+        assert_int_equal(sbms_kin_forward(&m, q, &kin), SBMS_OK);
+        assert_kin_is_ref(&m, q, &kin, 1e-14);
+        assert_int_equal(sbms_kin_forward(&general, q, &kin_general), SBMS_OK);
+        for (j = 0; j <= m.n; ++j) {
+            for (k = 0; k < 3; ++k) {
+                assert_true(kin.r_b_com[j][k] == kin_general.r_b_com[j][k]);
+            }
+        }
+        for (j = 0; j < m.n; ++j) {
+            for (k = 0; k < 3; ++k) {
+                assert_true(kin.p_b_joint[j][k] == kin_general.p_b_joint[j][k]);
+            }
+        }
+        for (k = 0; k < 3; ++k) {
+            assert_true(kin.p_b_ee[k] == kin_general.p_b_ee[k]);
+        }
+    }
+}
+
 /* Verifies: SBMS-KIN-001, SBMS-KIN-002 */
 static void test_kin_wide_angle_beside_ordinary_ones_matches_reference(void **state)
 {
@@ -377,6 +438,7 @@ int main(void)
         cmocka_unit_test(test_kin_joint_sine_and_cosine_agree_with_libm_to_one_ulp),
         cmocka_unit_test(test_kin_general_axis_in_a_coordinate_plane_turns_about_it),
         cmocka_unit_test(test_kin_model_changed_and_prepared_again_gives_its_kinematics),
+        cmocka_unit_test(test_kin_offsets_along_an_axis_or_general_give_the_reference),
         cmocka_unit_test(test_kin_wide_angle_beside_ordinary_ones_matches_reference),
         cmocka_unit_test(test_kin_rejects_nonfinite_q_and_bad_size),
     };

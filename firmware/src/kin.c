@@ -132,6 +132,37 @@ static inline void kin_turn(sbms_real *a0, sbms_real *a1, sbms_real *a2, sbms_re
     *b2 = c * y2 - s * x2;
 }
 
+/* o = base + R v for the rotation in locals (row-major R0..R8); axis = 1 + m when v lies
+ * along e_m (sbms_model_prepare: the other products are exact zeros, so v_m times column
+ * m is the same sum), 0 for a general v */
+static inline void kin_offset(sbms_real o[3], sbms_real base0, sbms_real base1, sbms_real base2, sbms_real R0,
+                              sbms_real R1, sbms_real R2, sbms_real R3, sbms_real R4, sbms_real R5, sbms_real R6,
+                              sbms_real R7, sbms_real R8, const sbms_real v[3], int axis)
+{
+    switch (axis) {
+    case 1:
+        o[0] = base0 + R0 * v[0];
+        o[1] = base1 + R3 * v[0];
+        o[2] = base2 + R6 * v[0];
+        break;
+    case 2:
+        o[0] = base0 + R1 * v[1];
+        o[1] = base1 + R4 * v[1];
+        o[2] = base2 + R7 * v[1];
+        break;
+    case 3:
+        o[0] = base0 + R2 * v[2];
+        o[1] = base1 + R5 * v[2];
+        o[2] = base2 + R8 * v[2];
+        break;
+    default:
+        o[0] = base0 + (R0 * v[0] + R1 * v[1] + R2 * v[2]);
+        o[1] = base1 + (R3 * v[0] + R4 * v[1] + R5 * v[2]);
+        o[2] = base2 + (R6 * v[0] + R7 * v[1] + R8 * v[2]);
+        break;
+    }
+}
+
 sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], sbms_kin_t *kin)
 {
     /* the current body's rotation (row-major R0..R8) and CoM, held in locals */
@@ -177,13 +208,12 @@ sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], s
         const sbms_real s = sq[j], c = cq[j];
         const sbms_real e = model->joint_axis[j][m];
         sbms_real *out;
+        sbms_real p[3], rc[3];
         /* joint position: parent CoM + R_parent b_parent */
-        const sbms_real p0 = r0 + (R0 * b[0] + R1 * b[1] + R2 * b[2]);
-        const sbms_real p1 = r1 + (R3 * b[0] + R4 * b[1] + R5 * b[2]);
-        const sbms_real p2 = r2 + (R6 * b[0] + R7 * b[1] + R8 * b[2]);
-        kin->p_b_joint[j][0] = p0;
-        kin->p_b_joint[j][1] = p1;
-        kin->p_b_joint[j][2] = p2;
+        kin_offset(p, r0, r1, r2, R0, R1, R2, R3, R4, R5, R6, R7, R8, b, model->body_b_axis[j]);
+        kin->p_b_joint[j][0] = p[0];
+        kin->p_b_joint[j][1] = p[1];
+        kin->p_b_joint[j][2] = p[2];
         if (m == 0) {
             kin->z_b_joint[j][0] = R0 * e;
             kin->z_b_joint[j][1] = R3 * e;
@@ -201,9 +231,10 @@ sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], s
             kin_turn(&R0, &R3, &R6, &R1, &R4, &R7, s * e, c);
         }
         /* child CoM: joint + R_child a_child */
-        r0 = p0 + (R0 * a[0] + R1 * a[1] + R2 * a[2]);
-        r1 = p1 + (R3 * a[0] + R4 * a[1] + R5 * a[2]);
-        r2 = p2 + (R6 * a[0] + R7 * a[1] + R8 * a[2]);
+        kin_offset(rc, p[0], p[1], p[2], R0, R1, R2, R3, R4, R5, R6, R7, R8, a, model->body_a_axis[j + 1]);
+        r0 = rc[0];
+        r1 = rc[1];
+        r2 = rc[2];
         kin->r_b_com[j + 1][0] = r0;
         kin->r_b_com[j + 1][1] = r1;
         kin->r_b_com[j + 1][2] = r2;

@@ -58,6 +58,22 @@ static sbms_model_defect_t check_inertia(const sbms_real I[9])
     return SBMS_DEFECT_NONE;
 }
 
+/* 1 + m if v lies along e_m (its other components exactly zero; a zero vector counts
+ * as along e_0), 0 if not */
+static int offset_axis(const sbms_real v[3])
+{
+    if (v[1] == SBMS_ZERO && v[2] == SBMS_ZERO) {
+        return 1;
+    }
+    if (v[0] == SBMS_ZERO && v[2] == SBMS_ZERO) {
+        return 2;
+    }
+    if (v[0] == SBMS_ZERO && v[1] == SBMS_ZERO) {
+        return 3;
+    }
+    return 0;
+}
+
 sbms_status_t sbms_model_prepare(sbms_model_t *model, sbms_model_issue_t *issue)
 {
     sbms_real total = SBMS_ZERO;
@@ -185,6 +201,12 @@ sbms_status_t sbms_model_prepare(sbms_model_t *model, sbms_model_issue_t *issue)
             }
         }
         model->joint_axis_index[j] = m;
+    }
+    /* and each offset: along e_m (the other two components exactly zero: the product
+     * R v is then v_m times column m of R, bit for bit) or general */
+    for (j = 0; j < SBMS_MAX_BODIES; ++j) {
+        model->body_a_axis[j] = (j <= model->n) ? offset_axis(model->body_a[j]) : 0;
+        model->body_b_axis[j] = (j <= model->n) ? offset_axis(model->body_b[j]) : 0;
     }
     return SBMS_OK;
 }

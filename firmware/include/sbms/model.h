@@ -40,11 +40,13 @@ typedef struct {
 
     sbms_real mass_total_kg;                       /**< sum of all body masses (set by sbms_model_prepare) */
 
-    /* derived by sbms_model_prepare from joint_axis (the kinematics reads them and
+    /* derived by sbms_model_prepare from joint_axis, body_a and body_b (the kinematics reads them and
      * recomputes nothing: a model changed after sbms_model_prepare must be prepared again
      * before use; zero, as in a model never prepared, selects the general-axis path) */
     int joint_axis_index[SBMS_MAX_DOF];            /**< m in 0..2 if joint j's axis is +-e_m, else -1 */
     int all_axes_coordinate;                       /**< 1 if every joint axis of the model is a coordinate axis +-e_m, else 0 */
+    int body_a_axis[SBMS_MAX_BODIES];              /**< 1 + m if body_a[i] lies along e_m (other components 0), 0 if general */
+    int body_b_axis[SBMS_MAX_BODIES];              /**< 1 + m if body_b[i] lies along e_m (other components 0), 0 if general */
 } sbms_model_t;
 
 /** Which part of a model failed validation. */
@@ -96,7 +98,8 @@ typedef struct {
 
 /**
  * Validates a model and prepares it for use: normalizes the joint axes and sets
- * mass_total_kg, joint_axis_index and all_axes_coordinate. Call it again after any change
+ * mass_total_kg, joint_axis_index, all_axes_coordinate, body_a_axis and body_b_axis. Call it
+ * again after any change
  * to the model.
  *
  * Checks n in 1..SBMS_MAX_DOF; every used entry finite; masses > 0; inertias symmetric
