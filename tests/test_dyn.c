@@ -17,6 +17,7 @@
 #include "sbms/dyn.h"
 #include "sbms/la.h"
 #include "support/fixtures.h"
+#include "support/sbms_test.h"
 
 /* ---- independent per-body quantities (eq. 1), from the kinematics only --------------- */
 
@@ -141,7 +142,7 @@ static void test_dyn_hstar_symmetric_positive_definite_and_gives_energy(void **s
     /* with zero momentum the kinetic energy is (1/2) qd^T H*_q qd */
     sbms_model_t m;
     sbms_dyn_ws_t ws;
-    double q[SBMS_MAX_DOF], qd[SBMS_MAX_DOF], twist[6];
+    double q[SBMS_MAX_DOF], qd[SBMS_MAX_DOF], twist[6], Hq[SBMS_MAX_DOF][SBMS_MAX_DOF];
     body_sums_t ref;
     fx_rng_t rng;
     int mi, trial, i, j;
@@ -156,6 +157,7 @@ static void test_dyn_hstar_symmetric_positive_definite_and_gives_energy(void **s
             assert_int_equal(sbms_dyn_eval(&m, q, qd, NULL, &ws), SBMS_OK);
             assert_int_equal(sbms_dyn_factor(&ws.mass), SBMS_OK);
             assert_int_equal(sbms_dyn_zero_momentum_twist(&ws.mass, qd, twist), SBMS_OK);
+            assert_int_equal(sbms_dyn_joint_inertia(&ws.mass, Hq), SBMS_OK);
             per_body_sums(&m, &ws.kin, twist, qd, &ref);
 
             for (i = 0; i < m.n; ++i) {
@@ -165,10 +167,165 @@ static void test_dyn_hstar_symmetric_positive_definite_and_gives_energy(void **s
                     quad += qd[i] * ws.mass.Hstar[i][j] * qd[j];
                 }
                 /* the base can only lighten a joint: H*_ii <= (H_q)_ii */
-                assert_true(ws.mass.Hstar[i][i] <= ws.mass.Hq[i][i] * (1.0 + 1e-14));
+                assert_true(ws.mass.Hstar[i][i] <= Hq[i][i] * (1.0 + 1e-14));
             }
             fx_assert_close(0.5 * quad, ref.T, 1e-13, 1e-15, "qd^T H* qd / 2", trial);
         }
+    }
+}
+
+/*
+ * H_q, the joint inertia with the base held, from the per-body sums alone: with the base at
+ * rest (zero twist) the kinetic energy of joint rates qd is qd^T H_q qd / 2, so
+ * (H_q)_ii = 2 T(e_i) and (H_q)_ij = T(e_i + e_j) - T(e_i) - T(e_j).
+ */
+/* Verifies: SBMS-DYN-001 */
+static void test_dyn_joint_inertia_equals_per_body_energy_with_base_held(void **state)
+{
+    static const double zero_twist[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+    sbms_model_t m;
+    sbms_dyn_ws_t ws;
+    double q[SBMS_MAX_DOF], qd[SBMS_MAX_DOF], Hq[SBMS_MAX_DOF][SBMS_MAX_DOF], Ti[SBMS_MAX_DOF];
+    body_sums_t ref;
+    fx_rng_t rng;
+    int mi, trial, i, j;
+    (void)state;
+    fx_rng_seed(&rng, 37);
+    for (mi = 0; mi < FX_NUM_MODELS; ++mi) {
+        fx_load_model(fx_model_names[mi], &m);
+        for (trial = 0; trial < 10; ++trial) {
+            double scale = 0.0;
+            random_state(&rng, m.n, q, qd, NULL);
+            assert_int_equal(sbms_dyn_eval(&m, q, qd, NULL, &ws), SBMS_OK);
+            fx_junk(Hq, sizeof Hq);
+
+            assert_int_equal(sbms_dyn_joint_inertia(&ws.mass, Hq), SBMS_OK);
+
+            memset(qd, 0, sizeof qd);
+            for (i = 0; i < m.n; ++i) {
+                qd[i] = 1.0;
+                per_body_sums(&m, &ws.kin, zero_twist, qd, &ref);
+                qd[i] = 0.0;
+                Ti[i] = ref.T;
+                scale = fmax(scale, 2.0 * ref.T);
+            }
+            for (i = 0; i < m.n; ++i) {
+                fx_assert_close(Hq[i][i], 2.0 * Ti[i], 0.0, 1e-13 * scale, "(H_q)_ii", i);
+                for (j = i + 1; j < m.n; ++j) {
+                    qd[i] = qd[j] = 1.0;
+                    per_body_sums(&m, &ws.kin, zero_twist, qd, &ref);
+                    qd[i] = qd[j] = 0.0;
+                    fx_assert_close(Hq[i][j], ref.T - Ti[i] - Ti[j], 0.0, 1e-13 * scale, "(H_q)_ij", SBMS_MAX_DOF * i + j);
+                    assert_true(Hq[j][i] == Hq[i][j]);
+                }
+                /* nothing beyond n x n is written */
+                if (m.n < SBMS_MAX_DOF) {
+                    assert_true(sbms_test_is_junk(&Hq[i][m.n], sizeof Hq[i][m.n]));
+                }
+            }
+            if (m.n < SBMS_MAX_DOF) {
+                assert_true(sbms_test_is_junk(Hq[m.n], sizeof Hq[m.n]));
+            }
+        }
+    }
+}
+
+/* Verifies: SBMS-CORE-004 */
+static void test_dyn_joint_inertia_rejects_null_and_bad_sizes_before_writing(void **state)
+{
+    sbms_model_t m;
+    static sbms_dyn_ws_t ws;
+    double q[6] = {0.1, -0.2, 0.3, -0.4, 0.5, -0.6}, qd[6] = {0};
+    double Hq[SBMS_MAX_DOF][SBMS_MAX_DOF];
+    (void)state;
+    fx_load_model("table1", &m);
+    assert_int_equal(sbms_dyn_eval(&m, q, qd, NULL, &ws), SBMS_OK);
+    fx_junk(Hq, sizeof Hq);
+
+    assert_int_equal(sbms_dyn_joint_inertia(NULL, Hq), SBMS_E_ARG);
+    assert_int_equal(sbms_dyn_joint_inertia(&ws.mass, NULL), SBMS_E_ARG);
+    ws.mass.n = 0;
+    assert_int_equal(sbms_dyn_joint_inertia(&ws.mass, Hq), SBMS_E_ARG);
+    ws.mass.n = SBMS_MAX_DOF + 1;
+    assert_int_equal(sbms_dyn_joint_inertia(&ws.mass, Hq), SBMS_E_ARG);
+    assert_true(sbms_test_is_junk(Hq, sizeof Hq));
+    ws.mass.n = 6;
+    assert_int_equal(sbms_dyn_joint_inertia(&ws.mass, Hq), SBMS_OK);
+    assert_false(sbms_test_is_junk(Hq[5], 6 * sizeof Hq[5][0]));
+}
+
+/*
+ * A model changed after its preparation and prepared again: table1's links, diagonal in
+ * their frames (sbms_model_prepare's links_inertia_diagonal = 1), get inertias with
+ * off-diagonal entries (each diagonal inertia turned by a rotation about (1, 1, 1)/sqrt 3,
+ * so still valid), and the model is prepared again. Its H*_q must give the kinetic energy
+ * of the per-body sums of the new inertias, and H*_q and c* must equal, bit for bit, those
+ * of the same model built afresh. With the flag of the first preparation the mass pass
+ * would take the inertias as diagonal.
+ */
+/* Verifies: SBMS-MOD-011, SBMS-DYN-003 */
+static void test_dyn_model_changed_and_prepared_again_gives_its_own_dynamics(void **state)
+{
+    const double c = cos(0.7), sn = sin(0.7), t = 1.0 - c, u = 1.0 / sqrt(3.0);
+    /* Rodrigues' rotation about u (1, 1, 1) by 0.7 rad */
+    const double Q[9] = {c + t * u * u, t * u * u - sn * u, t * u * u + sn * u,
+                         t * u * u + sn * u, c + t * u * u, t * u * u - sn * u,
+                         t * u * u - sn * u, t * u * u + sn * u, c + t * u * u};
+    sbms_model_t m, fresh;
+    static sbms_dyn_ws_t ws, wf;
+    double q[SBMS_MAX_DOF], qd[SBMS_MAX_DOF], twist[6];
+    body_sums_t ref;
+    fx_rng_t rng;
+    int b, i, j, k, trial;
+    (void)state;
+    fx_load_model("table1", &m);
+    assert_int_equal(m.links_inertia_diagonal, 1);
+    for (b = 1; b <= m.n; ++b) {
+        double I[9];
+        for (i = 0; i < 3; ++i) {
+            for (j = 0; j < 3; ++j) {
+                I[3 * i + j] = 0.0;
+                for (k = 0; k < 3; ++k) {
+                    I[3 * i + j] += Q[3 * i + k] * m.body_inertia[b][4 * k] * Q[3 * j + k];
+                }
+            }
+        }
+        I[3] = I[1];
+        I[6] = I[2];
+        I[7] = I[5];
+        memcpy(m.body_inertia[b], I, sizeof I);
+    }
+    assert_int_equal(sbms_model_prepare(&m, NULL), SBMS_OK);
+    assert_int_equal(m.links_inertia_diagonal, 0);
+    /* the same model, built afresh */
+    memset(&fresh, 0, sizeof fresh);
+    memcpy(fresh.name, m.name, sizeof fresh.name);
+    fresh.n = m.n;
+    memcpy(fresh.body_mass, m.body_mass, sizeof fresh.body_mass);
+    memcpy(fresh.body_inertia, m.body_inertia, sizeof fresh.body_inertia);
+    memcpy(fresh.body_a, m.body_a, sizeof fresh.body_a);
+    memcpy(fresh.body_b, m.body_b, sizeof fresh.body_b);
+    memcpy(fresh.joint_axis, m.joint_axis, sizeof fresh.joint_axis);
+    assert_int_equal(sbms_model_prepare(&fresh, NULL), SBMS_OK);
+
+    fx_rng_seed(&rng, 38);
+    for (trial = 0; trial < 50; ++trial) {
+        double quad = 0.0;
+        random_state(&rng, m.n, q, qd, NULL);
+
+        assert_int_equal(sbms_dyn_eval(&m, q, qd, NULL, &ws), SBMS_OK);
+        assert_int_equal(sbms_dyn_eval(&fresh, q, qd, NULL, &wf), SBMS_OK);
+
+        assert_int_equal(sbms_dyn_zero_momentum_twist(&ws.mass, qd, twist), SBMS_OK);
+        per_body_sums(&m, &ws.kin, twist, qd, &ref);
+        for (i = 0; i < m.n; ++i) {
+            for (j = 0; j < m.n; ++j) {
+                quad += qd[i] * ws.mass.Hstar[i][j] * qd[j];
+            }
+            assert_memory_equal(ws.mass.Hstar[i], wf.mass.Hstar[i], (size_t)m.n * sizeof ws.mass.Hstar[i][0]);
+        }
+        assert_memory_equal(ws.bias.cstar, wf.bias.cstar, (size_t)m.n * sizeof ws.bias.cstar[0]);
+        fx_assert_close(0.5 * quad, ref.T, 1e-13, 1e-15, "qd^T H* qd / 2", trial);
     }
 }
 
@@ -476,6 +633,7 @@ static void test_dyn_one_link_matches_closed_form(void **state)
     const double mu = m0 * m1 / (m0 + m1);
     sbms_model_t m;
     sbms_dyn_ws_t ws;
+    double Hq[SBMS_MAX_DOF][SBMS_MAX_DOF];
     int i;
     (void)state;
     onelink_planar(&m);
@@ -488,11 +646,12 @@ static void test_dyn_one_link_matches_closed_form(void **state)
         const double c = mu * d * l * sin(q) * B * (A - B) / (A * A) * qd * qd;
 
         assert_int_equal(sbms_dyn_eval(&m, &q, &qd, NULL, &ws), SBMS_OK);
+        assert_int_equal(sbms_dyn_joint_inertia(&ws.mass, Hq), SBMS_OK);
 
         fx_assert_close(ws.mass.Hstar[0][0], H, 1e-14, 0.0, "H*", i);
         fx_assert_close(ws.bias.cstar[0], c, 1e-12, 1e-16, "c*", i);
         fx_assert_close(ws.bias.base_twist[5], -B * qd / A, 1e-14, 0.0, "w0", i);
-        fx_assert_close(ws.mass.Hq[0][0], I1 + m1 * l * l, 1e-14, 0.0, "H_q (base held: I1 + m1 l^2)", i);
+        fx_assert_close(Hq[0][0], I1 + m1 * l * l, 1e-14, 0.0, "H_q (base held: I1 + m1 l^2)", i);
         (void)C;
     }
 }
@@ -518,7 +677,7 @@ static void test_dyn_one_link_general_axis_coupled_inertia_matches_closed_form(v
         sbms_model_t m;
         sbms_model_issue_t issue;
         sbms_dyn_ws_t ws;
-        double kIk, ka[3], d2;
+        double kIk, ka[3], d2, Hq[SBMS_MAX_DOF][SBMS_MAX_DOF];
         memset(&m, 0, sizeof m);
         m.n = 1;
         m.body_mass[0] = 50.0;
@@ -540,9 +699,10 @@ static void test_dyn_one_link_general_axis_coupled_inertia_matches_closed_form(v
         for (i = 0; i < 8; ++i) {
             const double q = -3.0 + 0.8 * i, qd = 0.5;
             assert_int_equal(sbms_dyn_eval(&m, &q, &qd, NULL, &ws), SBMS_OK);
-            fx_assert_close(ws.mass.Hq[0][0], kIk + m1 * d2, 1e-14, 0.0, "H_q (k^T I k + m |k x a|^2)", 8 * variant + i);
+            assert_int_equal(sbms_dyn_joint_inertia(&ws.mass, Hq), SBMS_OK);
+            fx_assert_close(Hq[0][0], kIk + m1 * d2, 1e-14, 0.0, "H_q (k^T I k + m |k x a|^2)", 8 * variant + i);
             /* the base free can only lower the inertia the joint sees */
-            assert_true(ws.mass.Hstar[0][0] > 0.0 && ws.mass.Hstar[0][0] < ws.mass.Hq[0][0]);
+            assert_true(ws.mass.Hstar[0][0] > 0.0 && ws.mass.Hstar[0][0] < Hq[0][0]);
         }
     }
 }
@@ -638,6 +798,9 @@ int main(void)
         cmocka_unit_test(test_dyn_momentum_equals_per_body_sums),
         cmocka_unit_test(test_dyn_zero_momentum_twist_zeroes_momentum),
         cmocka_unit_test(test_dyn_hstar_symmetric_positive_definite_and_gives_energy),
+        cmocka_unit_test(test_dyn_joint_inertia_equals_per_body_energy_with_base_held),
+        cmocka_unit_test(test_dyn_joint_inertia_rejects_null_and_bad_sizes_before_writing),
+        cmocka_unit_test(test_dyn_model_changed_and_prepared_again_gives_its_own_dynamics),
         cmocka_unit_test(test_dyn_cstar_matches_christoffel_symbols_of_hstar),
         cmocka_unit_test(test_dyn_power_balance_along_simulated_motion),
         cmocka_unit_test(test_dyn_full_system_conserves_inertial_momentum_with_given_twist),

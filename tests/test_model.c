@@ -121,6 +121,41 @@ static void test_model_prepare_ignores_entries_beyond_n(void **state)
     assert_int_equal(sbms_model_prepare(NULL, NULL), SBMS_E_ARG);
 }
 
+/* Verifies: SBMS-MOD-011 */
+static void test_model_prepare_finds_whether_every_link_inertia_is_diagonal(void **state)
+{
+    /* xy, xz, yz: the upper entry and its mirror */
+    static const int upper[3] = {1, 2, 5}, lower[3] = {3, 6, 7};
+    sbms_model_t m;
+    int e;
+    (void)state;
+    /* two_links: every body has an xy product */
+    two_links(&m);
+    m.links_inertia_diagonal = 7;
+    assert_int_equal(sbms_model_prepare(&m, NULL), SBMS_OK);
+    assert_int_equal(m.links_inertia_diagonal, 0);
+    /* the links diagonal, the base not (the base is not a link), and a body beyond n not */
+    m.body_inertia[1][1] = m.body_inertia[1][3] = 0.0;
+    m.body_inertia[2][1] = m.body_inertia[2][3] = 0.0;
+    m.body_inertia[3][2] = m.body_inertia[3][6] = 0.2;
+    assert_int_equal(sbms_model_prepare(&m, NULL), SBMS_OK);
+    assert_int_equal(m.links_inertia_diagonal, 1);
+    /* each product of inertia on its own, in the last link, after a first preparation */
+    for (e = 0; e < 3; ++e) {
+        m.body_inertia[2][upper[e]] = m.body_inertia[2][lower[e]] = 0.05;
+        assert_int_equal(sbms_model_prepare(&m, NULL), SBMS_OK);
+        assert_int_equal(m.links_inertia_diagonal, 0);
+        m.body_inertia[2][upper[e]] = m.body_inertia[2][lower[e]] = 0.0;
+        assert_int_equal(sbms_model_prepare(&m, NULL), SBMS_OK);
+        assert_int_equal(m.links_inertia_diagonal, 1);
+    }
+    /* the models: table1's links are diagonal in their frames, arm7's are not */
+    fx_load_model("table1", &m);
+    assert_int_equal(m.links_inertia_diagonal, 1);
+    fx_load_model("arm7", &m);
+    assert_int_equal(m.links_inertia_diagonal, 0);
+}
+
 /* Verifies: SBMS-CORE-006 */
 static void test_model_strings_name_every_field_and_defect(void **state)
 {
@@ -141,6 +176,7 @@ int main(void)
         cmocka_unit_test(test_model_prepare_normalizes_axes_and_sums_mass),
         cmocka_unit_test(test_model_prepare_rejects_each_defect_with_its_field),
         cmocka_unit_test(test_model_prepare_ignores_entries_beyond_n),
+        cmocka_unit_test(test_model_prepare_finds_whether_every_link_inertia_is_diagonal),
         cmocka_unit_test(test_model_strings_name_every_field_and_defect),
     };
     return cmocka_run_group_tests_name("model", tests, NULL, NULL);

@@ -50,19 +50,179 @@ static void base_block_solve(const sbms_mass_t *mass, const sbms_real n[3], cons
     }
 }
 
+/* a link's inertia about its CoM in the base frame, Ic = R I R^T (upper triangle: xx xy xz
+ * yy yz zz), for I diagonal in the link's frame (R I = R diag(I)) or general */
+static inline void link_inertia_diagonal(const sbms_real R[9], const sbms_real I[9], sbms_real Ic[6])
+{
+    const sbms_real e0 = I[0], e1 = I[4], e2 = I[8];
+    const sbms_real a0 = R[0] * e0, a1 = R[1] * e1, a2 = R[2] * e2;
+    const sbms_real a3 = R[3] * e0, a4 = R[4] * e1, a5 = R[5] * e2;
+    const sbms_real a6 = R[6] * e0, a7 = R[7] * e1, a8 = R[8] * e2;
+    Ic[0] = a0 * R[0] + a1 * R[1] + a2 * R[2];
+    Ic[1] = a0 * R[3] + a1 * R[4] + a2 * R[5];
+    Ic[2] = a0 * R[6] + a1 * R[7] + a2 * R[8];
+    Ic[3] = a3 * R[3] + a4 * R[4] + a5 * R[5];
+    Ic[4] = a3 * R[6] + a4 * R[7] + a5 * R[8];
+    Ic[5] = a6 * R[6] + a7 * R[7] + a8 * R[8];
+}
+
+static inline void link_inertia_general(const sbms_real R[9], const sbms_real I[9], sbms_real Ic[6])
+{
+    const sbms_real a0 = R[0] * I[0] + R[1] * I[3] + R[2] * I[6];
+    const sbms_real a1 = R[0] * I[1] + R[1] * I[4] + R[2] * I[7];
+    const sbms_real a2 = R[0] * I[2] + R[1] * I[5] + R[2] * I[8];
+    const sbms_real a3 = R[3] * I[0] + R[4] * I[3] + R[5] * I[6];
+    const sbms_real a4 = R[3] * I[1] + R[4] * I[4] + R[5] * I[7];
+    const sbms_real a5 = R[3] * I[2] + R[4] * I[5] + R[5] * I[8];
+    const sbms_real a6 = R[6] * I[0] + R[7] * I[3] + R[8] * I[6];
+    const sbms_real a7 = R[6] * I[1] + R[7] * I[4] + R[8] * I[7];
+    const sbms_real a8 = R[6] * I[2] + R[7] * I[5] + R[8] * I[8];
+    Ic[0] = a0 * R[0] + a1 * R[1] + a2 * R[2];
+    Ic[1] = a0 * R[3] + a1 * R[4] + a2 * R[5];
+    Ic[2] = a0 * R[6] + a1 * R[7] + a2 * R[8];
+    Ic[3] = a3 * R[3] + a4 * R[4] + a5 * R[5];
+    Ic[4] = a3 * R[6] + a4 * R[7] + a5 * R[8];
+    Ic[5] = a6 * R[6] + a7 * R[7] + a8 * R[8];
+}
+
+/* a link's first moment h = m r and inertia about the base CoM Io = Ic + m (|r|^2 E - r r^T)
+ * (xx xy xz yy yz zz) */
+static inline void link_moments(const sbms_real Ic[6], const sbms_real r[3], sbms_real m, sbms_real h[3],
+                                sbms_real Io[6])
+{
+    const sbms_real h0 = m * r[0], h1 = m * r[1], h2 = m * r[2];
+    const sbms_real hr = h0 * r[0] + h1 * r[1] + h2 * r[2];
+    h[0] = h0;
+    h[1] = h1;
+    h[2] = h2;
+    Io[0] = Ic[0] + (hr - h0 * r[0]);
+    Io[1] = Ic[1] - h0 * r[1];
+    Io[2] = Ic[2] - h0 * r[2];
+    Io[3] = Ic[3] + (hr - h1 * r[1]);
+    Io[4] = Ic[4] - h1 * r[2];
+    Io[5] = Ic[5] + (hr - h2 * r[2]);
+}
+
+/* the links' terms, component-major: Ic and the CoM r of link i in column i of Ic and rb
+ * (kept for the bias), its mass, h and Io in column i - 1 of m_out, h and Io (for the
+ * composite pass of joint i - 1). Two links per step, so that the compiler can form both
+ * at once (R and I are per-link rows: not vectorizable as a loop over links) */
+static void link_terms(int n, int diagonal, const sbms_real (*restrict R)[9], const sbms_real (*restrict I)[9],
+                       const sbms_real (*restrict r)[3], const sbms_real *restrict m,
+                       sbms_real (*restrict Ic)[SBMS_MAX_BODIES], sbms_real (*restrict rb)[SBMS_MAX_BODIES],
+                       sbms_real *restrict m_out, sbms_real (*restrict h)[SBMS_MAX_DOF],
+                       sbms_real (*restrict Io)[SBMS_MAX_DOF])
+{
+    sbms_real ica[6], icb[6], ioa[6], iob[6], ha[3], hb[3];
+    int i, k;
+    for (i = 1; i < n; i += 2) {
+        if (diagonal) {
+            link_inertia_diagonal(R[i], I[i], ica);
+            link_inertia_diagonal(R[i + 1], I[i + 1], icb);
+        } else {
+            link_inertia_general(R[i], I[i], ica);
+            link_inertia_general(R[i + 1], I[i + 1], icb);
+        }
+        link_moments(ica, r[i], m[i], ha, ioa);
+        link_moments(icb, r[i + 1], m[i + 1], hb, iob);
+        for (k = 0; k < 6; ++k) {
+            Ic[k][i] = ica[k];
+            Ic[k][i + 1] = icb[k];
+            Io[k][i - 1] = ioa[k];
+            Io[k][i] = iob[k];
+        }
+        for (k = 0; k < 3; ++k) {
+            rb[k][i] = r[i][k];
+            rb[k][i + 1] = r[i + 1][k];
+            h[k][i - 1] = ha[k];
+            h[k][i] = hb[k];
+        }
+        m_out[i - 1] = m[i];
+        m_out[i] = m[i + 1];
+    }
+    if (i == n) {
+        if (diagonal) {
+            link_inertia_diagonal(R[i], I[i], ica);
+        } else {
+            link_inertia_general(R[i], I[i], ica);
+        }
+        link_moments(ica, r[i], m[i], ha, ioa);
+        for (k = 0; k < 6; ++k) {
+            Ic[k][i] = ica[k];
+            Io[k][i - 1] = ioa[k];
+        }
+        for (k = 0; k < 3; ++k) {
+            rb[k][i] = r[i][k];
+            h[k][i - 1] = ha[k];
+        }
+        m_out[i - 1] = m[i];
+    }
+}
+
+/* F_j = IC s_j = [n; f] for every joint from its composite (mass m, first moment h in H_bq's
+ * storage, inertia about the base CoM in Io): n = IC_o z + h x v, f = m v - h x z, with
+ * s_j = [z; v]; n overwrites h */
+static void composite_forces(int n, const sbms_real (*restrict p)[3], const sbms_real (*restrict z)[3],
+                             const sbms_real *restrict m, sbms_real (*restrict Io)[SBMS_MAX_DOF],
+                             sbms_real (*restrict s)[SBMS_MAX_DOF], sbms_real (*restrict Hbq)[SBMS_MAX_DOF],
+                             sbms_real (*restrict JTb)[SBMS_MAX_DOF])
+{
+    int j;
+    for (j = 0; j < n; ++j) {
+        const sbms_real z0 = z[j][0], z1 = z[j][1], z2 = z[j][2];
+        const sbms_real v0 = p[j][1] * z2 - p[j][2] * z1;
+        const sbms_real v1 = p[j][2] * z0 - p[j][0] * z2;
+        const sbms_real v2 = p[j][0] * z1 - p[j][1] * z0;
+        s[0][j] = z0;
+        s[1][j] = z1;
+        s[2][j] = z2;
+        s[3][j] = v0;
+        s[4][j] = v1;
+        s[5][j] = v2;
+        const sbms_real mj = m[j], h0 = Hbq[0][j], h1 = Hbq[1][j], h2 = Hbq[2][j];
+        Hbq[0][j] = Io[0][j] * z0 + Io[1][j] * z1 + Io[2][j] * z2 + (h1 * v2 - h2 * v1);
+        Hbq[1][j] = Io[1][j] * z0 + Io[3][j] * z1 + Io[4][j] * z2 + (h2 * v0 - h0 * v2);
+        Hbq[2][j] = Io[2][j] * z0 + Io[4][j] * z1 + Io[5][j] * z2 + (h0 * v1 - h1 * v0);
+        JTb[0][j] = mj * v0 - (h1 * z2 - h2 * z1);
+        JTb[1][j] = mj * v1 - (h2 * z0 - h0 * z2);
+        JTb[2][j] = mj * v2 - (h0 * z1 - h1 * z0);
+    }
+}
+
+/* eq. (4): H*_q = H_q - [J_Tb; H_bq]^T M_bb^-1 [J_Tb; H_bq], whose (i, j) entry is t_i . F_j
+ * for i <= j (F_j = [n; f], the columns of H_bq and J_Tb); row j of the lower triangle,
+ * then mirrored */
+static void hstar_rows(int n, sbms_real (*restrict T)[SBMS_MAX_DOF], sbms_real (*restrict Hbq)[SBMS_MAX_DOF],
+                       sbms_real (*restrict JTb)[SBMS_MAX_DOF], sbms_real (*restrict H)[SBMS_MAX_DOF])
+{
+    int i, j;
+    for (j = 0; j < n; ++j) {
+        const sbms_real n0 = Hbq[0][j], n1 = Hbq[1][j], n2 = Hbq[2][j];
+        const sbms_real f0 = JTb[0][j], f1 = JTb[1][j], f2 = JTb[2][j];
+        sbms_real *hs = H[j];
+#pragma GCC unroll 1
+        for (i = 0; i <= j; ++i) {
+            hs[i] = T[0][i] * n0 + T[1][i] * n1 + T[2][i] * n2 + T[3][i] * f0 + T[4][i] * f1 + T[5][i] * f2;
+        }
+        for (i = 0; i < j; ++i) {
+            H[i][j] = hs[i];
+        }
+    }
+}
+
 sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sbms_mass_t *mass)
 {
     /* composite mass, first moment and inertia (upper triangle: xx xy xz yy yz zz) of all
      * links; the subtree masses per joint */
     sbms_real cm, ch0, ch1, ch2, c00, c01, c02, c11, c12, c22;
     sbms_real cms[SBMS_MAX_DOF];
-    /* per joint, component-major so that the O(n^2) loop runs over contiguous rows:
-     * the unit twist s_j = [z_j; v_j] and t_j = s_j - M_bb^-1 F_j, the joint's twist less
-     * the base's reaction, so that H_ij = s_i . F_j and H*_ij = t_i . F_j (i <= j) */
-    sbms_real S[6][SBMS_MAX_DOF], T[6][SBMS_MAX_DOF];
+    /* per joint, component-major so that the O(n^2) loop runs over contiguous rows: first
+     * the composite inertia IC_o of the bodies joint j moves (xx xy xz yy yz zz), then
+     * t_j = s_j - M_bb^-1 F_j, the joint's twist less the base's reaction, so that
+     * H*_ij = t_i . F_j (i <= j) */
+    sbms_real T[6][SBMS_MAX_DOF];
     sbms_real Ig[9], L[9], inv_m, d0, d1, d2;
-    int all_diagonal = 1;
-    int n, i, j, k;
+    int n, j, k;
 
     if (model == 0 || kin == 0 || mass == 0) {
         return SBMS_E_ARG;
@@ -74,80 +234,13 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
     mass->n = n;
     mass->Hstar_factored = 0;
 
-    /* each link's inertia about its CoM in the base frame, Ic = R I R^T (upper triangle),
-     * and its CoM, component-major, kept for the bias; when every link's inertia is
-     * diagonal in its frame (principal axes, common in models), R I = R diag(I) */
-    for (i = 1; i <= n; ++i) {
-        const sbms_real *I = model->body_inertia[i];
-        if (!(I[1] == SBMS_ZERO && I[2] == SBMS_ZERO && I[5] == SBMS_ZERO)) {
-            all_diagonal = 0;
-            break;
-        }
-    }
-    for (i = 1; i <= n && all_diagonal; ++i) {
-        const sbms_real *R = kin->R_b_body[i], *I = model->body_inertia[i];
-        const sbms_real e0 = I[0], e1 = I[4], e2 = I[8];
-        const sbms_real a0 = R[0] * e0, a1 = R[1] * e1, a2 = R[2] * e2;
-        const sbms_real a3 = R[3] * e0, a4 = R[4] * e1, a5 = R[5] * e2;
-        const sbms_real a6 = R[6] * e0, a7 = R[7] * e1, a8 = R[8] * e2;
-        mass->body_Ic[0][i] = a0 * R[0] + a1 * R[1] + a2 * R[2];
-        mass->body_Ic[1][i] = a0 * R[3] + a1 * R[4] + a2 * R[5];
-        mass->body_Ic[2][i] = a0 * R[6] + a1 * R[7] + a2 * R[8];
-        mass->body_Ic[3][i] = a3 * R[3] + a4 * R[4] + a5 * R[5];
-        mass->body_Ic[4][i] = a3 * R[6] + a4 * R[7] + a5 * R[8];
-        mass->body_Ic[5][i] = a6 * R[6] + a7 * R[7] + a8 * R[8];
-    }
-    for (i = 1; i <= n && !all_diagonal; ++i) {
-        const sbms_real *R = kin->R_b_body[i], *I = model->body_inertia[i];
-        const sbms_real a0 = R[0] * I[0] + R[1] * I[3] + R[2] * I[6];
-        const sbms_real a1 = R[0] * I[1] + R[1] * I[4] + R[2] * I[7];
-        const sbms_real a2 = R[0] * I[2] + R[1] * I[5] + R[2] * I[8];
-        const sbms_real a3 = R[3] * I[0] + R[4] * I[3] + R[5] * I[6];
-        const sbms_real a4 = R[3] * I[1] + R[4] * I[4] + R[5] * I[7];
-        const sbms_real a5 = R[3] * I[2] + R[4] * I[5] + R[5] * I[8];
-        const sbms_real a6 = R[6] * I[0] + R[7] * I[3] + R[8] * I[6];
-        const sbms_real a7 = R[6] * I[1] + R[7] * I[4] + R[8] * I[7];
-        const sbms_real a8 = R[6] * I[2] + R[7] * I[5] + R[8] * I[8];
-        mass->body_Ic[0][i] = a0 * R[0] + a1 * R[1] + a2 * R[2];
-        mass->body_Ic[1][i] = a0 * R[3] + a1 * R[4] + a2 * R[5];
-        mass->body_Ic[2][i] = a0 * R[6] + a1 * R[7] + a2 * R[8];
-        mass->body_Ic[3][i] = a3 * R[3] + a4 * R[4] + a5 * R[5];
-        mass->body_Ic[4][i] = a3 * R[6] + a4 * R[7] + a5 * R[8];
-        mass->body_Ic[5][i] = a6 * R[6] + a7 * R[7] + a8 * R[8];
-    }
-    /* the CoMs, and each link's mass, first moment h = m r and inertia about the base CoM
-     * Io = Ic + m (|r|^2 E - r r^T) for the composite pass (link j+1 in column j of cms,
-     * of H_bq's storage and of T, free until then) */
-    for (i = 1; i <= n; ++i) {
-        const sbms_real *r = kin->r_b_com[i];
-        const sbms_real mi = model->body_mass[i];
-        const sbms_real h0 = mi * r[0], h1 = mi * r[1], h2 = mi * r[2];
-        const sbms_real hr = h0 * r[0] + h1 * r[1] + h2 * r[2];
-        mass->body_r[0][i] = r[0];
-        mass->body_r[1][i] = r[1];
-        mass->body_r[2][i] = r[2];
-        cms[i - 1] = mi;
-        mass->Hbq[0][i - 1] = h0;
-        mass->Hbq[1][i - 1] = h1;
-        mass->Hbq[2][i - 1] = h2;
-        T[0][i - 1] = mass->body_Ic[0][i] + (hr - h0 * r[0]);
-        T[1][i - 1] = mass->body_Ic[1][i] - h0 * r[1];
-        T[2][i - 1] = mass->body_Ic[2][i] - h0 * r[2];
-        T[3][i - 1] = mass->body_Ic[3][i] + (hr - h1 * r[1]);
-        T[4][i - 1] = mass->body_Ic[4][i] - h1 * r[2];
-        T[5][i - 1] = mass->body_Ic[5][i] + (hr - h2 * r[2]);
-    }
-    for (j = 0; j < n; ++j) {
-        const sbms_real *p = kin->p_b_joint[j], *z = kin->z_b_joint[j];
-        sbms_real v[3];
-        v3_cross(v, p, z);
-        for (k = 0; k < 3; ++k) {
-            S[k][j] = z[k];
-            S[3 + k][j] = v[k];
-            mass->joint_s[k][j] = z[k];
-            mass->joint_s[3 + k][j] = v[k];
-        }
-    }
+    /* each link's inertia about its CoM in the base frame and its CoM, kept for the bias
+     * (whether every link's inertia is diagonal in its frame, principal axes as is common
+     * in models, was found by sbms_model_prepare); its mass, first moment and inertia about
+     * the base CoM for the composite pass (link j+1 in column j of cms, of H_bq's storage
+     * and of T, free until then); each joint's unit twist */
+    link_terms(n, model->links_inertia_diagonal, kin->R_b_body, model->body_inertia, kin->r_b_com,
+               model->body_mass, mass->body_Ic, mass->body_r, cms, mass->Hbq, T);
 
     /* composite-rigid-body pass: the sums over the subtree of each joint, from the tip
      * (the composite mass, first moment and inertia about the base CoM of the bodies
@@ -171,18 +264,7 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
     c11 = T[3][0];
     c12 = T[4][0];
     c22 = T[5][0];
-    for (j = 0; j < n; ++j) {
-        const sbms_real z0 = S[0][j], z1 = S[1][j], z2 = S[2][j];
-        const sbms_real v0 = S[3][j], v1 = S[4][j], v2 = S[5][j];
-        const sbms_real m = cms[j], h0 = mass->Hbq[0][j], h1 = mass->Hbq[1][j], h2 = mass->Hbq[2][j];
-        /* n = IC_o z + h x v,  f = m v - h x z */
-        mass->Hbq[0][j] = T[0][j] * z0 + T[1][j] * z1 + T[2][j] * z2 + (h1 * v2 - h2 * v1);
-        mass->Hbq[1][j] = T[1][j] * z0 + T[3][j] * z1 + T[4][j] * z2 + (h2 * v0 - h0 * v2);
-        mass->Hbq[2][j] = T[2][j] * z0 + T[4][j] * z1 + T[5][j] * z2 + (h0 * v1 - h1 * v0);
-        mass->JTb[0][j] = m * v0 - (h1 * z2 - h2 * z1);
-        mass->JTb[1][j] = m * v1 - (h2 * z0 - h0 * z2);
-        mass->JTb[2][j] = m * v2 - (h0 * z1 - h1 * z0);
-    }
+    composite_forces(n, kin->p_b_joint, kin->z_b_joint, cms, T, mass->joint_s, mass->Hbq, mass->JTb);
 
     /* the whole system: H_b, total mass, CoM; the base (body 0) has R = E and r = 0 */
     cm += model->body_mass[0];
@@ -264,7 +346,9 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
 
     /* per joint: angular momentum about the system CoM (L_g), the base twist per unit
      * momentum x = M_bb^-1 F_j (rotational part I_g^-1 L_g, then the base CoM velocity
-     * f / M + g x x_w), and t_j = s_j - x */
+     * f / M + g x x_w) and t_j = s_j - x; then row j of eq. (4)'s
+     * H*_q = H_q - [J_Tb; H_bq]^T M_bb^-1 [J_Tb; H_bq], whose (i, j) entry is t_i . F_j for
+     * i <= j (t_i is known for every i <= j), mirrored */
     {
         const sbms_real g0 = mass->r0g[0], g1 = mass->r0g[1], g2 = mass->r0g[2];
         const sbms_real L10 = L[3], L20 = L[6], L21 = L[7];
@@ -291,31 +375,15 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
             mass->Xbq[3][j] = xw0;
             mass->Xbq[4][j] = xw1;
             mass->Xbq[5][j] = xw2;
-            T[0][j] = S[0][j] - xw0;
-            T[1][j] = S[1][j] - xw1;
-            T[2][j] = S[2][j] - xw2;
-            T[3][j] = S[3][j] - xv0;
-            T[4][j] = S[4][j] - xv1;
-            T[5][j] = S[5][j] - xv2;
+            T[0][j] = mass->joint_s[0][j] - xw0;
+            T[1][j] = mass->joint_s[1][j] - xw1;
+            T[2][j] = mass->joint_s[2][j] - xw2;
+            T[3][j] = mass->joint_s[3][j] - xv0;
+            T[4][j] = mass->joint_s[4][j] - xv1;
+            T[5][j] = mass->joint_s[5][j] - xv2;
         }
     }
-
-    /* H_q (s_i^T F_j: joint i moves the subtree of joint j >= i) and eq. (4):
-     * H*_q = H_q - [J_Tb; H_bq]^T M_bb^-1 [J_Tb; H_bq], whose (i, j) entry is t_i . F_j;
-     * row j of the lower triangle, then mirrored */
-    for (j = 0; j < n; ++j) {
-        const sbms_real n0 = mass->Hbq[0][j], n1 = mass->Hbq[1][j], n2 = mass->Hbq[2][j];
-        const sbms_real f0 = mass->JTb[0][j], f1 = mass->JTb[1][j], f2 = mass->JTb[2][j];
-        sbms_real *hq = mass->Hq[j], *hs = mass->Hstar[j];
-        for (i = 0; i <= j; ++i) {
-            hq[i] = S[0][i] * n0 + S[1][i] * n1 + S[2][i] * n2 + S[3][i] * f0 + S[4][i] * f1 + S[5][i] * f2;
-            hs[i] = T[0][i] * n0 + T[1][i] * n1 + T[2][i] * n2 + T[3][i] * f0 + T[4][i] * f1 + T[5][i] * f2;
-        }
-        for (i = 0; i < j; ++i) {
-            mass->Hq[i][j] = hq[i];
-            mass->Hstar[i][j] = hs[i];
-        }
-    }
+    hstar_rows(n, T, mass->Hbq, mass->JTb, mass->Hstar);
     return SBMS_OK;
 }
 
@@ -412,6 +480,30 @@ sbms_status_t sbms_dyn_momentum(const sbms_mass_t *mass, const sbms_real base_tw
     return SBMS_OK;
 }
 
+/* (H_q)_ij = s_i . F_j for i <= j (joint i moves the subtree of joint j) */
+static sbms_real joint_inertia_entry(const sbms_mass_t *mass, int i, int j)
+{
+    return mass->joint_s[0][i] * mass->Hbq[0][j] + mass->joint_s[1][i] * mass->Hbq[1][j]
+           + mass->joint_s[2][i] * mass->Hbq[2][j] + mass->joint_s[3][i] * mass->JTb[0][j]
+           + mass->joint_s[4][i] * mass->JTb[1][j] + mass->joint_s[5][i] * mass->JTb[2][j];
+}
+
+sbms_status_t sbms_dyn_joint_inertia(const sbms_mass_t *mass, sbms_real Hq[][SBMS_MAX_DOF])
+{
+    int i, j;
+    if (mass == 0 || Hq == 0 || mass->n < 1 || mass->n > SBMS_MAX_DOF) {
+        return SBMS_E_ARG;
+    }
+    for (j = 0; j < mass->n; ++j) {
+        for (i = 0; i <= j; ++i) {
+            const sbms_real h = joint_inertia_entry(mass, i, j);
+            Hq[j][i] = h;
+            Hq[i][j] = h;
+        }
+    }
+    return SBMS_OK;
+}
+
 sbms_status_t sbms_dyn_kinetic_energy(const sbms_mass_t *mass, const sbms_real base_twist[6],
                                       const sbms_real qd[], sbms_real *energy_J)
 {
@@ -426,7 +518,7 @@ sbms_status_t sbms_dyn_kinetic_energy(const sbms_mass_t *mass, const sbms_real b
     if (st != SBMS_OK) {
         return st;
     }
-    /* 2T = nu_b . h_b + qd . (M_qb nu_b + H_q qd) */
+    /* 2T = nu_b . h_b + qd . (M_qb nu_b + H_q qd), H_q's entries formed as they are used */
     for (i = 0; i < 6; ++i) {
         twice += base_twist[i] * hb[i];
     }
@@ -436,7 +528,7 @@ sbms_status_t sbms_dyn_kinetic_energy(const sbms_mass_t *mass, const sbms_real b
             row += mass->JTb[i][j] * base_twist[i] + mass->Hbq[i][j] * base_twist[3 + i];
         }
         for (i = 0; i < mass->n; ++i) {
-            row += mass->Hq[j][i] * qd[i];
+            row += (i <= j ? joint_inertia_entry(mass, i, j) : joint_inertia_entry(mass, j, i)) * qd[i];
         }
         twice += qd[j] * row;
     }

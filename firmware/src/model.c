@@ -61,6 +61,7 @@ static sbms_model_defect_t check_inertia(const sbms_real I[9])
 sbms_status_t sbms_model_prepare(sbms_model_t *model, sbms_model_issue_t *issue)
 {
     sbms_real total = SBMS_ZERO;
+    int links_diagonal = 1;
     int i, j;
     sbms_model_defect_t defect;
 
@@ -95,6 +96,11 @@ sbms_status_t sbms_model_prepare(sbms_model_t *model, sbms_model_issue_t *issue)
             return fail(issue, SBMS_FIELD_B, SBMS_DEFECT_NONFINITE, i);
         }
         total += model->body_mass[i];
+        /* the upper off-diagonal entries, as the mass pass reads them (dyn.c) */
+        if (i > 0 && !(model->body_inertia[i][1] == SBMS_ZERO && model->body_inertia[i][2] == SBMS_ZERO
+                       && model->body_inertia[i][5] == SBMS_ZERO)) {
+            links_diagonal = 0;
+        }
     }
 
     /* joints: axis and limits */
@@ -167,6 +173,7 @@ sbms_status_t sbms_model_prepare(sbms_model_t *model, sbms_model_issue_t *issue)
         k[2] *= inv;
     }
     model->mass_total_kg = total;
+    model->links_inertia_diagonal = links_diagonal;
     return SBMS_OK;
 }
 

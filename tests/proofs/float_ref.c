@@ -80,14 +80,14 @@ static double hstar_fro(const sbms_mass_t *m)
  *   tau = H*_q (qdd_d + Kv e_d + Kp e) + c*:
  *       (|H*_q|_F |(|qdd_d| + Kv |e_d| + Kp |e|)| + |c*|) / |tau|
  */
-static double cancel_hstar(const sbms_mass_t *m)
+static double cancel_hstar(const sbms_mass_t *m, double Hq[][SBMS_MAX_DOF])
 {
     double a = 0.0, b = 0.0;
     int i, j;
     for (i = 0; i < m->n; ++i) {
         for (j = 0; j < m->n; ++j) {
-            const double d = m->Hq[i][j] - m->Hstar[i][j];
-            a += m->Hq[i][j] * m->Hq[i][j];
+            const double d = Hq[i][j] - m->Hstar[i][j];
+            a += Hq[i][j] * Hq[i][j];
             b += d * d;
         }
     }
@@ -123,6 +123,7 @@ static void put(FILE *f, const double *x, int n)
 static int write_model(FILE *out, const char *path, int count)
 {
     static sbms_dyn_ws_t ws;
+    static double Hq[SBMS_MAX_DOF][SBMS_MAX_DOF];
     sbms_model_t model;
     sbms_ctrl_gains_t gains;
     sbms_ctrl_out_t co;
@@ -171,6 +172,10 @@ static int write_model(FILE *out, const char *path, int count)
             fprintf(stderr, "float-ref: %s: sbms_ctrl_step failed\n", path);
             return 1;
         }
+        if (sbms_dyn_joint_inertia(&ws.mass, Hq) != SBMS_OK) {
+            fprintf(stderr, "float-ref: %s: sbms_dyn_joint_inertia failed\n", path);
+            return 1;
+        }
         put(out, q, n);
         put(out, qd, n);
         put(out, q_d, n);
@@ -179,7 +184,7 @@ static int write_model(FILE *out, const char *path, int count)
         put(out, H, n * n);
         put(out, ws.bias.cstar, n);
         put(out, co.tau_unsat_Nm, n);
-        fprintf(out, " %a %a %a %a\n", w[n - 1] / w[0], cancel_hstar(&ws.mass),
+        fprintf(out, " %a %a %a %a\n", w[n - 1] / w[0], cancel_hstar(&ws.mass, Hq),
                 cancel_cstar(&ws.mass, &ws.bias, qd),
                 cancel_tau(&ws.mass, &ws.bias, &gains, q, qd, q_d, qd_d, qdd_d, co.tau_unsat_Nm));
     }

@@ -9,8 +9,9 @@
  * Public twists and wrenches are [linear; angular].
  *
  * Algorithms (independent of the paper's literal sums, which the reference model uses):
- * a composite-rigid-body pass gives H_q, H_bq, J_Tb and the base block; H*_q is their
- * Schur complement, taken about the system CoM, where the base block is block-diagonal;
+ * a composite-rigid-body pass gives H_bq, J_Tb and the base block (and H_q on request,
+ * sbms_dyn_joint_inertia); H*_q is their Schur complement, taken about the system CoM,
+ * where the base block is block-diagonal;
  * a Newton-Euler pass gives the full bias, whose reduction is c*.
  */
 #ifndef SBMS_DYN_H
@@ -26,13 +27,12 @@ typedef struct {
     sbms_real Hb[9];                           /**< H_b: rotational inertia of the whole system about the base CoM (kg m^2) */
     sbms_real Hbq[3][SBMS_MAX_DOF];            /**< H_bq: angular momentum about base CoM per unit qd (kg m^2), (3 x n) */
     sbms_real JTb[3][SBMS_MAX_DOF];            /**< J_Tb: linear momentum per unit qd (kg m), (3 x n) */
-    sbms_real Hq[SBMS_MAX_DOF][SBMS_MAX_DOF];  /**< H_q: joint inertia with the base held (kg m^2), (n x n) */
     sbms_real Hstar[SBMS_MAX_DOF][SBMS_MAX_DOF]; /**< H*_q: generalized inertia, eq. (4) (kg m^2), (n x n) */
 
     /* intermediates shared with the bias, Jacobian and momentum routines */
     sbms_real body_Ic[6][SBMS_MAX_BODIES];     /**< rotational inertia of each body about its own CoM, base frame, component-major (xx xy xz yy yz zz) (kg m^2), (6 x n+1) */
     sbms_real body_r[3][SBMS_MAX_BODIES];      /**< CoM of each body r_i (m), component-major (kin's r_b_com), (3 x n+1) */
-    sbms_real joint_s[6][SBMS_MAX_DOF];        /**< joint j's unit twist at the base CoM [z_j; p_j x z_j] (1, m), component-major, (6 x n) */
+    sbms_real joint_s[6][SBMS_MAX_DOF];        /**< joint j's unit twist at the base CoM [z_j; p_j x z_j] (1, m), component-major, (6 x n); with H_bq and J_Tb it gives H_q (sbms_dyn_joint_inertia) */
     sbms_real Ig_L[9];                         /**< Cholesky factor (lower) of the system inertia about the system CoM */
     sbms_real Lg[3][SBMS_MAX_DOF];             /**< angular momentum about the system CoM per unit qd, (3 x n) */
     sbms_real Xbq[6][SBMS_MAX_DOF];            /**< M_bb^-1 [J_Tb; H_bq]: base twist [v0; w0] per unit momentum of joint j's column (zero momentum: [v0; w0] = -Xbq qd), (6 x n) */
@@ -71,9 +71,23 @@ typedef struct {
  * @param[out] mass   mass matrices; Hstar_factored is cleared
  * @return SBMS_OK; SBMS_E_ARG for a NULL pointer or kin->n != model->n; SBMS_E_NOT_PD if
  *         the system inertia about its CoM is not positive definite (a bad model).
- * Cost: O(n^2), about 11 n^2 + 175 n flops, no allocation.
+ * Cost: O(n^2), about 5.5 n^2 + 170 n flops, no allocation.
  */
 sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sbms_mass_t *mass);
+
+/**
+ * The joint inertia with the base held, H_q (the joints' block of eq. (2)'s momentum
+ * matrices), from the composite-rigid-body pass: (H_q)_ij = s_i^T F_j for i <= j, with s_i
+ * joint i's unit twist (joint_s) and F_j = [H_bq; J_Tb]'s column j, mirrored (exactly
+ * symmetric). H*_q and c* do not need it, so sbms_dyn_mass does not form it.
+ *
+ * @param[in]  mass  mass matrices from a successful sbms_dyn_mass
+ * @param[out] Hq    the n x n matrix H_q (kg m^2), row stride SBMS_MAX_DOF
+ * @return SBMS_OK; SBMS_E_ARG for NULL or mass->n outside 1..SBMS_MAX_DOF (Hq is then
+ *         not written).
+ * Cost: O(n^2), 11 flops per entry of the upper triangle, no allocation.
+ */
+sbms_status_t sbms_dyn_joint_inertia(const sbms_mass_t *mass, sbms_real Hq[][SBMS_MAX_DOF]);
 
 /**
  * Factors H*_q = L L^T (for forward dynamics and the manipulability ellipsoid).

@@ -8,8 +8,12 @@
  * the base frame at q = 0. Vectors are in the frame of the body they belong to. SI units.
  *
  * A model is filled by a loader (host) or compiled in (target), then passed once through
- * sbms_model_prepare(), which validates it and normalizes the joint axes. After that it is
- * used only through const pointers.
+ * sbms_model_prepare(), which validates it, normalizes the joint axes and sets the fields
+ * derived from the others (the total mass, whether every link's inertia is diagonal).
+ * After that it is used only through const pointers. A model changed after its preparation
+ * (a mass, an inertia, a lever, an axis) must be prepared again before the core uses it:
+ * the derived fields would otherwise describe the old model, and the dynamics would be
+ * those of neither.
  */
 #ifndef SBMS_MODEL_H
 #define SBMS_MODEL_H
@@ -38,6 +42,9 @@ typedef struct {
     sbms_real joint_tau_max_Nm[SBMS_MAX_DOF];      /**< torque limit |tau| (N m), if limited */
 
     sbms_real mass_total_kg;                       /**< sum of all body masses (set by sbms_model_prepare) */
+
+    /* derived by sbms_model_prepare (stale after any change to the model: prepare it again) */
+    int links_inertia_diagonal;                    /**< 1 if every link's inertia (bodies 1..n) has zero off-diagonal entries in its frame, else 0 (0 is always safe) */
 } sbms_model_t;
 
 /** Which part of a model failed validation. */
@@ -89,7 +96,7 @@ typedef struct {
 
 /**
  * Validates a model and prepares it for use: normalizes the joint axes and sets
- * mass_total_kg.
+ * mass_total_kg and links_inertia_diagonal. Call it again after any change to the model.
  *
  * Checks n in 1..SBMS_MAX_DOF; every used entry finite; masses > 0; inertias symmetric
  * (to 1e-9 relative), positive definite and with principal moments obeying the triangle
