@@ -96,6 +96,7 @@ static void test_model_c_parameters_equal_loaded_bit_for_bit(void **state)
         assert_same_bits(&compiled.body_b[0][0], &loaded.body_b[0][0], 3 * nb, m, "body_b");
         assert_same_bits(&compiled.joint_axis[0][0], &loaded.joint_axis[0][0], 3 * loaded.n, m, "joint_axis");
         assert_same_bits(&compiled.mass_total_kg, &loaded.mass_total_kg, 1, m, "mass_total_kg");
+        assert_int_equal(compiled.links_inertia_diagonal, loaded.links_inertia_diagonal);
         for (j = 0; j < loaded.n; j++) {
             assert_int_equal(compiled.joint_limited[j], loaded.joint_limited[j]);
             if (loaded.joint_limited[j]) {

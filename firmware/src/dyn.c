@@ -9,7 +9,10 @@
  *
  * Composite-rigid-body pass (sbms_dyn_mass): for joint j with unit twist s_j = [z_j; p_j x z_j]
  * and composite inertia IC of the bodies it moves, F_j = IC s_j = [n_j; f_j] holds the
- * columns of H_bq (n_j) and J_Tb (f_j), and (H_q)_ij = s_i^T F_j for i <= j.
+ * columns of H_bq (n_j) and J_Tb (f_j), and (H_q)_ij = s_i^T F_j for i <= j (formed only on
+ * request, sbms_dyn_joint_inertia: H*_q and c* do not need it). The per-link and per-joint
+ * steps run in loops of their own over component-major arrays (restrict-qualified, so that
+ * the compiler vectorizes them); only the sums from the tip run in order.
  *
  * Schur complement about the system CoM g: the base block M_bb is block-diagonal there,
  * so x = M_bb^-1 F for a force-like 6-vector F = [n; f] is
@@ -103,43 +106,60 @@ static inline void link_moments(const sbms_real Ic[6], const sbms_real r[3], sbm
     Io[5] = Ic[5] + (hr - h2 * r[2]);
 }
 
+/* the terms of links i and i + 1 (ica, icb: their Ic) into the columns given below */
+static inline void link_pair_terms(int i, const sbms_real ica[6], const sbms_real icb[6],
+                                   const sbms_real (*restrict r)[3], const sbms_real *restrict m,
+                                   sbms_real (*restrict Ic)[SBMS_MAX_BODIES],
+                                   sbms_real (*restrict rb)[SBMS_MAX_BODIES], sbms_real *restrict m_out,
+                                   sbms_real (*restrict h)[SBMS_MAX_DOF], sbms_real (*restrict Io)[SBMS_MAX_DOF])
+{
+    sbms_real ioa[6], iob[6], ha[3], hb[3];
+    int k;
+    link_moments(ica, r[i], m[i], ha, ioa);
+    link_moments(icb, r[i + 1], m[i + 1], hb, iob);
+    for (k = 0; k < 6; ++k) {
+        Ic[k][i] = ica[k];
+        Ic[k][i + 1] = icb[k];
+        Io[k][i - 1] = ioa[k];
+        Io[k][i] = iob[k];
+    }
+    for (k = 0; k < 3; ++k) {
+        rb[k][i] = r[i][k];
+        rb[k][i + 1] = r[i + 1][k];
+        h[k][i - 1] = ha[k];
+        h[k][i] = hb[k];
+    }
+    m_out[i - 1] = m[i];
+    m_out[i] = m[i + 1];
+}
+
 /* the links' terms, component-major: Ic and the CoM r of link i in column i of Ic and rb
  * (kept for the bias), its mass, h and Io in column i - 1 of m_out, h and Io (for the
- * composite pass of joint i - 1). Two links per step, so that the compiler can form both
- * at once (R and I are per-link rows: not vectorizable as a loop over links) */
+ * composite pass of joint i - 1). Two links per step, so that the compiler forms both at
+ * once (R and I are per-link rows: not vectorizable as a loop over single links), in a
+ * loop of its own for diagonal inertias (no branch in the loop) */
 static void link_terms(int n, int diagonal, const sbms_real (*restrict R)[9], const sbms_real (*restrict I)[9],
                        const sbms_real (*restrict r)[3], const sbms_real *restrict m,
                        sbms_real (*restrict Ic)[SBMS_MAX_BODIES], sbms_real (*restrict rb)[SBMS_MAX_BODIES],
                        sbms_real *restrict m_out, sbms_real (*restrict h)[SBMS_MAX_DOF],
                        sbms_real (*restrict Io)[SBMS_MAX_DOF])
 {
-    sbms_real ica[6], icb[6], ioa[6], iob[6], ha[3], hb[3];
+    sbms_real ica[6], icb[6], ioa[6], ha[3];
     int i, k;
-    for (i = 1; i < n; i += 2) {
-        if (diagonal) {
+    if (diagonal) {
+        for (i = 1; i < n; i += 2) {
             link_inertia_diagonal(R[i], I[i], ica);
             link_inertia_diagonal(R[i + 1], I[i + 1], icb);
-        } else {
+            link_pair_terms(i, ica, icb, r, m, Ic, rb, m_out, h, Io);
+        }
+    } else {
+        for (i = 1; i < n; i += 2) {
             link_inertia_general(R[i], I[i], ica);
             link_inertia_general(R[i + 1], I[i + 1], icb);
+            link_pair_terms(i, ica, icb, r, m, Ic, rb, m_out, h, Io);
         }
-        link_moments(ica, r[i], m[i], ha, ioa);
-        link_moments(icb, r[i + 1], m[i + 1], hb, iob);
-        for (k = 0; k < 6; ++k) {
-            Ic[k][i] = ica[k];
-            Ic[k][i + 1] = icb[k];
-            Io[k][i - 1] = ioa[k];
-            Io[k][i] = iob[k];
-        }
-        for (k = 0; k < 3; ++k) {
-            rb[k][i] = r[i][k];
-            rb[k][i + 1] = r[i + 1][k];
-            h[k][i - 1] = ha[k];
-            h[k][i] = hb[k];
-        }
-        m_out[i - 1] = m[i];
-        m_out[i] = m[i + 1];
     }
+    /* an odd n: the last link on its own */
     if (i == n) {
         if (diagonal) {
             link_inertia_diagonal(R[i], I[i], ica);
@@ -200,6 +220,8 @@ static void hstar_rows(int n, sbms_real (*restrict T)[SBMS_MAX_DOF], sbms_real (
         const sbms_real n0 = Hbq[0][j], n1 = Hbq[1][j], n2 = Hbq[2][j];
         const sbms_real f0 = JTb[0][j], f1 = JTb[1][j], f2 = JTb[2][j];
         sbms_real *hs = H[j];
+        /* not unrolled: unrolled completely (i <= j < SBMS_MAX_DOF), the loop lets gcc hoist
+         * every row of T out of the j loop and spill them (other compilers ignore this) */
 #pragma GCC unroll 1
         for (i = 0; i <= j; ++i) {
             hs[i] = T[0][i] * n0 + T[1][i] * n1 + T[2][i] * n2 + T[3][i] * f0 + T[4][i] * f1 + T[5][i] * f2;

@@ -12,8 +12,8 @@ the compiled-in model is bit for bit the loaded one in either precision (a float
 
 The model is written as the file gives it, not prepared: the target passes it once
 through sbms_model_prepare() at start-up (which validates it, normalizes the axes and
-sets the total mass), exactly as the loader does, and uses it through const pointers
-afterwards:
+sets the fields derived from the others, mass_total_kg and links_inertia_diagonal, left
+zero here), exactly as the loader does, and uses it through const pointers afterwards:
 
     extern sbms_model_t SYMBOL;
     if (sbms_model_prepare(&SYMBOL, NULL) != SBMS_OK) { ... }

@@ -71,7 +71,8 @@ typedef struct {
  * @param[out] mass   mass matrices; Hstar_factored is cleared
  * @return SBMS_OK; SBMS_E_ARG for a NULL pointer or kin->n != model->n; SBMS_E_NOT_PD if
  *         the system inertia about its CoM is not positive definite (a bad model).
- * Cost: O(n^2), about 5.5 n^2 + 170 n flops, no allocation.
+ * Cost: O(n^2), about 5.5 n^2 + 180 n flops (215 n when the links' inertias are not all
+ * diagonal in their frames, model.h links_inertia_diagonal), no allocation.
  */
 sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sbms_mass_t *mass);
 

@@ -44,7 +44,7 @@ typedef struct {
     sbms_real mass_total_kg;                       /**< sum of all body masses (set by sbms_model_prepare) */
 
     /* derived by sbms_model_prepare (stale after any change to the model: prepare it again) */
-    int links_inertia_diagonal;                    /**< 1 if every link's inertia (bodies 1..n) has zero off-diagonal entries in its frame, else 0 (0 is always safe) */
+    int links_inertia_diagonal;                    /**< 1 if every link's inertia (bodies 1..n, not the base) is diagonal in its frame (products xy, xz, yz: body_inertia[i][1], [2], [5] zero), else 0; the mass pass then forms R I R^T as R diag(I) R^T (0 is always correct) */
 } sbms_model_t;
 
 /** Which part of a model failed validation. */
