@@ -179,9 +179,9 @@ static void link_terms(int n, int diagonal, const sbms_real (*restrict R)[9], co
     }
 }
 
-/* F_j = IC s_j = [n; f] for every joint from its composite (mass m, first moment h in H_bq's
- * storage, inertia about the base CoM in Io): n = IC_o z + h x v, f = m v - h x z, with
- * s_j = [z; v]; n overwrites h */
+/* every joint's unit twist s_j = [z; v] = [z; p x z] and F_j = IC s_j = [n; f] from its
+ * composite (mass m, first moment h in H_bq's storage, inertia about the base CoM in Io):
+ * n = IC_o z + h x v, f = m v - h x z; n overwrites h */
 static void composite_forces(int n, const sbms_real (*restrict p)[3], const sbms_real (*restrict z)[3],
                              const sbms_real *restrict m, sbms_real (*restrict Io)[SBMS_MAX_DOF],
                              sbms_real (*restrict s)[SBMS_MAX_DOF], sbms_real (*restrict Hbq)[SBMS_MAX_DOF],
@@ -193,13 +193,13 @@ static void composite_forces(int n, const sbms_real (*restrict p)[3], const sbms
         const sbms_real v0 = p[j][1] * z2 - p[j][2] * z1;
         const sbms_real v1 = p[j][2] * z0 - p[j][0] * z2;
         const sbms_real v2 = p[j][0] * z1 - p[j][1] * z0;
+        const sbms_real mj = m[j], h0 = Hbq[0][j], h1 = Hbq[1][j], h2 = Hbq[2][j];
         s[0][j] = z0;
         s[1][j] = z1;
         s[2][j] = z2;
         s[3][j] = v0;
         s[4][j] = v1;
         s[5][j] = v2;
-        const sbms_real mj = m[j], h0 = Hbq[0][j], h1 = Hbq[1][j], h2 = Hbq[2][j];
         Hbq[0][j] = Io[0][j] * z0 + Io[1][j] * z1 + Io[2][j] * z2 + (h1 * v2 - h2 * v1);
         Hbq[1][j] = Io[1][j] * z0 + Io[3][j] * z1 + Io[4][j] * z2 + (h2 * v0 - h0 * v2);
         Hbq[2][j] = Io[2][j] * z0 + Io[4][j] * z1 + Io[5][j] * z2 + (h0 * v1 - h1 * v0);
@@ -260,13 +260,13 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
      * (whether every link's inertia is diagonal in its frame, principal axes as is common
      * in models, was found by sbms_model_prepare); its mass, first moment and inertia about
      * the base CoM for the composite pass (link j+1 in column j of cms, of H_bq's storage
-     * and of T, free until then); each joint's unit twist */
+     * and of T, free until then) */
     link_terms(n, model->links_inertia_diagonal, kin->R_b_body, model->body_inertia, kin->r_b_com,
                model->body_mass, mass->body_Ic, mass->body_r, cms, mass->Hbq, T);
 
     /* composite-rigid-body pass: the sums over the subtree of each joint, from the tip
      * (the composite mass, first moment and inertia about the base CoM of the bodies
-     * joint j moves), then F_j = IC_(j+1) s_j for every joint on its own */
+     * joint j moves), then s_j and F_j = IC_(j+1) s_j for every joint on its own */
     for (j = n - 2; j >= 0; --j) {
         cms[j] += cms[j + 1];
         for (k = 0; k < 3; ++k) {
@@ -368,9 +368,7 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
 
     /* per joint: angular momentum about the system CoM (L_g), the base twist per unit
      * momentum x = M_bb^-1 F_j (rotational part I_g^-1 L_g, then the base CoM velocity
-     * f / M + g x x_w) and t_j = s_j - x; then row j of eq. (4)'s
-     * H*_q = H_q - [J_Tb; H_bq]^T M_bb^-1 [J_Tb; H_bq], whose (i, j) entry is t_i . F_j for
-     * i <= j (t_i is known for every i <= j), mirrored */
+     * f / M + g x x_w) and t_j = s_j - x, in T; then H*_q */
     {
         const sbms_real g0 = mass->r0g[0], g1 = mass->r0g[1], g2 = mass->r0g[2];
         const sbms_real L10 = L[3], L20 = L[6], L21 = L[7];
