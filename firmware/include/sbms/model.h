@@ -9,8 +9,12 @@
  *
  * A model is filled by a loader (host) or compiled in (target), then passed once through
  * sbms_model_prepare(), which validates it, normalizes the joint axes and sets the fields
- * derived from the others. After that it is used only through const pointers; a model
- * changed after sbms_model_prepare (any field) must pass through it again before use.
+ * derived from the others (the total mass, the classes of the joint axes and offsets,
+ * whether every link's inertia is diagonal).
+ * After that it is used only through const pointers. A model changed after its preparation
+ * (a mass, an inertia, a lever, an axis) must be prepared again before the core uses it:
+ * the derived fields would otherwise describe the old model, and the dynamics would be
+ * those of neither.
  */
 #ifndef SBMS_MODEL_H
 #define SBMS_MODEL_H
@@ -40,13 +44,15 @@ typedef struct {
 
     sbms_real mass_total_kg;                       /**< sum of all body masses (set by sbms_model_prepare) */
 
-    /* derived by sbms_model_prepare from joint_axis, body_a and body_b (the kinematics reads them and
-     * recomputes nothing: a model changed after sbms_model_prepare must be prepared again
-     * before use; zero, as in a model never prepared, selects the general-axis path) */
+    /* derived by sbms_model_prepare from joint_axis, body_a, body_b and body_inertia (the
+     * core reads them and recomputes nothing: a model changed after sbms_model_prepare
+     * must be prepared again before use; zero, as in a model never prepared, selects the
+     * general path) */
     int joint_axis_index[SBMS_MAX_DOF];            /**< m in 0..2 if joint j's axis is +-e_m, else -1 */
     int all_axes_coordinate;                       /**< 1 if every joint axis of the model is a coordinate axis +-e_m, else 0 */
     int body_a_axis[SBMS_MAX_BODIES];              /**< 1 + m if body_a[i] lies along e_m (other components 0), 0 if general */
     int body_b_axis[SBMS_MAX_BODIES];              /**< 1 + m if body_b[i] lies along e_m (other components 0), 0 if general */
+    int links_inertia_diagonal;                    /**< 1 if every link's inertia (bodies 1..n, not the base) is diagonal in its frame (products xy, xz, yz: body_inertia[i][1], [2], [5] zero), else 0; the mass pass then forms R I R^T as R diag(I) R^T (0 is always correct) */
 } sbms_model_t;
 
 /** Which part of a model failed validation. */
