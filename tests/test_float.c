@@ -39,6 +39,8 @@
 
 #include <cmocka.h>
 
+#include "float_common.h"
+
 #include "sbms/ctrl.h"
 #include "sbms_model_json.h"
 
@@ -60,6 +62,8 @@
 #ifndef SBMS_FLOAT_REF_DEFAULT
 #define SBMS_FLOAT_REF_DEFAULT "build/host/tests/float_ref.txt"
 #endif
+/* the reference file: $SBMS_FLOAT_REF, else the default */
+#define REF_PATH float_ref_path("SBMS_FLOAT_REF", SBMS_FLOAT_REF_DEFAULT)
 
 /* the models, in the order float-ref was given them */
 static const char *const float_models[] = {"table1", "arm7", "skew3", "onelink", "twolink"};
@@ -67,20 +71,6 @@ static const char *const float_models[] = {"table1", "arm7", "skew3", "onelink",
 
 enum { Q_HSTAR, Q_CSTAR, Q_TAU, NUM_QUANTITIES };
 static const char *const quantity_names[NUM_QUANTITIES] = {"H*_q", "c*", "tau"};
-
-static const char *ref_path(void)
-{
-    const char *p = getenv("SBMS_FLOAT_REF");
-    return (p != NULL && p[0] != '\0') ? p : SBMS_FLOAT_REF_DEFAULT;
-}
-
-static void read_vec(FILE *f, double *x, int n)
-{
-    int i;
-    for (i = 0; i < n; ++i) {
-        assert_int_equal(fscanf(f, "%lf", &x[i]), 1);
-    }
-}
 
 /* skips to the header of model `index` and returns its n and count */
 static void seek_model(FILE *f, int index, char *path, size_t path_size, int *n, int *count)
@@ -104,31 +94,6 @@ static void seek_model(FILE *f, int index, char *path, size_t path_size, int *n,
             }
         }
     }
-}
-
-static double rel_err(const double *ref, const sbms_real *got, int n)
-{
-    double num = 0.0, den = 0.0;
-    int i;
-    for (i = 0; i < n; ++i) {
-        const double d = (double)got[i] - ref[i];
-        num += d * d;
-        den += ref[i] * ref[i];
-    }
-    return den > 0.0 ? sqrt(num / den) : sqrt(num);
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    const double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
-/* the q-quantile of sorted values (nearest rank) */
-static double quantile(const double *sorted, int count, double q)
-{
-    int i = (int)ceil(q * count) - 1;
-    return sorted[i < 0 ? 0 : (i >= count ? count - 1 : i)];
 }
 
 /* Verifies: SBMS-CORE-011 */
@@ -254,9 +219,9 @@ static void test_float_matches_double(void **state)
     FILE *f;
 
     /* arrange: the float model and gains, the reference file at this model */
-    f = fopen(ref_path(), "r");
+    f = fopen(REF_PATH, "r");
     if (f == NULL) {
-        fail_msg("cannot open %s (made by float-ref; run through make)", ref_path());
+        fail_msg("cannot open %s (made by float-ref; run through make)", REF_PATH);
     }
     seek_model(f, index, path, sizeof path, &n, &count);
     assert_non_null(strstr(path, float_models[index]));
@@ -273,17 +238,17 @@ static void test_float_matches_double(void **state)
     for (k = 0; k < count; ++k) {
         /* arrange: the state and reference (exact in float) and the double results */
         for (v = 0; v < 5; ++v) {
-            read_vec(f, dq[v], n);
+            float_read_vec(f, dq[v], n);
             for (j = 0; j < n; ++j) {
                 fq[v][j] = (sbms_real)dq[v][j];
                 assert_true((double)fq[v][j] == dq[v][j]);
             }
         }
-        read_vec(f, dH, n * n);
-        read_vec(f, dc, n);
-        read_vec(f, dtau, n);
-        read_vec(f, &cond, 1);
-        read_vec(f, kap, NUM_QUANTITIES);
+        float_read_vec(f, dH, n * n);
+        float_read_vec(f, dc, n);
+        float_read_vec(f, dtau, n);
+        float_read_vec(f, &cond, 1);
+        float_read_vec(f, kap, NUM_QUANTITIES);
 
         /* act: the same with the float core */
         assert_int_equal(sbms_dyn_eval(&model, fq[0], fq[1], NULL, &ws), SBMS_OK);
@@ -292,12 +257,12 @@ static void test_float_matches_double(void **state)
                 fH[i * n + j] = ws.mass.Hstar[i][j];
             }
         }
-        errs[Q_HSTAR][k] = rel_err(dH, fH, n * n);
-        errs[Q_CSTAR][k] = rel_err(dc, ws.bias.cstar, n);
+        errs[Q_HSTAR][k] = float_rel_err(dH, fH, n * n);
+        errs[Q_CSTAR][k] = float_rel_err(dc, ws.bias.cstar, n);
         assert_int_equal(sbms_ctrl_step(&model, &gains, fq[0], fq[1], NULL, fq[2], fq[3], fq[4], &ws,
                                         ftau, &co),
                          SBMS_OK);
-        errs[Q_TAU][k] = rel_err(dtau, co.tau_unsat_Nm, n);
+        errs[Q_TAU][k] = float_rel_err(dtau, co.tau_unsat_Nm, n);
         conds[k] = cond;
         cond_max = cond > cond_max ? cond : cond_max;
         for (v = 0; v < NUM_QUANTITIES; ++v) {
@@ -309,11 +274,11 @@ static void test_float_matches_double(void **state)
     fclose(f);
 
     /* assert: every state within K u kappa, and the norm-wise bound; print the budget rows */
-    qsort(conds, (size_t)count, sizeof(double), cmp_double);
+    qsort(conds, (size_t)count, sizeof(double), float_cmp_double);
     for (v = 0; v < NUM_QUANTITIES; ++v) {
-        qsort(errs[v], (size_t)count, sizeof(double), cmp_double);
-        stat[v][0] = quantile(errs[v], count, 0.5);
-        stat[v][1] = quantile(errs[v], count, 0.99);
+        qsort(errs[v], (size_t)count, sizeof(double), float_cmp_double);
+        stat[v][0] = float_quantile(errs[v], count, 0.5);
+        stat[v][1] = float_quantile(errs[v], count, 0.99);
         stat[v][2] = errs[v][count - 1];
         print_message("| %-8s | %2d | %-5s | %8.2e | %8.2e | %8.2e | %7.1f | %9.1f | %6.1f |\n",
                       float_models[index], n, quantity_names[v], stat[v][0], stat[v][1], stat[v][2],
@@ -321,7 +286,7 @@ static void test_float_matches_double(void **state)
         free(errs[v]);
     }
     print_message("| %-8s | %2d | cond(H*_q) median %.1f, max %.1f | | | | | | |\n", float_models[index], n,
-                  quantile(conds, count, 0.5), cond_max);
+                  float_quantile(conds, count, 0.5), cond_max);
     free(conds);
     for (v = 0; v < NUM_QUANTITIES; ++v) {
         /* c*'s tail is not bounded norm-wise (c* -> 0 at qd != 0); its p99 is, and every
@@ -341,7 +306,7 @@ static void test_float_matches_double(void **state)
 static int print_header(void **state)
 {
     (void)state;
-    print_message("float vs double, norm-wise relative error e = |x_f - x_d| / |x_d| over %s\n", ref_path());
+    print_message("float vs double, norm-wise relative error e = |x_f - x_d| / |x_d| over %s\n", REF_PATH);
     print_message("| model    |  n | x     |   median |      p99 |      max |   max/u | max kappa | max e/(u kappa) |\n");
     print_message("| ---      | -: | ---   |      --: |      --: |      --: |     --: |       --: |    --: |\n");
     return 0;

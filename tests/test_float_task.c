@@ -41,6 +41,8 @@
 
 #include <cmocka.h>
 
+#include "float_common.h"
+
 #include "sbms/la.h"
 #include "sbms/rac.h"
 #include "sbms_model_json.h"
@@ -55,24 +57,12 @@
 #ifndef SBMS_FLOAT_TASK_REF_DEFAULT
 #define SBMS_FLOAT_TASK_REF_DEFAULT "build/host/tests/float_task_ref.txt"
 #endif
+/* the reference file: $SBMS_FLOAT_TASK_REF, else the default */
+#define REF_PATH float_ref_path("SBMS_FLOAT_TASK_REF", SBMS_FLOAT_TASK_REF_DEFAULT)
 
 static const char *const models[] = {"table1", "arm7"};
 enum { Q_P, Q_J, Q_B, Q_SIGMA, Q_TAU, NQ };
 static const char *const qnames[NQ] = {"p_I_ee", "J*_I", "b", "sigma", "tau"};
-
-static const char *ref_path(void)
-{
-    const char *p = getenv("SBMS_FLOAT_TASK_REF");
-    return (p != NULL && p[0] != '\0') ? p : SBMS_FLOAT_TASK_REF_DEFAULT;
-}
-
-static void read_vec(FILE *f, double *x, int n)
-{
-    int i;
-    for (i = 0; i < n; ++i) {
-        assert_int_equal(fscanf(f, "%lf", &x[i]), 1);
-    }
-}
 
 static void to_real(sbms_real *y, const double *x, int n)
 {
@@ -81,24 +71,6 @@ static void to_real(sbms_real *y, const double *x, int n)
         y[i] = (sbms_real)x[i];
         assert_true((double)y[i] == x[i]);   /* the inputs are exact in float */
     }
-}
-
-static double rel_err(const double *ref, const sbms_real *got, int n)
-{
-    double num = 0.0, den = 0.0;
-    int i;
-    for (i = 0; i < n; ++i) {
-        const double d = (double)got[i] - ref[i];
-        num += d * d;
-        den += ref[i] * ref[i];
-    }
-    return den > 0.0 ? sqrt(num / den) : sqrt(num);
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    const double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
 }
 
 /* Verifies: SBMS-CORE-016 */
@@ -117,9 +89,9 @@ static void test_float_task_matches_double(void **state)
     sbms_real q[SBMS_MAX_DOF], qd[SBMS_MAX_DOF], p_b[3], quat_b[4], tau[SBMS_MAX_DOF], J[6 * SBMS_MAX_DOF];
     double bound_e[NQ];
     int n, count, k, i, j, v, mi, ver, skipped = 0, nlaw = 1;
-    FILE *f = fopen(ref_path(), "r");
+    FILE *f = fopen(REF_PATH, "r");
     if (f == NULL) {
-        fail_msg("cannot open %s (made by float-task-ref; run through make)", ref_path());
+        fail_msg("cannot open %s (made by float-task-ref; run through make)", REF_PATH);
     }
     assert_int_equal(fscanf(f, "%31s %d", word, &ver), 2);
     assert_string_equal(word, "sbms-float-task-ref");
@@ -146,20 +118,20 @@ static void test_float_task_matches_double(void **state)
     }
     for (k = 0; k < count; ++k) {
         /* arrange: the inputs (exact in float) and the double results */
-        read_vec(f, dq, n);
-        read_vec(f, dqd, n);
-        read_vec(f, dp, 3);
-        read_vec(f, dquat, 4);
-        read_vec(f, drp, 3);
-        read_vec(f, drq, 4);
-        read_vec(f, drxd, 6);
-        read_vec(f, drxdd, 6);
-        read_vec(f, xp, 3);
-        read_vec(f, xJ, 6 * n);
-        read_vec(f, xb, 6);
-        read_vec(f, &xs, 1);
-        read_vec(f, xt, n);
-        read_vec(f, kap, NQ);
+        float_read_vec(f, dq, n);
+        float_read_vec(f, dqd, n);
+        float_read_vec(f, dp, 3);
+        float_read_vec(f, dquat, 4);
+        float_read_vec(f, drp, 3);
+        float_read_vec(f, drq, 4);
+        float_read_vec(f, drxd, 6);
+        float_read_vec(f, drxdd, 6);
+        float_read_vec(f, xp, 3);
+        float_read_vec(f, xJ, 6 * n);
+        float_read_vec(f, xb, 6);
+        float_read_vec(f, &xs, 1);
+        float_read_vec(f, xt, n);
+        float_read_vec(f, kap, NQ);
         to_real(q, dq, n);
         to_real(qd, dqd, n);
         to_real(p_b, dp, 3);
@@ -195,11 +167,11 @@ static void test_float_task_matches_double(void **state)
                 J[i * n + j] = ws.task.Jstar_I[i][j];
             }
         }
-        e[Q_P] = rel_err(xp, ws.task.p_I_ee, 3);
-        e[Q_J] = rel_err(xJ, J, 6 * n);
-        e[Q_B] = rel_err(xb, ws.task.xdd_bias_I, 6);
-        e[Q_SIGMA] = nlaw ? rel_err(&xs, &out.sigma, 1) : 0.0;
-        e[Q_TAU] = nlaw ? rel_err(xt, out.tau_unsat_Nm, n) : 0.0;
+        e[Q_P] = float_rel_err(xp, ws.task.p_I_ee, 3);
+        e[Q_J] = float_rel_err(xJ, J, 6 * n);
+        e[Q_B] = float_rel_err(xb, ws.task.xdd_bias_I, 6);
+        e[Q_SIGMA] = nlaw ? float_rel_err(&xs, &out.sigma, 1) : 0.0;
+        e[Q_TAU] = nlaw ? float_rel_err(xt, out.tau_unsat_Nm, n) : 0.0;
         for (v = 0; v < NQ; ++v) {
             const double r = e[v] / (0x1.0p-24 * kap[v]);
             errs[v][k] = e[v];
@@ -212,8 +184,11 @@ static void test_float_task_matches_double(void **state)
 
     /* assert: every state within K u kappa and the norm bound; print the budget rows */
     for (v = 0; v < NQ; ++v) {
-        const double p50 = (qsort(errs[v], (size_t)count, sizeof(double), cmp_double), errs[v][count / 2]);
-        const double p99 = errs[v][(99 * count) / 100], emax = errs[v][count - 1];
+        double p50, p99, emax;
+        qsort(errs[v], (size_t)count, sizeof(double), float_cmp_double);
+        p50 = float_quantile(errs[v], count, 0.5);
+        p99 = float_quantile(errs[v], count, 0.99);
+        emax = errs[v][count - 1];
         bound_e[v] = (v == Q_B || v == Q_SIGMA || v == Q_TAU) ? p99 : emax;
         print_message("| %-7s | %2d | %-6s | %8.2e | %8.2e | %8.2e | %6.1f |\n", models[index], n, qnames[v], p50,
                       p99, emax, ratio_max[v]);
@@ -287,7 +262,7 @@ static int print_header(void **state)
 {
     (void)state;
     print_message("float vs double, task space and resolved-acceleration law, e = |x_f - x_d| / |x_d| (%s)\n",
-                  ref_path());
+                  REF_PATH);
     print_message("| model   |  n | x      |   median |      p99 |      max | max e/(u kappa) |\n");
     print_message("| ---     | -: | ---    |      --: |      --: |      --: |    --: |\n");
     return 0;
