@@ -203,6 +203,17 @@ static void plant_ee_pose(rig_t *r, double p[3], double quat[4])
     memcpy(quat, ws.task.quat_I_ee, sizeof(double) * 4);
 }
 
+/* the EE's attitude now and the point dist_m from its position along dir: a reach goal */
+static void reach_point(rig_t *r, double dist_m, double p1[3], double quat[4])
+{
+    double p0[3];
+    int k;
+    plant_ee_pose(r, p0, quat);
+    for (k = 0; k < 3; ++k) {
+        p1[k] = p0[k] + dist_m * dir[k];
+    }
+}
+
 static void rig_ee_goal(rig_t *r, const double p[3], const double *quat, double duration_s, int rns)
 {
     sbms_controller_ee_goal_t g;
@@ -254,15 +265,11 @@ static void test_controller_task_ee_goal_reach_table1(void **state)
 {
     /* 0.2 m straight line in 8 s, attitude held, base free: the aims in lockstep */
     rig_t *r = rig_new_model("table1", q_reach, 0.0, 0.0);
-    double p0[3], quat0[4], p1[3];
+    double quat0[4], p1[3];
     ee_run_t e;
-    int k;
     (void)state;
     rig_cycle(r);
-    plant_ee_pose(r, p0, quat0);
-    for (k = 0; k < 3; ++k) {
-        p1[k] = p0[k] + 0.2 * dir[k];
-    }
+    reach_point(r, 0.2, p1, quat0);
     rig_ee_goal(r, p1, quat0, 8.0, 0);
     rig_cycle(r);
     assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_ACCEPTED);
@@ -380,18 +387,15 @@ static void test_controller_task_ee_goal_without_base_pose_is_rejected(void **st
 static void test_controller_task_ee_goal_rns_arm7(void **state)
 {
     static const double q0[7] = {0.4, -0.6, 0.5, 0.9, -0.4, 0.6, 0.2};
-    double p0[3], quat0[4], p1[3], ratio;
+    double quat0[4], p1[3], ratio;
     ee_run_t plain, rns;
-    int k, pass;
+    int pass;
     (void)state;
     for (pass = 0; pass < 2; ++pass) {
         rig_t *r = rig_new_model("arm7", q0, 0.0, 0.0);
         ee_run_t *e = pass ? &rns : &plain;
         rig_cycle(r);
-        plant_ee_pose(r, p0, quat0);
-        for (k = 0; k < 3; ++k) {
-            p1[k] = p0[k] + 0.2 * dir[k];
-        }
+        reach_point(r, 0.2, p1, quat0);
         rig_ee_goal(r, p1, NULL, 8.0, pass);
         rig_cycle(r);
         assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_ACCEPTED);
@@ -425,6 +429,16 @@ static void held_state(const rig_t *r, sbms_controller_meas_t *m)
     *m = r->ctl.meas;
 }
 
+/* the held state sent again as the next cycle's (next seq, one period later), for a test
+ * to spoil one field of */
+static void next_held_state(rig_t *r, sbms_controller_meas_t *m)
+{
+    held_state(r, m);
+    m->seq = r->seq++;
+    m->utime += PERIOD_US;
+    m->rx_utime = m->utime;
+}
+
 /* Verifies: SBMS-TSK-011, SBMS-TSK-007 */
 static void test_controller_plan_ee_goal_work_per_cycle_is_bounded_and_prediction_exact(void **state)
 {
@@ -437,15 +451,12 @@ static void test_controller_plan_ee_goal_work_per_cycle_is_bounded_and_predictio
     static double angle[SBMS_CONTROLLER_EE_PRED_MAX + 1];
     sbms_controller_meas_t m0;
     sbms_rac_pred_t pred;
-    double p0[3], quat0[4], p1[3];
+    double quat0[4], p1[3];
     int64_t evals_max = 0, cycles = 0;
-    int k, j;
+    int j;
     (void)state;
     rig_cycle(r);
-    plant_ee_pose(r, p0, quat0);
-    for (k = 0; k < 3; ++k) {
-        p1[k] = p0[k] + 0.2 * dir[k];
-    }
+    reach_point(r, 0.2, p1, quat0);
     rig_ee_goal(r, p1, quat0, 8.0, 0);
     held_state(r, &m0);            /* the plant is at rest in IDLE: the next state is this one */
     do {
@@ -536,14 +547,11 @@ static void test_controller_plan_joint_goal_over_cycles_predicts_as_one_shot(voi
 static void test_controller_plan_newer_goal_replaces_the_plan(void **state)
 {
     rig_t *r = rig_planning(q_reach, 0.0);
-    double p0[3], quat0[4], p1[3];
+    double quat0[4], p1[3];
     int k;
     (void)state;
     rig_cycle(r);
-    plant_ee_pose(r, p0, quat0);
-    for (k = 0; k < 3; ++k) {
-        p1[k] = p0[k] + 0.2 * dir[k];
-    }
+    reach_point(r, 0.2, p1, quat0);
     rig_ee_goal(r, p1, quat0, 8.0, 0);
     for (k = 0; k < 20; ++k) {
         rig_cycle(r);
@@ -567,24 +575,18 @@ static void test_controller_plan_fault_abandons_the_plan(void **state)
 {
     rig_t *r = rig_planning(q_reach, 0.0);
     sbms_controller_meas_t m;
-    double p0[3], quat0[4], p1[3];
+    double quat0[4], p1[3];
     int k;
     (void)state;
     rig_cycle(r);
-    plant_ee_pose(r, p0, quat0);
-    for (k = 0; k < 3; ++k) {
-        p1[k] = p0[k] + 0.2 * dir[k];
-    }
+    reach_point(r, 0.2, p1, quat0);
     rig_ee_goal(r, p1, quat0, 8.0, 0);
     for (k = 0; k < 20; ++k) {
         rig_cycle(r);
     }
     assert_true(r->out.planning == 1);
     /* one non-finite state: FAULT, the plan is dropped */
-    held_state(r, &m);
-    m.seq = r->seq++;
-    m.utime += PERIOD_US;
-    m.rx_utime = m.utime;
+    next_held_state(r, &m);
     m.qd_rad_s[2] = NAN;
     sbms_controller_update(&r->ctl, &m, m.utime, &r->out);
     assert_int_equal(r->out.mode, SBMS_CONTROLLER_FAULT);
@@ -609,7 +611,7 @@ static void test_controller_plan_rejected_goal_leaves_the_motion_going(void **st
      * planned over cycles while the motion goes on, then rejected: the motion goes on */
     rig_t *r = rig_planning(q_reach, 5.0 * FX_PI / 180.0);
     const double q_to[6] = {0.35, 0.2, 0.1, 0.6, 0.5, 0.4};
-    double p0[3], quat0[4], p1[3], q_des[SBMS_MAX_DOF];
+    double quat0[4], p1[3], q_des[SBMS_MAX_DOF];
     sbms_traj_t traj;
     int k, planned = 0;
     (void)state;
@@ -621,10 +623,7 @@ static void test_controller_plan_rejected_goal_leaves_the_motion_going(void **st
     assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_ACCEPTED);
     assert_int_equal(r->out.mode, SBMS_CONTROLLER_TRACKING);
     traj = r->ctl.traj;
-    plant_ee_pose(r, p0, quat0);
-    for (k = 0; k < 3; ++k) {
-        p1[k] = p0[k] + 0.2 * dir[k];
-    }
+    reach_point(r, 0.2, p1, quat0);
     rig_ee_goal(r, p1, quat0, 8.0, 0);
     for (k = 0; k < 1000 && (k == 0 || r->out.planning); ++k) {
         double t_s;
@@ -680,7 +679,7 @@ static void accept_while_tracking_at(int ee, int joint, double dq_rad, double q_
     double q_fast[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
     static const double q_next[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.5};
     rig_t *r = rig_planning(q_reach, 0.0);
-    double q_a[6], p0[3], quat0[4], p1[3], tau_prev[6];
+    double q_a[6], quat0[4], p1[3], tau_prev[6];
     int k, j;
     memset(a, 0, sizeof *a);
     q_fast[joint] = dq_rad;
@@ -698,10 +697,7 @@ static void accept_while_tracking_at(int ee, int joint, double dq_rad, double q_
     }
     r->ctl.config.plan_q_tol_rad = q_tol;
     if (ee) {
-        plant_ee_pose(r, p0, quat0);
-        for (k = 0; k < 3; ++k) {
-            p1[k] = p0[k] + 0.05 * dir[k];
-        }
+        reach_point(r, 0.05, p1, quat0);
         rig_ee_goal(r, p1, NULL, 8.0, 0);
     } else {
         for (j = 0; j < 6; ++j) {
@@ -792,14 +788,10 @@ static void test_controller_plan_restarts_while_q_moves_then_moved(void **state)
  * held) on a fresh rig whose configuration or model the caller changed; its verdict */
 static sbms_controller_goal_status_t reach_verdict(rig_t *r)
 {
-    double p0[3], quat0[4], p1[3];
-    int k;
+    double quat0[4], p1[3];
     assert_int_equal(sbms_controller_init(&r->ctl, &r->model, &r->gains, &r->config), SBMS_OK);
     rig_cycle(r);
-    plant_ee_pose(r, p0, quat0);
-    for (k = 0; k < 3; ++k) {
-        p1[k] = p0[k] + 0.2 * dir[k];
-    }
+    reach_point(r, 0.2, p1, quat0);
     rig_ee_goal(r, p1, quat0, 8.0, 0);
     rig_cycle(r);
     return r->ctl.verdict.status;
@@ -863,14 +855,10 @@ static void test_controller_ee_goal_start_checks_decide_alone(void **state)
      * PLAN_FAILED */
     rig_t *r = rig_new_model("table1", q_reach, 0.0, 0.0);
     sbms_controller_meas_t m;
-    double p0[3], quat0[4], p1[3];
-    int k;
+    double quat0[4], p1[3];
     (void)state;
     rig_cycle(r);
-    plant_ee_pose(r, p0, quat0);
-    for (k = 0; k < 3; ++k) {
-        p1[k] = p0[k] + 0.05 * dir[k];
-    }
+    reach_point(r, 0.05, p1, quat0);
     rig_ee_goal(r, p1, quat0, 8.0, 1);
     rig_cycle(r);
     assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_MALFORMED);
@@ -883,10 +871,7 @@ static void test_controller_ee_goal_start_checks_decide_alone(void **state)
 
     r = rig_new_model("table1", q_reach, 0.0, 0.0);
     rig_cycle(r);
-    held_state(r, &m);
-    m.seq = r->seq++;
-    m.utime += PERIOD_US;
-    m.rx_utime = m.utime;
+    next_held_state(r, &m);
     m.p_I_b[1] = NAN;
     rig_ee_goal(r, p1, NULL, 8.0, 0);
     sbms_controller_update(&r->ctl, &m, m.utime, &r->out);
@@ -896,10 +881,7 @@ static void test_controller_ee_goal_start_checks_decide_alone(void **state)
 
     r = rig_new_model("table1", q_reach, 0.0, 0.0);
     rig_cycle(r);
-    held_state(r, &m);
-    m.seq = r->seq++;
-    m.utime += PERIOD_US;
-    m.rx_utime = m.utime;
+    next_held_state(r, &m);
     m.q_rad[0] = NAN;
     sbms_controller_update(&r->ctl, &m, m.utime, &r->out);
     assert_int_equal(sbms_plant_step(&r->plant, r->out.tau_Nm), SBMS_OK);   /* the rig's clock */
@@ -919,14 +901,11 @@ static void test_controller_ee_goal_pose_not_finite_at_acceptance_fails_the_plan
      * IDLE goes on (no task law on a NaN pose) */
     rig_t *r = rig_planning(q_reach, 0.0);
     sbms_controller_meas_t m;
-    double p0[3], quat0[4], p1[3];
-    int k, cycles = 0;
+    double quat0[4], p1[3];
+    int cycles = 0;
     (void)state;
     rig_cycle(r);
-    plant_ee_pose(r, p0, quat0);
-    for (k = 0; k < 3; ++k) {
-        p1[k] = p0[k] + 0.05 * dir[k];
-    }
+    reach_point(r, 0.05, p1, quat0);
     rig_ee_goal(r, p1, NULL, 8.0, 0);
     /* the prediction's steps: ee_pred_steps RK4 steps and the final one, 4 a cycle */
     while (r->ctl.plan_ee_run.i + r->ctl.plan_ee_run.done + SBMS_CONTROLLER_PLAN_STEPS_DEFAULT
@@ -935,10 +914,7 @@ static void test_controller_ee_goal_pose_not_finite_at_acceptance_fails_the_plan
         assert_true(r->out.planning == 1);
         ++cycles;
     }
-    held_state(r, &m);
-    m.seq = r->seq++;
-    m.utime += PERIOD_US;
-    m.rx_utime = m.utime;
+    next_held_state(r, &m);
     m.p_I_b[0] = NAN;
     sbms_controller_update(&r->ctl, &m, m.utime, &r->out);
     print_message("plan of %d cycles, NaN base position in the last: %s\n", cycles + 1,
@@ -958,30 +934,21 @@ static void test_controller_ee_motion_on_a_base_pose_that_is_not_finite_faults(v
      * failure, FAULT, zero torque, NONFINITE_INPUT (the law's own flag) */
     rig_t *r = rig_new_model("table1", q_reach, 0.0, 0.0);
     sbms_controller_meas_t m;
-    double p0[3], quat0[4], p1[3];
+    double quat0[4], p1[3];
     int k;
     (void)state;
     rig_cycle(r);
-    plant_ee_pose(r, p0, quat0);
-    for (k = 0; k < 3; ++k) {
-        p1[k] = p0[k] + 0.05 * dir[k];
-    }
+    reach_point(r, 0.05, p1, quat0);
     rig_ee_goal(r, p1, quat0, 8.0, 0);
     for (k = 0; k < 100; ++k) {
         rig_cycle(r);
     }
     assert_true(r->out.task == 1 && r->out.base_rot_meas_rad >= 0.0);
-    held_state(r, &m);
-    m.seq = r->seq++;
-    m.utime += PERIOD_US;
-    m.rx_utime = m.utime;
+    next_held_state(r, &m);
     m.have_base_pose = 0;
     sbms_controller_update(&r->ctl, &m, m.utime, &r->out);
     assert_true(r->out.base_rot_meas_rad == -1.0);
-    held_state(r, &m);
-    m.seq = r->seq++;
-    m.utime += PERIOD_US;
-    m.rx_utime = m.utime;
+    next_held_state(r, &m);
     m.have_base_pose = 1;
     m.quat_I_b[2] = NAN;
     sbms_controller_update(&r->ctl, &m, m.utime, &r->out);
@@ -1005,7 +972,7 @@ static void test_controller_ee_motion_with_zero_momentum_assumed_flies_the_same(
      * law predicts from q and qd (assume_zero_momentum) is the one measured: the task
      * law's torque is the same to rounding over the first 500 cycles */
     rig_t *r;
-    double p0[3], quat0[4], p1[3], dmax = 0.0, tmax = 0.0;
+    double quat0[4], p1[3], dmax = 0.0, tmax = 0.0;
     double tau[500][6];
     int k, j, pass;
     (void)state;
@@ -1016,10 +983,7 @@ static void test_controller_ee_motion_with_zero_momentum_assumed_flies_the_same(
             assert_int_equal(sbms_controller_init(&r->ctl, &r->model, &r->gains, &r->config), SBMS_OK);
         }
         rig_cycle(r);
-        plant_ee_pose(r, p0, quat0);
-        for (k = 0; k < 3; ++k) {
-            p1[k] = p0[k] + 0.2 * dir[k];
-        }
+        reach_point(r, 0.2, p1, quat0);
         rig_ee_goal(r, p1, quat0, 8.0, 0);
         for (k = 0; k < 500; ++k) {
             rig_cycle(r);
@@ -1047,7 +1011,7 @@ static void test_controller_ee_base_rotation_now_of_a_one_step_prediction_is_lin
      * them: angle[0] + t / T (angle[1] - angle[0]), hand-derived. A 2 mm line in 0.2 s,
      * so that one RK4 step of the prediction (h wn = 2) stays accurate */
     rig_t *r = rig_new_model("table1", q_reach, 0.0, 0.0);
-    double p0[3], quat0[4], p1[3];
+    double quat0[4], p1[3];
     int k, checked = 0;
     (void)state;
     r->config.ee_pred_steps = 1;
@@ -1055,10 +1019,7 @@ static void test_controller_ee_base_rotation_now_of_a_one_step_prediction_is_lin
     r->config.ee_reach_tol_m = 1.0;        /* no settling: the end error is the law's lag */
     assert_int_equal(sbms_controller_init(&r->ctl, &r->model, &r->gains, &r->config), SBMS_OK);
     rig_cycle(r);
-    plant_ee_pose(r, p0, quat0);
-    for (k = 0; k < 3; ++k) {
-        p1[k] = p0[k] + 0.002 * dir[k];
-    }
+    reach_point(r, 0.002, p1, quat0);
     rig_ee_goal(r, p1, quat0, 0.2, 0);
     rig_cycle(r);
     print_message("one-step prediction: %s, base rotation %.4g rad\n",
