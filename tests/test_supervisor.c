@@ -47,23 +47,38 @@ static struct {
     unsigned rac_faults;
 } inj;
 
-sbms_status_t __real_sbms_ctrl_step(const sbms_model_t *model, const sbms_ctrl_gains_t *gains,
-                                    const sbms_real q[], const sbms_real qd[], const sbms_real base_twist[6],
-                                    const sbms_real q_d[], const sbms_real qd_d[], const sbms_real qdd_d[],
-                                    sbms_dyn_ws_t *ws, sbms_real tau_Nm[], sbms_ctrl_out_t *out);
-sbms_status_t __wrap_sbms_ctrl_step(const sbms_model_t *model, const sbms_ctrl_gains_t *gains,
-                                    const sbms_real q[], const sbms_real qd[], const sbms_real base_twist[6],
-                                    const sbms_real q_d[], const sbms_real qd_d[], const sbms_real qdd_d[],
-                                    sbms_dyn_ws_t *ws, sbms_real tau_Nm[], sbms_ctrl_out_t *out);
-sbms_status_t __real_sbms_traj_plan(sbms_traj_t *traj, int n, const sbms_real q_start_rad[],
-                                    const sbms_real q_goal_rad[], sbms_real duration_s);
-sbms_status_t __wrap_sbms_traj_plan(sbms_traj_t *traj, int n, const sbms_real q_start_rad[],
-                                    const sbms_real q_goal_rad[], sbms_real duration_s);
+/* the wrapped calls (ld --wrap): __real_X is the library's, __wrap_X the test's; each
+ * parameter list is written once */
+#define LINK_WRAP(name, params) \
+    sbms_status_t __real_##name params; \
+    sbms_status_t __wrap_##name params
+#define CTRL_STEP_PARAMS \
+    (const sbms_model_t *model, const sbms_ctrl_gains_t *gains, const sbms_real q[], const sbms_real qd[], \
+     const sbms_real base_twist[6], const sbms_real q_d[], const sbms_real qd_d[], const sbms_real qdd_d[], \
+     sbms_dyn_ws_t *ws, sbms_real tau_Nm[], sbms_ctrl_out_t *out)
+#define TRAJ_PLAN_PARAMS \
+    (sbms_traj_t *traj, int n, const sbms_real q_start_rad[], const sbms_real q_goal_rad[], \
+     sbms_real duration_s)
+#define RAC_STEP_PARAMS \
+    (const sbms_model_t *model, const sbms_rac_gains_t *gains, const sbms_real q[], const sbms_real qd[], \
+     const sbms_real p_I_b[3], const sbms_real quat_I_b[4], const sbms_real base_twist[6], \
+     const sbms_rac_ref_t *ref, const sbms_real qdd0[], sbms_rac_ws_t *ws, sbms_real tau_Nm[], \
+     sbms_rac_out_t *out)
+#define TASK_LINE_PLAN_PARAMS \
+    (sbms_task_line_t *line, const sbms_real p0[3], const sbms_real quat0[4], const sbms_real p1[3], \
+     const sbms_real quat1[4], sbms_real duration_s)
+#define RAC_PREDICT_BEGIN_PARAMS \
+    (sbms_rac_pred_run_t *run, const sbms_model_t *model, const sbms_rac_gains_t *gains, \
+     const sbms_task_line_t *line, sbms_real settle_s, const sbms_real q[], const sbms_real qd[], \
+     const sbms_real p_I_b[3], const sbms_real quat_I_b[4], const sbms_real ref_base[4], int steps, \
+     sbms_rac_pred_ws_t *ws, sbms_rac_pred_t *pred)
+#define TASK_PREDICT_JOINT_BEGIN_PARAMS \
+    (sbms_task_joint_run_t *run, const sbms_model_t *model, const sbms_traj_t *traj, int steps)
+#define TASK_PREDICT_JOINT_ADVANCE_PARAMS \
+    (sbms_task_joint_run_t *run, sbms_task_ws_t *ws, sbms_task_joint_pred_t *pred, int max_steps)
 
-sbms_status_t __wrap_sbms_ctrl_step(const sbms_model_t *model, const sbms_ctrl_gains_t *gains,
-                                    const sbms_real q[], const sbms_real qd[], const sbms_real base_twist[6],
-                                    const sbms_real q_d[], const sbms_real qd_d[], const sbms_real qdd_d[],
-                                    sbms_dyn_ws_t *ws, sbms_real tau_Nm[], sbms_ctrl_out_t *out)
+LINK_WRAP(sbms_ctrl_step, CTRL_STEP_PARAMS);
+sbms_status_t __wrap_sbms_ctrl_step CTRL_STEP_PARAMS
 {
     sbms_status_t st = __real_sbms_ctrl_step(model, gains, q, qd, base_twist, q_d, qd_d, qdd_d, ws, tau_Nm, out);
     if (inj.kind == INJ_NONE) {
@@ -86,19 +101,9 @@ sbms_status_t __wrap_sbms_ctrl_step(const sbms_model_t *model, const sbms_ctrl_g
     return st;
 }
 
-sbms_status_t __real_sbms_rac_step(const sbms_model_t *model, const sbms_rac_gains_t *gains, const sbms_real q[],
-                                   const sbms_real qd[], const sbms_real p_I_b[3], const sbms_real quat_I_b[4],
-                                   const sbms_real base_twist[6], const sbms_rac_ref_t *ref, const sbms_real qdd0[],
-                                   sbms_rac_ws_t *ws, sbms_real tau_Nm[], sbms_rac_out_t *out);
-sbms_status_t __wrap_sbms_rac_step(const sbms_model_t *model, const sbms_rac_gains_t *gains, const sbms_real q[],
-                                   const sbms_real qd[], const sbms_real p_I_b[3], const sbms_real quat_I_b[4],
-                                   const sbms_real base_twist[6], const sbms_rac_ref_t *ref, const sbms_real qdd0[],
-                                   sbms_rac_ws_t *ws, sbms_real tau_Nm[], sbms_rac_out_t *out);
 
-sbms_status_t __wrap_sbms_rac_step(const sbms_model_t *model, const sbms_rac_gains_t *gains, const sbms_real q[],
-                                   const sbms_real qd[], const sbms_real p_I_b[3], const sbms_real quat_I_b[4],
-                                   const sbms_real base_twist[6], const sbms_rac_ref_t *ref, const sbms_real qdd0[],
-                                   sbms_rac_ws_t *ws, sbms_real tau_Nm[], sbms_rac_out_t *out)
+LINK_WRAP(sbms_rac_step, RAC_STEP_PARAMS);
+sbms_status_t __wrap_sbms_rac_step RAC_STEP_PARAMS
 {
     sbms_status_t st = __real_sbms_rac_step(model, gains, q, qd, p_I_b, quat_I_b, base_twist, ref, qdd0, ws,
                                             tau_Nm, out);
@@ -132,63 +137,35 @@ static int fail_now(fn_t fn)
     return 1;
 }
 
-sbms_status_t __real_sbms_task_line_plan(sbms_task_line_t *line, const sbms_real p0[3], const sbms_real quat0[4],
-                                         const sbms_real p1[3], const sbms_real quat1[4], sbms_real duration_s);
-sbms_status_t __wrap_sbms_task_line_plan(sbms_task_line_t *line, const sbms_real p0[3], const sbms_real quat0[4],
-                                         const sbms_real p1[3], const sbms_real quat1[4], sbms_real duration_s);
-sbms_status_t __wrap_sbms_task_line_plan(sbms_task_line_t *line, const sbms_real p0[3], const sbms_real quat0[4],
-                                         const sbms_real p1[3], const sbms_real quat1[4], sbms_real duration_s)
+LINK_WRAP(sbms_task_line_plan, TASK_LINE_PLAN_PARAMS);
+sbms_status_t __wrap_sbms_task_line_plan TASK_LINE_PLAN_PARAMS
 {
     return fail_now(FN_LINE_PLAN) ? SBMS_E_ARG : __real_sbms_task_line_plan(line, p0, quat0, p1, quat1, duration_s);
 }
 
-sbms_status_t __real_sbms_rac_predict_begin(sbms_rac_pred_run_t *run, const sbms_model_t *model,
-                                            const sbms_rac_gains_t *gains, const sbms_task_line_t *line,
-                                            sbms_real settle_s, const sbms_real q[], const sbms_real qd[],
-                                            const sbms_real p_I_b[3], const sbms_real quat_I_b[4],
-                                            const sbms_real ref_base[4], int steps, sbms_rac_pred_ws_t *ws,
-                                            sbms_rac_pred_t *pred);
-sbms_status_t __wrap_sbms_rac_predict_begin(sbms_rac_pred_run_t *run, const sbms_model_t *model,
-                                            const sbms_rac_gains_t *gains, const sbms_task_line_t *line,
-                                            sbms_real settle_s, const sbms_real q[], const sbms_real qd[],
-                                            const sbms_real p_I_b[3], const sbms_real quat_I_b[4],
-                                            const sbms_real ref_base[4], int steps, sbms_rac_pred_ws_t *ws,
-                                            sbms_rac_pred_t *pred);
-sbms_status_t __wrap_sbms_rac_predict_begin(sbms_rac_pred_run_t *run, const sbms_model_t *model,
-                                            const sbms_rac_gains_t *gains, const sbms_task_line_t *line,
-                                            sbms_real settle_s, const sbms_real q[], const sbms_real qd[],
-                                            const sbms_real p_I_b[3], const sbms_real quat_I_b[4],
-                                            const sbms_real ref_base[4], int steps, sbms_rac_pred_ws_t *ws,
-                                            sbms_rac_pred_t *pred)
+LINK_WRAP(sbms_rac_predict_begin, RAC_PREDICT_BEGIN_PARAMS);
+sbms_status_t __wrap_sbms_rac_predict_begin RAC_PREDICT_BEGIN_PARAMS
 {
     return fail_now(FN_PRED_BEGIN) ? SBMS_E_ARG
                                    : __real_sbms_rac_predict_begin(run, model, gains, line, settle_s, q, qd, p_I_b,
                                                                    quat_I_b, ref_base, steps, ws, pred);
 }
 
-sbms_status_t __real_sbms_task_predict_joint_begin(sbms_task_joint_run_t *run, const sbms_model_t *model,
-                                                   const sbms_traj_t *traj, int steps);
-sbms_status_t __wrap_sbms_task_predict_joint_begin(sbms_task_joint_run_t *run, const sbms_model_t *model,
-                                                   const sbms_traj_t *traj, int steps);
-sbms_status_t __wrap_sbms_task_predict_joint_begin(sbms_task_joint_run_t *run, const sbms_model_t *model,
-                                                   const sbms_traj_t *traj, int steps)
+LINK_WRAP(sbms_task_predict_joint_begin, TASK_PREDICT_JOINT_BEGIN_PARAMS);
+sbms_status_t __wrap_sbms_task_predict_joint_begin TASK_PREDICT_JOINT_BEGIN_PARAMS
 {
     return fail_now(FN_JOINT_BEGIN) ? SBMS_E_ARG : __real_sbms_task_predict_joint_begin(run, model, traj, steps);
 }
 
-sbms_status_t __real_sbms_task_predict_joint_advance(sbms_task_joint_run_t *run, sbms_task_ws_t *ws,
-                                                     sbms_task_joint_pred_t *pred, int max_steps);
-sbms_status_t __wrap_sbms_task_predict_joint_advance(sbms_task_joint_run_t *run, sbms_task_ws_t *ws,
-                                                     sbms_task_joint_pred_t *pred, int max_steps);
-sbms_status_t __wrap_sbms_task_predict_joint_advance(sbms_task_joint_run_t *run, sbms_task_ws_t *ws,
-                                                     sbms_task_joint_pred_t *pred, int max_steps)
+LINK_WRAP(sbms_task_predict_joint_advance, TASK_PREDICT_JOINT_ADVANCE_PARAMS);
+sbms_status_t __wrap_sbms_task_predict_joint_advance TASK_PREDICT_JOINT_ADVANCE_PARAMS
 {
     return fail_now(FN_JOINT_ADVANCE) ? SBMS_E_NONFINITE
                                       : __real_sbms_task_predict_joint_advance(run, ws, pred, max_steps);
 }
 
-sbms_status_t __wrap_sbms_traj_plan(sbms_traj_t *traj, int n, const sbms_real q_start_rad[],
-                                    const sbms_real q_goal_rad[], sbms_real duration_s)
+LINK_WRAP(sbms_traj_plan, TRAJ_PLAN_PARAMS);
+sbms_status_t __wrap_sbms_traj_plan TRAJ_PLAN_PARAMS
 {
     if (inj.traj_fail && inj.traj_skip > 0) {
         inj.traj_skip--;
