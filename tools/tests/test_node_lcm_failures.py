@@ -121,29 +121,20 @@ def check_safe_last_command(cmds):
 
 
 @needs_ns
+@pytest.mark.parametrize("mode,handled", [("lockstep", 40), ("realtime", 600)])
 @pytest.mark.req("SBMS-NODE-009")
-def test_controller_lockstep_lcm_handle_failure_exits_1_after_a_zero_torque_command():
-    res = rig.run_case(__file__, "case_controller_handle_fails", mode="lockstep", handled=40)
+def test_controller_lcm_handle_failure_exits_1_after_a_zero_torque_command(mode, handled):
+    res = rig.run_case(__file__, "case_controller_handle_fails", mode=mode, handled=handled)
     assert res["exit"] == 1, res
     one_failure_line(res["stderr"], "sbms-controller: lcm_handle failed")
     s = summary_of(res["stdout"])
     assert s is not None and s["exit"] == "error", res["stdout"]
     cmds = res["commands"]
-    # one answer per handled state (0..39), then the zero-torque command answering state 39
-    assert [c["state_seq"] for c in cmds] == list(range(40)) + [39], [c["state_seq"] for c in cmds]
-    assert cmds[-2]["mode"] == 1 and max(abs(t) for t in cmds[-2]["tau"]) > 1e-3, cmds[-2]
+    if mode == "lockstep":
+        # one answer per handled state (0..39), then the zero-torque command answering state 39
+        assert [c["state_seq"] for c in cmds] == list(range(40)) + [39], [c["state_seq"] for c in cmds]
+        assert cmds[-2]["mode"] == 1 and max(abs(t) for t in cmds[-2]["tau"]) > 1e-3, cmds[-2]
     check_safe_last_command(cmds)
-
-
-@needs_ns
-@pytest.mark.req("SBMS-NODE-009")
-def test_controller_realtime_lcm_handle_failure_exits_1_after_a_zero_torque_command():
-    res = rig.run_case(__file__, "case_controller_handle_fails", mode="realtime", handled=600)
-    assert res["exit"] == 1, res
-    one_failure_line(res["stderr"], "sbms-controller: lcm_handle failed")
-    s = summary_of(res["stdout"])
-    assert s is not None and s["exit"] == "error", res["stdout"]
-    check_safe_last_command(res["commands"])
 
 
 @needs_ns
