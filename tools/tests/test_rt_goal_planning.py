@@ -9,6 +9,12 @@ below 0.6 ms, the goal is accepted, and no FAULT follows.
 
 Before: the whole prediction ran in the cycle that took the goal: compute max ~20 ms
 (20 periods late at 1 kHz) in that one cycle.
+
+A joint goal accepted while a motion is tracked, the wrist turning at 0.3 rad/s in the
+states while its prediction runs over cycles: the new motion starts at the q measured in
+the cycle that accepts it (controller.h, "Planning"), so that cycle's telemetry has
+q_des = q (q_err 0 on every joint), not a step by the distance the wrist turned since
+the plan began (before: the plan's start, up to plan_q_tol_rad = 0.05 rad away).
 """
 
 import threading
@@ -70,3 +76,56 @@ def test_ee_goal_acceptance_keeps_every_cycle_within_its_period():
     assert not res["faults_after_goal"], res["faults_after_goal"]
     assert compute["max"] < COMPUTE_MAX_US, compute
     assert res["tel_compute_max_after_goal"] < COMPUTE_MAX_US
+
+
+WRIST_RAD_S = 0.3
+
+
+def case_joint_goal_while_tracking(r, stream_s=1.4, goal_a_s=0.1, goal_b_s=0.7):
+    ctl = r.controller("--rate", "1000", "--stale-cycles", "20")
+    t0 = rig.mono_s()
+    sent = {}
+    k = 0
+    while True:
+        now = rig.mono_s()
+        t = now - t0
+        if t >= stream_s:
+            break
+        # the states: Q0 with the wrist (joint 6) turning, on the wall clock at 1 kHz
+        q = list(Q0)
+        q[5] += WRIST_RAD_S * t
+        qd = [0.0] * 5 + [WRIST_RAD_S]
+        r.publish_state(k, int(round(t * 1e6)), q, qd)
+        k += 1
+        if "a" not in sent and t >= goal_a_s:
+            r.publish_goal([0.3, 0.25, 0.1, 0.6, 0.5, 0.9], 3.0, seq=1)
+            sent["a"] = rig.mono_s()
+        if "b" not in sent and t >= goal_b_s:
+            r.publish_goal([0.35, 0.25, 0.15, 0.6, 0.55, 1.0], 3.0, seq=2)
+            sent["b"] = rig.mono_s()
+        deadline = t0 + k * 1e-3
+        while rig.mono_s() < deadline:
+            time.sleep(max(0.0, min(4e-4, deadline - rig.mono_s() - 1e-4)))
+    time.sleep(0.05)
+    ctl.stop()
+    rep = ctl.report()
+    tel = [(t, m.seq, m.mode, m.base_rot_pred, list(m.q_err[:m.n])) for t, m in r.telemetry]
+    return {"summary": rep["summary"], "stderr": rep["stderr_tail"], "tel": tel, "sent": sent}
+
+
+@pytest.mark.req("SBMS-TSK-011", "SBMS-GOAL-005")
+def test_joint_goal_accepted_while_tracking_starts_at_the_measured_q():
+    res = rig.run_case(__file__, "case_joint_goal_while_tracking")
+    s = res["summary"]
+    assert s["goals_received"] == 2 and s["goal"]["seq"] == 2 and s["goal"]["status"] == "accepted", \
+        (s["goal"], res["stderr"])
+    tel = [x for x in res["tel"] if x[0] > res["sent"]["b"]]
+    # motion A's prediction until B's acceptance; the first cycle with B's is B's first
+    rot_a = tel[0][3]
+    first_b = next(i for i, x in enumerate(tel) if x[3] != rot_a)
+    _, _, mode, _, q_err = tel[first_b]
+    before = tel[first_b - 1][4]
+    print(f"B accepted {first_b} cycles after it was sent; q_err in that cycle "
+          f"{max(abs(e) for e in q_err):.3g} rad, in the one before {max(abs(e) for e in before):.3g} rad")
+    assert first_b > 1 and mode == TRACKING
+    assert max(abs(e) for e in q_err) == 0.0, q_err
