@@ -53,39 +53,38 @@ static void base_block_solve(const sbms_mass_t *mass, const sbms_real n[3], cons
     }
 }
 
-/* a link's inertia about its CoM in the base frame, Ic = R I R^T (upper triangle: xx xy xz
- * yy yz zz), for I diagonal in the link's frame (R I = R diag(I)) or general */
+/* the upper triangle (xx xy xz yy yz zz) of A R^T for A = R I, I symmetric: a link's
+ * inertia about its CoM in the base frame, Ic = R I R^T */
+static inline void link_inertia_rows(const sbms_real R[9], const sbms_real A[9], sbms_real Ic[6])
+{
+    Ic[0] = A[0] * R[0] + A[1] * R[1] + A[2] * R[2];
+    Ic[1] = A[0] * R[3] + A[1] * R[4] + A[2] * R[5];
+    Ic[2] = A[0] * R[6] + A[1] * R[7] + A[2] * R[8];
+    Ic[3] = A[3] * R[3] + A[4] * R[4] + A[5] * R[5];
+    Ic[4] = A[3] * R[6] + A[4] * R[7] + A[5] * R[8];
+    Ic[5] = A[6] * R[6] + A[7] * R[7] + A[8] * R[8];
+}
+
+/* Ic = R I R^T for I diagonal in the link's frame (R I = R diag(I)) or general */
 static inline void link_inertia_diagonal(const sbms_real R[9], const sbms_real I[9], sbms_real Ic[6])
 {
     const sbms_real e0 = I[0], e1 = I[4], e2 = I[8];
-    const sbms_real a0 = R[0] * e0, a1 = R[1] * e1, a2 = R[2] * e2;
-    const sbms_real a3 = R[3] * e0, a4 = R[4] * e1, a5 = R[5] * e2;
-    const sbms_real a6 = R[6] * e0, a7 = R[7] * e1, a8 = R[8] * e2;
-    Ic[0] = a0 * R[0] + a1 * R[1] + a2 * R[2];
-    Ic[1] = a0 * R[3] + a1 * R[4] + a2 * R[5];
-    Ic[2] = a0 * R[6] + a1 * R[7] + a2 * R[8];
-    Ic[3] = a3 * R[3] + a4 * R[4] + a5 * R[5];
-    Ic[4] = a3 * R[6] + a4 * R[7] + a5 * R[8];
-    Ic[5] = a6 * R[6] + a7 * R[7] + a8 * R[8];
+    const sbms_real A[9] = {R[0] * e0, R[1] * e1, R[2] * e2, R[3] * e0, R[4] * e1, R[5] * e2,
+                            R[6] * e0, R[7] * e1, R[8] * e2};
+    link_inertia_rows(R, A, Ic);
 }
 
 static inline void link_inertia_general(const sbms_real R[9], const sbms_real I[9], sbms_real Ic[6])
 {
-    const sbms_real a0 = R[0] * I[0] + R[1] * I[3] + R[2] * I[6];
-    const sbms_real a1 = R[0] * I[1] + R[1] * I[4] + R[2] * I[7];
-    const sbms_real a2 = R[0] * I[2] + R[1] * I[5] + R[2] * I[8];
-    const sbms_real a3 = R[3] * I[0] + R[4] * I[3] + R[5] * I[6];
-    const sbms_real a4 = R[3] * I[1] + R[4] * I[4] + R[5] * I[7];
-    const sbms_real a5 = R[3] * I[2] + R[4] * I[5] + R[5] * I[8];
-    const sbms_real a6 = R[6] * I[0] + R[7] * I[3] + R[8] * I[6];
-    const sbms_real a7 = R[6] * I[1] + R[7] * I[4] + R[8] * I[7];
-    const sbms_real a8 = R[6] * I[2] + R[7] * I[5] + R[8] * I[8];
-    Ic[0] = a0 * R[0] + a1 * R[1] + a2 * R[2];
-    Ic[1] = a0 * R[3] + a1 * R[4] + a2 * R[5];
-    Ic[2] = a0 * R[6] + a1 * R[7] + a2 * R[8];
-    Ic[3] = a3 * R[3] + a4 * R[4] + a5 * R[5];
-    Ic[4] = a3 * R[6] + a4 * R[7] + a5 * R[8];
-    Ic[5] = a6 * R[6] + a7 * R[7] + a8 * R[8];
+    sbms_real A[9];
+    int r;
+    for (r = 0; r < 3; ++r) {
+        const sbms_real *u = R + 3 * r;
+        A[3 * r] = u[0] * I[0] + u[1] * I[3] + u[2] * I[6];
+        A[3 * r + 1] = u[0] * I[1] + u[1] * I[4] + u[2] * I[7];
+        A[3 * r + 2] = u[0] * I[2] + u[1] * I[5] + u[2] * I[8];
+    }
+    link_inertia_rows(R, A, Ic);
 }
 
 /* a link's first moment h = m r and inertia about the base CoM Io = Ic + m (|r|^2 E - r r^T)
@@ -556,6 +555,28 @@ sbms_status_t sbms_dyn_kinetic_energy(const sbms_mass_t *mass, const sbms_real b
     return SBMS_OK;
 }
 
+/* dst[k][i] = dst[k][i - 1] + src[k][i] for i = 1..n, the 6 sums held in locals (src may
+ * be dst) */
+static inline void running_sums(sbms_real (*dst)[SBMS_MAX_BODIES], sbms_real (*src)[SBMS_MAX_BODIES], int n)
+{
+    sbms_real s0 = dst[0][0], s1 = dst[1][0], s2 = dst[2][0], s3 = dst[3][0], s4 = dst[4][0], s5 = dst[5][0];
+    int i;
+    for (i = 1; i <= n; ++i) {
+        s0 += src[0][i];
+        s1 += src[1][i];
+        s2 += src[2][i];
+        s3 += src[3][i];
+        s4 += src[4][i];
+        s5 += src[5][i];
+        dst[0][i] = s0;
+        dst[1][i] = s1;
+        dst[2][i] = s2;
+        dst[3][i] = s3;
+        dst[4][i] = s4;
+        dst[5][i] = s5;
+    }
+}
+
 /* the forward pass of sbms_dyn_bias for bodies 1..n, given V of the base: joint i-1
  * adds its twist s qd to V; its axis moves with V, adding V x (s qd) to A (the base:
  * A = 0) */
@@ -570,23 +591,7 @@ static inline void joint_motion(const sbms_real (*restrict js)[SBMS_MAX_DOF], co
             A[k][i] = js[k][i - 1] * qd[i - 1];
         }
     }
-    {
-        sbms_real w0 = V[0][0], w1 = V[1][0], w2 = V[2][0], v0 = V[3][0], v1 = V[4][0], v2 = V[5][0];
-        for (i = 1; i <= n; ++i) {
-            w0 += A[0][i];
-            w1 += A[1][i];
-            w2 += A[2][i];
-            v0 += A[3][i];
-            v1 += A[4][i];
-            v2 += A[5][i];
-            V[0][i] = w0;
-            V[1][i] = w1;
-            V[2][i] = w2;
-            V[3][i] = v0;
-            V[4][i] = v1;
-            V[5][i] = v2;
-        }
-    }
+    running_sums(V, A, n);
     /* each joint's term V x (s qd), body by body, then summed from the base */
     for (i = 1; i <= n; ++i) {
         const sbms_real sw0 = A[0][i], sw1 = A[1][i], sw2 = A[2][i];
@@ -600,23 +605,10 @@ static inline void joint_motion(const sbms_real (*restrict js)[SBMS_MAX_DOF], co
         A[4][i] = (w2 * sv0 - w0 * sv2) + (v2 * sw0 - v0 * sw2);
         A[5][i] = (w0 * sv1 - w1 * sv0) + (v0 * sw1 - v1 * sw0);
     }
-    {
-        sbms_real a0 = SBMS_ZERO, a1 = SBMS_ZERO, a2 = SBMS_ZERO, a3 = SBMS_ZERO, a4 = SBMS_ZERO, a5 = SBMS_ZERO;
-        for (i = 1; i <= n; ++i) {
-            a0 += A[0][i];
-            a1 += A[1][i];
-            a2 += A[2][i];
-            a3 += A[3][i];
-            a4 += A[4][i];
-            a5 += A[5][i];
-            A[0][i] = a0;
-            A[1][i] = a1;
-            A[2][i] = a2;
-            A[3][i] = a3;
-            A[4][i] = a4;
-            A[5][i] = a5;
-        }
+    for (k = 0; k < 6; ++k) {
+        A[k][0] = SBMS_ZERO;
     }
+    running_sums(A, A, n);
 }
 
 /* the body forces of bodies first..last, each on its own (sbms_dyn_bias): Newton-Euler
@@ -711,9 +703,6 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
     if (n % 2 == 0) {
         body_forces(Ic, rc, mb, V, A, 1, n);
     } else {
-        for (k = 0; k < 6; ++k) {
-            A[k][0] = SBMS_ZERO;
-        }
         body_forces(Ic, rc, mb, V, A, 0, n);
     }
 

@@ -132,6 +132,21 @@ static inline void kin_turn(sbms_real *a0, sbms_real *a1, sbms_real *a2, sbms_re
     *b2 = c * y2 - s * x2;
 }
 
+/* the rotation held in locals (row-major R0..R8) written out */
+static inline void kin_store_rot(sbms_real out[9], sbms_real R0, sbms_real R1, sbms_real R2, sbms_real R3,
+                                 sbms_real R4, sbms_real R5, sbms_real R6, sbms_real R7, sbms_real R8)
+{
+    out[0] = R0;
+    out[1] = R1;
+    out[2] = R2;
+    out[3] = R3;
+    out[4] = R4;
+    out[5] = R5;
+    out[6] = R6;
+    out[7] = R7;
+    out[8] = R8;
+}
+
 /* o = base + R v for the rotation in locals (row-major R0..R8); axis = 1 + m when v lies
  * along e_m (sbms_model_prepare: the other products are exact zeros, so v_m times column
  * m is the same sum), 0 for a general v */
@@ -239,15 +254,7 @@ sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], s
         kin->r_b_com[j + 1][1] = r1;
         kin->r_b_com[j + 1][2] = r2;
         out = kin->R_b_body[j + 1];
-        out[0] = R0;
-        out[1] = R1;
-        out[2] = R2;
-        out[3] = R3;
-        out[4] = R4;
-        out[5] = R5;
-        out[6] = R6;
-        out[7] = R7;
-        out[8] = R8;
+        kin_store_rot(out, R0, R1, R2, R3, R4, R5, R6, R7, R8);
     }
 
     /* general axes: Rodrigues and the product R_parent Rot(k, q), from the locals */
@@ -299,15 +306,7 @@ sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], s
             R7 = u0 * J1 + u1 * J4 + u2 * J7;
             R8 = u0 * J2 + u1 * J5 + u2 * J8;
         }
-        out[0] = R0;
-        out[1] = R1;
-        out[2] = R2;
-        out[3] = R3;
-        out[4] = R4;
-        out[5] = R5;
-        out[6] = R6;
-        out[7] = R7;
-        out[8] = R8;
+        kin_store_rot(out, R0, R1, R2, R3, R4, R5, R6, R7, R8);
         /* child CoM: joint + R_child a_child */
         r0 = p0 + (R0 * a[0] + R1 * a[1] + R2 * a[2]);
         r1 = p1 + (R3 * a[0] + R4 * a[1] + R5 * a[2]);
@@ -324,15 +323,7 @@ sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], s
         kin->p_b_ee[0] = r0 + (R0 * b[0] + R1 * b[1] + R2 * b[2]);
         kin->p_b_ee[1] = r1 + (R3 * b[0] + R4 * b[1] + R5 * b[2]);
         kin->p_b_ee[2] = r2 + (R6 * b[0] + R7 * b[1] + R8 * b[2]);
-        out[0] = R0;
-        out[1] = R1;
-        out[2] = R2;
-        out[3] = R3;
-        out[4] = R4;
-        out[5] = R5;
-        out[6] = R6;
-        out[7] = R7;
-        out[8] = R8;
+        kin_store_rot(out, R0, R1, R2, R3, R4, R5, R6, R7, R8);
     }
     return SBMS_OK;
 }
