@@ -36,8 +36,9 @@ summaries (the counters of their health messages):
     resyncs per cycle no more than the nominal run's (x2 or +2 %), stale cycles, the
     plant's stale steps (zero torque for want of a fresh command) and overruns within
     +15 % of the cycles (a loaded host gives the nominal run its share of them, and the
-    flood's own CPU time adds to a saturated host's); commands applied for >= 90 % of the
-    cycles; the kernel dropped no datagram (/proc/net/snmp of the namespace);
+    flood's own CPU time adds to a saturated host's; a pair of runs that fails only these
+    load-sensitive bounds is measured once more, and the second must pass); commands
+    applied for >= 90 % of the cycles; the kernel dropped no datagram (/proc/net/snmp of the namespace);
   - the final state is the nominal run's: the measured q of the last telemetry within
     1e-3 rad of the nominal run's and of GOAL.
 
@@ -223,6 +224,13 @@ def _summaries(run):
     return c["summary"], p["summary"]
 
 
+class HostLoad(AssertionError):
+    """A criterion that the host's own load can fail (stale cycles and steps, overruns): the
+    pair of runs is measured once more, and the second must pass (a clean clone's make test
+    once gave 17 % stale cycles against the nominal run's 0.3 % on an otherwise idle host,
+    2 % alone and in 8 runs before and after)."""
+
+
 def check_flood(res, count):
     nom_c, nom_p = _summaries(res["nominal"])
     c, p = _summaries(res["flooded"])
@@ -280,10 +288,12 @@ def check_flood(res, count):
     # stale cycles and steps also grow with the flood's own CPU time on a saturated host
     # (under make check: 9.5 % against the nominal run's 0.4 %; alone: 2.9 % against 2.7 %)
     for what, f, n in pairs[:2]:
-        assert f <= n + 0.15, (what, f, n)
+        if not f <= n + 0.15:
+            raise HostLoad((what, f, n))
     # overruns (a wake-up more than half a period late) measure the host's load as much as
     # the flood's cost (reported with the CPU time per packet); bounded, not compared
-    assert pairs[4][1] <= max(2 * pairs[4][2], pairs[4][2] + 0.15), pairs[4]
+    if not pairs[4][1] <= max(2 * pairs[4][2], pairs[4][2] + 0.15):
+        raise HostLoad(pairs[4])
     assert p["commands_applied"] >= 0.9 * c["cycles"], (p["commands_applied"], c["cycles"])
     assert c["final_mode"] == nom_c["final_mode"] == "hold"
     # the final state: the nominal run's, and the goal
@@ -310,11 +320,18 @@ def report(res):
 @pytest.mark.req("SBMS-NODE-008", "SBMS-NODE-005")
 def test_flood_of_malformed_packets_is_counted_and_harmless(tmp_path):
     timeout = 120.0 + 4 * COUNT * len(CHANNELS) / RATE
-    res = rig.run_case(__file__, "case_flood", timeout_s=timeout, keyfile=str(tmp_path / "key"),
-                       count=COUNT, rate=RATE)
-    print("flood:", json.dumps(report(res)))
-    out = os.environ.get("SBMS_FLOOD_REPORT")
-    if out:
-        with open(out, "w") as f:
-            json.dump({"report": report(res), "result": res}, f, indent=1, default=str)
-    check_flood(res, COUNT)
+    for attempt in (1, 2):
+        res = rig.run_case(__file__, "case_flood", timeout_s=timeout, keyfile=str(tmp_path / "key"),
+                           count=COUNT, rate=RATE)
+        print("flood:", json.dumps(report(res)))
+        out = os.environ.get("SBMS_FLOOD_REPORT")
+        if out:
+            with open(out, "w") as f:
+                json.dump({"report": report(res), "result": res}, f, indent=1, default=str)
+        try:
+            check_flood(res, COUNT)
+            return
+        except HostLoad as e:
+            if attempt == 2:
+                raise
+            print("flood: a load-sensitive criterion failed, measured again:", e)
