@@ -132,11 +132,14 @@ def test_relay_stall_beyond_the_stale_limit_faults_within_5_periods(tmp_path):
     status, s, procs, log = run_faulted(tmp_path, "stall", {
         "seed": 12, "transport": {"state": {"stalls": [[1.2, 1.4]], "stall_mode": "drop"}}})
     st = channel(procs, "SBMS_STATE")
-    assert 190 <= st["dropped_stall"] <= 210, st        # 0.2 s of states at 1 kHz
     seq = log.state["seq"].astype(np.int64)
     t_state = log_times(log, "SBMS_STATE")
     k = int(np.argmax(np.diff(seq)))
-    assert seq[k + 1] - seq[k] > 150                    # the stall is in the log as one gap
+    # the stall is in the log as one gap, of exactly the states the relay dropped for it
+    # (about 0.2 s of them at 1 kHz: the plant's own rate in the window decides how many)
+    gap = int(seq[k + 1] - seq[k] - 1)
+    assert st["dropped_stall"] == gap, (st, gap)
+    assert 150 <= gap <= 210, gap
     t_last, t_resume = t_state[k], t_state[k + 1]
     mode = log.command["mode"].astype(int)
     faults = log.command["faults"].astype(int)
