@@ -330,13 +330,13 @@ static void test_kin_model_changed_and_prepared_again_gives_its_kinematics(void 
 /* Verifies: SBMS-KIN-001, SBMS-MOD-004 */
 static void test_kin_offsets_along_an_axis_or_general_give_the_reference(void **state)
 {
-    /* sbms_model_prepare marks each offset a, b along e_m (1 + m) or general (0); the
+    /* sbms_model_prepare marks each offset a, b along e_m (m) or general (-1); the
      * kinematics then takes v_m times column m of R. table1 (every offset along an axis)
      * with offsets changed to lie along x, to be zero and to be general: the kinematics of
      * the changed model (against the reference); and the same with every offset marked
      * general, which must give the same numbers (== on every output: the products left
      * out are exact zeros) */
-    static const int table1_b_axis[7] = {3, 3, 3, 2, 3, 2, 2};
+    static const int table1_b_axis[7] = {2, 2, 2, 1, 2, 1, 1};
     sbms_model_t m, general;
     sbms_kin_t kin, kin_general;
     fx_rng_t rng;
@@ -357,15 +357,15 @@ static void test_kin_offsets_along_an_axis_or_general_give_the_reference(void **
     m.body_b[6][1] = 0.0;            /* the end effector along -z */
     m.body_b[6][2] = -0.25;
     assert_int_equal(sbms_model_prepare(&m, NULL), SBMS_OK);
-    assert_int_equal(m.body_b_axis[0], 1);
-    assert_int_equal(m.body_a_axis[2], 1);
-    assert_int_equal(m.body_b_axis[3], 0);
-    assert_int_equal(m.body_b_axis[6], 3);
-    assert_int_equal(m.body_a_axis[3], 2);
+    assert_int_equal(m.body_b_axis[0], 0);
+    assert_int_equal(m.body_a_axis[2], 0);
+    assert_int_equal(m.body_b_axis[3], -1);
+    assert_int_equal(m.body_b_axis[6], 2);
+    assert_int_equal(m.body_a_axis[3], 1);
     general = m;
     for (j = 0; j < SBMS_MAX_BODIES; ++j) {
-        general.body_a_axis[j] = 0;
-        general.body_b_axis[j] = 0;
+        general.body_a_axis[j] = -1;
+        general.body_b_axis[j] = -1;
     }
     for (i = 0; i < 50; ++i) {
         fx_uniform_vec(&rng, q, m.n, -3.2, 3.2);

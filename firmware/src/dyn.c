@@ -658,7 +658,7 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
     const sbms_real *mb;
     sbms_real twist[6];
     sbms_real nb0, nb1, nb2, fb0, fb1, fb2;
-    int n, i, j, k;
+    int n, i, j, k, base_apart;
 
     if (model == 0 || kin == 0 || mass == 0 || qd == 0 || bias == 0) {
         return SBMS_E_ARG;
@@ -700,7 +700,8 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
      * Ic aw + w x (Ic w), taken to the base CoM with r x f. The base (r = 0, A = 0) is done
      * apart below, which is cheaper, except when that would leave the loop an odd count of
      * bodies: a vectorized loop (two bodies per instruction) then needs a scalar tail */
-    if (n % 2 == 0) {
+    base_apart = (n % 2 == 0);
+    if (base_apart) {                   /* two calls: each loop has a constant start */
         body_forces(Ic, rc, mb, V, A, 1, n);
     } else {
         body_forces(Ic, rc, mb, V, A, 0, n);
@@ -719,7 +720,7 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
     }
     /* the base's own force: m w x v and w x (I w) at its CoM, the reference point (when
      * the loop above has not done it) */
-    if (n % 2 != 0) {
+    if (!base_apart) {
         nb0 = A[0][1] + A[0][0];
         nb1 = A[1][1] + A[1][0];
         nb2 = A[2][1] + A[2][0];

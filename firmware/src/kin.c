@@ -147,33 +147,40 @@ static inline void kin_store_rot(sbms_real out[9], sbms_real R0, sbms_real R1, s
     out[8] = R8;
 }
 
-/* o = base + R v for the rotation in locals (row-major R0..R8); axis = 1 + m when v lies
- * along e_m (sbms_model_prepare: the other products are exact zeros, so v_m times column
- * m is the same sum), 0 for a general v */
+/* o = base + R v for the rotation in locals (row-major R0..R8) */
+static inline void kin_offset_general(sbms_real o[3], sbms_real base0, sbms_real base1, sbms_real base2,
+                                      sbms_real R0, sbms_real R1, sbms_real R2, sbms_real R3, sbms_real R4,
+                                      sbms_real R5, sbms_real R6, sbms_real R7, sbms_real R8, const sbms_real v[3])
+{
+    o[0] = base0 + (R0 * v[0] + R1 * v[1] + R2 * v[2]);
+    o[1] = base1 + (R3 * v[0] + R4 * v[1] + R5 * v[2]);
+    o[2] = base2 + (R6 * v[0] + R7 * v[1] + R8 * v[2]);
+}
+
+/* the same for v along e_m, m = axis (sbms_model_prepare; -1: general): the other
+ * products are exact zeros, so v_m times column m of R is the same sum */
 static inline void kin_offset(sbms_real o[3], sbms_real base0, sbms_real base1, sbms_real base2, sbms_real R0,
                               sbms_real R1, sbms_real R2, sbms_real R3, sbms_real R4, sbms_real R5, sbms_real R6,
                               sbms_real R7, sbms_real R8, const sbms_real v[3], int axis)
 {
     switch (axis) {
-    case 1:
+    case 0:
         o[0] = base0 + R0 * v[0];
         o[1] = base1 + R3 * v[0];
         o[2] = base2 + R6 * v[0];
         break;
-    case 2:
+    case 1:
         o[0] = base0 + R1 * v[1];
         o[1] = base1 + R4 * v[1];
         o[2] = base2 + R7 * v[1];
         break;
-    case 3:
+    case 2:
         o[0] = base0 + R2 * v[2];
         o[1] = base1 + R5 * v[2];
         o[2] = base2 + R8 * v[2];
         break;
     default:
-        o[0] = base0 + (R0 * v[0] + R1 * v[1] + R2 * v[2]);
-        o[1] = base1 + (R3 * v[0] + R4 * v[1] + R5 * v[2]);
-        o[2] = base2 + (R6 * v[0] + R7 * v[1] + R8 * v[2]);
+        kin_offset_general(o, base0, base1, base2, R0, R1, R2, R3, R4, R5, R6, R7, R8, v);
         break;
     }
 }
@@ -266,15 +273,13 @@ sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], s
         const sbms_real v = SBMS_ONE - c;
         const sbms_real x = k[0], y = k[1], z = k[2];
         sbms_real *out = kin->R_b_body[j + 1];
-        sbms_real J0, J1, J2, J3, J4, J5, J6, J7, J8;
+        sbms_real J0, J1, J2, J3, J4, J5, J6, J7, J8, p[3], rc[3];
         /* joint position: parent CoM + R_parent b_parent; axis: R_parent k (the same in
          * the parent and child frames) */
-        const sbms_real p0 = r0 + (R0 * b[0] + R1 * b[1] + R2 * b[2]);
-        const sbms_real p1 = r1 + (R3 * b[0] + R4 * b[1] + R5 * b[2]);
-        const sbms_real p2 = r2 + (R6 * b[0] + R7 * b[1] + R8 * b[2]);
-        kin->p_b_joint[j][0] = p0;
-        kin->p_b_joint[j][1] = p1;
-        kin->p_b_joint[j][2] = p2;
+        kin_offset_general(p, r0, r1, r2, R0, R1, R2, R3, R4, R5, R6, R7, R8, b);
+        kin->p_b_joint[j][0] = p[0];
+        kin->p_b_joint[j][1] = p[1];
+        kin->p_b_joint[j][2] = p[2];
         kin->z_b_joint[j][0] = R0 * x + R1 * y + R2 * z;
         kin->z_b_joint[j][1] = R3 * x + R4 * y + R5 * z;
         kin->z_b_joint[j][2] = R6 * x + R7 * y + R8 * z;
@@ -308,9 +313,10 @@ sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], s
         }
         kin_store_rot(out, R0, R1, R2, R3, R4, R5, R6, R7, R8);
         /* child CoM: joint + R_child a_child */
-        r0 = p0 + (R0 * a[0] + R1 * a[1] + R2 * a[2]);
-        r1 = p1 + (R3 * a[0] + R4 * a[1] + R5 * a[2]);
-        r2 = p2 + (R6 * a[0] + R7 * a[1] + R8 * a[2]);
+        kin_offset_general(rc, p[0], p[1], p[2], R0, R1, R2, R3, R4, R5, R6, R7, R8, a);
+        r0 = rc[0];
+        r1 = rc[1];
+        r2 = rc[2];
         kin->r_b_com[j + 1][0] = r0;
         kin->r_b_com[j + 1][1] = r1;
         kin->r_b_com[j + 1][2] = r2;
@@ -320,9 +326,7 @@ sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], s
     {
         const sbms_real *b = model->body_b[n];
         sbms_real *out = kin->R_b_ee;
-        kin->p_b_ee[0] = r0 + (R0 * b[0] + R1 * b[1] + R2 * b[2]);
-        kin->p_b_ee[1] = r1 + (R3 * b[0] + R4 * b[1] + R5 * b[2]);
-        kin->p_b_ee[2] = r2 + (R6 * b[0] + R7 * b[1] + R8 * b[2]);
+        kin_offset_general(kin->p_b_ee, r0, r1, r2, R0, R1, R2, R3, R4, R5, R6, R7, R8, b);
         kin_store_rot(out, R0, R1, R2, R3, R4, R5, R6, R7, R8);
     }
     return SBMS_OK;

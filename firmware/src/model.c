@@ -58,20 +58,20 @@ static sbms_model_defect_t check_inertia(const sbms_real I[9])
     return SBMS_DEFECT_NONE;
 }
 
-/* 1 + m if v lies along e_m (its other components exactly zero; a zero vector counts
- * as along e_0), 0 if not */
-static int offset_axis(const sbms_real v[3])
+/* m if v lies along the coordinate axis e_m (its other two components exactly zero; a
+ * zero vector counts as along e_0), -1 if not */
+static int coordinate_axis(const sbms_real v[3])
 {
     if (v[1] == SBMS_ZERO && v[2] == SBMS_ZERO) {
-        return 1;
+        return 0;
     }
     if (v[0] == SBMS_ZERO && v[2] == SBMS_ZERO) {
-        return 2;
+        return 1;
     }
     if (v[0] == SBMS_ZERO && v[1] == SBMS_ZERO) {
-        return 3;
+        return 2;
     }
-    return 0;
+    return -1;
 }
 
 sbms_status_t sbms_model_prepare(sbms_model_t *model, sbms_model_issue_t *issue)
@@ -189,30 +189,19 @@ sbms_status_t sbms_model_prepare(sbms_model_t *model, sbms_model_issue_t *issue)
         k[2] *= inv;
     }
     model->mass_total_kg = total;
-    /* each axis classified once, for the kinematics: +-e_m (the other two components
-     * exactly zero after normalization) or general */
+    /* each axis and offset classified once, for the kinematics: along a coordinate axis
+     * e_m (the other two components exactly zero, after normalization for an axis, so
+     * that R v is v_m times column m of R bit for bit) or general */
     model->all_axes_coordinate = 1;
     for (j = 0; j < SBMS_MAX_DOF; ++j) {
-        const sbms_real *k = model->joint_axis[j];
-        int m = -1;
-        if (j < model->n) {
-            if (k[1] == SBMS_ZERO && k[2] == SBMS_ZERO) {
-                m = 0;
-            } else if (k[0] == SBMS_ZERO && k[2] == SBMS_ZERO) {
-                m = 1;
-            } else if (k[0] == SBMS_ZERO && k[1] == SBMS_ZERO) {
-                m = 2;
-            } else {
-                model->all_axes_coordinate = 0;
-            }
+        model->joint_axis_index[j] = (j < model->n) ? coordinate_axis(model->joint_axis[j]) : -1;
+        if (j < model->n && model->joint_axis_index[j] < 0) {
+            model->all_axes_coordinate = 0;
         }
-        model->joint_axis_index[j] = m;
     }
-    /* and each offset: along e_m (the other two components exactly zero: the product
-     * R v is then v_m times column m of R, bit for bit) or general */
     for (j = 0; j < SBMS_MAX_BODIES; ++j) {
-        model->body_a_axis[j] = (j <= model->n) ? offset_axis(model->body_a[j]) : 0;
-        model->body_b_axis[j] = (j <= model->n) ? offset_axis(model->body_b[j]) : 0;
+        model->body_a_axis[j] = (j <= model->n) ? coordinate_axis(model->body_a[j]) : -1;
+        model->body_b_axis[j] = (j <= model->n) ? coordinate_axis(model->body_b[j]) : -1;
     }
     model->links_inertia_diagonal = links_diagonal;
     return SBMS_OK;

@@ -46,12 +46,13 @@ typedef struct {
 
     /* derived by sbms_model_prepare from joint_axis, body_a, body_b and body_inertia (the
      * core reads them and recomputes nothing: a model changed after sbms_model_prepare
-     * must be prepared again before use; zero, as in a model never prepared, selects the
-     * general path) */
+     * must be prepared again before use; the flags all_axes_coordinate and
+     * links_inertia_diagonal zero, as in a model never prepared, select the general path,
+     * and the axis indices are read only on the coordinate-axis path) */
     int joint_axis_index[SBMS_MAX_DOF];            /**< m in 0..2 if joint j's axis is +-e_m, else -1 */
     int all_axes_coordinate;                       /**< 1 if every joint axis of the model is a coordinate axis +-e_m, else 0 */
-    int body_a_axis[SBMS_MAX_BODIES];              /**< 1 + m if body_a[i] lies along e_m (other components 0), 0 if general */
-    int body_b_axis[SBMS_MAX_BODIES];              /**< 1 + m if body_b[i] lies along e_m (other components 0), 0 if general */
+    int body_a_axis[SBMS_MAX_BODIES];              /**< m in 0..2 if body_a[i] lies along e_m (other components 0), else -1 */
+    int body_b_axis[SBMS_MAX_BODIES];              /**< m in 0..2 if body_b[i] lies along e_m (other components 0), else -1 */
     int links_inertia_diagonal;                    /**< 1 if every link's inertia (bodies 1..n, not the base) is diagonal in its frame (products xy, xz, yz: body_inertia[i][1], [2], [5] zero), else 0; the mass pass then forms R I R^T as R diag(I) R^T (0 is always correct) */
 } sbms_model_t;
 
@@ -104,9 +105,8 @@ typedef struct {
 
 /**
  * Validates a model and prepares it for use: normalizes the joint axes and sets
- * mass_total_kg, joint_axis_index, all_axes_coordinate, body_a_axis and body_b_axis. Call it
- * again after any change
- * to the model.
+ * mass_total_kg, joint_axis_index, all_axes_coordinate, body_a_axis, body_b_axis and
+ * links_inertia_diagonal. Call it again after any change to the model.
  *
  * Checks n in 1..SBMS_MAX_DOF; every used entry finite; masses > 0; inertias symmetric
  * (to 1e-9 relative), positive definite and with principal moments obeying the triangle
