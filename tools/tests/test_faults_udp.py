@@ -69,25 +69,49 @@ OVERRUN = 0x0080
 
 
 def unexplained_faults(log, stale_periods=3):
-    """FAULT entries not explained by the host's timing: the newest state the logger had
-    received before the FAULT command was younger than the stale limit (minus 0.1 period
-    for the two receivers' clocks) and the controller did not overrun. Returns their
-    command indices."""
+    """FAULT entries not explained by the host's timing. Each command names the newest state
+    the controller had heard (state_seq); a FAULT entry is explained when the controller's
+    own cycle was late (OVERRUN) or when that state's first arrival in the log is at least
+    the stale limit (minus 0.1 period for the two receivers' clocks) older than the command.
+    The command's state_seq, not the newest state logged before the command, is the measure:
+    a state that arrives after the controller's drain and before its command is published is
+    logged before the command but was not the controller's to use in that cycle. Returns
+    one (command index, fault flags, answered seq, its age in us, newest seq logged before
+    the command) per unexplained entry, so that a failure says what the log saw."""
     mode = log.command["mode"].astype(int)
     faults = log.command["faults"].astype(int)
+    answered = log.command["state_seq"].astype(np.int64)
     t_cmd, t_st = log_times(log, "SBMS_COMMAND"), log_times(log, "SBMS_STATE")
-    # only a state with a new seq makes the controller's state fresh: a late copy of an
-    # older one (a duplicate, a reordered message) does not, so it does not count here
+    # the first arrival of each seq (a duplicate is the same state again, never fresher)
     seq = log.state["seq"].astype(np.int64)
-    newer = np.concatenate(([True], seq[1:] > np.maximum.accumulate(seq)[:-1])) if seq.size else seq.astype(bool)
-    t_st = t_st[newer]
+    first_seq, first_at = np.unique(seq, return_index=True)
     out = []
     for i in np.nonzero((mode == FAULT) & (np.roll(mode, 1) != FAULT))[0]:
-        j = np.searchsorted(t_st, t_cmd[i])
-        age = t_cmd[i] - t_st[j - 1] if j > 0 else np.inf
+        k = np.searchsorted(first_seq, answered[i])
+        known = answered[i] >= 0 and k < first_seq.size and first_seq[k] == answered[i]
+        age = t_cmd[i] - t_st[first_at[k]] if known else np.inf
         if age < (stale_periods - 0.1) * PERIOD_S and not faults[i] & OVERRUN:
-            out.append(int(i))
+            before = seq[:np.searchsorted(t_st, t_cmd[i])]
+            out.append((int(i), hex(int(faults[i])), int(answered[i]), round(float(age) * 1e6),
+                        int(before.max()) if before.size else -1))
     return out
+
+
+def ends_in_hold(procs, log):
+    """The controller ended in HOLD, or in a FAULT that the host's timing explains: the last
+    FAULT entry in the log (from the controller's side or the plant's) is explained (see
+    unexplained_faults) and the log's commands end in it (10 fresh states recover a FAULT,
+    so a stale spell in the run's last cycles leaves the controller in FAULT, rightly).
+    Returns (ok, what was seen)."""
+    final = ctl(procs)["final_mode"]
+    if final == "hold":
+        return True, final
+    mode = log.command["mode"].astype(int)
+    if final != "fault" or not mode.size or mode[-1] != FAULT:
+        return False, (final, mode[-1:].tolist())
+    entries = np.nonzero((mode == FAULT) & (np.roll(mode, 1) != FAULT))[0]
+    unexplained = unexplained_faults(log)
+    return (entries.size > 0 and all(u[0] != entries[-1] for u in unexplained)), (final, unexplained)
 
 
 # ---- transport faults through the relay -------------------------------------------------
@@ -180,7 +204,8 @@ def test_relay_duplicates_are_repeated_states_not_faults(tmp_path):
     # a FAULT here can only come from the host (no state for 3 periods: the logger saw the
     # same arrival gap, or the controller's own cycle was late), never from a copy
     assert unexplained_faults(log) == []
-    assert c["final_mode"] == "hold"
+    ok, seen = ends_in_hold(procs, log)
+    assert ok, seen
     assert s["ok"] and status == 0
 
 
@@ -287,7 +312,11 @@ def test_logger_killed_makes_the_log_incomplete_and_the_run_not_ok(tmp_path):
     assert "killed" in procs["log_incomplete_reason"]
     # the nodes themselves ran to the end
     assert plant(procs)["states_sent"] >= 1900
-    assert ctl(procs)["final_mode"] == "hold"
+    # (from the plant-side log, which the kill did not touch)
+    from sbms_tools.lcmlog import read_log
+    side_log = read_log(tmp_path / "logkill" / "logkill.plant-side.lcmlog", gen_py=rig.GEN_PY)
+    ok, seen = ends_in_hold(procs, side_log)
+    assert ok, seen
     if s is not None:
         assert s["ok"] is False
         assert s["messages"]["log"]["complete"] is False
