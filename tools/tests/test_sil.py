@@ -44,6 +44,9 @@ SHORT_GOAL = "0.075,0.05,0.025,0.15,0.125,0.1"
 (the paper's goal needs 45 N m in 1.5 s, more than its 20 N m joints give, and is rejected)."""
 
 
+STALE, NO_STATE, OVERRUN = 0x0008, 0x0010, 0x0080
+
+
 def _run(runs_dir, name, *extra):
     status, run_dir, summary = sil.run(["--name", name, "--runs-dir", str(runs_dir), "--quiet",
                                         "--no-pingpong", "--no-plots", *extra])
@@ -258,16 +261,24 @@ def test_sil_run_directory_has_log_summary_and_plots(short_runs):
 def test_sil_realtime_run_keeps_the_command_contract(tmp_path):
     """A short real-time run: clean exit, every command finite and within the limits, and
     every late or repeated answer flagged (OVERRUN / STALE_STATE) rather than silent."""
-    status, run_dir, summary, procs = _run(tmp_path, "rt", "--mode", "realtime", "--duration", "1.5",
-                                           "--traj-duration", "1.5", "--goal", SHORT_GOAL)
-    for p in ("plant", "controller", "logger"):
-        assert procs[p]["exit_code"] == 0 and procs[p]["stopped_by"] is None, (p, procs[p]["stderr_tail"])
-    assert procs["controller"]["summary"]["controller"]["goals_accepted"] == 1
+    for attempt in (1, 2):
+        status, run_dir, summary, procs = _run(tmp_path / f"try{attempt}", "rt", "--mode", "realtime",
+                                               "--duration", "1.5", "--traj-duration", "1.5", "--goal", SHORT_GOAL)
+        for p in ("plant", "controller", "logger"):
+            assert procs[p]["exit_code"] == 0 and procs[p]["stopped_by"] is None, (p, procs[p]["stderr_tail"])
+        c = procs["controller"]["summary"]
+        if c["controller"]["goals_accepted"] == 1 or attempt == 2:
+            break
+        # the one goal is sent before the plant starts and is planned on its first states: a
+        # stale spell of the host's there (SCHED_OTHER plant, no state for 3 periods) puts the
+        # controller in FAULT, which rejects the goal, rightly. Only that is run once more.
+        assert c["goal"]["status"] == "in-fault" and c["faults_seen"] & ~(STALE | NO_STATE | OVERRUN) == 0, c["goal"]
+    assert c["controller"]["goals_accepted"] == 1, (c["goal"], c["faults_seen"])
     log = read_log(run_dir / "rt.lcmlog")
     cmd = log.command
     assert cmd["tau"].shape[0] > 500
     assert np.all(np.isfinite(cmd["tau"])) and np.all(np.abs(cmd["tau"]) <= 20.0)
     # a command that answers the same state as the one before it carries STALE_STATE
     repeat = np.flatnonzero(np.diff(cmd["state_seq"]) == 0) + 1
-    assert np.all(cmd["faults"][repeat] & 0x0008)
+    assert np.all(cmd["faults"][repeat] & STALE)
     assert summary["timing"]["lateness_us"]["n"] == cmd["tau"].shape[0]
