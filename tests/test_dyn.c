@@ -51,7 +51,11 @@ static void per_body_sums(const sbms_model_t *m, const sbms_kin_t *kin, const do
                 w[k] += kin->z_b_joint[j][k] * qd[j];
             }
         }
-        sbms_la_mat3_rotate_sym(Ic, kin->R_b_body[i], m->body_inertia[i]);
+        {
+            double R[9];
+            assert_int_equal(sbms_kin_body_rotation(m, kin, i, R), SBMS_OK);
+            sbms_la_mat3_rotate_sym(Ic, R, m->body_inertia[i]);
+        }
         sbms_la_mat3_vec(Iw, Ic, w);
         sbms_la_cross(rv, kin->r_b_com[i], v);
         for (k = 0; k < 3; ++k) {

@@ -77,8 +77,10 @@ static void assert_kin_is_ref(const sbms_model_t *m, const double *q, const sbms
     ref_kin(m, q, &o);
     assert_int_equal(kin->n, m->n);
     for (j = 0; j <= m->n; ++j) {
+        double R[9];
+        assert_int_equal(sbms_kin_body_rotation(m, kin, j, R), SBMS_OK);
         for (a = 0; a < 9; ++a) {
-            fx_assert_close(kin->R_b_body[j][a], o.R[j][a], 0.0, tol, "R_b_body", 9 * j + a);
+            fx_assert_close(R[a], o.R[j][a], 0.0, tol, "R_i", 9 * j + a);
         }
         for (a = 0; a < 3; ++a) {
             fx_assert_close(kin->r_b_com[j][a], o.r[j][a], 0.0, tol, "r_b_com", 3 * j + a);
@@ -177,7 +179,8 @@ static void test_kin_rotations_stay_orthonormal(void **state)
         fx_uniform_vec(&rng, q, m.n, -FX_PI, FX_PI);
         assert_int_equal(sbms_kin_forward(&m, q, &kin), SBMS_OK);
         for (b = 0; b <= m.n; ++b) {
-            const double *R = kin.R_b_body[b];
+            double R[9];
+            assert_int_equal(sbms_kin_body_rotation(&m, &kin, b, R), SBMS_OK);
             for (i = 0; i < 3; ++i) {
                 for (j = 0; j < 3; ++j) {
                     const double d = R[3 * i] * R[3 * j] + R[3 * i + 1] * R[3 * j + 1] + R[3 * i + 2] * R[3 * j + 2];
@@ -212,9 +215,9 @@ static void test_kin_joint_sine_and_cosine_agree_with_libm_to_one_ulp(void **sta
             q = 5.0 * (double)i + 0.3;  /* out to 2e5 rad */
         }
         assert_int_equal(sbms_kin_forward(&m, &q, &kin), SBMS_OK);
-        fx_assert_close(kin.R_b_body[1][0], cos(q), 0.0, 0x1p-52, "cos q", i);
-        fx_assert_close(kin.R_b_body[1][3], sin(q), 0.0, 0x1p-52, "sin q", i);
-        fx_assert_close(kin.R_b_body[1][1], -sin(q), 0.0, 0x1p-52, "-sin q", i);
+        fx_assert_close(kin.R_b_frame[0][1], cos(q), 0.0, 0x1p-52, "cos q", i);
+        fx_assert_close(kin.R_b_frame[3][1], sin(q), 0.0, 0x1p-52, "sin q", i);
+        fx_assert_close(kin.R_b_frame[1][1], -sin(q), 0.0, 0x1p-52, "-sin q", i);
     }
 }
 
@@ -244,8 +247,9 @@ static void test_kin_general_axis_in_a_coordinate_plane_turns_about_it(void **st
     assert_int_equal(sbms_model_prepare(&m, &issue), SBMS_OK);
     for (i = 0; i < 8; ++i) {
         const double q = -3.0 + 0.8 * i, c = cos(q), s = sin(q);
-        const double *R = kin.R_b_body[1];
+        double R[9];
         assert_int_equal(sbms_kin_forward(&m, &q, &kin), SBMS_OK);
+        assert_int_equal(sbms_kin_body_rotation(&m, &kin, 1, R), SBMS_OK);
         fx_assert_close(R[0], c, 0.0, 1e-15, "R e_x, x", i);
         fx_assert_close(R[3], 0.8 * s, 0.0, 1e-15, "R e_x, y", i);
         fx_assert_close(R[6], -0.6 * s, 0.0, 1e-15, "R e_x, z", i);

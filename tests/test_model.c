@@ -129,8 +129,10 @@ static void test_model_prepare_finds_whether_every_link_inertia_is_diagonal(void
     sbms_model_t m;
     int e;
     (void)state;
-    /* two_links: every body has an xy product */
+    /* two_links with coordinate axes (joint frames = body frames): every body has an xy
+     * product */
     two_links(&m);
+    m.joint_axis[1][1] = 0.0;
     m.links_inertia_diagonal = 7;
     assert_int_equal(sbms_model_prepare(&m, NULL), SBMS_OK);
     assert_int_equal(m.links_inertia_diagonal, 0);
@@ -149,6 +151,12 @@ static void test_model_prepare_finds_whether_every_link_inertia_is_diagonal(void
         assert_int_equal(sbms_model_prepare(&m, NULL), SBMS_OK);
         assert_int_equal(m.links_inertia_diagonal, 1);
     }
+    /* the second axis along (1, 1, 0): link 1's joint frame has z along it and x along
+     * (-1, 1, 0) (the common normal with the first axis, e_z), where the link's
+     * diag(1, 1.2, 0.5) has the product x . I z = 0.1 */
+    m.joint_axis[1][1] = m.joint_axis[1][0];
+    assert_int_equal(sbms_model_prepare(&m, NULL), SBMS_OK);
+    assert_int_equal(m.links_inertia_diagonal, 0);
     /* the models: table1's links are diagonal in their frames, arm7's are not */
     fx_load_model("table1", &m);
     assert_int_equal(m.links_inertia_diagonal, 1);

@@ -33,6 +33,15 @@
 #include "real_math.h"
 #include "vec3.h"
 
+/* a loop whose iterations are independent (every array restrict-qualified): gcc is told so,
+ * as it checks at most 10 pairs of arrays for overlap at run time and otherwise leaves
+ * the loop scalar; other compilers take the restrict qualifiers */
+#if defined(__GNUC__) && !defined(__clang__)
+#define DYN_INDEPENDENT _Pragma("GCC ivdep")
+#else
+#define DYN_INDEPENDENT
+#endif
+
 /* x = M_bb^-1 [n; f] as (x_w, x_v): base twist per unit momentum */
 static void base_block_solve(const sbms_mass_t *mass, const sbms_real n[3], const sbms_real f[3],
                              sbms_real x_w[3], sbms_real x_v[3])
@@ -53,128 +62,80 @@ static void base_block_solve(const sbms_mass_t *mass, const sbms_real n[3], cons
     }
 }
 
-/* the upper triangle (xx xy xz yy yz zz) of A R^T for A = R I, I symmetric: a link's
- * inertia about its CoM in the base frame, Ic = R I R^T */
-static inline void link_inertia_rows(const sbms_real R[9], const sbms_real A[9], sbms_real Ic[6])
-{
-    Ic[0] = A[0] * R[0] + A[1] * R[1] + A[2] * R[2];
-    Ic[1] = A[0] * R[3] + A[1] * R[4] + A[2] * R[5];
-    Ic[2] = A[0] * R[6] + A[1] * R[7] + A[2] * R[8];
-    Ic[3] = A[3] * R[3] + A[4] * R[4] + A[5] * R[5];
-    Ic[4] = A[3] * R[6] + A[4] * R[7] + A[5] * R[8];
-    Ic[5] = A[6] * R[6] + A[7] * R[7] + A[8] * R[8];
-}
-
-/* Ic = R I R^T for I diagonal in the link's frame (R I = R diag(I)) or general */
-static inline void link_inertia_diagonal(const sbms_real R[9], const sbms_real I[9], sbms_real Ic[6])
-{
-    const sbms_real e0 = I[0], e1 = I[4], e2 = I[8];
-    const sbms_real A[9] = {R[0] * e0, R[1] * e1, R[2] * e2, R[3] * e0, R[4] * e1, R[5] * e2,
-                            R[6] * e0, R[7] * e1, R[8] * e2};
-    link_inertia_rows(R, A, Ic);
-}
-
-static inline void link_inertia_general(const sbms_real R[9], const sbms_real I[9], sbms_real Ic[6])
-{
-    sbms_real A[9];
-    int r;
-    for (r = 0; r < 3; ++r) {
-        const sbms_real *u = R + 3 * r;
-        A[3 * r] = u[0] * I[0] + u[1] * I[3] + u[2] * I[6];
-        A[3 * r + 1] = u[0] * I[1] + u[1] * I[4] + u[2] * I[7];
-        A[3 * r + 2] = u[0] * I[2] + u[1] * I[5] + u[2] * I[8];
-    }
-    link_inertia_rows(R, A, Ic);
-}
-
 /* a link's first moment h = m r and inertia about the base CoM Io = Ic + m (|r|^2 E - r r^T)
- * (xx xy xz yy yz zz) */
-static inline void link_moments(const sbms_real Ic[6], const sbms_real r[3], sbms_real m, sbms_real h[3],
-                                sbms_real Io[6])
+ * (xx xy xz yy yz zz), from its inertia about its CoM in the base frame (Ic0..Ic5): Ic
+ * and the CoM r of link i into column i of Ic and rb (kept for the bias), its mass, h
+ * and Io into column i - 1 of m_out, h and Io (for the composite pass of joint i - 1) */
+static inline void link_store(int i, sbms_real Ic0, sbms_real Ic1, sbms_real Ic2, sbms_real Ic3, sbms_real Ic4,
+                              sbms_real Ic5, const sbms_real (*restrict r)[3], const sbms_real *restrict m,
+                              sbms_real (*restrict Ic)[SBMS_MAX_BODIES], sbms_real (*restrict rb)[SBMS_MAX_BODIES],
+                              sbms_real *restrict m_out, sbms_real (*restrict h)[SBMS_MAX_DOF],
+                              sbms_real (*restrict Io)[SBMS_MAX_DOF])
 {
-    const sbms_real h0 = m * r[0], h1 = m * r[1], h2 = m * r[2];
-    const sbms_real hr = h0 * r[0] + h1 * r[1] + h2 * r[2];
-    h[0] = h0;
-    h[1] = h1;
-    h[2] = h2;
-    Io[0] = Ic[0] + (hr - h0 * r[0]);
-    Io[1] = Ic[1] - h0 * r[1];
-    Io[2] = Ic[2] - h0 * r[2];
-    Io[3] = Ic[3] + (hr - h1 * r[1]);
-    Io[4] = Ic[4] - h1 * r[2];
-    Io[5] = Ic[5] + (hr - h2 * r[2]);
+    const sbms_real r0 = r[i][0], r1 = r[i][1], r2 = r[i][2], mi = m[i];
+    const sbms_real h0 = mi * r0, h1 = mi * r1, h2 = mi * r2;
+    const sbms_real hr = h0 * r0 + h1 * r1 + h2 * r2;
+    Ic[0][i] = Ic0;
+    Ic[1][i] = Ic1;
+    Ic[2][i] = Ic2;
+    Ic[3][i] = Ic3;
+    Ic[4][i] = Ic4;
+    Ic[5][i] = Ic5;
+    rb[0][i] = r0;
+    rb[1][i] = r1;
+    rb[2][i] = r2;
+    m_out[i - 1] = mi;
+    h[0][i - 1] = h0;
+    h[1][i - 1] = h1;
+    h[2][i - 1] = h2;
+    Io[0][i - 1] = Ic0 + (hr - h0 * r0);
+    Io[1][i - 1] = Ic1 - h0 * r1;
+    Io[2][i - 1] = Ic2 - h0 * r2;
+    Io[3][i - 1] = Ic3 + (hr - h1 * r1);
+    Io[4][i - 1] = Ic4 - h1 * r2;
+    Io[5][i - 1] = Ic5 + (hr - h2 * r2);
 }
 
-/* the terms of links i and i + 1 (ica, icb: their Ic) into the columns given below */
-static inline void link_pair_terms(int i, const sbms_real ica[6], const sbms_real icb[6],
-                                   const sbms_real (*restrict r)[3], const sbms_real *restrict m,
-                                   sbms_real (*restrict Ic)[SBMS_MAX_BODIES],
-                                   sbms_real (*restrict rb)[SBMS_MAX_BODIES], sbms_real *restrict m_out,
-                                   sbms_real (*restrict h)[SBMS_MAX_DOF], sbms_real (*restrict Io)[SBMS_MAX_DOF])
-{
-    sbms_real ioa[6], iob[6], ha[3], hb[3];
-    int k;
-    link_moments(ica, r[i], m[i], ha, ioa);
-    link_moments(icb, r[i + 1], m[i + 1], hb, iob);
-    for (k = 0; k < 6; ++k) {
-        Ic[k][i] = ica[k];
-        Ic[k][i + 1] = icb[k];
-        Io[k][i - 1] = ioa[k];
-        Io[k][i] = iob[k];
-    }
-    for (k = 0; k < 3; ++k) {
-        rb[k][i] = r[i][k];
-        rb[k][i + 1] = r[i + 1][k];
-        h[k][i - 1] = ha[k];
-        h[k][i] = hb[k];
-    }
-    m_out[i - 1] = m[i];
-    m_out[i] = m[i + 1];
-}
-
-/* the links' terms, component-major: Ic and the CoM r of link i in column i of Ic and rb
- * (kept for the bias), its mass, h and Io in column i - 1 of m_out, h and Io (for the
- * composite pass of joint i - 1). Two links per step, so that the compiler forms both at
- * once (R and I are per-link rows: not vectorizable as a loop over single links), in a
- * loop of its own for diagonal inertias (no branch in the loop) */
-static void link_terms(int n, int diagonal, const sbms_real (*restrict R)[9], const sbms_real (*restrict I)[9],
+/* the links' terms (link_store), each link's inertia about its CoM in the base frame
+ * Ic = F I F^T from its joint frame F (component-major, kin) and its inertia I in that
+ * frame: for diagonal inertias (principal axes, as is common in models) F diag(I) F^T,
+ * else B B^T with B = F L, L the lower Cholesky factor of I (57 flops against 75 for
+ * F I F^T). Both loops run over the links with every operand component-major, so that
+ * the compiler forms two links per instruction. */
+static void link_terms(int n, int diagonal, const sbms_real (*restrict F)[SBMS_MAX_BODIES],
+                       const sbms_real (*restrict D)[SBMS_MAX_BODIES], const sbms_real (*restrict L)[SBMS_MAX_BODIES],
                        const sbms_real (*restrict r)[3], const sbms_real *restrict m,
                        sbms_real (*restrict Ic)[SBMS_MAX_BODIES], sbms_real (*restrict rb)[SBMS_MAX_BODIES],
                        sbms_real *restrict m_out, sbms_real (*restrict h)[SBMS_MAX_DOF],
                        sbms_real (*restrict Io)[SBMS_MAX_DOF])
 {
-    sbms_real ica[6], icb[6], ioa[6], ha[3];
-    int i, k;
+    int i;
     if (diagonal) {
-        for (i = 1; i < n; i += 2) {
-            link_inertia_diagonal(R[i], I[i], ica);
-            link_inertia_diagonal(R[i + 1], I[i + 1], icb);
-            link_pair_terms(i, ica, icb, r, m, Ic, rb, m_out, h, Io);
+        DYN_INDEPENDENT
+        for (i = 1; i <= n; ++i) {
+            const sbms_real F0 = F[0][i], F1 = F[1][i], F2 = F[2][i], F3 = F[3][i], F4 = F[4][i], F5 = F[5][i];
+            const sbms_real F6 = F[6][i], F7 = F[7][i], F8 = F[8][i];
+            const sbms_real e0 = D[0][i], e1 = D[1][i], e2 = D[2][i];
+            const sbms_real a0 = F0 * e0, a1 = F1 * e1, a2 = F2 * e2;
+            const sbms_real a3 = F3 * e0, a4 = F4 * e1, a5 = F5 * e2;
+            const sbms_real a6 = F6 * e0, a7 = F7 * e1, a8 = F8 * e2;
+            link_store(i, a0 * F0 + a1 * F1 + a2 * F2, a0 * F3 + a1 * F4 + a2 * F5, a0 * F6 + a1 * F7 + a2 * F8,
+                       a3 * F3 + a4 * F4 + a5 * F5, a3 * F6 + a4 * F7 + a5 * F8, a6 * F6 + a7 * F7 + a8 * F8, r, m, Ic,
+                       rb, m_out, h, Io);
         }
     } else {
-        for (i = 1; i < n; i += 2) {
-            link_inertia_general(R[i], I[i], ica);
-            link_inertia_general(R[i + 1], I[i + 1], icb);
-            link_pair_terms(i, ica, icb, r, m, Ic, rb, m_out, h, Io);
+        DYN_INDEPENDENT
+        for (i = 1; i <= n; ++i) {
+            const sbms_real F0 = F[0][i], F1 = F[1][i], F2 = F[2][i], F3 = F[3][i], F4 = F[4][i], F5 = F[5][i];
+            const sbms_real F6 = F[6][i], F7 = F[7][i], F8 = F[8][i];
+            const sbms_real l00 = L[0][i], l10 = L[1][i], l11 = L[2][i], l20 = L[3][i], l21 = L[4][i], l22 = L[5][i];
+            const sbms_real b0 = F0 * l00 + F1 * l10 + F2 * l20, b1 = F1 * l11 + F2 * l21, b2 = F2 * l22;
+            const sbms_real b3 = F3 * l00 + F4 * l10 + F5 * l20, b4 = F4 * l11 + F5 * l21, b5 = F5 * l22;
+            const sbms_real b6 = F6 * l00 + F7 * l10 + F8 * l20, b7 = F7 * l11 + F8 * l21, b8 = F8 * l22;
+            link_store(i, b0 * b0 + b1 * b1 + b2 * b2, b0 * b3 + b1 * b4 + b2 * b5, b0 * b6 + b1 * b7 + b2 * b8,
+                       b3 * b3 + b4 * b4 + b5 * b5, b3 * b6 + b4 * b7 + b5 * b8, b6 * b6 + b7 * b7 + b8 * b8, r, m, Ic,
+                       rb, m_out, h, Io);
         }
-    }
-    /* an odd n: the last link on its own */
-    if (i == n) {
-        if (diagonal) {
-            link_inertia_diagonal(R[i], I[i], ica);
-        } else {
-            link_inertia_general(R[i], I[i], ica);
-        }
-        link_moments(ica, r[i], m[i], ha, ioa);
-        for (k = 0; k < 6; ++k) {
-            Ic[k][i] = ica[k];
-            Io[k][i - 1] = ioa[k];
-        }
-        for (k = 0; k < 3; ++k) {
-            rb[k][i] = r[i][k];
-            h[k][i - 1] = ha[k];
-        }
-        m_out[i - 1] = m[i];
     }
 }
 
@@ -245,7 +206,7 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
     sbms_real Ig[9], L[9], inv_m, d0, d1, d2;
     int n, j, k;
 
-    if (model == 0 || kin == 0 || mass == 0) {
+    if (model == 0 || kin == 0 || mass == 0 || model->prepared != SBMS_MODEL_PREPARED) {
         return SBMS_E_ARG;
     }
     n = model->n;
@@ -256,11 +217,12 @@ sbms_status_t sbms_dyn_mass(const sbms_model_t *model, const sbms_kin_t *kin, sb
     mass->Hstar_factored = 0;
 
     /* each link's inertia about its CoM in the base frame and its CoM, kept for the bias
-     * (whether every link's inertia is diagonal in its frame, principal axes as is common
+     * (whether every link's inertia is diagonal in its joint frame, principal axes as is common
      * in models, was found by sbms_model_prepare); its mass, first moment and inertia about
      * the base CoM for the composite pass (link j+1 in column j of cms, of H_bq's storage
      * and of T, free until then) */
-    link_terms(n, model->links_inertia_diagonal, kin->R_b_body, model->body_inertia, kin->r_b_com,
+    link_terms(n, model->links_inertia_diagonal, kin->R_b_frame, model->frame_inertia_diag,
+               model->frame_inertia_factor, kin->r_b_com,
                model->body_mass, mass->body_Ic, mass->body_r, cms, mass->Hbq, T);
 
     /* composite-rigid-body pass: the sums over the subtree of each joint, from the tip
@@ -667,7 +629,7 @@ sbms_status_t sbms_dyn_bias(const sbms_model_t *model, const sbms_kin_t *kin,
     if (n < 1 || n > SBMS_MAX_DOF || kin->n != n || mass->n != n) {
         return SBMS_E_ARG;
     }
-    if (!sbms_la_all_finite(qd, n)) {
+    if (!v_all_finite(qd, n)) {
         return SBMS_E_NONFINITE;
     }
     V = bias->work_V;

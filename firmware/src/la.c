@@ -18,36 +18,9 @@
 #define LA_SCALE_UP_MAX 1.0715086071862673e301
 #endif
 
-/* sbms_real and its bits (IEEE 754): the magnitude bits and the exponent's lowest bit;
- * |x| is finite iff (bits & LA_ABS_BITS) + LA_EXP_ONE leaves the sign bit clear */
-#ifdef SBMS_REAL_FLOAT
-typedef uint32_t la_bits_u;
-#define LA_ABS_BITS 0x7FFFFFFFu
-#define LA_EXP_ONE 0x00800000u
-#define LA_SIGN_SHIFT 31
-#else
-typedef uint64_t la_bits_u;
-#define LA_ABS_BITS 0x7FFFFFFFFFFFFFFFu
-#define LA_EXP_ONE 0x0010000000000000u
-#define LA_SIGN_SHIFT 63
-#endif
-typedef union {
-    sbms_real d;
-    la_bits_u u;
-} la_bits_t;
-
 int sbms_la_all_finite(const sbms_real *x, int n)
 {
-    /* on the bits, without a branch or a floating-point compare (no exception on a
-     * signalling NaN; the loop is vectorized): the exponent all ones is NaN or infinity */
-    la_bits_u bad = 0u;
-    int i;
-    for (i = 0; i < n; ++i) {
-        la_bits_t b;
-        b.d = x[i];
-        bad |= ((b.u & LA_ABS_BITS) + LA_EXP_ONE) >> LA_SIGN_SHIFT;
-    }
-    return bad == 0u;
+    return v_all_finite(x, n);
 }
 
 void sbms_la_cross(sbms_real res[3], const sbms_real a[3], const sbms_real b[3])

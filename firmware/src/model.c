@@ -74,6 +74,172 @@ static int coordinate_axis(const sbms_real v[3])
     return -1;
 }
 
+/* v scaled to unit length (|v| > 0) */
+static void unit(sbms_real v[3])
+{
+    const sbms_real inv = SBMS_ONE / SBMS_SQRT(v3_dot(v, v));
+    v[0] *= inv;
+    v[1] *= inv;
+    v[2] *= inv;
+}
+
+/* x less its component along the unit z, scaled to unit length (x not along z) */
+static void unit_normal_to(sbms_real x[3], const sbms_real z[3])
+{
+    const sbms_real d = v3_dot(x, z);
+    x[0] -= d * z[0];
+    x[1] -= d * z[1];
+    x[2] -= d * z[2];
+    unit(x);
+}
+
+/* C = [x y z] (columns, row-major) with y = z x x */
+static void frame_from(sbms_real C[9], const sbms_real x[3], const sbms_real z[3])
+{
+    sbms_real y[3];
+    int r;
+    v3_cross(y, z, x);
+    for (r = 0; r < 3; ++r) {
+        C[3 * r] = x[r];
+        C[3 * r + 1] = y[r];
+        C[3 * r + 2] = z[r];
+    }
+}
+
+static void copy_real(sbms_real *dst, const sbms_real *src, int count)
+{
+    int i;
+    for (i = 0; i < count; ++i) {
+        dst[i] = src[i];
+    }
+}
+
+/* the diagonal and the lower Cholesky factor of a body's inertia (positive definite by
+ * validation; a pivot rounded to zero or below, as of a body with a principal moment 1e-16
+ * of the others, gives a zero column rather than a NaN), into column i */
+static void inertia_terms(sbms_model_t *model, int i)
+{
+    const sbms_real *I = model->frame_inertia[i];
+    sbms_real l00, l10, l11, l20, l21, l22, d;
+    model->frame_inertia_diag[0][i] = I[0];
+    model->frame_inertia_diag[1][i] = I[4];
+    model->frame_inertia_diag[2][i] = I[8];
+    l00 = (I[0] > SBMS_ZERO) ? SBMS_SQRT(I[0]) : SBMS_ZERO;
+    l10 = (l00 > SBMS_ZERO) ? I[3] / l00 : SBMS_ZERO;
+    l20 = (l00 > SBMS_ZERO) ? I[6] / l00 : SBMS_ZERO;
+    d = I[4] - l10 * l10;
+    l11 = (d > SBMS_ZERO) ? SBMS_SQRT(d) : SBMS_ZERO;
+    l21 = (l11 > SBMS_ZERO) ? (I[7] - l20 * l10) / l11 : SBMS_ZERO;
+    d = I[8] - l20 * l20 - l21 * l21;
+    l22 = (d > SBMS_ZERO) ? SBMS_SQRT(d) : SBMS_ZERO;
+    model->frame_inertia_factor[0][i] = l00;
+    model->frame_inertia_factor[1][i] = l10;
+    model->frame_inertia_factor[2][i] = l11;
+    model->frame_inertia_factor[3][i] = l20;
+    model->frame_inertia_factor[4][i] = l21;
+    model->frame_inertia_factor[5][i] = l22;
+}
+
+/* C^T v into column i of the component-major out */
+static void to_frame(sbms_real (*out)[SBMS_MAX_BODIES], int i, const sbms_real C[9], const sbms_real v[3])
+{
+    sbms_real w[3];
+    m3t_vec(w, C, v);
+    out[0][i] = w[0];
+    out[1][i] = w[1];
+    out[2][i] = w[2];
+}
+
+/* C^T I C */
+
+static void inertia_to_frame(sbms_real out[9], const sbms_real C[9], const sbms_real I[9])
+{
+    sbms_real IC[9];
+    int i, j;
+    m3_mul(IC, I, C);
+    for (i = 0; i < 3; ++i) {
+        for (j = 0; j < 3; ++j) {
+            out[3 * i + j] = C[i] * IC[j] + C[3 + i] * IC[3 + j] + C[6 + i] * IC[6 + j];
+        }
+    }
+}
+
+/*
+ * The joint frames of a model with a general axis (model.h): at q = 0 every body frame is
+ * the base frame, so the axes k_j are in one frame. C_j = [x_j y_j k_j] with x_j along
+ * k_j-1 x k_j, made normal to k_j once more (so that x_j . k_j-1 is a rounding error
+ * whatever the angle between the axes: the cross product's direction errs by eps/sin, in
+ * the plane where k_j-1 has the component sin), x_j-1's part normal to k_j for (numerically)
+ * parallel axes, and for the first joint the coordinate axis least along k_0. The last
+ * link keeps its joint's frame. Then C_j^T C_j+1 = Rz(theta_j) Rx(alpha_j) to rounding.
+ */
+static void joint_frames(sbms_model_t *model)
+{
+    const int n = model->n;
+    sbms_real x[3];
+    int j, i, m;
+    for (j = 0; j < n; ++j) {
+        const sbms_real *z = model->joint_axis[j];
+        if (j == 0) {
+            m = 0;
+            for (i = 1; i < 3; ++i) {
+                if (SBMS_FABS(z[i]) < SBMS_FABS(z[m])) {
+                    m = i;
+                }
+            }
+            x[0] = x[1] = x[2] = SBMS_ZERO;
+            x[m] = SBMS_ONE;
+        } else {
+            sbms_real c[3];
+            v3_cross(c, model->joint_axis[j - 1], z);
+            if (v3_dot(c, c) > SBMS_R(1e-30)) {
+                x[0] = c[0];
+                x[1] = c[1];
+                x[2] = c[2];
+                unit(x);
+            }
+        }
+        unit_normal_to(x, z);
+        frame_from(model->frame_rot[j], x, z);
+    }
+    for (i = 0; i < 9; ++i) {
+        model->frame_rot[n][i] = model->frame_rot[n - 1][i];
+    }
+    for (j = 0; j < n; ++j) {
+        /* D = C_j^T C_j+1: theta from its first column (cos, sin, 0), alpha from its last
+         * row (0, sin, cos) */
+        const sbms_real *A = model->frame_rot[j], *B = model->frame_rot[j + 1];
+        const sbms_real d00 = A[0] * B[0] + A[3] * B[3] + A[6] * B[6];
+        const sbms_real d10 = A[1] * B[0] + A[4] * B[3] + A[7] * B[6];
+        const sbms_real d21 = A[2] * B[1] + A[5] * B[4] + A[8] * B[7];
+        const sbms_real d22 = A[2] * B[2] + A[5] * B[5] + A[8] * B[8];
+        const sbms_real alpha = SBMS_ATAN2(d21, d22), theta = SBMS_ATAN2(d10, d00);
+        model->joint_frame_offset_rad[j] = theta;
+        model->joint_frame_offset_cos[j] = SBMS_COS(theta);
+        model->joint_frame_offset_sin[j] = SBMS_SIN(theta);
+        model->joint_frame_twist_cos[j] = (j == n - 1) ? SBMS_ONE : SBMS_COS(alpha);
+        model->joint_frame_twist_sin[j] = (j == n - 1) ? SBMS_ZERO : SBMS_SIN(alpha);
+    }
+}
+
+/* the joint frames of a model whose axes are all coordinate axes: the body frames */
+static void body_frames(sbms_model_t *model)
+{
+    int j, i;
+    for (j = 0; j <= model->n; ++j) {
+        for (i = 0; i < 9; ++i) {
+            model->frame_rot[j][i] = (i % 4 == 0) ? SBMS_ONE : SBMS_ZERO;
+        }
+    }
+    for (j = 0; j < model->n; ++j) {
+        model->joint_frame_offset_rad[j] = SBMS_ZERO;
+        model->joint_frame_offset_cos[j] = SBMS_ONE;
+        model->joint_frame_offset_sin[j] = SBMS_ZERO;
+        model->joint_frame_twist_cos[j] = SBMS_ONE;
+        model->joint_frame_twist_sin[j] = SBMS_ZERO;
+    }
+}
+
 sbms_status_t sbms_model_prepare(sbms_model_t *model, sbms_model_issue_t *issue)
 {
     sbms_real total = SBMS_ZERO;
@@ -112,11 +278,6 @@ sbms_status_t sbms_model_prepare(sbms_model_t *model, sbms_model_issue_t *issue)
             return fail(issue, SBMS_FIELD_B, SBMS_DEFECT_NONFINITE, i);
         }
         total += model->body_mass[i];
-        /* the upper off-diagonal entries, as the mass pass reads them (dyn.c) */
-        if (i > 0 && !(model->body_inertia[i][1] == SBMS_ZERO && model->body_inertia[i][2] == SBMS_ZERO
-                       && model->body_inertia[i][5] == SBMS_ZERO)) {
-            links_diagonal = 0;
-        }
     }
 
     /* joints: axis and limits */
@@ -203,7 +364,36 @@ sbms_status_t sbms_model_prepare(sbms_model_t *model, sbms_model_issue_t *issue)
         model->body_a_axis[j] = (j <= model->n) ? coordinate_axis(model->body_a[j]) : -1;
         model->body_b_axis[j] = (j <= model->n) ? coordinate_axis(model->body_b[j]) : -1;
     }
+    /* the joint frames, and every body's constants in its own */
+    if (model->all_axes_coordinate) {
+        body_frames(model);
+    } else {
+        joint_frames(model);
+    }
+    for (i = 0; i <= model->n; ++i) {
+        const sbms_real *C = model->frame_rot[i];
+        if (model->all_axes_coordinate) {
+            int k;
+            for (k = 0; k < 3; ++k) {
+                model->frame_a[k][i] = model->body_a[i][k];
+                model->frame_b[k][i] = model->body_b[i][k];
+            }
+            copy_real(model->frame_inertia[i], model->body_inertia[i], 9);
+        } else {
+            to_frame(model->frame_a, i, C, model->body_a[i]);
+            to_frame(model->frame_b, i, C, model->body_b[i]);
+            inertia_to_frame(model->frame_inertia[i], C, model->body_inertia[i]);
+        }
+        inertia_terms(model, i);
+        /* the upper off-diagonal entries, as the mass pass reads them (dyn.c) */
+        if (i > 0 && !(model->frame_inertia[i][1] == SBMS_ZERO && model->frame_inertia[i][2] == SBMS_ZERO
+                       && model->frame_inertia[i][5] == SBMS_ZERO)) {
+            links_diagonal = 0;
+        }
+    }
+    model->frame_a[0][0] = model->frame_a[1][0] = model->frame_a[2][0] = SBMS_ZERO;
     model->links_inertia_diagonal = links_diagonal;
+    model->prepared = SBMS_MODEL_PREPARED;
     return SBMS_OK;
 }
 

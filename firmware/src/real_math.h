@@ -12,11 +12,13 @@
 #define SBMS_SIN(x) sinf(x)
 #define SBMS_COS(x) cosf(x)
 #define SBMS_FABS(x) fabsf(x)
+#define SBMS_ATAN2(y, x) atan2f(y, x)
 #else
 #define SBMS_SQRT(x) sqrt(x)
 #define SBMS_SIN(x) sin(x)
 #define SBMS_COS(x) cos(x)
 #define SBMS_FABS(x) fabs(x)
+#define SBMS_ATAN2(y, x) atan2(y, x)
 #endif
 
 #define SBMS_ZERO SBMS_R(0.0)

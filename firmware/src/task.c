@@ -8,12 +8,6 @@
 #include "real_math.h"
 #include "vec3.h"
 
-#ifdef SBMS_REAL_FLOAT
-#define TASK_ATAN2(y, x) atan2f(y, x)
-#else
-#define TASK_ATAN2(y, x) atan2(y, x)
-#endif
-
 /* ---- quaternions -------------------------------------------------------------------- */
 
 /* res = a (x) b, Hamilton product, (w, x, y, z); res may not alias a or b */
@@ -127,7 +121,7 @@ static void quat_to_rotvec(const sbms_real qe[4], sbms_real rv[3])
     sbms_real f;
     int k;
     if (vn > SBMS_R(1e-12)) {
-        f = SBMS_R(2.0) * TASK_ATAN2(vn, w) / vn;
+        f = SBMS_R(2.0) * SBMS_ATAN2(vn, w) / vn;
     } else {
         f = SBMS_R(2.0) / w;   /* angle / sin(angle / 2) -> 2 as the angle -> 0 */
     }
@@ -486,7 +480,7 @@ sbms_status_t sbms_task_predict_joint_advance(sbms_task_joint_run_t *run, sbms_t
     }
     {
         const sbms_real vn = SBMS_SQRT(quat[1] * quat[1] + quat[2] * quat[2] + quat[3] * quat[3]);
-        pred->angle_rad = SBMS_R(2.0) * TASK_ATAN2(vn, quat[0]);
+        pred->angle_rad = SBMS_R(2.0) * SBMS_ATAN2(vn, quat[0]);
     }
     if (!sbms_la_all_finite(pred->quat_b1_b0, 4)) {
         return SBMS_E_NONFINITE;

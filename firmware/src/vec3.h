@@ -7,7 +7,42 @@
 #ifndef SBMS_VEC3_H
 #define SBMS_VEC3_H
 
+#include <stdint.h>
+
 #include "sbms/config.h"
+
+/* sbms_real and its bits (IEEE 754): the magnitude bits and the exponent's lowest bit;
+ * |x| is finite iff (bits & V_ABS_BITS) + V_EXP_ONE leaves the sign bit clear */
+#ifdef SBMS_REAL_FLOAT
+typedef uint32_t v_bits_u;
+#define V_ABS_BITS 0x7FFFFFFFu
+#define V_EXP_ONE 0x00800000u
+#define V_SIGN_SHIFT 31
+#else
+typedef uint64_t v_bits_u;
+#define V_ABS_BITS 0x7FFFFFFFFFFFFFFFu
+#define V_EXP_ONE 0x0010000000000000u
+#define V_SIGN_SHIFT 63
+#endif
+typedef union {
+    sbms_real d;
+    v_bits_u u;
+} v_bits_t;
+
+/* 1 if every x[i] is finite: on the bits, without a branch or a floating-point compare
+ * (no exception on a signalling NaN; the loop is vectorized): the exponent all ones is
+ * NaN or infinity (sbms_la_all_finite, inlined where it is hot) */
+static inline int v_all_finite(const sbms_real *x, int n)
+{
+    v_bits_u bad = 0u;
+    int i;
+    for (i = 0; i < n; ++i) {
+        v_bits_t b;
+        b.d = x[i];
+        bad |= ((b.u & V_ABS_BITS) + V_EXP_ONE) >> V_SIGN_SHIFT;
+    }
+    return bad == 0u;
+}
 
 /* res = a x b (res must not alias a or b) */
 static inline void v3_cross(sbms_real res[3], const sbms_real a[3], const sbms_real b[3])

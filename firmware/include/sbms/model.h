@@ -46,15 +46,37 @@ typedef struct {
 
     /* derived by sbms_model_prepare from joint_axis, body_a, body_b and body_inertia (the
      * core reads them and recomputes nothing: a model changed after sbms_model_prepare
-     * must be prepared again before use; the flags all_axes_coordinate and
-     * links_inertia_diagonal zero, as in a model never prepared, select the general path,
-     * and the axis indices are read only on the coordinate-axis path) */
+     * must be prepared again before use, and one never prepared is refused; the axis
+     * indices are read only on the coordinate-axis path) */
     int joint_axis_index[SBMS_MAX_DOF];            /**< m in 0..2 if joint j's axis is +-e_m, else -1 */
     int all_axes_coordinate;                       /**< 1 if every joint axis of the model is a coordinate axis +-e_m, else 0 */
     int body_a_axis[SBMS_MAX_BODIES];              /**< m in 0..2 if body_a[i] lies along e_m (other components 0), else -1 */
     int body_b_axis[SBMS_MAX_BODIES];              /**< m in 0..2 if body_b[i] lies along e_m (other components 0), else -1 */
-    int links_inertia_diagonal;                    /**< 1 if every link's inertia (bodies 1..n, not the base) is diagonal in its frame (products xy, xz, yz: body_inertia[i][1], [2], [5] zero), else 0; the mass pass then forms R I R^T as R diag(I) R^T (0 is always correct) */
+    int links_inertia_diagonal;                    /**< 1 if every link's inertia in its joint frame (bodies 1..n, not the base) is diagonal (products xy, xz, yz: frame_inertia[i][1], [2], [5] zero), else 0; the mass pass then forms F I F^T as F diag(I) F^T (0 is always correct) */
+
+    /* the joint frames (derived by sbms_model_prepare): the kinematics runs in a frame
+     * fixed in each body whose z axis is the axis of the body's joint to its child (the
+     * last link: its own joint's), x along the common normal of that axis and the
+     * parent's (Denavit-Hartenberg frames), so that a general axis costs two column
+     * turns: F_j+1 = F_j Rz(q_j + theta_j) Rx(alpha_j), with F_j = R_j C_j the joint
+     * frame of body j in the base frame. With every axis a coordinate axis, C_j = E,
+     * theta_j = alpha_j = 0 and the joint frames are the body frames. */
+    sbms_real frame_rot[SBMS_MAX_BODIES][9];       /**< C_i: joint frame of body i -> body frame, row-major (its third column: joint i's axis), (n+1 x 9) */
+    sbms_real frame_inertia[SBMS_MAX_BODIES][9];   /**< C_i^T I_i C_i: inertia about the CoM in the joint frame (kg m^2), (n+1 x 9) */
+    sbms_real frame_inertia_diag[3][SBMS_MAX_BODIES];  /**< its diagonal (xx, yy, zz), component-major (the mass pass's loop over the links) */
+    sbms_real frame_inertia_factor[6][SBMS_MAX_BODIES];/**< its lower Cholesky factor L (I = L L^T; l00 l10 l11 l20 l21 l22), component-major */
+    sbms_real frame_a[3][SBMS_MAX_BODIES];         /**< C_i^T a_i (m), component-major (column i); column 0 zero, (3 x n+1) */
+    sbms_real frame_b[3][SBMS_MAX_BODIES];         /**< C_i^T b_i (m), component-major, (3 x n+1) */
+    sbms_real joint_frame_offset_rad[SBMS_MAX_DOF];/**< theta_j (rad) in [-pi, pi], (n) */
+    sbms_real joint_frame_offset_cos[SBMS_MAX_DOF];/**< cos theta_j, (n) */
+    sbms_real joint_frame_offset_sin[SBMS_MAX_DOF];/**< sin theta_j, (n) */
+    sbms_real joint_frame_twist_cos[SBMS_MAX_DOF]; /**< cos alpha_j, (n); the last joint's alpha is 0 */
+    sbms_real joint_frame_twist_sin[SBMS_MAX_DOF]; /**< sin alpha_j, (n) */
+    int prepared;                                  /**< SBMS_MODEL_PREPARED once sbms_model_prepare succeeded; the core refuses other models (SBMS_E_ARG) */
 } sbms_model_t;
+
+/** The value of sbms_model_t.prepared set by sbms_model_prepare. */
+#define SBMS_MODEL_PREPARED 0x5B3D
 
 /** Which part of a model failed validation. */
 typedef enum {
@@ -105,8 +127,10 @@ typedef struct {
 
 /**
  * Validates a model and prepares it for use: normalizes the joint axes and sets
- * mass_total_kg, joint_axis_index, all_axes_coordinate, body_a_axis, body_b_axis and
- * links_inertia_diagonal. Call it again after any change to the model.
+ * mass_total_kg, joint_axis_index, all_axes_coordinate, body_a_axis, body_b_axis,
+ * links_inertia_diagonal, the joint frames (frame_rot, frame_inertia, frame_a, frame_b,
+ * joint_frame_offset_rad/cos/sin, joint_frame_twist_cos/sin) and prepared. Call it again after
+ * any change to the model.
  *
  * Checks n in 1..SBMS_MAX_DOF; every used entry finite; masses > 0; inertias symmetric
  * (to 1e-9 relative), positive definite and with principal moments obeying the triangle
