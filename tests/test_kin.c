@@ -411,6 +411,49 @@ static void test_kin_wide_angle_beside_ordinary_ones_matches_reference(void **st
     }
 }
 
+/* Verifies: SBMS-KIN-001, SBMS-CORE-004 */
+static void test_kin_body_rotation_is_the_frame_turned_back_and_checks_its_arguments(void **state)
+{
+    /* R_i = F_i C_i^T: for arm7 (general axes) the body's own frame, E for the base, and
+     * joint j's axis R_j k_j = z_j; every bad argument refused, R left as it was */
+    sbms_model_t m, other;
+    sbms_kin_t kin;
+    double q[SBMS_MAX_DOF], R[9], keep[9];
+    fx_rng_t rng;
+    int b, k;
+    (void)state;
+    fx_load_model("arm7", &m);
+    fx_rng_seed(&rng, 33);
+    fx_uniform_vec(&rng, q, m.n, -FX_PI, FX_PI);
+    assert_int_equal(sbms_kin_forward(&m, q, &kin), SBMS_OK);
+    assert_int_equal(sbms_kin_body_rotation(&m, &kin, 0, R), SBMS_OK);
+    for (k = 0; k < 9; ++k) {
+        fx_assert_close(R[k], (k % 4 == 0) ? 1.0 : 0.0, 0.0, 0.0, "base: E", k);
+    }
+    for (b = 0; b < m.n; ++b) {
+        assert_int_equal(sbms_kin_body_rotation(&m, &kin, b, R), SBMS_OK);
+        for (k = 0; k < 3; ++k) {
+            const double z = R[3 * k] * m.joint_axis[b][0] + R[3 * k + 1] * m.joint_axis[b][1] + R[3 * k + 2] * m.joint_axis[b][2];
+            fx_assert_close(z, kin.z_b_joint[b][k], 0.0, 1e-15, "R_j k_j = z_j", 3 * b + k);
+        }
+    }
+    for (k = 0; k < 9; ++k) {
+        keep[k] = R[k] = 7.0;
+    }
+    other = m;
+    other.n = m.n - 1;
+    assert_int_equal(sbms_kin_body_rotation(NULL, &kin, 1, R), SBMS_E_ARG);
+    assert_int_equal(sbms_kin_body_rotation(&m, NULL, 1, R), SBMS_E_ARG);
+    assert_int_equal(sbms_kin_body_rotation(&m, &kin, 1, NULL), SBMS_E_ARG);
+    assert_int_equal(sbms_kin_body_rotation(&other, &kin, 1, R), SBMS_E_ARG);
+    assert_int_equal(sbms_kin_body_rotation(&m, &kin, -1, R), SBMS_E_ARG);
+    assert_int_equal(sbms_kin_body_rotation(&m, &kin, m.n + 1, R), SBMS_E_ARG);
+    other = m;
+    other.prepared = 0;
+    assert_int_equal(sbms_kin_body_rotation(&other, &kin, 1, R), SBMS_E_ARG);
+    assert_memory_equal(R, keep, sizeof R);
+}
+
 /* Verifies: SBMS-KIN-001, SBMS-CORE-004, SBMS-CORE-005 */
 static void test_kin_rejects_nonfinite_q_and_bad_size(void **state)
 {
@@ -444,6 +487,7 @@ int main(void)
         cmocka_unit_test(test_kin_model_changed_and_prepared_again_gives_its_kinematics),
         cmocka_unit_test(test_kin_offsets_along_an_axis_or_general_give_the_reference),
         cmocka_unit_test(test_kin_wide_angle_beside_ordinary_ones_matches_reference),
+        cmocka_unit_test(test_kin_body_rotation_is_the_frame_turned_back_and_checks_its_arguments),
         cmocka_unit_test(test_kin_rejects_nonfinite_q_and_bad_size),
     };
     return cmocka_run_group_tests_name("kin", tests, NULL, NULL);

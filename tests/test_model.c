@@ -11,6 +11,8 @@
 #include <math.h>
 #include <string.h>
 
+#include "sbms/dyn.h"
+#include "sbms/kin.h"
 #include "sbms/model.h"
 #include "support/fixtures.h"
 
@@ -164,6 +166,135 @@ static void test_model_prepare_finds_whether_every_link_inertia_is_diagonal(void
     assert_int_equal(m.links_inertia_diagonal, 0);
 }
 
+/* the joint-frame invariants of a prepared model (model.h), to tol: every C_i
+ * orthonormal and right-handed with joint i's axis as its third column (the last link:
+ * its joint's frame; with coordinate axes only, C_i = E), C_j^T C_j+1 = Rz(theta_j) Rx(alpha_j) from the stored cosines and
+ * sines (alpha_n-1 = 0), theta_j the angle of those, the offsets C_i^T a_i, C_i^T b_i and
+ * the inertia C_i^T I_i C_i = L L^T, its diagonal as stored */
+static void assert_joint_frames(const sbms_model_t *m, double tol)
+{
+    int i, j, r, c, k;
+    for (i = 0; i <= m->n; ++i) {
+        const double *C = m->frame_rot[i];
+        const double *axis = m->joint_axis[i < m->n ? i : m->n - 1];
+        const double det = C[0] * (C[4] * C[8] - C[5] * C[7]) - C[1] * (C[3] * C[8] - C[5] * C[6])
+                           + C[2] * (C[3] * C[7] - C[4] * C[6]);
+        double L[9] = {0}, IL[9], CtI[9];
+        for (r = 0; r < 3; ++r) {
+            for (c = 0; c < 3; ++c) {
+                const double d = C[r] * C[c] + C[3 + r] * C[3 + c] + C[6 + r] * C[6 + c];
+                fx_assert_close(d, r == c ? 1.0 : 0.0, 0.0, tol, "C^T C", 9 * i + 3 * r + c);
+            }
+            if (m->all_axes_coordinate) {          /* the body frames: C = E */
+                for (c = 0; c < 3; ++c) {
+                    fx_assert_close(C[3 * r + c], r == c ? 1.0 : 0.0, 0.0, 0.0, "C = E", 9 * i + 3 * r + c);
+                }
+            } else {
+                fx_assert_close(C[3 * r + 2], axis[r], 0.0, tol, "C e_z = k", 3 * i + r);
+            }
+            fx_assert_close(m->frame_a[r][i], i == 0 ? 0.0 : C[r] * m->body_a[i][0] + C[3 + r] * m->body_a[i][1] + C[6 + r] * m->body_a[i][2], 0.0, tol, "C^T a", 3 * i + r);
+            fx_assert_close(m->frame_b[r][i], C[r] * m->body_b[i][0] + C[3 + r] * m->body_b[i][1] + C[6 + r] * m->body_b[i][2], 0.0, tol, "C^T b", 3 * i + r);
+        }
+        fx_assert_close(det, 1.0, 0.0, tol, "det C", i);
+        /* C^T I C, against the stored one and against L L^T */
+        for (r = 0; r < 3; ++r) {
+            for (c = 0; c < 3; ++c) {
+                CtI[3 * r + c] = 0.0;
+                for (k = 0; k < 3; ++k) {
+                    CtI[3 * r + c] += C[3 * k + r] * m->body_inertia[i][3 * k + c];
+                }
+            }
+        }
+        L[0] = m->frame_inertia_factor[0][i];
+        L[3] = m->frame_inertia_factor[1][i];
+        L[4] = m->frame_inertia_factor[2][i];
+        L[6] = m->frame_inertia_factor[3][i];
+        L[7] = m->frame_inertia_factor[4][i];
+        L[8] = m->frame_inertia_factor[5][i];
+        for (r = 0; r < 3; ++r) {
+            for (c = 0; c < 3; ++c) {
+                double cic = 0.0;
+                IL[3 * r + c] = L[3 * r] * L[3 * c] + L[3 * r + 1] * L[3 * c + 1] + L[3 * r + 2] * L[3 * c + 2];
+                for (k = 0; k < 3; ++k) {
+                    cic += CtI[3 * r + k] * C[3 * k + c];
+                }
+                fx_assert_close(m->frame_inertia[i][3 * r + c], cic, 0.0, tol * 10.0, "C^T I C", 9 * i + 3 * r + c);
+                fx_assert_close(IL[3 * r + c], cic, 1e-15, tol * 10.0, "L L^T", 9 * i + 3 * r + c);
+            }
+            fx_assert_close(m->frame_inertia_diag[r][i], m->frame_inertia[i][4 * r], 0.0, 0.0, "diag", 3 * i + r);
+        }
+    }
+    for (j = 0; j < m->n; ++j) {
+        const double *A = m->frame_rot[j], *B = m->frame_rot[j + 1];
+        const double ct = m->joint_frame_offset_cos[j], st = m->joint_frame_offset_sin[j];
+        const double ca = m->joint_frame_twist_cos[j], sa = m->joint_frame_twist_sin[j];
+        const double D[9] = {ct, -st * ca, st * sa, st, ct * ca, -ct * sa, 0.0, sa, ca};
+        fx_assert_close(ct, cos(m->joint_frame_offset_rad[j]), 0.0, 1e-15, "cos theta", j);
+        fx_assert_close(st, sin(m->joint_frame_offset_rad[j]), 0.0, 1e-15, "sin theta", j);
+        fx_assert_close(ct * ct + st * st, 1.0, 0.0, 1e-15, "theta", j);
+        fx_assert_close(ca * ca + sa * sa, 1.0, 0.0, 1e-15, "alpha", j);
+        for (r = 0; r < 3; ++r) {
+            for (c = 0; c < 3; ++c) {
+                const double d = A[r] * B[c] + A[3 + r] * B[3 + c] + A[6 + r] * B[6 + c];
+                fx_assert_close(d, D[3 * r + c], 0.0, tol, "C_j^T C_j+1", 9 * j + 3 * r + c);
+            }
+        }
+    }
+    assert_int_equal(m->prepared, SBMS_MODEL_PREPARED);
+}
+
+/* Verifies: SBMS-MOD-012 */
+static void test_model_prepare_sets_joint_frames_for_general_parallel_and_opposite_axes(void **state)
+{
+    sbms_model_t m;
+    sbms_kin_t kin;
+    sbms_mass_t mass;
+    double q[SBMS_MAX_DOF] = {0.0};
+    int i;
+    (void)state;
+    /* arm7: seven general axes */
+    fx_load_model("arm7", &m);
+    assert_int_equal(m.all_axes_coordinate, 0);
+    assert_joint_frames(&m, 2e-16 * 8);
+    /* two_links with the axes parallel, opposite and nearly parallel (1e-12 rad): the common
+     * normal is the previous x, then the cross product's direction however small */
+    two_links(&m);
+    m.joint_axis[0][0] = 0.6;
+    m.joint_axis[0][2] = 0.8;
+    m.joint_axis[1][0] = 0.6;
+    m.joint_axis[1][1] = 0.0;
+    m.joint_axis[1][2] = 0.8;
+    assert_int_equal(sbms_model_prepare(&m, NULL), SBMS_OK);
+    assert_int_equal(m.all_axes_coordinate, 0);
+    assert_joint_frames(&m, 2e-16 * 8);
+    fx_assert_close(m.joint_frame_twist_cos[0], 1.0, 0.0, 1e-15, "parallel: alpha 0", 0);
+    for (i = 0; i < 3; ++i) {
+        m.joint_axis[1][i] = -m.joint_axis[0][i];
+    }
+    assert_int_equal(sbms_model_prepare(&m, NULL), SBMS_OK);
+    assert_joint_frames(&m, 2e-16 * 8);
+    fx_assert_close(m.joint_frame_twist_cos[0], -1.0, 0.0, 1e-15, "opposite: alpha pi", 0);
+    m.joint_axis[1][0] = 0.6 + 0.8e-12;
+    m.joint_axis[1][2] = 0.8 - 0.6e-12;
+    m.joint_axis[1][1] = 0.0;
+    m.joint_axis[0][0] = 0.6;
+    m.joint_axis[0][2] = 0.8;
+    assert_int_equal(sbms_model_prepare(&m, NULL), SBMS_OK);
+    assert_joint_frames(&m, 2e-16 * 8);
+    fx_assert_close(m.joint_frame_twist_sin[0], 1e-12, 0.0, 1e-15, "nearly parallel: alpha 1e-12", 0);
+    /* coordinate axes: the body frames themselves, bit for bit */
+    fx_load_model("table1", &m);
+    assert_int_equal(m.all_axes_coordinate, 1);
+    assert_joint_frames(&m, 0.0);
+    /* a model never prepared is refused by the core */
+    two_links(&m);
+    assert_int_equal(sbms_kin_forward(&m, q, &kin), SBMS_E_ARG);
+    assert_int_equal(sbms_model_prepare(&m, NULL), SBMS_OK);
+    assert_int_equal(sbms_kin_forward(&m, q, &kin), SBMS_OK);
+    m.prepared = 0;
+    assert_int_equal(sbms_dyn_mass(&m, &kin, &mass), SBMS_E_ARG);
+}
+
 /* Verifies: SBMS-CORE-006 */
 static void test_model_strings_name_every_field_and_defect(void **state)
 {
@@ -185,6 +316,7 @@ int main(void)
         cmocka_unit_test(test_model_prepare_rejects_each_defect_with_its_field),
         cmocka_unit_test(test_model_prepare_ignores_entries_beyond_n),
         cmocka_unit_test(test_model_prepare_finds_whether_every_link_inertia_is_diagonal),
+        cmocka_unit_test(test_model_prepare_sets_joint_frames_for_general_parallel_and_opposite_axes),
         cmocka_unit_test(test_model_strings_name_every_field_and_defect),
     };
     return cmocka_run_group_tests_name("model", tests, NULL, NULL);

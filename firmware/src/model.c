@@ -114,24 +114,36 @@ static void copy_real(sbms_real *dst, const sbms_real *src, int count)
     }
 }
 
-/* the diagonal and the lower Cholesky factor of a body's inertia (positive definite by
- * validation; a pivot rounded to zero or below, as of a body with a principal moment 1e-16
- * of the others, gives a zero column rather than a NaN), into column i */
+/* sqrt(d) for d > 0, else 0, and 1/l for l > 0, else 0: a Cholesky pivot of an inertia
+ * validated positive definite is positive unless rounded to zero or below (a principal
+ * moment 1e-16 of the others), which gives a zero column rather than a NaN; the compare
+ * as a factor, not a branch */
+static sbms_real pivot_sqrt(sbms_real d)
+{
+    return SBMS_SQRT(d * (sbms_real)(d > SBMS_ZERO));
+}
+
+static sbms_real pivot_inverse(sbms_real l)
+{
+    const int ok = l > SBMS_ZERO;
+    return (sbms_real)ok / (l + (sbms_real)(!ok));
+}
+
+/* the diagonal and the lower Cholesky factor of a body's inertia in its joint frame, into
+ * column i */
 static void inertia_terms(sbms_model_t *model, int i)
 {
     const sbms_real *I = model->frame_inertia[i];
-    sbms_real l00, l10, l11, l20, l21, l22, d;
+    sbms_real l00, l10, l11, l20, l21, l22;
     model->frame_inertia_diag[0][i] = I[0];
     model->frame_inertia_diag[1][i] = I[4];
     model->frame_inertia_diag[2][i] = I[8];
-    l00 = (I[0] > SBMS_ZERO) ? SBMS_SQRT(I[0]) : SBMS_ZERO;
-    l10 = (l00 > SBMS_ZERO) ? I[3] / l00 : SBMS_ZERO;
-    l20 = (l00 > SBMS_ZERO) ? I[6] / l00 : SBMS_ZERO;
-    d = I[4] - l10 * l10;
-    l11 = (d > SBMS_ZERO) ? SBMS_SQRT(d) : SBMS_ZERO;
-    l21 = (l11 > SBMS_ZERO) ? (I[7] - l20 * l10) / l11 : SBMS_ZERO;
-    d = I[8] - l20 * l20 - l21 * l21;
-    l22 = (d > SBMS_ZERO) ? SBMS_SQRT(d) : SBMS_ZERO;
+    l00 = pivot_sqrt(I[0]);
+    l10 = I[3] * pivot_inverse(l00);
+    l20 = I[6] * pivot_inverse(l00);
+    l11 = pivot_sqrt(I[4] - l10 * l10);
+    l21 = (I[7] - l20 * l10) * pivot_inverse(l11);
+    l22 = pivot_sqrt(I[8] - l20 * l20 - l21 * l21);
     model->frame_inertia_factor[0][i] = l00;
     model->frame_inertia_factor[1][i] = l10;
     model->frame_inertia_factor[2][i] = l11;
