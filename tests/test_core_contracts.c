@@ -47,6 +47,8 @@ static void collinear_point_masses(sbms_model_t *m)
     }
     m->body_a[1][0] = 0.0;
     m->body_a[1][2] = 0.3;      /* link CoM on the z joint axis through b_0 = [0 0 0.4] */
+    assert_int_equal(sbms_model_prepare(m, NULL), SBMS_E_MODEL);   /* rejected, unchanged */
+    assert_int_equal(sbms_model_derive(m), SBMS_OK);
 }
 
 /* onelink whose link is a point mass on its own joint axis: the base block is fine, but
@@ -57,6 +59,8 @@ static void mass_on_its_axis(sbms_model_t *m)
     memset(m->body_inertia[1], 0, sizeof m->body_inertia[1]);
     m->body_a[1][0] = 0.0;
     m->body_a[1][2] = 0.3;
+    assert_int_equal(sbms_model_prepare(m, NULL), SBMS_E_MODEL);   /* rejected, unchanged */
+    assert_int_equal(sbms_model_derive(m), SBMS_OK);
 }
 
 /* Verifies: SBMS-CORE-006 */
@@ -1043,6 +1047,7 @@ static void test_rac_step_rejects_each_argument_and_reports_failures(void **stat
                 m7.body_inertia[k][c] *= 1e-305;
             }
         }
+        assert_int_equal(sbms_model_derive(&m7), SBMS_OK);
         assert_int_equal(sbms_rac_gains_default(&g7, &m7, 0u, 10.0, 1e-3, 0.1, 20.0), SBMS_OK);
         t7[0] = 7.0;
         assert_int_equal(sbms_rac_step(&m7, &g7, q7, qd7, NULL, NULL, NULL, &r7, NULL, &rws, t7, &o), SBMS_E_NONFINITE);
@@ -1063,6 +1068,7 @@ static void test_rac_step_rejects_each_argument_and_reports_failures(void **stat
         m2.body_b[0][k] *= 1e-170;
         m2.body_b[1][k] *= 1e-170;
     }
+    assert_int_equal(sbms_model_derive(&m2), SBMS_OK);
     assert_int_equal(sbms_rac_gains_default(&gr, &m2, SBMS_RAC_POSITION_ONLY, 10.0, 1e-3, 0.0, 20.0), SBMS_OK);
     rac_ref_here(&m2, q, &r2);
     tau[0] = 7.0;

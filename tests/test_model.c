@@ -293,6 +293,29 @@ static void test_model_prepare_sets_joint_frames_for_general_parallel_and_opposi
     assert_int_equal(sbms_kin_forward(&m, q, &kin), SBMS_OK);
     m.prepared = 0;
     assert_int_equal(sbms_dyn_mass(&m, &kin, &mass), SBMS_E_ARG);
+    /* the derivation alone: its arguments, and the same fields as the preparation */
+    assert_int_equal(sbms_model_derive(NULL), SBMS_E_ARG);
+    m.n = 0;
+    assert_int_equal(sbms_model_derive(&m), SBMS_E_SIZE);
+    m.n = SBMS_MAX_DOF + 1;
+    assert_int_equal(sbms_model_derive(&m), SBMS_E_SIZE);
+    fx_load_model("arm7", &m);
+    {
+        /* from the same inputs with the derived fields wiped: the same fields again */
+        sbms_model_t d = m;
+        memset(d.frame_rot, 0, sizeof d.frame_rot);
+        memset(d.frame_inertia_factor, 0, sizeof d.frame_inertia_factor);
+        memset(d.frame_a, 0, sizeof d.frame_a);
+        d.joint_frame_twist_cos[2] = 0.0;
+        d.prepared = 0;
+        assert_int_equal(sbms_model_derive(&m), SBMS_OK);
+        assert_int_equal(sbms_model_derive(&d), SBMS_OK);
+        assert_memory_equal(d.frame_rot, m.frame_rot, sizeof m.frame_rot);
+        assert_memory_equal(d.frame_inertia_factor, m.frame_inertia_factor, sizeof m.frame_inertia_factor);
+        assert_memory_equal(d.frame_a, m.frame_a, sizeof m.frame_a);
+        assert_memory_equal(d.joint_frame_twist_cos, m.joint_frame_twist_cos, sizeof m.joint_frame_twist_cos);
+        assert_int_equal(d.prepared, SBMS_MODEL_PREPARED);
+    }
 }
 
 /* Verifies: SBMS-CORE-006 */

@@ -409,6 +409,7 @@ static void test_self_test_fails_on_each_wrong_answer_of_the_law(void **state)
     }
     degenerate.body_a[1][0] = 0.0;
     degenerate.body_a[1][2] = 0.3;
+    assert_int_equal(sbms_model_derive(&degenerate), SBMS_OK);   /* validation would refuse it */
     {
         sbms_ctrl_gains_t g;
         assert_int_equal(sbms_ctrl_gains_default(&g, &degenerate, 20.0, 50.0), SBMS_OK);

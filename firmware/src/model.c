@@ -254,8 +254,6 @@ static void body_frames(sbms_model_t *model)
 
 sbms_status_t sbms_model_prepare(sbms_model_t *model, sbms_model_issue_t *issue)
 {
-    sbms_real total = SBMS_ZERO;
-    int links_diagonal = 1;
     int i, j;
     sbms_model_defect_t defect;
 
@@ -289,7 +287,6 @@ sbms_status_t sbms_model_prepare(sbms_model_t *model, sbms_model_issue_t *issue)
         if (!sbms_la_all_finite(model->body_b[i], 3)) {
             return fail(issue, SBMS_FIELD_B, SBMS_DEFECT_NONFINITE, i);
         }
-        total += model->body_mass[i];
     }
 
     /* joints: axis and limits */
@@ -354,6 +351,23 @@ sbms_status_t sbms_model_prepare(sbms_model_t *model, sbms_model_issue_t *issue)
 #endif
 
     /* all checks passed: only now modify the model */
+    return sbms_model_derive(model);
+}
+
+sbms_status_t sbms_model_derive(sbms_model_t *model)
+{
+    sbms_real total = SBMS_ZERO;
+    int links_diagonal = 1;
+    int i, j;
+    if (model == 0) {
+        return SBMS_E_ARG;
+    }
+    if (model->n < 1 || model->n > SBMS_MAX_DOF) {
+        return SBMS_E_SIZE;
+    }
+    for (i = 0; i <= model->n; ++i) {
+        total += model->body_mass[i];
+    }
     for (j = 0; j < model->n; ++j) {
         sbms_real *k = model->joint_axis[j];
         const sbms_real inv = SBMS_ONE / SBMS_SQRT(v3_dot(k, k));

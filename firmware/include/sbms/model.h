@@ -148,6 +148,19 @@ typedef struct {
  */
 sbms_status_t sbms_model_prepare(sbms_model_t *model, sbms_model_issue_t *issue);
 
+/**
+ * The preparation without the validation: normalizes the axes and sets every derived field
+ * (sbms_model_prepare calls it once the model passed). For models that validation rejects
+ * on purpose, as in analyses and tests of degenerate bodies (a zero inertia, point masses
+ * on a line): the core then computes what their numbers give (SBMS_E_NOT_PD where a
+ * factorization fails). A zero or non-finite axis gives non-finite frames.
+ *
+ * @param[in,out] model  the model
+ * @return SBMS_OK; SBMS_E_ARG if model is NULL; SBMS_E_SIZE if n is out of range.
+ * Cost: O(n), no allocation.
+ */
+sbms_status_t sbms_model_derive(sbms_model_t *model);
+
 /** Returns a static name of a model field ("mass", "inertia", ...); never NULL. */
 const char *sbms_model_field_str(sbms_model_field_t field);
 
