@@ -170,7 +170,7 @@ static void test_model_prepare_finds_whether_every_link_inertia_is_diagonal(void
  * orthonormal and right-handed with joint i's axis as its third column (the last link:
  * its joint's frame; with coordinate axes only, C_i = E), C_j^T C_j+1 = Rz(theta_j) Rx(alpha_j) from the stored cosines and
  * sines (alpha_n-1 = 0), theta_j the angle of those, the offsets C_i^T a_i, C_i^T b_i and
- * the inertia C_i^T I_i C_i = L L^T, its diagonal as stored */
+ * the inertia C_i^T I_i C_i = L L^T and its diagonal as stored */
 static void assert_joint_frames(const sbms_model_t *m, double tol)
 {
     int i, j, r, c, k;
@@ -218,10 +218,11 @@ static void assert_joint_frames(const sbms_model_t *m, double tol)
                 for (k = 0; k < 3; ++k) {
                     cic += CtI[3 * r + k] * C[3 * k + c];
                 }
-                fx_assert_close(m->frame_inertia[i][3 * r + c], cic, 0.0, tol * 10.0, "C^T I C", 9 * i + 3 * r + c);
                 fx_assert_close(IL[3 * r + c], cic, 1e-15, tol * 10.0, "L L^T", 9 * i + 3 * r + c);
+                if (r == c) {
+                    fx_assert_close(m->frame_inertia_diag[r][i], cic, 0.0, tol * 10.0, "diag", 3 * i + r);
+                }
             }
-            fx_assert_close(m->frame_inertia_diag[r][i], m->frame_inertia[i][4 * r], 0.0, 0.0, "diag", 3 * i + r);
         }
     }
     for (j = 0; j < m->n; ++j) {

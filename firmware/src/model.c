@@ -131,9 +131,8 @@ static sbms_real pivot_inverse(sbms_real l)
 
 /* the diagonal and the lower Cholesky factor of a body's inertia in its joint frame, into
  * column i */
-static void inertia_terms(sbms_model_t *model, int i)
+static void inertia_terms(sbms_model_t *model, int i, const sbms_real I[9])
 {
-    const sbms_real *I = model->frame_inertia[i];
     sbms_real l00, l10, l11, l20, l21, l22;
     model->frame_inertia_diag[0][i] = I[0];
     model->frame_inertia_diag[1][i] = I[4];
@@ -398,22 +397,22 @@ sbms_status_t sbms_model_derive(sbms_model_t *model)
     }
     for (i = 0; i <= model->n; ++i) {
         const sbms_real *C = model->frame_rot[i];
+        sbms_real I[9];                 /* the inertia in the joint frame */
         if (model->all_axes_coordinate) {
             int k;
             for (k = 0; k < 3; ++k) {
                 model->frame_a[k][i] = model->body_a[i][k];
                 model->frame_b[k][i] = model->body_b[i][k];
             }
-            copy_real(model->frame_inertia[i], model->body_inertia[i], 9);
+            copy_real(I, model->body_inertia[i], 9);
         } else {
             to_frame(model->frame_a, i, C, model->body_a[i]);
             to_frame(model->frame_b, i, C, model->body_b[i]);
-            inertia_to_frame(model->frame_inertia[i], C, model->body_inertia[i]);
+            inertia_to_frame(I, C, model->body_inertia[i]);
         }
-        inertia_terms(model, i);
+        inertia_terms(model, i, I);
         /* the upper off-diagonal entries, as the mass pass reads them (dyn.c) */
-        if (i > 0 && !(model->frame_inertia[i][1] == SBMS_ZERO && model->frame_inertia[i][2] == SBMS_ZERO
-                       && model->frame_inertia[i][5] == SBMS_ZERO)) {
+        if (i > 0 && !(I[1] == SBMS_ZERO && I[2] == SBMS_ZERO && I[5] == SBMS_ZERO)) {
             links_diagonal = 0;
         }
     }

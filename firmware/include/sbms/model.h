@@ -52,7 +52,7 @@ typedef struct {
     int all_axes_coordinate;                       /**< 1 if every joint axis of the model is a coordinate axis +-e_m, else 0 */
     int body_a_axis[SBMS_MAX_BODIES];              /**< m in 0..2 if body_a[i] lies along e_m (other components 0), else -1 */
     int body_b_axis[SBMS_MAX_BODIES];              /**< m in 0..2 if body_b[i] lies along e_m (other components 0), else -1 */
-    int links_inertia_diagonal;                    /**< 1 if every link's inertia in its joint frame (bodies 1..n, not the base) is diagonal (products xy, xz, yz: frame_inertia[i][1], [2], [5] zero), else 0; the mass pass then forms F I F^T as F diag(I) F^T (0 is always correct) */
+    int links_inertia_diagonal;                    /**< 1 if every link's inertia in its joint frame (bodies 1..n, not the base) is diagonal (its products xy, xz, yz zero), else 0; the mass pass then forms F I F^T as F diag(I) F^T (0 is always correct) */
 
     /* the joint frames (derived by sbms_model_prepare): the kinematics runs in a frame
      * fixed in each body whose z axis is the axis of the body's joint to its child (the
@@ -62,9 +62,8 @@ typedef struct {
      * frame of body j in the base frame. With every axis a coordinate axis, C_j = E,
      * theta_j = alpha_j = 0 and the joint frames are the body frames. */
     sbms_real frame_rot[SBMS_MAX_BODIES][9];       /**< C_i: joint frame of body i -> body frame, row-major (its third column: joint i's axis), (n+1 x 9) */
-    sbms_real frame_inertia[SBMS_MAX_BODIES][9];   /**< C_i^T I_i C_i: inertia about the CoM in the joint frame (kg m^2), (n+1 x 9) */
-    sbms_real frame_inertia_diag[3][SBMS_MAX_BODIES];  /**< its diagonal (xx, yy, zz), component-major (the mass pass's loop over the links) */
-    sbms_real frame_inertia_factor[6][SBMS_MAX_BODIES];/**< its lower Cholesky factor L (I = L L^T; l00 l10 l11 l20 l21 l22), component-major */
+    sbms_real frame_inertia_diag[3][SBMS_MAX_BODIES];  /**< the diagonal (xx, yy, zz) of C_i^T I_i C_i, the inertia about the CoM in the joint frame (kg m^2), component-major (the mass pass's loop over the links) */
+    sbms_real frame_inertia_factor[6][SBMS_MAX_BODIES];/**< the lower Cholesky factor L of C_i^T I_i C_i (= L L^T; l00 l10 l11 l20 l21 l22), component-major */
     sbms_real frame_a[3][SBMS_MAX_BODIES];         /**< C_i^T a_i (m), component-major (column i); column 0 zero, (3 x n+1) */
     sbms_real frame_b[3][SBMS_MAX_BODIES];         /**< C_i^T b_i (m), component-major, (3 x n+1) */
     sbms_real joint_frame_offset_rad[SBMS_MAX_DOF];/**< theta_j (rad) in [-pi, pi], (n) */
@@ -128,7 +127,7 @@ typedef struct {
 /**
  * Validates a model and prepares it for use: normalizes the joint axes and sets
  * mass_total_kg, joint_axis_index, all_axes_coordinate, body_a_axis, body_b_axis,
- * links_inertia_diagonal, the joint frames (frame_rot, frame_inertia, frame_a, frame_b,
+ * links_inertia_diagonal, the joint frames (frame_rot, frame_inertia_diag/factor, frame_a, frame_b,
  * joint_frame_offset_rad/cos/sin, joint_frame_twist_cos/sin) and prepared. Call it again after
  * any change to the model.
  *
