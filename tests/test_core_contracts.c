@@ -275,6 +275,23 @@ static void test_dyn_degenerate_models_are_not_positive_definite(void **state)
     assert_true(ws.mass.Hstar[0][0] == 0.0);
     assert_int_equal(sbms_dyn_factor(&ws.mass), SBMS_E_NOT_PD);
     assert_int_equal(ws.mass.Hstar_factored, 0);
+    /* the system inertia about the CoM overflows in one pivot of its Cholesky factor, the
+     * earlier ones finite: base and link with a 1e308 moment about one axis each (a model
+     * no loader gives: the sum is +inf), NOT_PD rather than an infinite H*_q */
+    {
+        static const int diag[3] = {0, 4, 8};
+        int p;
+        for (p = 0; p < 3; ++p) {
+            fx_load_model("onelink", &m);
+            m.body_inertia[0][diag[p]] = 1e308;
+            m.body_inertia[1][diag[p]] = 1e308;
+            assert_int_equal(sbms_model_derive(&m), SBMS_OK);
+            assert_int_equal(sbms_kin_forward(&m, q, &ws.kin), SBMS_OK);
+            assert_int_equal(sbms_dyn_mass(&m, &ws.kin, &ws.mass), SBMS_E_NOT_PD);
+            assert_true(isinf(ws.mass.Hb[diag[p]]));
+            assert_true(isfinite(ws.mass.Hb[diag[(p + 1) % 3]]) && isfinite(ws.mass.Hb[diag[(p + 2) % 3]]));
+        }
+    }
 }
 
 /* Verifies: SBMS-CTL-003, SBMS-CORE-004 */

@@ -155,8 +155,9 @@ sbms_status_t sbms_la_sym_eig(sbms_real *w, sbms_real *V, int ldv,
         }
     }
 
-    /* cyclic Jacobi: annihilate each off-diagonal pair with a plane rotation */
-    for (sweep = 0; sweep < 50 && !converged; ++sweep) {
+    /* cyclic Jacobi: annihilate each off-diagonal pair with a plane rotation (the loop
+     * is left by the convergence test's break, or at the sweep bound) */
+    for (sweep = 0; sweep < 50; ++sweep) {
         sbms_real off = SBMS_ZERO;
         sbms_real tol;
         for (i = 0; i < n; ++i) {
