@@ -390,6 +390,12 @@ sbms_status_t sbms_kin_body_rotation(const sbms_model_t *model, const sbms_kin_t
         }
         return SBMS_OK;
     }
+    if (model->all_axes_coordinate) {
+        for (i = 0; i < 9; ++i) {
+            R[i] = kin->R_b_frame[i][body];          /* C_i = E: the frame itself, bit for bit */
+        }
+        return SBMS_OK;
+    }
     C = model->frame_rot[body];
     for (i = 0; i < 3; ++i) {
         const sbms_real f0 = kin->R_b_frame[3 * i][body], f1 = kin->R_b_frame[3 * i + 1][body],
