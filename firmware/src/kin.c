@@ -102,7 +102,9 @@ static sbms_status_t kin_sincos(const sbms_model_t *model, const sbms_real q[], 
     const sbms_real *th = model->joint_frame_offset_rad;
     const sbms_real *co = model->joint_frame_offset_cos, *so = model->joint_frame_offset_sin;
     int j;
-#ifndef SBMS_REAL_FLOAT
+#ifdef SBMS_REAL_FLOAT
+    (void)th;                                    /* the float build always takes libm's */
+#else
     if (!kin_any_wide(q, n)) {
         for (j = 0; j < n; ++j) {
             kin_sincos_poly(q[j], th[j], &sq[j], &cq[j]);
@@ -121,7 +123,6 @@ static sbms_status_t kin_sincos(const sbms_model_t *model, const sbms_real q[], 
             continue;
         }
 #endif
-        (void)th;
         s = SBMS_SIN(q[j]);
         c = SBMS_COS(q[j]);
         sq[j] = s * co[j] + c * so[j];
@@ -172,6 +173,23 @@ static inline void kin_store_frame(sbms_real (*F)[SBMS_MAX_BODIES], int i, sbms_
     F[6][i] = R6;
     F[7][i] = R7;
     F[8][i] = R8;
+}
+
+/* out = R C^T for the rotation in locals (row-major R0..R8) and a row-major C: a body's
+ * orientation from its joint frame F = R and the model's C */
+static inline void kin_frame_to_body(sbms_real out[9], sbms_real R0, sbms_real R1, sbms_real R2, sbms_real R3,
+                                     sbms_real R4, sbms_real R5, sbms_real R6, sbms_real R7, sbms_real R8,
+                                     const sbms_real C[9])
+{
+    out[0] = R0 * C[0] + R1 * C[1] + R2 * C[2];
+    out[1] = R0 * C[3] + R1 * C[4] + R2 * C[5];
+    out[2] = R0 * C[6] + R1 * C[7] + R2 * C[8];
+    out[3] = R3 * C[0] + R4 * C[1] + R5 * C[2];
+    out[4] = R3 * C[3] + R4 * C[4] + R5 * C[5];
+    out[5] = R3 * C[6] + R4 * C[7] + R5 * C[8];
+    out[6] = R6 * C[0] + R7 * C[1] + R8 * C[2];
+    out[7] = R6 * C[3] + R7 * C[4] + R8 * C[5];
+    out[8] = R6 * C[6] + R7 * C[7] + R8 * C[8];
 }
 
 /* o = base + R v for the rotation in locals (row-major R0..R8) */
@@ -361,25 +379,15 @@ sbms_status_t sbms_kin_forward(const sbms_model_t *model, const sbms_real q[], s
         kin_offset_general(kin->p_b_ee, r0, r1, r2, R0, R1, R2, R3, R4, R5, R6, R7, R8, model->body_b[n]);
         kin_store_rot(kin->R_b_ee, R0, R1, R2, R3, R4, R5, R6, R7, R8);
     } else {
-        const sbms_real *C = model->frame_rot[n];
-        sbms_real *out = kin->R_b_ee;
-        out[0] = R0 * C[0] + R1 * C[1] + R2 * C[2];
-        out[1] = R0 * C[3] + R1 * C[4] + R2 * C[5];
-        out[2] = R0 * C[6] + R1 * C[7] + R2 * C[8];
-        out[3] = R3 * C[0] + R4 * C[1] + R5 * C[2];
-        out[4] = R3 * C[3] + R4 * C[4] + R5 * C[5];
-        out[5] = R3 * C[6] + R4 * C[7] + R5 * C[8];
-        out[6] = R6 * C[0] + R7 * C[1] + R8 * C[2];
-        out[7] = R6 * C[3] + R7 * C[4] + R8 * C[5];
-        out[8] = R6 * C[6] + R7 * C[7] + R8 * C[8];
+        kin_frame_to_body(kin->R_b_ee, R0, R1, R2, R3, R4, R5, R6, R7, R8, model->frame_rot[n]);
     }
     return SBMS_OK;
 }
 
 sbms_status_t sbms_kin_body_rotation(const sbms_model_t *model, const sbms_kin_t *kin, int body, sbms_real R[9])
 {
-    const sbms_real *C;
-    int i, j;
+    const sbms_real (*F)[SBMS_MAX_BODIES];
+    int i;
     if (model == 0 || kin == 0 || R == 0 || model->prepared != SBMS_MODEL_PREPARED || kin->n != model->n
         || body < 0 || body > model->n) {
         return SBMS_E_ARG;
@@ -396,13 +404,8 @@ sbms_status_t sbms_kin_body_rotation(const sbms_model_t *model, const sbms_kin_t
         }
         return SBMS_OK;
     }
-    C = model->frame_rot[body];
-    for (i = 0; i < 3; ++i) {
-        const sbms_real f0 = kin->R_b_frame[3 * i][body], f1 = kin->R_b_frame[3 * i + 1][body],
-                        f2 = kin->R_b_frame[3 * i + 2][body];
-        for (j = 0; j < 3; ++j) {
-            R[3 * i + j] = f0 * C[3 * j] + f1 * C[3 * j + 1] + f2 * C[3 * j + 2];
-        }
-    }
+    F = kin->R_b_frame;
+    kin_frame_to_body(R, F[0][body], F[1][body], F[2][body], F[3][body], F[4][body], F[5][body], F[6][body],
+                      F[7][body], F[8][body], model->frame_rot[body]);
     return SBMS_OK;
 }

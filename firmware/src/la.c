@@ -1,8 +1,6 @@
 /*
  * la.c - small fixed-size linear algebra (row-major, caller-owned storage).
  */
-#include <stdint.h>
-
 #include "sbms/la.h"
 #include "real_math.h"
 #include "vec3.h"

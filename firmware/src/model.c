@@ -162,7 +162,6 @@ static void to_frame(sbms_real (*out)[SBMS_MAX_BODIES], int i, const sbms_real C
 }
 
 /* C^T I C */
-
 static void inertia_to_frame(sbms_real out[9], const sbms_real C[9], const sbms_real I[9])
 {
     sbms_real IC[9];
@@ -213,9 +212,7 @@ static void joint_frames(sbms_model_t *model)
         unit_normal_to(x, z);
         frame_from(model->frame_rot[j], x, z);
     }
-    for (i = 0; i < 9; ++i) {
-        model->frame_rot[n][i] = model->frame_rot[n - 1][i];
-    }
+    copy_real(model->frame_rot[n], model->frame_rot[n - 1], 9);
     for (j = 0; j < n; ++j) {
         /* D = C_j^T C_j+1: theta from its first column (cos, sin, 0), alpha from its last
          * row (0, sin, cos) */
@@ -368,11 +365,7 @@ sbms_status_t sbms_model_derive(sbms_model_t *model)
         total += model->body_mass[i];
     }
     for (j = 0; j < model->n; ++j) {
-        sbms_real *k = model->joint_axis[j];
-        const sbms_real inv = SBMS_ONE / SBMS_SQRT(v3_dot(k, k));
-        k[0] *= inv;
-        k[1] *= inv;
-        k[2] *= inv;
+        unit(model->joint_axis[j]);
     }
     model->mass_total_kg = total;
     /* each axis and offset classified once, for the kinematics: along a coordinate axis
