@@ -274,26 +274,71 @@ static void reject_goal(sbms_controller_t *self, int64_t seq, sbms_controller_go
     set_verdict(self, seq, status, joint);
 }
 
+/* the slot of a goal sender in the seq table; -1 if it has none */
+static int goal_sender_slot(const sbms_controller_t *self, int64_t sender)
+{
+    int k;
+    for (k = 0; k < self->ngoal_senders; ++k) {
+        if (self->goal_sender[k] == sender) {
+            return k;
+        }
+    }
+    return -1;
+}
+
+/* remembers the seq of a goal taken from sender: its slot, a free one, or the slot of the
+ * sender heard from least recently. Returns the slot. */
+static int goal_sender_note(sbms_controller_t *self, int64_t sender, int64_t seq)
+{
+    int k, slot = goal_sender_slot(self, sender);
+    if (slot < 0 && self->ngoal_senders < SBMS_CONTROLLER_GOAL_SENDERS) {
+        slot = self->ngoal_senders++;
+    } else if (slot < 0) {
+        slot = 0;
+        for (k = 1; k < SBMS_CONTROLLER_GOAL_SENDERS; ++k) {
+            if (self->goal_sender_used[k] < self->goal_sender_used[slot]) {
+                slot = k;
+            }
+        }
+    }
+    self->goal_sender[slot] = sender;
+    self->goal_sender_seq[slot] = seq;
+    self->goal_sender_used[slot] = self->counters.goals_received;
+    return slot;
+}
+
 /* the part of a goal's checks common to both kinds: counted as received; a missing goal
- * is malformed; idempotent per seq (a repeat is acknowledged, an older seq or an age
- * beyond goal_max_age_us is stale). 1: go on with the goal's own checks; 0: decided,
- * *st the status to return. */
-static int goal_admit(sbms_controller_t *self, int present, int64_t seq, int64_t age_us, sbms_status_t *st)
+ * or a seq outside [0, SBMS_CONTROLLER_GOAL_SEQ_MAX] is malformed; idempotent per seq of
+ * each sender (a repeat of the sender's last seq is acknowledged, an older seq of that
+ * sender or an age beyond goal_max_age_us is stale; other senders' seqs play no part).
+ * 1: go on with the goal's own checks; 0: decided, *st the status to return. */
+static int goal_admit(sbms_controller_t *self, int present, int64_t sender, int64_t seq, int64_t age_us,
+                      sbms_status_t *st)
 {
     const int64_t max_age = self->config.goal_max_age_us;
+    int slot;
     self->counters.goals_received++;
     if (!present) {
         reject_goal(self, -1, SBMS_CONTROLLER_GOAL_MALFORMED, -1);
         *st = SBMS_E_ARG;
         return 0;
     }
-    if (self->have_goal_seq && seq == self->last_goal_seq) {
+    if (seq < 0 || seq > SBMS_CONTROLLER_GOAL_SEQ_MAX) {
+        reject_goal(self, seq, SBMS_CONTROLLER_GOAL_MALFORMED, -1);
+        *st = SBMS_E_ARG;
+        return 0;
+    }
+    slot = goal_sender_slot(self, sender);
+    if (slot >= 0) {
+        self->goal_sender_used[slot] = self->counters.goals_received;
+    }
+    if (slot >= 0 && seq == self->goal_sender_seq[slot]) {
         self->counters.goals_repeated++;
         set_verdict(self, seq, SBMS_CONTROLLER_GOAL_REPEATED, -1);
         *st = SBMS_OK;
         return 0;
     }
-    if ((self->have_goal_seq && seq < self->last_goal_seq)
+    if ((slot >= 0 && seq < self->goal_sender_seq[slot])
         || (max_age > 0 && (age_us > max_age || age_us < -max_age))) {
         self->counters.goals_stale++;
         reject_goal(self, seq, SBMS_CONTROLLER_GOAL_STALE, -1);
@@ -310,7 +355,8 @@ sbms_status_t sbms_controller_set_goal(sbms_controller_t *self, const sbms_contr
     if (self == NULL || self->model == NULL) {
         return SBMS_E_ARG;
     }
-    if (!goal_admit(self, goal != NULL, goal != NULL ? goal->seq : 0, goal != NULL ? goal->age_us : 0, &st)) {
+    if (!goal_admit(self, goal != NULL, goal != NULL ? goal->sender : 0, goal != NULL ? goal->seq : 0,
+                    goal != NULL ? goal->age_us : 0, &st)) {
         return st;
     }
     n = self->model->n;
@@ -326,8 +372,7 @@ sbms_status_t sbms_controller_set_goal(sbms_controller_t *self, const sbms_contr
         reject_goal(self, goal->seq, SBMS_CONTROLLER_GOAL_MALFORMED, -1);
         return SBMS_E_ARG;
     }
-    self->have_goal_seq = 1;
-    self->last_goal_seq = goal->seq;
+    (void)goal_sender_note(self, goal->sender, goal->seq);
     self->goal = *goal;
     self->goal_pending = 1;
     self->ee_goal_pending = 0;          /* the latest goal of either kind wins */
@@ -341,7 +386,8 @@ sbms_status_t sbms_controller_set_ee_goal(sbms_controller_t *self, const sbms_co
         return SBMS_E_ARG;
     }
     self->counters.ee_goals_received++;
-    if (!goal_admit(self, goal != NULL, goal != NULL ? goal->seq : 0, goal != NULL ? goal->age_us : 0, &st)) {
+    if (!goal_admit(self, goal != NULL, goal != NULL ? goal->sender : 0, goal != NULL ? goal->seq : 0,
+                    goal != NULL ? goal->age_us : 0, &st)) {
         return st;
     }
     if (!sbms_la_all_finite(goal->p_I, 3) || !isfinite(goal->duration_s)
@@ -360,8 +406,7 @@ sbms_status_t sbms_controller_set_ee_goal(sbms_controller_t *self, const sbms_co
             return SBMS_E_ARG;
         }
     }
-    self->have_goal_seq = 1;
-    self->last_goal_seq = goal->seq;
+    (void)goal_sender_note(self, goal->sender, goal->seq);
     self->ee_goal = *goal;
     self->ee_goal_pending = 1;
     self->goal_pending = 0;

@@ -68,8 +68,14 @@
  * outside its range may be brought monotonically back), then dynamic feasibility (the
  * feedforward torque along the plan, sbms_ctrl_plan_torque, within goal_tau_margin of
  * tau_max; the verdict gives the shortest feasible duration). Goals are idempotent per
- * seq: a goal with the seq of the last one is acknowledged, not re-planned; one with a
- * lower seq, or older than goal_max_age_us on arrival (a replay), is stale and rejected. A rejected goal is ignored (the current motion goes
+ * seq, and seq is per sender (goal.sender, the message's sender_id): a goal with the seq of
+ * its sender's last one is acknowledged, not re-planned; one with a lower seq than its
+ * sender's last, or older than goal_max_age_us on arrival (a replay), is stale and
+ * rejected; a seq outside [0, SBMS_CONTROLLER_GOAL_SEQ_MAX] is malformed. Per sender, not
+ * one seq for all: one goal with a huge seq would otherwise make every later goal of every
+ * sender stale. The seq is kept (not dropped for the signed counter, which orders goals
+ * too) because it is what makes a resend idempotent: the same goal resent with a new
+ * counter is acknowledged, not planned again. A rejected goal is ignored (the current motion goes
  * on) and BAD_GOAL stays set in every command until a goal is accepted; the verdict
  * (sbms_controller_goal_verdict_t) says why. Goals arriving in FAULT are rejected (there
  * is no valid state to plan from). A goal queued before the first state waits for it.
@@ -177,6 +183,15 @@ typedef struct {
 /** Largest number of steps of an end-effector motion's prediction. */
 #define SBMS_CONTROLLER_EE_PRED_MAX 2048
 
+/** Goal senders whose last seq is remembered (sbms_controller_t.goal_senders); a new
+ *  sender beyond them takes the slot of the one heard from least recently. The
+ *  authenticated senders (SBMS_GOAL_AUTH_SENDERS_MAX, 16) and the node's --goal at start
+ *  (sender 0): with --key no sender is ever evicted. */
+#define SBMS_CONTROLLER_GOAL_SENDERS 17
+/** The largest goal seq taken: 9e15 (sbms-goal's own bound; below 2^53, exact as a double).
+ *  A seq outside [0, this] is MALFORMED. */
+#define SBMS_CONTROLLER_GOAL_SEQ_MAX INT64_C(9000000000000000)
+
 /** What sbms_controller_take_state did with a state. */
 typedef enum {
     SBMS_CONTROLLER_STATE_ACCEPTED = 0,     /**< fresh and valid: the latest state */
@@ -193,9 +208,9 @@ typedef enum {
 typedef enum {
     SBMS_CONTROLLER_GOAL_NONE = 0,          /**< no goal yet */
     SBMS_CONTROLLER_GOAL_ACCEPTED = 1,      /**< planned: TRACKING */
-    SBMS_CONTROLLER_GOAL_REPEATED = 2,      /**< the seq of the last goal again: acknowledged, not re-planned */
-    SBMS_CONTROLLER_GOAL_STALE = 3,         /**< a seq below the last goal's */
-    SBMS_CONTROLLER_GOAL_MALFORMED = 4,     /**< wrong n, non-finite entry or duration not > 0 */
+    SBMS_CONTROLLER_GOAL_REPEATED = 2,      /**< the seq of the sender's last goal again: acknowledged, not re-planned */
+    SBMS_CONTROLLER_GOAL_STALE = 3,         /**< a seq below the sender's last goal's, or too old */
+    SBMS_CONTROLLER_GOAL_MALFORMED = 4,     /**< wrong n, non-finite entry, duration not > 0, seq out of range */
     SBMS_CONTROLLER_GOAL_IN_FAULT = 5,      /**< arrived in FAULT: nothing valid to plan from */
     SBMS_CONTROLLER_GOAL_LIMITS = 6,        /**< the path leaves the position range or is too fast (joint) */
     SBMS_CONTROLLER_GOAL_INFEASIBLE = 7,    /**< needs more torque than margin x tau_max (joint, tau, min duration) */
@@ -240,13 +255,14 @@ typedef struct {
 
 /** An end-effector goal in the inertial frame (sbms_controller_set_ee_goal). */
 typedef struct {
-    int64_t seq;                            /**< goal sequence number (shared with joint goals) */
+    int64_t seq;                            /**< goal sequence number (one sequence per sender, shared with joint goals) */
     sbms_real p_I[3];                       /**< end-effector point to reach, inertial frame (m) */
     int have_quat;                          /**< 1: reach quat_I too; 0: position only */
     sbms_real quat_I[4];                    /**< end-effector attitude (w, x, y, z), inertial */
     sbms_real duration_s;                   /**< duration of the line (s), > 0 */
     int rns;                                /**< 1: reaction null space (the base does not turn; redundant arms) */
     int64_t age_us;                         /**< as for joint goals */
+    int64_t sender;                         /**< as for joint goals */
 } sbms_controller_ee_goal_t;
 
 /** An operator goal. */
@@ -256,6 +272,7 @@ typedef struct {
     sbms_real q_goal_rad[SBMS_MAX_DOF];     /**< goal joint angles (rad), (n) */
     sbms_real duration_s;                   /**< duration of the motion (s), > 0 */
     int64_t age_us;                         /**< how old the goal is on arrival (sender's stamp vs. the receiver's wall clock, us); 0 if unknown */
+    int64_t sender;                         /**< who sent it (the message's sender_id; authenticated with --key): seq is per sender */
 } sbms_controller_goal_t;
 
 /** What one cycle produces: the command and the telemetry of the cycle. */
@@ -305,8 +322,8 @@ typedef struct {
     int64_t goals_received;      /**< calls of sbms_controller_set_goal */
     int64_t goals_accepted;      /**< goals that started a trajectory */
     int64_t goals_rejected;      /**< goals rejected (BAD_GOAL), every reason */
-    int64_t goals_repeated;      /**< goals with the seq of the last one (acknowledged) */
-    int64_t goals_stale;         /**< goals with a seq below the last one (rejected) */
+    int64_t goals_repeated;      /**< goals with the seq of their sender's last one (acknowledged) */
+    int64_t goals_stale;         /**< goals with a seq below their sender's last one, or too old (rejected) */
     int64_t goals_infeasible;    /**< goals that need more torque than allowed (rejected) */
     int64_t goals_base_rotation; /**< goals rejected for the base rotation their motion causes */
     int64_t goals_singular;      /**< goals rejected for passing a dynamic singularity */
@@ -369,8 +386,10 @@ typedef struct {
     int sat_streak;                     /**< consecutive saturated TRACKING cycles */
     int braking;                        /**< 1 while an aborted motion brakes (HOLD follows q) */
     int goal_pending;                   /**< 1 if `goal` waits for the next cycle */
-    int have_goal_seq;                  /**< 1 once a goal with a seq was taken */
-    int64_t last_goal_seq;              /**< seq of the last goal taken (queued) */
+    int ngoal_senders;                  /**< senders in goal_sender (their goals' seq is per sender) */
+    int64_t goal_sender[SBMS_CONTROLLER_GOAL_SENDERS];      /**< their ids */
+    int64_t goal_sender_seq[SBMS_CONTROLLER_GOAL_SENDERS];  /**< seq of the last goal taken (queued) from each */
+    int64_t goal_sender_used[SBMS_CONTROLLER_GOAL_SENDERS]; /**< goals_received when each was last heard from (eviction order) */
     sbms_controller_goal_t goal;        /**< the queued goal */
     sbms_controller_goal_verdict_t verdict; /**< the verdict on the latest goal */
 
@@ -466,8 +485,9 @@ sbms_status_t sbms_controller_self_test(sbms_controller_t *self);
 /**
  * Queues a goal for the next cycle (where it is planned from the measured q and checked
  * against the limits and the torque). A later call before that cycle replaces it. A goal
- * with the seq of the last one is acknowledged and not queued again (SBMS_OK, verdict
- * REPEATED); a lower seq is stale (verdict STALE).
+ * with the seq of its sender's last one is acknowledged and not queued again (SBMS_OK,
+ * verdict REPEATED); a lower seq than its sender's last is stale (verdict STALE); a seq
+ * outside [0, SBMS_CONTROLLER_GOAL_SEQ_MAX] is MALFORMED. Other senders' seqs play no part.
  * @return SBMS_OK if queued or repeated; SBMS_E_ARG for NULL, a stale seq or duration
  *         not > 0; SBMS_E_SIZE if goal->n differs from the model's n; SBMS_E_NONFINITE
  *         for a non-finite entry. Every non-OK return counts the goal as rejected,

@@ -160,6 +160,7 @@ void sbms_ctlio_goal_from_msg(const sbms_goal_t *msg, int64_t now_wall_us, sbms_
     int j, n;
     memset(goal, 0, sizeof *goal);
     goal->seq = msg->seq;
+    goal->sender = msg->sender_id;
     /* age = now - utime, saturated at the int64 range */
     if (msg->utime < 0 && now_wall_us > INT64_MAX + msg->utime) {
         goal->age_us = INT64_MAX;
@@ -181,6 +182,7 @@ void sbms_ctlio_ee_goal_from_msg(const sbms_ee_goal_t *msg, int64_t now_wall_us,
     int j;
     memset(goal, 0, sizeof *goal);
     goal->seq = msg->seq;
+    goal->sender = msg->sender_id;
     if (msg->utime < 0 && now_wall_us > INT64_MAX + msg->utime) {
         goal->age_us = INT64_MAX;
     } else if (msg->utime > 0 && now_wall_us < INT64_MIN + msg->utime) {
@@ -555,7 +557,23 @@ static void note_arrival(sbms_ctlio_t *io, int64_t mono_us)
     io->last_rx_mono_us = mono_us;
 }
 
-/* subscription handlers: decode into the io's own buffers (no allocation) */
+/* a message is exactly one encoding: 1 if the decoder used all size bytes; else the message
+ * is undecodable (*undecodable counted; bytes after a valid encoding also in
+ * messages_wrong_length: a signed goal with anything appended is not the goal signed) */
+static int decoded_exactly(sbms_ctlio_t *io, int used, uint32_t size, int64_t *undecodable)
+{
+    if (used >= 0 && (uint32_t)used == size) {
+        return 1;
+    }
+    if (used >= 0) {
+        io->messages_wrong_length++;
+    }
+    (*undecodable)++;
+    return 0;
+}
+
+/* subscription handlers: decode into the io's own buffers (no allocation), the whole
+ * message or nothing */
 static void on_state_store(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 {
     sbms_ctlio_t *io = (sbms_ctlio_t *)user;
@@ -564,8 +582,8 @@ static void on_state_store(const lcm_recv_buf_t *rbuf, const char *channel, void
     (void)channel;
     note_arrival(io, now);
     sbms_stats_add(&io->rx_queue_stats, (double)(now - rx));
-    if (sbms_state_t_decode(rbuf->data, 0, (int)rbuf->data_size, &io->state_rx) < 0) {
-        io->states_undecodable++;
+    if (!decoded_exactly(io, sbms_state_t_decode(rbuf->data, 0, (int)rbuf->data_size, &io->state_rx),
+                         rbuf->data_size, &io->states_undecodable)) {
         return;
     }
     io->states_received++;
@@ -577,8 +595,8 @@ static void on_state_answer(const lcm_recv_buf_t *rbuf, const char *channel, voi
     sbms_ctlio_t *io = (sbms_ctlio_t *)user;
     (void)channel;
     note_arrival(io, sbms_ctlio_mono_us());
-    if (sbms_state_t_decode(rbuf->data, 0, (int)rbuf->data_size, &io->state_rx) < 0) {
-        io->states_undecodable++;
+    if (!decoded_exactly(io, sbms_state_t_decode(rbuf->data, 0, (int)rbuf->data_size, &io->state_rx),
+                         rbuf->data_size, &io->states_undecodable)) {
         return;
     }
     io->states_received++;
@@ -597,8 +615,8 @@ static void on_goal(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
     sbms_ctlio_t *io = (sbms_ctlio_t *)user;
     sbms_controller_goal_t goal;
     (void)channel;
-    if (sbms_goal_t_decode(rbuf->data, 0, (int)rbuf->data_size, &io->goal_msg) < 0) {
-        io->goals_undecodable++;
+    if (!decoded_exactly(io, sbms_goal_t_decode(rbuf->data, 0, (int)rbuf->data_size, &io->goal_msg),
+                         rbuf->data_size, &io->goals_undecodable)) {
         return;
     }
     io->goals_received++;
@@ -615,8 +633,8 @@ static void on_ee_goal(const lcm_recv_buf_t *rbuf, const char *channel, void *us
     sbms_ctlio_t *io = (sbms_ctlio_t *)user;
     sbms_controller_ee_goal_t goal;
     (void)channel;
-    if (sbms_ee_goal_t_decode(rbuf->data, 0, (int)rbuf->data_size, &io->ee_goal_msg) < 0) {
-        io->goals_undecodable++;
+    if (!decoded_exactly(io, sbms_ee_goal_t_decode(rbuf->data, 0, (int)rbuf->data_size, &io->ee_goal_msg),
+                         rbuf->data_size, &io->goals_undecodable)) {
         return;
     }
     io->goals_received++;
@@ -707,9 +725,11 @@ void sbms_ctlio_report(sbms_ctlio_t *io, FILE *f, const char *who)
                             (long long)(k->states_invalid - io->log_invalid.total),
                             (long long)io->states_wrong_size, (long long)io->states_nonfinite);
     (void)sbms_ratelog_line(&io->log_undecodable, now, undecodable - io->log_undecodable.total, f,
-                            "%s: %lld message(s) that do not decode (totals: states %lld, goals %lld)", who,
+                            "%s: %lld message(s) that do not decode (totals: states %lld, goals %lld; of them"
+                            " %lld with bytes after the message)", who,
                             (long long)(undecodable - io->log_undecodable.total),
-                            (long long)io->states_undecodable, (long long)io->goals_undecodable);
+                            (long long)io->states_undecodable, (long long)io->goals_undecodable,
+                            (long long)io->messages_wrong_length);
     (void)sbms_ratelog_line(&io->log_auth, now, io->goals_auth_rejected - io->log_auth.total, f,
                             "%s: %lld goal(s) refused by authentication (totals: unsigned %lld, bad tag %lld,"
                             " replayed %lld)", who, (long long)(io->goals_auth_rejected - io->log_auth.total),
@@ -755,7 +775,7 @@ int sbms_ctlio_summary_json(const sbms_ctlio_t *io, const char *extra, char *buf
         "\"overruns\":%lld,"
         "\"cycles_skipped\":%lld,\"states_received\":%lld,\"states_undecodable\":%lld,"
         "\"states_superseded\":%lld,\"states_lost\":%lld,\"states_wrong_size\":%lld,"
-        "\"states_nonfinite\":%lld,\"goals_received\":%lld,\"goals_undecodable\":%lld,\"health_sent\":%lld,\"commands_sent\":%lld,\"commands_no_state\":%lld,\"telemetry_sent\":%lld,"
+        "\"states_nonfinite\":%lld,\"goals_received\":%lld,\"goals_undecodable\":%lld,\"messages_wrong_length\":%lld,\"health_sent\":%lld,\"commands_sent\":%lld,\"commands_no_state\":%lld,\"telemetry_sent\":%lld,"
         "\"publish_errors\":%lld,\"state_span_s\":%.6f,\"final_mode\":\"%s\",\"faults_seen\":%u,"
         "\"command_hash\":\"%016llx\",\"controller\":{\"states_fresh\":%lld,\"states_stale\":%lld,"
         "\"states_repeated\":%lld,\"states_out_of_order\":%lld,\"states_seq_jumps\":%lld,"
@@ -769,13 +789,14 @@ int sbms_ctlio_summary_json(const sbms_ctlio_t *io, const char *extra, char *buf
         "\"tau_allowed_Nm\":%.6g,\"min_duration_s\":%.6g,\"base_rot_pred_rad\":%.17g,"
         "\"radius_min\":%.6g},"
         "\"goal_auth\":{\"enabled\":%s,\"accepted\":%lld,\"unsigned\":%lld,\"bad_tag\":%lld,"
-        "\"replayed\":%lld,\"too_many_senders\":%lld,\"rejected\":%lld}}",
+        "\"replayed\":%lld,\"too_many_senders\":%lld,\"out_of_range\":%lld,\"rejected\":%lld}}",
         extra != NULL ? extra : "", (extra != NULL && extra[0] != '\0') ? "," : "",
         (long long)c->cycles, compute, late, late_hist, queue, (long long)io->overruns,
         (long long)io->cycles_skipped, (long long)io->states_received,
         (long long)io->states_undecodable, (long long)io->states_superseded,
         (long long)io->states_lost, (long long)io->states_wrong_size, (long long)io->states_nonfinite,
-        (long long)io->goals_received, (long long)io->goals_undecodable, (long long)io->health_sent,
+        (long long)io->goals_received, (long long)io->goals_undecodable, (long long)io->messages_wrong_length,
+        (long long)io->health_sent,
         (long long)io->commands_sent, (long long)io->commands_no_state, (long long)io->telemetry_sent, (long long)io->publish_errors,
         (double)(io->last_rx_mono_us - io->first_rx_mono_us) * 1e-6, sbms_controller_mode_str(io->ctl->mode), io->faults_seen,
         (unsigned long long)io->cmd_hash, (long long)c->states_fresh, (long long)c->states_stale,
@@ -794,5 +815,6 @@ int sbms_ctlio_summary_json(const sbms_ctlio_t *io, const char *extra, char *buf
         (double)io->ctl->verdict.radius_min, io->auth != NULL ? "true" : "false",
         (long long)(io->auth != NULL ? io->auth->accepted : 0), (long long)(io->auth != NULL ? io->auth->unsigned_goals : 0),
         (long long)(io->auth != NULL ? io->auth->bad_tag : 0), (long long)(io->auth != NULL ? io->auth->replayed : 0),
-        (long long)(io->auth != NULL ? io->auth->too_many_senders : 0), (long long)io->goals_auth_rejected);
+        (long long)(io->auth != NULL ? io->auth->too_many_senders : 0),
+        (long long)(io->auth != NULL ? io->auth->out_of_range : 0), (long long)io->goals_auth_rejected);
 }

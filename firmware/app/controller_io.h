@@ -134,11 +134,12 @@ typedef struct {
 
     /* counters (monotonic) */
     int64_t states_received;             /**< state messages decoded */
-    int64_t states_undecodable;          /**< state messages that failed to decode */
+    int64_t states_undecodable;          /**< state messages that failed to decode (or were not exactly one message) */
     int64_t states_superseded;           /**< realtime: states overwritten before a cycle used them */
     int64_t states_lost;                 /**< gaps in the seq of the stream's messages (lost in transport; rejected states do not count, nor jumps above 1000) */
     int64_t goals_received;              /**< goal messages decoded */
-    int64_t goals_undecodable;           /**< goal messages that failed to decode */
+    int64_t goals_undecodable;           /**< goal messages that failed to decode (or were not exactly one message) */
+    int64_t messages_wrong_length;       /**< state or goal messages with bytes after a valid encoding (also counted undecodable) */
     int64_t goals_auth_rejected;         /**< goals refused by authentication (unsigned, bad tag, replayed, ...) */
     int64_t commands_sent;               /**< commands published (or encoded, without LCM) */
     int64_t commands_no_state;           /**< of those, answering no state (state_seq < 0: before the first state) */

@@ -351,6 +351,11 @@ int main(int argc, char **argv)
             fprintf(stderr, "sbms-controller: libsodium cannot start\n");
             return 1;
         }
+        /* goals signed before this start (captured on the bus) are replays: goal_auth.h */
+        if (sbms_goal_auth_set_floor(&auth, sbms_ctlio_wall_us()) != 0) {
+            fprintf(stderr, "sbms-controller: the wall clock is outside the goal counters' range\n");
+            return 1;
+        }
         memset(key, 0, sizeof key);
     } else {
         fprintf(stderr, "sbms-controller: goals are NOT authenticated (no --key): any process on the bus"

@@ -28,6 +28,7 @@ const char *sbms_goal_auth_str(sbms_goal_auth_result_t r)
     case SBMS_GOAL_AUTH_BAD_TAG: return "bad-tag";
     case SBMS_GOAL_AUTH_REPLAYED: return "replayed";
     case SBMS_GOAL_AUTH_TOO_MANY_SENDERS: return "too-many-senders";
+    case SBMS_GOAL_AUTH_OUT_OF_RANGE: return "out-of-range";
     default: return "error";
     }
 }
@@ -81,6 +82,15 @@ int sbms_goal_auth_init(sbms_goal_auth_t *auth, const uint8_t key[SBMS_GOAL_AUTH
     }
     memset(auth, 0, sizeof *auth);
     memcpy(auth->key, key, SBMS_GOAL_AUTH_KEY_BYTES);
+    return 0;
+}
+
+int sbms_goal_auth_set_floor(sbms_goal_auth_t *auth, int64_t floor_counter)
+{
+    if (floor_counter < 0 || floor_counter > SBMS_GOAL_AUTH_COUNTER_MAX) {
+        return -1;
+    }
+    auth->floor_counter = floor_counter;
     return 0;
 }
 
@@ -196,6 +206,14 @@ static sbms_goal_auth_result_t check_tagged(sbms_goal_auth_t *auth, const uint8_
     if (sodium_memcmp(tag, msg_tag, SBMS_GOAL_AUTH_TAG_BYTES) != 0) {   /* constant time */
         auth->bad_tag++;
         return SBMS_GOAL_AUTH_BAD_TAG;
+    }
+    if (counter < 1 || counter > SBMS_GOAL_AUTH_COUNTER_MAX) {
+        auth->out_of_range++;
+        return SBMS_GOAL_AUTH_OUT_OF_RANGE;
+    }
+    if (counter <= auth->floor_counter) {          /* signed before the node started */
+        auth->replayed++;
+        return SBMS_GOAL_AUTH_REPLAYED;
     }
     for (k = 0; k < auth->nsenders; ++k) {
         if (auth->sender_id[k] == sender_id) {

@@ -12,6 +12,23 @@
  * itself set to zeros while computing it), so no field can be changed without the key.
  * The counter is checked only after the tag verifies: a forged message cannot move it.
  *
+ * Replay after a restart. The counters of the senders live in memory only; what a restart
+ * forgets is covered by a floor: the node sets it to its own wall clock at start
+ * (sbms_goal_auth_set_floor), and a counter at or below the floor is REPLAYED, from every
+ * sender, known or not. This works because counters are wall-clock microseconds
+ * (sbms-goal: counter = max(last + 1, now)): every goal signed before the restart carries
+ * a counter below the start time, every goal signed after it one above. Assumption: the
+ * senders' clocks do not lag the vehicle's; a sender whose clock lags by d has its goals
+ * refused for d after a restart (and sees it: "replayed" in the node's counters), a sender
+ * ahead by d is unaffected. The tolerance is none (strict): a tolerance t would accept for
+ * t again every goal captured in the last t before the restart, which is exactly the
+ * replay this prevents. The floor was chosen over persisting each sender's last counter
+ * because a crash-safe write before each goal takes effect would put file I/O (fsync) on
+ * the handler of a real-time loop, and a lost write would bring the replay back; the
+ * floor needs no I/O and survives any crash. Counters outside [1,
+ * SBMS_GOAL_AUTH_COUNTER_MAX] are OUT_OF_RANGE (a counter near INT64_MAX would end the
+ * sender's goals).
+ *
  *   tag = HMAC-SHA-256(key, "sbms-goal-v1" || encode(goal with tag = 0))
  *
  * Host code of the node (libsodium, file I/O for the key); no allocation after init.
@@ -27,6 +44,9 @@
 
 #define SBMS_GOAL_AUTH_KEY_BYTES 32
 #define SBMS_GOAL_AUTH_TAG_BYTES 32
+/** The largest counter taken (and issued by sbms-goal): 9e15 us of the wall clock, the year
+ *  2255; below 2^53, so exact as a double too. Counters are in [1, this]. */
+#define SBMS_GOAL_AUTH_COUNTER_MAX INT64_C(9000000000000000)
 /** Senders remembered at most (their last counter each). */
 #define SBMS_GOAL_AUTH_SENDERS_MAX 16
 
@@ -37,7 +57,8 @@ typedef enum {
     SBMS_GOAL_AUTH_BAD_TAG = 2,       /**< forged or tampered */
     SBMS_GOAL_AUTH_REPLAYED = 3,      /**< counter not above the sender's last accepted one */
     SBMS_GOAL_AUTH_TOO_MANY_SENDERS = 4, /**< a new sender while the table is full */
-    SBMS_GOAL_AUTH_ERROR = 5          /**< could not encode the message (cannot happen with the generated type) */
+    SBMS_GOAL_AUTH_ERROR = 5,         /**< could not encode the message (cannot happen with the generated type) */
+    SBMS_GOAL_AUTH_OUT_OF_RANGE = 6   /**< a valid tag, a counter outside [1, SBMS_GOAL_AUTH_COUNTER_MAX] */
 } sbms_goal_auth_result_t;
 
 /** The verifier: key, last counter per sender, rejection counters. */
@@ -46,7 +67,8 @@ typedef struct {
     int nsenders;
     int64_t sender_id[SBMS_GOAL_AUTH_SENDERS_MAX];
     int64_t last_counter[SBMS_GOAL_AUTH_SENDERS_MAX];
-    int64_t accepted, unsigned_goals, bad_tag, replayed, too_many_senders;
+    int64_t floor_counter;            /**< counters at or below this are replayed (the node's start time, us); 0 after init */
+    int64_t accepted, unsigned_goals, bad_tag, replayed, too_many_senders, out_of_range;
 } sbms_goal_auth_t;
 
 /**
@@ -59,6 +81,13 @@ int sbms_goal_auth_load_key(const char *path, uint8_t key[SBMS_GOAL_AUTH_KEY_BYT
 
 /** Initializes libsodium (once per process) and the verifier with a key. @return 0; -1 if libsodium cannot start. */
 int sbms_goal_auth_init(sbms_goal_auth_t *auth, const uint8_t key[SBMS_GOAL_AUTH_KEY_BYTES]);
+
+/**
+ * Sets the floor: from now on a counter at or below floor_counter is REPLAYED, from any
+ * sender (the node calls it once, after init, with its wall clock at start in us).
+ * @return 0; -1 for a floor outside [0, SBMS_GOAL_AUTH_COUNTER_MAX] (nothing changed).
+ */
+int sbms_goal_auth_set_floor(sbms_goal_auth_t *auth, int64_t floor_counter);
 
 /** Checks a decoded goal; on OK remembers its counter. Counts every outcome. Cost: one HMAC over ~170 bytes. */
 sbms_goal_auth_result_t sbms_goal_auth_check(sbms_goal_auth_t *auth, const sbms_goal_t *msg);
@@ -78,7 +107,7 @@ sbms_goal_auth_result_t sbms_goal_auth_check_ee(sbms_goal_auth_t *auth, const sb
 int sbms_goal_auth_sign_ee(const uint8_t key[SBMS_GOAL_AUTH_KEY_BYTES], int64_t sender_id, int64_t counter,
                            sbms_ee_goal_t *msg);
 
-/** A static name of a result ("ok", "unsigned", "bad-tag", "replayed", ...). */
+/** A static name of a result ("ok", "unsigned", "bad-tag", "replayed", "out-of-range", ...). */
 const char *sbms_goal_auth_str(sbms_goal_auth_result_t r);
 
 #endif /* SBMS_APP_GOAL_AUTH_H */

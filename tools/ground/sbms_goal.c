@@ -14,10 +14,18 @@
  * With --key the goal carries sender_id, a counter and its HMAC-SHA-256 tag
  * (firmware/app/goal_auth.h). The counter must increase per sender across restarts, so it
  * is kept in a state file (default $XDG_STATE_HOME/sbms/goal-<sender>.counter, else
- * ~/.local/state/...): counter = max(last + 1, wall clock in us), written and fsynced
- * before the goal is sent (a crash can skip counters, never reuse one). seq defaults to the
- * counter too, so every goal sent is a new goal. Prints one JSON line (seq, counter,
- * signed). Exit status 0; 2 for bad arguments or a bad key; 1 if sending failed.
+ * ~/.local/state/...): counter = max(last + 1, wall clock in us). Under an exclusive flock
+ * on <state>.lock (held until the goal is sent, so that concurrent sbms-goal processes of
+ * one state file issue distinct counters and send them in order), the file is read (one
+ * decimal number and a newline; anything else is refused and left as it is), the new
+ * counter written to a mkstemp file of the same folder, fsynced, renamed over the state
+ * file and the folder fsynced, before the goal is sent (a crash or a power loss can skip
+ * counters, never reuse one). A counter at or beyond SBMS_GOAL_AUTH_COUNTER_MAX (9e15 us,
+ * the year 2255; the controller refuses larger ones) is refused with an error. The
+ * controller takes only counters above its own start time (goal_auth.h): the sender's
+ * clock must not lag the vehicle's. seq defaults to the counter too, so every goal sent is
+ * a new goal. Prints one JSON line (seq, counter, signed). Exit status 0; 2 for bad
+ * arguments or a bad key; 1 if the state file or sending failed.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
@@ -25,6 +33,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/file.h>
 #include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
@@ -62,42 +71,146 @@ static void make_parents(const char *path)
     }
 }
 
-/* the next counter of a sender: max(last + 1, now), persisted first; -1 on an error */
-static int next_counter(const char *path, int64_t *counter)
+/* reads the last counter of a state file: one decimal number in [0, SBMS_GOAL_AUTH_COUNTER_MAX]
+ * and a newline, nothing else. 0: *last set (0 if there is no file); -1: unreadable or
+ * corrupt (said on stderr) */
+static int read_counter(const char *path, int64_t *last)
 {
-    char buf[64], tmp[576];
-    long long last = 0;
-    int64_t now = wall_us();
-    FILE *f = fopen(path, "r");
-    int fd;
-    if (f != NULL) {
-        if (fgets(buf, sizeof buf, f) == NULL || sscanf(buf, "%lld", &last) != 1) {
-            fclose(f);
-            fprintf(stderr, "sbms-goal: state %s: unreadable counter\n", path);
-            return -1;
+    char buf[64];
+    char *end = NULL;
+    long long v;
+    ssize_t got;
+    size_t have = 0;
+    int fd = open(path, O_RDONLY | O_NOCTTY);
+    *last = 0;
+    if (fd < 0) {
+        if (errno == ENOENT) {
+            return 0;
         }
-        fclose(f);
-    } else if (errno != ENOENT) {
-        fprintf(stderr, "sbms-goal: state %s: %s\n", path, strerror(errno));
+        fprintf(stderr, "sbms-goal: state %s: %s (the file is left as it is)\n", path, strerror(errno));
         return -1;
     }
-    *counter = (last + 1 > now) ? (int64_t)last + 1 : now;
-    if (snprintf(tmp, sizeof tmp, "%s.tmp", path) >= (int)sizeof tmp) {
+    for (;;) {
+        got = read(fd, buf + have, sizeof buf - 1 - have);
+        if (got < 0 && errno == EINTR) {
+            continue;
+        }
+        if (got <= 0 || (have += (size_t)got) >= sizeof buf - 1) {
+            break;
+        }
+    }
+    (void)close(fd);
+    if (got < 0) {
+        fprintf(stderr, "sbms-goal: state %s: %s (the file is left as it is)\n", path, strerror(errno));
+        return -1;
+    }
+    buf[have] = '\0';
+    errno = 0;
+    v = (have > 0 && buf[0] >= '0' && buf[0] <= '9') ? strtoll(buf, &end, 10) : -1;
+    if (v < 0 || errno != 0 || end == NULL || strcmp(end, "\n") != 0) {
+        fprintf(stderr, "sbms-goal: state %s: not a counter (one decimal number and a newline expected);"
+                        " the file is left as it is: check it, or remove it to start from the clock\n", path);
+        return -1;
+    }
+    if (v >= SBMS_GOAL_AUTH_COUNTER_MAX) {
+        fprintf(stderr, "sbms-goal: state %s: counter %lld is at or beyond the largest one (%lld): no goal can"
+                        " follow it from this sender; the file is left as it is (use another --sender)\n",
+                path, v, (long long)SBMS_GOAL_AUTH_COUNTER_MAX);
+        return -1;
+    }
+    *last = (int64_t)v;
+    return 0;
+}
+
+/* writes path through a temporary file of the same folder: write, fsync, rename, fsync of
+ * the folder (a power loss leaves the old or the new counter, never an older one) */
+static int write_counter(const char *path, int64_t counter)
+{
+    char tmp[576], dir[576], buf[32];
+    char *slash;
+    int fd, ok;
+    size_t len;
+    if (snprintf(tmp, sizeof tmp, "%s.XXXXXX", path) >= (int)sizeof tmp) {
+        fprintf(stderr, "sbms-goal: state path too long\n");
+        return -1;
+    }
+    fd = mkstemp(tmp);                  /* mode 0600, a name of its own: no two writers share it */
+    if (fd < 0) {
+        fprintf(stderr, "sbms-goal: state %s: cannot create a temporary file (%s)\n", path, strerror(errno));
+        return -1;
+    }
+    len = (size_t)snprintf(buf, sizeof buf, "%lld\n", (long long)counter);
+    ok = write(fd, buf, len) == (ssize_t)len && fsync(fd) == 0;
+    ok = close(fd) == 0 && ok;
+    if (!ok || rename(tmp, path) != 0) {
+        fprintf(stderr, "sbms-goal: state %s: cannot write (%s)\n", path, strerror(errno));
+        (void)unlink(tmp);
+        return -1;
+    }
+    strcpy(dir, path);
+    slash = strrchr(dir, '/');
+    if (slash == NULL) {
+        strcpy(dir, ".");
+    } else if (slash == dir) {
+        dir[1] = '\0';
+    } else {
+        *slash = '\0';
+    }
+    fd = open(dir, O_RDONLY | O_DIRECTORY);
+    if (fd < 0 || fsync(fd) != 0) {
+        fprintf(stderr, "sbms-goal: state %s: cannot sync its folder (%s)\n", path, strerror(errno));
+        if (fd >= 0) {
+            (void)close(fd);
+        }
+        return -1;
+    }
+    (void)close(fd);
+    return 0;
+}
+
+/* the next counter of a sender: max(last + 1, now), persisted before it is used, under an
+ * exclusive lock on <path>.lock that the caller keeps until the goal is sent (*lock_fd; so
+ * that concurrent senders of one state file send in counter order). -1 on an error. */
+static int next_counter(const char *path, int64_t *counter, int *lock_fd)
+{
+    char lock[576];
+    int64_t last = 0, now;
+    int fd;
+    *lock_fd = -1;
+    if (snprintf(lock, sizeof lock, "%s.lock", path) >= (int)sizeof lock) {
         fprintf(stderr, "sbms-goal: state path too long\n");
         return -1;
     }
     make_parents(path);
-    fd = open(tmp, O_WRONLY | O_CREAT | O_TRUNC, 0600);
+    fd = open(lock, O_RDWR | O_CREAT | O_NOCTTY, 0600);
     if (fd < 0) {
-        fprintf(stderr, "sbms-goal: state %s: %s\n", tmp, strerror(errno));
+        fprintf(stderr, "sbms-goal: state lock %s: %s\n", lock, strerror(errno));
         return -1;
     }
-    snprintf(buf, sizeof buf, "%lld\n", (long long)*counter);
-    if (write(fd, buf, strlen(buf)) != (ssize_t)strlen(buf) || fsync(fd) != 0 || close(fd) != 0
-        || rename(tmp, path) != 0) {
-        fprintf(stderr, "sbms-goal: state %s: cannot write (%s)\n", path, strerror(errno));
+    while (flock(fd, LOCK_EX) != 0) {
+        if (errno != EINTR) {
+            fprintf(stderr, "sbms-goal: state lock %s: %s\n", lock, strerror(errno));
+            (void)close(fd);
+            return -1;
+        }
+    }
+    if (read_counter(path, &last) != 0) {
+        (void)close(fd);
         return -1;
     }
+    now = wall_us();
+    *counter = (last >= now) ? last + 1 : now;   /* last < SBMS_GOAL_AUTH_COUNTER_MAX: no overflow */
+    if (*counter > SBMS_GOAL_AUTH_COUNTER_MAX) {
+        fprintf(stderr, "sbms-goal: the clock (%lld us) is beyond the largest counter (%lld)\n", (long long)now,
+                (long long)SBMS_GOAL_AUTH_COUNTER_MAX);
+        (void)close(fd);
+        return -1;
+    }
+    if (write_counter(path, *counter) != 0) {
+        (void)close(fd);
+        return -1;
+    }
+    *lock_fd = fd;
     return 0;
 }
 
@@ -112,6 +225,7 @@ int main(int argc, char **argv)
     double goal[12], ee[7], duration = 10.0, sender = 1.0, seq = -1.0;
     int ngoal = 0, nee = 0, rns = 0, len, j, allow_network = 0;
     int64_t counter = 0;
+    int lock_fd = -1;
     lcm_t *lcm;
     char channel[128];
     const sbms_opt_t opts[] = {
@@ -121,8 +235,8 @@ int main(int argc, char **argv)
         {"duration", SBMS_OPT_NUMBER, &duration, 0.0, 1e6, 1, 0, 0, NULL, NULL, "s", "10", "motion time"},
         {"key", SBMS_OPT_STRING, &key_path, 0, 0, 0, 0, 0, NULL, NULL, NULL, "none (unsigned)", "sign with this 32-byte key (mode 0600)"},
         {"sender", SBMS_OPT_NUMBER, &sender, 0.0, 9e15, 0, 1, 0, NULL, NULL, NULL, "1", "sender id (one counter per sender)"},
-        {"state", SBMS_OPT_STRING, &state_path, 0, 0, 0, 0, 0, NULL, NULL, NULL, "$XDG_STATE_HOME/sbms/goal-<sender>.counter", "where the sender's counter is kept"},
-        {"seq", SBMS_OPT_NUMBER, &seq, 0.0, 9e15, 0, 1, 0, NULL, NULL, NULL, "the counter", "goal seq"},
+        {"state", SBMS_OPT_STRING, &state_path, 0, 0, 0, 0, 0, NULL, NULL, NULL, "$XDG_STATE_HOME/sbms/goal-<sender>.counter", "where the sender's counter is kept (locked via FILE.lock; must hold one number < 9e15)"},
+        {"seq", SBMS_OPT_NUMBER, &seq, 0.0, 9e15, 0, 1, 0, NULL, NULL, NULL, "the counter", "goal seq (per sender; a repeat of the last one is acknowledged, not re-planned)"},
         {"lcm-url", SBMS_OPT_STRING, &url, 0, 0, 0, 0, 0, NULL, NULL, NULL, "LCM's", "LCM URL"},
         {"prefix", SBMS_OPT_STRING, &prefix, 0, 0, 0, 0, 0, NULL, NULL, NULL, "none", "channel prefix"},
         {"allow-network", SBMS_OPT_FLAG, &allow_network, 0, 0, 0, 0, 0, NULL, NULL, NULL, NULL, "accept an LCM URL that reaches beyond this host"},
@@ -182,7 +296,7 @@ int main(int argc, char **argv)
             fprintf(stderr, "sbms-goal: --key: %s\n", err);
             return 2;
         }
-        if (next_counter(state_path, &counter) != 0) {
+        if (next_counter(state_path, &counter, &lock_fd) != 0) {
             return 1;
         }
     } else {
@@ -219,6 +333,9 @@ int main(int argc, char **argv)
         return 1;
     }
     lcm_destroy(lcm);
+    if (lock_fd >= 0) {
+        (void)close(lock_fd);           /* the next sender of this state file may go on */
+    }
     printf("{\"seq\":%lld,\"kind\":\"%s\",\"sender\":%.0f,\"counter\":%lld,\"signed\":%s}\n", (long long)msg.seq,
            nee != 0 ? "ee" : "joint", sender, (long long)counter, key_path != NULL ? "true" : "false");
     return 0;
