@@ -71,8 +71,8 @@ static void make_parents(const char *path)
     }
 }
 
-/* reads the last counter of a state file: one decimal number in [0, SBMS_GOAL_AUTH_COUNTER_MAX]
- * and a newline, nothing else. 0: *last set (0 if there is no file); -1: unreadable or
+/* reads the last counter of a state file: one decimal number in [0, SBMS_GOAL_AUTH_COUNTER_MAX),
+ * a newline or not, nothing else. 0: *last set (0 if there is no file); -1: unreadable or
  * corrupt (said on stderr) */
 static int read_counter(const char *path, int64_t *last)
 {
@@ -107,8 +107,8 @@ static int read_counter(const char *path, int64_t *last)
     buf[have] = '\0';
     errno = 0;
     v = (have > 0 && buf[0] >= '0' && buf[0] <= '9') ? strtoll(buf, &end, 10) : -1;
-    if (v < 0 || errno != 0 || end == NULL || strcmp(end, "\n") != 0) {
-        fprintf(stderr, "sbms-goal: state %s: not a counter (one decimal number and a newline expected);"
+    if (v < 0 || errno != 0 || end == NULL || (strcmp(end, "\n") != 0 && end[0] != '\0')) {
+        fprintf(stderr, "sbms-goal: state %s: not a counter (one decimal number, then a newline, expected);"
                         " the file is left as it is: check it, or remove it to start from the clock\n", path);
         return -1;
     }
