@@ -531,6 +531,187 @@ static void test_stats_lateness_percentiles_and_histogram(void **state)
     assert_int_equal(sbms_stats_hist_json(&s, edges, 0, buf, sizeof buf), -1);
 }
 
+/* ---- per-sender goal seq, messages that are more than one encoding --------------- */
+
+/* an encoded joint goal from a sender (signed with key unless NULL) into buf; its length */
+static int encode_goal_from(uint8_t *buf, int size, int64_t sender, int64_t seq, const uint8_t *key, int64_t counter)
+{
+    sbms_goal_t m;
+    int len, j;
+    memset(&m, 0, sizeof m);
+    m.seq = seq;
+    m.utime = sbms_ctlio_wall_us();
+    m.n = N;
+    for (j = 0; j < N; ++j) {
+        m.q_goal[j] = paper_goal[j];
+    }
+    m.duration_s = 10.0;
+    m.sender_id = sender;
+    if (key != NULL) {
+        assert_int_equal(sbms_goal_auth_sign(key, sender, counter, &m), 0);
+    }
+    len = sbms_goal_t_encode(buf, 0, size, &m);
+    assert_true(len > 0);
+    return len;
+}
+
+static void publish_raw(world_t *w, const char *channel, const uint8_t *buf, int len)
+{
+    assert_int_equal(lcm_publish(w->lcm, channel, buf, (unsigned)len), 0);
+    pump(w);
+}
+
+/* an unsigned goal from a sender, then one state (lockstep: the cycle that plans it) */
+static void goal_from(world_t *w, int64_t sender, int64_t seq, int64_t *state_seq)
+{
+    uint8_t buf[512];
+    publish_raw(w, "T_SBMS_GOAL", buf, encode_goal_from(buf, (int)sizeof buf, sender, seq, NULL, 0));
+    ++*state_seq;
+    publish_state(w, *state_seq, *state_seq * PERIOD_US, NULL);
+}
+
+/* Verifies: SBMS-GOAL-010, SBMS-GOAL-002 */
+static void test_node_goal_seq_is_per_sender(void **state)
+{
+    /* a goal with seq 9e15 from sender 1 blocks no other sender; each sender's repeat is
+     * acknowledged and its older seq stale; a seq outside [0, 9e15] is malformed. Expected
+     * counts: the goals the test sent. Before (one seq for all senders): sender 2's goal
+     * was stale. */
+    world_t *w = world_new(1);
+    sbms_controller_goal_t g;
+    int64_t k = 0, s;
+    (void)state;
+    publish_state(w, 0, 0, NULL);
+    goal_from(w, 1, SBMS_CONTROLLER_GOAL_SEQ_MAX, &k);
+    assert_int_equal(w->ctl.counters.goals_accepted, 1);
+    goal_from(w, 2, 10, &k);                                  /* another sender, a small seq */
+    assert_int_equal(w->ctl.counters.goals_accepted, 2);
+    assert_int_equal(w->ctl.verdict.status, SBMS_CONTROLLER_GOAL_ACCEPTED);
+    assert_true(w->ctl.verdict.seq == 10);
+    goal_from(w, 1, SBMS_CONTROLLER_GOAL_SEQ_MAX, &k);        /* sender 1 resends: a repeat */
+    assert_int_equal(w->ctl.counters.goals_repeated, 1);
+    goal_from(w, 1, 5, &k);                                   /* sender 1, older: stale */
+    assert_int_equal(w->ctl.counters.goals_stale, 1);
+    goal_from(w, 2, 10, &k);                                  /* sender 2 resends */
+    assert_int_equal(w->ctl.counters.goals_repeated, 2);
+    goal_from(w, 2, 11, &k);
+    assert_int_equal(w->ctl.counters.goals_accepted, 3);
+    /* out of range: malformed, and no slot taken (seq 0 of that sender is then new) */
+    goal_from(w, 3, SBMS_CONTROLLER_GOAL_SEQ_MAX + 1, &k);
+    assert_int_equal(w->ctl.verdict.status, SBMS_CONTROLLER_GOAL_MALFORMED);
+    goal_from(w, 3, -1, &k);
+    assert_int_equal(w->ctl.verdict.status, SBMS_CONTROLLER_GOAL_MALFORMED);
+    goal_from(w, 3, INT64_MAX, &k);
+    assert_int_equal(w->ctl.verdict.status, SBMS_CONTROLLER_GOAL_MALFORMED);
+    goal_from(w, 3, 0, &k);
+    assert_int_equal(w->ctl.counters.goals_accepted, 4);
+    assert_int_equal(w->ctl.counters.goals_rejected, 4);      /* 1 stale + 3 malformed */
+    assert_int_equal(w->ctl.counters.goals_stale, 1);
+    assert_int_equal(w->ctl.counters.goals_received, 10);
+    world_free(w);
+
+    /* the table is bounded: the 18th sender takes the slot of the one heard from least
+     * recently (sender 0, whose repeat is then new); the others are still remembered */
+    w = world_new(1);
+    memset(&g, 0, sizeof g);
+    g.n = N;
+    g.duration_s = 10.0;
+    g.seq = 100;
+    for (s = 0; s < SBMS_CONTROLLER_GOAL_SENDERS + 1; ++s) {
+        g.sender = s;
+        assert_int_equal(sbms_controller_set_goal(&w->ctl, &g), SBMS_OK);
+    }
+    assert_int_equal(w->ctl.ngoal_senders, SBMS_CONTROLLER_GOAL_SENDERS);
+    assert_int_equal(w->ctl.counters.goals_repeated, 0);
+    g.sender = 2;
+    assert_int_equal(sbms_controller_set_goal(&w->ctl, &g), SBMS_OK);
+    assert_int_equal(w->ctl.counters.goals_repeated, 1);          /* remembered */
+    g.sender = 0;
+    assert_int_equal(sbms_controller_set_goal(&w->ctl, &g), SBMS_OK);
+    assert_int_equal(w->ctl.counters.goals_repeated, 1);          /* evicted: new again */
+    g.sender = 1;                                                 /* evicted by sender 0 */
+    assert_int_equal(sbms_controller_set_goal(&w->ctl, &g), SBMS_OK);
+    assert_int_equal(w->ctl.counters.goals_repeated, 1);
+    g.sender = SBMS_CONTROLLER_GOAL_SENDERS;                       /* the 18th: still there */
+    assert_int_equal(sbms_controller_set_goal(&w->ctl, &g), SBMS_OK);
+    assert_int_equal(w->ctl.counters.goals_repeated, 2);
+    world_free(w);
+}
+
+/* Verifies: SBMS-GOAL-011 */
+static void test_node_message_with_bytes_after_it_is_rejected_and_counted(void **state)
+{
+    /* a signed goal with one zero byte (or 16 bytes) appended is not the goal signed: it
+     * does not decode, counted (goals_undecodable, messages_wrong_length), and never
+     * reaches authentication or the controller; the same bytes without the tail are
+     * accepted. Unsigned goals, end-effector goals and states the same way; a message one
+     * byte short does not decode either (and is no wrong length). Before: the decoder
+     * ignored the tail and the goal with junk was accepted. */
+    static sbms_goal_auth_t auth;
+    static const uint8_t key[SBMS_GOAL_AUTH_KEY_BYTES] = {7, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15,
+                                                         16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31};
+    static uint8_t buf[1024];
+    static sbms_state_t st;
+    static sbms_ee_goal_t ee;
+    world_t *w = world_new(1);
+    const int64_t t0 = sbms_ctlio_wall_us();
+    int len, ncmd;
+    (void)state;
+    assert_int_equal(sbms_goal_auth_init(&auth, key), 0);
+    assert_int_equal(sbms_goal_auth_set_floor(&auth, t0), 0);
+    w->io.auth = &auth;
+    publish_state(w, 0, 0, NULL);
+    memset(buf, 0, sizeof buf);
+    len = encode_goal_from(buf, (int)sizeof buf - 16, 4, 7, key, t0 + 1);
+    publish_raw(w, "T_SBMS_GOAL", buf, len + 1);
+    publish_raw(w, "T_SBMS_GOAL", buf, len + 16);
+    publish_raw(w, "T_SBMS_GOAL", buf, len - 1);
+    assert_int_equal(w->io.goals_undecodable, 3);
+    assert_int_equal(w->io.messages_wrong_length, 2);
+    assert_int_equal(w->io.goals_received, 0);
+    assert_true(auth.accepted == 0 && auth.bad_tag == 0 && auth.replayed == 0);
+    assert_int_equal(w->ctl.counters.goals_received, 0);
+    publish_raw(w, "T_SBMS_GOAL", buf, len);                  /* exactly the goal signed */
+    publish_state(w, 1, PERIOD_US, NULL);
+    assert_int_equal(w->io.goals_received, 1);
+    assert_true(auth.accepted == 1);
+    assert_int_equal(w->ctl.counters.goals_accepted, 1);
+    /* unsigned goals (no key) and end-effector goals */
+    w->io.auth = NULL;
+    len = encode_goal_from(buf, (int)sizeof buf - 16, 0, 8, NULL, 0);
+    buf[len] = 0xA5;
+    publish_raw(w, "T_SBMS_GOAL", buf, len + 1);
+    memset(&ee, 0, sizeof ee);
+    ee.seq = 9;
+    ee.utime = sbms_ctlio_wall_us();
+    ee.quat_I[0] = 1.0;
+    ee.duration_s = 5.0;
+    len = sbms_ee_goal_t_encode(buf, 0, (int)sizeof buf - 16, &ee);
+    assert_true(len > 0);
+    publish_raw(w, "T_SBMS_EE_GOAL", buf, len + 1);
+    assert_int_equal(w->io.goals_undecodable, 5);
+    assert_int_equal(w->io.messages_wrong_length, 4);
+    assert_int_equal(w->ctl.counters.goals_received, 1);
+    assert_int_equal(w->ctl.counters.ee_goals_received, 0);
+    /* a state with a byte after it: not taken, not answered */
+    memset(&st, 0, sizeof st);
+    st.seq = 2;
+    st.utime = 2 * PERIOD_US;
+    st.n = N;
+    st.quat_I_b[0] = 1.0;
+    len = sbms_state_t_encode(buf, 0, (int)sizeof buf - 16, &st);
+    assert_true(len > 0);
+    ncmd = w->ncmd;
+    publish_raw(w, "T_SBMS_STATE", buf, len + 1);
+    assert_int_equal(w->io.states_undecodable, 1);
+    assert_int_equal(w->io.messages_wrong_length, 5);
+    assert_int_equal(w->ncmd, ncmd);
+    publish_raw(w, "T_SBMS_STATE", buf, len);                 /* the same state, exact: answered */
+    assert_int_equal(w->ncmd, ncmd + 1);
+    assert_true(w->cmds[w->ncmd - 1].state_seq == 2);
+    world_free(w);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -545,6 +726,8 @@ int main(void)
         cmocka_unit_test(test_node_repeated_goal_is_acknowledged_not_replanned),
         cmocka_unit_test(test_node_huge_finite_state_faults_without_overflow),
         cmocka_unit_test(test_stats_lateness_percentiles_and_histogram),
+        cmocka_unit_test(test_node_goal_seq_is_per_sender),
+        cmocka_unit_test(test_node_message_with_bytes_after_it_is_rejected_and_counted),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -456,6 +456,66 @@ static void test_goal_auth_ee_goal_forgeries_and_replays(void **state)
     assert_int_equal(auth.too_many_senders, 1);
 }
 
+/* Verifies: SBMS-GOAL-009, SBMS-GOAL-008 */
+static void test_goal_auth_counters_below_the_floor_are_replays_and_the_range_is_bounded(void **state)
+{
+    /* the node's floor (its wall clock at start): a goal signed before it, validly, from a
+     * sender known or not, is REPLAYED; one above it is taken. Counters outside
+     * [1, 9e15] are OUT_OF_RANGE and move no sender's counter. Expected values: the
+     * counters the test signs. */
+    static sbms_goal_auth_t auth;
+    static const int64_t out[] = {0, -1, INT64_MIN, 9000000000000001LL, INT64_MAX};
+    const int64_t floor = 1700000000000000LL;
+    sbms_goal_t g;
+    sbms_ee_goal_t e;
+    size_t k;
+    (void)state;
+    assert_int_equal(sbms_goal_auth_init(&auth, g_key), 0);
+    assert_true(auth.floor_counter == 0);
+    assert_int_equal(sbms_goal_auth_set_floor(&auth, -1), -1);
+    assert_int_equal(sbms_goal_auth_set_floor(&auth, SBMS_GOAL_AUTH_COUNTER_MAX + 1), -1);
+    assert_true(auth.floor_counter == 0);
+    assert_int_equal(sbms_goal_auth_set_floor(&auth, floor), 0);
+    assert_true(auth.floor_counter == floor);
+    make_goal(&g, 1);
+    /* signed before the start: a new sender, counter at and below the floor */
+    assert_int_equal(sbms_goal_auth_sign(g_key, 4, floor, &g), 0);
+    assert_int_equal(sbms_goal_auth_check(&auth, &g), SBMS_GOAL_AUTH_REPLAYED);
+    assert_int_equal(sbms_goal_auth_sign(g_key, 4, 5, &g), 0);
+    assert_int_equal(sbms_goal_auth_check(&auth, &g), SBMS_GOAL_AUTH_REPLAYED);
+    assert_int_equal(auth.nsenders, 0);                    /* a replay takes no slot */
+    /* after it: taken; then, from that known sender, a pre-start counter is still a replay */
+    assert_int_equal(sbms_goal_auth_sign(g_key, 4, floor + 1, &g), 0);
+    assert_int_equal(sbms_goal_auth_check(&auth, &g), SBMS_GOAL_AUTH_OK);
+    assert_int_equal(sbms_goal_auth_sign(g_key, 4, floor - 1, &g), 0);
+    assert_int_equal(sbms_goal_auth_check(&auth, &g), SBMS_GOAL_AUTH_REPLAYED);
+    /* end-effector goals the same way */
+    memset(&e, 0, sizeof e);
+    e.seq = 2;
+    e.duration_s = 5.0;
+    e.quat_I[0] = 1.0;
+    assert_int_equal(sbms_goal_auth_sign_ee(g_key, 9, floor - 1000000, &e), 0);
+    assert_int_equal(sbms_goal_auth_check_ee(&auth, &e), SBMS_GOAL_AUTH_REPLAYED);
+    assert_true(auth.replayed == 4 && auth.accepted == 1);
+    /* the range: validly signed, outside [1, 9e15] */
+    for (k = 0; k < sizeof out / sizeof out[0]; ++k) {
+        assert_int_equal(sbms_goal_auth_sign(g_key, 5, out[k], &g), 0);
+        assert_int_equal(sbms_goal_auth_check(&auth, &g), SBMS_GOAL_AUTH_OUT_OF_RANGE);
+        assert_int_equal(sbms_goal_auth_sign_ee(g_key, 4, out[k], &e), 0);
+        assert_int_equal(sbms_goal_auth_check_ee(&auth, &e), SBMS_GOAL_AUTH_OUT_OF_RANGE);
+    }
+    assert_true(auth.out_of_range == 10 && auth.nsenders == 1 && auth.last_counter[0] == floor + 1);
+    /* the bound itself is a counter; after it nothing from that sender */
+    assert_int_equal(sbms_goal_auth_sign(g_key, 4, SBMS_GOAL_AUTH_COUNTER_MAX, &g), 0);
+    assert_int_equal(sbms_goal_auth_check(&auth, &g), SBMS_GOAL_AUTH_OK);
+    assert_int_equal(sbms_goal_auth_check(&auth, &g), SBMS_GOAL_AUTH_REPLAYED);
+    /* a forged goal below the floor is a bad tag, not a replay (the tag comes first) */
+    assert_int_equal(sbms_goal_auth_sign(g_key, 4, 5, &g), 0);
+    g.tag[0] ^= 1;
+    assert_int_equal(sbms_goal_auth_check(&auth, &g), SBMS_GOAL_AUTH_BAD_TAG);
+    assert_string_equal(sbms_goal_auth_str(SBMS_GOAL_AUTH_OUT_OF_RANGE), "out-of-range");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -468,6 +528,7 @@ int main(void)
         cmocka_unit_test(test_goal_auth_key_file_read_errors),
         cmocka_unit_test(test_goal_auth_library_and_encoder_failures),
         cmocka_unit_test(test_goal_auth_ee_goal_forgeries_and_replays),
+        cmocka_unit_test(test_goal_auth_counters_below_the_floor_are_replays_and_the_range_is_bounded),
     };
     return cmocka_run_group_tests(tests, setup, NULL);
 }

@@ -50,7 +50,9 @@ def case_auth(r, keyfile, statefile):
     r.lc.publish(r.prefix + "SBMS_GOAL", tampered.encode())
     time.sleep(0.3)
     t1 = rig.mono_s()
-    valid = r.make_goal(GOAL, 5.0, seq=4, key=key, counter=4)           # signed here (hmac)
+    # signed here (hmac); a wall-clock counter, as sbms-goal's: the node takes only counters
+    # above its start time (goal_auth.h)
+    valid = r.make_goal(GOAL, 5.0, seq=4, key=key, counter=int(time.time() * 1e6))
     r.lc.publish(r.prefix + "SBMS_GOAL", valid.encode())
     time.sleep(0.3)
     t2 = rig.mono_s()
