@@ -211,7 +211,7 @@ int main(int argc, char **argv)
             {"goal-margin", SBMS_OPT_NUMBER, &goal_margin, 0.0, 1.0, 1, 0, 0, NULL, NULL, NULL, "0.8", "a goal may need at most this fraction of tau_max"},
             {"fp-traps", SBMS_OPT_CHOICE, &fp_traps, 0, 0, 0, 0, 0, NULL, "on|off", NULL, "off", "trap invalid operations, divisions by zero and overflows (abort with the address; for SIL runs)"},
             {"allow-network", SBMS_OPT_FLAG, &allow_network, 0, 0, 0, 0, 0, NULL, NULL, NULL, NULL, "accept an LCM URL that reaches beyond this host (udpm ttl > 0, tcpq)"},
-            {"key", SBMS_OPT_STRING, &key_path, 0, 0, 0, 0, 0, NULL, NULL, NULL, "none: goals are not authenticated", "take only goals signed with this 32-byte key (a file of mode 0600; goal_auth.h)"},
+            {"key", SBMS_OPT_STRING, &key_path, 0, 0, 0, 0, 0, NULL, NULL, NULL, "none: goals are not authenticated", "take only goals signed with this 32-byte key (a file of mode 0600), with a counter above this start (goal_auth.h)"},
             {"goal-max-age", SBMS_OPT_NUMBER, &goal_max_age, 0.0, 1e6, 0, 0, 0, NULL, NULL, "s", "10", "a goal whose utime is further than this from the wall clock is stale (0: no check)"},
             {"goal-base-rot-max", SBMS_OPT_NUMBER, &goal_base_rot_max_deg, 0.0, 180.0, 0, 0, 0, NULL, NULL, "deg", "0 (no limit)", "reject a goal whose motion is predicted to turn the base by more than this"},
             {"goal-radius-min", SBMS_OPT_NUMBER, &goal_radius_min, 0.0, 1e6, 0, 0, 0, NULL, NULL, "m/s^2 per N m", "0 (no check)", "reject a goal whose path has a smaller dynamic-manipulability radius (a singularity)"},
