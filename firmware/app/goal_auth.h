@@ -12,22 +12,26 @@
  * itself set to zeros while computing it), so no field can be changed without the key.
  * The counter is checked only after the tag verifies: a forged message cannot move it.
  *
- * Replay after a restart. The counters of the senders live in memory only; what a restart
- * forgets is covered by a floor: the node sets it to its own wall clock at start
+ * Replay after a restart. The counters of the senders live in memory only; what a
+ * restart forgets is covered by a floor: the node sets it to its own wall clock at start
  * (sbms_goal_auth_set_floor), and a counter at or below the floor is REPLAYED, from every
  * sender, known or not. This works because counters are wall-clock microseconds
  * (sbms-goal: counter = max(last + 1, now)): every goal signed before the restart carries
- * a counter below the start time, every goal signed after it one above. Assumption: the
- * senders' clocks do not lag the vehicle's; a sender whose clock lags by d has its goals
- * refused for d after a restart (and sees it: "replayed" in the node's counters), a sender
- * ahead by d is unaffected. The tolerance is none (strict): a tolerance t would accept for
- * t again every goal captured in the last t before the restart, which is exactly the
- * replay this prevents. The floor was chosen over persisting each sender's last counter
- * because a crash-safe write before each goal takes effect would put file I/O (fsync) on
- * the handler of a real-time loop, and a lost write would bring the replay back; the
- * floor needs no I/O and survives any crash. Counters outside [1,
- * SBMS_GOAL_AUTH_COUNTER_MAX] are OUT_OF_RANGE (a counter near INT64_MAX would end the
- * sender's goals).
+ * a counter below the start time, every goal signed after it one above.
+ * Clock assumption: the senders' clocks do not lag the vehicle's. A sender whose clock
+ * lags by d has its goals refused for d after a restart (it sees "replayed" in the node's
+ * counters); a sender ahead is unaffected. The vehicle's clock must be set: one that
+ * starts behind real time (an RTC reset) lowers the floor, and goals signed between the
+ * floor and the start could be replayed once per sender. Tolerance: none (strict), and no
+ * option for one: a tolerance t would accept again every goal captured in the last t
+ * before the restart, the very replay the floor prevents.
+ * Why a floor and not the counters persisted: a crash-safe write of each sender's counter
+ * before its goal takes effect would put file I/O (fsync) in the handler of the real-time
+ * loop, and a lost or late write would bring the replay back; the floor needs no I/O and
+ * survives any crash.
+ * Counters outside [1, SBMS_GOAL_AUTH_COUNTER_MAX] are OUT_OF_RANGE (one near INT64_MAX
+ * would end its sender's goals). The node takes a message only if it is exactly one
+ * encoding (controller_io.c): bytes appended to a signed goal make it undecodable.
  *
  *   tag = HMAC-SHA-256(key, "sbms-goal-v1" || encode(goal with tag = 0))
  *
@@ -55,7 +59,7 @@ typedef enum {
     SBMS_GOAL_AUTH_OK = 0,            /**< valid tag, fresh counter: take it */
     SBMS_GOAL_AUTH_UNSIGNED = 1,      /**< the tag is all zeros */
     SBMS_GOAL_AUTH_BAD_TAG = 2,       /**< forged or tampered */
-    SBMS_GOAL_AUTH_REPLAYED = 3,      /**< counter not above the sender's last accepted one */
+    SBMS_GOAL_AUTH_REPLAYED = 3,      /**< counter not above the sender's last accepted one, or at or below the floor */
     SBMS_GOAL_AUTH_TOO_MANY_SENDERS = 4, /**< a new sender while the table is full */
     SBMS_GOAL_AUTH_ERROR = 5,         /**< could not encode the message (cannot happen with the generated type) */
     SBMS_GOAL_AUTH_OUT_OF_RANGE = 6   /**< a valid tag, a counter outside [1, SBMS_GOAL_AUTH_COUNTER_MAX] */
