@@ -487,7 +487,7 @@ static void test_output_guard_decides_on_each_condition_alone(void **state)
 /* Verifies: SBMS-GOAL-002 */
 static void test_goal_staleness_decides_on_each_condition_alone(void **state)
 {
-    /* decision: (have_goal_seq && seq < last) || (max_age > 0 && (age > max || age < -max)) */
+    /* decision: (sender has a slot && seq < its last) || (max_age > 0 && (age > max || age < -max)) */
     const int64_t max = 10000000;
     (void)state;
     init();
