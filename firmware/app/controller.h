@@ -183,7 +183,7 @@ typedef struct {
 /** Largest number of steps of an end-effector motion's prediction. */
 #define SBMS_CONTROLLER_EE_PRED_MAX 2048
 
-/** Goal senders whose last seq is remembered (sbms_controller_t.goal_senders); a new
+/** Goal senders whose last seq is remembered (sbms_controller_t.goal_sender); a new
  *  sender beyond them takes the slot of the one heard from least recently. The
  *  authenticated senders (SBMS_GOAL_AUTH_SENDERS_MAX, 16) and the node's --goal at start
  *  (sender 0): with --key no sender is ever evicted. */
