@@ -12,6 +12,7 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include <fenv.h>
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -356,9 +357,11 @@ static void test_controller_task_ee_goal_through_a_singularity_is_rejected(void 
     rig_cycle(r);
     rig_ee_goal(r, pb, quatb, 8.0, 0);
     rig_cycle(r);
-    print_message("singular line: verdict %s, predicted sigma_min %.3g (limit %.3g)\n",
+    print_message("singular line: verdict %s, predicted sigma_min %.3g (limit %.3g) at %.3g s, saturated at "
+                  "%.3g s (sigma %.3g, sigma0 %.3g), tau ratio %.3g\n",
                   sbms_controller_goal_status_str(r->ctl.verdict.status), r->ctl.verdict.radius_min,
-                  r->config.ee_sigma_min);
+                  r->config.ee_sigma_min, r->ctl.plan_ee_pred.t_sigma_min_s, r->ctl.plan_ee_pred.t_saturated_s,
+                  r->ctl.plan_ee_pred.sigma_saturated, r->config.ee_sigma0, r->ctl.plan_ee_pred.tau_peak_ratio);
     assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_SINGULAR);
     assert_true(r->out.faults & SBMS_FAULT_SINGULAR);
     assert_int_equal(r->ctl.counters.goals_singular, 1);
@@ -851,8 +854,8 @@ static void test_controller_ee_goal_start_checks_decide_alone(void **state)
 {
     /* in FAULT an end-effector goal is rejected IN_FAULT; RNS with the attitude (9 rows)
      * on table1's 6 joints is MALFORMED, RNS for the position alone (6 rows = n) is
-     * planned; a base pose that is not finite (p_I_b NaN) cannot give the line's start:
-     * PLAN_FAILED */
+     * planned; a state whose base pose is not finite (p_I_b NaN) is invalid: FAULT, the
+     * goal IN_FAULT */
     rig_t *r = rig_new_model("table1", q_reach, 0.0, 0.0);
     sbms_controller_meas_t m;
     double quat0[4], p1[3];
@@ -875,9 +878,11 @@ static void test_controller_ee_goal_start_checks_decide_alone(void **state)
     m.p_I_b[1] = NAN;
     rig_ee_goal(r, p1, NULL, 8.0, 0);
     sbms_controller_update(&r->ctl, &m, m.utime, &r->out);
-    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_PLAN_FAILED);
-    assert_int_equal(r->out.mode, SBMS_CONTROLLER_IDLE);
-    assert_true((r->out.faults & SBMS_FAULT_BAD_GOAL) != 0u);
+    /* the state itself is invalid (its base pose is range-checked): FAULT, nothing planned */
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_IN_FAULT);
+    assert_int_equal(r->out.mode, SBMS_CONTROLLER_FAULT);
+    assert_true((r->out.faults & SBMS_FAULT_NONFINITE_INPUT) != 0u);
+    assert_int_equal(r->ctl.counters.states_invalid, 1);
 
     r = rig_new_model("table1", q_reach, 0.0, 0.0);
     rig_cycle(r);
@@ -897,8 +902,8 @@ static void test_controller_ee_goal_start_checks_decide_alone(void **state)
 static void test_controller_ee_goal_pose_not_finite_at_acceptance_fails_the_plan(void **state)
 {
     /* planned over cycles from good states; the state of the cycle that completes the
-     * prediction has a NaN base position: the line cannot start from it, PLAN_FAILED,
-     * IDLE goes on (no task law on a NaN pose) */
+     * prediction has a NaN base position: the state is invalid (FAULT), the plan is
+     * abandoned (IN_FAULT), no task law on a NaN pose */
     rig_t *r = rig_planning(q_reach, 0.0);
     sbms_controller_meas_t m;
     double quat0[4], p1[3];
@@ -920,8 +925,9 @@ static void test_controller_ee_goal_pose_not_finite_at_acceptance_fails_the_plan
     print_message("plan of %d cycles, NaN base position in the last: %s\n", cycles + 1,
                   sbms_controller_goal_status_str(r->ctl.verdict.status));
     assert_true(r->out.planning == 0);
-    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_PLAN_FAILED);
-    assert_int_equal(r->out.mode, SBMS_CONTROLLER_IDLE);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_IN_FAULT);
+    assert_int_equal(r->out.mode, SBMS_CONTROLLER_FAULT);
+    assert_int_equal(r->ctl.counters.states_invalid, 1);
     assert_int_equal(r->ctl.counters.ee_goals_accepted, 0);
     assert_true(r->out.task == 0);
 }
@@ -930,8 +936,8 @@ static void test_controller_ee_goal_pose_not_finite_at_acceptance_fails_the_plan
 static void test_controller_ee_motion_on_a_base_pose_that_is_not_finite_faults(void **state)
 {
     /* TRACKING with the task law: a state without a base pose gives no measured base
-     * rotation (-1); one whose base position is NaN makes the task law fail: a law
-     * failure, FAULT, zero torque, NONFINITE_INPUT (the law's own flag) */
+     * rotation (-1); one whose base attitude is NaN is an invalid state: FAULT, zero
+     * torque, NONFINITE_INPUT, counted as invalid (the law never sees it) */
     rig_t *r = rig_new_model("table1", q_reach, 0.0, 0.0);
     sbms_controller_meas_t m;
     double quat0[4], p1[3];
@@ -955,7 +961,8 @@ static void test_controller_ee_motion_on_a_base_pose_that_is_not_finite_faults(v
     print_message("task law on a NaN base attitude: mode %s, faults 0x%x\n", sbms_controller_mode_str(r->out.mode),
                   r->out.faults);
     assert_int_equal(r->out.mode, SBMS_CONTROLLER_FAULT);
-    assert_int_equal(r->ctl.counters.law_failures, 1);
+    assert_int_equal(r->ctl.counters.law_failures, 0);     /* refused before the law */
+    assert_int_equal(r->ctl.counters.states_invalid, 1);
     assert_true((r->out.faults & SBMS_FAULT_NONFINITE_INPUT) != 0u);
     assert_true((r->out.faults & SBMS_FAULT_DYNAMICS) == 0u);
     assert_true(r->out.base_rot_meas_rad == -1.0);   /* the attitude error of a NaN quaternion */
@@ -1118,6 +1125,186 @@ static void test_controller_plan_path_from_the_measured_q_beyond_a_limit_flies_t
     assert_int_equal(r->out.mode, SBMS_CONTROLLER_TRACKING);
 }
 
+/* Verifies: SBMS-TSK-013 */
+static void test_controller_ee_goal_too_fast_is_infeasible_with_joint_and_duration(void **state)
+{
+    /* the reach goal of test_controller_task_ee_goal_reach_table1 (0.2 m, attitude held,
+     * accepted in 8 s) in 0.7 s: the line passes no singularity (the same line in 8 s keeps
+     * sigma above its floor) but needs more torque than the joints have; the torque is the
+     * cause: INFEASIBLE, the joint of the peak, its torque against the allowed, and the
+     * duration the 1/T^2 scaling of the feedforward gives, which is then accepted */
+    rig_t *r = rig_new_model("table1", q_reach, 0.0, 0.0);
+    double quat0[4], p1[3], t_min;
+    int j;
+    (void)state;
+    rig_cycle(r);
+    reach_point(r, 0.2, p1, quat0);
+    rig_ee_goal(r, p1, quat0, 0.7, 0);
+    rig_cycle(r);
+    print_message("0.2 m in 0.7 s: verdict %s, joint %d, tau %.4g > %.4g N m, feasible in >= %.4g s; "
+                  "prediction: sigma_min %.3g at %.3g s, saturated at %.3g s (sigma %.3g, sigma0 %.3g), "
+                  "tau ratio %.3g\n",
+                  sbms_controller_goal_status_str(r->ctl.verdict.status), r->ctl.verdict.joint,
+                  r->ctl.verdict.tau_needed_Nm, r->ctl.verdict.tau_allowed_Nm, r->ctl.verdict.min_duration_s,
+                  r->ctl.plan_ee_pred.sigma_min, r->ctl.plan_ee_pred.t_sigma_min_s, r->ctl.plan_ee_pred.t_saturated_s,
+                  r->ctl.plan_ee_pred.sigma_saturated, r->config.ee_sigma0, r->ctl.plan_ee_pred.tau_peak_ratio);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_INFEASIBLE);
+    assert_int_equal(r->ctl.counters.goals_infeasible, 1);
+    assert_int_equal(r->ctl.counters.goals_singular, 0);
+    assert_true((r->out.faults & SBMS_FAULT_SINGULAR) == 0u);
+    j = r->ctl.verdict.joint;
+    assert_true(j >= 0 && j < r->model.n);
+    assert_true(r->ctl.verdict.tau_needed_Nm > r->ctl.verdict.tau_allowed_Nm);
+    fx_assert_close(r->ctl.verdict.tau_allowed_Nm, r->config.goal_tau_margin * r->model.joint_tau_max_Nm[j], 1e-15,
+                    0.0, "allowed torque", 0);
+    t_min = r->ctl.verdict.min_duration_s;
+    assert_true(t_min > 0.7 && t_min < 8.0);
+    /* the duration it names is a lower bound within 25 %: the same line in 0.9 times it
+     * is still infeasible, in 1.25 times it accepted */
+    rig_ee_goal(r, p1, quat0, 0.9 * t_min, 0);
+    rig_cycle(r);
+    print_message("in 0.9 x %.4g s: %s (tau ratio %.3g)\n", t_min, sbms_controller_goal_status_str(r->ctl.verdict.status),
+                  r->ctl.plan_ee_pred.tau_peak_ratio);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_INFEASIBLE);
+    rig_ee_goal(r, p1, quat0, 1.25 * t_min, 0);
+    rig_cycle(r);
+    print_message("in 1.25 x %.4g s: %s (tau ratio %.3g)\n", t_min, sbms_controller_goal_status_str(r->ctl.verdict.status),
+                  r->ctl.ee_pred.tau_peak_ratio);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_ACCEPTED);
+}
+
+/* an end-effector goal to p with the attitude quat (have_quat) in duration_s: its status */
+static sbms_status_t try_ee_goal(rig_t *r, const double p[3], const double quat[4], double duration_s)
+{
+    sbms_controller_ee_goal_t g;
+    memset(&g, 0, sizeof g);
+    g.seq = ++r->goal_seq;
+    memcpy(g.p_I, p, sizeof g.p_I);
+    g.have_quat = 1;
+    memcpy(g.quat_I, quat, sizeof g.quat_I);
+    g.duration_s = duration_s;
+    return sbms_controller_set_ee_goal(&r->ctl, &g);
+}
+
+/* Verifies: SBMS-TSK-014 */
+static void test_controller_goal_numbers_are_range_checked(void **state)
+{
+    /* from the pose the arm is in: the attitude scaled to 1e200 (its norm^2 overflows) is
+     * BAD_QUAT and raises no floating-point exception; one off unit by 5e-7 (within
+     * SBMS_CONTROLLER_QUAT_NORM_TOL) is taken (and flies normalized), by 1e-3 BAD_QUAT; a
+     * finite position of 1e300 m or beyond state_max_abs, and a duration beyond
+     * SBMS_CONTROLLER_GOAL_DURATION_MAX_S, are OUT_OF_RANGE, for joint goals too */
+    rig_t *r = rig_new_model("table1", q_reach, 0.0, 0.0);
+    double quat0[4], p1[3], q[4], far[3];
+    sbms_controller_goal_t jg;
+    int k;
+    (void)state;
+    rig_cycle(r);
+    reach_point(r, 0.05, p1, quat0);
+    for (k = 0; k < 4; ++k) {
+        q[k] = quat0[k] * 1e200;
+    }
+    feclearexcept(FE_ALL_EXCEPT);
+    assert_int_equal(try_ee_goal(r, p1, q, 8.0), SBMS_E_ARG);
+    assert_int_equal(fetestexcept(FE_OVERFLOW | FE_INVALID | FE_DIVBYZERO), 0);
+    assert_string_equal(sbms_controller_goal_status_str(r->ctl.verdict.status), "bad-quaternion");
+    for (k = 0; k < 4; ++k) {
+        q[k] = quat0[k] * (1.0 + 1e-3);
+    }
+    assert_int_equal(try_ee_goal(r, p1, q, 8.0), SBMS_E_ARG);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_BAD_QUAT);
+    memcpy(far, p1, sizeof far);
+    far[0] = 1e300;
+    assert_int_equal(try_ee_goal(r, far, quat0, 8.0), SBMS_E_ARG);
+    assert_string_equal(sbms_controller_goal_status_str(r->ctl.verdict.status), "out-of-range");
+    far[0] = 1.001 * r->config.state_max_abs;
+    assert_int_equal(try_ee_goal(r, far, quat0, 8.0), SBMS_E_ARG);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_OUT_OF_RANGE);
+    assert_int_equal(try_ee_goal(r, p1, quat0, 1.001 * SBMS_CONTROLLER_GOAL_DURATION_MAX_S), SBMS_E_ARG);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_OUT_OF_RANGE);
+    memset(&jg, 0, sizeof jg);
+    jg.seq = ++r->goal_seq;
+    jg.n = 6;
+    memcpy(jg.q_goal_rad, q_reach, sizeof(double) * 6);
+    jg.duration_s = 1e9;
+    assert_int_equal(sbms_controller_set_goal(&r->ctl, &jg), SBMS_E_ARG);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_OUT_OF_RANGE);
+    jg.seq = ++r->goal_seq;
+    jg.duration_s = 8.0;
+    jg.q_goal_rad[2] = 1e300;
+    assert_int_equal(sbms_controller_set_goal(&r->ctl, &jg), SBMS_E_ARG);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_OUT_OF_RANGE);
+    assert_int_equal(r->ctl.counters.plans_started, 0);
+    /* within the tolerance: taken and flown to the normalized attitude */
+    for (k = 0; k < 4; ++k) {
+        q[k] = quat0[k] * (1.0 + 5e-7);
+    }
+    assert_int_equal(try_ee_goal(r, p1, q, 8.0), SBMS_OK);
+    rig_cycle(r);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_ACCEPTED);
+    while (sbms_plant_time_s(&r->plant) < 10.0) {
+        rig_cycle(r);
+    }
+    print_message("goal attitude off unit by 5e-7: attitude error at the end %.3g rad, position %.3g m\n",
+                  r->out.ee_att_err_rad, r->out.ee_err_m);
+    assert_true(r->out.ee_att_err_rad <= 1e-6 && r->out.ee_err_m <= 1e-6);
+}
+
+/* Verifies: SBMS-SUP-012 */
+static void test_controller_state_base_pose_is_range_checked(void **state)
+{
+    /* during end-effector tracking: one state with p_I_b = 1e300 m, one with p_I_b beyond
+     * state_max_abs, one with quat_I_b = [1e200, 0, 0, 0] (not identity), one off unit by
+     * 1e-3: each invalid (NONFINITE_INPUT, counted), FAULT with zero torque, no floating-point
+     * exception; a base attitude off unit by 5e-7 is valid */
+    static const double bad_p[2] = {1e300, 1001.0};
+    rig_t *r;
+    sbms_controller_meas_t m;
+    double quat0[4], p1[3];
+    int k, pass, j;
+    (void)state;
+    for (pass = 0; pass < 4; ++pass) {
+        r = rig_new_model("table1", q_reach, 0.0, 0.0);
+        rig_cycle(r);
+        reach_point(r, 0.05, p1, quat0);
+        rig_ee_goal(r, p1, quat0, 8.0, 0);
+        for (k = 0; k < 100; ++k) {
+            rig_cycle(r);
+        }
+        assert_true(r->out.task == 1);
+        next_held_state(r, &m);
+        if (pass < 2) {
+            m.p_I_b[1] = bad_p[pass];
+        } else {
+            m.quat_I_b[0] = pass == 2 ? 1e200 : m.quat_I_b[0] * (1.0 + 1e-3);
+            m.quat_I_b[1] = pass == 2 ? 0.0 : m.quat_I_b[1] * (1.0 + 1e-3);
+            m.quat_I_b[2] = pass == 2 ? 0.0 : m.quat_I_b[2] * (1.0 + 1e-3);
+            m.quat_I_b[3] = pass == 2 ? 0.0 : m.quat_I_b[3] * (1.0 + 1e-3);
+        }
+        feclearexcept(FE_ALL_EXCEPT);
+        assert_int_equal(sbms_controller_take_state(&r->ctl, &m), SBMS_CONTROLLER_STATE_INVALID);
+        sbms_controller_update(&r->ctl, NULL, m.utime, &r->out);
+        assert_int_equal(fetestexcept(FE_OVERFLOW | FE_INVALID | FE_DIVBYZERO), 0);
+        print_message("state pass %d: mode %s, faults 0x%x, invalid %lld\n", pass,
+                      sbms_controller_mode_str(r->out.mode), r->out.faults,
+                      (long long)r->ctl.counters.states_invalid);
+        assert_int_equal(r->ctl.counters.states_invalid, 1);
+        assert_true((r->out.faults & SBMS_FAULT_NONFINITE_INPUT) != 0u);
+        assert_int_equal(r->out.mode, SBMS_CONTROLLER_FAULT);
+        for (j = 0; j < 6; ++j) {
+            assert_true(r->out.tau_Nm[j] == 0.0);
+        }
+    }
+    r = rig_new_model("table1", q_reach, 0.0, 0.0);
+    rig_cycle(r);
+    next_held_state(r, &m);
+    for (k = 0; k < 4; ++k) {
+        m.quat_I_b[k] *= 1.0 + 5e-7;
+    }
+    assert_int_equal(sbms_controller_take_state(&r->ctl, &m), SBMS_CONTROLLER_STATE_ACCEPTED);
+    assert_int_equal(r->ctl.counters.states_invalid, 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1145,6 +1332,9 @@ int main(void)
         cmocka_unit_test(test_controller_plan_in_lockstep_without_plan_lockstep_is_one_cycle),
         cmocka_unit_test(test_controller_task_goal_above_the_radius_limit_is_accepted),
         cmocka_unit_test(test_controller_plan_path_from_the_measured_q_beyond_a_limit_flies_the_planned_one),
+        cmocka_unit_test(test_controller_ee_goal_too_fast_is_infeasible_with_joint_and_duration),
+        cmocka_unit_test(test_controller_goal_numbers_are_range_checked),
+        cmocka_unit_test(test_controller_state_base_pose_is_range_checked),
     };
     return cmocka_run_group_tests_name("controller_task", tests, NULL, NULL);
 }

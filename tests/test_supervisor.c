@@ -340,7 +340,8 @@ static void test_mode_and_verdict_names(void **state)
     assert_string_equal(sbms_controller_goal_status_str(SBMS_CONTROLLER_GOAL_BAD_QUAT), "bad-quaternion");
     assert_string_equal(sbms_controller_goal_status_str(SBMS_CONTROLLER_GOAL_PLANNING), "planning");
     assert_string_equal(sbms_controller_goal_status_str(SBMS_CONTROLLER_GOAL_MOVED), "moved");
-    assert_string_equal(sbms_controller_goal_status_str((sbms_controller_goal_status_t)(SBMS_CONTROLLER_GOAL_MOVED + 1)), "?");
+    assert_string_equal(sbms_controller_goal_status_str(SBMS_CONTROLLER_GOAL_OUT_OF_RANGE), "out-of-range");
+    assert_string_equal(sbms_controller_goal_status_str((sbms_controller_goal_status_t)(SBMS_CONTROLLER_GOAL_OUT_OF_RANGE + 1)), "?");
 }
 
 /* Verifies: SBMS-CORE-004 */
@@ -526,12 +527,18 @@ static void test_goal_the_planner_cannot_follow_is_rejected(void **state)
     double far[6];
     int j;
     (void)state;
-    /* a finite but absurd goal (1e300 rad) on joints without limits: the feedforward
+    /* a finite but absurd goal (1e300 rad) on joints without limits: beyond state_max_abs
+     * it is OUT_OF_RANGE on arrival; with a bound that lets it through, the feedforward
      * torque along the plan overflows; the verdict is PLAN_FAILED and nothing moves */
     for (j = 0; j < 6; ++j) {
         fx.model.joint_limited[j] = 0;
         far[j] = 1e300;
     }
+    init();
+    cycles(0, 2);
+    assert_int_equal(goal(far, 1.0, 0), SBMS_E_ARG);
+    assert_int_equal(fx.ctl.verdict.status, SBMS_CONTROLLER_GOAL_OUT_OF_RANGE);
+    fx.config.state_max_abs = 1e301;
     init();
     cycles(0, 2);
     assert_int_equal(goal(far, 1.0, 0), SBMS_OK);

@@ -11,6 +11,7 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include <fenv.h>
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -390,6 +391,37 @@ static void test_task_joint_path_base_rotation_matches_the_plant(void **state)
     }
 }
 
+/* Verifies: SBMS-TSK-012 */
+static void test_task_quaternion_norms_cannot_overflow(void **state)
+{
+    /* a quaternion scaled to 1e200 (its sum of squares is beyond the double range) is the
+     * same rotation as its unit one and raises no floating-point exception: 90 deg about x
+     * (R), about y (the rotation-vector error), about z (the line), against the rotations
+     * written down; one scaled to 1e-200 is below the 1e-6 norm floor, refused as before */
+    static const double Rx[9] = {1, 0, 0, 0, 0, -1, 0, 1, 0};
+    const double big = 1e200, h = FX_PI / 2.0;
+    const double qx[4] = {big, big, 0, 0}, qy[4] = {big, 0, big, 0}, qz[4] = {big, 0, 0, big};
+    const double qt[4] = {1e-200, 1e-200, 0, 0}, id[4] = {1, 0, 0, 0}, p0[3] = {0, 0, 0};
+    double R[9], rv[3];
+    sbms_task_line_t line;
+    int k;
+    (void)state;
+    feclearexcept(FE_ALL_EXCEPT);
+    assert_int_equal(sbms_task_quat_to_rot(qx, R), SBMS_OK);
+    for (k = 0; k < 9; ++k) {
+        fx_assert_close(R[k], Rx[k], 0.0, 1e-15, "R of the scaled quaternion", k);
+    }
+    assert_int_equal(sbms_task_quat_error(qy, id, rv), SBMS_OK);
+    fx_assert_close(rv[0], 0.0, 0.0, 1e-15, "rotation vector", 0);
+    fx_assert_close(rv[1], h, 1e-15, 0.0, "rotation vector", 1);
+    fx_assert_close(rv[2], 0.0, 0.0, 1e-15, "rotation vector", 2);
+    assert_int_equal(sbms_task_line_plan(&line, p0, id, p0, qz, 1.0), SBMS_OK);
+    fx_assert_close(line.angle_rad, h, 1e-15, 0.0, "line angle", 0);
+    fx_assert_close(line.axis[2], 1.0, 1e-15, 0.0, "line axis", 2);
+    assert_int_equal(fetestexcept(FE_OVERFLOW | FE_INVALID | FE_DIVBYZERO), 0);
+    assert_int_equal(sbms_task_quat_to_rot(qt, R), SBMS_E_ARG);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -399,6 +431,7 @@ int main(void)
         cmocka_unit_test(test_task_velocity_product_zero_momentum_invariants),
         cmocka_unit_test(test_task_line_twist_is_the_derivative_of_the_pose),
         cmocka_unit_test(test_task_joint_path_base_rotation_matches_the_plant),
+        cmocka_unit_test(test_task_quaternion_norms_cannot_overflow),
     };
     return cmocka_run_group_tests_name("task", tests, NULL, NULL);
 }

@@ -56,6 +56,19 @@ static int all_within(const sbms_real *x, int n, sbms_real bound)
     return 1;
 }
 
+/* is q a unit quaternion from outside, within SBMS_CONTROLLER_QUAT_NORM_TOL? Finite, every
+ * |q_k| <= 2 (checked before any square, so that no product can overflow), then
+ * |norm - 1| within the tolerance */
+static int quat_in_range(const sbms_real q[4])
+{
+    sbms_real nn;
+    if (!sbms_la_all_finite(q, 4) || !all_within(q, 4, (sbms_real)2)) {
+        return 0;
+    }
+    nn = (sbms_real)sqrt((double)(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]));
+    return fabs((double)nn - 1.0) <= SBMS_CONTROLLER_QUAT_NORM_TOL;
+}
+
 /* a - b without signed overflow: saturates at the int64 range */
 static int64_t sub_sat(int64_t a, int64_t b)
 {
@@ -251,6 +264,7 @@ const char *sbms_controller_goal_status_str(sbms_controller_goal_status_t status
     case SBMS_CONTROLLER_GOAL_BAD_QUAT: return "bad-quaternion";
     case SBMS_CONTROLLER_GOAL_PLANNING: return "planning";
     case SBMS_CONTROLLER_GOAL_MOVED: return "moved";
+    case SBMS_CONTROLLER_GOAL_OUT_OF_RANGE: return "out-of-range";
     default: return "?";
     }
 }
@@ -326,6 +340,11 @@ sbms_status_t sbms_controller_set_goal(sbms_controller_t *self, const sbms_contr
         reject_goal(self, goal->seq, SBMS_CONTROLLER_GOAL_MALFORMED, -1);
         return SBMS_E_ARG;
     }
+    if (!all_within(goal->q_goal_rad, n, self->config.state_max_abs)
+        || !(goal->duration_s <= (sbms_real)SBMS_CONTROLLER_GOAL_DURATION_MAX_S)) {
+        reject_goal(self, goal->seq, SBMS_CONTROLLER_GOAL_OUT_OF_RANGE, -1);
+        return SBMS_E_ARG;
+    }
     self->have_goal_seq = 1;
     self->last_goal_seq = goal->seq;
     self->goal = *goal;
@@ -353,12 +372,14 @@ sbms_status_t sbms_controller_set_ee_goal(sbms_controller_t *self, const sbms_co
         reject_goal(self, goal->seq, SBMS_CONTROLLER_GOAL_ZERO_DURATION, -1);
         return SBMS_E_ARG;
     }
-    if (goal->have_quat) {
-        const sbms_real *qq = goal->quat_I;
-        if (!(qq[0] * qq[0] + qq[1] * qq[1] + qq[2] * qq[2] + qq[3] * qq[3] > (sbms_real)1e-12)) {
-            reject_goal(self, goal->seq, SBMS_CONTROLLER_GOAL_BAD_QUAT, -1);
-            return SBMS_E_ARG;
-        }
+    if (goal->have_quat && !quat_in_range(goal->quat_I)) {
+        reject_goal(self, goal->seq, SBMS_CONTROLLER_GOAL_BAD_QUAT, -1);
+        return SBMS_E_ARG;
+    }
+    if (!all_within(goal->p_I, 3, self->config.state_max_abs)
+        || !(goal->duration_s <= (sbms_real)SBMS_CONTROLLER_GOAL_DURATION_MAX_S)) {
+        reject_goal(self, goal->seq, SBMS_CONTROLLER_GOAL_OUT_OF_RANGE, -1);
+        return SBMS_E_ARG;
     }
     self->have_goal_seq = 1;
     self->last_goal_seq = goal->seq;
@@ -508,8 +529,11 @@ static sbms_controller_state_result_t take_state(sbms_controller_t *self, const 
     }
     if (!all_within(meas->q_rad, n, self->config.state_max_abs)
         || !all_within(meas->qd_rad_s, n, self->config.state_max_abs)
-        || !all_within(meas->base_twist, 6, self->config.state_max_abs)) {
-        /* non-finite, or finite but so large that the dynamics could overflow */
+        || !all_within(meas->base_twist, 6, self->config.state_max_abs)
+        || (meas->have_base_pose
+            && (!all_within(meas->p_I_b, 3, self->config.state_max_abs) || !quat_in_range(meas->quat_I_b)))) {
+        /* non-finite, or finite but so large that the dynamics could overflow, or a base
+         * attitude that is no unit quaternion */
         self->pending_flags |= SBMS_FAULT_NONFINITE_INPUT;
         self->pending_danger |= SBMS_FAULT_NONFINITE_INPUT;
         self->counters.states_invalid++;
@@ -738,6 +762,27 @@ static void start_ee_goal(sbms_controller_t *self)
     plan_begin(self, PLAN_EE);
 }
 
+/* the shortest duration an end-effector line rejected for its torque could have (s), a
+ * lower bound: the torque along a line scales as 1/T^2 (the quintic's acceleration and the
+ * velocity products alike). Flown unsaturated, the peak ratio r gives T sqrt(r / margin).
+ * Once saturated the predicted arm leaves the line and its later torques say nothing of the
+ * line's; the ratio r_s at the first saturation, at x_s = t_s / T of the quintic, does: the
+ * acceleration there is s''(x_s) of its peak s''_max = 10 sqrt(3) / 3 at x0 = 1/2 - sqrt(3)/6,
+ * so the line's peak is about r_s s''_max / s''(x_s) (x_s < x0; else r_s). */
+static sbms_real ee_min_duration(const sbms_rac_pred_t *p, sbms_real duration_s, sbms_real margin)
+{
+    const double x0 = 0.5 - sqrt(3.0) / 6.0;
+    double r = (double)p->tau_peak_ratio;
+    if (p->t_saturated_s >= ZERO) {
+        const double x = (double)p->t_saturated_s / (double)duration_s;
+        r = (double)p->tau_ratio_saturated;
+        if (x > 0.0 && x < x0) {
+            r *= (10.0 * sqrt(3.0) / 3.0) / (60.0 * x * (1.0 - x) * (1.0 - 2.0 * x));
+        }
+    }
+    return duration_s * (sbms_real)sqrt(r / (double)margin);
+}
+
 /* an end-effector plan whose prediction is complete: verdict, then TRACKING with the
  * task law */
 static void finish_ee_goal(sbms_controller_t *self, int64_t now_us)
@@ -747,8 +792,23 @@ static void finish_ee_goal(sbms_controller_t *self, int64_t now_us)
     sbms_task_joint_pred_t pred;
     unsigned flag = 0u;
 
+    const sbms_real margin = self->config.goal_tau_margin;
+    /* the torque is the cause when it exceeds the margin and sigma stayed above its floor,
+     * or when the torque saturated while the law was still outside its damping region
+     * (sigma >= sigma0, away from any singularity): the saturated arm then left the line
+     * and may have met a singularity the line does not pass. A line that does pass one
+     * enters the damping region before it runs out of torque: SINGULAR. */
+    const int torque_first = p->tau_peak_ratio > margin
+                             && (!(p->sigma_min < self->config.ee_sigma_min)
+                                 || (p->t_saturated_s >= ZERO && p->sigma_saturated >= self->plan_rac_gains.sigma0));
+    int joint = -1;
+
     self->plan_phase = PLAN_NONE;
-    if (p->sigma_min < self->config.ee_sigma_min) {
+    if (torque_first) {
+        why = SBMS_CONTROLLER_GOAL_INFEASIBLE;
+        self->counters.goals_infeasible++;
+        joint = p->tau_peak_joint;
+    } else if (p->sigma_min < self->config.ee_sigma_min) {
         why = SBMS_CONTROLLER_GOAL_SINGULAR;
         flag = SBMS_FAULT_SINGULAR;
         self->counters.goals_singular++;
@@ -760,14 +820,17 @@ static void finish_ee_goal(sbms_controller_t *self, int64_t now_us)
         why = SBMS_CONTROLLER_GOAL_BASE_ROTATION;
         flag = SBMS_FAULT_BASE_ROTATION;
         self->counters.goals_base_rotation++;
-    } else if (p->tau_peak_ratio > self->config.goal_tau_margin) {
-        why = SBMS_CONTROLLER_GOAL_INFEASIBLE;
-        self->counters.goals_infeasible++;
     } else if (p->qd_peak_ratio > (sbms_real)1) {
         why = SBMS_CONTROLLER_GOAL_LIMITS;
+        joint = p->qd_peak_joint;
     }
     if (why != SBMS_CONTROLLER_GOAL_ACCEPTED) {
-        reject_goal(self, self->plan_seq, why, -1);
+        reject_goal(self, self->plan_seq, why, joint);
+        if (why == SBMS_CONTROLLER_GOAL_INFEASIBLE && joint >= 0) {
+            self->verdict.tau_needed_Nm = p->tau_peak_Nm;
+            self->verdict.tau_allowed_Nm = margin * self->plan_rac_gains.tau_max_Nm[joint];
+            self->verdict.min_duration_s = ee_min_duration(p, self->ee_goal.duration_s, margin);
+        }
         self->latched |= flag;
         self->verdict.base_rot_pred_rad = p->base_angle_end_rad;
         self->verdict.radius_min = p->sigma_min;

@@ -31,7 +31,9 @@
  *   FAULT     zero torque and fault flags. Entered when the state is missing (none for
  *             longer than no_state_limit_us: NO_STATE), too old (older than stale_limit_us:
  *             STALE_STATE), non-finite or beyond state_max_abs (NONFINITE_INPUT: a
- *             finite but huge value would overflow the dynamics), of the wrong size (SIZE), when a
+ *             finite but huge value would overflow the dynamics; with a base pose, p_I_b
+ *             beyond state_max_abs or quat_I_b not of norm 1 within
+ *             SBMS_CONTROLLER_QUAT_NORM_TOL too), of the wrong size (SIZE), when a
  *             new state stream is adopted (RESYNC), or when the law fails (DYNAMICS,
  *             NONFINITE_TORQUE). Left for HOLD at the measured q after recover_count
  *             consecutive fresh, valid states.
@@ -146,7 +148,7 @@ typedef struct {
     sbms_real abort_q_margin_rad;   /**< a joint this far beyond its position limit in TRACKING aborts (rad), >= 0; default 0.05 */
     sbms_real stop_qd_rad_s;        /**< an abort brakes until every |qd| is below this (rad/s), > 0; default 0.05 */
     int64_t goal_max_age_us;        /**< a goal with |age_us| above this is stale (us); 0: no check; default 10 s */
-    sbms_real state_max_abs;        /**< a state with any |q| (rad), |qd| (rad/s) or base twist entry (m/s, rad/s) above this is invalid (NONFINITE_INPUT): it could overflow the dynamics; default 1000 */
+    sbms_real state_max_abs;        /**< a state with any |q| (rad), |qd| (rad/s), base twist entry (m/s, rad/s) or base position entry |p_I_b| (m) above this is invalid (NONFINITE_INPUT): it could overflow the dynamics; also the bound of a goal's q and p_I (OUT_OF_RANGE); default 1000 */
     sbms_real goal_base_rot_max_rad; /**< a goal whose motion is predicted to turn the base by more than this is rejected (BASE_ROTATION) (rad), >= 0; 0: no limit (default; the paper's own goal turns table1's base by 24 deg) */
     sbms_real goal_radius_min;      /**< a goal whose path has a smallest ellipsoid radius (eq. 7, J* H*^-1) below this is rejected (SINGULAR) (m/s^2 per N m), >= 0; 0: no check (default) */
     int goal_base_rot_steps;        /**< RK4 steps of the base-rotation prediction of a joint path, 1..1024; default 64 */
@@ -170,6 +172,18 @@ typedef struct {
  *  70-200 us of planning, within 20 % of a 1 kHz period (docs/design-notes.md, "Goal
  *  acceptance over cycles"); the 500-step prediction then takes 126 cycles. */
 #define SBMS_CONTROLLER_PLAN_STEPS_DEFAULT 4
+
+/** Tolerance on the norm of a quaternion from outside (an end-effector goal's quat_I, a
+ *  state's quat_I_b): |norm - 1| <= this is taken and normalized by the core; beyond it the
+ *  goal is rejected (BAD_QUAT) or the state invalid (NONFINITE_INPUT). 1e-6 is 10 float
+ *  ulps of 1: a quaternion normalized in float or double and sent as double passes, one
+ *  scaled, half-normalized or overflowed does not (firmware/app/README.md, the checks). */
+#define SBMS_CONTROLLER_QUAT_NORM_TOL 1e-6
+
+/** Longest duration of a goal (s, either kind): beyond it OUT_OF_RANGE. One hour is far
+ *  beyond any motion of the arm and keeps the trajectory time and the prediction's step
+ *  of a rounding size. */
+#define SBMS_CONTROLLER_GOAL_DURATION_MAX_S 3600.0
 
 /** Restarts of a plan whose start q went stale before it is rejected (MOVED). */
 #define SBMS_CONTROLLER_PLAN_RESTARTS_MAX 2
@@ -206,9 +220,10 @@ typedef enum {
     SBMS_CONTROLLER_GOAL_ZERO_DURATION = 12,/**< end-effector goal: duration not > 0 */
     SBMS_CONTROLLER_GOAL_UNREACHABLE = 13,  /**< end-effector goal: beyond the arm's reach, or the predicted motion ends away from it */
     SBMS_CONTROLLER_GOAL_NO_BASE_POSE = 14, /**< end-effector goal: the states carry no base pose to plan from */
-    SBMS_CONTROLLER_GOAL_BAD_QUAT = 15,     /**< end-effector goal: a quaternion of (near) zero length */
+    SBMS_CONTROLLER_GOAL_BAD_QUAT = 15,     /**< end-effector goal: a quaternion whose norm is not 1 within SBMS_CONTROLLER_QUAT_NORM_TOL */
     SBMS_CONTROLLER_GOAL_PLANNING = 16,     /**< taken and being predicted over the next cycles (not a rejection) */
-    SBMS_CONTROLLER_GOAL_MOVED = 17         /**< the measured q kept moving away from the plan's start (plan_q_tol_rad): rejected after SBMS_CONTROLLER_PLAN_RESTARTS_MAX restarts */
+    SBMS_CONTROLLER_GOAL_MOVED = 17,        /**< the measured q kept moving away from the plan's start (plan_q_tol_rad): rejected after SBMS_CONTROLLER_PLAN_RESTARTS_MAX restarts */
+    SBMS_CONTROLLER_GOAL_OUT_OF_RANGE = 18  /**< finite but out of range: a goal q or p_I beyond state_max_abs, or a duration beyond SBMS_CONTROLLER_GOAL_DURATION_MAX_S */
 } sbms_controller_goal_status_t;
 
 /** The verdict on the latest goal. */

@@ -681,12 +681,12 @@ void sbms_ctlio_report(sbms_ctlio_t *io, FILE *f, const char *who)
     if (c->verdict.count != io->report_verdicts) {
         const sbms_controller_goal_verdict_t *v = &c->verdict;
         io->report_verdicts = v->count;
-        if (v->status == SBMS_CONTROLLER_GOAL_INFEASIBLE) {
+        if (v->status == SBMS_CONTROLLER_GOAL_INFEASIBLE && v->joint >= 0) {
             (void)sbms_ratelog_line(&io->log_goal, now, 1, f,
                                     "%s: goal seq %lld rejected: infeasible: joint %d needs %.4g N m > %.4g N m"
                                     " allowed; feasible in >= %.3g s", who, (long long)v->seq, v->joint + 1,
                                     (double)v->tau_needed_Nm, (double)v->tau_allowed_Nm, (double)v->min_duration_s);
-        } else if (v->status == SBMS_CONTROLLER_GOAL_LIMITS) {
+        } else if (v->status == SBMS_CONTROLLER_GOAL_LIMITS && v->joint >= 0) {
             (void)sbms_ratelog_line(&io->log_goal, now, 1, f,
                                     "%s: goal seq %lld rejected: joint %d would leave its position range or"
                                     " exceed its speed limit", who, (long long)v->seq, v->joint + 1);

@@ -433,11 +433,11 @@ static void pred_record(const sbms_rac_pred_run_t *c, const sbms_rac_pred_ws_t *
     if (*angle > pred->base_angle_max_rad) {
         pred->base_angle_max_rad = *angle;
     }
+    en = SBMS_SQRT(v3_dot(ws->out.e, ws->out.e));
     if (ws->out.sigma < pred->sigma_min) {
         pred->sigma_min = ws->out.sigma;
         pred->t_sigma_min_s = t;
     }
-    en = SBMS_SQRT(v3_dot(ws->out.e, ws->out.e));
     if (en > pred->err_max_m) {
         pred->err_max_m = en;
     }
@@ -446,11 +446,21 @@ static void pred_record(const sbms_rac_pred_run_t *c, const sbms_rac_pred_ws_t *
         const sbms_real rt = SBMS_FABS(ws->out.tau_unsat_Nm[j]) / c->gains->tau_max_Nm[j];
         if (rt > pred->tau_peak_ratio) {
             pred->tau_peak_ratio = rt;
+            pred->tau_peak_Nm = SBMS_FABS(ws->out.tau_unsat_Nm[j]);
+            pred->tau_peak_joint = j;
+        }
+        if (rt >= SBMS_ONE && (pred->t_saturated_s < SBMS_ZERO || pred->t_saturated_s == t)) {
+            pred->t_saturated_s = t;
+            pred->sigma_saturated = ws->out.sigma;
+            if (rt > pred->tau_ratio_saturated) {
+                pred->tau_ratio_saturated = rt;
+            }
         }
         if (c->model->joint_limited[j]) {
             const sbms_real rq = SBMS_FABS(y[n + j]) / c->model->joint_qd_max_rad_s[j];
             if (rq > pred->qd_peak_ratio) {
                 pred->qd_peak_ratio = rq;
+                pred->qd_peak_joint = j;
             }
         }
     }
@@ -499,7 +509,13 @@ sbms_status_t sbms_rac_predict_begin(sbms_rac_pred_run_t *run, const sbms_model_
     pred->err_max_m = SBMS_ZERO;
     pred->err_end_m = SBMS_ZERO;
     pred->tau_peak_ratio = SBMS_ZERO;
+    pred->tau_peak_Nm = SBMS_ZERO;
+    pred->tau_peak_joint = -1;
+    pred->t_saturated_s = -SBMS_ONE;
+    pred->sigma_saturated = SBMS_R(1e30);
+    pred->tau_ratio_saturated = SBMS_ZERO;
     pred->qd_peak_ratio = SBMS_ZERO;
+    pred->qd_peak_joint = -1;
     run->steps = steps;
     run->h = (line->duration_s + settle_s) / (sbms_real)steps;
     run->i = 0;

@@ -19,10 +19,45 @@ static void quat_mul(sbms_real res[4], const sbms_real a[4], const sbms_real b[4
     res[3] = a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0];
 }
 
-/* normalizes q in place; returns 0 if its norm is below 1e-6 */
+/* the Euclidean norm of x (n <= 4) that cannot overflow or lose itself in underflow:
+ * the plain sum of squares when the largest |x_i| is within [V_NORM_LO, V_NORM_HI]
+ * (the same bits as before for every ordinary input), else the sum of the squares of
+ * x_i / max|x_i| times max|x_i| (as hypot does). x finite. */
+#ifdef SBMS_REAL_FLOAT
+#define V_NORM_HI SBMS_R(1e18)
+#define V_NORM_LO SBMS_R(1e-18)
+#else
+#define V_NORM_HI SBMS_R(1e150)
+#define V_NORM_LO SBMS_R(1e-150)
+#endif
+static sbms_real safe_norm(const sbms_real *x, int n)
+{
+    sbms_real mx = SBMS_ZERO, acc = SBMS_ZERO;
+    int k;
+    for (k = 0; k < n; ++k) {
+        const sbms_real a = SBMS_FABS(x[k]);
+        mx = a > mx ? a : mx;
+    }
+    if (mx <= V_NORM_HI && mx >= V_NORM_LO) {
+        for (k = 0; k < n; ++k) {
+            acc += x[k] * x[k];
+        }
+        return SBMS_SQRT(acc);
+    }
+    if (!(mx > SBMS_ZERO)) {
+        return SBMS_ZERO;
+    }
+    for (k = 0; k < n; ++k) {
+        const sbms_real y = x[k] / mx;
+        acc += y * y;
+    }
+    return mx * SBMS_SQRT(acc);
+}
+
+/* normalizes q in place; returns 0 if its norm is below 1e-6 (q finite) */
 static int quat_normalize(sbms_real q[4])
 {
-    const sbms_real nn = SBMS_SQRT(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    const sbms_real nn = safe_norm(q, 4);
     int k;
     if (!(nn > SBMS_R(1e-6))) {
         return 0;
@@ -117,7 +152,7 @@ static void quat_to_rotvec(const sbms_real qe[4], sbms_real rv[3])
 {
     const sbms_real sgn = qe[0] < SBMS_ZERO ? -SBMS_ONE : SBMS_ONE;
     const sbms_real w = sgn * qe[0];
-    const sbms_real vn = SBMS_SQRT(qe[1] * qe[1] + qe[2] * qe[2] + qe[3] * qe[3]);
+    const sbms_real vn = safe_norm(qe + 1, 3);
     sbms_real f;
     int k;
     if (vn > SBMS_R(1e-12)) {

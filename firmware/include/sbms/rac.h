@@ -137,7 +137,13 @@ typedef struct {
     sbms_real err_max_m;             /**< largest position error along it (m) */
     sbms_real err_end_m;             /**< position error at the end (m) */
     sbms_real tau_peak_ratio;        /**< largest |tau_j| / tau_max_j before saturation */
+    sbms_real tau_peak_Nm;           /**< that |tau_j| (N m) */
+    int tau_peak_joint;              /**< that j (0-based); -1 if no torque at all */
+    sbms_real t_saturated_s;         /**< first time a |tau_j| reached tau_max_j; -1 if never */
+    sbms_real tau_ratio_saturated;   /**< the largest |tau_j| / tau_max_j then (0 if never) */
+    sbms_real sigma_saturated;       /**< sigma then (1e30 if never): below sigma0 the law was in its damping region (near a singularity) when it ran out of torque */
     sbms_real qd_peak_ratio;         /**< largest |qd_j| / qd_max_j (limited joints) */
+    int qd_peak_joint;               /**< that j (0-based); -1 if none */
     sbms_real q_end[SBMS_MAX_DOF];   /**< predicted joint angles at the end */
 } sbms_rac_pred_t;
 
