@@ -495,6 +495,59 @@ static void test_node_huge_finite_state_faults_without_overflow(void **state)
 
 /* the summary's lateness distribution: percentiles to 1 % and the histogram ranges, on a
  * hand-made sample whose order statistics and range counts are known */
+/* the report line of the verdict v (sbms_ctlio_report of a fresh node into a temporary
+ * file: one line, whatever the rate limit), into buf */
+static void verdict_line(const sbms_controller_goal_verdict_t *v, char *buf, size_t len)
+{
+    world_t *w = world_new(1);
+    FILE *f = tmpfile();
+    size_t got;
+    assert_non_null(f);
+    w->ctl.verdict = *v;
+    w->ctl.verdict.count = w->io.report_verdicts + 1;
+    sbms_ctlio_report(&w->io, f, "ctl");
+    rewind(f);
+    got = fread(buf, 1, len - 1, f);
+    buf[got] = '\0';
+    fclose(f);
+    world_free(w);
+}
+
+/* Verifies: SBMS-TSK-013 */
+static void test_node_verdict_line_names_no_joint_for_none(void **state)
+{
+    /* an INFEASIBLE or LIMITS verdict with no joint (-1) names none (before: "joint 0",
+     * the -1 printed 1-based); with joint 1 (0-based) it names joint 2, its torques and
+     * the duration */
+    sbms_controller_goal_verdict_t v;
+    char line[512];
+    (void)state;
+    memset(&v, 0, sizeof v);
+    v.seq = 7;
+    v.status = SBMS_CONTROLLER_GOAL_INFEASIBLE;
+    v.joint = -1;
+    verdict_line(&v, line, sizeof line);
+    print_message("%s", line);
+    assert_non_null(strstr(line, "goal seq 7 rejected: infeasible"));
+    assert_null(strstr(line, "joint"));
+    v.seq = 8;
+    v.status = SBMS_CONTROLLER_GOAL_LIMITS;
+    verdict_line(&v, line, sizeof line);
+    print_message("%s", line);
+    assert_non_null(strstr(line, "goal seq 8 rejected: limits"));
+    assert_null(strstr(line, "joint"));
+    v.seq = 9;
+    v.status = SBMS_CONTROLLER_GOAL_INFEASIBLE;
+    v.joint = 1;
+    v.tau_needed_Nm = 1288.0;
+    v.tau_allowed_Nm = 16.0;
+    v.min_duration_s = 1.816;
+    verdict_line(&v, line, sizeof line);
+    print_message("%s", line);
+    assert_non_null(strstr(line, "goal seq 9 rejected: infeasible: joint 2 needs 1288 N m > 16 N m allowed; "
+                                 "feasible in >= 1.82 s"));
+}
+
 /* Verifies: SBMS-RT-005 */
 static void test_stats_lateness_percentiles_and_histogram(void **state)
 {
@@ -544,6 +597,7 @@ int main(void)
         cmocka_unit_test(test_node_restarted_plant_is_resynchronised_among_stray_states),
         cmocka_unit_test(test_node_repeated_goal_is_acknowledged_not_replanned),
         cmocka_unit_test(test_node_huge_finite_state_faults_without_overflow),
+        cmocka_unit_test(test_node_verdict_line_names_no_joint_for_none),
         cmocka_unit_test(test_stats_lateness_percentiles_and_histogram),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
