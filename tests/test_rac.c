@@ -535,6 +535,103 @@ static void test_rac_line_through_a_dynamic_singularity_is_flagged_and_damped(vo
     assert_true(f.err_path_max_m < 1.0);
 }
 
+/* m scaled: every length by s, every mass by mu (inertias by mu s^2, torque limits by
+ * mu s^2), prepared again */
+static void scale_model(sbms_model_t *m, double s, double mu)
+{
+    int i, k;
+    for (i = 0; i <= m->n; ++i) {
+        m->body_mass[i] *= mu;
+        for (k = 0; k < 9; ++k) {
+            m->body_inertia[i][k] *= mu * s * s;
+        }
+        for (k = 0; k < 3; ++k) {
+            m->body_a[i][k] *= s;
+            m->body_b[i][k] *= s;
+        }
+    }
+    for (i = 0; i < m->n; ++i) {
+        m->joint_tau_max_Nm[i] *= mu * s * s;
+    }
+    assert_int_equal(sbms_model_prepare(m, NULL), SBMS_OK);
+}
+
+/* one law step of the position task on m at q (at rest, base at the origin): the EE
+ * reference 5 cm x s away along a fixed direction with an acceleration of 0.1 s m/s^2 */
+static void scaled_step(const sbms_model_t *m, double s, double sigma0, double lambda_max, const double q[6],
+                        double qdd[6], sbms_rac_out_t *out)
+{
+    static sbms_rac_ws_t ws;
+    static const double dir[3] = {0.6, -0.48, 0.64};
+    sbms_rac_gains_t g;
+    sbms_rac_ref_t ref;
+    double p0[3], quat0[4], tau[6];
+    const double zero[6] = {0}, tw[6] = {0};
+    int k;
+    ee_pose(m, q, p0, quat0);
+    memset(&ref, 0, sizeof ref);
+    for (k = 0; k < 3; ++k) {
+        ref.p[k] = p0[k] + 0.05 * s * dir[k];
+        ref.xdd[k] = 0.1 * s * dir[k];
+    }
+    memcpy(ref.quat, quat0, sizeof ref.quat);
+    ref.quat_base[0] = 1.0;
+    assert_int_equal(sbms_rac_gains_default(&g, m, SBMS_RAC_POSITION_ONLY, 10.0, sigma0, lambda_max, 20.0), SBMS_OK);
+    assert_int_equal(sbms_rac_step(m, &g, q, zero, NULL, NULL, tw, &ref, NULL, &ws, tau, out), SBMS_OK);
+    memcpy(qdd, out->qdd_cmd, sizeof(double) * 6);
+}
+
+/* Verifies: SBMS-TSK-015 */
+static void test_rac_damping_thresholds_scale_with_the_arm(void **state)
+{
+    /* table1 at q_reach with sigma0 = 2 sigma (the damping active, sigma / sigma0 = 1/2,
+     * lambda = 0.866 lambda_max) and the same arm scaled by (s, mu) = (10, 100) and
+     * (0.1, 1): by dimensional analysis sigma (m/s^2 per N m) scales as 1/(mu s), the
+     * damping lambda (units of J*, m) as s, and an invariant law commands the same
+     * joint accelerations. With sigma0 / (mu s) and lambda_max s the law is invariant: the
+     * same sigma / sigma0, lambda / s and qdd to 1e-9. With the thresholds unscaled (as the
+     * law takes them: physical units, tuned per model) it is not: the big arm is damped
+     * as at a singularity (sigma / sigma0 = 1/2000), the small one not at all (relative
+     * damping 0), and qdd differs; the thresholds must be scaled with the model. */
+    static const double q[6] = {0.3, 0.2, 0.1, 0.6, 0.5, 0.4};
+    static const double sc[2][2] = {{10.0, 100.0}, {0.1, 1.0}};
+    sbms_model_t m0, m;
+    sbms_rac_out_t o0, o;
+    double qdd0[6], qdd[6], sigma, sigma0, lam0;
+    int c, j;
+    (void)state;
+    fx_load_model("table1", &m0);
+    scaled_step(&m0, 1.0, 1.0, 0.05, q, qdd0, &o0);      /* sigma0 1: sigma only */
+    sigma = o0.sigma;
+    sigma0 = 2.0 * sigma;
+    scaled_step(&m0, 1.0, sigma0, 0.05, q, qdd0, &o0);
+    lam0 = o0.lambda;
+    fx_assert_close(lam0, 0.05 * sqrt(0.75), 1e-12, 0.0, "lambda at sigma / sigma0 = 1/2", 0);
+    for (c = 0; c < 2; ++c) {
+        const double s = sc[c][0], mu = sc[c][1];
+        double dmax = 0.0;
+        m = m0;
+        scale_model(&m, s, mu);
+        /* thresholds scaled with the arm: invariant */
+        scaled_step(&m, s, sigma0 / (mu * s), 0.05 * s, q, qdd, &o);
+        fx_assert_close(o.sigma * mu * s, sigma, 1e-9, 0.0, "sigma mu s", c);
+        fx_assert_close(o.lambda / s, lam0, 1e-9, 0.0, "lambda / s", c);
+        for (j = 0; j < 6; ++j) {
+            fx_assert_close(qdd[j], qdd0[j], 1e-9, 1e-12, "qdd, scaled thresholds", j);
+        }
+        /* the thresholds as given: not invariant */
+        scaled_step(&m, s, sigma0, 0.05, q, qdd, &o);
+        for (j = 0; j < 6; ++j) {
+            dmax = fmax(dmax, fabs(qdd[j] - qdd0[j]) / fmax(fabs(qdd0[j]), 1e-12));
+        }
+        print_message("scaled s %g, mu %g: sigma %.4g (x mu s %.4g), sigma / sigma0 %.4g (unscaled) vs %.4g, "
+                      "lambda / s %.4g vs %.4g, qdd relative difference %.3g\n", s, mu, o.sigma, o.sigma * mu * s,
+                      o.sigma / sigma0, 0.5, o.lambda / s, lam0, dmax);
+        assert_true(fabs(o.lambda / s - lam0) > 0.1 * lam0);
+        assert_true(dmax > 1e-3);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -544,6 +641,7 @@ int main(void)
         cmocka_unit_test(test_rac_reach_table1_tracks_the_line_and_the_predicted_base_rotation),
         cmocka_unit_test(test_rac_reaction_null_space_arm7_leaves_the_base_still),
         cmocka_unit_test(test_rac_line_through_a_dynamic_singularity_is_flagged_and_damped),
+        cmocka_unit_test(test_rac_damping_thresholds_scale_with_the_arm),
     };
     return cmocka_run_group_tests_name("rac", tests, NULL, NULL);
 }
