@@ -154,9 +154,9 @@ typedef struct {
     int goal_base_rot_steps;        /**< RK4 steps of the base-rotation prediction of a joint path, 1..1024; default 64 */
     /* end-effector goals (sbms_controller_set_ee_goal; sbms/rac.h) */
     sbms_real ee_wn_rad_s;          /**< task-space bandwidth: Kp = wn^2, Kv = 2 wn (rad/s), > 0; default 10 */
-    sbms_real ee_sigma0;            /**< the damping starts below this sigma (sbms/rac.h), > 0; default 2e-3 */
-    sbms_real ee_lambda_max;        /**< largest damping, >= 0; default 0.05 */
-    sbms_real ee_sigma_min;         /**< a predicted motion whose sigma falls below this is SINGULAR, >= 0; default 1e-3 */
+    sbms_real ee_sigma0;            /**< the damping starts below this sigma (sbms/rac.h; m/s^2 per N m: physical, for an arm of table1's size and mass; an arm scaled by s in length and mu in mass needs it / (mu s)), > 0; default 2e-3 */
+    sbms_real ee_lambda_max;        /**< largest damping (m; scales with s), >= 0; default 0.05 */
+    sbms_real ee_sigma_min;         /**< a predicted motion whose sigma falls below this is SINGULAR (scales as ee_sigma0), >= 0; default 1e-3 */
     sbms_real ee_reach_tol_m;       /**< a predicted end error above this is UNREACHABLE (m), > 0; default 1e-3 */
     sbms_real ee_settle_s;          /**< task tracking goes on this long after the line's end, then HOLD (s), >= 0; default 2 */
     int ee_pred_steps;              /**< RK4 steps of the motion's prediction, 1..SBMS_CONTROLLER_EE_PRED_MAX; default 500 */
@@ -483,8 +483,10 @@ sbms_status_t sbms_controller_self_test(sbms_controller_t *self);
  * against the limits and the torque). A later call before that cycle replaces it. A goal
  * with the seq of the last one is acknowledged and not queued again (SBMS_OK, verdict
  * REPEATED); a lower seq is stale (verdict STALE).
- * @return SBMS_OK if queued or repeated; SBMS_E_ARG for NULL, a stale seq or duration
- *         not > 0; SBMS_E_SIZE if goal->n differs from the model's n; SBMS_E_NONFINITE
+ * @return SBMS_OK if queued or repeated; SBMS_E_ARG for NULL, a stale seq, a duration
+ *         not > 0 (MALFORMED), a q_goal beyond state_max_abs or a duration beyond
+ *         SBMS_CONTROLLER_GOAL_DURATION_MAX_S (OUT_OF_RANGE); SBMS_E_SIZE if goal->n
+ *         differs from the model's n; SBMS_E_NONFINITE
  *         for a non-finite entry. Every non-OK return counts the goal as rejected,
  *         latches BAD_GOAL and writes the verdict.
  * Cost: O(n).
@@ -498,13 +500,16 @@ sbms_status_t sbms_controller_set_goal(sbms_controller_t *self, const sbms_contr
  * (sbms_rac_predict_line); it is rejected, with its reason in the verdict, if the target is
  * beyond reach or the motion ends away from it (UNREACHABLE), sigma falls below
  * ee_sigma_min (SINGULAR), the predicted base rotation exceeds goal_base_rot_max_rad
- * (BASE_ROTATION), the torque exceeds the margin (INFEASIBLE) or a joint its speed limit
- * (LIMITS). Accepted, it is tracked with the law for duration + ee_settle_s, then HOLD at the
- * measured q. Same seq rules as sbms_controller_set_goal.
+ * (BASE_ROTATION), the torque exceeds the margin (INFEASIBLE: when sigma stayed above
+ * ee_sigma_min or the torque saturated before sigma fell below sigma0, with the joint, its
+ * torque and a lower bound of the feasible duration) or a joint its speed limit (LIMITS,
+ * with the joint). Accepted, it is tracked with the law for duration + ee_settle_s, then
+ * HOLD at the measured q. Same seq rules as sbms_controller_set_goal.
  * @return SBMS_OK if queued or repeated; SBMS_E_ARG for NULL, a stale seq, a duration not
- *         > 0 or a zero quaternion; SBMS_E_NONFINITE for a non-finite entry (each
- *         rejection latches BAD_GOAL and writes the verdict: NONFINITE, ZERO_DURATION,
- *         BAD_QUAT, STALE).
+ *         > 0, a quaternion whose norm is not 1 within SBMS_CONTROLLER_QUAT_NORM_TOL, p_I
+ *         beyond state_max_abs or a duration beyond SBMS_CONTROLLER_GOAL_DURATION_MAX_S;
+ *         SBMS_E_NONFINITE for a non-finite entry (each rejection latches BAD_GOAL and
+ *         writes the verdict: NONFINITE, ZERO_DURATION, BAD_QUAT, OUT_OF_RANGE, STALE).
  */
 sbms_status_t sbms_controller_set_ee_goal(sbms_controller_t *self, const sbms_controller_ee_goal_t *goal);
 

@@ -54,8 +54,8 @@ typedef struct {
     sbms_real kv_null_1_s;                 /**< joint damping of the null-space motion (1/s), >= 0 */
     sbms_real kp_base_1_s2;                /**< RNS: base attitude gain (1/s^2), >= 0 */
     sbms_real kv_base_1_s;                 /**< RNS: base rate gain (1/s), >= 0 */
-    sbms_real sigma0;                      /**< damping starts below this sigma (m/s^2 per N m), > 0 */
-    sbms_real lambda_max;                  /**< largest damping (units of J*), >= 0 */
+    sbms_real sigma0;                      /**< damping starts below this sigma (m/s^2 per N m), > 0; physical, tuned per model: for lengths x s and masses x mu the same law needs sigma0 / (mu s) (position task) */
+    sbms_real lambda_max;                  /**< largest damping (units of J*), >= 0; x s for lengths x s */
     sbms_real tau_max_Nm[SBMS_MAX_DOF];    /**< torque limit |tau| (N m), > 0 */
 } sbms_rac_gains_t;
 
