@@ -8,7 +8,7 @@
  *
  * --goal sends a joint goal (sbms.goal_t on SBMS_GOAL); --ee an end-effector goal
  * (sbms.ee_goal_t on SBMS_EE_GOAL): the point in the inertial frame (m), with the
- * attitude quaternion (w, x, y, z) when seven values are given, signed with its own domain
+ * attitude quaternion (w, x, y, z, normalized here) when seven values are given, signed with its own domain
  * string "sbms-ee-goal-v1" (sbms_goal_auth_sign_ee). Exactly one of the two.
  *
  * With --key the goal carries sender_id, a counter and its HMAC-SHA-256 tag
@@ -22,6 +22,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
 #include <fcntl.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -109,7 +110,7 @@ int main(int argc, char **argv)
     uint8_t buf[512];
     char err[256], state_default[512];
     const char *key_path = NULL, *state_path = NULL, *url = NULL, *prefix = "";
-    double goal[12], ee[7], duration = 10.0, sender = 1.0, seq = -1.0;
+    double goal[12], ee[7], qn, duration = 10.0, sender = 1.0, seq = -1.0;
     int ngoal = 0, nee = 0, rns = 0, len, j, allow_network = 0;
     int64_t counter = 0;
     lcm_t *lcm;
@@ -140,8 +141,11 @@ int main(int argc, char **argv)
         fprintf(stderr, "sbms-goal: --ee: %d values; want 3 (x,y,z) or 7 (x,y,z,qw,qx,qy,qz)\n", nee);
         return 2;
     }
-    if (nee == 7 && !(ee[3] * ee[3] + ee[4] * ee[4] + ee[5] * ee[5] + ee[6] * ee[6] > 1e-12)) {
-        fprintf(stderr, "sbms-goal: --ee: the quaternion has zero length\n");
+    /* the controller takes a unit quaternion only (within 1e-6): normalized here, where an
+     * operator's four typed digits are expected; its norm by hypot, which cannot overflow */
+    qn = nee == 7 ? hypot(hypot(ee[3], ee[4]), hypot(ee[5], ee[6])) : 1.0;
+    if (!(qn > 1e-6) || !isfinite(qn)) {
+        fprintf(stderr, "sbms-goal: --ee: the quaternion has zero length or is not finite\n");
         return 2;
     }
     if (rns && nee == 0) {
@@ -173,7 +177,7 @@ int main(int argc, char **argv)
     ee_msg.have_quat = (int8_t)(nee == 7);
     ee_msg.quat_I[0] = 1.0;
     for (j = 0; nee == 7 && j < 4; ++j) {
-        ee_msg.quat_I[j] = ee[3 + j];
+        ee_msg.quat_I[j] = ee[3 + j] / qn;
     }
     ee_msg.duration_s = duration;
     ee_msg.rns = (int8_t)(rns != 0);

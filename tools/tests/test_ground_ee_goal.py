@@ -109,3 +109,32 @@ def test_sbms_goal_ee_bad_values_are_one_line_and_exit_2(argv, word):
     assert r.returncode == 2, (argv, r.stdout, r.stderr)
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and word in lines[0], lines
+
+
+def case_ee_cli_quaternion(r, statefile):
+    from sbms import ee_goal_t
+    seen = []
+    r.lc.subscribe(r.prefix + "SBMS_EE_GOAL", lambda ch, data: seen.append(bytes(data)))
+    out = []
+    for quat in ("2,0,0,0", "0.7071,0.7071,0,0", "0,0,3e5,0"):
+        c = subprocess.run([str(CLI), "--ee", ",".join(map(str, GOAL)) + "," + quat, "--state", statefile,
+                            "--lcm-url", r.url, "--prefix", r.prefix], capture_output=True, text=True, timeout=10)
+        out.append([c.returncode, c.stderr.strip()])
+    deadline = rig.mono_s() + 2.0
+    while len(seen) < 3 and rig.mono_s() < deadline:
+        time.sleep(0.01)
+    return {"cli": out, "quat": [list(ee_goal_t.decode(d).quat_I) for d in seen]}
+
+
+@pytest.mark.req("SBMS-TSK-014")
+def test_sbms_goal_ee_normalizes_the_quaternion_it_sends(tmp_path):
+    # the controller takes a unit quaternion only (within 1e-6); the ground tool normalizes
+    # the operator's (before: sent as typed, 2,0,0,0 with norm 2)
+    res = rig.run_case(__file__, "case_ee_cli_quaternion", statefile=str(tmp_path / "counter"))
+    assert all(c[0] == 0 for c in res["cli"]), res["cli"]
+    q = res["quat"]
+    assert len(q) == 3, res
+    assert q[0] == [1.0, 0.0, 0.0, 0.0]
+    h = 0.5 ** 0.5
+    assert q[1] == pytest.approx([h, h, 0.0, 0.0], abs=1e-15)
+    assert q[2] == [0.0, 0.0, 1.0, 0.0]
