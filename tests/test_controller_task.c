@@ -1193,7 +1193,8 @@ static void test_controller_goal_numbers_are_range_checked(void **state)
      * BAD_QUAT and raises no floating-point exception; one off unit by 5e-7 (within
      * SBMS_CONTROLLER_QUAT_NORM_TOL) is taken (and flies normalized), by 1e-3 BAD_QUAT; a
      * finite position of 1e300 m or beyond state_max_abs, and a duration beyond
-     * SBMS_CONTROLLER_GOAL_DURATION_MAX_S, are OUT_OF_RANGE, for joint goals too */
+     * SBMS_CONTROLLER_GOAL_DURATION_MAX_S or below _MIN_S, are OUT_OF_RANGE, for joint
+     * goals too */
     rig_t *r = rig_new_model("table1", q_reach, 0.0, 0.0);
     double quat0[4], p1[3], q[4], far[3];
     sbms_controller_goal_t jg;
@@ -1234,6 +1235,19 @@ static void test_controller_goal_numbers_are_range_checked(void **state)
     jg.q_goal_rad[2] = 1e300;
     assert_int_equal(sbms_controller_set_goal(&r->ctl, &jg), SBMS_E_ARG);
     assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_OUT_OF_RANGE);
+    assert_int_equal(r->ctl.counters.plans_started, 0);
+    /* a positive duration far below any motion's (before: the joint plan's 1/T^3 raised
+     * FE_INVALID, a trap under --fp-traps on): OUT_OF_RANGE on arrival, either kind */
+    feclearexcept(FE_ALL_EXCEPT);
+    jg.seq = ++r->goal_seq;
+    jg.q_goal_rad[2] = q_reach[2];
+    jg.duration_s = 1e-300;
+    assert_int_equal(sbms_controller_set_goal(&r->ctl, &jg), SBMS_E_ARG);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_OUT_OF_RANGE);
+    assert_int_equal(try_ee_goal(r, p1, quat0, 0.999 * SBMS_CONTROLLER_GOAL_DURATION_MIN_S), SBMS_E_ARG);
+    assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_OUT_OF_RANGE);
+    rig_cycle(r);
+    assert_int_equal(fetestexcept(FE_OVERFLOW | FE_INVALID | FE_DIVBYZERO), 0);
     assert_int_equal(r->ctl.counters.plans_started, 0);
     /* within the tolerance: taken and flown to the normalized attitude */
     for (k = 0; k < 4; ++k) {

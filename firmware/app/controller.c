@@ -341,7 +341,8 @@ sbms_status_t sbms_controller_set_goal(sbms_controller_t *self, const sbms_contr
         return SBMS_E_ARG;
     }
     if (!all_within(goal->q_goal_rad, n, self->config.state_max_abs)
-        || !(goal->duration_s <= (sbms_real)SBMS_CONTROLLER_GOAL_DURATION_MAX_S)) {
+        || !(goal->duration_s <= (sbms_real)SBMS_CONTROLLER_GOAL_DURATION_MAX_S)
+        || !(goal->duration_s >= (sbms_real)SBMS_CONTROLLER_GOAL_DURATION_MIN_S)) {
         reject_goal(self, goal->seq, SBMS_CONTROLLER_GOAL_OUT_OF_RANGE, -1);
         return SBMS_E_ARG;
     }
@@ -377,7 +378,8 @@ sbms_status_t sbms_controller_set_ee_goal(sbms_controller_t *self, const sbms_co
         return SBMS_E_ARG;
     }
     if (!all_within(goal->p_I, 3, self->config.state_max_abs)
-        || !(goal->duration_s <= (sbms_real)SBMS_CONTROLLER_GOAL_DURATION_MAX_S)) {
+        || !(goal->duration_s <= (sbms_real)SBMS_CONTROLLER_GOAL_DURATION_MAX_S)
+        || !(goal->duration_s >= (sbms_real)SBMS_CONTROLLER_GOAL_DURATION_MIN_S)) {
         reject_goal(self, goal->seq, SBMS_CONTROLLER_GOAL_OUT_OF_RANGE, -1);
         return SBMS_E_ARG;
     }

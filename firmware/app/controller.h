@@ -180,10 +180,13 @@ typedef struct {
  *  scaled, half-normalized or overflowed does not (firmware/app/README.md, the checks). */
 #define SBMS_CONTROLLER_QUAT_NORM_TOL 1e-6
 
-/** Longest duration of a goal (s, either kind): beyond it OUT_OF_RANGE. One hour is far
- *  beyond any motion of the arm and keeps the trajectory time and the prediction's step
- *  of a rounding size. */
+/** Longest and shortest duration of a goal (s, either kind): outside OUT_OF_RANGE (a
+ *  duration <= 0 keeps its own verdict). One hour is far beyond any motion of the arm and
+ *  keeps the trajectory time and the prediction's step of a rounding size; 1 ms is one
+ *  period of the fastest loop, and keeps the quintic's 1/T^3 (1e9) and the accelerations of
+ *  goals within state_max_abs finite (a goal of 1e-300 s overflows the plan). */
 #define SBMS_CONTROLLER_GOAL_DURATION_MAX_S 3600.0
+#define SBMS_CONTROLLER_GOAL_DURATION_MIN_S 1e-3
 
 /** Restarts of a plan whose start q went stale before it is rejected (MOVED). */
 #define SBMS_CONTROLLER_PLAN_RESTARTS_MAX 2
@@ -223,7 +226,7 @@ typedef enum {
     SBMS_CONTROLLER_GOAL_BAD_QUAT = 15,     /**< end-effector goal: a quaternion whose norm is not 1 within SBMS_CONTROLLER_QUAT_NORM_TOL */
     SBMS_CONTROLLER_GOAL_PLANNING = 16,     /**< taken and being predicted over the next cycles (not a rejection) */
     SBMS_CONTROLLER_GOAL_MOVED = 17,        /**< the measured q kept moving away from the plan's start (plan_q_tol_rad): rejected after SBMS_CONTROLLER_PLAN_RESTARTS_MAX restarts */
-    SBMS_CONTROLLER_GOAL_OUT_OF_RANGE = 18  /**< finite but out of range: a goal q or p_I beyond state_max_abs, or a duration beyond SBMS_CONTROLLER_GOAL_DURATION_MAX_S */
+    SBMS_CONTROLLER_GOAL_OUT_OF_RANGE = 18  /**< finite but out of range: a goal q or p_I beyond state_max_abs, or a duration > 0 outside [SBMS_CONTROLLER_GOAL_DURATION_MIN_S, SBMS_CONTROLLER_GOAL_DURATION_MAX_S] */
 } sbms_controller_goal_status_t;
 
 /** The verdict on the latest goal. */
@@ -484,8 +487,8 @@ sbms_status_t sbms_controller_self_test(sbms_controller_t *self);
  * with the seq of the last one is acknowledged and not queued again (SBMS_OK, verdict
  * REPEATED); a lower seq is stale (verdict STALE).
  * @return SBMS_OK if queued or repeated; SBMS_E_ARG for NULL, a stale seq, a duration
- *         not > 0 (MALFORMED), a q_goal beyond state_max_abs or a duration beyond
- *         SBMS_CONTROLLER_GOAL_DURATION_MAX_S (OUT_OF_RANGE); SBMS_E_SIZE if goal->n
+ *         not > 0 (MALFORMED), a q_goal beyond state_max_abs or a duration outside
+ *         [SBMS_CONTROLLER_GOAL_DURATION_MIN_S, _MAX_S] (OUT_OF_RANGE); SBMS_E_SIZE if goal->n
  *         differs from the model's n; SBMS_E_NONFINITE
  *         for a non-finite entry. Every non-OK return counts the goal as rejected,
  *         latches BAD_GOAL and writes the verdict.
@@ -507,7 +510,8 @@ sbms_status_t sbms_controller_set_goal(sbms_controller_t *self, const sbms_contr
  * HOLD at the measured q. Same seq rules as sbms_controller_set_goal.
  * @return SBMS_OK if queued or repeated; SBMS_E_ARG for NULL, a stale seq, a duration not
  *         > 0, a quaternion whose norm is not 1 within SBMS_CONTROLLER_QUAT_NORM_TOL, p_I
- *         beyond state_max_abs or a duration beyond SBMS_CONTROLLER_GOAL_DURATION_MAX_S;
+ *         beyond state_max_abs or a duration outside [SBMS_CONTROLLER_GOAL_DURATION_MIN_S,
+ *         _MAX_S];
  *         SBMS_E_NONFINITE for a non-finite entry (each rejection latches BAD_GOAL and
  *         writes the verdict: NONFINITE, ZERO_DURATION, BAD_QUAT, OUT_OF_RANGE, STALE).
  */
