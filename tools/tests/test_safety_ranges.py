@@ -4,7 +4,8 @@ An end-effector goal whose quaternion is scaled to 1e200 (its norm squared is be
 double range) is unsigned: anyone on the bus can send it. At a lockstep controller running
 with --fp-traps on it must neither raise SIGFPE (before the fix: the norm check overflowed,
 the node aborted) nor fly an attitude of a zero quaternion; it is rejected as
-bad-quaternion and the node goes on answering states.
+bad-quaternion and the node goes on answering states. The same for a joint goal of
+1e-300 s (before: its plan raised an invalid operation): out-of-range.
 
 During end-effector tracking, one state with the base position p_I_b = 1e300 m, and one
 with the base attitude [1e200, 0, 0, 0] (before the fix taken as identity), are invalid:
@@ -51,14 +52,17 @@ def _step(r, seq, m=None):
     return {"mode": c.mode, "faults": c.faults, "tau": list(c.tau[:c.n])}
 
 
-def case_huge_goal_quaternion(r):
+def case_goal_out_of_range(r, which):
     ctl = r.controller("--fp-traps", "on", "--health-period", "0.05", mode="lockstep")
     seq = 0
     for _ in range(20):
         _step(r, seq)
         seq += 1
-    r.lc.publish(r.prefix + "SBMS_EE_GOAL",
-                 _ee_goal(1, [EE0[0] + 0.02, EE0[1], EE0[2]], [1e200, 0.0, 0.0, 0.0], 5.0).encode())
+    if which == "quaternion":
+        r.lc.publish(r.prefix + "SBMS_EE_GOAL",
+                     _ee_goal(1, [EE0[0] + 0.02, EE0[1], EE0[2]], [1e200, 0.0, 0.0, 0.0], 5.0).encode())
+    else:   # a joint goal of 1e-300 s to the q held (its plan: 0 x 1/T^3 = 0 x inf)
+        r.publish_goal(Q0, 1e-300, seq=1)
     after = []
     for _ in range(50):
         try:
@@ -74,13 +78,14 @@ def case_huge_goal_quaternion(r):
 
 
 @pytest.mark.req("SBMS-SUP-013", "SBMS-TSK-014")
-def test_unsigned_goal_with_a_huge_quaternion_is_rejected_under_fp_traps():
-    res = rig.run_case(__file__, "case_huge_goal_quaternion")
+@pytest.mark.parametrize("which, verdict", [("quaternion", "bad-quaternion"), ("duration", "out-of-range")])
+def test_unsigned_goal_out_of_range_is_rejected_under_fp_traps(which, verdict):
+    res = rig.run_case(__file__, "case_goal_out_of_range", which=which)
     print(f"answered after the goal {res['answered_after']}, exit {res['exit_code']}, "
           f"verdict {res['summary'] and res['summary']['goal']}")
     assert res["alive"] and res["answered_after"] == 50, res
     assert res["exit_code"] == 0, res["stderr"]
-    assert res["summary"]["goal"]["status"] == "bad-quaternion", res["summary"]["goal"]
+    assert res["summary"]["goal"]["status"] == verdict, res["summary"]["goal"]
     assert res["summary"]["goal"]["seq"] == 1
     assert TRACKING not in res["modes"]
 
