@@ -800,7 +800,7 @@ static sbms_controller_goal_status_t reach_verdict(rig_t *r)
     return r->ctl.verdict.status;
 }
 
-/* Verifies: SBMS-TSK-007, SBMS-TSK-010 */
+/* Verifies: SBMS-TSK-007, SBMS-TSK-010, SBMS-TSK-013 */
 static void test_controller_ee_goal_verdict_decides_on_each_condition_alone(void **state)
 {
     /* the reach goal is accepted with the defaults (its prediction: sigma_min above 1e-3,
@@ -839,12 +839,21 @@ static void test_controller_ee_goal_verdict_decides_on_each_condition_alone(void
     r = rig_new_model("table1", q_reach, 0.0, 0.0);
     r->config.goal_tau_margin = 1e-3;
     assert_int_equal(reach_verdict(r), SBMS_CONTROLLER_GOAL_INFEASIBLE);
+    assert_int_equal(r->ctl.verdict.joint, r->ctl.plan_ee_pred.tau_peak_joint);
+    assert_true(r->ctl.verdict.joint >= 0 && r->ctl.verdict.tau_needed_Nm > r->ctl.verdict.tau_allowed_Nm);
+    /* never saturated (tau ratio below 1): the 1/T^2 scaling of the peak, T sqrt(r / margin) */
+    assert_true(r->ctl.plan_ee_pred.t_saturated_s < 0.0);
+    fx_assert_close(r->ctl.verdict.min_duration_s, 8.0 * sqrt(r->ctl.plan_ee_pred.tau_peak_ratio / 1e-3), 1e-12, 0.0,
+                    "min duration", 0);
     assert_int_equal(r->ctl.counters.goals_infeasible, 1);
     r = rig_new_model("table1", q_reach, 0.0, 0.0);
     for (k = 0; k < r->model.n; ++k) {
         r->model.joint_qd_max_rad_s[k] = 1e-3;
     }
     assert_int_equal(reach_verdict(r), SBMS_CONTROLLER_GOAL_LIMITS);
+    /* the joint of the fastest predicted rate is named (before: -1, none) */
+    assert_true(r->ctl.verdict.joint >= 0 && r->ctl.verdict.joint < r->model.n);
+    assert_int_equal(r->ctl.verdict.joint, r->ctl.plan_ee_pred.qd_peak_joint);
     assert_int_equal(r->ctl.counters.goals_rejected, 1);
     assert_int_equal(r->ctl.counters.ee_goals_accepted, 0);
 }
