@@ -426,18 +426,18 @@ static void pred_record(const sbms_rac_pred_run_t *c, const sbms_rac_pred_ws_t *
                         sbms_real t, sbms_rac_pred_t *pred, sbms_real *angle)
 {
     const int n = c->model->n;
-    sbms_real rv[3], en;
+    sbms_real rv[3], en, sat = SBMS_ZERO;
     int j;
     (void)sbms_task_quat_error(y + 2 * n, c->quat0, rv);
     *angle = SBMS_SQRT(v3_dot(rv, rv));
     if (*angle > pred->base_angle_max_rad) {
         pred->base_angle_max_rad = *angle;
     }
-    en = SBMS_SQRT(v3_dot(ws->out.e, ws->out.e));
     if (ws->out.sigma < pred->sigma_min) {
         pred->sigma_min = ws->out.sigma;
         pred->t_sigma_min_s = t;
     }
+    en = SBMS_SQRT(v3_dot(ws->out.e, ws->out.e));
     if (en > pred->err_max_m) {
         pred->err_max_m = en;
     }
@@ -449,12 +449,8 @@ static void pred_record(const sbms_rac_pred_run_t *c, const sbms_rac_pred_ws_t *
             pred->tau_peak_Nm = SBMS_FABS(ws->out.tau_unsat_Nm[j]);
             pred->tau_peak_joint = j;
         }
-        if (rt >= SBMS_ONE && (pred->t_saturated_s < SBMS_ZERO || pred->t_saturated_s == t)) {
-            pred->t_saturated_s = t;
-            pred->sigma_saturated = ws->out.sigma;
-            if (rt > pred->tau_ratio_saturated) {
-                pred->tau_ratio_saturated = rt;
-            }
+        if (rt >= SBMS_ONE && rt > sat) {
+            sat = rt;
         }
         if (c->model->joint_limited[j]) {
             const sbms_real rq = SBMS_FABS(y[n + j]) / c->model->joint_qd_max_rad_s[j];
@@ -463,6 +459,12 @@ static void pred_record(const sbms_rac_pred_run_t *c, const sbms_rac_pred_ws_t *
                 pred->qd_peak_joint = j;
             }
         }
+    }
+    /* the first evaluation with a torque at its limit: when, its ratio, sigma then */
+    if (sat > SBMS_ZERO && pred->t_saturated_s < SBMS_ZERO) {
+        pred->t_saturated_s = t;
+        pred->tau_ratio_saturated = sat;
+        pred->sigma_saturated = ws->out.sigma;
     }
 }
 
