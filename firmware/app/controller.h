@@ -31,7 +31,9 @@
  *   FAULT     zero torque and fault flags. Entered when the state is missing (none for
  *             longer than no_state_limit_us: NO_STATE), too old (older than stale_limit_us:
  *             STALE_STATE), non-finite or beyond state_max_abs (NONFINITE_INPUT: a
- *             finite but huge value would overflow the dynamics), of the wrong size (SIZE), when a
+ *             finite but huge value would overflow the dynamics; with a base pose, p_I_b
+ *             beyond state_max_abs or quat_I_b not of norm 1 within
+ *             SBMS_CONTROLLER_QUAT_NORM_TOL too), of the wrong size (SIZE), when a
  *             new state stream is adopted (RESYNC), or when the law fails (DYNAMICS,
  *             NONFINITE_TORQUE). Left for HOLD at the measured q after recover_count
  *             consecutive fresh, valid states.
@@ -152,15 +154,15 @@ typedef struct {
     sbms_real abort_q_margin_rad;   /**< a joint this far beyond its position limit in TRACKING aborts (rad), >= 0; default 0.05 */
     sbms_real stop_qd_rad_s;        /**< an abort brakes until every |qd| is below this (rad/s), > 0; default 0.05 */
     int64_t goal_max_age_us;        /**< a goal with |age_us| above this is stale (us); 0: no check; default 10 s */
-    sbms_real state_max_abs;        /**< a state with any |q| (rad), |qd| (rad/s) or base twist entry (m/s, rad/s) above this is invalid (NONFINITE_INPUT): it could overflow the dynamics; default 1000 */
+    sbms_real state_max_abs;        /**< a state with any |q| (rad), |qd| (rad/s), base twist entry (m/s, rad/s) or base position entry |p_I_b| (m) above this is invalid (NONFINITE_INPUT): it could overflow the dynamics; also the bound of a goal's q and p_I (OUT_OF_RANGE); default 1000 */
     sbms_real goal_base_rot_max_rad; /**< a goal whose motion is predicted to turn the base by more than this is rejected (BASE_ROTATION) (rad), >= 0; 0: no limit (default; the paper's own goal turns table1's base by 24 deg) */
     sbms_real goal_radius_min;      /**< a goal whose path has a smallest ellipsoid radius (eq. 7, J* H*^-1) below this is rejected (SINGULAR) (m/s^2 per N m), >= 0; 0: no check (default) */
     int goal_base_rot_steps;        /**< RK4 steps of the base-rotation prediction of a joint path, 1..1024; default 64 */
     /* end-effector goals (sbms_controller_set_ee_goal; sbms/rac.h) */
     sbms_real ee_wn_rad_s;          /**< task-space bandwidth: Kp = wn^2, Kv = 2 wn (rad/s), > 0; default 10 */
-    sbms_real ee_sigma0;            /**< the damping starts below this sigma (sbms/rac.h), > 0; default 2e-3 */
-    sbms_real ee_lambda_max;        /**< largest damping, >= 0; default 0.05 */
-    sbms_real ee_sigma_min;         /**< a predicted motion whose sigma falls below this is SINGULAR, >= 0; default 1e-3 */
+    sbms_real ee_sigma0;            /**< the damping starts below this sigma (sbms/rac.h; m/s^2 per N m: physical, for an arm of table1's size and mass; an arm scaled by s in length and mu in mass needs it / (mu s)), > 0; default 2e-3 */
+    sbms_real ee_lambda_max;        /**< largest damping (m; scales with s), >= 0; default 0.05 */
+    sbms_real ee_sigma_min;         /**< a predicted motion whose sigma falls below this is SINGULAR (scales as ee_sigma0), >= 0; default 1e-3 */
     sbms_real ee_reach_tol_m;       /**< a predicted end error above this is UNREACHABLE (m), > 0; default 1e-3 */
     sbms_real ee_settle_s;          /**< task tracking goes on this long after the line's end, then HOLD (s), >= 0; default 2 */
     int ee_pred_steps;              /**< RK4 steps of the motion's prediction, 1..SBMS_CONTROLLER_EE_PRED_MAX; default 500 */
@@ -176,6 +178,21 @@ typedef struct {
  *  70-200 us of planning, within 20 % of a 1 kHz period (docs/design-notes.md, "Goal
  *  acceptance over cycles"); the 500-step prediction then takes 126 cycles. */
 #define SBMS_CONTROLLER_PLAN_STEPS_DEFAULT 4
+
+/** Tolerance on the norm of a quaternion from outside (an end-effector goal's quat_I, a
+ *  state's quat_I_b): |norm - 1| <= this is taken and normalized by the core; beyond it the
+ *  goal is rejected (BAD_QUAT) or the state invalid (NONFINITE_INPUT). 1e-6 is 10 float
+ *  ulps of 1: a quaternion normalized in float or double and sent as double passes, one
+ *  scaled, half-normalized or overflowed does not (firmware/app/README.md, the checks). */
+#define SBMS_CONTROLLER_QUAT_NORM_TOL 1e-6
+
+/** Longest and shortest duration of a goal (s, either kind): outside OUT_OF_RANGE (a
+ *  duration <= 0 keeps its own verdict). One hour is far beyond any motion of the arm and
+ *  keeps the trajectory time and the prediction's step of a rounding size; 1 ms is one
+ *  period of the fastest loop, and keeps the quintic's 1/T^3 (1e9) and the accelerations of
+ *  goals within state_max_abs finite (a goal of 1e-300 s overflows the plan). */
+#define SBMS_CONTROLLER_GOAL_DURATION_MAX_S 3600.0
+#define SBMS_CONTROLLER_GOAL_DURATION_MIN_S 1e-3
 
 /** Restarts of a plan whose start q went stale before it is rejected (MOVED). */
 #define SBMS_CONTROLLER_PLAN_RESTARTS_MAX 2
@@ -221,9 +238,10 @@ typedef enum {
     SBMS_CONTROLLER_GOAL_ZERO_DURATION = 12,/**< end-effector goal: duration not > 0 */
     SBMS_CONTROLLER_GOAL_UNREACHABLE = 13,  /**< end-effector goal: beyond the arm's reach, or the predicted motion ends away from it */
     SBMS_CONTROLLER_GOAL_NO_BASE_POSE = 14, /**< end-effector goal: the states carry no base pose to plan from */
-    SBMS_CONTROLLER_GOAL_BAD_QUAT = 15,     /**< end-effector goal: a quaternion of (near) zero length */
+    SBMS_CONTROLLER_GOAL_BAD_QUAT = 15,     /**< end-effector goal: a quaternion whose norm is not 1 within SBMS_CONTROLLER_QUAT_NORM_TOL */
     SBMS_CONTROLLER_GOAL_PLANNING = 16,     /**< taken and being predicted over the next cycles (not a rejection) */
-    SBMS_CONTROLLER_GOAL_MOVED = 17         /**< the measured q kept moving away from the plan's start (plan_q_tol_rad): rejected after SBMS_CONTROLLER_PLAN_RESTARTS_MAX restarts */
+    SBMS_CONTROLLER_GOAL_MOVED = 17,        /**< the measured q kept moving away from the plan's start (plan_q_tol_rad): rejected after SBMS_CONTROLLER_PLAN_RESTARTS_MAX restarts */
+    SBMS_CONTROLLER_GOAL_OUT_OF_RANGE = 18  /**< finite but out of range: a goal q or p_I beyond state_max_abs, or a duration > 0 outside [SBMS_CONTROLLER_GOAL_DURATION_MIN_S, SBMS_CONTROLLER_GOAL_DURATION_MAX_S] */
 } sbms_controller_goal_status_t;
 
 /** The verdict on the latest goal. */
@@ -488,8 +506,10 @@ sbms_status_t sbms_controller_self_test(sbms_controller_t *self);
  * with the seq of its sender's last one is acknowledged and not queued again (SBMS_OK,
  * verdict REPEATED); a lower seq than its sender's last is stale (verdict STALE); a seq
  * outside [0, SBMS_CONTROLLER_GOAL_SEQ_MAX] is MALFORMED. Other senders' seqs play no part.
- * @return SBMS_OK if queued or repeated; SBMS_E_ARG for NULL, a stale seq or duration
- *         not > 0; SBMS_E_SIZE if goal->n differs from the model's n; SBMS_E_NONFINITE
+ * @return SBMS_OK if queued or repeated; SBMS_E_ARG for NULL, a stale seq, a duration
+ *         not > 0 (MALFORMED), a q_goal beyond state_max_abs or a duration outside
+ *         [SBMS_CONTROLLER_GOAL_DURATION_MIN_S, _MAX_S] (OUT_OF_RANGE); SBMS_E_SIZE if goal->n
+ *         differs from the model's n; SBMS_E_NONFINITE
  *         for a non-finite entry. Every non-OK return counts the goal as rejected,
  *         latches BAD_GOAL and writes the verdict.
  * Cost: O(n).
@@ -503,13 +523,17 @@ sbms_status_t sbms_controller_set_goal(sbms_controller_t *self, const sbms_contr
  * (sbms_rac_predict_line); it is rejected, with its reason in the verdict, if the target is
  * beyond reach or the motion ends away from it (UNREACHABLE), sigma falls below
  * ee_sigma_min (SINGULAR), the predicted base rotation exceeds goal_base_rot_max_rad
- * (BASE_ROTATION), the torque exceeds the margin (INFEASIBLE) or a joint its speed limit
- * (LIMITS). Accepted, it is tracked with the law for duration + ee_settle_s, then HOLD at the
- * measured q. Same seq rules as sbms_controller_set_goal.
+ * (BASE_ROTATION), the torque exceeds the margin (INFEASIBLE: when sigma stayed above
+ * ee_sigma_min or the torque saturated before sigma fell below sigma0, with the joint, its
+ * torque and a lower bound of the feasible duration) or a joint its speed limit (LIMITS,
+ * with the joint). Accepted, it is tracked with the law for duration + ee_settle_s, then
+ * HOLD at the measured q. Same seq rules as sbms_controller_set_goal.
  * @return SBMS_OK if queued or repeated; SBMS_E_ARG for NULL, a stale seq, a duration not
- *         > 0 or a zero quaternion; SBMS_E_NONFINITE for a non-finite entry (each
- *         rejection latches BAD_GOAL and writes the verdict: NONFINITE, ZERO_DURATION,
- *         BAD_QUAT, STALE).
+ *         > 0, a quaternion whose norm is not 1 within SBMS_CONTROLLER_QUAT_NORM_TOL, p_I
+ *         beyond state_max_abs or a duration outside [SBMS_CONTROLLER_GOAL_DURATION_MIN_S,
+ *         _MAX_S];
+ *         SBMS_E_NONFINITE for a non-finite entry (each rejection latches BAD_GOAL and
+ *         writes the verdict: NONFINITE, ZERO_DURATION, BAD_QUAT, OUT_OF_RANGE, STALE).
  */
 sbms_status_t sbms_controller_set_ee_goal(sbms_controller_t *self, const sbms_controller_ee_goal_t *goal);
 

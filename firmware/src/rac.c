@@ -426,7 +426,7 @@ static void pred_record(const sbms_rac_pred_run_t *c, const sbms_rac_pred_ws_t *
                         sbms_real t, sbms_rac_pred_t *pred, sbms_real *angle)
 {
     const int n = c->model->n;
-    sbms_real rv[3], en;
+    sbms_real rv[3], en, sat = SBMS_ZERO;
     int j;
     (void)sbms_task_quat_error(y + 2 * n, c->quat0, rv);
     *angle = SBMS_SQRT(v3_dot(rv, rv));
@@ -446,13 +446,25 @@ static void pred_record(const sbms_rac_pred_run_t *c, const sbms_rac_pred_ws_t *
         const sbms_real rt = SBMS_FABS(ws->out.tau_unsat_Nm[j]) / c->gains->tau_max_Nm[j];
         if (rt > pred->tau_peak_ratio) {
             pred->tau_peak_ratio = rt;
+            pred->tau_peak_Nm = SBMS_FABS(ws->out.tau_unsat_Nm[j]);
+            pred->tau_peak_joint = j;
+        }
+        if (rt >= SBMS_ONE && rt > sat) {
+            sat = rt;
         }
         if (c->model->joint_limited[j]) {
             const sbms_real rq = SBMS_FABS(y[n + j]) / c->model->joint_qd_max_rad_s[j];
             if (rq > pred->qd_peak_ratio) {
                 pred->qd_peak_ratio = rq;
+                pred->qd_peak_joint = j;
             }
         }
+    }
+    /* the first evaluation with a torque at its limit: when, its ratio, sigma then */
+    if (sat > SBMS_ZERO && pred->t_saturated_s < SBMS_ZERO) {
+        pred->t_saturated_s = t;
+        pred->tau_ratio_saturated = sat;
+        pred->sigma_saturated = ws->out.sigma;
     }
 }
 
@@ -499,7 +511,13 @@ sbms_status_t sbms_rac_predict_begin(sbms_rac_pred_run_t *run, const sbms_model_
     pred->err_max_m = SBMS_ZERO;
     pred->err_end_m = SBMS_ZERO;
     pred->tau_peak_ratio = SBMS_ZERO;
+    pred->tau_peak_Nm = SBMS_ZERO;
+    pred->tau_peak_joint = -1;
+    pred->t_saturated_s = -SBMS_ONE;
+    pred->sigma_saturated = SBMS_R(1e30);
+    pred->tau_ratio_saturated = SBMS_ZERO;
     pred->qd_peak_ratio = SBMS_ZERO;
+    pred->qd_peak_joint = -1;
     run->steps = steps;
     run->h = (line->duration_s + settle_s) / (sbms_real)steps;
     run->i = 0;
