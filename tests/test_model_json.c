@@ -533,6 +533,95 @@ static void test_model_json_rejects_duplicate_keys(void **state)
     assert_true(rejected_as("duplicate", "{\"name\":\"a\",\"name\":\"b\"}", "name", "duplicate"));
 }
 
+/*
+ * Every object of the format has its list of keys; any other key is refused with its
+ * path (a loader that skipped it would compute from another model than the file's), and
+ * the keys of a kinematic tree (parent, joint, ee) with a message of their own. A key is
+ * shown as printable ASCII, at most 32 bytes, then "...".
+ */
+static const defect_case_t UNKNOWN_KEYS[] = {
+    {"", "gravity", "[0,0,-9.81]", "gravity", "unknown key (known: name, description, base, links)"},
+    {"", "ee", "[{\"link\":1,\"point\":[0,0,0.5]}]", "ee", "unknown key (kinematic trees are not supported yet"},
+    {"base", "com", "[0,0,0]", "base.com", "unknown key (known: mass, inertia, b)"},
+    {"base", "parent", "0", "base.parent", "kinematic trees are not supported yet"},
+    {"links[1]", "parent", "0", "links[1].parent", "unknown key (kinematic trees are not supported yet"},
+    {"links[0]", "joint", "{\"type\":\"revolute\"}", "links[0].joint", "kinematic trees are not supported yet"},
+    {"links[1]", "ee", "[0,0,0.5]", "links[1].ee", "kinematic trees are not supported yet"},
+    {"links[0]", "Mass", "5", "links[0].Mass", "unknown key (known: mass, inertia, axis, a, b, limits)"},
+    {"links[1]", "damping", "null", "links[1].damping", "unknown key (known: mass, inertia, axis, a, b, limits)"},
+    {"links[0].limits", "effort", "10", "links[0].limits.effort", "unknown key (known: q, qd, tau)"},
+    {"links[1]", "", "1", "links[1].", "unknown key"},
+    {"links[1]", "\xc3\xa9t\x7f", "1", "links[1].??t?", "unknown key"},
+    {"links[1]", "abcdefghijklmnopqrstuvwxyz0123456789", "1",
+     "links[1].abcdefghijklmnopqrstuvwxyz012345...", "unknown key"},
+    {"", "description", "5", "description", "must be a string"},
+};
+
+/* Verifies: SBMS-MOD-013, SBMS-MOD-014, SBMS-ERR-001 */
+static void test_model_json_refuses_unknown_keys_with_their_path(void **state)
+{
+    size_t i;
+    int bad = 0;
+    (void)state;
+
+    for (i = 0; i < sizeof UNKNOWN_KEYS / sizeof UNKNOWN_KEYS[0]; i++) {
+        const defect_case_t *c = &UNKNOWN_KEYS[i];
+        sbms_model_t model;
+        char err[ERR_LEN], head[96], *text = mutate(c->where, c->key, c->value);
+        fx_junk(&model, sizeof model);
+        snprintf(head, sizeof head, "%s: ", c->path);
+        if (sbms_model_json_parse(text, &model, err, sizeof err) == 0) {
+            print_error("%s.%s: accepted\n", c->where, c->key);
+            bad++;
+        } else if (strncmp(err, head, strlen(head)) != 0 || !sbms_test_contains(err, c->keyword) ||
+                   !sbms_test_is_junk(&model, sizeof model)) {
+            print_error("%s.%s: \"%s\", expected \"%s... %s\" and the model untouched\n", c->where,
+                        c->key, err, head, c->keyword);
+            bad++;
+        }
+        free(text);
+    }
+    assert_int_equal(bad, 0);
+}
+
+/* Verifies: SBMS-MOD-013, SBMS-MOD-015 */
+static void test_model_json_unknown_key_comes_before_a_missing_field(void **state)
+{
+    char text[sizeof GOOD_MODEL], *at;
+    (void)state;
+
+    /* a misspelt "name": the unknown key is the defect to name, not the missing name */
+    memcpy(text, GOOD_MODEL, sizeof GOOD_MODEL);
+    at = strstr(text, "\"name\"");
+    assert_non_null(at);
+    memcpy(at, "\"nmae\"", 6);
+    assert_true(rejected_as("nmae", text, "nmae", "unknown key"));
+}
+
+/* Verifies: SBMS-MOD-015 */
+static void test_model_json_description_is_free_text(void **state)
+{
+    sbms_model_t plain, described;
+    char err[ERR_LEN], *text = mutate("", "description", "\"two links; \\\"parent\\\": not a key here\"");
+    (void)state;
+
+    /* a description string is read and ignored: the same model bit for bit */
+    memset(&plain, 0, sizeof plain);
+    memset(&described, 0xa5, sizeof described);
+    assert_int_equal(sbms_model_json_parse(GOOD_MODEL, &plain, err, sizeof err), 0);
+    if (sbms_model_json_parse(text, &described, err, sizeof err) != 0) {
+        fail_msg("a description was refused: %s", err);
+    }
+    free(text);
+    assert_int_equal(described.n, 2);
+    assert_memory_equal(&described, &plain, sizeof plain);
+
+    /* given twice it is a duplicate like any key */
+    assert_true(rejected_as("two descriptions",
+                            "{\"name\":\"a\",\"description\":\"x\",\"description\":\"y\"}",
+                            "description", "duplicate"));
+}
+
 /* Verifies: SBMS-MOD-002 */
 static void test_model_json_reports_parse_errors_with_line(void **state)
 {
@@ -615,6 +704,9 @@ int main(void)
         cmocka_unit_test(test_model_json_bounds_leave_the_dynamics_finite),
         cmocka_unit_test(test_model_json_rejects_too_many_links),
         cmocka_unit_test(test_model_json_rejects_duplicate_keys),
+        cmocka_unit_test(test_model_json_refuses_unknown_keys_with_their_path),
+        cmocka_unit_test(test_model_json_unknown_key_comes_before_a_missing_field),
+        cmocka_unit_test(test_model_json_description_is_free_text),
         cmocka_unit_test(test_model_json_reports_parse_errors_with_line),
         cmocka_unit_test(test_model_json_load_reports_unreadable_and_nul_files),
         cmocka_unit_test(test_model_json_error_buffer_is_optional_and_bounded),

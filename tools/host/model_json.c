@@ -26,8 +26,10 @@
 #define UNBOUNDED DBL_MAX
 #endif
 
-/* room for the longest field path, "links[11].limits.tau" */
-#define PATH_MAX_LEN 48
+/* room for the longest field path: "links[11].limits." and an unknown key of at most
+ * KEY_SHOWN_MAX characters (longer keys are cut, with "...") */
+#define PATH_MAX_LEN 64
+#define KEY_SHOWN_MAX 32
 
 /*
  * Magnitude bounds of every number in a model (models/README.md, "Bounds"). They keep
@@ -78,7 +80,7 @@ static int fail(errbuf_t *e, const char *path, const char *fmt, ...)
     return -1;
 }
 
-/* path = "<parent>.<key>", truncated to fit (paths here are at most 20 characters) */
+/* path = "<parent>.<key>", truncated to fit (known paths are at most 20 characters) */
 static void join_path(char path[PATH_MAX_LEN], const char *parent, const char *key)
 {
     size_t np = strlen(parent), nk = strlen(key);
@@ -92,6 +94,86 @@ static void join_path(char path[PATH_MAX_LEN], const char *parent, const char *k
     path[np] = '.';
     memcpy(path + np + 1, key, nk);
     path[np + 1 + nk] = '\0';
+}
+
+/* Known keys of each object of the format (models/README.md). "description" is free text
+ * at the top level, read as a string and otherwise ignored. */
+static const char *const KEYS_TOP[] = {"name", "description", "base", "links", NULL};
+static const char *const KEYS_BASE[] = {"mass", "inertia", "b", NULL};
+static const char *const KEYS_LINK[] = {"mass", "inertia", "axis", "a", "b", "limits", NULL};
+static const char *const KEYS_LIMITS[] = {"q", "qd", "tau", NULL};
+
+/* Keys of a future tree format (a link's parent body, its joint, end effectors): a file
+ * that has them describes a branched system, which read as a serial chain gives wrong
+ * numbers everywhere. */
+static const char *const KEYS_TREE[] = {"parent", "joint", "ee", NULL};
+
+static int in_list(const char *const *list, const char *key)
+{
+    for (; *list != NULL; list++) {
+        if (strcmp(*list, key) == 0) {
+            return 1;
+        }
+    }
+    return 0;
+}
+
+/* A key as it is shown in a path: printable ASCII bytes (others '?'), at most
+ * KEY_SHOWN_MAX of them, then "..." when cut. The reference loader shows it the same way. */
+static void shown_key(char out[KEY_SHOWN_MAX + 4], const char *key)
+{
+    size_t i;
+    for (i = 0; i < KEY_SHOWN_MAX && key[i] != '\0'; i++) {
+        unsigned char c = (unsigned char)key[i];
+        out[i] = (c >= ' ' && c < 127) ? (char)c : '?';
+    }
+    if (key[i] != '\0') {
+        memcpy(out + i, "...", 3);
+        i += 3;
+    }
+    out[i] = '\0';
+}
+
+/*
+ * Refuses the first key of obj (an object, at path; "" for the top level) that is not in
+ * known: "<path>.<key>: unknown key (...)". A loader that skipped it would compute from a
+ * model other than the one the file describes.
+ */
+static int known_keys(errbuf_t *e, const cJSON *obj, const char *path,
+                      const char *const *known)
+{
+    const cJSON *it;
+    for (it = obj->child; it != NULL; it = it->next) {
+        char key[KEY_SHOWN_MAX + 4], kpath[PATH_MAX_LEN];
+        const char *const *k;
+        char list[128];
+        size_t len = 0;
+        const char *name = it->string != NULL ? it->string : "";
+        if (in_list(known, name)) {
+            continue;
+        }
+        shown_key(key, name);
+        if (path[0] == '\0') {
+            snprintf(kpath, sizeof kpath, "%s", key);
+        } else {
+            join_path(kpath, path, key);
+        }
+        if (in_list(KEYS_TREE, name)) {
+            return fail(e, kpath, "unknown key (kinematic trees are not supported yet: "
+                        "\"parent\", \"joint\" and \"ee\" belong to a tree format; "
+                        "this loader reads serial chains only)");
+        }
+        list[0] = '\0';
+        for (k = known; *k != NULL; k++) {
+            int w = snprintf(list + len, sizeof list - len, "%s%s", k == known ? "" : ", ", *k);
+            if (w < 0 || (size_t)w >= sizeof list - len) {
+                break;
+            }
+            len += (size_t)w;
+        }
+        return fail(e, kpath, "unknown key (known: %s)", list);
+    }
+    return 0;
 }
 
 /*
@@ -238,14 +320,19 @@ static int field_vector(errbuf_t *e, const cJSON *obj, const char *parent, const
     return vector(e, item, n, path, b, out);
 }
 
-/* Reads the mass, inertia and b shared by the base and the links (body index b). */
-static int body(errbuf_t *e, const cJSON *obj, const char *parent, int b, sbms_model_t *m)
+/* Reads the mass, inertia and b shared by the base and the links (body index b), after
+ * checking the object's keys against known. */
+static int body(errbuf_t *e, const cJSON *obj, const char *parent, int b,
+                const char *const *known, sbms_model_t *m)
 {
     char path[PATH_MAX_LEN];
     const cJSON *item;
 
     if (!cJSON_IsObject(obj)) {
         return fail(e, parent, "must be an object");
+    }
+    if (known_keys(e, obj, parent, known) != 0) {
+        return -1;
     }
     join_path(path, parent, "mass");
     if (required(e, obj, "mass", path, &item) != 0 ||
@@ -277,6 +364,9 @@ static int limits(errbuf_t *e, const cJSON *link, const char *parent, int j, sbm
     }
     if (!cJSON_IsObject(lim)) {
         return fail(e, lpath, "must be an object");
+    }
+    if (known_keys(e, lim, lpath, KEYS_LIMITS) != 0) {
+        return -1;
     }
     m->joint_limited[j] = 1;
     m->joint_q_min_rad[j] = -UNBOUNDED;
@@ -317,6 +407,9 @@ static int from_tree(errbuf_t *e, const cJSON *root, sbms_model_t *m)
     if (!cJSON_IsObject(root)) {
         return fail(e, "-", "parse error: the top level is not a JSON object");
     }
+    if (known_keys(e, root, "", KEYS_TOP) != 0) {
+        return -1;
+    }
 
     if (required(e, root, "name", "name", &item) != 0) {
         return -1;
@@ -330,7 +423,15 @@ static int from_tree(errbuf_t *e, const cJSON *root, sbms_model_t *m)
     }
     strcpy(m->name, item->valuestring);
 
-    if (required(e, root, "base", "base", &base) != 0 || body(e, base, "base", 0, m) != 0) {
+    /* free text, ignored */
+    if (member(e, root, "description", "description", &item) != 0) {
+        return -1;
+    }
+    if (item != NULL && !cJSON_IsString(item)) {
+        return fail(e, "description", "must be a string");
+    }
+
+    if (required(e, root, "base", "base", &base) != 0 || body(e, base, "base", 0, KEYS_BASE, m) != 0) {
         return -1;
     }
 
@@ -352,7 +453,7 @@ static int from_tree(errbuf_t *e, const cJSON *root, sbms_model_t *m)
     for (link = links->child; link != NULL; link = link->next, j++) {
         char path[PATH_MAX_LEN];
         snprintf(path, sizeof path, "links[%d]", j);
-        if (body(e, link, path, j + 1, m) != 0 ||
+        if (body(e, link, path, j + 1, KEYS_LINK, m) != 0 ||
             field_vector(e, link, path, "axis", 3, &BOUND_AXIS, m->joint_axis[j]) != 0 ||
             field_vector(e, link, path, "a", 3, &BOUND_LENGTH, m->body_a[j + 1]) != 0 ||
             limits(e, link, path, j, m) != 0) {

@@ -83,6 +83,40 @@ def _bounded(x, bound, path):
     return x
 
 
+# Known keys of each object of the format (models/README.md), in the C loader's order;
+# "description" is free text at the top level, read as a string and otherwise ignored.
+KEYS_TOP = ("name", "description", "base", "links")
+KEYS_BASE = ("mass", "inertia", "b")
+KEYS_LINK = ("mass", "inertia", "axis", "a", "b", "limits")
+KEYS_LIMITS = ("q", "qd", "tau")
+KEYS_TREE = ("parent", "joint", "ee")
+"""Keys of a future tree format: a file with them describes a branched system."""
+
+KEY_SHOWN_MAX = 32
+
+
+def shown_key(key):
+    """A key as the loaders show it in a path: its UTF-8 bytes, printable ASCII kept and
+    every other byte '?', at most KEY_SHOWN_MAX of them, then '...' when cut."""
+    raw = key.encode("utf-8", "surrogatepass")
+    out = "".join(chr(c) if 32 <= c < 127 else "?" for c in raw[:KEY_SHOWN_MAX])
+    return out + ("..." if len(raw) > KEY_SHOWN_MAX else "")
+
+
+def _known_keys(obj, path, known):
+    """Refuses the first key of obj not in known: '<path>.<key>: unknown key (...)'."""
+    for key in obj:
+        if key in known:
+            continue
+        shown = shown_key(key)
+        kpath = f"{path}.{shown}" if path else shown
+        if key in KEYS_TREE:
+            raise ModelError(kpath, 'unknown key (kinematic trees are not supported yet: "parent", '
+                                    '"joint" and "ee" belong to a tree format; this loader reads '
+                                    'serial chains only)')
+        raise ModelError(kpath, "unknown key (known: " + ", ".join(known) + ")")
+
+
 def _is_number(x):
     return isinstance(x, (int, float)) and not isinstance(x, bool)
 
@@ -167,9 +201,12 @@ def validate(src):
     """Validate a parsed model (a dict) and return a Model; raises ModelError."""
     if not isinstance(src, dict):
         raise ModelError("-", "parse error: top level is not an object")
+    _known_keys(src, "", KEYS_TOP)
     name = _get(src, "name", "name")
     if not isinstance(name, str):
         raise ModelError("name", "must be a string")
+    if "description" in src and not isinstance(src["description"], str):
+        raise ModelError("description", "must be a string")
     base = _get(src, "base", "base")
     links = _get(src, "links", "links")
     if not isinstance(links, list):
@@ -192,6 +229,7 @@ def validate(src):
 
     if not isinstance(base, dict):
         raise ModelError("base", "must be an object")
+    _known_keys(base, "base", KEYS_BASE)
     mass[0] = _bounded(_positive(_scalar(_get(base, "mass", "base.mass"), "base.mass"), "base.mass"),
                        BOUND_MASS, "base.mass")
     inertia[0] = _inertia(_get(base, "inertia", "base.inertia"), "base.inertia")
@@ -201,6 +239,7 @@ def validate(src):
         p = f"links[{i}]"
         if not isinstance(link, dict):
             raise ModelError(p, "must be an object")
+        _known_keys(link, p, KEYS_LINK)
         mass[i + 1] = _bounded(_positive(_scalar(_get(link, "mass", p + ".mass"), p + ".mass"),
                                          p + ".mass"), BOUND_MASS, p + ".mass")
         inertia[i + 1] = _inertia(_get(link, "inertia", p + ".inertia"), p + ".inertia")
@@ -212,6 +251,7 @@ def validate(src):
             continue
         if not isinstance(lim, dict):
             raise ModelError(p + ".limits", "must be an object")
+        _known_keys(lim, p + ".limits", KEYS_LIMITS)
         if "q" in lim:
             ql = _bounded(_vector(lim["q"], 2, p + ".limits.q"), BOUND_Q, p + ".limits.q")
             if not ql[0] < ql[1]:

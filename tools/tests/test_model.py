@@ -1,11 +1,14 @@
 """The model loader: good files load, each bad file is rejected naming its field."""
 
+import json
+import subprocess
+
 import numpy as np
 import pytest
 
 from helpers import MODEL_FILES, MODEL_IDS
-from sbms_tools import MODELS_DIR
-from sbms_tools.model import MAX_DOF, ModelError, load
+from sbms_tools import BIN_DIR, MODELS_DIR
+from sbms_tools.model import MAX_DOF, ModelError, load, validate
 
 
 def expected_rows():
@@ -50,3 +53,107 @@ def test_model_bad_file_rejected_naming_field(row):
     msg = str(exc.value)
     assert msg.startswith(field + ":")
     assert keyword in msg.lower()
+
+
+# ---- unknown keys: both loaders refuse them with the same path ---------------------------
+
+def _two_links():
+    return {"name": "two",
+            "base": {"mass": 50, "inertia": [[5, 0, 0], [0, 5, 0], [0, 0, 5]], "b": [0, 0, 0.5]},
+            "links": [{"mass": 5, "inertia": [[1, 0, 0], [0, 1, 0], [0, 0, 0.1]], "axis": [0, 0, 1],
+                       "a": [0, 0, 0.5], "b": [0, 0, 0.5], "limits": {"q": [-3, 3], "qd": 1, "tau": 10}},
+                      {"mass": 5, "inertia": [[1, 0, 0], [0, 1, 0], [0, 0, 0.1]], "axis": [0, 2, 0],
+                       "a": [0, 0, 0.5], "b": [0, 0, 0.5]}]}
+
+
+def _with(where, key, value):
+    src = _two_links()
+    obj = src
+    for w in where:
+        obj = obj[w]
+    obj[key] = value
+    return src
+
+
+# (where, key, value, the path both loaders name)
+UNKNOWN_KEYS = [
+    ((), "gravity", [0, 0, -9.81], "gravity"),
+    ((), "ee", [{"link": 1}], "ee"),
+    (("base",), "com", [0, 0, 0], "base.com"),
+    (("links", 1), "parent", 0, "links[1].parent"),
+    (("links", 0), "joint", {"type": "revolute"}, "links[0].joint"),
+    (("links", 0, "limits"), "effort", 10, "links[0].limits.effort"),
+    (("links", 1), "", 1, "links[1]."),
+    (("links", 1), "\u00e9t\x7f", 1, "links[1].??t?"),
+    (("links", 1), "abcdefghijklmnopqrstuvwxyz0123456789", 1,
+     "links[1].abcdefghijklmnopqrstuvwxyz012345..."),
+    ((), "description", 5, "description"),
+]
+EVAL_BIN = BIN_DIR / "sbms-eval"
+
+
+def _c_loader_message(path):
+    """The C loader's message for a model file (sbms-eval refuses it: exit 2, one line)."""
+    r = subprocess.run([str(EVAL_BIN), "--model", str(path)], input="", capture_output=True,
+                       text=True, timeout=30)
+    assert r.returncode == 2, (path, r.returncode, r.stderr)
+    prefix = f"sbms-eval: {path}: "
+    assert r.stderr.startswith(prefix), r.stderr
+    return r.stderr[len(prefix):].rstrip("\n")
+
+
+def _bad_files(tmp_path):
+    files = [MODELS_DIR / "bad" / r[0] for r in expected_rows()]
+    for i, (where, key, value, _) in enumerate(UNKNOWN_KEYS):
+        f = tmp_path / f"unknown_{i}.json"
+        f.write_text(json.dumps(_with(where, key, value)), encoding="utf-8")
+        files.append(f)
+    return files
+
+
+@pytest.mark.skipif(not EVAL_BIN.exists(), reason="sbms-eval not built")
+@pytest.mark.req("SBMS-MOD-009", "SBMS-MOD-013", "SBMS-MOD-014")
+def test_model_both_loaders_refuse_every_bad_file_naming_the_same_path(tmp_path):
+    # every file of models/bad and the unknown keys above: the reference loader and the
+    # C loader (through sbms-eval) refuse it, both messages start with the same path, and
+    # an unknown key gets the same message word for word
+    seen = 0
+    for f in _bad_files(tmp_path):
+        with pytest.raises(ModelError) as exc:
+            load(f)
+        c_msg = _c_loader_message(f)
+        assert c_msg.startswith(exc.value.path + ": "), (f.name, str(exc.value), c_msg)
+        if "unknown key" in str(exc.value):
+            assert c_msg == str(exc.value), f.name
+            seen += 1
+    assert seen == 7 + len(UNKNOWN_KEYS) - 1
+
+
+@pytest.mark.parametrize("where, key, value, path", UNKNOWN_KEYS, ids=[u[3] for u in UNKNOWN_KEYS])
+@pytest.mark.req("SBMS-MOD-013", "SBMS-MOD-014")
+def test_model_unknown_key_refused_with_its_path(where, key, value, path):
+    with pytest.raises(ModelError) as exc:
+        validate(_with(where, key, value))
+    assert exc.value.path == path
+    if key in ("parent", "joint", "ee"):
+        assert "kinematic trees are not supported yet" in exc.value.reason
+    elif key == "description":
+        assert exc.value.reason == "must be a string"
+    else:
+        assert exc.value.reason.startswith("unknown key (known: ")
+
+
+@pytest.mark.req("SBMS-MOD-015")
+def test_model_description_is_free_text_and_changes_nothing():
+    plain = validate(_two_links())
+    src = _two_links()
+    src["description"] = 'two links; "parent": not a key here'
+    described = validate(src)
+    for k in ("mass", "inertia", "axis", "a", "b", "q_min", "q_max", "qd_max", "tau_max"):
+        assert np.array_equal(getattr(described, k), getattr(plain, k)), k
+    # and a misspelt name is an unknown key, not a missing name
+    src = _two_links()
+    src["nmae"] = src.pop("name")
+    with pytest.raises(ModelError) as exc:
+        validate(src)
+    assert exc.value.path == "nmae" and exc.value.reason.startswith("unknown key")

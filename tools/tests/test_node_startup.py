@@ -184,3 +184,30 @@ def test_controller_kp_and_kv_options_set_the_gains():
     for j in range(6):
         assert low[1][j] == pytest.approx(0.25 * ref[1][j], rel=1e-12, abs=1e-15)
         assert same[1][j] == pytest.approx(ref[1][j], rel=1e-12, abs=1e-15)
+
+
+TREE_MSG = ("links[0].parent: unknown key (kinematic trees are not supported yet: \"parent\", "
+            "\"joint\" and \"ee\" belong to a tree format; this loader reads serial chains only)")
+
+
+def _tree_model(tmp_path):
+    # table1 with a parent on its first link: a key of a tree format, which read as a serial
+    # chain would make every number the node computes wrong
+    m = json.loads((REPO_ROOT / "models" / "table1.json").read_text())
+    m["links"][0]["parent"] = -1
+    f = tmp_path / "tree.json"
+    f.write_text(json.dumps(m))
+    return f
+
+
+@pytest.mark.parametrize("prog, extra", [
+    (CTL, ["--lcm-url", "memq://", "--exit-after", "0.1"]),
+    (PLANT, ["--lcm-url", "memq://", "--duration", "0.01"]),
+    (rig.BIN_DIR / "sbms-sil", ["--duration", "0.01"]),
+], ids=["controller", "plant", "sil"])
+@pytest.mark.req("SBMS-MOD-014", "SBMS-NODE-001", "SBMS-ERR-001")
+def test_node_refuses_a_model_with_a_parent_key_at_start(tmp_path, prog, extra):
+    f = _tree_model(tmp_path)
+    code, err, out = run([prog, "--model", f, *extra])
+    assert code == 2 and err == [f"{prog.name}: {f}: {TREE_MSG}"], (code, err)
+    assert out == ""                                        # nothing ran: no summary
