@@ -4,7 +4,8 @@
  *        which validates and prepares the model) -> H*_q at a few pseudo-random q.
  *
  * Invariants (abort on violation): either the loader fails with a message of the form
- * "<field path>: <reason>" (a documented path, a reason with one of the documented words;
+ * "<field path>: <reason>" (a documented path, a reason with one of the documented words,
+ * or an unknown key with one of the loader's lists of known keys;
  * "model: ..." from the core's own check would name no field and is a finding)
  * and leaves the model untouched, or it succeeds with 1 <= n <= SBMS_MAX_DOF, unit axes,
  * a total mass equal to the sum of the masses, and at three q (inside the joint limits,
@@ -28,8 +29,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 /* the paths and reason words of sbms_model_json.h */
 static int message_ok(const char *err)
 {
-    static const char *const tops[] = {"name:", "base.mass:", "base.inertia:", "base.b:",
-                                       "base:", "links:", "-:"};
+    static const char *const tops[] = {"name:", "description:", "base.mass:", "base.inertia:",
+                                       "base.b:", "base:", "links:", "-:"};
     static const char *const link_fields[] = {"mass:", "inertia:", "axis:", "a:", "b:",
                                               "limits.q:", "limits.qd:", "limits.tau:", "limits:"};
     static const char *const words[] = {"missing", "size", "finite", "positive", "symmetric",
@@ -38,9 +39,25 @@ static int message_ok(const char *err)
                                         /* the type of a whole member, and the buffer entry */
                                         "object", "array", "string", "duplicate", "memory",
                                         "given"};
+    /* an unknown key: "<path>.<key>: unknown key (...)" with the key as given (any text, at
+     * most 32 characters and "..."), so only the reason is checked: one of the loader's
+     * lists of known keys, or the tree keys' own message */
+    static const char *const unknown[] = {
+        ": unknown key (known: name, description, base, links)",
+        ": unknown key (known: mass, inertia, b)",
+        ": unknown key (known: mass, inertia, axis, a, b, limits)",
+        ": unknown key (known: q, qd, tau)",
+        (": unknown key (kinematic trees are not supported yet: \"parent\", \"joint\" and \"ee\" "
+         "belong to a tree format; this loader reads serial chains only)")};
     const char *reason = NULL;
     size_t k;
 
+    for (k = 0; k < sizeof unknown / sizeof unknown[0]; ++k) {
+        const size_t n = strlen(err), u = strlen(unknown[k]);
+        if (n > u && strcmp(err + n - u, unknown[k]) == 0) {
+            return 1;
+        }
+    }
     for (k = 0; k < sizeof tops / sizeof tops[0]; ++k) {
         if (strncmp(err, tops[k], strlen(tops[k])) == 0) {
             reason = err + strlen(tops[k]);

@@ -119,10 +119,15 @@ static int in_list(const char *const *list, const char *key)
 }
 
 /* A key as it is shown in a path: printable ASCII bytes (others '?'), at most
- * KEY_SHOWN_MAX of them, then "..." when cut. The reference loader shows it the same way. */
+ * KEY_SHOWN_MAX of them, then "..." when cut; the empty key as "". The reference loader
+ * shows it the same way. */
 static void shown_key(char out[KEY_SHOWN_MAX + 4], const char *key)
 {
     size_t i;
+    if (key[0] == '\0') {
+        memcpy(out, "\"\"", 3);
+        return;
+    }
     for (i = 0; i < KEY_SHOWN_MAX && key[i] != '\0'; i++) {
         unsigned char c = (unsigned char)key[i];
         out[i] = (c >= ' ' && c < 127) ? (char)c : '?';

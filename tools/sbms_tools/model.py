@@ -97,7 +97,10 @@ KEY_SHOWN_MAX = 32
 
 def shown_key(key):
     """A key as the loaders show it in a path: its UTF-8 bytes, printable ASCII kept and
-    every other byte '?', at most KEY_SHOWN_MAX of them, then '...' when cut."""
+    every other byte '?', at most KEY_SHOWN_MAX of them, then '...' when cut; the empty
+    key as '""'."""
+    if key == "":
+        return '""'
     raw = key.encode("utf-8", "surrogatepass")
     out = "".join(chr(c) if 32 <= c < 127 else "?" for c in raw[:KEY_SHOWN_MAX])
     return out + ("..." if len(raw) > KEY_SHOWN_MAX else "")
