@@ -5,7 +5,8 @@
 One JSON object per input line, {"q":[n], "qd":[n] (optional), "base_twist":[6]
 (optional), "base_pose":[7] (optional)}, gives one output line with the keys of DESIGN.md
 section 5 (17 significant digits), and with a base pose also ee_I, quat_I_ee, Jstar_I and
-Jstar_dot_qd (docs/design-notes.md), or {"error": "..."} for a bad line. Exit status 1 if any line failed, 2 for a bad
+Jstar_dot_qd (docs/design-notes.md), or {"error": "..."} for a bad line (an unknown key
+is one, named as sbms-eval names it). Exit status 1 if any line failed, 2 for a bad
 model or bad arguments. Useful to exercise the comparison tool and to hand-check numbers.
 """
 
@@ -17,7 +18,11 @@ import sys
 import numpy as np
 
 from . import reference
-from .model import ModelError, load
+from .model import ModelError, load, shown_key
+
+LINE_KEYS = ("q", "qd", "base_twist", "base_pose")
+"""The keys of an input line; any other is refused, as sbms-eval does (a misspelt key
+would silently change the answer)."""
 
 
 def _fmt(x):
@@ -51,7 +56,13 @@ def eval_line(model, line):
     """Evaluate one input line; returns the output line (an error object for a bad line)."""
     try:
         obj = json.loads(line)
-        if not isinstance(obj, dict) or "q" not in obj:
+        if not isinstance(obj, dict):
+            raise ValueError('expected a JSON object with "q"')
+        for key in obj:
+            if key not in LINE_KEYS:
+                shown = shown_key(key) if key != "" else ""     # already in quotes
+                raise ValueError(f'unknown key "{shown}" (expected {", ".join(LINE_KEYS)})')
+        if "q" not in obj:
             raise ValueError("q: missing")
         q = _vec(obj, "q", model.n)
         qd = _vec(obj, "qd", model.n) if "qd" in obj else None

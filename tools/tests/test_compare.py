@@ -1,12 +1,13 @@
 """The comparison tool, exercised against the reference itself behind the sbms-eval protocol."""
 
 import json
+import subprocess
 import sys
 
 import numpy as np
 import pytest
 
-from sbms_tools import MODELS_DIR, compare
+from sbms_tools import DEFAULT_EVAL, MODELS_DIR, compare
 
 REFEVAL = f"{sys.executable} -m sbms_tools.refeval"
 TABLE1 = MODELS_DIR / "table1.json"
@@ -79,3 +80,43 @@ def test_compare_samples_are_reproducible_and_in_range():
     tw = np.array([s["base_twist"] for s in a])
     assert np.all(np.abs(q) <= np.pi) and np.all(np.abs(qd) <= 1.0)
     assert np.all(np.abs(tw) <= compare.TWIST_RANGE)
+
+
+UNKNOWN_KEY_LINES = [
+    '{"q":[0,0,0,0,0,0],"qdot":[0,0,0,0,0,0]}',
+    '{"parent":0,"q":[0,0,0,0,0,0]}',
+    '{"q":[0,0,0,0,0,0],"joint":{"type":"revolute"}}',
+    '{"q":[0,0,0,0,0,0],"abcdefghijklmnopqrstuvwxyz0123456789":1}',
+    '{"q":[0,0,0,0,0,0],"a\\"b\\\\c\\u0001\u00e9":1}',
+    '{"Q":[0,0,0,0,0,0]}',
+    '{"q":[0,0,0,0,0,0],"":1}',
+]
+
+
+@pytest.mark.skipif(not DEFAULT_EVAL.exists(), reason="sbms-eval not built")
+@pytest.mark.req("SBMS-IF-008", "SBMS-IF-002")
+def test_refeval_refuses_unknown_keys_as_sbms_eval_does():
+    # each bad line between good ones: the reference protocol and sbms-eval answer it with
+    # the same error object, naming the key, and go on with the next line
+    from sbms_tools.model import load
+    from sbms_tools.refeval import eval_line
+    good = '{"q":[0.1,0.2,0.3,0.4,0.5,0.6]}'
+    lines = [good]
+    for bad in UNKNOWN_KEY_LINES:
+        lines += [bad, good]
+    text = "\n".join(lines) + "\n"
+    c = subprocess.run([str(DEFAULT_EVAL), "--model", str(TABLE1)], input=text.encode(),
+                       capture_output=True, timeout=60)
+    c_out = [json.loads(s) for s in c.stdout.decode().splitlines()]
+    model = load(TABLE1)
+    py_out = [json.loads(eval_line(model, s)[0]) for s in lines]
+    assert c.returncode == 1 and len(c_out) == len(py_out) == len(lines)
+    for i, (co, po) in enumerate(zip(c_out, py_out)):
+        if i % 2 == 0:
+            assert "error" not in co and "error" not in po and np.allclose(co["Hstar"], po["Hstar"])
+        else:
+            assert co == po, (lines[i], co, po)
+            assert po["error"].startswith('unknown key "') and \
+                po["error"].endswith('" (expected q, qd, base_twist, base_pose)')
+    assert py_out[3]["error"] == 'unknown key "parent" (expected q, qd, base_twist, base_pose)'
+    assert py_out[7]["error"].startswith('unknown key "abcdefghijklmnopqrstuvwxyz012345..."')
