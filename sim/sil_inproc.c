@@ -445,6 +445,10 @@ static int scenario_load(const char *path, scenario_t *sc, cJSON **root_out)
                                            "tau_default", "q0", "zero_momentum", "plant_stale_s",
                                            "stale_limit_s", "no_state_limit_s", "recover_count",
                                            "qd0", "base_twist0", "kp", "kv", NULL};
+    static const char *const top_keys[] = {"name", "description", "verifies", "seed", "run", "goals",
+                                           "faults", "transport", "expect", "expected", "fault", "mode",
+                                           "process", "netem", NULL};
+    static const char *const goal_keys[] = {"t", "duration", "q", NULL};
     size_t len = 0;
     char *text = sbms_file_read(path, &len);
     cJSON *root, *run, *it;
@@ -460,6 +464,20 @@ static int scenario_load(const char *path, scenario_t *sc, cJSON **root_out)
         return scn_fail(path, "scenario", "not a JSON object");
     }
     *root_out = root;
+    /* the keys of the scenario format (sim/README.md, tools/sbms_tools/faults.py): a
+     * misspelt one ("fualts", "goal") would run another scenario than the file's */
+    cJSON_ArrayForEach(it, root)
+    {
+        int k, ok = 0;
+        for (k = 0; top_keys[k] != NULL; ++k) {
+            ok |= strcmp(it->string, top_keys[k]) == 0;
+        }
+        if (!ok) {
+            char f[96];
+            snprintf(f, sizeof f, "%.80s", it->string);
+            return scn_fail(path, f, "unknown key");
+        }
+    }
     memset(sc, 0, sizeof *sc);
     strcpy(sc->name, "scenario");
     if (scn_str(root, "name", sc->name, sizeof sc->name, path, "scenario") != 0) {
@@ -542,6 +560,21 @@ static int scenario_load(const char *path, scenario_t *sc, cJSON **root_out)
             int nq = 0, j;
             double d, qg[SBMS_MAX_DOF];
             snprintf(where, sizeof where, "goals[%d]", sc->ngoals);
+            if (cJSON_IsObject(g)) {
+                const cJSON *gk;
+                cJSON_ArrayForEach(gk, g)
+                {
+                    int k, ok = 0;
+                    for (k = 0; goal_keys[k] != NULL; ++k) {
+                        ok |= strcmp(gk->string, goal_keys[k]) == 0;
+                    }
+                    if (!ok) {
+                        char f[128];
+                        snprintf(f, sizeof f, "%s.%.80s", where, gk->string);
+                        return scn_fail(path, f, "unknown key (t, duration, q)");
+                    }
+                }
+            }
             if (!cJSON_IsObject(g) || scn_num(g, "t", 0, 0, 3600, &sg->t_s, path, where) != 0
                 || scn_num(g, "duration", 1, 1e-6, 1e6, &d, path, where) != 0
                 || scn_list(cJSON_GetObjectItemCaseSensitive(g, "q"), qg, SBMS_MAX_DOF, &nq,

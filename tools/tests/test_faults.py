@@ -97,3 +97,41 @@ def test_scenario_without_faults_is_bit_identical_to_the_lockstep_run():
     assert a["plant"]["states_sent"] == b["plant"]["states_sent"] == 4001
     assert a["plant"]["state_hash"] == b["plant"]["state_hash"]
     assert a["controller"]["command_hash"] == b["controller"]["command_hash"]
+
+
+@pytest.mark.parametrize("patch,line", [
+    # a misspelt goal duration ran the goal in the default 1 s, a misspelt "faults" without any
+    ({"goals": [{"t": 0.0, "q": [0.1, -0.1, 0.1, 0.1, -0.1, 0.1], "duraton": 5.0}]},
+     "goals[0].duraton: unknown key (t, duration, q)"),
+    ({"fualts": [{"type": "sensor.bias", "q": 0.01}]}, "fualts: unknown key"),
+    ({"run": {"model": "models/table1.json", "duration_s": 1.5, "rate": 500}}, "run.rate: unknown key"),
+])
+@pytest.mark.req("SBMS-IF-009", "SBMS-ERR-001")
+def test_scenario_unknown_key_is_one_line_naming_its_path(tmp_path, patch, line):
+    sc = dict(BASE, **patch)
+    f = tmp_path / "bad.json"
+    f.write_text(json.dumps(sc))
+    p = subprocess.run([str(SIL), "--scenario", str(f)], capture_output=True, text=True, cwd=REPO_ROOT)
+    assert p.returncode == 2 and p.stdout == ""
+    assert p.stderr == f"sbms-sil: {f}: {line}\n", p.stderr
+
+
+@pytest.mark.req("SBMS-IF-009")
+def test_every_shipped_scenario_has_only_known_keys(tmp_path):
+    # each scenario of tests/scenarios and each campaign's inline scenario, its run made
+    # invalid so that sbms-sil stops right after its key checks: the error it names is the
+    # run's, never an unknown key
+    scenarios = {p.name: json.loads(p.read_text()) for p in (REPO_ROOT / "tests" / "scenarios").rglob("*.json")}
+    scenarios = {k: v for k, v in scenarios.items() if "links" not in v}   # a model file among them
+    for p in (REPO_ROOT / "tools" / "campaigns").glob("*.json"):
+        sc = json.loads(p.read_text())["scenario"]
+        if isinstance(sc, dict):
+            scenarios[p.name] = sc
+    assert len(scenarios) >= 30
+    for name, sc in scenarios.items():
+        sc.setdefault("run", {})["duration_s"] = -1
+        sc["run"].setdefault("model", "models/table1.json")
+        f = tmp_path / name
+        f.write_text(json.dumps(sc))
+        p = subprocess.run([str(SIL), "--scenario", str(f)], capture_output=True, text=True, cwd=REPO_ROOT)
+        assert p.returncode == 2 and p.stderr.startswith(f"sbms-sil: {f}: run.duration_s:"), (name, p.stderr)
