@@ -20,6 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .model import ModelError
+from .model import validate as validate_model
+
 REPO = Path(__file__).resolve().parents[2]
 """The repository (tools/sbms_tools/ -> ../..): relative paths of scenarios resolve here."""
 
@@ -310,6 +313,10 @@ def validate(spec, base_dir=None, runs_override=None):
                 raise SpecError(f"scenario.run.{key}", f"cannot read {p}: {exc.strerror}") from None
             except ValueError as exc:
                 raise SpecError(f"scenario.run.{key}", f"{p} does not parse: {exc}") from None
+            try:
+                validate_model(models[key])   # what sbms-sil would refuse, before any run
+            except ModelError as exc:
+                raise SpecError(f"scenario.run.{key}", f"{exc} (in {p})") from None
     model = models["model"]
     plant = models.get("plant_model", model)
     if not isinstance(plant.get("links"), list) or not plant["links"]:

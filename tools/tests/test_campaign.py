@@ -244,6 +244,11 @@ BAD = [
     ({"requirements": [{"outcome": "err_final", "max": 1e-4}]}, "requirements[0].outcome: must be one of"),
     ({"requirements": [{"outcome": "err_final_rad", "max": 1e-4, "rate": 1.5}]}, "requirements[0].rate"),
     ({"scenario": "tests/scenarios/no_such.json"}, "scenario: cannot read"),
+    ({"scenario": {"name": "tree", "run": {"model": "models/bad/tree_link_parent.json", "duration_s": 0.5}}},
+     "scenario.run.model: links[2].parent: unknown key (kinematic trees are not supported yet"),
+    ({"scenario": {"name": "gravity", "run": {"model": "models/table1.json",
+                                              "plant_model": "models/bad/unknown_top_key.json"}}},
+     "scenario.run.plant_model: gravity: unknown key (known: name, description, base, links)"),
 ]
 
 
