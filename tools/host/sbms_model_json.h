@@ -11,8 +11,12 @@
  *
  * Body 0 is the base; links[j] is body j+1 and carries joint j (its axis and limits).
  * "limits" is optional (joint_limited = 0 without it); inside it each of "q", "qd", "tau"
- * is optional and an omitted one means unbounded (the largest finite sbms_real). Keys not
- * named here are ignored, as the reference loader (tools/sbms_tools/model.py) does.
+ * is optional and an omitted one means unbounded (the largest finite sbms_real). A
+ * top-level "description" string is free text, ignored. Any key not named here is
+ * refused, as the reference loader (tools/sbms_tools/model.py) refuses it:
+ * "<path>.<key>: unknown key (known: ...)", and "parent", "joint", "ee" (keys of a tree
+ * format) "<path>.<key>: unknown key (kinematic trees are not supported yet: ...)"; the key
+ * is shown as printable ASCII, at most 32 bytes and "...", the empty key as "".
  *
  * The loader checks presence, types, sizes and finiteness itself, then passes the model to
  * sbms_model_prepare(), which checks the physics (positive masses, symmetric positive

@@ -252,7 +252,7 @@ BAD = [
 ]
 
 
-@pytest.mark.req("SBMS-CMP-001", "SBMS-ERR-001")
+@pytest.mark.req("SBMS-CMP-001", "SBMS-ERR-001", "SBMS-MOD-014")
 @pytest.mark.parametrize("change,message", BAD, ids=[m.split(":")[0] for _, m in BAD])
 def test_bad_spec_rejected_before_any_run(tmp_path, capsys, monkeypatch, change, message):
     """One line naming the field, exit 2, and no sbms-sil started (a stand-in that would
