@@ -447,7 +447,7 @@ static int scenario_load(const char *path, scenario_t *sc, cJSON **root_out)
                                            "qd0", "base_twist0", "kp", "kv", NULL};
     static const char *const top_keys[] = {"name", "description", "verifies", "seed", "run", "goals",
                                            "faults", "transport", "expect", "expected", "fault", "mode",
-                                           "process", "netem", NULL};
+                                           "process", "netem", "sil_args", NULL};
     static const char *const goal_keys[] = {"t", "duration", "q", NULL};
     size_t len = 0;
     char *text = sbms_file_read(path, &len);

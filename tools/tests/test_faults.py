@@ -128,6 +128,10 @@ def test_every_shipped_scenario_has_only_known_keys(tmp_path):
         if isinstance(sc, dict):
             scenarios[p.name] = sc
     assert len(scenarios) >= 30
+    # and every top-level key the fault-matrix checker reads (faults.py), "sil_args" too
+    scenarios["all_keys.json"] = json.loads(json.dumps(dict(
+        BASE, description="d", verifies=["SBMS-FLT-003"], expect={}, expected="e", fault="f", mode="m",
+        sil_args=["--fp-traps", "off"])))
     for name, sc in scenarios.items():
         sc.setdefault("run", {})["duration_s"] = -1
         sc["run"].setdefault("model", "models/table1.json")
