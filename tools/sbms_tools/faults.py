@@ -19,7 +19,8 @@ Checked for EVERY scenario (the invariants):
     peak link momentum (the plant summary's *_rel figures).
 
 `expect` (all optional; times in s of simulated time; "err" is the true tracking error
-q_des - q_true, max over joints, from the telemetry's q_des and the true state):
+q_des - q_true, max over joints, from the telemetry's q_des and the true state; any other
+key fails the case before it runs, naming it):
   fault_within:   {"after": T, "s": S}      first FAULT at or after T within S
   recover_within: {"after": T, "s": S}      first FAULT -> HOLD at or after T within S
   no_fault: true                           never FAULT
@@ -117,12 +118,23 @@ def _first(times, mask, after):
     return float(times[idx[0]]) if idx.size else None
 
 
+EXPECT_KEYS = ("fault_within", "recover_within", "no_fault", "faults_min", "mode_at", "aborted_within",
+               "bad_goal_at", "err_max", "err_min_peak", "err_rms", "err_final", "same_plant_as", "summary",
+               "flags_seen", "hold_on_recovery", "recovery_law_check")
+"""The keys of `expect` (the module's doc): a misspelt one would pass without being checked."""
+
+
 def run_one(path, out_dir, bin_dir, hashes):
     sc = json.loads(Path(path).read_text())
     name = sc["name"]
     r = Result(name)
     r.scenario = sc
     expect = sc.get("expect", {})
+    unknown = [k for k in expect if k not in EXPECT_KEYS]
+    r.check("expect has only known keys", not unknown,
+            "; ".join(f"expect.{k}: unknown key" for k in unknown))
+    if unknown:
+        return r
     log_path = out_dir / f"{name}.lcmlog"
     t_start = time.monotonic()
     extra = [str(x) for x in sc.get("sil_args", [])]

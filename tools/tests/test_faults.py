@@ -62,6 +62,19 @@ def test_checker_passes_the_derived_deadline(tmp_path):
     assert case["rerun_same_seed"][0] == case["state_hash"]
 
 
+@pytest.mark.req("SBMS-IF-009", "SBMS-FLT-003")
+def test_checker_fails_an_unknown_expectation_key(tmp_path, capsys):
+    # "no_falt" would be ignored and the case pass without its check; the checker fails
+    # it, naming the key, before any run
+    sc = dict(BASE, expect={"no_falt": True, "faults_min": 1})
+    rc = faults.main(["--scenarios", str(_write(tmp_path, sc)), "--out", str(tmp_path / "out")])
+    out = capsys.readouterr().out
+    assert rc == 1
+    assert "failed: expect has only known keys: expect.no_falt: unknown key" in out
+    case = json.loads((tmp_path / "out" / "matrix.json").read_text())["cases"][0]
+    assert [c["what"] for c in case["checks"]] == ["expect has only known keys"]   # nothing ran
+
+
 @pytest.mark.parametrize("patch,field", [
     ({"faults": [{"type": "sensor.noise", "q_sigma": -1}]}, "faults[0].q_sigma"),
     ({"faults": [{"type": "sensor.nois"}]}, "faults[0].type"),
