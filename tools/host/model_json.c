@@ -96,12 +96,17 @@ static void join_path(char path[PATH_MAX_LEN], const char *parent, const char *k
     path[np + 1 + nk] = '\0';
 }
 
-/* Known keys of each object of the format (models/README.md). "description" is free text
- * at the top level, read as a string and otherwise ignored. */
+/* Known keys of each object of the format (models/README.md), NULL-terminated, and the
+ * same list as the message shows it. "description" is free text at the top level, read as
+ * a string and otherwise ignored. */
 static const char *const KEYS_TOP[] = {"name", "description", "base", "links", NULL};
 static const char *const KEYS_BASE[] = {"mass", "inertia", "b", NULL};
 static const char *const KEYS_LINK[] = {"mass", "inertia", "axis", "a", "b", "limits", NULL};
 static const char *const KEYS_LIMITS[] = {"q", "qd", "tau", NULL};
+#define KEYS_TOP_TEXT "name, description, base, links"
+#define KEYS_BASE_TEXT "mass, inertia, b"
+#define KEYS_LINK_TEXT "mass, inertia, axis, a, b, limits"
+#define KEYS_LIMITS_TEXT "q, qd, tau"
 
 /* Keys of a future tree format (a link's parent body, its joint, end effectors): a file
  * that has them describes a branched system, which read as a serial chain gives wrong
@@ -141,42 +146,30 @@ static void shown_key(char out[KEY_SHOWN_MAX + 4], const char *key)
 
 /*
  * Refuses the first key of obj (an object, at path; "" for the top level) that is not in
- * known: "<path>.<key>: unknown key (...)". A loader that skipped it would compute from a
- * model other than the one the file describes.
+ * known (shown as known_text): "<path>.<key>: unknown key (...)". A loader that skipped it
+ * would compute from a model other than the one the file describes.
  */
 static int known_keys(errbuf_t *e, const cJSON *obj, const char *path,
-                      const char *const *known)
+                      const char *const *known, const char *known_text)
 {
     const cJSON *it;
     for (it = obj->child; it != NULL; it = it->next) {
         char key[KEY_SHOWN_MAX + 4], kpath[PATH_MAX_LEN];
-        const char *const *k;
-        char list[128];
-        size_t len = 0;
-        const char *name = it->string != NULL ? it->string : "";
-        if (in_list(known, name)) {
+        if (in_list(known, it->string)) {
             continue;
         }
-        shown_key(key, name);
+        shown_key(key, it->string);
         if (path[0] == '\0') {
             snprintf(kpath, sizeof kpath, "%s", key);
         } else {
             join_path(kpath, path, key);
         }
-        if (in_list(KEYS_TREE, name)) {
+        if (in_list(KEYS_TREE, it->string)) {
             return fail(e, kpath, "unknown key (kinematic trees are not supported yet: "
                         "\"parent\", \"joint\" and \"ee\" belong to a tree format; "
                         "this loader reads serial chains only)");
         }
-        list[0] = '\0';
-        for (k = known; *k != NULL; k++) {
-            int w = snprintf(list + len, sizeof list - len, "%s%s", k == known ? "" : ", ", *k);
-            if (w < 0 || (size_t)w >= sizeof list - len) {
-                break;
-            }
-            len += (size_t)w;
-        }
-        return fail(e, kpath, "unknown key (known: %s)", list);
+        return fail(e, kpath, "unknown key (known: %s)", known_text);
     }
     return 0;
 }
@@ -328,7 +321,7 @@ static int field_vector(errbuf_t *e, const cJSON *obj, const char *parent, const
 /* Reads the mass, inertia and b shared by the base and the links (body index b), after
  * checking the object's keys against known. */
 static int body(errbuf_t *e, const cJSON *obj, const char *parent, int b,
-                const char *const *known, sbms_model_t *m)
+                const char *const *known, const char *known_text, sbms_model_t *m)
 {
     char path[PATH_MAX_LEN];
     const cJSON *item;
@@ -336,7 +329,7 @@ static int body(errbuf_t *e, const cJSON *obj, const char *parent, int b,
     if (!cJSON_IsObject(obj)) {
         return fail(e, parent, "must be an object");
     }
-    if (known_keys(e, obj, parent, known) != 0) {
+    if (known_keys(e, obj, parent, known, known_text) != 0) {
         return -1;
     }
     join_path(path, parent, "mass");
@@ -370,7 +363,7 @@ static int limits(errbuf_t *e, const cJSON *link, const char *parent, int j, sbm
     if (!cJSON_IsObject(lim)) {
         return fail(e, lpath, "must be an object");
     }
-    if (known_keys(e, lim, lpath, KEYS_LIMITS) != 0) {
+    if (known_keys(e, lim, lpath, KEYS_LIMITS, KEYS_LIMITS_TEXT) != 0) {
         return -1;
     }
     m->joint_limited[j] = 1;
@@ -412,7 +405,7 @@ static int from_tree(errbuf_t *e, const cJSON *root, sbms_model_t *m)
     if (!cJSON_IsObject(root)) {
         return fail(e, "-", "parse error: the top level is not a JSON object");
     }
-    if (known_keys(e, root, "", KEYS_TOP) != 0) {
+    if (known_keys(e, root, "", KEYS_TOP, KEYS_TOP_TEXT) != 0) {
         return -1;
     }
 
@@ -436,7 +429,8 @@ static int from_tree(errbuf_t *e, const cJSON *root, sbms_model_t *m)
         return fail(e, "description", "must be a string");
     }
 
-    if (required(e, root, "base", "base", &base) != 0 || body(e, base, "base", 0, KEYS_BASE, m) != 0) {
+    if (required(e, root, "base", "base", &base) != 0 ||
+        body(e, base, "base", 0, KEYS_BASE, KEYS_BASE_TEXT, m) != 0) {
         return -1;
     }
 
@@ -458,7 +452,7 @@ static int from_tree(errbuf_t *e, const cJSON *root, sbms_model_t *m)
     for (link = links->child; link != NULL; link = link->next, j++) {
         char path[PATH_MAX_LEN];
         snprintf(path, sizeof path, "links[%d]", j);
-        if (body(e, link, path, j + 1, KEYS_LINK, m) != 0 ||
+        if (body(e, link, path, j + 1, KEYS_LINK, KEYS_LINK_TEXT, m) != 0 ||
             field_vector(e, link, path, "axis", 3, &BOUND_AXIS, m->joint_axis[j]) != 0 ||
             field_vector(e, link, path, "a", 3, &BOUND_LENGTH, m->body_a[j + 1]) != 0 ||
             limits(e, link, path, j, m) != 0) {
