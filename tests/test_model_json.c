@@ -599,6 +599,42 @@ static void test_model_json_unknown_key_comes_before_a_missing_field(void **stat
     assert_true(rejected_as("nmae", text, "nmae", "unknown key"));
 }
 
+/* GOOD_MODEL with its first occurrence of from replaced by to (the caller frees it). */
+static char *replaced(const char *from, const char *to)
+{
+    const char *at = strstr(GOOD_MODEL, from);
+    size_t head, n = sizeof GOOD_MODEL + strlen(to);
+    char *text = malloc(n);
+    assert_non_null(at);
+    assert_non_null(text);
+    head = (size_t)(at - GOOD_MODEL);
+    snprintf(text, n, "%.*s%s%s", (int)head, GOOD_MODEL, to, at + strlen(from));
+    return text;
+}
+
+/* Verifies: SBMS-MOD-013, SBMS-MOD-009 */
+static void test_model_json_refuses_a_nul_escape_in_a_string(void **state)
+{
+    sbms_model_t m;
+    char err[ERR_LEN], *text;
+    (void)state;
+
+    /* the parser ends a string at \u0000: "mass\u0000x" would be read as "mass" */
+    text = replaced("{\"mass\":5,", "{\"mass\\u0000x\":5,");
+    assert_true(rejected_as("key mass\\u0000x", text, "-", "\\u0000 escape"));
+    free(text);
+    text = replaced("\"name\":\"two\"", "\"name\":\"tw\\u0000o\"");
+    assert_true(rejected_as("name tw\\u0000o", text, "-", "parse error at line 1, column 12"));
+    free(text);
+    /* an escaped backslash before u0000 is six characters of text, and \" does not end it */
+    text = replaced("\"name\":\"two\"", "\"name\":\"t\\\"w\\\\u0000o\"");
+    if (sbms_model_json_parse(text, &m, err, sizeof err) != 0) {
+        fail_msg("refused: %s", err);
+    }
+    assert_string_equal(m.name, "t\"w\\u0000o");
+    free(text);
+}
+
 /* Verifies: SBMS-MOD-015 */
 static void test_model_json_description_is_free_text(void **state)
 {
@@ -708,6 +744,7 @@ int main(void)
         cmocka_unit_test(test_model_json_refuses_unknown_keys_with_their_path),
         cmocka_unit_test(test_model_json_unknown_key_comes_before_a_missing_field),
         cmocka_unit_test(test_model_json_description_is_free_text),
+        cmocka_unit_test(test_model_json_refuses_a_nul_escape_in_a_string),
         cmocka_unit_test(test_model_json_reports_parse_errors_with_line),
         cmocka_unit_test(test_model_json_load_reports_unreadable_and_nul_files),
         cmocka_unit_test(test_model_json_error_buffer_is_optional_and_bounded),

@@ -28,7 +28,8 @@
  * the words: missing, size, finite, positive, symmetric, definite, triangle, zero,
  * too many, empty, order, parse, range (a magnitude outside the bounds of
  * models/README.md, "Bounds", checked before any arithmetic so nothing overflows). A JSON syntax error reads
- * "parse error at line L, column C: ...". A member of the wrong JSON type or given twice
+ * "parse error at line L, column C: ..." (also a \u0000 escape in a string, which the
+ * parser would cut the string at: a key "mass\u0000x" read as "mass"). A member of the wrong JSON type or given twice
  * is named by its path, also "base", "links[j]" and "links[j].limits", with a reason
  * containing object, array, string or duplicate.
  *

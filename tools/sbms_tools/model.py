@@ -200,10 +200,29 @@ def _axis(x, path):
     return k / norm
 
 
+def _has_nul(tree):
+    """A NUL character in any key or string of a parsed JSON tree (iterative: any depth)."""
+    todo = [tree]
+    while todo:
+        x = todo.pop()
+        if isinstance(x, str):
+            if "\0" in x:
+                return True
+        elif isinstance(x, dict):
+            todo.extend(x.keys())
+            todo.extend(x.values())
+        elif isinstance(x, list):
+            todo.extend(x)
+    return False
+
+
 def validate(src):
     """Validate a parsed model (a dict) and return a Model; raises ModelError."""
     if not isinstance(src, dict):
         raise ModelError("-", "parse error: top level is not an object")
+    if _has_nul(src):
+        # the C loader's parser ends a string there: "mass\u0000x" would read as "mass"
+        raise ModelError("-", "parse error: a \\u0000 escape (a NUL character) in a string")
     _known_keys(src, "", KEYS_TOP)
     name = _get(src, "name", "name")
     if not isinstance(name, str):

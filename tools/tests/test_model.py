@@ -103,11 +103,21 @@ def _c_loader_message(path):
     return r.stderr[len(prefix):].rstrip("\n")
 
 
+# a \u0000 escape in a key or a string: the C parser would end the string there (a key
+# "mass\u0000x" read as "mass"), so both loaders refuse the whole file
+NUL_ESCAPES = [(("links", 0), "mass\0x", 5), ((), "name", "tw\0o"), (("base",), "com\0", [0, 0, 0])]
+
+
 def _bad_files(tmp_path):
     files = [MODELS_DIR / "bad" / r[0] for r in expected_rows()]
     for i, (where, key, value, _) in enumerate(UNKNOWN_KEYS):
         f = tmp_path / f"unknown_{i}.json"
         f.write_text(json.dumps(_with(where, key, value)), encoding="utf-8")
+        files.append(f)
+    for i, (where, key, value) in enumerate(NUL_ESCAPES):
+        f = tmp_path / f"nul_{i}.json"
+        f.write_text(json.dumps(_with(where, key, value)), encoding="utf-8")
+        assert "\\u0000" in f.read_text()
         files.append(f)
     return files
 
@@ -118,7 +128,7 @@ def test_model_both_loaders_refuse_every_bad_file_naming_the_same_path(tmp_path)
     # every file of models/bad and the unknown keys above: the reference loader and the
     # C loader (through sbms-eval) refuse it, both messages start with the same path, and
     # an unknown key gets the same message word for word
-    seen = 0
+    seen, nul = 0, 0
     for f in _bad_files(tmp_path):
         with pytest.raises(ModelError) as exc:
             load(f)
@@ -127,7 +137,10 @@ def test_model_both_loaders_refuse_every_bad_file_naming_the_same_path(tmp_path)
         if "unknown key" in str(exc.value):
             assert c_msg == str(exc.value), f.name
             seen += 1
-    assert seen == 7 + len(UNKNOWN_KEYS) - 1
+        if "\\u0000 escape" in str(exc.value):
+            assert exc.value.path == "-" and "\\u0000 escape (a NUL character) in a string" in c_msg
+            nul += 1
+    assert seen == 7 + len(UNKNOWN_KEYS) - 1 and nul == len(NUL_ESCAPES)
 
 
 @pytest.mark.parametrize("where, key, value, path", UNKNOWN_KEYS, ids=[u[3] for u in UNKNOWN_KEYS])
