@@ -78,6 +78,7 @@
 
 #include "sbms_cli.h"
 #include "sbms_file.h"
+#include "sbms_json_text.h"
 #include "sbms_model_json.h"
 
 #include "controller.h"
@@ -456,6 +457,14 @@ static int scenario_load(const char *path, scenario_t *sc, cJSON **root_out)
     if (text == NULL) {
         fprintf(stderr, "sbms-sil: --scenario %s: %s\n", path, sbms_file_strerror(errno));
         return -1;
+    }
+    {
+        /* cJSON ends a string at \u0000: a key "faults\u0000x" would be read as "faults" */
+        size_t pos;
+        if (sbms_json_nul_escape(text, &pos)) {
+            free(text);
+            return scn_fail(path, "scenario", "a \\u0000 escape (a NUL character) in a string");
+        }
     }
     root = cJSON_ParseWithLength(text, len);
     free(text);

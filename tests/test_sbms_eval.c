@@ -236,6 +236,9 @@ static void test_sbms_eval_bad_lines_give_error_lines_in_place_and_exit_1(void *
         {"{\"q\":[0,0,0,0,0,0],\"base_twist\":[0,0,0]}", "base_twist: wrong size"},
         {"{\"q\":[0,0,0,0,0,0],\"base_twist\":[0,0,0,0,0,-1e999]}", "base_twist: element 5"},
         {"{\"q\":[0,0,0,0,0,0],\"qdot\":[0,0,0,0,0,0]}", "unknown key"},
+        /* cJSON would end the key at \u0000 and read "q" */
+        {"{\"q\\u0000x\":[0,0,0,0,0,0]}", "invalid JSON: \\u0000 escape at column 4"},
+        {"{\"q\":[0,0,0,0,0,0],\"a\\\\u0000\":1}", "unknown key \"a\\u0000\""},
         {"{\"q\":[0,0,0,0,0,0],\"q\":[1,1,1,1,1,1]}", "duplicate"},
         {"[0,0,0,0,0,0]", "object"},
         {"{\"q\":[0,0,0,0,0,0]} trailing", "invalid JSON"},

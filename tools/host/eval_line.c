@@ -17,6 +17,7 @@
 #include "sbms/model.h"
 #include "sbms/task.h"
 #include "sbms_eval_line.h"
+#include "sbms_json_text.h"
 
 #define ERR_MAX SBMS_EVAL_ERR_MAX
 
@@ -209,6 +210,14 @@ static int parse_request(const char *line, size_t len, int n, request_t *req, ch
     if (strlen(line) != len) {
         snprintf(err, ERR_MAX, "invalid JSON: NUL byte at column %zu", strlen(line) + 1);
         return -1;
+    }
+    {
+        /* cJSON ends a string at \u0000: a key "q\u0000x" would be read as "q" */
+        size_t pos;
+        if (sbms_json_nul_escape(line, &pos)) {
+            snprintf(err, ERR_MAX, "invalid JSON: \\u0000 escape at column %zu", pos + 1);
+            return -1;
+        }
     }
     g_oom = 0;
     root = cJSON_ParseWithOpts(line, &end, 1);

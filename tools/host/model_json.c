@@ -9,6 +9,7 @@
  */
 #include "sbms_model_json.h"
 #include "sbms_file.h"
+#include "sbms_json_text.h"
 
 #include <cjson/cJSON.h>
 #include <errno.h>
@@ -603,33 +604,6 @@ static void line_col(const char *text, size_t pos, int *line, int *col)
     }
 }
 
-/*
- * Finds a \u0000 escape inside a JSON string (its offset in *pos). The parser would end the
- * string there: a key "mass\u0000x" would read as "mass", a key this loader knows, and
- * the rest of a name would be lost.
- */
-static int nul_escape(const char *text, size_t *pos)
-{
-    size_t i;
-    int in_string = 0;
-    for (i = 0; text[i] != '\0'; i++) {
-        if (!in_string) {
-            in_string = text[i] == '"';
-        } else if (text[i] == '"') {
-            in_string = 0;
-        } else if (text[i] == '\\') {
-            if (strncmp(text + i + 1, "u0000", 5) == 0) {
-                *pos = i;
-                return 1;
-            }
-            if (text[i + 1] != '\0') {
-                i++; /* the escaped character, e.g. \" or \\ */
-            }
-        }
-    }
-    return 0;
-}
-
 /* The parse stage, shared by _parse and _load (len: bytes of text, for NUL detection). */
 static int parse(const char *text, size_t len, sbms_model_t *model, errbuf_t *e)
 {
@@ -649,7 +623,7 @@ static int parse(const char *text, size_t len, sbms_model_t *model, errbuf_t *e)
 
     {
         size_t pos;
-        if (nul_escape(text, &pos)) {
+        if (sbms_json_nul_escape(text, &pos)) {
             int line, col;
             line_col(text, pos, &line, &col);
             return fail(e, "-", "parse error at line %d, column %d: a \\u0000 escape (a NUL "

@@ -39,8 +39,8 @@ void sbms_eval_free(sbms_eval_t *ev);
 /**
  * Answers one input line (len bytes at line, which must be NUL-terminated at line[len];
  * no line end): the result object, or {"error":"..."} for a line that cannot be evaluated
- * (invalid JSON, NUL byte, unknown or duplicate key, wrong size, non-finite input, a core
- * failure, a non-finite result). The answer is ev->s (one line, no line end, valid JSON).
+ * (invalid JSON, NUL byte or \u0000 escape, unknown or duplicate key, wrong size,
+ * non-finite input, a core failure, a non-finite result). The answer is ev->s (one line, no line end, valid JSON).
  * @return 0 if evaluated; 1 if the answer is an error line; -1 if out of memory (ev->s
  *         is then not an answer).
  */

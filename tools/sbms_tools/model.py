@@ -200,6 +200,24 @@ def _axis(x, path):
     return k / norm
 
 
+def nul_escape(text):
+    """The offset of the first \\u0000 escape inside a JSON string of text, else None (the
+    scan of tools/host/json_text.c: an escaped backslash before u0000 is text)."""
+    in_string, i = False, 0
+    while i < len(text):
+        c = text[i]
+        if not in_string:
+            in_string = c == '"'
+        elif c == '"':
+            in_string = False
+        elif c == "\\":
+            if text.startswith("u0000", i + 1):
+                return i
+            i += 1
+        i += 1
+    return None
+
+
 def _has_nul(tree):
     """A NUL character in any key or string of a parsed JSON tree (iterative: any depth)."""
     todo = [tree]

@@ -18,7 +18,7 @@ import sys
 import numpy as np
 
 from . import reference
-from .model import ModelError, load, shown_key
+from .model import ModelError, load, nul_escape, shown_key
 
 LINE_KEYS = ("q", "qd", "base_twist", "base_pose")
 """The keys of an input line; any other is refused, as sbms-eval does (a misspelt key
@@ -55,6 +55,10 @@ def _vec(obj, key, size):
 def eval_line(model, line):
     """Evaluate one input line; returns the output line (an error object for a bad line)."""
     try:
+        pos = nul_escape(line)
+        if pos is not None:
+            col = len(line[:pos].encode("utf-8", "surrogatepass")) + 1     # sbms-eval counts bytes
+            raise ValueError(f"invalid JSON: \\u0000 escape at column {col}")
         obj = json.loads(line)
         if not isinstance(obj, dict):
             raise ValueError('expected a JSON object with "q"')

@@ -91,6 +91,9 @@ UNKNOWN_KEY_LINES = [
     '{"Q":[0,0,0,0,0,0]}',
     '{"q":[0,0,0,0,0,0],"":1}',
 ]
+# a \u0000 escape: cJSON would end the key there and read "q"; "\\u0000" is text
+NUL_LINES = ['{"q\\u0000x":[0,0,0,0,0,0]}', '{"q":[0,0,0,0,0,0],"qd":[0,0,0,0,0,0],"n\u00e9\\u0000":1}',
+             '{"q":[0,0,0,0,0,0],"a\\\\u0000":1}']
 
 
 @pytest.mark.skipif(not DEFAULT_EVAL.exists(), reason="sbms-eval not built")
@@ -102,7 +105,7 @@ def test_refeval_refuses_unknown_keys_as_sbms_eval_does():
     from sbms_tools.refeval import eval_line
     good = '{"q":[0.1,0.2,0.3,0.4,0.5,0.6]}'
     lines = [good]
-    for bad in UNKNOWN_KEY_LINES:
+    for bad in UNKNOWN_KEY_LINES + NUL_LINES:
         lines += [bad, good]
     text = "\n".join(lines) + "\n"
     c = subprocess.run([str(DEFAULT_EVAL), "--model", str(TABLE1)], input=text.encode(),
@@ -116,7 +119,12 @@ def test_refeval_refuses_unknown_keys_as_sbms_eval_does():
             assert "error" not in co and "error" not in po and np.allclose(co["Hstar"], po["Hstar"])
         else:
             assert co == po, (lines[i], co, po)
-            assert po["error"].startswith('unknown key "') and \
-                po["error"].endswith('" (expected q, qd, base_twist, base_pose)')
+            if i < 2 * len(UNKNOWN_KEY_LINES):
+                assert po["error"].startswith('unknown key "') and \
+                    po["error"].endswith('" (expected q, qd, base_twist, base_pose)')
     assert py_out[3]["error"] == 'unknown key "parent" (expected q, qd, base_twist, base_pose)'
     assert py_out[7]["error"].startswith('unknown key "abcdefghijklmnopqrstuvwxyz012345..."')
+    k = 2 * len(UNKNOWN_KEY_LINES) + 1
+    assert [py_out[k + 2 * j]["error"] for j in range(3)] == [
+        "invalid JSON: \\u0000 escape at column 4", "invalid JSON: \\u0000 escape at column 43",
+        'unknown key "a\\u0000" (expected q, qd, base_twist, base_pose)']

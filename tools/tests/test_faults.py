@@ -118,6 +118,8 @@ def test_scenario_without_faults_is_bit_identical_to_the_lockstep_run():
      "goals[0].duraton: unknown key (t, duration, q)"),
     ({"fualts": [{"type": "sensor.bias", "q": 0.01}]}, "fualts: unknown key"),
     ({"run": {"model": "models/table1.json", "duration_s": 1.5, "rate": 500}}, "run.rate: unknown key"),
+    # cJSON would end the key at \u0000 and read "faults"
+    ({"faults\0x": [{"type": "sensor.bias", "q": 0.01}]}, "scenario: a \\u0000 escape (a NUL character) in a string"),
 ])
 @pytest.mark.req("SBMS-IF-009", "SBMS-ERR-001")
 def test_scenario_unknown_key_is_one_line_naming_its_path(tmp_path, patch, line):
