@@ -457,6 +457,25 @@ int sbms_fault_set_parse(sbms_fault_set_t *fs, const cJSON *faults, const cJSON 
     return 0;
 }
 
+int sbms_fault_scenario_check_keys(const cJSON *root, char *err, size_t size)
+{
+    static const char *const keys[] = {"name", "description", "verifies", "seed", "run", "goals", "faults",
+                                       "transport", "expect", "expected", "fault", "mode", "process", "netem",
+                                       "sil_args", NULL};
+    const cJSON *it;
+    cJSON_ArrayForEach(it, root)
+    {
+        int k, ok = 0;
+        for (k = 0; keys[k] != NULL; ++k) {
+            ok |= strcmp(it->string, keys[k]) == 0;
+        }
+        if (!ok) {
+            return fail(err, size, it->string, "", "unknown key");
+        }
+    }
+    return 0;
+}
+
 int sbms_fault_set_touches_plant(const sbms_fault_set_t *fs)
 {
     int i;

@@ -141,6 +141,15 @@ int sbms_fault_set_parse(sbms_fault_set_t *fs, const cJSON *faults, const cJSON 
                          size_t err_size);
 
 /**
+ * Checks the top-level keys of a scenario file (root, an object) against those of the
+ * scenario format (sim/README.md): each reader takes what it needs (the plant `faults`
+ * and `seed`, the relay `transport`, sbms-sil all of it, the fault-matrix checker
+ * `expect`), so a misspelt key ("fualts") would run another scenario than the file's.
+ * Returns 0, or -1 with "<key>: unknown key" in err.
+ */
+int sbms_fault_scenario_check_keys(const cJSON *root, char *err, size_t err_size);
+
+/**
  * Reads one transport direction (NET, see the file comment) into cfg (zeroed first);
  * `where` prefixes the error text. Returns 0 or -1 with err set.
  */

@@ -49,6 +49,7 @@
 
 #include "sbms_cli.h"
 #include "sbms_file.h"
+#include "sbms_json_text.h"
 
 #include "fault.h"
 #include "fault_net.h"
@@ -149,10 +150,24 @@ static int load_faults(const char *path, sbms_fault_net_config_t cfg[DIRS], int 
         fprintf(stderr, PROG ": --faults %s: %s\n", path, sbms_file_strerror(errno));
         return -1;
     }
+    {
+        /* cJSON ends a string at \u0000: a key "transport\u0000x" would be read as "transport" */
+        size_t pos;
+        if (sbms_json_nul_escape(text, &pos)) {
+            fprintf(stderr, PROG ": %s: a \\u0000 escape (a NUL character) in a string\n", path);
+            free(text);
+            return -1;
+        }
+    }
     root = cJSON_ParseWithLength(text, len);
     free(text);
     if (root == NULL || !cJSON_IsObject(root)) {
         fprintf(stderr, PROG ": %s: not a JSON object\n", path);
+        cJSON_Delete(root);
+        return -1;
+    }
+    if (sbms_fault_scenario_check_keys(root, err, sizeof err) != 0) {
+        fprintf(stderr, PROG ": %s: %s\n", path, err);
         cJSON_Delete(root);
         return -1;
     }

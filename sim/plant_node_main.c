@@ -39,6 +39,7 @@
 
 #include "sbms_cli.h"
 #include "sbms_file.h"
+#include "sbms_json_text.h"
 #include "sbms_model_json.h"
 #include "sbms_rt.h"
 #include "sbms_lcm_url.h"
@@ -85,10 +86,24 @@ static int load_faults(const char *path, int n, double seed_opt)
         fprintf(stderr, "sbms-plant: --faults %s: %s\n", path, sbms_file_strerror(errno));
         return -1;
     }
+    {
+        /* cJSON ends a string at \u0000: a key "faults\u0000x" would be read as "faults" */
+        size_t pos;
+        if (sbms_json_nul_escape(text, &pos)) {
+            fprintf(stderr, "sbms-plant: --faults %s: a \\u0000 escape (a NUL character) in a string\n", path);
+            free(text);
+            return -1;
+        }
+    }
     root = cJSON_ParseWithLength(text, len);
     free(text);
     if (!cJSON_IsObject(root)) {
         fprintf(stderr, "sbms-plant: --faults %s: not a JSON object\n", path);
+        cJSON_Delete(root);
+        return -1;
+    }
+    if (sbms_fault_scenario_check_keys(root, err, sizeof err) != 0) {
+        fprintf(stderr, "sbms-plant: --faults %s: %s\n", path, err);
         cJSON_Delete(root);
         return -1;
     }

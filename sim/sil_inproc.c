@@ -446,9 +446,6 @@ static int scenario_load(const char *path, scenario_t *sc, cJSON **root_out)
                                            "tau_default", "q0", "zero_momentum", "plant_stale_s",
                                            "stale_limit_s", "no_state_limit_s", "recover_count",
                                            "qd0", "base_twist0", "kp", "kv", NULL};
-    static const char *const top_keys[] = {"name", "description", "verifies", "seed", "run", "goals",
-                                           "faults", "transport", "expect", "expected", "fault", "mode",
-                                           "process", "netem", "sil_args", NULL};
     static const char *const goal_keys[] = {"t", "duration", "q", NULL};
     size_t len = 0;
     char *text = sbms_file_read(path, &len);
@@ -473,18 +470,12 @@ static int scenario_load(const char *path, scenario_t *sc, cJSON **root_out)
         return scn_fail(path, "scenario", "not a JSON object");
     }
     *root_out = root;
-    /* the keys of the scenario format (sim/README.md, tools/sbms_tools/faults.py): a
-     * misspelt one ("fualts", "goal") would run another scenario than the file's */
-    cJSON_ArrayForEach(it, root)
+    /* the keys of the scenario format: a misspelt one ("fualts") would run another scenario */
     {
-        int k, ok = 0;
-        for (k = 0; top_keys[k] != NULL; ++k) {
-            ok |= strcmp(it->string, top_keys[k]) == 0;
-        }
-        if (!ok) {
-            char f[96];
-            snprintf(f, sizeof f, "%.80s", it->string);
-            return scn_fail(path, f, "unknown key");
+        char err[256];
+        if (sbms_fault_scenario_check_keys(root, err, sizeof err) != 0) {
+            fprintf(stderr, "sbms-sil: %s: %s\n", path, err);
+            return -1;
         }
     }
     memset(sc, 0, sizeof *sc);

@@ -182,6 +182,29 @@ static void test_fault_parse_names_the_element_and_field(void **state)
     assert_true(g_fs.net[0].delay_us == 2000 && g_fs.net[0].stalls[0].t1_us == 2000000);
 }
 
+/* Verifies: SBMS-IF-009, SBMS-ERR-001 */
+static void test_fault_scenario_keys_known_and_unknown(void **state)
+{
+    static const char every_key[] =
+        "{\"name\":\"a\",\"description\":\"b\",\"verifies\":[],\"seed\":1,\"run\":{},\"goals\":[],"
+        "\"faults\":[],\"transport\":{},\"expect\":{},\"expected\":\"c\",\"fault\":\"d\",\"mode\":\"e\","
+        "\"process\":[],\"netem\":\"f\",\"sil_args\":[]}";
+    char err[256];
+    cJSON *root;
+    (void)state;
+
+    root = cJSON_Parse(every_key);
+    assert_non_null(root);
+    assert_int_equal(sbms_fault_scenario_check_keys(root, err, sizeof err), 0);
+    cJSON_Delete(root);
+    /* a misspelt "faults": the plant would run without any */
+    root = cJSON_Parse("{\"seed\":1,\"fualts\":[{\"type\":\"sensor.bias\",\"q\":0.01}]}");
+    assert_non_null(root);
+    assert_int_equal(sbms_fault_scenario_check_keys(root, err, sizeof err), -1);
+    assert_string_equal(err, "fualts: unknown key");
+    cJSON_Delete(root);
+}
+
 /* inertia of the last link about its end-effector point (body frame), 9 entries */
 static void inertia_at_ee(const sbms_plant_params_t *pp, double out[9])
 {
@@ -529,6 +552,7 @@ int main(void)
         cmocka_unit_test(test_fault_payload_adds_mass_at_the_end_effector_and_momentum_is_conserved_after),
         cmocka_unit_test(test_fault_payload_with_com_offset_keeps_system_com_and_momentum),
         cmocka_unit_test(test_fault_payload_com_parsed_and_checked),
+        cmocka_unit_test(test_fault_scenario_keys_known_and_unknown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -211,3 +211,27 @@ def test_node_refuses_a_model_with_a_parent_key_at_start(tmp_path, prog, extra):
     code, err, out = run([prog, "--model", f, *extra])
     assert code == 2 and err == [f"{prog.name}: {f}: {TREE_MSG}"], (code, err)
     assert out == ""                                        # nothing ran: no summary
+
+
+
+RELAY = rig.BIN_DIR / "sbms-fault-relay"
+
+
+@pytest.mark.parametrize("text, line", [
+    ('{"seed": 1, "fualts": [{"type": "sensor.bias", "t0": 0, "q": 0.01}]}', "fualts: unknown key"),
+    ('{"transport\\u0000": {"state": {"p_drop": 0.5}}}', "a \\u0000 escape (a NUL character) in a string"),
+], ids=["misspelt", "nul_escape"])
+@pytest.mark.parametrize("prog", ["plant", "relay"])
+@pytest.mark.req("SBMS-IF-009", "SBMS-FLT-002", "SBMS-ERR-001")
+def test_scenario_file_with_an_unknown_key_is_refused_by_plant_and_relay(tmp_path, prog, text, line):
+    # a misspelt "faults" ran the plant without any, a key cut at \u0000 read as "transport"
+    f = tmp_path / "f.json"
+    f.write_text(text)
+    if prog == "plant":
+        argv, head = [PLANT, "--model", MODEL, "--lcm-url", "memq://", "--faults", f], f"sbms-plant: --faults {f}: "
+    else:
+        argv, head = [RELAY, "--plant-url", "memq://a", "--controller-url", "memq://b", "--faults", f,
+                      "--duration", "0.01"], f"sbms-fault-relay: {f}: "
+    code, err, out = run(argv)
+    assert code == 2 and err == [head + line], (code, err)
+    assert out == ""
