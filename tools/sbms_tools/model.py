@@ -248,6 +248,9 @@ def validate(src):
     if "description" in src and not isinstance(src["description"], str):
         raise ModelError("description", "must be a string")
     base = _get(src, "base", "base")
+    if not isinstance(base, dict):
+        raise ModelError("base", "must be an object")
+    _known_keys(base, "base", KEYS_BASE)       # before the links, as the C loader reads them
     links = _get(src, "links", "links")
     if not isinstance(links, list):
         raise ModelError("links", "must be a list")
@@ -267,9 +270,6 @@ def validate(src):
     qd_max = np.full(n, np.inf)
     tau_max = np.full(n, np.inf)
 
-    if not isinstance(base, dict):
-        raise ModelError("base", "must be an object")
-    _known_keys(base, "base", KEYS_BASE)
     mass[0] = _bounded(_positive(_scalar(_get(base, "mass", "base.mass"), "base.mass"), "base.mass"),
                        BOUND_MASS, "base.mass")
     inertia[0] = _inertia(_get(base, "inertia", "base.inertia"), "base.inertia")
