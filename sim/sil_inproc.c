@@ -78,6 +78,7 @@
 
 #include "sbms_cli.h"
 #include "sbms_file.h"
+#include "sbms_json_text.h"
 #include "sbms_model_json.h"
 
 #include "controller.h"
@@ -445,6 +446,7 @@ static int scenario_load(const char *path, scenario_t *sc, cJSON **root_out)
                                            "tau_default", "q0", "zero_momentum", "plant_stale_s",
                                            "stale_limit_s", "no_state_limit_s", "recover_count",
                                            "qd0", "base_twist0", "kp", "kv", NULL};
+    static const char *const goal_keys[] = {"t", "duration", "q", NULL};
     size_t len = 0;
     char *text = sbms_file_read(path, &len);
     cJSON *root, *run, *it;
@@ -453,6 +455,14 @@ static int scenario_load(const char *path, scenario_t *sc, cJSON **root_out)
         fprintf(stderr, "sbms-sil: --scenario %s: %s\n", path, sbms_file_strerror(errno));
         return -1;
     }
+    {
+        /* cJSON ends a string at \u0000: a key "faults\u0000x" would be read as "faults" */
+        size_t pos;
+        if (sbms_json_nul_escape(text, &pos)) {
+            free(text);
+            return scn_fail(path, "scenario", "a \\u0000 escape (a NUL character) in a string");
+        }
+    }
     root = cJSON_ParseWithLength(text, len);
     free(text);
     if (root == NULL || !cJSON_IsObject(root)) {
@@ -460,6 +470,14 @@ static int scenario_load(const char *path, scenario_t *sc, cJSON **root_out)
         return scn_fail(path, "scenario", "not a JSON object");
     }
     *root_out = root;
+    /* the keys of the scenario format: a misspelt one ("fualts") would run another scenario */
+    {
+        char err[256];
+        if (sbms_fault_scenario_check_keys(root, err, sizeof err) != 0) {
+            fprintf(stderr, "sbms-sil: %s: %s\n", path, err);
+            return -1;
+        }
+    }
     memset(sc, 0, sizeof *sc);
     strcpy(sc->name, "scenario");
     if (scn_str(root, "name", sc->name, sizeof sc->name, path, "scenario") != 0) {
@@ -542,6 +560,21 @@ static int scenario_load(const char *path, scenario_t *sc, cJSON **root_out)
             int nq = 0, j;
             double d, qg[SBMS_MAX_DOF];
             snprintf(where, sizeof where, "goals[%d]", sc->ngoals);
+            if (cJSON_IsObject(g)) {
+                const cJSON *gk;
+                cJSON_ArrayForEach(gk, g)
+                {
+                    int k, ok = 0;
+                    for (k = 0; goal_keys[k] != NULL; ++k) {
+                        ok |= strcmp(gk->string, goal_keys[k]) == 0;
+                    }
+                    if (!ok) {
+                        char f[128];
+                        snprintf(f, sizeof f, "%s.%.80s", where, gk->string);
+                        return scn_fail(path, f, "unknown key (t, duration, q)");
+                    }
+                }
+            }
             if (!cJSON_IsObject(g) || scn_num(g, "t", 0, 0, 3600, &sg->t_s, path, where) != 0
                 || scn_num(g, "duration", 1, 1e-6, 1e6, &d, path, where) != 0
                 || scn_list(cJSON_GetObjectItemCaseSensitive(g, "q"), qg, SBMS_MAX_DOF, &nq,

@@ -244,10 +244,15 @@ BAD = [
     ({"requirements": [{"outcome": "err_final", "max": 1e-4}]}, "requirements[0].outcome: must be one of"),
     ({"requirements": [{"outcome": "err_final_rad", "max": 1e-4, "rate": 1.5}]}, "requirements[0].rate"),
     ({"scenario": "tests/scenarios/no_such.json"}, "scenario: cannot read"),
+    ({"scenario": {"name": "tree", "run": {"model": "models/bad/tree_link_parent.json", "duration_s": 0.5}}},
+     "scenario.run.model: links[2].parent: unknown key (kinematic trees are not supported yet"),
+    ({"scenario": {"name": "gravity", "run": {"model": "models/table1.json",
+                                              "plant_model": "models/bad/unknown_top_key.json"}}},
+     "scenario.run.plant_model: gravity: unknown key (known: name, description, base, links)"),
 ]
 
 
-@pytest.mark.req("SBMS-CMP-001", "SBMS-ERR-001")
+@pytest.mark.req("SBMS-CMP-001", "SBMS-ERR-001", "SBMS-MOD-014")
 @pytest.mark.parametrize("change,message", BAD, ids=[m.split(":")[0] for _, m in BAD])
 def test_bad_spec_rejected_before_any_run(tmp_path, capsys, monkeypatch, change, message):
     """One line naming the field, exit 2, and no sbms-sil started (a stand-in that would

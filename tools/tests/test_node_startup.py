@@ -184,3 +184,54 @@ def test_controller_kp_and_kv_options_set_the_gains():
     for j in range(6):
         assert low[1][j] == pytest.approx(0.25 * ref[1][j], rel=1e-12, abs=1e-15)
         assert same[1][j] == pytest.approx(ref[1][j], rel=1e-12, abs=1e-15)
+
+
+TREE_MSG = ("links[0].parent: unknown key (kinematic trees are not supported yet: \"parent\", "
+            "\"joint\" and \"ee\" belong to a tree format; this loader reads serial chains only)")
+
+
+def _tree_model(tmp_path):
+    # table1 with a parent on its first link: a key of a tree format, which read as a serial
+    # chain would make every number the node computes wrong
+    m = json.loads((REPO_ROOT / "models" / "table1.json").read_text())
+    m["links"][0]["parent"] = -1
+    f = tmp_path / "tree.json"
+    f.write_text(json.dumps(m))
+    return f
+
+
+@pytest.mark.parametrize("prog, extra", [
+    (CTL, ["--lcm-url", "memq://", "--exit-after", "0.1"]),
+    (PLANT, ["--lcm-url", "memq://", "--duration", "0.01"]),
+    (rig.BIN_DIR / "sbms-sil", ["--duration", "0.01"]),
+], ids=["controller", "plant", "sil"])
+@pytest.mark.req("SBMS-MOD-014", "SBMS-NODE-001", "SBMS-ERR-001")
+def test_node_refuses_a_model_with_a_parent_key_at_start(tmp_path, prog, extra):
+    f = _tree_model(tmp_path)
+    code, err, out = run([prog, "--model", f, *extra])
+    assert code == 2 and err == [f"{prog.name}: {f}: {TREE_MSG}"], (code, err)
+    assert out == ""                                        # nothing ran: no summary
+
+
+
+RELAY = rig.BIN_DIR / "sbms-fault-relay"
+
+
+@pytest.mark.parametrize("text, line", [
+    ('{"seed": 1, "fualts": [{"type": "sensor.bias", "t0": 0, "q": 0.01}]}', "fualts: unknown key"),
+    ('{"transport\\u0000": {"state": {"p_drop": 0.5}}}', "a \\u0000 escape (a NUL character) in a string"),
+], ids=["misspelt", "nul_escape"])
+@pytest.mark.parametrize("prog", ["plant", "relay"])
+@pytest.mark.req("SBMS-IF-009", "SBMS-FLT-002", "SBMS-ERR-001")
+def test_scenario_file_with_an_unknown_key_is_refused_by_plant_and_relay(tmp_path, prog, text, line):
+    # a misspelt "faults" ran the plant without any, a key cut at \u0000 read as "transport"
+    f = tmp_path / "f.json"
+    f.write_text(text)
+    if prog == "plant":
+        argv, head = [PLANT, "--model", MODEL, "--lcm-url", "memq://", "--faults", f], f"sbms-plant: --faults {f}: "
+    else:
+        argv, head = [RELAY, "--plant-url", "memq://a", "--controller-url", "memq://b", "--faults", f,
+                      "--duration", "0.01"], f"sbms-fault-relay: {f}: "
+    code, err, out = run(argv)
+    assert code == 2 and err == [head + line], (code, err)
+    assert out == ""
