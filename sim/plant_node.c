@@ -396,6 +396,7 @@ int sbms_plant_node_make_health(sbms_plant_node_t *node, int final)
     health_put(node, "drain_capped", c->drain_capped);
     health_put(node, "publish_errors", c->publish_errors);
     health_put(node, "steps", c->steps);
+    health_put(node, "log_dropped", (long long)sbms_logq_dropped(node->logq));
     health_put(node, "health_sent", c->health_sent + 1);   /* this one included */
     node->health_len = sbms_health_t_encode(node->health_buf, 0, (int)sizeof node->health_buf, m);
     if (node->health_len < 0) {
@@ -906,7 +907,7 @@ int sbms_plant_node_summary_json(const sbms_plant_node_t *node, const char *stop
         "\"commands_unknown_state\":%lld,\"commands_old_state\":%lld,\"commands_saturated\":%lld,"
         "\"torque_saturated_steps\":%lld,\"tau_applied_max_Nm\":%.17g,\"steps_undone\":%lld,"
         "\"stale_steps\":%lld,\"overruns\":%lld,\"skipped_steps\":%lld,\"skipped_s\":%.17g,"
-        "\"drain_capped\":%lld,\"publish_errors\":%lld,\"commands_no_state\":%lld,\"commands_after_end\":%lld,\"health_sent\":%lld,"
+        "\"drain_capped\":%lld,\"publish_errors\":%lld,\"commands_no_state\":%lld,\"commands_after_end\":%lld,\"health_sent\":%lld,\"log_dropped\":%lld,"
         "\"momentum_drift_linear_Ns\":%s,\"momentum_drift_angular_Nms\":%s,"
         "\"momentum_drift_linear_rel\":%s,\"momentum_drift_angular_rel\":%s,"
         "\"energy_J\":%s,\"energy0_J\":%s,\"work_J\":%s,"
@@ -919,7 +920,7 @@ int sbms_plant_node_summary_json(const sbms_plant_node_t *node, const char *stop
         c->commands_unknown_state, c->commands_old_state, c->commands_saturated, c->saturated_steps,
         node->tau_applied_max_Nm, c->steps_undone, c->stale_steps, c->overruns, c->skipped_steps,
         (double)c->skipped_steps * node->config.dt_s, c->drain_capped, c->publish_errors,
-        c->commands_no_state, c->commands_after_end, c->health_sent,
+        c->commands_no_state, c->commands_after_end, c->health_sent, (long long)sbms_logq_dropped(node->logq),
         json_num(j[0], node->drift_lin_Ns), json_num(j[1], node->drift_ang_Nms),
         json_num(j[2], node->drift_lin_Ns / lin_scale), json_num(j[3], node->drift_ang_Nms / ang_scale),
         json_num(j[4], node->diag.energy_J), json_num(j[5], node->diag0.energy_J),

@@ -59,6 +59,7 @@
 #include "sbms_health_t.h"
 #include "sbms_state_t.h"
 
+#include "sbms_logq.h"
 #include "sbms_ratelog.h"
 
 #include "plant.h"
@@ -194,6 +195,7 @@ typedef struct {
     uint8_t health_buf[2048];                   /**< encoded health message */
     int health_len;                             /**< its length (bytes) */
     FILE *report;                               /**< where repeated errors are reported, rate-limited (NULL: nowhere) */
+    const sbms_logq_t *logq;                    /**< the log ring behind report (its drops: log_dropped), or NULL */
     sbms_ratelog_t log_undecodable;             /**< undecodable commands */
     sbms_ratelog_t log_rejected;                /**< rejected commands (wrong n, non-finite) */
     sbms_ratelog_t log_ignored;                 /**< realtime: commands for unknown or too old states */

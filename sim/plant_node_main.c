@@ -42,12 +42,17 @@
 #include "sbms_model_json.h"
 #include "sbms_rt.h"
 #include "sbms_lcm_url.h"
+#include "sbms_logq.h"
 
 #include "fault.h"
 #include "sbms_fp_traps.h"
 #include "plant_node.h"
 
 static volatile sig_atomic_t g_stop = 0;
+
+/* the node's lines once LCM is about to start go through the log ring (sbms_logq.h), so
+ * that the loop never blocks on a stderr that is not drained */
+static sbms_logq_t g_logq;
 
 /** Largest |value| of --q0 (rad), --qd0 (rad/s) and --base-twist0 (m/s, rad/s). */
 #define STATE0_MAX_ABS 1e3
@@ -137,6 +142,7 @@ int main(int argc, char **argv)
     int want_fifo = 0, allow_network = 0;
     int nq0 = 0, nqd0 = 0, ntw0 = 0;
     lcm_t *lcm;
+    FILE *log;
     sbms_plant_node_run_t rr;
     const char *reason;
     int i, status;
@@ -233,16 +239,24 @@ int main(int argc, char **argv)
     if (want_fifo) {
         (void)sbms_rt_sched_fifo("sbms-plant", (int)fifo_prio);
     }
+    /* the log ring's drain thread (SCHED_OTHER whatever the loop runs at) */
+    if (sbms_logq_init(&g_logq, 2, 0) != 0 || sbms_logq_start(&g_logq) != 0) {
+        fprintf(stderr, "sbms-plant: cannot start the log thread\n");
+        return 1;
+    }
+    log = sbms_logq_file(&g_logq);
     lcm = lcm_create(url);
     if (lcm == NULL) {
-        fprintf(stderr, "sbms-plant: cannot create LCM for '%s'\n", url != NULL ? url : "(default)");
+        fprintf(log, "sbms-plant: cannot create LCM for '%s'\n", url != NULL ? url : "(default)");
+        (void)sbms_logq_stop(&g_logq, SBMS_LOGQ_EXIT_MS);
         return 1;
     }
     i = sbms_plant_node_init(&node, &model, &cfg, &x0, lcm);
     if (i != 0) {
         /* -1: a configuration the option table let through (cannot happen); -2: LCM */
-        fprintf(stderr, "sbms-plant: %s\n", node.error);
+        fprintf(log, "sbms-plant: %s\n", node.error);
         lcm_destroy(lcm);
+        (void)sbms_logq_stop(&g_logq, SBMS_LOGQ_EXIT_MS);
         return i == -2 ? 1 : 2;
     }
 
@@ -260,7 +274,8 @@ int main(int argc, char **argv)
     sigaction(SIGINT, &sa, NULL);
     sigaction(SIGTERM, &sa, NULL);
     node.stop = &g_stop;
-    node.report = stderr;
+    node.report = log;
+    node.logq = &g_logq;
 
     rr = sbms_plant_node_run(&node);
     switch (rr) {
@@ -282,8 +297,15 @@ int main(int argc, char **argv)
         break;
     }
     if (status != 0) {
-        fprintf(stderr, "sbms-plant: %s\n", node.error);
+        fprintf(log, "sbms-plant: %s\n", node.error);
     }
+    /* the drops so far on a line (queued too), then the bounded drain; the summary has
+       the final count */
+    if (sbms_logq_dropped(&g_logq) > 0) {
+        fprintf(log, "sbms-plant: %lld log lines dropped (stderr not drained)\n",
+                (long long)sbms_logq_dropped(&g_logq));
+    }
+    (void)sbms_logq_stop(&g_logq, SBMS_LOGQ_EXIT_MS);
     sbms_plant_node_summary_json(&node, reason, summary, sizeof summary);
     printf("%s\n", summary);
     fflush(stdout);

@@ -28,7 +28,7 @@ static void test_logq_lines_in_order_and_partial_lines_wait(void **state)
 {
     char buf[SBMS_LOGQ_LINE_MAX + 8];
     (void)state;
-    assert_int_equal(sbms_logq_init(&q, 2), 0);
+    assert_int_equal(sbms_logq_init(&q, 2, 0), 0);
     assert_int_equal(sbms_logq_write(&q, "one\ntw", 6), 0);
     assert_int_equal(sbms_logq_pop(&q, buf, (int)sizeof buf), 4);
     assert_string_equal(buf, "one\n");
@@ -43,8 +43,10 @@ static void test_logq_lines_in_order_and_partial_lines_wait(void **state)
     assert_int_equal(sbms_logq_dropped(&q), 0);
     assert_int_equal(sbms_logq_stop(&q, 1), 0);
     /* bad arguments */
-    assert_int_equal(sbms_logq_init(&q, -1), -1);
-    assert_int_equal(sbms_logq_init(NULL, 2), -1);
+    assert_int_equal(sbms_logq_init(&q, -1, 0), -1);
+    assert_int_equal(sbms_logq_init(NULL, 2, 0), -1);
+    assert_int_equal(sbms_logq_init(&q, 2, -1), -1);
+    assert_int_equal(sbms_logq_init(&q, 2, SBMS_LOGQ_LINES + 1), -1);
     assert_int_equal(sbms_logq_pop(NULL, buf, 8), -1);
 }
 
@@ -54,7 +56,7 @@ static void test_logq_full_ring_counts_drops_and_wraps_around(void **state)
     char buf[SBMS_LOGQ_LINE_MAX + 8], want[32];
     int i, round;
     (void)state;
-    assert_int_equal(sbms_logq_init(&q, 2), 0);
+    assert_int_equal(sbms_logq_init(&q, 2, 0), 0);
     /* 64 lines fit; the next 10 are dropped, one count each */
     for (i = 0; i < SBMS_LOGQ_LINES + 10; ++i) {
         assert_int_equal(sbms_logq_printf(&q, "line %d\n", i), i < SBMS_LOGQ_LINES ? 0 : 1);
@@ -90,12 +92,39 @@ static void test_logq_full_ring_counts_drops_and_wraps_around(void **state)
     assert_int_equal(sbms_logq_pop(&q, buf, (int)sizeof buf), 0);
 }
 
+/* Verifies: SBMS-LOG-005, SBMS-LOG-007 */
+static void test_logq_smaller_depth_wraps_over_the_whole_storage(void **state)
+{
+    char buf[64], want[32];
+    int i;
+    (void)state;
+    /* at most 3 queued: the 4th of each burst dropped; 100 bursts move the indices over
+       the 64 slots of storage several times, the order kept */
+    assert_int_equal(sbms_logq_init(&q, 2, 3), 0);
+    for (i = 0; i < 100; ++i) {
+        assert_int_equal(sbms_logq_printf(&q, "a%d\nb%d\nc%d\nd%d\n", i, i, i, i), 1);
+        snprintf(want, sizeof want, "a%d\n", i);
+        assert_true(sbms_logq_pop(&q, buf, (int)sizeof buf) > 0);
+        assert_string_equal(buf, want);
+        snprintf(want, sizeof want, "b%d\n", i);
+        assert_true(sbms_logq_pop(&q, buf, (int)sizeof buf) > 0);
+        assert_string_equal(buf, want);
+        snprintf(want, sizeof want, "c%d\n", i);
+        assert_true(sbms_logq_pop(&q, buf, (int)sizeof buf) > 0);
+        assert_string_equal(buf, want);
+        assert_int_equal(sbms_logq_pop(&q, buf, (int)sizeof buf), 0);
+    }
+    assert_int_equal(sbms_logq_dropped(&q), 100);
+    assert_int_equal(q.queued, 300);
+    assert_int_equal(sbms_logq_stop(&q, 1), 0);
+}
+
 /* Verifies: SBMS-LOG-007 */
 static void test_logq_long_line_is_cut_with_its_newline(void **state)
 {
     char buf[2 * SBMS_LOGQ_LINE_MAX], line[600];
     (void)state;
-    assert_int_equal(sbms_logq_init(&q, 2), 0);
+    assert_int_equal(sbms_logq_init(&q, 2, 0), 0);
     memset(line, 'x', sizeof line);
     line[sizeof line - 1] = '\n';                   /* 599 x and a newline */
     assert_int_equal(sbms_logq_write(&q, line, sizeof line), 0);
@@ -142,7 +171,7 @@ static void test_logq_thread_writes_stream_and_ratelog_lines_in_order(void **sta
     FILE *f;
     (void)state;
     assert_int_equal(pipe(p), 0);
-    assert_int_equal(sbms_logq_init(&q, p[1]), 0);
+    assert_int_equal(sbms_logq_init(&q, p[1], 0), 0);
     assert_null(sbms_logq_file(&q));
     assert_int_equal(sbms_logq_start(&q), 0);
     f = sbms_logq_file(&q);
@@ -204,7 +233,7 @@ static void test_logq_never_blocks_on_a_full_pipe_and_stop_is_bounded(void **sta
     fl = fcntl(p[1], F_GETFL);
     assert_int_equal(fl & O_NONBLOCK, 0);           /* the ring's descriptor blocks */
 
-    assert_int_equal(sbms_logq_init(&q, p[1]), 0);
+    assert_int_equal(sbms_logq_init(&q, p[1], 0), 0);
     assert_int_equal(sbms_logq_start(&q), 0);
     /* 1000 lines: the thread blocks writing the first, whose slot stays taken until it is
        written; the ring takes 64, the other 936 are dropped; the producer never waits */
@@ -242,6 +271,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_logq_lines_in_order_and_partial_lines_wait),
         cmocka_unit_test(test_logq_full_ring_counts_drops_and_wraps_around),
+        cmocka_unit_test(test_logq_smaller_depth_wraps_over_the_whole_storage),
         cmocka_unit_test(test_logq_long_line_is_cut_with_its_newline),
         cmocka_unit_test(test_logq_thread_writes_stream_and_ratelog_lines_in_order),
         cmocka_unit_test(test_logq_never_blocks_on_a_full_pipe_and_stop_is_bounded),

@@ -530,6 +530,7 @@ int sbms_ctlio_health(sbms_ctlio_t *io, int64_t utime, int final)
     health_put(io, "commands_sent", io->commands_sent);
     health_put(io, "commands_no_state", io->commands_no_state);
     health_put(io, "telemetry_sent", io->telemetry_sent);
+    health_put(io, "log_dropped", sbms_logq_dropped(io->logq));
     health_put(io, "health_sent", io->health_sent + 1);   /* this one included */
     io->health_len = sbms_health_t_encode(io->health_buf, 0, (int)sizeof io->health_buf, m);
     if (io->health_len < 0) {
@@ -756,7 +757,7 @@ int sbms_ctlio_summary_json(const sbms_ctlio_t *io, const char *extra, char *buf
         "\"cycles_skipped\":%lld,\"states_received\":%lld,\"states_undecodable\":%lld,"
         "\"states_superseded\":%lld,\"states_lost\":%lld,\"states_wrong_size\":%lld,"
         "\"states_nonfinite\":%lld,\"goals_received\":%lld,\"goals_undecodable\":%lld,\"health_sent\":%lld,\"commands_sent\":%lld,\"commands_no_state\":%lld,\"telemetry_sent\":%lld,"
-        "\"publish_errors\":%lld,\"state_span_s\":%.6f,\"final_mode\":\"%s\",\"faults_seen\":%u,"
+        "\"publish_errors\":%lld,\"log_dropped\":%lld,\"state_span_s\":%.6f,\"final_mode\":\"%s\",\"faults_seen\":%u,"
         "\"command_hash\":\"%016llx\",\"controller\":{\"states_fresh\":%lld,\"states_stale\":%lld,"
         "\"states_repeated\":%lld,\"states_out_of_order\":%lld,\"states_seq_jumps\":%lld,"
         "\"states_time_warps\":%lld,\"states_invalid\":%lld,\"clock_errors\":%lld,\"resyncs\":%lld,"
@@ -777,6 +778,7 @@ int sbms_ctlio_summary_json(const sbms_ctlio_t *io, const char *extra, char *buf
         (long long)io->states_lost, (long long)io->states_wrong_size, (long long)io->states_nonfinite,
         (long long)io->goals_received, (long long)io->goals_undecodable, (long long)io->health_sent,
         (long long)io->commands_sent, (long long)io->commands_no_state, (long long)io->telemetry_sent, (long long)io->publish_errors,
+        (long long)sbms_logq_dropped(io->logq),
         (double)(io->last_rx_mono_us - io->first_rx_mono_us) * 1e-6, sbms_controller_mode_str(io->ctl->mode), io->faults_seen,
         (unsigned long long)io->cmd_hash, (long long)c->states_fresh, (long long)c->states_stale,
         (long long)c->states_repeated, (long long)c->states_out_of_order, (long long)c->states_seq_jumps,

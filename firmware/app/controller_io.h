@@ -25,6 +25,7 @@
 
 #include "controller.h"
 #include "goal_auth.h"
+#include "sbms_logq.h"
 #include "sbms_ratelog.h"
 
 /** Counters in the controller's health message (sbms_ctlio_health). */
@@ -176,6 +177,7 @@ typedef struct {
     sbms_ratelog_t log_undecodable;      /**< state or goal messages that did not decode */
     sbms_ratelog_t log_publish;          /**< publish or encode failures */
     sbms_ratelog_t log_auth;             /**< goals refused by authentication */
+    const sbms_logq_t *logq;             /**< the node's log ring (its drops: log_dropped), or NULL */
 } sbms_ctlio_t;
 
 /** What to do when a state message arrives (sbms_ctlio_subscribe). */

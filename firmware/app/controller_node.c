@@ -74,11 +74,40 @@
 #include "sbms_rt.h"
 #include "sbms_fp_traps.h"
 #include "sbms_lcm_url.h"
+#include "sbms_logq.h"
 
 #include "controller.h"
 #include "controller_io.h"
 
 static volatile sig_atomic_t g_stop = 0;
+
+/* the node's lines once the log ring runs (sbms_logq.h): the loop never writes to stderr
+ * itself; before that, stderr */
+static sbms_logq_t g_logq;
+static FILE *g_log = NULL;
+
+/* the end of the log ring (bounded: SBMS_LOGQ_EXIT_MS); nothing before it started */
+static void log_end(void)
+{
+    if (g_log != NULL) {
+        (void)sbms_logq_stop(&g_logq, SBMS_LOGQ_EXIT_MS);
+        g_log = NULL;
+    }
+}
+
+/* a start-up failure once LCM exists: every handle released, the log ended */
+static int fail_after_lcm(sbms_ctlio_t *io, lcm_t *lcm, lcm_t *lcm_tel, int status)
+{
+    sbms_ctlio_close(io);
+    if (lcm_tel != NULL) {
+        lcm_destroy(lcm_tel);
+    }
+    if (lcm != NULL) {
+        lcm_destroy(lcm);
+    }
+    log_end();
+    return status;
+}
 
 static void on_signal(int sig)
 {
@@ -173,7 +202,7 @@ int main(int argc, char **argv)
     double stale_cycles = 3.0, no_state_ms = 50.0, recover = 10.0, fifo_prio = 80.0;
     double max_seq_gap = 1000.0, goal_margin = 0.8, goal_max_age = 10.0, health_period = 1.0;
     double goal_base_rot_max_deg = 0.0, goal_radius_min = 0.0;
-    double cpu = -1.0, spin_us = 0.0;
+    double cpu = -1.0, spin_us = 0.0, log_lines = (double)SBMS_LOGQ_LINES;
     const char *mlock_state = "off";
     int nkp = 0, nkv = 0, ngoal = 0, exit_on_done = 0, want_fifo = 0, zero_momentum = 0;
     int allow_network = 0;
@@ -215,6 +244,7 @@ int main(int argc, char **argv)
             {"goal-max-age", SBMS_OPT_NUMBER, &goal_max_age, 0.0, 1e6, 0, 0, 0, NULL, NULL, "s", "10", "a goal whose utime is further than this from the wall clock is stale (0: no check)"},
             {"goal-base-rot-max", SBMS_OPT_NUMBER, &goal_base_rot_max_deg, 0.0, 180.0, 0, 0, 0, NULL, NULL, "deg", "0 (no limit)", "reject a goal whose motion is predicted to turn the base by more than this"},
             {"goal-radius-min", SBMS_OPT_NUMBER, &goal_radius_min, 0.0, 1e6, 0, 0, 0, NULL, NULL, "m/s^2 per N m", "0 (no check)", "reject a goal whose path has a smaller dynamic-manipulability radius (a singularity)"},
+            {"log-lines", SBMS_OPT_NUMBER, &log_lines, 1.0, (double)SBMS_LOGQ_LINES, 0, 1, 0, NULL, NULL, "lines", "64", "depth of the log ring that stderr is written from (lines beyond it are dropped and counted: log_dropped)"},
             {"health-period", SBMS_OPT_NUMBER, &health_period, 1e-3, 1.0, 0, 0, 0, NULL, NULL, "s", "1", "period of the health message (controller's clock: simulated time in lockstep)"},
         };
         const int r = sbms_cli_parse("sbms-controller", SYNOPSIS, opts, (int)(sizeof opts / sizeof opts[0]), argc, argv);
@@ -329,14 +359,23 @@ int main(int argc, char **argv)
     if (cpu >= 0.0 && sbms_rt_set_affinity("sbms-controller", (int)cpu, 0) < 0) {
         return 1;
     }
+    /* the log ring's drain thread: SCHED_OTHER, on the CPUs just set (not the loop's);
+     * from here every line goes through it (g_log) */
+    if (sbms_logq_init(&g_logq, 2, (int)log_lines) != 0 || sbms_logq_start(&g_logq) != 0) {
+        fprintf(stderr, "sbms-controller: cannot start the log thread\n");
+        return 1;
+    }
+    g_log = sbms_logq_file(&g_logq);
 
     if (strcmp(fp_traps, "on") == 0 && sbms_fp_traps_enable("sbms-controller") != 0) {
-        fprintf(stderr, "sbms-controller: --fp-traps on: this CPU cannot trap floating-point exceptions\n");
+        fprintf(g_log, "sbms-controller: --fp-traps on: this CPU cannot trap floating-point exceptions\n");
+        log_end();
         return 2;
     }
     if (sbms_lcm_url_check(url, allow_network, err, sizeof err) != 0
         || (tel_url != NULL && sbms_lcm_url_check(tel_url, allow_network, err, sizeof err) != 0)) {
-        fprintf(stderr, "sbms-controller: %s\n", err);
+        fprintf(g_log, "sbms-controller: %s\n", err);
+        log_end();
         return 2;
     }
 
@@ -344,42 +383,43 @@ int main(int argc, char **argv)
     if (key_path != NULL) {
         uint8_t key[SBMS_GOAL_AUTH_KEY_BYTES];
         if (sbms_goal_auth_load_key(key_path, key, err, (int)sizeof err) != 0) {
-            fprintf(stderr, "sbms-controller: --key: %s\n", err);
+            fprintf(g_log, "sbms-controller: --key: %s\n", err);
+            log_end();
             return 2;
         }
         if (sbms_goal_auth_init(&auth, key) != 0) {
-            fprintf(stderr, "sbms-controller: libsodium cannot start\n");
+            fprintf(g_log, "sbms-controller: libsodium cannot start\n");
+            log_end();
             return 1;
         }
         memset(key, 0, sizeof key);
     } else {
-        fprintf(stderr, "sbms-controller: goals are NOT authenticated (no --key): any process on the bus"
+        fprintf(g_log, "sbms-controller: goals are NOT authenticated (no --key): any process on the bus"
                         " can command motion\n");
     }
 
     /* transport */
     lcm = lcm_create(url);
     if (lcm == NULL) {
-        fprintf(stderr, "sbms-controller: cannot create LCM for '%s'\n", url != NULL ? url : "(default)");
+        fprintf(g_log, "sbms-controller: cannot create LCM for '%s'\n", url != NULL ? url : "(default)");
+        log_end();
         return 1;
     }
     if (sbms_ctlio_init(&io, &ctl, lcm, prefix) != 0) {
-        fprintf(stderr, "sbms-controller: the channel prefix is too long\n");
-        lcm_destroy(lcm);
-        return 2;
+        fprintf(g_log, "sbms-controller: the channel prefix is too long\n");
+        return fail_after_lcm(&io, lcm, NULL, 2);
     }
     io.auth = key_path != NULL ? &auth : NULL;
+    io.logq = &g_logq;
     if (sbms_ctlio_subscribe(&io, realtime ? SBMS_CTLIO_STORE : SBMS_CTLIO_ANSWER) != 0) {
-        fprintf(stderr, "sbms-controller: cannot subscribe (prefix too long?)\n");
-        lcm_destroy(lcm);
-        return 1;
+        fprintf(g_log, "sbms-controller: cannot subscribe (prefix too long?)\n");
+        return fail_after_lcm(&io, lcm, NULL, 1);
     }
     if (tel_url != NULL) {
         lcm_tel = lcm_create(tel_url);   /* publish only: it never opens a receive socket */
         if (lcm_tel == NULL) {
-            fprintf(stderr, "sbms-controller: cannot create LCM for '%s'\n", tel_url);
-            lcm_destroy(lcm);
-            return 1;
+            fprintf(g_log, "sbms-controller: cannot create LCM for '%s'\n", tel_url);
+            return fail_after_lcm(&io, lcm, NULL, 1);
         }
         sbms_ctlio_set_telemetry_lcm(&io, lcm_tel);
     }
@@ -387,18 +427,12 @@ int main(int argc, char **argv)
     fd = lcm_get_fileno(lcm);
     if (fd < 0) {
         /* poll() skips a negative descriptor: the node would run on without hearing anything */
-        fprintf(stderr, "sbms-controller: lcm_get_fileno failed: LCM gave no file descriptor\n");
-        sbms_ctlio_close(&io);
-        if (lcm_tel != NULL) {
-            lcm_destroy(lcm_tel);
-        }
-        lcm_destroy(lcm);
-        return 1;
+        fprintf(g_log, "sbms-controller: lcm_get_fileno failed: LCM gave no file descriptor\n");
+        return fail_after_lcm(&io, lcm, lcm_tel, 1);
     }
     if (cpu >= 0.0 && sbms_rt_set_affinity("sbms-controller", (int)cpu, 1) != 0) {
-        sbms_ctlio_close(&io);
-        lcm_destroy(lcm);
-        return 1;
+        /* the telemetry handle too (it leaked here once) */
+        return fail_after_lcm(&io, lcm, lcm_tel, 1);
     }
 
     memset(&sa, 0, sizeof sa);
@@ -408,8 +442,8 @@ int main(int argc, char **argv)
     sigaction(SIGTERM, &sa, NULL);
 
     /* subscribed: tell a supervising script that states can come now */
-    fprintf(stderr, "sbms-controller: ready (%s, %s%s)\n", mode, prefix, "SBMS_STATE");
-    fflush(stderr);
+    fprintf(g_log, "sbms-controller: ready (%s, %s%s)\n", mode, prefix, "SBMS_STATE");
+    fflush(g_log);
 
     t_start_us = mono_us();
     if (!realtime) {
@@ -436,18 +470,18 @@ int main(int argc, char **argv)
             pfd.revents = 0;
             r = poll(&pfd, 1, timeout_ms);
             if (r < 0 && errno != EINTR) {
-                fprintf(stderr, "sbms-controller: poll: %s\n", strerror(errno));
+                fprintf(g_log, "sbms-controller: poll: %s\n", strerror(errno));
                 status = 1;
                 reason = "error";
                 break;
             }
             if (r > 0 && (pfd.revents & POLLIN) && lcm_handle(lcm) != 0) {
-                fprintf(stderr, "sbms-controller: lcm_handle failed\n");
+                fprintf(g_log, "sbms-controller: lcm_handle failed\n");
                 status = 1;
                 reason = "error";
                 break;
             }
-            sbms_ctlio_report(&io, stderr, "sbms-controller");
+            sbms_ctlio_report(&io, g_log, "sbms-controller");
         }
     } else {
         /* ---- realtime: fixed rate on absolute deadlines -------------------------------- */
@@ -482,7 +516,7 @@ int main(int argc, char **argv)
 
             /* acquire: everything that arrived since the last cycle */
             if (drain(lcm, fd, 64) < 0) {
-                fprintf(stderr, "sbms-controller: lcm_handle failed\n");
+                fprintf(g_log, "sbms-controller: lcm_handle failed\n");
                 status = 1;
                 reason = "error";
                 break;
@@ -493,7 +527,7 @@ int main(int argc, char **argv)
             }
             /* one clock: the wake-up time and the receive stamps are both CLOCK_MONOTONIC */
             (void)sbms_ctlio_cycle(&io, (int64_t)llround(wake_us), extra_faults, late_us);
-            sbms_ctlio_report(&io, stderr, "sbms-controller");
+            sbms_ctlio_report(&io, g_log, "sbms-controller");
 
             /* next deadline; deadlines already passed are skipped, not run in a burst */
             timespec_add_ns(&next, period_ns);
@@ -507,11 +541,18 @@ int main(int argc, char **argv)
 
     /* an error exit: zero torque as the last command (after the error line, which says why) */
     if (status != 0 && publish_safe_stop(&io) != 0) {
-        fprintf(stderr, "sbms-controller: the zero-torque command at exit could not be published\n");
+        fprintf(g_log, "sbms-controller: the zero-torque command at exit could not be published\n");
     }
     /* the last health message (final), on the loop's clock, and what is still suppressed */
     (void)sbms_ctlio_health(&io, realtime ? sbms_ctlio_mono_us() : io.out.utime, 1);
-    sbms_ctlio_report_flush(&io, stderr, "sbms-controller");
+    sbms_ctlio_report_flush(&io, g_log, "sbms-controller");
+    /* the drops so far on a line of their own (queued too: a reader that still does not
+     * drain loses it, and the summary has the final count), then the bounded drain */
+    if (sbms_logq_dropped(&g_logq) > 0) {
+        fprintf(g_log, "sbms-controller: %lld log lines dropped (stderr not drained)\n",
+                (long long)sbms_logq_dropped(&g_logq));
+    }
+    log_end();
     snprintf(extra, sizeof extra,
              "\"node\":\"sbms-controller\",\"mode\":\"%s\",\"exit\":\"%s\",\"rate_hz\":%.17g,"
              "\"sched\":\"%s\",\"mlock\":\"%s\",\"stack_prefault_kib\":%d,\"cpu\":%d,\"spin_us\":%.6g,"

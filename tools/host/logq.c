@@ -22,13 +22,14 @@
 #define LOAD(p) __atomic_load_n((p), __ATOMIC_ACQUIRE)
 #define STORE(p, v) __atomic_store_n((p), (v), __ATOMIC_RELEASE)
 
-int sbms_logq_init(sbms_logq_t *q, int fd)
+int sbms_logq_init(sbms_logq_t *q, int fd, int lines)
 {
-    if (q == NULL || fd < 0) {
+    if (q == NULL || fd < 0 || lines < 0 || lines > SBMS_LOGQ_LINES) {
         return -1;
     }
     memset(q, 0, sizeof *q);
     q->fd = fd;
+    q->cap = lines > 0 ? (uint32_t)lines : (uint32_t)SBMS_LOGQ_LINES;
     if (sem_init(&q->wake, 0, 0) != 0) {
         return -1;
     }
@@ -45,7 +46,7 @@ static int commit(sbms_logq_t *q)
         q->truncated++;
     }
     q->part[len++] = '\n';                 /* part_len <= SBMS_LOGQ_LINE_MAX - 1 */
-    if (LOAD(&q->stop) || head - LOAD(&q->tail) >= (uint32_t)SBMS_LOGQ_LINES) {
+    if (LOAD(&q->stop) || head - LOAD(&q->tail) >= q->cap) {
         q->dropped++;
         dropped = 1;
     } else {

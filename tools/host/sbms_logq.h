@@ -49,7 +49,7 @@
 #include <stdint.h>
 #include <stdio.h>
 
-/** Lines the ring holds (a power of two). */
+/** Lines the ring holds at most (a power of two): its storage. */
 #define SBMS_LOGQ_LINES 64
 /** Bytes of one line, its newline included; longer lines are truncated. */
 #define SBMS_LOGQ_LINE_MAX 256
@@ -59,6 +59,7 @@
 /** A log queue. Zeroed by sbms_logq_init; the fields are read-only to callers. */
 typedef struct sbms_logq {
     int fd;                                          /**< where the drain thread writes */
+    uint32_t cap;                                    /**< lines queued at most (1..SBMS_LOGQ_LINES) */
     char slot[SBMS_LOGQ_LINES][SBMS_LOGQ_LINE_MAX];  /**< queued lines */
     int slot_len[SBMS_LOGQ_LINES];                   /**< their lengths (bytes, newline included) */
     uint32_t head;                                   /**< lines queued (producer; atomic) */
@@ -81,8 +82,12 @@ typedef struct sbms_logq {
     char file_buf[SBMS_LOGQ_LINE_MAX];               /**< its buffer */
 } sbms_logq_t;
 
-/** Zeroes q for lines to fd (>= 0). 0, or -1 on a bad argument or if the semaphore fails. */
-int sbms_logq_init(sbms_logq_t *q, int fd);
+/**
+ * Zeroes q for lines to fd (>= 0), at most `lines` queued (1..SBMS_LOGQ_LINES; 0: all of
+ * them; the line being written by the drain thread holds its slot until written).
+ * 0, or -1 on a bad argument or if the semaphore fails.
+ */
+int sbms_logq_init(sbms_logq_t *q, int fd, int lines);
 
 /**
  * Queues bytes: each newline ends a line, which goes into the ring (or, the ring being
