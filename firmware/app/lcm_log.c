@@ -313,6 +313,14 @@ int main(int argc, char **argv)
         if (sub[k] == NULL || lcm_subscription_set_queue_capacity(sub[k], (int)queue) != 0) {
             fprintf(stderr, "sbms-lcm-log: cannot listen to '%s' on %s\n", regex,
                     urls[k] != NULL ? urls[k] : "(default)");
+            /* every handle made so far released (lcm_destroy frees its subscriptions),
+               the log file closed */
+            for (i = 0; i <= k; ++i) {
+                if (lcm[i] != NULL) {
+                    lcm_destroy(lcm[i]);
+                }
+            }
+            (void)close_log(&lg);
             return 1;
         }
         pfd[k].fd = lcm_get_fileno(lcm[k]);

@@ -17,6 +17,12 @@
  * FD_SET: LCM's behaviour, not a node's; the plant never calls lcm_get_fileno itself).
  * Calls inside one of liblcm's files to a static function are not seen.
  *
+ * sched_setaffinity (the C library's) can be failed the same way (EINVAL), for the error
+ * paths of a node's CPU set-up once LCM exists. And the shim counts what the process
+ * creates and releases: with SBMS_LCM_COUNT=FILE, at exit it writes to FILE one line
+ * "lcm_create N lcm_destroy M" (handles created, i.e. not NULL, and handles destroyed),
+ * so that a test sees a handle an error path forgot.
+ *
  * A test tool: built by mk/tests.mk, never linked into a node.
  */
 #define _GNU_SOURCE
@@ -28,11 +34,17 @@
 
 #include <lcm/lcm.h>
 
-enum { F_PUBLISH, F_HANDLE, F_HANDLE_TIMEOUT, F_GET_FILENO, F_SUBSCRIBE, F_COUNT };
+#include <sched.h>
+
+enum { F_PUBLISH, F_HANDLE, F_HANDLE_TIMEOUT, F_GET_FILENO, F_SUBSCRIBE, F_SETAFFINITY, F_COUNT };
 
 static const char *const k_names[F_COUNT] = {
-    "lcm_publish", "lcm_handle", "lcm_handle_timeout", "lcm_get_fileno", "lcm_subscribe"
+    "lcm_publish", "lcm_handle", "lcm_handle_timeout", "lcm_get_fileno", "lcm_subscribe",
+    "sched_setaffinity"
 };
+
+/* handles created and released (atomic) */
+static long long g_created, g_destroyed;
 
 static struct {
     int armed;            /* a spec names this function */
@@ -189,4 +201,63 @@ lcm_subscription_t *lcm_subscribe(lcm_t *lcm, const char *channel, lcm_msg_handl
         return NULL;
     }
     return next(lcm, channel, handler, userdata);
+}
+
+int sched_setaffinity(pid_t pid, size_t size, const cpu_set_t *mask)
+{
+    typedef int (*fn_t)(pid_t, size_t, const cpu_set_t *);
+    static fn_t next = NULL;
+    if (next == NULL) {
+        next = (fn_t)real("sched_setaffinity");
+    }
+    if (fail_now(F_SETAFFINITY)) {
+        errno = EINVAL;
+        return -1;
+    }
+    return next(pid, size, mask);
+}
+
+lcm_t *lcm_create(const char *provider)
+{
+    typedef lcm_t *(*fn_t)(const char *);
+    static fn_t next = NULL;
+    lcm_t *l;
+    if (next == NULL) {
+        next = (fn_t)real("lcm_create");
+    }
+    l = next(provider);
+    if (l != NULL) {
+        __atomic_fetch_add(&g_created, 1, __ATOMIC_RELAXED);
+    }
+    return l;
+}
+
+void lcm_destroy(lcm_t *lcm)
+{
+    typedef void (*fn_t)(lcm_t *);
+    static fn_t next = NULL;
+    if (next == NULL) {
+        next = (fn_t)real("lcm_destroy");
+    }
+    if (lcm != NULL) {
+        __atomic_fetch_add(&g_destroyed, 1, __ATOMIC_RELAXED);
+    }
+    next(lcm);
+}
+
+/* at exit (main returned or exit was called): the counts, if asked */
+__attribute__((destructor)) static void write_counts(void)
+{
+    const char *path = getenv("SBMS_LCM_COUNT");
+    FILE *f;
+    if (path == NULL || path[0] == '\0') {
+        return;
+    }
+    f = fopen(path, "w");
+    if (f == NULL) {
+        return;
+    }
+    fprintf(f, "lcm_create %lld lcm_destroy %lld\n", __atomic_load_n(&g_created, __ATOMIC_RELAXED),
+            __atomic_load_n(&g_destroyed, __ATOMIC_RELAXED));
+    fclose(f);
 }
