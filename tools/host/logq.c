@@ -216,6 +216,7 @@ int sbms_logq_start(sbms_logq_t *q)
         q->file = NULL;
         return -1;
     }
+    (void)pthread_setname_np(q->thread, SBMS_LOGQ_THREAD_NAME);   /* for ps, top, /proc */
     q->running = 1;
     return 0;
 }

@@ -53,6 +53,8 @@
 #define SBMS_LOGQ_LINES 64
 /** Bytes of one line, its newline included; longer lines are truncated. */
 #define SBMS_LOGQ_LINE_MAX 256
+/** The drain thread's name (/proc/PID/task/TID/comm). */
+#define SBMS_LOGQ_THREAD_NAME "sbms-log"
 /** Default bound of the drain at exit (ms), for sbms_logq_stop. */
 #define SBMS_LOGQ_EXIT_MS 500
 
@@ -112,7 +114,8 @@ int sbms_logq_printf(sbms_logq_t *q, const char *fmt, ...)
 int sbms_logq_pop(sbms_logq_t *q, char *buf, int len);
 
 /**
- * Starts the drain thread (SCHED_OTHER, 64 KiB stack, every signal blocked) and the stdio
+ * Starts the drain thread (SCHED_OTHER, 64 KiB stack, every signal blocked, named
+ * SBMS_LOGQ_THREAD_NAME) and the stdio
  * stream (sbms_logq_file). 0, or -1 (nothing started).
  */
 int sbms_logq_start(sbms_logq_t *q);
