@@ -10,7 +10,7 @@
  *                   [--zero-momentum] [--idle-hold]
  *                   [--stale-cycles K] [--no-state-ms MS] [--recover K] [--max-seq-gap K]
  *                   [--goal-margin F] [--goal-max-age S] [--health-period S]
- *                   [--goal-base-rot-max DEG] [--goal-radius-min R]
+ *                   [--goal-base-rot-max DEG] [--goal-radius-min R] [--log-lines N]
  *
  * Options come from one table (sbms_cli_parse over getopt_long): --help lists each with
  * its unit, range and default; a bad one is one line naming it, exit status 2.
@@ -22,6 +22,16 @@
  * time in lockstep, and once more at exit with final = 1): the counters by name, as in
  * the JSON summary. Repeated error lines on stderr: at most one a second per kind, with
  * the number suppressed (sbms_ratelog.h).
+ *
+ * Logging never blocks the loop (sbms_logq.h): once the scheduling and CPU set-up are
+ * done (before LCM starts), every line, the "ready" line, the reports and the lines at
+ * exit included, is copied into a static ring of --log-lines lines (at most 64 of 256
+ * bytes) that a SCHED_OTHER thread ("sbms-log", on the CPUs LCM's receive thread gets)
+ * writes to stderr. A stderr that is not drained (a full pipe, a paused terminal) blocks
+ * only that thread; lines that find the ring full are dropped and counted (log_dropped in
+ * health and summary, a line at exit). At exit the drain waits at most 0.5 s, then the
+ * thread is cancelled in its write and the rest counts as dropped. stderr's flags are not
+ * changed (O_NONBLOCK would be shared with the parent's open file description).
  *
  *   lockstep  answers each state at once: one command per state, state_seq = its seq; the
  *             controller's clock is the state's simulation time, so a run is deterministic.
@@ -36,7 +46,8 @@
  * Real-time set-up (realtime mode): the node locks its memory, present and future
  * (mlockall), and touches 256 KiB of its stack once, before LCM starts, so that the loop
  * takes no page fault (a message says so when locking is not permitted; the run goes on).
- * With --sched-fifo every thread runs SCHED_FIFO at --fifo-prio where permitted. With
+ * With --sched-fifo every thread runs SCHED_FIFO at --fifo-prio where permitted, but the
+ * log ring's drain thread (SCHED_OTHER). With
  * --cpu N the loop's thread runs on CPU N alone and LCM's receive thread on the other
  * CPUs: it inherits the loop's priority, and a SCHED_FIFO thread is not preempted by one of
  * equal priority, so on the same CPU a state arriving just before a deadline would hold
@@ -52,7 +63,8 @@
  * --exit-on-plant-done) when the plant's final state arrives, the node prints one JSON
  * summary line on stdout and exits 0. Exit status 2: bad arguments or model; 1: LCM or
  * self-test failure. On an LCM failure in the loop (lcm_handle; at start-up lcm_create,
- * lcm_subscribe, lcm_get_fileno) one line names the call; from the loop the node then
+ * lcm_subscribe, lcm_get_fileno) one line names the call (a start-up failure once LCM
+ * exists, the loop's CPU included, releases every LCM handle); from the loop the node then
  * publishes one last command, zero torque in FAULT answering the state the last one
  * answered (seq + 1), writes its summary ("exit":"error") and exits 1. A failing publish
  * is counted (publish_errors), reported rate-limited, and the loop goes on.

@@ -91,7 +91,7 @@ def test_plant_refused_subscription_releases_its_handle(tmp_path):
     assert n == {"lcm_create": 1, "lcm_destroy": 1}, n
 
 
-@pytest.mark.req("SBMS-NODE-011", "SBMS-LOG-001")
+@pytest.mark.req("SBMS-NODE-011")
 def test_lcm_log_refused_second_subscription_releases_both_handles(tmp_path):
     log = tmp_path / "x.lcmlog"
     st, err, n = run_counted(tmp_path, [LCM_LOG, "--lcm-url", "memq://", "--lcm-url", "memq://", log],
