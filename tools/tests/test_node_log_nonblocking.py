@@ -14,9 +14,14 @@ goals, reported rate-limited) overflow it and are counted as dropped.
   lockstep  the same pipe: every state sent gets its command (count equality, each state's
             seq answered), the dropped count reported.
 
+  plant     sbms-plant in realtime with the same pipe, fed undecodable commands (reported
+            rate-limited from inside its loop): it runs its whole duration (every step)
+            and publishes its states.
+
 On the code before the ring, the controller blocks in its first write after the pipe is
 full (the "goals are NOT authenticated" line at start-up), subscribes to nothing and sends
-no command: both cases fail at their first wait.
+no command: both controller cases fail at their first wait; the plant blocks in its loop
+at its first report line and never reaches its duration.
 """
 
 import fcntl
@@ -58,10 +63,11 @@ def _full_pipe():
     return rfd, wfd, filled
 
 
-def _start(r, mode):
+def _start(r, mode, node="sbms-controller", extra=None):
     rfd, wfd, filled = _full_pipe()
-    argv = [str(rig.BIN_DIR / "sbms-controller"), "--model", str(rig.MODEL), "--lcm-url", r.url,
-            "--prefix", r.prefix, "--mode", mode, "--rate", "1000", *LOG_LINES]
+    argv = [str(rig.BIN_DIR / node), "--model", str(rig.MODEL), "--lcm-url", r.url,
+            "--prefix", r.prefix, "--mode", mode,
+            *(extra if extra is not None else ["--rate", "1000", *LOG_LINES])]
     p = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=wfd, stdin=subprocess.DEVNULL)
     os.close(wfd)        # the child's copy is the only writer; rfd stays open, never read
     return p, rfd, filled
@@ -151,6 +157,27 @@ def case_lockstep(r, count=1000):
     return res
 
 
+def case_plant(r, duration=2.0):
+    r.unsubscribe("SBMS_COMMAND", "SBMS_GOAL")
+    p, rfd, filled = _start(r, "realtime", node="sbms-plant", extra=["--duration", str(duration)])
+    res = {"filled": filled, "junk_sent": 0}
+    # junk commands until the plant ends (at its duration) or 60 s pass
+    t_end = mono_s() + 60.0
+    while p.poll() is None and mono_s() < t_end:
+        r.publish_raw("SBMS_COMMAND", b"not a command")
+        res["junk_sent"] += 1
+        time.sleep(1e-3)
+    res["ended_by_itself"] = p.poll() is not None
+    res["summary"], res["status"] = _stop(p, rfd) if p.poll() is None else (None, None)
+    if res["ended_by_itself"]:
+        out = p.stdout.read().decode()
+        os.close(rfd)
+        lines = [ln for ln in out.splitlines() if ln.startswith("{")]
+        res["summary"], res["status"] = (json.loads(lines[-1]) if lines else None), p.returncode
+    res["states_seen"] = len(r.states)
+    return res
+
+
 @pytest.mark.req("SBMS-NODE-010", "SBMS-LOG-004", "SBMS-LOG-005", "SBMS-LOG-006", "SBMS-WDG-001")
 def test_realtime_loop_runs_on_with_stderr_a_full_pipe():
     res = rig.run_case(__file__, "case_realtime", timeout_s=180.0)
@@ -188,3 +215,15 @@ def test_lockstep_answers_every_state_with_stderr_a_full_pipe():
     assert res["distinct_state_seq"] == res["last_seq"] + 1
     assert s["goals_undecodable"] == res["last_seq"]
     assert s["log_dropped"] > 0
+
+
+@pytest.mark.req("SBMS-NODE-010", "SBMS-LOG-004")
+def test_realtime_plant_runs_its_duration_with_stderr_a_full_pipe():
+    res = rig.run_case(__file__, "case_plant", timeout_s=180.0)
+    assert res["ended_by_itself"], "the plant did not reach its duration (blocked?)"
+    s = res["summary"]
+    assert res["status"] == 0 and s["stop"] == "duration", s
+    # 2 s of simulated time in 1 ms steps, the states published (none lost to a block)
+    assert s["steps"] == 2000 and s["sim_time_s"] == pytest.approx(2.0, abs=1e-9), s
+    assert s["commands_undecodable"] > 0
+    assert 0.9 * s["states_sent"] <= res["states_seen"] <= s["states_sent"]
