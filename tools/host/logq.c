@@ -256,10 +256,10 @@ int64_t sbms_logq_stop(sbms_logq_t *q, int timeout_ms)
         const int64_t end = mono_ms() + (timeout_ms > 0 ? timeout_ms : SBMS_LOGQ_EXIT_MS);
         const struct timespec ms = {0, 1000000L};
         (void)sem_post(&q->wake);
-        while (q->tail != LOAD(&q->head) && mono_ms() < end) {
+        while (LOAD(&q->tail) != LOAD(&q->head) && mono_ms() < end) {
             (void)nanosleep(&ms, NULL);
         }
-        if (q->tail != LOAD(&q->head)) {
+        if (LOAD(&q->tail) != LOAD(&q->head)) {
             /* blocked in write on a reader that does not drain: end it there */
             (void)pthread_cancel(q->thread);
             q->cancelled = 1;
@@ -269,7 +269,7 @@ int64_t sbms_logq_stop(sbms_logq_t *q, int timeout_ms)
         (void)pthread_join(q->thread, NULL);
         q->running = 0;
     }
-    left = (int64_t)(uint32_t)(LOAD(&q->head) - q->tail);
+    left = (int64_t)(uint32_t)(LOAD(&q->head) - LOAD(&q->tail));
     q->dropped += left;
     STORE(&q->tail, LOAD(&q->head));
     if (q->sem_ok) {
