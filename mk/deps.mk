@@ -60,12 +60,27 @@ $(DEPS_STAMP): $(REQUIREMENTS) mk/deps.mk
 	$(Q)$(VENV_PYTHON) -c 'import lcm, numpy, matplotlib, defusedxml, hypothesis, PIL, dask, distributed, pyarrow' || { \
 	    echo "make deps: the venv cannot import lcm, numpy, matplotlib, defusedxml," \
 	         "hypothesis, PIL (python3-pil), dask, distributed and pyarrow" >&2; exit 1; }
-	$(Q)printf '%s\n' '#!$(abspath $(VENV_PYTHON))' \
-	    '# sbms-campaign: made by make deps (mk/deps.mk); python -m sbms_tools.campaign' \
-	    'import sys' 'sys.path.insert(0, "$(abspath tools)")' \
-	    'from sbms_tools.campaign import main' 'sys.exit(main())' > $(VENV)/bin/sbms-campaign && \
-	    chmod 755 $(VENV)/bin/sbms-campaign
+	$(Q)$(call write_campaign_wrapper,$(VENV)/bin/sbms-campaign)
 	@touch $@
+
+# .venv/bin/sbms-campaign, the stand-in for a console-script entry point: `main()` only
+# under the `__main__` guard, since Dask's nanny starts its workers with multiprocessing's
+# spawn, which imports the main module again in each child (without the guard every worker
+# would start a campaign of its own). `make campaign-wrapper CAMPAIGN_WRAPPER=FILE` writes
+# the same file elsewhere (tools/tests/test_campaign_wrapper.py).
+define write_campaign_wrapper
+printf '%s\n' '#!$(abspath $(VENV_PYTHON))' \
+    '# sbms-campaign: made by make deps (mk/deps.mk); python -m sbms_tools.campaign' \
+    'import sys' 'sys.path.insert(0, "$(abspath tools)")' \
+    'from sbms_tools.campaign import main' '' \
+    'if __name__ == "__main__":' '    sys.exit(main())' > $(1) && chmod 755 $(1)
+endef
+
+CAMPAIGN_WRAPPER ?=
+.PHONY: campaign-wrapper
+campaign-wrapper:
+	$(if $(strip $(CAMPAIGN_WRAPPER)),,$(error campaign-wrapper: set CAMPAIGN_WRAPPER=FILE))
+	$(Q)$(call write_campaign_wrapper,$(CAMPAIGN_WRAPPER))
 
 # checks every package; installs the missing ones
 deps-debian:
