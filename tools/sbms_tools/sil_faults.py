@@ -14,8 +14,9 @@ The faults file is a scenario in the format of tests/scenarios/ (sim/fault.h). U
   "faults": [...]   sensor, actuator and payload faults: given to sbms-plant --faults (the
       plant applies them on its simulated time); transport.flood is not injected over UDP
       (exit status 2).
-Other keys ("name", "description", "run", "goals", "expect", ...) are allowed and not used:
-the run's parameters come from sil's options. Times: the relay's stall windows and the
+Other keys ("name", "description", "verifies", "run", "goals", "expect", ...) are allowed;
+the run's parameters come from sil's options, or with --scenario-run (`make sil
+SIL_SCENARIO=NAME`) from the file's "run" and its first goal. Times: the relay's stall windows and the
 plant's faults count from the plant's first state (its simulated time 0); the process
 faults from the plant's start on the wall clock (the same instant within milliseconds).
 
@@ -40,7 +41,7 @@ SCENARIO_DIR = REPO_DIR / "tests" / "scenarios"
 
 TARGETS = ("controller", "plant", "logger")
 TOP_KEYS = {"name", "description", "seed", "run", "goals", "faults", "expect", "transport", "process", "netem",
-            "fault", "mode", "expected"}
+            "fault", "mode", "expected", "verifies", "sil_args"}
 
 
 class FaultsError(Exception):
