@@ -77,7 +77,8 @@ def _injector(procs):
 def _injected(inj, prefix, kind):
     """An injector's counts for one channel (by full name or by kind), zeros if none."""
     c = inj.get(prefix + kind) or inj.get(kind) or {}
-    return {k: int(c.get(k, 0) or 0) for k in ("sent", "delivered", "dropped", "duplicated", "corrupted")}
+    return {k: int(c.get(k, 0) or 0) for k in ("sent", "delivered", "dropped", "duplicated", "corrupted",
+                                               "delayed", "reordered")}
 
 
 def _goal_senders(procs, inj, prefix):
@@ -149,7 +150,15 @@ def _reconcile_relay(run_dir, procs, logs, gen_py):
                 entry["receivers"][name] = {"skipped": f"{name} was killed"}
                 continue
             c = _injected(inj, prefix, kind) if relayed else _injected({}, prefix, kind)
-            unacc = int(sent) + c["duplicated"] - int(arrived) - max(c["dropped"], int(lost_seen))
+            lost = int(lost_seen)
+            if relayed and (c["delayed"] or c["reordered"] or c["corrupted"]):
+                # behind a relay that delays, reorders or corrupts, a receiver's seq gaps are
+                # not losses: a message overtaken (jitter, reordering) is a gap when skipped
+                # and arrives later, a flipped seq bit a jump; there they explain at most
+                # the messages that did not arrive
+                missing = int(sent) + c["duplicated"] - c["dropped"] - int(arrived)
+                lost = c["dropped"] + min(max(lost - c["dropped"], 0), max(missing, 0))
+            unacc = int(sent) + c["duplicated"] - int(arrived) - max(c["dropped"], lost)
             entry["receivers"][name] = {"arrived": int(arrived), "lost_seen": int(lost_seen), "relayed": relayed,
                                         "unaccounted": unacc, "compared_sent": int(sent)}
             if unacc != 0:
