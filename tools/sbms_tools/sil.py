@@ -665,6 +665,31 @@ def check_scenario(a):
         raise UsageError(f"--goal: {len(goal)} values, the model {a.model} has n = {n} joints")
 
 
+def scenario_run(a):
+    """--scenario-run: the faults file's "run" and first goal replace the options they name."""
+    path = sil_faults.resolve(a.faults)
+    try:
+        doc = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as exc:
+        raise sil_faults.FaultsError(f"--faults {path}: {exc}") from None
+    run = doc.get("run") if isinstance(doc, dict) else None
+    goals = doc.get("goals") if isinstance(doc, dict) else None
+    if not isinstance(run, dict) or not isinstance(goals, list) or not goals or not isinstance(goals[0], dict):
+        raise sil_faults.FaultsError(f"--faults {path}: --scenario-run needs a \"run\" object and a \"goals\" array")
+    try:
+        a.model = str(REPO_DIR / run["model"])
+        a.plant_model = str(REPO_DIR / run["plant_model"]) if run.get("plant_model") else a.model
+        a.rate = _ranged(*RATE_RANGE_HZ, "Hz")(repr(float(run.get("rate_hz", 1000))))
+        a.wn = _ranged(0.0, WN_MAX_RAD_S, "rad/s", lo_open=True)(repr(float(run.get("wn", 20))))
+        a.gains = ""
+        a.duration = _ranged(0.0, DURATION_MAX_S, "s", lo_open=True)(repr(float(run["duration_s"])))
+        a.goal = ",".join(repr(float(x)) for x in goals[0]["q"])
+        a.traj_duration = _ranged(0.0, DURATION_MAX_S, "s", lo_open=True)(repr(float(goals[0]["duration"])))
+    except (KeyError, TypeError, ValueError, argparse.ArgumentTypeError) as exc:
+        raise sil_faults.FaultsError(f"--faults {path}: run or goals[0]: {exc}") from None
+    a.scenario_goals_ignored = len(goals) - 1
+
+
 def parse_args(argv):
     ap = _Parser(prog="python -m sbms_tools.sil", description=__doc__.split("\n")[0])
     ap.add_argument("--name", default="paper")
@@ -708,7 +733,14 @@ def parse_args(argv):
                     help="off-nominal run (--mode realtime): a scenario file or NAME of "
                          "tests/scenarios/NAME.json with transport faults (through sbms-fault-relay) "
                          "and process faults (sil_faults.py)")
+    ap.add_argument("--scenario-run", action="store_true",
+                    help="with --faults: fly the file's own \"run\" (model, plant_model, rate_hz, wn, "
+                         "duration_s) and its first goal (q, duration) instead of these options "
+                         "(`make sil SIL_SCENARIO=NAME`)")
     ap.add_argument("--quiet", action="store_true")
+    ap.add_argument("--no-aims", dest="aims", action="store_false",
+                    help="tests of the plumbing: ok judges the processes and the accounting only, "
+                         "not the run's aims (sil_aims.py)")
     ap.add_argument("--pause-logger", type=float, default=0.0,
                     help="tests of the accounting: SIGSTOP the logger this long (s) 0.2 s into the run")
     ap.add_argument("--logger-recv-buf", type=int, default=0,
@@ -719,6 +751,13 @@ def parse_args(argv):
     ap.add_argument("--prefix", help=argparse.SUPPRESS)
     ap.add_argument("--run-dir", help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
+    if a.scenario_run:
+        if a.faults is None:
+            ap.error("--scenario-run needs --faults FILE")
+        try:
+            scenario_run(a)
+        except sil_faults.FaultsError as exc:
+            ap.error(str(exc))
     if a.plant_model is None:
         a.plant_model = a.model
     if a.controller_bin is not None and a.mode == "inproc":
@@ -836,7 +875,20 @@ def run(argv=None):
     except Exception as exc:                # noqa: BLE001 - a run that cannot be reconciled is not ok
         rec = {"unaccounted": None, "ok": False, "problems": [f"reconciliation failed: {exc}"]}
     summary["reconciliation"] = rec
-    summary["ok"] = bool(procs.get("ok")) and bool(rec.get("ok"))
+    summary["accounting_ok"] = bool(procs.get("ok")) and bool(rec.get("ok"))
+    # ok = the processes and the accounting are, and the run met its aims (sil_aims.py)
+    from . import sil_aims
+    summary["command_contract"] = sil_aims.command_contract(log, model)
+    status_, text_ = sil_aims.goal_verdict(procs)
+    summary["goal_verdict"] = {"status": status_, "text": text_}
+    summary["aims"] = None if not a.aims else sil_aims.evaluate(summary, procs, faults=a.faults is not None)
+    if a.aims and a.scenario_run:
+        doc = json.loads(Path(sil_faults.resolve(a.faults)).read_text())
+        extra, skipped = sil_aims.scenario_aims(doc, procs)
+        summary["aims"] += extra
+        summary["aims_not_judged"] = skipped
+        summary["scenario_goals_ignored"] = a.scenario_goals_ignored
+    summary["ok"] = summary["accounting_ok"] and all(x["ok"] for x in summary["aims"] or [])
     with open(run_dir / "summary.json", "w") as f:
         json.dump(summary, f, indent=2)
     if a.plots:
@@ -874,6 +926,14 @@ def print_report(run_dir, s):
                      f"{c.get('dropped')}, duplicated {c.get('duplicated')}, corrupted {c.get('corrupted')}")
     for e in ((s.get("process_faults") or {}).get("events")) or []:
         lines.append(f"  process fault: {e['event']} {e['target']} at {e['t_s']:.3f} s")
+    from . import sil_aims
+    lines += sil_aims.lines(s.get("aims") or [], (s.get("goal_verdict") or {}).get("text", "-"))
+    if s.get("aims") is None:
+        lines.append("  aims: not judged (--no-aims)")
+    for k, why in (s.get("aims_not_judged") or {}).items():
+        lines.append(f"  aim {k}: not judged over UDP" + (f" ({why})" if why else ""))
+    if s.get("scenario_goals_ignored"):
+        lines.append(f"  goals after the first: {s['scenario_goals_ignored']} not sent (one goal over UDP)")
     rates = s.get("rates", {})
     if rates.get("realtime_factor"):
         lines.append(f"  real-time factor {rates['realtime_factor']:.1f}x")
@@ -886,6 +946,10 @@ def print_report(run_dir, s):
             lines.append(f"  compute per exchange {t['compute_us_per_exchange']:.1f} us (in-process "
                          f"{t.get('inproc_realtime_factor', 0):.0f}x real time); transport alone "
                          f"{100 * t.get('sil_transport_over_pingpong', float('nan')):.0f} % of the ping-pong")
+    failed = [x["aim"] for x in s.get("aims") or [] if not x["ok"]]
+    if not s.get("accounting_ok", True):
+        failed.append("processes or accounting (processes.json, reconciliation)")
+    lines.append(f"sil: ok={s['ok']}" + (f": failed: {'; '.join(failed)}" if failed else ": every aim met"))
     print("\n".join(lines))
 
 
