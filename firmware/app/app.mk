@@ -13,7 +13,10 @@
 #   writes runs/$(SIL_NAME)/ (see tools/sbms_tools/sil.py).
 #   make sil SIL_SCENARIO=reach|reach-rns|singular: the task-space scenarios, in-process
 #            (tools/sbms_tools/task_sil.py), into runs/<scenario>/; any other SIL_SCENARIO
-#            is a fault scenario (realtime, tests/scenarios/NAME.json).
+#            is a fault scenario (realtime, tests/scenarios/NAME.json or a path, flown with
+#            its own run and first goal: --scenario-run). A scenario fixes the model, goal and
+#            times: SIL_MODEL, SIL_PLANT_MODEL, SIL_GOAL, SIL_*DURATION, SIL_RATE, SIL_WN,
+#            SIL_GAINS given with it are refused (exit 2).
 #
 # Needs lcm_types/lcm.mk and sim/sim.mk included before it.
 
@@ -113,10 +116,27 @@ SIL_PY = PYTHONPATH=tools:$(LCM_PY_DIR) $(PYTHON) -m sbms_tools.sil
 SIL_TASK_SCENARIOS := reach reach-rns singular
 SIL_TASK_PY = PYTHONPATH=tools:$(LCM_PY_DIR) $(PYTHON) -m sbms_tools.task_sil
 
+# every shipped fault scenario over UDP, its aims judged (tools/sbms_tools/sil_scenarios.py;
+# 28 real-time runs, about 3 minutes; not in make test, which flies three: .ci/run runs it)
+.PHONY: sil-scenarios
+sil-scenarios: deps
+	$(Q)$(MAKE) --no-print-directory sil-bins $(BIN)/sbms-fault-relay
+	$(Q)PYTHONPATH=tools:$(LCM_PY_DIR) $(PYTHON) -m sbms_tools.sil_scenarios --bin-dir '$(BIN)' \
+	    --gen-py '$(LCM_PY_DIR)' --out '$(BUILD_DIR)/sil-scenarios'
+
 .PHONY: sil sil-bins
 sil-bins: $(APP_BINS) $(SBMS_PLANT) $(SBMS_EVAL) $(LCM_PY_STAMP)
 
+# a scenario fixes its model, plant model, goal and times: the options naming them are
+# refused with one (rather than ignored without a word)
+SIL_FIXED_BY_SCENARIO := SIL_MODEL SIL_PLANT_MODEL SIL_GOAL SIL_TRAJ_DURATION SIL_DURATION SIL_RATE SIL_WN SIL_GAINS
+SIL_REFUSED = make sil: SIL_SCENARIO=$(strip $(SIL_SCENARIO)) fixes its own model, goal and times, so $(SIL_SET_BY_USER) cannot be given with it (fly a copy of the scenario file with its values changed)
+SIL_SET_BY_USER = $(strip $(foreach v,$(SIL_FIXED_BY_SCENARIO),$(if $(filter command% environment%,$(origin $(v))),$(v))))
+
 sil: deps
+ifneq ($(strip $(SIL_SCENARIO)),)
+	$(if $(SIL_SET_BY_USER),@echo '$(SIL_REFUSED)' >&2; exit 2)
+endif
 	$(Q)$(MAKE) --no-print-directory sil-bins
 ifneq ($(filter $(strip $(SIL_SCENARIO)),$(SIL_TASK_SCENARIOS)),)
 	$(Q)$(SIL_TASK_PY) --scenario '$(strip $(SIL_SCENARIO))' --bin-dir '$(BIN)' --gen-py '$(LCM_PY_DIR)'
@@ -127,5 +147,5 @@ else
 	    --model '$(SIL_MODEL)' --plant-model '$(SIL_PLANT_MODEL)' --goal '$(SIL_GOAL)' \
 	    --bin-dir '$(BIN)' --gen-py '$(LCM_PY_DIR)' \
 	    $(if $(filter-out double,$(strip $(SIL_CONTROLLER))),--controller-bin '$(BIN)/sbms-controller-$(strip $(SIL_CONTROLLER))') \
-	    $(if $(strip $(SIL_SCENARIO)),--mode realtime --faults '$(strip $(SIL_SCENARIO))') $(SIL_ARGS)
+	    $(if $(strip $(SIL_SCENARIO)),--mode realtime --faults '$(strip $(SIL_SCENARIO))' --scenario-run) $(SIL_ARGS)
 endif
