@@ -4,9 +4,9 @@ the main module again in every child, so a wrapper without the `__main__` guard 
 new campaign in each worker and never ended (33 re-executions in 120 s).
 
 The wrapper is written by the same recipe into a temporary file (`make campaign-wrapper`)
-and run on a 4-run campaign on a 2-worker LocalCluster, bounded by a timeout; the
-installed `.venv/bin/sbms-campaign` must be that file (else `make deps` has not run since
-mk/deps.mk changed)."""
+and run on a 4-run campaign on a 2-worker LocalCluster, bounded by a timeout; so is the
+installed `.venv/bin/sbms-campaign` (written again by `make deps` whenever mk/deps.mk
+changes)."""
 
 import json
 import os
@@ -51,7 +51,7 @@ def _run(wrapper, tmp_path):
         env["SBMS_BIN_DIR"] = str(SIL_BIN.parent)
     # a campaign that re-executes itself in its workers never ends: the timeout ends it
     r = subprocess.run([str(wrapper), str(spec), "--workers", "2", "--out", str(out), "--no-report", "--quiet"],
-                       cwd=REPO, env=env, capture_output=True, text=True, timeout=240)
+                       cwd=REPO, env=env, capture_output=True, text=True, timeout=120)
     return r, out
 
 
@@ -69,9 +69,14 @@ def test_campaign_wrapper_has_main_guard_and_runs_a_campaign_to_its_end(tmp_path
 
 
 @pytest.mark.req("SBMS-QA-007")
-def test_installed_campaign_wrapper_is_the_one_make_deps_writes(tmp_path):
+def test_installed_campaign_wrapper_runs_a_campaign_to_its_end(tmp_path):
+    """.venv/bin/sbms-campaign itself (README, tools/campaigns/README.md)."""
     if not INSTALLED.exists():
         pytest.skip(".venv/bin/sbms-campaign not installed (make deps)")
-    expected = _wrapper(tmp_path).read_text()
-    assert INSTALLED.read_text() == expected, (
-        ".venv/bin/sbms-campaign is not what mk/deps.mk writes for this tree: run make deps")
+    # without the guard it would not end: say so at once rather than wait for the timeout
+    assert 'if __name__ == "__main__":' in INSTALLED.read_text(), (
+        ".venv/bin/sbms-campaign has no __main__ guard: it was written by an older make deps; run make deps")
+    r, out = _run(INSTALLED, tmp_path)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-4000:]
+    import pyarrow.parquet as pq
+    assert sorted(row["run"] for row in pq.read_table(out / "results.parquet").to_pylist()) == [0, 1, 2, 3]
