@@ -42,8 +42,16 @@ What it does (lockstep and realtime):
      log; a run with anything unaccounted is not ok.
 inproc runs sbms-sil (plant and controller in one process, same log format) instead.
 
-Exit status: 0 if every process exited 0 on its own; 1 if a process failed or had to be
-killed; 3 if a private network namespace cannot be made (the message says why).
+The verdict (sil_aims.py): the goal's, with its reason, and each aim with its figure,
+bound and verdict; summary.json's "ok" is true only when every process and the accounting
+are ("accounting_ok") AND every aim is met ("aims"; --no-aims: not judged). With
+--faults FILE --scenario-run the file's "run" and first goal replace --model,
+--plant-model, --rate, --wn, --duration, --goal and --traj-duration (`make sil
+SIL_SCENARIO=NAME`), and its real-time-independent aims are judged (sil_scenarios.py).
+
+Exit status: 0 if every process exited 0 on its own and the run met its aims; 1 if a
+process failed or had to be killed, or an aim failed; 2 for a bad option; 3 if a private
+network namespace cannot be made (the message says why).
 """
 
 import argparse
