@@ -454,7 +454,9 @@ def run_inside(a):
 
 def gaps_explained(logger_report, procs):
     """True if a logger's only complaint is seq gaps the injector accounts for: per channel,
-    missing <= the injector's drops + what arrived out of order; none elsewhere."""
+    missing <= the injector's drops + what arrived out of order, or any gap where the
+    injector corrupted, delayed or reordered (reconcile.py balances the arrivals there);
+    none elsewhere."""
     s = logger_report.get("summary") or {}
     if not s or s.get("write_errors"):
         return False
@@ -463,7 +465,13 @@ def gaps_explained(logger_report, procs):
         missing = int(v.get("missing", 0) or 0)
         if missing == 0:
             continue
-        if ch not in inj or missing > int(inj[ch].get("dropped", 0)) + int(v.get("reordered", 0) or 0):
+        if ch not in inj:
+            return False
+        if any(int(inj[ch].get(k, 0) or 0) for k in ("corrupted", "delayed", "reordered")):
+            # a flipped seq bit is a jump of up to 2^63, an overtaken message a gap that fills
+            # later: the seq says nothing here; the reconciliation balances what arrived
+            continue
+        if missing > int(inj[ch].get("dropped", 0)) + int(v.get("reordered", 0) or 0):
             return False
     return True
 
