@@ -13,9 +13,10 @@
 #   writes runs/$(SIL_NAME)/ (see tools/sbms_tools/sil.py).
 #   make sil SIL_SCENARIO=reach|reach-rns|singular: the task-space scenarios, in-process
 #            (tools/sbms_tools/task_sil.py), into runs/<scenario>/; any other SIL_SCENARIO
-#            is a fault scenario (realtime, tests/scenarios/NAME.json or a path, flown with
-#            its own run and first goal: --scenario-run). A scenario fixes the model, goal and
-#            times: SIL_MODEL, SIL_PLANT_MODEL, SIL_GOAL, SIL_*DURATION, SIL_RATE, SIL_WN,
+#            is a fault scenario (tests/scenarios/NAME.json or a path, flown with its own
+#            run and first goal: --scenario-run; lockstep when it has no transport or
+#            process fault, else realtime through the relay: --mode scenario). A scenario fixes the model, goal and
+#            times: SIL_MODE, SIL_MODEL, SIL_PLANT_MODEL, SIL_GOAL, SIL_*DURATION, SIL_RATE, SIL_WN,
 #            SIL_GAINS given with it are refused (exit 2).
 #
 # Needs lcm_types/lcm.mk and sim/sim.mk included before it.
@@ -117,7 +118,8 @@ SIL_TASK_SCENARIOS := reach reach-rns singular
 SIL_TASK_PY = PYTHONPATH=tools:$(LCM_PY_DIR) $(PYTHON) -m sbms_tools.task_sil
 
 # every shipped fault scenario over UDP, its aims judged (tools/sbms_tools/sil_scenarios.py;
-# 28 real-time runs, about 3 minutes; not in make test, which flies three: .ci/run runs it)
+# 28 runs over UDP, 18 lockstep and 10 real time, about 4 minutes; not in make test, which
+# flies three: .ci/run runs it)
 .PHONY: sil-scenarios
 sil-scenarios: deps
 	$(Q)$(MAKE) --no-print-directory sil-bins $(BIN)/sbms-fault-relay
@@ -129,7 +131,7 @@ sil-bins: $(APP_BINS) $(SBMS_PLANT) $(SBMS_EVAL) $(LCM_PY_STAMP)
 
 # a scenario fixes its model, plant model, goal and times: the options naming them are
 # refused with one (rather than ignored without a word)
-SIL_FIXED_BY_SCENARIO := SIL_MODEL SIL_PLANT_MODEL SIL_GOAL SIL_TRAJ_DURATION SIL_DURATION SIL_RATE SIL_WN SIL_GAINS
+SIL_FIXED_BY_SCENARIO := SIL_MODE SIL_MODEL SIL_PLANT_MODEL SIL_GOAL SIL_TRAJ_DURATION SIL_DURATION SIL_RATE SIL_WN SIL_GAINS
 SIL_REFUSED = make sil: SIL_SCENARIO=$(strip $(SIL_SCENARIO)) fixes its own model, goal and times, so $(SIL_SET_BY_USER) cannot be given with it (fly a copy of the scenario file with its values changed)
 SIL_SET_BY_USER = $(strip $(foreach v,$(SIL_FIXED_BY_SCENARIO),$(if $(filter command% environment%,$(origin $(v))),$(v))))
 
@@ -147,5 +149,5 @@ else
 	    --model '$(SIL_MODEL)' --plant-model '$(SIL_PLANT_MODEL)' --goal '$(SIL_GOAL)' \
 	    --bin-dir '$(BIN)' --gen-py '$(LCM_PY_DIR)' \
 	    $(if $(filter-out double,$(strip $(SIL_CONTROLLER))),--controller-bin '$(BIN)/sbms-controller-$(strip $(SIL_CONTROLLER))') \
-	    $(if $(strip $(SIL_SCENARIO)),--mode realtime --faults '$(strip $(SIL_SCENARIO))' --scenario-run) $(SIL_ARGS)
+	    $(if $(strip $(SIL_SCENARIO)),--mode scenario --faults '$(strip $(SIL_SCENARIO))' --scenario-run) $(SIL_ARGS)
 endif

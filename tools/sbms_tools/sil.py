@@ -704,12 +704,21 @@ def scenario_run(a):
     except (KeyError, TypeError, ValueError, argparse.ArgumentTypeError) as exc:
         raise sil_faults.FaultsError(f"--faults {path}: run or goals[0]: {exc}") from None
     a.scenario_goals_ignored = len(goals) - 1
+    if a.mode == "scenario":
+        # lockstep where the file allows it: the plant waits for each command, so only a
+        # lossless channel (no transport fault, no killed node) can be flown that way, and
+        # then the run is deterministic (bit-identical to sbms-sil --scenario in-process)
+        tr = doc.get("transport") or {}
+        lossy = any(tr.get(k) for k in ("state", "command")) or bool(doc.get("process"))
+        a.mode = "realtime" if lossy else "lockstep"
 
 
 def parse_args(argv):
     ap = _Parser(prog="python -m sbms_tools.sil", description=__doc__.split("\n")[0])
     ap.add_argument("--name", default="paper")
-    ap.add_argument("--mode", choices=("lockstep", "realtime", "inproc"), default="lockstep")
+    ap.add_argument("--mode", choices=("lockstep", "realtime", "inproc", "scenario"), default="lockstep",
+                    help="scenario (with --faults FILE --scenario-run): lockstep when the file has no "
+                         "transport or process fault, else realtime")
     ap.add_argument("--duration", default="12", type=_ranged(0.0, DURATION_MAX_S, "s", lo_open=True),
                     help="simulated time (s), (0, 1e6]")
     ap.add_argument("--traj-duration", default="10", type=_ranged(0.0, DURATION_MAX_S, "s", lo_open=True),
@@ -767,6 +776,8 @@ def parse_args(argv):
     ap.add_argument("--prefix", help=argparse.SUPPRESS)
     ap.add_argument("--run-dir", help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
+    if a.mode == "scenario" and not a.scenario_run:
+        ap.error("--mode scenario needs --faults FILE --scenario-run")
     if a.scenario_run:
         if a.faults is None:
             ap.error("--scenario-run needs --faults FILE")
@@ -900,7 +911,10 @@ def run(argv=None):
     summary["aims"] = None if not a.aims else sil_aims.evaluate(summary, procs, faults=a.faults is not None)
     if a.aims and a.scenario_run:
         doc = json.loads(Path(sil_faults.resolve(a.faults)).read_text())
-        extra, skipped = sil_aims.scenario_aims(doc, procs)
+        extra, skipped = sil_aims.scenario_aims(doc, procs, lockstep=a.mode == "lockstep")
+        if a.mode == "lockstep":
+            extra += sil_aims.same_as_inproc(sil_faults.resolve(a.faults), procs, run_dir / "inproc-check",
+                                             Path(a.bin_dir))
         summary["aims"] += extra
         summary["aims_not_judged"] = skipped
         summary["scenario_goals_ignored"] = a.scenario_goals_ignored

@@ -22,8 +22,11 @@ to its end) also:
   base position its CoM moves 86.62 mm within 1 mm
   attitude vs core  the plant's attitude and the core's eq. 3 integrated from the logged
                 q, qd agree to 1e-6 rad
-With a faults file (--faults, the scenarios of tests/scenarios/ over UDP in real time) the
-tracking and no-FAULT aims are not judged (a real-time run on a shared host faults on its
+A scenario without transport or process faults flies in lockstep (--mode scenario): its UDP
+run must be bit-identical to the in-process run of the same file, whose every aim and
+invariant the fault matrix's checker judges (same_as_inproc). With a faults file in real
+time (--faults: transport or process faults, through the relay) the tracking and no-FAULT
+aims are not judged (a real-time run on a shared host faults on its
 own scheduling, README "Software in the loop"); judged are what the host's load cannot
 change: torques finite and within tau_max, zero torque in FAULT, the goal's verdict the
 scenario implies (sil_scenarios.py adds the scenario's own aims).
@@ -156,17 +159,24 @@ NOT_JUDGED_OVER_UDP = {
 }
 
 
-def scenario_aims(doc, procs):
+LATER_GOAL_KEYS = ("bad_goal_at", "mode_at")
+
+
+def scenario_aims(doc, procs, lockstep=False):
     """The aims of a shipped scenario flown over UDP (sil --faults FILE --scenario-run), and
-    the list of its expectations not judged there, each with the reason."""
+    the list of its expectations not judged there, each with the reason (none in lockstep,
+    where same_as_inproc carries them all)."""
     exp = doc.get("expect") or {}
     ctl = controller_summary(procs).get("controller") or {}
     # the planner's verdict on the first goal is deterministic (every shipped first goal is
     # feasible); a goal that arrives while a scheduling FAULT lasts is refused "in-fault",
     # which is the host's timing, not the scenario's: reported, not judged
     st = goal_verdict(procs)[0]
-    out = [_aim("goal not refused by the planner (in-fault: the host's timing)", None,
-                "accepted or in-fault", "", ok=st in ("accepted", "in-fault"))]
+    if lockstep:
+        out = [_aim("goal accepted", None, "accepted", "", ok=st == "accepted")]
+    else:
+        out = [_aim("goal not refused by the planner (in-fault: the host's timing)", None,
+                    "accepted or in-fault", "", ok=st in ("accepted", "in-fault"))]
     need = max(int(exp.get("faults_min", 0)), 1 if "fault_within" in exp else 0)
     if need:
         out.append(_aim("FAULT entries", ctl.get("fault_entries"), need, "", sense=">="))
@@ -174,7 +184,41 @@ def scenario_aims(doc, procs):
         out.append(_aim("recoveries FAULT -> HOLD", ctl.get("recoveries"), 1, "", sense=">="))
     skipped = {k: NOT_JUDGED_OVER_UDP.get(k, "not over UDP") for k in exp
                if k not in ("faults_min", "fault_within", "recover_within")}
+    if lockstep:
+        skipped = {k: "a goal after the first (one goal over UDP)" for k in exp
+                   if k in LATER_GOAL_KEYS and len(doc.get("goals") or []) > 1}
     return out, skipped
+
+
+def same_as_inproc(path, procs, out_dir, bin_dir):
+    """A lockstep scenario over UDP: the in-process run of the same file (sbms-sil --scenario,
+    the fault matrix's check of every aim and invariant, faults.py) passes, and the UDP run's
+    plant states and commands are bit-identical to it (the hashes), so every aim the matrix
+    judged holds for the run over UDP."""
+    import json
+    from . import faults as matrix
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    doc = json.loads(Path(path).read_text())
+    if len(doc.get("goals") or []) > 1:
+        # one goal over UDP: the in-process twin flies the first goal alone, without the
+        # expectations about the later ones (listed as not judged by scenario_aims)
+        doc["goals"] = doc["goals"][:1]
+        doc["expect"] = {k: v for k, v in (doc.get("expect") or {}).items() if k not in LATER_GOAL_KEYS}
+        path = out_dir / Path(path).name
+        path.write_text(json.dumps(doc))
+    r = matrix.run_one(Path(path), out_dir, Path(bin_dir), {})
+    failed = [c[0] for c in r.checks if not c[1]]
+    n = len(r.checks)
+    res = [_aim(f"in-process run's aims and invariants (make faults): {n - len(failed)} of {n}"
+                + (f"; failed: {'; '.join(failed)}" if failed else ""), None, "all", "", ok=not failed and n > 0)]
+    plant = ((procs.get("plant") or {}).get("summary") or {}).get("state_hash")
+    cmd = controller_summary(procs).get("command_hash")
+    res.append(_aim(f"plant state hash {plant} = in-process {r.measured.get('state_hash')}", None, "equal", "",
+                    ok=plant is not None and plant == r.measured.get("state_hash")))
+    res.append(_aim(f"command hash {cmd} = in-process {r.measured.get('command_hash')}", None, "equal", "",
+                    ok=cmd is not None and cmd == r.measured.get("command_hash")))
+    return res
 
 
 def command_contract(log, model):

@@ -101,8 +101,9 @@ def load(name_or_path, mode):
         if e["target"] == "logger" and d is not None:
             raise FaultsError(f"{where}.restart_after: the logger cannot be restarted (its log would be lost)")
         out.append({"target": e["target"], "t": float(t), "restart_after": None if d is None else float(d)})
-    if mode != "realtime":
-        raise FaultsError(f"--faults {path}: needs --mode realtime (a lockstep plant waits for each command, "
+    if mode != "realtime" and (any((tr.get(k) or {}) for k in tr) or out):
+        raise FaultsError(f"--faults {path}: transport or process faults need --mode realtime (a lockstep plant "
+                          "waits for each command, "
                           "so a lost message stops the run; in-process faults: sbms-sil --scenario)")
     netem = doc.get("netem")
     if netem is not None and not isinstance(netem, str):

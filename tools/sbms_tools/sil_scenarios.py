@@ -3,14 +3,17 @@
     python -m sbms_tools.sil_scenarios [--out DIR] [--only NAME,..] [--bin-dir DIR] [--gen-py DIR]
 
 Each scenario goes through the path of `make sil SIL_SCENARIO=NAME`: `python -m
-sbms_tools.sil --mode realtime --faults FILE --scenario-run` (plant, controller and logger as
-processes in a private network namespace, the relay between them for the transport faults,
-the plant's own sensor/actuator/payload faults, the scenario's model, plant model, gains,
-duration and first goal). A run passes when sil says ok: every process exits cleanly,
-every message is accounted for, torques finite and within tau_max, zero torque in FAULT,
-the first goal accepted, and the scenario's aims that a real-time run can judge whatever
-the host's load (sil_aims.scenario_aims: a FAULT on a stall, a recovery after it); the
-others are listed as not judged, with the reason. The flood scenarios are not flown here:
+sbms_tools.sil --mode scenario --faults FILE --scenario-run` (plant, controller and logger as
+processes in a private network namespace, the relay between them, the plant's own
+sensor/actuator/payload faults, the scenario's model, plant model, gains, duration and first
+goal). Lockstep when the file has no transport or process fault: then the run must be
+bit-identical to the in-process run of the file, whose every aim and invariant the fault
+matrix's checker judges (sil_aims.same_as_inproc). Real time otherwise: a run passes when
+every process exits cleanly, every message is accounted for, torques are finite and within
+tau_max, zero in FAULT, the first goal is not refused by the planner, and the scenario's
+aims that a real-time run can judge whatever the host's load hold (sil_aims.scenario_aims:
+a FAULT on a stall, a recovery after it); the others are listed as not judged, with the
+reason. The flood scenarios are not flown here:
 `--faults` refuses transport.flood, and floods over UDP are `make flood`'s
 (tools/tests/test_flood.py). Writes OUT/matrix.md and OUT/matrix.json; exit status 0 iff
 every flown scenario passed. `make sil-scenarios` (firmware/app/app.mk), run by .ci/run.
@@ -39,7 +42,7 @@ def fly(path, out, bin_dir, gen_py, extra=()):
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(REPO_DIR / "tools"), str(gen_py)] +
                                         [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
-    argv = [sys.executable, "-m", "sbms_tools.sil", "--name", name, "--mode", "realtime", "--faults", str(path),
+    argv = [sys.executable, "-m", "sbms_tools.sil", "--name", name, "--mode", "scenario", "--faults", str(path),
             "--scenario-run", "--no-plots", "--no-pingpong", "--quiet", "--runs-dir", str(out),
             "--bin-dir", str(bin_dir), "--gen-py", str(gen_py), *extra]
     r = subprocess.run(argv, env=env, cwd=REPO_DIR, capture_output=True, text=True, timeout=600)

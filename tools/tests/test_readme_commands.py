@@ -117,8 +117,8 @@ ALLOWED = {
     "make mcu": "a prerequisite of make check (mk/mcu.mk): make test runs it as written",
     "make mcu-qemu": "make test runs the same self-tests under qemu-system-arm (tools/tests/test_mcu_qemu.py); the "
                      "target itself by hand",
-    "make sil-scenarios": "28 real-time runs, about 3.5 min; run by .ci/run (make test flies three of them "
-                          "through make sil SIL_SCENARIO=NAME: tools/tests/test_sil_scenarios_udp.py)",
+    "make sil-scenarios": "28 runs over UDP (18 lockstep, 10 real time), about 4 min; run by .ci/run (make test "
+                          "flies three of them through make sil SIL_SCENARIO=NAME: test_sil_scenarios_udp.py)",
     "make deps": "the first prerequisite of make test, make sil, make campaign and make report (run here "
                  "through them); as root it installs Debian packages",
     "make campaign [CAMPAIGN_SPEC=..] [CAMPAIGN_RUNS=..] [CAMPAIGN_WORKERS=..] [CAMPAIGN_OUT=..]":

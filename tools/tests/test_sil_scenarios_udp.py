@@ -1,12 +1,14 @@
 """The shipped fault scenarios (tests/scenarios/*.json) over UDP: `make sil SIL_SCENARIO=NAME`
-(sil --mode realtime --faults FILE --scenario-run).
+(sil --mode scenario --faults FILE --scenario-run: lockstep when the file has no transport
+or process fault, else real time through the relay).
 
 In make test: every scenario file is accepted by the UDP path's loader with its own run and
 first goal (before: "verifies: unknown key" for all 30), and three are flown through
-`make sil` itself: net_reorder (its reordered states used to leave the reconciliation 334
-messages "unaccounted": the receivers' seq gaps counted overtaken states as lost),
-net_stall_hold (a FAULT on the stall and a recovery after it, judged whatever the host's
-load) and nominal. The whole set is `make sil-scenarios` (sbms_tools.sil_scenarios),
+`make sil` itself: net_reorder (real time; its reordered states used to leave the
+reconciliation 329-334 messages "unaccounted": the receivers' seq gaps counted overtaken
+states as lost), net_stall_hold (real time: a FAULT on the stall and a recovery after it,
+judged whatever the host's load) and act_dead_tracking (lockstep: bit-identical to the
+in-process run, whose aims the fault matrix's checker judges: the ABORTED stop). The whole set is `make sil-scenarios` (sbms_tools.sil_scenarios),
 run by .ci/run."""
 
 import json
@@ -49,7 +51,7 @@ def make_sil(tmp_path, name):
 
 
 @pytest.mark.req("SBMS-SIL-006", "SBMS-SIL-007", "SBMS-SIL-003")
-@pytest.mark.parametrize("name", ["net_reorder", "net_stall_hold", "nominal"])
+@pytest.mark.parametrize("name", ["net_reorder", "net_stall_hold", "act_dead_tracking"])
 def test_shipped_scenario_flown_over_udp_meets_its_aims(tmp_path, name):
     ok, why = sil.namespace_available()
     if not ok:
@@ -64,6 +66,13 @@ def test_shipped_scenario_flown_over_udp_meets_its_aims(tmp_path, name):
     if "fault_within" in doc.get("expect", {}):
         # a 200 ms stall is 67 stale limits: it faults and recovers whatever the host's load
         assert aims["FAULT entries"]["figure"] >= 1 and aims["recoveries FAULT -> HOLD"]["figure"] >= 1
+    if name == "act_dead_tracking":
+        assert s["scenario"]["mode"] == "lockstep" and not s.get("aims_not_judged")
+        same = [a for a in s["aims"] if "hash" in a["aim"] or "make faults" in a["aim"]]
+        assert len(same) == 3 and all(a["ok"] for a in same), same
+        assert s["faults"]["commands_with_flag"].get("ABORTED", 0) > 0       # the controlled stop
+    else:
+        assert s["scenario"]["mode"] == "realtime"
     inj = s["injector"]["injector"]
     if name == "net_reorder":
         st = next(v for k, v in inj.items() if k.endswith("SBMS_STATE"))
