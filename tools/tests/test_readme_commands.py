@@ -186,8 +186,8 @@ RUN = {
     "make sil SIL_MODE=realtime SIL_ARGS=--sched-fifo": ({"SIL_DURATION": "3.5", "SIL_TRAJ_DURATION": "3",
                                                           "SIL_NAME": "readme_realtime"},
                                                          lambda r, _: _sil_realtime(r, "readme_realtime"), None),
-    "make sil SIL_SCENARIO=net_drop": ({"SIL_NAME": "readme_net_drop"},
-                                       lambda r, _: _sil_realtime_scenario(r, "readme_net_drop"), None),
+    "make sil SIL_SCENARIO=act_lag_tracking": ({"SIL_NAME": "readme_scenario"},
+                                               lambda r, _: _sil_scenario(r, "readme_scenario"), None),
     "make trace": ({}, _ok, None),
     "make report": ({"REPORT_SAMPLES": "40", "REPORT_GRID": "7", "REPORT_DIR": str(TMP / "sbms-readme-report")},
                     _ok, None),
@@ -203,10 +203,11 @@ RUN = {
 }
 
 
-def _sil_realtime_scenario(r, name):
+def _sil_scenario(r, name):
+    # lockstep over UDP: bit-identical to the in-process run of the file, whose aims hold
     s = json.loads((REPO / "runs" / name / "summary.json").read_text())
     assert r.returncode == 0 and s["ok"], r.stdout[-3000:]
-    assert "aim no_fault: not judged over UDP" in r.stdout
+    assert s["scenario"]["mode"] == "lockstep" and "aim plant state hash" in r.stdout
 
 
 @pytest.mark.req("SBMS-QA-006")
