@@ -17,7 +17,7 @@ Commands are run with a short duration where the Makefile already has an overrid
 never rewritten. Measured on the shared 2-core machine under load: 187 s for all of them,
 of which `make report` 56 s and `make sil` 40 s (the paper's lockstep run, its ping-pong and
 plots); `make report` runs only with SBMS_DOCS_ALL=1, which .ci/run sets (SLOW), so the
-rest, about 130 s, is part of make test.
+rest is part of make test: 105 s in a later run.
 """
 
 import json
