@@ -97,23 +97,33 @@ def _goal_senders(procs, inj, prefix):
 
 
 def _commands_while_plant_ran(side_log, prefix, gen_py):
-    """Commands in the plant-side log between the plant's first and last state."""
+    """Commands in the plant-side log between the plant's first and last state, in the
+    log's order (the logger hears the plant's port as the plant does), leaving out those
+    answering no state (state_seq < 0: sent before the controller had a state, before or
+    after the plant's first state depending on the host's timing; the plant counts them
+    apart, commands_no_state). A command that does not decode is counted."""
     import lcm
     from .lcmlog import import_types
-    import_types(gen_py)
-    t_state, t_cmd = [], []
+    types = import_types(gen_py)
+    events = []                     # "S" for a state, "C" for a command that counts
     log = lcm.EventLog(str(side_log), "r")
     try:
         for ev in log:
             if ev.channel == prefix + "SBMS_STATE":
-                t_state.append(ev.timestamp)
+                events.append("S")
             elif ev.channel == prefix + "SBMS_COMMAND":
-                t_cmd.append(ev.timestamp)
+                try:
+                    no_state = types["SBMS_COMMAND"].decode(ev.data).state_seq < 0
+                except Exception:                 # noqa: BLE001 - undecodable: the plant counts it too
+                    no_state = False
+                if not no_state:
+                    events.append("C")
     finally:
         log.close()
-    if not t_state:
+    if "S" not in events:
         return 0
-    return sum(1 for t in t_cmd if t_state[0] <= t <= t_state[-1] + 500)
+    first, last = events.index("S"), len(events) - 1 - events[::-1].index("S")
+    return events[first:last].count("C")
 
 
 def _reconcile_relay(run_dir, procs, logs, gen_py):
@@ -194,7 +204,7 @@ def _reconcile_relay(run_dir, procs, logs, gen_py):
     # the plant: the commands the relay delivered while it ran
     while_alive = _commands_while_plant_ran(side_log, prefix, gen_py)
     got = (int(plant.get("commands_received", 0)) + int(plant.get("commands_undecodable", 0))
-           - int(plant.get("commands_after_end", 0)))
+           - int(plant.get("commands_after_end", 0)) - int(plant.get("commands_no_state", 0)))
     if killed & {"plant", "controller"}:
         channels["SBMS_COMMAND"]["receivers"]["plant"] = {"skipped": "a node was killed"}
     else:
