@@ -14,8 +14,9 @@ The faults file is a scenario in the format of tests/scenarios/ (sim/fault.h). U
   "faults": [...]   sensor, actuator and payload faults: given to sbms-plant --faults (the
       plant applies them on its simulated time); transport.flood is not injected over UDP
       (exit status 2).
-Other keys ("name", "description", "run", "goals", "expect", ...) are allowed and not used:
-the run's parameters come from sil's options. Times: the relay's stall windows and the
+Other keys ("name", "description", "verifies", "run", "goals", "expect", ...) are allowed;
+the run's parameters come from sil's options, or with --scenario-run (`make sil
+SIL_SCENARIO=NAME`) from the file's "run" and its first goal. Times: the relay's stall windows and the
 plant's faults count from the plant's first state (its simulated time 0); the process
 faults from the plant's start on the wall clock (the same instant within milliseconds).
 
@@ -40,7 +41,7 @@ SCENARIO_DIR = REPO_DIR / "tests" / "scenarios"
 
 TARGETS = ("controller", "plant", "logger")
 TOP_KEYS = {"name", "description", "seed", "run", "goals", "faults", "expect", "transport", "process", "netem",
-            "fault", "mode", "expected"}
+            "fault", "mode", "expected", "verifies", "sil_args"}
 
 
 class FaultsError(Exception):
@@ -100,8 +101,9 @@ def load(name_or_path, mode):
         if e["target"] == "logger" and d is not None:
             raise FaultsError(f"{where}.restart_after: the logger cannot be restarted (its log would be lost)")
         out.append({"target": e["target"], "t": float(t), "restart_after": None if d is None else float(d)})
-    if mode != "realtime":
-        raise FaultsError(f"--faults {path}: needs --mode realtime (a lockstep plant waits for each command, "
+    if mode != "realtime" and (any((tr.get(k) or {}) for k in tr) or out):
+        raise FaultsError(f"--faults {path}: transport or process faults need --mode realtime (a lockstep plant "
+                          "waits for each command, "
                           "so a lost message stops the run; in-process faults: sbms-sil --scenario)")
     netem = doc.get("netem")
     if netem is not None and not isinstance(netem, str):
