@@ -29,9 +29,10 @@
 #define DEFAULT_STATE_MAX_ABS ((sbms_real)1000)
 #define DEFAULT_GOAL_BASE_ROT_STEPS 64
 #define DEFAULT_EE_WN_RAD_S ((sbms_real)10)
-#define DEFAULT_EE_SIGMA0 ((sbms_real)2e-3)
-#define DEFAULT_EE_LAMBDA_MAX ((sbms_real)0.05)
-#define DEFAULT_EE_SIGMA_MIN ((sbms_real)1e-3)
+/* the reference arm's (table1's) thresholds, scaled for the model at init (sbms/rac.h) */
+#define DEFAULT_EE_SIGMA0 SBMS_RAC_SIGMA0_REF
+#define DEFAULT_EE_LAMBDA_MAX SBMS_RAC_LAMBDA_MAX_REF
+#define DEFAULT_EE_SIGMA_MIN SBMS_RAC_SIGMA_MIN_REF
 #define DEFAULT_EE_REACH_TOL_M ((sbms_real)1e-3)
 #define DEFAULT_EE_SETTLE_S ((sbms_real)2)
 #define DEFAULT_EE_PRED_STEPS 500
@@ -146,6 +147,7 @@ sbms_status_t sbms_controller_config_default(sbms_controller_config_t *config, i
     config->ee_sigma0 = DEFAULT_EE_SIGMA0;
     config->ee_lambda_max = DEFAULT_EE_LAMBDA_MAX;
     config->ee_sigma_min = DEFAULT_EE_SIGMA_MIN;
+    config->ee_thresholds_scaled = 1;
     config->ee_reach_tol_m = DEFAULT_EE_REACH_TOL_M;
     config->ee_settle_s = DEFAULT_EE_SETTLE_S;
     config->ee_pred_steps = DEFAULT_EE_PRED_STEPS;
@@ -187,8 +189,23 @@ sbms_status_t sbms_controller_init(sbms_controller_t *self, const sbms_model_t *
         || !(cfg.ee_sigma_min >= ZERO) || !isfinite(cfg.ee_sigma_min) || !(cfg.ee_reach_tol_m > ZERO)
         || !isfinite(cfg.ee_reach_tol_m) || !(cfg.ee_settle_s >= ZERO) || !isfinite(cfg.ee_settle_s)
         || cfg.ee_pred_steps < 1 || cfg.ee_pred_steps > SBMS_CONTROLLER_EE_PRED_MAX
-        || cfg.plan_steps_per_cycle < 0 || !(cfg.plan_q_tol_rad > ZERO) || !isfinite(cfg.plan_q_tol_rad)) {
+        || cfg.plan_steps_per_cycle < 0 || !(cfg.plan_q_tol_rad > ZERO) || !isfinite(cfg.plan_q_tol_rad)
+        || (cfg.ee_thresholds_scaled != 0 && cfg.ee_thresholds_scaled != 1)) {
         return SBMS_E_ARG;
+    }
+    if (cfg.ee_thresholds_scaled) {
+        /* the reference arm's thresholds for this model, once (exactly them on table1) */
+        sbms_rac_thresholds_t th;
+        th.sigma0 = cfg.ee_sigma0;
+        th.lambda_max = cfg.ee_lambda_max;
+        th.sigma_min = cfg.ee_sigma_min;
+        if (sbms_rac_thresholds_for_model(model, &th, &th) != SBMS_OK) {
+            return SBMS_E_ARG;
+        }
+        cfg.ee_sigma0 = th.sigma0;
+        cfg.ee_lambda_max = th.lambda_max;
+        cfg.ee_sigma_min = th.sigma_min;
+        cfg.ee_thresholds_scaled = 0;
     }
 
     memset(self, 0, sizeof(*self));

@@ -160,9 +160,10 @@ typedef struct {
     int goal_base_rot_steps;        /**< RK4 steps of the base-rotation prediction of a joint path, 1..1024; default 64 */
     /* end-effector goals (sbms_controller_set_ee_goal; sbms/rac.h) */
     sbms_real ee_wn_rad_s;          /**< task-space bandwidth: Kp = wn^2, Kv = 2 wn (rad/s), > 0; default 10 */
-    sbms_real ee_sigma0;            /**< the damping starts below this sigma (sbms/rac.h; m/s^2 per N m: physical, for an arm of table1's size and mass; an arm scaled by s in length and mu in mass needs it / (mu s)), > 0; default 2e-3 */
-    sbms_real ee_lambda_max;        /**< largest damping (m; scales with s), >= 0; default 0.05 */
-    sbms_real ee_sigma_min;         /**< a predicted motion whose sigma falls below this is SINGULAR (scales as ee_sigma0), >= 0; default 1e-3 */
+    sbms_real ee_sigma0;            /**< the damping starts below this sigma (sbms/rac.h; m/s^2 per N m), > 0; default 2e-3: table1's, scaled for the model (ee_thresholds_scaled) */
+    sbms_real ee_lambda_max;        /**< largest damping (m), >= 0; default 0.05: table1's, scaled */
+    sbms_real ee_sigma_min;         /**< a predicted motion whose sigma falls below this is SINGULAR (m/s^2 per N m), >= 0; default 1e-3: table1's, scaled */
+    int ee_thresholds_scaled;       /**< 1 (default): ee_sigma0, ee_lambda_max and ee_sigma_min are those of the reference arm (table1) and init scales them for the model (sbms_rac_thresholds_for_model: x (M_ref L_ref)/(M L), x L/L_ref), so an arm of any size and mass is damped and judged SINGULAR at the same relative distance from a singularity; 0: they are the model's, physical, used as given. After init, the controller's config holds the values in effect and 0. */
     sbms_real ee_reach_tol_m;       /**< a predicted end error above this is UNREACHABLE (m), > 0; default 1e-3 */
     sbms_real ee_settle_s;          /**< task tracking goes on this long after the line's end, then HOLD (s), >= 0; default 2 */
     int ee_pred_steps;              /**< RK4 steps of the motion's prediction, 1..SBMS_CONTROLLER_EE_PRED_MAX; default 500 */

@@ -164,7 +164,7 @@ int main(int argc, char **argv)
     sbms_controller_config_t cfg;
     sbms_controller_goal_t goal;
     struct sigaction sa;
-    char err[256], extra[512];
+    char err[256], extra[768];
     const char *model_path = NULL, *url = NULL, *tel_url = NULL, *prefix = "", *mode = "lockstep";
     const char *sched = "other", *reason = "signal", *key_path = NULL;
     static sbms_goal_auth_t auth;
@@ -174,6 +174,7 @@ int main(int argc, char **argv)
     double max_seq_gap = 1000.0, goal_margin = 0.8, goal_max_age = 10.0, health_period = 1.0;
     double goal_base_rot_max_deg = 0.0, goal_radius_min = 0.0;
     double cpu = -1.0, spin_us = 0.0;
+    double ee_sigma0 = -1.0, ee_lambda_max = -1.0, ee_sigma_min = -1.0;   /* < 0: scaled from the model */
     const char *mlock_state = "off";
     int nkp = 0, nkv = 0, ngoal = 0, exit_on_done = 0, want_fifo = 0, zero_momentum = 0;
     int allow_network = 0;
@@ -215,6 +216,9 @@ int main(int argc, char **argv)
             {"goal-max-age", SBMS_OPT_NUMBER, &goal_max_age, 0.0, 1e6, 0, 0, 0, NULL, NULL, "s", "10", "a goal whose utime is further than this from the wall clock is stale (0: no check)"},
             {"goal-base-rot-max", SBMS_OPT_NUMBER, &goal_base_rot_max_deg, 0.0, 180.0, 0, 0, 0, NULL, NULL, "deg", "0 (no limit)", "reject a goal whose motion is predicted to turn the base by more than this"},
             {"goal-radius-min", SBMS_OPT_NUMBER, &goal_radius_min, 0.0, 1e6, 0, 0, 0, NULL, NULL, "m/s^2 per N m", "0 (no check)", "reject a goal whose path has a smaller dynamic-manipulability radius (a singularity)"},
+            {"ee-sigma0", SBMS_OPT_NUMBER, &ee_sigma0, 0.0, 1e6, 1, 0, 0, NULL, NULL, "m/s^2 per N m", "2e-3 x 360 kg m / (M L)", "end-effector goals: the damping starts below this manipulability sigma (M: link mass, L: reach)"},
+            {"ee-lambda-max", SBMS_OPT_NUMBER, &ee_lambda_max, 0.0, 1e6, 0, 0, 0, NULL, NULL, "m", "0.05 x L / 6 m", "end-effector goals: the largest damping, at sigma = 0"},
+            {"ee-sigma-min", SBMS_OPT_NUMBER, &ee_sigma_min, 0.0, 1e6, 0, 0, 0, NULL, NULL, "m/s^2 per N m", "1e-3 x 360 kg m / (M L)", "end-effector goals: a predicted motion whose sigma falls below this is singular (0: no check)"},
             {"health-period", SBMS_OPT_NUMBER, &health_period, 1e-3, 1.0, 0, 0, 0, NULL, NULL, "s", "1", "period of the health message (controller's clock: simulated time in lockstep)"},
         };
         const int r = sbms_cli_parse("sbms-controller", SYNOPSIS, opts, (int)(sizeof opts / sizeof opts[0]), argc, argv);
@@ -284,6 +288,20 @@ int main(int argc, char **argv)
     cfg.goal_max_age_us = (int64_t)llround(goal_max_age * 1e6);
     cfg.goal_base_rot_max_rad = (sbms_real)(goal_base_rot_max_deg * 3.14159265358979323846 / 180.0);
     cfg.goal_radius_min = (sbms_real)goal_radius_min;
+    {
+        /* the end-effector thresholds: table1's scaled for the model, each option given
+         * replacing its value (physical, as given) */
+        sbms_rac_thresholds_t th;
+        if (sbms_rac_thresholds_for_model(&model, NULL, &th) != SBMS_OK) {
+            fprintf(stderr, "sbms-controller: %s: no link mass or length to scale the end-effector thresholds by\n",
+                    model_path);
+            return 2;
+        }
+        cfg.ee_sigma0 = ee_sigma0 >= 0.0 ? (sbms_real)ee_sigma0 : th.sigma0;
+        cfg.ee_lambda_max = ee_lambda_max >= 0.0 ? (sbms_real)ee_lambda_max : th.lambda_max;
+        cfg.ee_sigma_min = ee_sigma_min >= 0.0 ? (sbms_real)ee_sigma_min : th.sigma_min;
+        cfg.ee_thresholds_scaled = 0;
+    }
     if (sbms_controller_init(&ctl, &model, &gains, &cfg) != SBMS_OK) {
         fprintf(stderr, "sbms-controller: bad controller configuration (the limits must satisfy"
                         " period <= stale limit <= no-state limit)\n");
@@ -520,10 +538,12 @@ int main(int argc, char **argv)
     snprintf(extra, sizeof extra,
              "\"node\":\"sbms-controller\",\"mode\":\"%s\",\"exit\":\"%s\",\"rate_hz\":%.17g,"
              "\"sched\":\"%s\",\"mlock\":\"%s\",\"stack_prefault_kib\":%d,\"cpu\":%d,\"spin_us\":%.6g,"
-             "\"wall_s\":%.6f,\"n\":%d,\"real\":\"%s\"",
+             "\"wall_s\":%.6f,\"n\":%d,\"real\":\"%s\",\"ee_sigma0\":%.17g,\"ee_lambda_max\":%.17g,"
+             "\"ee_sigma_min\":%.17g",
              mode, reason, rate_hz, sched, mlock_state, realtime ? SBMS_RT_STACK_PREFAULT_BYTES / 1024 : 0,
              (int)cpu, spin_us, (mono_us() - t_start_us) * 1e-6, model.n,
-             sizeof(sbms_real) == sizeof(float) ? "float" : "double");
+             sizeof(sbms_real) == sizeof(float) ? "float" : "double", (double)ctl.config.ee_sigma0,
+             (double)ctl.config.ee_lambda_max, (double)ctl.config.ee_sigma_min);
     (void)sbms_ctlio_summary_json(&io, extra, summary, sizeof summary);
     printf("%s\n", summary);
     fflush(stdout);

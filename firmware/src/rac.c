@@ -38,6 +38,58 @@ sbms_status_t sbms_rac_gains_default(sbms_rac_gains_t *gains, const sbms_model_t
     return SBMS_OK;
 }
 
+sbms_status_t sbms_rac_model_scale(const sbms_model_t *model, sbms_real *mass_kg, sbms_real *length_m)
+{
+    sbms_real M = SBMS_ZERO, L = SBMS_ZERO;
+    int i;
+    if (model == 0 || mass_kg == 0 || length_m == 0 || model->n < 1 || model->n > SBMS_MAX_DOF) {
+        return SBMS_E_ARG;
+    }
+    for (i = 1; i <= model->n; ++i) {
+        M += model->body_mass[i];
+        L += SBMS_SQRT(v3_dot(model->body_a[i], model->body_a[i])) + SBMS_SQRT(v3_dot(model->body_b[i], model->body_b[i]));
+    }
+    if (!(M > SBMS_ZERO) || !isfinite(M) || !(L > SBMS_ZERO) || !isfinite(L)) {
+        return SBMS_E_ARG;
+    }
+    *mass_kg = M;
+    *length_m = L;
+    return SBMS_OK;
+}
+
+sbms_status_t sbms_rac_thresholds_for_model(const sbms_model_t *model, const sbms_rac_thresholds_t *ref,
+                                            sbms_rac_thresholds_t *out)
+{
+    sbms_rac_thresholds_t r;
+    sbms_real M, L, ks, kl;
+    if (model == 0 || out == 0) {
+        return SBMS_E_ARG;
+    }
+    if (ref != 0) {
+        r = *ref;
+    } else {
+        r.sigma0 = SBMS_RAC_SIGMA0_REF;
+        r.lambda_max = SBMS_RAC_LAMBDA_MAX_REF;
+        r.sigma_min = SBMS_RAC_SIGMA_MIN_REF;
+    }
+    if (!(r.sigma0 > SBMS_ZERO) || !isfinite(r.sigma0) || !(r.lambda_max >= SBMS_ZERO)
+        || !isfinite(r.lambda_max) || !(r.sigma_min >= SBMS_ZERO) || !isfinite(r.sigma_min)
+        || sbms_rac_model_scale(model, &M, &L) != SBMS_OK) {
+        return SBMS_E_ARG;
+    }
+    /* the reference product over the model's: exactly 1 for table1 */
+    ks = (SBMS_RAC_REF_MASS_KG * SBMS_RAC_REF_LENGTH_M) / (M * L);
+    kl = L / SBMS_RAC_REF_LENGTH_M;
+    r.sigma0 *= ks;
+    r.sigma_min *= ks;
+    r.lambda_max *= kl;
+    if (!(r.sigma0 > SBMS_ZERO) || !isfinite(r.sigma0) || !isfinite(r.sigma_min) || !isfinite(r.lambda_max)) {
+        return SBMS_E_ARG;
+    }
+    *out = r;
+    return SBMS_OK;
+}
+
 static int gains_ok(const sbms_rac_gains_t *g, int n)
 {
     int j;

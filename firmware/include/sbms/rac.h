@@ -18,7 +18,9 @@
  * smallest radius of the dynamic-manipulability ellipsoid, eq. 7; in general the
  * Yoshikawa-type measure of J* H*^-1 over the task rows), sets
  *   lambda^2 = lambda_max^2 (1 - (sigma / sigma_0)^2) for sigma < sigma_0, else 0,
- * so the inverse is exact away from singularities and bounded at them.
+ * so the inverse is exact away from singularities and bounded at them. sigma0 and
+ * lambda_max are physical: sbms_rac_thresholds_for_model gives them for a model's size and
+ * mass (below).
  *
  * Reaction null space (SBMS_RAC_RNS, Nenchev-Yoshida): the rows of the base angular
  * acceleration A2 qdd = R J_bw qdd + R dw0_bias with the reference
@@ -54,10 +56,65 @@ typedef struct {
     sbms_real kv_null_1_s;                 /**< joint damping of the null-space motion (1/s), >= 0 */
     sbms_real kp_base_1_s2;                /**< RNS: base attitude gain (1/s^2), >= 0 */
     sbms_real kv_base_1_s;                 /**< RNS: base rate gain (1/s), >= 0 */
-    sbms_real sigma0;                      /**< damping starts below this sigma (m/s^2 per N m), > 0; physical, tuned per model: for lengths x s and masses x mu the same law needs sigma0 / (mu s) (position task) */
-    sbms_real lambda_max;                  /**< largest damping (units of J*), >= 0; x s for lengths x s */
+    sbms_real sigma0;                      /**< damping starts below this sigma (m/s^2 per N m), > 0; physical: for lengths x s and masses x mu the same law needs sigma0 / (mu s) (sbms_rac_thresholds_for_model) */
+    sbms_real lambda_max;                  /**< largest damping (units of J*: m), >= 0; x s for lengths x s */
     sbms_real tau_max_Nm[SBMS_MAX_DOF];    /**< torque limit |tau| (N m), > 0 */
 } sbms_rac_gains_t;
+
+/**
+ * Thresholds of the damping and of the singularity check, for an arm of any size.
+ *
+ * sigma (m/s^2 per N m = 1/(kg m)) of an arm whose lengths are x s and masses x mu is
+ * sigma / (mu s) at the same q; the damping lambda (units of J*'s linear rows, m) is x s.
+ * The law is the same (the same sigma / sigma0, lambda / L and qdd) when sigma0 and
+ * sigma_min scale as 1 / (M L) and lambda_max as L, with
+ *   M  the mass of the links (the base excluded: the arm's own inertia sets H*_q; a heavier
+ *      base only moves H*_q towards the fixed-base matrix of the same links),
+ *   L  the arm's reach, the sum of |a_i| + |b_i| of the links (the base's b_0 excluded).
+ * The dimensionless thresholds sigma0 M L, sigma_min M L and lambda_max / L are those of the
+ * reference arm, table1 (M_ref = 60 kg, L_ref = 6 m): 2e-3 x 360 = 0.72, 1e-3 x 360 = 0.36
+ * and 0.05 / 6 = 1/120. The thresholds for a model are the reference ones times
+ * (M_ref L_ref) / (M L) and L / L_ref: exactly the reference values for table1 (ratios 1).
+ *
+ * Pose task: the angular rows of J* (rad/s per rad/s) are not lengths; the law adds them to
+ * the linear rows as if 1 rad were 1 m, so its angular rows of A H*^-1 scale as 1/(mu s^2),
+ * not 1/(mu s). The scaling above is exact for the position task and for the linear rows;
+ * for the pose task it would be exact only with the angular rows weighted by the length
+ * L / L_ref (1 rad counted as L / L_ref m: a turn of the end effector weighted as the
+ * displacement it gives at the arm's scale), which the law does not apply (it would be a
+ * per-cycle cost in the core). On table1 the weight is 1.
+ */
+#define SBMS_RAC_REF_MASS_KG SBMS_R(60.0)     /**< M of the reference arm, table1 (kg) */
+#define SBMS_RAC_REF_LENGTH_M SBMS_R(6.0)     /**< L of the reference arm, table1 (m) */
+#define SBMS_RAC_SIGMA0_REF SBMS_R(2e-3)      /**< default sigma0 of the reference arm (m/s^2 per N m) */
+#define SBMS_RAC_LAMBDA_MAX_REF SBMS_R(0.05)  /**< default lambda_max of the reference arm (m) */
+#define SBMS_RAC_SIGMA_MIN_REF SBMS_R(1e-3)   /**< default singularity floor of the reference arm (m/s^2 per N m) */
+
+/** The damping thresholds and the singularity floor (physical units). */
+typedef struct {
+    sbms_real sigma0;        /**< damping starts below this sigma (m/s^2 per N m), > 0 */
+    sbms_real lambda_max;    /**< largest damping (m), >= 0 */
+    sbms_real sigma_min;     /**< a predicted motion whose sigma falls below this is singular (m/s^2 per N m), >= 0 */
+} sbms_rac_thresholds_t;
+
+/**
+ * The characteristic mass and length of a model: M = sum of the link masses, L = sum of
+ * |a_i| + |b_i| over the links (i = 1..n).
+ * @return SBMS_OK; SBMS_E_ARG for NULL, a bad n, or M or L not positive and finite.
+ * Cost: O(n), once per model (never per control cycle).
+ */
+sbms_status_t sbms_rac_model_scale(const sbms_model_t *model, sbms_real *mass_kg, sbms_real *length_m);
+
+/**
+ * The thresholds for a model: those of the reference arm (ref; NULL: the defaults
+ * SBMS_RAC_*_REF) scaled by (M_ref L_ref) / (M L) (sigma0, sigma_min) and L / L_ref
+ * (lambda_max), M and L from sbms_rac_model_scale. For table1 the result is ref exactly.
+ * @return SBMS_OK; SBMS_E_ARG for NULL model or out, bad ref values (sigma0 <= 0,
+ *         lambda_max or sigma_min < 0, non-finite), a bad scale or a non-finite result.
+ * Cost: O(n).
+ */
+sbms_status_t sbms_rac_thresholds_for_model(const sbms_model_t *model, const sbms_rac_thresholds_t *ref,
+                                            sbms_rac_thresholds_t *out);
 
 /** Desired task motion at one instant (inertial frame). */
 typedef struct {
