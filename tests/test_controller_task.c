@@ -37,13 +37,40 @@ typedef struct {
     int64_t goal_seq;
 } rig_t;
 
-static rig_t *rig_new_model(const char *name, const double *q0, double base_rot_max_rad, double radius_min)
+/* m scaled: every length by s, every mass by mu (inertias by mu s^2, torque limits by
+ * mu s^2), prepared again */
+static void scale_model(sbms_model_t *m, double s, double mu)
+{
+    int i, k;
+    for (i = 0; i <= m->n; ++i) {
+        m->body_mass[i] *= mu;
+        for (k = 0; k < 9; ++k) {
+            m->body_inertia[i][k] *= mu * s * s;
+        }
+        for (k = 0; k < 3; ++k) {
+            m->body_a[i][k] *= s;
+            m->body_b[i][k] *= s;
+        }
+    }
+    for (i = 0; i < m->n; ++i) {
+        m->joint_tau_max_Nm[i] *= mu * s * s;
+    }
+    assert_int_equal(sbms_model_prepare(m, NULL), SBMS_OK);
+}
+
+/* a rig of model `name` with its lengths x s and masses x mu (1, 1: as loaded), the base
+ * placed at s times the usual point */
+static rig_t *rig_new_scaled(const char *name, const double *q0, double base_rot_max_rad, double radius_min,
+                             double len_s, double mass_mu)
 {
     static rig_t r;
     sbms_plant_state_t s;
     int j;
     fx_junk(&r, sizeof r);
     fx_load_model(name, &r.model);
+    if (len_s != 1.0 || mass_mu != 1.0) {
+        scale_model(&r.model, len_s, mass_mu);
+    }
     assert_int_equal(sbms_ctrl_gains_default(&r.gains, &r.model, 20.0, 50.0), SBMS_OK);
     assert_int_equal(sbms_controller_config_default(&r.config, PERIOD_US), SBMS_OK);
     assert_true(r.config.goal_base_rot_max_rad == 0.0 && r.config.goal_radius_min == 0.0);
@@ -55,7 +82,7 @@ static rig_t *rig_new_model(const char *name, const double *q0, double base_rot_
     assert_int_equal(sbms_plant_init(&r.plant, &r.model, NULL), SBMS_OK);
     sbms_plant_state_rest(&s);
     s.quat_I_b[0] = 0.9; s.quat_I_b[1] = 0.3; s.quat_I_b[2] = -0.2; s.quat_I_b[3] = 0.1;
-    s.p_I_b[0] = 0.5; s.p_I_b[1] = -1.0; s.p_I_b[2] = 2.0;
+    s.p_I_b[0] = 0.5 * len_s; s.p_I_b[1] = -1.0 * len_s; s.p_I_b[2] = 2.0 * len_s;
     for (j = 0; q0 != NULL && j < r.model.n; ++j) {
         s.q[j] = q0[j];
     }
@@ -63,6 +90,11 @@ static rig_t *rig_new_model(const char *name, const double *q0, double base_rot_
     r.seq = 0;
     r.goal_seq = 0;
     return &r;
+}
+
+static rig_t *rig_new_model(const char *name, const double *q0, double base_rot_max_rad, double radius_min)
+{
+    return rig_new_scaled(name, q0, base_rot_max_rad, radius_min, 1.0, 1.0);
 }
 
 static rig_t *rig_new(double base_rot_max_rad, double radius_min)
@@ -365,6 +397,65 @@ static void test_controller_task_ee_goal_through_a_singularity_is_rejected(void 
     assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_SINGULAR);
     assert_true(r->out.faults & SBMS_FAULT_SINGULAR);
     assert_int_equal(r->ctl.counters.goals_singular, 1);
+}
+
+/* the verdict of a position-only end-effector line of 0.2 m x s along dir in 8 s from
+ * q_reach, on table1 scaled by (s, mu); the controller's reference thresholds sigma0 and
+ * sigma_min as given (scaled: 1, as the defaults are; 0: physical, as before), lambda_max
+ * its default; the predicted sigma_min on *sigma */
+static sbms_controller_goal_status_t scaled_ee_verdict(double s, double mu, double sigma0, double sigma_min,
+                                                       int thresholds_scaled, double *sigma)
+{
+    rig_t *r = rig_new_scaled("table1", q_reach, 0.0, 0.0, s, mu);
+    double p1[3], quat1[4];
+    r->config.ee_reach_tol_m = 1e-3 * s;     /* a length the user chooses */
+    r->config.ee_thresholds_scaled = thresholds_scaled;
+    r->config.ee_sigma0 = sigma0;
+    r->config.ee_sigma_min = sigma_min;
+    assert_int_equal(sbms_controller_init(&r->ctl, &r->model, &r->gains, &r->config), SBMS_OK);
+    rig_cycle(r);
+    reach_point(r, 0.2 * s, p1, quat1);
+    rig_ee_goal(r, p1, NULL, 8.0, 0);
+    rig_cycle(r);
+    *sigma = r->ctl.plan_ee_pred.sigma_min;
+    return r->ctl.verdict.status;
+}
+
+/* Verifies: SBMS-TSK-016, SBMS-TSK-017 */
+static void test_controller_ee_goal_verdict_near_the_singularity_floor_is_the_same_on_a_scaled_arm(void **state)
+{
+    /* table1 with its lengths x s and masses x mu (big and heavy, small and light, mixed),
+     * the reference thresholds scaled by the controller as the defaults are: a position-only
+     * line of 0.2 m x s from q_reach, its predicted sigma_min S on table1, the reference
+     * sigma0 = 1.5 S (the law damped along the whole line) and the singularity floor 1 %
+     * below S (ACCEPTED) or 1 % above it (SINGULAR): the same verdicts at every scale, and
+     * sigma_min x mu s equal to table1's. The same thresholds physical (as the controller
+     * took them before): the big heavy arm's sigma is 1000 times smaller, SINGULAR. */
+    static const double sc[5][2] = {{1.0, 1.0}, {10.0, 100.0}, {0.1, 0.1}, {10.0, 0.1}, {0.1, 100.0}};
+    double S, sig0, sig_lo, sig_hi, sig_old;
+    sbms_controller_goal_status_t v_lo, v_hi, v_old;
+    int c;
+    (void)state;
+    (void)scaled_ee_verdict(1.0, 1.0, 1e-9, 0.0, 1, &sig0);   /* undamped: S's neighbourhood */
+    S = 0.0;
+    (void)scaled_ee_verdict(1.0, 1.0, 1.5 * sig0, 0.0, 1, &S);
+    for (c = 0; c < 5; ++c) {
+        const double s = sc[c][0], mu = sc[c][1];
+        v_lo = scaled_ee_verdict(s, mu, 1.5 * sig0, 0.99 * S, 1, &sig_lo);
+        v_hi = scaled_ee_verdict(s, mu, 1.5 * sig0, 1.01 * S, 1, &sig_hi);
+        v_old = scaled_ee_verdict(s, mu, 1.5 * sig0, 0.99 * S, 0, &sig_old);
+        print_message("s %g, mu %g: sigma_min %.6g (x mu s %.12g; table1 %.12g, undamped %.12g): floor 0.99 S %s, "
+                      "1.01 S %s; the thresholds unscaled: %s\n", s, mu, sig_lo, sig_lo * mu * s, S, sig0,
+                      sbms_controller_goal_status_str(v_lo), sbms_controller_goal_status_str(v_hi),
+                      sbms_controller_goal_status_str(v_old));
+        fx_assert_close(sig_lo * mu * s, S, 1e-12, 0.0, "sigma_min x mu s", c);
+        fx_assert_close(sig_hi * mu * s, S, 1e-12, 0.0, "sigma_min x mu s (1.01 S)", c);
+        assert_int_equal(v_lo, SBMS_CONTROLLER_GOAL_ACCEPTED);
+        assert_int_equal(v_hi, SBMS_CONTROLLER_GOAL_SINGULAR);
+        if (c == 1) {
+            assert_int_equal(v_old, SBMS_CONTROLLER_GOAL_SINGULAR);   /* physical: not the same */
+        }
+    }
 }
 
 /* Verifies: SBMS-TSK-007 */
@@ -1337,6 +1428,7 @@ int main(void)
         cmocka_unit_test(test_controller_task_ee_goal_reach_table1),
         cmocka_unit_test(test_controller_task_ee_goals_rejected_with_reasons),
         cmocka_unit_test(test_controller_task_ee_goal_through_a_singularity_is_rejected),
+        cmocka_unit_test(test_controller_ee_goal_verdict_near_the_singularity_floor_is_the_same_on_a_scaled_arm),
         cmocka_unit_test(test_controller_task_ee_goal_without_base_pose_is_rejected),
         cmocka_unit_test(test_controller_task_ee_goal_rns_arm7),
         cmocka_unit_test(test_controller_plan_ee_goal_work_per_cycle_is_bounded_and_prediction_exact),

@@ -581,54 +581,90 @@ static void scaled_step(const sbms_model_t *m, double s, double sigma0, double l
     memcpy(qdd, out->qdd_cmd, sizeof(double) * 6);
 }
 
-/* Verifies: SBMS-TSK-015 */
+/* Verifies: SBMS-TSK-015, SBMS-TSK-016 */
 static void test_rac_damping_thresholds_scale_with_the_arm(void **state)
 {
-    /* table1 at q_reach with sigma0 = 2 sigma (the damping active, sigma / sigma0 = 1/2,
-     * lambda = 0.866 lambda_max) and the same arm scaled by (s, mu) = (10, 100) and
-     * (0.1, 1): by dimensional analysis sigma (m/s^2 per N m) scales as 1/(mu s), the
-     * damping lambda (units of J*, m) as s, and an invariant law commands the same
-     * joint accelerations. With sigma0 / (mu s) and lambda_max s the law is invariant: the
-     * same sigma / sigma0, lambda / s and qdd to 1e-9. With the thresholds unscaled (as the
-     * law takes them: physical units, tuned per model) it is not: the big arm is damped
-     * as at a singularity (sigma / sigma0 = 1/2000), the small one not at all (relative
-     * damping 0), and qdd differs; the thresholds must be scaled with the model. */
-    static const double q[6] = {0.3, 0.2, 0.1, 0.6, 0.5, 0.4};
-    static const double sc[2][2] = {{10.0, 100.0}, {0.1, 1.0}};
+    /* table1 and the same arm scaled by (s, mu) = (10, 100), (0.1, 0.1) and mixed (10, 0.1),
+     * (0.1, 100): by dimensional analysis sigma (m/s^2 per N m) scales as 1/(mu s), the
+     * damping lambda (units of J*, m) as s, and an invariant law commands the same joint
+     * accelerations. sbms_rac_thresholds_for_model gives table1 its reference thresholds
+     * exactly and the scaled arm sigma0 / (mu s), sigma_min / (mu s), lambda_max s (against
+     * the test's own s and mu, not the model's M and L), so the law is invariant: the same
+     * sigma / sigma0, lambda / s and qdd to 1e-12. Two cases: near the position singularity
+     * q_sing with the default thresholds (sigma / sigma0 = 0.24, lambda = 0.97 lambda_max),
+     * and at q_reach with a reference sigma0 of twice its sigma (lambda = 0.866 lambda_max).
+     * With the thresholds unscaled (the physical values of table1, as the controller used
+     * them before) the law is not invariant: the big heavy arm is damped as at a singularity,
+     * the small light one not at all, and qdd differs. */
+    static const double q_sing[6] = {0.3, 0.0, -0.5, 0.0, 0.5, 0.4};
+    static const double q_reach[6] = {0.3, 0.2, 0.1, 0.6, 0.5, 0.4};
+    static const double sc[4][2] = {{10.0, 100.0}, {0.1, 0.1}, {10.0, 0.1}, {0.1, 100.0}};
     sbms_model_t m0, m;
     sbms_rac_out_t o0, o;
-    double qdd0[6], qdd[6], sigma, sigma0, lam0;
-    int c, j;
+    sbms_rac_thresholds_t ref, th0, th;
+    double qdd0[6], qdd[6], sigma, lam0, M, L, qmax;
+    int cs, c, j;
     (void)state;
     fx_load_model("table1", &m0);
-    scaled_step(&m0, 1.0, 1.0, 0.05, q, qdd0, &o0);      /* sigma0 1: sigma only */
-    sigma = o0.sigma;
-    sigma0 = 2.0 * sigma;
-    scaled_step(&m0, 1.0, sigma0, 0.05, q, qdd0, &o0);
-    lam0 = o0.lambda;
-    fx_assert_close(lam0, 0.05 * sqrt(0.75), 1e-12, 0.0, "lambda at sigma / sigma0 = 1/2", 0);
-    for (c = 0; c < 2; ++c) {
-        const double s = sc[c][0], mu = sc[c][1];
-        double dmax = 0.0;
-        m = m0;
-        scale_model(&m, s, mu);
-        /* thresholds scaled with the arm: invariant */
-        scaled_step(&m, s, sigma0 / (mu * s), 0.05 * s, q, qdd, &o);
-        fx_assert_close(o.sigma * mu * s, sigma, 1e-9, 0.0, "sigma mu s", c);
-        fx_assert_close(o.lambda / s, lam0, 1e-9, 0.0, "lambda / s", c);
-        for (j = 0; j < 6; ++j) {
-            fx_assert_close(qdd[j], qdd0[j], 1e-9, 1e-12, "qdd, scaled thresholds", j);
+    /* table1's scale (6 links of 10 kg and 0.5 + 0.5 m) and its thresholds: the reference
+     * ones, bit for bit */
+    assert_int_equal(sbms_rac_model_scale(&m0, &M, &L), SBMS_OK);
+    assert_true(M == 60.0 && L == 6.0);
+    assert_int_equal(sbms_rac_thresholds_for_model(&m0, NULL, &th0), SBMS_OK);
+    assert_true(th0.sigma0 == 2e-3 && th0.lambda_max == 0.05 && th0.sigma_min == 1e-3);
+    for (cs = 0; cs < 2; ++cs) {
+        const double *q = cs == 0 ? q_sing : q_reach;
+        scaled_step(&m0, 1.0, 1.0, 0.05, q, qdd0, &o0);      /* sigma0 1: sigma only */
+        sigma = o0.sigma;
+        if (cs == 0) {
+            ref = th0;                                       /* the defaults */
+        } else {
+            ref.sigma0 = 2.0 * sigma;
+            ref.lambda_max = 0.05;
+            ref.sigma_min = 1e-3;
+            assert_int_equal(sbms_rac_thresholds_for_model(&m0, &ref, &th), SBMS_OK);
+            assert_true(memcmp(&th, &ref, sizeof th) == 0);
         }
-        /* the thresholds as given: not invariant */
-        scaled_step(&m, s, sigma0, 0.05, q, qdd, &o);
+        scaled_step(&m0, 1.0, ref.sigma0, ref.lambda_max, q, qdd0, &o0);
+        lam0 = o0.lambda;
+        fx_assert_close(lam0, ref.lambda_max * sqrt(1.0 - sigma * sigma / (ref.sigma0 * ref.sigma0)), 1e-12, 0.0,
+                        "lambda on table1", cs);
+        assert_true(lam0 > 0.5 * ref.lambda_max);            /* damped */
+        qmax = 0.0;
         for (j = 0; j < 6; ++j) {
-            dmax = fmax(dmax, fabs(qdd[j] - qdd0[j]) / fmax(fabs(qdd0[j]), 1e-12));
+            qmax = fmax(qmax, fabs(qdd0[j]));
         }
-        print_message("scaled s %g, mu %g: sigma %.4g (x mu s %.4g), sigma / sigma0 %.4g (unscaled) vs %.4g, "
-                      "lambda / s %.4g vs %.4g, qdd relative difference %.3g\n", s, mu, o.sigma, o.sigma * mu * s,
-                      o.sigma / sigma0, 0.5, o.lambda / s, lam0, dmax);
-        assert_true(fabs(o.lambda / s - lam0) > 0.1 * lam0);
-        assert_true(dmax > 1e-3);
+        for (c = 0; c < 4; ++c) {
+            const double s = sc[c][0], mu = sc[c][1];
+            double dmax = 0.0, dsc = 0.0;
+            m = m0;
+            scale_model(&m, s, mu);
+            /* the thresholds for the scaled model: the law's scaling */
+            assert_int_equal(sbms_rac_thresholds_for_model(&m, cs == 0 ? NULL : &ref, &th), SBMS_OK);
+            fx_assert_close(th.sigma0, ref.sigma0 / (mu * s), 1e-14, 0.0, "sigma0 for the model", c);
+            fx_assert_close(th.sigma_min, ref.sigma_min / (mu * s), 1e-14, 0.0, "sigma_min for the model", c);
+            fx_assert_close(th.lambda_max, ref.lambda_max * s, 1e-14, 0.0, "lambda_max for the model", c);
+            /* with them: invariant */
+            scaled_step(&m, s, th.sigma0, th.lambda_max, q, qdd, &o);
+            fx_assert_close(o.sigma * mu * s, sigma, 1e-12, 0.0, "sigma mu s", c);
+            fx_assert_close(o.lambda / s, lam0, 1e-12, 0.0, "lambda / s", c);
+            for (j = 0; j < 6; ++j) {
+                dsc = fmax(dsc, fabs(qdd[j] - qdd0[j]) / qmax);
+                fx_assert_close(qdd[j], qdd0[j], 1e-12, 1e-12 * qmax, "qdd, thresholds for the model", j);
+            }
+            /* table1's thresholds as physical values: not invariant */
+            scaled_step(&m, s, ref.sigma0, ref.lambda_max, q, qdd, &o);
+            for (j = 0; j < 6; ++j) {
+                dmax = fmax(dmax, fabs(qdd[j] - qdd0[j]) / qmax);
+            }
+            print_message("%s, s %g, mu %g: sigma x mu s %.6g, sigma / sigma0 %.4g; thresholds for the model: "
+                          "qdd relative difference %.3g; unscaled: sigma / sigma0 %.4g, lambda / s %.4g vs %.4g, "
+                          "qdd relative difference %.3g\n", cs == 0 ? "q_sing, defaults" : "q_reach, 2 sigma",
+                          s, mu, o.sigma * mu * s, sigma / ref.sigma0, dsc, o.sigma / ref.sigma0, o.lambda / s,
+                          lam0, dmax);
+            assert_true(fabs(o.lambda / s - lam0) > 0.1 * lam0);
+            assert_true(dmax > 1e-3);
+        }
     }
 }
 

@@ -1013,7 +1013,7 @@ static void test_init_rejects_each_task_space_field_alone(void **state)
     sbms_controller_config_t c;
     int k;
     (void)state;
-    for (k = 0; k < 34; ++k) {
+    for (k = 0; k < 36; ++k) {
         c = fx.config;
         switch (k) {
         case 0: c.goal_base_rot_max_rad = -1e-9; break;
@@ -1049,6 +1049,8 @@ static void test_init_rejects_each_task_space_field_alone(void **state)
         case 30: c.ee_settle_s = NAN; break;
         case 31: c.plan_q_tol_rad = NAN; break;
         case 32: c.ee_sigma0 = -1.0; break;
+        case 33: c.ee_thresholds_scaled = 2; break;
+        case 34: c.ee_thresholds_scaled = -1; break;
         default: c.ee_wn_rad_s = -1.0; break;
         }
         if (sbms_controller_init(&fx.ctl, &fx.model, &fx.gains, &c) != SBMS_E_ARG) {
@@ -1067,6 +1069,7 @@ static void test_init_rejects_each_task_space_field_alone(void **state)
     assert_int_equal(sbms_controller_init(&fx.ctl, &fx.model, &fx.gains, &c), SBMS_OK);
     c.goal_base_rot_steps = 1;
     c.ee_pred_steps = 1;
+    c.ee_thresholds_scaled = 0;
     assert_int_equal(sbms_controller_init(&fx.ctl, &fx.model, &fx.gains, &c), SBMS_OK);
 }
 
