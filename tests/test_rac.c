@@ -668,6 +668,60 @@ static void test_rac_damping_thresholds_scale_with_the_arm(void **state)
     }
 }
 
+/* Verifies: SBMS-TSK-016 */
+static void test_rac_thresholds_for_model_reject_bad_arguments(void **state)
+{
+    /* NULL pointers, reference values out of their ranges (sigma0 > 0, lambda_max and
+     * sigma_min >= 0, finite), a model without link mass or length: SBMS_E_ARG and out
+     * untouched; the closed ends (lambda_max = sigma_min = 0) are valid */
+    sbms_model_t m, bad;
+    sbms_rac_thresholds_t ref = {2e-3, 0.05, 1e-3}, r, out;
+    double M, L;
+    int k;
+    (void)state;
+    fx_load_model("table1", &m);
+    assert_int_equal(sbms_rac_thresholds_for_model(NULL, &ref, &out), SBMS_E_ARG);
+    assert_int_equal(sbms_rac_thresholds_for_model(&m, &ref, NULL), SBMS_E_ARG);
+    assert_int_equal(sbms_rac_model_scale(NULL, &M, &L), SBMS_E_ARG);
+    assert_int_equal(sbms_rac_model_scale(&m, NULL, &L), SBMS_E_ARG);
+    assert_int_equal(sbms_rac_model_scale(&m, &M, NULL), SBMS_E_ARG);
+    for (k = 0; k < 7; ++k) {
+        r = ref;
+        switch (k) {
+        case 0: r.sigma0 = 0.0; break;
+        case 1: r.sigma0 = NAN; break;
+        case 2: r.sigma0 = INFINITY; break;
+        case 3: r.lambda_max = -1e-12; break;
+        case 4: r.lambda_max = NAN; break;
+        case 5: r.sigma_min = -1e-12; break;
+        default: r.sigma_min = INFINITY; break;
+        }
+        memset(&out, 0x5a, sizeof out);
+        if (sbms_rac_thresholds_for_model(&m, &r, &out) != SBMS_E_ARG) {
+            fail_msg("case %d accepted", k);
+        }
+        assert_true(((const unsigned char *)&out)[0] == 0x5a);
+    }
+    r = ref;
+    r.lambda_max = 0.0;
+    r.sigma_min = 0.0;
+    assert_int_equal(sbms_rac_thresholds_for_model(&m, &r, &out), SBMS_OK);
+    assert_true(out.lambda_max == 0.0 && out.sigma_min == 0.0 && out.sigma0 == 2e-3);
+    /* no link mass; no link length */
+    bad = m;
+    for (k = 1; k <= bad.n; ++k) {
+        bad.body_mass[k] = 0.0;
+    }
+    assert_int_equal(sbms_rac_thresholds_for_model(&bad, NULL, &out), SBMS_E_ARG);
+    bad = m;
+    memset(bad.body_a, 0, sizeof bad.body_a);
+    memset(bad.body_b, 0, sizeof bad.body_b);
+    assert_int_equal(sbms_rac_model_scale(&bad, &M, &L), SBMS_E_ARG);
+    bad = m;
+    bad.n = 0;
+    assert_int_equal(sbms_rac_model_scale(&bad, &M, &L), SBMS_E_ARG);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -678,6 +732,7 @@ int main(void)
         cmocka_unit_test(test_rac_reaction_null_space_arm7_leaves_the_base_still),
         cmocka_unit_test(test_rac_line_through_a_dynamic_singularity_is_flagged_and_damped),
         cmocka_unit_test(test_rac_damping_thresholds_scale_with_the_arm),
+        cmocka_unit_test(test_rac_thresholds_for_model_reject_bad_arguments),
     };
     return cmocka_run_group_tests_name("rac", tests, NULL, NULL);
 }
