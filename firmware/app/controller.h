@@ -481,8 +481,9 @@ sbms_status_t sbms_controller_config_default(sbms_controller_config_t *config, i
  * @param[in]  config  configuration; NULL for sbms_controller_config_default at 1 kHz
  * @return SBMS_OK; SBMS_E_ARG for NULL self/model/gains, gains that fail the check, or a
  *         configuration with a period, limit or recover_count out of range (no_state_limit
- *         must be >= stale_limit >= period).
- * Cost: O(n), no allocation.
+ *         must be >= stale_limit >= period), or end-effector thresholds that cannot be
+ *         scaled for the model (ee_thresholds_scaled: no link mass or length).
+ * Cost: O(n), no allocation (the thresholds' scaling included).
  */
 sbms_status_t sbms_controller_init(sbms_controller_t *self, const sbms_model_t *model,
                                    const sbms_ctrl_gains_t *gains,
