@@ -20,10 +20,12 @@ plots); `make report` runs only with SBMS_DOCS_ALL=1, which .ci/run sets (SLOW),
 rest is part of make test: 105 s in a later run.
 """
 
+import atexit
 import json
 import os
 import re
 import shlex
+import shutil
 import subprocess
 import tempfile
 from pathlib import Path
@@ -128,6 +130,8 @@ ALLOWED = {
         "a synopsis of the options; make sil and its variants are run here",
     "python -m sbms_tools.faults": "names the module make faults runs (with PYTHONPATH and its options), not a "
                                    "command of its own; make test runs make faults",
+    "python -m sbms_tools.refeval": "names the reference protocol's module (docs/requirements.md, SBMS-IF-008), "
+                                    "not a command of its own; tools/tests/test_compare.py runs it on input lines",
     "python -m sbms_tools.trace": "names the module make trace runs; make trace is run here",
     "python3 -m sbms_tools.model_c": "names the generator mk/model_c.mk runs; its full command is run here",
     "sbms-campaign ...": "a synopsis; .venv/bin/sbms-campaign runs a campaign in tools/tests/test_campaign_wrapper.py",
@@ -176,7 +180,9 @@ def _eval(r, _):
     assert len(out["Hstar"]) == 6 and abs(out["Hstar"][0][0] - 7.3783) < 1e-4
 
 
-TMP = Path(tempfile.gettempdir())
+# a directory of this run's own: two runs of the suite on one machine must not share outputs
+TMP = Path(tempfile.mkdtemp(prefix="sbms-readme-"))
+atexit.register(shutil.rmtree, TMP, True)
 RUN = {
     # command: (environment, check, the file it writes that is not in the tree: removed after)
     "make": ({}, _ok, None),
