@@ -17,7 +17,8 @@
 # Layout of a build tree ($(BUILD_DIR), build/host by default):
 #   obj/<source path>.o     objects (+ .d dependency files), one tree per source dir
 #   lib/libsbms.a           the firmware core (firmware/src/*.c), libm only
-#   lib/libsbms_host.a      host-only support (tools/host/*.c except programs)
+#   lib/libsbms_platform.a  the nodes' platform layer (firmware/platform/*.c)
+#   lib/libsbms_host.a      sbms-eval's support (tools/host/*.c except programs)
 #   bin/                    host programs (sbms-eval)
 #   tests/                  test programs, built with the sanitizers, and their own
 #                           objects (tests/obj/) and libraries (tests/lib/)
@@ -29,6 +30,7 @@
 
 include mk/config.mk
 include mk/core.mk
+include mk/platform.mk
 include mk/host.mk
 # fragments kept beside the code they build, in dependency order (LCM types first);
 # one that is not there yet is skipped

@@ -62,8 +62,8 @@ $(OBJ)/bench/sim/%.o: sim/%.c $(BENCH_FLAGS_STAMP)
 $(BENCH_MAIN_OBJ): tests/bench/bench_core.c $(BENCH_FLAGS_STAMP)
 	$(call compile,$(HOST_CFLAGS) -Isim $(BENCH_OPT) '-DBENCH_CFLAGS="$(strip $(BENCH_OPT))"')
 
-$(SBMS_BENCH): $(BENCH_MAIN_OBJ) $(HOST_LIB) $(BENCH_CORE_OBJS) $(BENCH_SIM_OBJS)
-	$(call link,,$(HOST_LDLIBS))
+$(SBMS_BENCH): $(BENCH_MAIN_OBJ) $(PLATFORM_LIB) $(BENCH_CORE_OBJS) $(BENCH_SIM_OBJS)
+	$(call link,,$(PLATFORM_LDLIBS))
 
 # --- pinocchio-bench (only with BENCH_PINOCCHIO=1) --------------------------------------
 PIN_VERSION := 4.1.0
@@ -79,7 +79,7 @@ PIN_CXXFLAGS := -std=c++17 -Wall -Wextra -Werror \
                 -isystem $(PIN_PREFIX)/include -isystem /usr/include/eigen3 \
                 -DBOOST_MPL_LIMIT_LIST_SIZE=30 -DBOOST_MPL_LIMIT_VECTOR_SIZE=30 \
                 -DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS -DBOOST_FUSION_INVOKE_MAX_ARITY=12 \
-                -Ifirmware/include -Itools/host
+                -Ifirmware/include -Ifirmware/platform
 
 $(PIN_STAMP): tests/bench/pinocchio.sh
 	$(Q)bash tests/bench/pinocchio.sh $(PIN_VENV) $(PIN_VERSION) $(PIN_PREFIX)
@@ -91,10 +91,10 @@ $(PIN_MAIN_OBJ): tests/bench/pinocchio_bench.cpp $(PIN_STAMP) $(BENCH_FLAGS_STAM
 	$(Q)$(CXX) $(PIN_CXXFLAGS) $(BENCH_OPT) '-DBENCH_CXXFLAGS="$(strip $(BENCH_OPT))"' \
 	    $(CPPFLAGS) $(CXXFLAGS) -MMD -MP -c -o $@ $<
 
-$(PIN_BENCH): $(PIN_MAIN_OBJ) $(HOST_LIB) $(BENCH_CORE_OBJS)
+$(PIN_BENCH): $(PIN_MAIN_OBJ) $(PLATFORM_LIB) $(BENCH_CORE_OBJS)
 	$(call msg,LD,$@)
 	@mkdir -p $(@D)
-	$(Q)$(CXX) $(LDFLAGS) -o $@ $(filter %.o %.a,$^) $(HOST_LDLIBS) $(LDLIBS)
+	$(Q)$(CXX) $(LDFLAGS) -o $@ $(filter %.o %.a,$^) $(PLATFORM_LDLIBS) $(LDLIBS)
 
 # --- the target -------------------------------------------------------------------------
 BENCH_BINS := $(SBMS_BENCH) $(if $(filter 1,$(BENCH_PINOCCHIO)),$(PIN_BENCH))
@@ -143,8 +143,8 @@ RT_PROBE         := $(BIN)/sbms-rt-probe
 $(OBJ)/tests/bench/rt_probe.o: tests/bench/rt_probe.c
 	$(call compile,$(HOST_CFLAGS))
 
-$(RT_PROBE): $(OBJ)/tests/bench/rt_probe.o $(HOST_LIB)
-	$(call link,,$(HOST_LDLIBS))
+$(RT_PROBE): $(OBJ)/tests/bench/rt_probe.o $(PLATFORM_LIB)
+	$(call link,,$(PLATFORM_LDLIBS))
 
 .PHONY: bench-rt
 bench-rt: $(RT_PROBE) $(SBMS_CONTROLLER) $(SBMS_PLANT)

@@ -34,9 +34,10 @@ CORE_CFLAGS := -std=c99 -pedantic -Wall -Wextra -Wconversion -Wdouble-promotion 
                -Ifirmware/include
 CORE_LDLIBS := -lm
 
-# host-only code (tools/host, tests, and later sim, firmware/app)
+# host C (firmware/platform, firmware/app, sim, tools, tests): the core's headers and the
+# platform layer's (firmware/platform/README.md); tools/host adds its own (mk/host.mk)
 HOST_CFLAGS := -std=c99 -D_POSIX_C_SOURCE=200809L -Wall -Wextra -Werror -O2 -g \
-               -Ifirmware/include -Itools/host
+               -Ifirmware/include -Ifirmware/platform
 CJSON_LIBS  ?= -lcjson
 CMOCKA_LIBS ?= -lcmocka
 

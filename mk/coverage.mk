@@ -28,7 +28,8 @@ COV_DIR     := build/coverage
 COV_FLOOR   := tests/coverage-floor.json
 COV_CFLAGS  := -O0 --coverage
 GCOVR       ?= gcovr
-# the sources measured: the core, the controller application, the simulator, the host tools
+# the sources measured: the core, the platform layer, the controller application, the
+# simulator, the host tools
 COV_FILTERS := --filter 'firmware/' --filter 'sim/' --filter 'tools/host/'
 COV_GCOVR    = $(GCOVR) --root . $(COV_FILTERS) --exclude-unreachable-branches \
                --gcov-executable '$(CROSS_COMPILE)gcov' $(COV_BUILD)

@@ -4,7 +4,7 @@
 #                             library sources (controller.c, controller_io.c) compiled with
 #                             -DSBMS_REAL_FLOAT, linked with $(FLOAT_APP_LIB)
 #   $(FLOAT_APP_LIB)          lib/libsbms_float.a: the core (firmware/src) and the model
-#                             loader (tools/host) in float, without the sanitizers (the
+#                             loader (firmware/platform) in float, without the sanitizers (the
 #                             sanitized float library of tests/test_float.c is mk/proofs.mk's)
 #
 # Same options, messages and summary as sbms-controller; only sbms_real differs (the summary
@@ -20,15 +20,15 @@ FLOAT_APP_OBJ := $(BUILD_DIR)/float/obj
 FLOAT_APP_LIB := $(LIB)/libsbms_float.a
 SBMS_CONTROLLER_FLOAT := $(BIN)/sbms-controller-float
 
-FLOAT_APP_LIB_OBJS  := $(CORE_SRCS:%.c=$(FLOAT_APP_OBJ)/%.o) $(HOST_LIB_SRCS:%.c=$(FLOAT_APP_OBJ)/%.o)
+FLOAT_APP_LIB_OBJS  := $(CORE_SRCS:%.c=$(FLOAT_APP_OBJ)/%.o) $(PLATFORM_SRCS:%.c=$(FLOAT_APP_OBJ)/%.o)
 FLOAT_APP_NODE_OBJS := $(APP_LIB_SRCS:%.c=$(FLOAT_APP_OBJ)/%.o) $(FLOAT_APP_OBJ)/firmware/app/controller_node.o
 
 FLOAT_FLAGS := -DSBMS_REAL_FLOAT -Wdouble-promotion -Wfloat-conversion
 
 $(FLOAT_APP_OBJ)/firmware/src/%.o: firmware/src/%.c
 	$(call compile,$(CORE_CFLAGS) $(FLOAT_FLAGS))
-$(FLOAT_APP_OBJ)/tools/host/%.o: tools/host/%.c
-	$(call compile,$(HOST_CFLAGS) $(FLOAT_FLAGS))
+$(FLOAT_APP_OBJ)/firmware/platform/%.o: firmware/platform/%.c
+	$(call compile,$(PLATFORM_CFLAGS) $(FLOAT_FLAGS))
 $(FLOAT_APP_OBJ)/firmware/app/%.o: firmware/app/%.c
 	$(call compile,$(APP_CFLAGS) $(FLOAT_FLAGS))
 

@@ -46,13 +46,13 @@ FUZZ_OPEN_TARGETS :=
 FUZZ_PROGS   := $(FUZZ_TARGETS:%=$(FUZZ_BIN)/fuzz_%) $(FUZZ_OPEN_TARGETS:%=$(FUZZ_BIN)/fuzz_%)
 
 FUZZ_CFLAGS := -std=gnu99 -D_POSIX_C_SOURCE=200809L -O2 -g -Wall -Wextra $(FUZZ_SAN) \
-               -fsanitize=fuzzer-no-link -Ifirmware/include -Itools/host -Ifirmware/app -Isim \
+               -fsanitize=fuzzer-no-link -Ifirmware/include -Ifirmware/platform -Itools/host -Ifirmware/app -Isim \
                -I$(LCM_C_DIR)
 FUZZ_LDLIBS := $(LCM_LIBS) $(CJSON_LIBS) $(CORE_LDLIBS) $(SODIUM_LIBS)
 
-# the code under test, instrumented: the core, the host library (model loader, the
-# sbms-eval line handler), the controller and its LCM glue, the plant node, the bindings
-FUZZ_SRCS := $(sort $(wildcard firmware/src/*.c)) $(HOST_LIB_SRCS) \
+# the code under test, instrumented: the core, the platform library (model loader), the
+# host library (the sbms-eval line handler), the controller and its LCM glue, the plant node, the bindings
+FUZZ_SRCS := $(sort $(wildcard firmware/src/*.c)) $(PLATFORM_SRCS) $(HOST_LIB_SRCS) \
              firmware/app/controller.c firmware/app/controller_io.c firmware/app/goal_auth.c \
              sim/plant.c sim/spatial.c sim/plant_node.c $(LCM_C_SRCS)
 FUZZ_OBJS := $(FUZZ_SRCS:%.c=$(FUZZ_OBJ)/%.o)
@@ -87,8 +87,8 @@ $(FUZZ_BIN)/fuzz_%: $(FUZZ_OBJ)/tests/fuzz/fuzz_%.o $(FUZZ_OBJS)
 	@mkdir -p $(@D)
 	$(Q)$(FUZZ_CC) $(FUZZ_SAN) -fsanitize=fuzzer -o $@ $^ $(FUZZ_LDLIBS)
 
-# the model loader target in single precision: core and host library with SBMS_REAL_FLOAT
-FUZZ_FLOAT_SRCS := $(sort $(wildcard firmware/src/*.c)) $(HOST_LIB_SRCS) tests/fuzz/fuzz_model_json.c
+# the model loader target in single precision: core and platform library with SBMS_REAL_FLOAT
+FUZZ_FLOAT_SRCS := $(sort $(wildcard firmware/src/*.c)) $(PLATFORM_SRCS) tests/fuzz/fuzz_model_json.c
 FUZZ_FLOAT_OBJS := $(FUZZ_FLOAT_SRCS:%.c=$(FUZZ_OBJ)/float/%.o)
 .SECONDARY: $(FUZZ_FLOAT_OBJS)
 

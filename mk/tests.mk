@@ -3,7 +3,7 @@
 # Every tests/test_<unit>.c is one program, $(TST)/test_<unit>, built with the sanitizers
 # and linked with: its own object, $(TEST_EXTRA_test_<unit>) (extra objects or libraries,
 # e.g. TEST_EXTRA_test_plant := $(TOBJ)/sim/plant.o), the shared helpers tests/support/*.c,
-# the host support library, the core, CMocka, cJSON, libm, and $(TEST_LDLIBS_test_<unit>).
+# the host and platform libraries, the core, CMocka, cJSON, libm, and $(TEST_LDLIBS_test_<unit>).
 # Programs run from the repository root with $(TEST_ENV) (VAR=value words, no spaces in
 # values) in their environment; add to TEST_RUN_DEPS whatever they need at run time.
 
@@ -50,10 +50,10 @@ $(TOBJ)/tests/test_task.o $(TOBJ)/tests/test_rac.o: HOST_CFLAGS += -Isim
 
 .SECONDEXPANSION:
 $(TEST_BINS): $(TST)/%: $(TOBJ)/tests/%.o $$(TEST_EXTRA_$$*) $(TEST_SUPPORT_OBJS) \
-                        $(TEST_HOST_LIB) $(TEST_CORE_LIB)
+                        $(TEST_HOST_LIB) $(TEST_PLATFORM_LIB) $(TEST_CORE_LIB)
 	$(call link,$(SAN_FLAGS),$(TEST_LDLIBS_$*) $(TEST_LDLIBS))
 
-$(TEST_SBMS_EVAL): $(TOBJ)/tools/host/sbms_eval.o $(TEST_HOST_LIB) $(TEST_CORE_LIB)
+$(TEST_SBMS_EVAL): $(TOBJ)/tools/host/sbms_eval.o $(TEST_HOST_LIB) $(TEST_PLATFORM_LIB) $(TEST_CORE_LIB)
 	$(call link,$(SAN_FLAGS),$(HOST_LDLIBS))
 
 ALL_OBJS += $(TESTS:%=$(TOBJ)/tests/%.o) $(TEST_SUPPORT_OBJS) $(TOBJ)/tools/host/sbms_eval.o

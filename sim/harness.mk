@@ -12,13 +12,13 @@ HARNESS_CFLAGS := $(APP_CFLAGS) -Isim
 $(SIM_HARNESS_SRCS:%.c=$(OBJ)/%.o): SIM_CFLAGS = $(HARNESS_CFLAGS)
 $(SIM_HARNESS_SRCS:%.c=$(TOBJ)/%.o): SIM_CFLAGS = $(HARNESS_CFLAGS)
 
-$(SBMS_SIL): $(OBJ)/sim/sil_inproc.o $(APP_LIB) $(SIM_LIB) $(LCM_LIB) $(HOST_LIB) $(CORE_LIB)
+$(SBMS_SIL): $(OBJ)/sim/sil_inproc.o $(APP_LIB) $(SIM_LIB) $(LCM_LIB) $(PLATFORM_LIB) $(CORE_LIB)
 	$(call link,,$(APP_LDLIBS))
 
-$(SBMS_PINGPONG): $(OBJ)/sim/lcm_pingpong.o $(APP_LIB) $(LCM_LIB) $(HOST_LIB) $(CORE_LIB)
+$(SBMS_PINGPONG): $(OBJ)/sim/lcm_pingpong.o $(APP_LIB) $(LCM_LIB) $(PLATFORM_LIB) $(CORE_LIB)
 	$(call link,,$(LCM_LIBS) $(SODIUM_LIBS) $(CORE_LDLIBS))
 
-$(SBMS_FAULT_RELAY): $(OBJ)/sim/fault_relay.o $(SIM_LIB) $(LCM_LIB) $(HOST_LIB) $(CORE_LIB)
+$(SBMS_FAULT_RELAY): $(OBJ)/sim/fault_relay.o $(SIM_LIB) $(LCM_LIB) $(PLATFORM_LIB) $(CORE_LIB)
 	$(call link,,$(APP_LDLIBS))
 
 ALL_TARGETS += $(SBMS_FAULT_RELAY)

@@ -40,8 +40,8 @@ $(SIM_LIB): $(SIM_LIB_OBJS)
 $(TEST_SIM_LIB): $(TEST_SIM_LIB_OBJS)
 	$(archive)
 
-$(SBMS_PLANT): $(OBJ)/sim/plant_node_main.o $(SIM_LIB) $(LCM_LIB) $(HOST_LIB) $(CORE_LIB)
-	$(call link,,$(LCM_LIBS) $(HOST_LDLIBS))
+$(SBMS_PLANT): $(OBJ)/sim/plant_node_main.o $(SIM_LIB) $(LCM_LIB) $(PLATFORM_LIB) $(CORE_LIB)
+	$(call link,,$(LCM_LIBS) $(PLATFORM_LDLIBS))
 
 # tests/test_plant.c: the plant, its node pieces (driven by direct calls and memq://)
 $(TOBJ)/tests/test_plant.o: HOST_CFLAGS += -Isim -I$(LCM_C_DIR)

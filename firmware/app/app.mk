@@ -38,7 +38,7 @@ APP_CFLAGS := $(HOST_CFLAGS) -pedantic -Wshadow -Wvla -Wcast-qual -Wstrict-proto
               -Wmissing-prototypes -Wdouble-promotion -Ifirmware/app -I$(LCM_C_DIR)
 # libsodium: the HMAC of authenticated goals (goal_auth.c)
 SODIUM_LIBS ?= -lsodium
-APP_LDLIBS := $(LCM_LIBS) $(SODIUM_LIBS) $(HOST_LDLIBS)
+APP_LDLIBS := $(LCM_LIBS) $(SODIUM_LIBS) $(PLATFORM_LDLIBS)
 
 $(eval $(call compile-rules,firmware/app,APP_CFLAGS))
 
@@ -51,7 +51,7 @@ $(APP_LIB): $(APP_LIB_OBJS)
 $(TEST_APP_LIB): $(TEST_APP_LIB_OBJS)
 	$(archive)
 
-$(SBMS_CONTROLLER): $(OBJ)/firmware/app/controller_node.o $(APP_LIB) $(LCM_LIB) $(HOST_LIB) $(CORE_LIB)
+$(SBMS_CONTROLLER): $(OBJ)/firmware/app/controller_node.o $(APP_LIB) $(LCM_LIB) $(PLATFORM_LIB) $(CORE_LIB)
 	$(call link,,$(APP_LDLIBS))
 
 # unit tests of this area: the supervisor links the controller; the law's test uses the
@@ -91,7 +91,7 @@ TEST_LDLIBS_test_supervisor := -Wl,--wrap=sbms_ctrl_step -Wl,--wrap=sbms_traj_pl
                                -Wl,--wrap=sbms_task_line_plan -Wl,--wrap=sbms_rac_predict_begin \
                                -Wl,--wrap=sbms_task_predict_joint_begin -Wl,--wrap=sbms_task_predict_joint_advance
 
-$(SBMS_LCM_LOG): $(OBJ)/firmware/app/lcm_log.o $(LCM_LIB) $(HOST_LIB)
+$(SBMS_LCM_LOG): $(OBJ)/firmware/app/lcm_log.o $(LCM_LIB) $(PLATFORM_LIB)
 	$(call link,,$(LCM_LIBS))
 
 APP_BINS := $(SBMS_CONTROLLER) $(SBMS_SIL) $(SBMS_PINGPONG) $(SBMS_LCM_LOG)

@@ -10,7 +10,7 @@ GROUND_CFLAGS := $(APP_CFLAGS)
 $(eval $(call compile-rules,tools/ground,GROUND_CFLAGS))
 $(OBJ)/tools/ground/sbms_goal.o: $(LCM_C_HDRS)
 
-$(SBMS_GOAL): $(OBJ)/tools/ground/sbms_goal.o $(APP_LIB) $(LCM_LIB) $(HOST_LIB) $(CORE_LIB)
+$(SBMS_GOAL): $(OBJ)/tools/ground/sbms_goal.o $(APP_LIB) $(LCM_LIB) $(PLATFORM_LIB) $(CORE_LIB)
 	$(call link,,$(APP_LDLIBS))
 
 ALL_TARGETS += $(SBMS_GOAL)
