@@ -11,8 +11,10 @@
 #                   worst-case stack of every public sbms_* function within PROOF_STACK_BOUND
 #   proof-cppcheck  cppcheck clean on firmware/src, double and float
 #   proof-sanitize  the core's CMocka programs are built with ASan and UBSan, UB fatal
-#   proof-layout    firmware/ holds flight code only: nothing under it includes sim/ or a
-#                   host test harness (tests/proofs/check_layout.py)
+#   proof-includes  the include directions of the layers (tests/proofs/check_includes.py):
+#                   every #include of firmware/ and sim/ goes down (core and its headers <
+#                   firmware/platform < firmware/app < sim < tools), libraries only where
+#                   allowed; the -I flags each layer is compiled with are checked too
 #
 # Also here (end of file): the float build of the core and tests/test_float.c, which
 # mk/tests.mk runs with the other CMocka programs.
@@ -72,13 +74,17 @@ PROOF_ALL_OBJS := $(foreach c,$(PROOF_COMPILERS),$(foreach p,$(PROOF_PRECISIONS)
 # the core's own CMocka programs (not the app's or the plant's)
 PROOF_SAN_TESTS := $(filter $(addprefix $(TST)/,test_la test_model test_kin test_dyn test_jac test_manip test_float),$(TEST_BINS))
 
-.PHONY: proofs proof-strict proof-heap proof-stack proof-cppcheck proof-sanitize proof-layout
+.PHONY: proofs proof-strict proof-heap proof-stack proof-cppcheck proof-sanitize proof-includes
 
-proofs: proof-strict proof-heap proof-stack proof-cppcheck proof-sanitize proof-layout
+proofs: proof-strict proof-heap proof-stack proof-cppcheck proof-sanitize proof-includes
+	@echo 'proofs: all passed (strict C99 gcc+clang double+float, no heap, no VLA/recursion, stack bound, cppcheck, sanitizers, include directions)'
 
-proof-layout: tests/proofs/check_layout.py
-	$(Q)$(PYTHON3) tests/proofs/check_layout.py
-	@echo 'proofs: all passed (strict C99 gcc+clang double+float, no heap, no VLA/recursion, stack bound, cppcheck, sanitizers)'
+# the flags every layer is compiled with, so that an -I into a layer above fails too
+proof-includes: tests/proofs/check_includes.py
+	$(Q)$(PYTHON3) tests/proofs/check_includes.py --gen-dir $(LCM_C_DIR) \
+	    --cflags 'firmware/src=$(CORE_CFLAGS)' --cflags 'firmware/include=$(CORE_CFLAGS)' \
+	    --cflags 'firmware/platform=$(PLATFORM_CFLAGS)' --cflags 'firmware/app=$(APP_CFLAGS)' \
+	    --cflags 'sim=$(SIM_CFLAGS)' --cflags 'sim=$(HARNESS_CFLAGS)'
 
 # compiling every object is the proof
 proof-strict: $(PROOF_ALL_OBJS)
@@ -142,13 +148,13 @@ check: proofs
 # build; the double libraries that mk/tests.mk appends then contribute nothing (the test
 # also checks that the library's model layout is the float one).
 FLOAT_TOBJ      := $(TST)/float/obj
-FLOAT_LIB_OBJS  := $(CORE_SRCS:%.c=$(FLOAT_TOBJ)/%.o) $(HOST_LIB_SRCS:%.c=$(FLOAT_TOBJ)/%.o)
+FLOAT_LIB_OBJS  := $(CORE_SRCS:%.c=$(FLOAT_TOBJ)/%.o) $(PLATFORM_SRCS:%.c=$(FLOAT_TOBJ)/%.o)
 FLOAT_LIB       := $(TST)/float/lib/libsbms_float.a
 
 $(FLOAT_TOBJ)/firmware/src/%.o: firmware/src/%.c
 	$(call compile,$(CORE_CFLAGS) -DSBMS_REAL_FLOAT $(SAN_FLAGS) -g)
-$(FLOAT_TOBJ)/tools/host/%.o: tools/host/%.c
-	$(call compile,$(HOST_CFLAGS) -DSBMS_REAL_FLOAT $(SAN_FLAGS) -g)
+$(FLOAT_TOBJ)/firmware/platform/%.o: firmware/platform/%.c
+	$(call compile,$(PLATFORM_CFLAGS) -DSBMS_REAL_FLOAT $(SAN_FLAGS) -g)
 
 $(FLOAT_LIB): $(FLOAT_LIB_OBJS)
 	$(archive)
@@ -163,8 +169,8 @@ FLOAT_REF_COUNT ?= 2000
 FLOAT_REF_SEED  := 20240601
 FLOAT_MODELS    := table1 arm7 skew3 onelink twolink
 
-$(FLOAT_REF_BIN): $(TOBJ)/tests/proofs/float_ref.o $(TEST_HOST_LIB) $(TEST_CORE_LIB)
-	$(call link,$(SAN_FLAGS),$(HOST_LDLIBS))
+$(FLOAT_REF_BIN): $(TOBJ)/tests/proofs/float_ref.o $(TEST_PLATFORM_LIB) $(TEST_CORE_LIB)
+	$(call link,$(SAN_FLAGS),$(PLATFORM_LDLIBS))
 
 $(FLOAT_REF_DATA): $(FLOAT_REF_BIN) $(FLOAT_MODELS:%=models/%.json)
 	$(call msg,RUN,$@)
@@ -189,8 +195,8 @@ FLOAT_TASK_REF_COUNT ?= 500
 FLOAT_TASK_REF_SEED  := 20261215
 FLOAT_TASK_MODELS    := table1 arm7
 
-$(FLOAT_TASK_REF_BIN): $(TOBJ)/tests/proofs/float_task_ref.o $(TEST_HOST_LIB) $(TEST_CORE_LIB)
-	$(call link,$(SAN_FLAGS),$(HOST_LDLIBS))
+$(FLOAT_TASK_REF_BIN): $(TOBJ)/tests/proofs/float_task_ref.o $(TEST_PLATFORM_LIB) $(TEST_CORE_LIB)
+	$(call link,$(SAN_FLAGS),$(PLATFORM_LDLIBS))
 
 $(FLOAT_TASK_REF_DATA): $(FLOAT_TASK_REF_BIN) $(FLOAT_TASK_MODELS:%=models/%.json)
 	$(call msg,RUN,$@)
