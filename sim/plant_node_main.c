@@ -14,7 +14,7 @@
  * step applies, a payload is attached at its time; transport faults and floods are the
  * business of whatever carries the messages and are ignored here (one line on stderr).
  * Times are the plant's simulated time. --fp-traps on aborts at the first invalid
- * operation, division by zero or overflow, with its address (tools/host/sbms_fp_traps.h).
+ * operation, division by zero or overflow, with its address (firmware/platform/sbms_fp_traps.h).
  * Options come from one table (sbms_cli_parse over getopt_long): every number is
  * range-checked before use (--help and sim/README.md list the ranges); a bad option or
  * value is one line on stderr naming the option and the reason, status 2.

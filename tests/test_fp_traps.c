@@ -1,5 +1,5 @@
 /*
- * test_fp_traps.c - the nodes' floating-point traps (tools/host/sbms_fp_traps.h).
+ * test_fp_traps.c - the nodes' floating-point traps (firmware/platform/sbms_fp_traps.h).
  *
  * Fault: a NaN made by 0/0 (invalid), a division by zero, an overflow, each in a child
  * process with the traps on. Expected: the child dies by SIGABRT after one report line

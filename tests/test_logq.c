@@ -1,5 +1,5 @@
 /*
- * test_logq.c - the log ring (tools/host/sbms_logq.h): lines in order, the wrap-around of
+ * test_logq.c - the log ring (firmware/platform/sbms_logq.h): lines in order, the wrap-around of
  * the ring, a full ring counting drops, long lines cut, the stdio stream with the
  * rate-limited logger on top, the drain thread writing to a pipe, and a stop that returns
  * although the pipe's reader never reads (the remainder counted as dropped). The expected

@@ -7,7 +7,7 @@
  * Every models/<m>.json is generated as build/.../gen/models/<m>_model.c (symbol
  * sbms_model_c_<m>) and linked in; SBMS_MODEL_C_LIST (compiled in by mk/model_c.mk) is
  * X(m, "models/<m>.json") for each. The independent source is the host loader
- * (tools/host/model_json.c, cJSON + strtod) reading the JSON text: both models go through
+ * (firmware/platform/model_json.c, cJSON + strtod) reading the JSON text: both models go through
  * sbms_model_prepare(), then every parameter is compared bit for bit (memcmp of the used
  * entries), and H*_q and c* from sbms_dyn_eval at three states must be bit-identical too.
  * Compiled with -DSBMS_REAL_FLOAT (test_model_c_float.c), the same holds for the float

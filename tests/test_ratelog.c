@@ -1,5 +1,5 @@
 /*
- * test_ratelog.c - rate-limited error lines (tools/host/sbms_ratelog.h): at most one line
+ * test_ratelog.c - rate-limited error lines (firmware/platform/sbms_ratelog.h): at most one line
  * per interval for a kind, the number suppressed on the next line, nothing unmentioned at
  * exit. Lines go to a temporary file and are compared with the hand-derived text.
  */

@@ -202,7 +202,7 @@ def _axis(x, path):
 
 def nul_escape(text):
     """The offset of the first \\u0000 escape inside a JSON string of text, else None (the
-    scan of tools/host/json_text.c: an escaped backslash before u0000 is text)."""
+    scan of firmware/platform/json_text.c: an escaped backslash before u0000 is text)."""
     in_string, i = False, 0
     while i < len(text):
         c = text[i]

@@ -6,7 +6,7 @@ OUT.c defines `sbms_model_t SYMBOL` (and declares it `extern`) with C99 designat
 initializers and includes only "sbms/model.h" and <float.h>, so a target links its model
 instead of parsing JSON on board. One file serves the double and the float build: every
 number is the JSON value as a double literal converted with a cast, `(sbms_real)0.5`,
-which is what the host loader does with the parsed value (tools/host/model_json.c), so
+which is what the host loader does with the parsed value (firmware/platform/model_json.c), so
 the compiled-in model is bit for bit the loaded one in either precision (a float literal
 `0.1f` would round the decimal once, the loader rounds it twice, and those can differ).
 

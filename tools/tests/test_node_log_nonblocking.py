@@ -2,7 +2,7 @@
 that is full before the controller starts (64 KiB written into it through a second,
 non-blocking open file description until EAGAIN, so that the controller's own descriptor
 stays blocking and ANY write to it would block). Its lines go through the log ring
-(tools/host/sbms_logq.h), whose drain thread is the only one that waits; the ring is set to
+(firmware/platform/sbms_logq.h), whose drain thread is the only one that waits; the ring is set to
 2 lines (--log-lines 2), so that the warnings the test provokes (undecodable states and
 goals, reported rate-limited) overflow it and are counted as dropped.
 

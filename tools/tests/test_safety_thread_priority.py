@@ -1,7 +1,7 @@
 """The controller's real-time priority reaches every thread of the node, LCM's receive
 thread included (LCM starts it when the node subscribes; threads inherit the policy of
 the thread that creates them, so the policy must be set before), but the log ring's
-drain thread ("sbms-log", tools/host/sbms_logq.h), which is SCHED_OTHER on purpose: it
+drain thread ("sbms-log", firmware/platform/sbms_logq.h), which is SCHED_OTHER on purpose: it
 may block in write on a stderr nobody drains and must never compete with the loop.
 
 Before: only the main thread ran SCHED_FIFO; LCM's receive thread stayed SCHED_OTHER.
