@@ -7,6 +7,12 @@
  * help); sbms_cli_parse() builds the getopt_long table from it, checks every value
  * (finite, in range, an integer where asked, one of the choices), and --help prints the
  * table. A bad option or value is one line "PROG: --opt: 'value' REASON" on stderr.
+ *
+ * Platform layer (firmware/platform/README.md): libc (strtod) and getopt_long, for the
+ * start-up of every node and host program. Cost: O(options x arguments) once at start-up;
+ * no allocation. Errors: a rejected value returns -1 (the number parsers) or the exit
+ * status the program should end with (sbms_cli_parse: 2 after one line on stderr, 1
+ * after --help).
  */
 #ifndef SBMS_CLI_H
 #define SBMS_CLI_H

@@ -1,6 +1,10 @@
 /**
  * @file sbms_file.h
  * @brief Host-only helper: read a whole (small, regular) file into memory.
+ *
+ * Platform layer (firmware/platform/README.md): POSIX open/fstat/read, once at start-up
+ * (the model file, a key). Cost: O(file size), one allocation of it. Errors: NULL and errno
+ * (below), never a partial text.
  */
 #ifndef SBMS_FILE_H
 #define SBMS_FILE_H

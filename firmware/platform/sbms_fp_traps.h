@@ -8,6 +8,11 @@
  * The exceptions the core and the plant can raise legitimately are none: every division is
  * guarded and non-finite inputs are rejected before arithmetic; sbms-sil runs the whole
  * fault matrix with the traps on.
+ *
+ * Platform layer (firmware/platform/README.md): glibc's feenableexcept, sigaction and
+ * backtrace, once at a node's start-up. Cost: none in the loop (the FPU traps; the handler
+ * runs only on a fault and then aborts). Errors: -1 when the handler or the traps cannot
+ * be set (the CPU or the C library cannot trap): the caller says so and decides.
  */
 #ifndef SBMS_FP_TRAPS_H
 #define SBMS_FP_TRAPS_H

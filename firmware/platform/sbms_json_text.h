@@ -1,6 +1,9 @@
 /**
  * @file sbms_json_text.h
  * @brief Host-only check of JSON text before cJSON parses it.
+ *
+ * Platform layer (firmware/platform/README.md): no library, no allocation. Cost: one pass
+ * over the text, O(length). Errors: none (text and pos must not be NULL).
  */
 #ifndef SBMS_JSON_TEXT_H
 #define SBMS_JSON_TEXT_H

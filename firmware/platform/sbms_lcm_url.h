@@ -8,6 +8,10 @@
  * --allow-network is given: memq:// (in-process), file:// (a log), and udpm:// with ttl 0
  * (LCM's default when the URL does not say). No URL means LCM_DEFAULT_URL from the
  * environment, or LCM's default (udpm, ttl 0), and is checked the same way.
+ *
+ * Platform layer (firmware/platform/README.md): string checks only (libc; LCM itself is not
+ * called), once at a node's start-up. Cost: O(length of the URL), no allocation. Errors: -1
+ * and the reason in err.
  */
 #ifndef SBMS_LCM_URL_H
 #define SBMS_LCM_URL_H

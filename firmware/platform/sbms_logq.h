@@ -39,6 +39,11 @@
  * that fprintf and sbms_ratelog.h write into it unchanged. Host only (POSIX threads, a
  * POSIX semaphore). No allocation but the stream's, made once by sbms_logq_start.
  * The storage is the caller's (sbms_logq_t, about 17 KiB: a static object).
+ *
+ * Platform layer (firmware/platform/README.md). Cost in the loop: one memcpy of the line
+ * and a sem_post per line, no system call that blocks. Errors: a full ring drops the line
+ * (counted), a failed write counts in write_errors; init and start return -1 on a bad
+ * argument or when the thread or the stream cannot be made.
  */
 #ifndef SBMS_LOGQ_H
 #define SBMS_LOGQ_H

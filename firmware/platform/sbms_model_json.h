@@ -34,6 +34,11 @@
  * containing object, array, string or duplicate.
  *
  * Not for the target: uses the heap (cJSON) and stdio.
+ *
+ * Platform layer (firmware/platform/README.md): libc and cJSON, for the nodes' start-up.
+ * Cost: one parse of the text (cJSON's tree on the heap, freed before the return), O(size
+ * of the text); never called from a loop. Errors: -1 with the message in err (above);
+ * the model is then not to be used.
  */
 #ifndef SBMS_MODEL_JSON_H
 #define SBMS_MODEL_JSON_H

@@ -10,6 +10,9 @@
  * sbms_ratelog_flush writes what is still suppressed, so no occurrence goes unmentioned.
  *
  * Host only (stdio). No allocation; O(1) plus the line's formatting.
+ *
+ * Platform layer (firmware/platform/README.md). Errors: sbms_ratelog_line and
+ * sbms_ratelog_flush return whether a line was written (a write error of f is f's).
  */
 #ifndef SBMS_RATELOG_H
 #define SBMS_RATELOG_H

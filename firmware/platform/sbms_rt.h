@@ -2,6 +2,13 @@
  * @file sbms_rt.h
  * @brief Host-only: real-time set-up of a node process (Linux): scheduling policy, locked
  *        and pre-faulted memory, CPU pinning, and the wait for an absolute deadline.
+ *
+ * Platform layer (firmware/platform/README.md): Linux scheduling, mlockall, affinity and
+ * clock_nanosleep, for the nodes' start-up and their loop's wait. Cost: the set-up calls
+ * are system calls made once before the loop; sbms_rt_wait_until is one
+ * clock_nanosleep(TIMER_ABSTIME) plus at most spin_ns of polling. Errors: a set-up that the
+ * system refuses (no CAP_SYS_NICE, an RLIMIT_MEMLOCK too small, a CPU outside the mask) is
+ * reported on stderr and returned, never fatal here: the node decides.
  */
 #ifndef SBMS_RT_H
 #define SBMS_RT_H
