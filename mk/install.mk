@@ -13,7 +13,7 @@
 #   lib/cmake/sbms/             sbmsConfig.cmake, sbmsConfigVersion.cmake: find_package(sbms
 #                               CONFIG) gives sbms::core and sbms::core_float (the latter
 #                               with INTERFACE_COMPILE_DEFINITIONS SBMS_REAL_FLOAT)
-#   bin/sbms-eval               the core as a command (DESIGN.md section 5)
+#   bin/sbms-eval               the core as a command (docs/design.md#5-sbms-eval-the-core-as-a-command)
 # Both libraries are static and need only libm (link with `pkg-config --static --libs`).
 # The .pc files hold $(PREFIX) (not DESTDIR): for a staged tree, PKG_CONFIG_SYSROOT_DIR
 # does the rest. The CMake files find everything relative to themselves.

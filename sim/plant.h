@@ -15,7 +15,7 @@
  * velocity), joint angles q and rates qd, and the work done by the joint torques. The base
  * quasi-acceleration is the time derivative of the base-frame twist components.
  *
- * Conventions (DESIGN.md section 2, model.h): body 0 is the base, joint j connects body j
+ * Conventions (docs/design.md#2-conventions, model.h): body 0 is the base, joint j connects body j
  * to body j+1; body frames at the CoMs, parallel to the base frame at q = 0;
  * R_{j+1} = R_j Rot(k_j, q_j), p_j = r_j + R_j b_j, r_{j+1} = p_j + R_{j+1} a_{j+1}.
  * Public twists and momenta are [linear; angular].

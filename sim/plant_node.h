@@ -1,6 +1,7 @@
 /**
  * @file plant_node.h
- * @brief The plant node: the simulated plant behind the LCM interface (DESIGN.md section 6).
+ * @brief The plant node: the simulated plant behind the LCM interface
+ *        (docs/design.md#6-lcm-channels-and-types).
  *
  * The node publishes sbms.state_t on <prefix>SBMS_STATE and takes sbms.command_t from
  * <prefix>SBMS_COMMAND. One exchange is: state k out, its command in, `substeps` plant

@@ -7,7 +7,8 @@
  * handler's answer must be exactly one line (no line end, no other control byte), valid
  * JSON (cJSON parses all of it), with no bare NaN or Infinity (every number finite, and
  * no nan/inf token outside a string); an answer that is not an error has every output
- * of DESIGN.md section 5 with its size; the return value says which kind it is.
+ * of docs/design.md#5-sbms-eval-the-core-as-a-command with its size; the return value
+ * says which kind it is.
  */
 #include <cjson/cJSON.h>
 #include <math.h>

@@ -364,7 +364,7 @@ static int finite_block(const sbms_real *x, int rows, int cols, int ld)
 /* Writes the output object of r, or returns -1 with err naming a non-finite output. */
 static int put_result(sbms_eval_t *b, int n, const result_t *r, char err[ERR_MAX])
 {
-    /* every output, in the order of DESIGN.md section 5 */
+    /* every output, in the order of docs/design.md#5-sbms-eval-the-core-as-a-command */
     const struct {
         const char *key;
         const sbms_real *x;

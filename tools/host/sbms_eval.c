@@ -1,6 +1,7 @@
 /**
  * @file sbms_eval.c
- * @brief sbms-eval: the firmware core as a line-oriented command (DESIGN.md section 5).
+ * @brief sbms-eval: the firmware core as a line-oriented command
+ *        (docs/design.md#5-sbms-eval-the-core-as-a-command).
  *
  * For each line of standard input, a JSON object {"q":[n], "qd":[n], "base_twist":[6]}
  * ("qd" and "base_twist" optional), one JSON line on standard output: the core's H*_q, c*,

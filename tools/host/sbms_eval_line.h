@@ -1,6 +1,7 @@
 /**
  * @file sbms_eval_line.h
- * @brief The per-line handler of sbms-eval (DESIGN.md section 5): one JSON request line
+ * @brief The per-line handler of sbms-eval
+ *        (docs/design.md#5-sbms-eval-the-core-as-a-command): one JSON request line
  *        in, one JSON answer line out. sbms_eval.c reads the lines and writes the answers;
  *        the fuzz target tests/fuzz/fuzz_eval_line.c calls the handler directly.
  *

@@ -1,6 +1,7 @@
 /**
  * @file sbms_model_json.h
- * @brief Host-only loader of a model description (models/<name>.json, DESIGN.md section 3)
+ * @brief Host-only loader of a model description (models/<name>.json,
+ *        docs/design.md#3-model-files)
  *        into an sbms_model_t, with messages that name the faulty field.
  *
  * Format:

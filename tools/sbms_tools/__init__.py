@@ -1,7 +1,7 @@
 """sbms_tools: the numpy reference model of the free-floating manipulator and its tools.
 
 Modules:
-  model      load and validate a models/*.json file (DESIGN.md section 3)
+  model      load and validate a models/*.json file (docs/design.md#3-model-files)
   reference  the independent reference model that follows the seed paper's eqs. (1)-(7)
   refeval    the reference as a line-oriented command with the sbms-eval protocol
   compare    the C core (sbms-eval) against the reference on random samples

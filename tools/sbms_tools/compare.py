@@ -1,4 +1,5 @@
-"""Compare the firmware core (sbms-eval, DESIGN.md section 5) with the reference model.
+"""Compare the firmware core (sbms-eval, docs/design.md#5-sbms-eval-the-core-as-a-command)
+with the reference model.
 
   python3 -m sbms_tools.compare --eval build/host/bin/sbms-eval --model models/table1.json \\
       --samples 200 --seed 1 [--base-twist] [--tol 1e-10] [--json out.json]

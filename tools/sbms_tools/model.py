@@ -1,4 +1,4 @@
-"""Load and validate a model file (DESIGN.md section 3) into numpy arrays.
+"""Load and validate a model file (docs/design.md#3-model-files) into numpy arrays.
 
 Arrays are indexed by body: body 0 is the base, bodies 1..n are the links, joint i
 connects body i-1 to body i. Every rejection raises ModelError with a message that starts

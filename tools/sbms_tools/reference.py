@@ -267,10 +267,12 @@ def ellipsoid(Jac, H):
 
 
 def evaluate(model, q, qd=None, base_twist=None):
-    """Everything sbms-eval reports (DESIGN.md section 5) plus extras, as numpy arrays.
+    """Everything sbms-eval reports (docs/design.md#5-sbms-eval-the-core-as-a-command)
+    plus extras, as numpy arrays.
 
     q (n,) rad; qd (n,) rad/s (default 0); base_twist (6,) [v0 m/s; w0 rad/s] in the base
-    frame, or None for the zero-momentum twist of eq. (3). Keys of DESIGN.md section 5:
+    frame, or None for the zero-momentum twist of eq. (3). Keys of
+    docs/design.md#5-sbms-eval-the-core-as-a-command:
     Hstar, cstar, Hb, Hbq, JTb, r0g, base_twist, J, Jstar, ee, radii, radii_fixed
     (radii: J* (H*_q)^-1 of eq. 7; radii_fixed: J (H*_q)^-1, the paper's literal eq. 7).
     Extras: Hq, M_full, bias_full, momentum (6,) [linear; angular about the base CoM],
@@ -311,7 +313,7 @@ def evaluate(model, q, qd=None, base_twist=None):
 
 EVAL_KEYS = ("Hstar", "cstar", "Hb", "Hbq", "JTb", "r0g", "base_twist", "J", "Jstar", "ee",
              "radii", "radii_fixed")
-"""The output keys of sbms-eval (DESIGN.md section 5), in order."""
+"""The output keys of sbms-eval (docs/design.md#5-sbms-eval-the-core-as-a-command), in order."""
 
 
 # ---- task space in the inertial frame ------------------------------------------------------

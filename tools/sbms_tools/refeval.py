@@ -1,12 +1,13 @@
-"""The reference model behind the sbms-eval line protocol (DESIGN.md section 5).
+"""The reference model behind the sbms-eval line protocol
+(docs/design.md#5-sbms-eval-the-core-as-a-command).
 
   python3 -m sbms_tools.refeval --model models/table1.json < in.jsonl > out.jsonl
 
 One JSON object per input line, {"q":[n], "qd":[n] (optional), "base_twist":[6]
-(optional), "base_pose":[7] (optional)}, gives one output line with the keys of DESIGN.md
-section 5 (17 significant digits), and with a base pose also ee_I, quat_I_ee, Jstar_I and
-Jstar_dot_qd (docs/design-notes.md), or {"error": "..."} for a bad line (an unknown key
-is one, named as sbms-eval names it). Exit status 1 if any line failed, 2 for a bad
+(optional), "base_pose":[7] (optional)}, gives one output line with the keys of
+docs/design.md#5-sbms-eval-the-core-as-a-command (17 significant digits), and with a
+base pose also ee_I, quat_I_ee, Jstar_I and Jstar_dot_qd (docs/design-notes.md), or
+{"error": "..."} for a bad line (an unknown key is one, named as sbms-eval names it). Exit status 1 if any line failed, 2 for a bad
 model or bad arguments. Useful to exercise the comparison tool and to hand-check numbers.
 """
 

@@ -7,7 +7,8 @@ base, the core against the reference model, the SIL run, and the model.
 
 Writes OUT/report.md (and OUT/report.html rendered from it), the figures as PNG files
 beside it, and OUT/results.json with the numbers the report prints. Every analysis of the
-paper is evaluated by the firmware core through `sbms-eval` (DESIGN.md section 5), each
+paper is evaluated by the firmware core through `sbms-eval`
+(docs/design.md#5-sbms-eval-the-core-as-a-command), each
 batch of points in one process; the reference model (sbms_tools.reference) supplies only
 what the core does not output (H_q, ellipsoid axes, kinematics for drawings) and the values
 the core is compared with.

@@ -1,7 +1,8 @@
 """Computations behind the validation report (sbms_tools.report): every number it prints.
 
-The paper's analyses are evaluated with the firmware core through `sbms-eval` (DESIGN.md
-section 5): all points of one analysis go down one pipe to one process. The reference model
+The paper's analyses are evaluated with the firmware core through `sbms-eval`
+(docs/design.md#5-sbms-eval-the-core-as-a-command): all points of one analysis go
+down one pipe to one process. The reference model
 (sbms_tools.reference) supplies what the core does not output (H_q, the ellipsoid axes, the
 kinematics for drawings) and the values the core is checked against.
 
@@ -285,7 +286,8 @@ def core_vs_reference(eval_spec, model_path, model, samples, seed):
 
     q ~ U[-pi, pi]^n, qd ~ U[-1, 1]^n, zero momentum; all samples in one sbms-eval process.
     Errors are compare.rel_error (norm-wise relative, with its floor for c*) for every key of
-    DESIGN.md section 5. Also keeps, per sample, the reference H_q, H*_q and the three sets
+    docs/design.md#5-sbms-eval-the-core-as-a-command. Also keeps, per sample, the
+    reference H_q, H*_q and the three sets
     of ellipsoid radii for the free-floating against fixed-base statistics.
     """
     inputs = compare.draw_samples(model.n, samples, seed)

@@ -1,5 +1,6 @@
-"""The SIL section of the validation report: a run directory of `make sil` (DESIGN.md
-section 8: summary.json and PNG plots beside the LCM log) shown as tables and figures.
+"""The SIL section of the validation report: a run directory of `make sil`
+(docs/design.md#8-sil-run-directory: summary.json and PNG plots beside the LCM log) shown
+as tables and figures.
 
 collect() finds the run (--sil-run DIR, else the newest runs/*/ with a summary.json),
 copies its PNGs next to the report as sil_<name>.png and flattens summary.json into
@@ -216,7 +217,7 @@ The SIL section is not available: {sil['reason']}. Run `make sil`, then `make re
 
 Run `{Path(sil['run']).name}` (`{sil['run']}`): the paper's scenario end to end, the
 controller and the plant exchanging SBMS_STATE and SBMS_COMMAND over LCM, the plant
-integrating the full floating-base dynamics (DESIGN.md section 8). Scenario: {scen_txt}.
+integrating the full floating-base dynamics (docs/design.md#8-sil-run-directory). Scenario: {scen_txt}.
 
 {figs if figs else "(the run directory holds no PNG plots)"}
 

@@ -1,4 +1,4 @@
-"""summary.json of a SIL run (DESIGN.md section 8), computed from its LCM log.
+"""summary.json of a SIL run (docs/design.md#8-sil-run-directory), computed from its LCM log.
 
 Everything physical comes from the logged messages; the process summaries (the JSON
 lines the nodes print at exit) add what only the processes know (messages they sent and

@@ -1,4 +1,5 @@
-"""Convert a serial-chain URDF into the sbms model format (DESIGN.md sections 2-3).
+"""Convert a serial-chain URDF into the sbms model format
+(docs/design.md#3-model-files, conventions: docs/design.md#2-conventions).
 
   python3 -m sbms_tools.urdf ROBOT.urdf [--base LINK] [--ee-link LINK | --ee-point x,y,z]
                              [--name NAME] [-o OUT.json]
@@ -415,7 +416,8 @@ def _clean(x, scale):
 
 
 def convert(text, base=None, ee_link=None, ee_point=None, name=None, notes=None):
-    """URDF text -> model dict in the format of DESIGN.md section 3; raises UrdfError.
+    """URDF text -> model dict in the format of
+    docs/design.md#3-model-files; raises UrdfError.
 
     base: name of the base link (default: the root link); ee_link: link whose origin is the
     end-effector point; ee_point: (3,) point in the frame of the last movable link

@@ -49,6 +49,6 @@ def test_model_c_writes_symbol_name_and_counts(tmp_path):
     text = out.read_text()
     assert "sbms_model_t flight_model = {" in text
     assert '.name = "table1",' in text and ".n = 6," in text
-    # base + 6 links: 7 masses, the base's 100 kg first (DESIGN.md section 3)
+    # base + 6 links: 7 masses, the base's 100 kg first (docs/design.md#3-model-files)
     masses = text.split(".body_mass = {", 1)[1].split("}", 1)[0].split(", ")
     assert len(masses) == 7 and masses[0] == "(sbms_real)100.0"

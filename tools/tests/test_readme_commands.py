@@ -112,6 +112,8 @@ ALLOWED = {
     "make install": "installs into /usr/local; make test-install (in make check) runs it with a staging DESTDIR",
     "make test-install": "a prerequisite of make check (mk/install.mk): make test runs it as written",
     "make faults": "a prerequisite of make check (mk/faults.mk): make test runs it as written",
+    "make tests": "a prerequisite of make check (mk/tests.mk): make test runs it as written",
+    "make proofs": "a prerequisite of make check (mk/proofs.mk): make test runs it as written",
     "make cross": "a prerequisite of make check through test-cross (mk/cross.mk): make test runs it",
     "make test-cross": "a prerequisite of make check (mk/cross.mk): make test runs it as written",
     "make mcu": "a prerequisite of make check (mk/mcu.mk): make test runs it as written",

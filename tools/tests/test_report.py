@@ -82,7 +82,7 @@ def test_report_writes_every_figure_and_fills_every_number(tmp_path):
 def test_report_includes_a_sil_run(tmp_path):
     run = tmp_path / "runs" / "lockstep"
     run.mkdir(parents=True)
-    summary = {  # the layout of summary.json (DESIGN.md section 8), abridged
+    summary = {  # the layout of summary.json (docs/design.md#8-sil-run-directory), abridged
         "scenario": {"goal_rad": [0.3, 0.2, 0.1, 0.6, 0.5, 0.4], "traj_duration_s": 10.0,
                      "gains": {"kp": 400.0, "kv": 40.0}, "q0_rad": "zero"},
         "model": "table1", "n": 6, "duration_s": 12.0,

@@ -2,8 +2,9 @@
  * @file model.h
  * @brief The const model of a free-floating manipulator: base, links, joints, limits.
  *
- * Conventions (DESIGN.md §2): body 0 is the base, bodies 1..n are the links; joint j
- * (array index j = 0..n-1) is revolute and connects body j to body j+1. Every body frame
+ * Conventions (docs/design.md#2-conventions): body 0 is the base, bodies 1..n are the
+ * links; joint j (array index j = 0..n-1) is revolute and connects body j to body j+1.
+ * Every body frame
  * has its origin at the body's centre of mass, is fixed to the body, and is parallel to
  * the base frame at q = 0. Vectors are in the frame of the body they belong to. SI units.
  *
