@@ -18,8 +18,9 @@ A line that contains `doc-refs: ignore` is not scanned (a sample of a broken ref
 
 A path is looked up relative to the repository root, then relative to the referring
 file's directory and its parents (a markdown link only relative to its file, as GitHub
-does). Paths under build/ or runs/, with a make or shell variable, a placeholder or a
-glob, an upper-case placeholder directory (OUT/, DIR/) and absolute paths are outputs or patterns, not documents, and are skipped.
+does). Paths under build/ or runs/, with a make or shell variable, a `<placeholder>` or
+a glob, under an upper-case placeholder directory (OUT/, DIR/), and absolute paths are
+outputs or patterns, not documents, and are skipped.
 Anchors are computed from the target's headings as GitHub does: the heading's text
 (markdown emphasis, code spans and links reduced to their text) lower-cased, every
 character other than a letter, digit, `_`, `-` or space removed, spaces turned into `-`,
@@ -34,6 +35,7 @@ import argparse
 import os
 import re
 import sys
+import unicodedata
 from pathlib import Path
 
 SKIP_DIRS = {".git", "build", ".venv", "runs", "__pycache__", "node_modules", ".pytest_cache"}
@@ -47,7 +49,8 @@ TEXT_NAMES = {"Makefile"}
 MD_LINK = re.compile(r"!?\[(?:[^\]\\]|\\.)*\]\(\s*<?([^)\s>]+)>?(?:\s+\"[^\"]*\")?\s*\)")
 """A markdown link or image; group 1 is the target."""
 
-DOC_PATH = re.compile(r"(?<![\w./$(){}<>*@:~-])((?:[\w.-]+/)*[\w.-]*\w\.md)(#[\w\u0300-\u036f-]+)?(?![\w/])")
+DOC_PATH = re.compile(r"(?<![\w./$(){}<>*@:~-])((?:[\w.-]+/)*[\w.-]*\w\.md)"
+                      r"(#[\w\u0300-\u036f-]+)?(?![\w/])")
 """A document path with an optional anchor, not part of a longer path, variable or URL."""
 
 OLD_DESIGN = re.compile(r"\bDESIGN\b(?!_)")  # doc-refs: ignore
@@ -80,7 +83,6 @@ def slugify(text):
 
 def _is_mark(ch):
     """Combining marks (q̇) stay in GitHub's anchors."""
-    import unicodedata
     return unicodedata.category(ch).startswith("M")
 
 
@@ -127,7 +129,7 @@ def text_files(root):
 
 def _skipped_path(path):
     """Outputs, patterns and placeholders: not documents of the repository."""
-    return (path.startswith(("build/", "runs/", "/", "~")) or "xxx" in path
+    return (path.startswith(("build/", "runs/", "/", "~"))
             or any(c in path for c in "$*<>{}")
             or any(re.fullmatch(r"[A-Z][A-Z_]*", part) for part in path.split("/")[:-1]))
 
