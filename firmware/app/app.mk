@@ -91,6 +91,10 @@ TEST_LDLIBS_test_supervisor := -Wl,--wrap=sbms_ctrl_step -Wl,--wrap=sbms_traj_pl
                                -Wl,--wrap=sbms_task_line_plan -Wl,--wrap=sbms_rac_predict_begin \
                                -Wl,--wrap=sbms_task_predict_joint_begin -Wl,--wrap=sbms_task_predict_joint_advance
 
+# the supervisor's table against firmware/app/README.md's mode table
+$(TOBJ)/tests/test_supervisor_table.o: HOST_CFLAGS += -Ifirmware/app -DSBMS_APP_README='"$(abspath firmware/app/README.md)"'
+TEST_EXTRA_test_supervisor_table := $(TEST_APP_LIB)
+
 $(SBMS_LCM_LOG): $(OBJ)/firmware/app/lcm_log.o $(LCM_LIB) $(HOST_LIB)
 	$(call link,,$(LCM_LIBS))
 

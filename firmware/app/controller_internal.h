@@ -72,6 +72,7 @@ typedef struct {
     sbms_sup_cond_fn cond;     /**< the condition (event and guard) */
     sbms_sup_act_fn action;    /**< what is done; 1: the transition is taken */
     int to;                    /**< the mode after, or SBMS_SUP_STAY */
+    const char *name;          /**< short name (the mode table's "left when") */
     const char *event;         /**< the condition in words (firmware/app/README.md's mode table) */
 } sbms_sup_row_t;
 
@@ -88,6 +89,8 @@ typedef struct {
 const sbms_sup_row_t *sbms_sup_rows(int *nrows);
 /** The modes, indexed by their value; *nmodes their number. */
 const sbms_sup_mode_t *sbms_sup_modes(int *nmodes);
+/** The number of rows of stage SBMS_SUP_BEFORE_LAW: they come first. */
+int sbms_sup_rows_before_law(void);
 /** Evaluates the rows of one stage in order. Returns the rows whose transition was taken. */
 int sbms_sup_run(sbms_controller_t *self, sbms_ctl_cycle_t *cy, sbms_sup_stage_t stage);
 /** FAULT's entry: counted once per entry, progress towards recovery dropped (the caller

@@ -282,35 +282,50 @@ static const sbms_sup_mode_t MODES[SBMS_SUP_NMODES] = {
  */
 static const sbms_sup_row_t ROWS[] = {
     {SBMS_SUP_ANY, SBMS_SUP_BEFORE_LAW, c_danger, a_fault, SBMS_CONTROLLER_FAULT,
+     "fault",
      "state too old (> 3 periods: STALE_STATE), none for 50 ms (NO_STATE), non-finite or out of range "
      "(NONFINITE_INPUT), wrong n (SIZE), a new state stream adopted (RESYNC)"},
     {F_, SBMS_SUP_BEFORE_LAW, c_fresh_valid, a_recover, SBMS_CONTROLLER_HOLD,
-     "10 consecutive fresh valid states (at the measured q)"},
+     "recovery",
+     "recovery: 10 consecutive fresh valid states (at the measured q)"},
     {SBMS_SUP_ANY, SBMS_SUP_BEFORE_LAW, c_goal_queued, a_plan_start, SBMS_SUP_STAY,
+     "goal queued",
      "a goal queued: its plan starts (in FAULT: rejected, `in-fault`)"},
     {F_, SBMS_SUP_BEFORE_LAW, c_planning, a_plan_abandon, SBMS_SUP_STAY,
+     "plan abandoned",
      "a plan in FAULT: abandoned (`in-fault`)"},
     {SBMS_SUP_ANY, SBMS_SUP_BEFORE_LAW, c_planning, a_plan_steps, SBMS_SUP_STAY,
+     "plan steps",
      "a plan in progress: `plan_steps_per_cycle` steps"},
     {I_ | T_ | H_, SBMS_SUP_BEFORE_LAW, c_plan_complete, a_plan_conclude, SBMS_CONTROLLER_TRACKING,
-     "goal accepted"},
+     "goal accepted",
+     "goal accepted (the plan's verdict)"},
     {I_, SBMS_SUP_BEFORE_LAW, c_idle_hold_unset, a_hold_here, SBMS_SUP_STAY,
+     "idle hold point",
      "`idle_hold`: the first measured q becomes the set point"},
     {T_, SBMS_SUP_BEFORE_LAW, c_beyond_limits, a_abort, SBMS_CONTROLLER_HOLD,
-     "a joint 0.05 rad beyond its limit (abort)"},
+     "beyond a limit: abort",
+     "abort: a joint 0.05 rad beyond its limit (braking)"},
     {T_, SBMS_SUP_BEFORE_LAW, c_line_settled, a_hold_here, SBMS_CONTROLLER_HOLD,
-     "end-effector goal: t >= duration + `ee_settle_s`"},
+     "line settled",
+     "end-effector goal: t >= duration + `ee_settle_s` (at the measured q)"},
     {I_ | H_ | F_, SBMS_SUP_BEFORE_LAW, c_task_active, a_task_off, SBMS_SUP_STAY,
+     "task law off",
      "not tracking: the task law is off"},
     {T_, SBMS_SUP_BEFORE_LAW, c_traj_done, a_hold_goal, SBMS_CONTROLLER_HOLD,
-     "t >= duration"},
+     "motion done",
+     "joint goal: t >= duration (at `q_goal`)"},
     {H_, SBMS_SUP_BEFORE_LAW, c_braking, a_brake, SBMS_SUP_STAY,
+     "braking",
      "braking after an abort: the set point follows q until every |q̇| < `stop_qd_rad_s`"},
     {I_ | T_ | H_, SBMS_SUP_AFTER_LAW, c_law_failed, a_law_fault, SBMS_CONTROLLER_FAULT,
+     "law failure",
      "law failure (DYNAMICS, NONFINITE_TORQUE)"},
     {T_, SBMS_SUP_AFTER_LAW, c_saturated, a_saturated, SBMS_CONTROLLER_HOLD,
-     "50 ms of continuous saturation (abort)"},
+     "saturation: abort",
+     "abort: 50 ms of continuous saturation (braking)"},
     {T_, SBMS_SUP_AFTER_LAW, c_not_saturated, a_sat_reset, SBMS_SUP_STAY,
+     "saturation reset",
      "not saturated: the saturation count restarts"},
 };
 
@@ -335,18 +350,27 @@ const sbms_sup_mode_t *sbms_sup_modes(int *nmodes)
     return MODES;
 }
 
+/* the rows are ordered by stage: the first ROWS_BEFORE_LAW are SBMS_SUP_BEFORE_LAW
+ * (tests/test_supervisor_table.c checks it), so each stage walks its own rows only */
+#define ROWS_BEFORE_LAW 12
+
 int sbms_sup_run(sbms_controller_t *self, sbms_ctl_cycle_t *cy, sbms_sup_stage_t stage)
 {
-    int i, taken = 0;
-    for (i = 0; i < (int)(sizeof ROWS / sizeof ROWS[0]); ++i) {
-        const sbms_sup_row_t *r = &ROWS[i];
-        if (r->stage != stage || (r->from & SBMS_SUP_M(self->mode)) == 0u || !r->cond(self, cy)) {
-            continue;
-        }
-        if (r->action(self, cy) && r->to != SBMS_SUP_STAY) {
+    const sbms_sup_row_t *r = stage == SBMS_SUP_BEFORE_LAW ? ROWS : ROWS + ROWS_BEFORE_LAW;
+    const sbms_sup_row_t *const end = stage == SBMS_SUP_BEFORE_LAW ? ROWS + ROWS_BEFORE_LAW
+                                                                   : ROWS + sizeof ROWS / sizeof ROWS[0];
+    int taken = 0;
+    for (; r < end; ++r) {
+        if ((r->from & SBMS_SUP_M(self->mode)) != 0u && r->cond(self, cy) && r->action(self, cy)
+            && r->to != SBMS_SUP_STAY) {
             self->mode = (sbms_controller_mode_t)r->to;
             ++taken;
         }
     }
     return taken;
+}
+
+int sbms_sup_rows_before_law(void)
+{
+    return ROWS_BEFORE_LAW;
 }
