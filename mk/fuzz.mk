@@ -53,7 +53,8 @@ FUZZ_LDLIBS := $(LCM_LIBS) $(CJSON_LIBS) $(CORE_LDLIBS) $(SODIUM_LIBS)
 # the code under test, instrumented: the core, the host library (model loader, the
 # sbms-eval line handler), the controller and its LCM glue, the plant node, the bindings
 FUZZ_SRCS := $(sort $(wildcard firmware/src/*.c)) $(HOST_LIB_SRCS) \
-             firmware/app/controller.c firmware/app/controller_io.c firmware/app/goal_auth.c \
+             firmware/app/controller.c firmware/app/supervisor.c firmware/app/stream.c firmware/app/goal.c \
+             firmware/app/plan.c firmware/app/laws.c firmware/app/controller_io.c firmware/app/goal_auth.c \
              sim/plant.c sim/spatial.c sim/plant_node.c $(LCM_C_SRCS)
 FUZZ_OBJS := $(FUZZ_SRCS:%.c=$(FUZZ_OBJ)/%.o)
 FUZZ_MAIN_OBJS := $(filter-out %_float.o,$(FUZZ_TARGETS:%=$(FUZZ_OBJ)/tests/fuzz/fuzz_%.o))

@@ -11,6 +11,8 @@
 #                   worst-case stack of every public sbms_* function within PROOF_STACK_BOUND
 #   proof-cppcheck  cppcheck clean on firmware/src, double and float
 #   proof-sanitize  the core's CMocka programs are built with ASan and UBSan, UB fatal
+#   proof-fnlen     no function of the controller (firmware/app: controller.c and its parts)
+#                   longer than 80 lines (tests/proofs/check_fn_length.py)
 #   proof-layout    firmware/ holds flight code only: nothing under it includes sim/ or a
 #                   host test harness (tests/proofs/check_layout.py)
 #
@@ -72,9 +74,15 @@ PROOF_ALL_OBJS := $(foreach c,$(PROOF_COMPILERS),$(foreach p,$(PROOF_PRECISIONS)
 # the core's own CMocka programs (not the app's or the plant's)
 PROOF_SAN_TESTS := $(filter $(addprefix $(TST)/,test_la test_model test_kin test_dyn test_jac test_manip test_float),$(TEST_BINS))
 
-.PHONY: proofs proof-strict proof-heap proof-stack proof-cppcheck proof-sanitize proof-layout
+.PHONY: proofs proof-strict proof-heap proof-stack proof-cppcheck proof-sanitize proof-layout proof-fnlen
 
-proofs: proof-strict proof-heap proof-stack proof-cppcheck proof-sanitize proof-layout
+proofs: proof-strict proof-heap proof-stack proof-cppcheck proof-sanitize proof-layout proof-fnlen
+
+# the controller's sources (controller.c and the files of controller_internal.h)
+PROOF_FNLEN_SRCS := firmware/app/controller.c firmware/app/supervisor.c firmware/app/stream.c \
+                    firmware/app/goal.c firmware/app/plan.c firmware/app/laws.c
+proof-fnlen: tests/proofs/check_fn_length.py $(PROOF_FNLEN_SRCS)
+	$(Q)$(PYTHON3) tests/proofs/check_fn_length.py --max 80 $(PROOF_FNLEN_SRCS)
 
 proof-layout: tests/proofs/check_layout.py
 	$(Q)$(PYTHON3) tests/proofs/check_layout.py
