@@ -139,7 +139,7 @@ static void test_supervisor_table_names_every_mode_and_only_modes(void **state)
         int entered = modes[m].initial != NULL, faults = 0;
         assert_int_equal((int)modes[m].mode, m);                     /* indexed by value */
         assert_string_equal(sbms_controller_mode_str(modes[m].mode), lower[m]);
-        assert_non_null(modes[m].reference);
+        assert_true((int)modes[m].reference >= 0 && (int)modes[m].reference < (int)SBMS_LAW_REF_COUNT);
         assert_non_null(modes[m].torque);
         for (i = 0; i < nrows; ++i) {
             entered |= rows[i].to == m;
@@ -154,8 +154,8 @@ static void test_supervisor_table_names_every_mode_and_only_modes(void **state)
         /* ordered by stage: the rows before the law first (sbms_sup_run walks each stage's) */
         assert_int_equal((int)rows[i].stage, i < sbms_sup_rows_before_law() ? (int)SBMS_SUP_BEFORE_LAW
                                                                               : (int)SBMS_SUP_AFTER_LAW);
-        assert_non_null(rows[i].cond);
-        assert_non_null(rows[i].action);
+        assert_true((int)rows[i].cond >= 0 && (int)rows[i].cond < (int)SBMS_SUP_C_COUNT);
+        assert_true((int)rows[i].action >= 0 && (int)rows[i].action < (int)SBMS_SUP_A_COUNT);
         assert_non_null(rows[i].name);
         assert_non_null(rows[i].event);
     }

@@ -198,6 +198,22 @@ sbms_status_t sbms_controller_self_test(sbms_controller_t *self)
     return SBMS_OK;
 }
 
+/* the base rotation of the current motion: predicted at acceptance, measured since */
+static void put_base_rotation(const sbms_controller_t *self, sbms_controller_output_t *out)
+{
+    sbms_real rv[3];
+    out->base_rot_pred_rad = self->goal_pred.angle_rad;
+    out->radius_min_pred = self->goal_pred.radius_min;
+    out->base_rot_meas_rad = (sbms_real)-1;
+    if (!out->task) {
+        out->base_rot_pred_now_rad = (sbms_real)-1;
+    }
+    if (self->have_quat_accept && self->meas.have_base_pose
+        && sbms_task_quat_error(self->meas.quat_I_b, self->quat_accept, rv) == SBMS_OK) {
+        out->base_rot_meas_rad = (sbms_real)sqrt((double)(rv[0] * rv[0] + rv[1] * rv[1] + rv[2] * rv[2]));
+    }
+}
+
 /* lockstep: the answer to a rejected state, the candidate's latest (zero torque, STREAM,
  * nothing else moves) */
 static void answer_rejected(sbms_controller_t *self, sbms_controller_output_t *out)
@@ -212,7 +228,7 @@ static void answer_rejected(sbms_controller_t *self, sbms_controller_output_t *o
     }
     out->mode = self->mode;
     out->faults = SBMS_FAULT_STREAM | SBMS_FAULT_STALE_STATE | self->latched;
-    sbms_law_put_base_rotation(self, out);
+    put_base_rotation(self, out);
     self->counters.states_stale++;
 }
 
@@ -282,6 +298,42 @@ static int acquire(sbms_controller_t *self, const sbms_controller_meas_t *meas, 
     return 1;
 }
 
+/* stage 4, output: the torque only if the law ran, then the final guard; the telemetry */
+static void output_guard(sbms_controller_t *self, sbms_ctl_cycle_t *cy, sbms_controller_output_t *out)
+{
+    const int n = self->model->n;
+    int j;
+    if (!cy->run_law) {
+        sbms_ctl_vec_zero(out->tau_Nm, n);
+        out->saturated = 0u;
+    }
+    for (j = 0; j < n; ++j) {
+        const sbms_real t = out->tau_Nm[j];
+        if (!isfinite(t) || t > self->gains.tau_max_Nm[j] || t < -self->gains.tau_max_Nm[j]) {
+            sbms_ctl_vec_zero(out->tau_Nm, n);
+            out->saturated = 0u;
+            cy->flags |= SBMS_FAULT_NONFINITE_TORQUE;
+            self->counters.guard_trips++;
+            break;
+        }
+    }
+    if (self->have_state) {
+        for (j = 0; j < n; ++j) {
+            out->q_err_rad[j] = out->q_des_rad[j] - self->meas.q_rad[j];
+            out->qd_err_rad_s[j] = out->qd_des_rad_s[j] - self->meas.qd_rad_s[j];
+        }
+    }
+    if (out->saturated != 0u) {
+        self->counters.saturated_cycles++;
+    }
+    out->fresh = cy->fresh;
+    out->mode = self->mode;
+    out->faults = cy->flags | self->latched;
+    out->planning = self->plan_phase != SBMS_CTL_PLAN_NONE;
+    out->plan_steps = cy->plan_steps;
+    put_base_rotation(self, out);
+}
+
 void sbms_controller_update(sbms_controller_t *self, const sbms_controller_meas_t *meas,
                             int64_t now_us, sbms_controller_output_t *out)
 {
@@ -296,5 +348,5 @@ void sbms_controller_update(sbms_controller_t *self, const sbms_controller_meas_
     (void)sbms_sup_run(self, &cy, SBMS_SUP_BEFORE_LAW);           /* 2. supervise */
     sbms_law_run(self, &cy, out);                                 /* 3. the law of the mode */
     (void)sbms_sup_run(self, &cy, SBMS_SUP_AFTER_LAW);            /*    its failure, saturation */
-    sbms_law_output(self, &cy, out);                              /* 4. output guard */
+    output_guard(self, &cy, out);                                 /* 4. output guard */
 }

@@ -9,7 +9,7 @@
  *   supervise   supervisor.c  the rows of the table before the law (goal.c, plan.c act)
  *   law         laws.c        the reference of the mode and its law
  *   supervise   supervisor.c  the rows after the law (law failure, saturation)
- *   output      laws.c        the torque only if the law ran, then the final guard
+ *   output      controller.c  the torque only if the law ran, then the final guard
  */
 #ifndef SBMS_APP_CONTROLLER_INTERNAL_H
 #define SBMS_APP_CONTROLLER_INTERNAL_H
@@ -58,19 +58,58 @@ typedef enum {
     SBMS_SUP_AFTER_LAW = 1     /**< after the law: its failure, its saturation */
 } sbms_sup_stage_t;
 
-/** A row's condition: 1 if it holds in this cycle (reads only). */
-typedef int (*sbms_sup_cond_fn)(const sbms_controller_t *self, const sbms_ctl_cycle_t *cy);
-/** A row's action: 1 if the transition is taken (the mode becomes the row's `to`), 0 if
- *  the row's guard inside the action holds it back (e.g. not yet recover_count states). */
-typedef int (*sbms_sup_act_fn)(sbms_controller_t *self, sbms_ctl_cycle_t *cy);
+/** A row's condition (supervisor.c, c_*): 1 if it holds in this cycle (reads only).
+ *  Named, not pointed to: the controller makes no indirect call (as the core). */
+typedef enum {
+    SBMS_SUP_C_DANGER = 0,        /**< a condition of this cycle forces FAULT */
+    SBMS_SUP_C_FRESH_VALID,       /**< a fresh valid state and no danger */
+    SBMS_SUP_C_GOAL_QUEUED,       /**< a goal queued and a valid state to plan it from (or FAULT) */
+    SBMS_SUP_C_PLANNING,          /**< a plan in progress */
+    SBMS_SUP_C_IDLE_HOLD_UNSET,   /**< idle_hold and no set point yet */
+    SBMS_SUP_C_BEYOND_LIMITS,     /**< a joint beyond its limit by more than the abort margin */
+    SBMS_SUP_C_MOTION_DONE,       /**< the motion has ended (a line: t >= duration + settle) */
+    SBMS_SUP_C_TASK_ACTIVE,       /**< the task law is on */
+    SBMS_SUP_C_BRAKING,           /**< an abort is braking */
+    SBMS_SUP_C_LAW_FAILED,        /**< the law of the mode failed */
+    SBMS_SUP_C_ALWAYS,            /**< every cycle (the action decides) */
+    SBMS_SUP_C_COUNT
+} sbms_sup_cond_t;
+
+/** A row's action (supervisor.c, a_*): 1 if the transition is taken (the mode becomes the
+ *  row's `to`), 0 if a guard inside the action holds it back (e.g. not yet recover_count
+ *  states). */
+typedef enum {
+    SBMS_SUP_A_FAULT = 0,         /**< FAULT's entry (braking off) */
+    SBMS_SUP_A_RECOVER,           /**< count good states; at recover_count HOLD at the measured q */
+    SBMS_SUP_A_PLAN_START,        /**< plan the queued goal */
+    SBMS_SUP_A_PLAN_ABANDON,      /**< drop the plan (in-fault) */
+    SBMS_SUP_A_PLAN,              /**< plan steps, then the verdict: 1 if accepted */
+    SBMS_SUP_A_HOLD_HERE,         /**< the set point at the measured q */
+    SBMS_SUP_A_ABORT,             /**< a controlled stop */
+    SBMS_SUP_A_TASK_OFF,          /**< the task law off */
+    SBMS_SUP_A_HOLD_END,          /**< the set point at the motion's end */
+    SBMS_SUP_A_BRAKE,             /**< the set point follows q until the arm stopped */
+    SBMS_SUP_A_LAW_FAULT,         /**< FAULT's entry after a law failure */
+    SBMS_SUP_A_SATURATION,        /**< count saturated cycles; at the limit abort */
+    SBMS_SUP_A_COUNT
+} sbms_sup_action_t;
+
+/** What a mode commands (laws.c, sbms_law_reference). */
+typedef enum {
+    SBMS_LAW_REF_IDLE = 0,        /**< passive (the measured q), or idle_hold's set point with the law */
+    SBMS_LAW_REF_MOTION,          /**< the planned motion: the quintic, or the task law's line */
+    SBMS_LAW_REF_SET_POINT,       /**< regulation at q_hold */
+    SBMS_LAW_REF_PASSIVE,         /**< zero torque, the reference at the measured q */
+    SBMS_LAW_REF_COUNT
+} sbms_law_ref_t;
 
 /** One row of the supervisor: in a mode of `from`, at its stage, when `cond` holds, do
  *  `action`; if it returns 1 and `to` is a mode, the mode becomes `to`. */
 typedef struct {
     unsigned from;             /**< SBMS_SUP_M bits of the modes it applies in */
     sbms_sup_stage_t stage;    /**< before or after the law */
-    sbms_sup_cond_fn cond;     /**< the condition (event and guard) */
-    sbms_sup_act_fn action;    /**< what is done; 1: the transition is taken */
+    sbms_sup_cond_t cond;      /**< the condition (event and guard) */
+    sbms_sup_action_t action;  /**< what is done; 1: the transition is taken */
     int to;                    /**< the mode after, or SBMS_SUP_STAY */
     const char *name;          /**< short name (the mode table's "left when") */
     const char *event;         /**< the condition in words (firmware/app/README.md's mode table) */
@@ -79,8 +118,7 @@ typedef struct {
 /** What a mode commands (the law stage) and how it is documented. */
 typedef struct {
     sbms_controller_mode_t mode;
-    /** writes the reference of the mode into out; 1 if its law runs (its torque goes out) */
-    int (*reference)(sbms_controller_t *self, const sbms_ctl_cycle_t *cy, sbms_controller_output_t *out);
+    sbms_law_ref_t reference;  /**< what it commands (its reference and law) */
     const char *torque;        /**< what it commands, in words (the mode table's "torque") */
     const char *initial;       /**< "entered when" before the rows ("start" for IDLE), or NULL */
 } sbms_sup_mode_t;
@@ -89,10 +127,12 @@ typedef struct {
 const sbms_sup_row_t *sbms_sup_rows(int *nrows);
 /** The modes, indexed by their value; *nmodes their number. */
 const sbms_sup_mode_t *sbms_sup_modes(int *nmodes);
+/** What the current mode commands (its row in the modes' table; an unknown mode: FAULT's). */
+sbms_law_ref_t sbms_sup_reference(const sbms_controller_t *self);
 /** The number of rows of stage SBMS_SUP_BEFORE_LAW: they come first. */
 int sbms_sup_rows_before_law(void);
-/** Evaluates the rows of one stage in order. Returns the rows whose transition was taken. */
-int sbms_sup_run(sbms_controller_t *self, sbms_ctl_cycle_t *cy, sbms_sup_stage_t stage);
+/** Evaluates the rows of one stage in order. Returns SBMS_OK. */
+sbms_status_t sbms_sup_run(sbms_controller_t *self, sbms_ctl_cycle_t *cy, sbms_sup_stage_t stage);
 /** FAULT's entry: counted once per entry, progress towards recovery dropped (the caller
  *  or the table sets the mode). Returns 1. */
 int sbms_sup_fault_entry(sbms_controller_t *self);
@@ -122,17 +162,8 @@ int sbms_plan_conclude(sbms_controller_t *self, int64_t now_us);
 /* ---- the laws and the output (laws.c) ------------------------------------------------- */
 /** Runs the law of the mode (after its reference); sets cy->run_law, cy->law_failed. */
 void sbms_law_run(sbms_controller_t *self, sbms_ctl_cycle_t *cy, sbms_controller_output_t *out);
-/** The output stage: the torque only if the law ran, the final guard, the telemetry. */
-void sbms_law_output(sbms_controller_t *self, sbms_ctl_cycle_t *cy, sbms_controller_output_t *out);
 /** Regulation at a fixed q: the reference of HOLD. */
 void sbms_law_set_point(const sbms_real *q_set, int n, sbms_controller_output_t *out);
-/** The base rotation of the current motion: predicted at acceptance, measured since. */
-void sbms_law_put_base_rotation(const sbms_controller_t *self, sbms_controller_output_t *out);
-/** The mode references (the modes' table, supervisor.c). Each returns 1 if the law runs. */
-int sbms_law_ref_idle(sbms_controller_t *self, const sbms_ctl_cycle_t *cy, sbms_controller_output_t *out);
-int sbms_law_ref_tracking(sbms_controller_t *self, const sbms_ctl_cycle_t *cy, sbms_controller_output_t *out);
-int sbms_law_ref_hold(sbms_controller_t *self, const sbms_ctl_cycle_t *cy, sbms_controller_output_t *out);
-int sbms_law_ref_fault(sbms_controller_t *self, const sbms_ctl_cycle_t *cy, sbms_controller_output_t *out);
 
 /* ---- small helpers, inline in every stage --------------------------------------------- */
 

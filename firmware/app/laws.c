@@ -17,23 +17,8 @@ void sbms_law_set_point(const sbms_real *q_set, int n, sbms_controller_output_t 
     sbms_ctl_vec_zero(out->qdd_des_rad_s2, n);
 }
 
-/* the base rotation of the current motion: predicted at acceptance, measured since */
-void sbms_law_put_base_rotation(const sbms_controller_t *self, sbms_controller_output_t *out)
-{
-    sbms_real rv[3];
-    out->base_rot_pred_rad = self->goal_pred.angle_rad;
-    out->radius_min_pred = self->goal_pred.radius_min;
-    out->base_rot_meas_rad = (sbms_real)-1;
-    if (!out->task) {
-        out->base_rot_pred_now_rad = (sbms_real)-1;
-    }
-    if (self->have_quat_accept && self->meas.have_base_pose
-        && sbms_task_quat_error(self->meas.quat_I_b, self->quat_accept, rv) == SBMS_OK) {
-        out->base_rot_meas_rad = (sbms_real)sqrt((double)(rv[0] * rv[0] + rv[1] * rv[1] + rv[2] * rv[2]));
-    }
-}
 
-int sbms_law_ref_idle(sbms_controller_t *self, const sbms_ctl_cycle_t *cy, sbms_controller_output_t *out)
+static int ref_idle(sbms_controller_t *self, const sbms_ctl_cycle_t *cy, sbms_controller_output_t *out)
 {
     (void)cy;
     if (self->config.idle_hold && self->hold_valid) {
@@ -46,7 +31,7 @@ int sbms_law_ref_idle(sbms_controller_t *self, const sbms_ctl_cycle_t *cy, sbms_
     return 0;
 }
 
-int sbms_law_ref_tracking(sbms_controller_t *self, const sbms_ctl_cycle_t *cy, sbms_controller_output_t *out)
+static int ref_motion(sbms_controller_t *self, const sbms_ctl_cycle_t *cy, sbms_controller_output_t *out)
 {
     const int n = self->model->n;
     if (self->task_active) {
@@ -59,20 +44,33 @@ int sbms_law_ref_tracking(sbms_controller_t *self, const sbms_ctl_cycle_t *cy, s
     return 1;
 }
 
-int sbms_law_ref_hold(sbms_controller_t *self, const sbms_ctl_cycle_t *cy, sbms_controller_output_t *out)
+static int ref_set_point(sbms_controller_t *self, const sbms_ctl_cycle_t *cy, sbms_controller_output_t *out)
 {
     (void)cy;
     sbms_law_set_point(self->q_hold_rad, self->model->n, out);
     return 1;
 }
 
-int sbms_law_ref_fault(sbms_controller_t *self, const sbms_ctl_cycle_t *cy, sbms_controller_output_t *out)
+static int ref_passive(sbms_controller_t *self, const sbms_ctl_cycle_t *cy, sbms_controller_output_t *out)
 {
     (void)cy;
     if (self->have_state) {
         sbms_law_set_point(self->meas.q_rad, self->model->n, out);
     }
     return 0;
+}
+
+/* the reference of what the mode commands; 1 if its law runs (its torque goes out) */
+static int reference(sbms_controller_t *self, const sbms_ctl_cycle_t *cy, sbms_law_ref_t kind,
+                     sbms_controller_output_t *out)
+{
+    switch (kind) {
+    case SBMS_LAW_REF_IDLE: return ref_idle(self, cy, out);
+    case SBMS_LAW_REF_MOTION: return ref_motion(self, cy, out);
+    case SBMS_LAW_REF_SET_POINT: return ref_set_point(self, cy, out);
+    case SBMS_LAW_REF_PASSIVE:
+    default: return ref_passive(self, cy, out);
+    }
 }
 
 /* the base rotation predicted at acceptance for this instant t of an end-effector motion:
@@ -147,49 +145,11 @@ static int joint_law(sbms_controller_t *self, sbms_ctl_cycle_t *cy, sbms_control
 
 void sbms_law_run(sbms_controller_t *self, sbms_ctl_cycle_t *cy, sbms_controller_output_t *out)
 {
-    int nmodes;
-    const sbms_sup_mode_t *modes = sbms_sup_modes(&nmodes);
-    const int k = ((int)self->mode >= 0 && (int)self->mode < nmodes) ? (int)self->mode : (int)SBMS_CONTROLLER_FAULT;
     cy->law_failed = 0;
-    cy->run_law = modes[k].reference(self, cy, out);
+    cy->run_law = reference(self, cy, sbms_sup_reference(self), out);
     if (cy->run_law) {
         cy->run_law = self->task_active ? task_law(self, cy, out) : joint_law(self, cy, out);
         cy->law_failed = !cy->run_law;
     }
     cy->saturated = out->saturated;
-}
-
-void sbms_law_output(sbms_controller_t *self, sbms_ctl_cycle_t *cy, sbms_controller_output_t *out)
-{
-    const int n = self->model->n;
-    int j;
-    if (!cy->run_law) {
-        sbms_ctl_vec_zero(out->tau_Nm, n);
-        out->saturated = 0u;
-    }
-    for (j = 0; j < n; ++j) {
-        const sbms_real t = out->tau_Nm[j];
-        if (!isfinite(t) || t > self->gains.tau_max_Nm[j] || t < -self->gains.tau_max_Nm[j]) {
-            sbms_ctl_vec_zero(out->tau_Nm, n);
-            out->saturated = 0u;
-            cy->flags |= SBMS_FAULT_NONFINITE_TORQUE;
-            self->counters.guard_trips++;
-            break;
-        }
-    }
-    if (self->have_state) {
-        for (j = 0; j < n; ++j) {
-            out->q_err_rad[j] = out->q_des_rad[j] - self->meas.q_rad[j];
-            out->qd_err_rad_s[j] = out->qd_des_rad_s[j] - self->meas.qd_rad_s[j];
-        }
-    }
-    if (out->saturated != 0u) {
-        self->counters.saturated_cycles++;
-    }
-    out->fresh = cy->fresh;
-    out->mode = self->mode;
-    out->faults = cy->flags | self->latched;
-    out->planning = self->plan_phase != SBMS_CTL_PLAN_NONE;
-    out->plan_steps = cy->plan_steps;
-    sbms_law_put_base_rotation(self, out);
 }

@@ -55,12 +55,6 @@ static int c_planning(const sbms_controller_t *self, const sbms_ctl_cycle_t *cy)
     return self->plan_phase != SBMS_CTL_PLAN_NONE;
 }
 
-static int c_plan_complete(const sbms_controller_t *self, const sbms_ctl_cycle_t *cy)
-{
-    (void)cy;
-    return sbms_plan_complete(self);
-}
-
 static int c_idle_hold_unset(const sbms_controller_t *self, const sbms_ctl_cycle_t *cy)
 {
     return self->config.idle_hold && !self->hold_valid && self->have_state && cy->danger == 0u;
@@ -82,21 +76,18 @@ static int c_beyond_limits(const sbms_controller_t *self, const sbms_ctl_cycle_t
     return 0;
 }
 
-static int c_line_settled(const sbms_controller_t *self, const sbms_ctl_cycle_t *cy)
+/* the motion has ended: an end-effector goal's line at t >= duration + ee_settle_s, a joint
+ * goal's quintic at t >= duration */
+static int c_motion_done(const sbms_controller_t *self, const sbms_ctl_cycle_t *cy)
 {
-    return self->task_active
-           && sbms_ctl_traj_time_s(self, cy->now_us) >= self->line.duration_s + self->config.ee_settle_s;
+    const sbms_real t = sbms_ctl_traj_time_s(self, cy->now_us);
+    return self->task_active ? t >= self->line.duration_s + self->config.ee_settle_s : t >= self->traj.duration_s;
 }
 
 static int c_task_active(const sbms_controller_t *self, const sbms_ctl_cycle_t *cy)
 {
     (void)cy;
     return self->task_active;
-}
-
-static int c_traj_done(const sbms_controller_t *self, const sbms_ctl_cycle_t *cy)
-{
-    return !self->task_active && sbms_ctl_traj_time_s(self, cy->now_us) >= self->traj.duration_s;
 }
 
 static int c_braking(const sbms_controller_t *self, const sbms_ctl_cycle_t *cy)
@@ -111,15 +102,11 @@ static int c_law_failed(const sbms_controller_t *self, const sbms_ctl_cycle_t *c
     return cy->law_failed;
 }
 
-static int c_saturated(const sbms_controller_t *self, const sbms_ctl_cycle_t *cy)
+static int c_always(const sbms_controller_t *self, const sbms_ctl_cycle_t *cy)
 {
     (void)self;
-    return cy->run_law && cy->saturated != 0u;
-}
-
-static int c_not_saturated(const sbms_controller_t *self, const sbms_ctl_cycle_t *cy)
-{
-    return !c_saturated(self, cy);
+    (void)cy;
+    return 1;
 }
 
 /* ---- actions (1: the row's transition is taken) ---------------------------------------- */
@@ -168,17 +155,14 @@ static int a_plan_abandon(sbms_controller_t *self, sbms_ctl_cycle_t *cy)
     return 1;
 }
 
-static int a_plan_steps(sbms_controller_t *self, sbms_ctl_cycle_t *cy)
+/* at most plan_steps_per_cycle steps of the plan; when its prediction is complete, the
+ * verdict (or a restart): 1 if the goal was accepted */
+static int a_plan(sbms_controller_t *self, sbms_ctl_cycle_t *cy)
 {
     const int steps = sbms_plan_steps(self);
     cy->plan_steps += steps;
     self->counters.plan_steps += steps;
-    return 1;
-}
-
-static int a_plan_conclude(sbms_controller_t *self, sbms_ctl_cycle_t *cy)
-{
-    return sbms_plan_conclude(self, cy->now_us);
+    return sbms_plan_complete(self) && sbms_plan_conclude(self, cy->now_us);
 }
 
 static int a_hold_here(sbms_controller_t *self, sbms_ctl_cycle_t *cy)
@@ -202,10 +186,13 @@ static int a_task_off(sbms_controller_t *self, sbms_ctl_cycle_t *cy)
     return 1;
 }
 
-static int a_hold_goal(sbms_controller_t *self, sbms_ctl_cycle_t *cy)
+/* HOLD at the end of the motion: a joint goal's q_goal; where the end effector got (the
+ * measured q) after a line */
+static int a_hold_end(sbms_controller_t *self, sbms_ctl_cycle_t *cy)
 {
     (void)cy;
-    sbms_ctl_vec_copy(self->q_hold_rad, self->traj.q_goal_rad, self->model->n);
+    sbms_ctl_vec_copy(self->q_hold_rad, self->task_active ? self->meas.q_rad : self->traj.q_goal_rad,
+                      self->model->n);
     self->hold_valid = 1;
     return 1;
 }
@@ -229,21 +216,18 @@ static int a_brake(sbms_controller_t *self, sbms_ctl_cycle_t *cy)
 }
 
 /* persistent saturation while tracking: the plan cannot be followed, abort it (the stop
- * starts next cycle; this cycle's torque is already within the limits) */
-static int a_saturated(sbms_controller_t *self, sbms_ctl_cycle_t *cy)
+ * starts next cycle; this cycle's torque is already within the limits); a cycle without
+ * saturation restarts the count */
+static int a_saturation(sbms_controller_t *self, sbms_ctl_cycle_t *cy)
 {
-    (void)cy;
+    if (!(cy->run_law && cy->saturated != 0u)) {
+        self->sat_streak = 0;
+        return 0;
+    }
     if (++self->sat_streak < self->config.abort_saturated_cycles) {
         return 0;
     }
     return sbms_sup_abort_entry(self);
-}
-
-static int a_sat_reset(sbms_controller_t *self, sbms_ctl_cycle_t *cy)
-{
-    (void)cy;
-    self->sat_streak = 0;
-    return 1;
 }
 
 /* ---- the tables -------------------------------------------------------------------------- */
@@ -255,15 +239,15 @@ static int a_sat_reset(sbms_controller_t *self, sbms_ctl_cycle_t *cy)
 
 /* What each mode commands (laws.c), indexed by its value. */
 static const sbms_sup_mode_t MODES[SBMS_SUP_NMODES] = {
-    {SBMS_CONTROLLER_IDLE, sbms_law_ref_idle,
+    {SBMS_CONTROLLER_IDLE, SBMS_LAW_REF_IDLE,
      "zero (default; `idle_hold` regulates at the first measured q)", "start"},
-    {SBMS_CONTROLLER_TRACKING, sbms_law_ref_tracking,
+    {SBMS_CONTROLLER_TRACKING, SBMS_LAW_REF_MOTION,
      "eq. (8) on the quintic from the measured q (at acceptance) to `q_goal`; end-effector goals: the "
      "resolved-acceleration law on the line", NULL},
-    {SBMS_CONTROLLER_HOLD, sbms_law_ref_hold,
+    {SBMS_CONTROLLER_HOLD, SBMS_LAW_REF_SET_POINT,
      "eq. (8) regulating at `q_goal` (or at the q measured at recovery or at the end of a line; after an "
      "abort: braking, then at the q where the arm stopped)", NULL},
-    {SBMS_CONTROLLER_FAULT, sbms_law_ref_fault, "zero, with flags", NULL},
+    {SBMS_CONTROLLER_FAULT, SBMS_LAW_REF_PASSIVE, "zero, with flags", NULL},
 };
 
 /*
@@ -275,58 +259,52 @@ static const sbms_sup_mode_t MODES[SBMS_SUP_NMODES] = {
  *
  * To add a mode: give it a value in sbms_controller_mode_t (controller.h) and a name in
  * sbms_controller_mode_str, a row in MODES above (its reference in laws.c: what it
- * commands), and rows here for the ways into and out of it (a condition c_* and an action
- * a_* each; add the mode's bit to the `from` of the rows that apply in it, e.g. the fault
- * row). Never a branch on the mode elsewhere. Then regenerate firmware/app/README.md's
+ * commands: an sbms_law_ref_t, a new one only if it commands something new), and rows
+ * here for the ways into and out of it (a condition c_* and an action a_* each, named in
+ * sbms_sup_cond_t / sbms_sup_action_t and in holds() / act(); add the mode's bit to the
+ * `from` of the rows that apply in it, e.g. the fault row). Never a branch on the mode
+ * elsewhere. Then regenerate firmware/app/README.md's
  * mode table: tests/test_supervisor_table.c prints it when the two differ.
  */
 static const sbms_sup_row_t ROWS[] = {
-    {SBMS_SUP_ANY, SBMS_SUP_BEFORE_LAW, c_danger, a_fault, SBMS_CONTROLLER_FAULT,
+    {SBMS_SUP_ANY, SBMS_SUP_BEFORE_LAW, SBMS_SUP_C_DANGER, SBMS_SUP_A_FAULT, SBMS_CONTROLLER_FAULT,
      "fault",
      "state too old (> 3 periods: STALE_STATE), none for 50 ms (NO_STATE), non-finite or out of range "
      "(NONFINITE_INPUT), wrong n (SIZE), a new state stream adopted (RESYNC)"},
-    {F_, SBMS_SUP_BEFORE_LAW, c_fresh_valid, a_recover, SBMS_CONTROLLER_HOLD,
+    {F_, SBMS_SUP_BEFORE_LAW, SBMS_SUP_C_FRESH_VALID, SBMS_SUP_A_RECOVER, SBMS_CONTROLLER_HOLD,
      "recovery",
      "recovery: 10 consecutive fresh valid states (at the measured q)"},
-    {SBMS_SUP_ANY, SBMS_SUP_BEFORE_LAW, c_goal_queued, a_plan_start, SBMS_SUP_STAY,
+    {SBMS_SUP_ANY, SBMS_SUP_BEFORE_LAW, SBMS_SUP_C_GOAL_QUEUED, SBMS_SUP_A_PLAN_START, SBMS_SUP_STAY,
      "goal queued",
      "a goal queued: its plan starts (in FAULT: rejected, `in-fault`)"},
-    {F_, SBMS_SUP_BEFORE_LAW, c_planning, a_plan_abandon, SBMS_SUP_STAY,
+    {F_, SBMS_SUP_BEFORE_LAW, SBMS_SUP_C_PLANNING, SBMS_SUP_A_PLAN_ABANDON, SBMS_SUP_STAY,
      "plan abandoned",
      "a plan in FAULT: abandoned (`in-fault`)"},
-    {SBMS_SUP_ANY, SBMS_SUP_BEFORE_LAW, c_planning, a_plan_steps, SBMS_SUP_STAY,
-     "plan steps",
-     "a plan in progress: `plan_steps_per_cycle` steps"},
-    {I_ | T_ | H_, SBMS_SUP_BEFORE_LAW, c_plan_complete, a_plan_conclude, SBMS_CONTROLLER_TRACKING,
+    {I_ | T_ | H_, SBMS_SUP_BEFORE_LAW, SBMS_SUP_C_PLANNING, SBMS_SUP_A_PLAN, SBMS_CONTROLLER_TRACKING,
      "goal accepted",
-     "goal accepted (the plan's verdict)"},
-    {I_, SBMS_SUP_BEFORE_LAW, c_idle_hold_unset, a_hold_here, SBMS_SUP_STAY,
+     "goal accepted (`plan_steps_per_cycle` steps a cycle, then the plan's verdict)"},
+    {I_, SBMS_SUP_BEFORE_LAW, SBMS_SUP_C_IDLE_HOLD_UNSET, SBMS_SUP_A_HOLD_HERE, SBMS_SUP_STAY,
      "idle hold point",
      "`idle_hold`: the first measured q becomes the set point"},
-    {T_, SBMS_SUP_BEFORE_LAW, c_beyond_limits, a_abort, SBMS_CONTROLLER_HOLD,
+    {T_, SBMS_SUP_BEFORE_LAW, SBMS_SUP_C_BEYOND_LIMITS, SBMS_SUP_A_ABORT, SBMS_CONTROLLER_HOLD,
      "beyond a limit: abort",
      "abort: a joint 0.05 rad beyond its limit (braking)"},
-    {T_, SBMS_SUP_BEFORE_LAW, c_line_settled, a_hold_here, SBMS_CONTROLLER_HOLD,
-     "line settled",
-     "end-effector goal: t >= duration + `ee_settle_s` (at the measured q)"},
-    {I_ | H_ | F_, SBMS_SUP_BEFORE_LAW, c_task_active, a_task_off, SBMS_SUP_STAY,
+    {T_, SBMS_SUP_BEFORE_LAW, SBMS_SUP_C_MOTION_DONE, SBMS_SUP_A_HOLD_END, SBMS_CONTROLLER_HOLD,
+     "motion done",
+     "motion done: t >= duration (at `q_goal`); end-effector goal: t >= duration + `ee_settle_s` (at the "
+     "measured q)"},
+    {I_ | H_ | F_, SBMS_SUP_BEFORE_LAW, SBMS_SUP_C_TASK_ACTIVE, SBMS_SUP_A_TASK_OFF, SBMS_SUP_STAY,
      "task law off",
      "not tracking: the task law is off"},
-    {T_, SBMS_SUP_BEFORE_LAW, c_traj_done, a_hold_goal, SBMS_CONTROLLER_HOLD,
-     "motion done",
-     "joint goal: t >= duration (at `q_goal`)"},
-    {H_, SBMS_SUP_BEFORE_LAW, c_braking, a_brake, SBMS_SUP_STAY,
+    {H_, SBMS_SUP_BEFORE_LAW, SBMS_SUP_C_BRAKING, SBMS_SUP_A_BRAKE, SBMS_SUP_STAY,
      "braking",
      "braking after an abort: the set point follows q until every |q̇| < `stop_qd_rad_s`"},
-    {I_ | T_ | H_, SBMS_SUP_AFTER_LAW, c_law_failed, a_law_fault, SBMS_CONTROLLER_FAULT,
+    {I_ | T_ | H_, SBMS_SUP_AFTER_LAW, SBMS_SUP_C_LAW_FAILED, SBMS_SUP_A_LAW_FAULT, SBMS_CONTROLLER_FAULT,
      "law failure",
      "law failure (DYNAMICS, NONFINITE_TORQUE)"},
-    {T_, SBMS_SUP_AFTER_LAW, c_saturated, a_saturated, SBMS_CONTROLLER_HOLD,
+    {T_, SBMS_SUP_AFTER_LAW, SBMS_SUP_C_ALWAYS, SBMS_SUP_A_SATURATION, SBMS_CONTROLLER_HOLD,
      "saturation: abort",
      "abort: 50 ms of continuous saturation (braking)"},
-    {T_, SBMS_SUP_AFTER_LAW, c_not_saturated, a_sat_reset, SBMS_SUP_STAY,
-     "saturation reset",
-     "not saturated: the saturation count restarts"},
 };
 
 #undef I_
@@ -352,22 +330,67 @@ const sbms_sup_mode_t *sbms_sup_modes(int *nmodes)
 
 /* the rows are ordered by stage: the first ROWS_BEFORE_LAW are SBMS_SUP_BEFORE_LAW
  * (tests/test_supervisor_table.c checks it), so each stage walks its own rows only */
-#define ROWS_BEFORE_LAW 12
+#define ROWS_BEFORE_LAW 10
 
-int sbms_sup_run(sbms_controller_t *self, sbms_ctl_cycle_t *cy, sbms_sup_stage_t stage)
+sbms_law_ref_t sbms_sup_reference(const sbms_controller_t *self)
+{
+    const int k = ((int)self->mode >= 0 && (int)self->mode < SBMS_SUP_NMODES) ? (int)self->mode
+                                                                            : (int)SBMS_CONTROLLER_FAULT;
+    return MODES[k].reference;
+}
+
+/* a row's condition by its name */
+static int holds(const sbms_controller_t *self, const sbms_ctl_cycle_t *cy, sbms_sup_cond_t c)
+{
+    switch (c) {
+    case SBMS_SUP_C_DANGER: return c_danger(self, cy);
+    case SBMS_SUP_C_FRESH_VALID: return c_fresh_valid(self, cy);
+    case SBMS_SUP_C_GOAL_QUEUED: return c_goal_queued(self, cy);
+    case SBMS_SUP_C_PLANNING: return c_planning(self, cy);
+    case SBMS_SUP_C_IDLE_HOLD_UNSET: return c_idle_hold_unset(self, cy);
+    case SBMS_SUP_C_BEYOND_LIMITS: return c_beyond_limits(self, cy);
+    case SBMS_SUP_C_MOTION_DONE: return c_motion_done(self, cy);
+    case SBMS_SUP_C_TASK_ACTIVE: return c_task_active(self, cy);
+    case SBMS_SUP_C_BRAKING: return c_braking(self, cy);
+    case SBMS_SUP_C_LAW_FAILED: return c_law_failed(self, cy);
+    case SBMS_SUP_C_ALWAYS: return c_always(self, cy);
+    default: return 0;
+    }
+}
+
+/* a row's action by its name; 1 if the transition is taken */
+static int act(sbms_controller_t *self, sbms_ctl_cycle_t *cy, sbms_sup_action_t a)
+{
+    switch (a) {
+    case SBMS_SUP_A_FAULT: return a_fault(self, cy);
+    case SBMS_SUP_A_RECOVER: return a_recover(self, cy);
+    case SBMS_SUP_A_PLAN_START: return a_plan_start(self, cy);
+    case SBMS_SUP_A_PLAN_ABANDON: return a_plan_abandon(self, cy);
+    case SBMS_SUP_A_PLAN: return a_plan(self, cy);
+    case SBMS_SUP_A_HOLD_HERE: return a_hold_here(self, cy);
+    case SBMS_SUP_A_ABORT: return a_abort(self, cy);
+    case SBMS_SUP_A_TASK_OFF: return a_task_off(self, cy);
+    case SBMS_SUP_A_HOLD_END: return a_hold_end(self, cy);
+    case SBMS_SUP_A_BRAKE: return a_brake(self, cy);
+    case SBMS_SUP_A_LAW_FAULT: return a_law_fault(self, cy);
+    case SBMS_SUP_A_SATURATION: return a_saturation(self, cy);
+    default: return 0;
+    }
+}
+
+sbms_status_t sbms_sup_run(sbms_controller_t *self, sbms_ctl_cycle_t *cy, sbms_sup_stage_t stage)
 {
     const sbms_sup_row_t *r = stage == SBMS_SUP_BEFORE_LAW ? ROWS : ROWS + ROWS_BEFORE_LAW;
     const sbms_sup_row_t *const end = stage == SBMS_SUP_BEFORE_LAW ? ROWS + ROWS_BEFORE_LAW
                                                                    : ROWS + sizeof ROWS / sizeof ROWS[0];
-    int taken = 0;
+    unsigned bit = SBMS_SUP_M(self->mode);      /* only this loop changes the mode */
     for (; r < end; ++r) {
-        if ((r->from & SBMS_SUP_M(self->mode)) != 0u && r->cond(self, cy) && r->action(self, cy)
-            && r->to != SBMS_SUP_STAY) {
+        if ((r->from & bit) != 0u && holds(self, cy, r->cond) && act(self, cy, r->action) && r->to != SBMS_SUP_STAY) {
             self->mode = (sbms_controller_mode_t)r->to;
-            ++taken;
+            bit = SBMS_SUP_M(self->mode);
         }
     }
-    return taken;
+    return SBMS_OK;
 }
 
 int sbms_sup_rows_before_law(void)
