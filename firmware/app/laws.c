@@ -75,7 +75,7 @@ static int reference(sbms_controller_t *self, const sbms_ctl_cycle_t *cy, sbms_l
 
 /* the base rotation predicted at acceptance for this instant t of an end-effector motion:
  * quadratic through three samples of the prediction (i0, i0 + 1, i0 + 2); TRACKING ends at
- * t = duration + settle (stage 2), so 0 <= k < ee_pred_n here, and k = ee_pred_n by
+ * t = duration + settle (the motion-done row), so 0 <= k < ee_pred_n here, and k = ee_pred_n by
  * rounding gives x = 2: the last sample */
 static sbms_real base_rot_pred_now(const sbms_controller_t *self, sbms_real t)
 {

@@ -62,7 +62,7 @@ static void plan_begin(sbms_controller_t *self, int phase)
     sbms_ctl_set_verdict(self, self->plan_seq, SBMS_CONTROLLER_GOAL_PLANNING, -1);
 }
 
-/* stage 2b: starts planning a queued joint goal from the measured q: the trajectory and
+/* starts planning a queued joint goal from the measured q: the trajectory and
  * its limits now (cheap), the torque and the base rotation over the next cycles */
 static void start_goal(sbms_controller_t *self)
 {
@@ -143,7 +143,7 @@ static sbms_status_t measured_ee_pose(sbms_controller_t *self)
     return st;
 }
 
-/* stage 2b for an end-effector goal: the line from the measured EE pose and the cheap
+/* the start of an end-effector goal's plan: the line from the measured EE pose and the cheap
  * checks now; the prediction of the motion in the model over the next cycles */
 static void start_ee_goal(sbms_controller_t *self)
 {
