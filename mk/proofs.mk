@@ -15,6 +15,8 @@
 #                   every #include of firmware/ and sim/ goes down (core and its headers <
 #                   firmware/platform < firmware/app < sim < tools), libraries only where
 #                   allowed; the -I flags each layer is compiled with are checked too
+#   proof-fnlen     no function of the controller (firmware/app: controller.c and its parts)
+#                   longer than 80 lines (tests/proofs/check_fn_length.py)
 #
 # Also here (end of file): the float build of the core and tests/test_float.c, which
 # mk/tests.mk runs with the other CMocka programs.
@@ -74,10 +76,16 @@ PROOF_ALL_OBJS := $(foreach c,$(PROOF_COMPILERS),$(foreach p,$(PROOF_PRECISIONS)
 # the core's own CMocka programs (not the app's or the plant's)
 PROOF_SAN_TESTS := $(filter $(addprefix $(TST)/,test_la test_model test_kin test_dyn test_jac test_manip test_float),$(TEST_BINS))
 
-.PHONY: proofs proof-strict proof-heap proof-stack proof-cppcheck proof-sanitize proof-includes
+.PHONY: proofs proof-strict proof-heap proof-stack proof-cppcheck proof-sanitize proof-includes proof-fnlen
 
-proofs: proof-strict proof-heap proof-stack proof-cppcheck proof-sanitize proof-includes
-	@echo 'proofs: all passed (strict C99 gcc+clang double+float, no heap, no VLA/recursion, stack bound, cppcheck, sanitizers, include directions)'
+proofs: proof-strict proof-heap proof-stack proof-cppcheck proof-sanitize proof-includes proof-fnlen
+	@echo 'proofs: all passed (strict C99 gcc+clang double+float, no heap, no VLA/recursion, stack bound, cppcheck, sanitizers, include directions, function lengths)'
+
+# the controller's sources (controller.c and the files of controller_internal.h)
+PROOF_FNLEN_SRCS := firmware/app/controller.c firmware/app/supervisor.c firmware/app/stream.c \
+                    firmware/app/goal.c firmware/app/plan.c firmware/app/laws.c
+proof-fnlen: tests/proofs/check_fn_length.py $(PROOF_FNLEN_SRCS)
+	$(Q)$(PYTHON3) tests/proofs/check_fn_length.py --max 80 $(PROOF_FNLEN_SRCS)
 
 # the flags every layer is compiled with, so that an -I into a layer above fails too
 proof-includes: tests/proofs/check_includes.py
