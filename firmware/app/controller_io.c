@@ -400,6 +400,9 @@ static int cycle_io(sbms_ctlio_t *io, int64_t now_us, unsigned extra_faults, dou
     sbms_ctlio_command_from_output(&io->out, extra_faults, &io->cmd_msg);
     io->cmd_len = sbms_command_t_encode(io->cmd_buf, 0, (int)sizeof io->cmd_buf, &io->cmd_msg);
     compute_us = mono_us_f() - t0;
+    if (io->out.plan_steps > io->plan_steps_cycle_max) {
+        io->plan_steps_cycle_max = io->out.plan_steps;
+    }
     if (io->cmd_len < 0) {
         io->publish_errors++;
         return -1;
@@ -752,7 +755,7 @@ int sbms_ctlio_summary_json(const sbms_ctlio_t *io, const char *extra, char *buf
     return snprintf(
         buf, len,
         "{%s%s\"cycles\":%lld,\"compute_us\":%s,\"lateness_us\":%s,\"lateness_hist_us\":%s,\"rx_queue_us\":%s,"
-        "\"overruns\":%lld,"
+        "\"overruns\":%lld,\"plan_steps\":%lld,\"plan_steps_cycle_max\":%d,"
         "\"cycles_skipped\":%lld,\"states_received\":%lld,\"states_undecodable\":%lld,"
         "\"states_superseded\":%lld,\"states_lost\":%lld,\"states_wrong_size\":%lld,"
         "\"states_nonfinite\":%lld,\"goals_received\":%lld,\"goals_undecodable\":%lld,\"health_sent\":%lld,\"commands_sent\":%lld,\"commands_no_state\":%lld,\"telemetry_sent\":%lld,"
@@ -772,6 +775,7 @@ int sbms_ctlio_summary_json(const sbms_ctlio_t *io, const char *extra, char *buf
         "\"replayed\":%lld,\"too_many_senders\":%lld,\"rejected\":%lld}}",
         extra != NULL ? extra : "", (extra != NULL && extra[0] != '\0') ? "," : "",
         (long long)c->cycles, compute, late, late_hist, queue, (long long)io->overruns,
+        (long long)c->plan_steps, io->plan_steps_cycle_max,
         (long long)io->cycles_skipped, (long long)io->states_received,
         (long long)io->states_undecodable, (long long)io->states_superseded,
         (long long)io->states_lost, (long long)io->states_wrong_size, (long long)io->states_nonfinite,

@@ -145,6 +145,7 @@ typedef struct {
     int64_t telemetry_sent;              /**< telemetry published */
     int64_t publish_errors;              /**< lcm_publish or encode failures */
     int64_t overruns;                    /**< cycles that started more than half a period late (set by the loop) */
+    int plan_steps_cycle_max;            /**< most prediction steps done in one cycle (work per cycle, not time) */
     int64_t cycles_skipped;              /**< deadlines missed entirely and skipped (set by the loop) */
     int64_t states_wrong_size;           /**< states of the stream rejected for their n (the size part of the controller's states_invalid) */
     int64_t states_nonfinite;            /**< ... for a non-finite q, qd or twist (the rest of states_invalid) */
