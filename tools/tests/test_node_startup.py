@@ -63,10 +63,15 @@ def test_controller_exits_after_its_time_with_a_summary(mode):
     code, err, out = run(args)
     s = summary(out)
     assert code == 0 and s["exit"] == "exit-after", err
-    assert 0.29 <= s["wall_s"] < 2.0
+    # not before its time (a loaded host may make it later: no upper bound on the wall clock)
+    assert s["wall_s"] >= 0.29, s["wall_s"]
     assert s["goals_received"] == 0 and s["states_received"] == 0
     if mode == "realtime":
-        assert s["cycles"] > 100 and s["commands_no_state"] == s["commands_sent"] == s["cycles"]
+        # every 1 ms deadline of its 0.3 s counted once, run or skipped (a loaded host skips
+        # some), none beyond the node's own wall time; every cycle answered
+        deadlines = s["cycles"] + s["cycles_skipped"]
+        assert 299 <= deadlines <= s["wall_s"] * 1000 + 2, (s["cycles"], s["cycles_skipped"], s["wall_s"])
+        assert s["cycles"] >= 1 and s["commands_no_state"] == s["commands_sent"] == s["cycles"]
     else:
         assert s["cycles"] == 0 and s["commands_sent"] == 0
 
