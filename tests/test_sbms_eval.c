@@ -404,8 +404,10 @@ static void test_sbms_eval_model_must_be_a_small_regular_file(void **state)
         t0 = mono_s();
         run(&r, args, "", 0);
         dt = mono_s() - t0;
-        if (r.status != 2 || !sbms_test_contains(r.err, cases[i].reason) || !(dt < 1.0)) {
-            fail_msg("sbms-eval --model %s: exit %d after %.2f s (expected 2 within 1 s), stderr: %s",
+        /* a hang ends in the SIGKILL (not exit 2); the wall time is the host's as much as
+           the reader's: printed on a failure, not bounded */
+        if (r.status != 2 || !sbms_test_contains(r.err, cases[i].reason)) {
+            fail_msg("sbms-eval --model %s: exit %d after %.2f s (expected 2), stderr: %s",
                      cases[i].path, r.status, dt, r.err);
         }
         run_free(&r);

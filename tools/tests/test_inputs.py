@@ -192,11 +192,13 @@ def test_sil_inproc_log_to_a_full_disk_exits_1_and_says_so():
 ])
 @pytest.mark.req("SBMS-IF-006", "SBMS-ERR-001")
 def test_sil_bad_option_is_one_line_exit_2_before_anything_runs(args, words, tmp_path):
-    t0 = time.monotonic()
+    ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     r = subprocess.run([sys.executable, "-m", "sbms_tools.sil", "--mode", "inproc", "--name", "bad",
                         "--runs-dir", str(tmp_path), *args], capture_output=True, text=True,
                        cwd=REPO_ROOT, timeout=60)
-    dt = time.monotonic() - t0
+    ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    # the CPU time of the tool (and what it started), not the wall clock: nothing ran
+    dt = (ru1.ru_utime + ru1.ru_stime) - (ru0.ru_utime + ru0.ru_stime)
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 2, r.stderr
     assert len(lines) == 1, r.stderr

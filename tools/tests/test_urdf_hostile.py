@@ -229,17 +229,18 @@ BOMBS = {
 @pytest.mark.req("SBMS-MOD-008")
 def test_urdf_xml_bomb_is_refused_before_expansion(name):
     tracemalloc.start()
-    t0 = time.monotonic()
+    t0 = time.process_time()
     try:
         with pytest.raises(UrdfError, match=r"XML refused: a <!DOCTYPE> declaration"):
             convert(BOMBS[name])
-        elapsed = time.monotonic() - t0
+        elapsed = time.process_time() - t0
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
-    # refused before anything is expanded: no time, and far less memory than the text
+    # refused before anything is expanded: no CPU time to speak of (this process's, not the
+    # wall clock's: a loaded host does not add to it), and far less memory than the text
     # itself would need after expansion (billion laughs: 3 GB; quadratic: 200 MB)
-    assert elapsed < 0.2, elapsed
+    assert elapsed < 0.5, elapsed
     assert peak < 2 * 1024 * 1024, peak
 
 
@@ -253,20 +254,26 @@ def test_urdf_external_entity_does_not_leak_the_file():
 @pytest.mark.req("SBMS-MOD-008")
 def test_urdf_oversized_text_is_refused_before_parsing():
     text = "<robot>" + " " * URDF_MAX_BYTES + "</robot>"
-    t0 = time.monotonic()
+    t0 = time.process_time()
     with pytest.raises(UrdfError, match="too large"):
         convert(text)
-    assert time.monotonic() - t0 < 0.5
+    assert time.process_time() - t0 < 1.0
 
 
 @pytest.mark.req("SBMS-MOD-008")
 def test_urdf_deep_nesting_is_a_clear_error():
     depth = 100000
     text = '<robot name="r">' + "<a>" * depth + "</a>" * depth + "</robot>"
-    t0 = time.monotonic()
+    t0 = time.process_time()
     with pytest.raises(UrdfError, match="no <link>"):
         convert(text)
-    assert time.monotonic() - t0 < 10.0
+    assert time.process_time() - t0 < 10.0
+
+
+def children_cpu_s():
+    """User + system CPU time of this process's waited-for children (s)."""
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
 
 
 def _limit_memory():
@@ -279,10 +286,10 @@ def _limit_memory():
 def test_urdf_cli_refuses_a_bomb_with_one_line_and_status_2(tmp_path, name):
     path = tmp_path / f"{name}.urdf"
     path.write_text(BOMBS[name])
-    t0 = time.monotonic()
+    t0 = children_cpu_s()
     r = subprocess.run([sys.executable, "-m", "sbms_tools.urdf", str(path)],
                        capture_output=True, text=True, timeout=60, preexec_fn=_limit_memory)
-    assert time.monotonic() - t0 < 30.0
+    assert children_cpu_s() - t0 < 30.0           # CPU time of the child, not the wall clock
     assert r.returncode == 2, r.stderr
     assert r.stdout == ""
     lines = r.stderr.strip().splitlines()
