@@ -90,7 +90,9 @@ def test_realtime_node_locks_its_memory_and_pins_the_loop_not_the_receive_thread
     s = res["summary"]
     assert s["mlock"] == "locked" and s["cpu"] == cpu and s["spin_us"] == 20, s
     assert s["stack_prefault_kib"] == 256
-    assert s["cycles"] > 1000, s          # 1.5 s at 1 kHz
+    # --exit-after 1.5 at 1 kHz: every deadline of the node's 1.5 s counted once, run or
+    # skipped (a loaded host skips some; how many is its scheduler's, not asserted)
+    assert 1499 <= s["cycles"] + s["cycles_skipped"] <= s["wall_s"] * 1000 + 2 and s["cycles"] >= 1, s
     h = s["lateness_hist_us"]
     assert len(h["counts"]) == len(h["edges_us"]) + 1
     assert sum(h["counts"]) == s["lateness_us"]["n"] == s["cycles"], s
