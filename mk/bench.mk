@@ -126,7 +126,12 @@ ALL_OBJS += $(BENCH_CORE_OBJS) $(BENCH_SIM_OBJS) $(BENCH_MAIN_OBJ) $(PIN_MAIN_OB
 #                   and sbms-controller --mode realtime, alternated with identical settings
 #                   inside a private network namespace, the plant publishing states at
 #                   1 kHz throughout; writes $(BENCH_OUT)/rt.json and rt.md and prints the
-#                   table (tests/bench/rt_bench.py)
+#                   table (tests/bench/rt_bench.py); then the wall-clock figures of the
+#                   real-time tests, which make test does not assert (compute time and
+#                   lateness of a goal taken at 1 kHz, the watchdog's FAULT and NO_STATE as
+#                   heard, a relay stall's states and FAULT delay), BENCH_RT_FIGURE_ROUNDS
+#                   rounds into $(BENCH_OUT)/rt_figures.json and rt_figures.md
+#                   (tests/bench/rt_figures.py, with the project venv's $(PYTHON): make deps)
 #
 # Knobs: BENCH_RT_SECONDS (per run, 10), BENCH_RT_ROUNDS (alternations, 6: 60 s of each
 # program per setting), BENCH_RT_CPU (the loop's CPU, 1), BENCH_RT_SPIN (comma list of
@@ -138,6 +143,7 @@ BENCH_RT_ROUNDS  ?= 6
 BENCH_RT_CPU     ?= 1
 BENCH_RT_SPIN    ?= 0,50
 BENCH_RT_ARGS    ?=
+BENCH_RT_FIGURE_ROUNDS ?= 3
 RT_PROBE         := $(BIN)/sbms-rt-probe
 
 $(OBJ)/tests/bench/rt_probe.o: tests/bench/rt_probe.c
@@ -147,10 +153,11 @@ $(RT_PROBE): $(OBJ)/tests/bench/rt_probe.o $(HOST_LIB)
 	$(call link,,$(HOST_LDLIBS))
 
 .PHONY: bench-rt
-bench-rt: $(RT_PROBE) $(SBMS_CONTROLLER) $(SBMS_PLANT)
+bench-rt: $(RT_PROBE) $(SBMS_CONTROLLER) $(SBMS_PLANT) $(SBMS_LCM_LOG) $(SBMS_FAULT_RELAY) $(LCM_PY_STAMP)
 	$(Q)PYTHONPATH=tools $(PYTHON3) tests/bench/rt_bench.py --bin-dir $(BIN) --out $(BENCH_OUT) \
 	    --seconds $(BENCH_RT_SECONDS) --rounds $(BENCH_RT_ROUNDS) --cpu $(BENCH_RT_CPU) \
 	    --spin-us $(BENCH_RT_SPIN) $(BENCH_RT_ARGS)
+	$(Q)PYTHONPATH=tools $(PYTHON) tests/bench/rt_figures.py --out $(BENCH_OUT) --rounds $(BENCH_RT_FIGURE_ROUNDS)
 
 ALL_TARGETS += $(RT_PROBE)
 ALL_OBJS    += $(OBJ)/tests/bench/rt_probe.o
