@@ -143,6 +143,7 @@ def test_relay_drops_are_counted_by_every_receiver(tmp_path):
     while_alive = int(np.count_nonzero((t_cm >= t_st[0]) & (t_cm <= t_st[-1] + 0.0005)))
     got = (plant(procs)["commands_received"] + plant(procs)["commands_undecodable"]
            - plant(procs).get("commands_after_end", 0))      # heard in its drain after the end
+    # load-free: a count of commands between two of the plant's own states
     assert abs(got - while_alive) <= 3, (got, while_alive)
     # the logger on the controller's port saw the same gaps (drops after the last delivered
     # state are no gap), and the run is ok because the injector explains them
@@ -293,14 +294,18 @@ def test_controller_killed_mid_motion_and_restarted_is_picked_up(tmp_path):
     t_old_last, t_new_first = log_times(side, "SBMS_COMMAND")[[k, k + 1]]
     # (lower bounds only: a loaded host starts the new controller later, never sooner)
     print(f"ctlkill: new controller's first command {t_new_first - t_old_last:.3f} s after the old's last")
+    # load-free: a lower bound, which a loaded host only makes larger
     assert t_new_first - t_old_last >= 0.2
     t_st = log_times(side, "SBMS_STATE")
     stale = (side.state["flags"].astype(int) & 1) != 0
     first_stale = t_st[np.nonzero(stale & (t_st > t_old_last))[0][0]]
     print(f"ctlkill: first stale state {(first_stale - t_old_last) / PERIOD_S:.1f} periods after the last command")
+    # load-free: a lower bound, which a loaded host only makes larger
     assert (first_stale - t_old_last) / PERIOD_S >= 95, first_stale - t_old_last
+    # load-free: an order
     assert first_stale < t_new_first
     # picked up: fresh states follow the new controller's first command, and the run ends fresh
+    # load-free: an order
     assert not np.all(stale[t_st > t_new_first]) and not stale[-1]
     # the new controller has no goal (goals are sent once, signed, by the operator): it
     # comes up with --idle-hold, brakes the still moving arm at the first q it measures and
@@ -334,8 +339,10 @@ def test_plant_killed_and_restarted_is_resynchronised_through_fault_to_hold(tmp_
     answered = log.command["state_seq"].astype(np.int64)
     rs = np.nonzero((np.arange(mode.size) > f) & ((faults & RESYNC) != 0))[0]
     assert rs.size, "the restarted plant was never adopted"
+    # load-free: an order
     assert answered[rs[0]] >= RECOVER_COUNT - 1 and t_cmd[rs[0]] >= t_new_first, answered[rs[0]]
     hold = np.nonzero((t_cmd > t_cmd[rs[0]]) & (mode == HOLD))[0]
+    # load-free: an order
     assert hold.size
     assert ctl(procs)["controller"]["resyncs"] == 1
     # HOLD at the new plant's q (it started at rest at q = 0): the arm stays there

@@ -64,12 +64,14 @@ def test_controller_exits_after_its_time_with_a_summary(mode):
     s = summary(out)
     assert code == 0 and s["exit"] == "exit-after", err
     # not before its time (a loaded host may make it later: no upper bound on the wall clock)
+    # load-free: a lower bound, which a loaded host only makes larger
     assert s["wall_s"] >= 0.29, s["wall_s"]
     assert s["goals_received"] == 0 and s["states_received"] == 0
     if mode == "realtime":
         # every 1 ms deadline of its 0.3 s counted once, run or skipped (a loaded host skips
         # some), none beyond the node's own wall time; every cycle answered
         deadlines = s["cycles"] + s["cycles_skipped"]
+        # load-free: deadlines counted, run or skipped, within the node's own time
         assert 299 <= deadlines <= s["wall_s"] * 1000 + 2, (s["cycles"], s["cycles_skipped"], s["wall_s"])
         assert s["cycles"] >= 1 and s["commands_no_state"] == s["commands_sent"] == s["cycles"]
     else:

@@ -92,11 +92,15 @@ def test_realtime_node_locks_its_memory_and_pins_the_loop_not_the_receive_thread
     assert s["stack_prefault_kib"] == 256
     # --exit-after 1.5 at 1 kHz: every deadline of the node's 1.5 s counted once, run or
     # skipped (a loaded host skips some; how many is its scheduler's, not asserted)
+    # load-free: deadlines counted, run or skipped, within the node's own time
     assert 1499 <= s["cycles"] + s["cycles_skipped"] <= s["wall_s"] * 1000 + 2 and s["cycles"] >= 1, s
     h = s["lateness_hist_us"]
+    # load-free: the histogram's shape
     assert len(h["counts"]) == len(h["edges_us"]) + 1
+    # load-free: the histogram's counts
     assert sum(h["counts"]) == s["lateness_us"]["n"] == s["cycles"], s
     L = s["lateness_us"]
+    # load-free: an order of the same samples' percentiles
     assert L["p50"] <= L["p90"] <= L["p99"] <= L["p999"] <= L["max"], L
 
 
@@ -130,11 +134,14 @@ def test_probe_measures_a_bare_loop_with_the_same_settings():
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout)
     assert s["cpu"] == cpu and s["spin_us"] == 20 and s["stack_prefault_kib"] == 256
+    # load-free: deadlines counted, run or skipped
     assert s["cycles"] + s["cycles_skipped"] in (299, 300), s
+    # load-free: the histogram's counts
     assert sum(s["lateness_hist_us"]["counts"]) == s["cycles"]
     # the node's estimator (upper edge of a 1 % bin, capped by the max) against the exact
     # order statistic of the same rank
     for k in ("p50", "p99", "p999"):
         e, h = s["exact"][k], s["lateness_us"][k]
+        # load-free: two estimators of the same samples
         assert e <= h + 1e-9 and h <= max(e * 1.0101, 0.0102), (k, e, h)
     assert run([PROBE, "--spin-us", "1000"]).returncode == 2

@@ -73,7 +73,7 @@ def case_ee_goal_at_1khz(r, stream_s=1.2, goal_at_s=0.3):
             "faults_after_goal": [(dt, mode, f) for dt, mode, f in cmds if dt > 0 and mode == FAULT][:5]}
 
 
-@pytest.mark.req("SBMS-TSK-011", "SBMS-TSK-007", "SBMS-RT-001", "SBMS-QA-008")
+@pytest.mark.req("SBMS-TSK-011", "SBMS-TSK-007", "SBMS-RT-001", "SBMS-RT-007", "SBMS-QA-008")
 def test_ee_goal_acceptance_spreads_the_prediction_over_cycles():
     res = rig.run_case(__file__, "case_ee_goal_at_1khz")
     s = res["summary"]

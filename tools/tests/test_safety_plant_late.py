@@ -53,7 +53,9 @@ def test_paused_realtime_plant_skips_missed_steps():
           {k: summary.get(k) for k in ("skipped_s", "skipped_steps", "overruns", "steps")})
     # no catch-up: the deadlines missed in the pause were skipped, not integrated, at least
     # the pause's (a loaded host may add its own, never fewer), each counted once
+    # load-free: a lower bound, which a loaded host only makes larger
     assert summary["skipped_s"] >= 0.45, summary
+    # load-free: two of the plant's own figures
     assert summary["skipped_steps"] == round(summary["skipped_s"] / 1e-3), summary
     # the simulated time does not jump: every state received, before and after the pause, is
     # one state period of simulated time per seq (the plant's own stamps, not the receive

@@ -282,4 +282,5 @@ def test_sil_realtime_run_keeps_the_command_contract(tmp_path):
     # a command that answers the same state as the one before it carries STALE_STATE
     repeat = np.flatnonzero(np.diff(cmd["state_seq"]) == 0) + 1
     assert np.all(cmd["faults"][repeat] & STALE)
+    # load-free: a count
     assert summary["timing"]["lateness_us"]["n"] == cmd["tau"].shape[0]
