@@ -31,7 +31,8 @@ from pathlib import Path
 
 CLOCKS = {"monotonic", "perf_counter", "time", "monotonic_ns", "perf_counter_ns", "time_ns", "mono_s"}
 TIMING_KEYS = {"compute_us", "lateness_us", "lateness_hist_us", "rx_queue_us", "overruns", "wall_s",
-               "skipped_s", "cycles_skipped", "compute_max_us", "lateness_max_us"}
+               "skipped_s", "cycles_skipped", "compute_max_us", "lateness_max_us", "realtime_factor",
+               "rate_per_s", "burst_s"}
 PRAGMA = "load-free:"
 
 

@@ -54,7 +54,11 @@ def test_undecodable_states_counted_exactly_and_logged_rate_limited():
     # periodic health on the controller's clock: 50 ms, seq counting up
     assert res["h1"]["seq"] > res["h0"]["seq"]
     lines = res["stderr"]
-    assert 1 <= len(lines) <= 2 + int(res["burst_s"]), lines
+    # at most one line per second of the node's own clock (its health utime) from before the
+    # first junk message to its exit, and the one at exit
+    span_s = (res["final"]["utime"] - res["h0"]["utime"]) * 1e-6
+    print(f"{len(lines)} lines over {span_s:.2f} s of the node's clock (burst {res['burst_s']:.2f} s heard)")
+    assert 1 <= len(lines) <= 2 + int(span_s), (lines, span_s)
     mentioned = 0
     for ln in lines:
         m = re.search(r": (\d+) message\(s\) that do not decode", ln)

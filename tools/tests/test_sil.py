@@ -239,7 +239,8 @@ def test_sil_short_runs_exit_cleanly(short_runs):
             assert procs[p]["exit_code"] == 0 and procs[p]["stopped_by"] is None, (name, p)
         assert procs["controller"]["summary"]["controller"]["goals_accepted"] == 1, name
     inproc = short_runs["inproc"][3]["inproc"]
-    assert inproc["exit_code"] == 0 and inproc["summary"]["realtime_factor"] > 1.0
+    # faster than real time in CPU time (the wall-clock factor is the host's load as much)
+    assert inproc["exit_code"] == 0 and inproc["summary"]["cpu_realtime_factor"] > 1.0
 
 
 @needs_namespace
