@@ -39,6 +39,7 @@ from pathlib import Path
 
 from sbms_tools import BIN_DIR, GEN_PY, REPO_ROOT, sil
 MODEL = REPO_ROOT / "models" / "table1.json"
+RIG_QUEUE = 200000
 
 N_MAX = 12
 """Fixed array size of the LCM types."""
@@ -102,6 +103,11 @@ class Rig:
         self._lock = threading.Lock()
         self._subs = {name: self.lc.subscribe(self.prefix + name, self._handler(name))
                       for name in self.types}
+        for sub in self._subs.values():
+            # LCM keeps 30 unhandled messages per subscription by default and drops the rest:
+            # a loaded host that keeps this process from its handler for 30 ms would make
+            # the rig lose what the nodes sent (RIG_QUEUE: minutes of 1 kHz traffic)
+            sub.set_queue_capacity(RIG_QUEUE)
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
