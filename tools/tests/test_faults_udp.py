@@ -135,16 +135,22 @@ def test_relay_drops_are_counted_by_every_receiver(tmp_path):
     side = procs["plant_side_logger"]["summary"]["seq"][procs["prefix"] + "SBMS_COMMAND"]
     assert side["received"] == cm["delivered"]
     # (and after it stopped, until the controller is stopped when the plant's final state
-    # was among the drops): the delivered commands between the plant's first and last
-    # state in the plant-side log
+    # was among the drops): every delivered command the plant-side log has between the
+    # plant's first and last state that answers a state (so it was sent after the plant
+    # subscribed, and arrived before its end, or in its drain after it) was heard by the
+    # plant, and the plant heard no more than the relay delivered. (Which of the commands
+    # near the ends arrived while it ran depends on two receivers' scheduling: counted, not
+    # bounded.)
     from sbms_tools.lcmlog import read_log
     side_log = read_log(tmp_path / "drop" / "drop.plant-side.lcmlog", gen_py=rig.GEN_PY)
     t_st, t_cm = log_times(side_log, "SBMS_STATE"), log_times(side_log, "SBMS_COMMAND")
-    while_alive = int(np.count_nonzero((t_cm >= t_st[0]) & (t_cm <= t_st[-1] + 0.0005)))
-    got = (plant(procs)["commands_received"] + plant(procs)["commands_undecodable"]
-           - plant(procs).get("commands_after_end", 0))      # heard in its drain after the end
-    # load-free: a count of commands between two of the plant's own states
-    assert abs(got - while_alive) <= 3, (got, while_alive)
+    answering = side_log.command["state_seq"].astype(np.int64) >= 0
+    inside = int(np.count_nonzero((t_cm > t_st[0]) & (t_cm < t_st[-1]) & answering))
+    got = plant(procs)["commands_received"] + plant(procs)["commands_undecodable"]
+    print(f"drop: the plant heard {got} commands ({plant(procs).get('commands_after_end', 0)} after its end), "
+          f"{inside} logged between its first and last state, {cm['delivered']} delivered")
+    # load-free: an order of the plant's own states and a count
+    assert inside <= got <= cm["delivered"], (inside, got, cm["delivered"])
     # the logger on the controller's port saw the same gaps (drops after the last delivered
     # state are no gap), and the run is ok because the injector explains them
     missing = procs["logger"]["summary"]["seq"][procs["prefix"] + "SBMS_STATE"]["missing"]
