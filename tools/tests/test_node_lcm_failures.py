@@ -121,7 +121,10 @@ def check_safe_last_command(cmds):
 
 
 @needs_ns
-@pytest.mark.parametrize("mode,handled", [("lockstep", 40), ("realtime", 600)])
+# realtime: 2000 handled messages (about 2 s of states) leave a loaded host the time to have
+# the goal taken and tracked before the failure (with 600, a host under full CPU load once
+# failed before the law had commanded anything)
+@pytest.mark.parametrize("mode,handled", [("lockstep", 40), ("realtime", 2000)])
 @pytest.mark.req("SBMS-NODE-009")
 def test_controller_lcm_handle_failure_exits_1_after_a_zero_torque_command(mode, handled):
     res = rig.run_case(__file__, "case_controller_handle_fails", mode=mode, handled=handled)
