@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from helpers import two_links_with
 from sbms_tools import BIN_DIR, REPO_ROOT, rig, sil
 
 BIN = Path(os.environ.get("SBMS_TEST_BIN") or BIN_DIR)
@@ -256,15 +257,6 @@ def test_lcm_log_makes_kernel_udp_loss_visible(tmp_path):
 
 # ---- model bounds: the reference loader agrees with the C loader -------------------------
 
-def _good_model():
-    return {"name": "two",
-            "base": {"mass": 50, "inertia": [[5, 0, 0], [0, 5, 0], [0, 0, 5]], "b": [0, 0, 0.5]},
-            "links": [{"mass": 5, "inertia": [[1, 0, 0], [0, 1, 0], [0, 0, 0.1]], "axis": [0, 0, 1],
-                       "a": [0, 0, 0.5], "b": [0, 0, 0.5], "limits": {"q": [-3, 3], "qd": 1, "tau": 10}},
-                      {"mass": 5, "inertia": [[1, 0, 0], [0, 1, 0], [0, 0, 0.1]], "axis": [0, 2, 0],
-                       "a": [0, 0, 0.5], "b": [0, 0, 0.5]}]}
-
-
 OUT_OF_BOUNDS = [
     (("base",), "mass", 1e300, "base.mass", "1e+300 outside the range [1e-06, 1e+06] kg"),
     (("links", 1), "mass", 1.000001e6, "links[1].mass", "outside the range [1e-06, 1e+06] kg"),
@@ -287,11 +279,7 @@ OUT_OF_BOUNDS = [
 @pytest.mark.req("SBMS-MOD-009", "SBMS-MOD-003")
 def test_model_bounds_reference_and_c_loader_agree(where, key, value, path, words, tmp_path):
     from sbms_tools.model import ModelError, validate
-    src = _good_model()
-    obj = src
-    for w in where:
-        obj = obj[w]
-    obj[key] = value
+    src = two_links_with(where, key, value)
     f = tmp_path / "m.json"
     f.write_text(json.dumps(src))
     with pytest.raises(ModelError) as exc:

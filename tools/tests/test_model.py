@@ -6,7 +6,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from helpers import MODEL_FILES, MODEL_IDS
+from helpers import MODEL_FILES, MODEL_IDS, two_links, two_links_with
 from sbms_tools import BIN_DIR, MODELS_DIR
 from sbms_tools.model import MAX_DOF, ModelError, load, validate
 
@@ -57,24 +57,6 @@ def test_model_bad_file_rejected_naming_field(row):
 
 # ---- unknown keys: both loaders refuse them with the same path ---------------------------
 
-def _two_links():
-    return {"name": "two",
-            "base": {"mass": 50, "inertia": [[5, 0, 0], [0, 5, 0], [0, 0, 5]], "b": [0, 0, 0.5]},
-            "links": [{"mass": 5, "inertia": [[1, 0, 0], [0, 1, 0], [0, 0, 0.1]], "axis": [0, 0, 1],
-                       "a": [0, 0, 0.5], "b": [0, 0, 0.5], "limits": {"q": [-3, 3], "qd": 1, "tau": 10}},
-                      {"mass": 5, "inertia": [[1, 0, 0], [0, 1, 0], [0, 0, 0.1]], "axis": [0, 2, 0],
-                       "a": [0, 0, 0.5], "b": [0, 0, 0.5]}]}
-
-
-def _with(where, key, value):
-    src = _two_links()
-    obj = src
-    for w in where:
-        obj = obj[w]
-    obj[key] = value
-    return src
-
-
 # (where, key, value, the path both loaders name)
 UNKNOWN_KEYS = [
     ((), "gravity", [0, 0, -9.81], "gravity"),
@@ -112,11 +94,11 @@ def _bad_files(tmp_path):
     files = [MODELS_DIR / "bad" / r[0] for r in expected_rows()]
     for i, (where, key, value, _) in enumerate(UNKNOWN_KEYS):
         f = tmp_path / f"unknown_{i}.json"
-        f.write_text(json.dumps(_with(where, key, value)), encoding="utf-8")
+        f.write_text(json.dumps(two_links_with(where, key, value)), encoding="utf-8")
         files.append(f)
     for i, (where, key, value) in enumerate(NUL_ESCAPES):
         f = tmp_path / f"nul_{i}.json"
-        f.write_text(json.dumps(_with(where, key, value)), encoding="utf-8")
+        f.write_text(json.dumps(two_links_with(where, key, value)), encoding="utf-8")
         assert "\\u0000" in f.read_text()
         files.append(f)
     return files
@@ -147,7 +129,7 @@ def test_model_both_loaders_refuse_every_bad_file_naming_the_same_path(tmp_path)
 @pytest.mark.req("SBMS-MOD-013", "SBMS-MOD-014")
 def test_model_unknown_key_refused_with_its_path(where, key, value, path):
     with pytest.raises(ModelError) as exc:
-        validate(_with(where, key, value))
+        validate(two_links_with(where, key, value))
     assert exc.value.path == path
     if key in ("parent", "joint", "ee"):
         assert "kinematic trees are not supported yet" in exc.value.reason
@@ -159,14 +141,14 @@ def test_model_unknown_key_refused_with_its_path(where, key, value, path):
 
 @pytest.mark.req("SBMS-MOD-015")
 def test_model_description_is_free_text_and_changes_nothing():
-    plain = validate(_two_links())
-    src = _two_links()
+    plain = validate(two_links())
+    src = two_links()
     src["description"] = 'two links; "parent": not a key here'
     described = validate(src)
     for k in ("mass", "inertia", "axis", "a", "b", "q_min", "q_max", "qd_max", "tau_max"):
         assert np.array_equal(getattr(described, k), getattr(plain, k)), k
     # and a misspelt name is an unknown key, not a missing name
-    src = _two_links()
+    src = two_links()
     src["nmae"] = src.pop("name")
     with pytest.raises(ModelError) as exc:
         validate(src)
