@@ -37,27 +37,6 @@ typedef struct {
     int64_t goal_seq;
 } rig_t;
 
-/* m scaled: every length by s, every mass by mu (inertias by mu s^2, torque limits by
- * mu s^2), prepared again */
-static void scale_model(sbms_model_t *m, double s, double mu)
-{
-    int i, k;
-    for (i = 0; i <= m->n; ++i) {
-        m->body_mass[i] *= mu;
-        for (k = 0; k < 9; ++k) {
-            m->body_inertia[i][k] *= mu * s * s;
-        }
-        for (k = 0; k < 3; ++k) {
-            m->body_a[i][k] *= s;
-            m->body_b[i][k] *= s;
-        }
-    }
-    for (i = 0; i < m->n; ++i) {
-        m->joint_tau_max_Nm[i] *= mu * s * s;
-    }
-    assert_int_equal(sbms_model_prepare(m, NULL), SBMS_OK);
-}
-
 /* a rig of model `name` with its lengths x s and masses x mu (1, 1: as loaded), the base
  * placed at s times the usual point */
 static rig_t *rig_new_scaled(const char *name, const double *q0, double base_rot_max_rad, double radius_min,
@@ -69,7 +48,7 @@ static rig_t *rig_new_scaled(const char *name, const double *q0, double base_rot
     fx_junk(&r, sizeof r);
     fx_load_model(name, &r.model);
     if (len_s != 1.0 || mass_mu != 1.0) {
-        scale_model(&r.model, len_s, mass_mu);
+        fx_scale_model(&r.model, len_s, mass_mu);
     }
     assert_int_equal(sbms_ctrl_gains_default(&r.gains, &r.model, 20.0, 50.0), SBMS_OK);
     assert_int_equal(sbms_controller_config_default(&r.config, PERIOD_US), SBMS_OK);

@@ -535,27 +535,6 @@ static void test_rac_line_through_a_dynamic_singularity_is_flagged_and_damped(vo
     assert_true(f.err_path_max_m < 1.0);
 }
 
-/* m scaled: every length by s, every mass by mu (inertias by mu s^2, torque limits by
- * mu s^2), prepared again */
-static void scale_model(sbms_model_t *m, double s, double mu)
-{
-    int i, k;
-    for (i = 0; i <= m->n; ++i) {
-        m->body_mass[i] *= mu;
-        for (k = 0; k < 9; ++k) {
-            m->body_inertia[i][k] *= mu * s * s;
-        }
-        for (k = 0; k < 3; ++k) {
-            m->body_a[i][k] *= s;
-            m->body_b[i][k] *= s;
-        }
-    }
-    for (i = 0; i < m->n; ++i) {
-        m->joint_tau_max_Nm[i] *= mu * s * s;
-    }
-    assert_int_equal(sbms_model_prepare(m, NULL), SBMS_OK);
-}
-
 /* one law step of the position task on m at q (at rest, base at the origin): the EE
  * reference 5 cm x s away along a fixed direction with an acceleration of 0.1 s m/s^2 */
 static void scaled_step(const sbms_model_t *m, double s, double sigma0, double lambda_max, const double q[6],
@@ -638,7 +617,7 @@ static void test_rac_damping_thresholds_scale_with_the_arm(void **state)
             const double s = sc[c][0], mu = sc[c][1];
             double dmax = 0.0, dsc = 0.0;
             m = m0;
-            scale_model(&m, s, mu);
+            fx_scale_model(&m, s, mu);
             /* the thresholds for the scaled model: the law's scaling */
             assert_int_equal(sbms_rac_thresholds_for_model(&m, cs == 0 ? NULL : &ref, &th), SBMS_OK);
             fx_assert_close(th.sigma0, ref.sigma0 / (mu * s), 1e-14, 0.0, "sigma0 for the model", c);

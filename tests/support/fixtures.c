@@ -28,6 +28,25 @@ void fx_load_model(const char *name, sbms_model_t *model)
     }
 }
 
+void fx_scale_model(sbms_model_t *m, double s, double mu)
+{
+    int i, k;
+    for (i = 0; i <= m->n; ++i) {
+        m->body_mass[i] *= mu;
+        for (k = 0; k < 9; ++k) {
+            m->body_inertia[i][k] *= mu * s * s;
+        }
+        for (k = 0; k < 3; ++k) {
+            m->body_a[i][k] *= s;
+            m->body_b[i][k] *= s;
+        }
+    }
+    for (i = 0; i < m->n; ++i) {
+        m->joint_tau_max_Nm[i] *= mu * s * s;
+    }
+    assert_int_equal(sbms_model_prepare(m, NULL), SBMS_OK);
+}
+
 void fx_rng_seed(fx_rng_t *rng, uint64_t seed)
 {
     rng->s = seed * 0x9E3779B97F4A7C15ull + 1u;

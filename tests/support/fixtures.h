@@ -17,6 +17,10 @@
 /** Loads models/<name>.json (tests run from the repository root); fails the test on error. */
 void fx_load_model(const char *name, sbms_model_t *model);
 
+/** Scales a model: every length by s, every mass by mu (inertias and torque limits by
+ * mu s^2), and prepares it again; fails the test if it does not prepare. */
+void fx_scale_model(sbms_model_t *m, double s, double mu);
+
 /** The models every law is checked on: table1, arm7, skew3, onelink, twolink. */
 extern const char *const fx_model_names[];
 #define FX_NUM_MODELS 5
