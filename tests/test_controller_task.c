@@ -241,6 +241,19 @@ static void rig_ee_goal(rig_t *r, const double p[3], const double *quat, double 
     assert_int_equal(sbms_controller_set_ee_goal(&r->ctl, &g), SBMS_OK);
 }
 
+/* an EE goal dist_m from where the EE is along dir, at its attitude, in 8 s; then ncycles
+ * cycles */
+static void rig_ee_reach_cycles(rig_t *r, double dist_m, int ncycles)
+{
+    double quat0[4], p1[3];
+    int k;
+    reach_point(r, dist_m, p1, quat0);
+    rig_ee_goal(r, p1, quat0, 8.0, 0);
+    for (k = 0; k < ncycles; ++k) {
+        rig_cycle(r);
+    }
+}
+
 typedef struct {
     double err_path_max, err_end, att_end, rot_meas_end, rot_pred, rot_pred_now_err_max, qd_peak, tau_peak;
 } ee_run_t;
@@ -648,15 +661,10 @@ static void test_controller_plan_fault_abandons_the_plan(void **state)
 {
     rig_t *r = rig_planning(q_reach, 0.0);
     sbms_controller_meas_t m;
-    double quat0[4], p1[3];
     int k;
     (void)state;
     rig_cycle(r);
-    reach_point(r, 0.2, p1, quat0);
-    rig_ee_goal(r, p1, quat0, 8.0, 0);
-    for (k = 0; k < 20; ++k) {
-        rig_cycle(r);
-    }
+    rig_ee_reach_cycles(r, 0.2, 20);
     assert_true(r->out.planning == 1);
     /* one non-finite state: FAULT, the plan is dropped */
     next_held_state(r, &m);
@@ -1019,15 +1027,10 @@ static void test_controller_ee_motion_on_a_base_pose_that_is_not_finite_faults(v
      * torque, NONFINITE_INPUT, counted as invalid (the law never sees it) */
     rig_t *r = rig_new_model("table1", q_reach, 0.0, 0.0);
     sbms_controller_meas_t m;
-    double quat0[4], p1[3];
     int k;
     (void)state;
     rig_cycle(r);
-    reach_point(r, 0.05, p1, quat0);
-    rig_ee_goal(r, p1, quat0, 8.0, 0);
-    for (k = 0; k < 100; ++k) {
-        rig_cycle(r);
-    }
+    rig_ee_reach_cycles(r, 0.05, 100);
     assert_true(r->out.task == 1 && r->out.base_rot_meas_rad >= 0.0);
     next_held_state(r, &m);
     m.have_base_pose = 0;
@@ -1353,17 +1356,12 @@ static void test_controller_state_base_pose_is_range_checked(void **state)
     static const double bad_p[2] = {1e300, 1001.0};
     rig_t *r;
     sbms_controller_meas_t m;
-    double quat0[4], p1[3];
     int k, pass, j;
     (void)state;
     for (pass = 0; pass < 4; ++pass) {
         r = rig_new_model("table1", q_reach, 0.0, 0.0);
         rig_cycle(r);
-        reach_point(r, 0.05, p1, quat0);
-        rig_ee_goal(r, p1, quat0, 8.0, 0);
-        for (k = 0; k < 100; ++k) {
-            rig_cycle(r);
-        }
+        rig_ee_reach_cycles(r, 0.05, 100);
         assert_true(r->out.task == 1);
         next_held_state(r, &m);
         if (pass < 2) {
