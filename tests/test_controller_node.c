@@ -513,6 +513,19 @@ static void verdict_line(const sbms_controller_goal_verdict_t *v, char *buf, siz
     world_free(w);
 }
 
+/* v with this seq and status: its verdict line has `expect` and names no joint */
+static void expect_verdict_line_without_joint(sbms_controller_goal_verdict_t *v, int64_t seq,
+                                              sbms_controller_goal_status_t status, const char *expect)
+{
+    char line[512];
+    v->seq = seq;
+    v->status = status;
+    verdict_line(v, line, sizeof line);
+    print_message("%s", line);
+    assert_non_null(strstr(line, expect));
+    assert_null(strstr(line, "joint"));
+}
+
 /* Verifies: SBMS-TSK-013 */
 static void test_node_verdict_line_names_no_joint_for_none(void **state)
 {
@@ -523,19 +536,9 @@ static void test_node_verdict_line_names_no_joint_for_none(void **state)
     char line[512];
     (void)state;
     memset(&v, 0, sizeof v);
-    v.seq = 7;
-    v.status = SBMS_CONTROLLER_GOAL_INFEASIBLE;
     v.joint = -1;
-    verdict_line(&v, line, sizeof line);
-    print_message("%s", line);
-    assert_non_null(strstr(line, "goal seq 7 rejected: infeasible"));
-    assert_null(strstr(line, "joint"));
-    v.seq = 8;
-    v.status = SBMS_CONTROLLER_GOAL_LIMITS;
-    verdict_line(&v, line, sizeof line);
-    print_message("%s", line);
-    assert_non_null(strstr(line, "goal seq 8 rejected: limits"));
-    assert_null(strstr(line, "joint"));
+    expect_verdict_line_without_joint(&v, 7, SBMS_CONTROLLER_GOAL_INFEASIBLE, "goal seq 7 rejected: infeasible");
+    expect_verdict_line_without_joint(&v, 8, SBMS_CONTROLLER_GOAL_LIMITS, "goal seq 8 rejected: limits");
     v.seq = 9;
     v.status = SBMS_CONTROLLER_GOAL_INFEASIBLE;
     v.joint = 1;
