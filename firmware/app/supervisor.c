@@ -8,6 +8,14 @@
 
 #include <math.h>
 
+/* the set point of HOLD (and of IDLE with idle_hold) becomes q (n values) */
+static int hold_at(sbms_controller_t *self, const sbms_real *q)
+{
+    sbms_ctl_vec_copy(self->q_hold_rad, q, self->model->n);
+    self->hold_valid = 1;
+    return 1;
+}
+
 int sbms_sup_fault_entry(sbms_controller_t *self)
 {
     if (self->mode != SBMS_CONTROLLER_FAULT) {
@@ -23,9 +31,7 @@ int sbms_sup_abort_entry(sbms_controller_t *self)
     self->sat_streak = 0;
     self->latched |= SBMS_FAULT_ABORTED;
     self->counters.aborts++;
-    sbms_ctl_vec_copy(self->q_hold_rad, self->meas.q_rad, self->model->n);
-    self->hold_valid = 1;
-    return 1;
+    return hold_at(self, self->meas.q_rad);
 }
 
 /* ---- conditions (read only) ------------------------------------------------------------ */
@@ -133,11 +139,9 @@ static int a_recover(sbms_controller_t *self, sbms_ctl_cycle_t *cy)
     if (++self->good_streak < self->config.recover_count) {
         return 0;
     }
-    sbms_ctl_vec_copy(self->q_hold_rad, self->meas.q_rad, self->model->n);
-    self->hold_valid = 1;
     self->counters.recoveries++;
     self->good_streak = 0;
-    return 1;
+    return hold_at(self, self->meas.q_rad);
 }
 
 static int a_plan_start(sbms_controller_t *self, sbms_ctl_cycle_t *cy)
@@ -168,9 +172,7 @@ static int a_plan(sbms_controller_t *self, sbms_ctl_cycle_t *cy)
 static int a_hold_here(sbms_controller_t *self, sbms_ctl_cycle_t *cy)
 {
     (void)cy;
-    sbms_ctl_vec_copy(self->q_hold_rad, self->meas.q_rad, self->model->n);
-    self->hold_valid = 1;
-    return 1;
+    return hold_at(self, self->meas.q_rad);
 }
 
 static int a_abort(sbms_controller_t *self, sbms_ctl_cycle_t *cy)
@@ -191,10 +193,7 @@ static int a_task_off(sbms_controller_t *self, sbms_ctl_cycle_t *cy)
 static int a_hold_end(sbms_controller_t *self, sbms_ctl_cycle_t *cy)
 {
     (void)cy;
-    sbms_ctl_vec_copy(self->q_hold_rad, self->task_active ? self->meas.q_rad : self->traj.q_goal_rad,
-                      self->model->n);
-    self->hold_valid = 1;
-    return 1;
+    return hold_at(self, self->task_active ? self->meas.q_rad : self->traj.q_goal_rad);
 }
 
 /* braking of an abort: the set point follows q until every |qd| is small, then stays */
