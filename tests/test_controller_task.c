@@ -241,14 +241,14 @@ static void rig_ee_goal(rig_t *r, const double p[3], const double *quat, double 
     assert_int_equal(sbms_controller_set_ee_goal(&r->ctl, &g), SBMS_OK);
 }
 
-/* an EE goal dist_m from where the EE is along dir, at its attitude, in 8 s; then ncycles
- * cycles */
-static void rig_ee_reach_cycles(rig_t *r, double dist_m, int ncycles)
+/* an EE goal dist_m from where the EE is along dir, at its attitude, in duration_s; then
+ * ncycles cycles */
+static void rig_ee_reach_cycles(rig_t *r, double dist_m, double duration_s, int ncycles)
 {
     double quat0[4], p1[3];
     int k;
     reach_point(r, dist_m, p1, quat0);
-    rig_ee_goal(r, p1, quat0, 8.0, 0);
+    rig_ee_goal(r, p1, quat0, duration_s, 0);
     for (k = 0; k < ncycles; ++k) {
         rig_cycle(r);
     }
@@ -290,13 +290,10 @@ static void test_controller_task_ee_goal_reach_table1(void **state)
 {
     /* 0.2 m straight line in 8 s, attitude held, base free: the aims in lockstep */
     rig_t *r = rig_new_model("table1", q_reach, 0.0, 0.0);
-    double quat0[4], p1[3];
     ee_run_t e;
     (void)state;
     rig_cycle(r);
-    reach_point(r, 0.2, p1, quat0);
-    rig_ee_goal(r, p1, quat0, 8.0, 0);
-    rig_cycle(r);
+    rig_ee_reach_cycles(r, 0.2, 8.0, 1);
     assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_ACCEPTED);
     assert_int_equal(r->out.mode, SBMS_CONTROLLER_TRACKING);
     assert_true(r->out.task == 1);
@@ -664,7 +661,7 @@ static void test_controller_plan_fault_abandons_the_plan(void **state)
     int k;
     (void)state;
     rig_cycle(r);
-    rig_ee_reach_cycles(r, 0.2, 20);
+    rig_ee_reach_cycles(r, 0.2, 8.0, 20);
     assert_true(r->out.planning == 1);
     /* one non-finite state: FAULT, the plan is dropped */
     next_held_state(r, &m);
@@ -869,12 +866,9 @@ static void test_controller_plan_restarts_while_q_moves_then_moved(void **state)
  * held) on a fresh rig whose configuration or model the caller changed; its verdict */
 static sbms_controller_goal_status_t reach_verdict(rig_t *r)
 {
-    double quat0[4], p1[3];
     assert_int_equal(sbms_controller_init(&r->ctl, &r->model, &r->gains, &r->config), SBMS_OK);
     rig_cycle(r);
-    reach_point(r, 0.2, p1, quat0);
-    rig_ee_goal(r, p1, quat0, 8.0, 0);
-    rig_cycle(r);
+    rig_ee_reach_cycles(r, 0.2, 8.0, 1);
     return r->ctl.verdict.status;
 }
 
@@ -1030,7 +1024,7 @@ static void test_controller_ee_motion_on_a_base_pose_that_is_not_finite_faults(v
     int k;
     (void)state;
     rig_cycle(r);
-    rig_ee_reach_cycles(r, 0.05, 100);
+    rig_ee_reach_cycles(r, 0.05, 8.0, 100);
     assert_true(r->out.task == 1 && r->out.base_rot_meas_rad >= 0.0);
     next_held_state(r, &m);
     m.have_base_pose = 0;
@@ -1100,7 +1094,6 @@ static void test_controller_ee_base_rotation_now_of_a_one_step_prediction_is_lin
      * them: angle[0] + t / T (angle[1] - angle[0]), hand-derived. A 2 mm line in 0.2 s,
      * so that one RK4 step of the prediction (h wn = 2) stays accurate */
     rig_t *r = rig_new_model("table1", q_reach, 0.0, 0.0);
-    double quat0[4], p1[3];
     int k, checked = 0;
     (void)state;
     r->config.ee_pred_steps = 1;
@@ -1108,9 +1101,7 @@ static void test_controller_ee_base_rotation_now_of_a_one_step_prediction_is_lin
     r->config.ee_reach_tol_m = 1.0;        /* no settling: the end error is the law's lag */
     assert_int_equal(sbms_controller_init(&r->ctl, &r->model, &r->gains, &r->config), SBMS_OK);
     rig_cycle(r);
-    reach_point(r, 0.002, p1, quat0);
-    rig_ee_goal(r, p1, quat0, 0.2, 0);
-    rig_cycle(r);
+    rig_ee_reach_cycles(r, 0.002, 0.2, 1);
     print_message("one-step prediction: %s, base rotation %.4g rad\n",
                   sbms_controller_goal_status_str(r->ctl.verdict.status), r->ctl.verdict.base_rot_pred_rad);
     assert_int_equal(r->ctl.verdict.status, SBMS_CONTROLLER_GOAL_ACCEPTED);
@@ -1361,7 +1352,7 @@ static void test_controller_state_base_pose_is_range_checked(void **state)
     for (pass = 0; pass < 4; ++pass) {
         r = rig_new_model("table1", q_reach, 0.0, 0.0);
         rig_cycle(r);
-        rig_ee_reach_cycles(r, 0.05, 100);
+        rig_ee_reach_cycles(r, 0.05, 8.0, 100);
         assert_true(r->out.task == 1);
         next_held_state(r, &m);
         if (pass < 2) {
