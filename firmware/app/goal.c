@@ -127,6 +127,19 @@ static int goal_admit(sbms_controller_t *self, int present, int64_t sender, int6
     return 1;
 }
 
+/* a goal's n numbers x within state_max_abs and its duration within
+ * [SBMS_CONTROLLER_GOAL_DURATION_MIN_S, _MAX_S]: 1; else it is rejected as OUT_OF_RANGE: 0 */
+static int goal_in_range(sbms_controller_t *self, int64_t seq, const sbms_real *x, int n, sbms_real duration_s)
+{
+    if (!sbms_ctl_all_within(x, n, self->config.state_max_abs)
+        || !(duration_s <= (sbms_real)SBMS_CONTROLLER_GOAL_DURATION_MAX_S)
+        || !(duration_s >= (sbms_real)SBMS_CONTROLLER_GOAL_DURATION_MIN_S)) {
+        sbms_ctl_reject_goal(self, seq, SBMS_CONTROLLER_GOAL_OUT_OF_RANGE, -1);
+        return 0;
+    }
+    return 1;
+}
+
 sbms_status_t sbms_controller_set_goal(sbms_controller_t *self, const sbms_controller_goal_t *goal)
 {
     sbms_status_t st;
@@ -151,10 +164,7 @@ sbms_status_t sbms_controller_set_goal(sbms_controller_t *self, const sbms_contr
         sbms_ctl_reject_goal(self, goal->seq, SBMS_CONTROLLER_GOAL_MALFORMED, -1);
         return SBMS_E_ARG;
     }
-    if (!sbms_ctl_all_within(goal->q_goal_rad, n, self->config.state_max_abs)
-        || !(goal->duration_s <= (sbms_real)SBMS_CONTROLLER_GOAL_DURATION_MAX_S)
-        || !(goal->duration_s >= (sbms_real)SBMS_CONTROLLER_GOAL_DURATION_MIN_S)) {
-        sbms_ctl_reject_goal(self, goal->seq, SBMS_CONTROLLER_GOAL_OUT_OF_RANGE, -1);
+    if (!goal_in_range(self, goal->seq, goal->q_goal_rad, n, goal->duration_s)) {
         return SBMS_E_ARG;
     }
     (void)goal_sender_note(self, goal->sender, goal->seq);
@@ -188,10 +198,7 @@ sbms_status_t sbms_controller_set_ee_goal(sbms_controller_t *self, const sbms_co
         sbms_ctl_reject_goal(self, goal->seq, SBMS_CONTROLLER_GOAL_BAD_QUAT, -1);
         return SBMS_E_ARG;
     }
-    if (!sbms_ctl_all_within(goal->p_I, 3, self->config.state_max_abs)
-        || !(goal->duration_s <= (sbms_real)SBMS_CONTROLLER_GOAL_DURATION_MAX_S)
-        || !(goal->duration_s >= (sbms_real)SBMS_CONTROLLER_GOAL_DURATION_MIN_S)) {
-        sbms_ctl_reject_goal(self, goal->seq, SBMS_CONTROLLER_GOAL_OUT_OF_RANGE, -1);
+    if (!goal_in_range(self, goal->seq, goal->p_I, 3, goal->duration_s)) {
         return SBMS_E_ARG;
     }
     (void)goal_sender_note(self, goal->sender, goal->seq);
