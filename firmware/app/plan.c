@@ -88,6 +88,18 @@ static void start_goal(sbms_controller_t *self)
     plan_begin(self, SBMS_CTL_PLAN_JOINT_TORQUE);
 }
 
+/* a joint plan rejected on its prediction: the flag latched, the verdict with the predicted
+ * base rotation and radius; 0 (the goal is not accepted) */
+static int reject_on_prediction(sbms_controller_t *self, const sbms_task_joint_pred_t *pred,
+                                sbms_controller_goal_status_t why, unsigned flag)
+{
+    sbms_ctl_reject_goal(self, self->plan_seq, why, -1);
+    self->latched |= flag;
+    self->verdict.base_rot_pred_rad = pred->angle_rad;
+    self->verdict.radius_min = pred->radius_min;
+    return 0;
+}
+
 /* a joint plan whose prediction is complete: the verdict on the torque was given on the
  * way; here the base rotation and the radius, then TRACKING */
 static int finish_goal(sbms_controller_t *self, int64_t now_us)
@@ -98,19 +110,11 @@ static int finish_goal(sbms_controller_t *self, int64_t now_us)
     self->plan_phase = SBMS_CTL_PLAN_NONE;
     if (self->config.goal_base_rot_max_rad > SBMS_CTL_ZERO && !(pred->angle_rad <= self->config.goal_base_rot_max_rad)) {
         self->counters.goals_base_rotation++;
-        sbms_ctl_reject_goal(self, self->plan_seq, SBMS_CONTROLLER_GOAL_BASE_ROTATION, -1);
-        self->latched |= SBMS_FAULT_BASE_ROTATION;
-        self->verdict.base_rot_pred_rad = pred->angle_rad;
-        self->verdict.radius_min = pred->radius_min;
-        return 0;
+        return reject_on_prediction(self, pred, SBMS_CONTROLLER_GOAL_BASE_ROTATION, SBMS_FAULT_BASE_ROTATION);
     }
     if (self->config.goal_radius_min > SBMS_CTL_ZERO && !(pred->radius_min >= self->config.goal_radius_min)) {
         self->counters.goals_singular++;
-        sbms_ctl_reject_goal(self, self->plan_seq, SBMS_CONTROLLER_GOAL_SINGULAR, -1);
-        self->latched |= SBMS_FAULT_SINGULAR;
-        self->verdict.base_rot_pred_rad = pred->angle_rad;
-        self->verdict.radius_min = pred->radius_min;
-        return 0;
+        return reject_on_prediction(self, pred, SBMS_CONTROLLER_GOAL_SINGULAR, SBMS_FAULT_SINGULAR);
     }
     self->task_active = 0;
     /* the quintic from the q measured now, not from the plan's start (up to plan_q_tol_rad
