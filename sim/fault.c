@@ -457,21 +457,30 @@ int sbms_fault_set_parse(sbms_fault_set_t *fs, const cJSON *faults, const cJSON 
     return 0;
 }
 
-int sbms_fault_scenario_check_keys(const cJSON *root, char *err, size_t size)
+const char *sbms_fault_json_unknown_key(const cJSON *obj, const char *const keys[])
 {
-    static const char *const keys[] = {"name", "description", "verifies", "seed", "run", "goals", "faults",
-                                       "transport", "expect", "expected", "fault", "mode", "process", "netem",
-                                       "sil_args", NULL};
     const cJSON *it;
-    cJSON_ArrayForEach(it, root)
+    cJSON_ArrayForEach(it, obj)
     {
         int k, ok = 0;
         for (k = 0; keys[k] != NULL; ++k) {
             ok |= strcmp(it->string, keys[k]) == 0;
         }
         if (!ok) {
-            return fail(err, size, it->string, "", "unknown key");
+            return it->string;
         }
+    }
+    return NULL;
+}
+
+int sbms_fault_scenario_check_keys(const cJSON *root, char *err, size_t size)
+{
+    static const char *const keys[] = {"name", "description", "verifies", "seed", "run", "goals", "faults",
+                                       "transport", "expect", "expected", "fault", "mode", "process", "netem",
+                                       "sil_args", NULL};
+    const char *const unknown = sbms_fault_json_unknown_key(root, keys);
+    if (unknown != NULL) {
+        return fail(err, size, unknown, "", "unknown key");
     }
     return 0;
 }

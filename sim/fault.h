@@ -150,6 +150,12 @@ int sbms_fault_set_parse(sbms_fault_set_t *fs, const cJSON *faults, const cJSON 
 int sbms_fault_scenario_check_keys(const cJSON *root, char *err, size_t err_size);
 
 /**
+ * The first key of obj (an object) that is not one of keys (a NULL-terminated list), or
+ * NULL if there is none.
+ */
+const char *sbms_fault_json_unknown_key(const cJSON *obj, const char *const keys[]);
+
+/**
  * Reads one transport direction (NET, see the file comment) into cfg (zeroed first);
  * `where` prefixes the error text. Returns 0 or -1 with err set.
  */

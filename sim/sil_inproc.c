@@ -450,6 +450,7 @@ static int scenario_load(const char *path, scenario_t *sc, cJSON **root_out)
     size_t len = 0;
     char *text = sbms_file_read(path, &len);
     cJSON *root, *run, *it;
+    const char *unknown;
     double v;
     if (text == NULL) {
         fprintf(stderr, "sbms-sil: --scenario %s: %s\n", path, sbms_file_strerror(errno));
@@ -491,17 +492,11 @@ static int scenario_load(const char *path, scenario_t *sc, cJSON **root_out)
     if (!cJSON_IsObject(run)) {
         return scn_fail(path, "run", "missing (an object with model, duration_s, ...)");
     }
-    cJSON_ArrayForEach(it, run)
-    {
-        int k, ok = 0;
-        for (k = 0; run_keys[k] != NULL; ++k) {
-            ok |= strcmp(it->string, run_keys[k]) == 0;
-        }
-        if (!ok) {
-            char f[96];
-            snprintf(f, sizeof f, "run.%s", it->string);
-            return scn_fail(path, f, "unknown key");
-        }
+    unknown = sbms_fault_json_unknown_key(run, run_keys);
+    if (unknown != NULL) {
+        char f[96];
+        snprintf(f, sizeof f, "run.%s", unknown);
+        return scn_fail(path, f, "unknown key");
     }
     if (scn_str(run, "model", sc->model, sizeof sc->model, path, "run") != 0
         || scn_str(run, "plant_model", sc->plant_model, sizeof sc->plant_model, path, "run") != 0) {
@@ -560,20 +555,11 @@ static int scenario_load(const char *path, scenario_t *sc, cJSON **root_out)
             int nq = 0, j;
             double d, qg[SBMS_MAX_DOF];
             snprintf(where, sizeof where, "goals[%d]", sc->ngoals);
-            if (cJSON_IsObject(g)) {
-                const cJSON *gk;
-                cJSON_ArrayForEach(gk, g)
-                {
-                    int k, ok = 0;
-                    for (k = 0; goal_keys[k] != NULL; ++k) {
-                        ok |= strcmp(gk->string, goal_keys[k]) == 0;
-                    }
-                    if (!ok) {
-                        char f[128];
-                        snprintf(f, sizeof f, "%s.%.80s", where, gk->string);
-                        return scn_fail(path, f, "unknown key (t, duration, q)");
-                    }
-                }
+            unknown = cJSON_IsObject(g) ? sbms_fault_json_unknown_key(g, goal_keys) : NULL;
+            if (unknown != NULL) {
+                char f[128];
+                snprintf(f, sizeof f, "%s.%.80s", where, unknown);
+                return scn_fail(path, f, "unknown key (t, duration, q)");
             }
             if (!cJSON_IsObject(g) || scn_num(g, "t", 0, 0, 3600, &sg->t_s, path, where) != 0
                 || scn_num(g, "duration", 1, 1e-6, 1e6, &d, path, where) != 0
