@@ -174,4 +174,5 @@ def test_the_last_counter_below_the_bound_gives_the_bound_then_none(tmp_path):
     fresh = tmp_path / "sub" / "fresh.counter"
     t0 = int(time.time() * 1e6)
     r = run_cli(tmp_path, fresh)
+    # load-free: the counter's value is the wall clock by contract, a lower bound a loaded host only raises
     assert r.returncode == 0 and json.loads(r.stdout)["counter"] >= t0, r.stderr
