@@ -295,6 +295,8 @@ def stream_states(rig, q, count, period_s=1e-3, seq0=0, utime0=0, qd=None, stop=
 def _main(argv):
     path, func, kwargs = argv[0], argv[1], json.loads(argv[2])
     sil.setup_loopback()
+    # the case's own folder first, as pytest has it (tools/tests/helpers.py and the like)
+    sys.path.insert(0, os.path.dirname(os.path.abspath(path)))
     spec = importlib.util.spec_from_file_location("rig_case_module", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
