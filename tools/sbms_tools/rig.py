@@ -272,9 +272,11 @@ class Rig:
         return {p.name: p.report() for p in self.procs}
 
 
-def stream_states(rig, q, count, period_s=1e-3, seq0=0, utime0=0, qd=None, stop=None):
+def stream_states(rig, q, count, period_s=1e-3, seq0=0, utime0=0, qd=None, stop=None, pub_times=None):
     """Publishes count states at a fixed rate on absolute deadlines (as a 1 kHz plant does,
-    utime advancing with the wall clock); returns the monotonic time of the last one."""
+    utime advancing with the wall clock); returns the monotonic time of the last one. With
+    pub_times (a list), appends the monotonic time (s) just before each state is sent: no
+    receiver can have heard state k before pub_times[k]."""
     t0 = mono_s()
     t_last = t0
     for k in range(count):
@@ -287,6 +289,8 @@ def stream_states(rig, q, count, period_s=1e-3, seq0=0, utime0=0, qd=None, stop=
                 break
             if deadline - now > 5e-4:
                 time.sleep(deadline - now - 4e-4)
+        if pub_times is not None:
+            pub_times.append(mono_s())
         rig.publish_state(seq0 + k, utime0 + int(round(k * period_s * 1e6)), q, qd)
         t_last = mono_s()
     return t_last

@@ -49,14 +49,17 @@ def case_states_stop(r, tracked=100, max_stream_s=8.0, after_s=0.3):
             r.publish_goal(*goal, seq=st["seq"])
         return n >= tracked
 
-    t_last = rig.stream_states(r, q0, int(max_stream_s * 1000), stop=tracked_long_enough)
+    pub = []
+    t_last = rig.stream_states(r, q0, int(max_stream_s * 1000), stop=tracked_long_enough, pub_times=pub)
     time.sleep(after_s)
     after = [(t - t_last, m.mode, m.faults, max(abs(x) for x in m.tau[:6]))
              for t, m in r.commands if t > t_last]
     before = [m for t, m in r.commands if t <= t_last]
     cmds = [(m.seq, m.utime, m.state_seq, m.mode, m.faults, max(abs(x) for x in m.tau[:6]))
             for _, m in r.commands]
-    return {"after": after, "cmds": cmds, "tracking_before": sum(m.mode == TRACKING for m in before),
+    taken = max(c[2] for c in cmds)
+    return {"after": after, "cmds": cmds, "sent_us": int(pub[taken] * 1e6) if 0 <= taken < len(pub) else None,
+            "tracking_before": sum(m.mode == TRACKING for m in before),
             "goals_sent": st["seq"],
             "last_before": [before[-1].mode, max(abs(x) for x in before[-1].tau[:6])]}
 
@@ -79,6 +82,8 @@ def test_states_stop_gives_fault_and_zero_torque_past_the_stale_limit():
     last = max(c[2] for c in cmds)                       # the last state the controller took
     a = next(i for i, c in enumerate(cmds) if c[2] == last)
     assert a > 0, a
+    sent = res["sent_us"]                                # when the test sent that state
+    assert sent is not None, (last, res["sent_us"])
     if cmds[a][3] == FAULT:
         # a stale spell of the host's just before the end (the stream's own or the node's):
         # the FAULT goes on from the last state taken
@@ -86,10 +91,12 @@ def test_states_stop_gives_fault_and_zero_torque_past_the_stale_limit():
     else:
         f = next((i for i in range(a + 1, len(cmds)) if cmds[i][3] == FAULT), None)
         assert f is not None, f"no FAULT after the states stopped: {cmds[a:a + 5]} ... {cmds[-3:]}"
-        # the state was received after the cycle before A woke (else that cycle had taken
-        # it): FAULT is more than the stale limit past that cycle, on the controller's
-        # clock, and the cycles between answer that state, flagged stale
-        assert cmds[f][1] - cmds[a - 1][1] > STALE_LIMIT_US, [c[1] - cmds[a][1] for c in cmds[a - 1:f + 1]]
+        # the state was received after the test sent it (both on CLOCK_MONOTONIC; not after
+        # the cycle before A: LCM's receive thread stamps a message before the loop can see
+        # it, and a loaded host may run a cycle in between): FAULT is more than the stale
+        # limit past that, on the controller's clock, and the cycles between answer that
+        # state, flagged stale
+        assert cmds[f][1] - sent > STALE_LIMIT_US, [c[1] - sent for c in cmds[a - 1:f + 1]]
         assert all(c[2] == last and c[4] & STALE for c in cmds[a + 1:f + 1]), cmds[a:f + 1]
         # within the limit and 2 periods of the cycle that took it, on the controller's clock, unless a
         # cycle in between was late and says so (OVERRUN)
@@ -105,5 +112,5 @@ def test_states_stop_gives_fault_and_zero_torque_past_the_stale_limit():
     # NO_STATE: after the FAULT, more than the no-state limit past that cycle
     n = next((i for i in range(f, len(cmds)) if cmds[i][4] & NO_STATE), None)
     assert n is not None, "no NO_STATE after the states stopped"
-    assert cmds[n][1] - cmds[a - 1][1] > NO_STATE_LIMIT_US, cmds[n][1] - cmds[a - 1][1]
+    assert cmds[n][1] - sent > NO_STATE_LIMIT_US, cmds[n][1] - sent
     assert not any(c[4] & NO_STATE for c in cmds[a:n])
