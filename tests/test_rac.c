@@ -13,6 +13,7 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include <float.h>
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -699,6 +700,32 @@ static void test_rac_thresholds_for_model_reject_bad_arguments(void **state)
     bad = m;
     bad.n = 0;
     assert_int_equal(sbms_rac_model_scale(&bad, &M, &L), SBMS_E_ARG);
+    /* a valid reference that the scaling overflows: onelink's M L = 5 kg x 0.6 m is 120 times
+     * smaller than table1's, so a sigma0 near the largest double becomes inf */
+    fx_load_model("onelink", &bad);
+    r = ref;
+    r.sigma0 = DBL_MAX / 2.0;
+    memset(&out, 0x5a, sizeof out);
+    assert_int_equal(sbms_rac_thresholds_for_model(&bad, &r, &out), SBMS_E_ARG);
+    assert_true(((const unsigned char *)&out)[0] == 0x5a);
+    r = ref;
+    r.sigma_min = DBL_MAX / 2.0;
+    assert_int_equal(sbms_rac_thresholds_for_model(&bad, &r, &out), SBMS_E_ARG);
+    r = ref;
+    assert_int_equal(sbms_rac_thresholds_for_model(&bad, &r, &out), SBMS_OK);
+    assert_true(fabs(out.sigma0 - 2e-3 * 120.0) <= 1e-15);
+    /* table1 with lengths x 10 and masses x 100: sigma scaled by 1/1000, lambda by 10, so the
+     * smallest positive sigma0 underflows to 0 and a lambda_max near the largest double
+     * overflows */
+    bad = m;
+    fx_scale_model(&bad, 10.0, 100.0);
+    r = ref;
+    r.sigma0 = 4.9e-324;
+    assert_true(r.sigma0 > 0.0);
+    assert_int_equal(sbms_rac_thresholds_for_model(&bad, &r, &out), SBMS_E_ARG);
+    r = ref;
+    r.lambda_max = DBL_MAX / 2.0;
+    assert_int_equal(sbms_rac_thresholds_for_model(&bad, &r, &out), SBMS_E_ARG);
 }
 
 int main(void)
