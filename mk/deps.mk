@@ -27,13 +27,15 @@
 # `make bench` has its own list (mk/bench.mk), `make test-fresh` too (mk/fresh.mk).
 # .ci/run runs make test while stress-ng (`stress-ng --cpu $(nproc)`) loads every CPU: the
 # proof that no test depends on the host's load (docs/requirements.md, SBMS-QA-008).
+# strace shows the system calls of sbms-goal's crash-safe counter write
+# (tools/tests/test_ground_goal_counter.py).
 DEB_PACKAGES := gcc libc6-dev binutils make pkg-config cmake libcmocka-dev libcjson-dev \
                 liblcm-dev liblcm-bin python3 python3-numpy python3-matplotlib python3-pytest \
                 python3-venv python3-pip ca-certificates clang cppcheck util-linux iproute2 \
                 libsodium-dev gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user \
                 gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm \
                 libclang-rt-14-dev python3-defusedxml python3-hypothesis python3-pil gcovr \
-                python3-dask python3-distributed stress-ng
+                python3-dask python3-distributed stress-ng strace
 
 VENV          := .venv
 VENV_PYTHON   := $(VENV)/bin/python

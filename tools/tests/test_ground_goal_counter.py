@@ -77,7 +77,6 @@ def test_concurrent_senders_of_one_state_file_get_distinct_increasing_counters(t
     assert res["leftovers"] == ["goal-3.counter", "goal-3.counter.lock"], res["leftovers"]
 
 
-@pytest.mark.skipif(shutil.which("strace") is None, reason="no strace")
 @pytest.mark.req("SBMS-GOAL-007")
 def test_the_counter_is_written_crash_safe_under_the_lock(tmp_path):
     key, state, trace = tmp_path / "key", tmp_path / "goal.counter", tmp_path / "trace"
