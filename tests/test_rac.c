@@ -665,9 +665,10 @@ static void test_rac_thresholds_for_model_reject_bad_arguments(void **state)
     assert_int_equal(sbms_rac_model_scale(NULL, &M, &L), SBMS_E_ARG);
     assert_int_equal(sbms_rac_model_scale(&m, NULL, &L), SBMS_E_ARG);
     assert_int_equal(sbms_rac_model_scale(&m, &M, NULL), SBMS_E_ARG);
-    for (k = 0; k < 7; ++k) {
+    for (k = 0; k < 8; ++k) {
         r = ref;
         switch (k) {
+        case 7: r.lambda_max = INFINITY; break;
         case 0: r.sigma0 = 0.0; break;
         case 1: r.sigma0 = NAN; break;
         case 2: r.sigma0 = INFINITY; break;
@@ -699,6 +700,15 @@ static void test_rac_thresholds_for_model_reject_bad_arguments(void **state)
     assert_int_equal(sbms_rac_model_scale(&bad, &M, &L), SBMS_E_ARG);
     bad = m;
     bad.n = 0;
+    assert_int_equal(sbms_rac_model_scale(&bad, &M, &L), SBMS_E_ARG);
+    bad.n = SBMS_MAX_DOF + 1;
+    assert_int_equal(sbms_rac_model_scale(&bad, &M, &L), SBMS_E_ARG);
+    /* an infinite link mass; an infinite link offset */
+    bad = m;
+    bad.body_mass[1] = INFINITY;
+    assert_int_equal(sbms_rac_model_scale(&bad, &M, &L), SBMS_E_ARG);
+    bad = m;
+    bad.body_a[1][0] = INFINITY;
     assert_int_equal(sbms_rac_model_scale(&bad, &M, &L), SBMS_E_ARG);
     /* a valid reference that the scaling overflows: onelink's M L = 5 kg x 0.6 m is 120 times
      * smaller than table1's, so a sigma0 near the largest double becomes inf */

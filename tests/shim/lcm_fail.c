@@ -18,7 +18,8 @@
  * Calls inside one of liblcm's files to a static function are not seen.
  *
  * sched_setaffinity (the C library's) can be failed the same way (EINVAL), for the error
- * paths of a node's CPU set-up once LCM exists. And the shim counts what the process
+ * paths of a node's CPU set-up once LCM exists, and lcm_create (NULL, as for a URL LCM
+ * cannot open), for a node's start-up without LCM. And the shim counts what the process
  * creates and releases: with SBMS_LCM_COUNT=FILE, at exit it writes to FILE one line
  * "lcm_create N lcm_destroy M" (handles created, i.e. not NULL, and handles destroyed),
  * so that a test sees a handle an error path forgot.
@@ -36,11 +37,11 @@
 
 #include <sched.h>
 
-enum { F_PUBLISH, F_HANDLE, F_HANDLE_TIMEOUT, F_GET_FILENO, F_SUBSCRIBE, F_SETAFFINITY, F_COUNT };
+enum { F_PUBLISH, F_HANDLE, F_HANDLE_TIMEOUT, F_GET_FILENO, F_SUBSCRIBE, F_SETAFFINITY, F_CREATE, F_COUNT };
 
 static const char *const k_names[F_COUNT] = {
     "lcm_publish", "lcm_handle", "lcm_handle_timeout", "lcm_get_fileno", "lcm_subscribe",
-    "sched_setaffinity"
+    "sched_setaffinity", "lcm_create"
 };
 
 /* handles created and released (atomic) */
@@ -224,6 +225,9 @@ lcm_t *lcm_create(const char *provider)
     lcm_t *l;
     if (next == NULL) {
         next = (fn_t)real("lcm_create");
+    }
+    if (fail_now(F_CREATE)) {
+        return NULL;
     }
     l = next(provider);
     if (l != NULL) {

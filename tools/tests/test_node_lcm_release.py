@@ -85,6 +85,19 @@ def test_controller_and_plant_normal_exit_release_every_handle(tmp_path):
 
 
 @pytest.mark.req("SBMS-NODE-011")
+@pytest.mark.parametrize("node, line", [
+    (PLANT, "sbms-plant: cannot create LCM for 'memq://'"),
+    (CONTROLLER, "sbms-controller: cannot create LCM for 'memq://'"),
+])
+def test_node_without_lcm_says_so_through_its_log_and_exits_1(tmp_path, node, line):
+    # the line goes through the log ring, which must be drained before the exit
+    st, err, n = run_counted(tmp_path, [node, "--model", MODEL, "--lcm-url", "memq://"], "lcm_create:0")
+    assert st == 1, err
+    assert line in err, err
+    assert n == {"lcm_create": 0, "lcm_destroy": 0}, n
+
+
+@pytest.mark.req("SBMS-NODE-011")
 def test_plant_refused_subscription_releases_its_handle(tmp_path):
     st, err, n = run_counted(tmp_path, [PLANT, "--model", MODEL, "--lcm-url", "memq://"], "lcm_subscribe:0")
     assert st == 1, err

@@ -157,7 +157,7 @@ def case_lockstep(r, count=1000):
     return res
 
 
-def case_plant(r, duration=2.0):
+def case_plant(r, duration=3.5):
     r.unsubscribe("SBMS_COMMAND", "SBMS_GOAL")
     p, rfd, filled = _start(r, "realtime", node="sbms-plant", extra=["--duration", str(duration)])
     res = {"filled": filled, "junk_sent": 0}
@@ -223,7 +223,11 @@ def test_realtime_plant_runs_its_duration_with_stderr_a_full_pipe():
     assert res["ended_by_itself"], "the plant did not reach its duration (blocked?)"
     s = res["summary"]
     assert res["status"] == 0 and s["stop"] == "duration", s
-    # 2 s of simulated time in 1 ms steps, the states published (none lost to a block)
-    assert s["steps"] == 2000 and s["sim_time_s"] == pytest.approx(2.0, abs=1e-9), s
+    # 3.5 s of simulated time in 1 ms steps, the states published (none lost to a block)
+    assert s["steps"] == 3500 and s["sim_time_s"] == pytest.approx(3.5, abs=1e-9), s
     assert s["commands_undecodable"] > 0
+    # junk all along: a rate-limited line at about 0, 1, 2 and 3 s of the plant's clock (at
+    # least 4 in 3.5 s, whatever the load); the drain thread blocks on the first, the ring
+    # (2 lines deep in the plant) holds two more: at least one is dropped, and counted
+    assert s["log_dropped"] >= 1, s
     assert 0.9 * s["states_sent"] <= res["states_seen"] <= s["states_sent"]
